@@ -1,0 +1,135 @@
+# elm - Extended Light Maps.  `make help` lists the targets.
+
+PREFIX    ?= /usr/local
+BINDIR    ?= $(PREFIX)/bin
+LIBDIR    ?= $(PREFIX)/lib
+MANDIR    ?= $(PREFIX)/share/man
+DESTDIR   ?=
+PKG_CONFIG ?= pkg-config
+CC        ?= cc
+CXX       ?= c++
+
+# CFLAGS/CXXFLAGS/LDFLAGS belong to the user; our flags go in separate variables.
+CFLAGS    ?= -O2 -g
+CXXFLAGS  ?= -O2 -g
+LDFLAGS   ?=
+
+B := build
+Q := $(if $(V),,@)
+
+WARN      := -Wall -Wextra -Wshadow -Wpointer-arith -Wcast-align -Wformat=2 \
+             -Wundef -Wvla -Wno-unused-parameter
+CWARN     := $(WARN) -Wstrict-prototypes -Wmissing-prototypes -Werror=implicit-function-declaration
+EXR_CFLAGS := $(shell $(PKG_CONFIG) --cflags OpenEXR 2>/dev/null || echo -I/usr/include/OpenEXR)
+EXR_LIBS   := -lOpenEXRCore-3_1
+GL_LIBS    := $(shell $(PKG_CONFIG) --libs osmesa 2>/dev/null || echo -lOSMesa)
+OIIO_LIBS  := $(shell $(PKG_CONFIG) --libs OpenImageIO 2>/dev/null || echo -lOpenImageIO -lOpenImageIO_Util)
+GLTF_LIBS  := $(shell $(PKG_CONFIG) --libs tinygltf 2>/dev/null || echo -ltinygltf)
+
+ALL_CPPFLAGS := -D_GNU_SOURCE -DELM_LIBDIR='"$(LIBDIR)/elm"' $(CPPFLAGS)
+ALL_CFLAGS   := -std=c11 -fPIC $(CWARN) $(CFLAGS) $(EXTRA_CFLAGS)
+ALL_CXXFLAGS := -std=c++17 -fPIC $(WARN) $(CXXFLAGS) $(EXTRA_CFLAGS)
+ALL_LDFLAGS  := $(LDFLAGS) $(EXTRA_LDFLAGS)
+
+# ---- sources (explicit lists) -------------------------------------------------
+CORE_SRC    := core/status.c core/math.c core/scene.c core/light.c core/params.c \
+               core/gl.c core/bake.c
+FORMATS_SRC := formats/limits.c formats/oiio_load.c formats/atomic.c \
+               formats/gltf.cpp formats/json.c formats/lights.c \
+               formats/exr.c formats/png.c formats/meta.c formats/mapio.c
+OIIO_SRC    := formats/oiio_decode.cpp formats/oiio_png.cpp
+BAKE_SRC    := cli/elm-bake.c cli/common.c
+
+obj = $(patsubst %,$(B)/%.o,$(basename $(1)))
+CORE_OBJ    := $(call obj,$(CORE_SRC))
+FORMATS_OBJ := $(call obj,$(FORMATS_SRC))
+OIIO_OBJ    := $(call obj,$(OIIO_SRC))
+BAKE_OBJ    := $(call obj,$(BAKE_SRC))
+
+LIBELM      := $(B)/libelm.a
+LIBFORMATS  := $(B)/libelmformats.a
+OIIO_SO     := $(B)/elm-oiio.so
+PROGRAMS    := $(B)/elm-bake
+
+TEST_SRC    := $(sort $(wildcard tests/unit/test_*.c))
+TEST_BIN    := $(patsubst tests/unit/%.c,$(B)/tests/%,$(TEST_SRC))
+
+LINK_LIBS   := $(LIBFORMATS) $(LIBELM) $(GLTF_LIBS) $(EXR_LIBS) $(GL_LIBS) -ldl -lm -lpthread
+
+.PHONY: all test check bench install uninstall clean help asan lint-man
+all: $(PROGRAMS) $(OIIO_SO)
+
+$(B)/%.o: %.c
+	@mkdir -p $(dir $@)
+	@$(if $(Q),echo "  CC      $<")
+	$(Q)$(CC) $(ALL_CPPFLAGS) $(ALL_CFLAGS) $(EXR_CFLAGS) -MMD -MP -c $< -o $@
+
+$(B)/%.o: %.cpp
+	@mkdir -p $(dir $@)
+	@$(if $(Q),echo "  CXX     $<")
+	$(Q)$(CXX) $(ALL_CPPFLAGS) $(ALL_CXXFLAGS) -MMD -MP -c $< -o $@
+
+$(LIBELM): $(CORE_OBJ)
+	$(Q)rm -f $@ && ar rcs $@ $^
+
+$(LIBFORMATS): $(FORMATS_OBJ)
+	$(Q)rm -f $@ && ar rcs $@ $^
+
+$(OIIO_SO): $(OIIO_OBJ)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CXX) -shared $(ALL_LDFLAGS) -o $@ $^ $(OIIO_LIBS)
+
+$(B)/elm-bake: $(BAKE_OBJ) $(LIBFORMATS) $(LIBELM)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $(BAKE_OBJ) $(LINK_LIBS)
+
+$(B)/tests/%: tests/unit/%.c $(LIBFORMATS) $(LIBELM) tests/unit/check.h
+	@mkdir -p $(dir $@)
+	@$(if $(Q),echo "  TEST-LD $@")
+	$(Q)$(CC) $(ALL_CPPFLAGS) $(ALL_CFLAGS) $(EXR_CFLAGS) -MMD -MP -c $< -o $@.o
+	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $@.o $(LINK_LIBS)
+
+# ---- tests ------------------------------------------------------------------
+# Unit tests (tests/unit), CLI tests (tests/cli); one summary line at the end.
+test check: all $(TEST_BIN)
+	$(Q)sh tests/run.sh $(B)
+
+# The same suite under AddressSanitizer + UndefinedBehaviorSanitizer.
+asan:
+	$(MAKE) B=build-asan EXTRA_CFLAGS="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" \
+	        EXTRA_LDFLAGS="-fsanitize=address,undefined" test
+
+bench: all
+	$(Q)sh tests/bench.sh $(B)
+
+lint-man:
+	$(Q)mandoc -T lint -W warning man/*.1
+
+# ---- install ----------------------------------------------------------------
+install: all
+	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(LIBDIR)/elm $(DESTDIR)$(MANDIR)/man1
+	install -m 755 $(PROGRAMS) $(DESTDIR)$(BINDIR)/
+	install -m 644 $(OIIO_SO) $(DESTDIR)$(LIBDIR)/elm/
+	install -m 644 man/elm-bake.1 $(DESTDIR)$(MANDIR)/man1/
+
+uninstall:
+	rm -f $(DESTDIR)$(BINDIR)/elm-bake $(DESTDIR)$(LIBDIR)/elm/elm-oiio.so \
+	      $(DESTDIR)$(MANDIR)/man1/elm-bake.1
+	-rmdir $(DESTDIR)$(LIBDIR)/elm
+
+clean:
+	rm -rf build build-asan
+
+help:
+	@echo "elm targets:"
+	@echo "  all        build elm-bake, libelm.a and elm-oiio.so into $(B)/ (default)"
+	@echo "  test       build and run the unit and CLI tests (summary: N passed, N failed)"
+	@echo "  asan       the test suite under ASan+UBSan, in build-asan/"
+	@echo "  bench      benchmarks: medians of repeated runs, ratios to a baseline"
+	@echo "  lint-man   mandoc -T lint on the man pages"
+	@echo "  install    install into DESTDIR/PREFIX (BINDIR, LIBDIR, MANDIR)"
+	@echo "  uninstall  remove what install installed"
+	@echo "  clean      remove build outputs"
+	@echo "variables: CC CXX CFLAGS CXXFLAGS LDFLAGS PREFIX DESTDIR V=1 (verbose)"
+
+-include $(shell find $(B) -name '*.d' 2>/dev/null)

@@ -1,0 +1,802 @@
+/* bake.c - the generation pass: the scene rendered from the light into a
+ * float light channel and a linear depth, encoded as the paper's fog factor.
+ *
+ * Per light: for each face (1, or 6 for a cube) and each tile of the map
+ * (maps larger than the FBO are rendered in tiles by narrowing the
+ * projection, so any resolution up to 16384 works with one reusable FBO),
+ * draw every primitive whose world box touches the tile's frustum. The
+ * fragment shader writes
+ *   attachment 0 (RGBA32F): light channel radiance, A = 1 where covered;
+ *   attachment 1 (RG32F):   z (eye-plane distance) and z + bias;
+ * with a reversed-Z float depth buffer for visibility. Near/far are then
+ * fitted to the covered texels on the CPU and A is encoded as
+ *   f = (far - bias - z) / (far - near).
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "gl.h"
+#include "internal.h"
+
+#define TILE_MAX 2048
+#define EMPTY_FLOAT (-1.0f)
+
+enum { VAR_TEX = 1, VAR_MASK = 2, VAR_DIRECTIONAL = 4, VAR_COUNT = 8 };
+
+typedef struct gpu_prim {
+    GLuint vao, vbo[5], ebo;
+    uint32_t index_count;
+} gpu_prim;
+
+typedef struct program {
+    GLuint id;
+    GLint u_mvp, u_mv, u_nmat, u_light_rgb, u_ambient, u_spot_dir, u_spot_scale, u_spot_offset,
+        u_spot, u_range, u_base_color, u_tex, u_uvxf, u_texcoord, u_cutoff, u_wscale, u_wconst,
+        u_bias_c, u_bias_s, u_bias_a;
+} program;
+
+struct elm_context {
+    elm_log log;
+    OSMesaContext osmesa;
+    unsigned char dummy[4 * 4];
+    const elm_scene *scene;     /* uploaded scene (identity only: never read
+                                   after the caller may have freed it) */
+    uint32_t mesh_count, texture_count;
+    uint32_t *prim_counts;      /* per mesh */
+    gpu_prim **prims;           /* per mesh, per primitive */
+    GLuint *textures;           /* per scene texture */
+    GLuint fbo, color_tex[2], depth_rb;
+    int fbo_size;
+    program programs[VAR_COUNT];
+    float *tile_rgba, *tile_depth;
+};
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+elm_status elm_context_create(const elm_context_desc *desc, elm_context **out_ctx)
+{
+    static const elm_context_desc zero;
+    if (!desc)
+        desc = &zero;
+    *out_ctx = NULL;
+    elm_context *c = calloc(1, sizeof *c);
+    if (!c)
+        return ELM_ERR_OUT_OF_MEMORY;
+    c->log = desc->log;
+    /* llvmpipe reads its thread count at context creation; a batch tool
+     * should not write a shader cache into $HOME behind the user's back.
+     * Both only when the user has not decided. */
+    char buf[16];
+    snprintf(buf, sizeof buf, "%d", desc->threads > 0 ? desc->threads : 2);
+    setenv("LP_NUM_THREADS", buf, 0);
+    setenv("MESA_SHADER_CACHE_DISABLE", "true", 0);
+    const int attribs[] = {
+        OSMESA_FORMAT, OSMESA_RGBA, OSMESA_DEPTH_BITS, 0, OSMESA_STENCIL_BITS, 0,
+        OSMESA_ACCUM_BITS, 0, OSMESA_PROFILE, OSMESA_CORE_PROFILE,
+        OSMESA_CONTEXT_MAJOR_VERSION, 4, OSMESA_CONTEXT_MINOR_VERSION, 5, 0
+    };
+    c->osmesa = OSMesaCreateContextAttribs(attribs, NULL);
+    if (!c->osmesa) {
+        elm_logf(&c->log, 0, "OSMesa: cannot create an OpenGL 4.5 core context");
+        free(c);
+        return ELM_ERR_GL;
+    }
+    if (!OSMesaMakeCurrent(c->osmesa, c->dummy, GL_UNSIGNED_BYTE, 2, 2)) {
+        elm_logf(&c->log, 0, "OSMesa: cannot make the context current");
+        OSMesaDestroyContext(c->osmesa);
+        free(c);
+        return ELM_ERR_GL;
+    }
+    elm_gl_load();
+    elm_logf(&c->log, 3, "GL: %s, %s", (const char *)elm_gl.GetString(GL_RENDERER),
+             (const char *)elm_gl.GetString(GL_VERSION));
+    *out_ctx = c;
+    return ELM_OK;
+}
+
+static void release_scene(elm_context *c)
+{
+    if (c->prims) {
+        for (uint32_t m = 0; m < c->mesh_count; m++) {
+            if (!c->prims[m])
+                continue;
+            for (uint32_t p = 0; p < c->prim_counts[m]; p++) {
+                gpu_prim *g = &c->prims[m][p];
+                elm_gl.DeleteVertexArrays(1, &g->vao);
+                elm_gl.DeleteBuffers(5, g->vbo);
+                elm_gl.DeleteBuffers(1, &g->ebo);
+            }
+            free(c->prims[m]);
+        }
+    }
+    free(c->prims);
+    free(c->prim_counts);
+    c->prims = NULL;
+    c->prim_counts = NULL;
+    if (c->textures)
+        elm_gl.DeleteTextures((GLsizei)c->texture_count, c->textures);
+    free(c->textures);
+    c->textures = NULL;
+    c->scene = NULL;
+    c->mesh_count = c->texture_count = 0;
+}
+
+void elm_context_destroy(elm_context *c)
+{
+    if (!c)
+        return;
+    release_scene(c);
+    for (int i = 0; i < VAR_COUNT; i++)
+        if (c->programs[i].id)
+            elm_gl.DeleteProgram(c->programs[i].id);
+    if (c->fbo) {
+        elm_gl.DeleteFramebuffers(1, &c->fbo);
+        elm_gl.DeleteTextures(2, c->color_tex);
+        elm_gl.DeleteRenderbuffers(1, &c->depth_rb);
+    }
+    free(c->tile_rgba);
+    free(c->tile_depth);
+    OSMesaMakeCurrent(NULL, NULL, 0, 0, 0);
+    OSMesaDestroyContext(c->osmesa);
+    free(c);
+}
+
+/* ------------------------------------------------------------ upload */
+
+static GLint gl_wrap(elm_wrap w)
+{
+    return w == ELM_WRAP_CLAMP ? GL_CLAMP_TO_EDGE : w == ELM_WRAP_MIRROR ? GL_MIRRORED_REPEAT : GL_REPEAT;
+}
+
+static GLint gl_filter(elm_filter f, int min)
+{
+    switch (f) {
+    case ELM_FILTER_NEAREST: return GL_NEAREST;
+    case ELM_FILTER_LINEAR: return GL_LINEAR;
+    case ELM_FILTER_NEAREST_MIPMAP_NEAREST: return GL_NEAREST_MIPMAP_NEAREST;
+    case ELM_FILTER_LINEAR_MIPMAP_NEAREST: return GL_LINEAR_MIPMAP_NEAREST;
+    case ELM_FILTER_NEAREST_MIPMAP_LINEAR: return GL_NEAREST_MIPMAP_LINEAR;
+    case ELM_FILTER_LINEAR_MIPMAP_LINEAR: return GL_LINEAR_MIPMAP_LINEAR;
+    default: return min ? GL_LINEAR_MIPMAP_LINEAR : GL_LINEAR;
+    }
+}
+
+/* Textures a bake samples: base colour only (emissive is not light). */
+static int texture_used(const elm_scene *s, uint32_t t)
+{
+    for (uint32_t i = 0; i < s->material_count; i++)
+        if (s->materials[i].base_color_texture.texture == (int32_t)t)
+            return 1;
+    return 0;
+}
+
+elm_status elm_context_upload(elm_context *c, const elm_scene *s)
+{
+    release_scene(c);
+    if (!s)
+        return ELM_OK;
+    c->prims = calloc(s->mesh_count ? s->mesh_count : 1, sizeof *c->prims);
+    c->prim_counts = calloc(s->mesh_count ? s->mesh_count : 1, sizeof *c->prim_counts);
+    c->textures = calloc(s->texture_count ? s->texture_count : 1, sizeof *c->textures);
+    if (!c->prims || !c->prim_counts || !c->textures) {
+        release_scene(c);
+        return ELM_ERR_OUT_OF_MEMORY;
+    }
+    c->mesh_count = s->mesh_count;
+    c->texture_count = s->texture_count;
+    c->scene = s;
+    elm_gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    for (uint32_t t = 0; t < s->texture_count; t++) {
+        if (!texture_used(s, t))
+            continue;
+        const elm_texture *tx = &s->textures[t];
+        const elm_image *im = &s->images[tx->image];
+        elm_gl.GenTextures(1, &c->textures[t]);
+        elm_gl.BindTexture(GL_TEXTURE_2D, c->textures[t]);
+        /* Rows top first: glTF's uv (0,0) is the image's top-left, which is
+         * where GL's t = 0 lands; no flip needed. */
+        elm_gl.TexImage2D(GL_TEXTURE_2D, 0, GL_SRGB8_ALPHA8, (GLsizei)im->width, (GLsizei)im->height, 0,
+                          GL_RGBA, GL_UNSIGNED_BYTE, im->pixels);
+        GLint minf = gl_filter(tx->min_filter, 1);
+        if (minf != GL_NEAREST && minf != GL_LINEAR)
+            elm_gl.GenerateMipmap(GL_TEXTURE_2D);
+        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, minf);
+        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, gl_filter(tx->mag_filter, 0));
+        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, gl_wrap(tx->wrap_s));
+        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, gl_wrap(tx->wrap_t));
+    }
+    for (uint32_t m = 0; m < s->mesh_count; m++) {
+        const elm_mesh *mesh = &s->meshes[m];
+        c->prims[m] = calloc(mesh->primitive_count ? mesh->primitive_count : 1, sizeof(gpu_prim));
+        if (!c->prims[m]) {
+            release_scene(c);
+            return ELM_ERR_OUT_OF_MEMORY;
+        }
+        c->prim_counts[m] = mesh->primitive_count;
+        for (uint32_t p = 0; p < mesh->primitive_count; p++) {
+            const elm_primitive *pr = &mesh->primitives[p];
+            gpu_prim *g = &c->prims[m][p];
+            g->index_count = pr->index_count;
+            if (!pr->index_count)
+                continue;
+            elm_gl.GenVertexArrays(1, &g->vao);
+            elm_gl.BindVertexArray(g->vao);
+            elm_gl.GenBuffers(5, g->vbo);
+            const float *arrays[5] = { pr->positions, pr->normals, pr->texcoords[0], pr->texcoords[1], pr->colors };
+            const int comps[5] = { 3, 3, 2, 2, 4 };
+            for (int a = 0; a < 5; a++) {
+                if (!arrays[a]) {
+                    elm_gl.DisableVertexAttribArray((GLuint)a);
+                    continue;
+                }
+                elm_gl.BindBuffer(GL_ARRAY_BUFFER, g->vbo[a]);
+                elm_gl.BufferData(GL_ARRAY_BUFFER, (GLsizeiptr)pr->vertex_count * comps[a] * (GLsizeiptr)sizeof(float),
+                                  arrays[a], GL_STATIC_DRAW);
+                elm_gl.VertexAttribPointer((GLuint)a, comps[a], GL_FLOAT, GL_FALSE, 0, NULL);
+                elm_gl.EnableVertexAttribArray((GLuint)a);
+            }
+            elm_gl.GenBuffers(1, &g->ebo);
+            elm_gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, g->ebo);
+            elm_gl.BufferData(GL_ELEMENT_ARRAY_BUFFER, (GLsizeiptr)pr->index_count * (GLsizeiptr)sizeof(uint32_t),
+                              pr->indices, GL_STATIC_DRAW);
+            elm_gl.BindVertexArray(0);
+        }
+    }
+    GLenum e = elm_gl.GetError();
+    if (e != GL_NO_ERROR) {
+        elm_logf(&c->log, 0, "GL error 0x%x while uploading the scene (out of memory?)", e);
+        release_scene(c);
+        return ELM_ERR_GL;
+    }
+    return ELM_OK;
+}
+
+/* ------------------------------------------------------------ shaders */
+
+static const char *vs_src =
+    "layout(location = 0) in vec3 a_pos;\n"
+    "layout(location = 1) in vec3 a_normal;\n"
+    "layout(location = 2) in vec2 a_uv0;\n"
+    "layout(location = 3) in vec2 a_uv1;\n"
+    "layout(location = 4) in vec4 a_color;\n"
+    "uniform mat4 u_mvp;\n"
+    "uniform mat4 u_mv;\n"
+    "uniform mat3 u_nmat;\n"
+    "out vec3 v_eye;\n"
+    "out vec3 v_normal;\n"
+    "out vec2 v_uv0;\n"
+    "out vec2 v_uv1;\n"
+    "out vec4 v_color;\n"
+    "void main() {\n"
+    "    v_eye = (u_mv * vec4(a_pos, 1.0)).xyz;\n"
+    "    v_normal = u_nmat * a_normal;\n"
+    "    v_uv0 = a_uv0; v_uv1 = a_uv1; v_color = a_color;\n"
+    "    gl_Position = u_mvp * vec4(a_pos, 1.0);\n"
+    "}\n";
+
+static const char *fs_src =
+    "in vec3 v_eye;\n"
+    "in vec3 v_normal;\n"
+    "in vec2 v_uv0;\n"
+    "in vec2 v_uv1;\n"
+    "in vec4 v_color;\n"
+    "uniform vec3 u_light_rgb;   // colour * intensity\n"
+    "uniform vec3 u_ambient;\n"
+    "uniform vec3 u_spot_dir;    // eye space, unit\n"
+    "uniform float u_spot_scale, u_spot_offset;\n"
+    "uniform int u_spot;\n"
+    "uniform float u_range;      // 0 = infinite\n"
+    "uniform vec4 u_base_color;\n"
+    "uniform sampler2D u_tex;\n"
+    "uniform mat3 u_uvxf;\n"
+    "uniform int u_texcoord;\n"
+    "uniform float u_cutoff;\n"
+    "uniform float u_wscale, u_wconst;   // texel footprint w = wscale*z + wconst\n"
+    "uniform float u_bias_c, u_bias_s, u_bias_a;\n"
+    "layout(location = 0) out vec4 o_light;\n"
+    "layout(location = 1) out vec2 o_depth;\n"
+    "const float PI = 3.14159265358979;\n"
+    "void main() {\n"
+    "    vec4 base = u_base_color * v_color;\n"
+    "#if HAS_TEX\n"
+    "    vec2 uv = u_texcoord == 1 ? v_uv1 : v_uv0;\n"
+    "    base *= texture(u_tex, (u_uvxf * vec3(uv, 1.0)).xy);\n"
+    "#endif\n"
+    "#if HAS_MASK\n"
+    "    if (base.a < u_cutoff) discard;\n"
+    "#endif\n"
+    "    vec3 n = normalize(v_normal);\n"
+    "    if (!gl_FrontFacing) n = -n;\n"
+    "#if DIRECTIONAL\n"
+    "    float ndl = max(dot(n, vec3(0.0, 0.0, 1.0)), 0.0);\n"
+    "    vec3 radiance = base.rgb / PI * u_light_rgb * ndl;\n"
+    "#else\n"
+    "    float d = length(v_eye);\n"
+    "    vec3 l = -v_eye / d;\n"
+    "    float ndl = max(dot(n, l), 0.0);\n"
+    "    float att;\n"
+    "    if (u_range > 0.0) { float r = d / u_range; r *= r; att = clamp(1.0 - r * r, 0.0, 1.0) / (d * d); }\n"
+    "    else att = 1.0 / (d * d);\n"
+    "    if (u_spot != 0) { float a = clamp(dot(u_spot_dir, -l) * u_spot_scale + u_spot_offset, 0.0, 1.0); att *= a * a; }\n"
+    "    vec3 radiance = base.rgb / PI * u_light_rgb * (ndl * att);\n"
+    "#endif\n"
+    "    radiance += u_ambient * base.rgb;\n"
+    "    float z = -v_eye.z;\n"
+    "    float w = u_wscale * z + u_wconst;\n"
+    "    float slope = abs(dFdx(z)) + abs(dFdy(z));\n"
+    "    float bias = u_bias_c * w + u_bias_s * min(slope, 1000.0 * w) + u_bias_a;\n"
+    "    o_light = vec4(radiance, 1.0);\n"
+    "    o_depth = vec2(z, z + bias);\n"
+    "}\n";
+
+static GLuint compile(elm_context *c, GLenum type, const char *defines, const char *src)
+{
+    GLuint sh = elm_gl.CreateShader(type);
+    const char *parts[3] = { "#version 450 core\n", defines, src };
+    elm_gl.ShaderSource(sh, 3, parts, NULL);
+    elm_gl.CompileShader(sh);
+    GLint ok = 0;
+    elm_gl.GetShaderiv(sh, GL_COMPILE_STATUS, &ok);
+    if (!ok) {
+        char log[2048] = "";
+        elm_gl.GetShaderInfoLog(sh, sizeof log, NULL, log);
+        elm_logf(&c->log, 0, "internal error: shader does not compile: %s", log);
+        elm_gl.DeleteShader(sh);
+        return 0;
+    }
+    return sh;
+}
+
+static program *get_program(elm_context *c, int variant)
+{
+    program *p = &c->programs[variant];
+    if (p->id)
+        return p;
+    char defines[128];
+    snprintf(defines, sizeof defines, "#define HAS_TEX %d\n#define HAS_MASK %d\n#define DIRECTIONAL %d\n",
+             !!(variant & VAR_TEX), !!(variant & VAR_MASK), !!(variant & VAR_DIRECTIONAL));
+    GLuint vs = compile(c, GL_VERTEX_SHADER, defines, vs_src);
+    GLuint fs = compile(c, GL_FRAGMENT_SHADER, defines, fs_src);
+    if (!vs || !fs)
+        return NULL;
+    GLuint id = elm_gl.CreateProgram();
+    elm_gl.AttachShader(id, vs);
+    elm_gl.AttachShader(id, fs);
+    elm_gl.LinkProgram(id);
+    elm_gl.DeleteShader(vs);
+    elm_gl.DeleteShader(fs);
+    GLint ok = 0;
+    elm_gl.GetProgramiv(id, GL_LINK_STATUS, &ok);
+    if (!ok) {
+        char log[2048] = "";
+        elm_gl.GetProgramInfoLog(id, sizeof log, NULL, log);
+        elm_logf(&c->log, 0, "internal error: shader does not link: %s", log);
+        elm_gl.DeleteProgram(id);
+        return NULL;
+    }
+    p->id = id;
+#define LOC(name) p->name = elm_gl.GetUniformLocation(id, #name)
+    LOC(u_mvp); LOC(u_mv); LOC(u_nmat); LOC(u_light_rgb); LOC(u_ambient); LOC(u_spot_dir);
+    LOC(u_spot_scale); LOC(u_spot_offset); LOC(u_spot); LOC(u_range); LOC(u_base_color);
+    LOC(u_tex); LOC(u_uvxf); LOC(u_texcoord); LOC(u_cutoff); LOC(u_wscale); LOC(u_wconst);
+    LOC(u_bias_c); LOC(u_bias_s); LOC(u_bias_a);
+#undef LOC
+    return p;
+}
+
+/* ------------------------------------------------------------ FBO */
+
+static elm_status ensure_fbo(elm_context *c, int size)
+{
+    if (c->fbo && c->fbo_size >= size)
+        return ELM_OK;
+    if (c->fbo) {
+        elm_gl.DeleteFramebuffers(1, &c->fbo);
+        elm_gl.DeleteTextures(2, c->color_tex);
+        elm_gl.DeleteRenderbuffers(1, &c->depth_rb);
+        c->fbo = 0;
+    }
+    free(c->tile_rgba);
+    free(c->tile_depth);
+    c->tile_rgba = malloc((size_t)size * size * 4 * sizeof(float));
+    c->tile_depth = malloc((size_t)size * size * 2 * sizeof(float));
+    if (!c->tile_rgba || !c->tile_depth)
+        return ELM_ERR_OUT_OF_MEMORY;
+    elm_gl.GenFramebuffers(1, &c->fbo);
+    elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
+    elm_gl.GenTextures(2, c->color_tex);
+    const GLenum fmt[2] = { GL_RGBA32F, GL_RG32F };
+    const GLenum base[2] = { GL_RGBA, GL_RG };
+    for (int i = 0; i < 2; i++) {
+        elm_gl.BindTexture(GL_TEXTURE_2D, c->color_tex[i]);
+        elm_gl.TexImage2D(GL_TEXTURE_2D, 0, (GLint)fmt[i], size, size, 0, base[i], GL_FLOAT, NULL);
+        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+        elm_gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0 + (GLenum)i, GL_TEXTURE_2D,
+                                    c->color_tex[i], 0);
+    }
+    elm_gl.GenRenderbuffers(1, &c->depth_rb);
+    elm_gl.BindRenderbuffer(GL_RENDERBUFFER, c->depth_rb);
+    elm_gl.RenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, size, size);
+    elm_gl.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, c->depth_rb);
+    const GLenum bufs[2] = { GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1 };
+    elm_gl.DrawBuffers(2, bufs);
+    GLenum st = elm_gl.CheckFramebufferStatus(GL_FRAMEBUFFER);
+    if (st != GL_FRAMEBUFFER_COMPLETE || elm_gl.GetError() != GL_NO_ERROR) {
+        elm_logf(&c->log, 0, "cannot create a %dx%d float framebuffer (status 0x%x)", size, size, st);
+        return ELM_ERR_GL;
+    }
+    c->fbo_size = size;
+    return ELM_OK;
+}
+
+/* ------------------------------------------------------------ draw */
+
+/* Conservative test: is the world box entirely outside one clip plane? */
+static int box_outside(const double mvp[16], const float bmin[3], const float bmax[3])
+{
+    int out_mask = 0x3F;
+    for (int c = 0; c < 8; c++) {
+        double p[4] = { (c & 1) ? bmax[0] : bmin[0], (c & 2) ? bmax[1] : bmin[1], (c & 4) ? bmax[2] : bmin[2], 1.0 };
+        double q[4];
+        for (int r = 0; r < 4; r++)
+            q[r] = mvp[r] * p[0] + mvp[4 + r] * p[1] + mvp[8 + r] * p[2] + mvp[12 + r];
+        int m = 0;
+        if (q[0] > q[3]) m |= 1;
+        if (q[0] < -q[3]) m |= 2;
+        if (q[1] > q[3]) m |= 4;
+        if (q[1] < -q[3]) m |= 8;
+        if (q[2] > q[3]) m |= 16;
+        if (q[2] < 0.0) m |= 32;  /* zero-to-one clip depth */
+        out_mask &= m;
+        if (!out_mask)
+            return 0;
+    }
+    return out_mask != 0;
+}
+
+static void to_float(const double *d, float *f, int n)
+{
+    for (int i = 0; i < n; i++)
+        f[i] = (float)d[i];
+}
+
+/* Normal matrix (inverse transpose of the upper 3x3) of mv; returns the
+ * determinant's sign of the 3x3 (for winding). */
+static int normal_matrix(const double mv[16], float out[9])
+{
+    double a = mv[0], b = mv[4], c = mv[8], d = mv[1], e = mv[5], f = mv[9], g = mv[2], h = mv[6], i = mv[10];
+    double A = e * i - f * h, B = -(d * i - f * g), C = d * h - e * g;
+    double D = -(b * i - c * h), E = a * i - c * g, F = -(a * h - b * g);
+    double G = b * f - c * e, H = -(a * f - c * d), I = a * e - b * d;
+    double det = a * A + b * B + c * C;
+    double inv = det != 0.0 ? 1.0 / det : 0.0;
+    /* inverse transpose = cofactor matrix / det; A..I are the cofactors
+     * of rows 0..2, so column 0 is (A, D, G). */
+    double m[9] = { A * inv, D * inv, G * inv, B * inv, E * inv, H * inv, C * inv, F * inv, I * inv };
+    for (int k = 0; k < 9; k++)
+        out[k] = (float)m[k];
+    return det < 0 ? -1 : 1;
+}
+
+typedef struct pass {
+    const elm_scene *scene;
+    const elm_light *light;
+    const elm_bake_params *params;
+    double view[16];        /* world to this face */
+    double proj[16];        /* reversed-Z, zero-to-one, narrowed to the tile */
+    double wscale, wconst;
+    float spot_dir[3];
+} pass;
+
+static elm_status draw_scene(elm_context *c, const pass *ps, volatile int *cancel, elm_map *map)
+{
+    const elm_scene *s = ps->scene;
+    const elm_light *l = ps->light;
+    int directional = l->type == ELM_LIGHT_DIRECTIONAL;
+    for (uint32_t i = 0; i < s->instance_count; i++) {
+        if (cancel && *cancel)
+            return ELM_ERR_INTERRUPTED;
+        const elm_instance *inst = &s->instances[i];
+        const elm_mesh *mesh = &s->meshes[inst->mesh];
+        double mv[16], mvp[16];
+        elm_mat4_mul(ps->view, inst->world, mv);
+        elm_mat4_mul(ps->proj, mv, mvp);
+        float fmv[16], fmvp[16], nmat[9];
+        to_float(mv, fmv, 16);
+        to_float(mvp, fmvp, 16);
+        int sign = normal_matrix(mv, nmat);
+        for (uint32_t p = 0; p < mesh->primitive_count; p++) {
+            const elm_primitive *pr = &mesh->primitives[p];
+            const gpu_prim *g = &c->prims[inst->mesh][p];
+            if (!g->index_count)
+                continue;
+            if (box_outside(mvp, pr->bounds_min, pr->bounds_max)) {
+                map->triangles_culled += pr->index_count / 3;
+                continue;
+            }
+            static const elm_material def = {
+                "", { 1, 1, 1, 1 }, { -1, 0, { 1, 0, 0, 1, 0, 0 } }, { 0, 0, 0 },
+                { -1, 0, { 1, 0, 0, 1, 0, 0 } }, ELM_ALPHA_OPAQUE, 0.5f, 0
+            };
+            const elm_material *mat = pr->material >= 0 ? &s->materials[pr->material] : &def;
+            int tex = mat->base_color_texture.texture;
+            int has_tex = tex >= 0 && c->textures[tex] &&
+                          pr->texcoords[mat->base_color_texture.texcoord] != NULL;
+            /* BLEND is baked like MASK at its cutoff: a surface casts a
+             * shadow and receives light where alpha >= cutoff (0.5). */
+            int mask = mat->alpha_mode != ELM_ALPHA_OPAQUE;
+            int variant = (has_tex ? VAR_TEX : 0) | (mask ? VAR_MASK : 0) | (directional ? VAR_DIRECTIONAL : 0);
+            program *prog = get_program(c, variant);
+            if (!prog)
+                return ELM_ERR_GL;
+            elm_gl.UseProgram(prog->id);
+            elm_gl.UniformMatrix4fv(prog->u_mvp, 1, GL_FALSE, fmvp);
+            elm_gl.UniformMatrix4fv(prog->u_mv, 1, GL_FALSE, fmv);
+            elm_gl.UniformMatrix3fv(prog->u_nmat, 1, GL_FALSE, nmat);
+            float rgb[3] = { l->color[0] * l->intensity, l->color[1] * l->intensity, l->color[2] * l->intensity };
+            elm_gl.Uniform3fv(prog->u_light_rgb, 1, rgb);
+            elm_gl.Uniform3fv(prog->u_ambient, 1, ps->params->ambient);
+            elm_gl.Uniform3fv(prog->u_spot_dir, 1, ps->spot_dir);
+            double co = cos(l->outer_cone), ci = cos(l->inner_cone);
+            double sc = 1.0 / fmax(0.001, ci - co);
+            elm_gl.Uniform1f(prog->u_spot_scale, (float)sc);
+            elm_gl.Uniform1f(prog->u_spot_offset, (float)(-co * sc));
+            elm_gl.Uniform1i(prog->u_spot, l->type == ELM_LIGHT_SPOT);
+            elm_gl.Uniform1f(prog->u_range, l->range);
+            elm_gl.Uniform4fv(prog->u_base_color, 1, mat->base_color);
+            elm_gl.Uniform1f(prog->u_cutoff, mat->alpha_mode == ELM_ALPHA_MASK ? mat->alpha_cutoff : 0.5f);
+            elm_gl.Uniform1f(prog->u_wscale, (float)ps->wscale);
+            elm_gl.Uniform1f(prog->u_wconst, (float)ps->wconst);
+            elm_gl.Uniform1f(prog->u_bias_c, (float)ps->params->bias_constant);
+            elm_gl.Uniform1f(prog->u_bias_s, (float)ps->params->bias_slope);
+            elm_gl.Uniform1f(prog->u_bias_a, (float)ps->params->bias_absolute);
+            if (has_tex) {
+                const float *t = mat->base_color_texture.transform;
+                float uvxf[9] = { t[0], t[1], 0, t[2], t[3], 0, t[4], t[5], 1 };
+                elm_gl.UniformMatrix3fv(prog->u_uvxf, 1, GL_FALSE, uvxf);
+                elm_gl.Uniform1i(prog->u_texcoord, (GLint)mat->base_color_texture.texcoord);
+                elm_gl.ActiveTexture(GL_TEXTURE0);
+                elm_gl.BindTexture(GL_TEXTURE_2D, c->textures[tex]);
+                elm_gl.Uniform1i(prog->u_tex, 0);
+            }
+            if (mat->double_sided) {
+                elm_gl.Disable(GL_CULL_FACE);
+            } else {
+                elm_gl.Enable(GL_CULL_FACE);
+                elm_gl.CullFace(GL_BACK);
+            }
+            /* A mirroring transform flips the winding of every triangle. */
+            elm_gl.FrontFace(sign < 0 ? GL_CW : GL_CCW);
+            elm_gl.BindVertexArray(g->vao);
+            if (!pr->colors)
+                elm_gl.VertexAttrib4f(4, 1, 1, 1, 1);
+            elm_gl.DrawElements(GL_TRIANGLES, (GLsizei)g->index_count, GL_UNSIGNED_INT, NULL);
+            map->triangles_drawn += g->index_count / 3;
+        }
+    }
+    elm_gl.BindVertexArray(0);
+    return ELM_OK;
+}
+
+/* Reversed-Z projection with GL_ZERO_TO_ONE depth: near -> 1, far -> 0. */
+static void reversed_proj(const elm_bake_params *p, double out[16])
+{
+    double n = p->clip_near, f = p->clip_far;
+    memset(out, 0, 16 * sizeof out[0]);
+    if (p->orthographic) {
+        out[0] = 1.0 / p->ortho_half[0];
+        out[5] = 1.0 / p->ortho_half[1];
+        out[10] = 1.0 / (f - n);
+        out[14] = f / (f - n);
+        out[15] = 1.0;
+    } else {
+        double t = 1.0 / tan(p->fov / 2.0);
+        out[0] = t;
+        out[5] = t;
+        out[10] = n / (f - n);
+        out[14] = n * f / (f - n);
+        out[11] = -1.0;
+    }
+}
+
+elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light *light,
+                        const elm_bake_params *params, volatile int *cancel,
+                        elm_bake_stats *stats, elm_map **out_map)
+{
+    *out_map = NULL;
+    elm_bake_stats st = { 0, 0, 0, 0 };
+    elm_status rc;
+    if (c->scene != scene) {
+        double t0 = now();
+        rc = elm_context_upload(c, scene);
+        if (rc != ELM_OK)
+            return rc;
+        st.upload = now() - t0;
+    }
+
+    uint32_t res = params->resolution;
+    int faces = params->layout == ELM_LAYOUT_CUBE ? 6 : 1;
+    elm_map *map = calloc(1, sizeof *map);
+    if (!map)
+        return ELM_ERR_OUT_OF_MEMORY;
+    map->layout = params->layout;
+    map->width = res;
+    map->height = res * (uint32_t)faces;
+    size_t texels = (size_t)map->width * map->height;
+    map->pixels = malloc(texels * 4 * sizeof(float));
+    float *zb = malloc(texels * sizeof(float));   /* z + bias per texel */
+    if (!map->pixels || !zb) {
+        free(zb);
+        elm_map_destroy(map);
+        elm_logf(&c->log, 0, "out of memory for a %ux%u map", map->width, map->height);
+        return ELM_ERR_OUT_OF_MEMORY;
+    }
+    int tile = res < TILE_MAX ? (int)res : TILE_MAX;
+    rc = ensure_fbo(c, tile);
+    if (rc != ELM_OK)
+        goto fail;
+
+    elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
+    elm_gl.ClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
+    elm_gl.Enable(GL_DEPTH_TEST);
+    elm_gl.DepthFunc(GL_GREATER);
+    elm_gl.DepthMask(GL_TRUE);
+
+    pass ps;
+    ps.scene = scene;
+    ps.light = light;
+    ps.params = params;
+    double base_proj[16];
+    reversed_proj(params, base_proj);
+    if (params->orthographic) {
+        ps.wscale = 0.0;
+        ps.wconst = 2.0 * fmax(params->ortho_half[0], params->ortho_half[1]) / res;
+    } else {
+        ps.wscale = 2.0 * tan(params->fov / 2.0) / res;
+        ps.wconst = 0.0;
+    }
+    int ntiles = (int)((res + (uint32_t)tile - 1) / (uint32_t)tile);
+    for (int face = 0; face < faces; face++) {
+        if (faces == 6)
+            elm_cube_face_view(params, face, ps.view);
+        else
+            memcpy(ps.view, params->view, sizeof ps.view);
+        /* Spot direction in this face's eye space. */
+        double dir_w[3] = { light->direction[0], light->direction[1], light->direction[2] };
+        for (int r = 0; r < 3; r++)
+            ps.spot_dir[r] = (float)(ps.view[r] * dir_w[0] + ps.view[4 + r] * dir_w[1] + ps.view[8 + r] * dir_w[2]);
+        for (int ty = 0; ty < ntiles; ty++)
+            for (int tx = 0; tx < ntiles; tx++) {
+                /* Tile in texels (GL bottom-up y), and its NDC window. */
+                int x0 = tx * tile, y0 = ty * tile;
+                int w = (int)res - x0 < tile ? (int)res - x0 : tile;
+                int h = (int)res - y0 < tile ? (int)res - y0 : tile;
+                double nx0 = 2.0 * x0 / res - 1.0, nx1 = 2.0 * (x0 + w) / res - 1.0;
+                double ny0 = 2.0 * y0 / res - 1.0, ny1 = 2.0 * (y0 + h) / res - 1.0;
+                double narrow[16];
+                elm_mat4_identity(narrow);
+                narrow[0] = 2.0 / (nx1 - nx0);
+                narrow[12] = -(nx1 + nx0) / (nx1 - nx0);
+                narrow[5] = 2.0 / (ny1 - ny0);
+                narrow[13] = -(ny1 + ny0) / (ny1 - ny0);
+                elm_mat4_mul(narrow, base_proj, ps.proj);
+
+                double t1 = now();
+                elm_gl.Viewport(0, 0, w, h);
+                const float clear_light[4] = { 0, 0, 0, 0 }, clear_depth[4] = { -1, -1, 0, 0 }, zero = 0.0f;
+                elm_gl.ClearBufferfv(GL_COLOR, 0, clear_light);
+                elm_gl.ClearBufferfv(GL_COLOR, 1, clear_depth);
+                elm_gl.ClearBufferfv(GL_DEPTH, 0, &zero);
+                rc = draw_scene(c, &ps, cancel, map);
+                if (rc != ELM_OK)
+                    goto fail;
+                elm_gl.Finish();
+                double t2 = now();
+                st.render += t2 - t1;
+                elm_gl.PixelStorei(GL_PACK_ALIGNMENT, 4);
+                elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
+                elm_gl.ReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, c->tile_rgba);
+                elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT1);
+                elm_gl.ReadPixels(0, 0, w, h, GL_RG, GL_FLOAT, c->tile_depth);
+                GLenum e = elm_gl.GetError();
+                if (e != GL_NO_ERROR) {
+                    elm_logf(&c->log, 0, "GL error 0x%x while rendering", e);
+                    rc = ELM_ERR_GL;
+                    goto fail;
+                }
+                /* GL rows are bottom-up; the map is top row first, faces
+                 * stacked top to bottom. */
+                for (int y = 0; y < h; y++) {
+                    size_t row = (size_t)face * res + (res - 1 - (uint32_t)(y0 + y));
+                    float *dst = map->pixels + (row * res + (size_t)x0) * 4;
+                    float *dzb = zb + row * res + (size_t)x0;
+                    const float *src = c->tile_rgba + (size_t)y * w * 4;
+                    const float *sd = c->tile_depth + (size_t)y * w * 2;
+                    for (int x = 0; x < w; x++) {
+                        dst[4 * x + 0] = src[4 * x + 0];
+                        dst[4 * x + 1] = src[4 * x + 1];
+                        dst[4 * x + 2] = src[4 * x + 2];
+                        dst[4 * x + 3] = sd[2 * x];     /* z, or -1 = empty */
+                        dzb[x] = sd[2 * x + 1];
+                    }
+                }
+                st.readback += now() - t2;
+            }
+    }
+
+    /* Fit near/far to what the light sees, then encode A. */
+    double t3 = now();
+    double zmin = INFINITY, zbmax = -INFINITY;
+    uint64_t covered = 0;
+    for (size_t i = 0; i < texels; i++) {
+        float z = map->pixels[4 * i + 3];
+        if (z < 0.0f)
+            continue;
+        covered++;
+        if (z < zmin) zmin = z;
+        if (zb[i] > zbmax) zbmax = zb[i];
+    }
+    double nearp = params->near_plane > 0 ? params->near_plane : (covered ? zmin : params->clip_near);
+    double farp = params->far_plane > 0 ? params->far_plane : (covered ? zbmax : params->clip_far);
+    if (!(farp > nearp))
+        farp = nearp + fmax(1e-6, 1e-6 * fabs(nearp));
+    /* Integer maps round to the nearest step: one more step of bias keeps
+     * lit texels lit, and far grows by it so f stays >= 0. */
+    double quant = 0.0;
+    if (params->depth_bits < 32) {
+        double steps = (double)((1u << params->depth_bits) - 1u);
+        quant = (farp - nearp) / (steps - 1.0);
+        if (params->far_plane <= 0)
+            farp += quant;
+    }
+    double inv = 1.0 / (farp - nearp);
+    for (size_t i = 0; i < texels; i++) {
+        float *px = map->pixels + 4 * i;
+        if (px[3] < 0.0f) {
+            px[3] = EMPTY_FLOAT;
+            continue;
+        }
+        px[3] = (float)((farp - (zb[i] + quant)) * inv);
+    }
+    map->covered_texels = covered;
+    map->near_plane = nearp;
+    map->far_plane = farp;
+    map->bias_constant = params->bias_constant;
+    map->bias_slope = params->bias_slope;
+    map->bias_absolute = params->bias_absolute;
+    map->empty_value = EMPTY_FLOAT;
+    memcpy(map->view, params->view, sizeof map->view);
+    if (params->orthographic)
+        elm_mat4_ortho(-params->ortho_half[0], params->ortho_half[0], -params->ortho_half[1],
+                       params->ortho_half[1], nearp, farp, map->proj);
+    else
+        elm_mat4_perspective(params->fov, 1.0, nearp, farp, map->proj);
+    st.encode = now() - t3;
+    free(zb);
+    if (stats)
+        *stats = st;
+    *out_map = map;
+    return ELM_OK;
+
+fail:
+    free(zb);
+    elm_map_destroy(map);
+    return rc;
+}
+
+void elm_map_destroy(elm_map *map)
+{
+    if (!map)
+        return;
+    free(map->pixels);
+    free(map);
+}

@@ -1,0 +1,376 @@
+/*
+ * elm.h - libelm, the rendering core of elm (Extended Light Maps).
+ *
+ * An extended light map (ELM; Brabec & Seidel, "Extended Light Maps", GAME-ON
+ * 2000) is one RGBA image per light, rendered from the light:
+ *   RGB  the light channel: the radiance (cd/m^2, linear, glTF photometric
+ *        units) of the frontmost surface as the light sees it, lit by that
+ *        light alone (ambient + Lambert diffuse with textures);
+ *   A    the shadow channel: that surface's light-space depth z, encoded as
+ *        the paper's linear fog factor  f = (far - bias - z) / (far - near).
+ * A point is lit by the light iff its own f (computed without bias) is not
+ * smaller than the stored f.
+ *
+ * What this library does: it holds a scene in memory (meshes, instances,
+ * materials, textures, lights: elm_scene), resolves the bake parameters of a
+ * light (elm_bake_params_resolve), and renders the generation pass with
+ * OSMesa into float buffers (elm_bake_run), producing elm_map.
+ * What it does not do: it reads and writes no files, parses no argv, prints
+ * nothing and never exits. File formats live in formats/, the CLI in cli/.
+ * Diagnostics go to the optional log callback of each desc.
+ *
+ * Conventions (stated once, valid everywhere):
+ *   - Coordinates: glTF's right-handed, +Y up, metres. Matrices are column
+ *     major (m[col*4 + row]), double precision, as in glTF.
+ *   - Lights and cameras look down their local -Z.
+ *   - Pixel buffers are row-major, top row first (the image as it is seen),
+ *     tightly packed, 4 floats per pixel (R, G, B, A), unless stated.
+ *   - Ownership: every *_create / *_load has a *_destroy that accepts NULL.
+ *     Arrays are pointer + *_count. Out-parameters are out_* and come last.
+ *   - Every enum keeps 0 for "default"/"invalid", so a zeroed desc means
+ *     "use defaults".
+ *
+ * Minimal use:
+ *     elm_scene *scene = ...;                 // e.g. from formats/gltf
+ *     elm_context *ctx;
+ *     if (elm_context_create(&(elm_context_desc){0}, &ctx) != ELM_OK) ...
+ *     elm_bake_params p;
+ *     elm_bake_params_resolve(scene, &scene->lights[0], NULL, &p);
+ *     elm_map *map;
+ *     if (elm_bake_run(ctx, scene, &scene->lights[0], &p, NULL, &map) == ELM_OK)
+ *         ... map->pixels ...
+ *     elm_map_destroy(map);
+ *     elm_context_destroy(ctx);
+ */
+#ifndef ELM_H
+#define ELM_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define ELM_VERSION_STRING "0.1.0"
+/* Version of the ELM file format (metadata key elm:format). */
+#define ELM_FORMAT_VERSION 1
+
+/* ---------------------------------------------------------------- status */
+/* One list, so codes and messages cannot drift. */
+#define ELM_STATUS_LIST(X)                                              \
+    X(ELM_OK, "ok")                                                     \
+    X(ELM_ERR_INVALID_ARGUMENT, "invalid argument")                     \
+    X(ELM_ERR_OUT_OF_MEMORY, "out of memory")                           \
+    X(ELM_ERR_IO, "input/output error")                                 \
+    X(ELM_ERR_PARSE, "malformed input")                                 \
+    X(ELM_ERR_INVALID_SCENE, "invalid scene")                           \
+    X(ELM_ERR_UNSUPPORTED, "unsupported feature")                       \
+    X(ELM_ERR_LIMIT, "resource limit exceeded")                         \
+    X(ELM_ERR_NOT_FOUND, "not found")                                   \
+    X(ELM_ERR_GL, "OpenGL/OSMesa failure")                              \
+    X(ELM_ERR_INTERRUPTED, "interrupted")
+
+typedef enum elm_status {
+#define ELM_X_ENUM(name, msg) name,
+    ELM_STATUS_LIST(ELM_X_ENUM)
+#undef ELM_X_ENUM
+    ELM_STATUS_COUNT
+} elm_status;
+
+/* Static string for a status; never NULL. */
+const char *elm_status_string(elm_status status);
+
+/* Log callback: level 0 = error, 1 = warning, 2 = note, 3 = verbose. */
+typedef void (*elm_log_fn)(void *user, int level, const char *message);
+
+typedef struct elm_log {
+    elm_log_fn fn;     /* NULL: silent */
+    void *user;
+} elm_log;
+
+/* ----------------------------------------------------------------- scene */
+
+typedef enum elm_alpha_mode {
+    ELM_ALPHA_OPAQUE = 0,
+    ELM_ALPHA_MASK = 1,
+    ELM_ALPHA_BLEND = 2
+} elm_alpha_mode;
+
+typedef enum elm_wrap {
+    ELM_WRAP_REPEAT = 0,
+    ELM_WRAP_CLAMP = 1,
+    ELM_WRAP_MIRROR = 2
+} elm_wrap;
+
+typedef enum elm_filter {
+    ELM_FILTER_DEFAULT = 0, /* linear, with mipmaps for minification */
+    ELM_FILTER_NEAREST = 1,
+    ELM_FILTER_LINEAR = 2,
+    ELM_FILTER_NEAREST_MIPMAP_NEAREST = 3,
+    ELM_FILTER_LINEAR_MIPMAP_NEAREST = 4,
+    ELM_FILTER_NEAREST_MIPMAP_LINEAR = 5,
+    ELM_FILTER_LINEAR_MIPMAP_LINEAR = 6
+} elm_filter;
+
+/* A decoded image: RGBA8, top row first, width*4 bytes per row. The colour
+ * space is decided by the use (base colour and emissive are sRGB). */
+typedef struct elm_image {
+    uint32_t width, height;
+    uint8_t *pixels;        /* owned by the scene */
+} elm_image;
+
+/* A texture: an image plus sampler state. */
+typedef struct elm_texture {
+    uint32_t image;         /* index into scene->images */
+    elm_wrap wrap_s, wrap_t;
+    elm_filter mag_filter, min_filter;
+} elm_texture;
+
+/* A texture reference of a material. */
+typedef struct elm_texture_ref {
+    int32_t texture;        /* index into scene->textures, -1 = none */
+    uint32_t texcoord;      /* 0 = TEXCOORD_0, 1 = TEXCOORD_1 */
+    /* KHR_texture_transform as a 2x3 affine matrix, column major:
+     * uv' = [m0 m2 m4; m1 m3 m5] * (u, v, 1). Identity when absent. */
+    float transform[6];
+} elm_texture_ref;
+
+typedef struct elm_material {
+    const char *name;       /* may be "" */
+    float base_color[4];    /* linear RGBA factor */
+    elm_texture_ref base_color_texture;
+    float emissive[3];      /* linear, already times emissive_strength */
+    elm_texture_ref emissive_texture;
+    elm_alpha_mode alpha_mode;
+    float alpha_cutoff;     /* MASK only */
+    int double_sided;
+} elm_material;
+
+/* One triangle list. Vertex attributes are in the mesh's local space. */
+typedef struct elm_primitive {
+    uint32_t vertex_count;
+    float *positions;       /* 3 * vertex_count */
+    float *normals;         /* 3 * vertex_count; never NULL (flat if absent) */
+    float *texcoords[2];    /* 2 * vertex_count each, or NULL */
+    float *colors;          /* 4 * vertex_count linear RGBA, or NULL */
+    uint32_t index_count;   /* multiple of 3 */
+    uint32_t *indices;      /* all < vertex_count */
+    int32_t material;       /* index into scene->materials, -1 = default */
+    float bounds_min[3], bounds_max[3];   /* local AABB of the positions */
+} elm_primitive;
+
+typedef struct elm_mesh {
+    const char *name;
+    uint32_t primitive_count;
+    elm_primitive *primitives;
+} elm_mesh;
+
+/* One placed copy of a mesh (glTF node with a mesh, or one
+ * EXT_mesh_gpu_instancing instance). */
+typedef struct elm_instance {
+    uint32_t mesh;          /* index into scene->meshes */
+    double world[16];       /* local-to-world, column major */
+    const char *node_name;
+} elm_instance;
+
+typedef enum elm_light_type {
+    ELM_LIGHT_NONE = 0,
+    ELM_LIGHT_POINT = 1,
+    ELM_LIGHT_SPOT = 2,
+    ELM_LIGHT_DIRECTIONAL = 3
+} elm_light_type;
+
+/* A light in world space. Units are glTF's KHR_lights_punctual units:
+ * point and spot intensity in candela, directional in lux. */
+typedef struct elm_light {
+    const char *name;       /* unique within the scene, never NULL */
+    elm_light_type type;
+    double position[3];     /* world; unused for directional */
+    double direction[3];    /* world, unit: where the light points */
+    double up[3];           /* world, unit, orthogonal to direction */
+    float color[3];         /* linear RGB */
+    float intensity;
+    float range;            /* 0 = infinite */
+    float inner_cone, outer_cone;    /* radians, spot only */
+} elm_light;
+
+typedef struct elm_camera {
+    const char *name;
+    int orthographic;
+    double yfov, aspect;    /* aspect 0 = unspecified */
+    double xmag, ymag;
+    double znear, zfar;     /* zfar 0 = infinite */
+    double world[16];       /* camera-to-world */
+} elm_camera;
+
+/* The in-memory scene. Plain data: formats/ fills it, core reads it.
+ * All strings and arrays are owned by the scene and freed by
+ * elm_scene_destroy; allocate them with malloc (or elm_scene_strdup). */
+typedef struct elm_scene {
+    uint32_t image_count;     elm_image *images;
+    uint32_t texture_count;   elm_texture *textures;
+    uint32_t material_count;  elm_material *materials;
+    uint32_t mesh_count;      elm_mesh *meshes;
+    uint32_t instance_count;  elm_instance *instances;
+    uint32_t light_count;     elm_light *lights;
+    uint32_t camera_count;    elm_camera *cameras;
+    /* Digest of the inputs (file bytes, scene index, ...) that produced the
+     * scene, 16 lowercase hex digits; filled by the loader. */
+    char digest[17];
+} elm_scene;
+
+/* New empty scene (all counts 0). ELM_ERR_OUT_OF_MEMORY on failure. */
+elm_status elm_scene_create(elm_scene **out_scene);
+/* Frees the scene and everything it owns. NULL is fine. */
+void elm_scene_destroy(elm_scene *scene);
+/* malloc'ed copy of s (NULL -> ""), or NULL when out of memory. */
+char *elm_scene_strdup(const char *s);
+
+/* Checks the scene's invariants (indices in range, finite numbers, unit
+ * directions, ...). On failure writes a message naming the element into
+ * msg (when msg_size > 0) and returns ELM_ERR_INVALID_SCENE. */
+elm_status elm_scene_validate(const elm_scene *scene, char *msg, size_t msg_size);
+
+/* World-space bounds of the whole scene (all instances). Returns 0 when the
+ * scene has no geometry. */
+int elm_scene_bounds(const elm_scene *scene, double out_min[3], double out_max[3]);
+
+/* Total triangle count over all instances. */
+uint64_t elm_scene_triangle_count(const elm_scene *scene);
+
+/* --------------------------------------------------------- bake parameters */
+
+/* Per-light bake settings as the user gives them. Zero = default. */
+typedef struct elm_bake_desc {
+    uint32_t resolution;    /* map edge in texels (cube: per face); 0 = 1024 */
+    double near_plane;      /* 0 = fitted to the visible geometry */
+    double far_plane;       /* 0 = fitted to the visible geometry */
+    /* Bias, in units of the texel footprint at the receiver's depth
+     * (w = 2 z tan(fov/2) / res for perspective, extent / res for ortho):
+     *   bias(z, theta) = w * (bias_constant + bias_slope * tan(theta))
+     *                    + bias_absolute + quantisation step (integer maps)
+     * Negative values = use default; 0 is a real value. */
+    double bias_constant;   /* default 0.5 */
+    double bias_slope;      /* default 1.0 */
+    double bias_absolute;   /* metres; default 0 */
+    float ambient[3];       /* ambient radiance factor times albedo; default 0 */
+    /* Bits of depth the output keeps (8, 16 for PNG; 32 for float).
+     * Used for the quantisation term of the bias. 0 = 32. */
+    uint32_t depth_bits;
+    int set_bias_constant, set_bias_slope, set_bias_absolute; /* nonzero: use the value even if 0 */
+} elm_bake_desc;
+
+typedef enum elm_map_layout {
+    ELM_LAYOUT_NONE = 0,
+    ELM_LAYOUT_SINGLE = 1,  /* one width x height image (spot, directional) */
+    ELM_LAYOUT_CUBE = 2     /* six faces, see elm_map */
+} elm_map_layout;
+
+/* Resolved bake parameters: what elm_bake_run will do. */
+typedef struct elm_bake_params {
+    elm_map_layout layout;
+    uint32_t resolution;
+    int orthographic;
+    double fov;             /* perspective full angle (radians); cube: pi/2 */
+    double ortho_half[2];   /* orthographic half extents (x, y), metres */
+    double near_plane, far_plane;   /* user values, 0 = fit */
+    double clip_near, clip_far;     /* GL clip planes used for rendering */
+    double bias_constant, bias_slope, bias_absolute;
+    float ambient[3];
+    uint32_t depth_bits;
+    /* World-to-light view matrix (face 0 for cubes) and projection. */
+    double view[16];
+    double proj[16];
+} elm_bake_params;
+
+/* Resolves defaults: map type, frustum, clip planes from the scene bounds,
+ * bias defaults. desc may be NULL (all defaults). Fails with
+ * ELM_ERR_INVALID_ARGUMENT (message to log) for impossible values
+ * (resolution > 16384, near >= far, ...). */
+elm_status elm_bake_params_resolve(const elm_scene *scene, const elm_light *light,
+                                   const elm_bake_desc *desc, const elm_log *log,
+                                   elm_bake_params *out_params);
+
+/* The six cube faces follow OpenGL's cube-map convention, in the light's
+ * frame (columns of the light's world matrix: right, up, back):
+ * 0 +X, 1 -X, 2 +Y, 3 -Y, 4 +Z, 5 -Z. Writes the world-to-face view matrix. */
+void elm_cube_face_view(const elm_bake_params *params, int face, double out_view[16]);
+
+/* ------------------------------------------------------------ the bake */
+
+typedef struct elm_map {
+    elm_map_layout layout;
+    uint32_t width, height;     /* SINGLE: res x res; CUBE: res x 6*res,
+                                   faces stacked top to bottom, 0..5 */
+    float *pixels;              /* width*height*4, top row first; RGB light
+                                   channel (cd/m^2 or W/m^2/sr for lux),
+                                   A = encoded depth f */
+    double near_plane, far_plane;  /* the encoding's near and far */
+    double bias_constant, bias_slope, bias_absolute;
+    double view[16], proj[16];  /* world-to-light; face 0 for cubes */
+    float empty_value;          /* A of texels that see no geometry */
+    uint64_t covered_texels;    /* texels that see geometry */
+    uint64_t triangles_drawn, triangles_culled;
+} elm_map;
+
+void elm_map_destroy(elm_map *map);
+
+/* Stage timings of one bake, seconds. */
+typedef struct elm_bake_stats {
+    double upload, render, readback, encode;
+} elm_bake_stats;
+
+typedef struct elm_context_desc {
+    elm_log log;
+    int threads;            /* llvmpipe threads; 0 = default (2) */
+} elm_context_desc;
+
+typedef struct elm_context elm_context;
+
+/* Creates the OSMesa GL 4.5 core context. One per thread. */
+elm_status elm_context_create(const elm_context_desc *desc, elm_context **out_ctx);
+void elm_context_destroy(elm_context *ctx);
+
+/* Uploads the scene's geometry and textures, replacing what was uploaded
+ * before; NULL releases them. elm_bake_run uploads a scene it has not seen
+ * (by pointer), so call this explicitly whenever a scene was freed and
+ * another may have been allocated at the same address. */
+elm_status elm_context_upload(elm_context *ctx, const elm_scene *scene);
+
+/* Bakes one light. The map is allocated here; free it with elm_map_destroy.
+ * stats may be NULL. Interruption: if *cancel becomes nonzero (checked
+ * between draws) returns ELM_ERR_INTERRUPTED. */
+elm_status elm_bake_run(elm_context *ctx, const elm_scene *scene, const elm_light *light,
+                        const elm_bake_params *params, volatile int *cancel,
+                        elm_bake_stats *stats, elm_map **out_map);
+
+/* --------------------------------------------------------- light formulas */
+/* The glTF reference formulas, exposed for tests and for elm-apply. */
+
+/* Range window: max(min(1 - (d/range)^4, 1), 0) / d^2; range 0 = infinite
+ * (1 / d^2). */
+double elm_range_attenuation(double distance, double range);
+/* Spot falloff for cos_angle = dot(spotDir, -L). */
+double elm_spot_falloff(double cos_angle, double inner_cone, double outer_cone);
+/* The shadow channel encoding: (far - bias - z) / (far - near). */
+double elm_depth_encode(double z, double near_plane, double far_plane, double bias);
+
+/* ---------------------------------------------------------------- math */
+/* Small column-major double 4x4 helpers, exposed for the formats and tests. */
+void elm_mat4_identity(double out[16]);
+void elm_mat4_mul(const double a[16], const double b[16], double out[16]);
+/* Returns 0 when singular (out untouched). */
+int elm_mat4_invert(const double m[16], double out[16]);
+void elm_mat4_transform_point(const double m[16], const double p[3], double out[3]);
+/* Builds the world matrix of translation, rotation quaternion (x,y,z,w), scale. */
+void elm_mat4_from_trs(const double t[3], const double q[4], const double s[3], double out[16]);
+/* Right-handed look-at: eye looking along dir (unit), with up hint. */
+void elm_mat4_look_dir(const double eye[3], const double dir[3], const double up[3], double out[16]);
+void elm_mat4_perspective(double fovy, double aspect, double znear, double zfar, double out[16]);
+void elm_mat4_ortho(double l, double r, double b, double t, double n, double f, double out[16]);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

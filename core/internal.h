@@ -1,0 +1,14 @@
+/* internal.h - what core/ files share and the public header does not show. */
+#ifndef ELM_INTERNAL_H
+#define ELM_INTERNAL_H
+#include "elm.h"
+
+/* Grows out_min/out_max by the eight corners of the local box under m. */
+void elm_box_transform(const double m[16], const float bmin[3], const float bmax[3],
+                       double out_min[3], double out_max[3]);
+
+/* Writes printf-style text to the log at level (0 error .. 3 verbose). */
+void elm_logf(const elm_log *log, int level, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+#endif

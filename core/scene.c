@@ -1,0 +1,217 @@
+/* scene.c - the in-memory scene: ownership, invariants, bounds. */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "internal.h"
+
+elm_status elm_scene_create(elm_scene **out_scene)
+{
+    *out_scene = calloc(1, sizeof **out_scene);
+    return *out_scene ? ELM_OK : ELM_ERR_OUT_OF_MEMORY;
+}
+
+char *elm_scene_strdup(const char *s)
+{
+    if (!s)
+        s = "";
+    size_t n = strlen(s) + 1;
+    char *d = malloc(n);
+    if (d)
+        memcpy(d, s, n);
+    return d;
+}
+
+void elm_scene_destroy(elm_scene *scene)
+{
+    if (!scene)
+        return;
+    for (uint32_t i = 0; i < scene->image_count; i++)
+        free(scene->images[i].pixels);
+    free(scene->images);
+    free(scene->textures);
+    for (uint32_t i = 0; i < scene->material_count; i++)
+        free((char *)scene->materials[i].name);
+    free(scene->materials);
+    for (uint32_t i = 0; i < scene->mesh_count; i++) {
+        elm_mesh *m = &scene->meshes[i];
+        for (uint32_t p = 0; p < m->primitive_count; p++) {
+            elm_primitive *pr = &m->primitives[p];
+            free(pr->positions);
+            free(pr->normals);
+            free(pr->texcoords[0]);
+            free(pr->texcoords[1]);
+            free(pr->colors);
+            free(pr->indices);
+        }
+        free(m->primitives);
+        free((char *)m->name);
+    }
+    free(scene->meshes);
+    for (uint32_t i = 0; i < scene->instance_count; i++)
+        free((char *)scene->instances[i].node_name);
+    free(scene->instances);
+    for (uint32_t i = 0; i < scene->light_count; i++)
+        free((char *)scene->lights[i].name);
+    free(scene->lights);
+    for (uint32_t i = 0; i < scene->camera_count; i++)
+        free((char *)scene->cameras[i].name);
+    free(scene->cameras);
+    free(scene);
+}
+
+static int fail(char *msg, size_t size, const char *fmt, ...)
+{
+    if (msg && size) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(msg, size, fmt, ap);
+        va_end(ap);
+    }
+    return ELM_ERR_INVALID_SCENE;
+}
+
+static int finite_n(const float *v, size_t n)
+{
+    for (size_t i = 0; i < n; i++)
+        if (!isfinite(v[i]))
+            return 0;
+    return 1;
+}
+
+static int finite_nd(const double *v, size_t n)
+{
+    for (size_t i = 0; i < n; i++)
+        if (!isfinite(v[i]))
+            return 0;
+    return 1;
+}
+
+static double len3(const double *v)
+{
+    return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+
+elm_status elm_scene_validate(const elm_scene *s, char *msg, size_t size)
+{
+    if (!s)
+        return ELM_ERR_INVALID_ARGUMENT;
+    for (uint32_t i = 0; i < s->texture_count; i++)
+        if (s->textures[i].image >= s->image_count)
+            return fail(msg, size, "textures[%u]: image %u out of range", i, s->textures[i].image);
+    for (uint32_t i = 0; i < s->image_count; i++)
+        if (!s->images[i].pixels || !s->images[i].width || !s->images[i].height)
+            return fail(msg, size, "images[%u]: empty image", i);
+    for (uint32_t i = 0; i < s->material_count; i++) {
+        const elm_material *m = &s->materials[i];
+        const elm_texture_ref *refs[2] = { &m->base_color_texture, &m->emissive_texture };
+        for (int k = 0; k < 2; k++) {
+            if (refs[k]->texture >= 0 && (uint32_t)refs[k]->texture >= s->texture_count)
+                return fail(msg, size, "materials[%u]: texture %d out of range", i, refs[k]->texture);
+            if (refs[k]->texcoord > 1)
+                return fail(msg, size, "materials[%u]: texCoord %u unsupported", i, refs[k]->texcoord);
+            if (!finite_n(refs[k]->transform, 6))
+                return fail(msg, size, "materials[%u]: non-finite texture transform", i);
+        }
+        if (!finite_n(m->base_color, 4) || !finite_n(m->emissive, 3) || !isfinite(m->alpha_cutoff))
+            return fail(msg, size, "materials[%u]: non-finite factor", i);
+    }
+    for (uint32_t i = 0; i < s->mesh_count; i++) {
+        const elm_mesh *m = &s->meshes[i];
+        for (uint32_t p = 0; p < m->primitive_count; p++) {
+            const elm_primitive *pr = &m->primitives[p];
+            if (pr->index_count % 3)
+                return fail(msg, size, "meshes[%u].primitives[%u]: index count %u not a multiple of 3", i, p, pr->index_count);
+            if (pr->vertex_count && (!pr->positions || !pr->normals))
+                return fail(msg, size, "meshes[%u].primitives[%u]: missing positions or normals", i, p);
+            if (pr->material >= 0 && (uint32_t)pr->material >= s->material_count)
+                return fail(msg, size, "meshes[%u].primitives[%u]: material %d out of range", i, p, pr->material);
+            for (uint32_t k = 0; k < pr->index_count; k++)
+                if (pr->indices[k] >= pr->vertex_count)
+                    return fail(msg, size, "meshes[%u].primitives[%u]: index %u >= vertex count %u", i, p, pr->indices[k], pr->vertex_count);
+            if (!finite_n(pr->positions, 3 * (size_t)pr->vertex_count) ||
+                !finite_n(pr->normals, 3 * (size_t)pr->vertex_count))
+                return fail(msg, size, "meshes[%u].primitives[%u]: non-finite position or normal", i, p);
+        }
+    }
+    for (uint32_t i = 0; i < s->instance_count; i++) {
+        if (s->instances[i].mesh >= s->mesh_count)
+            return fail(msg, size, "instances[%u]: mesh %u out of range", i, s->instances[i].mesh);
+        if (!finite_nd(s->instances[i].world, 16))
+            return fail(msg, size, "instances[%u] (node \"%s\"): non-finite matrix", i,
+                        s->instances[i].node_name ? s->instances[i].node_name : "");
+    }
+    for (uint32_t i = 0; i < s->light_count; i++) {
+        const elm_light *l = &s->lights[i];
+        const char *n = l->name ? l->name : "";
+        if (l->type < ELM_LIGHT_POINT || l->type > ELM_LIGHT_DIRECTIONAL)
+            return fail(msg, size, "light \"%s\": unknown type", n);
+        if (!finite_nd(l->position, 3) || !finite_nd(l->direction, 3) || !finite_nd(l->up, 3) ||
+            !finite_n(l->color, 3) || !isfinite(l->intensity) || !isfinite(l->range))
+            return fail(msg, size, "light \"%s\": non-finite value", n);
+        if (fabs(len3(l->direction) - 1.0) > 1e-6 || fabs(len3(l->up) - 1.0) > 1e-6)
+            return fail(msg, size, "light \"%s\": direction and up must be unit vectors", n);
+        double d = l->direction[0] * l->up[0] + l->direction[1] * l->up[1] + l->direction[2] * l->up[2];
+        if (fabs(d) > 1e-6)
+            return fail(msg, size, "light \"%s\": up is not orthogonal to direction", n);
+        if (l->intensity < 0 || l->range < 0 || l->color[0] < 0 || l->color[1] < 0 || l->color[2] < 0)
+            return fail(msg, size, "light \"%s\": negative intensity, colour or range", n);
+        if (l->type == ELM_LIGHT_SPOT &&
+            !(l->outer_cone > 0 && l->outer_cone <= M_PI / 2 + 1e-6 && l->inner_cone >= 0 && l->inner_cone <= l->outer_cone))
+            return fail(msg, size, "light \"%s\": spot cone angles must satisfy 0 <= inner <= outer <= pi/2, outer > 0", n);
+        for (uint32_t j = 0; j < i; j++)
+            if (strcmp(n, s->lights[j].name ? s->lights[j].name : "") == 0)
+                return fail(msg, size, "light \"%s\": name not unique", n);
+    }
+    return ELM_OK;
+}
+
+void elm_box_transform(const double m[16], const float bmin[3], const float bmax[3],
+                       double out_min[3], double out_max[3])
+{
+    for (int c = 0; c < 8; c++) {
+        double p[3] = { (c & 1) ? bmax[0] : bmin[0], (c & 2) ? bmax[1] : bmin[1], (c & 4) ? bmax[2] : bmin[2] };
+        double w[3];
+        elm_mat4_transform_point(m, p, w);
+        for (int k = 0; k < 3; k++) {
+            if (w[k] < out_min[k]) out_min[k] = w[k];
+            if (w[k] > out_max[k]) out_max[k] = w[k];
+        }
+    }
+}
+
+int elm_scene_bounds(const elm_scene *s, double out_min[3], double out_max[3])
+{
+    int any = 0;
+    for (int k = 0; k < 3; k++) {
+        out_min[k] = INFINITY;
+        out_max[k] = -INFINITY;
+    }
+    for (uint32_t i = 0; i < s->instance_count; i++) {
+        const elm_mesh *m = &s->meshes[s->instances[i].mesh];
+        for (uint32_t p = 0; p < m->primitive_count; p++) {
+            const elm_primitive *pr = &m->primitives[p];
+            if (!pr->index_count)
+                continue;
+            elm_box_transform(s->instances[i].world, pr->bounds_min, pr->bounds_max, out_min, out_max);
+            any = 1;
+        }
+    }
+    if (!any)
+        for (int k = 0; k < 3; k++)
+            out_min[k] = out_max[k] = 0.0;
+    return any;
+}
+
+uint64_t elm_scene_triangle_count(const elm_scene *s)
+{
+    uint64_t n = 0;
+    for (uint32_t i = 0; i < s->instance_count; i++) {
+        const elm_mesh *m = &s->meshes[s->instances[i].mesh];
+        for (uint32_t p = 0; p < m->primitive_count; p++)
+            n += m->primitives[p].index_count / 3;
+    }
+    return n;
+}

@@ -1,0 +1,145 @@
+/*
+ * formats.h - file formats of elm: glTF scenes, light definition files, ELM
+ * output (EXR, PNG), texture decoding and atomic output files.
+ *
+ * This layer turns files into core's in-memory types (elm.h) and back. It
+ * never prints and never exits: errors are returned as elm_status with a
+ * message written into a caller-provided buffer (err, err_size), always of
+ * the form "FILE: ELEMENT: problem" where that makes sense, e.g.
+ *   "scene.gltf: accessors[3]: byteOffset + count*stride exceeds bufferViews[1]"
+ * The CLI prefixes the program name.
+ */
+#ifndef ELM_FORMATS_H
+#define ELM_FORMATS_H
+
+#include "../core/elm.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ------------------------------------------------------------ limits */
+/* Resource limits for untrusted input. Zero fields mean the default. */
+typedef struct elm_limits {
+    uint64_t max_file_bytes;       /* default 1 GiB: any one file read */
+    uint32_t max_json_depth;       /* default 64 */
+    uint64_t max_vertices;         /* default 64 Mi, whole scene */
+    uint64_t max_indices;          /* default 256 Mi, whole scene */
+    uint32_t max_texture_dim;      /* default 16384 */
+    uint64_t max_texture_bytes;    /* default 1 GiB decoded, whole scene */
+} elm_limits;
+
+/* Fills zero fields of *limits with the defaults. */
+void elm_limits_resolve(elm_limits *limits);
+
+/* Scans JSON text and returns the maximum nesting depth of arrays/objects
+ * (strings and escapes honoured), stopping early once max_depth is
+ * exceeded (then returns max_depth + 1). Never recurses. */
+uint32_t elm_json_depth(const char *text, size_t len, uint32_t max_depth);
+
+/* Line (1-based) and column (1-based) of byte offset `offset` in text. */
+void elm_text_position(const char *text, size_t len, size_t offset, int *out_line, int *out_col);
+
+/* ------------------------------------------------------------ glTF */
+typedef struct elm_gltf_desc {
+    const char *path;          /* .gltf or .glb */
+    int scene_index;           /* -1 = the default scene (`scene`, else 0) */
+    elm_limits limits;
+    elm_log log;               /* notes: skipped POINTS/LINES, ignored extensions */
+} elm_gltf_desc;
+
+/* Loads and validates a glTF 2.0 file into a new elm_scene (triangles only,
+ * in local space per mesh; instances with world matrices; lights from
+ * KHR_lights_punctual; cameras). Every external URI is resolved inside the
+ * asset's folder only. On failure *out_scene is NULL and err holds
+ * "FILE: ELEMENT: problem". Codes: ELM_ERR_IO (missing/unreadable file),
+ * ELM_ERR_PARSE (malformed JSON/GLB), ELM_ERR_INVALID_SCENE (validation),
+ * ELM_ERR_UNSUPPORTED (extensionsRequired elm cannot honour),
+ * ELM_ERR_LIMIT (a resource limit). */
+elm_status elm_gltf_load(const elm_gltf_desc *desc, elm_scene **out_scene,
+                         char *err, size_t err_size);
+
+/* ------------------------------------------------------------ textures */
+/* Decodes an encoded PNG or JPEG held in memory into RGBA8 (top row first).
+ * Other formats are refused (by magic bytes). Dimensions are checked against
+ * the limits BEFORE pixels are decoded. The image's pixels are malloc'ed. */
+elm_status elm_image_decode(const void *data, size_t size, const elm_limits *limits,
+                            elm_image *out_image, char *err, size_t err_size);
+
+/* ------------------------------------------------------------ light files */
+typedef enum elm_out_format {
+    ELM_FORMAT_DEFAULT = 0,    /* by extension, else EXR */
+    ELM_FORMAT_EXR = 1,        /* RGB HALF, A FLOAT */
+    ELM_FORMAT_EXR_FLOAT = 2,  /* RGB FLOAT, A FLOAT */
+    ELM_FORMAT_PNG8 = 3,
+    ELM_FORMAT_PNG16 = 4
+} elm_out_format;
+
+/* One entry of a light definition file, after parsing. */
+typedef struct elm_light_def {
+    elm_light light;           /* name always set; other fields valid per has_* */
+    int overrides;             /* nonzero: the name matched a scene light */
+    elm_bake_desc bake;        /* per-light bake parameters (zero = default) */
+    elm_out_format format;     /* per-light output format */
+} elm_light_def;
+
+/* Parses a light definition file (JSON, documented in elm-bake(1)) and
+ * applies it to scene->lights: entries whose name matches a scene light
+ * override the given fields, others are added (type then required).
+ * out_defs (may be NULL) receives one malloc'ed array entry per scene light
+ * after the merge, in scene->lights order, carrying the bake parameters and
+ * format (zeroed for lights the file does not mention); free with free().
+ * Errors name the file, line and column: "lights.json:12:7: ...". */
+elm_status elm_lights_file_apply(const char *path, const elm_limits *limits,
+                                 elm_scene *scene, elm_light_def **out_defs,
+                                 char *err, size_t err_size);
+
+/* ------------------------------------------------------------ ELM output */
+typedef struct elm_write_desc {
+    elm_out_format format;     /* EXR, EXR_FLOAT, PNG8, PNG16 */
+    int threads;               /* EXR chunk compression threads; 0 = 1 */
+    int compression;           /* EXR: 0 = default (measured choice), else
+                                  1 + EXR_COMPRESSION_* */
+    double rgb_scale;          /* PNG: value = transfer(min(rgb*scale,1));
+                                  0 = 1 / max(RGB) of the map (1 if black) */
+    const char *light_type;    /* "point", "spot", "directional" */
+    const char *light_name;
+    const char *digest;        /* input digest (hex) */
+    const char *software;      /* e.g. "elm-bake 0.1.0" */
+} elm_write_desc;
+
+/* Writes the map to an already open file descriptor (the CLI handles temp
+ * files and renames). Returns ELM_ERR_IO with err set on any write failure.
+ * The output is a pure function of (map, desc): no timestamps. */
+elm_status elm_map_write_fd(int fd, const elm_map *map, const elm_write_desc *desc,
+                            char *err, size_t err_size);
+
+/* Reads an ELM back (EXR or PNG, by magic bytes) with its metadata: the
+ * inverse of elm_map_write_fd, bounded by limits. Used by tests and by
+ * elm-apply. Name/type/digest are copied into the caller's buffers when
+ * non-NULL (64 bytes each at least). */
+elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **out_map,
+                        char *out_light_name, char *out_light_type, char *out_digest,
+                        char *err, size_t err_size);
+
+/* ------------------------------------------------------------ atomic output */
+/* An output file that appears atomically: created as a temp file in the
+ * destination's directory, renamed over the target on commit, unlinked on
+ * abort. The temp path is registered in a process-wide table that
+ * elm_atomic_cleanup_all() (async-signal-safe) unlinks, for signal
+ * handlers. */
+typedef struct elm_atomic elm_atomic;
+
+elm_status elm_atomic_open(const char *final_path, elm_atomic **out, int *out_fd,
+                           char *err, size_t err_size);
+/* fsync, rename over final_path, fsync the directory. Frees a. */
+elm_status elm_atomic_commit(elm_atomic *a, char *err, size_t err_size);
+/* Closes and unlinks the temp. Frees a. NULL is fine. */
+void elm_atomic_abort(elm_atomic *a);
+/* Unlinks every registered temp; async-signal-safe. */
+void elm_atomic_cleanup_all(void);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

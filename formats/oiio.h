@@ -1,0 +1,63 @@
+/*
+ * oiio.h - the OpenImageIO shim, loaded on first use.
+ *
+ * Linking OpenImageIO pulls in ~260 shared libraries and costs 0.4-0.9 s at
+ * start-up (../shared/notes/dependencies.md). A bake of an untextured scene
+ * to EXR needs none of it, so the C++ shim (oiio_*.cpp) is built as its own
+ * shared object, elm-oiio.so, and dlopen'ed by elm_oiio() the first time an
+ * image is decoded or a PNG is written or read.
+ *
+ * Every function of the shim is extern "C", catches every exception and
+ * returns an elm_status (as int) with a message in err.
+ */
+#ifndef ELM_OIIO_H
+#define ELM_OIIO_H
+
+#include "../core/elm.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* X(return, name, params): the functions the shim exports, as elm_oiio_<name>. */
+#define ELM_OIIO_FUNCS(X)                                                          \
+    /* Decode PNG/JPEG bytes to RGBA8, top row first; checks dims first. */        \
+    X(int, decode, (const void *data, size_t size, uint32_t max_dim,               \
+                    uint64_t max_bytes, uint32_t *out_w, uint32_t *out_h,          \
+                    uint8_t **out_pixels, char *err, size_t err_size))             \
+    /* Encode a PNG (8 or 16 bit, RGBA, unassociated alpha) into memory,       */  \
+    /* pixels: 4 uint16 per texel (bits=16) or 4 uint8 (bits=8), top row first.*/  \
+    /* text: key/value pairs as tEXt chunks. *out_data is malloc'ed.           */  \
+    X(int, png_encode, (const void *pixels, uint32_t w, uint32_t h, int bits,      \
+                        const char *const *keys, const char *const *values,        \
+                        size_t text_count, void **out_data, size_t *out_size,      \
+                        char *err, size_t err_size))                               \
+    /* Read a PNG file: 4 uint16 per texel (always widened to 16 bit), top row */  \
+    /* first, and its text chunks; bounded by max_dim. out_* malloc'ed; keys   */  \
+    /* and values are one malloc'ed block each: "k1\0k2\0...", count in n.     */  \
+    X(int, png_read, (const char *path, uint32_t max_dim, uint32_t *out_w,         \
+                      uint32_t *out_h, int *out_bits, uint16_t **out_pixels,       \
+                      char **out_keys, char **out_values, size_t *out_text_count,  \
+                      char *err, size_t err_size))
+
+typedef struct elm_oiio_api {
+#define ELM_OIIO_MEMBER(ret, name, params) ret (*name) params;
+    ELM_OIIO_FUNCS(ELM_OIIO_MEMBER)
+#undef ELM_OIIO_MEMBER
+} elm_oiio_api;
+
+/* Declarations of the shim's exports (implemented in oiio_*.cpp). */
+#define ELM_OIIO_DECL(ret, name, params) ret elm_oiio_##name params;
+ELM_OIIO_FUNCS(ELM_OIIO_DECL)
+#undef ELM_OIIO_DECL
+
+/* Loads elm-oiio.so once (thread-unsafe; call from the main thread) and
+ * returns the table, or NULL with a message in err. Search order:
+ * $ELM_OIIO_PATH, the directory of the running executable, then
+ * ELM_LIBDIR (set at build time, e.g. /usr/local/lib/elm). */
+const elm_oiio_api *elm_oiio(char *err, size_t err_size);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

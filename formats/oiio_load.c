@@ -1,0 +1,75 @@
+/* oiio_load.c - dlopen elm-oiio.so on first use (see oiio.h for why). */
+#include <dlfcn.h>
+#include <limits.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "oiio.h"
+
+#ifndef ELM_LIBDIR
+#define ELM_LIBDIR "/usr/local/lib/elm"
+#endif
+
+static elm_oiio_api api;
+static int loaded;
+
+static void *try_open(const char *path)
+{
+    return dlopen(path, RTLD_NOW | RTLD_LOCAL);
+}
+
+const elm_oiio_api *elm_oiio(char *err, size_t err_size)
+{
+    if (loaded)
+        return &api;
+    void *h = NULL;
+    char path[PATH_MAX + 32];
+    const char *env = getenv("ELM_OIIO_PATH");
+    if (env && *env)
+        h = try_open(env);
+    if (!h) {
+        char exe[PATH_MAX];
+        ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
+        if (n > 0) {
+            exe[n] = '\0';
+            char *slash = strrchr(exe, '/');
+            if (slash) {
+                *slash = '\0';
+                snprintf(path, sizeof path, "%s/elm-oiio.so", exe);
+                h = try_open(path);
+                if (!h) {
+                    /* build tree: build/tests/x -> build/elm-oiio.so */
+                    snprintf(path, sizeof path, "%s/../elm-oiio.so", exe);
+                    h = try_open(path);
+                }
+                if (!h) {
+                    snprintf(path, sizeof path, "%s/../lib/elm/elm-oiio.so", exe);
+                    h = try_open(path);
+                }
+            }
+        }
+    }
+    if (!h) {
+        snprintf(path, sizeof path, "%s/elm-oiio.so", ELM_LIBDIR);
+        h = try_open(path);
+    }
+    if (!h) {
+        const char *why = dlerror();
+        snprintf(err, err_size, "cannot load elm-oiio.so (OpenImageIO support): %s",
+                 why ? why : "not found");
+        return NULL;
+    }
+#define ELM_OIIO_RESOLVE(ret, name, params)                                       \
+    *(void **)(&api.name) = dlsym(h, "elm_oiio_" #name);                          \
+    if (!api.name) {                                                              \
+        snprintf(err, err_size, "elm-oiio.so lacks elm_oiio_%s", #name);          \
+        dlclose(h);                                                               \
+        return NULL;                                                              \
+    }
+    ELM_OIIO_FUNCS(ELM_OIIO_RESOLVE)
+#undef ELM_OIIO_RESOLVE
+    loaded = 1;
+    return &api;
+}

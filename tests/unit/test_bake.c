@@ -1,0 +1,241 @@
+/* test_bake.c - the generation pass against analytic expectations: a spot
+ * and a point light over a plane with a sphere. The shadow channel must
+ * equal the analytic eye-plane depth at texel centres to float precision,
+ * the light channel the analytic radiance to 0.5% on lit texels. */
+#include "check.h"
+#include "testscene.h"
+
+#define ALBEDO 0.8
+
+/* World ray through the centre of texel (i, j) (top row first) of a map of
+ * edge res, face 'face' (-1 = single map). */
+static void texel_ray(const elm_bake_params *p, int face, int i, int j, double dir[3])
+{
+    double view[16];
+    if (face >= 0)
+        elm_cube_face_view(p, face, view);
+    else
+        memcpy(view, p->view, sizeof view);
+    double t = tan(p->fov / 2);
+    double x = (2.0 * (i + 0.5) / p->resolution - 1.0) * t;
+    double y = (1.0 - 2.0 * (j + 0.5) / p->resolution) * t;
+    double e[3] = { x, y, -1.0 };
+    /* world = R^T e (rows of R are view[c*4+r]) */
+    for (int k = 0; k < 3; k++)
+        dir[k] = view[k * 4 + 0] * e[0] + view[k * 4 + 1] * e[1] + view[k * 4 + 2] * e[2];
+}
+
+typedef struct stats {
+    int plane_texels, lit_checked, sphere_texels;
+    double max_depth_rel, max_rad_rel;
+} stats;
+
+/* Checks one map (or one cube face) against the plane y = 0 and the
+ * sphere (centre c, radius r). */
+static void check_face(const elm_map *map, const elm_bake_params *p, const elm_light *l, int face,
+                       const double c[3], double r, stats *st)
+{
+    int res = (int)p->resolution;
+    int row0 = face < 0 ? 0 : face * res;
+    double range = map->far_plane - map->near_plane;
+    for (int j = 0; j < res; j++)
+        for (int i = 0; i < res; i++) {
+            const float *px = map->pixels + ((size_t)(row0 + j) * res + i) * 4;
+            double d[3];
+            texel_ray(p, face, i, j, d);
+            /* eye-plane distance along the ray per unit of parameter s:
+             * e = (x, y, -1) means z = s. */
+            const double *o = l->position;
+            /* sphere hit? (with a margin for tessellation) */
+            double oc[3] = { o[0] - c[0], o[1] - c[1], o[2] - c[2] };
+            double a = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            double b = 2 * (oc[0] * d[0] + oc[1] * d[1] + oc[2] * d[2]);
+            double cc = oc[0] * oc[0] + oc[1] * oc[1] + oc[2] * oc[2];
+            double disc_in = b * b - 4 * a * (cc - (r * 1.02) * (r * 1.02));
+            double disc_out = b * b - 4 * a * (cc - (r * 0.98) * (r * 0.98));
+            if (disc_out > 0 && (-b - sqrt(disc_out)) > 0) {
+                st->sphere_texels++;
+                continue;
+            }
+            if (disc_in > 0 && (-b - sqrt(disc_in)) > 0)
+                continue;           /* silhouette band */
+            if (!(d[1] < 0))
+                continue;           /* looks up: sees nothing */
+            double s = -o[1] / d[1];
+            double hit[3] = { o[0] + s * d[0], 0.0, o[2] + s * d[2] };
+            if (fabs(hit[0]) > 9.9 || fabs(hit[2]) > 9.9)
+                continue;           /* beyond the plane's edge */
+            /* skip the texels along the sphere's shadow edge: texel rays
+             * are exact, but the map is sampled at texel centres only */
+            st->plane_texels++;
+            double z = s;
+            double z_map = map->far_plane - px[3] * range;
+            double rel = fabs(z_map - z) / z;
+            if (rel > st->max_depth_rel)
+                st->max_depth_rel = rel;
+            /* analytic radiance */
+            double L[3] = { o[0] - hit[0], o[1] - hit[1], o[2] - hit[2] };
+            double dist = sqrt(L[0] * L[0] + L[1] * L[1] + L[2] * L[2]);
+            double ndl = L[1] / dist;
+            double cosang = -(l->direction[0] * L[0] + l->direction[1] * L[1] + l->direction[2] * L[2]) / dist;
+            double spot = l->type == ELM_LIGHT_SPOT ? elm_spot_falloff(cosang, l->inner_cone, l->outer_cone) : 1.0;
+            double rad = ALBEDO / M_PI * l->intensity * ndl * spot * elm_range_attenuation(dist, l->range);
+            if (rad > 1e-3 * l->intensity / (dist * dist)) {
+                /* lit and not in the spot's soft rim where 0.5% of a tiny value is below float noise */
+                double e = fabs(px[0] - rad) / rad;
+                if (e > st->max_rad_rel)
+                    st->max_rad_rel = e;
+                st->lit_checked++;
+            }
+        }
+}
+
+static elm_scene *make_scene(double c[3], double r)
+{
+    elm_scene *s;
+    elm_scene_create(&s);
+    int32_t m = (int32_t)ts_add_material(s, ALBEDO, ALBEDO, ALBEDO);
+    ts_plane_y(s, 0.0, 10.0, m);
+    ts_sphere(s, c, r, 96, 48, m);
+    return s;
+}
+
+static void test_spot(elm_context *ctx)
+{
+    double c[3] = { 0.5, 1.0, 0.0 }, r = 0.5;
+    elm_scene *s = make_scene(c, r);
+    elm_light *l = ts_add_light(s, ELM_LIGHT_SPOT, "spot");
+    l->position[0] = 0; l->position[1] = 4; l->position[2] = 0;
+    /* tilted, so that the plane's depth varies across the map */
+    double dl = sqrt(0.4 * 0.4 + 1 + 0.1 * 0.1);
+    l->direction[0] = 0.4 / dl; l->direction[1] = -1 / dl; l->direction[2] = 0.1 / dl;
+    double up[3] = { 0, 0, -1 }, k = up[0] * l->direction[0] + up[1] * l->direction[1] + up[2] * l->direction[2];
+    double ul = 0;
+    for (int i = 0; i < 3; i++) { up[i] -= k * l->direction[i]; ul += up[i] * up[i]; }
+    for (int i = 0; i < 3; i++) l->up[i] = up[i] / sqrt(ul);
+    l->intensity = 100;
+    l->inner_cone = (float)(20 * M_PI / 180);
+    l->outer_cone = (float)(40 * M_PI / 180);
+    l->range = 12;
+    char msg[256];
+    CHECK_MSG(elm_scene_validate(s, msg, sizeof msg) == ELM_OK, "%s", msg);
+    elm_bake_desc d = { 0 };
+    d.resolution = 512;
+    d.set_bias_constant = d.set_bias_slope = 1;    /* bias 0: pure depth */
+    elm_bake_params p;
+    CHECK(elm_bake_params_resolve(s, l, &d, NULL, &p) == ELM_OK);
+    CHECK(p.layout == ELM_LAYOUT_SINGLE);
+    elm_map *map = NULL;
+    CHECK(elm_bake_run(ctx, s, l, &p, NULL, NULL, &map) == ELM_OK);
+    if (map) {
+        stats st = { 0 };
+        check_face(map, &p, l, -1, c, r, &st);
+        fprintf(stderr, "spot: %d plane texels, max depth rel error %.3g; %d lit, max radiance rel error %.3g; %d sphere texels\n",
+               st.plane_texels, st.max_depth_rel, st.lit_checked, st.max_rad_rel, st.sphere_texels);
+        CHECK(st.plane_texels > 100000);
+        CHECK(st.sphere_texels > 1000);
+        CHECK(st.max_depth_rel < 2e-6);
+        CHECK(st.lit_checked > 50000);
+        CHECK(st.max_rad_rel < 0.005);
+        /* fitted near/far: the plane's nearest point is straight below */
+        CHECK(map->near_plane > 2.0 && map->near_plane < 4.0);
+        CHECK(map->far_plane > 4.0 && map->far_plane < 12.0);
+        /* texels covered: the whole square sees the plane */
+        CHECK(map->covered_texels == (uint64_t)512 * 512);
+    }
+    elm_map_destroy(map);
+
+    /* Default bias: everything the plane stores stays lit against its own
+     * depth (stored f <= f of the surface itself), and the bias is small. */
+    elm_bake_params pd;
+    CHECK(elm_bake_params_resolve(s, l, NULL, NULL, &pd) == ELM_OK);
+    pd.resolution = 512;
+    CHECK(elm_bake_run(ctx, s, l, &pd, NULL, NULL, &map) == ELM_OK);
+    if (map) {
+        double range = map->far_plane - map->near_plane;
+        int bad = 0, n = 0;
+        double max_bias_texels = 0;
+        for (int j = 0; j < 512; j += 3)
+            for (int i = 0; i < 512; i += 3) {
+                double dir[3];
+                texel_ray(&pd, -1, i, j, dir);
+                if (dir[1] >= 0)
+                    continue;
+                double sp = -l->position[1] / dir[1];
+                double hx = l->position[0] + sp * dir[0], hz = l->position[2] + sp * dir[2];
+                double dx = hx - c[0], dz = hz - c[2];
+                if (dx * dx + dz * dz < 4.0)
+                    continue;       /* near the sphere and its shadow */
+                float f = map->pixels[((size_t)j * 512 + i) * 4 + 3];
+                double z_stored = map->far_plane - f * range;
+                double w = 2 * sp * tan(pd.fov / 2) / 512;
+                n++;
+                if (z_stored < sp) bad++;
+                if ((z_stored - sp) / w > max_bias_texels) max_bias_texels = (z_stored - sp) / w;
+            }
+        fprintf(stderr, "spot default bias: %d of %d plane texels below their own depth, max bias %.2f texels\n", bad, n,
+               max_bias_texels);
+        CHECK(n > 5000);
+        CHECK(bad == 0);
+        CHECK(max_bias_texels < 4.0);
+    }
+    elm_map_destroy(map);
+    elm_scene_destroy(s);
+}
+
+static void test_point(elm_context *ctx)
+{
+    double c[3] = { 0.0, 1.0, 0.7 }, r = 0.5;
+    elm_scene *s = make_scene(c, r);
+    elm_light *l = ts_add_light(s, ELM_LIGHT_POINT, "point");
+    l->position[0] = 0.3; l->position[1] = 3; l->position[2] = -0.2;
+    l->intensity = 50;
+    l->color[1] = 0.5f;
+    elm_bake_desc d = { 0 };
+    d.resolution = 256;
+    d.set_bias_constant = d.set_bias_slope = 1;
+    elm_bake_params p;
+    CHECK(elm_bake_params_resolve(s, l, &d, NULL, &p) == ELM_OK);
+    CHECK(p.layout == ELM_LAYOUT_CUBE);
+    elm_map *map = NULL;
+    CHECK(elm_context_upload(ctx, s) == ELM_OK);
+    CHECK(elm_bake_run(ctx, s, l, &p, NULL, NULL, &map) == ELM_OK);
+    if (map) {
+        CHECK(map->width == 256 && map->height == 6 * 256);
+        stats st = { 0 };
+        for (int f = 0; f < 6; f++)
+            check_face(map, &p, l, f, c, r, &st);
+        fprintf(stderr, "point: %d plane texels, max depth rel error %.3g; %d lit, max radiance rel error %.3g; %d sphere texels\n",
+               st.plane_texels, st.max_depth_rel, st.lit_checked, st.max_rad_rel, st.sphere_texels);
+        CHECK(st.plane_texels > 2 * 256 * 256);
+        CHECK(st.sphere_texels > 500);
+        CHECK(st.max_depth_rel < 2e-6);
+        CHECK(st.max_rad_rel < 0.005);
+        /* green is half of red everywhere */
+        int ok = 1;
+        for (size_t i = 0; i < (size_t)256 * 256 * 6; i++) {
+            const float *px = map->pixels + 4 * i;
+            if (px[0] > 1e-3f && fabsf(px[1] - 0.5f * px[0]) > 1e-5f * px[0]) ok = 0;
+        }
+        CHECK(ok);
+        /* the +Y face sees nothing (the plane is below, the sphere beside) */
+        size_t empty = 0;
+        for (size_t i = (size_t)2 * 256 * 256; i < (size_t)3 * 256 * 256; i++)
+            if (map->pixels[4 * i + 3] == map->empty_value) empty++;
+        CHECK(empty > (size_t)256 * 256 * 9 / 10);
+    }
+    elm_map_destroy(map);
+    elm_scene_destroy(s);
+}
+
+int main(void)
+{
+    elm_context *ctx = NULL;
+    CHECK(elm_context_create(NULL, &ctx) == ELM_OK);
+    if (ctx) {
+        test_spot(ctx);
+        test_point(ctx);
+    }
+    elm_context_destroy(ctx);
+    return check_summary("test_bake");
+}
