@@ -88,7 +88,8 @@ typedef struct elm_light_def {
  * override the given fields, others are added (type then required).
  * out_defs (may be NULL) receives one malloc'ed array entry per scene light
  * after the merge, in scene->lights order, carrying the bake parameters and
- * format (zeroed for lights the file does not mention); free with free().
+ * format ("defaults.bake" for lights the file does not mention); free with
+ * free(). out_defs[i].light.name points at the scene's own string.
  * Errors name the file, line and column: "lights.json:12:7: ...". */
 elm_status elm_lights_file_apply(const char *path, const elm_limits *limits,
                                  elm_scene *scene, elm_light_def **out_defs,

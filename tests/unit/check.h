@@ -20,14 +20,14 @@ static int check_passed, check_failed;
     fprintf(stderr, "%s:%d: FAIL: %s = %.9g, expected %s = %.9g (tol %g)\n", __FILE__, __LINE__, \
             #a, check_a_, #b, check_b_, (double)(tol)); } } while (0)
 
-static int check_summary(const char *prog) {
+__attribute__((unused)) static int check_summary(const char *prog) {
     printf("%s: %d passed, %d failed\n", prog, check_passed, check_failed);
     return check_failed ? 1 : 0;
 }
 
 /* Path of ../shared/scenes (or $ELM_SHARED/scenes). Returns NULL, after
  * saying so loudly, when it is absent; in CI ($CI set) that is a failure. */
-static const char *check_scenes_dir(void) {
+__attribute__((unused)) static const char *check_scenes_dir(void) {
     static char buf[4096];
     const char *shared = getenv("ELM_SHARED");
     snprintf(buf, sizeof buf, "%s/scenes", shared ? shared : "../shared");

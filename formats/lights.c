@@ -1,0 +1,1264 @@
+/* lights.c - light definition files: read, parse, validate, merge into a
+ * scene (elm_lights_file_apply, formats.h).
+ *
+ * The file format, as mdoc text for elm-bake(1) (paste between the
+ * markers; it assumes the surrounding section is DESCRIPTION or a
+ * .Sh LIGHT DEFINITION FILES of its own):
+ *
+ * ---- 8< ----
+.Ss Light definition files
+A light definition file is a JSON text (RFC 8259) whose top level is an
+object with two optional members,
+.Cm defaults
+and
+.Cm lights .
+It adds lights to the scene and changes the scene's own lights
+(from
+.Sy KHR_lights_punctual ) ,
+and it sets per-light bake parameters.
+Names follow glTF where glTF has them.
+Every key is checked: an unknown key, a duplicate key, a value of the
+wrong type or out of range is an error that names the file, line, column
+and element, for example
+.Dl lights.json:7:9: lights[0]: unknown key \(dqintensty\(dq
+and nothing is applied.
+Comments, trailing commas, leading zeros, NaN and numbers too large for a
+double (such as 1e999) are not JSON and are refused.
+The file must be a regular file, encoded in UTF-8; nesting deeper than
+the JSON depth limit (64 by default) is refused.
+.Bl -tag -width Ds
+.It Cm defaults
+An object with one member,
+.Cm bake ,
+an object of bake parameters (below) that applies to every light of the
+scene, including the scene's lights the file does not otherwise mention.
+A light's own
+.Cm bake
+overrides it member by member
+.Po
+.Cm bias
+too: each of its three members separately
+.Pc .
+.It Cm lights
+An array of light objects.
+An entry whose
+.Cm name
+is the name of a light of the scene changes only the members it gives;
+any other entry adds a new light.
+.El
+.Pp
+The members of a light object:
+.Bl -tag -width Ds
+.It Cm name
+String, required, not empty, unique within the file.
+.It Cm type
+.Qq point ,
+.Qq spot
+or
+.Qq directional .
+Required for a new light.
+Changing the type of a scene light is allowed; the placement the new type
+needs must then be given unless the scene light has it (a directional
+light has no position).
+.It Cm color
+Linear RGB, three finite numbers >= 0.
+Default [1, 1, 1].
+.It Cm intensity
+Candela for point and spot lights, lux for directional lights; a finite
+number >= 0.
+Default 1.
+.It Cm range
+A number > 0, in metres, where the glTF range window reaches zero.
+Absent on a new light, or
+.Cm null ,
+means infinite;
+.Cm null
+also removes the range of a scene light.
+Not allowed on a directional light.
+.It Cm spot
+An object with
+.Cm innerConeAngle
+and
+.Cm outerConeAngle ,
+radians from the spot direction, with glTF's defaults 0 and pi/4:
+0 < outerConeAngle <= pi/2 and 0 <= innerConeAngle <= outerConeAngle.
+Allowed on spot lights only.
+.It Cm position
+World position, three numbers.
+Required for a new point or spot light; a directional light does not
+need one.
+.It Cm direction
+The world direction the light points to, three numbers, not all zero;
+normalized on reading.
+.It Cm target
+A world point the light points at, instead of
+.Cm direction
+(giving both is an error): the direction becomes
+normalize(target - position).
+The light's position must be known (given here, or that of a point or
+spot light of the scene) and differ from the target.
+.Pp
+One of
+.Cm direction
+and
+.Cm target
+is required for a new spot or directional light.
+A new point light without either points down -Z; its direction and
+.Cm up
+only orient the six cube map faces.
+.It Cm up
+The up vector of the light's frame, three numbers, not zero and not
+parallel to the direction.
+It is made orthogonal to the direction (Gram-Schmidt) and normalized.
+Default: world +Y, or +Z when the direction is parallel to +Y; a scene
+light keeps its own up, made orthogonal to a new direction.
+.It Cm bake
+Bake parameters of this light (below).
+.El
+.Pp
+The members of a
+.Cm bake
+object (all optional; absent means the built-in default):
+.Bl -tag -width Ds
+.It Cm resolution
+Map edge in texels (per cube face for point lights), an integer in
+[1, 16384].
+Default 1024.
+.It Cm near , Cm far
+Depth range of the shadow channel in metres, both > 0, with far > near
+when both are given.
+Default: fitted to the geometry the light sees.
+.It Cm bias
+An object with
+.Cm constant
+(texels, default 0.5),
+.Cm slope
+(texels per unit of tan(theta), default 1.0) and
+.Cm absolute
+(metres, default 0): finite numbers >= 0; 0 is a value, not
+.Dq default .
+.It Cm ambient
+Ambient radiance factor multiplied by the albedo, three finite numbers
+>= 0.
+Default [0, 0, 0].
+.It Cm format
+Output format:
+.Qq exr
+(RGB half, depth float),
+.Qq exr-float
+(all float),
+.Qq png8
+or
+.Qq png16 .
+The depth quantisation of the format enters the bias.
+.El
+.Pp
+An example with a new spot light aimed with
+.Cm target ,
+a new directional light and a change to the scene's light
+.Qq Lamp :
+.Bd -literal -offset indent
+{
+  "defaults": { "bake": { "resolution": 1024,
+                          "bias": { "constant": 0.5, "slope": 1.0 } } },
+  "lights": [
+    { "name": "Key", "type": "spot",
+      "color": [1.0, 0.9, 0.8], "intensity": 800, "range": 20,
+      "spot": { "innerConeAngle": 0.3, "outerConeAngle": 0.6 },
+      "position": [0, 4, 2], "target": [0, 0, 0],
+      "bake": { "resolution": 2048, "near": 0.1, "far": 50,
+                "bias": { "absolute": 0.0 }, "format": "exr-float" } },
+    { "name": "Sun", "type": "directional", "intensity": 3.5,
+      "direction": [-0.3, -1.0, -0.2], "up": [0, 1, 0],
+      "bake": { "ambient": [0.02, 0.02, 0.03], "format": "png16" } },
+    { "name": "Lamp", "intensity": 120, "range": null,
+      "bake": { "format": "png8", "bias": { "constant": 0 } } }
+  ]
+}
+.Ed
+ * ---- >8 ----
+ */
+#include <errno.h>
+#include <fcntl.h>
+#include <float.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "formats.h"
+#include "json.h"
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
+/* A light file is small; these bound the memory a hostile one can make us
+ * spend (~120 B a JSON value, ~1 KiB a light entry) far below what
+ * max_file_bytes alone would allow. Both are ELM_ERR_LIMIT. */
+#define MAX_JSON_VALUES ((size_t)1 << 21)
+#define MAX_LIGHT_ENTRIES ((size_t)1 << 16)
+#define MAX_RESOLUTION 16384
+#define PARALLEL_EPS 1e-6
+
+typedef struct ctx {
+    const char *path;
+    const char *text;
+    size_t len;
+    char *err;
+    size_t err_size;
+    char elem[192];           /* `lights[3] "Key"`, `defaults`: for value errors */
+} ctx;
+
+typedef struct num_field {
+    int has;
+    double v;
+    size_t off;
+} num_field;
+
+typedef struct vec_field {
+    int has;
+    double v[3];
+    size_t off;
+} vec_field;
+
+typedef struct bake_spec {
+    num_field resolution, near_plane, far_plane;
+    num_field bias_constant, bias_slope, bias_absolute;
+    vec_field ambient;
+    int has_format;
+    elm_out_format format;
+    size_t format_off;
+} bake_spec;
+
+typedef struct entry {
+    const json_value *obj;
+    const char *name;          /* in the JSON doc */
+    size_t name_off;
+    char elem[192];
+    int64_t scene_index;       /* -1: a new light */
+    int has_type;
+    elm_light_type type;
+    size_t type_off;
+    vec_field color;
+    num_field intensity;
+    int range_state;           /* 0 absent, 1 number, 2 null */
+    double range;
+    size_t range_off;
+    int has_spot;
+    size_t spot_off;
+    num_field inner, outer;
+    vec_field position, direction, target, up;
+    bake_spec bake;
+    elm_light light;           /* resolved */
+} entry;
+
+/* ------------------------------------------------------------ messages */
+
+__attribute__((format(printf, 4, 5)))
+static elm_status errf(ctx *c, elm_status st, size_t offset, const char *fmt, ...)
+{
+    if (!c->err || !c->err_size)
+        return st;
+    int line, col;
+    elm_text_position(c->text, c->len, offset, &line, &col);
+    int n = snprintf(c->err, c->err_size, "%s:%d:%d: ", c->path, line, col);
+    if (n >= 0 && (size_t)n < c->err_size) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(c->err + n, c->err_size - (size_t)n, fmt, ap);
+        va_end(ap);
+    }
+    return st;
+}
+
+__attribute__((format(printf, 4, 5)))
+static elm_status plain_err(char *err, size_t err_size, elm_status st, const char *fmt, ...)
+{
+    if (err && err_size) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(err, err_size, fmt, ap);
+        va_end(ap);
+    }
+    return st;
+}
+
+/* Copies a name or key for a message: at most 64 bytes (not cutting a
+ * UTF-8 sequence), control characters and quotes shown as '?' so a file
+ * cannot put terminal escapes into our diagnostics. */
+static void display(const char *s, size_t n, char *out, size_t size)
+{
+    size_t k = 0, limit = size - 4;
+    if (limit > 64)
+        limit = 64;
+    for (size_t i = 0; i < n && k < limit; i++) {
+        unsigned char ch = (unsigned char)s[i];
+        if (ch >= 0x80 && ch < 0xC0 && k == 0)
+            continue;
+        out[k++] = (ch < 0x20 || ch == 0x7f || ch == '"') ? '?' : (char)ch;
+    }
+    if (k < n) {
+        /* drop a cut UTF-8 sequence, then mark the cut */
+        while (k && ((unsigned char)out[k - 1] & 0xC0) == 0x80)
+            k--;
+        if (k && (unsigned char)out[k - 1] >= 0xC0)
+            k--;
+        out[k++] = '.';
+        out[k++] = '.';
+        out[k++] = '.';
+    }
+    out[k] = '\0';
+}
+
+static const char *type_phrase(const json_value *v)
+{
+    switch (v ? v->type : JSON_INVALID) {
+    case JSON_NULL: return "null";
+    case JSON_BOOL: return "a boolean";
+    case JSON_NUMBER: return "a number";
+    case JSON_STRING: return "a string";
+    case JSON_ARRAY: return "an array";
+    case JSON_OBJECT: return "an object";
+    default: return "nothing";
+    }
+}
+
+/* The number at offset as the file writes it (at most 32 characters). */
+typedef struct numtxt {
+    char s[40];
+} numtxt;
+
+static numtxt num_at(const ctx *c, size_t off)
+{
+    numtxt t;
+    size_t k = 0;
+    while (off + k < c->len && k < 32 && c->text[off + k] && strchr("+-.0123456789eE", c->text[off + k]))
+        k++;
+    memcpy(t.s, c->text + off, k);
+    if (k == 32) {
+        memcpy(t.s + k, "...", 3);
+        k += 3;
+    }
+    t.s[k] = '\0';
+    return t;
+}
+
+/* ------------------------------------------------------------ vectors */
+
+static double dot3(const double a[3], const double b[3])
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+static void cross3(const double a[3], const double b[3], double out[3])
+{
+    double x = a[1] * b[2] - a[2] * b[1];
+    double y = a[2] * b[0] - a[0] * b[2];
+    double z = a[0] * b[1] - a[1] * b[0];
+    out[0] = x;
+    out[1] = y;
+    out[2] = z;
+}
+
+/* Unit vector along v, scaled first so huge or tiny components neither
+ * overflow nor underflow. Returns 0 for zero or non-finite vectors. */
+static int normalize3(const double v[3], double out[3])
+{
+    double m = fmax(fabs(v[0]), fmax(fabs(v[1]), fabs(v[2])));
+    if (!(m > 0) || !isfinite(m) || !isfinite(v[0] + v[1] + v[2]))
+        return 0;
+    double a[3] = { v[0] / m, v[1] / m, v[2] / m };
+    double l = sqrt(dot3(a, a));
+    out[0] = a[0] / l;
+    out[1] = a[1] / l;
+    out[2] = a[2] / l;
+    return 1;
+}
+
+/* Both unit. */
+static int parallel3(const double d[3], const double u[3])
+{
+    double c[3];
+    cross3(d, u, c);
+    return sqrt(dot3(c, c)) < PARALLEL_EPS;
+}
+
+/* u (unit, not parallel to the unit d) made orthogonal to d, normalized. */
+static void orthogonalize(const double d[3], const double u[3], double out[3])
+{
+    double k = dot3(u, d);
+    double v[3] = { u[0] - k * d[0], u[1] - k * d[1], u[2] - k * d[2] };
+    if (!normalize3(v, out)) {
+        out[0] = u[0];
+        out[1] = u[1];
+        out[2] = u[2];
+    }
+}
+
+static void default_up(const double d[3], double out[3])
+{
+    static const double y[3] = { 0, 1, 0 }, z[3] = { 0, 0, 1 };
+    orthogonalize(d, parallel3(d, y) ? z : y, out);
+}
+
+/* Finite and representable as a float (the elm_light fields are floats). */
+static int float_ok(double v)
+{
+    return isfinite(v) && fabs(v) <= FLT_MAX;
+}
+
+/* ------------------------------------------------------------ field readers */
+
+static elm_status check_keys(ctx *c, const json_value *obj, const char *where,
+                             const char *const *allowed)
+{
+    for (const json_value *m = obj->child; m; m = m->next) {
+        int ok = 0;
+        for (const char *const *a = allowed; *a && !ok; a++)
+            ok = strlen(*a) == m->key_len && memcmp(*a, m->key, m->key_len) == 0;
+        if (!ok) {
+            char k[80];
+            display(m->key, m->key_len, k, sizeof k);
+            return errf(c, ELM_ERR_INVALID_SCENE, m->key_offset, "%s: unknown key \"%s\"", where, k);
+        }
+    }
+    return ELM_OK;
+}
+
+static elm_status get_number(ctx *c, const json_value *obj, const char *key, const char *field,
+                             num_field *out)
+{
+    const json_value *v = json_get(obj, key);
+    if (!v)
+        return ELM_OK;
+    if (!json_is_number(v))
+        return errf(c, ELM_ERR_INVALID_SCENE, v->offset, "%s: %s must be a number, not %s", c->elem,
+                    field, type_phrase(v));
+    out->has = 1;
+    out->v = v->number;
+    out->off = v->offset;
+    return ELM_OK;
+}
+
+static elm_status get_vec3(ctx *c, const json_value *obj, const char *key, const char *field,
+                           vec_field *out)
+{
+    const json_value *v = json_get(obj, key);
+    if (!v)
+        return ELM_OK;
+    int ok = json_is_array(v) && v->count == 3;
+    for (const json_value *e = ok ? v->child : NULL; e; e = e->next)
+        ok = ok && json_is_number(e);
+    if (!ok)
+        return errf(c, ELM_ERR_INVALID_SCENE, v->offset, "%s: %s must be an array of 3 numbers, not %s%s",
+                    c->elem, field, type_phrase(v),
+                    json_is_array(v) ? (v->count == 3 ? " holding a non-number" : " of another length") : "");
+    size_t k = 0;
+    for (const json_value *e = v->child; e; e = e->next)
+        out->v[k++] = e->number;
+    out->has = 1;
+    out->off = v->offset;
+    return ELM_OK;
+}
+
+static const json_value *get_object(ctx *c, const json_value *obj, const char *key, const char *field,
+                                    elm_status *st)
+{
+    const json_value *v = json_get(obj, key);
+    *st = ELM_OK;
+    if (v && !json_is_object(v)) {
+        *st = errf(c, ELM_ERR_INVALID_SCENE, v->offset, "%s: %s must be an object, not %s", c->elem, field,
+                   type_phrase(v));
+        return NULL;
+    }
+    return v;
+}
+
+static int color_ok(const double v[3])
+{
+    for (int k = 0; k < 3; k++)
+        if (!float_ok(v[k]) || v[k] < 0)
+            return 0;
+    return 1;
+}
+
+/* ------------------------------------------------------------ bake */
+
+static const char *const bake_keys[] = { "resolution", "near", "far", "bias", "ambient", "format", NULL };
+static const char *const bias_keys[] = { "constant", "slope", "absolute", NULL };
+
+static const struct {
+    const char *name;
+    elm_out_format format;
+    uint32_t depth_bits;
+} formats[] = {
+    { "exr", ELM_FORMAT_EXR, 32 },
+    { "exr-float", ELM_FORMAT_EXR_FLOAT, 32 },
+    { "png8", ELM_FORMAT_PNG8, 8 },
+    { "png16", ELM_FORMAT_PNG16, 16 },
+};
+
+/* where: the bake object's path for unknown keys ("lights[0].bake"). */
+static elm_status parse_bake(ctx *c, const json_value *b, const char *where, bake_spec *out)
+{
+    elm_status st;
+    char path[96];
+    if ((st = check_keys(c, b, where, bake_keys)) != ELM_OK)
+        return st;
+
+    if ((st = get_number(c, b, "resolution", "bake.resolution", &out->resolution)) != ELM_OK)
+        return st;
+    if (out->resolution.has) {
+        double r = out->resolution.v;
+        if (!(r >= 1 && r <= MAX_RESOLUTION) || r != floor(r))
+            return errf(c, ELM_ERR_INVALID_SCENE, out->resolution.off,
+                        "%s: bake.resolution must be an integer in [1, %d], not %s", c->elem, MAX_RESOLUTION,
+                        num_at(c, out->resolution.off).s);
+    }
+    if ((st = get_number(c, b, "near", "bake.near", &out->near_plane)) != ELM_OK)
+        return st;
+    if (out->near_plane.has && !(out->near_plane.v > 0))
+        return errf(c, ELM_ERR_INVALID_SCENE, out->near_plane.off, "%s: bake.near must be > 0, not %s",
+                    c->elem, num_at(c, out->near_plane.off).s);
+    if ((st = get_number(c, b, "far", "bake.far", &out->far_plane)) != ELM_OK)
+        return st;
+    if (out->far_plane.has && !(out->far_plane.v > 0))
+        return errf(c, ELM_ERR_INVALID_SCENE, out->far_plane.off, "%s: bake.far must be > 0, not %s",
+                    c->elem, num_at(c, out->far_plane.off).s);
+    if (out->near_plane.has && out->far_plane.has && !(out->far_plane.v > out->near_plane.v))
+        return errf(c, ELM_ERR_INVALID_SCENE, out->far_plane.off,
+                    "%s: bake.far (%s) must be greater than bake.near (%s)", c->elem,
+                    num_at(c, out->far_plane.off).s, num_at(c, out->near_plane.off).s);
+
+    const json_value *bias = get_object(c, b, "bias", "bake.bias", &st);
+    if (st != ELM_OK)
+        return st;
+    if (bias) {
+        snprintf(path, sizeof path, "%s.bias", where);
+        if ((st = check_keys(c, bias, path, bias_keys)) != ELM_OK)
+            return st;
+        num_field *f[3] = { &out->bias_constant, &out->bias_slope, &out->bias_absolute };
+        static const char *const names[3] = { "bake.bias.constant", "bake.bias.slope", "bake.bias.absolute" };
+        for (int k = 0; k < 3; k++) {
+            if ((st = get_number(c, bias, bias_keys[k], names[k], f[k])) != ELM_OK)
+                return st;
+            if (f[k]->has && !(f[k]->v >= 0))
+                return errf(c, ELM_ERR_INVALID_SCENE, f[k]->off, "%s: %s must be >= 0, not %s", c->elem,
+                            names[k], num_at(c, f[k]->off).s);
+        }
+    }
+
+    if ((st = get_vec3(c, b, "ambient", "bake.ambient", &out->ambient)) != ELM_OK)
+        return st;
+    if (out->ambient.has && !color_ok(out->ambient.v))
+        return errf(c, ELM_ERR_INVALID_SCENE, out->ambient.off,
+                    "%s: bake.ambient must be 3 finite numbers >= 0", c->elem);
+
+    const json_value *fmt = json_get(b, "format");
+    if (fmt) {
+        if (!json_is_string(fmt))
+            return errf(c, ELM_ERR_INVALID_SCENE, fmt->offset, "%s: bake.format must be a string, not %s",
+                        c->elem, type_phrase(fmt));
+        size_t k;
+        for (k = 0; k < sizeof formats / sizeof formats[0]; k++)
+            if (strlen(formats[k].name) == fmt->str_len && memcmp(formats[k].name, fmt->str, fmt->str_len) == 0)
+                break;
+        if (k == sizeof formats / sizeof formats[0]) {
+            char d[80];
+            display(fmt->str, fmt->str_len, d, sizeof d);
+            return errf(c, ELM_ERR_INVALID_SCENE, fmt->offset,
+                        "%s: bake.format \"%s\" is not one of \"exr\", \"exr-float\", \"png8\", \"png16\"",
+                        c->elem, d);
+        }
+        out->has_format = 1;
+        out->format = formats[k].format;
+        out->format_off = fmt->offset;
+    }
+    return ELM_OK;
+}
+
+/* Defaults first, then the light's own values, field by field. */
+static void bake_merge(const bake_spec *d, const bake_spec *l, bake_spec *out)
+{
+    *out = *d;
+    if (!l)
+        return;
+    num_field *o[6] = { &out->resolution, &out->near_plane, &out->far_plane, &out->bias_constant,
+                        &out->bias_slope, &out->bias_absolute };
+    const num_field *s[6] = { &l->resolution, &l->near_plane, &l->far_plane, &l->bias_constant,
+                              &l->bias_slope, &l->bias_absolute };
+    for (int k = 0; k < 6; k++)
+        if (s[k]->has)
+            *o[k] = *s[k];
+    if (l->ambient.has)
+        out->ambient = l->ambient;
+    if (l->has_format) {
+        out->has_format = 1;
+        out->format = l->format;
+        out->format_off = l->format_off;
+    }
+}
+
+static void bake_to_desc(const bake_spec *b, elm_bake_desc *desc, elm_out_format *format)
+{
+    memset(desc, 0, sizeof *desc);
+    if (b->resolution.has)
+        desc->resolution = (uint32_t)b->resolution.v;
+    if (b->near_plane.has)
+        desc->near_plane = b->near_plane.v;
+    if (b->far_plane.has)
+        desc->far_plane = b->far_plane.v;
+    if (b->bias_constant.has) {
+        desc->bias_constant = b->bias_constant.v;
+        desc->set_bias_constant = 1;
+    }
+    if (b->bias_slope.has) {
+        desc->bias_slope = b->bias_slope.v;
+        desc->set_bias_slope = 1;
+    }
+    if (b->bias_absolute.has) {
+        desc->bias_absolute = b->bias_absolute.v;
+        desc->set_bias_absolute = 1;
+    }
+    if (b->ambient.has)
+        for (int k = 0; k < 3; k++)
+            desc->ambient[k] = (float)b->ambient.v[k];
+    *format = ELM_FORMAT_DEFAULT;
+    if (b->has_format) {
+        *format = b->format;
+        for (size_t k = 0; k < sizeof formats / sizeof formats[0]; k++)
+            if (formats[k].format == b->format)
+                desc->depth_bits = formats[k].depth_bits;
+    }
+}
+
+/* ------------------------------------------------------------ one light entry */
+
+static const char *const light_keys[] = { "name", "type", "color", "intensity", "range", "spot", "position",
+                                          "direction", "target", "up", "bake", NULL };
+static const char *const spot_keys[] = { "innerConeAngle", "outerConeAngle", NULL };
+
+static const char *type_name(elm_light_type t)
+{
+    switch (t) {
+    case ELM_LIGHT_POINT: return "point";
+    case ELM_LIGHT_SPOT: return "spot";
+    case ELM_LIGHT_DIRECTIONAL: return "directional";
+    default: return "unknown";
+    }
+}
+
+/* Reads and checks every member of lights[i] on its own; what depends on
+ * the scene or on other members is checked in resolve(). */
+static elm_status parse_entry(ctx *c, const json_value *obj, size_t i, entry *e)
+{
+    elm_status st;
+    char where[32];
+    snprintf(where, sizeof where, "lights[%zu]", i);
+    snprintf(c->elem, sizeof c->elem, "%s", where);
+    e->obj = obj;
+    e->scene_index = -1;
+    if (!json_is_object(obj))
+        return errf(c, ELM_ERR_INVALID_SCENE, obj->offset, "%s: must be an object, not %s", where,
+                    type_phrase(obj));
+    if ((st = check_keys(c, obj, where, light_keys)) != ELM_OK)
+        return st;
+
+    const json_value *name = json_get(obj, "name");
+    if (!name)
+        return errf(c, ELM_ERR_INVALID_SCENE, obj->offset, "%s: name is required", where);
+    if (!json_is_string(name))
+        return errf(c, ELM_ERR_INVALID_SCENE, name->offset, "%s: name must be a string, not %s", where,
+                    type_phrase(name));
+    if (name->str_len == 0)
+        return errf(c, ELM_ERR_INVALID_SCENE, name->offset, "%s: name must not be empty", where);
+    if (strlen(name->str) != name->str_len)
+        return errf(c, ELM_ERR_INVALID_SCENE, name->offset, "%s: name must not contain \\u0000", where);
+    e->name = name->str;
+    e->name_off = name->offset;
+    char shown[80];
+    display(name->str, name->str_len, shown, sizeof shown);
+    snprintf(c->elem, sizeof c->elem, "%s \"%s\"", where, shown);
+    memcpy(e->elem, c->elem, sizeof e->elem);
+
+    const json_value *type = json_get(obj, "type");
+    if (type) {
+        if (!json_is_string(type))
+            return errf(c, ELM_ERR_INVALID_SCENE, type->offset, "%s: type must be a string, not %s", c->elem,
+                        type_phrase(type));
+        static const elm_light_type types[3] = { ELM_LIGHT_POINT, ELM_LIGHT_SPOT, ELM_LIGHT_DIRECTIONAL };
+        for (int k = 0; k < 3 && !e->has_type; k++)
+            if (strcmp(type->str, type_name(types[k])) == 0 && strlen(type_name(types[k])) == type->str_len) {
+                e->has_type = 1;
+                e->type = types[k];
+            }
+        if (!e->has_type) {
+            char d[80];
+            display(type->str, type->str_len, d, sizeof d);
+            return errf(c, ELM_ERR_INVALID_SCENE, type->offset,
+                        "%s: type \"%s\" is not one of \"point\", \"spot\", \"directional\"", c->elem, d);
+        }
+        e->type_off = type->offset;
+    }
+
+    if ((st = get_vec3(c, obj, "color", "color", &e->color)) != ELM_OK)
+        return st;
+    if (e->color.has && !color_ok(e->color.v))
+        return errf(c, ELM_ERR_INVALID_SCENE, e->color.off, "%s: color must be 3 finite numbers >= 0", c->elem);
+
+    if ((st = get_number(c, obj, "intensity", "intensity", &e->intensity)) != ELM_OK)
+        return st;
+    if (e->intensity.has && !(float_ok(e->intensity.v) && e->intensity.v >= 0))
+        return errf(c, ELM_ERR_INVALID_SCENE, e->intensity.off,
+                    "%s: intensity must be a finite number >= 0, not %s", c->elem,
+                    num_at(c, e->intensity.off).s);
+
+    const json_value *range = json_get(obj, "range");
+    if (range) {
+        e->range_off = range->offset;
+        if (json_is_null(range)) {
+            e->range_state = 2;
+        } else if (json_is_number(range)) {
+            if (!(float_ok(range->number) && (float)range->number > 0))
+                return errf(c, ELM_ERR_INVALID_SCENE, range->offset,
+                            "%s: range must be > 0 (or null for infinite), not %s", c->elem,
+                            num_at(c, range->offset).s);
+            e->range_state = 1;
+            e->range = range->number;
+        } else {
+            return errf(c, ELM_ERR_INVALID_SCENE, range->offset, "%s: range must be a number or null, not %s",
+                        c->elem, type_phrase(range));
+        }
+    }
+
+    const json_value *spot = get_object(c, obj, "spot", "spot", &st);
+    if (st != ELM_OK)
+        return st;
+    if (spot) {
+        char path[48];
+        snprintf(path, sizeof path, "%s.spot", where);
+        if ((st = check_keys(c, spot, path, spot_keys)) != ELM_OK)
+            return st;
+        e->has_spot = 1;
+        e->spot_off = spot->offset;
+        if ((st = get_number(c, spot, "outerConeAngle", "spot.outerConeAngle", &e->outer)) != ELM_OK)
+            return st;
+        if (e->outer.has && !(e->outer.v > 0 && (float)e->outer.v > 0 && e->outer.v <= M_PI / 2))
+            return errf(c, ELM_ERR_INVALID_SCENE, e->outer.off,
+                        "%s: spot.outerConeAngle must be in (0, pi/2], not %s", c->elem,
+                        num_at(c, e->outer.off).s);
+        if ((st = get_number(c, spot, "innerConeAngle", "spot.innerConeAngle", &e->inner)) != ELM_OK)
+            return st;
+        if (e->inner.has && !(e->inner.v >= 0 && e->inner.v <= M_PI / 2))
+            return errf(c, ELM_ERR_INVALID_SCENE, e->inner.off,
+                        "%s: spot.innerConeAngle must be in [0, outerConeAngle], not %s", c->elem,
+                        num_at(c, e->inner.off).s);
+    }
+
+    if ((st = get_vec3(c, obj, "position", "position", &e->position)) != ELM_OK)
+        return st;
+    if ((st = get_vec3(c, obj, "direction", "direction", &e->direction)) != ELM_OK)
+        return st;
+    if (e->direction.has) {
+        double u[3];
+        if (!normalize3(e->direction.v, u))
+            return errf(c, ELM_ERR_INVALID_SCENE, e->direction.off, "%s: direction must not be zero-length",
+                        c->elem);
+    }
+    if ((st = get_vec3(c, obj, "target", "target", &e->target)) != ELM_OK)
+        return st;
+    if (e->target.has && e->direction.has) {
+        const json_value *t = json_get(obj, "target"), *d = json_get(obj, "direction");
+        const json_value *later = t->offset > d->offset ? t : d;
+        return errf(c, ELM_ERR_INVALID_SCENE, later->key_offset, "%s: give direction or target, not both",
+                    c->elem);
+    }
+    if ((st = get_vec3(c, obj, "up", "up", &e->up)) != ELM_OK)
+        return st;
+    if (e->up.has) {
+        double u[3];
+        if (!normalize3(e->up.v, u))
+            return errf(c, ELM_ERR_INVALID_SCENE, e->up.off, "%s: up must not be zero-length", c->elem);
+    }
+
+    const json_value *bake = get_object(c, obj, "bake", "bake", &st);
+    if (st != ELM_OK)
+        return st;
+    if (bake) {
+        char path[48];
+        snprintf(path, sizeof path, "%s.bake", where);
+        if ((st = parse_bake(c, bake, path, &e->bake)) != ELM_OK)
+            return st;
+    }
+    return ELM_OK;
+}
+
+/* Builds the final light of an entry from the scene light it overrides (or
+ * from glTF's defaults) and checks what depends on more than one member. */
+static elm_status resolve(ctx *c, entry *e, const elm_light *base, const bake_spec *defaults)
+{
+    elm_light *l = &e->light;
+    snprintf(c->elem, sizeof c->elem, "%s", e->elem);
+    if (base) {
+        *l = *base;
+    } else {
+        memset(l, 0, sizeof *l);
+        l->name = NULL;        /* set on commit */
+        l->color[0] = l->color[1] = l->color[2] = 1.0f;
+        l->intensity = 1.0f;
+        l->range = 0.0f;
+        l->inner_cone = 0.0f;
+        l->outer_cone = (float)(M_PI / 4);
+        l->direction[2] = -1.0;
+        l->up[1] = 1.0;
+        if (!e->has_type)
+            return errf(c, ELM_ERR_INVALID_SCENE, e->obj->offset,
+                        "%s: type is required for a new light (no scene light has this name)", c->elem);
+    }
+    elm_light_type old_type = base ? base->type : ELM_LIGHT_NONE;
+    if (e->has_type) {
+        l->type = e->type;
+        if (e->type == ELM_LIGHT_SPOT && old_type != ELM_LIGHT_SPOT) {
+            /* the cone of a light that was no spot means nothing */
+            l->inner_cone = 0.0f;
+            l->outer_cone = (float)(M_PI / 4);
+        }
+    }
+    const char *tn = type_name(l->type);
+
+    /* placement: position */
+    int position_known = e->position.has || (base && old_type != ELM_LIGHT_DIRECTIONAL);
+    if (e->position.has)
+        memcpy(l->position, e->position.v, sizeof l->position);
+    if (l->type != ELM_LIGHT_DIRECTIONAL && !position_known) {
+        if (base)
+            return errf(c, ELM_ERR_INVALID_SCENE, e->type_off,
+                        "%s: position is required: the scene light was directional and has none", c->elem);
+        return errf(c, ELM_ERR_INVALID_SCENE, e->obj->offset, "%s: position is required for a new %s light",
+                    c->elem, tn);
+    }
+
+    /* direction */
+    int direction_changed = 0;
+    if (e->direction.has) {
+        normalize3(e->direction.v, l->direction);   /* non-zero: checked in parse_entry */
+        direction_changed = 1;
+    } else if (e->target.has) {
+        if (!position_known)
+            return errf(c, ELM_ERR_INVALID_SCENE, e->target.off,
+                        "%s: target needs a position (none given, and the light has none)", c->elem);
+        double d[3] = { e->target.v[0] - l->position[0], e->target.v[1] - l->position[1],
+                        e->target.v[2] - l->position[2] };
+        if (d[0] == 0 && d[1] == 0 && d[2] == 0)
+            return errf(c, ELM_ERR_INVALID_SCENE, e->target.off, "%s: target equals position", c->elem);
+        if (!normalize3(d, l->direction))
+            return errf(c, ELM_ERR_INVALID_SCENE, e->target.off, "%s: target - position is not finite",
+                        c->elem);
+        direction_changed = 1;
+    } else if (!base && l->type != ELM_LIGHT_POINT) {
+        return errf(c, ELM_ERR_INVALID_SCENE, e->obj->offset,
+                    "%s: direction or target is required for a new %s light", c->elem, tn);
+    }
+
+    /* up */
+    if (e->up.has) {
+        double u[3];
+        normalize3(e->up.v, u);
+        if (parallel3(l->direction, u))
+            return errf(c, ELM_ERR_INVALID_SCENE, e->up.off, "%s: up is parallel to direction", c->elem);
+        orthogonalize(l->direction, u, l->up);
+    } else if (direction_changed || !base) {
+        double u[3];
+        if (base && normalize3(base->up, u) && !parallel3(l->direction, u))
+            orthogonalize(l->direction, u, l->up);
+        else
+            default_up(l->direction, l->up);
+    }
+
+    /* photometry */
+    if (e->color.has)
+        for (int k = 0; k < 3; k++)
+            l->color[k] = (float)e->color.v[k];
+    if (e->intensity.has)
+        l->intensity = (float)e->intensity.v;
+    if (e->range_state == 1) {
+        if (l->type == ELM_LIGHT_DIRECTIONAL)
+            return errf(c, ELM_ERR_INVALID_SCENE, e->range_off,
+                        "%s: range is not allowed for a directional light", c->elem);
+        l->range = (float)e->range;
+    } else if (e->range_state == 2) {
+        l->range = 0.0f;
+    }
+    if (e->has_spot) {
+        if (l->type != ELM_LIGHT_SPOT)
+            return errf(c, ELM_ERR_INVALID_SCENE, e->spot_off,
+                        "%s: spot is only allowed for spot lights (this is a %s light)", c->elem, tn);
+        if (e->outer.has)
+            l->outer_cone = (float)e->outer.v;
+        if (e->inner.has)
+            l->inner_cone = (float)e->inner.v;
+        if (!(l->inner_cone <= l->outer_cone))
+            return errf(c, ELM_ERR_INVALID_SCENE, e->inner.has ? e->inner.off : e->outer.off,
+                        "%s: spot.innerConeAngle (%g) must not exceed spot.outerConeAngle (%g)", c->elem,
+                        (double)l->inner_cone, (double)l->outer_cone);
+    }
+
+    /* bake: near/far may now come from two places */
+    bake_spec m;
+    bake_merge(defaults, &e->bake, &m);
+    if (m.near_plane.has && m.far_plane.has && (e->bake.near_plane.has || e->bake.far_plane.has) &&
+        !(m.far_plane.v > m.near_plane.v))
+        return errf(c, ELM_ERR_INVALID_SCENE, e->bake.far_plane.has ? m.far_plane.off : m.near_plane.off,
+                    "%s: bake.far (%s) must be greater than bake.near (%s; one of them from defaults.bake)",
+                    c->elem, num_at(c, m.far_plane.off).s, num_at(c, m.near_plane.off).s);
+    return ELM_OK;
+}
+
+/* ------------------------------------------------------------ the file */
+
+static elm_status read_file(const char *path, uint64_t max_bytes, char **out, size_t *out_len, char *err,
+                            size_t err_size)
+{
+    *out = NULL;
+    *out_len = 0;
+    /* O_NONBLOCK: opening a FIFO must not wait for a writer. */
+    int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
+    if (fd < 0)
+        return plain_err(err, err_size, ELM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+    struct stat st;
+    if (fstat(fd, &st) != 0) {
+        int e = errno;
+        close(fd);
+        return plain_err(err, err_size, ELM_ERR_IO, "%s: cannot stat: %s", path, strerror(e));
+    }
+    if (!S_ISREG(st.st_mode)) {
+        close(fd);
+        return plain_err(err, err_size, ELM_ERR_IO, "%s: %s", path,
+                         S_ISDIR(st.st_mode) ? "is a directory" : "not a regular file");
+    }
+    if (st.st_size < 0 || (uint64_t)st.st_size > max_bytes || (uint64_t)st.st_size >= SIZE_MAX) {
+        close(fd);
+        return plain_err(err, err_size, ELM_ERR_LIMIT, "%s: %lld bytes, more than the limit of %llu", path,
+                         (long long)st.st_size, (unsigned long long)max_bytes);
+    }
+    size_t size = (size_t)st.st_size, n = 0;
+    char *buf = malloc(size + 1);
+    if (!buf) {
+        close(fd);
+        return plain_err(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+    }
+    while (n < size) {
+        ssize_t r = read(fd, buf + n, size - n);
+        if (r < 0 && errno == EINTR)
+            continue;
+        if (r < 0) {
+            int e = errno;
+            free(buf);
+            close(fd);
+            return plain_err(err, err_size, ELM_ERR_IO, "%s: read error: %s", path, strerror(e));
+        }
+        if (r == 0)
+            break;              /* shrank while we read: take what is there */
+        n += (size_t)r;
+    }
+    close(fd);
+    buf[n] = '\0';
+    *out = buf;
+    *out_len = n;
+    return ELM_OK;
+}
+
+static int cmp_scene_light(const void *a, const void *b, const elm_light *lights)
+{
+    uint32_t x = *(const uint32_t *)a, y = *(const uint32_t *)b;
+    const char *nx = lights[x].name ? lights[x].name : "", *ny = lights[y].name ? lights[y].name : "";
+    int c = strcmp(nx, ny);
+    return c ? c : (x < y ? -1 : x > y);
+}
+
+/* qsort has no context argument; sorting runs on index arrays through
+ * these two small merge sorts instead of a global. */
+static void sort_scene(uint32_t *idx, uint32_t *tmp, size_t n, const elm_light *lights)
+{
+    if (n < 2)
+        return;
+    size_t h = n / 2;
+    sort_scene(idx, tmp, h, lights);
+    sort_scene(idx + h, tmp, n - h, lights);
+    size_t i = 0, j = h, k = 0;
+    while (i < h && j < n)
+        tmp[k++] = cmp_scene_light(&idx[i], &idx[j], lights) <= 0 ? idx[i++] : idx[j++];
+    while (i < h)
+        tmp[k++] = idx[i++];
+    while (j < n)
+        tmp[k++] = idx[j++];
+    memcpy(idx, tmp, n * sizeof *idx);
+}
+
+static void sort_entries(size_t *idx, size_t *tmp, size_t n, const entry *ents)
+{
+    if (n < 2)
+        return;
+    size_t h = n / 2;
+    sort_entries(idx, tmp, h, ents);
+    sort_entries(idx + h, tmp, n - h, ents);
+    size_t i = 0, j = h, k = 0;
+    while (i < h && j < n) {
+        int c = strcmp(ents[idx[i]].name, ents[idx[j]].name);
+        tmp[k++] = (c < 0 || (c == 0 && idx[i] < idx[j])) ? idx[i++] : idx[j++];
+    }
+    while (i < h)
+        tmp[k++] = idx[i++];
+    while (j < n)
+        tmp[k++] = idx[j++];
+    memcpy(idx, tmp, n * sizeof *idx);
+}
+
+/* First scene light (lowest index) with this name, or -1. */
+static int64_t find_scene_light(const uint32_t *sorted, size_t n, const elm_light *lights, const char *name)
+{
+    size_t lo = 0, hi = n;
+    while (lo < hi) {
+        size_t mid = lo + (hi - lo) / 2;
+        const char *m = lights[sorted[mid]].name ? lights[sorted[mid]].name : "";
+        if (strcmp(m, name) < 0)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    if (lo < n && strcmp(lights[sorted[lo]].name ? lights[sorted[lo]].name : "", name) == 0)
+        return sorted[lo];
+    return -1;
+}
+
+static const char *const root_keys[] = { "defaults", "lights", NULL };
+static const char *const defaults_keys[] = { "bake", NULL };
+
+elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm_scene *scene,
+                                 elm_light_def **out_defs, char *err, size_t err_size)
+{
+    if (out_defs)
+        *out_defs = NULL;
+    if (err && err_size)
+        err[0] = '\0';
+    if (!path || !scene || (scene->light_count && !scene->lights))
+        return plain_err(err, err_size, ELM_ERR_INVALID_ARGUMENT, "%s: invalid argument",
+                         path ? path : "(null)");
+
+    elm_limits lim;
+    if (limits)
+        lim = *limits;
+    else
+        memset(&lim, 0, sizeof lim);
+    elm_limits_resolve(&lim);
+
+    char *text = NULL;
+    size_t len = 0;
+    elm_status st = read_file(path, lim.max_file_bytes, &text, &len, err, err_size);
+    if (st != ELM_OK)
+        return st;
+
+    ctx c;
+    memset(&c, 0, sizeof c);
+    c.path = path;
+    c.text = text;
+    c.len = len;
+    c.err = err;
+    c.err_size = err_size;
+
+    json_doc doc;
+    memset(&doc, 0, sizeof doc);
+    entry *ents = NULL;
+    uint32_t *sorted = NULL, *utmp = NULL;
+    size_t *eidx = NULL, *etmp = NULL;
+    elm_light *lights = NULL;
+    elm_light_def *defs = NULL;
+    size_t n_ents = 0, n_new = 0, total = 0, names_made = 0;
+
+    {
+        size_t off = 0;
+        char msg[256];
+        st = json_parse(text, len, lim.max_json_depth, MAX_JSON_VALUES, &doc, &off, msg, sizeof msg);
+        if (st != ELM_OK) {
+            errf(&c, st, off, "%s", msg);
+            goto out;
+        }
+    }
+
+    const json_value *root = doc.root;
+    if (!json_is_object(root)) {
+        st = errf(&c, ELM_ERR_INVALID_SCENE, root->offset, "the top level must be an object, not %s",
+                  type_phrase(root));
+        goto out;
+    }
+    if ((st = check_keys(&c, root, "top level", root_keys)) != ELM_OK)
+        goto out;
+
+    bake_spec defaults;
+    memset(&defaults, 0, sizeof defaults);
+    snprintf(c.elem, sizeof c.elem, "defaults");
+    const json_value *dv = json_get(root, "defaults");
+    if (dv) {
+        if (!json_is_object(dv)) {
+            st = errf(&c, ELM_ERR_INVALID_SCENE, dv->offset, "defaults must be an object, not %s",
+                      type_phrase(dv));
+            goto out;
+        }
+        if ((st = check_keys(&c, dv, "defaults", defaults_keys)) != ELM_OK)
+            goto out;
+        const json_value *db = get_object(&c, dv, "bake", "bake", &st);
+        if (st != ELM_OK)
+            goto out;
+        if (db && (st = parse_bake(&c, db, "defaults.bake", &defaults)) != ELM_OK)
+            goto out;
+    }
+
+    const json_value *lv = json_get(root, "lights");
+    if (lv && !json_is_array(lv)) {
+        st = errf(&c, ELM_ERR_INVALID_SCENE, lv->offset, "lights must be an array, not %s", type_phrase(lv));
+        goto out;
+    }
+    n_ents = lv ? lv->count : 0;
+    if (n_ents > MAX_LIGHT_ENTRIES) {
+        st = errf(&c, ELM_ERR_LIMIT, lv->offset, "lights: more than %zu entries", MAX_LIGHT_ENTRIES);
+        goto out;
+    }
+    if (n_ents) {
+        ents = calloc(n_ents, sizeof *ents);
+        eidx = malloc(n_ents * sizeof *eidx);
+        etmp = malloc(n_ents * sizeof *etmp);
+        if (!ents || !eidx || !etmp) {
+            st = plain_err(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+            goto out;
+        }
+    }
+    {
+        size_t i = 0;
+        for (const json_value *v = lv ? lv->child : NULL; v; v = v->next, i++)
+            if ((st = parse_entry(&c, v, i, &ents[i])) != ELM_OK)
+                goto out;
+    }
+
+    /* names: unique within the file (the later one is reported) */
+    for (size_t i = 0; i < n_ents; i++)
+        eidx[i] = i;
+    sort_entries(eidx, etmp, n_ents, ents);
+    {
+        /* sorted by (name, index): every later member of a run of equal
+         * names is a repeat; report the one that comes first in the file */
+        size_t worst = SIZE_MAX, first = 0;
+        for (size_t k = 1; k < n_ents; k++)
+            if (strcmp(ents[eidx[k - 1]].name, ents[eidx[k]].name) == 0 && eidx[k] < worst)
+                worst = eidx[k];
+        if (worst != SIZE_MAX) {
+            for (size_t k = 0; k < worst; k++)
+                if (strcmp(ents[k].name, ents[worst].name) == 0) {
+                    first = k;
+                    break;
+                }
+            st = errf(&c, ELM_ERR_INVALID_SCENE, ents[worst].name_off,
+                      "%s: name already used by lights[%zu]", ents[worst].elem, first);
+            goto out;
+        }
+    }
+
+    /* match against the scene's lights */
+    if (scene->light_count) {
+        sorted = malloc(scene->light_count * sizeof *sorted);
+        utmp = malloc(scene->light_count * sizeof *utmp);
+        if (!sorted || !utmp) {
+            st = plain_err(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+            goto out;
+        }
+        for (uint32_t i = 0; i < scene->light_count; i++)
+            sorted[i] = i;
+        sort_scene(sorted, utmp, scene->light_count, scene->lights);
+    }
+    for (size_t i = 0; i < n_ents; i++) {
+        entry *e = &ents[i];
+        e->scene_index = find_scene_light(sorted, scene->light_count, scene->lights, e->name);
+        if (e->scene_index < 0)
+            n_new++;
+        if ((st = resolve(&c, e, e->scene_index >= 0 ? &scene->lights[e->scene_index] : NULL, &defaults)) !=
+            ELM_OK)
+            goto out;
+    }
+
+    /* everything is valid: build the new arrays, then swap them in */
+    total = (size_t)scene->light_count + n_new;
+    if (total > UINT32_MAX || total > SIZE_MAX / sizeof(elm_light_def)) {
+        st = plain_err(err, err_size, ELM_ERR_LIMIT, "%s: too many lights", path);
+        goto out;
+    }
+    if (total) {
+        lights = malloc(total * sizeof *lights);
+        if (!lights || (out_defs && !(defs = calloc(total, sizeof *defs)))) {
+            st = plain_err(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+            goto out;
+        }
+        memcpy(lights, scene->lights, scene->light_count * sizeof *lights);
+        size_t k = scene->light_count;
+        for (size_t i = 0; i < n_ents; i++) {
+            entry *e = &ents[i];
+            if (e->scene_index >= 0) {
+                lights[e->scene_index] = e->light;
+                continue;
+            }
+            lights[k] = e->light;
+            lights[k].name = elm_scene_strdup(e->name);
+            if (!lights[k].name) {
+                st = plain_err(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+                goto out;
+            }
+            names_made++;
+            k++;
+        }
+        if (defs) {
+            for (size_t j = 0; j < total; j++) {
+                bake_spec m;
+                bake_merge(&defaults, NULL, &m);
+                defs[j].light = lights[j];
+                bake_to_desc(&m, &defs[j].bake, &defs[j].format);
+            }
+            k = scene->light_count;
+            for (size_t i = 0; i < n_ents; i++) {
+                entry *e = &ents[i];
+                size_t j = e->scene_index >= 0 ? (size_t)e->scene_index : k++;
+                bake_spec m;
+                bake_merge(&defaults, &e->bake, &m);
+                bake_to_desc(&m, &defs[j].bake, &defs[j].format);
+                defs[j].overrides = e->scene_index >= 0;
+            }
+        }
+    }
+    free(scene->lights);
+    scene->lights = lights;
+    scene->light_count = (uint32_t)total;
+    lights = NULL;
+    names_made = 0;
+    if (out_defs) {
+        *out_defs = defs;
+        defs = NULL;
+    }
+    st = ELM_OK;
+
+out:
+    if (lights) {
+        for (size_t j = scene->light_count; j < scene->light_count + names_made; j++)
+            free((char *)lights[j].name);
+        free(lights);
+    }
+    free(defs);
+    free(sorted);
+    free(utmp);
+    free(eidx);
+    free(etmp);
+    free(ents);
+    json_free(&doc);
+    free(text);
+    return st;
+}
