@@ -1,0 +1,210 @@
+/* common.c - diagnostics, exit codes, signals and parsers of the elm commands. */
+#include <errno.h>
+#include <math.h>
+#include <signal.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "../formats/formats.h"
+#include "common.h"
+
+const char *cli_prog = "elm";
+int cli_verbosity = 1;
+int cli_progress = 0;
+static int progress_shown;
+
+static void vmsg(const char *fmt, va_list ap)
+{
+    if (progress_shown)
+        cli_progress_done();
+    fprintf(stderr, "%s: ", cli_prog);
+    vfprintf(stderr, fmt, ap);
+    fputc('\n', stderr);
+}
+
+void cli_error(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vmsg(fmt, ap);
+    va_end(ap);
+}
+
+void cli_warn(const char *fmt, ...)
+{
+    if (cli_verbosity < 1)
+        return;
+    va_list ap;
+    va_start(ap, fmt);
+    vmsg(fmt, ap);
+    va_end(ap);
+}
+
+void cli_info(const char *fmt, ...)
+{
+    if (cli_verbosity < 2)
+        return;
+    va_list ap;
+    va_start(ap, fmt);
+    vmsg(fmt, ap);
+    va_end(ap);
+}
+
+static void log_fn(void *user, int level, const char *message)
+{
+    (void)user;
+    if (level == 0)
+        cli_error("%s", message);
+    else if (level == 1)
+        cli_warn("warning: %s", message);
+    else if (level == 2)
+        cli_warn("note: %s", message);
+    else
+        cli_info("%s", message);
+}
+
+elm_log cli_log(void)
+{
+    elm_log l = { log_fn, NULL };
+    return l;
+}
+
+int cli_exit_for(elm_status st)
+{
+    switch (st) {
+    case ELM_OK: return EXIT_OK;
+    case ELM_ERR_IO:
+    case ELM_ERR_PARSE:
+    case ELM_ERR_INVALID_SCENE:
+    case ELM_ERR_UNSUPPORTED:
+    case ELM_ERR_NOT_FOUND:
+    case ELM_ERR_INVALID_ARGUMENT: return EXIT_INPUT;
+    case ELM_ERR_LIMIT:
+    case ELM_ERR_OUT_OF_MEMORY: return EXIT_LIMIT;
+    case ELM_ERR_GL: return EXIT_RENDER;
+    default: return EXIT_FAILURE_OTHER;
+    }
+}
+
+static void on_signal(int sig)
+{
+    elm_atomic_cleanup_all();
+    signal(sig, SIG_DFL);
+    raise(sig);
+}
+
+void cli_install_signals(void)
+{
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    const int sigs[] = { SIGINT, SIGTERM, SIGHUP, SIGQUIT };
+    for (size_t i = 0; i < sizeof sigs / sizeof sigs[0]; i++)
+        sigaction(sigs[i], &sa, NULL);
+    /* A closed pipe is an error we report, not a silent death. */
+    signal(SIGPIPE, SIG_IGN);
+}
+
+int cli_parse_uint(const char *s, unsigned long max, unsigned long *out)
+{
+    if (!s || !*s || *s == '-' || *s == '+')
+        return 0;
+    char *end;
+    errno = 0;
+    unsigned long v = strtoul(s, &end, 10);
+    if (errno || *end || v > max)
+        return 0;
+    *out = v;
+    return 1;
+}
+
+int cli_parse_double(const char *s, double *out)
+{
+    if (!s || !*s)
+        return 0;
+    char *end;
+    errno = 0;
+    double v = strtod(s, &end);
+    if (errno || *end || !isfinite(v))
+        return 0;
+    *out = v;
+    return 1;
+}
+
+int cli_parse_doubles(const char *s, double *out, int n)
+{
+    char buf[256];
+    if (!s || strlen(s) >= sizeof buf)
+        return 0;
+    strcpy(buf, s);
+    int k = 0;
+    char *save = NULL;
+    for (char *tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+        if (k >= n || !cli_parse_double(tok, &out[k]))
+            return 0;
+        k++;
+    }
+    /* "1,,2" or a trailing comma: strtok would hide them */
+    size_t commas = 0;
+    for (const char *p = s; *p; p++)
+        commas += *p == ',';
+    return (int)commas == k - 1 ? k : 0;
+}
+
+double cli_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+uint64_t cli_fnv(uint64_t h, const void *data, size_t n)
+{
+    const unsigned char *p = data;
+    for (size_t i = 0; i < n; i++) {
+        h ^= p[i];
+        h *= 0x100000001b3ull;
+    }
+    return h;
+}
+
+void cli_sanitize(const char *name, char *out, size_t out_size)
+{
+    size_t k = 0;
+    for (const char *p = name; *p && k + 1 < out_size && k < 100; p++) {
+        char c = *p;
+        int ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                 c == '-' || c == '_' || (c == '.' && k > 0);
+        out[k++] = ok ? c : '_';
+    }
+    out[k] = '\0';
+    if (!k)
+        snprintf(out, out_size, "light");
+}
+
+void cli_progress_line(const char *fmt, ...)
+{
+    if (!cli_progress || cli_verbosity < 1)
+        return;
+    char buf[256];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    fprintf(stderr, "\r\033[K%s", buf);
+    fflush(stderr);
+    progress_shown = 1;
+}
+
+void cli_progress_done(void)
+{
+    if (progress_shown) {
+        fprintf(stderr, "\r\033[K");
+        fflush(stderr);
+        progress_shown = 0;
+    }
+}

@@ -1,0 +1,62 @@
+/* common.h - what the elm commands share: diagnostics, exit codes, signals,
+ * number parsing, output names. Only cli/ touches argv, stdio, ttys,
+ * signals and exit codes. */
+#ifndef ELM_CLI_COMMON_H
+#define ELM_CLI_COMMON_H
+
+#include <stdint.h>
+#include <stdio.h>
+
+#include "../core/elm.h"
+
+/* Exit codes (documented in the man pages, EXIT STATUS). */
+enum {
+    EXIT_OK = 0,
+    EXIT_FAILURE_OTHER = 1,   /* internal or unexpected failure */
+    EXIT_USAGE = 2,           /* bad command line */
+    EXIT_INPUT = 3,           /* unreadable or invalid input file */
+    EXIT_OUTPUT = 4,          /* cannot write an output */
+    EXIT_RENDER = 5,          /* OpenGL/OSMesa failure */
+    EXIT_LIMIT = 6            /* a resource limit was exceeded */
+};
+
+extern const char *cli_prog;  /* program name for diagnostics */
+extern int cli_verbosity;     /* 0 quiet, 1 normal, 2 verbose */
+
+/* "prog: message" to stderr, for errors (always) and warnings (unless -q). */
+void cli_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+void cli_warn(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+void cli_info(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+/* An elm_log that routes core/formats messages by level and verbosity. */
+elm_log cli_log(void);
+
+/* Exit code for an input-side status. */
+int cli_exit_for(elm_status st);
+
+/* SIGINT/SIGTERM/SIGHUP: unlink registered temp files, then die by the
+ * same signal (so the shell sees 128+N). */
+void cli_install_signals(void);
+
+/* Strict parsers: the whole string must be consumed. 0 on error. */
+int cli_parse_uint(const char *s, unsigned long max, unsigned long *out);
+int cli_parse_double(const char *s, double *out);
+/* "a,b,c" (1..n numbers); returns the count read, 0 on error. */
+int cli_parse_doubles(const char *s, double *out, int n);
+
+/* Monotonic seconds. */
+double cli_now(void);
+
+/* 64-bit FNV-1a, continued from h (start with CLI_FNV_INIT). */
+#define CLI_FNV_INIT 0xcbf29ce484222325ull
+uint64_t cli_fnv(uint64_t h, const void *data, size_t n);
+
+/* A file-name-safe version of name: [A-Za-z0-9._-] kept, others '_', no
+ * leading '.', at most 100 bytes, "light" if empty. */
+void cli_sanitize(const char *name, char *out, size_t out_size);
+
+/* Progress line on stderr, only when enabled (tty or --progress). */
+extern int cli_progress;
+void cli_progress_line(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+void cli_progress_done(void);
+
+#endif

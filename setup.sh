@@ -1,0 +1,20 @@
+#!/bin/sh
+# Installs the Debian packages elm needs to build, test and run (Debian 12).
+# Runs apt-get update first; uses sudo when not root. Safe to run again:
+# does nothing when everything is installed.
+set -e
+PKGS="build-essential pkg-config libosmesa6-dev libopenexr-dev libopenimageio-dev
+libtinygltf-dev nlohmann-json3-dev libstb-dev openexr openimageio-tools mandoc"
+missing=""
+for p in $PKGS; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "ok installed" || missing="$missing $p"
+done
+if [ -z "$missing" ]; then
+    echo "setup.sh: all packages present"
+    exit 0
+fi
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO=sudo
+echo "setup.sh: installing:$missing"
+$SUDO apt-get update
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y --no-install-recommends $missing
