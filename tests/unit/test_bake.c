@@ -228,6 +228,152 @@ static void test_point(elm_context *ctx)
     elm_scene_destroy(s);
 }
 
+/* Directional light: orthographic map fitted to the scene. */
+static void test_directional(elm_context *ctx)
+{
+    double c[3] = { 0.0, 1.0, 0.0 }, r = 0.5;
+    elm_scene *s = make_scene(c, r);
+    elm_light *l = ts_add_light(s, ELM_LIGHT_DIRECTIONAL, "sun");
+    double dl = sqrt(0.3 * 0.3 + 1 + 0.2 * 0.2);
+    l->direction[0] = 0.3 / dl; l->direction[1] = -1 / dl; l->direction[2] = 0.2 / dl;
+    double up[3] = { 0, 0, -1 }, k = up[2] * l->direction[2], ul = 0;
+    for (int i = 0; i < 3; i++) { up[i] -= k * l->direction[i]; ul += up[i] * up[i]; }
+    for (int i = 0; i < 3; i++) l->up[i] = up[i] / sqrt(ul);
+    l->intensity = 3.0f;   /* lux */
+    elm_bake_desc d = { 0 };
+    d.resolution = 384;
+    d.set_bias_constant = d.set_bias_slope = 1;
+    elm_bake_params p;
+    CHECK(elm_bake_params_resolve(s, l, &d, NULL, &p) == ELM_OK);
+    CHECK(p.orthographic && p.layout == ELM_LAYOUT_SINGLE);
+    elm_map *map = NULL;
+    CHECK(elm_context_upload(ctx, s) == ELM_OK);
+    CHECK(elm_bake_run(ctx, s, l, &p, NULL, NULL, &map) == ELM_OK);
+    if (map) {
+        double inv[16];
+        elm_mat4_invert(p.view, inv);
+        double eye[3] = { inv[12], inv[13], inv[14] };
+        double right[3] = { p.view[0], p.view[4], p.view[8] }, upv[3] = { p.view[1], p.view[5], p.view[9] };
+        double range = map->far_plane - map->near_plane, max_rel = 0, max_rad = 0;
+        int n = 0, edge_hits = 0;
+        for (int j = 0; j < 384; j++)
+            for (int i = 0; i < 384; i++) {
+                double x = (2.0 * (i + 0.5) / 384 - 1.0) * p.ortho_half[0];
+                double y = (1.0 - 2.0 * (j + 0.5) / 384) * p.ortho_half[1];
+                double o[3];
+                for (int a = 0; a < 3; a++) o[a] = eye[a] + x * right[a] + y * upv[a];
+                /* skip rays near the sphere */
+                double oc[3] = { o[0] - c[0], o[1] - c[1], o[2] - c[2] };
+                double b = oc[0] * l->direction[0] + oc[1] * l->direction[1] + oc[2] * l->direction[2];
+                double cc = oc[0] * oc[0] + oc[1] * oc[1] + oc[2] * oc[2] - (r * 1.05) * (r * 1.05);
+                if (b * b - cc > 0)
+                    continue;
+                double sp = -o[1] / l->direction[1];
+                double hx = o[0] + sp * l->direction[0], hz = o[2] + sp * l->direction[2];
+                if (fabs(hx) > 9.95 || fabs(hz) > 9.95) {
+                    edge_hits++;
+                    continue;
+                }
+                const float *px = map->pixels + ((size_t)j * 384 + i) * 4;
+                double zm = map->far_plane - px[3] * range;
+                max_rel = fmax(max_rel, fabs(zm - sp) / map->far_plane);
+                double rad = ALBEDO / M_PI * 3.0 * (-l->direction[1]);
+                max_rad = fmax(max_rad, fabs(px[0] - rad) / rad);
+                n++;
+            }
+        fprintf(stderr, "directional: %d plane texels, max depth error / far %.3g, radiance %.3g\n", n, max_rel, max_rad);
+        CHECK(n > 100000);
+        CHECK(max_rel < 2e-6);
+        CHECK(max_rad < 1e-4);
+        /* fitted: the map's edges touch the plane's corners (edge texels exist) */
+        CHECK(edge_hits > 0);
+    }
+    elm_map_destroy(map);
+    elm_scene_destroy(s);
+}
+
+/* A map larger than one tile (2048) is rendered in tiles; the seams must
+ * not show: depth equals the analytic value everywhere. */
+static void test_tiles(elm_context *ctx)
+{
+    double c[3] = { 0.5, 1.0, 0.0 }, r = 0.5;
+    elm_scene *s = make_scene(c, r);
+    elm_light *l = ts_add_light(s, ELM_LIGHT_SPOT, "spot");
+    l->position[1] = 4;
+    double dl = sqrt(1.04);
+    l->direction[0] = 0.2 / dl; l->direction[1] = -1 / dl; l->direction[2] = 0;
+    l->up[1] = 0; l->up[2] = -1;
+    l->intensity = 100;
+    l->outer_cone = 0.6f;
+    elm_bake_desc d = { 0 };
+    d.resolution = 2500;
+    d.set_bias_constant = d.set_bias_slope = 1;
+    elm_bake_params p;
+    CHECK(elm_bake_params_resolve(s, l, &d, NULL, &p) == ELM_OK);
+    elm_map *map = NULL;
+    CHECK(elm_context_upload(ctx, s) == ELM_OK);
+    CHECK(elm_bake_run(ctx, s, l, &p, NULL, NULL, &map) == ELM_OK);
+    if (map) {
+        stats st = { 0 };
+        check_face(map, &p, l, -1, c, r, &st);
+        fprintf(stderr, "tiles 2500^2: %d plane texels, max depth rel error %.3g, radiance %.3g\n", st.plane_texels,
+                st.max_depth_rel, st.max_rad_rel);
+        CHECK(st.plane_texels > 5000000);
+        CHECK(st.max_depth_rel < 2e-6);
+        CHECK(st.max_rad_rel < 0.005);
+    }
+    elm_map_destroy(map);
+    elm_scene_destroy(s);
+}
+
+/* alphaMode MASK below the cutoff: the surface neither receives light nor
+ * casts a shadow. A mirrored (negative scale) single-sided plane still
+ * faces the light. Geometry behind the light is culled. */
+static void test_mask_mirror_cull(elm_context *ctx)
+{
+    elm_scene *s;
+    elm_scene_create(&s);
+    int32_t m = (int32_t)ts_add_material(s, ALBEDO, ALBEDO, ALBEDO);
+    int32_t hole = (int32_t)ts_add_material(s, 1, 0, 0);
+    s->materials[hole].base_color[3] = 0.3f;
+    s->materials[hole].alpha_mode = ELM_ALPHA_MASK;
+    s->materials[hole].alpha_cutoff = 0.5f;
+    ts_plane_y(s, 0.0, 10.0, m);
+    ts_plane_y(s, 1.0, 10.0, hole);        /* covers everything, but is a hole */
+    ts_plane_y(s, 5.0, 1.0, m);            /* behind the light: culled */
+    s->instances[0].world[0] = -1.0;       /* mirror the receiver in x */
+    elm_light *l = ts_add_light(s, ELM_LIGHT_SPOT, "spot");
+    l->position[1] = 3;
+    l->direction[1] = -1; l->direction[2] = 0;
+    l->up[1] = 0; l->up[2] = -1;
+    l->intensity = 10;
+    elm_bake_desc d = { 0 };
+    d.resolution = 64;
+    elm_bake_params p;
+    CHECK(elm_bake_params_resolve(s, l, &d, NULL, &p) == ELM_OK);
+    elm_map *map = NULL;
+    CHECK(elm_context_upload(ctx, s) == ELM_OK);
+    CHECK(elm_bake_run(ctx, s, l, &p, NULL, NULL, &map) == ELM_OK);
+    if (map) {
+        /* every texel sees the floor at y = 0, at depth 3, lit white */
+        int ok_depth = 1, ok_rgb = 1;
+        double range = map->far_plane - map->near_plane;
+        for (int i = 0; i < 64 * 64; i++) {
+            const float *px = map->pixels + 4 * i;
+            double z = map->far_plane - px[3] * range;
+            if (!(z > 3.0 - 1e-4 && z < 3.2)) ok_depth = 0;
+            if (!(fabsf(px[0] - px[1]) <= 1e-6f * px[0])) ok_rgb = 0;   /* not red */
+        }
+        CHECK(map->pixels[(32 * 64 + 32) * 4] > 0.1f);   /* the mirrored floor is lit */
+        CHECK_MSG(ok_depth, "the masked plane or the culled one shows in the shadow channel");
+        CHECK_MSG(ok_rgb, "the masked (red) plane shows in the light channel, or the mirrored floor is culled");
+        CHECK(map->triangles_culled == 2);
+        CHECK(map->triangles_drawn == 4);
+    }
+    elm_map_destroy(map);
+    elm_scene_destroy(s);
+}
+
 int main(void)
 {
     elm_context *ctx = NULL;
@@ -235,6 +381,9 @@ int main(void)
     if (ctx) {
         test_spot(ctx);
         test_point(ctx);
+        test_directional(ctx);
+        test_tiles(ctx);
+        test_mask_mirror_cull(ctx);
     }
     elm_context_destroy(ctx);
     return check_summary("test_bake");

@@ -8,7 +8,7 @@
 
 #include "../../core/elm.h"
 
-static uint32_t ts_add_material(elm_scene *s, float r, float g, float b)
+__attribute__((unused)) static uint32_t ts_add_material(elm_scene *s, float r, float g, float b)
 {
     s->materials = realloc(s->materials, (s->material_count + 1) * sizeof *s->materials);
     elm_material *m = &s->materials[s->material_count];
@@ -23,7 +23,7 @@ static uint32_t ts_add_material(elm_scene *s, float r, float g, float b)
 
 /* Adds a mesh with one primitive of nv vertices / ni indices (allocated,
  * to be filled by the caller) and one instance with world = identity. */
-static elm_primitive *ts_add_mesh(elm_scene *s, uint32_t nv, uint32_t ni, int32_t material)
+__attribute__((unused)) static elm_primitive *ts_add_mesh(elm_scene *s, uint32_t nv, uint32_t ni, int32_t material)
 {
     s->meshes = realloc(s->meshes, (s->mesh_count + 1) * sizeof *s->meshes);
     elm_mesh *m = &s->meshes[s->mesh_count];
@@ -45,7 +45,7 @@ static elm_primitive *ts_add_mesh(elm_scene *s, uint32_t nv, uint32_t ni, int32_
     return p;
 }
 
-static void ts_bounds(elm_primitive *p)
+__attribute__((unused)) static void ts_bounds(elm_primitive *p)
 {
     for (int k = 0; k < 3; k++) {
         p->bounds_min[k] = INFINITY;
@@ -60,7 +60,7 @@ static void ts_bounds(elm_primitive *p)
 }
 
 /* Horizontal square at height y, half size h, normal +Y (CCW from above). */
-static void ts_plane_y(elm_scene *s, double y, double h, int32_t material)
+__attribute__((unused)) static void ts_plane_y(elm_scene *s, double y, double h, int32_t material)
 {
     elm_primitive *p = ts_add_mesh(s, 4, 6, material);
     const float v[12] = { -h, y, -h,  -h, y, h,  h, y, h,  h, y, -h };
@@ -72,7 +72,7 @@ static void ts_plane_y(elm_scene *s, double y, double h, int32_t material)
 }
 
 /* UV sphere with smooth normals. */
-static void ts_sphere(elm_scene *s, const double c[3], double r, int seg, int rings, int32_t material)
+__attribute__((unused)) static void ts_sphere(elm_scene *s, const double c[3], double r, int seg, int rings, int32_t material)
 {
     uint32_t nv = (uint32_t)((seg + 1) * (rings + 1));
     uint32_t ni = (uint32_t)(seg * rings * 6);
@@ -100,7 +100,7 @@ static void ts_sphere(elm_scene *s, const double c[3], double r, int seg, int ri
     ts_bounds(p);
 }
 
-static elm_light *ts_add_light(elm_scene *s, elm_light_type type, const char *name)
+__attribute__((unused)) static elm_light *ts_add_light(elm_scene *s, elm_light_type type, const char *name)
 {
     s->lights = realloc(s->lights, (s->light_count + 1) * sizeof *s->lights);
     elm_light *l = &s->lights[s->light_count++];
