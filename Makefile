@@ -35,7 +35,8 @@ ALL_LDFLAGS  := $(LDFLAGS) $(EXTRA_LDFLAGS)
 CORE_SRC    := core/status.c core/math.c core/scene.c core/light.c core/params.c \
                core/gl.c core/bake.c
 FORMATS_SRC := formats/limits.c formats/oiio_load.c formats/atomic.c \
-               formats/gltf.cpp formats/json.c formats/lights.c \
+               formats/gltf.cpp formats/gltf_io.c formats/gltf_doc.c formats/gltf_objects.c \
+               formats/gltf_mesh.c formats/gltf_scene.c formats/image.c formats/json.c formats/lights.c \
                formats/exr.c formats/png.c formats/meta.c formats/mapio.c
 OIIO_SRC    := formats/oiio_decode.cpp formats/oiio_png.cpp
 BAKE_SRC    := cli/elm-bake.c cli/common.c

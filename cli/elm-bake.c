@@ -352,18 +352,23 @@ int main(int argc, char **argv)
     int out_is_dir = 0;
     if (out) {
         size_t ol = strlen(out);
-        out_is_dir = (stat(out, &sb) == 0 && S_ISDIR(sb.st_mode)) || (ol && out[ol - 1] == '/');
+        const char *leaf = strrchr(out, '/');
+        leaf = leaf ? leaf + 1 : out;
+        const char *ext = strrchr(leaf, '.');
+        /* A directory: one that exists, a trailing slash, or a name without
+         * an extension (then created). */
+        out_is_dir = (stat(out, &sb) == 0 && S_ISDIR(sb.st_mode)) || (ol && out[ol - 1] == '/') ||
+                     !ext || ext == leaf;
         if (!out_is_dir) {
             if (njobs != 1) {
                 cli_error("-o %s: %d lights to bake: give a directory, or choose one with --light", out, njobs);
                 rc = EXIT_USAGE;
                 goto done;
             }
-            const char *dot = strrchr(out, '.');
             elm_out_format by_ext = ELM_FORMAT_DEFAULT;
-            if (dot && strcasecmp(dot, ".exr") == 0)
+            if (strcasecmp(ext, ".exr") == 0)
                 by_ext = ELM_FORMAT_EXR;
-            else if (dot && strcasecmp(dot, ".png") == 0)
+            else if (strcasecmp(ext, ".png") == 0)
                 by_ext = ELM_FORMAT_PNG16;
             else {
                 cli_error("-o %s: cannot tell the format: name a .exr or .png file, or a directory", out);

@@ -713,10 +713,15 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
                     rc = ELM_ERR_GL;
                     goto fail;
                 }
-                /* GL rows are bottom-up; the map is top row first, faces
-                 * stacked top to bottom. */
+                /* GL rows are bottom-up. A single map is stored top row
+                 * first (the light's up is up in the image). Cube faces are
+                 * stacked top to bottom, each in GL's cube-map memory order
+                 * (row 0 is t = 0), which puts the light frame's +Y at the
+                 * top of the four side faces and lets a reader upload a face
+                 * to GL_TEXTURE_CUBE_MAP as is. */
                 for (int y = 0; y < h; y++) {
-                    size_t row = (size_t)face * res + (res - 1 - (uint32_t)(y0 + y));
+                    uint32_t gy = (uint32_t)(y0 + y);
+                    size_t row = (size_t)face * res + (faces == 6 ? gy : res - 1 - gy);
                     float *dst = map->pixels + (row * res + (size_t)x0) * 4;
                     float *dzb = zb + row * res + (size_t)x0;
                     const float *src = c->tile_rgba + (size_t)y * w * 4;

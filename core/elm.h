@@ -279,7 +279,8 @@ typedef struct elm_bake_params {
     double bias_constant, bias_slope, bias_absolute;
     float ambient[3];
     uint32_t depth_bits;
-    /* World-to-light view matrix (face 0 for cubes) and projection. */
+    /* World-to-light view matrix (for cubes: of the light's frame; faces
+     * derive from it, see elm_cube_face_view) and projection. */
     double view[16];
     double proj[16];
 } elm_bake_params;
@@ -303,12 +304,18 @@ typedef struct elm_map {
     elm_map_layout layout;
     uint32_t width, height;     /* SINGLE: res x res; CUBE: res x 6*res,
                                    faces stacked top to bottom, 0..5 */
-    float *pixels;              /* width*height*4, top row first; RGB light
+    float *pixels;              /* width*height*4. SINGLE: top row first.
+                                   CUBE: each face in GL cube-map memory
+                                   order, row 0 = t of 0 (for the four side
+                                   faces: the light frame's +Y at the top).
+                                   RGB light
                                    channel (cd/m^2 or W/m^2/sr for lux),
                                    A = encoded depth f */
     double near_plane, far_plane;  /* the encoding's near and far */
     double bias_constant, bias_slope, bias_absolute;
-    double view[16], proj[16];  /* world-to-light; face 0 for cubes */
+    double view[16], proj[16];  /* world-to-light (cubes: the light's frame)
+                                   and the projection with the encoding's
+                                   near/far (cubes: of one 90-degree face) */
     float empty_value;          /* A of texels that see no geometry */
     uint64_t covered_texels;    /* texels that see geometry */
     uint64_t triangles_drawn, triangles_culled;

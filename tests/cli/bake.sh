@@ -1,5 +1,5 @@
 # CLI tests of elm-bake: exit codes, messages, outputs, atomicity.
-. tests/cli/lib.sh
+. tests/cli/lib.inc
 ROOM=samples/room.gltf
 
 # --- usage ---

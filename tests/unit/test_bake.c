@@ -18,7 +18,8 @@ static void texel_ray(const elm_bake_params *p, int face, int i, int j, double d
         memcpy(view, p->view, sizeof view);
     double t = tan(p->fov / 2);
     double x = (2.0 * (i + 0.5) / p->resolution - 1.0) * t;
-    double y = (1.0 - 2.0 * (j + 0.5) / p->resolution) * t;
+    /* single maps: top row first; cube faces: row 0 is GL's t = 0 */
+    double y = (face >= 0 ? 2.0 * (j + 0.5) / p->resolution - 1.0 : 1.0 - 2.0 * (j + 0.5) / p->resolution) * t;
     double e[3] = { x, y, -1.0 };
     /* world = R^T e (rows of R are view[c*4+r]) */
     for (int k = 0; k < 3; k++)

@@ -1,4 +1,4 @@
-# lib.sh - the tiny framework of the CLI tests (POSIX sh).
+# lib.inc - the tiny framework of the CLI tests (POSIX sh), sourced by tests/cli/*.sh.
 # expect_rc CODE CMD...   runs CMD, captures stdout/stderr in $T/out, $T/err
 # expect_err TEXT         stderr of the last command contains TEXT
 B=${1:-build}

@@ -1,0 +1,1025 @@
+/*
+ * exr.c - ELM files as OpenEXR, through the OpenEXR 3.1 core C API.
+ *
+ * Writing: one scanline part, R G B HALF (or FLOAT) and A FLOAT, the
+ * metadata of meta.c as typed attributes. The core API serialises writes
+ * per context, but its encode pipelines are meant to run on separate
+ * threads against one context (openexr_encode.h: "meant to be used by
+ * separate threads, which can all be accessing the same context
+ * concurrently"). So chunks are compressed in parallel: each worker owns
+ * an exr_encode_pipeline_t, runs exr_encoding_run on the chunks it takes
+ * with the pipeline's write_fn replaced by one that keeps the compressed
+ * bytes (and yield_until_ready_fn cleared, the default one insists on
+ * file order), and the calling thread then writes the chunks in file order
+ * with exr_write_scanline_chunk. Chunk compression is a pure function of
+ * the chunk, so the bytes do not depend on the thread count.
+ *
+ * All I/O goes through the initializer's read_fn / write_fn: pread/pwrite
+ * on a file descriptor, or a memory buffer for descriptors that cannot
+ * seek (pipes) and for elm_exr_write_mem. An error handler is installed
+ * on every context (the default one prints to stderr).
+ */
+#include <errno.h>
+#include <fcntl.h>
+#include <limits.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <openexr.h>
+
+#include "meta.h"
+
+/*
+ * Default compression, chosen by measurement: ZIP (16-line zlib blocks,
+ * zlib level 4) for "exr" (RGB half), PIZ for "exr-float". Maps baked by
+ * elm-bake from samples/room.gltf (spot 1024^2 and 2048^2, point-light
+ * cube 1024 x 6144) as exr-float, then encoded to memory (best of 3,
+ * 1 thread / 2 threads, 2-core Xeon VM shared with other jobs: noisy):
+ *
+ *   format     compr   spot 1024^2               spot 2048^2               cube 1024x6144
+ *   exr        NONE     26 /  12 ms 10.0 MiB     120 /  82 ms 40.0 MiB     161 /  96 ms 60.1 MiB
+ *   (RGB half, RLE      44 /  27 ms  7.0 MiB     225 / 115 ms 26.2 MiB     254 / 145 ms 36.4 MiB
+ *    A float)  ZIPS    180 / 123 ms  5.4 MiB     598 / 310 ms 18.2 MiB     615 / 303 ms  7.0 MiB
+ *              ZIP     178 / 108 ms  4.3 MiB     734 / 390 ms 14.6 MiB     501 / 260 ms  3.9 MiB
+ *              PIZ     191 / 109 ms  5.6 MiB     595 / 316 ms 19.5 MiB     387 / 194 ms 12.0 MiB
+ *   exr-float  NONE     22 /  12 ms 16.0 MiB      79 /  57 ms 64.0 MiB     109 /  82 ms 96.1 MiB
+ *              RLE      31 /  20 ms 13.6 MiB     168 / 103 ms 54.3 MiB     252 / 153 ms 86.7 MiB
+ *              ZIPS    238 / 133 ms 13.0 MiB    1223 / 617 ms 49.5 MiB    1263 / 660 ms 61.3 MiB
+ *              ZIP     354 / 181 ms 11.8 MiB    1478 / 763 ms 45.8 MiB    1876 / 977 ms 55.3 MiB
+ *              PIZ     410 / 227 ms 10.8 MiB    1165 / 615 ms 38.2 MiB    1916 /1050 ms 48.8 MiB
+ * For exr, ZIP is 23-67 % smaller than PIZ at 0.9-1.3x its time; for
+ * exr-float (whose float RGB carries rendering noise in its low bits) PIZ
+ * is 8-17 % smaller than ZIP at about the same time. A synthetic
+ * ray-traced map (floor, spheres, boxes, sky) agreed for exr (ZIP 29-37 %
+ * smaller than PIZ). zlib level (synthetic exr 2048^2, ZIP, 1 thread):
+ * 1: 365 ms 8.9 MiB, 4: 490 ms 8.2 MiB, 6: 741 ms 7.9 MiB, 9: 3540 ms
+ * 7.7 MiB. All five are lossless. PXR24 (rounds FLOAT to 24 bits),
+ * B44/B44A and DWAA/DWAB are lossy and refused: the shadow channel must
+ * stay exact. Two threads encode 1.6-2x faster than one: the chunks are
+ * compressed in parallel.
+ */
+#define ELM_EXR_DEFAULT_COMPRESSION EXR_COMPRESSION_ZIP
+#define ELM_EXR_FLOAT_DEFAULT_COMPRESSION EXR_COMPRESSION_PIZ
+/* zlib level for ZIP/ZIPS: fixed so the bytes never depend on a library
+ * default (overridable at build time for measurements only). */
+#ifndef ELM_EXR_ZIP_LEVEL
+#define ELM_EXR_ZIP_LEVEL 4
+#endif
+
+int elm_exr_default_compression(elm_out_format format)
+{
+    return format == ELM_FORMAT_EXR_FLOAT ? (int)ELM_EXR_FLOAT_DEFAULT_COMPRESSION
+                                          : (int)ELM_EXR_DEFAULT_COMPRESSION;
+}
+
+/* ------------------------------------------------------------ errors */
+
+typedef struct exr_state {
+    pthread_mutex_t lock;
+    char msg[256];
+    int have_msg;
+    int io_errno;           /* errno of the first failed read/write */
+    /* sink / source */
+    int fd;
+    int64_t base;           /* file offset of byte 0 of the EXR */
+    int mem;                /* 1: write into buf */
+    uint8_t *buf;
+    size_t size, cap;
+    uint64_t file_size;     /* reading */
+} exr_state;
+
+/* The error handler has no user pointer of its own and exr_get_user_data
+ * may take the context's lock that the library holds while it reports, so
+ * the state of the operation in progress is found through the thread. */
+static _Thread_local exr_state *tls_state;
+
+static void on_exr_error(exr_const_context_t ctxt, exr_result_t code, const char *msg)
+{
+    (void)ctxt;
+    exr_state *s = tls_state;
+    if (!s)
+        return;
+    pthread_mutex_lock(&s->lock);
+    if (!s->have_msg) {
+        snprintf(s->msg, sizeof s->msg, "%s", msg ? msg : exr_get_default_error_message(code));
+        s->have_msg = 1;
+    }
+    pthread_mutex_unlock(&s->lock);
+}
+
+static void state_init(exr_state *s)
+{
+    memset(s, 0, sizeof *s);
+    pthread_mutex_init(&s->lock, NULL);
+    s->fd = -1;
+}
+
+static void state_fini(exr_state *s)
+{
+    pthread_mutex_destroy(&s->lock);
+}
+
+static const char *state_msg(exr_state *s, exr_result_t rv)
+{
+    if (s->have_msg)
+        return s->msg;
+    return exr_get_default_error_message(rv);
+}
+
+/* ------------------------------------------------------------ I/O */
+
+static int64_t sink_write(exr_const_context_t ctxt, void *user, const void *buffer,
+                          uint64_t sz, uint64_t offset, exr_stream_error_func_ptr_t error_cb)
+{
+    (void)ctxt;
+    (void)error_cb;
+    exr_state *s = user;
+    if (sz > (uint64_t)INT64_MAX || offset > (uint64_t)INT64_MAX - sz) {
+        s->io_errno = EFBIG;
+        return -1;
+    }
+    if (s->mem) {
+        uint64_t end = offset + sz;
+        if (end > SIZE_MAX) {
+            s->io_errno = ENOMEM;
+            return -1;
+        }
+        if (end > s->cap) {
+            size_t cap = s->cap ? s->cap : 65536;
+            while (cap < end)
+                cap = cap > SIZE_MAX / 2 ? (size_t)end : cap * 2;
+            uint8_t *nb = realloc(s->buf, cap);
+            if (!nb) {
+                s->io_errno = ENOMEM;
+                return -1;
+            }
+            s->buf = nb;
+            s->cap = cap;
+        }
+        if (offset > s->size)
+            memset(s->buf + s->size, 0, (size_t)(offset - s->size));
+        memcpy(s->buf + offset, buffer, (size_t)sz);
+        if (end > s->size)
+            s->size = (size_t)end;
+        return (int64_t)sz;
+    }
+    const uint8_t *p = buffer;
+    uint64_t done = 0;
+    while (done < sz) {
+        size_t want = (size_t)(sz - done > (1u << 30) ? (1u << 30) : sz - done);
+        ssize_t n = pwrite(s->fd, p + done, want, (off_t)(s->base + (int64_t)(offset + done)));
+        if (n < 0) {
+            if (errno == EINTR)
+                continue;
+            if (!s->io_errno)
+                s->io_errno = errno;
+            return -1;
+        }
+        if (n == 0) {
+            if (!s->io_errno)
+                s->io_errno = ENOSPC;
+            return -1;
+        }
+        done += (uint64_t)n;
+    }
+    if (offset + sz > s->size)
+        s->size = (size_t)(offset + sz);
+    return (int64_t)sz;
+}
+
+static int64_t source_read(exr_const_context_t ctxt, void *user, void *buffer, uint64_t sz,
+                           uint64_t offset, exr_stream_error_func_ptr_t error_cb)
+{
+    (void)ctxt;
+    (void)error_cb;
+    exr_state *s = user;
+    if (offset >= s->file_size)
+        return 0;
+    if (sz > s->file_size - offset)
+        sz = s->file_size - offset;
+    uint8_t *p = buffer;
+    uint64_t done = 0;
+    while (done < sz) {
+        size_t want = (size_t)(sz - done > (1u << 30) ? (1u << 30) : sz - done);
+        ssize_t n = pread(s->fd, p + done, want, (off_t)(offset + done));
+        if (n < 0) {
+            if (errno == EINTR)
+                continue;
+            if (!s->io_errno)
+                s->io_errno = errno;
+            return -1;
+        }
+        if (n == 0)
+            break;
+        done += (uint64_t)n;
+    }
+    return (int64_t)done;
+}
+
+static int64_t source_size(exr_const_context_t ctxt, void *user)
+{
+    (void)ctxt;
+    return (int64_t)((exr_state *)user)->file_size;
+}
+
+int elm_write_all(int fd, const void *buf, size_t size)
+{
+    const uint8_t *p = buf;
+    while (size) {
+        ssize_t n = write(fd, p, size > (1u << 30) ? (1u << 30) : size);
+        if (n < 0) {
+            if (errno == EINTR)
+                continue;
+            return errno;
+        }
+        if (n == 0)
+            return ENOSPC;
+        p += n;
+        size -= (size_t)n;
+    }
+    return 0;
+}
+
+/* ------------------------------------------------------------ half */
+
+/* float -> half, round to nearest even. Finite values too large for a half
+ * saturate to 65504 instead of becoming infinite; Inf and NaN stay. */
+static uint16_t float_to_half(float f)
+{
+    uint32_t x;
+    memcpy(&x, &f, 4);
+    uint32_t sign = (x >> 16) & 0x8000u;
+    uint32_t ax = x & 0x7fffffffu;
+    if (ax >= 0x7f800000u) {
+        if (ax == 0x7f800000u)
+            return (uint16_t)(sign | 0x7c00u);
+        return (uint16_t)(sign | 0x7e00u | ((ax >> 13) & 0x3ffu));
+    }
+    if (ax >= 0x477ff000u)          /* >= 65520: would round to Inf */
+        return (uint16_t)(sign | 0x7bffu);
+    if (ax < 0x38800000u) {         /* below 2^-14: subnormal or zero */
+        if (ax < 0x33000000u)       /* below 2^-25: zero */
+            return (uint16_t)sign;
+        uint32_t e = ax >> 23;
+        uint32_t m = (ax & 0x7fffffu) | 0x800000u;
+        uint32_t shift = 126u - e;  /* 14 .. 24 */
+        uint32_t h = m >> shift;
+        uint32_t rem = m & ((1u << shift) - 1u);
+        uint32_t half = 1u << (shift - 1u);
+        if (rem > half || (rem == half && (h & 1u)))
+            h++;
+        return (uint16_t)(sign | h);
+    }
+    uint32_t h = (ax - 0x38000000u) >> 13;
+    uint32_t rem = ax & 0x1fffu;
+    if (rem > 0x1000u || (rem == 0x1000u && (h & 1u)))
+        h++;
+    return (uint16_t)(sign | h);
+}
+
+/* ------------------------------------------------------------ writing */
+
+typedef struct chunk_out {
+    void *data;
+    uint64_t size;
+    int32_t start_y;
+} chunk_out;
+
+typedef struct encode_job {
+    exr_const_context_t ctx;
+    const elm_map *map;
+    int half;               /* RGB as HALF */
+    int lines_per_chunk;
+    int chunk_count;
+    const exr_chunk_info_t *cinfo;
+    chunk_out *out;
+    atomic_int next;
+    atomic_int failed;
+    exr_state *state;
+    exr_result_t rv;        /* first failure (under state->lock) */
+    int oom;
+} encode_job;
+
+static exr_result_t keep_chunk(exr_encode_pipeline_t *pipe)
+{
+    chunk_out *o = pipe->encoding_user_data;
+    const void *src = pipe->compressed_buffer;
+    uint64_t n = pipe->compressed_bytes;
+    if (!src || n == 0)
+        return EXR_ERR_INVALID_ARGUMENT;
+    o->data = malloc((size_t)n);
+    if (!o->data)
+        return EXR_ERR_OUT_OF_MEMORY;
+    memcpy(o->data, src, (size_t)n);
+    o->size = n;
+    return EXR_ERR_SUCCESS;
+}
+
+static int channel_index(const char *name)
+{
+    if (!name || !name[0] || name[1])
+        return -1;
+    switch (name[0]) {
+    case 'R': return 0;
+    case 'G': return 1;
+    case 'B': return 2;
+    case 'A': return 3;
+    default: return -1;
+    }
+}
+
+static void job_fail(encode_job *job, exr_result_t rv)
+{
+    pthread_mutex_lock(&job->state->lock);
+    if (job->rv == EXR_ERR_SUCCESS)
+        job->rv = rv;
+    pthread_mutex_unlock(&job->state->lock);
+    atomic_store(&job->failed, 1);
+}
+
+static void *encode_worker(void *arg)
+{
+    encode_job *job = arg;
+    tls_state = job->state;
+    const elm_map *map = job->map;
+    const size_t w = map->width;
+    exr_encode_pipeline_t pipe;
+    memset(&pipe, 0, sizeof pipe);
+    int started = 0;
+    uint16_t *staging = NULL;
+    if (job->half) {
+        staging = malloc(w * (size_t)job->lines_per_chunk * 3 * sizeof(uint16_t));
+        if (!staging) {
+            job_fail(job, EXR_ERR_OUT_OF_MEMORY);
+            return NULL;
+        }
+    }
+    for (;;) {
+        if (atomic_load(&job->failed))
+            break;
+        int i = atomic_fetch_add(&job->next, 1);
+        if (i >= job->chunk_count)
+            break;
+        const exr_chunk_info_t *ci = &job->cinfo[i];
+        exr_result_t rv = started ? exr_encoding_update(job->ctx, 0, ci, &pipe)
+                                  : exr_encoding_initialize(job->ctx, 0, ci, &pipe);
+        if (rv != EXR_ERR_SUCCESS) {
+            job_fail(job, rv);
+            break;
+        }
+        const float *rows = map->pixels + (size_t)ci->start_y * w * 4;
+        if (job->half) {
+            size_t n = w * (size_t)ci->height;
+            for (size_t k = 0; k < n; k++)
+                for (int c = 0; c < 3; c++)
+                    staging[k * 3 + (size_t)c] = float_to_half(rows[k * 4 + (size_t)c]);
+        }
+        for (int c = 0; c < pipe.channel_count; c++) {
+            exr_coding_channel_info_t *ch = &pipe.channels[c];
+            int comp = channel_index(ch->channel_name);
+            if (comp < 0) {
+                job_fail(job, EXR_ERR_INVALID_ARGUMENT);
+                goto done;
+            }
+            if (comp < 3 && job->half) {
+                ch->encode_from_ptr = (const uint8_t *)(staging + comp);
+                ch->user_data_type = EXR_PIXEL_HALF;
+                ch->user_bytes_per_element = 2;
+                ch->user_pixel_stride = 3 * 2;
+                ch->user_line_stride = (int32_t)(w * 3 * 2);
+            } else {
+                ch->encode_from_ptr = (const uint8_t *)(rows + comp);
+                ch->user_data_type = EXR_PIXEL_FLOAT;
+                ch->user_bytes_per_element = 4;
+                ch->user_pixel_stride = 4 * 4;
+                ch->user_line_stride = (int32_t)(w * 4 * 4);
+            }
+        }
+        if (!started) {
+            rv = exr_encoding_choose_default_routines(job->ctx, 0, &pipe);
+            if (rv != EXR_ERR_SUCCESS) {
+                job_fail(job, rv);
+                break;
+            }
+            pipe.yield_until_ready_fn = NULL;
+            pipe.write_fn = keep_chunk;
+            started = 1;
+        }
+        pipe.encoding_user_data = &job->out[i];
+        job->out[i].start_y = ci->start_y;
+        rv = exr_encoding_run(job->ctx, 0, &pipe);
+        if (rv != EXR_ERR_SUCCESS) {
+            job_fail(job, rv);
+            break;
+        }
+    }
+done:
+    if (started || pipe.channels)
+        exr_encoding_destroy(job->ctx, &pipe);
+    free(staging);
+    return NULL;
+}
+
+static const char *compression_name(int c)
+{
+    static const char *const names[] = {"NONE", "RLE", "ZIPS", "ZIP", "PIZ", "PXR24",
+                                        "B44", "B44A", "DWAA", "DWAB"};
+    return c >= 0 && c < (int)(sizeof names / sizeof names[0]) ? names[c] : "unknown";
+}
+
+static elm_status set_attributes(exr_context_t ctx, const elm_meta *meta, exr_state *s,
+                                 char *err, size_t err_size)
+{
+    for (size_t k = 0; k < meta->count; k++) {
+        const elm_meta_entry *e = &meta->e[k];
+        exr_result_t rv = EXR_ERR_SUCCESS;
+        if (e->flags & ELM_META_PNG_ONLY)
+            continue;
+        switch (e->type) {
+        case ELM_META_INT:
+            rv = exr_attr_set_int(ctx, 0, e->key, e->i);
+            break;
+        case ELM_META_FLOAT:
+            rv = exr_attr_set_float(ctx, 0, e->key, e->f);
+            break;
+        case ELM_META_DOUBLE:
+            rv = exr_attr_set_double(ctx, 0, e->key, e->d);
+            break;
+        case ELM_META_STRING:
+            rv = exr_attr_set_string(ctx, 0, e->key, e->s);
+            break;
+        case ELM_META_M44D: {
+            exr_attr_m44d_t m;
+            memcpy(m.m, e->m, sizeof m.m);
+            rv = exr_attr_set_m44d(ctx, 0, e->key, &m);
+            break;
+        }
+        case ELM_META_M44F: {
+            exr_attr_m44f_t m;
+            for (int j = 0; j < 16; j++)
+                m.m[j] = (float)e->m[j];
+            rv = exr_attr_set_m44f(ctx, 0, e->key, &m);
+            break;
+        }
+        case ELM_META_CHROMATICITIES: {
+            exr_attr_chromaticities_t c;
+            c.red_x = (float)e->m[0];
+            c.red_y = (float)e->m[1];
+            c.green_x = (float)e->m[2];
+            c.green_y = (float)e->m[3];
+            c.blue_x = (float)e->m[4];
+            c.blue_y = (float)e->m[5];
+            c.white_x = (float)e->m[6];
+            c.white_y = (float)e->m[7];
+            rv = exr_attr_set_chromaticities(ctx, 0, e->key, &c);
+            break;
+        }
+        }
+        if (rv != EXR_ERR_SUCCESS) {
+            snprintf(err, err_size, "EXR: cannot set attribute %s: %s", e->key,
+                     state_msg(s, rv));
+            return ELM_ERR_INVALID_ARGUMENT;
+        }
+    }
+    return ELM_OK;
+}
+
+static elm_status io_or(exr_state *s, exr_result_t rv, const char *what, char *err,
+                        size_t err_size)
+{
+    if (s->io_errno) {
+        snprintf(err, err_size, "cannot write EXR: %s", strerror(s->io_errno));
+        return ELM_ERR_IO;
+    }
+    snprintf(err, err_size, "EXR: %s: %s", what, state_msg(s, rv));
+    return rv == EXR_ERR_OUT_OF_MEMORY ? ELM_ERR_OUT_OF_MEMORY : ELM_ERR_IO;
+}
+
+/* Encodes map through s's sink. */
+static elm_status exr_encode(exr_state *s, const elm_map *map, const elm_write_desc *desc,
+                             const elm_meta *meta, char *err, size_t err_size)
+{
+    int comp = desc->compression ? desc->compression - 1
+                                 : elm_exr_default_compression(desc->format);
+    switch (comp) {
+    case EXR_COMPRESSION_NONE:
+    case EXR_COMPRESSION_RLE:
+    case EXR_COMPRESSION_ZIPS:
+    case EXR_COMPRESSION_ZIP:
+    case EXR_COMPRESSION_PIZ:
+        break;
+    default:
+        snprintf(err, err_size,
+                 "EXR compression %s (%d) is not allowed: the ELM shadow channel must stay "
+                 "exact (use NONE, RLE, ZIPS, ZIP or PIZ)",
+                 compression_name(comp), comp);
+        return ELM_ERR_UNSUPPORTED;
+    }
+    if (map->width > INT_MAX / 16 || map->height > INT_MAX) {
+        snprintf(err, err_size, "EXR: image %ux%u is too large", (unsigned)map->width,
+                 (unsigned)map->height);
+        return ELM_ERR_LIMIT;
+    }
+    int half = desc->format != ELM_FORMAT_EXR_FLOAT;
+
+    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+    init.error_handler_fn = on_exr_error;
+    init.user_data = s;
+    init.write_fn = sink_write;
+    init.zip_level = ELM_EXR_ZIP_LEVEL;
+
+    exr_context_t ctx = NULL;
+    elm_status st = ELM_OK;
+    exr_chunk_info_t *cinfo = NULL;
+    chunk_out *out = NULL;
+    pthread_t *tids = NULL;
+    int chunk_count = 0;
+    exr_result_t rv;
+    tls_state = s;
+
+    rv = exr_start_write(&ctx, "elm.exr", EXR_WRITE_FILE_DIRECTLY, &init);
+    if (rv != EXR_ERR_SUCCESS) {
+        st = io_or(s, rv, "cannot start writing", err, err_size);
+        ctx = NULL;
+        goto out;
+    }
+    int part = 0;
+    if ((rv = exr_add_part(ctx, NULL, EXR_STORAGE_SCANLINE, &part)) != EXR_ERR_SUCCESS ||
+        (rv = exr_initialize_required_attr_simple(ctx, part, (int32_t)map->width,
+                                                  (int32_t)map->height,
+                                                  (exr_compression_t)comp)) != EXR_ERR_SUCCESS) {
+        st = io_or(s, rv, "cannot define the image", err, err_size);
+        goto out;
+    }
+    {
+        static const char *const names[4] = {"R", "G", "B", "A"};
+        for (int c = 0; c < 4; c++) {
+            exr_pixel_type_t t = (c < 3 && half) ? EXR_PIXEL_HALF : EXR_PIXEL_FLOAT;
+            /* percept: RGB perceptually logarithmic, A (depth) linear */
+            int r = exr_add_channel(ctx, part, names[c], t,
+                                    c < 3 ? EXR_PERCEPTUALLY_LOGARITHMIC : EXR_PERCEPTUALLY_LINEAR,
+                                    1, 1);
+            if (r != EXR_ERR_SUCCESS) {
+                st = io_or(s, r, "cannot add a channel", err, err_size);
+                goto out;
+            }
+        }
+    }
+    if (comp == EXR_COMPRESSION_ZIP || comp == EXR_COMPRESSION_ZIPS) {
+        rv = exr_set_zip_compression_level(ctx, part, ELM_EXR_ZIP_LEVEL);
+        if (rv != EXR_ERR_SUCCESS) {
+            st = io_or(s, rv, "cannot set the zip level", err, err_size);
+            goto out;
+        }
+    }
+    if ((st = set_attributes(ctx, meta, s, err, err_size)) != ELM_OK)
+        goto out;
+    if ((rv = exr_write_header(ctx)) != EXR_ERR_SUCCESS) {
+        st = io_or(s, rv, "cannot write the header", err, err_size);
+        goto out;
+    }
+
+    int32_t lpc = 1;
+    if ((rv = exr_get_chunk_count(ctx, part, &chunk_count)) != EXR_ERR_SUCCESS ||
+        (rv = exr_get_scanlines_per_chunk(ctx, part, &lpc)) != EXR_ERR_SUCCESS ||
+        chunk_count <= 0 || lpc <= 0) {
+        st = io_or(s, rv ? rv : EXR_ERR_UNKNOWN, "cannot count chunks", err, err_size);
+        goto out;
+    }
+    cinfo = calloc((size_t)chunk_count, sizeof *cinfo);
+    out = calloc((size_t)chunk_count, sizeof *out);
+    if (!cinfo || !out) {
+        snprintf(err, err_size, "EXR: out of memory");
+        st = ELM_ERR_OUT_OF_MEMORY;
+        goto out;
+    }
+    for (int i = 0; i < chunk_count; i++) {
+        rv = exr_write_scanline_chunk_info(ctx, part, i * lpc, &cinfo[i]);
+        if (rv != EXR_ERR_SUCCESS) {
+            st = io_or(s, rv, "cannot prepare a chunk", err, err_size);
+            goto out;
+        }
+    }
+
+    {
+        encode_job job;
+        memset(&job, 0, sizeof job);
+        job.ctx = ctx;
+        job.map = map;
+        job.half = half;
+        job.lines_per_chunk = lpc;
+        job.chunk_count = chunk_count;
+        job.cinfo = cinfo;
+        job.out = out;
+        atomic_init(&job.next, 0);
+        atomic_init(&job.failed, 0);
+        job.state = s;
+        job.rv = EXR_ERR_SUCCESS;
+
+        int threads = desc->threads > 0 ? desc->threads : 1;
+        if (threads > 256)
+            threads = 256;
+        if (threads > chunk_count)
+            threads = chunk_count;
+        int started = 0;
+        if (threads > 1) {
+            tids = calloc((size_t)threads - 1, sizeof *tids);
+            if (tids)
+                for (; started < threads - 1; started++)
+                    if (pthread_create(&tids[started], NULL, encode_worker, &job) != 0)
+                        break;      /* fewer threads: the result is the same */
+        }
+        encode_worker(&job);        /* the calling thread works too */
+        for (int t = 0; t < started; t++)
+            pthread_join(tids[t], NULL);
+        tls_state = s;
+        if (atomic_load(&job.failed)) {
+            st = io_or(s, job.rv, "cannot compress a chunk", err, err_size);
+            goto out;
+        }
+    }
+
+    for (int i = 0; i < chunk_count; i++) {
+        rv = exr_write_scanline_chunk(ctx, part, out[i].start_y, out[i].data, out[i].size);
+        free(out[i].data);
+        out[i].data = NULL;
+        if (rv != EXR_ERR_SUCCESS) {
+            st = io_or(s, rv, "cannot write a chunk", err, err_size);
+            goto out;
+        }
+    }
+
+out:
+    if (ctx) {
+        rv = exr_finish(&ctx);
+        if (st == ELM_OK && (rv != EXR_ERR_SUCCESS || s->io_errno))
+            st = io_or(s, rv, "cannot finish the file", err, err_size);
+    }
+    if (out)
+        for (int i = 0; i < chunk_count; i++)
+            free(out[i].data);
+    free(out);
+    free(cinfo);
+    free(tids);
+    tls_state = NULL;
+    return st;
+}
+
+elm_status elm_exr_write_mem(const elm_map *map, const elm_write_desc *desc,
+                             const elm_meta *meta, void **out_data, size_t *out_size,
+                             char *err, size_t err_size)
+{
+    exr_state s;
+    state_init(&s);
+    s.mem = 1;
+    elm_status st = exr_encode(&s, map, desc, meta, err, err_size);
+    state_fini(&s);
+    if (st != ELM_OK) {
+        free(s.buf);
+        *out_data = NULL;
+        *out_size = 0;
+        return st;
+    }
+    *out_data = s.buf;
+    *out_size = s.size;
+    return ELM_OK;
+}
+
+elm_status elm_exr_write_fd(int fd, const elm_map *map, const elm_write_desc *desc,
+                            const elm_meta *meta, char *err, size_t err_size)
+{
+    struct stat sb;
+    int flags = fcntl(fd, F_GETFL);
+    if (flags < 0 || fstat(fd, &sb) != 0) {
+        snprintf(err, err_size, "cannot write EXR: %s", strerror(errno));
+        return ELM_ERR_IO;
+    }
+    off_t base = S_ISREG(sb.st_mode) && !(flags & O_APPEND) ? lseek(fd, 0, SEEK_CUR) : -1;
+    if (base < 0) {
+        /* Pipes, terminals, devices, append-only files: the core library
+         * seeks back to write the chunk table, so encode in memory. */
+        void *data;
+        size_t size;
+        elm_status st = elm_exr_write_mem(map, desc, meta, &data, &size, err, err_size);
+        if (st != ELM_OK)
+            return st;
+        int e = elm_write_all(fd, data, size);
+        free(data);
+        if (e) {
+            snprintf(err, err_size, "cannot write EXR: %s", strerror(e));
+            return ELM_ERR_IO;
+        }
+        return ELM_OK;
+    }
+    exr_state s;
+    state_init(&s);
+    s.fd = fd;
+    s.base = (int64_t)base;
+    elm_status st = exr_encode(&s, map, desc, meta, err, err_size);
+    if (st == ELM_OK) {
+        /* Leave the offset after the file, as sequential writes would
+         * (s.size: the largest end offset written). */
+        (void)lseek(fd, base + (off_t)s.size, SEEK_SET);
+    }
+    state_fini(&s);
+    return st;
+}
+
+/* ------------------------------------------------------------ reading */
+
+static char *attr_text(const exr_attribute_t *a)
+{
+    char buf[1024];
+    int n = -1;
+    switch (a->type) {
+    case EXR_ATTR_INT:
+        n = snprintf(buf, sizeof buf, "%d", (int)a->i);
+        break;
+    case EXR_ATTR_FLOAT:
+        n = snprintf(buf, sizeof buf, "%.9g", (double)a->f);
+        break;
+    case EXR_ATTR_DOUBLE:
+        n = snprintf(buf, sizeof buf, "%.17g", a->d);
+        break;
+    case EXR_ATTR_STRING: {
+        if (!a->string || a->string->length < 0)
+            return NULL;
+        size_t len = (size_t)a->string->length;
+        char *s = malloc(len + 1);
+        if (!s)
+            return NULL;
+        if (len)
+            memcpy(s, a->string->str, len);
+        s[len] = '\0';
+        return s;
+    }
+    case EXR_ATTR_M44D:
+    case EXR_ATTR_M44F: {
+        size_t used = 0;
+        for (int k = 0; k < 16; k++) {
+            double v = a->type == EXR_ATTR_M44D ? a->m44d->m[k] : (double)a->m44f->m[k];
+            int m = snprintf(buf + used, sizeof buf - used,
+                             a->type == EXR_ATTR_M44D ? (k ? " %.17g" : "%.17g")
+                                                      : (k ? " %.9g" : "%.9g"),
+                             v);
+            if (m < 0 || (size_t)m >= sizeof buf - used)
+                return NULL;
+            used += (size_t)m;
+        }
+        n = (int)used;
+        break;
+    }
+    default:
+        /* A type elm does not write: present, but never parses. */
+        n = snprintf(buf, sizeof buf, "<EXR attribute of type %s>",
+                     a->type_name ? a->type_name : "?");
+        break;
+    }
+    if (n < 0 || (size_t)n >= sizeof buf)
+        return NULL;
+    return strdup(buf);
+}
+
+elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
+                        const elm_limits *limits, elm_map **out_map,
+                        elm_meta_info *info, char *err, size_t err_size)
+{
+    exr_state s;
+    state_init(&s);
+    s.fd = fd;
+    s.file_size = file_size;
+    tls_state = &s;
+
+    const uint64_t max_w = limits->max_texture_dim;
+    const uint64_t max_h = (uint64_t)limits->max_texture_dim * 6;
+    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+    init.error_handler_fn = on_exr_error;
+    init.user_data = &s;
+    init.read_fn = source_read;
+    init.size_fn = source_size;
+    /* The library's own bounds (checked while the header is parsed) are a
+     * backstop at 4x elm's; elm's exact ones follow with a clear message. */
+    init.max_image_width = max_w * 4 > INT_MAX ? INT_MAX : (int)(max_w * 4);
+    init.max_image_height = max_h * 4 > INT_MAX ? INT_MAX : (int)(max_h * 4);
+    init.max_tile_width = init.max_image_width;
+    init.max_tile_height = init.max_image_height;
+    init.flags = EXR_CONTEXT_FLAG_DISABLE_CHUNK_RECONSTRUCTION;
+
+    exr_context_t ctx = NULL;
+    elm_map *map = NULL;
+    char **keys = NULL, **values = NULL;
+    int32_t nattr = 0;
+    elm_status st = ELM_OK;
+    exr_decode_pipeline_t pipe;
+    memset(&pipe, 0, sizeof pipe);
+    int pipe_started = 0;
+
+    exr_result_t rv = exr_start_read(&ctx, path, &init);
+    if (rv != EXR_ERR_SUCCESS) {
+        if (s.io_errno) {
+            snprintf(err, err_size, "%s: %s", path, strerror(s.io_errno));
+            st = ELM_ERR_IO;
+        } else {
+            snprintf(err, err_size, "%s: invalid EXR: %s", path, state_msg(&s, rv));
+            st = ELM_ERR_PARSE;
+        }
+        ctx = NULL;
+        goto out;
+    }
+    int parts = 0;
+    exr_storage_t storage = EXR_STORAGE_LAST_TYPE;
+    if (exr_get_count(ctx, &parts) != EXR_ERR_SUCCESS || parts != 1 ||
+        exr_get_storage(ctx, 0, &storage) != EXR_ERR_SUCCESS ||
+        storage != EXR_STORAGE_SCANLINE) {
+        snprintf(err, err_size, "%s: not an ELM: expected one scanline image part", path);
+        st = ELM_ERR_PARSE;
+        goto out;
+    }
+    exr_attr_box2i_t dw;
+    if ((rv = exr_get_data_window(ctx, 0, &dw)) != EXR_ERR_SUCCESS) {
+        snprintf(err, err_size, "%s: invalid EXR: %s", path, state_msg(&s, rv));
+        st = ELM_ERR_PARSE;
+        goto out;
+    }
+    int64_t w64 = (int64_t)dw.max.x - dw.min.x + 1;
+    int64_t h64 = (int64_t)dw.max.y - dw.min.y + 1;
+    if (w64 <= 0 || h64 <= 0) {
+        snprintf(err, err_size, "%s: invalid EXR: empty data window", path);
+        st = ELM_ERR_PARSE;
+        goto out;
+    }
+    if ((uint64_t)w64 > max_w || (uint64_t)h64 > max_h) {
+        snprintf(err, err_size, "%s: image %lldx%lld exceeds the limit %llux%llu", path,
+                 (long long)w64, (long long)h64, (unsigned long long)max_w,
+                 (unsigned long long)max_h);
+        st = ELM_ERR_LIMIT;
+        goto out;
+    }
+    uint32_t w = (uint32_t)w64, h = (uint32_t)h64;
+    uint64_t bytes = elm_meta_pixel_bytes(w, h);
+    if (!bytes || bytes > limits->max_texture_bytes || bytes > SIZE_MAX) {
+        snprintf(err, err_size, "%s: image %ux%u needs %llu bytes, over the limit of %llu", path,
+                 (unsigned)w, (unsigned)h, (unsigned long long)bytes,
+                 (unsigned long long)limits->max_texture_bytes);
+        st = ELM_ERR_LIMIT;
+        goto out;
+    }
+
+    const exr_attr_chlist_t *chl = NULL;
+    if ((rv = exr_get_channels(ctx, 0, &chl)) != EXR_ERR_SUCCESS || !chl) {
+        snprintf(err, err_size, "%s: invalid EXR: no channel list", path);
+        st = ELM_ERR_PARSE;
+        goto out;
+    }
+    int have[4] = {0, 0, 0, 0};
+    for (int c = 0; c < chl->num_channels; c++) {
+        const exr_attr_chlist_entry_t *e = &chl->entries[c];
+        int k = e->name.length == 1 ? channel_index(e->name.str) : -1;
+        if (k < 0)
+            continue;
+        if (e->pixel_type != EXR_PIXEL_HALF && e->pixel_type != EXR_PIXEL_FLOAT) {
+            snprintf(err, err_size, "%s: channel %s: unsupported pixel type (UINT)", path,
+                     e->name.str);
+            st = ELM_ERR_PARSE;
+            goto out;
+        }
+        if (e->x_sampling != 1 || e->y_sampling != 1) {
+            snprintf(err, err_size, "%s: channel %s: subsampled channels are not supported",
+                     path, e->name.str);
+            st = ELM_ERR_PARSE;
+            goto out;
+        }
+        have[k] = 1;
+    }
+    for (int k = 0; k < 4; k++)
+        if (!have[k]) {
+            snprintf(err, err_size, "%s: not an ELM: channel %c missing", path, "RGBA"[k]);
+            st = ELM_ERR_PARSE;
+            goto out;
+        }
+
+    map = calloc(1, sizeof *map);
+    if (map)
+        map->pixels = malloc((size_t)bytes);
+    if (!map || !map->pixels) {
+        snprintf(err, err_size, "%s: out of memory for %ux%u pixels", path, (unsigned)w,
+                 (unsigned)h);
+        st = ELM_ERR_OUT_OF_MEMORY;
+        goto out;
+    }
+    map->width = w;
+    map->height = h;
+
+    int32_t chunks = 0, lpc = 0;
+    if ((rv = exr_get_chunk_count(ctx, 0, &chunks)) != EXR_ERR_SUCCESS ||
+        (rv = exr_get_scanlines_per_chunk(ctx, 0, &lpc)) != EXR_ERR_SUCCESS || lpc <= 0 ||
+        chunks != (int32_t)((h64 + lpc - 1) / lpc)) {
+        snprintf(err, err_size, "%s: invalid EXR: bad chunk layout", path);
+        st = ELM_ERR_PARSE;
+        goto out;
+    }
+    for (int32_t i = 0; i < chunks; i++) {
+        exr_chunk_info_t ci;
+        int y = dw.min.y + i * lpc;
+        rv = exr_read_scanline_chunk_info(ctx, 0, y, &ci);
+        if (rv == EXR_ERR_SUCCESS &&
+            (ci.start_y != y || ci.height <= 0 || ci.width != (int32_t)w ||
+             (int64_t)ci.start_y - dw.min.y + ci.height > h64))
+            rv = EXR_ERR_CORRUPT_CHUNK;
+        if (rv == EXR_ERR_SUCCESS)
+            rv = pipe_started ? exr_decoding_update(ctx, 0, &ci, &pipe)
+                              : exr_decoding_initialize(ctx, 0, &ci, &pipe);
+        if (rv != EXR_ERR_SUCCESS) {
+            snprintf(err, err_size, "%s: corrupt or truncated EXR at scanline %d: %s", path, y,
+                     state_msg(&s, rv));
+            st = s.io_errno ? ELM_ERR_IO : ELM_ERR_PARSE;
+            goto out;
+        }
+        uint8_t *rows = (uint8_t *)(map->pixels + (size_t)(ci.start_y - dw.min.y) * w * 4);
+        for (int c = 0; c < pipe.channel_count; c++) {
+            exr_coding_channel_info_t *ch = &pipe.channels[c];
+            int k = channel_index(ch->channel_name);
+            if (k < 0) {
+                ch->decode_to_ptr = NULL;
+                continue;
+            }
+            ch->decode_to_ptr = rows + (size_t)k * 4;
+            ch->user_data_type = EXR_PIXEL_FLOAT;
+            ch->user_bytes_per_element = 4;
+            ch->user_pixel_stride = 16;
+            ch->user_line_stride = (int32_t)(w * 16);
+        }
+        if (!pipe_started) {
+            rv = exr_decoding_choose_default_routines(ctx, 0, &pipe);
+            pipe_started = 1;
+        }
+        if (rv == EXR_ERR_SUCCESS)
+            rv = exr_decoding_run(ctx, 0, &pipe);
+        if (rv != EXR_ERR_SUCCESS) {
+            snprintf(err, err_size, "%s: corrupt or truncated EXR at scanline %d: %s", path, y,
+                     state_msg(&s, rv));
+            st = s.io_errno ? ELM_ERR_IO : ELM_ERR_PARSE;
+            goto out;
+        }
+    }
+
+    /* Metadata: every elm: attribute as text, in file order. */
+    if ((rv = exr_get_attribute_count(ctx, 0, &nattr)) != EXR_ERR_SUCCESS || nattr < 0)
+        nattr = 0;
+    keys = calloc((size_t)nattr + 1, sizeof *keys);
+    values = calloc((size_t)nattr + 1, sizeof *values);
+    if (!keys || !values) {
+        snprintf(err, err_size, "%s: out of memory", path);
+        st = ELM_ERR_OUT_OF_MEMORY;
+        goto out;
+    }
+    size_t n = 0;
+    for (int32_t i = 0; i < nattr; i++) {
+        const exr_attribute_t *a = NULL;
+        if (exr_get_attribute_by_index(ctx, 0, EXR_ATTR_LIST_FILE_ORDER, i, &a) !=
+                EXR_ERR_SUCCESS || !a || !a->name || strncmp(a->name, "elm:", 4) != 0)
+            continue;
+        keys[n] = strdup(a->name);
+        values[n] = attr_text(a);
+        if (!keys[n] || !values[n]) {
+            free(keys[n]);
+            free(values[n]);
+            keys[n] = values[n] = NULL;
+            snprintf(err, err_size, "%s: attribute %s: out of memory or too long", path,
+                     a->name);
+            st = ELM_ERR_PARSE;
+            goto out;
+        }
+        n++;
+    }
+    st = elm_meta_parse(path, (const char *const *)keys, (const char *const *)values, n, 0, map,
+                        info, err, err_size);
+
+out:
+    if (pipe_started || pipe.channels)
+        exr_decoding_destroy(ctx, &pipe);
+    if (ctx)
+        exr_finish(&ctx);
+    if (keys)
+        for (int32_t i = 0; i <= nattr; i++)
+            free(keys[i]);
+    if (values)
+        for (int32_t i = 0; i <= nattr; i++)
+            free(values[i]);
+    free(keys);
+    free(values);
+    if (st != ELM_OK && map) {
+        free(map->pixels);
+        free(map);
+        map = NULL;
+    }
+    tls_state = NULL;
+    state_fini(&s);
+    *out_map = map;
+    return st;
+}

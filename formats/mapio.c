@@ -1,0 +1,160 @@
+/*
+ * mapio.c - elm_map_write_fd and elm_map_read: validation and dispatch to
+ * the EXR (exr.c) and PNG (png.c) back ends. The format is documented at
+ * the top of meta.c.
+ */
+#include <errno.h>
+#include <fcntl.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "meta.h"
+
+static const uint8_t EXR_MAGIC[4] = {0x76, 0x2f, 0x31, 0x01};
+static const uint8_t PNG_MAGIC[8] = {0x89, 'P', 'N', 'G', 0x0d, 0x0a, 0x1a, 0x0a};
+
+static void set_err(char *err, size_t err_size, const char *msg)
+{
+    if (err && err_size)
+        snprintf(err, err_size, "%s", msg);
+}
+
+elm_status elm_map_write_fd(int fd, const elm_map *map, const elm_write_desc *desc,
+                            char *err, size_t err_size)
+{
+    char scratch[8];
+    if (!err || !err_size) {
+        err = scratch;
+        err_size = sizeof scratch;
+    }
+    err[0] = '\0';
+    if (fd < 0 || !map || !desc || !map->pixels || !map->width || !map->height) {
+        set_err(err, err_size, "elm_map_write_fd: invalid arguments");
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    if (map->layout != ELM_LAYOUT_SINGLE && map->layout != ELM_LAYOUT_CUBE) {
+        set_err(err, err_size, "map: unknown layout");
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    if (map->layout == ELM_LAYOUT_CUBE && (uint64_t)map->width * 6 != map->height) {
+        snprintf(err, err_size, "map: a cube map must be W x 6W, not %ux%u",
+                 (unsigned)map->width, (unsigned)map->height);
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    uint64_t bytes = elm_meta_pixel_bytes(map->width, map->height);
+    if (!bytes || bytes > SIZE_MAX) {
+        set_err(err, err_size, "map: too large");
+        return ELM_ERR_LIMIT;
+    }
+    switch (desc->format) {
+    case ELM_FORMAT_DEFAULT:
+    case ELM_FORMAT_EXR:
+    case ELM_FORMAT_EXR_FLOAT: {
+        elm_meta meta;
+        elm_status st = elm_meta_build(map, desc, NULL, &meta, err, err_size);
+        if (st != ELM_OK)
+            return st;
+        return elm_exr_write_fd(fd, map, desc, &meta, err, err_size);
+    }
+    case ELM_FORMAT_PNG8:
+    case ELM_FORMAT_PNG16:
+        return elm_png_write_fd(fd, map, desc, err, err_size);
+    default:
+        snprintf(err, err_size, "unknown output format %d", (int)desc->format);
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+}
+
+/* Copies at most 63 bytes (the API's 64-byte buffers), never cutting a
+ * UTF-8 sequence in half. */
+static void copy_out(char *dst, const char *src)
+{
+    if (!dst)
+        return;
+    size_t n = strlen(src);
+    if (n > 63) {
+        n = 63;
+        while (n > 0 && ((unsigned char)src[n] & 0xC0) == 0x80)
+            n--;
+    }
+    memcpy(dst, src, n);
+    dst[n] = '\0';
+}
+
+elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **out_map,
+                        char *out_light_name, char *out_light_type, char *out_digest,
+                        char *err, size_t err_size)
+{
+    char scratch[8];
+    if (!err || !err_size) {
+        err = scratch;
+        err_size = sizeof scratch;
+    }
+    err[0] = '\0';
+    if (out_map)
+        *out_map = NULL;
+    if (!path || !out_map) {
+        set_err(err, err_size, "elm_map_read: invalid arguments");
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    elm_limits lim;
+    if (limits)
+        lim = *limits;
+    else
+        memset(&lim, 0, sizeof lim);
+    elm_limits_resolve(&lim);
+
+    /* O_NONBLOCK: opening a FIFO must not wait for a writer. */
+    int fd = open(path, O_RDONLY | O_CLOEXEC | O_NOCTTY | O_NONBLOCK);
+    if (fd < 0) {
+        snprintf(err, err_size, "%s: cannot open: %s", path, strerror(errno));
+        return ELM_ERR_IO;
+    }
+    struct stat sb;
+    if (fstat(fd, &sb) != 0) {
+        snprintf(err, err_size, "%s: %s", path, strerror(errno));
+        close(fd);
+        return ELM_ERR_IO;
+    }
+    if (!S_ISREG(sb.st_mode)) {
+        snprintf(err, err_size, "%s: not a regular file", path);
+        close(fd);
+        return ELM_ERR_IO;
+    }
+    uint64_t size = (uint64_t)sb.st_size;
+    if (size > lim.max_file_bytes) {
+        snprintf(err, err_size, "%s: %llu bytes, over the limit of %llu", path,
+                 (unsigned long long)size, (unsigned long long)lim.max_file_bytes);
+        close(fd);
+        return ELM_ERR_LIMIT;
+    }
+    uint8_t magic[8] = {0};
+    ssize_t got = pread(fd, magic, sizeof magic, 0);
+    if (got < 0) {
+        snprintf(err, err_size, "%s: %s", path, strerror(errno));
+        close(fd);
+        return ELM_ERR_IO;
+    }
+
+    elm_meta_info info;
+    memset(&info, 0, sizeof info);
+    elm_status st;
+    if (got >= 4 && memcmp(magic, EXR_MAGIC, 4) == 0) {
+        st = elm_exr_read(fd, size, path, &lim, out_map, &info, err, err_size);
+    } else if (got == 8 && memcmp(magic, PNG_MAGIC, 8) == 0) {
+        st = elm_png_read(fd, size, path, &lim, out_map, &info, err, err_size);
+    } else {
+        snprintf(err, err_size, "%s: not an ELM file (neither OpenEXR nor PNG)", path);
+        st = ELM_ERR_PARSE;
+    }
+    close(fd);
+    if (st != ELM_OK)
+        return st;
+    copy_out(out_light_name, info.light_name);
+    copy_out(out_light_type, info.light_type);
+    copy_out(out_digest, info.digest);
+    return ELM_OK;
+}

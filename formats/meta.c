@@ -1,0 +1,497 @@
+/*
+ * meta.c - the metadata of an ELM file, shared by the EXR and PNG writers
+ * so they cannot drift, and parsed back for elm_map_read.
+ *
+ * ======================================================================
+ * The ELM file format, version 1 (elm:format = 1)
+ * ======================================================================
+ * An ELM file holds one extended light map: one RGBA image rendered from a
+ * light. RGB is the light channel, A the shadow channel.
+ *
+ * Image
+ *   layout "single": one width x height image (spot and directional
+ *     lights). layout "cube": six square faces of width x width stacked top
+ *     to bottom (height = 6 * width) in the order +X, -X, +Y, -Y, +Z, -Z
+ *     of the light's frame, each face in OpenGL's cube-map memory order
+ *     (row 0 = t of 0: the four side faces show the light's +Y at the top).
+ *   Single maps are stored top row first (the light's up is up).
+ *   RGB: radiance of the frontmost surface as the light sees it, lit by
+ *     that light alone; linear, Rec.709/sRGB primaries, D65 white, in
+ *     cd/m^2 per glTF's photometric units (KHR_lights_punctual: point and
+ *     spot intensities in candela, directional in lux).
+ *   A: the paper's linear fog factor  f = (far - bias - z) / (far - near),
+ *     z = distance to the light's eye plane (cube: the face's eye plane),
+ *     bias = the bias used for the bake (see elm:bias*). A receiver at
+ *     unbiased f_r is lit iff f_r >= A. Texels that see no geometry hold
+ *     elm:emptyValue.
+ *
+ * EXR (.exr): one single-part scanline image, INCREASING_Y, dataWindow =
+ *   displayWindow = (0,0)-(width-1,height-1). Channels R, G, B HALF (format
+ *   "exr", finite values above 65504 saturate to 65504) or FLOAT (format
+ *   "exr-float"), A always FLOAT (never a lossy or half encoding). Lossless
+ *   compression only; default ZIP for "exr", PIZ for "exr-float"
+ *   (measured, see exr.c). The file
+ *   holds no time stamps: the bytes are a function of the map and the
+ *   write parameters only (also for any number of compression threads).
+ *
+ * PNG (.png, formats "png8", "png16"): RGBA, 8 or 16 bits per channel,
+ *   unassociated ("straight") alpha: A is depth, never a coverage, and RGB
+ *   is never multiplied by it.
+ *     RGB: v = round(oetf(clamp(c * s, 0, 1)) * (2^bits - 1)), oetf = the
+ *       sRGB transfer function, s = elm:rgbScale (by default 1 / the
+ *       largest R, G or B of the map, 1 for a black map); NaN -> 0.
+ *     A:   q = round(clamp(f, 0, 1) * (2^bits - 1)), linear; empty texels
+ *       and NaN -> 0.
+ *   Decoding: c = eotf(v / (2^bits - 1)) / s, f = q / (2^bits - 1). Empty
+ *   texels therefore read back as 0 (at the far plane), not as
+ *   elm:emptyValue.
+ *
+ * Metadata: EXR attributes of the types given; in PNG the same keys as
+ * tEXt chunks whose text is the value printed as: int in decimal, float
+ * "%.9g", double "%.17g" (both read back bit-exactly), m44 as 16 such
+ * numbers separated by spaces, string as is. Keys, in file order:
+ *   elm:format        int     1 (this version)
+ *   elm:lightName     string  the glTF light's name
+ *   elm:lightType     string  "point", "spot" or "directional"
+ *   elm:layout        string  "single" or "cube"
+ *   elm:view          m44d    world-to-light view matrix (cube: the light's
+ *                             frame; each face applies its fixed GL
+ *                             cube-map rotation, see elm_cube_face_view)
+ *   elm:proj          m44d    the light's projection (OpenGL clip space)
+ *   worldToCamera     m44f    EXR only, layout single only: = elm:view
+ *   worldToNDC        m44f    EXR only, layout single only: = proj * view
+ *   elm:near          double  near of the depth encoding (metres)
+ *   elm:far           double  far of the depth encoding (metres)
+ *   elm:biasConstant  double  bias in texel footprints
+ *   elm:biasSlope     double  slope-scaled bias (times tan(theta))
+ *   elm:biasAbsolute  double  bias in metres
+ *   elm:depthEncoding string  "linear-fog: A = (far - bias - z) / (far -
+ *                             near), z = eye-plane distance (cube: of the
+ *                             face)"
+ *   elm:emptyValue    float   A of texels that see no geometry
+ *   elm:units         string  "radiance, cd/m^2 per glTF photometric units"
+ *   elm:colorSpace    string  "linear sRGB/Rec.709 primaries"
+ *   elm:inputDigest   string  digest of the inputs (16 hex digits)
+ *   elm:software      string  e.g. "elm-bake 0.1.0"
+ *   chromaticities    chromaticities  EXR only: Rec.709 primaries, D65
+ *   elm:rgbTransfer   string  PNG only: "sRGB"
+ *   elm:rgbScale      double  PNG only: s above
+ *   elm:depthBits     int     PNG only: 8 or 16
+ * Matrices: elm works with column vectors (p' = M p) and column-major
+ * arrays m[col*4 + row], as glTF does. The 16 values are stored in that
+ * array order. OpenEXR (Imath) reads an m44 row-major and multiplies row
+ * vectors (p' = p M), so a standard reader sees the TRANSPOSE of elm's
+ * matrix, which is exactly the same transform in its convention (the
+ * translation lands in its last row). elm:view and elm:proj are double
+ * precision so they are exact; worldToCamera/worldToNDC are the float
+ * copies OpenEXR's standard attributes call for.
+ * Required when reading: elm:format, elm:layout, elm:view, elm:proj,
+ * elm:near, elm:far, elm:bias*, elm:emptyValue (and the PNG-only keys in
+ * a PNG); a missing or unparsable one is an error. Readers must ignore
+ * keys they do not know; a larger elm:format is refused.
+ * ======================================================================
+ */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "meta.h"
+
+static const char DEPTH_ENCODING[] =
+    "linear-fog: A = (far - bias - z) / (far - near), z = eye-plane distance (cube: of the face)";
+static const char UNITS[] = "radiance, cd/m^2 per glTF photometric units";
+static const char COLOR_SPACE[] = "linear sRGB/Rec.709 primaries";
+
+uint64_t elm_meta_pixel_bytes(uint32_t width, uint32_t height)
+{
+    uint64_t n = (uint64_t)width * (uint64_t)height;
+    if (width && n / width != height)
+        return 0;
+    if (n > UINT64_MAX / 16)
+        return 0;
+    return n * 16;
+}
+
+double elm_srgb_oetf(double c)
+{
+    if (!(c > 0.0))
+        return 0.0;
+    if (c >= 1.0)
+        return 1.0;
+    if (c <= 0.0031308)
+        return 12.92 * c;
+    return 1.055 * pow(c, 1.0 / 2.4) - 0.055;
+}
+
+double elm_srgb_eotf(double v)
+{
+    if (!(v > 0.0))
+        return 0.0;
+    if (v >= 1.0)
+        return 1.0;
+    if (v <= 0.04045)
+        return v / 12.92;
+    return pow((v + 0.055) / 1.055, 2.4);
+}
+
+static int all_finite(const double *v, int n)
+{
+    for (int i = 0; i < n; i++)
+        if (!isfinite(v[i]))
+            return 0;
+    return 1;
+}
+
+static elm_meta_entry *add(elm_meta *m, const char *key, elm_meta_type type, unsigned flags)
+{
+    /* ELM_META_MAX is larger than the fixed list below. */
+    elm_meta_entry *e = &m->e[m->count++];
+    memset(e, 0, sizeof *e);
+    e->key = key;
+    e->type = type;
+    e->flags = flags;
+    return e;
+}
+
+static void add_int(elm_meta *m, const char *key, int32_t v, unsigned flags)
+{
+    add(m, key, ELM_META_INT, flags)->i = v;
+}
+
+static void add_double(elm_meta *m, const char *key, double v, unsigned flags)
+{
+    add(m, key, ELM_META_DOUBLE, flags)->d = v;
+}
+
+static void add_string(elm_meta *m, const char *key, const char *s, unsigned flags)
+{
+    add(m, key, ELM_META_STRING, flags)->s = s ? s : "";
+}
+
+static void add_matrix(elm_meta *m, const char *key, elm_meta_type type, const double v[16],
+                       unsigned flags)
+{
+    memcpy(add(m, key, type, flags)->m, v, 16 * sizeof(double));
+}
+
+static void mat4_mul(const double a[16], const double b[16], double out[16])
+{
+    /* column major: out = a * b */
+    for (int c = 0; c < 4; c++)
+        for (int r = 0; r < 4; r++) {
+            double s = 0.0;
+            for (int k = 0; k < 4; k++)
+                s += a[k * 4 + r] * b[c * 4 + k];
+            out[c * 4 + r] = s;
+        }
+}
+
+elm_status elm_meta_build(const elm_map *map, const elm_write_desc *desc,
+                          const elm_meta_png *png, elm_meta *out,
+                          char *err, size_t err_size)
+{
+    int is_png = desc->format == ELM_FORMAT_PNG8 || desc->format == ELM_FORMAT_PNG16;
+    const char *layout = map->layout == ELM_LAYOUT_CUBE ? "cube" : "single";
+
+    if (!all_finite(map->view, 16) || !all_finite(map->proj, 16)) {
+        snprintf(err, err_size, "map: view or projection matrix is not finite");
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    if (!isfinite(map->near_plane) || !isfinite(map->far_plane) ||
+        !(map->far_plane > map->near_plane)) {
+        snprintf(err, err_size, "map: invalid depth range near %.17g, far %.17g",
+                 map->near_plane, map->far_plane);
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    if (!isfinite(map->bias_constant) || !isfinite(map->bias_slope) ||
+        !isfinite(map->bias_absolute)) {
+        snprintf(err, err_size, "map: bias is not finite");
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    if (is_png && (!png || !(png->rgb_scale > 0.0) || !isfinite(png->rgb_scale) ||
+                   (png->depth_bits != 8 && png->depth_bits != 16))) {
+        snprintf(err, err_size, "PNG: invalid quantisation parameters");
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+
+    out->count = 0;
+    add_int(out, "elm:format", ELM_FORMAT_VERSION, 0);
+    add_string(out, "elm:lightName", desc->light_name, 0);
+    add_string(out, "elm:lightType", desc->light_type, 0);
+    add_string(out, "elm:layout", layout, 0);
+    add_matrix(out, "elm:view", ELM_META_M44D, map->view, 0);
+    add_matrix(out, "elm:proj", ELM_META_M44D, map->proj, 0);
+    if (map->layout != ELM_LAYOUT_CUBE) {
+        double pv[16];
+        mat4_mul(map->proj, map->view, pv);
+        add_matrix(out, "worldToCamera", ELM_META_M44F, map->view, ELM_META_EXR_ONLY);
+        add_matrix(out, "worldToNDC", ELM_META_M44F, pv, ELM_META_EXR_ONLY);
+    }
+    add_double(out, "elm:near", map->near_plane, 0);
+    add_double(out, "elm:far", map->far_plane, 0);
+    add_double(out, "elm:biasConstant", map->bias_constant, 0);
+    add_double(out, "elm:biasSlope", map->bias_slope, 0);
+    add_double(out, "elm:biasAbsolute", map->bias_absolute, 0);
+    add_string(out, "elm:depthEncoding", DEPTH_ENCODING, 0);
+    add(out, "elm:emptyValue", ELM_META_FLOAT, 0)->f = map->empty_value;
+    add_string(out, "elm:units", UNITS, 0);
+    add_string(out, "elm:colorSpace", COLOR_SPACE, 0);
+    add_string(out, "elm:inputDigest", desc->digest, 0);
+    add_string(out, "elm:software", desc->software, 0);
+    {
+        static const double rec709[8] = {0.64, 0.33, 0.30, 0.60, 0.15, 0.06, 0.3127, 0.3290};
+        elm_meta_entry *e = add(out, "chromaticities", ELM_META_CHROMATICITIES, ELM_META_EXR_ONLY);
+        memcpy(e->m, rec709, sizeof rec709);
+    }
+    if (is_png) {
+        add_string(out, "elm:rgbTransfer", "sRGB", ELM_META_PNG_ONLY);
+        add_double(out, "elm:rgbScale", png->rgb_scale, ELM_META_PNG_ONLY);
+        add_int(out, "elm:depthBits", png->depth_bits, ELM_META_PNG_ONLY);
+    }
+    return ELM_OK;
+}
+
+int elm_meta_value_text(const elm_meta_entry *e, char *buf, size_t size)
+{
+    size_t used = 0;
+    int n = 0;
+    switch (e->type) {
+    case ELM_META_INT:
+        n = snprintf(buf, size, "%d", (int)e->i);
+        break;
+    case ELM_META_FLOAT:
+        n = snprintf(buf, size, "%.9g", (double)e->f);
+        break;
+    case ELM_META_DOUBLE:
+        n = snprintf(buf, size, "%.17g", e->d);
+        break;
+    case ELM_META_STRING:
+        n = snprintf(buf, size, "%s", e->s);
+        break;
+    case ELM_META_M44D:
+    case ELM_META_M44F:
+    case ELM_META_CHROMATICITIES: {
+        int count = e->type == ELM_META_CHROMATICITIES ? 8 : 16;
+        for (int k = 0; k < count; k++) {
+            if (used >= size)
+                return -1;
+            if (e->type == ELM_META_M44D)
+                n = snprintf(buf + used, size - used, k ? " %.17g" : "%.17g", e->m[k]);
+            else
+                n = snprintf(buf + used, size - used, k ? " %.9g" : "%.9g", (double)(float)e->m[k]);
+            if (n < 0 || (size_t)n >= size - used)
+                return -1;
+            used += (size_t)n;
+        }
+        return (int)used;
+    }
+    default:
+        return -1;
+    }
+    if (n < 0 || (size_t)n >= size)
+        return -1;
+    return n;
+}
+
+/* ------------------------------------------------------------ parsing */
+
+static const char *find(const char *const *keys, const char *const *values, size_t count,
+                        const char *key)
+{
+    /* The last one wins, like a later attribute overriding an earlier. */
+    const char *v = NULL;
+    for (size_t i = 0; i < count; i++)
+        if (keys[i] && strcmp(keys[i], key) == 0)
+            v = values[i] ? values[i] : "";
+    return v;
+}
+
+static int parse_double_at(const char **p, double *out)
+{
+    const char *s = *p;
+    while (*s == ' ' || *s == '\t')
+        s++;
+    if (!*s)
+        return 0;
+    char *end;
+    errno = 0;
+    double v = strtod(s, &end);
+    if (end == s)
+        return 0;
+    /* ERANGE on underflow still yields the nearest value (denormal or 0),
+     * which is what was written; overflow would only come from a foreign
+     * writer and is caught by the finiteness checks of the caller. */
+    *out = v;
+    *p = end;
+    return 1;
+}
+
+static int at_end(const char *s)
+{
+    while (*s == ' ' || *s == '\t' || *s == '\n' || *s == '\r')
+        s++;
+    return *s == '\0';
+}
+
+static elm_status missing(const char *path, const char *key, char *err, size_t err_size)
+{
+    snprintf(err, err_size, "%s: metadata %s missing", path, key);
+    return ELM_ERR_PARSE;
+}
+
+static elm_status bad(const char *path, const char *key, const char *value, char *err,
+                      size_t err_size)
+{
+    snprintf(err, err_size, "%s: metadata %s: cannot parse '%.64s'", path, key, value);
+    return ELM_ERR_PARSE;
+}
+
+static elm_status get_double(const char *path, const char *const *keys,
+                             const char *const *values, size_t count, const char *key,
+                             double *out, char *err, size_t err_size)
+{
+    const char *v = find(keys, values, count, key);
+    if (!v)
+        return missing(path, key, err, err_size);
+    const char *p = v;
+    if (!parse_double_at(&p, out) || !at_end(p) || !isfinite(*out))
+        return bad(path, key, v, err, err_size);
+    return ELM_OK;
+}
+
+static elm_status get_int(const char *path, const char *const *keys,
+                          const char *const *values, size_t count, const char *key,
+                          int *out, char *err, size_t err_size)
+{
+    const char *v = find(keys, values, count, key);
+    if (!v)
+        return missing(path, key, err, err_size);
+    char *end;
+    errno = 0;
+    long n = strtol(v, &end, 10);
+    if (end == v || !at_end(end) || errno == ERANGE || n < -2147483647L - 1 || n > 2147483647L)
+        return bad(path, key, v, err, err_size);
+    *out = (int)n;
+    return ELM_OK;
+}
+
+static elm_status get_matrix(const char *path, const char *const *keys,
+                             const char *const *values, size_t count, const char *key,
+                             double out[16], char *err, size_t err_size)
+{
+    const char *v = find(keys, values, count, key);
+    if (!v)
+        return missing(path, key, err, err_size);
+    const char *p = v;
+    for (int k = 0; k < 16; k++)
+        if (!parse_double_at(&p, &out[k]) || !isfinite(out[k]))
+            return bad(path, key, v, err, err_size);
+    if (!at_end(p))
+        return bad(path, key, v, err, err_size);
+    return ELM_OK;
+}
+
+static void copy_string(char *dst, size_t size, const char *src)
+{
+    snprintf(dst, size, "%s", src ? src : "");
+}
+
+elm_status elm_meta_parse(const char *path, const char *const *keys,
+                          const char *const *values, size_t count, int require_png,
+                          elm_map *map, elm_meta_info *info, char *err, size_t err_size)
+{
+    elm_status st;
+    memset(info, 0, sizeof *info);
+
+    st = get_int(path, keys, values, count, "elm:format", &info->format_version, err, err_size);
+    if (st != ELM_OK) {
+        if (!find(keys, values, count, "elm:format"))
+            snprintf(err, err_size, "%s: not an ELM file (metadata elm:format missing)", path);
+        return st;
+    }
+    if (info->format_version < 1) {
+        snprintf(err, err_size, "%s: metadata elm:format: invalid version %d", path,
+                 info->format_version);
+        return ELM_ERR_PARSE;
+    }
+    if (info->format_version > ELM_FORMAT_VERSION) {
+        snprintf(err, err_size, "%s: ELM format version %d is newer than this reader's (%d)",
+                 path, info->format_version, ELM_FORMAT_VERSION);
+        return ELM_ERR_UNSUPPORTED;
+    }
+
+    const char *layout = find(keys, values, count, "elm:layout");
+    if (!layout)
+        return missing(path, "elm:layout", err, err_size);
+    if (strcmp(layout, "single") == 0) {
+        map->layout = ELM_LAYOUT_SINGLE;
+    } else if (strcmp(layout, "cube") == 0) {
+        map->layout = ELM_LAYOUT_CUBE;
+        if ((uint64_t)map->width * 6 != map->height) {
+            snprintf(err, err_size, "%s: layout cube needs height = 6 * width, image is %ux%u",
+                     path, (unsigned)map->width, (unsigned)map->height);
+            return ELM_ERR_PARSE;
+        }
+    } else {
+        return bad(path, "elm:layout", layout, err, err_size);
+    }
+
+    if ((st = get_matrix(path, keys, values, count, "elm:view", map->view, err, err_size)) ||
+        (st = get_matrix(path, keys, values, count, "elm:proj", map->proj, err, err_size)) ||
+        (st = get_double(path, keys, values, count, "elm:near", &map->near_plane, err, err_size)) ||
+        (st = get_double(path, keys, values, count, "elm:far", &map->far_plane, err, err_size)) ||
+        (st = get_double(path, keys, values, count, "elm:biasConstant", &map->bias_constant,
+                         err, err_size)) ||
+        (st = get_double(path, keys, values, count, "elm:biasSlope", &map->bias_slope,
+                         err, err_size)) ||
+        (st = get_double(path, keys, values, count, "elm:biasAbsolute", &map->bias_absolute,
+                         err, err_size)))
+        return st;
+    if (!(map->far_plane > map->near_plane)) {
+        snprintf(err, err_size, "%s: metadata elm:far (%.17g) is not beyond elm:near (%.17g)",
+                 path, map->far_plane, map->near_plane);
+        return ELM_ERR_PARSE;
+    }
+    {
+        /* A float: any value including -inf is legal for "no geometry". */
+        const char *v = find(keys, values, count, "elm:emptyValue");
+        if (!v)
+            return missing(path, "elm:emptyValue", err, err_size);
+        const char *p = v;
+        double d;
+        if (!parse_double_at(&p, &d) || !at_end(p))
+            return bad(path, "elm:emptyValue", v, err, err_size);
+        map->empty_value = (float)d;
+    }
+
+    copy_string(info->light_name, sizeof info->light_name,
+                find(keys, values, count, "elm:lightName"));
+    copy_string(info->light_type, sizeof info->light_type,
+                find(keys, values, count, "elm:lightType"));
+    copy_string(info->digest, sizeof info->digest, find(keys, values, count, "elm:inputDigest"));
+
+    if (require_png) {
+        const char *tr = find(keys, values, count, "elm:rgbTransfer");
+        if (!tr)
+            return missing(path, "elm:rgbTransfer", err, err_size);
+        if (strcmp(tr, "sRGB") != 0) {
+            snprintf(err, err_size, "%s: metadata elm:rgbTransfer: unsupported '%.64s'", path, tr);
+            return ELM_ERR_UNSUPPORTED;
+        }
+        if ((st = get_double(path, keys, values, count, "elm:rgbScale", &info->rgb_scale,
+                             err, err_size)))
+            return st;
+        if (!(info->rgb_scale > 0.0))
+            return bad(path, "elm:rgbScale", find(keys, values, count, "elm:rgbScale"),
+                       err, err_size);
+        if ((st = get_int(path, keys, values, count, "elm:depthBits", &info->depth_bits,
+                          err, err_size)))
+            return st;
+        if (info->depth_bits != 8 && info->depth_bits != 16)
+            return bad(path, "elm:depthBits", find(keys, values, count, "elm:depthBits"),
+                       err, err_size);
+    }
+    return ELM_OK;
+}

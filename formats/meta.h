@@ -1,0 +1,141 @@
+/*
+ * meta.h - private to formats/: the ELM file metadata (meta.c) and the
+ * format back ends that share it (exr.c, png.c), called by mapio.c.
+ *
+ * The metadata of an ELM is one ordered list of typed entries, built once
+ * from (elm_map, elm_write_desc) by elm_meta_build. The EXR writer stores
+ * each entry as a typed attribute; the PNG writer stores the same keys as
+ * tEXt chunks, their values printed by elm_meta_value_text. Reading goes
+ * the other way through text: both readers hand (key, text) pairs to
+ * elm_meta_parse, which fills the elm_map fields (doubles round-trip
+ * bit-exactly through "%.17g" and strtod). The format itself is documented
+ * at the top of meta.c.
+ */
+#ifndef ELM_FORMATS_META_H
+#define ELM_FORMATS_META_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "formats.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum elm_meta_type {
+    ELM_META_INT = 1,
+    ELM_META_FLOAT,
+    ELM_META_DOUBLE,
+    ELM_META_STRING,
+    ELM_META_M44D,          /* 16 doubles in elm's column-major order */
+    ELM_META_M44F,          /* 16 floats in elm's column-major order */
+    ELM_META_CHROMATICITIES /* 8 floats: rx ry gx gy bx by wx wy */
+} elm_meta_type;
+
+/* Entry flags. */
+#define ELM_META_EXR_ONLY 1u   /* standard EXR attribute, not written to PNG */
+#define ELM_META_PNG_ONLY 2u   /* describes the PNG quantisation */
+
+typedef struct elm_meta_entry {
+    const char *key;
+    elm_meta_type type;
+    unsigned flags;
+    int32_t i;
+    float f;
+    double d;
+    const char *s;          /* static or points into the map/desc: never freed */
+    double m[16];           /* M44D/M44F (as doubles); CHROMATICITIES in m[0..7] */
+} elm_meta_entry;
+
+#define ELM_META_MAX 40
+
+typedef struct elm_meta {
+    size_t count;
+    elm_meta_entry e[ELM_META_MAX];
+} elm_meta;
+
+/* PNG quantisation parameters resolved by the writer (ignored for EXR). */
+typedef struct elm_meta_png {
+    double rgb_scale;       /* > 0 */
+    int depth_bits;         /* 8 or 16 */
+} elm_meta_png;
+
+/* Builds the metadata list for writing map with desc. png is required
+ * for the PNG formats and ignored otherwise. */
+elm_status elm_meta_build(const elm_map *map, const elm_write_desc *desc,
+                          const elm_meta_png *png, elm_meta *out,
+                          char *err, size_t err_size);
+
+/* Text form of an entry's value, as stored in PNG tEXt chunks and as the
+ * EXR reader hands attributes to elm_meta_parse: integers in decimal,
+ * floats "%.9g", doubles "%.17g", matrices 16 numbers separated by single
+ * spaces in elm's column-major order, strings as they are. Returns the
+ * length, or -1 when buf is too small. */
+int elm_meta_value_text(const elm_meta_entry *e, char *buf, size_t buf_size);
+
+/* What elm_meta_parse recovers besides the elm_map fields. */
+typedef struct elm_meta_info {
+    int format_version;
+    char light_name[256];
+    char light_type[64];
+    char digest[128];
+    /* PNG only (require_png): */
+    double rgb_scale;
+    int depth_bits;
+} elm_meta_info;
+
+/* Parses the elm: keys (key/value text pairs; other keys are ignored) into
+ * map->layout, near/far, bias, view/proj, empty_value, and info. Checks
+ * that the layout agrees with map->width/height, which must be set.
+ * A missing or unparsable required key is ELM_ERR_PARSE with
+ * "PATH: metadata KEY missing" / "PATH: metadata KEY: cannot parse 'V'".
+ * require_png: the PNG keys (elm:rgbScale, elm:rgbTransfer, elm:depthBits)
+ * are required too. */
+elm_status elm_meta_parse(const char *path, const char *const *keys,
+                          const char *const *values, size_t count, int require_png,
+                          elm_map *map, elm_meta_info *info, char *err, size_t err_size);
+
+/* Bytes of a map's pixel buffer (width*height*16), 0 on overflow. */
+uint64_t elm_meta_pixel_bytes(uint32_t width, uint32_t height);
+
+/* ---- back ends (exr.c, png.c), called by mapio.c after validation ---- */
+
+/* Writes an EXR. fd: a regular file (written with pwrite from its current
+ * offset) or anything else (encoded into memory, then written in order). */
+elm_status elm_exr_write_fd(int fd, const elm_map *map, const elm_write_desc *desc,
+                            const elm_meta *meta, char *err, size_t err_size);
+/* Encodes an EXR into a malloc'ed buffer. */
+elm_status elm_exr_write_mem(const elm_map *map, const elm_write_desc *desc,
+                             const elm_meta *meta, void **out_data, size_t *out_size,
+                             char *err, size_t err_size);
+/* Reads the EXR at fd (a regular file of file_size bytes; path for
+ * messages), bounded by limits (resolved). Fills a new map and info. */
+elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
+                        const elm_limits *limits, elm_map **out_map,
+                        elm_meta_info *info, char *err, size_t err_size);
+
+/* Default EXR compression (an exr_compression_t value) of a format (EXR or
+ * EXR_FLOAT), chosen by measurement (see exr.c): ZIP, resp. PIZ. */
+int elm_exr_default_compression(elm_out_format format);
+
+elm_status elm_png_write_fd(int fd, const elm_map *map, const elm_write_desc *desc,
+                            char *err, size_t err_size);
+/* Reads the PNG at fd/path (a regular file of file_size bytes): its IHDR
+ * is checked against limits and its chunk structure (lengths, CRCs) before
+ * anything decodes a pixel. */
+elm_status elm_png_read(int fd, uint64_t file_size, const char *path,
+                        const elm_limits *limits, elm_map **out_map,
+                        elm_meta_info *info, char *err, size_t err_size);
+
+/* Writes all of buf to fd in order (write(2), EINTR retried). 0 or errno. */
+int elm_write_all(int fd, const void *buf, size_t size);
+
+/* The sRGB transfer functions (IEC 61966-2-1), on [0, 1]. */
+double elm_srgb_oetf(double linear);
+double elm_srgb_eotf(double encoded);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,260 @@
+// oiio_png.cpp - the PNG half of the OpenImageIO shim (elm-oiio.so):
+// encode an RGBA PNG into memory and read one back, for formats/png.c.
+//
+// Alpha is the ELM's depth, never a coverage: "oiio:UnassociatedAlpha" = 1
+// is set on write and on read, so OIIO neither un-premultiplies RGB on
+// write nor premultiplies it on read. The PNG reader and writer are named
+// explicitly ("png"), never chosen from a file name. zlib level and filter
+// are fixed so the bytes are a function of the pixels and text only.
+// Every exception is caught: nothing escapes into C.
+#include <climits>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <exception>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <OpenImageIO/filesystem.h>
+#include <OpenImageIO/imageio.h>
+
+#include "oiio.h"
+
+// zlib level of the PNG encoder, fixed (never a library default). Measured
+// on a rendered-looking 2048^2 map (2 cores): level 6 (libpng's default)
+// PNG16 2.4 s / 12.7 MiB, PNG8 0.83 s / 1.65 MiB; level 4 PNG16 1.05 s /
+// 13.1 MiB, PNG8 0.41 s / 1.85 MiB; level 1 0.78 s / 14.0 MiB. Level 4 is
+// the knee.
+#ifndef ELM_PNG_ZLIB_LEVEL
+#define ELM_PNG_ZLIB_LEVEL 4
+#endif
+
+namespace {
+
+void set_err(char *err, size_t err_size, const std::string &msg)
+{
+    if (err && err_size)
+        std::snprintf(err, err_size, "%s", msg.c_str());
+}
+
+std::string oiio_error(const std::string &what, const std::string &detail)
+{
+    std::string d = detail.empty() ? OIIO::geterror() : detail;
+    while (!d.empty() && (d.back() == '\n' || d.back() == ' '))
+        d.pop_back();
+    return d.empty() ? what : what + ": " + d;
+}
+
+}  // namespace
+
+extern "C" int elm_oiio_png_encode(const void *pixels, uint32_t w, uint32_t h, int bits,
+                                   const char *const *keys, const char *const *values,
+                                   size_t text_count, void **out_data, size_t *out_size,
+                                   char *err, size_t err_size)
+{
+    if (out_data)
+        *out_data = nullptr;
+    if (out_size)
+        *out_size = 0;
+    try {
+        if (!pixels || !out_data || !out_size || (bits != 8 && bits != 16) || w == 0 || h == 0 ||
+            w > (uint32_t)INT_MAX || h > (uint32_t)INT_MAX ||
+            (text_count && (!keys || !values))) {
+            set_err(err, err_size, "PNG encode: invalid arguments");
+            return ELM_ERR_INVALID_ARGUMENT;
+        }
+        const OIIO::TypeDesc type = bits == 16 ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8;
+        OIIO::ImageSpec spec((int)w, (int)h, 4, type);
+        spec.attribute("oiio:UnassociatedAlpha", 1);
+        spec.attribute("png:compressionLevel", ELM_PNG_ZLIB_LEVEL);
+        spec.attribute("oiio:ColorSpace", "sRGB");
+        for (size_t i = 0; i < text_count; i++) {
+            if (!keys[i] || !values[i] || !keys[i][0] || std::strlen(keys[i]) > 79) {
+                set_err(err, err_size, "PNG encode: invalid text key");
+                return ELM_ERR_INVALID_ARGUMENT;
+            }
+            spec.attribute(keys[i], values[i]);
+        }
+
+        std::vector<unsigned char> bytes;
+        OIIO::Filesystem::IOVecOutput vec(bytes);   // outlives the writer below
+        OIIO::Filesystem::IOProxy *proxy = &vec;
+        spec.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy);
+
+        std::unique_ptr<OIIO::ImageOutput> out = OIIO::ImageOutput::create("png");
+        if (!out) {
+            set_err(err, err_size, oiio_error("PNG encode: no PNG writer", ""));
+            return ELM_ERR_UNSUPPORTED;
+        }
+        if (!out->supports("ioproxy")) {
+            set_err(err, err_size, "PNG encode: the PNG writer cannot write to memory");
+            return ELM_ERR_UNSUPPORTED;
+        }
+        if (!out->set_ioproxy(proxy)) {
+            set_err(err, err_size, oiio_error("PNG encode: set_ioproxy", out->geterror()));
+            return ELM_ERR_UNSUPPORTED;
+        }
+        if (!out->open("elm.png", spec)) {
+            set_err(err, err_size, oiio_error("PNG encode: open", out->geterror()));
+            return ELM_ERR_IO;
+        }
+        if (!out->write_image(type, pixels)) {
+            std::string e = out->geterror();
+            out->close();
+            set_err(err, err_size, oiio_error("PNG encode: write", e));
+            return ELM_ERR_IO;
+        }
+        if (!out->close()) {
+            set_err(err, err_size, oiio_error("PNG encode: close", out->geterror()));
+            return ELM_ERR_IO;
+        }
+        out.reset();
+        if (bytes.empty()) {
+            set_err(err, err_size, "PNG encode: no output");
+            return ELM_ERR_IO;
+        }
+        void *data = std::malloc(bytes.size());
+        if (!data) {
+            set_err(err, err_size, "PNG encode: out of memory");
+            return ELM_ERR_OUT_OF_MEMORY;
+        }
+        std::memcpy(data, bytes.data(), bytes.size());
+        *out_data = data;
+        *out_size = bytes.size();
+        return ELM_OK;
+    } catch (const std::bad_alloc &) {
+        set_err(err, err_size, "PNG encode: out of memory");
+        return ELM_ERR_OUT_OF_MEMORY;
+    } catch (const std::exception &e) {
+        set_err(err, err_size, std::string("PNG encode: ") + e.what());
+        return ELM_ERR_IO;
+    } catch (...) {
+        set_err(err, err_size, "PNG encode: unknown exception");
+        return ELM_ERR_IO;
+    }
+}
+
+extern "C" int elm_oiio_png_read(const char *path, uint32_t max_dim, uint32_t *out_w,
+                                 uint32_t *out_h, int *out_bits, uint16_t **out_pixels,
+                                 char **out_keys, char **out_values, size_t *out_text_count,
+                                 char *err, size_t err_size)
+{
+    if (out_pixels)
+        *out_pixels = nullptr;
+    if (out_keys)
+        *out_keys = nullptr;
+    if (out_values)
+        *out_values = nullptr;
+    if (out_text_count)
+        *out_text_count = 0;
+    uint16_t *pix = nullptr;
+    char *kb = nullptr, *vb = nullptr;
+    try {
+        if (!path || !out_w || !out_h || !out_bits || !out_pixels || !out_keys || !out_values ||
+            !out_text_count) {
+            set_err(err, err_size, "PNG read: invalid arguments");
+            return ELM_ERR_INVALID_ARGUMENT;
+        }
+        OIIO::ImageSpec config;
+        config.attribute("oiio:UnassociatedAlpha", 1);
+        std::unique_ptr<OIIO::ImageInput> in = OIIO::ImageInput::create("png");
+        if (!in) {
+            set_err(err, err_size, oiio_error("PNG read: no PNG reader", ""));
+            return ELM_ERR_UNSUPPORTED;
+        }
+        OIIO::ImageSpec spec;
+        if (!in->open(path, spec, config)) {
+            set_err(err, err_size, oiio_error("not a readable PNG", in->geterror()));
+            return ELM_ERR_PARSE;
+        }
+        // Dimensions before any pixel is decoded.
+        if (spec.width <= 0 || spec.height <= 0 || spec.depth != 1 || spec.nchannels < 1 ||
+            spec.nchannels > 4) {
+            set_err(err, err_size, "PNG read: unsupported image layout");
+            in->close();
+            return ELM_ERR_PARSE;
+        }
+        if ((uint64_t)spec.width > max_dim || (uint64_t)spec.height > max_dim) {
+            set_err(err, err_size,
+                    "PNG " + std::to_string(spec.width) + "x" + std::to_string(spec.height) +
+                        " exceeds the limit of " + std::to_string(max_dim));
+            in->close();
+            return ELM_ERR_LIMIT;
+        }
+        const int nch = spec.nchannels;
+        int bits = spec.get_int_attribute("oiio:BitsPerSample", (int)spec.format.size() * 8);
+        bits = bits > 8 ? 16 : 8;
+        const size_t n = (size_t)spec.width * (size_t)spec.height;
+        std::vector<uint16_t> raw(n * (size_t)nch);
+        if (!in->read_image(0, 0, 0, nch, OIIO::TypeDesc::UINT16, raw.data())) {
+            set_err(err, err_size, oiio_error("corrupt PNG", in->geterror()));
+            in->close();
+            return ELM_ERR_PARSE;
+        }
+        in->close();
+
+        pix = static_cast<uint16_t *>(std::malloc(n * 4 * sizeof(uint16_t)));
+        if (!pix)
+            throw std::bad_alloc();
+        for (size_t i = 0; i < n; i++) {
+            const uint16_t *s = &raw[i * (size_t)nch];
+            uint16_t *d = pix + i * 4;
+            switch (nch) {
+            case 1: d[0] = d[1] = d[2] = s[0]; d[3] = 65535; break;
+            case 2: d[0] = d[1] = d[2] = s[0]; d[3] = s[1]; break;
+            case 3: d[0] = s[0]; d[1] = s[1]; d[2] = s[2]; d[3] = 65535; break;
+            default: d[0] = s[0]; d[1] = s[1]; d[2] = s[2]; d[3] = s[3]; break;
+            }
+        }
+
+        std::string keys, values;
+        size_t count = 0;
+        for (const OIIO::ParamValue &p : spec.extra_attribs) {
+            if (p.type() != OIIO::TypeDesc::STRING || p.nvalues() != 1)
+                continue;
+            const std::string name = p.name().string();
+            const std::string value = p.get_string(0);
+            if (name.find('\0') != std::string::npos || value.find('\0') != std::string::npos)
+                continue;
+            keys.append(name).push_back('\0');
+            values.append(value).push_back('\0');
+            count++;
+        }
+        kb = static_cast<char *>(std::malloc(keys.size() + 1));
+        vb = static_cast<char *>(std::malloc(values.size() + 1));
+        if (!kb || !vb)
+            throw std::bad_alloc();
+        std::memcpy(kb, keys.data(), keys.size());
+        std::memcpy(vb, values.data(), values.size());
+        kb[keys.size()] = vb[values.size()] = '\0';
+
+        *out_w = (uint32_t)spec.width;
+        *out_h = (uint32_t)spec.height;
+        *out_bits = bits;
+        *out_pixels = pix;
+        *out_keys = kb;
+        *out_values = vb;
+        *out_text_count = count;
+        return ELM_OK;
+    } catch (const std::bad_alloc &) {
+        std::free(pix);
+        std::free(kb);
+        std::free(vb);
+        set_err(err, err_size, "PNG read: out of memory");
+        return ELM_ERR_OUT_OF_MEMORY;
+    } catch (const std::exception &e) {
+        std::free(pix);
+        std::free(kb);
+        std::free(vb);
+        set_err(err, err_size, std::string("PNG read: ") + e.what());
+        return ELM_ERR_PARSE;
+    } catch (...) {
+        std::free(pix);
+        std::free(kb);
+        std::free(vb);
+        set_err(err, err_size, "PNG read: unknown exception");
+        return ELM_ERR_PARSE;
+    }
+}

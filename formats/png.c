@@ -1,0 +1,395 @@
+/*
+ * png.c - ELM files as 8- or 16-bit RGBA PNG, through the OpenImageIO shim
+ * (elm-oiio.so, loaded on first use by elm_oiio()).
+ *
+ * The quantisation (documented in meta.c):
+ *   RGB  v = round(oetf(clamp(c * scale, 0, 1)) * (2^bits - 1))
+ *   A    q = round(clamp(f, 0, 1) * (2^bits - 1)); empty texels -> 0
+ * NaN is mapped to 0 before any conversion to an integer. Decoding is the
+ * exact inverse: c = eotf(v / (2^bits - 1)) / scale, f = q / (2^bits - 1).
+ */
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "meta.h"
+#include "oiio.h"
+
+static uint32_t quantise(double v, uint32_t maxv)
+{
+    /* v is known to be in [0, 1) here */
+    return (uint32_t)(v * (double)maxv + 0.5);
+}
+
+static uint32_t encode_rgb(float c, double scale, uint32_t maxv)
+{
+    if (!(c > 0.0f))            /* NaN, negative, zero */
+        return 0;
+    double x = (double)c * scale;
+    if (!(x < 1.0))             /* also +Inf */
+        return maxv;
+    return quantise(elm_srgb_oetf(x), maxv);
+}
+
+static uint32_t encode_depth(float f, float empty, uint32_t maxv)
+{
+    if (f == empty || (isnan(f) && isnan(empty)))
+        return 0;
+    if (!(f > 0.0f))            /* NaN, negative, zero */
+        return 0;
+    if (!(f < 1.0f))
+        return maxv;
+    return quantise((double)f, maxv);
+}
+
+/* 1 / the largest finite R, G or B of the map; 1 for a black map. */
+static double auto_scale(const elm_map *map)
+{
+    size_t n = (size_t)map->width * map->height;
+    float mx = 0.0f;
+    for (size_t i = 0; i < n; i++)
+        for (int c = 0; c < 3; c++) {
+            float v = map->pixels[i * 4 + (size_t)c];
+            if (v > mx && isfinite(v))
+                mx = v;
+        }
+    if (!(mx > 0.0f))
+        return 1.0;
+    double s = 1.0 / (double)mx;
+    return isfinite(s) ? s : 1.0;
+}
+
+elm_status elm_png_write_fd(int fd, const elm_map *map, const elm_write_desc *desc,
+                            char *err, size_t err_size)
+{
+    elm_meta_png png;
+    png.depth_bits = desc->format == ELM_FORMAT_PNG16 ? 16 : 8;
+    if (!(desc->rgb_scale >= 0.0) || !isfinite(desc->rgb_scale)) {
+        snprintf(err, err_size, "PNG: invalid rgb scale %g", desc->rgb_scale);
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    png.rgb_scale = desc->rgb_scale > 0.0 ? desc->rgb_scale : auto_scale(map);
+
+    elm_meta meta;
+    elm_status st = elm_meta_build(map, desc, &png, &meta, err, err_size);
+    if (st != ELM_OK)
+        return st;
+
+    char oerr[512];
+    const elm_oiio_api *api = elm_oiio(oerr, sizeof oerr);
+    if (!api) {
+        snprintf(err, err_size, "cannot write PNG: %s", oerr);
+        return ELM_ERR_UNSUPPORTED;
+    }
+
+    /* Text chunks: every entry not specific to EXR, in list order. */
+    const char *keys[ELM_META_MAX];
+    const char *values[ELM_META_MAX];
+    char *owned[ELM_META_MAX];
+    size_t nt = 0;
+    for (size_t k = 0; k < meta.count; k++) {
+        const elm_meta_entry *e = &meta.e[k];
+        if (e->flags & ELM_META_EXR_ONLY)
+            continue;
+        owned[nt] = NULL;
+        if (e->type == ELM_META_STRING) {
+            values[nt] = e->s;
+        } else {
+            char *buf = malloc(1024);
+            if (!buf || elm_meta_value_text(e, buf, 1024) < 0) {
+                free(buf);
+                for (size_t j = 0; j < nt; j++)
+                    free(owned[j]);
+                snprintf(err, err_size, "PNG: cannot format metadata %s", e->key);
+                return ELM_ERR_OUT_OF_MEMORY;
+            }
+            values[nt] = owned[nt] = buf;
+        }
+        keys[nt] = e->key;
+        nt++;
+    }
+
+    const uint32_t maxv = (1u << png.depth_bits) - 1u;
+    const size_t n = (size_t)map->width * map->height;
+    const size_t bps = png.depth_bits == 16 ? 2 : 1;
+    void *pix = malloc(n * 4 * bps);
+    if (!pix) {
+        for (size_t j = 0; j < nt; j++)
+            free(owned[j]);
+        snprintf(err, err_size, "PNG: out of memory");
+        return ELM_ERR_OUT_OF_MEMORY;
+    }
+    const float *src = map->pixels;
+    for (size_t i = 0; i < n; i++) {
+        uint32_t q[4];
+        for (int c = 0; c < 3; c++)
+            q[c] = encode_rgb(src[i * 4 + (size_t)c], png.rgb_scale, maxv);
+        q[3] = encode_depth(src[i * 4 + 3], map->empty_value, maxv);
+        if (bps == 2) {
+            uint16_t *d = (uint16_t *)pix + i * 4;
+            for (int c = 0; c < 4; c++)
+                d[c] = (uint16_t)q[c];
+        } else {
+            uint8_t *d = (uint8_t *)pix + i * 4;
+            for (int c = 0; c < 4; c++)
+                d[c] = (uint8_t)q[c];
+        }
+    }
+
+    void *data = NULL;
+    size_t size = 0;
+    int rc = api->png_encode(pix, map->width, map->height, png.depth_bits, keys, values, nt,
+                             &data, &size, oerr, sizeof oerr);
+    free(pix);
+    for (size_t j = 0; j < nt; j++)
+        free(owned[j]);
+    if (rc != ELM_OK) {
+        snprintf(err, err_size, "cannot encode PNG: %s", oerr);
+        free(data);
+        return (elm_status)rc;
+    }
+    int e = elm_write_all(fd, data, size);
+    free(data);
+    if (e) {
+        snprintf(err, err_size, "cannot write PNG: %s", strerror(e));
+        return ELM_ERR_IO;
+    }
+    return ELM_OK;
+}
+
+static uint32_t be32(const uint8_t *p)
+{
+    return ((uint32_t)p[0] << 24) | ((uint32_t)p[1] << 16) | ((uint32_t)p[2] << 8) | p[3];
+}
+
+static uint32_t crc_table[256];
+static pthread_once_t crc_once = PTHREAD_ONCE_INIT;
+
+static void crc_init(void)
+{
+    for (uint32_t n = 0; n < 256; n++) {
+        uint32_t c = n;
+        for (int k = 0; k < 8; k++)
+            c = (c & 1u) ? 0xedb88320u ^ (c >> 1) : c >> 1;
+        crc_table[n] = c;
+    }
+}
+
+static uint32_t crc_update(uint32_t crc, const uint8_t *p, size_t n)
+{
+    for (size_t i = 0; i < n; i++)
+        crc = crc_table[(crc ^ p[i]) & 0xffu] ^ (crc >> 8);
+    return crc;
+}
+
+/* Walks the chunk structure (lengths, CRCs, IHDR first, IDAT, IEND) before
+ * libpng sees the file: libpng reports a truncated or corrupt file on
+ * stderr by itself, and a clear message here is better anyway. */
+static elm_status png_check_chunks(int fd, uint64_t file_size, const char *path, char *err,
+                                   size_t err_size)
+{
+    pthread_once(&crc_once, crc_init);
+    uint64_t off = 8;
+    int first = 1, idat = 0;
+    uint8_t buf[65536];
+    for (;;) {
+        uint8_t hdr[8];
+        if (off + 12 > file_size || pread(fd, hdr, 8, (off_t)off) != 8) {
+            snprintf(err, err_size, "%s: truncated PNG (no IEND chunk)", path);
+            return ELM_ERR_PARSE;
+        }
+        uint32_t len = be32(hdr);
+        char type[5] = {(char)hdr[4], (char)hdr[5], (char)hdr[6], (char)hdr[7], 0};
+        for (int k = 0; k < 4; k++)
+            if (!((type[k] >= 'A' && type[k] <= 'Z') || (type[k] >= 'a' && type[k] <= 'z'))) {
+                snprintf(err, err_size, "%s: corrupt PNG: bad chunk type at offset %llu", path,
+                         (unsigned long long)off);
+                return ELM_ERR_PARSE;
+            }
+        if (len > 0x7fffffffu || off + 12 + len > file_size) {
+            snprintf(err, err_size, "%s: truncated PNG (chunk %s at offset %llu)", path, type,
+                     (unsigned long long)off);
+            return ELM_ERR_PARSE;
+        }
+        if (first && strcmp(type, "IHDR") != 0) {
+            snprintf(err, err_size, "%s: corrupt PNG: IHDR is not the first chunk", path);
+            return ELM_ERR_PARSE;
+        }
+        first = 0;
+        uint32_t crc = crc_update(0xffffffffu, hdr + 4, 4);
+        uint64_t pos = off + 8, end = off + 8 + len;
+        while (pos < end) {
+            size_t want = end - pos > sizeof buf ? sizeof buf : (size_t)(end - pos);
+            ssize_t n = pread(fd, buf, want, (off_t)pos);
+            if (n <= 0) {
+                snprintf(err, err_size, "%s: %s", path, n < 0 ? strerror(errno) : "short read");
+                return ELM_ERR_IO;
+            }
+            crc = crc_update(crc, buf, (size_t)n);
+            pos += (uint64_t)n;
+        }
+        uint8_t crcb[4];
+        if (pread(fd, crcb, 4, (off_t)end) != 4) {
+            snprintf(err, err_size, "%s: truncated PNG", path);
+            return ELM_ERR_PARSE;
+        }
+        if ((crc ^ 0xffffffffu) != be32(crcb)) {
+            snprintf(err, err_size, "%s: corrupt PNG: CRC error in chunk %s at offset %llu",
+                     path, type, (unsigned long long)off);
+            return ELM_ERR_PARSE;
+        }
+        if (strcmp(type, "IDAT") == 0)
+            idat = 1;
+        if (strcmp(type, "IEND") == 0)
+            break;
+        off = end + 4;
+    }
+    if (!idat) {
+        snprintf(err, err_size, "%s: corrupt PNG: no image data", path);
+        return ELM_ERR_PARSE;
+    }
+    return ELM_OK;
+}
+
+elm_status elm_png_read(int fd, uint64_t file_size, const char *path,
+                        const elm_limits *limits, elm_map **out_map,
+                        elm_meta_info *info, char *err, size_t err_size)
+{
+    *out_map = NULL;
+    /* The IHDR, checked before anything decodes a pixel. */
+    uint8_t head[33];
+    ssize_t got = file_size >= sizeof head ? pread(fd, head, sizeof head, 0) : 0;
+    if (got != (ssize_t)sizeof head || be32(head + 8) != 13 || memcmp(head + 12, "IHDR", 4) != 0) {
+        snprintf(err, err_size, "%s: truncated or invalid PNG (no IHDR)", path);
+        return ELM_ERR_PARSE;
+    }
+    uint32_t w = be32(head + 16), h = be32(head + 20);
+    int depth = head[24], ctype = head[25];
+    if (w == 0 || h == 0 || w > 0x7fffffffu || h > 0x7fffffffu) {
+        snprintf(err, err_size, "%s: invalid PNG size %ux%u", path, (unsigned)w, (unsigned)h);
+        return ELM_ERR_PARSE;
+    }
+    const uint64_t max_w = limits->max_texture_dim;
+    const uint64_t max_h = (uint64_t)limits->max_texture_dim * 6;
+    uint64_t bytes = elm_meta_pixel_bytes(w, h);
+    if (w > max_w || h > max_h) {
+        snprintf(err, err_size, "%s: image %ux%u exceeds the limit %llux%llu", path,
+                 (unsigned)w, (unsigned)h, (unsigned long long)max_w, (unsigned long long)max_h);
+        return ELM_ERR_LIMIT;
+    }
+    if (!bytes || bytes > limits->max_texture_bytes || bytes > SIZE_MAX) {
+        snprintf(err, err_size, "%s: image %ux%u needs %llu bytes, over the limit of %llu", path,
+                 (unsigned)w, (unsigned)h, (unsigned long long)bytes,
+                 (unsigned long long)limits->max_texture_bytes);
+        return ELM_ERR_LIMIT;
+    }
+    if (ctype != 6 || (depth != 8 && depth != 16)) {
+        snprintf(err, err_size,
+                 "%s: not an ELM PNG: expected 8- or 16-bit RGBA, found colour type %d at %d bits",
+                 path, ctype, depth);
+        return ELM_ERR_PARSE;
+    }
+
+    elm_status cst = png_check_chunks(fd, file_size, path, err, err_size);
+    if (cst != ELM_OK)
+        return cst;
+
+    char oerr[512];
+    const elm_oiio_api *api = elm_oiio(oerr, sizeof oerr);
+    if (!api) {
+        snprintf(err, err_size, "%s: cannot read PNG: %s", path, oerr);
+        return ELM_ERR_UNSUPPORTED;
+    }
+    uint32_t rw = 0, rh = 0;
+    int bits = 0;
+    uint16_t *px = NULL;
+    char *kblock = NULL, *vblock = NULL;
+    size_t nt = 0;
+    int rc = api->png_read(path, w > h ? w : h, &rw, &rh, &bits, &px, &kblock, &vblock, &nt,
+                           oerr, sizeof oerr);
+    if (rc != ELM_OK) {
+        snprintf(err, err_size, "%s: %s", path, oerr);
+        return (elm_status)rc;
+    }
+
+    elm_status st = ELM_OK;
+    const char **keys = NULL, **values = NULL;
+    elm_map *map = NULL;
+    float *lut = NULL;
+    if (rw != w || rh != h || bits != depth) {
+        snprintf(err, err_size, "%s: the PNG changed while it was read", path);
+        st = ELM_ERR_IO;
+        goto out;
+    }
+    keys = calloc(nt + 1, sizeof *keys);
+    values = calloc(nt + 1, sizeof *values);
+    map = calloc(1, sizeof *map);
+    if (map)
+        map->pixels = malloc((size_t)bytes);
+    if (!keys || !values || !map || !map->pixels) {
+        snprintf(err, err_size, "%s: out of memory", path);
+        st = ELM_ERR_OUT_OF_MEMORY;
+        goto out;
+    }
+    {
+        const char *k = kblock, *v = vblock;
+        for (size_t i = 0; i < nt; i++) {
+            keys[i] = k;
+            values[i] = v;
+            k += strlen(k) + 1;
+            v += strlen(v) + 1;
+        }
+    }
+    map->width = w;
+    map->height = h;
+    st = elm_meta_parse(path, keys, values, nt, 1, map, info, err, err_size);
+    if (st != ELM_OK)
+        goto out;
+    if (info->depth_bits != depth) {
+        snprintf(err, err_size, "%s: metadata elm:depthBits %d disagrees with the %d-bit PNG",
+                 path, info->depth_bits, depth);
+        st = ELM_ERR_PARSE;
+        goto out;
+    }
+
+    {
+        const uint32_t maxv = (1u << depth) - 1u;
+        lut = malloc(((size_t)maxv + 1) * sizeof *lut);
+        if (!lut) {
+            snprintf(err, err_size, "%s: out of memory", path);
+            st = ELM_ERR_OUT_OF_MEMORY;
+            goto out;
+        }
+        for (uint32_t q = 0; q <= maxv; q++)
+            lut[q] = (float)(elm_srgb_eotf((double)q / maxv) / info->rgb_scale);
+        const size_t n = (size_t)w * h;
+        for (size_t i = 0; i < n; i++) {
+            for (int c = 0; c < 4; c++) {
+                uint32_t v = px[i * 4 + (size_t)c];
+                /* 8-bit samples come widened to 16 bits (v * 257) */
+                uint32_t q = depth == 16 ? v : (v * 255u + 32767u) / 65535u;
+                map->pixels[i * 4 + (size_t)c] =
+                    c < 3 ? lut[q] : (float)((double)q / (double)maxv);
+            }
+        }
+    }
+
+out:
+    free(lut);
+    free(keys);
+    free(values);
+    free(kblock);
+    free(vblock);
+    free(px);
+    if (st != ELM_OK && map) {
+        free(map->pixels);
+        free(map);
+        map = NULL;
+    }
+    *out_map = map;
+    return st;
+}
