@@ -260,7 +260,8 @@ int main(int argc, char **argv)
 
     /* ---- load ---- */
     double t_load = cli_now();
-    elm_gltf_desc gd = { scene_path, scene_index, { 0 }, log };
+    double t_decode = 0.0;
+    elm_gltf_desc gd = { scene_path, scene_index, { 0 }, log, &t_decode };
     elm_limits limits = { 0 };
     elm_limits_resolve(&limits);
     gd.limits = limits;
@@ -288,7 +289,7 @@ int main(int argc, char **argv)
         return EXIT_INPUT;
     }
     t_load = cli_now() - t_load;
-    cli_info("load: %.3f s (%llu triangles, %u lights, %u textures)", t_load,
+    cli_info("load: %.3f s, of which texture decode %.3f s (%llu triangles, %u lights, %u textures)", t_load, t_decode,
              (unsigned long long)elm_scene_triangle_count(scene), scene->light_count, scene->texture_count);
 
     int rc = EXIT_OK;

@@ -46,6 +46,8 @@ typedef struct elm_gltf_desc {
     int scene_index;           /* -1 = the default scene (`scene`, else 0) */
     elm_limits limits;
     elm_log log;               /* notes: skipped POINTS/LINES, ignored extensions */
+    double *out_decode_seconds; /* optional: receives the time spent decoding
+                                   textures (part of the load) */
 } elm_gltf_desc;
 
 /* Loads and validates a glTF 2.0 file into a new elm_scene (triangles only,

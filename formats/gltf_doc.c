@@ -12,7 +12,7 @@
 
 /* Bound on JSON values: a glTF document has a few per node/accessor; the
  * tree costs ~100 bytes per value. */
-#define GLTF_MAX_JSON_VALUES ((size_t)1 << 24)
+#define GLTF_MAX_JSON_VALUES ((size_t)1 << 23)
 /* Largest integer a JSON number may give us (beyond, doubles skip values). */
 #define GLTF_MAX_UINT 9007199254740992.0   /* 2^53 */
 #define GLTF_MAX_UINT_BIG 9223372036854775808.0   /* 2^63: counts, offsets */
@@ -579,8 +579,8 @@ static elm_status load_views(gltf_ctx *c)
         v->buffer = (uint32_t)buf;
         v->stride = (uint32_t)stride;
         const gltf_buffer *b = &c->buffers[v->buffer];
-        /* offset, length <= 2^63: the sum cannot wrap */
-        if (v->offset + v->length > b->byte_length)
+        uint64_t end;
+        if (__builtin_add_overflow(v->offset, v->length, &end) || end > b->byte_length)
             return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteOffset %llu + byteLength %llu exceeds buffers[%u] (byteLength %llu)",
                              elem, (unsigned long long)v->offset, (unsigned long long)v->length, v->buffer,
                              (unsigned long long)b->byte_length);

@@ -4,9 +4,12 @@
  * The loader is split by what each part trusts:
  *   gltf_io.c     file access confined to the asset's folder, URI decoding,
  *                 the digest, base64, error/log helpers;
- *   gltf_doc.c    the JSON document: every property elm reads is checked
- *                 for type, range and cross-references here, before any
- *                 buffer byte is touched;
+ *   gltf_doc.c    the JSON document (GLB container, parse, asset,
+ *                 extensions, buffers, bufferViews, accessors, meshes) and
+ *   gltf_objects.c (materials, textures, samplers, images, cameras, lights,
+ *                 skins, nodes, scenes): every property elm reads is checked
+ *                 for type, range and cross-references, before any buffer
+ *                 byte is touched;
  *   gltf_mesh.c   accessor data: range checks, decoding, sparse, triangle
  *                 lists, normals, bounds;
  *   gltf_scene.c  the elm_scene: node graph, instances, materials, textures,
@@ -158,6 +161,7 @@ typedef struct gltf_ctx {
     const json_value *top;    /* the root object */
 
     int quantization;         /* KHR_mesh_quantization declared */
+    double decode_seconds;    /* time spent in elm_image_decode */
 
     uint32_t buffer_count;
     gltf_buffer *buffers;
@@ -183,9 +187,9 @@ typedef struct gltf_ctx {
 
     gltf_tiny *tiny;
 
-    /* an error met inside a tinygltf callback, reported instead of tinygltf's */
+    /* an error met inside a tinygltf callback (its message is in err),
+     * reported instead of tinygltf's */
     elm_status io_status;
-    char io_err[1024];
 } gltf_ctx;
 
 /* ------------------------------------------------------------ gltf_io.c */
@@ -253,7 +257,8 @@ elm_status gltf_bool(gltf_ctx *c, const json_value *obj, const char *key, const 
 elm_status gltf_index_value(gltf_ctx *c, const json_value *v, const char *elem, const char *key,
                             size_t pos, uint32_t n, const char *what, uint32_t *out);
 
-/* The top-level array key (NULL when absent), checked to hold objects. */
+/* The top-level property key (NULL when absent); gltf_doc_load has
+ * checked the arrays elm reads to hold objects only. */
 const json_value *gltf_top(gltf_ctx *c, const char *key);
 
 /* Parses the JSON (GLB container included) and checks the document:
@@ -273,7 +278,7 @@ const char *gltf_quote(const char *s, size_t n, char *buf, size_t size);
 
 /* ---------------------------------------------------------- gltf_mesh.c */
 
-/* Element counts of a mode for n vertices (or indices): triangles. */
+/* Triangles that mode (4, 5 or 6; else 0) makes of n vertices or indices. */
 uint64_t gltf_mode_triangles(int mode, uint64_t n);
 
 /* Decodes accessor a into count*ncomp floats (normalized ints per the

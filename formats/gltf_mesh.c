@@ -229,8 +229,12 @@ static elm_status build(gltf_ctx *c, const gltf_prim *p, const char *elem, elm_p
     uint64_t n = p->indices >= 0 ? c->accessors[p->indices].count : nv;
     uint64_t ntri = gltf_mode_triangles(p->mode, n);
     char what[192];
-    if (nv > UINT32_MAX || ntri * 3 > UINT32_MAX)
-        return gltf_fail(c, ELM_ERR_LIMIT, "%s: too many vertices or indices for one primitive", elem);
+    /* what is read, before anything is allocated (gltf_scene.c checked
+     * what the scene will hold) */
+    if (nv > UINT32_MAX || ntri * 3 > UINT32_MAX || nv > c->lim.max_vertices || n > c->lim.max_indices)
+        return gltf_fail(c, ELM_ERR_LIMIT, "%s: %llu vertices / %llu indices exceed the limits (%llu / %llu)", elem,
+                         (unsigned long long)nv, (unsigned long long)n, (unsigned long long)c->lim.max_vertices,
+                         (unsigned long long)c->lim.max_indices);
     if (p->mode == 4 && n % 3)
         gltf_log(c, 1, "%s: TRIANGLES with %llu %s (not a multiple of 3): the last %llu ignored", elem,
                  (unsigned long long)n, p->indices >= 0 ? "indices" : "vertices", (unsigned long long)(n % 3));

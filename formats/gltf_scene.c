@@ -6,9 +6,13 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "gltf_internal.h"
+
+/* Deepest JSON nesting handed to tinygltf, whatever the limits say. */
+#define GLTF_MAX_JSON_DEPTH 1024
 
 #define TRY(x) do { elm_status st_ = (x); if (st_ != ELM_OK) return st_; } while (0)
 
@@ -142,7 +146,11 @@ static elm_status use_image(build *b, uint32_t ii, uint32_t *out)
     char derr[768] = "";
     elm_image img;
     memset(&img, 0, sizeof img);
+    struct timespec t0, t1;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
     elm_status st = elm_image_decode(bytes, size, &l, &img, derr, sizeof derr);
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    c->decode_seconds += (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
     free(owned);
     if (st != ELM_OK)
         return gltf_fail(c, st, "%s: %s", where, derr);
@@ -604,6 +612,10 @@ elm_status gltf_load(const elm_gltf_desc *desc, elm_scene **out_scene, char *err
     c.path = desc->path;
     c.lim = desc->limits;
     elm_limits_resolve(&c.lim);
+    /* tinygltf converts extras/extensions recursively: whatever the caller
+     * allows, keep its stack safe. */
+    if (c.lim.max_json_depth > GLTF_MAX_JSON_DEPTH)
+        c.lim.max_json_depth = GLTF_MAX_JSON_DEPTH;
     c.log = &desc->log;
     c.err = err;
     c.err_size = err_size;
@@ -639,6 +651,8 @@ elm_status gltf_load(const elm_gltf_desc *desc, elm_scene **out_scene, char *err
         c.digest = gltf_fnv1a(c.digest, idx, (size_t)n);
         snprintf(scene->digest, sizeof scene->digest, "%016" PRIx64, c.digest);
     }
+    if (desc->out_decode_seconds)
+        *desc->out_decode_seconds = c.decode_seconds;
     gltf_tiny_free(&c);
     gltf_doc_free(&c);
     free(c.file);
