@@ -759,6 +759,9 @@ static void test_uris(void)
                 ELM_ERR_IO, "buffers[0]", "outside the asset folder");
     EXPECT_FAIL(P("sub"), ELM_ERR_IO, "directory");
     EXPECT_FAIL(P("no-such.gltf"), ELM_ERR_IO, "cannot open");
+    EXPECT_FAIL(write_text("u13b.gltf", doc(NULL, NULL, NULL, NULL, buf_uri("$(touch pwned)"), NULL)),
+                ELM_ERR_IO, "buffers[0]", "cannot open '$(touch pwned)'");
+    CHECK(access(S("%s/pwned", tmpdir), F_OK) != 0 && access("pwned", F_OK) != 0);
     EXPECT_FAIL(write_text("u14.gltf", doc(NULL, NULL, NULL, NULL, buf_uri("missing.bin"), NULL)),
                 ELM_ERR_IO, "buffers[0]", "missing.bin");
     /* wrong size on disk */
@@ -886,6 +889,13 @@ static void test_structure(void)
                 ELM_ERR_INVALID_SCENE, "bufferViews[0]: byteOffset must be a non-negative integer (got -4)");
     EXPECT_FAIL(write_text("a7.gltf", doc(NULL, NULL, NULL, "\"bufferViews\":[{\"buffer\":0,\"byteLength\":36,\"byteOffset\":30},{\"buffer\":0,\"byteOffset\":36,\"byteLength\":6}]", NULL, NULL)),
                 ELM_ERR_INVALID_SCENE, "bufferViews[0]", "exceeds buffers[0] (byteLength 60)");
+    EXPECT_FAIL(write_text("a7b.gltf", doc(NULL, NULL, NULL, "\"bufferViews\":[{\"buffer\":0,\"byteLength\":9223372036854775808,\"byteOffset\":9223372036854775808},{\"buffer\":0,\"byteOffset\":36,\"byteLength\":6}]", NULL, NULL)),
+                ELM_ERR_INVALID_SCENE, "bufferViews[0]", "exceeds buffers[0]");
+    /* a huge accessor without bufferView (zeros) is refused before allocation */
+    EXPECT_FAIL(write_text("a7c.gltf", doc(NULL, "\"meshes\":[{\"primitives\":[{\"attributes\":{\"POSITION\":0},\"indices\":1}]}]",
+                                           "\"accessors\":[{\"componentType\":5126,\"count\":8589934592,\"type\":\"VEC3\"},"
+                                           "{\"bufferView\":1,\"componentType\":5123,\"count\":3,\"type\":\"SCALAR\"}]", NULL, NULL, NULL)),
+                ELM_ERR_LIMIT, "meshes[0].primitives[0]", "exceed the limits");
     EXPECT_FAIL(write_text("a8.gltf", doc(NULL, NULL, "\"accessors\":[{\"bufferView\":0,\"componentType\":5124,\"count\":3,\"type\":\"VEC3\"}]", NULL, NULL, NULL)),
                 ELM_ERR_INVALID_SCENE, "accessors[0]", "componentType 5124");
     EXPECT_FAIL(write_text("a9.gltf", doc(NULL, NULL, "\"accessors\":[{\"bufferView\":0,\"componentType\":5126,\"count\":3,\"type\":\"VEC7\"}]", NULL, NULL, NULL)),
