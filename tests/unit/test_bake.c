@@ -375,6 +375,70 @@ static void test_mask_mirror_cull(elm_context *ctx)
     elm_scene_destroy(s);
 }
 
+/* Acne with the default bias: a plane lit at 0..89 degrees from the
+ * normal. Receivers are the plane points a 4x finer, unbiased bake sees
+ * (so they lie between the coarse map's texel centres); each must be lit
+ * by the coarse map's nearest texel. Float depth and PNG16/PNG8
+ * quantisation (depth_bits) are covered. */
+static void test_acne(elm_context *ctx)
+{
+    static const double angles[] = { 0, 30, 60, 80, 85, 89 };
+    static const uint32_t bits[] = { 32, 16, 8 };
+    for (size_t a = 0; a < sizeof angles / sizeof angles[0]; a++)
+        for (size_t b = 0; b < sizeof bits / sizeof bits[0]; b++) {
+            elm_scene *s;
+            elm_scene_create(&s);
+            ts_plane_y(s, 0.0, 50.0, (int32_t)ts_add_material(s, ALBEDO, ALBEDO, ALBEDO));
+            elm_light *l = ts_add_light(s, ELM_LIGHT_SPOT, "spot");
+            double th = angles[a] * M_PI / 180;
+            l->position[0] = 5 * sin(th); l->position[1] = 5 * cos(th); l->position[2] = 0;
+            l->direction[0] = -sin(th); l->direction[1] = -cos(th); l->direction[2] = 0;
+            l->up[0] = 0; l->up[1] = 0; l->up[2] = -1;
+            l->outer_cone = (float)(20 * M_PI / 180);
+            CHECK(elm_context_upload(ctx, s) == ELM_OK);
+            elm_bake_desc d1 = { 0 }, d4 = { 0 };
+            d1.resolution = 128;
+            d1.depth_bits = bits[b];
+            d4.resolution = 512;
+            d4.set_bias_constant = d4.set_bias_slope = 1;
+            elm_bake_params p1, p4;
+            CHECK(elm_bake_params_resolve(s, l, &d1, NULL, &p1) == ELM_OK);
+            CHECK(elm_bake_params_resolve(s, l, &d4, NULL, &p4) == ELM_OK);
+            elm_map *m1 = NULL, *m4 = NULL;
+            CHECK(elm_bake_run(ctx, s, l, &p1, NULL, NULL, &m1) == ELM_OK);
+            CHECK(elm_bake_run(ctx, s, l, &p4, NULL, NULL, &m4) == ELM_OK);
+            if (m1 && m4) {
+                double r1 = m1->far_plane - m1->near_plane, r4 = m4->far_plane - m4->near_plane;
+                double steps = bits[b] < 32 ? (double)((1u << bits[b]) - 1u) : 0;
+                int n = 0, shadowed = 0;
+                for (int j = 0; j < 512; j++)
+                    for (int i = 0; i < 512; i++) {
+                        float a4 = m4->pixels[((size_t)j * 512 + i) * 4 + 3];
+                        if (a4 == m4->empty_value)
+                            continue;
+                        double z = m4->far_plane - a4 * r4;
+                        double stored = m1->pixels[((size_t)(j / 4) * 128 + (size_t)(i / 4)) * 4 + 3];
+                        if (stored == m1->empty_value)
+                            continue;
+                        if (steps > 0)      /* what the integer file holds */
+                            stored = floor(fmin(fmax(stored, 0.0), 1.0) * steps + 0.5) / steps;
+                        double fr = (m1->far_plane - z) / r1;
+                        n++;
+                        if (fr < stored)
+                            shadowed++;
+                    }
+                fprintf(stderr, "acne: %2.0f deg, %2u-bit depth: %d of %d receivers falsely shadowed\n", angles[a],
+                        bits[b], shadowed, n);
+                CHECK(n > 1000);
+                CHECK_MSG(shadowed == 0, "%g degrees, %u bits: %d of %d receivers falsely shadowed", angles[a],
+                          bits[b], shadowed, n);
+            }
+            elm_map_destroy(m1);
+            elm_map_destroy(m4);
+            elm_scene_destroy(s);
+        }
+}
+
 int main(void)
 {
     elm_context *ctx = NULL;
@@ -385,6 +449,7 @@ int main(void)
         test_directional(ctx);
         test_tiles(ctx);
         test_mask_mirror_cull(ctx);
+        test_acne(ctx);
     }
     elm_context_destroy(ctx);
     return check_summary("test_bake");
