@@ -5,11 +5,12 @@
  * (maps larger than the FBO are rendered in tiles by narrowing the
  * projection, so any resolution up to 16384 works with one reusable FBO),
  * draw every primitive whose world box touches the tile's frustum. The
- * fragment shader writes
- *   attachment 0 (RGBA32F): light channel radiance, A = 1 where covered;
- *   attachment 1 (RG32F):   z (eye-plane distance) and z + bias;
- * with a reversed-Z float depth buffer for visibility. Near/far are then
- * fitted to the covered texels on the CPU and A is encoded as
+ * fragment shader writes one RGBA32F target: RGB = the light channel's
+ * radiance, A = z + bias (z = eye-plane distance, bias per texel), with a
+ * reversed-Z float depth buffer for visibility. Tiles are read back
+ * straight into the map. Near/far are then fitted to the covered texels on
+ * the CPU (near = the smallest z + bias: any receiver nearer than that has
+ * f > 1 and is lit anyway) and A is encoded as
  *   f = (far - bias - z) / (far - near).
  */
 #include <math.h>
@@ -48,10 +49,9 @@ struct elm_context {
     uint32_t *prim_counts;      /* per mesh */
     gpu_prim **prims;           /* per mesh, per primitive */
     GLuint *textures;           /* per scene texture */
-    GLuint fbo, color_tex[2], depth_rb;
+    GLuint fbo, color_tex, depth_rb;
     int fbo_size;
     program programs[VAR_COUNT];
-    float *tile_rgba, *tile_depth;
 };
 
 static double now(void)
@@ -139,11 +139,9 @@ void elm_context_destroy(elm_context *c)
             elm_gl.DeleteProgram(c->programs[i].id);
     if (c->fbo) {
         elm_gl.DeleteFramebuffers(1, &c->fbo);
-        elm_gl.DeleteTextures(2, c->color_tex);
+        elm_gl.DeleteTextures(1, &c->color_tex);
         elm_gl.DeleteRenderbuffers(1, &c->depth_rb);
     }
-    free(c->tile_rgba);
-    free(c->tile_depth);
     OSMesaMakeCurrent(NULL, NULL, 0, 0, 0);
     OSMesaDestroyContext(c->osmesa);
     free(c);
@@ -301,8 +299,7 @@ static const char *fs_src =
     "uniform float u_cutoff;\n"
     "uniform float u_wscale, u_wconst;   // texel footprint w = wscale*z + wconst\n"
     "uniform float u_bias_c, u_bias_s, u_bias_a;\n"
-    "layout(location = 0) out vec4 o_light;\n"
-    "layout(location = 1) out vec2 o_depth;\n"
+    "layout(location = 0) out vec4 o_light;   // radiance, z + bias\n"
     "const float PI = 3.14159265358979;\n"
     "void main() {\n"
     "    vec4 base = u_base_color * v_color;\n"
@@ -333,8 +330,7 @@ static const char *fs_src =
     "    float w = u_wscale * z + u_wconst;\n"
     "    float slope = abs(dFdx(z)) + abs(dFdy(z));\n"
     "    float bias = u_bias_c * w + u_bias_s * min(slope, 1000.0 * w) + u_bias_a;\n"
-    "    o_light = vec4(radiance, 1.0);\n"
-    "    o_depth = vec2(z, z + bias);\n"
+    "    o_light = vec4(radiance, z + bias);\n"
     "}\n";
 
 static GLuint compile(elm_context *c, GLenum type, const char *defines, const char *src)
@@ -400,35 +396,24 @@ static elm_status ensure_fbo(elm_context *c, int size)
         return ELM_OK;
     if (c->fbo) {
         elm_gl.DeleteFramebuffers(1, &c->fbo);
-        elm_gl.DeleteTextures(2, c->color_tex);
+        elm_gl.DeleteTextures(1, &c->color_tex);
         elm_gl.DeleteRenderbuffers(1, &c->depth_rb);
         c->fbo = 0;
     }
-    free(c->tile_rgba);
-    free(c->tile_depth);
-    c->tile_rgba = malloc((size_t)size * size * 4 * sizeof(float));
-    c->tile_depth = malloc((size_t)size * size * 2 * sizeof(float));
-    if (!c->tile_rgba || !c->tile_depth)
-        return ELM_ERR_OUT_OF_MEMORY;
     elm_gl.GenFramebuffers(1, &c->fbo);
     elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
-    elm_gl.GenTextures(2, c->color_tex);
-    const GLenum fmt[2] = { GL_RGBA32F, GL_RG32F };
-    const GLenum base[2] = { GL_RGBA, GL_RG };
-    for (int i = 0; i < 2; i++) {
-        elm_gl.BindTexture(GL_TEXTURE_2D, c->color_tex[i]);
-        elm_gl.TexImage2D(GL_TEXTURE_2D, 0, (GLint)fmt[i], size, size, 0, base[i], GL_FLOAT, NULL);
-        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-        elm_gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0 + (GLenum)i, GL_TEXTURE_2D,
-                                    c->color_tex[i], 0);
-    }
+    elm_gl.GenTextures(1, &c->color_tex);
+    elm_gl.BindTexture(GL_TEXTURE_2D, c->color_tex);
+    elm_gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, size, size, 0, GL_RGBA, GL_FLOAT, NULL);
+    elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    elm_gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, c->color_tex, 0);
     elm_gl.GenRenderbuffers(1, &c->depth_rb);
     elm_gl.BindRenderbuffer(GL_RENDERBUFFER, c->depth_rb);
     elm_gl.RenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, size, size);
     elm_gl.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, c->depth_rb);
-    const GLenum bufs[2] = { GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1 };
-    elm_gl.DrawBuffers(2, bufs);
+    const GLenum bufs[1] = { GL_COLOR_ATTACHMENT0 };
+    elm_gl.DrawBuffers(1, bufs);
     GLenum st = elm_gl.CheckFramebufferStatus(GL_FRAMEBUFFER);
     if (st != GL_FRAMEBUFFER_COMPLETE || elm_gl.GetError() != GL_NO_ERROR) {
         elm_logf(&c->log, 0, "cannot create a %dx%d float framebuffer (status 0x%x)", size, size, st);
@@ -633,9 +618,7 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     map->height = res * (uint32_t)faces;
     size_t texels = (size_t)map->width * map->height;
     map->pixels = malloc(texels * 4 * sizeof(float));
-    float *zb = malloc(texels * sizeof(float));   /* z + bias per texel */
-    if (!map->pixels || !zb) {
-        free(zb);
+    if (!map->pixels) {
         elm_map_destroy(map);
         elm_logf(&c->log, 0, "out of memory for a %ux%u map", map->width, map->height);
         return ELM_ERR_OUT_OF_MEMORY;
@@ -692,9 +675,8 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
 
                 double t1 = now();
                 elm_gl.Viewport(0, 0, w, h);
-                const float clear_light[4] = { 0, 0, 0, 0 }, clear_depth[4] = { -1, -1, 0, 0 }, zero = 0.0f;
+                const float clear_light[4] = { 0, 0, 0, -1 }, zero = 0.0f;   /* A < 0: empty */
                 elm_gl.ClearBufferfv(GL_COLOR, 0, clear_light);
-                elm_gl.ClearBufferfv(GL_COLOR, 1, clear_depth);
                 elm_gl.ClearBufferfv(GL_DEPTH, 0, &zero);
                 rc = draw_scene(c, &ps, cancel, map);
                 if (rc != ELM_OK)
@@ -702,53 +684,55 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
                 elm_gl.Finish();
                 double t2 = now();
                 st.render += t2 - t1;
+                /* Straight into the map, in GL's bottom-up row order: the
+                 * face's rows res-1-y for single maps are flipped once at
+                 * the end. */
                 elm_gl.PixelStorei(GL_PACK_ALIGNMENT, 4);
+                elm_gl.PixelStorei(GL_PACK_ROW_LENGTH, (GLint)res);
                 elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
-                elm_gl.ReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, c->tile_rgba);
-                elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT1);
-                elm_gl.ReadPixels(0, 0, w, h, GL_RG, GL_FLOAT, c->tile_depth);
+                float *dst = map->pixels + (((size_t)face * res + (size_t)y0) * res + (size_t)x0) * 4;
+                elm_gl.ReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, dst);
+                elm_gl.PixelStorei(GL_PACK_ROW_LENGTH, 0);
                 GLenum e = elm_gl.GetError();
                 if (e != GL_NO_ERROR) {
                     elm_logf(&c->log, 0, "GL error 0x%x while rendering", e);
                     rc = ELM_ERR_GL;
                     goto fail;
                 }
-                /* GL rows are bottom-up. A single map is stored top row
-                 * first (the light's up is up in the image). Cube faces are
-                 * stacked top to bottom, each in GL's cube-map memory order
-                 * (row 0 is t = 0), which puts the light frame's +Y at the
-                 * top of the four side faces and lets a reader upload a face
-                 * to GL_TEXTURE_CUBE_MAP as is. */
-                for (int y = 0; y < h; y++) {
-                    uint32_t gy = (uint32_t)(y0 + y);
-                    size_t row = (size_t)face * res + (faces == 6 ? gy : res - 1 - gy);
-                    float *dst = map->pixels + (row * res + (size_t)x0) * 4;
-                    float *dzb = zb + row * res + (size_t)x0;
-                    const float *src = c->tile_rgba + (size_t)y * w * 4;
-                    const float *sd = c->tile_depth + (size_t)y * w * 2;
-                    for (int x = 0; x < w; x++) {
-                        dst[4 * x + 0] = src[4 * x + 0];
-                        dst[4 * x + 1] = src[4 * x + 1];
-                        dst[4 * x + 2] = src[4 * x + 2];
-                        dst[4 * x + 3] = sd[2 * x];     /* z, or -1 = empty */
-                        dzb[x] = sd[2 * x + 1];
-                    }
-                }
                 st.readback += now() - t2;
             }
     }
 
-    /* Fit near/far to what the light sees, then encode A. */
+    /* A single map is stored top row first (the light's up is up in the
+     * image); cube faces stay in GL's cube-map memory order (row 0 is
+     * t = 0), which puts the light frame's +Y at the top of the four side
+     * faces and lets a reader upload a face to a cube map as is. */
     double t3 = now();
+    if (faces == 1) {
+        size_t row_bytes = (size_t)res * 4 * sizeof(float);
+        float *tmp = malloc(row_bytes);
+        if (!tmp) {
+            rc = ELM_ERR_OUT_OF_MEMORY;
+            goto fail;
+        }
+        for (uint32_t y = 0; y < res / 2; y++) {
+            float *a = map->pixels + (size_t)y * res * 4, *b = map->pixels + (size_t)(res - 1 - y) * res * 4;
+            memcpy(tmp, a, row_bytes);
+            memcpy(a, b, row_bytes);
+            memcpy(b, tmp, row_bytes);
+        }
+        free(tmp);
+    }
+    /* Fit near/far to what the light sees, then encode A. */
     double zmin = INFINITY, zbmax = -INFINITY;
     uint64_t covered = 0;
     for (size_t i = 0; i < texels; i++) {
-        float z = map->pixels[4 * i + 3];
-        if (z < 0.0f)
+        float zb = map->pixels[4 * i + 3];
+        if (zb < 0.0f)
             continue;
         covered++;
-        if (z < zmin) zmin = z;
-        if (zb[i] > zbmax) zbmax = zb[i];
+        if (zb < zmin) zmin = zb;
+        if (zb > zbmax) zbmax = zb;
     }
     double nearp = params->near_plane > 0 ? params->near_plane : (covered ? zmin : params->clip_near);
     double farp = params->far_plane > 0 ? params->far_plane : (covered ? zbmax : params->clip_far);
@@ -770,7 +754,7 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
             px[3] = EMPTY_FLOAT;
             continue;
         }
-        px[3] = (float)((farp - (zb[i] + quant)) * inv);
+        px[3] = (float)((farp - (px[3] + quant)) * inv);
     }
     map->covered_texels = covered;
     map->near_plane = nearp;
@@ -786,14 +770,12 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     else
         elm_mat4_perspective(params->fov, 1.0, nearp, farp, map->proj);
     st.encode = now() - t3;
-    free(zb);
     if (stats)
         *stats = st;
     *out_map = map;
     return ELM_OK;
 
 fail:
-    free(zb);
     elm_map_destroy(map);
     return rc;
 }
