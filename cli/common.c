@@ -208,3 +208,142 @@ void cli_progress_done(void)
         progress_shown = 0;
     }
 }
+
+int cli_paths_add(cli_paths *l, const char *path)
+{
+    for (size_t i = 0; i < l->count; i++)
+        if (strcmp(l->items[i], path) == 0)
+            return 1;
+    if (l->count == l->cap) {
+        size_t cap = l->cap ? 2 * l->cap : 16;
+        char **n = realloc(l->items, cap * sizeof *n);
+        if (!n)
+            return 0;
+        l->items = n;
+        l->cap = cap;
+    }
+    size_t len = strlen(path) + 1;
+    char *d = malloc(len);
+    if (!d)
+        return 0;
+    memcpy(d, path, len);
+    l->items[l->count++] = d;
+    return 1;
+}
+
+void cli_paths_free(cli_paths *l)
+{
+    for (size_t i = 0; i < l->count; i++)
+        free(l->items[i]);
+    free(l->items);
+    l->items = NULL;
+    l->count = l->cap = 0;
+}
+
+void cli_paths_collect(void *user, const char *path)
+{
+    cli_paths_add(user, path);
+}
+
+static int dep_escaped(FILE *f, const char *p)
+{
+    for (; *p; p++) {
+        if (*p == '$')
+            fputs("$$", f);
+        else {
+            if (*p == ' ' || *p == '#' || *p == '\\' || *p == '\t')
+                fputc('\\', f);
+            fputc(*p, f);
+        }
+    }
+    return !ferror(f);
+}
+
+int cli_depfile_write(const char *path, const cli_paths *targets, const cli_paths *deps)
+{
+    char err[512];
+    elm_atomic *a = NULL;
+    int fd = -1;
+    if (elm_atomic_open(path, &a, &fd, err, sizeof err) != ELM_OK) {
+        cli_error("%s", err);
+        return 0;
+    }
+    /* The atomic owns fd; write through a dup so fclose does not close it. */
+    int fd2 = dup(fd);
+    FILE *f = fd2 >= 0 ? fdopen(fd2, "w") : NULL;
+    if (!f) {
+        if (fd2 >= 0)
+            close(fd2);
+        cli_error("%s: %s", path, strerror(errno));
+        elm_atomic_abort(a);
+        return 0;
+    }
+    int ok = 1;
+    for (size_t i = 0; i < targets->count; i++) {
+        if (i)
+            fputc(' ', f);
+        ok &= dep_escaped(f, targets->items[i]);
+    }
+    fputc(':', f);
+    for (size_t i = 0; i < deps->count; i++) {
+        fputs(" \\\n ", f);
+        ok &= dep_escaped(f, deps->items[i]);
+    }
+    fputc('\n', f);
+    if (fclose(f) != 0 || !ok) {
+        cli_error("%s: write error: %s", path, strerror(errno));
+        elm_atomic_abort(a);
+        return 0;
+    }
+    if (elm_atomic_commit(a, err, sizeof err) != ELM_OK) {
+        cli_error("%s", err);
+        return 0;
+    }
+    return 1;
+}
+
+int cli_read_fd(int fd, uint64_t max, void **out, size_t *out_size)
+{
+    size_t cap = 1 << 16, n = 0;
+    unsigned char *buf = malloc(cap);
+    if (!buf)
+        return 0;
+    for (;;) {
+        if (n == cap) {
+            if ((uint64_t)cap >= max + 1) {
+                free(buf);
+                errno = EFBIG;
+                return 0;
+            }
+            size_t ncap = cap * 2;
+            unsigned char *nb = realloc(buf, ncap);
+            if (!nb) {
+                free(buf);
+                errno = ENOMEM;
+                return 0;
+            }
+            buf = nb;
+            cap = ncap;
+        }
+        ssize_t r = read(fd, buf + n, cap - n);
+        if (r < 0) {
+            if (errno == EINTR)
+                continue;
+            int e = errno;
+            free(buf);
+            errno = e;
+            return 0;
+        }
+        if (r == 0)
+            break;
+        n += (size_t)r;
+        if ((uint64_t)n > max) {
+            free(buf);
+            errno = EFBIG;
+            return 0;
+        }
+    }
+    *out = buf;
+    *out_size = n;
+    return 1;
+}

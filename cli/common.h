@@ -59,4 +59,24 @@ extern int cli_progress;
 void cli_progress_line(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 void cli_progress_done(void);
 
+/* A list of file paths (for depfiles): deduplicated, in order. */
+typedef struct cli_paths {
+    char **items;
+    size_t count, cap;
+} cli_paths;
+/* Adds a copy of path unless present; 0 when out of memory. */
+int cli_paths_add(cli_paths *list, const char *path);
+void cli_paths_free(cli_paths *list);
+/* An elm_gltf_desc.file_fn that adds to the cli_paths in user. */
+void cli_paths_collect(void *user, const char *path);
+
+/* Writes a make/ninja depfile "t1 t2: d1 d2 ..." atomically to path
+ * (spaces, '#', '\\' escaped with a backslash, '$' as "$$"). 0 and a
+ * message (cli_error) on failure. */
+int cli_depfile_write(const char *path, const cli_paths *targets, const cli_paths *deps);
+
+/* Reads all of fd (stdin) up to max bytes into a malloc'ed buffer.
+ * Returns 0 and sets errno (EFBIG when over max) on failure. */
+int cli_read_fd(int fd, uint64_t max, void **out, size_t *out_size);
+
 #endif

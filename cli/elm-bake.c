@@ -24,12 +24,14 @@ static void usage(FILE *f)
     fprintf(f,
         "usage: elm-bake [-qvV] [-o OUT] [--lights FILE] [--light NAME]... [--scene N]\n"
         "                [--size N] [--format FMT] [--bias C[,S[,A]]] [--near Z] [--far Z]\n"
-        "                [--ambient R,G,B] [-j N] [--list-lights] [--[no-]progress] SCENE\n"
+        "                [--ambient R,G,B] [-j N] [--list-lights] [--[no-]progress]\n"
+        "                [-M DEPFILE] [--asset-root DIR] SCENE\n"
         "\n"
         "Bakes one extended light map (RGB light channel, A shadow channel) per light\n"
-        "of a glTF 2.0 scene.\n"
+        "of a glTF 2.0 scene (.gltf, .glb, or - for a .glb on standard input).\n"
         "\n"
-        "  -o, --output OUT     directory (one file per light) or a file (one light)\n"
+        "  -o, --output OUT     directory (one file per light), a file (one light),\n"
+        "                       or - for standard output (one light)\n"
         "      --lights FILE    JSON light definitions: add lights or override by name\n"
         "      --light NAME     bake only this light (repeatable)\n"
         "      --scene N        bake glTF scene N instead of the default scene\n"
@@ -41,6 +43,8 @@ static void usage(FILE *f)
         "      --ambient R,G,B  ambient radiance factor times albedo (default 0,0,0)\n"
         "  -j, --threads N      threads for rendering and compression\n"
         "      --list-lights    print the lights and their bake parameters as JSON lines\n"
+        "  -M, --depfile FILE   write a make/ninja depfile listing every file read\n"
+        "      --asset-root DIR folder for external URIs when SCENE is - (stdin)\n"
         "      --progress, --no-progress  progress on stderr (default: when a terminal)\n"
         "  -q, --quiet          errors only;  -v, --verbose: per-stage times\n"
         "  -h, --help           this help;    -V, --version: version\n");
@@ -156,7 +160,7 @@ static void print_light_json(const job *j)
 int main(int argc, char **argv)
 {
     cli_prog = "elm-bake";
-    const char *out = NULL, *lights_file = NULL;
+    const char *out = NULL, *lights_file = NULL, *depfile = NULL, *asset_root = NULL;
     const char *select[MAX_SELECT];
     int nselect = 0, scene_index = -1, list = 0, threads = 0;
     int progress = isatty(2);
@@ -165,7 +169,7 @@ int main(int argc, char **argv)
     elm_out_format cl_format = ELM_FORMAT_DEFAULT;
     int cl_ambient = 0;
     enum { O_LIGHTS = 256, O_LIGHT, O_SCENE, O_SIZE, O_FORMAT, O_BIAS, O_NEAR, O_FAR, O_AMBIENT,
-           O_LIST, O_PROGRESS, O_NO_PROGRESS };
+           O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT };
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "lights", required_argument, NULL, O_LIGHTS },
         { "light", required_argument, NULL, O_LIGHT }, { "scene", required_argument, NULL, O_SCENE },
@@ -174,6 +178,7 @@ int main(int argc, char **argv)
         { "far", required_argument, NULL, O_FAR }, { "ambient", required_argument, NULL, O_AMBIENT },
         { "threads", required_argument, NULL, 'j' }, { "list-lights", no_argument, NULL, O_LIST },
         { "progress", no_argument, NULL, O_PROGRESS }, { "no-progress", no_argument, NULL, O_NO_PROGRESS },
+        { "depfile", required_argument, NULL, 'M' }, { "asset-root", required_argument, NULL, O_ASSET_ROOT },
         { "quiet", no_argument, NULL, 'q' }, { "verbose", no_argument, NULL, 'v' },
         { "help", no_argument, NULL, 'h' }, { "version", no_argument, NULL, 'V' },
         { NULL, 0, NULL, 0 }
@@ -181,7 +186,7 @@ int main(int argc, char **argv)
     int c;
     unsigned long u;
     double v[3];
-    while ((c = getopt_long(argc, argv, "o:j:qvhV", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "o:j:M:qvhV", opts, NULL)) != -1) {
         switch (c) {
         case 'o': out = optarg; break;
         case O_LIGHTS: lights_file = optarg; break;
@@ -227,6 +232,8 @@ int main(int argc, char **argv)
             threads = (int)u;
             break;
         case O_LIST: list = 1; break;
+        case 'M': depfile = optarg; break;
+        case O_ASSET_ROOT: asset_root = optarg; break;
         case O_PROGRESS: progress = 1; break;
         case O_NO_PROGRESS: progress = 0; break;
         case 'q': cli_verbosity = 0; break;
@@ -255,25 +262,62 @@ int main(int argc, char **argv)
         threads = n < 1 ? 1 : n > 8 ? 8 : (int)n;
     }
     const char *scene_path = argv[optind];
+    int from_stdin = strcmp(scene_path, "-") == 0;
+    int to_stdout = out && strcmp(out, "-") == 0;
+    if (from_stdin && isatty(0)) {
+        cli_error("refusing to read a binary scene from a terminal (SCENE is -)");
+        return EXIT_USAGE;
+    }
+    if (to_stdout && !list && isatty(1)) {
+        cli_error("refusing to write an image to a terminal (-o -): redirect standard output");
+        return EXIT_USAGE;
+    }
+    if (to_stdout && depfile) {
+        cli_error("-M: standard output cannot be a make target: use -o FILE or -o DIR");
+        return EXIT_USAGE;
+    }
     cli_install_signals();
     elm_log log = cli_log();
 
     /* ---- load ---- */
     double t_load = cli_now();
     double t_decode = 0.0;
-    elm_gltf_desc gd = { scene_path, scene_index, { 0 }, log, &t_decode };
+    elm_gltf_desc gd = { scene_path, scene_index, { 0 }, log, &t_decode, NULL, 0, asset_root, NULL, NULL };
     elm_limits limits = { 0 };
     elm_limits_resolve(&limits);
     gd.limits = limits;
+    cli_paths deps = { NULL, 0, 0 }, targets = { NULL, 0, 0 };
+    gd.file_fn = cli_paths_collect;
+    gd.file_user = &deps;
+    void *stdin_data = NULL;
+    if (from_stdin) {
+        size_t n = 0;
+        if (!cli_read_fd(0, limits.max_file_bytes, &stdin_data, &n)) {
+            cli_error("<stdin>: %s", errno == EFBIG ? "more than the input size limit" : strerror(errno));
+            return errno == EFBIG ? EXIT_LIMIT : EXIT_INPUT;
+        }
+        gd.path = "<stdin>";
+        gd.data = stdin_data;
+        gd.data_size = n;
+    }
     elm_scene *scene = NULL;
     char err[1024] = "";
     elm_status st = elm_gltf_load(&gd, &scene, err, sizeof err);
+    free(stdin_data);
     if (st != ELM_OK) {
         cli_error("%s", err[0] ? err : elm_status_string(st));
+        cli_paths_free(&deps);
         return cli_exit_for(st);
     }
+    if (from_stdin)
+        scene_path = "<stdin>";
     elm_light_def *defs = NULL;
     if (lights_file) {
+        char *real = realpath(lights_file, NULL);
+        if (real) {
+            cli_paths_add(&deps, real);
+            free(real);
+        }
         st = elm_lights_file_apply(lights_file, &limits, scene, &defs, err, sizeof err);
         if (st != ELM_OK) {
             cli_error("%s", err[0] ? err : elm_status_string(st));
@@ -351,7 +395,14 @@ int main(int argc, char **argv)
      * slash) gets one file per light; anything else is one file. */
     struct stat sb;
     int out_is_dir = 0;
-    if (out) {
+    if (to_stdout) {
+        if (njobs != 1) {
+            cli_error("-o -: %d lights to bake: standard output takes one (choose it with --light)", njobs);
+            rc = EXIT_USAGE;
+            goto done;
+        }
+        snprintf(jobs[0].path, sizeof jobs[0].path, "<stdout>");
+    } else if (out) {
         size_t ol = strlen(out);
         const char *leaf = strrchr(out, '/');
         leaf = leaf ? leaf + 1 : out;
@@ -436,7 +487,7 @@ int main(int argc, char **argv)
     }
 
     /* Temp files first: an unwritable output fails before any rendering. */
-    for (int i = 0; i < njobs; i++) {
+    for (int i = 0; i < njobs && !to_stdout; i++) {
         st = elm_atomic_open(jobs[i].path, &jobs[i].out, &jobs[i].fd, err, sizeof err);
         if (st != ELM_OK) {
             cli_error("%s", err);
@@ -479,7 +530,7 @@ int main(int argc, char **argv)
         snprintf(software, sizeof software, "elm-bake %s", ELM_VERSION_STRING);
         elm_write_desc wd = { j->def.format, threads, 0, 0.0, type_name(j->light->type), j->light->name, digest, software };
         double t_write = cli_now();
-        st = elm_map_write_fd(j->fd, map, &wd, err, sizeof err);
+        st = elm_map_write_fd(to_stdout ? 1 : j->fd, map, &wd, err, sizeof err);
         t_write = cli_now() - t_write;
         if (st != ELM_OK) {
             cli_error("%s: %s", j->path, err);
@@ -499,7 +550,7 @@ int main(int argc, char **argv)
     }
     cli_progress_done();
     /* Everything baked: make the outputs appear. */
-    for (int i = 0; i < njobs; i++) {
+    for (int i = 0; i < njobs && !to_stdout; i++) {
         st = elm_atomic_commit(jobs[i].out, err, sizeof err);
         jobs[i].out = NULL;
         if (st != ELM_OK) {
@@ -509,13 +560,18 @@ int main(int argc, char **argv)
         }
         if (cli_verbosity >= 2)
             cli_info("wrote %s", jobs[i].path);
+        cli_paths_add(&targets, jobs[i].path);
     }
+    if (depfile && !cli_depfile_write(depfile, &targets, &deps))
+        rc = EXIT_OUTPUT;
 
 done:
     cli_progress_done();
     for (int i = 0; i < njobs; i++)
         elm_atomic_abort(jobs[i].out);
     elm_context_destroy(ctx);
+    cli_paths_free(&deps);
+    cli_paths_free(&targets);
     free(jobs);
     free(defs);
     elm_scene_destroy(scene);

@@ -48,6 +48,18 @@ typedef struct elm_gltf_desc {
     elm_log log;               /* notes: skipped POINTS/LINES, ignored extensions */
     double *out_decode_seconds; /* optional: receives the time spent decoding
                                    textures (part of the load) */
+    /* Optional: the main file's bytes (e.g. read from stdin); path then
+     * only names it in messages and no main file is opened. */
+    const void *data;
+    size_t data_size;
+    /* Optional: the folder external URIs resolve in (and are confined to).
+     * Default: the main file's folder; with data and no asset_root,
+     * external URIs are refused. */
+    const char *asset_root;
+    /* Optional: called with the real path of every file read (main file,
+     * buffers, images), e.g. for a depfile. */
+    void (*file_fn)(void *user, const char *path);
+    void *file_user;
 } elm_gltf_desc;
 
 /* Loads and validates a glTF 2.0 file into a new elm_scene (triangles only,
@@ -141,6 +153,40 @@ elm_status elm_atomic_commit(elm_atomic *a, char *err, size_t err_size);
 void elm_atomic_abort(elm_atomic *a);
 /* Unlinks every registered temp; async-signal-safe. */
 void elm_atomic_cleanup_all(void);
+
+/* ------------------------------------------------------------ camera images */
+/* elm-apply's outputs (frame.c). Neither needs OpenImageIO. */
+typedef enum elm_frame_format {
+    ELM_FRAME_DEFAULT = 0,     /* EXR */
+    ELM_FRAME_EXR = 1,         /* R, G, B, A FLOAT, linear, ZIP; A = coverage */
+    ELM_FRAME_PNG8 = 2,        /* RGB 8-bit sRGB, opaque */
+    ELM_FRAME_PNG16 = 3        /* RGB 16-bit sRGB, opaque */
+} elm_frame_format;
+
+typedef struct elm_frame_desc {
+    elm_frame_format format;
+    uint32_t width, height;
+    const float *pixels;       /* RGBA linear radiance, top row first */
+    double exposure;           /* PNG only: values times 2^exposure before
+                                  v = round(oetf(clamp(c, 0, 1)) * max) */
+    const double *world_to_camera;  /* 16 (column major) or NULL: EXR
+                                       worldToCamera, PNG text elm:worldToCamera */
+    const double *world_to_ndc;     /* 16 or NULL: worldToNDC (proj * view) */
+    const char *camera_name;   /* or NULL: elm:camera */
+    const char *software;      /* or NULL: elm:software / Software */
+    int threads;               /* EXR chunk compression threads; 0 = 1 */
+} elm_frame_desc;
+
+/* Writes a camera image to an open descriptor (any kind: the EXR is
+ * encoded in memory first). No time stamps: the bytes are a function of
+ * desc, whatever the thread count. */
+elm_status elm_frame_write_fd(int fd, const elm_frame_desc *desc, char *err, size_t err_size);
+
+/* Writes an 8-bit grayscale PNG (top row first), with optional tEXt
+ * key/value pairs (iTXt when a value is not ASCII). */
+elm_status elm_gray_png_write_fd(int fd, const uint8_t *pixels, uint32_t width, uint32_t height,
+                                 const char *const *keys, const char *const *values,
+                                 size_t text_count, char *err, size_t err_size);
 
 #ifdef __cplusplus
 }

@@ -174,8 +174,13 @@ elm_status tiny_load(gltf_ctx *c)
     std::unique_ptr<gltf_tiny> t(new gltf_tiny);
     t->c = c;
     for (uint32_t i = 0; i < c->buffer_count; i++)
-        if (c->buffers[i].kind == GLTF_BUFFER_FILE)
+        if (c->buffers[i].kind == GLTF_BUFFER_FILE) {
+            if (!c->root)   /* main file from memory without an asset root */
+                return gltf_fail(c, ELM_ERR_IO, "buffers[%u]: external URI '%s' needs an asset folder (input read "
+                                 "from memory or stdin: give one with --asset-root)", i, c->buffers[i].uri);
             t->files.push_back(Served{ tiny_join(c->root, tiny_urldecode(c->buffers[i].uri)), i, false });
+        }
+    const char *root = c->root ? c->root : "";
 
     tinygltf::TinyGLTF loader;
     tinygltf::FsCallbacks fs;
@@ -191,10 +196,10 @@ elm_status tiny_load(gltf_ctx *c)
     bool ok;
     if (c->glb)
         ok = loader.LoadBinaryFromMemory(&t->model, &err, &warn, c->file,
-                                         static_cast<unsigned int>(c->file_size), c->root);
+                                         static_cast<unsigned int>(c->file_size), root);
     else
         ok = loader.LoadASCIIFromString(&t->model, &err, &warn, c->json,
-                                        static_cast<unsigned int>(c->json_len), c->root);
+                                        static_cast<unsigned int>(c->json_len), root);
     if (c->io_status != ELM_OK)
         return c->io_status;
     if (!ok)

@@ -162,6 +162,7 @@ typedef struct gltf_ctx {
 
     int quantization;         /* KHR_mesh_quantization declared */
     double decode_seconds;    /* time spent in elm_image_decode */
+    const elm_gltf_desc *desc; /* data/asset_root/file_fn of the caller */
 
     uint32_t buffer_count;
     gltf_buffer *buffers;

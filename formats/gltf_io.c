@@ -122,8 +122,42 @@ static int read_all(int fd, unsigned char *dst, uint64_t size)
     return 0;
 }
 
+static void report_file(gltf_ctx *c, const char *real)
+{
+    if (c->desc && c->desc->file_fn)
+        c->desc->file_fn(c->desc->file_user, real);
+}
+
+/* The main file given in memory (stdin): no folder of its own. */
+static elm_status read_main_memory(gltf_ctx *c)
+{
+    const elm_gltf_desc *d = c->desc;
+    if ((uint64_t)d->data_size > c->lim.max_file_bytes)
+        return gltf_fail(c, ELM_ERR_LIMIT, "input of %zu bytes exceeds the limit of %llu bytes", d->data_size,
+                         (unsigned long long)c->lim.max_file_bytes);
+    if ((uint64_t)d->data_size > UINT32_MAX - 1)
+        return gltf_fail(c, ELM_ERR_LIMIT, "input of %zu bytes exceeds 4 GiB (glTF/tinygltf limit)", d->data_size);
+    c->file = malloc(d->data_size + 1);
+    if (!c->file)
+        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "out of memory reading %zu bytes", d->data_size);
+    memcpy(c->file, d->data, d->data_size);
+    c->file[d->data_size] = 0;
+    c->file_size = d->data_size;
+    c->digest = gltf_fnv1a(c->digest, c->file, d->data_size);
+    return ELM_OK;
+}
+
 elm_status gltf_read_main(gltf_ctx *c)
 {
+    if (c->desc && c->desc->data) {
+        elm_status ms = read_main_memory(c);
+        if (ms != ELM_OK || !c->desc->asset_root)
+            return ms;          /* no asset folder: external URIs refused */
+        c->root = realpath(c->desc->asset_root, NULL);
+        if (!c->root)
+            return gltf_fail(c, ELM_ERR_IO, "asset root %s: %s", c->desc->asset_root, strerror(errno));
+        return ELM_OK;
+    }
     struct stat st;
     const char *kind = NULL;
     int fd = open_regular(c->path, 0, &st, &kind);
@@ -154,6 +188,17 @@ elm_status gltf_read_main(gltf_ctx *c)
     c->file[size] = 0;
     c->file_size = size;
     c->digest = gltf_fnv1a(c->digest, c->file, size);
+    char *main_real = realpath(c->path, NULL);
+    if (main_real) {
+        report_file(c, main_real);
+        free(main_real);
+    }
+    if (c->desc && c->desc->asset_root) {
+        c->root = realpath(c->desc->asset_root, NULL);
+        if (!c->root)
+            return gltf_fail(c, ELM_ERR_IO, "asset root %s: %s", c->desc->asset_root, strerror(errno));
+        return ELM_OK;
+    }
 
     /* The asset folder: realpath of the directory of the path as given. */
     size_t n = strlen(c->path);
@@ -267,6 +312,9 @@ elm_status gltf_open_asset(gltf_ctx *c, const char *rel, const char *elem,
                            const char *uri, int *out_fd, uint64_t *out_size)
 {
     *out_fd = -1;
+    if (!c->root)
+        return gltf_fail(c, ELM_ERR_IO, "%s: external URI '%s' needs an asset folder (input read from memory or stdin: "
+                         "give one with --asset-root)", elem, uri);
     size_t rl = strlen(c->root), pl = strlen(rel);
     char *full = malloc(rl + pl + 2);
     if (!full)
@@ -292,6 +340,8 @@ elm_status gltf_open_asset(gltf_ctx *c, const char *rel, const char *elem,
     struct stat st;
     const char *kind = NULL;
     int fd = open_regular(real, 1, &st, &kind);
+    if (fd >= 0)
+        report_file(c, real);
     free(real);
     if (fd == -2)
         return gltf_fail(c, ELM_ERR_IO, "%s: '%s' is %s", elem, uri, kind);

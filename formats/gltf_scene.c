@@ -617,6 +617,7 @@ elm_status gltf_load(const elm_gltf_desc *desc, elm_scene **out_scene, char *err
     if (c.lim.max_json_depth > GLTF_MAX_JSON_DEPTH)
         c.lim.max_json_depth = GLTF_MAX_JSON_DEPTH;
     c.log = &desc->log;
+    c.desc = desc;
     c.err = err;
     c.err_size = err_size;
     c.digest = GLTF_FNV_OFFSET;

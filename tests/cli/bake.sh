@@ -84,6 +84,26 @@ check "no temp file after SIGINT" test -z "$(ls -A "$T" | grep '\.tmp$')"
 timeout -s TERM 1 "$BAKE" --size 8192 -o "$T/maps" $ROOM >/dev/null 2>&1
 check "no temp file after SIGTERM" test -z "$(ls -A "$T/maps" | grep -v '^Spot.exr$' | grep -v '^Bulb.exr$')"
 
+# --- pipelines: stdin, stdout, EPIPE, depfile ---
+expect_rc 0 sh -c "'$BAKE' --light Spot --size 64 -o - $ROOM >'$T/so.exr'"
+check "-o - writes an EXR to stdout" sh -c "head -c 4 '$T/so.exr' | od -An -tx1 | grep -q '76 2f 31 01'"
+expect_rc 2 "$BAKE" --size 64 -o - $ROOM
+expect_err "standard output takes one"
+"$BAKE" --light Spot --size 1024 -o - $ROOM 2>"$T/err" | head -c 10 >/dev/null
+expect_err "Broken pipe"
+expect_rc 0 "$BAKE" -M "$T/room.d" --size 32 -o "$T/dep dir/" $ROOM
+check "depfile names both targets" grep -qF "$T/dep\\ dir/Spot.exr $T/dep\\ dir/Bulb.exr:" "$T/room.d"
+check "depfile lists the .bin and the texture" sh -c "grep -q 'room.bin' '$T/room.d' && grep -q 'checker.png' '$T/room.d'"
+expect_rc 2 "$BAKE" -M "$T/x.d" --light Spot -o - $ROOM
+if have_shared; then
+    printf '{"lights":[{"name":"Key","type":"spot","intensity":10,"position":[2,3,2],"target":[0,0,0]}]}' >"$T/key.json"
+    expect_rc 0 sh -c "'$BAKE' --lights '$T/key.json' --size 32 -o - - <'$SCENES/Box/glTF-Binary/Box.glb' >'$T/stdin.exr'"
+    check "a .glb from stdin bakes" test -s "$T/stdin.exr"
+    expect_rc 3 sh -c "'$BAKE' --lights '$T/key.json' -o - - <'$SCENES/BoxTextured/glTF/BoxTextured.gltf' >/dev/null"
+    expect_err "needs an asset folder"
+    expect_rc 0 sh -c "'$BAKE' --lights '$T/key.json' --size 32 --asset-root '$SCENES/BoxTextured/glTF' -o - - <'$SCENES/BoxTextured/glTF/BoxTextured.gltf' >'$T/stdin2.exr'"
+fi
+
 # --- third-party scenes ---
 if have_shared; then
     expect_rc 3 "$BAKE" -o "$T/d" "$SCENES/Box/glTF-Draco/Box.gltf"
