@@ -11,11 +11,6 @@
  * perspective map degenerates towards 180 degrees. */
 #define MAX_SPOT_HALF_ANGLE (60.0 * M_PI / 180.0)
 
-static double dot3(const double *a, const double *b)
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
 /* Distance from point p to the box [lo, hi]. */
 static double box_distance(const double p[3], const double lo[3], const double hi[3])
 {
@@ -206,7 +201,6 @@ elm_status elm_bake_params_resolve(const elm_scene *scene, const elm_light *ligh
     if (out->clip_far <= out->clip_near)
         out->clip_far = out->clip_near * 2.0;
     elm_mat4_perspective(out->fov, 1.0, out->clip_near, out->clip_far, out->proj);
-    (void)dot3;
     return ELM_OK;
 }
 
