@@ -101,7 +101,7 @@ def main():
     png_rgba8("checker.png", 256, 256, checker)
     g = Builder()
     W, H, D = 3.0, 3.0, 3.0
-    floor = g.mesh("floor", *quad([0, 0, 0], [W, 0, 0], [0, 0, D], [0, 1, 0], 3.0), 0)
+    floor = g.mesh("floor", *quad([0, 0, 1.5], [W, 0, 0], [0, 0, D + 1.5], [0, 1, 0], 3.75), 0)
     back = g.mesh("back wall", *quad([0, H / 2, -D], [W, 0, 0], [0, H / 2, 0], [0, 0, 1]), 1)
     left = g.mesh("left wall", *quad([-W, H / 2, 0], [0, 0, D], [0, H / 2, 0], [1, 0, 0]), 2)
     right = g.mesh("right wall", *quad([W, H / 2, 0], [0, 0, D], [0, H / 2, 0], [-1, 0, 0]), 3)
@@ -136,8 +136,8 @@ def main():
     nodes.append({"name": "Bulb", "translation": [-1.6, 2.4, 0.8],
                   "extensions": {"KHR_lights_punctual": {"light": 1}}})
     # Camera at the open side, looking slightly down into the room.
-    t = math.radians(-12) / 2
-    nodes.append({"name": "Main", "camera": 0, "translation": [0.0, 1.6, 6.5],
+    t = math.radians(-14) / 2
+    nodes.append({"name": "Main", "camera": 0, "translation": [0.0, 1.7, 5.2],
                   "rotation": [math.sin(t), 0, 0, math.cos(t)]})
     gltf = {
         "asset": {"version": "2.0", "generator": "elm samples/make-room.py"},
@@ -151,7 +151,7 @@ def main():
         "scenes": [{"name": "Room", "nodes": list(range(len(nodes)))}],
         "nodes": nodes,
         "cameras": [{"name": "Main", "type": "perspective",
-                     "perspective": {"yfov": 0.75, "aspectRatio": 1.5, "znear": 0.1, "zfar": 50.0}}],
+                     "perspective": {"yfov": 0.7, "aspectRatio": 1.5, "znear": 0.1, "zfar": 50.0}}],
         "meshes": g.meshes,
         "materials": [
             {"name": "checker floor", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "metallicFactor": 0}},
