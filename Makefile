@@ -33,29 +33,31 @@ ALL_LDFLAGS  := $(LDFLAGS) $(EXTRA_LDFLAGS)
 
 # ---- sources (explicit lists) -------------------------------------------------
 CORE_SRC    := core/status.c core/math.c core/scene.c core/light.c core/params.c \
-               core/gl.c core/bake.c
+               core/gl.c core/bake.c core/apply.c
 FORMATS_SRC := formats/limits.c formats/oiio_load.c formats/atomic.c \
                formats/gltf.cpp formats/gltf_io.c formats/gltf_doc.c formats/gltf_objects.c \
                formats/gltf_mesh.c formats/gltf_scene.c formats/image.c formats/json.c formats/lights.c \
-               formats/exr.c formats/png.c formats/meta.c formats/mapio.c
+               formats/exr.c formats/png.c formats/meta.c formats/mapio.c formats/frame.c
 OIIO_SRC    := formats/oiio_decode.cpp formats/oiio_png.cpp
 BAKE_SRC    := cli/elm-bake.c cli/common.c
+APPLY_SRC   := cli/elm-apply.c cli/common.c
 
 obj = $(patsubst %,$(B)/%.o,$(basename $(1)))
 CORE_OBJ    := $(call obj,$(CORE_SRC))
 FORMATS_OBJ := $(call obj,$(FORMATS_SRC))
 OIIO_OBJ    := $(call obj,$(OIIO_SRC))
 BAKE_OBJ    := $(call obj,$(BAKE_SRC))
+APPLY_OBJ   := $(call obj,$(APPLY_SRC))
 
 LIBELM      := $(B)/libelm.a
 LIBFORMATS  := $(B)/libelmformats.a
 OIIO_SO     := $(B)/elm-oiio.so
-PROGRAMS    := $(B)/elm-bake
+PROGRAMS    := $(B)/elm-bake $(B)/elm-apply
 
 TEST_SRC    := $(sort $(wildcard tests/unit/test_*.c))
 TEST_BIN    := $(patsubst tests/unit/%.c,$(B)/tests/%,$(TEST_SRC))
 
-LINK_LIBS   := $(LIBFORMATS) $(LIBELM) $(GLTF_LIBS) $(EXR_LIBS) $(GL_LIBS) -ldl -lm -lpthread
+LINK_LIBS   := $(LIBFORMATS) $(LIBELM) $(GLTF_LIBS) $(EXR_LIBS) $(GL_LIBS) -lz -ldl -lm -lpthread
 
 .PHONY: all test check bench install uninstall clean help asan lint-man
 all: $(PROGRAMS) $(OIIO_SO)
@@ -84,6 +86,10 @@ $(B)/elm-bake: $(BAKE_OBJ) $(LIBFORMATS) $(LIBELM)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $(BAKE_OBJ) $(LINK_LIBS)
 
+$(B)/elm-apply: $(APPLY_OBJ) $(LIBFORMATS) $(LIBELM)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $(APPLY_OBJ) $(LINK_LIBS)
+
 $(B)/tests/%: tests/unit/%.c $(LIBFORMATS) $(LIBELM) tests/unit/check.h
 	@mkdir -p $(dir $@)
 	@$(if $(Q),echo "  TEST-LD $@")
@@ -104,6 +110,7 @@ asan:
 
 bench: all
 	$(Q)sh tests/bench.sh $(B)
+	$(Q)sh tests/bench_apply.sh $(B)
 
 lint-man:
 	$(Q)mandoc -T lint -W warning man/*.1
@@ -114,10 +121,12 @@ install: all
 	install -m 755 $(PROGRAMS) $(DESTDIR)$(BINDIR)/
 	install -m 644 $(OIIO_SO) $(DESTDIR)$(LIBDIR)/elm/
 	install -m 644 man/elm-bake.1 $(DESTDIR)$(MANDIR)/man1/
+	install -m 644 man/elm-apply.1 $(DESTDIR)$(MANDIR)/man1/
 
 uninstall:
 	rm -f $(DESTDIR)$(BINDIR)/elm-bake $(DESTDIR)$(LIBDIR)/elm/elm-oiio.so \
 	      $(DESTDIR)$(MANDIR)/man1/elm-bake.1
+	rm -f $(DESTDIR)$(BINDIR)/elm-apply $(DESTDIR)$(MANDIR)/man1/elm-apply.1
 	-rmdir $(DESTDIR)$(LIBDIR)/elm
 
 clean:
@@ -125,7 +134,7 @@ clean:
 
 help:
 	@echo "elm targets:"
-	@echo "  all        build elm-bake, libelm.a and elm-oiio.so into $(B)/ (default)"
+	@echo "  all        build elm-bake, elm-apply, libelm.a and elm-oiio.so into $(B)/ (default)"
 	@echo "  test       build and run the unit and CLI tests (summary: N passed, N failed)"
 	@echo "  asan       the test suite under ASan+UBSan, in build-asan/"
 	@echo "  bench      benchmarks: medians of repeated runs, ratios to a baseline"

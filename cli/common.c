@@ -347,3 +347,28 @@ int cli_read_fd(int fd, uint64_t max, void **out, size_t *out_size)
     *out_size = n;
     return 1;
 }
+
+void cli_map_digest(const elm_scene *s, const elm_light *l, const elm_bake_params *p, char out[17])
+{
+    /* elm-bake records this in elm:inputDigest; elm-apply recomputes it. */
+    uint64_t h = cli_fnv(CLI_FNV_INIT, s->digest, strlen(s->digest));
+    h = cli_fnv(h, l->name, strlen(l->name));
+    h = cli_fnv(h, &l->type, sizeof l->type);
+    h = cli_fnv(h, l->position, sizeof l->position);
+    h = cli_fnv(h, l->direction, sizeof l->direction);
+    h = cli_fnv(h, l->up, sizeof l->up);
+    h = cli_fnv(h, l->color, sizeof l->color);
+    h = cli_fnv(h, &l->intensity, sizeof l->intensity);
+    h = cli_fnv(h, &l->range, sizeof l->range);
+    h = cli_fnv(h, &l->inner_cone, sizeof l->inner_cone);
+    h = cli_fnv(h, &l->outer_cone, sizeof l->outer_cone);
+    h = cli_fnv(h, &p->resolution, sizeof p->resolution);
+    h = cli_fnv(h, &p->near_plane, sizeof p->near_plane);
+    h = cli_fnv(h, &p->far_plane, sizeof p->far_plane);
+    h = cli_fnv(h, &p->bias_constant, sizeof p->bias_constant);
+    h = cli_fnv(h, &p->bias_slope, sizeof p->bias_slope);
+    h = cli_fnv(h, &p->bias_absolute, sizeof p->bias_absolute);
+    h = cli_fnv(h, p->ambient, sizeof p->ambient);
+    h = cli_fnv(h, &p->depth_bits, sizeof p->depth_bits);
+    snprintf(out, 17, "%016llx", (unsigned long long)h);
+}

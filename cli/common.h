@@ -79,4 +79,12 @@ int cli_depfile_write(const char *path, const cli_paths *targets, const cli_path
  * Returns 0 and sets errno (EFBIG when over max) on failure. */
 int cli_read_fd(int fd, uint64_t max, void **out, size_t *out_size);
 
+/* The input digest elm-bake records in elm:inputDigest (16 hex digits +
+ * NUL): FNV-1a over the scene's digest, the light (name, type, placement,
+ * colour, intensity, range, cone) and the resolved bake parameters
+ * (resolution, user near/far, bias, ambient, depth bits). elm-apply
+ * recomputes it to check that a map belongs to the scene. */
+void cli_map_digest(const elm_scene *scene, const elm_light *light, const elm_bake_params *params,
+                    char out[17]);
+
 #endif

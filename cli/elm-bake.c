@@ -98,34 +98,6 @@ static uint32_t depth_bits(elm_out_format f)
     return f == ELM_FORMAT_PNG8 ? 8 : f == ELM_FORMAT_PNG16 ? 16 : 32;
 }
 
-/* The digest of everything that determines one map: the scene's input
- * digest, the light and the resolved parameters. */
-static void map_digest(const elm_scene *s, const job *j, char out[17])
-{
-    uint64_t h = cli_fnv(CLI_FNV_INIT, s->digest, strlen(s->digest));
-    const elm_light *l = j->light;
-    h = cli_fnv(h, l->name, strlen(l->name));
-    h = cli_fnv(h, &l->type, sizeof l->type);
-    h = cli_fnv(h, l->position, sizeof l->position);
-    h = cli_fnv(h, l->direction, sizeof l->direction);
-    h = cli_fnv(h, l->up, sizeof l->up);
-    h = cli_fnv(h, l->color, sizeof l->color);
-    h = cli_fnv(h, &l->intensity, sizeof l->intensity);
-    h = cli_fnv(h, &l->range, sizeof l->range);
-    h = cli_fnv(h, &l->inner_cone, sizeof l->inner_cone);
-    h = cli_fnv(h, &l->outer_cone, sizeof l->outer_cone);
-    const elm_bake_params *p = &j->params;
-    h = cli_fnv(h, &p->resolution, sizeof p->resolution);
-    h = cli_fnv(h, &p->near_plane, sizeof p->near_plane);
-    h = cli_fnv(h, &p->far_plane, sizeof p->far_plane);
-    h = cli_fnv(h, &p->bias_constant, sizeof p->bias_constant);
-    h = cli_fnv(h, &p->bias_slope, sizeof p->bias_slope);
-    h = cli_fnv(h, &p->bias_absolute, sizeof p->bias_absolute);
-    h = cli_fnv(h, p->ambient, sizeof p->ambient);
-    h = cli_fnv(h, &p->depth_bits, sizeof p->depth_bits);
-    snprintf(out, 17, "%016llx", (unsigned long long)h);
-}
-
 static void print_light_json(const job *j)
 {
     const elm_light *l = j->light;
@@ -525,7 +497,7 @@ int main(int argc, char **argv)
             goto done;
         }
         char digest[17];
-        map_digest(scene, j, digest);
+        cli_map_digest(scene, j->light, &j->params, digest);
         char software[64];
         snprintf(software, sizeof software, "elm-bake %s", ELM_VERSION_STRING);
         elm_write_desc wd = { j->def.format, threads, 0, 0.0, type_name(j->light->type), j->light->name, digest, software };

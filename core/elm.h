@@ -363,6 +363,115 @@ double elm_spot_falloff(double cos_angle, double inner_cone, double outer_cone);
 /* The shadow channel encoding: (far - bias - z) / (far - near). */
 double elm_depth_encode(double z, double near_plane, double far_plane, double bias);
 
+/* ------------------------------------------------------- the final pass */
+/* The paper's final pass: the scene rendered from a camera, every ELM
+ * projected onto what the camera sees. For each pixel and each map:
+ *   p_light = map->view * p_world;
+ *   single map: clip = map->proj * p_light; the map covers the pixel iff
+ *     clip.w > 0 and |x|, |y| <= 1 (NDC); z = -p_light.z; texel row 0 is
+ *     NDC y = +1;
+ *   cube map: face by GL's cube-map selection on p_light (largest |coord|,
+ *     ties to x, then y), z = that largest |coord|; always covered;
+ *   f_r = (far - z) / (far - near), unbiased and unclamped; the pixel is lit
+ *     by a texel iff f_r >= A (texels holding map->empty_value always
+ *     pass); with PCF each tap compares the depth where the receiver's
+ *     plane meets that tap's texel ray (never deeper than the receiver);
+ *   a receiver whose shading normal, turned to the side the camera sees,
+ *     faces away from the light (N.L <= 0) is shadowed whatever A says;
+ *   lit pixels receive the light channel of the passing texels that saw
+ *     the receiver's own surface (stored depth within a small tolerance
+ *     behind it: bias, texel footprint, integer-map step; so no colour
+ *     bleeds across depth discontinuities): the nearest texel's RGB
+ *     (ELM_SHADOW_NEAREST) or, with PCF, their bilinear-weighted RGB
+ *     times the weighted fraction of passing taps. A lit receiver that no
+ *     texel saw gets no light channel.
+ * Every map adds its contribution; on top of the base term and the
+ * emissive term (emissive factor * sRGB-decoded emissiveTexture).
+ * Background pixels (no geometry) are 0 in all four channels. */
+
+typedef enum elm_apply_base {
+    ELM_BASE_NONE = 0,      /* default: all light from the ELMs (paper, Figure 1) */
+    ELM_BASE_AMBIENT = 1,   /* + ambient * albedo */
+    ELM_BASE_UNLIT = 2      /* + albedo: the unlit textures (paper, Figure 2 centre) */
+} elm_apply_base;
+
+typedef enum elm_shadow_filter {
+    ELM_SHADOW_DEFAULT = 0, /* = ELM_SHADOW_PCF with radius 1 */
+    ELM_SHADOW_NEAREST = 1, /* the paper's single comparison, nearest texel */
+    ELM_SHADOW_PCF = 2      /* percentage-closer filtering of radius pcf_radius */
+} elm_shadow_filter;
+
+#define ELM_PCF_MAX_RADIUS 16
+#define ELM_APPLY_MAX_SIZE 16384
+
+/* Mask bytes (elm_apply_run's out_masks): */
+#define ELM_MASK_SHADOWED 0     /* every tap failed the shadow test */
+#define ELM_MASK_LIT 255        /* every tap passed */
+#define ELM_MASK_UNCOVERED 128  /* outside the map's frustum, or no geometry */
+/* PCF: partly lit pixels hold round(255 * lit fraction), with 128 written
+ * as 127 or 129 (whichever side the fraction is on). */
+
+typedef struct elm_apply_desc {
+    uint32_t width, height;     /* image size, 1..ELM_APPLY_MAX_SIZE */
+    double view[16];            /* world-to-camera (the camera looks down -Z) */
+    double proj[16];            /* OpenGL projection (clip z in [-w, w]);
+                                   an infinite far plane is fine */
+    elm_apply_base base;
+    float ambient[3];           /* ELM_BASE_AMBIENT: factor times albedo */
+    elm_shadow_filter filter;
+    uint32_t pcf_radius;        /* ELM_SHADOW_PCF: r, 0..ELM_PCF_MAX_RADIUS:
+                                   (2r+2)^2 taps, bilinear weights summing
+                                   to (2r+1)^2 (r = 0: classic 2x2) */
+    int threads;                /* CPU threads of the map lookups; 0 = 1 */
+    elm_log log;
+} elm_apply_desc;
+
+typedef struct elm_apply_stats {
+    double upload, render, readback, shade;     /* seconds */
+    uint64_t triangles_drawn, triangles_culled;
+    uint64_t covered_pixels;                    /* pixels showing geometry */
+} elm_apply_stats;
+
+/* View and projection of a scene camera for an image of width x height:
+ * view = inverse(camera->world), an OpenGL projection ([-1, 1] clip z;
+ * zfar 0 = an infinite far plane). If the camera has an aspect ratio (perspective
+ * aspectRatio, orthographic xmag/ymag) that differs from width/height, the
+ * vertical extent (yfov, ymag) is kept and the horizontal one follows the
+ * image; *out_adjusted (may be NULL) is then 1, else 0.
+ * ELM_ERR_INVALID_ARGUMENT if the camera's world matrix is singular or a
+ * size is 0. */
+elm_status elm_camera_matrices(const elm_camera *camera, uint32_t width, uint32_t height,
+                               double out_view[16], double out_proj[16], int *out_adjusted);
+
+/* The GL state of the final pass for one scene: its own copy of the
+ * geometry and the base-colour and emissive textures, uploaded into the
+ * OpenGL context that elm_context_create made current on this thread.
+ * Create once, render any number of cameras. */
+typedef struct elm_final_pass elm_final_pass;
+
+elm_status elm_final_pass_create(elm_context *ctx, const elm_scene *scene, const elm_log *log,
+                                 elm_final_pass **out_pass);
+void elm_final_pass_destroy(elm_final_pass *pass);
+
+/* Renders one camera image lit by maps[0..map_count-1].
+ * out_pixels: width*height*4 floats (caller's), RGBA, top row first,
+ *   linear radiance (cd/m^2); A = 1 where there is geometry, else 0.
+ * out_masks: NULL, or map_count pointers (each may be NULL) to
+ *   width*height bytes, top row first: the shadow test's result per map
+ *   (ELM_MASK_*).
+ * Maps must be valid (as elm_map_read returns them: layout matching the
+ * size, far > near, finite matrices); ELM_ERR_INVALID_ARGUMENT otherwise,
+ * with a message naming maps[i]. cancel as for elm_bake_run. */
+elm_status elm_final_pass_render(elm_final_pass *pass, const elm_map *const *maps,
+                                 uint32_t map_count, const elm_apply_desc *desc,
+                                 volatile int *cancel, elm_apply_stats *stats,
+                                 float *out_pixels, uint8_t *const *out_masks);
+
+/* elm_final_pass_create + _render + _destroy. */
+elm_status elm_apply_run(elm_context *ctx, const elm_scene *scene, const elm_map *const *maps,
+                         uint32_t map_count, const elm_apply_desc *desc, volatile int *cancel,
+                         elm_apply_stats *stats, float *out_pixels, uint8_t *const *out_masks);
+
 /* ---------------------------------------------------------------- math */
 /* Small column-major double 4x4 helpers, exposed for the formats and tests. */
 void elm_mat4_identity(double out[16]);

@@ -1,17 +1,23 @@
 # The sample pipeline: how an asset build uses elm. Each light is its own
 # target, so make rebakes only the maps whose inputs changed, and -j bakes
-# them in parallel.
+# them in parallel; the final pass then composites the camera's view from
+# the maps.
 #
-#   make -C samples            bake every light of room.gltf into out/
+#   make -C samples            bake every light of room.gltf into out/,
+#                              then render out/frame.png (open this one)
 #   make -C samples clean
 
-ELM_BAKE ?= ../build/elm-bake
-SCENE    := room.gltf
-INPUTS   := $(SCENE) room.bin checker.png
-SIZE     ?= 1024
-OUT      := out
+ELM_BAKE  ?= ../build/elm-bake
+ELM_APPLY ?= ../build/elm-apply
+SCENE     := room.gltf
+INPUTS    := $(SCENE) room.bin checker.png
+SIZE      ?= 1024
+OUT       := out
+MAPS      := $(OUT)/Spot.exr $(OUT)/Bulb.exr
+# PNG exposure in stops: the spot's pool of light is about 2 cd/m^2.
+EXPOSURE  ?= -1.5
 
-all: $(OUT)/Spot.exr $(OUT)/Bulb.exr $(OUT)/Spot.png
+all: $(OUT)/frame.png $(OUT)/frame.exr $(OUT)/Spot.png
 
 $(OUT)/%.exr: $(INPUTS) $(ELM_BAKE)
 	@mkdir -p $(OUT)
@@ -22,7 +28,21 @@ $(OUT)/%.png: $(INPUTS) $(ELM_BAKE)
 	@mkdir -p $(OUT)
 	$(ELM_BAKE) --light $* --size $(SIZE) --format png16 -o $@ $(SCENE)
 
+# The final pass: the scene's camera, lit by both maps (the paper's
+# Figure 1: all light comes from the maps), as an sRGB PNG, with the
+# shadow mask of each light in out/masks/ (255 lit, 0 shadowed).
+$(OUT)/frame.png: $(INPUTS) $(MAPS) $(ELM_APPLY)
+	$(ELM_APPLY) --exposure $(EXPOSURE) --masks $(OUT)/masks -o $@ $(SCENE) $(MAPS)
+
+# The same in linear radiance (cd/m^2), for compositing.
+$(OUT)/frame.exr: $(INPUTS) $(MAPS) $(ELM_APPLY)
+	$(ELM_APPLY) -o $@ $(SCENE) $(MAPS)
+
 $(ELM_BAKE):
+	$(MAKE) -C .. all
+
+# (order-only: one build of the tools, even under -j)
+$(ELM_APPLY): | $(ELM_BAKE)
 	$(MAKE) -C .. all
 
 clean:

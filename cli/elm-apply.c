@@ -1,0 +1,828 @@
+/* elm-apply - the final pass: camera images lit by extended light maps.
+ *
+ *   scene file --(formats/gltf)--> elm_scene (+ --lights FILE)
+ *   every ELM  --(elm_map_read: bounded, metadata required)--> elm_map,
+ *              checked against the scene (light, input digest)
+ *   per camera: elm_camera_matrices -> elm_final_pass_render -> image
+ *              (+ one mask per map) -> temp files beside the targets
+ *   all cameras rendered: rename every temp over its target.
+ */
+#include <errno.h>
+#include <fcntl.h>
+#include <getopt.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "../formats/formats.h"
+#include "common.h"
+
+#define MAX_MAPS 1024
+#define DEFAULT_WIDTH 1024
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+        "usage: elm-apply [-qvV] -o OUT [--camera NAME|INDEX|all] [--size WxH]\n"
+        "                 [--eye X,Y,Z --target X,Y,Z [--up X,Y,Z] [--fov DEG]]\n"
+        "                 [--base none|ambient:R,G,B|unlit] [--filter nearest|pcf[:R]]\n"
+        "                 [--exposure EV] [--bits 8|16] [--masks DIR] [--strict]\n"
+        "                 [--lights FILE] [--scene N] [-M DEPFILE] [-j N] [--[no-]progress]\n"
+        "                 SCENE ELM...\n"
+        "\n"
+        "Renders the scene from a camera and lights it with extended light maps\n"
+        "(the paper's final pass): every ELM is projected onto what the camera\n"
+        "sees, tested against its shadow channel and added where lit.\n"
+        "\n"
+        "  -o, --output OUT     .exr (linear float RGBA) or .png (sRGB)\n"
+        "      --camera C       glTF camera by name or index (default: the first),\n"
+        "                       or 'all': OUT-<camera>.ext per camera\n"
+        "      --eye, --target, --up, --fov  an explicit perspective camera instead\n"
+        "                       (--fov: vertical, degrees, default 50)\n"
+        "      --size WxH       image size (default 1024 wide, height from the\n"
+        "                       camera's aspect ratio, else 768); --size W keeps the aspect\n"
+        "      --base B         none (default: all light from the ELMs), ambient:R,G,B\n"
+        "                       (ambient times albedo) or unlit (the albedo)\n"
+        "      --filter F       nearest (one comparison) or pcf:R (default pcf:1)\n"
+        "      --exposure EV    PNG: scale by 2^EV before sRGB (default 0)\n"
+        "      --bits N         PNG bits per channel, 8 (default) or 16\n"
+        "      --masks DIR      write DIR/<light>.png per map: 255 lit, 0 shadowed,\n"
+        "                       128 not covered\n"
+        "      --strict         a map that does not match the scene is an error\n"
+        "      --lights FILE    the light definitions the maps were baked with\n"
+        "      --scene N        glTF scene N instead of the default scene\n"
+        "  -M, --depfile FILE   write a make/ninja depfile listing every file read\n"
+        "  -j, --threads N      threads for the lookups and compression\n"
+        "      --progress, --no-progress  progress on stderr (default: when a terminal)\n"
+        "  -q, --quiet          errors only;  -v, --verbose: per-stage times\n"
+        "  -h, --help           this help;    -V, --version: version\n");
+}
+
+typedef struct input_map {
+    const char *path;
+    elm_map *map;
+    char light[64], type[64], digest[64];
+    char mask_base[128];        /* sanitized, unique */
+} input_map;
+
+typedef struct view_job {
+    const char *name;           /* camera name, for messages and files */
+    double view[16], proj[16];
+    uint32_t width, height;
+    char path[4096];
+    elm_atomic *out;
+    int fd;
+    char (*mask_paths)[4096];   /* per map */
+    elm_atomic **mask_out;
+    int *mask_fd;
+} view_job;
+
+static const char *type_name(elm_light_type t)
+{
+    return t == ELM_LIGHT_POINT ? "point" : t == ELM_LIGHT_SPOT ? "spot" : t == ELM_LIGHT_DIRECTIONAL ? "directional" : "none";
+}
+
+/* "1024x768" or "1024" (height 0: from the aspect). */
+static int parse_size(const char *s, uint32_t *w, uint32_t *h)
+{
+    char buf[64];
+    if (strlen(s) >= sizeof buf)
+        return 0;
+    strcpy(buf, s);
+    char *x = strchr(buf, 'x');
+    if (!x)
+        x = strchr(buf, 'X');
+    unsigned long a, b = 0;
+    if (x) {
+        *x = '\0';
+        if (!cli_parse_uint(x + 1, ELM_APPLY_MAX_SIZE, &b) || b < 1)
+            return 0;
+    }
+    if (!cli_parse_uint(buf, ELM_APPLY_MAX_SIZE, &a) || a < 1)
+        return 0;
+    *w = (uint32_t)a;
+    *h = (uint32_t)b;
+    return 1;
+}
+
+static int finite_map(const elm_map *m)
+{
+    size_t n = (size_t)m->width * m->height;
+    for (size_t i = 0; i < n; i++) {
+        const float *p = m->pixels + 4 * i;
+        if (!isfinite(p[0]) || !isfinite(p[1]) || !isfinite(p[2]))
+            return 0;
+        if (!isfinite(p[3]) && p[3] != m->empty_value && !(isnan(p[3]) && isnan(m->empty_value)))
+            return 0;
+    }
+    return 1;
+}
+
+/* Does the map's elm:inputDigest come from this scene? Recomputes
+ * elm-bake's digest for the light of that name under the bake settings
+ * the map records or implies: its resolution and bias; near and far as
+ * fitted (0) or as recorded; ambient 0 or from the lights file; depth
+ * bits 32, 16 or 8. Returns 1 on a match, 0 otherwise (*why says why). */
+static int digest_matches(const elm_scene *s, const elm_light_def *defs, const input_map *im,
+                          const char **why)
+{
+    const elm_light *l = NULL;
+    uint32_t li = 0;
+    for (uint32_t k = 0; k < s->light_count; k++)
+        if (strcmp(s->lights[k].name, im->light) == 0) {
+            l = &s->lights[k];
+            li = k;
+        }
+    if (!l) {
+        *why = "its light is not in the scene";
+        return 0;
+    }
+    if (strcmp(type_name(l->type), im->type) != 0) {
+        *why = "the scene's light of that name has another type";
+        return 0;
+    }
+    if ((l->type == ELM_LIGHT_POINT) != (im->map->layout == ELM_LAYOUT_CUBE) && l->type != ELM_LIGHT_SPOT) {
+        *why = "the map's layout does not fit the light's type";
+        return 0;
+    }
+    elm_bake_params p;
+    memset(&p, 0, sizeof p);
+    p.resolution = im->map->width;
+    p.bias_constant = im->map->bias_constant;
+    p.bias_slope = im->map->bias_slope;
+    p.bias_absolute = im->map->bias_absolute;
+    const double nears[2] = { 0.0, im->map->near_plane }, fars[2] = { 0.0, im->map->far_plane };
+    const uint32_t bits[3] = { 32, 16, 8 };
+    for (int a = 0; a < (defs ? 2 : 1); a++) {
+        if (a)
+            memcpy(p.ambient, defs[li].bake.ambient, sizeof p.ambient);
+        else
+            memset(p.ambient, 0, sizeof p.ambient);
+        for (int n = 0; n < 2; n++)
+            for (int f = 0; f < 2; f++)
+                for (int b = 0; b < 3; b++) {
+                    p.near_plane = nears[n];
+                    p.far_plane = fars[f];
+                    p.depth_bits = bits[b];
+                    char d[17];
+                    cli_map_digest(s, l, &p, d);
+                    if (strcmp(d, im->digest) == 0)
+                        return 1;
+                }
+    }
+    *why = "elm:inputDigest does not match: the scene, the light or its bake settings "
+           "changed since the bake (or it was baked with --ambient)";
+    return 0;
+}
+
+/* path with "-suffix" inserted before the extension. */
+static void insert_suffix(const char *path, const char *suffix, char *out, size_t size)
+{
+    const char *slash = strrchr(path, '/');
+    const char *leaf = slash ? slash + 1 : path;
+    const char *dot = strrchr(leaf, '.');
+    if (!dot || dot == leaf)
+        snprintf(out, size, "%s-%s", path, suffix);
+    else
+        snprintf(out, size, "%.*s-%s%s", (int)(dot - path), path, suffix, dot);
+}
+
+static int ensure_dir(const char *dir)
+{
+    struct stat sb;
+    if (stat(dir, &sb) == 0)
+        return S_ISDIR(sb.st_mode) ? 0 : ENOTDIR;
+    if (mkdir(dir, 0777) != 0 && errno != EEXIST)
+        return errno;
+    return 0;
+}
+
+/* Near plane of an explicit camera: just short of the scene. */
+static double explicit_near(const elm_scene *s, const double eye[3])
+{
+    double lo[3], hi[3];
+    if (!elm_scene_bounds(s, lo, hi))
+        return 0.01;
+    double dn = 0.0, df = 0.0;
+    for (int k = 0; k < 3; k++) {
+        double d = eye[k] < lo[k] ? lo[k] - eye[k] : eye[k] > hi[k] ? eye[k] - hi[k] : 0.0;
+        dn += d * d;
+        double e = fmax(fabs(eye[k] - lo[k]), fabs(eye[k] - hi[k]));
+        df += e * e;
+    }
+    dn = sqrt(dn);
+    df = sqrt(df);
+    double n = fmax(0.9 * dn, 1e-5 * df);
+    return n > 0 ? n : 1e-3;
+}
+
+int main(int argc, char **argv)
+{
+    cli_prog = "elm-apply";
+    const char *out = NULL, *camera_sel = NULL, *masks_dir = NULL, *lights_file = NULL, *depfile = NULL;
+    int scene_index = -1, threads = 0, strict = 0, bits = 8, have_bits = 0, have_exposure = 0;
+    int have_eye = 0, have_target = 0, have_up = 0, have_fov = 0;
+    double eye[3] = { 0 }, target[3] = { 0 }, up[3] = { 0, 1, 0 }, fov_deg = 50.0, exposure = 0.0;
+    uint32_t size_w = 0, size_h = 0;
+    elm_apply_base base = ELM_BASE_NONE;
+    float ambient[3] = { 0, 0, 0 };
+    elm_shadow_filter filter = ELM_SHADOW_PCF;
+    uint32_t radius = 1;
+    int progress = isatty(2);
+    enum { O_CAMERA = 256, O_EYE, O_TARGET, O_UP, O_FOV, O_SIZE, O_BASE, O_FILTER, O_EXPOSURE, O_BITS,
+           O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS };
+    static const struct option opts[] = {
+        { "output", required_argument, NULL, 'o' }, { "camera", required_argument, NULL, O_CAMERA },
+        { "eye", required_argument, NULL, O_EYE }, { "target", required_argument, NULL, O_TARGET },
+        { "up", required_argument, NULL, O_UP }, { "fov", required_argument, NULL, O_FOV },
+        { "size", required_argument, NULL, O_SIZE }, { "base", required_argument, NULL, O_BASE },
+        { "filter", required_argument, NULL, O_FILTER }, { "exposure", required_argument, NULL, O_EXPOSURE },
+        { "bits", required_argument, NULL, O_BITS }, { "masks", required_argument, NULL, O_MASKS },
+        { "strict", no_argument, NULL, O_STRICT }, { "lights", required_argument, NULL, O_LIGHTS },
+        { "scene", required_argument, NULL, O_SCENE }, { "depfile", required_argument, NULL, 'M' },
+        { "threads", required_argument, NULL, 'j' }, { "progress", no_argument, NULL, O_PROGRESS },
+        { "no-progress", no_argument, NULL, O_NO_PROGRESS }, { "quiet", no_argument, NULL, 'q' },
+        { "verbose", no_argument, NULL, 'v' }, { "help", no_argument, NULL, 'h' },
+        { "version", no_argument, NULL, 'V' }, { NULL, 0, NULL, 0 }
+    };
+    int c;
+    unsigned long u;
+    double v3[3];
+    while ((c = getopt_long(argc, argv, "o:j:M:qvhV", opts, NULL)) != -1) {
+        switch (c) {
+        case 'o': out = optarg; break;
+        case O_CAMERA: camera_sel = optarg; break;
+        case O_EYE:
+        case O_TARGET:
+        case O_UP:
+            if (cli_parse_doubles(optarg, v3, 3) != 3) {
+                cli_error("--%s: need X,Y,Z, not '%s'", c == O_EYE ? "eye" : c == O_TARGET ? "target" : "up", optarg);
+                return EXIT_USAGE;
+            }
+            memcpy(c == O_EYE ? eye : c == O_TARGET ? target : up, v3, sizeof v3);
+            if (c == O_EYE) have_eye = 1; else if (c == O_TARGET) have_target = 1; else have_up = 1;
+            break;
+        case O_FOV:
+            if (!cli_parse_double(optarg, &fov_deg) || !(fov_deg > 0 && fov_deg < 180)) {
+                cli_error("--fov: need degrees in (0, 180), not '%s'", optarg);
+                return EXIT_USAGE;
+            }
+            have_fov = 1;
+            break;
+        case O_SIZE:
+            if (!parse_size(optarg, &size_w, &size_h)) {
+                cli_error("--size: need WxH or W with 1..%d each, not '%s'", ELM_APPLY_MAX_SIZE, optarg);
+                return EXIT_USAGE;
+            }
+            break;
+        case O_BASE:
+            if (strcmp(optarg, "none") == 0) {
+                base = ELM_BASE_NONE;
+            } else if (strcmp(optarg, "unlit") == 0) {
+                base = ELM_BASE_UNLIT;
+            } else if (strncmp(optarg, "ambient:", 8) == 0 && cli_parse_doubles(optarg + 8, v3, 3) == 3 &&
+                       v3[0] >= 0 && v3[1] >= 0 && v3[2] >= 0) {
+                base = ELM_BASE_AMBIENT;
+                for (int k = 0; k < 3; k++) ambient[k] = (float)v3[k];
+            } else {
+                cli_error("--base: need none, unlit or ambient:R,G,B (R, G, B >= 0), not '%s'", optarg);
+                return EXIT_USAGE;
+            }
+            break;
+        case O_FILTER:
+            if (strcmp(optarg, "nearest") == 0) {
+                filter = ELM_SHADOW_NEAREST;
+            } else if (strcmp(optarg, "pcf") == 0) {
+                filter = ELM_SHADOW_PCF;
+                radius = 1;
+            } else if (strncmp(optarg, "pcf:", 4) == 0 && cli_parse_uint(optarg + 4, ELM_PCF_MAX_RADIUS, &u)) {
+                filter = ELM_SHADOW_PCF;
+                radius = (uint32_t)u;
+            } else {
+                cli_error("--filter: need nearest, pcf or pcf:R with R in 0..%d, not '%s'", ELM_PCF_MAX_RADIUS, optarg);
+                return EXIT_USAGE;
+            }
+            break;
+        case O_EXPOSURE:
+            if (!cli_parse_double(optarg, &exposure) || fabs(exposure) > 100) {
+                cli_error("--exposure: need a number of stops in -100..100, not '%s'", optarg);
+                return EXIT_USAGE;
+            }
+            have_exposure = 1;
+            break;
+        case O_BITS:
+            if (!cli_parse_uint(optarg, 16, &u) || (u != 8 && u != 16)) {
+                cli_error("--bits: need 8 or 16, not '%s'", optarg);
+                return EXIT_USAGE;
+            }
+            bits = (int)u;
+            have_bits = 1;
+            break;
+        case O_MASKS: masks_dir = optarg; break;
+        case O_STRICT: strict = 1; break;
+        case O_LIGHTS: lights_file = optarg; break;
+        case O_SCENE:
+            if (!cli_parse_uint(optarg, 1u << 30, &u)) { cli_error("--scene: not a scene index: '%s'", optarg); return EXIT_USAGE; }
+            scene_index = (int)u;
+            break;
+        case 'M': depfile = optarg; break;
+        case 'j':
+            if (!cli_parse_uint(optarg, 64, &u) || u < 1) { cli_error("-j: need a thread count in 1..64, not '%s'", optarg); return EXIT_USAGE; }
+            threads = (int)u;
+            break;
+        case O_PROGRESS: progress = 1; break;
+        case O_NO_PROGRESS: progress = 0; break;
+        case 'q': cli_verbosity = 0; break;
+        case 'v': cli_verbosity = 2; break;
+        case 'h': usage(stdout); return EXIT_OK;
+        case 'V': printf("elm-apply %s (ELM format %d)\n", ELM_VERSION_STRING, ELM_FORMAT_VERSION); return EXIT_OK;
+        default: usage(stderr); return EXIT_USAGE;
+        }
+    }
+    if (optind >= argc) {
+        cli_error("no scene file given");
+        usage(stderr);
+        return EXIT_USAGE;
+    }
+    if (argc - optind < 2) {
+        cli_error("no ELM given: name one or more maps after the scene");
+        return EXIT_USAGE;
+    }
+    if (argc - optind - 1 > MAX_MAPS) {
+        cli_error("too many maps (%d, at most %d)", argc - optind - 1, MAX_MAPS);
+        return EXIT_USAGE;
+    }
+    if (!out) {
+        cli_error("no output given: use -o FILE.exr or -o FILE.png");
+        return EXIT_USAGE;
+    }
+    elm_frame_format fmt;
+    {
+        const char *slash = strrchr(out, '/');
+        const char *leaf = slash ? slash + 1 : out;
+        const char *ext = strrchr(leaf, '.');
+        if (ext && strcasecmp(ext, ".exr") == 0)
+            fmt = ELM_FRAME_EXR;
+        else if (ext && strcasecmp(ext, ".png") == 0)
+            fmt = bits == 16 ? ELM_FRAME_PNG16 : ELM_FRAME_PNG8;
+        else {
+            cli_error("-o %s: cannot tell the format: name a .exr or .png file", out);
+            return EXIT_USAGE;
+        }
+    }
+    if (fmt == ELM_FRAME_EXR && have_bits) {
+        cli_error("--bits applies to PNG output only (EXR is 32-bit float)");
+        return EXIT_USAGE;
+    }
+    if (have_eye != have_target) {
+        cli_error("--eye and --target go together");
+        return EXIT_USAGE;
+    }
+    if ((have_up || have_fov) && !have_eye) {
+        cli_error("--up and --fov need --eye and --target");
+        return EXIT_USAGE;
+    }
+    if (have_eye && camera_sel) {
+        cli_error("--camera and --eye/--target exclude each other");
+        return EXIT_USAGE;
+    }
+    double dir[3] = { target[0] - eye[0], target[1] - eye[1], target[2] - eye[2] };
+    if (have_eye) {
+        double dl = sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
+        double ul = sqrt(up[0] * up[0] + up[1] * up[1] + up[2] * up[2]);
+        if (!(dl > 0)) {
+            cli_error("--eye and --target are the same point");
+            return EXIT_USAGE;
+        }
+        double cr[3] = { dir[1] * up[2] - dir[2] * up[1], dir[2] * up[0] - dir[0] * up[2], dir[0] * up[1] - dir[1] * up[0] };
+        if (!(ul > 0) || !(sqrt(cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2]) > 1e-9 * dl * ul)) {
+            cli_error("--up is zero or parallel to the view direction");
+            return EXIT_USAGE;
+        }
+        for (int k = 0; k < 3; k++) dir[k] /= dl;
+    }
+    cli_progress = progress;
+    if (threads <= 0) {
+        long n = sysconf(_SC_NPROCESSORS_ONLN);
+        threads = n < 1 ? 1 : n > 8 ? 8 : (int)n;
+    }
+    const char *scene_path = argv[optind];
+    const int nmaps = argc - optind - 1;
+    cli_install_signals();
+    elm_log log = cli_log();
+    if (have_exposure && fmt == ELM_FRAME_EXR)
+        cli_warn("note: --exposure affects PNG output only; the EXR holds radiance as computed");
+
+    /* ---- load ---- */
+    double t_load = cli_now();
+    elm_gltf_desc gd;
+    memset(&gd, 0, sizeof gd);
+    gd.path = scene_path;
+    gd.scene_index = scene_index;
+    gd.log = log;
+    elm_limits limits = { 0 };
+    elm_limits_resolve(&limits);
+    gd.limits = limits;
+    cli_paths deps = { NULL, 0, 0 }, targets = { NULL, 0, 0 };
+    gd.file_fn = cli_paths_collect;
+    gd.file_user = &deps;
+    elm_scene *scene = NULL;
+    char err[1024] = "";
+    int rc = EXIT_OK;
+    elm_light_def *defs = NULL;
+    input_map *maps = NULL;
+    view_job *views = NULL;
+    int nviews = 0, all_cameras = 0;
+    elm_context *ctx = NULL;
+    elm_final_pass *pass = NULL;
+    float *image = NULL;
+    uint8_t **mask_px = NULL;
+    elm_status st = elm_gltf_load(&gd, &scene, err, sizeof err);
+    if (st != ELM_OK) {
+        cli_error("%s", err[0] ? err : elm_status_string(st));
+        cli_paths_free(&deps);
+        return cli_exit_for(st);
+    }
+    if (lights_file) {
+        char *real = realpath(lights_file, NULL);
+        if (real) {
+            cli_paths_add(&deps, real);
+            free(real);
+        }
+        st = elm_lights_file_apply(lights_file, &limits, scene, &defs, err, sizeof err);
+        if (st != ELM_OK) {
+            cli_error("%s", err[0] ? err : elm_status_string(st));
+            rc = cli_exit_for(st);
+            goto done;
+        }
+    }
+    st = elm_scene_validate(scene, err, sizeof err);
+    if (st != ELM_OK) {
+        cli_error("%s: %s", scene_path, err);
+        rc = EXIT_INPUT;
+        goto done;
+    }
+    t_load = cli_now() - t_load;
+    cli_info("load: %.3f s (%llu triangles, %u cameras, %u lights)", t_load,
+             (unsigned long long)elm_scene_triangle_count(scene), scene->camera_count, scene->light_count);
+
+    /* ---- the maps: untrusted input ---- */
+    double t_maps = cli_now();
+    maps = calloc((size_t)nmaps, sizeof *maps);
+    if (!maps) {
+        cli_error("out of memory");
+        rc = EXIT_LIMIT;
+        goto done;
+    }
+    /* Maps may be larger than any texture: a 16384^2 single map is 4 GiB
+     * of float RGBA, a cube of 8192 per face 6 GiB. */
+    elm_limits map_limits = limits;
+    map_limits.max_file_bytes = (uint64_t)8 << 30;
+    map_limits.max_texture_bytes = (uint64_t)8 << 30;
+    for (int i = 0; i < nmaps; i++) {
+        input_map *im = &maps[i];
+        im->path = argv[optind + 1 + i];
+        cli_progress_line("[%d/%d] reading %s", i + 1, nmaps, im->path);
+        st = elm_map_read(im->path, &map_limits, &im->map, im->light, im->type, im->digest, err, sizeof err);
+        if (st != ELM_OK) {
+            cli_error("%s", err[0] ? err : elm_status_string(st));
+            rc = cli_exit_for(st);
+            goto done;
+        }
+        char *real = realpath(im->path, NULL);
+        if (real) {
+            cli_paths_add(&deps, real);
+            free(real);
+        }
+        if (!finite_map(im->map)) {
+            cli_error("%s: the map holds non-finite values", im->path);
+            rc = EXIT_INPUT;
+            goto done;
+        }
+        const char *why = NULL;
+        if (!digest_matches(scene, defs, im, &why)) {
+            if (strict) {
+                cli_error("%s: light \"%s\": %s", im->path, im->light, why);
+                rc = EXIT_INPUT;
+                goto done;
+            }
+            cli_warn("warning: %s: light \"%s\": %s (--strict makes this an error)", im->path, im->light, why);
+        } else {
+            cli_info("%s: light \"%s\" (%s, %ux%u): input digest matches the scene", im->path, im->light,
+                     im->type, im->map->width, im->map->height);
+        }
+        /* mask file base name: the light, unique case-insensitively */
+        char b[128];
+        cli_sanitize(im->light, b, sizeof b);
+        for (int n = 1;; n++) {
+            if (n == 1) snprintf(im->mask_base, sizeof im->mask_base, "%.100s", b);
+            else snprintf(im->mask_base, sizeof im->mask_base, "%.100s-%d", b, n);
+            int clash = 0;
+            for (int k = 0; k < i && !clash; k++)
+                clash = strcasecmp(maps[k].mask_base, im->mask_base) == 0;
+            if (!clash)
+                break;
+        }
+    }
+    cli_progress_done();
+    t_maps = cli_now() - t_maps;
+    cli_info("read %d map%s: %.3f s", nmaps, nmaps == 1 ? "" : "s", t_maps);
+
+    /* ---- cameras ---- */
+    views = calloc(scene->camera_count + 1, sizeof *views);
+    if (!views) {
+        cli_error("out of memory");
+        rc = EXIT_LIMIT;
+        goto done;
+    }
+    if (have_eye) {
+        view_job *vj = &views[nviews++];
+        vj->name = "eye";
+        vj->width = size_w ? size_w : DEFAULT_WIDTH;
+        vj->height = size_h ? size_h : (size_w ? (uint32_t)lrint(size_w * 0.75) : 768);
+        if (!vj->height)
+            vj->height = 1;
+        elm_mat4_look_dir(eye, dir, up, vj->view);
+        elm_mat4_perspective(fov_deg * M_PI / 180.0, (double)vj->width / vj->height, explicit_near(scene, eye), 0.0,
+                             vj->proj);
+    } else {
+        if (!scene->camera_count) {
+            cli_error("%s: the scene has no cameras: give one with --eye X,Y,Z --target X,Y,Z", scene_path);
+            rc = EXIT_INPUT;
+            goto done;
+        }
+        uint32_t first = 0, last = 0;
+        if (camera_sel && strcmp(camera_sel, "all") == 0) {
+            all_cameras = 1;
+            last = scene->camera_count - 1;
+        } else if (camera_sel) {
+            int found = -1;
+            for (uint32_t k = 0; k < scene->camera_count && found < 0; k++)
+                if (strcmp(scene->cameras[k].name, camera_sel) == 0)
+                    found = (int)k;
+            if (found < 0 && cli_parse_uint(camera_sel, 1u << 30, &u) && u < scene->camera_count)
+                found = (int)u;
+            if (found < 0) {
+                char names[512] = "";
+                for (uint32_t k = 0; k < scene->camera_count && strlen(names) < 400; k++) {
+                    strcat(names, k ? ", " : "");
+                    strncat(names, scene->cameras[k].name, 60);
+                }
+                cli_error("%s: no camera named \"%s\" (cameras: %s; or an index 0..%u, or all)", scene_path,
+                          camera_sel, names, scene->camera_count - 1);
+                rc = EXIT_INPUT;
+                goto done;
+            }
+            first = last = (uint32_t)found;
+        }
+        for (uint32_t k = first; k <= last; k++) {
+            const elm_camera *cam = &scene->cameras[k];
+            view_job *vj = &views[nviews++];
+            vj->name = cam->name;
+            double aspect = cam->orthographic ? fabs(cam->xmag / cam->ymag) : cam->aspect;
+            vj->width = size_w ? size_w : DEFAULT_WIDTH;
+            if (size_h)
+                vj->height = size_h;
+            else if (aspect > 0)
+                vj->height = (uint32_t)fmax(1.0, fmin((double)ELM_APPLY_MAX_SIZE, floor(vj->width / aspect + 0.5)));
+            else
+                vj->height = size_w ? (uint32_t)fmax(1.0, floor(size_w * 0.75 + 0.5)) : 768;
+            int adjusted = 0;
+            st = elm_camera_matrices(cam, vj->width, vj->height, vj->view, vj->proj, &adjusted);
+            if (st != ELM_OK) {
+                cli_error("%s: camera \"%s\": invalid (singular transform or projection)", scene_path, cam->name);
+                rc = EXIT_INPUT;
+                goto done;
+            }
+            if (adjusted)
+                cli_warn("note: camera \"%s\": the image's aspect %ux%u differs from the camera's %.6g: "
+                         "kept the vertical %s, the horizontal one follows the image",
+                         cam->name, vj->width, vj->height, aspect, cam->orthographic ? "ymag" : "field of view");
+        }
+    }
+
+    /* ---- output names; temp files before any rendering ---- */
+    if (masks_dir) {
+        int e = ensure_dir(masks_dir);
+        if (e) {
+            cli_error("%s: cannot create the mask directory: %s", masks_dir, strerror(e));
+            rc = EXIT_OUTPUT;
+            goto done;
+        }
+    }
+    for (int vi = 0; vi < nviews; vi++) {
+        view_job *vj = &views[vi];
+        vj->fd = -1;
+        char cam[128];
+        cli_sanitize(vj->name, cam, sizeof cam);
+        if (all_cameras) {
+            /* unique per camera, case-insensitively */
+            char uniq[128];
+            for (int n = 1;; n++) {
+                if (n == 1) snprintf(uniq, sizeof uniq, "%.100s", cam);
+                else snprintf(uniq, sizeof uniq, "%.100s-%d", cam, n);
+                insert_suffix(out, uniq, vj->path, sizeof vj->path);
+                int clash = 0;
+                for (int k = 0; k < vi && !clash; k++)
+                    clash = strcasecmp(views[k].path, vj->path) == 0;
+                if (!clash)
+                    break;
+            }
+            snprintf(cam, sizeof cam, "%s", uniq);
+        } else {
+            snprintf(vj->path, sizeof vj->path, "%s", out);
+        }
+        st = elm_atomic_open(vj->path, &vj->out, &vj->fd, err, sizeof err);
+        if (st != ELM_OK) {
+            cli_error("%s", err);
+            rc = EXIT_OUTPUT;
+            goto done;
+        }
+        cli_paths_add(&targets, vj->path);
+        if (masks_dir) {
+            vj->mask_paths = calloc((size_t)nmaps, sizeof *vj->mask_paths);
+            vj->mask_out = calloc((size_t)nmaps, sizeof *vj->mask_out);
+            vj->mask_fd = calloc((size_t)nmaps, sizeof *vj->mask_fd);
+            if (!vj->mask_paths || !vj->mask_out || !vj->mask_fd) {
+                cli_error("out of memory");
+                rc = EXIT_LIMIT;
+                goto done;
+            }
+            size_t dl = strlen(masks_dir);
+            for (int i = 0; i < nmaps; i++) {
+                vj->mask_fd[i] = -1;
+                const char *sep = dl && masks_dir[dl - 1] == '/' ? "" : "/";
+                if (all_cameras)
+                    snprintf(vj->mask_paths[i], sizeof vj->mask_paths[i], "%s%s%s-%s.png", masks_dir, sep,
+                             maps[i].mask_base, cam);
+                else
+                    snprintf(vj->mask_paths[i], sizeof vj->mask_paths[i], "%s%s%s.png", masks_dir, sep,
+                             maps[i].mask_base);
+                st = elm_atomic_open(vj->mask_paths[i], &vj->mask_out[i], &vj->mask_fd[i], err, sizeof err);
+                if (st != ELM_OK) {
+                    cli_error("%s", err);
+                    rc = EXIT_OUTPUT;
+                    goto done;
+                }
+                cli_paths_add(&targets, vj->mask_paths[i]);
+            }
+        }
+    }
+
+    /* ---- render ---- */
+    elm_context_desc cd = { log, threads > 2 ? 2 : threads };
+    st = elm_context_create(&cd, &ctx);
+    if (st != ELM_OK) {
+        rc = EXIT_RENDER;
+        goto done;
+    }
+    double t_upload = cli_now();
+    st = elm_final_pass_create(ctx, scene, &log, &pass);
+    if (st != ELM_OK) {
+        rc = cli_exit_for(st);
+        goto done;
+    }
+    t_upload = cli_now() - t_upload;
+    cli_info("upload: %.3f s", t_upload);
+    const elm_map **mp = calloc((size_t)nmaps, sizeof *mp);
+    mask_px = calloc((size_t)nmaps, sizeof *mask_px);
+    if (!mp || !mask_px) {
+        free(mp);
+        cli_error("out of memory");
+        rc = EXIT_LIMIT;
+        goto done;
+    }
+    for (int i = 0; i < nmaps; i++)
+        mp[i] = maps[i].map;
+    char software[64];
+    snprintf(software, sizeof software, "elm-apply %s", ELM_VERSION_STRING);
+    for (int vi = 0; vi < nviews && rc == EXIT_OK; vi++) {
+        view_job *vj = &views[vi];
+        size_t npx = (size_t)vj->width * vj->height;
+        free(image);
+        image = malloc(npx * 4 * sizeof(float));
+        int oom = !image;
+        for (int i = 0; i < nmaps; i++) {
+            free(mask_px[i]);
+            mask_px[i] = masks_dir ? malloc(npx) : NULL;
+            oom |= masks_dir && !mask_px[i];
+        }
+        if (oom) {
+            cli_error("out of memory for a %ux%u image", vj->width, vj->height);
+            rc = EXIT_LIMIT;
+            break;
+        }
+        cli_progress_line("[%d/%d] camera \"%s\" (%ux%u, %d map%s)", vi + 1, nviews, vj->name, vj->width,
+                          vj->height, nmaps, nmaps == 1 ? "" : "s");
+        elm_apply_desc ad;
+        memset(&ad, 0, sizeof ad);
+        ad.width = vj->width;
+        ad.height = vj->height;
+        memcpy(ad.view, vj->view, sizeof ad.view);
+        memcpy(ad.proj, vj->proj, sizeof ad.proj);
+        ad.base = base;
+        memcpy(ad.ambient, ambient, sizeof ad.ambient);
+        ad.filter = filter;
+        ad.pcf_radius = radius;
+        ad.threads = threads;
+        ad.log = log;
+        elm_apply_stats as;
+        st = elm_final_pass_render(pass, mp, (uint32_t)nmaps, &ad, NULL, &as, image, masks_dir ? mask_px : NULL);
+        if (st != ELM_OK) {
+            cli_error("camera \"%s\": rendering failed: %s", vj->name, elm_status_string(st));
+            rc = st == ELM_ERR_INVALID_ARGUMENT ? EXIT_INPUT : cli_exit_for(st);
+            break;
+        }
+        double wtc[16], wtn[16];
+        memcpy(wtc, vj->view, sizeof wtc);
+        elm_mat4_mul(vj->proj, vj->view, wtn);
+        elm_frame_desc fd = { fmt, vj->width, vj->height, image, exposure, wtc, wtn,
+                              have_eye ? NULL : vj->name, software, threads };
+        double t_write = cli_now();
+        st = elm_frame_write_fd(vj->fd, &fd, err, sizeof err);
+        if (st != ELM_OK) {
+            cli_error("%s: %s", vj->path, err);
+            rc = EXIT_OUTPUT;
+            break;
+        }
+        for (int i = 0; i < nmaps && masks_dir; i++) {
+            const char *keys[4] = { "Software", "elm:lightName", "elm:camera", "elm:maskValues" };
+            const char *vals[4] = { software, maps[i].light, vj->name,
+                                    "255 lit, 0 shadowed, 128 not covered by the map or no geometry; "
+                                    "PCF: round(255 * lit fraction), 128 written as 127 or 129" };
+            st = elm_gray_png_write_fd(vj->mask_fd[i], mask_px[i], vj->width, vj->height, keys, vals, 4, err,
+                                       sizeof err);
+            if (st != ELM_OK) {
+                cli_error("%s: %s", vj->mask_paths[i], err);
+                rc = EXIT_OUTPUT;
+                break;
+            }
+        }
+        t_write = cli_now() - t_write;
+        cli_info("camera \"%s\" (%ux%u, %d map%s): render %.3f s, readback %.3f s, shade %.3f s, write %.3f s; "
+                 "%llu of %zu pixels show geometry; %llu triangles drawn, %llu culled",
+                 vj->name, vj->width, vj->height, nmaps, nmaps == 1 ? "" : "s", as.render, as.readback, as.shade,
+                 t_write, (unsigned long long)as.covered_pixels, npx, (unsigned long long)as.triangles_drawn,
+                 (unsigned long long)as.triangles_culled);
+    }
+    free(mp);
+    cli_progress_done();
+    if (rc != EXIT_OK)
+        goto done;
+    /* Everything rendered: make the outputs appear. */
+    for (int vi = 0; vi < nviews && rc == EXIT_OK; vi++) {
+        view_job *vj = &views[vi];
+        st = elm_atomic_commit(vj->out, err, sizeof err);
+        vj->out = NULL;
+        if (st != ELM_OK) {
+            cli_error("%s", err);
+            rc = EXIT_OUTPUT;
+            break;
+        }
+        cli_info("wrote %s", vj->path);
+        for (int i = 0; i < nmaps && masks_dir; i++) {
+            st = elm_atomic_commit(vj->mask_out[i], err, sizeof err);
+            vj->mask_out[i] = NULL;
+            if (st != ELM_OK) {
+                cli_error("%s", err);
+                rc = EXIT_OUTPUT;
+                break;
+            }
+        }
+    }
+    if (rc == EXIT_OK && depfile && !cli_depfile_write(depfile, &targets, &deps))
+        rc = EXIT_OUTPUT;
+
+done:
+    cli_progress_done();
+    if (views)
+        for (int vi = 0; vi < nviews; vi++) {
+            elm_atomic_abort(views[vi].out);
+            if (views[vi].mask_out)
+                for (int i = 0; i < nmaps; i++)
+                    elm_atomic_abort(views[vi].mask_out[i]);
+            free(views[vi].mask_paths);
+            free(views[vi].mask_out);
+            free(views[vi].mask_fd);
+        }
+    free(views);
+    if (mask_px)
+        for (int i = 0; i < nmaps; i++)
+            free(mask_px[i]);
+    free(mask_px);
+    free(image);
+    elm_final_pass_destroy(pass);
+    elm_context_destroy(ctx);
+    if (maps)
+        for (int i = 0; i < nmaps; i++)
+            elm_map_destroy(maps[i].map);
+    free(maps);
+    free(defs);
+    cli_paths_free(&deps);
+    cli_paths_free(&targets);
+    elm_scene_destroy(scene);
+    return rc;
+}

@@ -1,0 +1,1392 @@
+/* apply.c - the final pass: the scene seen from a camera, lit by ELMs.
+ *
+ * How: a G-buffer pass on the GPU (OSMesa), the map lookups on the CPU.
+ *   1. The scene is rasterised from the camera, tile by tile (at most
+ *      TILE_MAX^2 pixels per tile, the projection narrowed to the tile, as
+ *      bake.c does), into four RGBA32F targets with a reversed-Z float
+ *      depth buffer: the surface position relative to the camera's eye
+ *      (world axes), the albedo (baseColorFactor * sRGB baseColorTexture *
+ *      COLOR_0), the emissive term and the geometric normal. MASK holes,
+ *      doubleSided culling and mirrored instances follow the bake exactly,
+ *      so the camera sees the surfaces the light saw.
+ *   2. Each tile is read back and shaded on the CPU in double precision:
+ *      world position = eye + relative position, then for every map the
+ *      projective lookup, the depth encoding f_r = (far - z) / (far - near)
+ *      and the comparison f_r >= A (see elm.h for the exact rules).
+ *
+ * Why on the CPU and not in a fragment shader with the ELM as a texture
+ * (the paper's way): llvmpipe is itself a CPU rasteriser, so a shader buys
+ * no hardware; a float cube map of 16384^2 per face (6 GiB), or a 16384^2
+ * single map with PCF, does not fit llvmpipe's 2 GiB texture limit; and C
+ * gives double precision for the transforms, GL's cube-face selection
+ * written out where it can be read, seamless PCF across cube faces, and
+ * the exact per-map mask of elm-apply --masks from the very code that
+ * composites. Only the receiver's position is float (relative to the eye,
+ * so its error scales with the distance to the camera, not with the
+ * scene's offset from the origin).
+ *
+ * PCF compares every tap against the receiver's own plane (the G-buffer
+ * normal) intersected with that tap's texel ray: a flat receiver then
+ * passes every tap it should at any radius with the bake's bias, instead
+ * of acne growing with the radius. NEAREST is the paper's test verbatim:
+ * the receiver's own depth against its nearest texel.
+ */
+#include <math.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "gl.h"
+#include "internal.h"
+
+#define TILE_MAX 1024
+#define ATTACHMENTS 4
+
+enum { VAR_TEX = 1, VAR_MASK = 2, VAR_ETEX = 4, VAR_COUNT = 8 };
+
+typedef struct fp_prim {
+    GLuint vao, vbo[5], ebo;
+    uint32_t index_count;
+} fp_prim;
+
+typedef struct fp_program {
+    GLuint id;
+    GLint u_mvp, u_mrel, u_nmat, u_base_color, u_tex, u_uvxf, u_texcoord, u_emissive, u_etex, u_euvxf,
+        u_etexcoord, u_cutoff;
+} fp_program;
+
+struct elm_final_pass {
+    elm_log log;
+    const elm_scene *scene;
+    uint32_t mesh_count, texture_count;
+    uint32_t *prim_counts;
+    fp_prim **prims;
+    GLuint *textures;
+    fp_program programs[VAR_COUNT];
+    GLuint fbo, color[ATTACHMENTS], depth_rb;
+    int fbo_w, fbo_h;
+    float *tile[ATTACHMENTS];
+};
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+/* ------------------------------------------------------------ camera */
+
+elm_status elm_camera_matrices(const elm_camera *cam, uint32_t width, uint32_t height,
+                               double out_view[16], double out_proj[16], int *out_adjusted)
+{
+    if (out_adjusted)
+        *out_adjusted = 0;
+    if (!cam || !width || !height)
+        return ELM_ERR_INVALID_ARGUMENT;
+    double view[16];
+    if (!elm_mat4_invert(cam->world, view))
+        return ELM_ERR_INVALID_ARGUMENT;
+    double aspect = (double)width / (double)height;
+    /* What rounding the height to whole pixels can explain is no mismatch. */
+    double slack = 0.5 / (double)height * aspect + 1e-12;
+    int adjusted = 0;
+    if (cam->orthographic) {
+        double xm = cam->xmag, ym = cam->ymag;
+        if (!(xm != 0 && ym != 0 && cam->zfar > cam->znear))
+            return ELM_ERR_INVALID_ARGUMENT;
+        if (fabs(fabs(xm / ym) - aspect) > slack) {
+            xm = copysign(fabs(ym) * aspect, xm);
+            adjusted = 1;
+        }
+        elm_mat4_ortho(-xm, xm, -ym, ym, cam->znear, cam->zfar, out_proj);
+    } else {
+        if (!(cam->yfov > 0 && cam->yfov < M_PI && cam->znear > 0))
+            return ELM_ERR_INVALID_ARGUMENT;
+        if (cam->aspect > 0 && fabs(cam->aspect - aspect) > slack)
+            adjusted = 1;
+        elm_mat4_perspective(cam->yfov, aspect, cam->znear, cam->zfar > cam->znear ? cam->zfar : 0.0,
+                             out_proj);
+    }
+    memcpy(out_view, view, sizeof view);
+    if (out_adjusted)
+        *out_adjusted = adjusted;
+    return ELM_OK;
+}
+
+/* ------------------------------------------------------------ upload */
+
+static GLint gl_wrap(elm_wrap w)
+{
+    return w == ELM_WRAP_CLAMP ? GL_CLAMP_TO_EDGE : w == ELM_WRAP_MIRROR ? GL_MIRRORED_REPEAT : GL_REPEAT;
+}
+
+static GLint gl_filter(elm_filter f, int min)
+{
+    switch (f) {
+    case ELM_FILTER_NEAREST: return GL_NEAREST;
+    case ELM_FILTER_LINEAR: return GL_LINEAR;
+    case ELM_FILTER_NEAREST_MIPMAP_NEAREST: return GL_NEAREST_MIPMAP_NEAREST;
+    case ELM_FILTER_LINEAR_MIPMAP_NEAREST: return GL_LINEAR_MIPMAP_NEAREST;
+    case ELM_FILTER_NEAREST_MIPMAP_LINEAR: return GL_NEAREST_MIPMAP_LINEAR;
+    case ELM_FILTER_LINEAR_MIPMAP_LINEAR: return GL_LINEAR_MIPMAP_LINEAR;
+    default: return min ? GL_LINEAR_MIPMAP_LINEAR : GL_LINEAR;
+    }
+}
+
+/* The final pass samples base colour (albedo, alpha) and emissive. */
+static int texture_used(const elm_scene *s, uint32_t t)
+{
+    for (uint32_t i = 0; i < s->material_count; i++)
+        if (s->materials[i].base_color_texture.texture == (int32_t)t ||
+            s->materials[i].emissive_texture.texture == (int32_t)t)
+            return 1;
+    return 0;
+}
+
+static void release(elm_final_pass *p)
+{
+    if (p->prims) {
+        for (uint32_t m = 0; m < p->mesh_count; m++) {
+            if (!p->prims[m])
+                continue;
+            for (uint32_t k = 0; k < p->prim_counts[m]; k++) {
+                fp_prim *g = &p->prims[m][k];
+                if (g->vao)
+                    elm_gl.DeleteVertexArrays(1, &g->vao);
+                elm_gl.DeleteBuffers(5, g->vbo);
+                elm_gl.DeleteBuffers(1, &g->ebo);
+            }
+            free(p->prims[m]);
+        }
+    }
+    free(p->prims);
+    free(p->prim_counts);
+    p->prims = NULL;
+    p->prim_counts = NULL;
+    if (p->textures)
+        elm_gl.DeleteTextures((GLsizei)p->texture_count, p->textures);
+    free(p->textures);
+    p->textures = NULL;
+    p->mesh_count = p->texture_count = 0;
+}
+
+static elm_status upload(elm_final_pass *p, const elm_scene *s)
+{
+    p->prims = calloc(s->mesh_count ? s->mesh_count : 1, sizeof *p->prims);
+    p->prim_counts = calloc(s->mesh_count ? s->mesh_count : 1, sizeof *p->prim_counts);
+    p->textures = calloc(s->texture_count ? s->texture_count : 1, sizeof *p->textures);
+    if (!p->prims || !p->prim_counts || !p->textures)
+        return ELM_ERR_OUT_OF_MEMORY;
+    p->mesh_count = s->mesh_count;
+    p->texture_count = s->texture_count;
+    elm_gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    for (uint32_t t = 0; t < s->texture_count; t++) {
+        if (!texture_used(s, t))
+            continue;
+        const elm_texture *tx = &s->textures[t];
+        const elm_image *im = &s->images[tx->image];
+        elm_gl.GenTextures(1, &p->textures[t]);
+        elm_gl.BindTexture(GL_TEXTURE_2D, p->textures[t]);
+        /* glTF uv (0,0) = the image's top-left = GL's t = 0 for rows
+         * uploaded top first: no flip. Both uses are sRGB-encoded. */
+        elm_gl.TexImage2D(GL_TEXTURE_2D, 0, GL_SRGB8_ALPHA8, (GLsizei)im->width, (GLsizei)im->height, 0,
+                          GL_RGBA, GL_UNSIGNED_BYTE, im->pixels);
+        GLint minf = gl_filter(tx->min_filter, 1);
+        if (minf != GL_NEAREST && minf != GL_LINEAR)
+            elm_gl.GenerateMipmap(GL_TEXTURE_2D);
+        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, minf);
+        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, gl_filter(tx->mag_filter, 0));
+        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, gl_wrap(tx->wrap_s));
+        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, gl_wrap(tx->wrap_t));
+    }
+    for (uint32_t m = 0; m < s->mesh_count; m++) {
+        const elm_mesh *mesh = &s->meshes[m];
+        p->prims[m] = calloc(mesh->primitive_count ? mesh->primitive_count : 1, sizeof(fp_prim));
+        if (!p->prims[m])
+            return ELM_ERR_OUT_OF_MEMORY;
+        p->prim_counts[m] = mesh->primitive_count;
+        for (uint32_t k = 0; k < mesh->primitive_count; k++) {
+            const elm_primitive *pr = &mesh->primitives[k];
+            fp_prim *g = &p->prims[m][k];
+            g->index_count = pr->index_count;
+            if (!pr->index_count)
+                continue;
+            elm_gl.GenVertexArrays(1, &g->vao);
+            elm_gl.BindVertexArray(g->vao);
+            elm_gl.GenBuffers(5, g->vbo);
+            const float *arrays[5] = { pr->positions, pr->normals, pr->texcoords[0], pr->texcoords[1], pr->colors };
+            const int comps[5] = { 3, 3, 2, 2, 4 }, locs[5] = { 0, 1, 2, 3, 4 };
+            for (int a = 0; a < 5; a++) {
+                if (!arrays[a]) {
+                    elm_gl.DisableVertexAttribArray((GLuint)locs[a]);
+                    continue;
+                }
+                elm_gl.BindBuffer(GL_ARRAY_BUFFER, g->vbo[a]);
+                elm_gl.BufferData(GL_ARRAY_BUFFER,
+                                  (GLsizeiptr)pr->vertex_count * comps[a] * (GLsizeiptr)sizeof(float),
+                                  arrays[a], GL_STATIC_DRAW);
+                elm_gl.VertexAttribPointer((GLuint)locs[a], comps[a], GL_FLOAT, GL_FALSE, 0, NULL);
+                elm_gl.EnableVertexAttribArray((GLuint)locs[a]);
+            }
+            elm_gl.GenBuffers(1, &g->ebo);
+            elm_gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, g->ebo);
+            elm_gl.BufferData(GL_ELEMENT_ARRAY_BUFFER, (GLsizeiptr)pr->index_count * (GLsizeiptr)sizeof(uint32_t),
+                              pr->indices, GL_STATIC_DRAW);
+            elm_gl.BindVertexArray(0);
+        }
+    }
+    GLenum e = elm_gl.GetError();
+    if (e != GL_NO_ERROR) {
+        elm_logf(&p->log, 0, "GL error 0x%x while uploading the scene for the final pass (out of memory?)", e);
+        return ELM_ERR_GL;
+    }
+    return ELM_OK;
+}
+
+elm_status elm_final_pass_create(elm_context *ctx, const elm_scene *scene, const elm_log *log,
+                                 elm_final_pass **out_pass)
+{
+    *out_pass = NULL;
+    if (!ctx || !scene)
+        return ELM_ERR_INVALID_ARGUMENT;
+    elm_final_pass *p = calloc(1, sizeof *p);
+    if (!p)
+        return ELM_ERR_OUT_OF_MEMORY;
+    if (log)
+        p->log = *log;
+    if (!OSMesaGetCurrentContext()) {
+        elm_logf(&p->log, 0, "final pass: no current OpenGL context (create one with elm_context_create)");
+        free(p);
+        return ELM_ERR_GL;
+    }
+    p->scene = scene;
+    elm_status st = upload(p, scene);
+    if (st != ELM_OK) {
+        elm_final_pass_destroy(p);
+        return st;
+    }
+    *out_pass = p;
+    return ELM_OK;
+}
+
+void elm_final_pass_destroy(elm_final_pass *p)
+{
+    if (!p)
+        return;
+    release(p);
+    for (int i = 0; i < VAR_COUNT; i++)
+        if (p->programs[i].id)
+            elm_gl.DeleteProgram(p->programs[i].id);
+    if (p->fbo) {
+        elm_gl.DeleteFramebuffers(1, &p->fbo);
+        elm_gl.DeleteTextures(ATTACHMENTS, p->color);
+        elm_gl.DeleteRenderbuffers(1, &p->depth_rb);
+    }
+    for (int i = 0; i < ATTACHMENTS; i++)
+        free(p->tile[i]);
+    free(p);
+}
+
+/* ------------------------------------------------------------ shaders */
+
+static const char *vs_src =
+    "layout(location = 0) in vec3 a_pos;\n"
+    "layout(location = 1) in vec3 a_normal;\n"
+    "layout(location = 2) in vec2 a_uv0;\n"
+    "layout(location = 3) in vec2 a_uv1;\n"
+    "layout(location = 4) in vec4 a_color;\n"
+    "uniform mat4 u_mvp;\n"
+    "uniform mat4 u_mrel;        // model -> world minus the camera's eye\n"
+    "uniform mat3 u_nmat;        // model -> world, for normals\n"
+    "out vec3 v_rel;\n"
+    "out vec3 v_normal;\n"
+    "out vec2 v_uv0;\n"
+    "out vec2 v_uv1;\n"
+    "out vec4 v_color;\n"
+    "void main() {\n"
+    "    v_rel = (u_mrel * vec4(a_pos, 1.0)).xyz;\n"
+    "    v_normal = u_nmat * a_normal;\n"
+    "    v_uv0 = a_uv0; v_uv1 = a_uv1; v_color = a_color;\n"
+    "    gl_Position = u_mvp * vec4(a_pos, 1.0);\n"
+    "}\n";
+
+static const char *fs_src =
+    "in vec3 v_rel;\n"
+    "in vec3 v_normal;\n"
+    "in vec2 v_uv0;\n"
+    "in vec2 v_uv1;\n"
+    "in vec4 v_color;\n"
+    "uniform vec4 u_base_color;\n"
+    "uniform sampler2D u_tex;\n"
+    "uniform mat3 u_uvxf;\n"
+    "uniform int u_texcoord;\n"
+    "uniform vec3 u_emissive;\n"
+    "uniform sampler2D u_etex;\n"
+    "uniform mat3 u_euvxf;\n"
+    "uniform int u_etexcoord;\n"
+    "uniform float u_cutoff;\n"
+    "layout(location = 0) out vec4 o_pos;\n"
+    "layout(location = 1) out vec4 o_albedo;\n"
+    "layout(location = 2) out vec4 o_emissive;\n"
+    "layout(location = 3) out vec4 o_normal;\n"
+    "void main() {\n"
+    "    // derivatives and implicit-LOD lookups before any discard\n"
+    "    vec3 n = cross(dFdx(v_rel), dFdy(v_rel));\n"
+    "    float nl = length(n);\n"
+    "    vec4 base = u_base_color * v_color;\n"
+    "#if HAS_TEX\n"
+    "    vec2 uv = u_texcoord == 1 ? v_uv1 : v_uv0;\n"
+    "    base *= texture(u_tex, (u_uvxf * vec3(uv, 1.0)).xy);\n"
+    "#endif\n"
+    "    vec3 e = u_emissive;\n"
+    "#if HAS_ETEX\n"
+    "    vec2 euv = u_etexcoord == 1 ? v_uv1 : v_uv0;\n"
+    "    e *= texture(u_etex, (u_euvxf * vec3(euv, 1.0)).xy).rgb;\n"
+    "#endif\n"
+    "#if HAS_MASK\n"
+    "    if (base.a < u_cutoff) discard;\n"
+    "#endif\n"
+    "    float sl = length(v_normal);\n"
+    "    vec3 ns = sl > 0.0 ? v_normal / sl : vec3(0.0);\n"
+    "    // pos | albedo, ns.x | emissive, ns.y | geometric normal, ns.z\n"
+    "    o_pos = vec4(v_rel, 1.0);\n"
+    "    o_albedo = vec4(base.rgb, ns.x);\n"
+    "    o_emissive = vec4(e, ns.y);\n"
+    "    o_normal = vec4(nl > 0.0 ? n / nl : vec3(0.0), ns.z);\n"
+    "}\n";
+
+static GLuint compile(elm_final_pass *p, GLenum type, const char *defines, const char *src)
+{
+    GLuint sh = elm_gl.CreateShader(type);
+    const char *parts[3] = { "#version 450 core\n", defines, src };
+    elm_gl.ShaderSource(sh, 3, parts, NULL);
+    elm_gl.CompileShader(sh);
+    GLint ok = 0;
+    elm_gl.GetShaderiv(sh, GL_COMPILE_STATUS, &ok);
+    if (!ok) {
+        char msg[2048] = "";
+        elm_gl.GetShaderInfoLog(sh, sizeof msg, NULL, msg);
+        elm_logf(&p->log, 0, "internal error: final-pass shader does not compile: %s", msg);
+        elm_gl.DeleteShader(sh);
+        return 0;
+    }
+    return sh;
+}
+
+static fp_program *get_program(elm_final_pass *p, int variant)
+{
+    fp_program *pr = &p->programs[variant];
+    if (pr->id)
+        return pr;
+    char defines[128];
+    snprintf(defines, sizeof defines, "#define HAS_TEX %d\n#define HAS_MASK %d\n#define HAS_ETEX %d\n",
+             !!(variant & VAR_TEX), !!(variant & VAR_MASK), !!(variant & VAR_ETEX));
+    GLuint vs = compile(p, GL_VERTEX_SHADER, defines, vs_src);
+    GLuint fs = vs ? compile(p, GL_FRAGMENT_SHADER, defines, fs_src) : 0;
+    if (!vs || !fs) {
+        if (vs)
+            elm_gl.DeleteShader(vs);
+        return NULL;
+    }
+    GLuint id = elm_gl.CreateProgram();
+    elm_gl.AttachShader(id, vs);
+    elm_gl.AttachShader(id, fs);
+    elm_gl.LinkProgram(id);
+    elm_gl.DeleteShader(vs);
+    elm_gl.DeleteShader(fs);
+    GLint ok = 0;
+    elm_gl.GetProgramiv(id, GL_LINK_STATUS, &ok);
+    if (!ok) {
+        char msg[2048] = "";
+        elm_gl.GetProgramInfoLog(id, sizeof msg, NULL, msg);
+        elm_logf(&p->log, 0, "internal error: final-pass shader does not link: %s", msg);
+        elm_gl.DeleteProgram(id);
+        return NULL;
+    }
+    pr->id = id;
+#define LOC(name) pr->name = elm_gl.GetUniformLocation(id, #name)
+    LOC(u_mvp); LOC(u_mrel); LOC(u_nmat); LOC(u_base_color); LOC(u_tex); LOC(u_uvxf); LOC(u_texcoord);
+    LOC(u_emissive); LOC(u_etex); LOC(u_euvxf); LOC(u_etexcoord); LOC(u_cutoff);
+#undef LOC
+    return pr;
+}
+
+/* ------------------------------------------------------------ FBO */
+
+static elm_status ensure_fbo(elm_final_pass *p, int w, int h)
+{
+    if (p->fbo && p->fbo_w >= w && p->fbo_h >= h)
+        return ELM_OK;
+    if (p->fbo) {
+        elm_gl.DeleteFramebuffers(1, &p->fbo);
+        elm_gl.DeleteTextures(ATTACHMENTS, p->color);
+        elm_gl.DeleteRenderbuffers(1, &p->depth_rb);
+        p->fbo = 0;
+    }
+    if (w < p->fbo_w)
+        w = p->fbo_w;
+    if (h < p->fbo_h)
+        h = p->fbo_h;
+    p->fbo_w = p->fbo_h = 0;
+    for (int i = 0; i < ATTACHMENTS; i++) {
+        free(p->tile[i]);
+        p->tile[i] = malloc((size_t)w * h * 4 * sizeof(float));
+        if (!p->tile[i]) {
+            elm_logf(&p->log, 0, "out of memory for a %dx%d G-buffer tile", w, h);
+            return ELM_ERR_OUT_OF_MEMORY;
+        }
+    }
+    elm_gl.GenFramebuffers(1, &p->fbo);
+    elm_gl.BindFramebuffer(GL_FRAMEBUFFER, p->fbo);
+    elm_gl.GenTextures(ATTACHMENTS, p->color);
+    GLenum bufs[ATTACHMENTS];
+    for (int i = 0; i < ATTACHMENTS; i++) {
+        elm_gl.BindTexture(GL_TEXTURE_2D, p->color[i]);
+        elm_gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, w, h, 0, GL_RGBA, GL_FLOAT, NULL);
+        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+        bufs[i] = GL_COLOR_ATTACHMENT0 + (GLenum)i;
+        elm_gl.FramebufferTexture2D(GL_FRAMEBUFFER, bufs[i], GL_TEXTURE_2D, p->color[i], 0);
+    }
+    elm_gl.GenRenderbuffers(1, &p->depth_rb);
+    elm_gl.BindRenderbuffer(GL_RENDERBUFFER, p->depth_rb);
+    elm_gl.RenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, w, h);
+    elm_gl.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, p->depth_rb);
+    elm_gl.DrawBuffers(ATTACHMENTS, bufs);
+    GLenum st = elm_gl.CheckFramebufferStatus(GL_FRAMEBUFFER);
+    if (st != GL_FRAMEBUFFER_COMPLETE || elm_gl.GetError() != GL_NO_ERROR) {
+        elm_logf(&p->log, 0, "cannot create a %dx%d float G-buffer (status 0x%x)", w, h, st);
+        return ELM_ERR_GL;
+    }
+    p->fbo_w = w;
+    p->fbo_h = h;
+    return ELM_OK;
+}
+
+/* ------------------------------------------------------------ draw */
+
+/* Conservative: is the local box entirely outside one clip plane of mvp
+ * (zero-to-one clip depth)? */
+static int box_outside(const double mvp[16], const float bmin[3], const float bmax[3])
+{
+    int out_mask = 0x3F;
+    for (int c = 0; c < 8; c++) {
+        double pt[3] = { (c & 1) ? bmax[0] : bmin[0], (c & 2) ? bmax[1] : bmin[1], (c & 4) ? bmax[2] : bmin[2] };
+        double q[4];
+        for (int r = 0; r < 4; r++)
+            q[r] = mvp[r] * pt[0] + mvp[4 + r] * pt[1] + mvp[8 + r] * pt[2] + mvp[12 + r];
+        int m = 0;
+        if (q[0] > q[3]) m |= 1;
+        if (q[0] < -q[3]) m |= 2;
+        if (q[1] > q[3]) m |= 4;
+        if (q[1] < -q[3]) m |= 8;
+        if (q[2] > q[3]) m |= 16;
+        if (q[2] < 0.0) m |= 32;
+        out_mask &= m;
+        if (!out_mask)
+            return 0;
+    }
+    return 1;
+}
+
+static double det3(const double m[16])
+{
+    return m[0] * (m[5] * m[10] - m[9] * m[6]) - m[4] * (m[1] * m[10] - m[9] * m[2]) +
+           m[8] * (m[1] * m[6] - m[5] * m[2]);
+}
+
+/* Inverse transpose of m's 3x3 (cofactors / det), column major, for GL.
+ * Only the direction matters: a singular m gives the cofactors alone. */
+static void normal_matrix(const double m[16], float out[9])
+{
+    double a = m[0], b = m[4], c = m[8], d = m[1], e = m[5], f = m[9], g = m[2], h = m[6], i = m[10];
+    double A = e * i - f * h, B = -(d * i - f * g), C = d * h - e * g;
+    double D = -(b * i - c * h), E = a * i - c * g, F = -(a * h - b * g);
+    double G = b * f - c * e, H = -(a * f - c * d), I = a * e - b * d;
+    double det = a * A + b * B + c * C;
+    double k = det != 0.0 ? 1.0 / det : 1.0;
+    /* (row, col) of the inverse transpose = cofactor (row, col) / det;
+     * column major: column 0 = (A, D, G) */
+    const double r[9] = { A * k, D * k, G * k, B * k, E * k, H * k, C * k, F * k, I * k };
+    for (int q = 0; q < 9; q++)
+        out[q] = (float)r[q];
+}
+
+static void to_float(const double *d, float *f, int n)
+{
+    for (int i = 0; i < n; i++)
+        f[i] = (float)d[i];
+}
+
+static void uv_matrix(const float t[6], float out[9])
+{
+    const float m[9] = { t[0], t[1], 0, t[2], t[3], 0, t[4], t[5], 1 };
+    memcpy(out, m, sizeof m);
+}
+
+static elm_status draw_scene(elm_final_pass *p, const double view[16], const double proj[16],
+                             const double eye[3], volatile int *cancel, elm_apply_stats *st)
+{
+    const elm_scene *s = p->scene;
+    static const elm_material def = {
+        "", { 1, 1, 1, 1 }, { -1, 0, { 1, 0, 0, 1, 0, 0 } }, { 0, 0, 0 },
+        { -1, 0, { 1, 0, 0, 1, 0, 0 } }, ELM_ALPHA_OPAQUE, 0.5f, 0
+    };
+    double vp[16], to_rel[16];
+    elm_mat4_mul(proj, view, vp);
+    elm_mat4_identity(to_rel);
+    to_rel[12] = -eye[0];
+    to_rel[13] = -eye[1];
+    to_rel[14] = -eye[2];
+    for (uint32_t i = 0; i < s->instance_count; i++) {
+        if (cancel && *cancel)
+            return ELM_ERR_INTERRUPTED;
+        const elm_instance *inst = &s->instances[i];
+        const elm_mesh *mesh = &s->meshes[inst->mesh];
+        double mvp[16], mrel[16], mv[16];
+        elm_mat4_mul(vp, inst->world, mvp);
+        elm_mat4_mul(to_rel, inst->world, mrel);
+        elm_mat4_mul(view, inst->world, mv);
+        float fmvp[16], fmrel[16], fnmat[9];
+        to_float(mvp, fmvp, 16);
+        to_float(mrel, fmrel, 16);
+        normal_matrix(inst->world, fnmat);
+        /* A mirroring transform (instance or camera) flips the winding. */
+        int mirrored = (det3(mv) < 0) != (proj[0] * proj[5] < 0);
+        for (uint32_t k = 0; k < mesh->primitive_count; k++) {
+            const elm_primitive *pr = &mesh->primitives[k];
+            const fp_prim *g = &p->prims[inst->mesh][k];
+            if (!g->index_count)
+                continue;
+            if (box_outside(mvp, pr->bounds_min, pr->bounds_max)) {
+                st->triangles_culled += pr->index_count / 3;
+                continue;
+            }
+            const elm_material *mat = pr->material >= 0 ? &s->materials[pr->material] : &def;
+            int tex = mat->base_color_texture.texture;
+            int has_tex = tex >= 0 && p->textures[tex] && pr->texcoords[mat->base_color_texture.texcoord];
+            int etex = mat->emissive_texture.texture;
+            int has_etex = etex >= 0 && p->textures[etex] && pr->texcoords[mat->emissive_texture.texcoord];
+            /* BLEND like the bake: a surface where alpha >= cutoff (0.5). */
+            int mask = mat->alpha_mode != ELM_ALPHA_OPAQUE;
+            int variant = (has_tex ? VAR_TEX : 0) | (mask ? VAR_MASK : 0) | (has_etex ? VAR_ETEX : 0);
+            fp_program *prog = get_program(p, variant);
+            if (!prog)
+                return ELM_ERR_GL;
+            elm_gl.UseProgram(prog->id);
+            elm_gl.UniformMatrix4fv(prog->u_mvp, 1, GL_FALSE, fmvp);
+            elm_gl.UniformMatrix4fv(prog->u_mrel, 1, GL_FALSE, fmrel);
+            elm_gl.UniformMatrix3fv(prog->u_nmat, 1, GL_FALSE, fnmat);
+            elm_gl.Uniform4fv(prog->u_base_color, 1, mat->base_color);
+            elm_gl.Uniform3fv(prog->u_emissive, 1, mat->emissive);
+            elm_gl.Uniform1f(prog->u_cutoff, mat->alpha_mode == ELM_ALPHA_MASK ? mat->alpha_cutoff : 0.5f);
+            float uvxf[9];
+            if (has_tex) {
+                uv_matrix(mat->base_color_texture.transform, uvxf);
+                elm_gl.UniformMatrix3fv(prog->u_uvxf, 1, GL_FALSE, uvxf);
+                elm_gl.Uniform1i(prog->u_texcoord, (GLint)mat->base_color_texture.texcoord);
+                elm_gl.ActiveTexture(GL_TEXTURE0);
+                elm_gl.BindTexture(GL_TEXTURE_2D, p->textures[tex]);
+                elm_gl.Uniform1i(prog->u_tex, 0);
+            }
+            if (has_etex) {
+                uv_matrix(mat->emissive_texture.transform, uvxf);
+                elm_gl.UniformMatrix3fv(prog->u_euvxf, 1, GL_FALSE, uvxf);
+                elm_gl.Uniform1i(prog->u_etexcoord, (GLint)mat->emissive_texture.texcoord);
+                elm_gl.ActiveTexture(GL_TEXTURE1);
+                elm_gl.BindTexture(GL_TEXTURE_2D, p->textures[etex]);
+                elm_gl.Uniform1i(prog->u_etex, 1);
+                elm_gl.ActiveTexture(GL_TEXTURE0);
+            }
+            if (mat->double_sided) {
+                elm_gl.Disable(GL_CULL_FACE);
+            } else {
+                elm_gl.Enable(GL_CULL_FACE);
+                elm_gl.CullFace(GL_BACK);
+            }
+            elm_gl.FrontFace(mirrored ? GL_CW : GL_CCW);
+            elm_gl.BindVertexArray(g->vao);
+            if (!pr->colors)
+                elm_gl.VertexAttrib4f(4, 1, 1, 1, 1);
+            elm_gl.DrawElements(GL_TRIANGLES, (GLsizei)g->index_count, GL_UNSIGNED_INT, NULL);
+            st->triangles_drawn += g->index_count / 3;
+        }
+    }
+    elm_gl.BindVertexArray(0);
+    return ELM_OK;
+}
+
+/* ------------------------------------------------------------ map lookups */
+
+/* GL's cube-map faces: major axis A, s axis S, t axis T (in the light's
+ * frame), so that direction = ma * (A + sc * S + tc * T) with sc, tc in
+ * [-1, 1]; the same table as params.c's face rows (right = S, up = T,
+ * back = -A). */
+static const double CUBE_A[6][3] = { { 1, 0, 0 }, { -1, 0, 0 }, { 0, 1, 0 }, { 0, -1, 0 }, { 0, 0, 1 }, { 0, 0, -1 } };
+static const double CUBE_S[6][3] = { { 0, 0, -1 }, { 0, 0, 1 }, { 1, 0, 0 }, { 1, 0, 0 }, { 1, 0, 0 }, { -1, 0, 0 } };
+static const double CUBE_T[6][3] = { { 0, -1, 0 }, { 0, -1, 0 }, { 0, 0, 1 }, { 0, 0, -1 }, { 0, -1, 0 }, { 0, -1, 0 } };
+
+static double dot3(const double a[3], const double b[3])
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+/* GL's face selection: the largest |coordinate| (ties to x, then y).
+ * Writes the face's eye-plane distance ma and sc, tc in [-1, 1]. */
+static int cube_face(const double d[3], double *ma, double *sc, double *tc)
+{
+    double ax = fabs(d[0]), ay = fabs(d[1]), az = fabs(d[2]);
+    int f;
+    if (ax >= ay && ax >= az)
+        f = d[0] >= 0 ? 0 : 1;
+    else if (ay >= az)
+        f = d[1] >= 0 ? 2 : 3;
+    else
+        f = d[2] >= 0 ? 4 : 5;
+    double m = dot3(d, CUBE_A[f]);
+    *ma = m;
+    *sc = dot3(d, CUBE_S[f]) / m;
+    *tc = dot3(d, CUBE_T[f]) / m;
+    return f;
+}
+
+typedef struct map_ref {
+    const float *px;
+    int cube, ortho;
+    int w, h;                   /* single: map size; cube: face edge (w = h) */
+    double view[16], proj[16], inv_proj[16];
+    double nmat[9];             /* world-to-light normal matrix, row major */
+    double farp, range, inv_range;
+    double texel[2];            /* single: texel footprint per unit of clip w
+                                   (x, y); cube: per unit of face depth */
+    double bias_c, bias_s, bias_a;
+    double quant;               /* depth step of an integer (PNG) map, else 0 */
+    float empty;
+    /* single maps whose inverse projection is affine in NDC x, y (every
+     * perspective or orthographic matrix elm writes): the texel ray at
+     * NDC (x, y) is o = oc0 + x oc1 + y oc2, direction d = dc0 + x dc1 + y dc2 */
+    int affine;
+    double oc[3][3], dc[3][3];
+} map_ref;
+
+typedef struct cfg {
+    int nearest;
+    int radius;
+} cfg;
+
+typedef struct hit {
+    double rgb[3];
+    double lit;                 /* lit fraction */
+    int covered;
+} hit;
+
+static int clampi(int v, int lo, int hi)
+{
+    return v < lo ? lo : v > hi ? hi : v;
+}
+
+/* The receiver, in the light's frame. */
+typedef struct recv {
+    double pl[3];               /* position */
+    const double *nl;           /* geometric normal facing the camera, or NULL */
+    const double *sl;           /* shading normal on the same side (or nl) */
+    double c;                   /* nl . pl: the receiver's plane */
+    double tol;                 /* see receiver_tolerance */
+} recv;
+
+/* A passing texel whose stored surface lies more than tol behind the
+ * receiver saw something else (the floor past a sphere's rim, say): it
+ * says the receiver is lit but not how bright, so its colour is not used.
+ * tol is twice the largest bias the bake can have stored there, plus two
+ * depth steps of an integer map:
+ *   2 * ((c + 1) w + s sqrt(2) w tan(theta) + a) + 2 quant + 1e-5 z,
+ * w = texel footprint at the receiver, theta its angle to the light
+ * (tan clamped at 10, about 84 degrees). */
+static double receiver_tolerance(const map_ref *r, double w, double tan_theta, double z)
+{
+    if (!(tan_theta < 10.0))
+        tan_theta = 10.0;
+    return 2.0 * ((r->bias_c + 1.0) * w + r->bias_s * M_SQRT2 * w * tan_theta + r->bias_a) +
+           2.0 * r->quant + 1e-5 * fabs(z);
+}
+
+/* cos of the angle between the receiver's normal and the direction to
+ * the light; <= 0: the camera sees the side facing away from the light. */
+static double facing(const map_ref *r, const double pl[3], const double nl[3], double *tan_theta)
+{
+    double L[3] = { -pl[0], -pl[1], -pl[2] };
+    if (r->ortho) {
+        L[0] = L[1] = 0.0;
+        L[2] = 1.0;
+    }
+    double nn = sqrt(dot3(nl, nl) * dot3(L, L));
+    double c = nn > 0 ? dot3(nl, L) / nn : 1.0;
+    *tan_theta = c > 0 ? sqrt(fmax(0.0, 1.0 - c * c)) / c : 10.0;
+    return c;
+}
+
+/* One tap of a weighted (PCF) lookup. */
+typedef struct acc {
+    double w_all, w_pass, w_rgb, rgb[3];
+} acc;
+
+static void tap(const map_ref *r, const float *t, double z, double tol, double w, acc *a)
+{
+    a->w_all += w;
+    if (t[3] == r->empty) {
+        a->w_pass += w;         /* shadows nothing, adds no colour */
+        return;
+    }
+    double fr = (r->farp - z) * r->inv_range;
+    if (fr < (double)t[3])
+        return;
+    a->w_pass += w;
+    double zb = r->farp - (double)t[3] * r->range;    /* stored z + bias */
+    if (zb - z > tol)
+        return;                 /* lit, but the texel saw another surface */
+    a->w_rgb += w;
+    a->rgb[0] += w * t[0];
+    a->rgb[1] += w * t[1];
+    a->rgb[2] += w * t[2];
+}
+
+static void finish(const acc *a, hit *out)
+{
+    out->covered = 1;
+    out->lit = a->w_all > 0 ? a->w_pass / a->w_all : 0.0;
+    double k = a->w_rgb > 0 ? out->lit / a->w_rgb : 0.0;
+    for (int c = 0; c < 3; c++)
+        out->rgb[c] = a->rgb[c] * k;
+}
+
+static void nearest_texel(const map_ref *r, const float *t, double z, double tol, hit *out)
+{
+    acc a = { 0, 0, 0, { 0, 0, 0 } };
+    tap(r, t, z, tol, 1.0, &a);
+    finish(&a, out);
+}
+
+static void unproject(const double m[16], double x, double y, double z, double out[3])
+{
+    double q[4];
+    for (int r = 0; r < 4; r++)
+        q[r] = m[r] * x + m[4 + r] * y + m[8 + r] * z + m[12 + r];
+    for (int k = 0; k < 3; k++)
+        out[k] = q[k] / q[3];
+}
+
+/* Eye-plane depth where the ray of texel (i, j) of a single map meets the
+ * receiver's plane, never more than the receiver's own depth z (so a
+ * concave corner does not shadow itself); z when the ray grazes it. */
+static double plane_depth_single(const map_ref *r, int i, int j, const recv *rv, double z)
+{
+    double xt = 2.0 * (i + 0.5) / r->w - 1.0, yt = 1.0 - 2.0 * (j + 0.5) / r->h;
+    double o[3], e[3], d[3];
+    unproject(r->inv_proj, xt, yt, -1.0, o);
+    unproject(r->inv_proj, xt, yt, 1.0, e);
+    for (int k = 0; k < 3; k++)
+        d[k] = e[k] - o[k];
+    double den = dot3(rv->nl, d);
+    if (!(fabs(den) > 1e-6 * sqrt(dot3(d, d) * dot3(rv->nl, rv->nl))))
+        return z;
+    double t = (rv->c - dot3(rv->nl, o)) / den;
+    double zt = -(o[2] + t * d[2]);
+    return isfinite(zt) && zt < z ? zt : z;
+}
+
+/* The camera sees the side of the receiver that faces away from the light:
+ * in shadow, whatever the map says (a thin double-sided surface seen from
+ * below does not get the light of its top side). */
+static void backside(hit *out)
+{
+    out->covered = 1;
+    out->lit = 0;
+}
+
+/* plane_depth_single with the ray's affine form: the receiver-plane terms
+ * are set up once per lookup, then each tap costs a few multiply-adds. */
+typedef struct plane_fast {
+    double a[3], b[3], oz[3], dz[3];   /* nl.o, nl.d, o.z, d.z as affine forms */
+    double eps;
+} plane_fast;
+
+static void plane_fast_init(const map_ref *r, const recv *rv, double x, double y, plane_fast *pf)
+{
+    for (int k = 0; k < 3; k++) {
+        pf->a[k] = dot3(rv->nl, r->oc[k]);
+        pf->b[k] = dot3(rv->nl, r->dc[k]);
+        pf->oz[k] = r->oc[k][2];
+        pf->dz[k] = r->dc[k][2];
+    }
+    double d[3];
+    for (int q = 0; q < 3; q++)
+        d[q] = r->dc[0][q] + x * r->dc[1][q] + y * r->dc[2][q];
+    pf->eps = 1e-6 * sqrt(dot3(d, d) * dot3(rv->nl, rv->nl));
+}
+
+static double plane_depth_fast(const map_ref *r, const plane_fast *pf, int i, int j, double c, double z)
+{
+    double x = 2.0 * (i + 0.5) / r->w - 1.0, y = 1.0 - 2.0 * (j + 0.5) / r->h;
+    double den = pf->b[0] + x * pf->b[1] + y * pf->b[2];
+    if (!(fabs(den) > pf->eps))
+        return z;
+    double t = (c - (pf->a[0] + x * pf->a[1] + y * pf->a[2])) / den;
+    double zt = -((pf->oz[0] + x * pf->oz[1] + y * pf->oz[2]) + t * (pf->dz[0] + x * pf->dz[1] + y * pf->dz[2]));
+    return isfinite(zt) && zt < z ? zt : z;
+}
+
+static void lookup_single(const map_ref *r, const recv *rv, const cfg *cf, hit *out)
+{
+    const double *P = r->proj, *pl = rv->pl;
+    double cx = P[0] * pl[0] + P[4] * pl[1] + P[8] * pl[2] + P[12];
+    double cy = P[1] * pl[0] + P[5] * pl[1] + P[9] * pl[2] + P[13];
+    double cw = P[3] * pl[0] + P[7] * pl[1] + P[11] * pl[2] + P[15];
+    out->covered = 0;
+    out->lit = 0;
+    out->rgb[0] = out->rgb[1] = out->rgb[2] = 0;
+    if (!(cw > 0))
+        return;                 /* behind the light */
+    double x = cx / cw, y = cy / cw;
+    if (!(fabs(x) <= 1.0 && fabs(y) <= 1.0))
+        return;                 /* outside the frustum */
+    double z = -pl[2];
+    double tan_theta = 10.0;
+    if (rv->nl && facing(r, pl, rv->sl, &tan_theta) <= 0.0) {
+        backside(out);
+        return;
+    }
+    double tol = receiver_tolerance(r, cw * fmax(r->texel[0], r->texel[1]), tan_theta, z);
+    double u = (x + 1.0) * 0.5 * r->w, v = (1.0 - y) * 0.5 * r->h;
+    if (cf->nearest) {
+        int i = clampi((int)floor(u), 0, r->w - 1), j = clampi((int)floor(v), 0, r->h - 1);
+        nearest_texel(r, r->px + ((size_t)j * r->w + i) * 4, z, tol, out);
+        return;
+    }
+    double uu = u - 0.5, vv = v - 0.5, fu = floor(uu), fv = floor(vv);
+    double ax = uu - fu, ay = vv - fv;
+    int R = cf->radius, n = 2 * R + 2;
+    int i0 = (int)fu - R, j0 = (int)fv - R;
+    acc a = { 0, 0, 0, { 0, 0, 0 } };
+    plane_fast pf;
+    int fast = rv->nl && r->affine;
+    if (fast)
+        plane_fast_init(r, rv, x, y, &pf);
+    for (int l = 0; l < n; l++) {
+        double wy = l == 0 ? 1.0 - ay : l == n - 1 ? ay : 1.0;
+        if (wy <= 0)
+            continue;
+        int j = clampi(j0 + l, 0, r->h - 1);
+        for (int k = 0; k < n; k++) {
+            double wx = k == 0 ? 1.0 - ax : k == n - 1 ? ax : 1.0;
+            if (wx <= 0)
+                continue;
+            int i = clampi(i0 + k, 0, r->w - 1);
+            double zt = fast ? plane_depth_fast(r, &pf, i, j, rv->c, z)
+                             : rv->nl ? plane_depth_single(r, i, j, rv, z) : z;
+            tap(r, r->px + ((size_t)j * r->w + i) * 4, zt, tol, wx * wy, &a);
+        }
+    }
+    finish(&a, out);
+}
+
+static const float *cube_texel(const map_ref *r, int face, double sc, double tc)
+{
+    int res = r->w;
+    int i = clampi((int)floor((sc + 1.0) * 0.5 * res), 0, res - 1);
+    int j = clampi((int)floor((tc + 1.0) * 0.5 * res), 0, res - 1);
+    return r->px + (((size_t)face * res + j) * res + i) * 4;
+}
+
+static void lookup_cube(const map_ref *r, const recv *rv, const cfg *cf, hit *out)
+{
+    const double *pl = rv->pl;
+    double ma, sc, tc;
+    int f = cube_face(pl, &ma, &sc, &tc);
+    out->covered = 0;
+    out->lit = 0;
+    out->rgb[0] = out->rgb[1] = out->rgb[2] = 0;
+    if (!(ma > 0) || !isfinite(sc) || !isfinite(tc))
+        return;                 /* at the light itself */
+    double tan_theta = 10.0;
+    if (rv->nl && facing(r, pl, rv->sl, &tan_theta) <= 0.0) {
+        backside(out);
+        return;
+    }
+    double tol = receiver_tolerance(r, ma * r->texel[0], tan_theta, ma);
+    int res = r->w;
+    if (cf->nearest) {
+        nearest_texel(r, cube_texel(r, f, sc, tc), ma, tol, out);
+        return;
+    }
+    double uu = (sc + 1.0) * 0.5 * res - 0.5, vv = (tc + 1.0) * 0.5 * res - 0.5;
+    double fu = floor(uu), fv = floor(vv), ax = uu - fu, ay = vv - fv;
+    int R = cf->radius, n = 2 * R + 2;
+    int i0 = (int)fu - R, j0 = (int)fv - R;
+    acc a = { 0, 0, 0, { 0, 0, 0 } };
+    for (int l = 0; l < n; l++) {
+        double wy = l == 0 ? 1.0 - ay : l == n - 1 ? ay : 1.0;
+        if (wy <= 0)
+            continue;
+        int j = j0 + l;
+        double tt = 2.0 * (j + 0.5) / res - 1.0;
+        for (int k = 0; k < n; k++) {
+            double wx = k == 0 ? 1.0 - ax : k == n - 1 ? ax : 1.0;
+            if (wx <= 0)
+                continue;
+            int i = i0 + k;
+            double st = 2.0 * (i + 0.5) / res - 1.0;
+            /* the tap's texel ray; beyond the face's edge it continues
+             * into the neighbouring face (seamless filtering) */
+            double d[3];
+            for (int q = 0; q < 3; q++)
+                d[q] = CUBE_A[f][q] + st * CUBE_S[f][q] + tt * CUBE_T[f][q];
+            const float *t;
+            int tf = f;
+            if (i >= 0 && i < res && j >= 0 && j < res) {
+                t = r->px + (((size_t)f * res + j) * res + i) * 4;
+            } else {
+                double m2, s2, t2;
+                tf = cube_face(d, &m2, &s2, &t2);
+                t = cube_texel(r, tf, s2, t2);
+            }
+            /* the receiver's depth in the tap's face; with a normal, where
+             * its plane meets the tap's ray (never deeper than itself) */
+            double zt = dot3(pl, CUBE_A[tf]);
+            if (rv->nl) {
+                double den = dot3(rv->nl, d);
+                if (fabs(den) > 1e-6 * sqrt(dot3(d, d) * dot3(rv->nl, rv->nl))) {
+                    double sp = rv->c / den;
+                    double zp = sp * dot3(d, CUBE_A[tf]);
+                    if (sp > 0 && isfinite(zp) && zp < zt)
+                        zt = zp;
+                }
+            }
+            tap(r, t, zt, tol, wx * wy, &a);
+        }
+    }
+    finish(&a, out);
+}
+
+/* ------------------------------------------------------------ shading */
+
+typedef struct shade_job {
+    const map_ref *maps;
+    uint32_t map_count;
+    const elm_apply_desc *desc;
+    cfg cf;
+    double eye[3];
+    int x0, y0, w, h;           /* tile, GL (bottom-up) pixel coordinates */
+    int stride;                 /* tile buffer row length (pixels) */
+    float *const *tile;
+    float *out;
+    uint8_t *const *masks;
+    atomic_int next_row;
+    atomic_ullong covered;
+    volatile int *cancel;
+} shade_job;
+
+static uint8_t mask_value(const hit *h, int nearest)
+{
+    if (!h->covered)
+        return ELM_MASK_UNCOVERED;
+    if (nearest || h->lit >= 1.0)
+        return h->lit > 0 ? ELM_MASK_LIT : ELM_MASK_SHADOWED;
+    if (h->lit <= 0.0)
+        return ELM_MASK_SHADOWED;
+    int v = (int)lrint(255.0 * h->lit);
+    v = v < 1 ? 1 : v > 254 ? 254 : v;
+    if (v == ELM_MASK_UNCOVERED)
+        v = h->lit < 128.0 / 255.0 ? 127 : 129;
+    return (uint8_t)v;
+}
+
+static void shade_row(shade_job *jb, int y)
+{
+    const elm_apply_desc *d = jb->desc;
+    const uint32_t W = d->width, H = d->height;
+    int gy = jb->y0 + y;
+    size_t out_row = (size_t)(H - 1 - (uint32_t)gy);
+    const float *pos = jb->tile[0] + (size_t)y * jb->stride * 4;
+    const float *alb = jb->tile[1] + (size_t)y * jb->stride * 4;
+    const float *emi = jb->tile[2] + (size_t)y * jb->stride * 4;
+    const float *nrm = jb->tile[3] + (size_t)y * jb->stride * 4;
+    unsigned long long covered = 0;
+    for (int x = 0; x < jb->w; x++) {
+        size_t o = out_row * W + (size_t)(jb->x0 + x);
+        float *dst = jb->out + o * 4;
+        if (!(pos[4 * x + 3] > 0.5f)) {
+            dst[0] = dst[1] = dst[2] = dst[3] = 0.0f;
+            if (jb->masks)
+                for (uint32_t m = 0; m < jb->map_count; m++)
+                    if (jb->masks[m])
+                        jb->masks[m][o] = ELM_MASK_UNCOVERED;
+            continue;
+        }
+        covered++;
+        double pw[3], nw[3], sw[3] = { alb[4 * x + 3], emi[4 * x + 3], nrm[4 * x + 3] };
+        for (int k = 0; k < 3; k++) {
+            pw[k] = jb->eye[k] + (double)pos[4 * x + k];
+            nw[k] = nrm[4 * x + k];
+        }
+        int have_n = dot3(nw, nw) > 0.25;
+        /* the geometric normal of the side the camera sees, and the
+         * shading normal turned to the same side */
+        if (have_n && nw[0] * pos[4 * x] + nw[1] * pos[4 * x + 1] + nw[2] * pos[4 * x + 2] > 0)
+            for (int k = 0; k < 3; k++)
+                nw[k] = -nw[k];
+        int have_s = have_n && dot3(sw, sw) > 0.25;
+        if (have_s && dot3(sw, nw) < 0)
+            for (int k = 0; k < 3; k++)
+                sw[k] = -sw[k];
+        double acc_rgb[3] = { 0, 0, 0 };
+        for (int k = 0; k < 3; k++) {
+            double a = alb[4 * x + k];
+            if (d->base == ELM_BASE_AMBIENT)
+                acc_rgb[k] += d->ambient[k] * a;
+            else if (d->base == ELM_BASE_UNLIT)
+                acc_rgb[k] += a;
+            acc_rgb[k] += emi[4 * x + k];
+        }
+        for (uint32_t m = 0; m < jb->map_count; m++) {
+            const map_ref *r = &jb->maps[m];
+            const double *V = r->view;
+            recv rv;
+            double nl[3], sl[3];
+            for (int k = 0; k < 3; k++)
+                rv.pl[k] = V[k] * pw[0] + V[4 + k] * pw[1] + V[8 + k] * pw[2] + V[12 + k];
+            rv.nl = rv.sl = NULL;
+            rv.c = 0;
+            if (have_n) {
+                for (int k = 0; k < 3; k++) {
+                    nl[k] = r->nmat[3 * k] * nw[0] + r->nmat[3 * k + 1] * nw[1] + r->nmat[3 * k + 2] * nw[2];
+                    sl[k] = r->nmat[3 * k] * sw[0] + r->nmat[3 * k + 1] * sw[1] + r->nmat[3 * k + 2] * sw[2];
+                }
+                rv.nl = nl;
+                rv.sl = have_s ? sl : nl;
+                rv.c = dot3(nl, rv.pl);
+            }
+            hit h;
+            if (r->cube)
+                lookup_cube(r, &rv, &jb->cf, &h);
+            else
+                lookup_single(r, &rv, &jb->cf, &h);
+            for (int k = 0; k < 3; k++)
+                acc_rgb[k] += h.rgb[k];
+            if (jb->masks && jb->masks[m])
+                jb->masks[m][o] = mask_value(&h, jb->cf.nearest);
+        }
+        dst[0] = (float)acc_rgb[0];
+        dst[1] = (float)acc_rgb[1];
+        dst[2] = (float)acc_rgb[2];
+        dst[3] = 1.0f;
+    }
+    atomic_fetch_add(&jb->covered, covered);
+}
+
+static void *shade_worker(void *arg)
+{
+    shade_job *jb = arg;
+    for (;;) {
+        if (jb->cancel && *jb->cancel)
+            break;
+        int y = atomic_fetch_add(&jb->next_row, 1);
+        if (y >= jb->h)
+            break;
+        shade_row(jb, y);
+    }
+    return NULL;
+}
+
+static void shade_tile(shade_job *jb, int threads)
+{
+    atomic_init(&jb->next_row, 0);
+    if (threads > jb->h)
+        threads = jb->h;
+    pthread_t tids[64];
+    int started = 0;
+    for (; started < threads - 1 && started < 64; started++)
+        if (pthread_create(&tids[started], NULL, shade_worker, jb) != 0)
+            break;              /* fewer threads: the same result */
+    shade_worker(jb);
+    for (int t = 0; t < started; t++)
+        pthread_join(tids[t], NULL);
+}
+
+/* ------------------------------------------------------------ render */
+
+static int finite_n(const double *v, int n)
+{
+    for (int i = 0; i < n; i++)
+        if (!isfinite(v[i]))
+            return 0;
+    return 1;
+}
+
+/* A map read back from an integer (PNG) file holds A = q / (2^bits - 1)
+ * exactly (as float): returns that step (1/255 or 1/65535), else 0. Only
+ * texels strictly between 0 and 1 count; one misfit settles it. */
+static double integer_step(const elm_map *m)
+{
+    static const double steps[2] = { 255.0, 65535.0 };
+    size_t n = (size_t)m->width * m->height;
+    for (int s = 0; s < 2; s++) {
+        size_t seen = 0, k;
+        for (k = 0; k < n; k++) {
+            float a = m->pixels[4 * k + 3];
+            if (a == m->empty_value || !(a > 0.0f && a < 1.0f))
+                continue;
+            double q = rint((double)a * steps[s]);
+            if ((float)(q / steps[s]) != a)
+                break;
+            seen++;
+        }
+        if (k == n && seen)
+            return 1.0 / steps[s];
+    }
+    return 0.0;
+}
+
+static elm_status prepare_map(const elm_log *log, uint32_t index, const elm_map *m, map_ref *r)
+{
+    memset(r, 0, sizeof *r);
+    if (!m || !m->pixels || !m->width || !m->height) {
+        elm_logf(log, 0, "maps[%u]: no pixels", index);
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    if (m->layout == ELM_LAYOUT_CUBE) {
+        if ((uint64_t)m->width * 6 != m->height) {
+            elm_logf(log, 0, "maps[%u]: a cube map must be W x 6W, not %ux%u", index, m->width, m->height);
+            return ELM_ERR_INVALID_ARGUMENT;
+        }
+        r->cube = 1;
+    } else if (m->layout != ELM_LAYOUT_SINGLE) {
+        elm_logf(log, 0, "maps[%u]: unknown layout", index);
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    if (m->width > (1u << 20) || m->height > (1u << 23)) {
+        elm_logf(log, 0, "maps[%u]: %ux%u is too large", index, m->width, m->height);
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    if (!finite_n(m->view, 16) || !finite_n(m->proj, 16) || !isfinite(m->near_plane) ||
+        !isfinite(m->far_plane) || !(m->far_plane > m->near_plane)) {
+        elm_logf(log, 0, "maps[%u]: invalid matrices or depth range", index);
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    r->px = m->pixels;
+    r->w = (int)m->width;
+    r->h = r->cube ? (int)m->width : (int)m->height;
+    memcpy(r->view, m->view, sizeof r->view);
+    memcpy(r->proj, m->proj, sizeof r->proj);
+    if (!r->cube && !elm_mat4_invert(m->proj, r->inv_proj)) {
+        elm_logf(log, 0, "maps[%u]: the projection matrix is singular", index);
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    /* normal matrix: inverse transpose of the view's 3x3 = cofactors / det */
+    const double *v = m->view;
+    double a = v[0], b = v[4], c = v[8], d = v[1], e = v[5], f = v[9], g = v[2], h = v[6], i = v[10];
+    double A = e * i - f * h, B = -(d * i - f * g), C = d * h - e * g;
+    double D = -(b * i - c * h), E = a * i - c * g, F = -(a * h - b * g);
+    double G = b * f - c * e, Hc = -(a * f - c * d), I = a * e - b * d;
+    double det = a * A + b * B + c * C;
+    if (!(fabs(det) > 1e-300)) {
+        elm_logf(log, 0, "maps[%u]: the view matrix is singular", index);
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    /* row-major: n_light[row] = sum_col nmat[row*3+col] * n_world[col];
+     * the inverse transpose's (row, col) is cofactor(row, col) / det */
+    const double cof[9] = { A, B, C, D, E, F, G, Hc, I };
+    for (int k = 0; k < 9; k++)
+        r->nmat[k] = cof[k] / det;
+    r->farp = m->far_plane;
+    r->range = m->far_plane - m->near_plane;
+    r->inv_range = 1.0 / r->range;
+    r->empty = m->empty_value;
+    r->bias_c = fmax(0.0, m->bias_constant);
+    r->bias_s = fmax(0.0, m->bias_slope);
+    r->bias_a = fmax(0.0, m->bias_absolute);
+    if (r->cube) {
+        r->texel[0] = r->texel[1] = 2.0 / r->w;
+    } else {
+        /* orthographic: clip w does not depend on z */
+        r->ortho = m->proj[3] == 0 && m->proj[7] == 0 && m->proj[11] == 0;
+        r->texel[0] = 2.0 / (r->w * fmax(fabs(m->proj[0]), 1e-300));
+        r->texel[1] = 2.0 / (r->h * fmax(fabs(m->proj[5]), 1e-300));
+    }
+    r->quant = integer_step(m) * r->range;
+    if (!r->cube) {
+        const double *iv = r->inv_proj;
+        double wo = iv[15] - iv[11], we = iv[15] + iv[11];
+        if (iv[3] == 0 && iv[7] == 0 && fabs(wo) > 1e-300 && fabs(we) > 1e-300) {
+            r->affine = 1;
+            for (int q = 0; q < 3; q++) {
+                double c0 = iv[q], c1 = iv[4 + q], c2 = iv[8 + q], c3 = iv[12 + q];
+                r->oc[0][q] = (c3 - c2) / wo;
+                r->oc[1][q] = c0 / wo;
+                r->oc[2][q] = c1 / wo;
+                r->dc[0][q] = (c3 + c2) / we - r->oc[0][q];
+                r->dc[1][q] = c0 / we - r->oc[1][q];
+                r->dc[2][q] = c1 / we - r->oc[2][q];
+            }
+        }
+    }
+    return ELM_OK;
+}
+
+elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, uint32_t map_count,
+                                 const elm_apply_desc *desc, volatile int *cancel, elm_apply_stats *stats,
+                                 float *out_pixels, uint8_t *const *out_masks)
+{
+    elm_apply_stats st;
+    memset(&st, 0, sizeof st);
+    if (stats)
+        *stats = st;
+    if (!p || !desc || !out_pixels || (map_count && !maps))
+        return ELM_ERR_INVALID_ARGUMENT;
+    const elm_log *log = desc->log.fn ? &desc->log : &p->log;
+    if (desc->width < 1 || desc->height < 1 || desc->width > ELM_APPLY_MAX_SIZE ||
+        desc->height > ELM_APPLY_MAX_SIZE) {
+        elm_logf(log, 0, "image size %ux%u: need 1..%d each", desc->width, desc->height, ELM_APPLY_MAX_SIZE);
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    if (desc->filter == ELM_SHADOW_PCF && desc->pcf_radius > ELM_PCF_MAX_RADIUS) {
+        elm_logf(log, 0, "PCF radius %u exceeds %d", desc->pcf_radius, ELM_PCF_MAX_RADIUS);
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    if ((unsigned)desc->filter > ELM_SHADOW_PCF || (unsigned)desc->base > ELM_BASE_UNLIT) {
+        elm_logf(log, 0, "unknown filter or base mode");
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    double inv_view[16];
+    if (!finite_n(desc->view, 16) || !finite_n(desc->proj, 16) || !elm_mat4_invert(desc->view, inv_view)) {
+        elm_logf(log, 0, "camera: view or projection matrix is not finite or not invertible");
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    map_ref *refs = calloc(map_count ? map_count : 1, sizeof *refs);
+    if (!refs)
+        return ELM_ERR_OUT_OF_MEMORY;
+    elm_status rc = ELM_OK;
+    for (uint32_t m = 0; m < map_count && rc == ELM_OK; m++)
+        rc = prepare_map(log, m, maps[m], &refs[m]);
+    if (rc != ELM_OK) {
+        free(refs);
+        return rc;
+    }
+    double eye[3] = { inv_view[12], inv_view[13], inv_view[14] };
+
+    /* Reversed-Z with zero-to-one clip depth: z' = (w - z) / 2 maps the
+     * near plane to 1 and the far plane (or infinity) to 0. */
+    double rproj[16];
+    memcpy(rproj, desc->proj, sizeof rproj);
+    for (int c = 0; c < 4; c++)
+        rproj[c * 4 + 2] = 0.5 * (desc->proj[c * 4 + 3] - desc->proj[c * 4 + 2]);
+
+    int W = (int)desc->width, H = (int)desc->height;
+    int tw = W < TILE_MAX ? W : TILE_MAX, th = H < TILE_MAX ? H : TILE_MAX;
+    rc = ensure_fbo(p, tw, th);
+    if (rc != ELM_OK) {
+        free(refs);
+        return rc;
+    }
+    elm_gl.BindFramebuffer(GL_FRAMEBUFFER, p->fbo);
+    elm_gl.ClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
+    elm_gl.Disable(GL_BLEND);
+    elm_gl.Disable(GL_SCISSOR_TEST);
+    elm_gl.Enable(GL_DEPTH_TEST);
+    elm_gl.DepthFunc(GL_GREATER);
+    elm_gl.DepthMask(GL_TRUE);
+
+    shade_job jb;
+    memset(&jb, 0, sizeof jb);
+    jb.maps = refs;
+    jb.map_count = map_count;
+    jb.desc = desc;
+    jb.cf.nearest = desc->filter == ELM_SHADOW_NEAREST;
+    jb.cf.radius = desc->filter == ELM_SHADOW_PCF ? (int)desc->pcf_radius : 1;
+    memcpy(jb.eye, eye, sizeof jb.eye);
+    jb.stride = 0;
+    jb.tile = p->tile;
+    jb.out = out_pixels;
+    jb.masks = out_masks;
+    jb.cancel = cancel;
+    atomic_init(&jb.covered, 0);
+    int threads = desc->threads > 0 ? desc->threads : 1;
+    if (threads > 64)
+        threads = 64;
+
+    for (int y0 = 0; y0 < H && rc == ELM_OK; y0 += th)
+        for (int x0 = 0; x0 < W && rc == ELM_OK; x0 += tw) {
+            int w = W - x0 < tw ? W - x0 : tw, h = H - y0 < th ? H - y0 : th;
+            double nx0 = 2.0 * x0 / W - 1.0, nx1 = 2.0 * (x0 + w) / W - 1.0;
+            double ny0 = 2.0 * y0 / H - 1.0, ny1 = 2.0 * (y0 + h) / H - 1.0;
+            double narrow[16], tproj[16];
+            elm_mat4_identity(narrow);
+            narrow[0] = 2.0 / (nx1 - nx0);
+            narrow[12] = -(nx1 + nx0) / (nx1 - nx0);
+            narrow[5] = 2.0 / (ny1 - ny0);
+            narrow[13] = -(ny1 + ny0) / (ny1 - ny0);
+            elm_mat4_mul(narrow, rproj, tproj);
+
+            double t0 = now();
+            elm_gl.Viewport(0, 0, w, h);
+            const float zero4[4] = { 0, 0, 0, 0 }, zero = 0.0f;
+            for (int a = 0; a < ATTACHMENTS; a++)
+                elm_gl.ClearBufferfv(GL_COLOR, a, zero4);
+            elm_gl.ClearBufferfv(GL_DEPTH, 0, &zero);
+            rc = draw_scene(p, desc->view, tproj, eye, cancel, &st);
+            if (rc != ELM_OK)
+                break;
+            elm_gl.Finish();
+            double t1 = now();
+            st.render += t1 - t0;
+            elm_gl.PixelStorei(GL_PACK_ALIGNMENT, 4);
+            for (int a = 0; a < ATTACHMENTS; a++) {
+                elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT0 + (GLenum)a);
+                elm_gl.ReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, p->tile[a]);
+            }
+            GLenum e = elm_gl.GetError();
+            if (e != GL_NO_ERROR) {
+                elm_logf(log, 0, "GL error 0x%x while rendering the camera image", e);
+                rc = ELM_ERR_GL;
+                break;
+            }
+            double t2 = now();
+            st.readback += t2 - t1;
+            jb.x0 = x0;
+            jb.y0 = y0;
+            jb.w = w;
+            jb.h = h;
+            jb.stride = w;
+            shade_tile(&jb, threads);
+            st.shade += now() - t2;
+            if (cancel && *cancel)
+                rc = ELM_ERR_INTERRUPTED;
+        }
+    st.covered_pixels = atomic_load(&jb.covered);
+    free(refs);
+    if (stats)
+        *stats = st;
+    return rc;
+}
+
+elm_status elm_apply_run(elm_context *ctx, const elm_scene *scene, const elm_map *const *maps,
+                         uint32_t map_count, const elm_apply_desc *desc, volatile int *cancel,
+                         elm_apply_stats *stats, float *out_pixels, uint8_t *const *out_masks)
+{
+    if (!desc)
+        return ELM_ERR_INVALID_ARGUMENT;
+    double t0 = now();
+    elm_final_pass *p = NULL;
+    elm_status rc = elm_final_pass_create(ctx, scene, &desc->log, &p);
+    if (rc != ELM_OK)
+        return rc;
+    double upload = now() - t0;
+    rc = elm_final_pass_render(p, maps, map_count, desc, cancel, stats, out_pixels, out_masks);
+    if (stats)
+        stats->upload = upload;
+    elm_final_pass_destroy(p);
+    return rc;
+}
