@@ -39,18 +39,12 @@
 #include <string.h>
 #include <time.h>
 
-#include "gl.h"
-#include "internal.h"
+#include "gpu.h"
 
 #define TILE_MAX 1024
 #define ATTACHMENTS 4
 
 enum { VAR_TEX = 1, VAR_MASK = 2, VAR_ETEX = 4, VAR_COUNT = 8 };
-
-typedef struct fp_prim {
-    GLuint vao, vbo[5], ebo;
-    uint32_t index_count;
-} fp_prim;
 
 typedef struct fp_program {
     GLuint id;
@@ -61,10 +55,7 @@ typedef struct fp_program {
 struct elm_final_pass {
     elm_log log;
     const elm_scene *scene;
-    uint32_t mesh_count, texture_count;
-    uint32_t *prim_counts;
-    fp_prim **prims;
-    GLuint *textures;
+    elm_gpu_scene gpu;          /* its own upload: base colour and emissive */
     fp_program programs[VAR_COUNT];
     GLuint fbo, color[ATTACHMENTS], depth_rb;
     int fbo_w, fbo_h;
@@ -119,134 +110,6 @@ elm_status elm_camera_matrices(const elm_camera *cam, uint32_t width, uint32_t h
 
 /* ------------------------------------------------------------ upload */
 
-static GLint gl_wrap(elm_wrap w)
-{
-    return w == ELM_WRAP_CLAMP ? GL_CLAMP_TO_EDGE : w == ELM_WRAP_MIRROR ? GL_MIRRORED_REPEAT : GL_REPEAT;
-}
-
-static GLint gl_filter(elm_filter f, int min)
-{
-    switch (f) {
-    case ELM_FILTER_NEAREST: return GL_NEAREST;
-    case ELM_FILTER_LINEAR: return GL_LINEAR;
-    case ELM_FILTER_NEAREST_MIPMAP_NEAREST: return GL_NEAREST_MIPMAP_NEAREST;
-    case ELM_FILTER_LINEAR_MIPMAP_NEAREST: return GL_LINEAR_MIPMAP_NEAREST;
-    case ELM_FILTER_NEAREST_MIPMAP_LINEAR: return GL_NEAREST_MIPMAP_LINEAR;
-    case ELM_FILTER_LINEAR_MIPMAP_LINEAR: return GL_LINEAR_MIPMAP_LINEAR;
-    default: return min ? GL_LINEAR_MIPMAP_LINEAR : GL_LINEAR;
-    }
-}
-
-/* The final pass samples base colour (albedo, alpha) and emissive. */
-static int texture_used(const elm_scene *s, uint32_t t)
-{
-    for (uint32_t i = 0; i < s->material_count; i++)
-        if (s->materials[i].base_color_texture.texture == (int32_t)t ||
-            s->materials[i].emissive_texture.texture == (int32_t)t)
-            return 1;
-    return 0;
-}
-
-static void release(elm_final_pass *p)
-{
-    if (p->prims) {
-        for (uint32_t m = 0; m < p->mesh_count; m++) {
-            if (!p->prims[m])
-                continue;
-            for (uint32_t k = 0; k < p->prim_counts[m]; k++) {
-                fp_prim *g = &p->prims[m][k];
-                if (g->vao)
-                    elm_gl.DeleteVertexArrays(1, &g->vao);
-                elm_gl.DeleteBuffers(5, g->vbo);
-                elm_gl.DeleteBuffers(1, &g->ebo);
-            }
-            free(p->prims[m]);
-        }
-    }
-    free(p->prims);
-    free(p->prim_counts);
-    p->prims = NULL;
-    p->prim_counts = NULL;
-    if (p->textures)
-        elm_gl.DeleteTextures((GLsizei)p->texture_count, p->textures);
-    free(p->textures);
-    p->textures = NULL;
-    p->mesh_count = p->texture_count = 0;
-}
-
-static elm_status upload(elm_final_pass *p, const elm_scene *s)
-{
-    p->prims = calloc(s->mesh_count ? s->mesh_count : 1, sizeof *p->prims);
-    p->prim_counts = calloc(s->mesh_count ? s->mesh_count : 1, sizeof *p->prim_counts);
-    p->textures = calloc(s->texture_count ? s->texture_count : 1, sizeof *p->textures);
-    if (!p->prims || !p->prim_counts || !p->textures)
-        return ELM_ERR_OUT_OF_MEMORY;
-    p->mesh_count = s->mesh_count;
-    p->texture_count = s->texture_count;
-    elm_gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    for (uint32_t t = 0; t < s->texture_count; t++) {
-        if (!texture_used(s, t))
-            continue;
-        const elm_texture *tx = &s->textures[t];
-        const elm_image *im = &s->images[tx->image];
-        elm_gl.GenTextures(1, &p->textures[t]);
-        elm_gl.BindTexture(GL_TEXTURE_2D, p->textures[t]);
-        /* glTF uv (0,0) = the image's top-left = GL's t = 0 for rows
-         * uploaded top first: no flip. Both uses are sRGB-encoded. */
-        elm_gl.TexImage2D(GL_TEXTURE_2D, 0, GL_SRGB8_ALPHA8, (GLsizei)im->width, (GLsizei)im->height, 0,
-                          GL_RGBA, GL_UNSIGNED_BYTE, im->pixels);
-        GLint minf = gl_filter(tx->min_filter, 1);
-        if (minf != GL_NEAREST && minf != GL_LINEAR)
-            elm_gl.GenerateMipmap(GL_TEXTURE_2D);
-        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, minf);
-        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, gl_filter(tx->mag_filter, 0));
-        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, gl_wrap(tx->wrap_s));
-        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, gl_wrap(tx->wrap_t));
-    }
-    for (uint32_t m = 0; m < s->mesh_count; m++) {
-        const elm_mesh *mesh = &s->meshes[m];
-        p->prims[m] = calloc(mesh->primitive_count ? mesh->primitive_count : 1, sizeof(fp_prim));
-        if (!p->prims[m])
-            return ELM_ERR_OUT_OF_MEMORY;
-        p->prim_counts[m] = mesh->primitive_count;
-        for (uint32_t k = 0; k < mesh->primitive_count; k++) {
-            const elm_primitive *pr = &mesh->primitives[k];
-            fp_prim *g = &p->prims[m][k];
-            g->index_count = pr->index_count;
-            if (!pr->index_count)
-                continue;
-            elm_gl.GenVertexArrays(1, &g->vao);
-            elm_gl.BindVertexArray(g->vao);
-            elm_gl.GenBuffers(5, g->vbo);
-            const float *arrays[5] = { pr->positions, pr->normals, pr->texcoords[0], pr->texcoords[1], pr->colors };
-            const int comps[5] = { 3, 3, 2, 2, 4 }, locs[5] = { 0, 1, 2, 3, 4 };
-            for (int a = 0; a < 5; a++) {
-                if (!arrays[a]) {
-                    elm_gl.DisableVertexAttribArray((GLuint)locs[a]);
-                    continue;
-                }
-                elm_gl.BindBuffer(GL_ARRAY_BUFFER, g->vbo[a]);
-                elm_gl.BufferData(GL_ARRAY_BUFFER,
-                                  (GLsizeiptr)pr->vertex_count * comps[a] * (GLsizeiptr)sizeof(float),
-                                  arrays[a], GL_STATIC_DRAW);
-                elm_gl.VertexAttribPointer((GLuint)locs[a], comps[a], GL_FLOAT, GL_FALSE, 0, NULL);
-                elm_gl.EnableVertexAttribArray((GLuint)locs[a]);
-            }
-            elm_gl.GenBuffers(1, &g->ebo);
-            elm_gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, g->ebo);
-            elm_gl.BufferData(GL_ELEMENT_ARRAY_BUFFER, (GLsizeiptr)pr->index_count * (GLsizeiptr)sizeof(uint32_t),
-                              pr->indices, GL_STATIC_DRAW);
-            elm_gl.BindVertexArray(0);
-        }
-    }
-    GLenum e = elm_gl.GetError();
-    if (e != GL_NO_ERROR) {
-        elm_logf(&p->log, 0, "GL error 0x%x while uploading the scene for the final pass (out of memory?)", e);
-        return ELM_ERR_GL;
-    }
-    return ELM_OK;
-}
-
 elm_status elm_final_pass_create(elm_context *ctx, const elm_scene *scene, const elm_log *log,
                                  elm_final_pass **out_pass)
 {
@@ -264,7 +127,7 @@ elm_status elm_final_pass_create(elm_context *ctx, const elm_scene *scene, const
         return ELM_ERR_GL;
     }
     p->scene = scene;
-    elm_status st = upload(p, scene);
+    elm_status st = elm_gpu_scene_upload(&p->gpu, scene, ELM_GPU_BASE_COLOR | ELM_GPU_EMISSIVE, &p->log);
     if (st != ELM_OK) {
         elm_final_pass_destroy(p);
         return st;
@@ -277,7 +140,7 @@ void elm_final_pass_destroy(elm_final_pass *p)
 {
     if (!p)
         return;
-    release(p);
+    elm_gpu_scene_release(&p->gpu);
     for (int i = 0; i < VAR_COUNT; i++)
         if (p->programs[i].id)
             elm_gl.DeleteProgram(p->programs[i].id);
@@ -359,24 +222,6 @@ static const char *fs_src =
     "    o_normal = vec4(nl > 0.0 ? n / nl : vec3(0.0), ns.z);\n"
     "}\n";
 
-static GLuint compile(elm_final_pass *p, GLenum type, const char *defines, const char *src)
-{
-    GLuint sh = elm_gl.CreateShader(type);
-    const char *parts[3] = { "#version 450 core\n", defines, src };
-    elm_gl.ShaderSource(sh, 3, parts, NULL);
-    elm_gl.CompileShader(sh);
-    GLint ok = 0;
-    elm_gl.GetShaderiv(sh, GL_COMPILE_STATUS, &ok);
-    if (!ok) {
-        char msg[2048] = "";
-        elm_gl.GetShaderInfoLog(sh, sizeof msg, NULL, msg);
-        elm_logf(&p->log, 0, "internal error: final-pass shader does not compile: %s", msg);
-        elm_gl.DeleteShader(sh);
-        return 0;
-    }
-    return sh;
-}
-
 static fp_program *get_program(elm_final_pass *p, int variant)
 {
     fp_program *pr = &p->programs[variant];
@@ -385,28 +230,9 @@ static fp_program *get_program(elm_final_pass *p, int variant)
     char defines[128];
     snprintf(defines, sizeof defines, "#define HAS_TEX %d\n#define HAS_MASK %d\n#define HAS_ETEX %d\n",
              !!(variant & VAR_TEX), !!(variant & VAR_MASK), !!(variant & VAR_ETEX));
-    GLuint vs = compile(p, GL_VERTEX_SHADER, defines, vs_src);
-    GLuint fs = vs ? compile(p, GL_FRAGMENT_SHADER, defines, fs_src) : 0;
-    if (!vs || !fs) {
-        if (vs)
-            elm_gl.DeleteShader(vs);
+    GLuint id = elm_gl_program(&p->log, "final-pass", defines, vs_src, fs_src);
+    if (!id)
         return NULL;
-    }
-    GLuint id = elm_gl.CreateProgram();
-    elm_gl.AttachShader(id, vs);
-    elm_gl.AttachShader(id, fs);
-    elm_gl.LinkProgram(id);
-    elm_gl.DeleteShader(vs);
-    elm_gl.DeleteShader(fs);
-    GLint ok = 0;
-    elm_gl.GetProgramiv(id, GL_LINK_STATUS, &ok);
-    if (!ok) {
-        char msg[2048] = "";
-        elm_gl.GetProgramInfoLog(id, sizeof msg, NULL, msg);
-        elm_logf(&p->log, 0, "internal error: final-pass shader does not link: %s", msg);
-        elm_gl.DeleteProgram(id);
-        return NULL;
-    }
     pr->id = id;
 #define LOC(name) pr->name = elm_gl.GetUniformLocation(id, #name)
     LOC(u_mvp); LOC(u_mrel); LOC(u_nmat); LOC(u_base_color); LOC(u_tex); LOC(u_uvxf); LOC(u_texcoord);
@@ -469,63 +295,10 @@ static elm_status ensure_fbo(elm_final_pass *p, int w, int h)
 
 /* ------------------------------------------------------------ draw */
 
-/* Conservative: is the local box entirely outside one clip plane of mvp
- * (zero-to-one clip depth)? */
-static int box_outside(const double mvp[16], const float bmin[3], const float bmax[3])
-{
-    int out_mask = 0x3F;
-    for (int c = 0; c < 8; c++) {
-        double pt[3] = { (c & 1) ? bmax[0] : bmin[0], (c & 2) ? bmax[1] : bmin[1], (c & 4) ? bmax[2] : bmin[2] };
-        double q[4];
-        for (int r = 0; r < 4; r++)
-            q[r] = mvp[r] * pt[0] + mvp[4 + r] * pt[1] + mvp[8 + r] * pt[2] + mvp[12 + r];
-        int m = 0;
-        if (q[0] > q[3]) m |= 1;
-        if (q[0] < -q[3]) m |= 2;
-        if (q[1] > q[3]) m |= 4;
-        if (q[1] < -q[3]) m |= 8;
-        if (q[2] > q[3]) m |= 16;
-        if (q[2] < 0.0) m |= 32;
-        out_mask &= m;
-        if (!out_mask)
-            return 0;
-    }
-    return 1;
-}
-
 static double det3(const double m[16])
 {
     return m[0] * (m[5] * m[10] - m[9] * m[6]) - m[4] * (m[1] * m[10] - m[9] * m[2]) +
            m[8] * (m[1] * m[6] - m[5] * m[2]);
-}
-
-/* Inverse transpose of m's 3x3 (cofactors / det), column major, for GL.
- * Only the direction matters: a singular m gives the cofactors alone. */
-static void normal_matrix(const double m[16], float out[9])
-{
-    double a = m[0], b = m[4], c = m[8], d = m[1], e = m[5], f = m[9], g = m[2], h = m[6], i = m[10];
-    double A = e * i - f * h, B = -(d * i - f * g), C = d * h - e * g;
-    double D = -(b * i - c * h), E = a * i - c * g, F = -(a * h - b * g);
-    double G = b * f - c * e, H = -(a * f - c * d), I = a * e - b * d;
-    double det = a * A + b * B + c * C;
-    double k = det != 0.0 ? 1.0 / det : 1.0;
-    /* (row, col) of the inverse transpose = cofactor (row, col) / det;
-     * column major: column 0 = (A, D, G) */
-    const double r[9] = { A * k, D * k, G * k, B * k, E * k, H * k, C * k, F * k, I * k };
-    for (int q = 0; q < 9; q++)
-        out[q] = (float)r[q];
-}
-
-static void to_float(const double *d, float *f, int n)
-{
-    for (int i = 0; i < n; i++)
-        f[i] = (float)d[i];
-}
-
-static void uv_matrix(const float t[6], float out[9])
-{
-    const float m[9] = { t[0], t[1], 0, t[2], t[3], 0, t[4], t[5], 1 };
-    memcpy(out, m, sizeof m);
 }
 
 static elm_status draw_scene(elm_final_pass *p, const double view[16], const double proj[16],
@@ -552,25 +325,25 @@ static elm_status draw_scene(elm_final_pass *p, const double view[16], const dou
         elm_mat4_mul(to_rel, inst->world, mrel);
         elm_mat4_mul(view, inst->world, mv);
         float fmvp[16], fmrel[16], fnmat[9];
-        to_float(mvp, fmvp, 16);
-        to_float(mrel, fmrel, 16);
-        normal_matrix(inst->world, fnmat);
+        elm_to_float(mvp, fmvp, 16);
+        elm_to_float(mrel, fmrel, 16);
+        elm_normal_matrix(inst->world, fnmat);
         /* A mirroring transform (instance or camera) flips the winding. */
         int mirrored = (det3(mv) < 0) != (proj[0] * proj[5] < 0);
         for (uint32_t k = 0; k < mesh->primitive_count; k++) {
             const elm_primitive *pr = &mesh->primitives[k];
-            const fp_prim *g = &p->prims[inst->mesh][k];
+            const elm_gpu_prim *g = &p->gpu.prims[inst->mesh][k];
             if (!g->index_count)
                 continue;
-            if (box_outside(mvp, pr->bounds_min, pr->bounds_max)) {
+            if (elm_box_outside(mvp, pr->bounds_min, pr->bounds_max)) {
                 st->triangles_culled += pr->index_count / 3;
                 continue;
             }
             const elm_material *mat = pr->material >= 0 ? &s->materials[pr->material] : &def;
             int tex = mat->base_color_texture.texture;
-            int has_tex = tex >= 0 && p->textures[tex] && pr->texcoords[mat->base_color_texture.texcoord];
+            int has_tex = tex >= 0 && p->gpu.textures[tex] && pr->texcoords[mat->base_color_texture.texcoord];
             int etex = mat->emissive_texture.texture;
-            int has_etex = etex >= 0 && p->textures[etex] && pr->texcoords[mat->emissive_texture.texcoord];
+            int has_etex = etex >= 0 && p->gpu.textures[etex] && pr->texcoords[mat->emissive_texture.texcoord];
             /* BLEND like the bake: a surface where alpha >= cutoff (0.5). */
             int mask = mat->alpha_mode != ELM_ALPHA_OPAQUE;
             int variant = (has_tex ? VAR_TEX : 0) | (mask ? VAR_MASK : 0) | (has_etex ? VAR_ETEX : 0);
@@ -586,19 +359,19 @@ static elm_status draw_scene(elm_final_pass *p, const double view[16], const dou
             elm_gl.Uniform1f(prog->u_cutoff, mat->alpha_mode == ELM_ALPHA_MASK ? mat->alpha_cutoff : 0.5f);
             float uvxf[9];
             if (has_tex) {
-                uv_matrix(mat->base_color_texture.transform, uvxf);
+                elm_uv_matrix(mat->base_color_texture.transform, uvxf);
                 elm_gl.UniformMatrix3fv(prog->u_uvxf, 1, GL_FALSE, uvxf);
                 elm_gl.Uniform1i(prog->u_texcoord, (GLint)mat->base_color_texture.texcoord);
                 elm_gl.ActiveTexture(GL_TEXTURE0);
-                elm_gl.BindTexture(GL_TEXTURE_2D, p->textures[tex]);
+                elm_gl.BindTexture(GL_TEXTURE_2D, p->gpu.textures[tex]);
                 elm_gl.Uniform1i(prog->u_tex, 0);
             }
             if (has_etex) {
-                uv_matrix(mat->emissive_texture.transform, uvxf);
+                elm_uv_matrix(mat->emissive_texture.transform, uvxf);
                 elm_gl.UniformMatrix3fv(prog->u_euvxf, 1, GL_FALSE, uvxf);
                 elm_gl.Uniform1i(prog->u_etexcoord, (GLint)mat->emissive_texture.texcoord);
                 elm_gl.ActiveTexture(GL_TEXTURE1);
-                elm_gl.BindTexture(GL_TEXTURE_2D, p->textures[etex]);
+                elm_gl.BindTexture(GL_TEXTURE_2D, p->gpu.textures[etex]);
                 elm_gl.Uniform1i(prog->u_etex, 1);
                 elm_gl.ActiveTexture(GL_TEXTURE0);
             }

@@ -19,18 +19,12 @@
 #include <string.h>
 #include <time.h>
 
-#include "gl.h"
-#include "internal.h"
+#include "gpu.h"
 
 #define TILE_MAX 2048
 #define EMPTY_FLOAT (-1.0f)
 
 enum { VAR_TEX = 1, VAR_MASK = 2, VAR_DIRECTIONAL = 4, VAR_COUNT = 8 };
-
-typedef struct gpu_prim {
-    GLuint vao, vbo[5], ebo;
-    uint32_t index_count;
-} gpu_prim;
 
 typedef struct program {
     GLuint id;
@@ -43,12 +37,7 @@ struct elm_context {
     elm_log log;
     OSMesaContext osmesa;
     unsigned char dummy[4 * 4];
-    const elm_scene *scene;     /* uploaded scene (identity only: never read
-                                   after the caller may have freed it) */
-    uint32_t mesh_count, texture_count;
-    uint32_t *prim_counts;      /* per mesh */
-    gpu_prim **prims;           /* per mesh, per primitive */
-    GLuint *textures;           /* per scene texture */
+    elm_gpu_scene gpu;          /* the uploaded scene */
     GLuint fbo, color_tex, depth_rb;
     int fbo_size;
     program programs[VAR_COUNT];
@@ -102,38 +91,11 @@ elm_status elm_context_create(const elm_context_desc *desc, elm_context **out_ct
     return ELM_OK;
 }
 
-static void release_scene(elm_context *c)
-{
-    if (c->prims) {
-        for (uint32_t m = 0; m < c->mesh_count; m++) {
-            if (!c->prims[m])
-                continue;
-            for (uint32_t p = 0; p < c->prim_counts[m]; p++) {
-                gpu_prim *g = &c->prims[m][p];
-                elm_gl.DeleteVertexArrays(1, &g->vao);
-                elm_gl.DeleteBuffers(5, g->vbo);
-                elm_gl.DeleteBuffers(1, &g->ebo);
-            }
-            free(c->prims[m]);
-        }
-    }
-    free(c->prims);
-    free(c->prim_counts);
-    c->prims = NULL;
-    c->prim_counts = NULL;
-    if (c->textures)
-        elm_gl.DeleteTextures((GLsizei)c->texture_count, c->textures);
-    free(c->textures);
-    c->textures = NULL;
-    c->scene = NULL;
-    c->mesh_count = c->texture_count = 0;
-}
-
 void elm_context_destroy(elm_context *c)
 {
     if (!c)
         return;
-    release_scene(c);
+    elm_gpu_scene_release(&c->gpu);
     for (int i = 0; i < VAR_COUNT; i++)
         if (c->programs[i].id)
             elm_gl.DeleteProgram(c->programs[i].id);
@@ -149,112 +111,13 @@ void elm_context_destroy(elm_context *c)
 
 /* ------------------------------------------------------------ upload */
 
-static GLint gl_wrap(elm_wrap w)
-{
-    return w == ELM_WRAP_CLAMP ? GL_CLAMP_TO_EDGE : w == ELM_WRAP_MIRROR ? GL_MIRRORED_REPEAT : GL_REPEAT;
-}
-
-static GLint gl_filter(elm_filter f, int min)
-{
-    switch (f) {
-    case ELM_FILTER_NEAREST: return GL_NEAREST;
-    case ELM_FILTER_LINEAR: return GL_LINEAR;
-    case ELM_FILTER_NEAREST_MIPMAP_NEAREST: return GL_NEAREST_MIPMAP_NEAREST;
-    case ELM_FILTER_LINEAR_MIPMAP_NEAREST: return GL_LINEAR_MIPMAP_NEAREST;
-    case ELM_FILTER_NEAREST_MIPMAP_LINEAR: return GL_NEAREST_MIPMAP_LINEAR;
-    case ELM_FILTER_LINEAR_MIPMAP_LINEAR: return GL_LINEAR_MIPMAP_LINEAR;
-    default: return min ? GL_LINEAR_MIPMAP_LINEAR : GL_LINEAR;
-    }
-}
-
-/* Textures a bake samples: base colour only (emissive is not light). */
-static int texture_used(const elm_scene *s, uint32_t t)
-{
-    for (uint32_t i = 0; i < s->material_count; i++)
-        if (s->materials[i].base_color_texture.texture == (int32_t)t)
-            return 1;
-    return 0;
-}
-
 elm_status elm_context_upload(elm_context *c, const elm_scene *s)
 {
-    release_scene(c);
+    elm_gpu_scene_release(&c->gpu);
     if (!s)
         return ELM_OK;
-    c->prims = calloc(s->mesh_count ? s->mesh_count : 1, sizeof *c->prims);
-    c->prim_counts = calloc(s->mesh_count ? s->mesh_count : 1, sizeof *c->prim_counts);
-    c->textures = calloc(s->texture_count ? s->texture_count : 1, sizeof *c->textures);
-    if (!c->prims || !c->prim_counts || !c->textures) {
-        release_scene(c);
-        return ELM_ERR_OUT_OF_MEMORY;
-    }
-    c->mesh_count = s->mesh_count;
-    c->texture_count = s->texture_count;
-    c->scene = s;
-    elm_gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    for (uint32_t t = 0; t < s->texture_count; t++) {
-        if (!texture_used(s, t))
-            continue;
-        const elm_texture *tx = &s->textures[t];
-        const elm_image *im = &s->images[tx->image];
-        elm_gl.GenTextures(1, &c->textures[t]);
-        elm_gl.BindTexture(GL_TEXTURE_2D, c->textures[t]);
-        /* Rows top first: glTF's uv (0,0) is the image's top-left, which is
-         * where GL's t = 0 lands; no flip needed. */
-        elm_gl.TexImage2D(GL_TEXTURE_2D, 0, GL_SRGB8_ALPHA8, (GLsizei)im->width, (GLsizei)im->height, 0,
-                          GL_RGBA, GL_UNSIGNED_BYTE, im->pixels);
-        GLint minf = gl_filter(tx->min_filter, 1);
-        if (minf != GL_NEAREST && minf != GL_LINEAR)
-            elm_gl.GenerateMipmap(GL_TEXTURE_2D);
-        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, minf);
-        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, gl_filter(tx->mag_filter, 0));
-        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, gl_wrap(tx->wrap_s));
-        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, gl_wrap(tx->wrap_t));
-    }
-    for (uint32_t m = 0; m < s->mesh_count; m++) {
-        const elm_mesh *mesh = &s->meshes[m];
-        c->prims[m] = calloc(mesh->primitive_count ? mesh->primitive_count : 1, sizeof(gpu_prim));
-        if (!c->prims[m]) {
-            release_scene(c);
-            return ELM_ERR_OUT_OF_MEMORY;
-        }
-        c->prim_counts[m] = mesh->primitive_count;
-        for (uint32_t p = 0; p < mesh->primitive_count; p++) {
-            const elm_primitive *pr = &mesh->primitives[p];
-            gpu_prim *g = &c->prims[m][p];
-            g->index_count = pr->index_count;
-            if (!pr->index_count)
-                continue;
-            elm_gl.GenVertexArrays(1, &g->vao);
-            elm_gl.BindVertexArray(g->vao);
-            elm_gl.GenBuffers(5, g->vbo);
-            const float *arrays[5] = { pr->positions, pr->normals, pr->texcoords[0], pr->texcoords[1], pr->colors };
-            const int comps[5] = { 3, 3, 2, 2, 4 };
-            for (int a = 0; a < 5; a++) {
-                if (!arrays[a]) {
-                    elm_gl.DisableVertexAttribArray((GLuint)a);
-                    continue;
-                }
-                elm_gl.BindBuffer(GL_ARRAY_BUFFER, g->vbo[a]);
-                elm_gl.BufferData(GL_ARRAY_BUFFER, (GLsizeiptr)pr->vertex_count * comps[a] * (GLsizeiptr)sizeof(float),
-                                  arrays[a], GL_STATIC_DRAW);
-                elm_gl.VertexAttribPointer((GLuint)a, comps[a], GL_FLOAT, GL_FALSE, 0, NULL);
-                elm_gl.EnableVertexAttribArray((GLuint)a);
-            }
-            elm_gl.GenBuffers(1, &g->ebo);
-            elm_gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, g->ebo);
-            elm_gl.BufferData(GL_ELEMENT_ARRAY_BUFFER, (GLsizeiptr)pr->index_count * (GLsizeiptr)sizeof(uint32_t),
-                              pr->indices, GL_STATIC_DRAW);
-            elm_gl.BindVertexArray(0);
-        }
-    }
-    GLenum e = elm_gl.GetError();
-    if (e != GL_NO_ERROR) {
-        elm_logf(&c->log, 0, "GL error 0x%x while uploading the scene (out of memory?)", e);
-        release_scene(c);
-        return ELM_ERR_GL;
-    }
-    return ELM_OK;
+    /* A bake samples base colour only: emissive light is not in an ELM. */
+    return elm_gpu_scene_upload(&c->gpu, s, ELM_GPU_BASE_COLOR, &c->log);
 }
 
 /* ------------------------------------------------------------ shaders */
@@ -333,24 +196,6 @@ static const char *fs_src =
     "    o_light = vec4(radiance, z + bias);\n"
     "}\n";
 
-static GLuint compile(elm_context *c, GLenum type, const char *defines, const char *src)
-{
-    GLuint sh = elm_gl.CreateShader(type);
-    const char *parts[3] = { "#version 450 core\n", defines, src };
-    elm_gl.ShaderSource(sh, 3, parts, NULL);
-    elm_gl.CompileShader(sh);
-    GLint ok = 0;
-    elm_gl.GetShaderiv(sh, GL_COMPILE_STATUS, &ok);
-    if (!ok) {
-        char log[2048] = "";
-        elm_gl.GetShaderInfoLog(sh, sizeof log, NULL, log);
-        elm_logf(&c->log, 0, "internal error: shader does not compile: %s", log);
-        elm_gl.DeleteShader(sh);
-        return 0;
-    }
-    return sh;
-}
-
 static program *get_program(elm_context *c, int variant)
 {
     program *p = &c->programs[variant];
@@ -359,25 +204,9 @@ static program *get_program(elm_context *c, int variant)
     char defines[128];
     snprintf(defines, sizeof defines, "#define HAS_TEX %d\n#define HAS_MASK %d\n#define DIRECTIONAL %d\n",
              !!(variant & VAR_TEX), !!(variant & VAR_MASK), !!(variant & VAR_DIRECTIONAL));
-    GLuint vs = compile(c, GL_VERTEX_SHADER, defines, vs_src);
-    GLuint fs = compile(c, GL_FRAGMENT_SHADER, defines, fs_src);
-    if (!vs || !fs)
+    GLuint id = elm_gl_program(&c->log, "bake", defines, vs_src, fs_src);
+    if (!id)
         return NULL;
-    GLuint id = elm_gl.CreateProgram();
-    elm_gl.AttachShader(id, vs);
-    elm_gl.AttachShader(id, fs);
-    elm_gl.LinkProgram(id);
-    elm_gl.DeleteShader(vs);
-    elm_gl.DeleteShader(fs);
-    GLint ok = 0;
-    elm_gl.GetProgramiv(id, GL_LINK_STATUS, &ok);
-    if (!ok) {
-        char log[2048] = "";
-        elm_gl.GetProgramInfoLog(id, sizeof log, NULL, log);
-        elm_logf(&c->log, 0, "internal error: shader does not link: %s", log);
-        elm_gl.DeleteProgram(id);
-        return NULL;
-    }
     p->id = id;
 #define LOC(name) p->name = elm_gl.GetUniformLocation(id, #name)
     LOC(u_mvp); LOC(u_mv); LOC(u_nmat); LOC(u_light_rgb); LOC(u_ambient); LOC(u_spot_dir);
@@ -425,53 +254,6 @@ static elm_status ensure_fbo(elm_context *c, int size)
 
 /* ------------------------------------------------------------ draw */
 
-/* Conservative test: is the world box entirely outside one clip plane? */
-static int box_outside(const double mvp[16], const float bmin[3], const float bmax[3])
-{
-    int out_mask = 0x3F;
-    for (int c = 0; c < 8; c++) {
-        double p[4] = { (c & 1) ? bmax[0] : bmin[0], (c & 2) ? bmax[1] : bmin[1], (c & 4) ? bmax[2] : bmin[2], 1.0 };
-        double q[4];
-        for (int r = 0; r < 4; r++)
-            q[r] = mvp[r] * p[0] + mvp[4 + r] * p[1] + mvp[8 + r] * p[2] + mvp[12 + r];
-        int m = 0;
-        if (q[0] > q[3]) m |= 1;
-        if (q[0] < -q[3]) m |= 2;
-        if (q[1] > q[3]) m |= 4;
-        if (q[1] < -q[3]) m |= 8;
-        if (q[2] > q[3]) m |= 16;
-        if (q[2] < 0.0) m |= 32;  /* zero-to-one clip depth */
-        out_mask &= m;
-        if (!out_mask)
-            return 0;
-    }
-    return out_mask != 0;
-}
-
-static void to_float(const double *d, float *f, int n)
-{
-    for (int i = 0; i < n; i++)
-        f[i] = (float)d[i];
-}
-
-/* Normal matrix (inverse transpose of the upper 3x3) of mv; returns the
- * determinant's sign of the 3x3 (for winding). */
-static int normal_matrix(const double mv[16], float out[9])
-{
-    double a = mv[0], b = mv[4], c = mv[8], d = mv[1], e = mv[5], f = mv[9], g = mv[2], h = mv[6], i = mv[10];
-    double A = e * i - f * h, B = -(d * i - f * g), C = d * h - e * g;
-    double D = -(b * i - c * h), E = a * i - c * g, F = -(a * h - b * g);
-    double G = b * f - c * e, H = -(a * f - c * d), I = a * e - b * d;
-    double det = a * A + b * B + c * C;
-    double inv = det != 0.0 ? 1.0 / det : 0.0;
-    /* inverse transpose = cofactor matrix / det; A..I are the cofactors
-     * of rows 0..2, so column 0 is (A, D, G). */
-    double m[9] = { A * inv, D * inv, G * inv, B * inv, E * inv, H * inv, C * inv, F * inv, I * inv };
-    for (int k = 0; k < 9; k++)
-        out[k] = (float)m[k];
-    return det < 0 ? -1 : 1;
-}
-
 typedef struct pass {
     const elm_scene *scene;
     const elm_light *light;
@@ -496,15 +278,15 @@ static elm_status draw_scene(elm_context *c, const pass *ps, volatile int *cance
         elm_mat4_mul(ps->view, inst->world, mv);
         elm_mat4_mul(ps->proj, mv, mvp);
         float fmv[16], fmvp[16], nmat[9];
-        to_float(mv, fmv, 16);
-        to_float(mvp, fmvp, 16);
-        int sign = normal_matrix(mv, nmat);
+        elm_to_float(mv, fmv, 16);
+        elm_to_float(mvp, fmvp, 16);
+        int sign = elm_normal_matrix(mv, nmat);
         for (uint32_t p = 0; p < mesh->primitive_count; p++) {
             const elm_primitive *pr = &mesh->primitives[p];
-            const gpu_prim *g = &c->prims[inst->mesh][p];
+            const elm_gpu_prim *g = &c->gpu.prims[inst->mesh][p];
             if (!g->index_count)
                 continue;
-            if (box_outside(mvp, pr->bounds_min, pr->bounds_max)) {
+            if (elm_box_outside(mvp, pr->bounds_min, pr->bounds_max)) {
                 map->triangles_culled += pr->index_count / 3;
                 continue;
             }
@@ -514,7 +296,7 @@ static elm_status draw_scene(elm_context *c, const pass *ps, volatile int *cance
             };
             const elm_material *mat = pr->material >= 0 ? &s->materials[pr->material] : &def;
             int tex = mat->base_color_texture.texture;
-            int has_tex = tex >= 0 && c->textures[tex] &&
+            int has_tex = tex >= 0 && c->gpu.textures[tex] &&
                           pr->texcoords[mat->base_color_texture.texcoord] != NULL;
             /* BLEND is baked like MASK at its cutoff: a surface casts a
              * shadow and receives light where alpha >= cutoff (0.5). */
@@ -545,12 +327,12 @@ static elm_status draw_scene(elm_context *c, const pass *ps, volatile int *cance
             elm_gl.Uniform1f(prog->u_bias_s, (float)ps->params->bias_slope);
             elm_gl.Uniform1f(prog->u_bias_a, (float)ps->params->bias_absolute);
             if (has_tex) {
-                const float *t = mat->base_color_texture.transform;
-                float uvxf[9] = { t[0], t[1], 0, t[2], t[3], 0, t[4], t[5], 1 };
+                float uvxf[9];
+                elm_uv_matrix(mat->base_color_texture.transform, uvxf);
                 elm_gl.UniformMatrix3fv(prog->u_uvxf, 1, GL_FALSE, uvxf);
                 elm_gl.Uniform1i(prog->u_texcoord, (GLint)mat->base_color_texture.texcoord);
                 elm_gl.ActiveTexture(GL_TEXTURE0);
-                elm_gl.BindTexture(GL_TEXTURE_2D, c->textures[tex]);
+                elm_gl.BindTexture(GL_TEXTURE_2D, c->gpu.textures[tex]);
                 elm_gl.Uniform1i(prog->u_tex, 0);
             }
             if (mat->double_sided) {
@@ -600,7 +382,7 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     *out_map = NULL;
     elm_bake_stats st = { 0, 0, 0, 0 };
     elm_status rc;
-    if (c->scene != scene) {
+    if (c->gpu.scene != scene) {
         double t0 = now();
         rc = elm_context_upload(c, scene);
         if (rc != ELM_OK)

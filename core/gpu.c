@@ -1,0 +1,239 @@
+/* gpu.c - the GL side both passes share (see gpu.h). */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "gpu.h"
+
+static GLint gl_wrap(elm_wrap w)
+{
+    return w == ELM_WRAP_CLAMP ? GL_CLAMP_TO_EDGE : w == ELM_WRAP_MIRROR ? GL_MIRRORED_REPEAT : GL_REPEAT;
+}
+
+static GLint gl_filter(elm_filter f, int min)
+{
+    switch (f) {
+    case ELM_FILTER_NEAREST: return GL_NEAREST;
+    case ELM_FILTER_LINEAR: return GL_LINEAR;
+    case ELM_FILTER_NEAREST_MIPMAP_NEAREST: return GL_NEAREST_MIPMAP_NEAREST;
+    case ELM_FILTER_LINEAR_MIPMAP_NEAREST: return GL_LINEAR_MIPMAP_NEAREST;
+    case ELM_FILTER_NEAREST_MIPMAP_LINEAR: return GL_NEAREST_MIPMAP_LINEAR;
+    case ELM_FILTER_LINEAR_MIPMAP_LINEAR: return GL_LINEAR_MIPMAP_LINEAR;
+    default: return min ? GL_LINEAR_MIPMAP_LINEAR : GL_LINEAR;
+    }
+}
+
+static int texture_used(const elm_scene *s, uint32_t t, int uses)
+{
+    for (uint32_t i = 0; i < s->material_count; i++)
+        if (((uses & ELM_GPU_BASE_COLOR) && s->materials[i].base_color_texture.texture == (int32_t)t) ||
+            ((uses & ELM_GPU_EMISSIVE) && s->materials[i].emissive_texture.texture == (int32_t)t))
+            return 1;
+    return 0;
+}
+
+void elm_gpu_scene_release(elm_gpu_scene *g)
+{
+    if (g->prims) {
+        for (uint32_t m = 0; m < g->mesh_count; m++) {
+            if (!g->prims[m])
+                continue;
+            for (uint32_t p = 0; p < g->prim_counts[m]; p++) {
+                elm_gpu_prim *gp = &g->prims[m][p];
+                if (!gp->vao)
+                    continue;
+                elm_gl.DeleteVertexArrays(1, &gp->vao);
+                elm_gl.DeleteBuffers(5, gp->vbo);
+                elm_gl.DeleteBuffers(1, &gp->ebo);
+            }
+            free(g->prims[m]);
+        }
+    }
+    free(g->prims);
+    free(g->prim_counts);
+    if (g->textures)
+        elm_gl.DeleteTextures((GLsizei)g->texture_count, g->textures);
+    free(g->textures);
+    memset(g, 0, sizeof *g);
+}
+
+static void upload_texture(const elm_scene *s, uint32_t t, GLuint *out)
+{
+    const elm_texture *tx = &s->textures[t];
+    const elm_image *im = &s->images[tx->image];
+    elm_gl.GenTextures(1, out);
+    elm_gl.BindTexture(GL_TEXTURE_2D, *out);
+    /* Rows top first: glTF's uv (0,0) is the image's top-left, which is
+     * where GL's t = 0 lands; no flip. Base colour and emissive are both
+     * sRGB-encoded: GL decodes before filtering. */
+    elm_gl.TexImage2D(GL_TEXTURE_2D, 0, GL_SRGB8_ALPHA8, (GLsizei)im->width, (GLsizei)im->height, 0, GL_RGBA,
+                      GL_UNSIGNED_BYTE, im->pixels);
+    GLint minf = gl_filter(tx->min_filter, 1);
+    if (minf != GL_NEAREST && minf != GL_LINEAR)
+        elm_gl.GenerateMipmap(GL_TEXTURE_2D);
+    elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, minf);
+    elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, gl_filter(tx->mag_filter, 0));
+    elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, gl_wrap(tx->wrap_s));
+    elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, gl_wrap(tx->wrap_t));
+}
+
+static void upload_primitive(const elm_primitive *pr, elm_gpu_prim *gp)
+{
+    gp->index_count = pr->index_count;
+    if (!pr->index_count)
+        return;
+    elm_gl.GenVertexArrays(1, &gp->vao);
+    elm_gl.BindVertexArray(gp->vao);
+    elm_gl.GenBuffers(5, gp->vbo);
+    const float *arrays[5] = { pr->positions, pr->normals, pr->texcoords[0], pr->texcoords[1], pr->colors };
+    const int comps[5] = { 3, 3, 2, 2, 4 };
+    for (int a = 0; a < 5; a++) {
+        if (!arrays[a]) {
+            elm_gl.DisableVertexAttribArray((GLuint)a);
+            continue;
+        }
+        elm_gl.BindBuffer(GL_ARRAY_BUFFER, gp->vbo[a]);
+        elm_gl.BufferData(GL_ARRAY_BUFFER, (GLsizeiptr)pr->vertex_count * comps[a] * (GLsizeiptr)sizeof(float),
+                          arrays[a], GL_STATIC_DRAW);
+        elm_gl.VertexAttribPointer((GLuint)a, comps[a], GL_FLOAT, GL_FALSE, 0, NULL);
+        elm_gl.EnableVertexAttribArray((GLuint)a);
+    }
+    elm_gl.GenBuffers(1, &gp->ebo);
+    elm_gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, gp->ebo);
+    elm_gl.BufferData(GL_ELEMENT_ARRAY_BUFFER, (GLsizeiptr)pr->index_count * (GLsizeiptr)sizeof(uint32_t),
+                      pr->indices, GL_STATIC_DRAW);
+    elm_gl.BindVertexArray(0);
+}
+
+elm_status elm_gpu_scene_upload(elm_gpu_scene *g, const elm_scene *s, int uses, const elm_log *log)
+{
+    memset(g, 0, sizeof *g);
+    g->prims = calloc(s->mesh_count ? s->mesh_count : 1, sizeof *g->prims);
+    g->prim_counts = calloc(s->mesh_count ? s->mesh_count : 1, sizeof *g->prim_counts);
+    g->textures = calloc(s->texture_count ? s->texture_count : 1, sizeof *g->textures);
+    if (!g->prims || !g->prim_counts || !g->textures) {
+        elm_gpu_scene_release(g);
+        return ELM_ERR_OUT_OF_MEMORY;
+    }
+    g->mesh_count = s->mesh_count;
+    g->texture_count = s->texture_count;
+    elm_gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    for (uint32_t t = 0; t < s->texture_count; t++)
+        if (texture_used(s, t, uses))
+            upload_texture(s, t, &g->textures[t]);
+    for (uint32_t m = 0; m < s->mesh_count; m++) {
+        const elm_mesh *mesh = &s->meshes[m];
+        g->prims[m] = calloc(mesh->primitive_count ? mesh->primitive_count : 1, sizeof(elm_gpu_prim));
+        if (!g->prims[m]) {
+            elm_gpu_scene_release(g);
+            return ELM_ERR_OUT_OF_MEMORY;
+        }
+        g->prim_counts[m] = mesh->primitive_count;
+        for (uint32_t p = 0; p < mesh->primitive_count; p++)
+            upload_primitive(&mesh->primitives[p], &g->prims[m][p]);
+    }
+    GLenum e = elm_gl.GetError();
+    if (e != GL_NO_ERROR) {
+        elm_logf(log, 0, "GL error 0x%x while uploading the scene (out of memory?)", e);
+        elm_gpu_scene_release(g);
+        return ELM_ERR_GL;
+    }
+    g->scene = s;
+    return ELM_OK;
+}
+
+static GLuint compile(const elm_log *log, const char *what, GLenum type, const char *defines, const char *src)
+{
+    GLuint sh = elm_gl.CreateShader(type);
+    const char *parts[3] = { "#version 450 core\n", defines, src };
+    elm_gl.ShaderSource(sh, 3, parts, NULL);
+    elm_gl.CompileShader(sh);
+    GLint ok = 0;
+    elm_gl.GetShaderiv(sh, GL_COMPILE_STATUS, &ok);
+    if (!ok) {
+        char msg[2048] = "";
+        elm_gl.GetShaderInfoLog(sh, sizeof msg, NULL, msg);
+        elm_logf(log, 0, "internal error: %s shader does not compile: %s", what, msg);
+        elm_gl.DeleteShader(sh);
+        return 0;
+    }
+    return sh;
+}
+
+GLuint elm_gl_program(const elm_log *log, const char *what, const char *defines, const char *vs_src,
+                      const char *fs_src)
+{
+    GLuint vs = compile(log, what, GL_VERTEX_SHADER, defines, vs_src);
+    GLuint fs = vs ? compile(log, what, GL_FRAGMENT_SHADER, defines, fs_src) : 0;
+    if (!vs || !fs) {
+        if (vs)
+            elm_gl.DeleteShader(vs);
+        return 0;
+    }
+    GLuint id = elm_gl.CreateProgram();
+    elm_gl.AttachShader(id, vs);
+    elm_gl.AttachShader(id, fs);
+    elm_gl.LinkProgram(id);
+    elm_gl.DeleteShader(vs);
+    elm_gl.DeleteShader(fs);
+    GLint ok = 0;
+    elm_gl.GetProgramiv(id, GL_LINK_STATUS, &ok);
+    if (!ok) {
+        char msg[2048] = "";
+        elm_gl.GetProgramInfoLog(id, sizeof msg, NULL, msg);
+        elm_logf(log, 0, "internal error: %s shader does not link: %s", what, msg);
+        elm_gl.DeleteProgram(id);
+        return 0;
+    }
+    return id;
+}
+
+int elm_box_outside(const double mvp[16], const float bmin[3], const float bmax[3])
+{
+    int out_mask = 0x3F;
+    for (int c = 0; c < 8; c++) {
+        double p[3] = { (c & 1) ? bmax[0] : bmin[0], (c & 2) ? bmax[1] : bmin[1], (c & 4) ? bmax[2] : bmin[2] };
+        double q[4];
+        for (int r = 0; r < 4; r++)
+            q[r] = mvp[r] * p[0] + mvp[4 + r] * p[1] + mvp[8 + r] * p[2] + mvp[12 + r];
+        int m = 0;
+        if (q[0] > q[3]) m |= 1;
+        if (q[0] < -q[3]) m |= 2;
+        if (q[1] > q[3]) m |= 4;
+        if (q[1] < -q[3]) m |= 8;
+        if (q[2] > q[3]) m |= 16;
+        if (q[2] < 0.0) m |= 32;
+        out_mask &= m;
+        if (!out_mask)
+            return 0;
+    }
+    return 1;
+}
+
+int elm_normal_matrix(const double m[16], float out[9])
+{
+    double a = m[0], b = m[4], c = m[8], d = m[1], e = m[5], f = m[9], g = m[2], h = m[6], i = m[10];
+    double A = e * i - f * h, B = -(d * i - f * g), C = d * h - e * g;
+    double D = -(b * i - c * h), E = a * i - c * g, F = -(a * h - b * g);
+    double G = b * f - c * e, H = -(a * f - c * d), I = a * e - b * d;
+    double det = a * A + b * B + c * C;
+    double k = det != 0.0 ? 1.0 / det : 1.0;
+    /* inverse transpose = cofactor matrix / det; A..I are the cofactors
+     * of rows 0..2, so column 0 is (A, D, G). */
+    const double r[9] = { A * k, D * k, G * k, B * k, E * k, H * k, C * k, F * k, I * k };
+    for (int q = 0; q < 9; q++)
+        out[q] = (float)r[q];
+    return det < 0 ? -1 : 1;
+}
+
+void elm_uv_matrix(const float t[6], float out[9])
+{
+    const float m[9] = { t[0], t[1], 0, t[2], t[3], 0, t[4], t[5], 1 };
+    memcpy(out, m, sizeof m);
+}
+
+void elm_to_float(const double *d, float *f, int n)
+{
+    for (int i = 0; i < n; i++)
+        f[i] = (float)d[i];
+}

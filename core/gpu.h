@@ -1,0 +1,53 @@
+/* gpu.h - what both GL passes (bake.c: the light's view, apply.c: the
+ * camera's) share: the scene uploaded to GL, shader programs, culling and
+ * the normal matrix. Private to core/. */
+#ifndef ELM_GPU_H
+#define ELM_GPU_H
+
+#include "gl.h"
+#include "internal.h"
+
+typedef struct elm_gpu_prim {
+    GLuint vao, vbo[5], ebo;    /* attributes 0..4: position, normal, uv0, uv1, colour */
+    uint32_t index_count;       /* 0: nothing to draw (no VAO) */
+} elm_gpu_prim;
+
+/* Which textures a pass samples. */
+enum { ELM_GPU_BASE_COLOR = 1, ELM_GPU_EMISSIVE = 2 };
+
+/* A scene's geometry and textures in the current GL context. Counts are
+ * copied, so release never reads the (possibly freed) scene. */
+typedef struct elm_gpu_scene {
+    const elm_scene *scene;     /* identity of what was uploaded */
+    uint32_t mesh_count, texture_count;
+    uint32_t *prim_counts;      /* per mesh */
+    elm_gpu_prim **prims;       /* per mesh, per primitive */
+    GLuint *textures;           /* per scene texture; 0 = not uploaded */
+} elm_gpu_scene;
+
+/* Uploads every primitive and the textures `uses` (ELM_GPU_*) needs, as
+ * sRGB with mipmaps when the sampler asks for them. g must be zeroed or
+ * released. On failure everything is released again. */
+elm_status elm_gpu_scene_upload(elm_gpu_scene *g, const elm_scene *s, int uses, const elm_log *log);
+void elm_gpu_scene_release(elm_gpu_scene *g);
+
+/* Compiles and links "#version 450 core" + defines + each source. Returns
+ * 0 after logging the compiler's message (`what` names the pass). */
+GLuint elm_gl_program(const elm_log *log, const char *what, const char *defines, const char *vs,
+                      const char *fs);
+
+/* Conservative culling: is the local box entirely outside one plane of
+ * mvp's clip volume (zero-to-one clip depth)? */
+int elm_box_outside(const double mvp[16], const float bmin[3], const float bmax[3]);
+
+/* Inverse transpose of m's upper 3x3, column major for GL (a singular m
+ * gives the cofactors: only directions matter). Returns the sign of the
+ * determinant (-1 for mirroring transforms: the winding flips). */
+int elm_normal_matrix(const double m[16], float out[9]);
+
+/* KHR_texture_transform's 2x3 (elm_texture_ref.transform) as a GL mat3. */
+void elm_uv_matrix(const float t[6], float out[9]);
+
+void elm_to_float(const double *d, float *f, int n);
+
+#endif
