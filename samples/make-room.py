@@ -83,7 +83,7 @@ def box(hx, hy, hz):
             pos += p; nrm += nn; idx += [base + k for k in i]
     return pos, nrm, idx
 
-def sphere(r, seg=48, rings=24):
+def sphere(r, seg=128, rings=64):
     pos, nrm, idx = [], [], []
     for j in range(rings + 1):
         th = math.pi * j / rings
