@@ -59,7 +59,7 @@ TEST_BIN    := $(patsubst tests/unit/%.c,$(B)/tests/%,$(TEST_SRC))
 
 LINK_LIBS   := $(LIBFORMATS) $(LIBELM) $(GLTF_LIBS) $(EXR_LIBS) $(GL_LIBS) -lz -ldl -lm -lpthread
 
-.PHONY: all test check bench install uninstall clean help asan lint-man
+.PHONY: all test check bench bench-quick install uninstall clean help asan lint-man
 all: $(PROGRAMS) $(OIIO_SO)
 
 $(B)/%.o: %.c
@@ -90,6 +90,41 @@ $(B)/elm-apply: $(APPLY_OBJ) $(LIBFORMATS) $(LIBELM)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $(APPLY_OBJ) $(LINK_LIBS)
 
+# ---- the reference renderer, the error metrics, the Pareto benchmark -------
+# libelmref.a (Embree) is separate so that elm-bake and elm-apply do not
+# link Embree. Tests that need it are listed in REF_TESTS.
+REF_SRC     := core/ref.c core/metrics.c
+REF_OBJ     := $(call obj,$(REF_SRC))
+LIBREF      := $(B)/libelmref.a
+EMBREE_LIBS := -lembree3
+REFCLI_OBJ  := $(call obj,cli/elm-ref.c cli/common.c)
+PARETO_OBJ  := $(call obj,tests/tools/elm-pareto.c)
+REF_TESTS   := $(B)/tests/test_ref $(B)/tests/test_stress
+REF_LIBS    := $(LIBREF) $(LINK_LIBS) $(EMBREE_LIBS)
+
+all: $(B)/elm-ref $(B)/elm-pareto
+
+$(LIBREF): $(REF_OBJ)
+	$(Q)rm -f $@ && ar rcs $@ $^
+
+$(B)/elm-ref: $(REFCLI_OBJ) $(LIBREF) $(LIBFORMATS) $(LIBELM)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $(REFCLI_OBJ) $(REF_LIBS)
+
+$(B)/elm-pareto: $(PARETO_OBJ) $(LIBREF) $(LIBFORMATS) $(LIBELM)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $(PARETO_OBJ) $(REF_LIBS)
+
+$(REF_TESTS): $(B)/tests/%: tests/unit/%.c $(LIBREF) $(LIBFORMATS) $(LIBELM) tests/unit/check.h
+	@mkdir -p $(dir $@)
+	@$(if $(Q),echo "  TEST-LD $@")
+	$(Q)$(CC) $(ALL_CPPFLAGS) $(ALL_CFLAGS) $(EXR_CFLAGS) -MMD -MP -c $< -o $@.o
+	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $@.o $(REF_LIBS)
+
+# make bench-quick: the Pareto benchmark on the sample scene, under a minute.
+bench-quick: $(B)/elm-pareto $(OIIO_SO)
+	$(Q)QUICK=1 sh tests/bench_pareto.sh $(B)
+
 $(B)/tests/%: tests/unit/%.c $(LIBFORMATS) $(LIBELM) tests/unit/check.h
 	@mkdir -p $(dir $@)
 	@$(if $(Q),echo "  TEST-LD $@")
@@ -111,6 +146,7 @@ asan:
 bench: all
 	$(Q)sh tests/bench.sh $(B)
 	$(Q)sh tests/bench_apply.sh $(B)
+	$(Q)sh tests/bench_pareto.sh $(B)
 
 lint-man:
 	$(Q)mandoc -T lint -W warning man/*.1
@@ -121,12 +157,15 @@ install: all
 	install -m 755 $(PROGRAMS) $(DESTDIR)$(BINDIR)/
 	install -m 644 $(OIIO_SO) $(DESTDIR)$(LIBDIR)/elm/
 	install -m 644 man/elm-bake.1 $(DESTDIR)$(MANDIR)/man1/
+	install -m 755 $(B)/elm-ref $(DESTDIR)$(BINDIR)/
+	install -m 644 man/elm-ref.1 $(DESTDIR)$(MANDIR)/man1/
 	install -m 644 man/elm-apply.1 $(DESTDIR)$(MANDIR)/man1/
 
 uninstall:
 	rm -f $(DESTDIR)$(BINDIR)/elm-bake $(DESTDIR)$(LIBDIR)/elm/elm-oiio.so \
 	      $(DESTDIR)$(MANDIR)/man1/elm-bake.1
 	rm -f $(DESTDIR)$(BINDIR)/elm-apply $(DESTDIR)$(MANDIR)/man1/elm-apply.1
+	rm -f $(DESTDIR)$(BINDIR)/elm-ref $(DESTDIR)$(MANDIR)/man1/elm-ref.1
 	-rmdir $(DESTDIR)$(LIBDIR)/elm
 
 clean:
@@ -138,6 +177,7 @@ help:
 	@echo "  test       build and run the unit and CLI tests (summary: N passed, N failed)"
 	@echo "  asan       the test suite under ASan+UBSan, in build-asan/"
 	@echo "  bench      benchmarks: medians of repeated runs, ratios to a baseline"
+	@echo "  bench-quick the Pareto benchmark (time against error) on the sample scene, < 1 min"
 	@echo "  lint-man   mandoc -T lint on the man pages"
 	@echo "  install    install into DESTDIR/PREFIX (BINDIR, LIBDIR, MANDIR)"
 	@echo "  uninstall  remove what install installed"

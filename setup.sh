@@ -3,8 +3,11 @@
 # Runs apt-get update first; uses sudo when not root. Safe to run again:
 # does nothing when everything is installed.
 set -e
+# clang-14 and libclang-rt-14-dev: `make fuzz` (libFuzzer); python3: tests/hostile/gen.py
 PKGS="build-essential pkg-config libosmesa6-dev libopenexr-dev libopenimageio-dev
-libtinygltf-dev nlohmann-json3-dev libstb-dev openexr openimageio-tools mandoc"
+libtinygltf-dev nlohmann-json3-dev libstb-dev openexr openimageio-tools mandoc
+libembree-dev gnuplot-nox
+clang-14 libclang-rt-14-dev python3"
 missing=""
 for p in $PKGS; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "ok installed" || missing="$missing $p"

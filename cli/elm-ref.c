@@ -1,0 +1,562 @@
+/* elm-ref - the reference renderer: what elm-apply computes, by ray casting.
+ *
+ *   scene file --(formats/gltf)--> elm_scene (+ --lights FILE)
+ *   lights: every scene light, or those named by --light
+ *   camera: as elm-apply (--camera, --eye/--target/--up/--fov, --size)
+ *   elm_ref_create (Embree BVH) -> elm_ref_render -> image + one mask per
+ *   light -> temp files beside the targets -> renamed when all is written.
+ */
+#include <errno.h>
+#include <fcntl.h>
+#include <getopt.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "../core/ref.h"
+#include "../formats/formats.h"
+#include "common.h"
+
+#define MAX_SELECT 256
+#define DEFAULT_WIDTH 1024
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+        "usage: elm-ref [-qvV] -o OUT [--camera NAME|INDEX] [--size WxH]\n"
+        "               [--eye X,Y,Z --target X,Y,Z [--up X,Y,Z] [--fov DEG]]\n"
+        "               [--base none|ambient:R,G,B|unlit] [--exposure EV] [--bits 8|16]\n"
+        "               [--masks DIR] [--lights FILE] [--light NAME]... [--scene N]\n"
+        "               [-j N] SCENE\n"
+        "\n"
+        "Renders the reference for elm-apply: direct light with exact hard shadows,\n"
+        "one Embree shadow ray per light and pixel, in the same units (cd/m^2).\n"
+        "\n"
+        "  -o, --output OUT     .exr (linear float RGBA) or .png (sRGB)\n"
+        "      --camera C       glTF camera by name or index (default: the first)\n"
+        "      --eye, --target, --up, --fov  an explicit perspective camera instead\n"
+        "                       (--fov: vertical, degrees, default 50)\n"
+        "      --size WxH       image size, as elm-apply (default 1024 wide)\n"
+        "      --base B         none (default), ambient:R,G,B or unlit, as elm-apply\n"
+        "      --exposure EV    PNG: scale by 2^EV before sRGB (default 0)\n"
+        "      --bits N         PNG bits per channel, 8 (default) or 16\n"
+        "      --masks DIR      write DIR/<light>.png per light: 255 lit, 0 shadowed,\n"
+        "                       128 not reached (outside the cone or the range)\n"
+        "      --lights FILE    JSON light definitions: add lights or override by name\n"
+        "      --light NAME     render only this light (repeatable)\n"
+        "      --scene N        glTF scene N instead of the default scene\n"
+        "  -j, --threads N      threads for the BVH build and the rays\n"
+        "  -q, --quiet          errors only;  -v, --verbose: times and ray counts\n"
+        "  -h, --help           this help;    -V, --version: version\n");
+}
+
+/* "1024x768" or "1024" (height 0: from the aspect), as elm-apply. */
+static int parse_size(const char *s, uint32_t *w, uint32_t *h)
+{
+    char buf[64];
+    if (strlen(s) >= sizeof buf)
+        return 0;
+    strcpy(buf, s);
+    char *x = strchr(buf, 'x');
+    if (!x)
+        x = strchr(buf, 'X');
+    unsigned long a, b = 0;
+    if (x) {
+        *x = '\0';
+        if (!cli_parse_uint(x + 1, ELM_APPLY_MAX_SIZE, &b) || b < 1)
+            return 0;
+    }
+    if (!cli_parse_uint(buf, ELM_APPLY_MAX_SIZE, &a) || a < 1)
+        return 0;
+    *w = (uint32_t)a;
+    *h = (uint32_t)b;
+    return 1;
+}
+
+/* Near plane of an explicit camera: just short of the scene (elm-apply's
+ * rule, so that both clip the same way). */
+static double explicit_near(const elm_scene *s, const double eye[3])
+{
+    double lo[3], hi[3];
+    if (!elm_scene_bounds(s, lo, hi))
+        return 0.01;
+    double dn = 0.0, df = 0.0;
+    for (int k = 0; k < 3; k++) {
+        double d = eye[k] < lo[k] ? lo[k] - eye[k] : eye[k] > hi[k] ? eye[k] - hi[k] : 0.0;
+        dn += d * d;
+        double e = fmax(fabs(eye[k] - lo[k]), fabs(eye[k] - hi[k]));
+        df += e * e;
+    }
+    dn = sqrt(dn);
+    df = sqrt(df);
+    double n = fmax(0.9 * dn, 1e-5 * df);
+    return n > 0 ? n : 1e-3;
+}
+
+static int ensure_dir(const char *path)
+{
+    struct stat sb;
+    if (stat(path, &sb) == 0)
+        return S_ISDIR(sb.st_mode) ? 0 : ENOTDIR;
+    return mkdir(path, 0777) == 0 || errno == EEXIST ? 0 : errno;
+}
+
+int main(int argc, char **argv)
+{
+    cli_prog = "elm-ref";
+    const char *out = NULL, *camera_sel = NULL, *masks_dir = NULL, *lights_file = NULL;
+    const char *select[MAX_SELECT];
+    int nselect = 0, scene_index = -1, threads = 0, bits = 8, have_bits = 0, have_exposure = 0;
+    int have_eye = 0, have_target = 0, have_up = 0, have_fov = 0;
+    double eye[3] = { 0 }, target[3] = { 0 }, up[3] = { 0, 1, 0 }, fov_deg = 50.0, exposure = 0.0;
+    uint32_t size_w = 0, size_h = 0;
+    elm_apply_base base = ELM_BASE_NONE;
+    float ambient[3] = { 0, 0, 0 };
+    enum { O_CAMERA = 256, O_EYE, O_TARGET, O_UP, O_FOV, O_SIZE, O_BASE, O_EXPOSURE, O_BITS, O_MASKS,
+           O_LIGHTS, O_LIGHT, O_SCENE };
+    static const struct option opts[] = {
+        { "output", required_argument, NULL, 'o' }, { "camera", required_argument, NULL, O_CAMERA },
+        { "eye", required_argument, NULL, O_EYE }, { "target", required_argument, NULL, O_TARGET },
+        { "up", required_argument, NULL, O_UP }, { "fov", required_argument, NULL, O_FOV },
+        { "size", required_argument, NULL, O_SIZE }, { "base", required_argument, NULL, O_BASE },
+        { "exposure", required_argument, NULL, O_EXPOSURE }, { "bits", required_argument, NULL, O_BITS },
+        { "masks", required_argument, NULL, O_MASKS }, { "lights", required_argument, NULL, O_LIGHTS },
+        { "light", required_argument, NULL, O_LIGHT }, { "scene", required_argument, NULL, O_SCENE },
+        { "threads", required_argument, NULL, 'j' }, { "quiet", no_argument, NULL, 'q' },
+        { "verbose", no_argument, NULL, 'v' }, { "help", no_argument, NULL, 'h' },
+        { "version", no_argument, NULL, 'V' }, { NULL, 0, NULL, 0 }
+    };
+    int c;
+    unsigned long u;
+    double v3[3];
+    while ((c = getopt_long(argc, argv, "o:j:qvhV", opts, NULL)) != -1) {
+        switch (c) {
+        case 'o': out = optarg; break;
+        case O_CAMERA: camera_sel = optarg; break;
+        case O_EYE:
+        case O_TARGET:
+        case O_UP:
+            if (cli_parse_doubles(optarg, v3, 3) != 3) {
+                cli_error("--%s: need X,Y,Z, not '%s'", c == O_EYE ? "eye" : c == O_TARGET ? "target" : "up", optarg);
+                return EXIT_USAGE;
+            }
+            memcpy(c == O_EYE ? eye : c == O_TARGET ? target : up, v3, sizeof v3);
+            if (c == O_EYE) have_eye = 1; else if (c == O_TARGET) have_target = 1; else have_up = 1;
+            break;
+        case O_FOV:
+            if (!cli_parse_double(optarg, &fov_deg) || !(fov_deg > 0 && fov_deg < 180)) {
+                cli_error("--fov: need degrees in (0, 180), not '%s'", optarg);
+                return EXIT_USAGE;
+            }
+            have_fov = 1;
+            break;
+        case O_SIZE:
+            if (!parse_size(optarg, &size_w, &size_h)) {
+                cli_error("--size: need WxH or W with 1..%d each, not '%s'", ELM_APPLY_MAX_SIZE, optarg);
+                return EXIT_USAGE;
+            }
+            break;
+        case O_BASE:
+            if (strcmp(optarg, "none") == 0) {
+                base = ELM_BASE_NONE;
+            } else if (strcmp(optarg, "unlit") == 0) {
+                base = ELM_BASE_UNLIT;
+            } else if (strncmp(optarg, "ambient:", 8) == 0 && cli_parse_doubles(optarg + 8, v3, 3) == 3 &&
+                       v3[0] >= 0 && v3[1] >= 0 && v3[2] >= 0) {
+                base = ELM_BASE_AMBIENT;
+                for (int k = 0; k < 3; k++) ambient[k] = (float)v3[k];
+            } else {
+                cli_error("--base: need none, unlit or ambient:R,G,B (R, G, B >= 0), not '%s'", optarg);
+                return EXIT_USAGE;
+            }
+            break;
+        case O_EXPOSURE:
+            if (!cli_parse_double(optarg, &exposure) || fabs(exposure) > 100) {
+                cli_error("--exposure: need a number of stops in -100..100, not '%s'", optarg);
+                return EXIT_USAGE;
+            }
+            have_exposure = 1;
+            break;
+        case O_BITS:
+            if (!cli_parse_uint(optarg, 16, &u) || (u != 8 && u != 16)) {
+                cli_error("--bits: need 8 or 16, not '%s'", optarg);
+                return EXIT_USAGE;
+            }
+            bits = (int)u;
+            have_bits = 1;
+            break;
+        case O_MASKS: masks_dir = optarg; break;
+        case O_LIGHTS: lights_file = optarg; break;
+        case O_LIGHT:
+            if (nselect >= MAX_SELECT) { cli_error("too many --light options (max %d)", MAX_SELECT); return EXIT_USAGE; }
+            select[nselect++] = optarg;
+            break;
+        case O_SCENE:
+            if (!cli_parse_uint(optarg, 1u << 30, &u)) { cli_error("--scene: not a scene index: '%s'", optarg); return EXIT_USAGE; }
+            scene_index = (int)u;
+            break;
+        case 'j':
+            if (!cli_parse_uint(optarg, 256, &u) || u < 1) { cli_error("-j: need a thread count in 1..256, not '%s'", optarg); return EXIT_USAGE; }
+            threads = (int)u;
+            break;
+        case 'q': cli_verbosity = 0; break;
+        case 'v': cli_verbosity = 2; break;
+        case 'h': usage(stdout); return EXIT_OK;
+        case 'V': printf("elm-ref %s (%s)\n", ELM_VERSION_STRING, elm_ref_backend()); return EXIT_OK;
+        default: usage(stderr); return EXIT_USAGE;
+        }
+    }
+    if (optind != argc - 1) {
+        cli_error(optind >= argc ? "no scene file given" : "one scene file only (got %d)", argc - optind);
+        usage(stderr);
+        return EXIT_USAGE;
+    }
+    if (!out) {
+        cli_error("no output given: use -o FILE.exr or -o FILE.png");
+        return EXIT_USAGE;
+    }
+    elm_frame_format fmt;
+    {
+        const char *slash = strrchr(out, '/');
+        const char *leaf = slash ? slash + 1 : out;
+        const char *ext = strrchr(leaf, '.');
+        if (ext && strcasecmp(ext, ".exr") == 0)
+            fmt = ELM_FRAME_EXR;
+        else if (ext && strcasecmp(ext, ".png") == 0)
+            fmt = bits == 16 ? ELM_FRAME_PNG16 : ELM_FRAME_PNG8;
+        else {
+            cli_error("-o %s: cannot tell the format: name a .exr or .png file", out);
+            return EXIT_USAGE;
+        }
+    }
+    if (fmt == ELM_FRAME_EXR && have_bits) {
+        cli_error("--bits applies to PNG output only (EXR is 32-bit float)");
+        return EXIT_USAGE;
+    }
+    if (have_eye != have_target) {
+        cli_error("--eye and --target go together");
+        return EXIT_USAGE;
+    }
+    if ((have_up || have_fov) && !have_eye) {
+        cli_error("--up and --fov need --eye and --target");
+        return EXIT_USAGE;
+    }
+    if (have_eye && camera_sel) {
+        cli_error("--camera and --eye/--target exclude each other");
+        return EXIT_USAGE;
+    }
+    double dir[3] = { target[0] - eye[0], target[1] - eye[1], target[2] - eye[2] };
+    if (have_eye) {
+        double dl = sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
+        double ul = sqrt(up[0] * up[0] + up[1] * up[1] + up[2] * up[2]);
+        if (!(dl > 0)) {
+            cli_error("--eye and --target are the same point");
+            return EXIT_USAGE;
+        }
+        double cr[3] = { dir[1] * up[2] - dir[2] * up[1], dir[2] * up[0] - dir[0] * up[2], dir[0] * up[1] - dir[1] * up[0] };
+        if (!(ul > 0) || !(sqrt(cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2]) > 1e-9 * dl * ul)) {
+            cli_error("--up is zero or parallel to the view direction");
+            return EXIT_USAGE;
+        }
+        for (int k = 0; k < 3; k++) dir[k] /= dl;
+    }
+    if (have_exposure && fmt == ELM_FRAME_EXR)
+        cli_warn("note: --exposure affects PNG output only; the EXR holds radiance as computed");
+    const char *scene_path = argv[optind];
+    cli_install_signals();
+    elm_log log = cli_log();
+
+    /* ---- load ---- */
+    double t_load = cli_now();
+    elm_gltf_desc gd;
+    memset(&gd, 0, sizeof gd);
+    gd.path = scene_path;
+    gd.scene_index = scene_index;
+    gd.log = log;
+    elm_limits limits = { 0 };
+    elm_limits_resolve(&limits);
+    gd.limits = limits;
+    elm_scene *scene = NULL;
+    char err[1024] = "";
+    int rc = EXIT_OK;
+    elm_ref *ref = NULL;
+    float *image = NULL;
+    uint8_t **masks = NULL;
+    const elm_light **lights = NULL;
+    elm_atomic *img_out = NULL, **mask_out = NULL;
+    int img_fd = -1, *mask_fd = NULL;
+    char (*mask_paths)[4096] = NULL;
+    uint32_t nl = 0;
+    elm_status st = elm_gltf_load(&gd, &scene, err, sizeof err);
+    if (st != ELM_OK) {
+        cli_error("%s", err[0] ? err : elm_status_string(st));
+        return cli_exit_for(st);
+    }
+    if (lights_file) {
+        st = elm_lights_file_apply(lights_file, &limits, scene, NULL, err, sizeof err);
+        if (st != ELM_OK) {
+            cli_error("%s", err[0] ? err : elm_status_string(st));
+            rc = cli_exit_for(st);
+            goto done;
+        }
+    }
+    st = elm_scene_validate(scene, err, sizeof err);
+    if (st != ELM_OK) {
+        cli_error("%s: %s", scene_path, err);
+        rc = EXIT_INPUT;
+        goto done;
+    }
+    t_load = cli_now() - t_load;
+    cli_info("load: %.3f s (%llu triangles, %u cameras, %u lights)", t_load,
+             (unsigned long long)elm_scene_triangle_count(scene), scene->camera_count, scene->light_count);
+
+    /* ---- lights ---- */
+    for (int i = 0; i < nselect; i++) {
+        int found = 0;
+        for (uint32_t k = 0; k < scene->light_count; k++)
+            found |= strcmp(scene->lights[k].name, select[i]) == 0;
+        if (!found) {
+            char names[512] = "";
+            for (uint32_t k = 0; k < scene->light_count && strlen(names) < 400; k++) {
+                strcat(names, k ? ", " : "");
+                strncat(names, scene->lights[k].name, 60);
+            }
+            cli_error("%s: no light named \"%s\" (lights: %s)", scene_path, select[i], names[0] ? names : "none");
+            rc = EXIT_INPUT;
+            goto done;
+        }
+    }
+    lights = calloc(scene->light_count + 1, sizeof *lights);
+    if (!lights) {
+        cli_error("out of memory");
+        rc = EXIT_LIMIT;
+        goto done;
+    }
+    for (uint32_t k = 0; k < scene->light_count; k++) {
+        int take = nselect == 0;
+        for (int i = 0; i < nselect; i++)
+            take |= strcmp(scene->lights[k].name, select[i]) == 0;
+        if (take)
+            lights[nl++] = &scene->lights[k];
+    }
+    if (!nl)
+        cli_warn("warning: %s: no lights (KHR_lights_punctual or --lights): only emissive and base terms",
+                 scene_path);
+
+    /* ---- camera, as elm-apply ---- */
+    uint32_t W, H;
+    double view[16], proj[16];
+    const char *cam_name = "eye";
+    if (have_eye) {
+        W = size_w ? size_w : DEFAULT_WIDTH;
+        H = size_h ? size_h : (size_w ? (uint32_t)lrint(size_w * 0.75) : 768);
+        if (!H)
+            H = 1;
+        elm_mat4_look_dir(eye, dir, up, view);
+        elm_mat4_perspective(fov_deg * M_PI / 180.0, (double)W / H, explicit_near(scene, eye), 0.0, proj);
+    } else {
+        if (!scene->camera_count) {
+            cli_error("%s: the scene has no cameras: give one with --eye X,Y,Z --target X,Y,Z", scene_path);
+            rc = EXIT_INPUT;
+            goto done;
+        }
+        int found = camera_sel ? -1 : 0;
+        for (uint32_t k = 0; camera_sel && k < scene->camera_count && found < 0; k++)
+            if (strcmp(scene->cameras[k].name, camera_sel) == 0)
+                found = (int)k;
+        if (found < 0 && cli_parse_uint(camera_sel, 1u << 30, &u) && u < scene->camera_count)
+            found = (int)u;
+        if (found < 0) {
+            char names[512] = "";
+            for (uint32_t k = 0; k < scene->camera_count && strlen(names) < 400; k++) {
+                strcat(names, k ? ", " : "");
+                strncat(names, scene->cameras[k].name, 60);
+            }
+            cli_error("%s: no camera named \"%s\" (cameras: %s; or an index 0..%u)", scene_path, camera_sel, names,
+                      scene->camera_count - 1);
+            rc = EXIT_INPUT;
+            goto done;
+        }
+        const elm_camera *cam = &scene->cameras[found];
+        cam_name = cam->name;
+        double aspect = cam->orthographic ? fabs(cam->xmag / cam->ymag) : cam->aspect;
+        W = size_w ? size_w : DEFAULT_WIDTH;
+        if (size_h)
+            H = size_h;
+        else if (aspect > 0)
+            H = (uint32_t)fmax(1.0, fmin((double)ELM_APPLY_MAX_SIZE, floor(W / aspect + 0.5)));
+        else
+            H = size_w ? (uint32_t)fmax(1.0, floor(size_w * 0.75 + 0.5)) : 768;
+        int adjusted = 0;
+        st = elm_camera_matrices(cam, W, H, view, proj, &adjusted);
+        if (st != ELM_OK) {
+            cli_error("%s: camera \"%s\": invalid (singular transform or projection)", scene_path, cam->name);
+            rc = EXIT_INPUT;
+            goto done;
+        }
+        if (adjusted)
+            cli_warn("note: camera \"%s\": the image's aspect %ux%u differs from the camera's %.6g: "
+                     "kept the vertical %s, the horizontal one follows the image",
+                     cam->name, W, H, aspect, cam->orthographic ? "ymag" : "field of view");
+    }
+
+    /* ---- outputs first: an unwritable one fails before any ray ---- */
+    st = elm_atomic_open(out, &img_out, &img_fd, err, sizeof err);
+    if (st != ELM_OK) {
+        cli_error("%s", err);
+        rc = EXIT_OUTPUT;
+        goto done;
+    }
+    size_t npx = (size_t)W * H;
+    image = malloc(npx * 4 * sizeof(float));
+    masks = calloc(nl + 1, sizeof *masks);
+    mask_out = calloc(nl + 1, sizeof *mask_out);
+    mask_fd = calloc(nl + 1, sizeof *mask_fd);
+    mask_paths = calloc(nl + 1, sizeof *mask_paths);
+    if (!image || !masks || !mask_out || !mask_fd || !mask_paths) {
+        cli_error("out of memory for a %ux%u image", W, H);
+        rc = EXIT_LIMIT;
+        goto done;
+    }
+    if (masks_dir) {
+        int e = ensure_dir(masks_dir);
+        if (e) {
+            cli_error("%s: cannot create the mask directory: %s", masks_dir, strerror(e));
+            rc = EXIT_OUTPUT;
+            goto done;
+        }
+        size_t dl = strlen(masks_dir);
+        for (uint32_t i = 0; i < nl; i++) {
+            char b[128], name[160];
+            cli_sanitize(lights[i]->name, b, sizeof b);
+            for (int n = 1;; n++) {
+                if (n == 1) snprintf(name, sizeof name, "%.100s.png", b);
+                else snprintf(name, sizeof name, "%.100s-%d.png", b, n);
+                int clash = 0;
+                for (uint32_t k = 0; k < i && !clash; k++) {
+                    const char *o = strrchr(mask_paths[k], '/');
+                    clash = strcasecmp(o ? o + 1 : mask_paths[k], name) == 0;
+                }
+                if (!clash)
+                    break;
+            }
+            snprintf(mask_paths[i], sizeof mask_paths[i], "%s%s%s", masks_dir,
+                     dl && masks_dir[dl - 1] == '/' ? "" : "/", name);
+            mask_fd[i] = -1;
+            masks[i] = malloc(npx);
+            if (!masks[i]) {
+                cli_error("out of memory for a %ux%u mask", W, H);
+                rc = EXIT_LIMIT;
+                goto done;
+            }
+            st = elm_atomic_open(mask_paths[i], &mask_out[i], &mask_fd[i], err, sizeof err);
+            if (st != ELM_OK) {
+                cli_error("%s", err);
+                rc = EXIT_OUTPUT;
+                goto done;
+            }
+        }
+    }
+
+    /* ---- render ---- */
+    if (threads <= 0) {
+        long n = sysconf(_SC_NPROCESSORS_ONLN);
+        threads = n < 1 ? 1 : (int)n;
+    }
+    elm_ref_desc rd = { threads, log };
+    double t_build = 0;
+    st = elm_ref_create(scene, &rd, &ref, &t_build);
+    if (st != ELM_OK) {
+        cli_error("%s: cannot build the ray-tracing structure: %s", scene_path, elm_status_string(st));
+        rc = st == ELM_ERR_INVALID_SCENE ? EXIT_INPUT : st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_RENDER;
+        goto done;
+    }
+    cli_info("BVH build: %.3f s", t_build);
+    elm_ref_render_desc rr;
+    memset(&rr, 0, sizeof rr);
+    rr.width = W;
+    rr.height = H;
+    memcpy(rr.view, view, sizeof view);
+    memcpy(rr.proj, proj, sizeof proj);
+    rr.lights = lights;
+    rr.light_count = nl;
+    rr.base = base;
+    memcpy(rr.ambient, ambient, sizeof ambient);
+    rr.threads = threads;
+    elm_ref_stats rs;
+    st = elm_ref_render(ref, &rr, NULL, &rs, image, masks_dir ? masks : NULL, NULL);
+    if (st != ELM_OK) {
+        cli_error("camera \"%s\": rendering failed: %s", cam_name, elm_status_string(st));
+        rc = st == ELM_ERR_INVALID_ARGUMENT ? EXIT_INPUT : EXIT_RENDER;
+        goto done;
+    }
+    cli_info("camera \"%s\" (%ux%u, %u light%s): render %.3f s; %llu primary and %llu shadow rays; "
+             "%llu of %zu pixels show geometry", cam_name, W, H, nl, nl == 1 ? "" : "s", rs.render,
+             (unsigned long long)rs.primary_rays, (unsigned long long)rs.shadow_rays,
+             (unsigned long long)rs.covered_pixels, npx);
+
+    /* ---- write ---- */
+    char software[64];
+    snprintf(software, sizeof software, "elm-ref %s", ELM_VERSION_STRING);
+    double wtc[16], wtn[16];
+    memcpy(wtc, view, sizeof wtc);
+    elm_mat4_mul(proj, view, wtn);
+    elm_frame_desc fd = { fmt, W, H, image, exposure, wtc, wtn, have_eye ? NULL : cam_name, software, threads };
+    double t_write = cli_now();
+    st = elm_frame_write_fd(img_fd, &fd, err, sizeof err);
+    if (st != ELM_OK) {
+        cli_error("%s: %s", out, err);
+        rc = EXIT_OUTPUT;
+        goto done;
+    }
+    for (uint32_t i = 0; i < nl && masks_dir; i++) {
+        const char *keys[4] = { "Software", "elm:lightName", "elm:camera", "elm:maskValues" };
+        const char *vals[4] = { software, lights[i]->name, cam_name,
+                                "255 lit, 0 shadowed or facing away, 128 outside the light's cone or range, "
+                                "or no geometry" };
+        st = elm_gray_png_write_fd(mask_fd[i], masks[i], W, H, keys, vals, 4, err, sizeof err);
+        if (st != ELM_OK) {
+            cli_error("%s: %s", mask_paths[i], err);
+            rc = EXIT_OUTPUT;
+            goto done;
+        }
+    }
+    st = elm_atomic_commit(img_out, err, sizeof err);
+    img_out = NULL;
+    if (st != ELM_OK) {
+        cli_error("%s", err);
+        rc = EXIT_OUTPUT;
+        goto done;
+    }
+    for (uint32_t i = 0; i < nl && masks_dir; i++) {
+        st = elm_atomic_commit(mask_out[i], err, sizeof err);
+        mask_out[i] = NULL;
+        if (st != ELM_OK) {
+            cli_error("%s", err);
+            rc = EXIT_OUTPUT;
+            goto done;
+        }
+    }
+    cli_info("write: %.3f s; wrote %s", cli_now() - t_write, out);
+
+done:
+    elm_atomic_abort(img_out);
+    if (mask_out)
+        for (uint32_t i = 0; i < nl; i++)
+            elm_atomic_abort(mask_out[i]);
+    if (masks)
+        for (uint32_t i = 0; i < nl; i++)
+            free(masks[i]);
+    free(masks);
+    free(mask_out);
+    free(mask_fd);
+    free(mask_paths);
+    free(image);
+    free(lights);
+    elm_ref_destroy(ref);
+    elm_scene_destroy(scene);
+    return rc;
+}
