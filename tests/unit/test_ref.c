@@ -273,7 +273,7 @@ static void test_shading_rendered(void)
             spot_cov += sc;
             double a = fmin(1, fmax(0, (cs - cos(0.6)) / (cos(0.3) - cos(0.6))));
             for (int c = 0; c < 3; c++)
-                want[c] += sc ? alb[c] / M_PI * 5 * sp->color[c] * cs / (d * d) * a * a : 0;
+                want[c] += sc ? alb[c] / M_PI * 5 * s->lights[0].color[c] * cs / (d * d) * a * a : 0;
             if ((o.m[0][k] == ELM_MASK_UNCOVERED) == sc)
                 cov_bad++;
             /* ranged point */
