@@ -46,7 +46,7 @@ static void usage(FILE *f)
         "                       camera's aspect ratio, else 768); --size W keeps the aspect\n"
         "      --base B         none (default: all light from the ELMs), ambient:R,G,B\n"
         "                       (ambient times albedo) or unlit (the albedo)\n"
-        "      --filter F       nearest (one comparison) or pcf:R (default pcf:1)\n"
+        "      --filter F       nearest (one comparison) or pcf:R (default pcf:0, 2x2)\n"
         "      --exposure EV    PNG: scale by 2^EV before sRGB (default 0)\n"
         "      --bits N         PNG bits per channel, 8 (default) or 16\n"
         "      --masks DIR      write DIR/<light>.png per map: 255 lit, 0 shadowed,\n"
@@ -230,7 +230,7 @@ int main(int argc, char **argv)
     elm_apply_base base = ELM_BASE_NONE;
     float ambient[3] = { 0, 0, 0 };
     elm_shadow_filter filter = ELM_SHADOW_PCF;
-    uint32_t radius = 1;
+    uint32_t radius = 0;
     int progress = isatty(2);
     enum { O_CAMERA = 256, O_EYE, O_TARGET, O_UP, O_FOV, O_SIZE, O_BASE, O_FILTER, O_EXPOSURE, O_BITS,
            O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS };
@@ -297,7 +297,7 @@ int main(int argc, char **argv)
                 filter = ELM_SHADOW_NEAREST;
             } else if (strcmp(optarg, "pcf") == 0) {
                 filter = ELM_SHADOW_PCF;
-                radius = 1;
+                radius = 0;
             } else if (strncmp(optarg, "pcf:", 4) == 0 && cli_parse_uint(optarg + 4, ELM_PCF_MAX_RADIUS, &u)) {
                 filter = ELM_SHADOW_PCF;
                 radius = (uint32_t)u;

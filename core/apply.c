@@ -1078,7 +1078,10 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
     jb.map_count = map_count;
     jb.desc = desc;
     jb.cf.nearest = desc->filter == ELM_SHADOW_NEAREST;
-    jb.cf.radius = desc->filter == ELM_SHADOW_PCF ? (int)desc->pcf_radius : 1;
+    /* Default pcf:0 (2x2): the Pareto sweep (results/) found it dominates
+     * radius 1 everywhere: the same mask error, 20-50% less radiance error
+     * (radius 1 also blurs the light channel), and faster. */
+    jb.cf.radius = desc->filter == ELM_SHADOW_PCF ? (int)desc->pcf_radius : 0;
     memcpy(jb.eye, eye, sizeof jb.eye);
     jb.stride = 0;
     jb.tile = p->tile;

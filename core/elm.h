@@ -396,7 +396,7 @@ typedef enum elm_apply_base {
 } elm_apply_base;
 
 typedef enum elm_shadow_filter {
-    ELM_SHADOW_DEFAULT = 0, /* = ELM_SHADOW_PCF with radius 1 */
+    ELM_SHADOW_DEFAULT = 0, /* = ELM_SHADOW_PCF with radius 0 (bilinear 2x2) */
     ELM_SHADOW_NEAREST = 1, /* the paper's single comparison, nearest texel */
     ELM_SHADOW_PCF = 2      /* percentage-closer filtering of radius pcf_radius */
 } elm_shadow_filter;
