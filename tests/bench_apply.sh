@@ -68,7 +68,7 @@ for n in 1 2 8; do
         i=$((i + 1))
     done
     bt=$(median <"$tmp/bt")
-    for filter in pcf:1 nearest; do
+    for filter in pcf:0 pcf:1 nearest; do
         for fmt in exr png; do
             : >"$tmp/t"; : >"$tmp/l"; : >"$tmp/r"; : >"$tmp/rn"; : >"$tmp/sh"; : >"$tmp/w"
             i=0
