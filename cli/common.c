@@ -105,8 +105,11 @@ void cli_install_signals(void)
     const int sigs[] = { SIGINT, SIGTERM, SIGHUP, SIGQUIT };
     for (size_t i = 0; i < sizeof sigs / sizeof sigs[0]; i++)
         sigaction(sigs[i], &sa, NULL);
-    /* A closed pipe is an error we report, not a silent death. */
+    /* A closed pipe is an error we report, not a silent death; so is a
+     * file-size limit (ulimit -f): write then fails with EFBIG and the
+     * temp file is removed like on any other write error. */
     signal(SIGPIPE, SIG_IGN);
+    signal(SIGXFSZ, SIG_IGN);
 }
 
 int cli_parse_uint(const char *s, unsigned long max, unsigned long *out)
