@@ -57,9 +57,18 @@ PROGRAMS    := $(B)/elm-bake $(B)/elm-apply
 TEST_SRC    := $(sort $(wildcard tests/unit/test_*.c))
 TEST_BIN    := $(patsubst tests/unit/%.c,$(B)/tests/%,$(TEST_SRC))
 
+# fuzz targets (tests/fuzz/fuzz_*.c): replay drivers and libFuzzer binaries
+FUZZ_TARGETS := gltf lights elm image
+FUZZ_SECONDS ?= 60
+FUZZ_CC      ?= clang-14
+FUZZ_CXX     ?= clang++-14
+FUZZ_B       := $(B)/fuzz
+FUZZ_REPLAY  := $(patsubst %,$(B)/tests/test_fuzz_%,$(FUZZ_TARGETS))
+FUZZ_BIN     := $(patsubst %,$(B)/fuzz/fuzz_%,$(FUZZ_TARGETS))
+
 LINK_LIBS   := $(LIBFORMATS) $(LIBELM) $(GLTF_LIBS) $(EXR_LIBS) $(GL_LIBS) -lz -ldl -lm -lpthread
 
-.PHONY: all test check bench bench-quick install uninstall clean help asan lint-man
+.PHONY: all test check bench bench-quick install uninstall clean help asan lint-man fuzz fuzz-build fuzz-bins fuzz-replay
 all: $(PROGRAMS) $(OIIO_SO)
 
 $(B)/%.o: %.c
@@ -133,7 +142,7 @@ $(B)/tests/%: tests/unit/%.c $(LIBFORMATS) $(LIBELM) tests/unit/check.h
 
 # ---- tests ------------------------------------------------------------------
 # Unit tests (tests/unit), CLI tests (tests/cli); one summary line at the end.
-test check: all $(TEST_BIN)
+test check: all $(TEST_BIN) $(FUZZ_REPLAY)
 	$(Q)sh tests/run.sh $(B)
 
 # The same suite under AddressSanitizer + UndefinedBehaviorSanitizer.
@@ -142,6 +151,42 @@ asan:
 	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
 	$(MAKE) B=build-asan EXTRA_CFLAGS="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" \
 	        EXTRA_LDFLAGS="-fsanitize=address,undefined" test
+
+# ---- fuzzing ----------------------------------------------------------------
+# libFuzzer targets, tests/fuzz/fuzz_*.c. Built with the normal compiler they
+# are replay drivers, build/tests/test_fuzz_* (part of `make test`), that run
+# the committed corpus and regressions. `make fuzz` builds them with clang,
+# libFuzzer, ASan and UBSan into $(B)/fuzz/ and runs each for FUZZ_SECONDS
+# on a seed corpus assembled at run time (tests/fuzz/seeds.sh).
+$(B)/tests/test_fuzz_%: tests/fuzz/fuzz_%.c tests/fuzz/fuzz.h $(LIBFORMATS) $(LIBELM)
+	@mkdir -p $(dir $@)
+	@$(if $(Q),echo "  TEST-LD $@")
+	$(Q)$(CC) $(ALL_CPPFLAGS) $(ALL_CFLAGS) $(EXR_CFLAGS) -MMD -MP -c $< -o $@.o
+	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $@.o $(LINK_LIBS)
+
+# Inside the sub-make of fuzz-build (B = build/fuzz, clang, sanitizers on).
+$(B)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c tests/fuzz/fuzz.h $(LIBFORMATS) $(LIBELM)
+	@mkdir -p $(dir $@)
+	@$(if $(Q),echo "  FUZZ-LD $@")
+	$(Q)$(CC) -DELM_LIBFUZZER $(ALL_CPPFLAGS) $(ALL_CFLAGS) $(EXR_CFLAGS) -fsanitize=fuzzer -MMD -MP -c $< -o $@.o
+	$(Q)$(CXX) $(ALL_LDFLAGS) -fsanitize=fuzzer -o $@ $@.o $(LINK_LIBS)
+
+fuzz-bins: $(FUZZ_BIN) $(OIIO_SO)
+
+fuzz-build:
+	$(Q)$(MAKE) --no-print-directory B=$(FUZZ_B) CC=$(FUZZ_CC) CXX=$(FUZZ_CXX) \
+	    EXTRA_CFLAGS="-O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -Wno-format-nonliteral" \
+	    EXTRA_LDFLAGS="-fsanitize=address,undefined" fuzz-bins
+
+# Each target for FUZZ_SECONDS (FUZZ_JOBS at once, default: the processor
+# count); fails on any crash, leak, sanitizer report, harness check, timeout
+# or memory blow-up, leaving the input in $(FUZZ_B)/artifacts/TARGET/.
+fuzz: all fuzz-build
+	$(Q)sh tests/fuzz/run.sh $(FUZZ_B) $(B) $(FUZZ_SECONDS) $(FUZZ_TARGETS)
+
+# The replay drivers alone (also run by `make test`).
+fuzz-replay: all $(FUZZ_REPLAY)
+	$(Q)for t in $(FUZZ_REPLAY); do $$t >$$t.log 2>&1 || { cat $$t.log; echo "FAILED: $$t"; exit 1; }; tail -n 1 $$t.log; done
 
 bench: all
 	$(Q)sh tests/bench.sh $(B)
@@ -176,6 +221,8 @@ help:
 	@echo "  all        build elm-bake, elm-apply, libelm.a and elm-oiio.so into $(B)/ (default)"
 	@echo "  test       build and run the unit and CLI tests (summary: N passed, N failed)"
 	@echo "  asan       the test suite under ASan+UBSan, in build-asan/"
+	@echo "  fuzz       libFuzzer+ASan+UBSan on each fuzz target for FUZZ_SECONDS (60), in build/fuzz/"
+	@echo "  fuzz-replay  run the fuzz corpus and regressions without libFuzzer (part of test)"
 	@echo "  bench      benchmarks: medians of repeated runs, ratios to a baseline"
 	@echo "  bench-quick the Pareto benchmark (time against error) on the sample scene, < 1 min"
 	@echo "  lint-man   mandoc -T lint on the man pages"

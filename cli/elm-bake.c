@@ -265,8 +265,9 @@ int main(int argc, char **argv)
     if (from_stdin) {
         size_t n = 0;
         if (!cli_read_fd(0, limits.max_file_bytes, &stdin_data, &n)) {
-            cli_error("<stdin>: %s", errno == EFBIG ? "more than the input size limit" : strerror(errno));
-            return errno == EFBIG ? EXIT_LIMIT : EXIT_INPUT;
+            int e = errno;
+            cli_error("<stdin>: %s", e == EFBIG ? "more than the input size limit" : strerror(e));
+            return e == EFBIG ? EXIT_LIMIT : EXIT_INPUT;
         }
         gd.path = "<stdin>";
         gd.data = stdin_data;
@@ -294,6 +295,7 @@ int main(int argc, char **argv)
         if (st != ELM_OK) {
             cli_error("%s", err[0] ? err : elm_status_string(st));
             elm_scene_destroy(scene);
+            cli_paths_free(&deps);
             return cli_exit_for(st);
         }
     }
@@ -302,6 +304,7 @@ int main(int argc, char **argv)
         cli_error("%s: %s", scene_path, err);
         free(defs);
         elm_scene_destroy(scene);
+        cli_paths_free(&deps);
         return EXIT_INPUT;
     }
     t_load = cli_now() - t_load;

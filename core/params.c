@@ -113,7 +113,8 @@ elm_status elm_bake_params_resolve(const elm_scene *scene, const elm_light *ligh
     }
     out->near_plane = desc->near_plane;
     out->far_plane = desc->far_plane;
-    if (out->near_plane < 0 || out->far_plane < 0 || !isfinite(out->near_plane) || !isfinite(out->far_plane) ||
+    /* 3.4e38: the planes become float uniforms and clip-space values */
+    if (out->near_plane < 0 || out->far_plane < 0 || !(out->near_plane <= 3.4e38) || !(out->far_plane <= 3.4e38) ||
         (out->near_plane > 0 && out->far_plane > 0 && out->near_plane >= out->far_plane)) {
         elm_logf(log, 0, "light \"%s\": need 0 < near < far (near %g, far %g)", name,
                  out->near_plane, out->far_plane);

@@ -862,10 +862,12 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
     }
     uint32_t w = (uint32_t)w64, h = (uint32_t)h64;
     uint64_t bytes = elm_meta_pixel_bytes(w, h);
-    if (!bytes || bytes > limits->max_texture_bytes || bytes > SIZE_MAX) {
-        snprintf(err, err_size, "%s: image %ux%u needs %llu bytes, over the limit of %llu", path,
+    /* A map is one allocation of the apply: bounded by the memory budget
+     * (4 GiB by default: a 16384^2 single map or a 4096^2 cube). */
+    if (!bytes || bytes > limits->max_memory_bytes || bytes > SIZE_MAX) {
+        snprintf(err, err_size, "%s: map %ux%u needs %llu bytes, over the memory limit of %llu", path,
                  (unsigned)w, (unsigned)h, (unsigned long long)bytes,
-                 (unsigned long long)limits->max_texture_bytes);
+                 (unsigned long long)limits->max_memory_bytes);
         st = ELM_ERR_LIMIT;
         goto out;
     }

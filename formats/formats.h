@@ -27,6 +27,16 @@ typedef struct elm_limits {
     uint64_t max_indices;          /* default 256 Mi, whole scene */
     uint32_t max_texture_dim;      /* default 16384 */
     uint64_t max_texture_bytes;    /* default 1 GiB decoded, whole scene */
+    /* default 4 GiB: the glTF loader's account of a scene's host memory,
+     * checked before each allocation it covers: the main file, every
+     * buffer (byteLength), the geometry elm builds (per vertex 24 bytes,
+     * + 8 per TEXCOORD_n, + 16 for COLOR_0; 4 per index), at most 440
+     * bytes per mesh instance and the decoded textures (4 per texel).
+     * Maps and the GL copies of the scene are not in it (elm-bake(1),
+     * LIMITS). */
+    uint64_t max_memory_bytes;
+    uint64_t max_instances;        /* default 1 Mi: placed meshes, whole scene
+                                      (EXT_mesh_gpu_instancing included) */
 } elm_limits;
 
 /* Fills zero fields of *limits with the defaults. */

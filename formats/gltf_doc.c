@@ -550,6 +550,15 @@ static elm_status load_buffers(gltf_ctx *c)
     if (external > cap)
         return gltf_fail(c, ELM_ERR_LIMIT, "buffers: external buffers total %llu bytes, over the limit of %llu",
                          (unsigned long long)external, (unsigned long long)cap);
+    /* The memory budget: the file and every buffer as loaded (each buffer
+     * is at most max_file_bytes, and there are fewer than 2^32: no overflow). */
+    uint64_t mem = c->file_size;
+    for (uint32_t k = 0; k < c->buffer_count; k++)
+        mem += c->buffers[k].byte_length;
+    if (mem > c->lim.max_memory_bytes)
+        return gltf_fail(c, ELM_ERR_LIMIT, "buffers: the file and its buffers take %llu bytes, over the memory budget of %llu",
+                         (unsigned long long)mem, (unsigned long long)c->lim.max_memory_bytes);
+    c->mem_bytes = mem;
     return ELM_OK;
 }
 

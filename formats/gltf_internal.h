@@ -148,6 +148,8 @@ typedef struct gltf_ctx {
     char *root;               /* realpath of the asset folder */
     uint64_t digest;          /* FNV-1a state */
     uint64_t external_bytes;  /* bytes read from external files so far */
+    uint64_t mem_bytes;       /* the memory budget's account so far
+                                 (limits.max_memory_bytes) */
 
     uint8_t *file;            /* the main file */
     size_t file_size;

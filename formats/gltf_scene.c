@@ -1,6 +1,7 @@
 /* gltf_scene.c - builds the elm_scene from the checked glTF document and
  * its loaded buffers: node graph, instances, meshes, materials, textures,
  * images, lights, cameras; and the C entry of the loader. */
+#include <float.h>
 #include <inttypes.h>
 #include <math.h>
 #include <stdio.h>
@@ -34,6 +35,29 @@ static char *dup_or(const char *s, const char *prefix, uint32_t i, const char *s
     char buf[64];
     snprintf(buf, sizeof buf, "%s%u%s", prefix, i, suffix);
     return elm_scene_strdup(buf);
+}
+
+/* The name of one instanced copy of node n: names are for messages only,
+ * so a long one is cut to 255 bytes (at a UTF-8 boundary), not copied
+ * whole per instance (a 20 KB name on 100,000 instances took 2 GB). */
+#define INSTANCE_NAME_MAX 255
+
+static char *dup_instance_name(const char *s, uint32_t n)
+{
+    if (!s || !*s)
+        return dup_or(s, "nodes[", n, "]");
+    size_t len = strlen(s);
+    if (len <= INSTANCE_NAME_MAX)
+        return elm_scene_strdup(s);
+    len = INSTANCE_NAME_MAX;
+    while (len > 0 && ((unsigned char)s[len] & 0xC0) == 0x80)
+        len--;
+    char *r = malloc(len + 1);
+    if (r) {
+        memcpy(r, s, len);
+        r[len] = 0;
+    }
+    return r;
 }
 
 /* ------------------------------------------------------------ node graph */
@@ -71,6 +95,17 @@ static elm_status walk(build *b, const gltf_scene_def *sd)
             stack[top++] = nd->children[k];
     }
     free(stack);
+    /* Finite in 32-bit float too, as the GPU will use it: beyond that the
+     * clip-plane arithmetic of elm_bake_params_resolve overflows (a parent
+     * scaled by 1e200 gave infinite planes, and exit 4 after rendering:
+     * tests/cli/hostile.sh overflowing-world-matrix). */
+    for (uint32_t k = 0; k < b->order_count; k++) {
+        const double *w = b->world + 16 * (size_t)b->order[k];
+        for (int e = 0; e < 16; e++)
+            if (!(fabs(w[e]) <= FLT_MAX))
+                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "nodes[%u]: the world transform is not finite in 32-bit float "
+                                 "(an element is beyond +-3.4e38)", b->order[k]);
+    }
     return ELM_OK;
 }
 
@@ -143,6 +178,11 @@ static elm_status use_image(build *b, uint32_t ii, uint32_t *out)
                          where, (unsigned long long)c->lim.max_texture_bytes);
     }
     l.max_texture_bytes = c->lim.max_texture_bytes - b->tex_bytes;
+    /* ... and within what is left of the memory budget */
+    uint64_t mem_left = c->lim.max_memory_bytes > c->mem_bytes ? c->lim.max_memory_bytes - c->mem_bytes : 0;
+    int by_memory = mem_left < l.max_texture_bytes;
+    if (by_memory)
+        l.max_texture_bytes = mem_left ? mem_left : 1;
     char derr[768] = "";
     elm_image img;
     memset(&img, 0, sizeof img);
@@ -152,11 +192,15 @@ static elm_status use_image(build *b, uint32_t ii, uint32_t *out)
     clock_gettime(CLOCK_MONOTONIC, &t1);
     c->decode_seconds += (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
     free(owned);
+    if (st == ELM_ERR_LIMIT && by_memory)
+        return gltf_fail(c, st, "%s: decoding it would take the scene over the memory budget of %llu bytes (%s)", where,
+                         (unsigned long long)c->lim.max_memory_bytes, derr);
     if (st != ELM_OK)
         return gltf_fail(c, st, "%s: %s", where, derr);
     elm_scene *s = b->s;
     s->images[s->image_count] = img;
     b->tex_bytes += (uint64_t)img.width * img.height * 4;
+    c->mem_bytes += (uint64_t)img.width * img.height * 4;
     im->scene_image = s->image_count;
     *out = s->image_count++;
     return ELM_OK;
@@ -240,6 +284,74 @@ static uint64_t mesh_indices(gltf_ctx *c, uint32_t m, uint64_t *out_vertices)
         *out_vertices = vi;
     return ii;
 }
+
+/* a + b, saturating */
+static uint64_t sat_add(uint64_t a, uint64_t b)
+{
+    return a > UINT64_MAX - b ? UINT64_MAX : a + b;
+}
+
+/* a * b, saturating */
+static uint64_t sat_mul(uint64_t a, uint64_t b)
+{
+    return b && a > UINT64_MAX / b ? UINT64_MAX : a * b;
+}
+
+/* The host memory mesh m's primitives will take, for the memory budget:
+ * positions and normals (24 bytes per vertex), 8 per TEXCOORD_n, 16 for
+ * COLOR_0, 4 per index. */
+static uint64_t mesh_bytes(gltf_ctx *c, uint32_t m)
+{
+    uint64_t bytes = 0;
+    for (uint32_t p = 0; p < c->meshes[m].prim_count; p++) {
+        const gltf_prim *gp = &c->meshes[m].prims[p];
+        uint64_t v, i;
+        gltf_primitive_size(c, gp, &v, &i);
+        if (!i)
+            continue;
+        uint64_t per = 24 + (gp->texcoord[0] >= 0 ? 8 : 0) + (gp->texcoord[1] >= 0 ? 8 : 0) + (gp->color >= 0 ? 16 : 0);
+        bytes = sat_add(bytes, sat_add(sat_mul(v, per), sat_mul(i, 4)));
+    }
+    return bytes;
+}
+
+/* Bytes of zeros accessor a makes elm build when it has no bufferView
+ * (its elements that no sparse value gives); 0 for accessors with data. */
+static uint64_t implied_bytes(gltf_ctx *c, int64_t a)
+{
+    if (a < 0 || (uint64_t)a >= c->accessor_count || c->accessors[a].view >= 0)
+        return 0;
+    const gltf_accessor *ac = &c->accessors[a];
+    return sat_mul(ac->count > ac->sparse_count ? ac->count - ac->sparse_count : 0, ac->elem_size);
+}
+
+static uint64_t mesh_implied_bytes(gltf_ctx *c, uint32_t m)
+{
+    uint64_t bytes = 0;
+    for (uint32_t p = 0; p < c->meshes[m].prim_count; p++) {
+        const gltf_prim *gp = &c->meshes[m].prims[p];
+        uint64_t v, i;
+        gltf_primitive_size(c, gp, &v, &i);
+        uint64_t n = gp->indices >= 0 ? c->accessors[gp->indices].count : gp->vertex_count;
+        if (!i || gp->vertex_count > c->lim.max_vertices || n > c->lim.max_indices)
+            continue;           /* refused by gltf_build_primitive before it allocates */
+        const int64_t used[6] = { gp->position, gp->normal, gp->texcoord[0], gp->texcoord[1], gp->color, gp->indices };
+        for (int k = 0; k < 6; k++)
+            bytes = sat_add(bytes, implied_bytes(c, used[k]));
+    }
+    return bytes;
+}
+
+/* Zeros that accessors without a bufferView may imply, beyond the bytes
+ * the file and its buffers hold: a small file must not make elm build
+ * gigabytes of zeros (60 million bufferless vertices in a 1 KB file took
+ * 2.9 GB and 16 s before this rule: tests/cli/hostile.sh). */
+#define IMPLIED_ALLOWANCE ((uint64_t)16 << 20)
+
+/* Budget bytes per mesh instance, at most: the elm_instance, the
+ * instancing attributes read for it (TRANSLATION, ROTATION, SCALE: 10
+ * floats) and its copy of the node's name. */
+#define INSTANCE_BYTES (sizeof(elm_instance) + 40 + INSTANCE_NAME_MAX + 1)
 
 static elm_status build_mesh(build *b, uint32_t m)
 {
@@ -352,7 +464,7 @@ static elm_status add_instances(build *b, uint32_t n)
         elm_instance *in = &s->instances[s->instance_count];
         elm_mat4_mul(w, m, in->world);
         in->mesh = mesh;
-        in->node_name = dup_or(nd->name, "nodes[", n, "]");
+        in->node_name = dup_instance_name(nd->name, n);
         s->instance_count++;
         if (!in->node_name) {
             st = gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "nodes[%u]: out of memory", n);
@@ -484,7 +596,7 @@ static elm_status build_scene(build *b, int scene_index)
     TRY(walk(b, &c->scenes[scene_index]));
 
     /* Counts, limits (before any geometry is allocated). */
-    uint64_t verts = 0, idx = 0, drawn = 0, instances = 0;
+    uint64_t verts = 0, idx = 0, drawn = 0, instances = 0, geometry = 0, implied = 0;
     uint32_t lights = 0, cameras = 0, meshes = 0;
     uint8_t *mesh_seen = calloc(c->mesh_count ? c->mesh_count : 1, 1);
     if (!mesh_seen)
@@ -503,10 +615,15 @@ static elm_status build_scene(build *b, int scene_index)
                 meshes++;
                 verts += mv;
                 idx += mi;
+                geometry = sat_add(geometry, mesh_bytes(c, (uint32_t)nd->mesh));
+                implied = sat_add(implied, mesh_implied_bytes(c, (uint32_t)nd->mesh));
             }
         }
         if (!mi)
             continue;
+        if (nd->instanced)
+            implied = sat_add(implied, sat_add(implied_bytes(c, nd->inst_t),
+                                               sat_add(implied_bytes(c, nd->inst_r), implied_bytes(c, nd->inst_s))));
         uint64_t ni = nd->instanced ? nd->inst_count : 1;
         instances += ni;
         if (ni > UINT64_MAX / mi || drawn > UINT64_MAX - ni * mi)
@@ -524,6 +641,22 @@ static elm_status build_scene(build *b, int scene_index)
     if (drawn > c->lim.max_indices || instances > UINT32_MAX)
         return gltf_fail(c, ELM_ERR_LIMIT, "nodes: the %llu instances draw %llu indices, over the limit of %llu",
                          (unsigned long long)instances, (unsigned long long)drawn, (unsigned long long)c->lim.max_indices);
+    if (implied > sat_add(c->mem_bytes, IMPLIED_ALLOWANCE))
+        return gltf_fail(c, ELM_ERR_LIMIT, "accessors: accessors without a bufferView imply %llu bytes of zeros, more than "
+                         "the %llu bytes of data the file holds (plus %llu)", (unsigned long long)implied,
+                         (unsigned long long)c->mem_bytes, (unsigned long long)IMPLIED_ALLOWANCE);
+    if (instances > c->lim.max_instances)
+        return gltf_fail(c, ELM_ERR_LIMIT, "nodes: the scene places %llu mesh instances, over the limit of %llu",
+                         (unsigned long long)instances, (unsigned long long)c->lim.max_instances);
+    /* The memory budget, before the geometry and instances are allocated
+     * (a 1 KB file declaring 40 million bufferless instances took 7 GB and
+     * a minute before this check: tests/cli/hostile.sh instances-40m). */
+    uint64_t mem = sat_add(c->mem_bytes, sat_add(geometry, sat_mul(instances, INSTANCE_BYTES)));
+    if (mem > c->lim.max_memory_bytes)
+        return gltf_fail(c, ELM_ERR_LIMIT, "meshes: %llu bytes of geometry and %llu instances bring the scene to %llu bytes, "
+                         "over the memory budget of %llu", (unsigned long long)geometry, (unsigned long long)instances,
+                         (unsigned long long)mem, (unsigned long long)c->lim.max_memory_bytes);
+    c->mem_bytes = mem;
 
     s->meshes = calloc(meshes ? meshes : 1, sizeof *s->meshes);
     s->instances = calloc(instances ? instances : 1, sizeof *s->instances);

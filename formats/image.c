@@ -1,8 +1,16 @@
 /* image.c - elm_image_decode: PNG and JPEG only (by magic bytes), decoded
  * by the OpenImageIO shim (elm-oiio.so, loaded on first use). A PNG's
  * declared size is checked here already, from its IHDR chunk, so a
- * decompression bomb is refused without loading OpenImageIO at all. */
+ * decompression bomb is refused without loading OpenImageIO at all.
+ *
+ * The decoder only ever sees pixels: the metadata elm has no use for
+ * (JPEG APP1..APP15 but APP14, comments; PNG ancillary chunks but tRNS)
+ * is cut from a copy first, because OpenImageIO 2.4 parses it with bugs
+ * of its own (a JPEG ICC profile whose 'mluc' record points past the
+ * profile makes decode_icc_profile read out of bounds: found by
+ * tests/fuzz/fuzz_image, regression tests/fuzz/regress/image/). */
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "formats.h"
@@ -36,10 +44,11 @@ static uint32_t crc32_png(const unsigned char *p, size_t n)
  * IDAT present, IEND reached. libpng reports what it finds wrong through a
  * handler that also prints to stderr; a library must not, so truncated and
  * damaged files are refused here, before the decoder sees them. */
-static int png_structure(const unsigned char *b, size_t size, char *err, size_t err_size)
+static int png_structure(const unsigned char *b, size_t size, uint64_t *out_idat_bytes, char *err, size_t err_size)
 {
     size_t off = 8;
     int idat = 0, first = 1;
+    *out_idat_bytes = 0;
     while (off < size) {
         if (size - off < 12) {
             snprintf(err, err_size, "corrupt PNG: truncated chunk header at byte %zu", off);
@@ -65,8 +74,10 @@ static int png_structure(const unsigned char *b, size_t size, char *err, size_t 
             return 0;
         }
         first = 0;
-        if (memcmp(type, "IDAT", 4) == 0)
+        if (memcmp(type, "IDAT", 4) == 0) {
             idat = 1;
+            *out_idat_bytes += len;
+        }
         if (memcmp(type, "IEND", 4) == 0) {
             if (!idat) {
                 snprintf(err, err_size, "corrupt PNG: no image data (IDAT)");
@@ -78,6 +89,172 @@ static int png_structure(const unsigned char *b, size_t size, char *err, size_t 
     }
     snprintf(err, err_size, "corrupt PNG: no IEND chunk (truncated file?)");
     return 0;
+}
+
+/* A copy of a PNG whose chunk structure png_structure has checked, with
+ * the critical chunks and tRNS only (up to IEND). NULL: out of memory. */
+static unsigned char *png_pixels_only(const unsigned char *b, size_t size, size_t *out_size)
+{
+    unsigned char *o = malloc(size);
+    if (!o)
+        return NULL;
+    memcpy(o, b, 8);
+    size_t off = 8, n = 8;
+    while (off + 12 <= size) {
+        size_t len = be32(b + off);
+        const unsigned char *type = b + off + 4;
+        int critical = type[0] >= 'A' && type[0] <= 'Z';
+        if (critical || memcmp(type, "tRNS", 4) == 0) {
+            memcpy(o + n, b + off, 12 + len);
+            n += 12 + len;
+        }
+        if (memcmp(type, "IEND", 4) == 0)
+            break;
+        off += 12 + len;
+    }
+    *out_size = n;
+    return o;
+}
+
+/* A copy of a JPEG without the header segments that only carry metadata:
+ * APP1..APP13 and APP15 (Exif, ICC profiles, XMP, Photoshop/IPTC, ...) and
+ * comments. APP0 (JFIF) and APP14 (Adobe: the colour transform) stay;
+ * from the first SOS on, the bytes are copied unchanged.
+ *
+ * The frame header (SOF) is checked on the way, before any decoder runs:
+ * baseline, extended and progressive Huffman coding only (what web
+ * viewers read; lossless, hierarchical and arithmetic-coded JPEGs are
+ * refused), the size within the limits, and enough entropy-coded data for
+ * it: every 8x8 block of a scan costs at least one bit, so a file of N
+ * bytes after its first SOS cannot hold more than 8N blocks of any
+ * component. libjpeg allocates a progressive image's whole coefficient
+ * buffer when decoding starts, so without this a 286-byte progressive
+ * JPEG declaring 64737x8627 made it allocate 1 GB (tests/fuzz/fuzz_image;
+ * regression tests/fuzz/regress/image/). Returns NULL with *st and err
+ * set on refusal. */
+static unsigned char *jpeg_pixels_only(const unsigned char *b, size_t size, const elm_limits *l, size_t *out_size,
+                                       elm_status *st, char *err, size_t err_size)
+{
+    *st = ELM_ERR_PARSE;
+    unsigned char *o = malloc(size);
+    if (!o) {
+        *st = ELM_ERR_OUT_OF_MEMORY;
+        snprintf(err, err_size, "out of memory");
+        return NULL;
+    }
+    memcpy(o, b, 2);
+    size_t p = 2, n = 2;
+    uint32_t w = 0, h = 0;
+    uint64_t min_blocks = 0;
+    int frame = 0;
+    for (;;) {
+        if (p >= size || b[p] != 0xff) {
+            snprintf(err, err_size, "corrupt JPEG: %s at byte %zu", p >= size ? "the data ends before the image" : "no marker", p);
+            goto fail;
+        }
+        while (p + 1 < size && b[p + 1] == 0xff)
+            p++;                /* fill bytes */
+        if (p + 1 >= size) {
+            snprintf(err, err_size, "corrupt JPEG: the data ends before the image");
+            goto fail;
+        }
+        unsigned m = b[p + 1];
+        if (m == 0xd8 || m == 0xd9 || m == 0x00) {
+            snprintf(err, err_size, "corrupt JPEG: marker %02x before the image data (byte %zu)", m, p);
+            goto fail;
+        }
+        if ((m >= 0xd0 && m <= 0xd7) || m == 0x01) {
+            memcpy(o + n, b + p, 2);
+            n += 2;
+            p += 2;
+            continue;
+        }
+        if (p + 4 > size) {
+            snprintf(err, err_size, "corrupt JPEG: truncated segment at byte %zu", p);
+            goto fail;
+        }
+        size_t len = (size_t)b[p + 2] << 8 | b[p + 3];
+        if (len < 2 || (m != 0xda && len > size - p - 2)) {
+            snprintf(err, err_size, "corrupt JPEG: segment %02x at byte %zu runs past the end of the data", m, p);
+            goto fail;
+        }
+        if (m >= 0xc0 && m <= 0xcf && m != 0xc4 && m != 0xc8 && m != 0xcc) {     /* SOFn */
+            if (m != 0xc0 && m != 0xc1 && m != 0xc2) {
+                snprintf(err, err_size, "unsupported JPEG coding (SOF%u: %s); elm decodes baseline and progressive JPEG",
+                         m - 0xc0, m == 0xc3 || m == 0xc7 || m == 0xcb || m == 0xcf ? "lossless"
+                                   : m >= 0xc9 ? "arithmetic coding" : "hierarchical");
+                *st = ELM_ERR_UNSUPPORTED;
+                goto fail;
+            }
+            const unsigned char *f = b + p + 4;
+            unsigned nc = len >= 8 ? f[5] : 0;
+            if (frame || len < 8 || nc < 1 || nc > 4 || len != 8 + 3 * (size_t)nc) {
+                snprintf(err, err_size, "corrupt JPEG: %s at byte %zu", frame ? "a second frame header" : "invalid frame header", p);
+                goto fail;
+            }
+            frame = 1;
+            h = (uint32_t)f[1] << 8 | f[2];
+            w = (uint32_t)f[3] << 8 | f[4];
+            if (!w || !h) {
+                snprintf(err, err_size, "corrupt JPEG: size %ux%u%s", w, h, h ? "" : " (a height given later, by DNL, is not supported)");
+                goto fail;
+            }
+            if (w > l->max_texture_dim || h > l->max_texture_dim) {
+                snprintf(err, err_size, "image is %ux%u, over the limit of %u pixels per side", w, h, l->max_texture_dim);
+                *st = ELM_ERR_LIMIT;
+                goto fail;
+            }
+            if ((uint64_t)w * h * 4 > l->max_texture_bytes) {
+                snprintf(err, err_size, "image is %ux%u (%llu bytes decoded), over the texture budget of %llu bytes",
+                         w, h, (unsigned long long)((uint64_t)w * h * 4), (unsigned long long)l->max_texture_bytes);
+                *st = ELM_ERR_LIMIT;
+                goto fail;
+            }
+            unsigned hmax = 1, vmax = 1;
+            for (unsigned k = 0; k < nc; k++) {
+                unsigned hs = f[7 + 3 * k] >> 4, vs = f[7 + 3 * k] & 15;
+                if (hs < 1 || hs > 4 || vs < 1 || vs > 4) {
+                    snprintf(err, err_size, "corrupt JPEG: component %u has sampling %ux%u", k, hs, vs);
+                    goto fail;
+                }
+                hmax = hs > hmax ? hs : hmax;
+                vmax = vs > vmax ? vs : vmax;
+            }
+            for (unsigned k = 0; k < nc; k++) {
+                unsigned hs = f[7 + 3 * k] >> 4, vs = f[7 + 3 * k] & 15;
+                uint64_t cw = ((uint64_t)w * hs + hmax - 1) / hmax, ch = ((uint64_t)h * vs + vmax - 1) / vmax;
+                uint64_t blocks = ((cw + 7) / 8) * ((ch + 7) / 8);
+                if (k == 0 || blocks < min_blocks)
+                    min_blocks = blocks;
+            }
+        }
+        if (m == 0xda) {        /* start of scan: the rest is image data */
+            if (!frame) {
+                snprintf(err, err_size, "corrupt JPEG: image data before the frame header");
+                goto fail;
+            }
+            if ((uint64_t)(size - p) * 8 < min_blocks) {
+                snprintf(err, err_size, "corrupt JPEG: %ux%u needs at least %llu bytes of image data, the file has %zu "
+                         "(truncated file?)", w, h, (unsigned long long)((min_blocks + 7) / 8), size - p);
+                goto fail;
+            }
+            memcpy(o + n, b + p, size - p);
+            n += size - p;
+            break;
+        }
+        int metadata = (m >= 0xe1 && m <= 0xef && m != 0xee) || m == 0xfe;
+        if (!metadata) {
+            memcpy(o + n, b + p, 2 + len);
+            n += 2 + len;
+        }
+        p += 2 + len;
+    }
+    *out_size = n;
+    *st = ELM_OK;
+    return o;
+fail:
+    free(o);
+    return NULL;
 }
 
 /* What the bytes look like, for the refusal message. */
@@ -155,22 +332,54 @@ elm_status elm_image_decode(const void *data, size_t size, const elm_limits *lim
     }
     if (png) {
         char perr[256];
-        if (!png_structure(b, size, perr, sizeof perr)) {
+        uint64_t idat_bytes = 0;
+        if (!png_structure(b, size, &idat_bytes, perr, sizeof perr)) {
             if (err && err_size)
                 snprintf(err, err_size, "%s", perr);
             return ELM_ERR_PARSE;
         }
+        /* Deflate turns one byte into at most 1032 (a 2-bit length/distance
+         * pair per 258 bytes), so image data too short for the declared
+         * size is a truncated or forged file: refused before the decoder
+         * allocates the whole image (a 100-byte stream declaring 16384^2
+         * would otherwise cost a 1 GiB allocation before libpng notices). */
+        static const unsigned channels[7] = { 1, 0, 3, 1, 2, 0, 4 };
+        unsigned ct = b[25], depth = b[24];
+        uint32_t w = be32(b + 16), h = be32(b + 20);
+        if (ct < 7 && channels[ct] && depth && depth <= 16) {
+            uint64_t raw_min = (uint64_t)w * h * channels[ct] * depth / 8;
+            uint64_t raw_max = (idat_bytes + 16) * 1032;
+            if (raw_min > raw_max) {
+                if (err && err_size)
+                    snprintf(err, err_size, "corrupt PNG: %ux%u needs at least %llu bytes of pixel data, more than its "
+                             "%llu bytes of compressed image data can hold (truncated file?)", w, h,
+                             (unsigned long long)raw_min, (unsigned long long)idat_bytes);
+                return ELM_ERR_PARSE;
+            }
+        }
+    }
+    size_t clean_size = 0;
+    elm_status cst = ELM_ERR_OUT_OF_MEMORY;
+    char jerr[256] = "out of memory";
+    unsigned char *clean = png ? png_pixels_only(b, size, &clean_size)
+                               : jpeg_pixels_only(b, size, &l, &clean_size, &cst, jerr, sizeof jerr);
+    if (!clean) {
+        if (err && err_size)
+            snprintf(err, err_size, "%s", jerr);
+        return cst;
     }
     char why[512] = "";
     const elm_oiio_api *api = elm_oiio(why, sizeof why);
     if (!api) {
+        free(clean);
         if (err && err_size)
             snprintf(err, err_size, "cannot decode textures: %s", why);
         return ELM_ERR_UNSUPPORTED;
     }
     uint32_t w = 0, h = 0;
     uint8_t *px = NULL;
-    int st = api->decode(data, size, l.max_texture_dim, l.max_texture_bytes, &w, &h, &px, err, err_size);
+    int st = api->decode(clean, clean_size, l.max_texture_dim, l.max_texture_bytes, &w, &h, &px, err, err_size);
+    free(clean);
     if (st != ELM_OK) {
         if (st <= ELM_OK || st >= ELM_STATUS_COUNT)
             st = ELM_ERR_PARSE;

@@ -524,10 +524,16 @@ static elm_status parse_bake(ctx *c, const json_value *b, const char *where, bak
     if (out->near_plane.has && !(out->near_plane.v > 0))
         return errf(c, ELM_ERR_INVALID_SCENE, out->near_plane.off, "%s: bake.near must be > 0, not %s",
                     c->elem, num_at(c, out->near_plane.off).s);
+    if (out->near_plane.has && !(out->near_plane.v <= FLT_MAX))   /* else the clip planes overflow */
+        return errf(c, ELM_ERR_INVALID_SCENE, out->near_plane.off, "%s: bake.near must be at most 3.4e38 (32-bit float range), not %s",
+                    c->elem, num_at(c, out->near_plane.off).s);
     if ((st = get_number(c, b, "far", "bake.far", &out->far_plane)) != ELM_OK)
         return st;
     if (out->far_plane.has && !(out->far_plane.v > 0))
         return errf(c, ELM_ERR_INVALID_SCENE, out->far_plane.off, "%s: bake.far must be > 0, not %s",
+                    c->elem, num_at(c, out->far_plane.off).s);
+    if (out->far_plane.has && !(out->far_plane.v <= FLT_MAX))   /* else the clip planes overflow */
+        return errf(c, ELM_ERR_INVALID_SCENE, out->far_plane.off, "%s: bake.far must be at most 3.4e38 (32-bit float range), not %s",
                     c->elem, num_at(c, out->far_plane.off).s);
     if (out->near_plane.has && out->far_plane.has && !(out->far_plane.v > out->near_plane.v))
         return errf(c, ELM_ERR_INVALID_SCENE, out->far_plane.off,
@@ -761,6 +767,12 @@ static elm_status parse_entry(ctx *c, const json_value *obj, size_t i, entry *e)
 
     if ((st = get_vec3(c, obj, "position", "position", &e->position)) != ELM_OK)
         return st;
+    /* Beyond float range nothing can be rendered, and the clip-plane
+     * arithmetic of elm_bake_params_resolve overflows to infinite planes
+     * (found by tests/fuzz/fuzz_lights: a spot at z = -1e308). */
+    if (e->position.has && !(float_ok(e->position.v[0]) && float_ok(e->position.v[1]) && float_ok(e->position.v[2])))
+        return errf(c, ELM_ERR_INVALID_SCENE, e->position.off,
+                    "%s: position must hold numbers within +-3.4e38 (32-bit float range)", c->elem);
     if ((st = get_vec3(c, obj, "direction", "direction", &e->direction)) != ELM_OK)
         return st;
     if (e->direction.has) {
@@ -771,6 +783,9 @@ static elm_status parse_entry(ctx *c, const json_value *obj, size_t i, entry *e)
     }
     if ((st = get_vec3(c, obj, "target", "target", &e->target)) != ELM_OK)
         return st;
+    if (e->target.has && !(float_ok(e->target.v[0]) && float_ok(e->target.v[1]) && float_ok(e->target.v[2])))
+        return errf(c, ELM_ERR_INVALID_SCENE, e->target.off,
+                    "%s: target must hold numbers within +-3.4e38 (32-bit float range)", c->elem);
     if (e->target.has && e->direction.has) {
         const json_value *t = json_get(obj, "target"), *d = json_get(obj, "direction");
         const json_value *later = t->offset > d->offset ? t : d;

@@ -10,6 +10,8 @@ void elm_limits_resolve(elm_limits *l)
     if (!l->max_indices) l->max_indices = (uint64_t)256 << 20;
     if (!l->max_texture_dim) l->max_texture_dim = 16384;
     if (!l->max_texture_bytes) l->max_texture_bytes = (uint64_t)1 << 30;
+    if (!l->max_memory_bytes) l->max_memory_bytes = (uint64_t)4 << 30;
+    if (!l->max_instances) l->max_instances = (uint64_t)1 << 20;
 }
 
 uint32_t elm_json_depth(const char *text, size_t len, uint32_t max_depth)

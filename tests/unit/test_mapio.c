@@ -724,12 +724,12 @@ static void test_hostile(void)
     {
         elm_limits lim;
         memset(&lim, 0, sizeof lim);
-        lim.max_texture_bytes = 1 << 20;
+        lim.max_memory_bytes = 1 << 20;   /* maps are bounded by the memory budget */
         elm_map *r = NULL;
         elm_status st = elm_map_read(tpath("bytes.exr"), &lim, &r, NULL, NULL, NULL, err,
                                      sizeof err);
         CHECK_MSG(st == ELM_ERR_LIMIT && !r, "byte cap: %d %s", st, err);
-        lim.max_texture_bytes = 0;
+        lim.max_memory_bytes = 0;
         lim.max_file_bytes = 100;
         st = elm_map_read(tpath("good.exr"), &lim, &r, NULL, NULL, NULL, err, sizeof err);
         CHECK_MSG(st == ELM_ERR_LIMIT && !r, "file cap: %d %s", st, err);

@@ -1,0 +1,56 @@
+/*
+ * fuzz_elm.c - the ELM reader (elm_map_read) on EXR and PNG bytes, as
+ * elm-apply uses it: a map that reads back must be one elm-apply can use
+ * as is (formats.h, elm.h elm_final_pass_render): layout matching the
+ * size, finite matrices, near < far, NUL-terminated names; every pixel is
+ * read, so ASan sees any short allocation.
+ */
+#define FUZZ_NAME "elm"
+#include <math.h>
+
+#include "../../formats/formats.h"
+#include "fuzz.h"
+
+static char in_path[600];
+static volatile double sink;
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    if (!in_path[0])
+        fuzz_path(in_path, sizeof in_path, "map.elm");
+    fuzz_write(in_path, data, size);
+    elm_limits lim;
+    memset(&lim, 0, sizeof lim);
+    lim.max_file_bytes = 4 << 20;
+    lim.max_texture_dim = 512;
+    lim.max_memory_bytes = 64 << 20;
+    elm_map *map = NULL;
+    char name[64], type[64], digest[64], err[1024];
+    memset(name, 0x55, sizeof name);
+    memset(type, 0x55, sizeof type);
+    memset(digest, 0x55, sizeof digest);
+    err[0] = 0;
+    elm_status st = elm_map_read(in_path, &lim, &map, name, type, digest, err, sizeof err);
+    if (st != ELM_OK) {
+        FUZZ_ASSERT(map == NULL);
+        FUZZ_ASSERT(err[0] != 0);
+        FUZZ_ASSERT(strncmp(err, in_path, strlen(in_path)) == 0);
+        return 0;
+    }
+    FUZZ_ASSERT(map != NULL && map->pixels != NULL);
+    FUZZ_ASSERT(memchr(name, 0, sizeof name) && memchr(type, 0, sizeof type) && memchr(digest, 0, sizeof digest));
+    FUZZ_ASSERT(map->width >= 1 && map->width <= 512);
+    if (map->layout == ELM_LAYOUT_SINGLE)
+        FUZZ_ASSERT(map->height == map->width);
+    else
+        FUZZ_ASSERT(map->layout == ELM_LAYOUT_CUBE && map->height == 6 * map->width);
+    FUZZ_ASSERT(isfinite(map->near_plane) && isfinite(map->far_plane) && map->far_plane > map->near_plane);
+    for (int k = 0; k < 16; k++)
+        FUZZ_ASSERT(isfinite(map->view[k]) && isfinite(map->proj[k]));
+    double s = 0;
+    for (size_t i = 0; i < (size_t)map->width * map->height * 4; i++)
+        s += map->pixels[i];
+    sink = s;
+    elm_map_destroy(map);
+    return 0;
+}
