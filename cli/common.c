@@ -1,5 +1,6 @@
 /* common.c - diagnostics, exit codes, signals and parsers of the elm commands. */
 #include <errno.h>
+#include <limits.h>
 #include <math.h>
 #include <signal.h>
 #include <stdarg.h>
@@ -374,4 +375,58 @@ void cli_map_digest(const elm_scene *s, const elm_light *l, const elm_bake_param
     h = cli_fnv(h, p->ambient, sizeof p->ambient);
     h = cli_fnv(h, &p->depth_bits, sizeof p->depth_bits);
     snprintf(out, 17, "%016llx", (unsigned long long)h);
+}
+
+int cli_parse_limit(const char *arg, elm_limits *l)
+{
+    const char *eq = strchr(arg, '=');
+    if (!eq || eq == arg) {
+        cli_error("--limit: need NAME=VALUE, not '%s'", arg);
+        return 0;
+    }
+    size_t n = (size_t)(eq - arg);
+    char num[64];
+    snprintf(num, sizeof num, "%s", eq + 1);
+    size_t len = strlen(num);
+    unsigned shift = 0;
+    if (len > 1) {
+        const char *units = "KMGT";
+        const char *u = strchr(units, num[len - 1]);
+        if (u && num[len - 1]) {
+            shift = 10u * (unsigned)(u - units + 1);
+            num[len - 1] = '\0';
+        }
+    }
+    unsigned long v;
+    if (!cli_parse_uint(num, ULONG_MAX >> shift, &v) || v == 0) {
+        cli_error("--limit: '%s' is not a positive integer (with an optional K, M, G or T)", eq + 1);
+        return 0;
+    }
+    uint64_t value = (uint64_t)v << shift;
+    static const struct { const char *name; int kind; } names[] = {
+        { "file-bytes", 0 }, { "json-depth", 1 }, { "vertices", 2 }, { "indices", 3 },
+        { "instances", 4 }, { "texture-dim", 5 }, { "texture-bytes", 6 }, { "memory-bytes", 7 },
+    };
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
+        if (strlen(names[i].name) != n || strncmp(names[i].name, arg, n) != 0)
+            continue;
+        if ((names[i].kind == 1 || names[i].kind == 5) && value > UINT32_MAX) {
+            cli_error("--limit: %.*s %llu is too large", (int)n, arg, (unsigned long long)value);
+            return 0;
+        }
+        switch (names[i].kind) {
+        case 0: l->max_file_bytes = value; break;
+        case 1: l->max_json_depth = (uint32_t)value; break;
+        case 2: l->max_vertices = value; break;
+        case 3: l->max_indices = value; break;
+        case 4: l->max_instances = value; break;
+        case 5: l->max_texture_dim = (uint32_t)value; break;
+        case 6: l->max_texture_bytes = value; break;
+        default: l->max_memory_bytes = value; break;
+        }
+        return 1;
+    }
+    cli_error("--limit: unknown limit '%.*s' (file-bytes, json-depth, vertices, indices, instances, "
+              "texture-dim, texture-bytes, memory-bytes)", (int)n, arg);
+    return 0;
 }

@@ -8,6 +8,7 @@
 #include <stdio.h>
 
 #include "../core/elm.h"
+#include "../formats/formats.h"
 
 /* Exit codes (documented in the man pages, EXIT STATUS). */
 enum {
@@ -74,6 +75,12 @@ void cli_paths_collect(void *user, const char *path);
  * (spaces, '#', '\\' escaped with a backslash, '$' as "$$"). 0 and a
  * message (cli_error) on failure. */
 int cli_depfile_write(const char *path, const cli_paths *targets, const cli_paths *deps);
+
+/* --limit NAME=VALUE: sets one field of *l (VALUE may end in K, M, G or
+ * T, powers of 1024). Names: file-bytes, json-depth, vertices, indices,
+ * instances, texture-dim, texture-bytes, memory-bytes. 0 and a message
+ * on error. */
+int cli_parse_limit(const char *arg, elm_limits *l);
 
 /* Reads all of fd (stdin) up to max bytes into a malloc'ed buffer.
  * Returns 0 and sets errno (EFBIG when over max) on failure. */

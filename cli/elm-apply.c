@@ -52,6 +52,7 @@ static void usage(FILE *f)
         "      --masks DIR      write DIR/<light>.png per map: 255 lit, 0 shadowed,\n"
         "                       128 not covered\n"
         "      --strict         a map that does not match the scene is an error\n"
+        "      --limit NAME=N   override a resource limit (see LIMITS in elm-bake(1))\n"
         "      --lights FILE    the light definitions the maps were baked with\n"
         "      --scene N        glTF scene N instead of the default scene\n"
         "  -M, --depfile FILE   write a make/ninja depfile listing every file read\n"
@@ -233,7 +234,7 @@ int main(int argc, char **argv)
     uint32_t radius = 0;
     int progress = isatty(2);
     enum { O_CAMERA = 256, O_EYE, O_TARGET, O_UP, O_FOV, O_SIZE, O_BASE, O_FILTER, O_EXPOSURE, O_BITS,
-           O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS };
+           O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS, O_LIMIT };
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "camera", required_argument, NULL, O_CAMERA },
         { "eye", required_argument, NULL, O_EYE }, { "target", required_argument, NULL, O_TARGET },
@@ -241,6 +242,7 @@ int main(int argc, char **argv)
         { "size", required_argument, NULL, O_SIZE }, { "base", required_argument, NULL, O_BASE },
         { "filter", required_argument, NULL, O_FILTER }, { "exposure", required_argument, NULL, O_EXPOSURE },
         { "bits", required_argument, NULL, O_BITS }, { "masks", required_argument, NULL, O_MASKS },
+        { "limit", required_argument, NULL, O_LIMIT },
         { "strict", no_argument, NULL, O_STRICT }, { "lights", required_argument, NULL, O_LIGHTS },
         { "scene", required_argument, NULL, O_SCENE }, { "depfile", required_argument, NULL, 'M' },
         { "threads", required_argument, NULL, 'j' }, { "progress", no_argument, NULL, O_PROGRESS },
@@ -249,6 +251,7 @@ int main(int argc, char **argv)
         { "version", no_argument, NULL, 'V' }, { NULL, 0, NULL, 0 }
     };
     int c;
+    elm_limits limits = { 0 };
     unsigned long u;
     double v3[3];
     while ((c = getopt_long(argc, argv, "o:j:M:qvhV", opts, NULL)) != -1) {
@@ -323,6 +326,10 @@ int main(int argc, char **argv)
             break;
         case O_MASKS: masks_dir = optarg; break;
         case O_STRICT: strict = 1; break;
+        case O_LIMIT:
+            if (!cli_parse_limit(optarg, &limits))
+                return EXIT_USAGE;
+            break;
         case O_LIGHTS: lights_file = optarg; break;
         case O_SCENE:
             if (!cli_parse_uint(optarg, 1u << 30, &u)) { cli_error("--scene: not a scene index: '%s'", optarg); return EXIT_USAGE; }
@@ -423,7 +430,7 @@ int main(int argc, char **argv)
     gd.path = scene_path;
     gd.scene_index = scene_index;
     gd.log = log;
-    elm_limits limits = { 0 };
+    elm_limits user_limits = limits;    /* before defaults: what --limit set */
     elm_limits_resolve(&limits);
     gd.limits = limits;
     cli_paths deps = { NULL, 0, 0 }, targets = { NULL, 0, 0 };
@@ -479,9 +486,12 @@ int main(int argc, char **argv)
     }
     /* Maps may be larger than any texture: a 16384^2 single map is 4 GiB
      * of float RGBA, a cube of 8192 per face 6 GiB. */
-    elm_limits map_limits = limits;
-    map_limits.max_file_bytes = (uint64_t)8 << 30;
-    map_limits.max_texture_bytes = (uint64_t)8 << 30;
+    elm_limits map_limits = user_limits;
+    if (!map_limits.max_file_bytes)
+        map_limits.max_file_bytes = (uint64_t)8 << 30;
+    if (!map_limits.max_memory_bytes)
+        map_limits.max_memory_bytes = (uint64_t)8 << 30;
+    elm_limits_resolve(&map_limits);
     for (int i = 0; i < nmaps; i++) {
         input_map *im = &maps[i];
         im->path = argv[optind + 1 + i];

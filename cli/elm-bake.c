@@ -25,7 +25,7 @@ static void usage(FILE *f)
         "usage: elm-bake [-qvV] [-o OUT] [--lights FILE] [--light NAME]... [--scene N]\n"
         "                [--size N] [--format FMT] [--bias C[,S[,A]]] [--near Z] [--far Z]\n"
         "                [--ambient R,G,B] [-j N] [--list-lights] [--[no-]progress]\n"
-        "                [-M DEPFILE] [--asset-root DIR] SCENE\n"
+        "                [-M DEPFILE] [--asset-root DIR] [--limit NAME=N]... SCENE\n"
         "\n"
         "Bakes one extended light map (RGB light channel, A shadow channel) per light\n"
         "of a glTF 2.0 scene (.gltf, .glb, or - for a .glb on standard input).\n"
@@ -45,6 +45,7 @@ static void usage(FILE *f)
         "      --list-lights    print the lights and their bake parameters as JSON lines\n"
         "  -M, --depfile FILE   write a make/ninja depfile listing every file read\n"
         "      --asset-root DIR folder for external URIs when SCENE is - (stdin)\n"
+        "      --limit NAME=N   override a resource limit (see LIMITS in elm-bake(1))\n"
         "      --progress, --no-progress  progress on stderr (default: when a terminal)\n"
         "  -q, --quiet          errors only;  -v, --verbose: per-stage times\n"
         "  -h, --help           this help;    -V, --version: version\n");
@@ -141,7 +142,7 @@ int main(int argc, char **argv)
     elm_out_format cl_format = ELM_FORMAT_DEFAULT;
     int cl_ambient = 0;
     enum { O_LIGHTS = 256, O_LIGHT, O_SCENE, O_SIZE, O_FORMAT, O_BIAS, O_NEAR, O_FAR, O_AMBIENT,
-           O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT };
+           O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT, O_LIMIT };
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "lights", required_argument, NULL, O_LIGHTS },
         { "light", required_argument, NULL, O_LIGHT }, { "scene", required_argument, NULL, O_SCENE },
@@ -150,6 +151,7 @@ int main(int argc, char **argv)
         { "far", required_argument, NULL, O_FAR }, { "ambient", required_argument, NULL, O_AMBIENT },
         { "threads", required_argument, NULL, 'j' }, { "list-lights", no_argument, NULL, O_LIST },
         { "progress", no_argument, NULL, O_PROGRESS }, { "no-progress", no_argument, NULL, O_NO_PROGRESS },
+        { "limit", required_argument, NULL, O_LIMIT },
         { "depfile", required_argument, NULL, 'M' }, { "asset-root", required_argument, NULL, O_ASSET_ROOT },
         { "quiet", no_argument, NULL, 'q' }, { "verbose", no_argument, NULL, 'v' },
         { "help", no_argument, NULL, 'h' }, { "version", no_argument, NULL, 'V' },
@@ -158,6 +160,7 @@ int main(int argc, char **argv)
     int c;
     unsigned long u;
     double v[3];
+    elm_limits limits = { 0 };
     while ((c = getopt_long(argc, argv, "o:j:M:qvhV", opts, NULL)) != -1) {
         switch (c) {
         case 'o': out = optarg; break;
@@ -206,6 +209,10 @@ int main(int argc, char **argv)
         case O_LIST: list = 1; break;
         case 'M': depfile = optarg; break;
         case O_ASSET_ROOT: asset_root = optarg; break;
+        case O_LIMIT:
+            if (!cli_parse_limit(optarg, &limits))
+                return EXIT_USAGE;
+            break;
         case O_PROGRESS: progress = 1; break;
         case O_NO_PROGRESS: progress = 0; break;
         case 'q': cli_verbosity = 0; break;
@@ -255,7 +262,6 @@ int main(int argc, char **argv)
     double t_load = cli_now();
     double t_decode = 0.0;
     elm_gltf_desc gd = { scene_path, scene_index, { 0 }, log, &t_decode, NULL, 0, asset_root, NULL, NULL };
-    elm_limits limits = { 0 };
     elm_limits_resolve(&limits);
     gd.limits = limits;
     cli_paths deps = { NULL, 0, 0 }, targets = { NULL, 0, 0 };

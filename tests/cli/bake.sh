@@ -104,6 +104,16 @@ if have_shared; then
     expect_rc 0 sh -c "'$BAKE' --lights '$T/key.json' --size 32 --asset-root '$SCENES/BoxTextured/glTF' -o - - <'$SCENES/BoxTextured/glTF/BoxTextured.gltf' >'$T/stdin2.exr'"
 fi
 
+# --- resource limits on the command line ---
+expect_rc 6 "$BAKE" --limit texture-dim=64 --light Spot -o "$T/lim.exr" $ROOM
+expect_err "over the limit of 64 pixels per side"
+expect_rc 6 "$BAKE" --limit file-bytes=1K --light Spot -o "$T/lim.exr" $ROOM
+expect_err "exceeds the limit of 1024 bytes"
+expect_rc 2 "$BAKE" --limit colours=3 --light Spot -o "$T/lim.exr" $ROOM
+expect_err "unknown limit 'colours'"
+expect_rc 2 "$BAKE" --limit vertices=lots --light Spot -o "$T/lim.exr" $ROOM
+check "no output after a limit failure" test ! -e "$T/lim.exr"
+
 # --- third-party scenes ---
 if have_shared; then
     expect_rc 3 "$BAKE" -o "$T/d" "$SCENES/Box/glTF-Draco/Box.gltf"
