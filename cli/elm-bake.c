@@ -456,6 +456,18 @@ int main(int argc, char **argv)
             rc = EXIT_INPUT;
             goto done;
         }
+        /* The map is one float RGBA buffer: hold it to the memory budget
+         * before rendering anything. */
+        uint64_t r = j->params.resolution;
+        uint64_t map_bytes = r * r * 16u * (j->params.layout == ELM_LAYOUT_CUBE ? 6u : 1u);
+        if (map_bytes > limits.max_memory_bytes) {
+            cli_error("light \"%s\": a %llu^2%s map needs %llu bytes, over the memory limit of %llu "
+                      "(--limit memory-bytes=N)", j->light->name, (unsigned long long)r,
+                      j->params.layout == ELM_LAYOUT_CUBE ? " x 6 cube" : "", (unsigned long long)map_bytes,
+                      (unsigned long long)limits.max_memory_bytes);
+            rc = EXIT_LIMIT;
+            goto done;
+        }
     }
     if (list) {
         for (int i = 0; i < njobs; i++)

@@ -32,8 +32,9 @@ typedef struct elm_limits {
      * buffer (byteLength), the geometry elm builds (per vertex 24 bytes,
      * + 8 per TEXCOORD_n, + 16 for COLOR_0; 4 per index), at most 440
      * bytes per mesh instance and the decoded textures (4 per texel).
-     * Maps and the GL copies of the scene are not in it (elm-bake(1),
-     * LIMITS). */
+     * The GL copies of the scene are not in it; elm-bake holds each map
+     * to it separately and elm_map_read bounds the maps it reads by it
+     * (elm-bake(1), LIMITS). */
     uint64_t max_memory_bytes;
     uint64_t max_instances;        /* default 1 Mi: placed meshes, whole scene
                                       (EXT_mesh_gpu_instancing included) */

@@ -113,6 +113,8 @@ expect_rc 2 "$BAKE" --limit colours=3 --light Spot -o "$T/lim.exr" $ROOM
 expect_err "unknown limit 'colours'"
 expect_rc 2 "$BAKE" --limit vertices=lots --light Spot -o "$T/lim.exr" $ROOM
 check "no output after a limit failure" test ! -e "$T/lim.exr"
+expect_rc 6 "$BAKE" --limit memory-bytes=64M --light Bulb --size 1024 -o "$T/lim.exr" $ROOM
+expect_err "a 1024^2 x 6 cube map needs 100663296 bytes, over the memory limit"
 
 # --- third-party scenes ---
 if have_shared; then
