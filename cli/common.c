@@ -6,6 +6,7 @@
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -429,4 +430,59 @@ int cli_parse_limit(const char *arg, elm_limits *l)
     cli_error("--limit: unknown limit '%.*s' (file-bytes, json-depth, vertices, indices, instances, "
               "texture-dim, texture-bytes, memory-bytes)", (int)n, arg);
     return 0;
+}
+
+int cli_frame_format(const char *out, int bits, int have_bits, elm_frame_format *out_fmt)
+{
+    const char *slash = strrchr(out, '/');
+    const char *leaf = slash ? slash + 1 : out;
+    const char *ext = strrchr(leaf, '.');
+    if (ext && strcasecmp(ext, ".exr") == 0)
+        *out_fmt = ELM_FRAME_EXR;
+    else if (ext && strcasecmp(ext, ".png") == 0)
+        *out_fmt = bits == 16 ? ELM_FRAME_PNG16 : ELM_FRAME_PNG8;
+    else {
+        cli_error("-o %s: cannot tell the format: name a .exr or .png file", out);
+        return 0;
+    }
+    if (*out_fmt == ELM_FRAME_EXR && have_bits) {
+        cli_error("--bits applies to PNG output only (EXR is 32-bit float)");
+        return 0;
+    }
+    return 1;
+}
+
+int cli_view_check(int have_eye, int have_target, int have_up, int have_fov, int have_camera,
+                   const double eye[3], const double target[3], const double up[3], double dir[3])
+{
+    if (have_eye != have_target) {
+        cli_error("--eye and --target go together");
+        return 0;
+    }
+    if ((have_up || have_fov) && !have_eye) {
+        cli_error("--up and --fov need --eye and --target");
+        return 0;
+    }
+    if (have_eye && have_camera) {
+        cli_error("--camera and --eye/--target exclude each other");
+        return 0;
+    }
+    for (int k = 0; k < 3; k++)
+        dir[k] = target[k] - eye[k];
+    if (!have_eye)
+        return 1;
+    double dl = sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
+    double ul = sqrt(up[0] * up[0] + up[1] * up[1] + up[2] * up[2]);
+    if (!(dl > 0)) {
+        cli_error("--eye and --target are the same point");
+        return 0;
+    }
+    double cr[3] = { dir[1] * up[2] - dir[2] * up[1], dir[2] * up[0] - dir[0] * up[2], dir[0] * up[1] - dir[1] * up[0] };
+    if (!(ul > 0) || !(sqrt(cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2]) > 1e-9 * dl * ul)) {
+        cli_error("--up is zero or parallel to the view direction");
+        return 0;
+    }
+    for (int k = 0; k < 3; k++)
+        dir[k] /= dl;
+    return 1;
 }

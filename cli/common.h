@@ -82,6 +82,15 @@ int cli_depfile_write(const char *path, const cli_paths *targets, const cli_path
  * on error. */
 int cli_parse_limit(const char *arg, elm_limits *l);
 
+/* The camera image's format from -o's extension (.exr, or .png with
+ * bits 8 or 16); 0 after a usage message. */
+int cli_frame_format(const char *out, int bits, int have_bits, elm_frame_format *out_fmt);
+
+/* Checks the --eye/--target/--up/--fov/--camera combination and, with
+ * --eye, writes the unit view direction; 0 after a usage message. */
+int cli_view_check(int have_eye, int have_target, int have_up, int have_fov, int have_camera,
+                   const double eye[3], const double target[3], const double up[3], double out_dir[3]);
+
 /* Reads all of fd (stdin) up to max bytes into a malloc'ed buffer.
  * Returns 0 and sets errno (EFBIG when over max) on failure. */
 int cli_read_fd(int fd, uint64_t max, void **out, size_t *out_size);

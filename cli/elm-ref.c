@@ -219,50 +219,11 @@ int main(int argc, char **argv)
         return EXIT_USAGE;
     }
     elm_frame_format fmt;
-    {
-        const char *slash = strrchr(out, '/');
-        const char *leaf = slash ? slash + 1 : out;
-        const char *ext = strrchr(leaf, '.');
-        if (ext && strcasecmp(ext, ".exr") == 0)
-            fmt = ELM_FRAME_EXR;
-        else if (ext && strcasecmp(ext, ".png") == 0)
-            fmt = bits == 16 ? ELM_FRAME_PNG16 : ELM_FRAME_PNG8;
-        else {
-            cli_error("-o %s: cannot tell the format: name a .exr or .png file", out);
-            return EXIT_USAGE;
-        }
-    }
-    if (fmt == ELM_FRAME_EXR && have_bits) {
-        cli_error("--bits applies to PNG output only (EXR is 32-bit float)");
+    if (!cli_frame_format(out, bits, have_bits, &fmt))
         return EXIT_USAGE;
-    }
-    if (have_eye != have_target) {
-        cli_error("--eye and --target go together");
+    double dir[3];
+    if (!cli_view_check(have_eye, have_target, have_up, have_fov, camera_sel != NULL, eye, target, up, dir))
         return EXIT_USAGE;
-    }
-    if ((have_up || have_fov) && !have_eye) {
-        cli_error("--up and --fov need --eye and --target");
-        return EXIT_USAGE;
-    }
-    if (have_eye && camera_sel) {
-        cli_error("--camera and --eye/--target exclude each other");
-        return EXIT_USAGE;
-    }
-    double dir[3] = { target[0] - eye[0], target[1] - eye[1], target[2] - eye[2] };
-    if (have_eye) {
-        double dl = sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
-        double ul = sqrt(up[0] * up[0] + up[1] * up[1] + up[2] * up[2]);
-        if (!(dl > 0)) {
-            cli_error("--eye and --target are the same point");
-            return EXIT_USAGE;
-        }
-        double cr[3] = { dir[1] * up[2] - dir[2] * up[1], dir[2] * up[0] - dir[0] * up[2], dir[0] * up[1] - dir[1] * up[0] };
-        if (!(ul > 0) || !(sqrt(cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2]) > 1e-9 * dl * ul)) {
-            cli_error("--up is zero or parallel to the view direction");
-            return EXIT_USAGE;
-        }
-        for (int k = 0; k < 3; k++) dir[k] /= dl;
-    }
     if (have_exposure && fmt == ELM_FRAME_EXR)
         cli_warn("note: --exposure affects PNG output only; the EXR holds radiance as computed");
     const char *scene_path = argv[optind];
