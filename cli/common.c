@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -485,4 +486,71 @@ int cli_view_check(int have_eye, int have_target, int have_up, int have_fov, int
     for (int k = 0; k < 3; k++)
         dir[k] /= dl;
     return 1;
+}
+
+int cli_parse_size(const char *s, uint32_t *w, uint32_t *h)
+{
+    char buf[64];
+    if (strlen(s) >= sizeof buf)
+        return 0;
+    strcpy(buf, s);
+    char *x = strchr(buf, 'x');
+    if (!x)
+        x = strchr(buf, 'X');
+    unsigned long a, b = 0;
+    if (x) {
+        *x = '\0';
+        if (!cli_parse_uint(x + 1, ELM_APPLY_MAX_SIZE, &b) || b < 1)
+            return 0;
+    }
+    if (!cli_parse_uint(buf, ELM_APPLY_MAX_SIZE, &a) || a < 1)
+        return 0;
+    *w = (uint32_t)a;
+    *h = (uint32_t)b;
+    return 1;
+}
+
+int cli_parse_base(const char *s, elm_apply_base *base, float ambient[3])
+{
+    double v[3];
+    if (strcmp(s, "none") == 0) {
+        *base = ELM_BASE_NONE;
+    } else if (strcmp(s, "unlit") == 0) {
+        *base = ELM_BASE_UNLIT;
+    } else if (strncmp(s, "ambient:", 8) == 0 && cli_parse_doubles(s + 8, v, 3) == 3 && v[0] >= 0 && v[1] >= 0 &&
+               v[2] >= 0) {
+        *base = ELM_BASE_AMBIENT;
+        for (int k = 0; k < 3; k++)
+            ambient[k] = (float)v[k];
+    } else {
+        cli_error("--base: need none, unlit or ambient:R,G,B (R, G, B >= 0), not '%s'", s);
+        return 0;
+    }
+    return 1;
+}
+
+double cli_explicit_near(const elm_scene *s, const double eye[3])
+{
+    double lo[3], hi[3];
+    if (!elm_scene_bounds(s, lo, hi))
+        return 0.01;
+    double dn = 0.0, df = 0.0;
+    for (int k = 0; k < 3; k++) {
+        double d = eye[k] < lo[k] ? lo[k] - eye[k] : eye[k] > hi[k] ? eye[k] - hi[k] : 0.0;
+        dn += d * d;
+        double e = fmax(fabs(eye[k] - lo[k]), fabs(eye[k] - hi[k]));
+        df += e * e;
+    }
+    dn = sqrt(dn);
+    df = sqrt(df);
+    double n = fmax(0.9 * dn, 1e-5 * df);
+    return n > 0 ? n : 1e-3;
+}
+
+int cli_ensure_dir(const char *path)
+{
+    struct stat sb;
+    if (stat(path, &sb) == 0)
+        return S_ISDIR(sb.st_mode) ? 0 : ENOTDIR;
+    return mkdir(path, 0777) == 0 || errno == EEXIST ? 0 : errno;
 }

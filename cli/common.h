@@ -91,6 +91,20 @@ int cli_frame_format(const char *out, int bits, int have_bits, elm_frame_format 
 int cli_view_check(int have_eye, int have_target, int have_up, int have_fov, int have_camera,
                    const double eye[3], const double target[3], const double up[3], double out_dir[3]);
 
+/* --size: "1024x768" or "1024" (height 0: from the camera's aspect), each
+ * 1..ELM_APPLY_MAX_SIZE. 0 on error (no message). */
+int cli_parse_size(const char *s, uint32_t *w, uint32_t *h);
+
+/* --base none|unlit|ambient:R,G,B; 0 after a usage message. */
+int cli_parse_base(const char *s, elm_apply_base *base, float ambient[3]);
+
+/* Near plane of an --eye camera: just short of the scene's bounds. */
+double cli_explicit_near(const elm_scene *s, const double eye[3]);
+
+/* Makes directory path unless it exists; 0 or an errno value (ENOTDIR
+ * when path is something else). */
+int cli_ensure_dir(const char *path);
+
 /* Reads all of fd (stdin) up to max bytes into a malloc'ed buffer.
  * Returns 0 and sets errno (EFBIG when over max) on failure. */
 int cli_read_fd(int fd, uint64_t max, void **out, size_t *out_size);

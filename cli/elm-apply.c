@@ -86,29 +86,6 @@ static const char *type_name(elm_light_type t)
     return t == ELM_LIGHT_POINT ? "point" : t == ELM_LIGHT_SPOT ? "spot" : t == ELM_LIGHT_DIRECTIONAL ? "directional" : "none";
 }
 
-/* "1024x768" or "1024" (height 0: from the aspect). */
-static int parse_size(const char *s, uint32_t *w, uint32_t *h)
-{
-    char buf[64];
-    if (strlen(s) >= sizeof buf)
-        return 0;
-    strcpy(buf, s);
-    char *x = strchr(buf, 'x');
-    if (!x)
-        x = strchr(buf, 'X');
-    unsigned long a, b = 0;
-    if (x) {
-        *x = '\0';
-        if (!cli_parse_uint(x + 1, ELM_APPLY_MAX_SIZE, &b) || b < 1)
-            return 0;
-    }
-    if (!cli_parse_uint(buf, ELM_APPLY_MAX_SIZE, &a) || a < 1)
-        return 0;
-    *w = (uint32_t)a;
-    *h = (uint32_t)b;
-    return 1;
-}
-
 static int finite_map(const elm_map *m)
 {
     size_t n = (size_t)m->width * m->height;
@@ -191,35 +168,6 @@ static void insert_suffix(const char *path, const char *suffix, char *out, size_
         snprintf(out, size, "%.*s-%s%s", (int)(dot - path), path, suffix, dot);
 }
 
-static int ensure_dir(const char *dir)
-{
-    struct stat sb;
-    if (stat(dir, &sb) == 0)
-        return S_ISDIR(sb.st_mode) ? 0 : ENOTDIR;
-    if (mkdir(dir, 0777) != 0 && errno != EEXIST)
-        return errno;
-    return 0;
-}
-
-/* Near plane of an explicit camera: just short of the scene. */
-static double explicit_near(const elm_scene *s, const double eye[3])
-{
-    double lo[3], hi[3];
-    if (!elm_scene_bounds(s, lo, hi))
-        return 0.01;
-    double dn = 0.0, df = 0.0;
-    for (int k = 0; k < 3; k++) {
-        double d = eye[k] < lo[k] ? lo[k] - eye[k] : eye[k] > hi[k] ? eye[k] - hi[k] : 0.0;
-        dn += d * d;
-        double e = fmax(fabs(eye[k] - lo[k]), fabs(eye[k] - hi[k]));
-        df += e * e;
-    }
-    dn = sqrt(dn);
-    df = sqrt(df);
-    double n = fmax(0.9 * dn, 1e-5 * df);
-    return n > 0 ? n : 1e-3;
-}
-
 int main(int argc, char **argv)
 {
     cli_prog = "elm-apply";
@@ -276,24 +224,14 @@ int main(int argc, char **argv)
             have_fov = 1;
             break;
         case O_SIZE:
-            if (!parse_size(optarg, &size_w, &size_h)) {
+            if (!cli_parse_size(optarg, &size_w, &size_h)) {
                 cli_error("--size: need WxH or W with 1..%d each, not '%s'", ELM_APPLY_MAX_SIZE, optarg);
                 return EXIT_USAGE;
             }
             break;
         case O_BASE:
-            if (strcmp(optarg, "none") == 0) {
-                base = ELM_BASE_NONE;
-            } else if (strcmp(optarg, "unlit") == 0) {
-                base = ELM_BASE_UNLIT;
-            } else if (strncmp(optarg, "ambient:", 8) == 0 && cli_parse_doubles(optarg + 8, v3, 3) == 3 &&
-                       v3[0] >= 0 && v3[1] >= 0 && v3[2] >= 0) {
-                base = ELM_BASE_AMBIENT;
-                for (int k = 0; k < 3; k++) ambient[k] = (float)v3[k];
-            } else {
-                cli_error("--base: need none, unlit or ambient:R,G,B (R, G, B >= 0), not '%s'", optarg);
+            if (!cli_parse_base(optarg, &base, ambient))
                 return EXIT_USAGE;
-            }
             break;
         case O_FILTER:
             if (strcmp(optarg, "nearest") == 0) {
@@ -517,7 +455,7 @@ int main(int argc, char **argv)
         if (!vj->height)
             vj->height = 1;
         elm_mat4_look_dir(eye, dir, up, vj->view);
-        elm_mat4_perspective(fov_deg * M_PI / 180.0, (double)vj->width / vj->height, explicit_near(scene, eye), 0.0,
+        elm_mat4_perspective(fov_deg * M_PI / 180.0, (double)vj->width / vj->height, cli_explicit_near(scene, eye), 0.0,
                              vj->proj);
     } else {
         if (!scene->camera_count) {
@@ -577,7 +515,7 @@ int main(int argc, char **argv)
 
     /* ---- output names; temp files before any rendering ---- */
     if (masks_dir) {
-        int e = ensure_dir(masks_dir);
+        int e = cli_ensure_dir(masks_dir);
         if (e) {
             cli_error("%s: cannot create the mask directory: %s", masks_dir, strerror(e));
             rc = EXIT_OUTPUT;

@@ -53,57 +53,6 @@ static void usage(FILE *f)
         "  -h, --help           this help;    -V, --version: version\n");
 }
 
-/* "1024x768" or "1024" (height 0: from the aspect), as elm-apply. */
-static int parse_size(const char *s, uint32_t *w, uint32_t *h)
-{
-    char buf[64];
-    if (strlen(s) >= sizeof buf)
-        return 0;
-    strcpy(buf, s);
-    char *x = strchr(buf, 'x');
-    if (!x)
-        x = strchr(buf, 'X');
-    unsigned long a, b = 0;
-    if (x) {
-        *x = '\0';
-        if (!cli_parse_uint(x + 1, ELM_APPLY_MAX_SIZE, &b) || b < 1)
-            return 0;
-    }
-    if (!cli_parse_uint(buf, ELM_APPLY_MAX_SIZE, &a) || a < 1)
-        return 0;
-    *w = (uint32_t)a;
-    *h = (uint32_t)b;
-    return 1;
-}
-
-/* Near plane of an explicit camera: just short of the scene (elm-apply's
- * rule, so that both clip the same way). */
-static double explicit_near(const elm_scene *s, const double eye[3])
-{
-    double lo[3], hi[3];
-    if (!elm_scene_bounds(s, lo, hi))
-        return 0.01;
-    double dn = 0.0, df = 0.0;
-    for (int k = 0; k < 3; k++) {
-        double d = eye[k] < lo[k] ? lo[k] - eye[k] : eye[k] > hi[k] ? eye[k] - hi[k] : 0.0;
-        dn += d * d;
-        double e = fmax(fabs(eye[k] - lo[k]), fabs(eye[k] - hi[k]));
-        df += e * e;
-    }
-    dn = sqrt(dn);
-    df = sqrt(df);
-    double n = fmax(0.9 * dn, 1e-5 * df);
-    return n > 0 ? n : 1e-3;
-}
-
-static int ensure_dir(const char *path)
-{
-    struct stat sb;
-    if (stat(path, &sb) == 0)
-        return S_ISDIR(sb.st_mode) ? 0 : ENOTDIR;
-    return mkdir(path, 0777) == 0 || errno == EEXIST ? 0 : errno;
-}
-
 int main(int argc, char **argv)
 {
     cli_prog = "elm-ref";
@@ -154,24 +103,14 @@ int main(int argc, char **argv)
             have_fov = 1;
             break;
         case O_SIZE:
-            if (!parse_size(optarg, &size_w, &size_h)) {
+            if (!cli_parse_size(optarg, &size_w, &size_h)) {
                 cli_error("--size: need WxH or W with 1..%d each, not '%s'", ELM_APPLY_MAX_SIZE, optarg);
                 return EXIT_USAGE;
             }
             break;
         case O_BASE:
-            if (strcmp(optarg, "none") == 0) {
-                base = ELM_BASE_NONE;
-            } else if (strcmp(optarg, "unlit") == 0) {
-                base = ELM_BASE_UNLIT;
-            } else if (strncmp(optarg, "ambient:", 8) == 0 && cli_parse_doubles(optarg + 8, v3, 3) == 3 &&
-                       v3[0] >= 0 && v3[1] >= 0 && v3[2] >= 0) {
-                base = ELM_BASE_AMBIENT;
-                for (int k = 0; k < 3; k++) ambient[k] = (float)v3[k];
-            } else {
-                cli_error("--base: need none, unlit or ambient:R,G,B (R, G, B >= 0), not '%s'", optarg);
+            if (!cli_parse_base(optarg, &base, ambient))
                 return EXIT_USAGE;
-            }
             break;
         case O_EXPOSURE:
             if (!cli_parse_double(optarg, &exposure) || fabs(exposure) > 100) {
@@ -317,7 +256,7 @@ int main(int argc, char **argv)
         if (!H)
             H = 1;
         elm_mat4_look_dir(eye, dir, up, view);
-        elm_mat4_perspective(fov_deg * M_PI / 180.0, (double)W / H, explicit_near(scene, eye), 0.0, proj);
+        elm_mat4_perspective(fov_deg * M_PI / 180.0, (double)W / H, cli_explicit_near(scene, eye), 0.0, proj);
     } else {
         if (!scene->camera_count) {
             cli_error("%s: the scene has no cameras: give one with --eye X,Y,Z --target X,Y,Z", scene_path);
@@ -383,7 +322,7 @@ int main(int argc, char **argv)
         goto done;
     }
     if (masks_dir) {
-        int e = ensure_dir(masks_dir);
+        int e = cli_ensure_dir(masks_dir);
         if (e) {
             cli_error("%s: cannot create the mask directory: %s", masks_dir, strerror(e));
             rc = EXIT_OUTPUT;
