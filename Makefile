@@ -4,6 +4,8 @@ PREFIX    ?= /usr/local
 BINDIR    ?= $(PREFIX)/bin
 LIBDIR    ?= $(PREFIX)/lib
 MANDIR    ?= $(PREFIX)/share/man
+INCLUDEDIR ?= $(PREFIX)/include
+PKGCONFIGDIR ?= $(LIBDIR)/pkgconfig
 DESTDIR   ?=
 PKG_CONFIG ?= pkg-config
 CC        ?= cc
@@ -37,7 +39,8 @@ CORE_SRC    := core/status.c core/math.c core/scene.c core/light.c core/params.c
 FORMATS_SRC := formats/limits.c formats/oiio_load.c formats/atomic.c \
                formats/gltf.cpp formats/gltf_io.c formats/gltf_doc.c formats/gltf_objects.c \
                formats/gltf_mesh.c formats/gltf_scene.c formats/image.c formats/json.c formats/lights.c \
-               formats/exr.c formats/png.c formats/meta.c formats/mapio.c formats/frame.c
+               formats/exr.c formats/png.c formats/meta.c formats/mapio.c formats/frame.c \
+               formats/job.c
 OIIO_SRC    := formats/oiio_decode.cpp formats/oiio_png.cpp
 BAKE_SRC    := cli/elm-bake.c cli/common.c
 APPLY_SRC   := cli/elm-apply.c cli/common.c
@@ -68,7 +71,7 @@ FUZZ_BIN     := $(patsubst %,$(B)/fuzz/fuzz_%,$(FUZZ_TARGETS))
 
 LINK_LIBS   := $(LIBFORMATS) $(LIBELM) $(GLTF_LIBS) $(EXR_LIBS) $(GL_LIBS) -lz -ldl -lm -lpthread
 
-.PHONY: all test check bench bench-quick install uninstall clean help asan lint-man fuzz fuzz-build fuzz-bins fuzz-replay
+.PHONY: all test check bench bench-quick install install-lib uninstall clean help asan lint-man fuzz fuzz-build fuzz-bins fuzz-replay
 all: $(PROGRAMS) $(OIIO_SO)
 
 $(B)/%.o: %.c
@@ -194,10 +197,10 @@ bench: all
 	$(Q)sh tests/bench_pareto.sh $(B)
 
 lint-man:
-	$(Q)mandoc -T lint -W warning man/*.1
+	$(Q)mandoc -T lint -W warning man/*.1 man/*.3 man/*.5
 
 # ---- install ----------------------------------------------------------------
-install: all
+install: all install-lib
 	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(LIBDIR)/elm $(DESTDIR)$(MANDIR)/man1
 	install -m 755 $(PROGRAMS) $(DESTDIR)$(BINDIR)/
 	install -m 644 $(OIIO_SO) $(DESTDIR)$(LIBDIR)/elm/
@@ -211,7 +214,44 @@ uninstall:
 	      $(DESTDIR)$(MANDIR)/man1/elm-bake.1
 	rm -f $(DESTDIR)$(BINDIR)/elm-apply $(DESTDIR)$(MANDIR)/man1/elm-apply.1
 	rm -f $(DESTDIR)$(BINDIR)/elm-ref $(DESTDIR)$(MANDIR)/man1/elm-ref.1
+	rm -f $(LIB_INSTALLED)
+	-rmdir $(DESTDIR)$(INCLUDEDIR)/elm
 	-rmdir $(DESTDIR)$(LIBDIR)/elm
+
+# The library (elm(3)): static archives, the public headers under
+# $(INCLUDEDIR)/elm/ (formats.h's include of "../core/elm.h" becomes the
+# installed "elm.h"), elm.pc, the section 3 and 5 pages.
+PUBLIC_HEADERS := core/elm.h formats/formats.h formats/job.h
+PC_MODULES     := osmesa tinygltf zlib
+PC_REQUIRES    = $(foreach m,$(PC_MODULES),$(if $(shell $(PKG_CONFIG) --exists $(m) && echo y),$(m)))
+PC_FALLBACK    = $(if $(filter osmesa,$(PC_REQUIRES)),,$(GL_LIBS)) $(if $(filter tinygltf,$(PC_REQUIRES)),,$(GLTF_LIBS)) \
+                  $(if $(filter zlib,$(PC_REQUIRES)),,-lz)
+LIB_INSTALLED  := $(DESTDIR)$(LIBDIR)/libelm.a $(DESTDIR)$(LIBDIR)/libelmformats.a \
+                  $(patsubst %,$(DESTDIR)$(INCLUDEDIR)/elm/%,$(notdir $(PUBLIC_HEADERS))) \
+                  $(DESTDIR)$(PKGCONFIGDIR)/elm.pc $(DESTDIR)$(MANDIR)/man3/elm.3 $(DESTDIR)$(MANDIR)/man5/elm.5
+
+# A directory under PREFIX as ${prefix}/..., so pkg-config --define-prefix works.
+pc_rel         = $(patsubst $(PREFIX)/%,$${prefix}/%,$(1))
+ELM_VERSION    = $(shell sed -n 's/^\#define ELM_VERSION_STRING "\(.*\)"/\1/p' core/elm.h)
+
+# elm.pc is written on every install: PREFIX and LIBDIR may differ each time.
+install-lib: $(LIBELM) $(LIBFORMATS)
+	@mkdir -p $(B)
+	$(Q)printf '%s\n' 'prefix=$(PREFIX)' 'libdir=$(call pc_rel,$(LIBDIR))' 'includedir=$(call pc_rel,$(INCLUDEDIR))' \
+	    '# elm-oiio.so, loaded at run time for textures other than PNG and JPEG' 'oiiodir=$${libdir}/elm' '' \
+	    'Name: elm' 'Description: Extended Light Maps: bake and apply shadow-casting light maps (static; link with --static)' \
+	    'Version: $(ELM_VERSION)' 'Cflags: -I$${includedir}' 'Libs: -L$${libdir} -lelmformats -lelm' \
+	    'Requires.private: $(PC_REQUIRES)' \
+	    'Libs.private: $(strip $(PC_FALLBACK) $(EXR_LIBS) -ldl -lpthread -lm -lstdc++)' >$(B)/elm.pc
+	install -d $(DESTDIR)$(LIBDIR) $(DESTDIR)$(INCLUDEDIR)/elm $(DESTDIR)$(PKGCONFIGDIR) \
+	           $(DESTDIR)$(MANDIR)/man3 $(DESTDIR)$(MANDIR)/man5
+	install -m 644 $(LIBELM) $(LIBFORMATS) $(DESTDIR)$(LIBDIR)/
+	install -m 644 core/elm.h formats/job.h $(DESTDIR)$(INCLUDEDIR)/elm/
+	sed 's|#include "../core/elm.h"|#include "elm.h"|' formats/formats.h >$(DESTDIR)$(INCLUDEDIR)/elm/formats.h
+	chmod 644 $(DESTDIR)$(INCLUDEDIR)/elm/formats.h
+	install -m 644 $(B)/elm.pc $(DESTDIR)$(PKGCONFIGDIR)/
+	install -m 644 man/elm.3 $(DESTDIR)$(MANDIR)/man3/
+	install -m 644 man/elm.5 $(DESTDIR)$(MANDIR)/man5/
 
 clean:
 	rm -rf build build-asan
@@ -226,7 +266,8 @@ help:
 	@echo "  bench      benchmarks: medians of repeated runs, ratios to a baseline"
 	@echo "  bench-quick the Pareto benchmark (time against error) on the sample scene, < 1 min"
 	@echo "  lint-man   mandoc -T lint on the man pages"
-	@echo "  install    install into DESTDIR/PREFIX (BINDIR, LIBDIR, MANDIR)"
+	@echo "  install    install the programs and the library into DESTDIR/PREFIX"
+	@echo "             (BINDIR, LIBDIR, INCLUDEDIR, PKGCONFIGDIR, MANDIR; see elm(3))"
 	@echo "  uninstall  remove what install installed"
 	@echo "  clean      remove build outputs"
 	@echo "variables: CC CXX CFLAGS CXXFLAGS LDFLAGS PREFIX DESTDIR V=1 (verbose)"

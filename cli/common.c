@@ -180,16 +180,7 @@ uint64_t cli_fnv(uint64_t h, const void *data, size_t n)
 
 void cli_sanitize(const char *name, char *out, size_t out_size)
 {
-    size_t k = 0;
-    for (const char *p = name; *p && k + 1 < out_size && k < 100; p++) {
-        char c = *p;
-        int ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-                 c == '-' || c == '_' || (c == '.' && k > 0);
-        out[k++] = ok ? c : '_';
-    }
-    out[k] = '\0';
-    if (!k)
-        snprintf(out, out_size, "light");
+    elm_file_name_safe(name, out, out_size);
 }
 
 void cli_progress_line(const char *fmt, ...)
@@ -357,26 +348,7 @@ int cli_read_fd(int fd, uint64_t max, void **out, size_t *out_size)
 void cli_map_digest(const elm_scene *s, const elm_light *l, const elm_bake_params *p, char out[17])
 {
     /* elm-bake records this in elm:inputDigest; elm-apply recomputes it. */
-    uint64_t h = cli_fnv(CLI_FNV_INIT, s->digest, strlen(s->digest));
-    h = cli_fnv(h, l->name, strlen(l->name));
-    h = cli_fnv(h, &l->type, sizeof l->type);
-    h = cli_fnv(h, l->position, sizeof l->position);
-    h = cli_fnv(h, l->direction, sizeof l->direction);
-    h = cli_fnv(h, l->up, sizeof l->up);
-    h = cli_fnv(h, l->color, sizeof l->color);
-    h = cli_fnv(h, &l->intensity, sizeof l->intensity);
-    h = cli_fnv(h, &l->range, sizeof l->range);
-    h = cli_fnv(h, &l->inner_cone, sizeof l->inner_cone);
-    h = cli_fnv(h, &l->outer_cone, sizeof l->outer_cone);
-    h = cli_fnv(h, &p->resolution, sizeof p->resolution);
-    h = cli_fnv(h, &p->near_plane, sizeof p->near_plane);
-    h = cli_fnv(h, &p->far_plane, sizeof p->far_plane);
-    h = cli_fnv(h, &p->bias_constant, sizeof p->bias_constant);
-    h = cli_fnv(h, &p->bias_slope, sizeof p->bias_slope);
-    h = cli_fnv(h, &p->bias_absolute, sizeof p->bias_absolute);
-    h = cli_fnv(h, p->ambient, sizeof p->ambient);
-    h = cli_fnv(h, &p->depth_bits, sizeof p->depth_bits);
-    snprintf(out, 17, "%016llx", (unsigned long long)h);
+    elm_digest_compute(s, l, p, out);
 }
 
 int cli_parse_limit(const char *arg, elm_limits *l)

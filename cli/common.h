@@ -9,6 +9,7 @@
 
 #include "../core/elm.h"
 #include "../formats/formats.h"
+#include "../formats/job.h"
 
 /* Exit codes (documented in the man pages, EXIT STATUS). */
 enum {

@@ -81,22 +81,9 @@ typedef struct view_job {
     int *mask_fd;
 } view_job;
 
-static const char *type_name(elm_light_type t)
-{
-    return t == ELM_LIGHT_POINT ? "point" : t == ELM_LIGHT_SPOT ? "spot" : t == ELM_LIGHT_DIRECTIONAL ? "directional" : "none";
-}
-
 static int finite_map(const elm_map *m)
 {
-    size_t n = (size_t)m->width * m->height;
-    for (size_t i = 0; i < n; i++) {
-        const float *p = m->pixels + 4 * i;
-        if (!isfinite(p[0]) || !isfinite(p[1]) || !isfinite(p[2]))
-            return 0;
-        if (!isfinite(p[3]) && p[3] != m->empty_value && !(isnan(p[3]) && isnan(m->empty_value)))
-            return 0;
-    }
-    return 1;
+    return elm_map_is_finite(m);
 }
 
 /* Does the map's elm:inputDigest come from this scene? Recomputes
@@ -107,53 +94,7 @@ static int finite_map(const elm_map *m)
 static int digest_matches(const elm_scene *s, const elm_light_def *defs, const input_map *im,
                           const char **why)
 {
-    const elm_light *l = NULL;
-    uint32_t li = 0;
-    for (uint32_t k = 0; k < s->light_count; k++)
-        if (strcmp(s->lights[k].name, im->light) == 0) {
-            l = &s->lights[k];
-            li = k;
-        }
-    if (!l) {
-        *why = "its light is not in the scene";
-        return 0;
-    }
-    if (strcmp(type_name(l->type), im->type) != 0) {
-        *why = "the scene's light of that name has another type";
-        return 0;
-    }
-    if ((l->type == ELM_LIGHT_POINT) != (im->map->layout == ELM_LAYOUT_CUBE) && l->type != ELM_LIGHT_SPOT) {
-        *why = "the map's layout does not fit the light's type";
-        return 0;
-    }
-    elm_bake_params p;
-    memset(&p, 0, sizeof p);
-    p.resolution = im->map->width;
-    p.bias_constant = im->map->bias_constant;
-    p.bias_slope = im->map->bias_slope;
-    p.bias_absolute = im->map->bias_absolute;
-    const double nears[2] = { 0.0, im->map->near_plane }, fars[2] = { 0.0, im->map->far_plane };
-    const uint32_t bits[3] = { 32, 16, 8 };
-    for (int a = 0; a < (defs ? 2 : 1); a++) {
-        if (a)
-            memcpy(p.ambient, defs[li].bake.ambient, sizeof p.ambient);
-        else
-            memset(p.ambient, 0, sizeof p.ambient);
-        for (int n = 0; n < 2; n++)
-            for (int f = 0; f < 2; f++)
-                for (int b = 0; b < 3; b++) {
-                    p.near_plane = nears[n];
-                    p.far_plane = fars[f];
-                    p.depth_bits = bits[b];
-                    char d[17];
-                    cli_map_digest(s, l, &p, d);
-                    if (strcmp(d, im->digest) == 0)
-                        return 1;
-                }
-    }
-    *why = "elm:inputDigest does not match: the scene, the light or its bake settings "
-           "changed since the bake (or it was baked with --ambient)";
-    return 0;
+    return elm_digest_check(s, defs, im->map, im->light, im->type, im->digest, why) >= 0;
 }
 
 /* path with "-suffix" inserted before the extension. */

@@ -62,7 +62,7 @@ typedef struct job {
 
 static const char *type_name(elm_light_type t)
 {
-    return t == ELM_LIGHT_POINT ? "point" : t == ELM_LIGHT_SPOT ? "spot" : t == ELM_LIGHT_DIRECTIONAL ? "directional" : "none";
+    return elm_light_type_name(t);
 }
 
 static const char *format_ext(elm_out_format f)

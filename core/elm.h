@@ -30,17 +30,41 @@
  *   - Every enum keeps 0 for "default"/"invalid", so a zeroed desc means
  *     "use defaults".
  *
- * Minimal use:
- *     elm_scene *scene = ...;                 // e.g. from formats/gltf
- *     elm_context *ctx;
- *     if (elm_context_create(&(elm_context_desc){0}, &ctx) != ELM_OK) ...
- *     elm_bake_params p;
- *     elm_bake_params_resolve(scene, &scene->lights[0], NULL, &p);
- *     elm_map *map;
- *     if (elm_bake_run(ctx, scene, &scene->lights[0], &p, NULL, &map) == ELM_OK)
- *         ... map->pixels ...
- *     elm_map_destroy(map);
- *     elm_context_destroy(ctx);
+ * Example: a complete program that loads a scene (formats.h), bakes its
+ * first light and prints what the map holds. This text is the test:
+ * tests/cli/install.sh compiles it from the installed header and runs it.
+ * Build: cc -o first-light first-light.c $(pkg-config --cflags --libs --static elm)
+ *     #include <stdio.h>
+ *     #include <elm/formats.h>
+ *
+ *     int main(int argc, char **argv)
+ *     {
+ *         char err[1024];
+ *         elm_gltf_desc gd = { .path = argv[1], .scene_index = -1 };
+ *         elm_scene *scene;
+ *         if (argc != 2 || elm_gltf_load(&gd, &scene, err, sizeof err) != ELM_OK)
+ *             return fprintf(stderr, "%s\n", argc != 2 ? "usage: first-light SCENE" : err), 1;
+ *         elm_context *ctx = NULL;
+ *         elm_bake_params p;
+ *         elm_map *map = NULL;
+ *         elm_status st = scene->light_count ? ELM_OK : ELM_ERR_NOT_FOUND;
+ *         if (st == ELM_OK)
+ *             st = elm_context_create(&(elm_context_desc){ .threads = 2 }, &ctx);
+ *         if (st == ELM_OK)
+ *             st = elm_bake_params_resolve(scene, &scene->lights[0], NULL, NULL, &p);
+ *         if (st == ELM_OK)
+ *             st = elm_bake_run(ctx, scene, &scene->lights[0], &p, NULL, NULL, &map);
+ *         if (st == ELM_OK)
+ *             printf("%s: %ux%u, %llu texels covered, near %.6g far %.6g\n", scene->lights[0].name,
+ *                    map->width, map->height, (unsigned long long)map->covered_texels,
+ *                    map->near_plane, map->far_plane);
+ *         else
+ *             fprintf(stderr, "%s: %s\n", argv[1], elm_status_string(st));
+ *         elm_map_destroy(map);
+ *         elm_context_destroy(ctx);
+ *         elm_scene_destroy(scene);
+ *         return st != ELM_OK;
+ *     }
  */
 #ifndef ELM_H
 #define ELM_H

@@ -108,7 +108,7 @@ typedef struct elm_light_def {
     elm_out_format format;     /* per-light output format */
 } elm_light_def;
 
-/* Parses a light definition file (JSON, documented in elm-bake(1)) and
+/* Parses a light definition file (JSON, documented in elm(5)) and
  * applies it to scene->lights: entries whose name matches a scene light
  * override the given fields, others are added (type then required).
  * out_defs (may be NULL) receives one malloc'ed array entry per scene light

@@ -1,7 +1,7 @@
 /*
  * mapio.c - elm_map_write_fd and elm_map_read: validation and dispatch to
- * the EXR (exr.c) and PNG (png.c) back ends. The format is documented at
- * the top of meta.c.
+ * the EXR (exr.c) and PNG (png.c) back ends. The format is documented in
+ * elm(5), man/elm.5.
  */
 #include <errno.h>
 #include <fcntl.h>

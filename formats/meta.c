@@ -2,94 +2,11 @@
  * meta.c - the metadata of an ELM file, shared by the EXR and PNG writers
  * so they cannot drift, and parsed back for elm_map_read.
  *
- * ======================================================================
- * The ELM file format, version 1 (elm:format = 1)
- * ======================================================================
- * An ELM file holds one extended light map: one RGBA image rendered from a
- * light. RGB is the light channel, A the shadow channel.
- *
- * Image
- *   layout "single": one width x height image (spot and directional
- *     lights). layout "cube": six square faces of width x width stacked top
- *     to bottom (height = 6 * width) in the order +X, -X, +Y, -Y, +Z, -Z
- *     of the light's frame, each face in OpenGL's cube-map memory order
- *     (row 0 = t of 0: the four side faces show the light's +Y at the top).
- *   Single maps are stored top row first (the light's up is up).
- *   RGB: radiance of the frontmost surface as the light sees it, lit by
- *     that light alone; linear, Rec.709/sRGB primaries, D65 white, in
- *     cd/m^2 per glTF's photometric units (KHR_lights_punctual: point and
- *     spot intensities in candela, directional in lux).
- *   A: the paper's linear fog factor  f = (far - bias - z) / (far - near),
- *     z = distance to the light's eye plane (cube: the face's eye plane),
- *     bias = the bias used for the bake (see elm:bias*). A receiver at
- *     unbiased f_r is lit iff f_r >= A. Texels that see no geometry hold
- *     elm:emptyValue.
- *
- * EXR (.exr): one single-part scanline image, INCREASING_Y, dataWindow =
- *   displayWindow = (0,0)-(width-1,height-1). Channels R, G, B HALF (format
- *   "exr", finite values above 65504 saturate to 65504) or FLOAT (format
- *   "exr-float"), A always FLOAT (never a lossy or half encoding). Lossless
- *   compression only; default ZIP for "exr", PIZ for "exr-float"
- *   (measured, see exr.c). The file
- *   holds no time stamps: the bytes are a function of the map and the
- *   write parameters only (also for any number of compression threads).
- *
- * PNG (.png, formats "png8", "png16"): RGBA, 8 or 16 bits per channel,
- *   unassociated ("straight") alpha: A is depth, never a coverage, and RGB
- *   is never multiplied by it.
- *     RGB: v = round(oetf(clamp(c * s, 0, 1)) * (2^bits - 1)), oetf = the
- *       sRGB transfer function, s = elm:rgbScale (by default 1 / the
- *       largest R, G or B of the map, 1 for a black map); NaN -> 0.
- *     A:   q = round(clamp(f, 0, 1) * (2^bits - 1)), linear; empty texels
- *       and NaN -> 0.
- *   Decoding: c = eotf(v / (2^bits - 1)) / s, f = q / (2^bits - 1). Empty
- *   texels therefore read back as 0 (at the far plane), not as
- *   elm:emptyValue.
- *
- * Metadata: EXR attributes of the types given; in PNG the same keys as
- * tEXt chunks whose text is the value printed as: int in decimal, float
- * "%.9g", double "%.17g" (both read back bit-exactly), m44 as 16 such
- * numbers separated by spaces, string as is. Keys, in file order:
- *   elm:format        int     1 (this version)
- *   elm:lightName     string  the glTF light's name
- *   elm:lightType     string  "point", "spot" or "directional"
- *   elm:layout        string  "single" or "cube"
- *   elm:view          m44d    world-to-light view matrix (cube: the light's
- *                             frame; each face applies its fixed GL
- *                             cube-map rotation, see elm_cube_face_view)
- *   elm:proj          m44d    the light's projection (OpenGL clip space)
- *   worldToCamera     m44f    EXR only, layout single only: = elm:view
- *   worldToNDC        m44f    EXR only, layout single only: = proj * view
- *   elm:near          double  near of the depth encoding (metres)
- *   elm:far           double  far of the depth encoding (metres)
- *   elm:biasConstant  double  bias in texel footprints
- *   elm:biasSlope     double  slope-scaled bias (times tan(theta))
- *   elm:biasAbsolute  double  bias in metres
- *   elm:depthEncoding string  "linear-fog: A = (far - bias - z) / (far -
- *                             near), z = eye-plane distance (cube: of the
- *                             face)"
- *   elm:emptyValue    float   A of texels that see no geometry
- *   elm:units         string  "radiance, cd/m^2 per glTF photometric units"
- *   elm:colorSpace    string  "linear sRGB/Rec.709 primaries"
- *   elm:inputDigest   string  digest of the inputs (16 hex digits)
- *   elm:software      string  e.g. "elm-bake 0.1.0"
- *   chromaticities    chromaticities  EXR only: Rec.709 primaries, D65
- *   elm:rgbTransfer   string  PNG only: "sRGB"
- *   elm:rgbScale      double  PNG only: s above
- *   elm:depthBits     int     PNG only: 8 or 16
- * Matrices: elm works with column vectors (p' = M p) and column-major
- * arrays m[col*4 + row], as glTF does. The 16 values are stored in that
- * array order. OpenEXR (Imath) reads an m44 row-major and multiplies row
- * vectors (p' = p M), so a standard reader sees the TRANSPOSE of elm's
- * matrix, which is exactly the same transform in its convention (the
- * translation lands in its last row). elm:view and elm:proj are double
- * precision so they are exact; worldToCamera/worldToNDC are the float
- * copies OpenEXR's standard attributes call for.
- * Required when reading: elm:format, elm:layout, elm:view, elm:proj,
- * elm:near, elm:far, elm:bias*, elm:emptyValue (and the PNG-only keys in
- * a PNG); a missing or unparsable one is an error. Readers must ignore
- * keys they do not know; a larger elm:format is refused.
- * ======================================================================
+ * The ELM file format (version 1: elm:format = 1) is documented in
+ * man/elm.5: channels, layouts, the OpenEXR and PNG encodings, every key
+ * below with its type, the input digest and what readers require. A
+ * change here is a change of that page (and, if incompatible, of
+ * ELM_FORMAT_VERSION).
  */
 #include <errno.h>
 #include <math.h>

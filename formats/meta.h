@@ -9,7 +9,7 @@
  * the other way through text: both readers hand (key, text) pairs to
  * elm_meta_parse, which fills the elm_map fields (doubles round-trip
  * bit-exactly through "%.17g" and strtod). The format itself is documented
- * at the top of meta.c.
+ * in elm(5), man/elm.5.
  */
 #ifndef ELM_FORMATS_META_H
 #define ELM_FORMATS_META_H

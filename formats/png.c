@@ -2,7 +2,7 @@
  * png.c - ELM files as 8- or 16-bit RGBA PNG, through the OpenImageIO shim
  * (elm-oiio.so, loaded on first use by elm_oiio()).
  *
- * The quantisation (documented in meta.c):
+ * The quantisation (documented in elm(5), man/elm.5):
  *   RGB  v = round(oetf(clamp(c * scale, 0, 1)) * (2^bits - 1))
  *   A    q = round(clamp(f, 0, 1) * (2^bits - 1)); empty texels -> 0
  * NaN is mapped to 0 before any conversion to an integer. Decoding is the

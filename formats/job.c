@@ -1,0 +1,561 @@
+/*
+ * job.c - the elm_job convenience layer (job.h): scene + light file +
+ * parameters + bake + write + read + apply, with elm-bake's and
+ * elm-apply's defaults, on top of the existing formats/ and core/ calls.
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <unistd.h>
+
+#include "gltf_internal.h"
+#include "job.h"
+
+#define FNV_INIT 0xcbf29ce484222325ull
+
+typedef struct job_light {
+    elm_light_def def;          /* bake desc + format after all overrides */
+    elm_bake_params params;
+    char file_name[160];
+    char digest[17];
+} job_light;
+
+struct elm_job {
+    elm_scene *scene;
+    elm_light_def *defs;        /* the light file's, or NULL */
+    job_light *lights;
+    elm_limits limits;          /* resolved */
+    elm_limits user_limits;     /* as given: elm_job_read_map's defaults */
+    int threads;
+    char software[128];
+    elm_log user_log;
+    elm_log log;                /* forwards to user_log, keeps the last error */
+    char last_error[512];
+    elm_context *ctx;
+    elm_final_pass *pass;
+};
+
+static void job_log(void *user, int level, const char *message)
+{
+    elm_job *j = user;
+    if (level == 0)
+        snprintf(j->last_error, sizeof j->last_error, "%s", message);
+    if (j->user_log.fn)
+        j->user_log.fn(j->user_log.user, level, message);
+}
+
+static elm_status fail(char *err, size_t err_size, elm_status st, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+static elm_status fail(char *err, size_t err_size, elm_status st, const char *fmt, ...)
+{
+    if (err && err_size) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(err, err_size, fmt, ap);
+        va_end(ap);
+    }
+    return st;
+}
+
+/* A failed core call: its own log message if it left one. */
+static elm_status fail_core(elm_job *j, char *err, size_t err_size, elm_status st, const char *what)
+{
+    if (j->last_error[0])
+        return fail(err, err_size, st, "%s: %s", what, j->last_error);
+    return fail(err, err_size, st, "%s: %s", what, elm_status_string(st));
+}
+
+const char *elm_light_type_name(elm_light_type t)
+{
+    return t == ELM_LIGHT_POINT ? "point" : t == ELM_LIGHT_SPOT ? "spot" : t == ELM_LIGHT_DIRECTIONAL ? "directional" : "none";
+}
+
+void elm_file_name_safe(const char *name, char *out, size_t out_size)
+{
+    if (!out || !out_size)
+        return;
+    size_t k = 0;
+    for (const char *p = name ? name : ""; *p && k + 1 < out_size && k < 100; p++) {
+        char c = *p;
+        int ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                 c == '-' || c == '_' || (c == '.' && k > 0);
+        out[k++] = ok ? c : '_';
+    }
+    out[k] = '\0';
+    if (!k)
+        snprintf(out, out_size, "light");
+}
+
+void elm_digest_compute(const elm_scene *s, const elm_light *l, const elm_bake_params *p, char out[17])
+{
+    uint64_t h = gltf_fnv1a(FNV_INIT, s->digest, strlen(s->digest));
+    h = gltf_fnv1a(h, l->name, strlen(l->name));
+    h = gltf_fnv1a(h, &l->type, sizeof l->type);
+    h = gltf_fnv1a(h, l->position, sizeof l->position);
+    h = gltf_fnv1a(h, l->direction, sizeof l->direction);
+    h = gltf_fnv1a(h, l->up, sizeof l->up);
+    h = gltf_fnv1a(h, l->color, sizeof l->color);
+    h = gltf_fnv1a(h, &l->intensity, sizeof l->intensity);
+    h = gltf_fnv1a(h, &l->range, sizeof l->range);
+    h = gltf_fnv1a(h, &l->inner_cone, sizeof l->inner_cone);
+    h = gltf_fnv1a(h, &l->outer_cone, sizeof l->outer_cone);
+    h = gltf_fnv1a(h, &p->resolution, sizeof p->resolution);
+    h = gltf_fnv1a(h, &p->near_plane, sizeof p->near_plane);
+    h = gltf_fnv1a(h, &p->far_plane, sizeof p->far_plane);
+    h = gltf_fnv1a(h, &p->bias_constant, sizeof p->bias_constant);
+    h = gltf_fnv1a(h, &p->bias_slope, sizeof p->bias_slope);
+    h = gltf_fnv1a(h, &p->bias_absolute, sizeof p->bias_absolute);
+    h = gltf_fnv1a(h, p->ambient, sizeof p->ambient);
+    h = gltf_fnv1a(h, &p->depth_bits, sizeof p->depth_bits);
+    snprintf(out, 17, "%016llx", (unsigned long long)h);
+}
+
+int elm_digest_check(const elm_scene *s, const elm_light_def *defs, const elm_map *map,
+                     const char *light_name, const char *light_type, const char *digest,
+                     const char **why)
+{
+    const char *scratch;
+    if (!why)
+        why = &scratch;
+    const elm_light *l = NULL;
+    uint32_t li = 0;
+    for (uint32_t k = 0; k < s->light_count; k++)
+        if (strcmp(s->lights[k].name, light_name) == 0) {
+            l = &s->lights[k];
+            li = k;
+        }
+    if (!l) {
+        *why = "its light is not in the scene";
+        return -1;
+    }
+    if (strcmp(elm_light_type_name(l->type), light_type) != 0) {
+        *why = "the scene's light of that name has another type";
+        return -1;
+    }
+    if ((l->type == ELM_LIGHT_POINT) != (map->layout == ELM_LAYOUT_CUBE) && l->type != ELM_LIGHT_SPOT) {
+        *why = "the map's layout does not fit the light's type";
+        return -1;
+    }
+    elm_bake_params p;
+    memset(&p, 0, sizeof p);
+    p.resolution = map->width;
+    p.bias_constant = map->bias_constant;
+    p.bias_slope = map->bias_slope;
+    p.bias_absolute = map->bias_absolute;
+    const double nears[2] = { 0.0, map->near_plane }, fars[2] = { 0.0, map->far_plane };
+    const uint32_t bits[3] = { 32, 16, 8 };
+    for (int a = 0; a < (defs ? 2 : 1); a++) {
+        if (a)
+            memcpy(p.ambient, defs[li].bake.ambient, sizeof p.ambient);
+        else
+            memset(p.ambient, 0, sizeof p.ambient);
+        for (int n = 0; n < 2; n++)
+            for (int f = 0; f < 2; f++)
+                for (int b = 0; b < 3; b++) {
+                    p.near_plane = nears[n];
+                    p.far_plane = fars[f];
+                    p.depth_bits = bits[b];
+                    char d[17];
+                    elm_digest_compute(s, l, &p, d);
+                    if (strcmp(d, digest) == 0)
+                        return (int)li;
+                }
+    }
+    *why = "elm:inputDigest does not match: the scene, the light or its bake settings "
+           "changed since the bake (or it was baked with --ambient)";
+    return -1;
+}
+
+static elm_status write_atomic(const char *path, const elm_map *map, const elm_write_desc *wd,
+                               const elm_frame_desc *fd_desc, char *err, size_t err_size)
+{
+    char scratch[8];
+    if (!err || !err_size) {
+        err = scratch;
+        err_size = sizeof scratch;
+    }
+    elm_atomic *a = NULL;
+    int fd = -1;
+    elm_status st = elm_atomic_open(path, &a, &fd, err, err_size);
+    if (st != ELM_OK)
+        return st;
+    char msg[1024] = "";
+    st = map ? elm_map_write_fd(fd, map, wd, msg, sizeof msg) : elm_frame_write_fd(fd, fd_desc, msg, sizeof msg);
+    if (st != ELM_OK) {
+        elm_atomic_abort(a);
+        return fail(err, err_size, st, "%s: %s", path, msg[0] ? msg : elm_status_string(st));
+    }
+    return elm_atomic_commit(a, err, err_size);
+}
+
+elm_status elm_map_write_file(const char *path, const elm_map *map, const elm_write_desc *desc,
+                              char *err, size_t err_size)
+{
+    if (!path || !map || !desc)
+        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_map_write_file: invalid arguments");
+    return write_atomic(path, map, desc, NULL, err, err_size);
+}
+
+elm_status elm_frame_write_file(const char *path, const elm_frame_desc *desc, char *err, size_t err_size)
+{
+    if (!path || !desc)
+        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_frame_write_file: invalid arguments");
+    return write_atomic(path, NULL, NULL, desc, err, err_size);
+}
+
+/* ------------------------------------------------------------ the job */
+
+static uint32_t format_depth_bits(elm_out_format f)
+{
+    return f == ELM_FORMAT_PNG8 ? 8 : f == ELM_FORMAT_PNG16 ? 16 : 32;
+}
+
+/* elm-bake's order: the light file's settings, then the options. */
+static void merge_settings(elm_light_def *def, const elm_job_desc *d)
+{
+    const elm_bake_desc *cl = &d->bake;
+    elm_bake_desc *b = &def->bake;
+    if (cl->resolution) b->resolution = cl->resolution;
+    if (cl->near_plane > 0) b->near_plane = cl->near_plane;
+    if (cl->far_plane > 0) b->far_plane = cl->far_plane;
+    if (cl->set_bias_constant) { b->bias_constant = cl->bias_constant; b->set_bias_constant = 1; }
+    if (cl->set_bias_slope) { b->bias_slope = cl->bias_slope; b->set_bias_slope = 1; }
+    if (cl->set_bias_absolute) { b->bias_absolute = cl->bias_absolute; b->set_bias_absolute = 1; }
+    if (cl->ambient[0] != 0 || cl->ambient[1] != 0 || cl->ambient[2] != 0)
+        memcpy(b->ambient, cl->ambient, sizeof b->ambient);
+    if (d->format) def->format = d->format;
+    if (!def->format) def->format = ELM_FORMAT_EXR;
+    b->depth_bits = format_depth_bits(def->format);
+}
+
+static void unique_file_name(const elm_job *j, uint32_t i)
+{
+    job_light *jl = &j->lights[i];
+    const char *ext = (jl->def.format == ELM_FORMAT_PNG8 || jl->def.format == ELM_FORMAT_PNG16) ? ".png" : ".exr";
+    char base[128];
+    elm_file_name_safe(j->scene->lights[i].name, base, sizeof base);
+    for (int n = 1;; n++) {
+        if (n == 1)
+            snprintf(jl->file_name, sizeof jl->file_name, "%s%s", base, ext);
+        else
+            snprintf(jl->file_name, sizeof jl->file_name, "%s-%d%s", base, n, ext);
+        int clash = 0;
+        for (uint32_t k = 0; k < i && !clash; k++)
+            clash = strcasecmp(j->lights[k].file_name, jl->file_name) == 0;
+        if (!clash)
+            return;
+    }
+}
+
+elm_status elm_job_open(const elm_job_desc *desc, elm_job **out_job, char *err, size_t err_size)
+{
+    if (err && err_size)
+        err[0] = '\0';
+    if (!out_job)
+        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_open: invalid arguments");
+    *out_job = NULL;
+    if (!desc || !desc->scene_path)
+        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_open: no scene path");
+    elm_job *j = calloc(1, sizeof *j);
+    if (!j)
+        return fail(err, err_size, ELM_ERR_OUT_OF_MEMORY, "out of memory");
+    j->user_log = desc->log;
+    j->log.fn = job_log;
+    j->log.user = j;
+    j->user_limits = desc->limits;
+    j->limits = desc->limits;
+    elm_limits_resolve(&j->limits);
+    j->threads = desc->threads;
+    if (j->threads <= 0) {
+        long n = sysconf(_SC_NPROCESSORS_ONLN);
+        j->threads = n < 1 ? 1 : n > 8 ? 8 : (int)n;
+    }
+    if (desc->software)
+        snprintf(j->software, sizeof j->software, "%s", desc->software);
+    else
+        snprintf(j->software, sizeof j->software, "elm-bake %s", ELM_VERSION_STRING);
+
+    elm_gltf_desc gd;
+    memset(&gd, 0, sizeof gd);
+    gd.path = desc->scene_path;
+    gd.scene_index = desc->set_scene_index ? desc->scene_index : -1;
+    gd.limits = j->limits;
+    gd.log = desc->log;
+    elm_status st = elm_gltf_load(&gd, &j->scene, err, err_size);
+    if (st == ELM_OK && desc->lights_path)
+        st = elm_lights_file_apply(desc->lights_path, &j->limits, j->scene, &j->defs, err, err_size);
+    if (st == ELM_OK) {
+        char msg[512];
+        st = elm_scene_validate(j->scene, msg, sizeof msg);
+        if (st != ELM_OK)
+            fail(err, err_size, st, "%s: %s", desc->scene_path, msg);
+    }
+    if (st == ELM_OK && j->scene->light_count) {
+        j->lights = calloc(j->scene->light_count, sizeof *j->lights);
+        if (!j->lights)
+            st = fail(err, err_size, ELM_ERR_OUT_OF_MEMORY, "out of memory");
+    }
+    for (uint32_t i = 0; st == ELM_OK && i < j->scene->light_count; i++) {
+        job_light *jl = &j->lights[i];
+        const elm_light *l = &j->scene->lights[i];
+        if (j->defs)
+            jl->def = j->defs[i];
+        jl->def.light = *l;
+        merge_settings(&jl->def, desc);
+        j->last_error[0] = '\0';
+        st = elm_bake_params_resolve(j->scene, l, &jl->def.bake, &j->log, &jl->params);
+        if (st != ELM_OK) {
+            char what[160];
+            snprintf(what, sizeof what, "light \"%.100s\"", l->name);
+            fail_core(j, err, err_size, st, what);
+            break;
+        }
+        unique_file_name(j, i);
+        elm_digest_compute(j->scene, l, &jl->params, jl->digest);
+    }
+    if (st != ELM_OK) {
+        elm_job_close(j);
+        return st;
+    }
+    *out_job = j;
+    return ELM_OK;
+}
+
+void elm_job_close(elm_job *job)
+{
+    if (!job)
+        return;
+    elm_final_pass_destroy(job->pass);
+    elm_context_destroy(job->ctx);
+    free(job->lights);
+    free(job->defs);
+    elm_scene_destroy(job->scene);
+    free(job);
+}
+
+const elm_scene *elm_job_scene(const elm_job *job)
+{
+    return job ? job->scene : NULL;
+}
+
+uint32_t elm_job_light_count(const elm_job *job)
+{
+    return job ? job->scene->light_count : 0;
+}
+
+int elm_job_find_light(const elm_job *job, const char *name)
+{
+    for (uint32_t i = 0; job && name && i < job->scene->light_count; i++)
+        if (strcmp(job->scene->lights[i].name, name) == 0)
+            return (int)i;
+    return -1;
+}
+
+static const job_light *light_at(const elm_job *job, uint32_t i)
+{
+    return job && i < job->scene->light_count ? &job->lights[i] : NULL;
+}
+
+const elm_bake_params *elm_job_params(const elm_job *job, uint32_t i)
+{
+    const job_light *jl = light_at(job, i);
+    return jl ? &jl->params : NULL;
+}
+
+elm_out_format elm_job_format(const elm_job *job, uint32_t i)
+{
+    const job_light *jl = light_at(job, i);
+    return jl ? jl->def.format : ELM_FORMAT_DEFAULT;
+}
+
+const char *elm_job_file_name(const elm_job *job, uint32_t i)
+{
+    const job_light *jl = light_at(job, i);
+    return jl ? jl->file_name : NULL;
+}
+
+const char *elm_job_digest(const elm_job *job, uint32_t i)
+{
+    const job_light *jl = light_at(job, i);
+    return jl ? jl->digest : NULL;
+}
+
+static elm_status need_context(elm_job *j, char *err, size_t err_size)
+{
+    if (j->ctx)
+        return ELM_OK;
+    elm_context_desc cd = { j->log, j->threads > 2 ? 2 : j->threads };
+    j->last_error[0] = '\0';
+    elm_status st = elm_context_create(&cd, &j->ctx);
+    if (st != ELM_OK) {
+        elm_context_destroy(j->ctx);
+        j->ctx = NULL;
+        return fail_core(j, err, err_size, st, "OpenGL context");
+    }
+    return ELM_OK;
+}
+
+elm_status elm_job_bake(elm_job *job, uint32_t i, volatile int *cancel, elm_map **out_map,
+                        char *err, size_t err_size)
+{
+    if (err && err_size)
+        err[0] = '\0';
+    if (out_map)
+        *out_map = NULL;
+    const job_light *jl = light_at(job, i);
+    if (!jl || !out_map)
+        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_bake: invalid arguments");
+    const elm_light *l = &job->scene->lights[i];
+    const elm_bake_params *p = &jl->params;
+    uint64_t r = p->resolution;
+    uint64_t bytes = r * r * 16u * (p->layout == ELM_LAYOUT_CUBE ? 6u : 1u);
+    if (bytes > job->limits.max_memory_bytes)
+        return fail(err, err_size, ELM_ERR_LIMIT,
+                    "light \"%s\": a %llu^2%s map needs %llu bytes, over the memory limit of %llu", l->name,
+                    (unsigned long long)r, p->layout == ELM_LAYOUT_CUBE ? " x 6 cube" : "",
+                    (unsigned long long)bytes, (unsigned long long)job->limits.max_memory_bytes);
+    elm_status st = need_context(job, err, err_size);
+    if (st != ELM_OK)
+        return st;
+    job->last_error[0] = '\0';
+    st = elm_bake_run(job->ctx, job->scene, l, p, cancel, NULL, out_map);
+    if (st != ELM_OK) {
+        char what[160];
+        snprintf(what, sizeof what, "light \"%.100s\": bake failed", l->name);
+        return fail_core(job, err, err_size, st, what);
+    }
+    return ELM_OK;
+}
+
+elm_status elm_job_write(const elm_job *job, uint32_t i, const elm_map *map, const char *path,
+                         char *err, size_t err_size)
+{
+    const job_light *jl = light_at(job, i);
+    if (!jl || !map || !path)
+        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_write: invalid arguments");
+    const elm_light *l = &job->scene->lights[i];
+    elm_write_desc wd = { jl->def.format, job->threads, 0, 0.0, elm_light_type_name(l->type), l->name,
+                          jl->digest, job->software };
+    return elm_map_write_file(path, map, &wd, err, err_size);
+}
+
+elm_status elm_job_bake_file(elm_job *job, uint32_t i, const char *path, char *err, size_t err_size)
+{
+    if (!path)
+        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_bake_file: no path");
+    elm_map *map = NULL;
+    elm_status st = elm_job_bake(job, i, NULL, &map, err, err_size);
+    if (st == ELM_OK)
+        st = elm_job_write(job, i, map, path, err, err_size);
+    elm_map_destroy(map);
+    return st;
+}
+
+int elm_map_is_finite(const elm_map *m)
+{
+    size_t n = (size_t)m->width * m->height;
+    for (size_t i = 0; i < n; i++) {
+        const float *p = m->pixels + 4 * i;
+        if (!isfinite(p[0]) || !isfinite(p[1]) || !isfinite(p[2]))
+            return 0;
+        if (!isfinite(p[3]) && p[3] != m->empty_value && !(isnan(p[3]) && isnan(m->empty_value)))
+            return 0;
+    }
+    return 1;
+}
+
+elm_status elm_job_read_map(const elm_job *job, const char *path, elm_map **out_map, int *out_light,
+                            char *err, size_t err_size)
+{
+    if (err && err_size)
+        err[0] = '\0';
+    if (out_light)
+        *out_light = -1;
+    if (out_map)
+        *out_map = NULL;
+    if (!job || !path || !out_map)
+        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_read_map: invalid arguments");
+    /* as elm-apply: maps may be larger than any texture */
+    elm_limits lim = job->user_limits;
+    if (!lim.max_file_bytes)
+        lim.max_file_bytes = (uint64_t)8 << 30;
+    if (!lim.max_memory_bytes)
+        lim.max_memory_bytes = (uint64_t)8 << 30;
+    elm_limits_resolve(&lim);
+    char name[64], type[64], digest[64];
+    elm_map *map = NULL;
+    elm_status st = elm_map_read(path, &lim, &map, name, type, digest, err, err_size);
+    if (st != ELM_OK)
+        return st;
+    if (!elm_map_is_finite(map)) {
+        elm_map_destroy(map);
+        return fail(err, err_size, ELM_ERR_PARSE, "%s: the map holds non-finite values", path);
+    }
+    const char *why = NULL;
+    int li = elm_digest_check(job->scene, job->defs, map, name, type, digest, &why);
+    if (li < 0)
+        fail(err, err_size, ELM_OK, "%s: light \"%s\": %s", path, name, why);
+    if (out_light)
+        *out_light = li;
+    *out_map = map;
+    return ELM_OK;
+}
+
+elm_status elm_job_apply_camera(elm_job *job, uint32_t camera, uint32_t width, uint32_t height,
+                                const elm_map *const *maps, uint32_t count, const elm_apply_desc *desc,
+                                float *out_pixels, uint32_t *out_height, char *err, size_t err_size)
+{
+    if (err && err_size)
+        err[0] = '\0';
+    if (!job || camera >= job->scene->camera_count || (count && !maps) || width > ELM_APPLY_MAX_SIZE ||
+        height > ELM_APPLY_MAX_SIZE)
+        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_apply_camera: invalid arguments");
+    const elm_camera *cam = &job->scene->cameras[camera];
+    if (!width)
+        width = 1024;
+    if (!height) {
+        /* elm-apply's rule for --size W */
+        double aspect = cam->orthographic ? fabs(cam->xmag / cam->ymag) : cam->aspect;
+        if (aspect > 0)
+            height = (uint32_t)fmax(1.0, fmin((double)ELM_APPLY_MAX_SIZE, floor(width / aspect + 0.5)));
+        else
+            height = (uint32_t)fmax(1.0, floor(width * 0.75 + 0.5));
+    }
+    if (out_height)
+        *out_height = height;
+    if (!out_pixels)
+        return ELM_OK;
+    elm_apply_desc ad;
+    if (desc)
+        ad = *desc;
+    else
+        memset(&ad, 0, sizeof ad);
+    ad.width = width;
+    ad.height = height;
+    if (!ad.threads)
+        ad.threads = job->threads;
+    if (!ad.log.fn)
+        ad.log = job->log;
+    if (elm_camera_matrices(cam, width, height, ad.view, ad.proj, NULL) != ELM_OK)
+        return fail(err, err_size, ELM_ERR_INVALID_SCENE, "camera \"%s\": invalid (singular transform or projection)",
+                    cam->name);
+    elm_status st = need_context(job, err, err_size);
+    if (st != ELM_OK)
+        return st;
+    job->last_error[0] = '\0';
+    if (!job->pass) {
+        st = elm_final_pass_create(job->ctx, job->scene, &job->log, &job->pass);
+        if (st != ELM_OK)
+            return fail_core(job, err, err_size, st, "final pass");
+    }
+    st = elm_final_pass_render(job->pass, maps, count, &ad, NULL, NULL, out_pixels, NULL);
+    if (st != ELM_OK) {
+        char what[160];
+        snprintf(what, sizeof what, "camera \"%.100s\"", cam->name);
+        return fail_core(job, err, err_size, st, what);
+    }
+    return ELM_OK;
+}
