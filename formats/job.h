@@ -14,9 +14,10 @@
  * options.
  *
  * Baking every light of a scene into a directory takes a loop of three
- * calls: samples/bake-all.c, and the example of elm(3); tests/cli/install.sh
- * builds both against the installed library and compares their maps with
- * elm-bake's.
+ * calls: samples/bake-all.c, and the example of elm(3); the final pass:
+ * samples/apply-camera.c. tests/cli/install.sh builds them against the
+ * installed library and compares their maps with elm-bake's (cmp) and
+ * their image with elm-apply's (idiff).
  *
  * Errors: every function that can fail returns an elm_status and writes
  * "FILE: ELEMENT: problem" (or "light \"NAME\": problem") into err; err may

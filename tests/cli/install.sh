@@ -1,11 +1,13 @@
 #!/bin/sh
 # install.sh - libelm as an installed library: `make install DESTDIR=...`
 # installs exactly the expected files; the installed headers include only
-# installed headers and compile as C and C++; samples/bake-all.c and the
-# example program in the header comment of core/elm.h build against the
-# staged tree with `pkg-config --cflags --libs --static elm` and run;
-# bake-all's maps are byte-identical to the installed elm-bake's; `make
-# uninstall` removes every file install wrote.
+# installed headers and compile as C and C++; samples/bake-all.c,
+# samples/apply-camera.c, the example program in the header comment of
+# core/elm.h and the one of elm(3) build against the staged tree with
+# `pkg-config --cflags --libs --static elm` and run; their maps are
+# byte-identical to the installed elm-bake's (cmp), apply-camera's image
+# has the installed elm-apply's pixels (idiff); `make uninstall` removes
+# every file install wrote.
 . tests/cli/lib.inc
 
 case $B in "$ROOT"/*) BREL=${B#"$ROOT"/} ;; *) BREL=$B ;; esac
@@ -83,6 +85,10 @@ nm "$B/libelm.a" 2>/dev/null | grep -q __asan_ && SAN="-fsanitize=address,undefi
 "$CC" -std=c11 -Wall -Wextra -Werror -o "$T/bake-all" samples/bake-all.c $FLAGS $SAN >"$T/cc.log" 2>&1
 check "samples/bake-all.c builds with pkg-config --static elm: $(head -c 400 "$T/cc.log")" [ -x "$T/bake-all" ]
 
+# shellcheck disable=SC2086
+"$CC" -std=c11 -Wall -Wextra -Werror -o "$T/apply-camera" samples/apply-camera.c $FLAGS $SAN >"$T/cc.log" 2>&1
+check "samples/apply-camera.c builds with pkg-config --static elm: $(head -c 400 "$T/cc.log")" [ -x "$T/apply-camera" ]
+
 sed -n '/^ \* Example: a complete/,/^ \*\//p' "$INC/elm.h" | sed -n 's/^ \*     //p' >"$T/first-light.c"
 check "the example in elm.h was found" grep -q 'int main' "$T/first-light.c"
 # shellcheck disable=SC2086
@@ -123,6 +129,16 @@ for f in $(cat "$T/cli.ls"); do
 done
 # the installed elm-apply accepts the library's maps (the digest matches)
 expect_rc 0 "$STAGE$P/bin/elm-apply" --strict --size 64 -o "$T/frame.exr" "$SCENE" "$T/lib"/*
+# the final pass through the library: the same pixels as the installed elm-apply's
+expect_rc 0 "$STAGE$P/bin/elm-apply" -o "$T/frame-cli.exr" "$SCENE" "$T/lib"/*
+expect_rc 0 "$T/apply-camera" "$SCENE" "$T/frame-lib.exr" "$T/lib"/*
+expect_rc 0 idiff -q -fail 0 -warn 0 "$T/frame-cli.exr" "$T/frame-lib.exr"
+check "apply-camera's frame has elm-apply's size" \
+    [ "$(exrheader "$T/frame-lib.exr" | grep dataWindow)" = "$(exrheader "$T/frame-cli.exr" | grep dataWindow)" ]
+# a map baked for another light file does not belong to the scene as it is
+expect_rc 1 "$T/apply-camera" "$SCENE" "$T/frame-bad.exr" "$T/lib-lights/Spot.png"
+expect_err "elm:inputDigest does not match"
+check "apply-camera leaves no frame behind on failure" [ ! -e "$T/frame-bad.exr" ]
 # errors: a missing scene, an unwritable directory
 expect_rc 1 "$T/bake-all" "$T/nonexistent.gltf" "$T/lib"
 expect_err "nonexistent.gltf"
