@@ -230,7 +230,8 @@ LIB_INSTALLED  := $(DESTDIR)$(LIBDIR)/libelm.a $(DESTDIR)$(LIBDIR)/libelmformats
                   $(patsubst %,$(DESTDIR)$(INCLUDEDIR)/elm/%,$(notdir $(PUBLIC_HEADERS))) \
                   $(DESTDIR)$(PKGCONFIGDIR)/elm.pc $(DESTDIR)$(MANDIR)/man3/elm.3 $(DESTDIR)$(MANDIR)/man5/elm.5
 
-# A directory under PREFIX as ${prefix}/..., so pkg-config --define-prefix works.
+# A directory under PREFIX as ${prefix}/..., so that the installed tree
+# can move (a new prefix=, or pkg-config --define-prefix).
 pc_rel         = $(patsubst $(PREFIX)/%,$${prefix}/%,$(1))
 ELM_VERSION    = $(shell sed -n 's/^\#define ELM_VERSION_STRING "\(.*\)"/\1/p' core/elm.h)
 
