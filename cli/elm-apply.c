@@ -391,13 +391,24 @@ int main(int argc, char **argv)
     if (!map_limits.max_memory_bytes)
         map_limits.max_memory_bytes = (uint64_t)8 << 30;
     elm_limits_resolve(&map_limits);
+    /* The maps together: each is read within what the ones before it left
+     * of the memory budget (16 bytes per texel each, elm_meta_pixel_bytes). */
+    const uint64_t map_budget = map_limits.max_memory_bytes;
+    uint64_t maps_held = 0;
     for (int i = 0; i < nmaps; i++) {
         input_map *im = &maps[i];
         im->path = argv[optind + 1 + i];
         cli_progress_line("[%d/%d] reading %s", i + 1, nmaps, im->path);
+        map_limits.max_memory_bytes = map_budget > maps_held ? map_budget - maps_held : 1;
         st = elm_map_read(im->path, &map_limits, &im->map, im->light, im->type, im->digest, err, sizeof err);
+        if (st == ELM_ERR_LIMIT && maps_held)
+            cli_error("%s (the maps before it hold %llu bytes of the memory budget of %llu)", err[0] ? err : "limit",
+                      (unsigned long long)maps_held, (unsigned long long)map_budget);
+        else if (st == ELM_OK)
+            maps_held += (uint64_t)im->map->width * im->map->height * 16;
         if (st != ELM_OK) {
-            cli_error("%s", err[0] ? err : elm_status_string(st));
+            if (!(st == ELM_ERR_LIMIT && maps_held))
+                cli_error("%s", err[0] ? err : elm_status_string(st));
             rc = cli_exit_for(st);
             goto done;
         }

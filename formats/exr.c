@@ -906,16 +906,57 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
         }
 
     map = calloc(1, sizeof *map);
-    if (map)
-        map->pixels = malloc((size_t)bytes);
-    if (!map || !map->pixels) {
-        snprintf(err, err_size, "%s: out of memory for %ux%u pixels", path, (unsigned)w,
-                 (unsigned)h);
+    if (!map) {
+        snprintf(err, err_size, "%s: out of memory", path);
         st = ELM_ERR_OUT_OF_MEMORY;
         goto out;
     }
     map->width = w;
     map->height = h;
+
+    /* Metadata first: every elm: attribute as text, in file order. */
+    if ((rv = exr_get_attribute_count(ctx, 0, &nattr)) != EXR_ERR_SUCCESS || nattr < 0)
+        nattr = 0;
+    keys = calloc((size_t)nattr + 1, sizeof *keys);
+    values = calloc((size_t)nattr + 1, sizeof *values);
+    if (!keys || !values) {
+        snprintf(err, err_size, "%s: out of memory", path);
+        st = ELM_ERR_OUT_OF_MEMORY;
+        goto out;
+    }
+    size_t n = 0;
+    for (int32_t i = 0; i < nattr; i++) {
+        const exr_attribute_t *a = NULL;
+        if (exr_get_attribute_by_index(ctx, 0, EXR_ATTR_LIST_FILE_ORDER, i, &a) !=
+                EXR_ERR_SUCCESS || !a || !a->name || strncmp(a->name, "elm:", 4) != 0)
+            continue;
+        keys[n] = strdup(a->name);
+        values[n] = attr_text(a);
+        if (!keys[n] || !values[n]) {
+            free(keys[n]);
+            free(values[n]);
+            keys[n] = values[n] = NULL;
+            snprintf(err, err_size, "%s: attribute %s: out of memory or too long", path,
+                     a->name);
+            st = ELM_ERR_PARSE;
+            goto out;
+        }
+        n++;
+    }
+    st = elm_meta_parse(path, (const char *const *)keys, (const char *const *)values, n, 0, map,
+                        info, err, err_size);
+    if (st != ELM_OK)
+        goto out;
+
+    /* Pixels only once the header is known to be an ELM's: a small file
+     * declaring a large image is refused before anything is decoded. */
+    map->pixels = malloc((size_t)bytes);
+    if (!map->pixels) {
+        snprintf(err, err_size, "%s: out of memory for %ux%u pixels", path, (unsigned)w,
+                 (unsigned)h);
+        st = ELM_ERR_OUT_OF_MEMORY;
+        goto out;
+    }
 
     int32_t chunks = 0, lpc = 0;
     if ((rv = exr_get_chunk_count(ctx, 0, &chunks)) != EXR_ERR_SUCCESS ||
@@ -969,38 +1010,6 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
             goto out;
         }
     }
-
-    /* Metadata: every elm: attribute as text, in file order. */
-    if ((rv = exr_get_attribute_count(ctx, 0, &nattr)) != EXR_ERR_SUCCESS || nattr < 0)
-        nattr = 0;
-    keys = calloc((size_t)nattr + 1, sizeof *keys);
-    values = calloc((size_t)nattr + 1, sizeof *values);
-    if (!keys || !values) {
-        snprintf(err, err_size, "%s: out of memory", path);
-        st = ELM_ERR_OUT_OF_MEMORY;
-        goto out;
-    }
-    size_t n = 0;
-    for (int32_t i = 0; i < nattr; i++) {
-        const exr_attribute_t *a = NULL;
-        if (exr_get_attribute_by_index(ctx, 0, EXR_ATTR_LIST_FILE_ORDER, i, &a) !=
-                EXR_ERR_SUCCESS || !a || !a->name || strncmp(a->name, "elm:", 4) != 0)
-            continue;
-        keys[n] = strdup(a->name);
-        values[n] = attr_text(a);
-        if (!keys[n] || !values[n]) {
-            free(keys[n]);
-            free(values[n]);
-            keys[n] = values[n] = NULL;
-            snprintf(err, err_size, "%s: attribute %s: out of memory or too long", path,
-                     a->name);
-            st = ELM_ERR_PARSE;
-            goto out;
-        }
-        n++;
-    }
-    st = elm_meta_parse(path, (const char *const *)keys, (const char *const *)values, n, 0, map,
-                        info, err, err_size);
 
 out:
     if (pipe_started || pipe.channels)

@@ -26,13 +26,16 @@ typedef struct elm_limits {
     uint64_t max_vertices;         /* default 64 Mi, whole scene */
     uint64_t max_indices;          /* default 256 Mi, whole scene */
     uint32_t max_texture_dim;      /* default 16384 */
-    uint64_t max_texture_bytes;    /* default 1 GiB decoded, whole scene */
+    uint64_t max_texture_bytes;    /* default 2 GiB, whole scene: what the
+                                      textures cost (elm_texture_cost) */
     /* default 4 GiB: the glTF loader's account of a scene's host memory,
      * checked before each allocation it covers: the main file, every
      * buffer (byteLength), the geometry elm builds (per vertex 24 bytes,
      * + 8 per TEXCOORD_n, + 16 for COLOR_0; 4 per index), at most 440
-     * bytes per mesh instance and the decoded textures (4 per texel).
-     * The GL copies of the scene are not in it; elm-bake holds each map
+     * bytes per mesh instance and the textures at what they cost
+     * (elm_texture_cost: RGBA and the GL copy with mipmaps), checked with
+     * what decoding each takes (elm_texture_decode_cost) before it is
+     * decoded. The GL copies of the geometry are not in it; elm-bake holds each map
      * to it separately and elm_map_read bounds the maps it reads by it
      * (elm-bake(1), LIMITS). */
     uint64_t max_memory_bytes;
@@ -90,6 +93,15 @@ elm_status elm_gltf_load(const elm_gltf_desc *desc, elm_scene **out_scene,
  * the limits BEFORE pixels are decoded. The image's pixels are malloc'ed. */
 elm_status elm_image_decode(const void *data, size_t size, const elm_limits *limits,
                             elm_image *out_image, char *err, size_t err_size);
+
+/* What elm_image_decode checks against the limits, from the PNG IHDR or the
+ * JPEG frame header before decoding: elm_texture_cost (RGBA8 kept in the
+ * scene + its OpenGL copy with mipmaps, 28/3 bytes per texel) against
+ * max_texture_bytes, and elm_texture_decode_cost (at most what decoding
+ * allocates: the decoder's copy at its channel count and bit depth, the
+ * channels at 8 bits, RGBA8) against max_memory_bytes. */
+uint64_t elm_texture_cost(uint32_t width, uint32_t height);
+uint64_t elm_texture_decode_cost(uint32_t width, uint32_t height, unsigned channels, unsigned sample_bytes);
 
 /* ------------------------------------------------------------ light files */
 typedef enum elm_out_format {

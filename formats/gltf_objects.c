@@ -1,6 +1,7 @@
 /* gltf_objects.c - the glTF document's materials, textures, samplers,
  * images, cameras, lights, skins, nodes and scenes: read and checked into
  * plain structs (gltf_internal.h) before any buffer is loaded. */
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -456,6 +457,43 @@ static elm_status load_instancing(gltf_ctx *c, const json_value *ext, const char
     return ELM_OK;
 }
 
+
+/* A node's matrix / translation / rotation / scale, as glTF means them
+ * (32-bit floats; rotation a unit quaternion). Refused, with the node and
+ * the value named: a number beyond the float range (+-3.4e38: it cannot be
+ * meant, and a 1e39 quaternion component used to be normalised silently,
+ * turning a light somewhere else), and a rotation too short to have a
+ * direction. Rotations within 1e-3 of unit length (what exporters write
+ * with 4 to 7 digits) are normalised silently, others with a warning. */
+static elm_status node_transform_check(gltf_ctx *c, const gltf_node *n, const char *elem, const double *m, int has_m,
+                                       const double *t, int has_t, double *r, int has_r, const double *s, int has_s)
+{
+    char q[200], who[260];
+    if (n->name)
+        snprintf(who, sizeof who, "%s ('%s')", elem, gltf_quote(n->name, strlen(n->name), q, sizeof q));
+    else
+        snprintf(who, sizeof who, "%s", elem);
+    const struct { const char *key; const double *v; int n, has; } f[4] = {
+        { "matrix", m, 16, has_m }, { "translation", t, 3, has_t }, { "rotation", r, 4, has_r }, { "scale", s, 3, has_s },
+    };
+    for (int k = 0; k < 4; k++)
+        for (int e = 0; f[k].has && e < f[k].n; e++)
+            if (!(fabs(f[k].v[e]) <= FLT_MAX))
+                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s[%d] = %g is beyond the 32-bit float range of glTF "
+                                 "(+-3.4e38)", who, f[k].key, e, f[k].v[e]);
+    if (!has_r || has_m)
+        return ELM_OK;
+    double len = sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3]);
+    if (!(len >= 1e-6))
+        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: rotation [%g, %g, %g, %g] is not a unit quaternion (length %g: "
+                         "no rotation can be meant)", who, r[0], r[1], r[2], r[3], len);
+    if (fabs(len - 1) > 1e-3)
+        gltf_log(c, 1, "%s: rotation [%g, %g, %g, %g] has length %g, not 1: normalised", who, r[0], r[1], r[2], r[3], len);
+    for (int e = 0; e < 4; e++)
+        r[e] /= len;
+    return ELM_OK;
+}
+
 static elm_status load_nodes(gltf_ctx *c)
 {
     const json_value *arr = gltf_top(c, "nodes");
@@ -483,6 +521,7 @@ static elm_status load_nodes(gltf_ctx *c)
         TRY(gltf_nums(c, o, "translation", elem, 3, t, &has_t));
         TRY(gltf_nums(c, o, "rotation", elem, 4, r, &has_r));
         TRY(gltf_nums(c, o, "scale", elem, 3, s, &has_s));
+        TRY(node_transform_check(c, n, elem, m, has_m, t, has_t, r, has_r, s, has_s));
         if (has_m) {
             if (has_t || has_r || has_s)
                 gltf_log(c, 1, "%s: both matrix and translation/rotation/scale given; using matrix", elem);
@@ -492,9 +531,6 @@ static elm_status load_nodes(gltf_ctx *c)
             n->local[3] = n->local[7] = n->local[11] = 0;
             n->local[15] = 1;
         } else {
-            double q2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3];
-            if (!(q2 > 1e-12) || !isfinite(q2))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: rotation is not a unit quaternion", elem);
             elm_mat4_from_trs(t, r, s, n->local);
         }
         for (int k = 0; k < 16; k++)

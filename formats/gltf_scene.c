@@ -24,7 +24,7 @@ typedef struct build {
     uint32_t order_count;
     double *world;            /* 16 per node, valid for nodes in order */
     int64_t *mat_map;         /* glTF material -> scene material, -1 unused */
-    uint64_t tex_bytes;       /* decoded texture bytes so far */
+    uint64_t tex_bytes;       /* the textures' cost so far (elm_texture_cost) */
 } build;
 
 /* s, or "<prefix><i><suffix>" when s is absent or empty. */
@@ -178,11 +178,13 @@ static elm_status use_image(build *b, uint32_t ii, uint32_t *out)
                          where, (unsigned long long)c->lim.max_texture_bytes);
     }
     l.max_texture_bytes = c->lim.max_texture_bytes - b->tex_bytes;
-    /* ... and within what is left of the memory budget */
+    /* ... and within what is left of the memory budget: the texture's cost
+     * (elm_texture_cost) once loaded, and what decoding it takes */
     uint64_t mem_left = c->lim.max_memory_bytes > c->mem_bytes ? c->lim.max_memory_bytes - c->mem_bytes : 0;
     int by_memory = mem_left < l.max_texture_bytes;
     if (by_memory)
         l.max_texture_bytes = mem_left ? mem_left : 1;
+    l.max_memory_bytes = mem_left ? mem_left : 1;
     char derr[768] = "";
     elm_image img;
     memset(&img, 0, sizeof img);
@@ -199,8 +201,8 @@ static elm_status use_image(build *b, uint32_t ii, uint32_t *out)
         return gltf_fail(c, st, "%s: %s", where, derr);
     elm_scene *s = b->s;
     s->images[s->image_count] = img;
-    b->tex_bytes += (uint64_t)img.width * img.height * 4;
-    c->mem_bytes += (uint64_t)img.width * img.height * 4;
+    b->tex_bytes += elm_texture_cost(img.width, img.height);
+    c->mem_bytes += elm_texture_cost(img.width, img.height);
     im->scene_image = s->image_count;
     *out = s->image_count++;
     return ELM_OK;

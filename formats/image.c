@@ -40,6 +40,50 @@ static uint32_t crc32_png(const unsigned char *p, size_t n)
     return ~crc;
 }
 
+uint64_t elm_texture_cost(uint32_t width, uint32_t height)
+{
+    /* 4 bytes of RGBA8 kept in the scene + 4 in OpenGL + a third of that
+     * for the mipmap chain: 28/3 per texel, rounded up */
+    uint64_t texels = (uint64_t)width * height;
+    return (texels * 28 + 2) / 3;
+}
+
+uint64_t elm_texture_decode_cost(uint32_t width, uint32_t height, unsigned channels, unsigned sample_bytes)
+{
+    /* the decoder's copy at its bit depth (1, 2 and 4-bit samples are
+     * unpacked to bytes), the channels at 8 bits, then RGBA8 */
+    uint64_t texels = (uint64_t)width * height;
+    return texels * ((uint64_t)channels * sample_bytes + channels + 4);
+}
+
+/* The header's size against the limits, before any pixel is decoded: what
+ * the texture costs once loaded (elm_texture_cost) against the texture
+ * budget, and what decoding it takes at its channel count and bit depth
+ * against the memory budget. A 31 KB 1-bit greyscale PNG declaring
+ * 16000x16000 (1 GB as RGBA, 3.4 GB at its peak once in OpenGL with
+ * mipmaps) passed the old check of 4 bytes per texel: tests/cli/bombs.sh. */
+static int image_within_budget(uint32_t w, uint32_t h, unsigned channels, unsigned sample_bytes, const elm_limits *l,
+                               char *err, size_t err_size)
+{
+    uint64_t cost = elm_texture_cost(w, h), decode = elm_texture_decode_cost(w, h, channels, sample_bytes);
+    if (cost > l->max_texture_bytes) {
+        if (err && err_size)
+            snprintf(err, err_size, "image is %ux%u: it would cost %llu bytes (RGBA and its OpenGL copy with mipmaps, "
+                     "28/3 bytes per texel), over the texture budget of %llu bytes (--limit texture-bytes)", w, h,
+                     (unsigned long long)cost, (unsigned long long)l->max_texture_bytes);
+        return 0;
+    }
+    if (decode > l->max_memory_bytes) {
+        if (err && err_size)
+            snprintf(err, err_size, "image is %ux%u, %u channel%s of %u bit%s: decoding it takes %llu bytes, over the "
+                     "%llu bytes left of the memory budget (--limit memory-bytes)", w, h, channels, channels == 1 ? "" : "s",
+                     8 * sample_bytes, sample_bytes == 1 ? "s or fewer" : "s", (unsigned long long)decode,
+                     (unsigned long long)l->max_memory_bytes);
+        return 0;
+    }
+    return 1;
+}
+
 /* Walks the PNG's chunks: lengths inside the data, CRCs right, IHDR first,
  * IDAT present, IEND reached. libpng reports what it finds wrong through a
  * handler that also prints to stderr; a library must not, so truncated and
@@ -204,9 +248,7 @@ static unsigned char *jpeg_pixels_only(const unsigned char *b, size_t size, cons
                 *st = ELM_ERR_LIMIT;
                 goto fail;
             }
-            if ((uint64_t)w * h * 4 > l->max_texture_bytes) {
-                snprintf(err, err_size, "image is %ux%u (%llu bytes decoded), over the texture budget of %llu bytes",
-                         w, h, (unsigned long long)((uint64_t)w * h * 4), (unsigned long long)l->max_texture_bytes);
+            if (!image_within_budget(w, h, nc, 1, l, err, err_size)) {
                 *st = ELM_ERR_LIMIT;
                 goto fail;
             }
@@ -323,12 +365,13 @@ elm_status elm_image_decode(const void *data, size_t size, const elm_limits *lim
                 snprintf(err, err_size, "image is %ux%u, over the limit of %u pixels per side", w, h, l.max_texture_dim);
             return ELM_ERR_LIMIT;
         }
-        if ((uint64_t)w * h * 4 > l.max_texture_bytes) {
-            if (err && err_size)
-                snprintf(err, err_size, "image is %ux%u (%llu bytes decoded), over the texture budget of %llu bytes",
-                         w, h, (unsigned long long)((uint64_t)w * h * 4), (unsigned long long)l.max_texture_bytes);
+        /* channels as the decoder delivers them: a palette (3) may
+         * become RGBA through tRNS, so it counts as 4 */
+        static const unsigned decoded_channels[7] = { 1, 0, 3, 4, 2, 0, 4 };
+        unsigned ct = b[25] < 7 ? b[25] : 6;
+        if (!image_within_budget(w, h, decoded_channels[ct] ? decoded_channels[ct] : 4, b[24] > 8 ? 2 : 1, &l, err,
+                                 err_size))
             return ELM_ERR_LIMIT;
-        }
     }
     if (png) {
         char perr[256];

@@ -9,7 +9,7 @@ void elm_limits_resolve(elm_limits *l)
     if (!l->max_vertices) l->max_vertices = (uint64_t)64 << 20;
     if (!l->max_indices) l->max_indices = (uint64_t)256 << 20;
     if (!l->max_texture_dim) l->max_texture_dim = 16384;
-    if (!l->max_texture_bytes) l->max_texture_bytes = (uint64_t)1 << 30;
+    if (!l->max_texture_bytes) l->max_texture_bytes = (uint64_t)2 << 30;
     if (!l->max_memory_bytes) l->max_memory_bytes = (uint64_t)4 << 30;
     if (!l->max_instances) l->max_instances = (uint64_t)1 << 20;
 }

@@ -449,19 +449,29 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
         (st = get_double(path, keys, values, count, "elm:biasAbsolute", &map->bias_absolute,
                          err, err_size)))
         return st;
+    /* A perspective projection (spot, point: the last row 0 0 -1 0) needs a
+     * positive near plane; an orthographic one (directional) may start at
+     * the eye (0), never behind it. */
+    int perspective = map->proj[15] == 0.0;
+    if (map->near_plane < 0 || (perspective && !(map->near_plane > 0))) {
+        snprintf(err, err_size, "%s: metadata elm:near (%.17g) must be %s", path, map->near_plane,
+                 perspective ? "positive (a perspective elm:proj)" : "0 or positive");
+        return ELM_ERR_PARSE;
+    }
     if (!(map->far_plane > map->near_plane)) {
         snprintf(err, err_size, "%s: metadata elm:far (%.17g) is not beyond elm:near (%.17g)",
                  path, map->far_plane, map->near_plane);
         return ELM_ERR_PARSE;
     }
     {
-        /* A float: any value including -inf is legal for "no geometry". */
+        /* A float: any value including -inf is legal for "no geometry";
+         * NaN is not (no depth comparison is true for it). */
         const char *v = find(keys, values, count, "elm:emptyValue");
         if (!v)
             return missing(path, "elm:emptyValue", err, err_size);
         const char *p = v;
         double d;
-        if (!parse_double_at(&p, &d) || !at_end(p))
+        if (!parse_double_at(&p, &d) || !at_end(p) || isnan(d))
             return bad(path, "elm:emptyValue", v, err, err_size);
         map->empty_value = (float)d;
     }

@@ -189,12 +189,13 @@ static uint32_t crc_update(uint32_t crc, const uint8_t *p, size_t n)
 /* Walks the chunk structure (lengths, CRCs, IHDR first, IDAT, IEND) before
  * libpng sees the file: libpng reports a truncated or corrupt file on
  * stderr by itself, and a clear message here is better anyway. */
-static elm_status png_check_chunks(int fd, uint64_t file_size, const char *path, char *err,
-                                   size_t err_size)
+static elm_status png_check_chunks(int fd, uint64_t file_size, const char *path, uint64_t *out_idat_bytes,
+                                   char *err, size_t err_size)
 {
     pthread_once(&crc_once, crc_init);
     uint64_t off = 8;
     int first = 1, idat = 0;
+    *out_idat_bytes = 0;
     uint8_t buf[65536];
     for (;;) {
         uint8_t hdr[8];
@@ -242,8 +243,10 @@ static elm_status png_check_chunks(int fd, uint64_t file_size, const char *path,
                      path, type, (unsigned long long)off);
             return ELM_ERR_PARSE;
         }
-        if (strcmp(type, "IDAT") == 0)
+        if (strcmp(type, "IDAT") == 0) {
             idat = 1;
+            *out_idat_bytes += len;
+        }
         if (strcmp(type, "IEND") == 0)
             break;
         off = end + 4;
@@ -281,12 +284,15 @@ elm_status elm_png_read(int fd, uint64_t file_size, const char *path,
                  (unsigned)w, (unsigned)h, (unsigned long long)max_w, (unsigned long long)max_h);
         return ELM_ERR_LIMIT;
     }
-    /* A map is one allocation of the apply: bounded by the memory budget
-     * (4 GiB by default: a 16384^2 single map or a 4096^2 cube). */
-    if (!bytes || bytes > limits->max_memory_bytes || bytes > SIZE_MAX) {
-        snprintf(err, err_size, "%s: map %ux%u needs %llu bytes, over the memory limit of %llu", path,
-                 (unsigned)w, (unsigned)h, (unsigned long long)bytes,
-                 (unsigned long long)limits->max_memory_bytes);
+    /* What reading it costs at its peak, from the IHDR, against the memory
+     * budget: the float map (16 bytes per texel, elm_meta_pixel_bytes) and
+     * the decoder's 16-bit RGBA copy (8) it is converted from; before the
+     * copy exists, the decoder's own buffers (at most 8 + 8) are no more. */
+    uint64_t cost = bytes / 2 * 3;
+    if (!bytes || cost > limits->max_memory_bytes || bytes > SIZE_MAX) {
+        snprintf(err, err_size, "%s: map %ux%u needs %llu bytes to read (%llu for the map, 24 bytes per texel in all), "
+                 "over the memory limit of %llu", path, (unsigned)w, (unsigned)h, (unsigned long long)cost,
+                 (unsigned long long)bytes, (unsigned long long)limits->max_memory_bytes);
         return ELM_ERR_LIMIT;
     }
     if (ctype != 6 || (depth != 8 && depth != 16)) {
@@ -296,9 +302,21 @@ elm_status elm_png_read(int fd, uint64_t file_size, const char *path,
         return ELM_ERR_PARSE;
     }
 
-    elm_status cst = png_check_chunks(fd, file_size, path, err, err_size);
+    uint64_t idat_bytes = 0;
+    elm_status cst = png_check_chunks(fd, file_size, path, &idat_bytes, err, err_size);
     if (cst != ELM_OK)
         return cst;
+    /* Deflate expands a byte at most 1032 times: image data too short for
+     * the declared size is refused before the decoder allocates the image
+     * (a 318 KB PNG declaring 16384^2 cost 2.5 GB and 21 s before libpng
+     * found it truncated: tests/cli/bombs.sh map-bomb). */
+    uint64_t raw = (uint64_t)h * (1 + (uint64_t)w * 4 * (uint64_t)(depth / 8));
+    if (raw > (idat_bytes + 16) * 1032) {
+        snprintf(err, err_size, "%s: corrupt PNG: %ux%u needs %llu bytes of pixel data, more than its %llu bytes of "
+                 "compressed image data can hold (truncated file?)", path, (unsigned)w, (unsigned)h,
+                 (unsigned long long)raw, (unsigned long long)idat_bytes);
+        return ELM_ERR_PARSE;
+    }
 
     char oerr[512];
     const elm_oiio_api *api = elm_oiio(oerr, sizeof oerr);

@@ -852,7 +852,7 @@ static void test_structure(void)
                 ELM_ERR_INVALID_SCENE, "nodes[0]: mesh 3 is out of range");
     EXPECT_FAIL(write_text("n6.gltf", doc("\"scene\":0,\"scenes\":[{\"nodes\":[0]}],\"nodes\":[{\"mesh\":0,\"rotation\":[0,0,0,0]}]", NULL, NULL, NULL, NULL, NULL)),
                 ELM_ERR_INVALID_SCENE, "nodes[0]", "quaternion");
-    EXPECT_FAIL(write_text("n8.gltf", doc("\"scene\":0,\"scenes\":[{\"nodes\":[0]}],\"nodes\":[{\"children\":[1],\"scale\":[1e200,1,1]},{\"mesh\":0,\"scale\":[1e200,1,1]}]", NULL, NULL, NULL, NULL, NULL)),
+    EXPECT_FAIL(write_text("n8.gltf", doc("\"scene\":0,\"scenes\":[{\"nodes\":[0]}],\"nodes\":[{\"children\":[1],\"scale\":[1e20,1,1]},{\"mesh\":0,\"scale\":[1e20,1,1]}]", NULL, NULL, NULL, NULL, NULL)),
                 ELM_ERR_INVALID_SCENE, "nodes[1]", "world transform is not finite");
     EXPECT_FAIL(write_text("n9.gltf", doc("\"scene\":0,\"scenes\":[{\"nodes\":[0]}],\"nodes\":[{\"mesh\":0,\"matrix\":[1,0,0,0,0,1,0,0,0,0,1,0,0,0]}]", NULL, NULL, NULL, NULL, NULL)),
                 ELM_ERR_INVALID_SCENE, "nodes[0]", "matrix must be an array of 16 numbers");
