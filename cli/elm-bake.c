@@ -130,6 +130,76 @@ static void print_light_json(const job *j)
            format_name(j->def.format), j->path);
 }
 
+
+/* The scene from standard input, its head checked first
+ * (elm_gltf_stream_head): a GLB is read up to its declared length and no
+ * further; reading stops as soon as the input is known not to be glTF (1 GiB
+ * of zeros used to be read in full before the magic was looked at). */
+static elm_status read_scene_stdin(const elm_limits *limits, void **out, size_t *out_size, char *err, size_t err_size)
+{
+    unsigned char head[64];
+    size_t n = 0;
+    int eof = 0;
+    while (n < 12 && !eof) {
+        ssize_t r = read(0, head + n, 12 - n);
+        if (r < 0 && errno == EINTR)
+            continue;
+        if (r < 0) {
+            snprintf(err, err_size, "%s", strerror(errno));
+            return ELM_ERR_IO;
+        }
+        eof = r == 0;
+        n += (size_t)r;
+    }
+    uint64_t total = 0;
+    elm_status st = elm_gltf_stream_head(head, n, eof, limits, &total, err, err_size);
+    if (st != ELM_OK)
+        return st;
+    if (total) {                /* GLB: exactly its declared length */
+        unsigned char *all = malloc((size_t)total);
+        if (!all) {
+            snprintf(err, err_size, "out of memory for the GLB's %llu bytes", (unsigned long long)total);
+            return ELM_ERR_OUT_OF_MEMORY;
+        }
+        memcpy(all, head, n);
+        while (n < total && !eof) {
+            ssize_t r = read(0, all + n, (size_t)(total - n));
+            if (r < 0 && errno == EINTR)
+                continue;
+            if (r < 0) {
+                snprintf(err, err_size, "%s", strerror(errno));
+                free(all);
+                return ELM_ERR_IO;
+            }
+            eof = r == 0;
+            n += (size_t)r;
+        }
+        *out = all;
+        *out_size = n;          /* short: the loader reports the truncation */
+        return ELM_OK;
+    }
+    void *rest = NULL;
+    size_t rn = 0;
+    if (!eof && !cli_read_fd(0, limits->max_file_bytes - n, &rest, &rn)) {
+        int e = errno;
+        snprintf(err, err_size, "%s", e == EFBIG ? "more than the input size limit" : strerror(e));
+        return e == EFBIG ? ELM_ERR_LIMIT : ELM_ERR_IO;
+    }
+    unsigned char *all = malloc(n + rn + 1);
+    if (!all) {
+        free(rest);
+        snprintf(err, err_size, "out of memory");
+        return ELM_ERR_OUT_OF_MEMORY;
+    }
+    memcpy(all, head, n);
+    if (rn)
+        memcpy(all + n, rest, rn);
+    free(rest);
+    *out = all;
+    *out_size = n + rn;
+    return ELM_OK;
+}
+
 int main(int argc, char **argv)
 {
     cli_prog = "elm-bake";
@@ -270,10 +340,11 @@ int main(int argc, char **argv)
     void *stdin_data = NULL;
     if (from_stdin) {
         size_t n = 0;
-        if (!cli_read_fd(0, limits.max_file_bytes, &stdin_data, &n)) {
-            int e = errno;
-            cli_error("<stdin>: %s", e == EFBIG ? "more than the input size limit" : strerror(e));
-            return e == EFBIG ? EXIT_LIMIT : EXIT_INPUT;
+        char herr[256] = "";
+        elm_status hst = read_scene_stdin(&limits, &stdin_data, &n, herr, sizeof herr);
+        if (hst != ELM_OK) {
+            cli_error("<stdin>: %s", herr);
+            return cli_exit_for(hst);
         }
         gd.path = "<stdin>";
         gd.data = stdin_data;
@@ -539,6 +610,15 @@ int main(int argc, char **argv)
                  (unsigned long long)map->triangles_culled);
         if (!map->covered_texels)
             cli_warn("warning: light \"%s\" sees no geometry: its map is empty", j->light->name);
+        if (j->def.format == ELM_FORMAT_EXR || j->def.format == ELM_FORMAT_DEFAULT) {
+            float mx = 0.0f;
+            uint64_t clipped = elm_map_half_saturated(map, &mx), texels = (uint64_t)map->width * map->height;
+            if (clipped)
+                cli_warn("warning: %s: light \"%s\": %llu of %llu texels (%.3g%%) have radiance above half float's "
+                         "65504 (up to %.6g) and are clipped to 65504; bake with --format exr-float to keep them",
+                         j->path, j->light->name, (unsigned long long)clipped, (unsigned long long)texels,
+                         100.0 * (double)clipped / (double)texels, (double)mx);
+        }
         elm_map_destroy(map);
     }
     cli_progress_done();

@@ -24,6 +24,8 @@
 #include <limits.h>
 #include <pthread.h>
 #include <stdatomic.h>
+#include <float.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -280,6 +282,29 @@ static uint16_t float_to_half(float f)
     if (rem > 0x1000u || (rem == 0x1000u && (h & 1u)))
         h++;
     return (uint16_t)(sign | h);
+}
+
+uint64_t elm_map_half_saturated(const elm_map *map, float *out_max)
+{
+    uint64_t n = 0;
+    float mx = 0.0f;
+    const size_t texels = map && map->pixels ? (size_t)map->width * map->height : 0;
+    for (size_t i = 0; i < texels; i++) {
+        const float *p = map->pixels + 4 * i;
+        int clipped = 0;
+        for (int c = 0; c < 3; c++) {
+            float a = fabsf(p[c]);
+            if (a >= 65520.0f && a <= FLT_MAX) {    /* float_to_half saturates it */
+                clipped = 1;
+                if (a > mx)
+                    mx = a;
+            }
+        }
+        n += (uint64_t)clipped;
+    }
+    if (out_max)
+        *out_max = mx;
+    return n;
 }
 
 /* ------------------------------------------------------------ writing */

@@ -87,6 +87,15 @@ typedef struct elm_gltf_desc {
 elm_status elm_gltf_load(const elm_gltf_desc *desc, elm_scene **out_scene,
                          char *err, size_t err_size);
 
+/* The first n bytes of a glTF main file read from a stream (at_end: the
+ * stream ended there): refuses, with a message, what cannot be glTF - a GLB
+ * header of another version, a declared length under 20 or over
+ * limits->max_file_bytes, anything but white space before JSON's '{' - so
+ * that a reader can stop as soon as the input is known bad. *out_total:
+ * the GLB's declared length (read that many bytes, no more), 0 for JSON. */
+elm_status elm_gltf_stream_head(const void *head, size_t n, int at_end, const elm_limits *limits, uint64_t *out_total,
+                                char *err, size_t err_size);
+
 /* ------------------------------------------------------------ textures */
 /* Decodes an encoded PNG or JPEG held in memory into RGBA8 (top row first).
  * Other formats are refused (by magic bytes). Dimensions are checked against
@@ -145,6 +154,10 @@ typedef struct elm_write_desc {
     const char *digest;        /* input digest (hex) */
     const char *software;      /* e.g. "elm-bake 0.1.0" */
 } elm_write_desc;
+
+/* Texels whose R, G or B the "exr" format (RGB half) saturates to 65504: finite
+ * values of 65520 or more in magnitude; *out_max (optional): the largest. */
+uint64_t elm_map_half_saturated(const elm_map *map, float *out_max);
 
 /* Writes the map to an already open file descriptor (the CLI handles temp
  * files and renames). Returns ELM_ERR_IO with err set on any write failure.

@@ -243,6 +243,50 @@ static uint32_t le32(const uint8_t *p)
     return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
 }
 
+elm_status elm_gltf_stream_head(const void *head, size_t n, int at_end, const elm_limits *limits, uint64_t *out_total,
+                                char *err, size_t err_size)
+{
+    const uint8_t *b = head;
+    elm_limits l = limits ? *limits : (elm_limits){ 0 };
+    elm_limits_resolve(&l);
+    *out_total = 0;
+    if (n >= 4 && memcmp(b, "glTF", 4) == 0) {
+        if (n < 12) {
+            snprintf(err, err_size, "GLB header: file too short (%zu bytes)", n);
+            return ELM_ERR_PARSE;
+        }
+        uint32_t version = le32(b + 4), length = le32(b + 8);
+        if (version != 2) {
+            snprintf(err, err_size, "GLB header: version %u is not supported (glTF 2.0 GLB is version 2)", version);
+            return ELM_ERR_UNSUPPORTED;
+        }
+        if (length < 20) {
+            snprintf(err, err_size, "GLB header: length %u is too short for a JSON chunk", length);
+            return ELM_ERR_PARSE;
+        }
+        if (length > l.max_file_bytes) {
+            snprintf(err, err_size, "GLB header: length %u is over the limit of %llu bytes", length,
+                     (unsigned long long)l.max_file_bytes);
+            return ELM_ERR_LIMIT;
+        }
+        *out_total = length;
+        return ELM_OK;
+    }
+    /* JSON text: white space (and a UTF-8 byte order mark), then '{' */
+    size_t i = n >= 3 && memcmp(b, "\xef\xbb\xbf", 3) == 0 ? 3 : 0;
+    while (i < n && (b[i] == ' ' || b[i] == '\t' || b[i] == '\n' || b[i] == '\r'))
+        i++;
+    if (i < n && b[i] != '{') {
+        snprintf(err, err_size, "not glTF: neither a GLB (magic 'glTF') nor JSON (byte %zu is 0x%02x, not '{')", i, b[i]);
+        return ELM_ERR_PARSE;
+    }
+    if (i == n && at_end) {
+        snprintf(err, err_size, "empty input (no glTF JSON or GLB)");
+        return ELM_ERR_PARSE;
+    }
+    return ELM_OK;
+}
+
 /* Splits a GLB into its JSON and BIN chunks, checking every length before
  * tinygltf sees the bytes (it reads up to 8 bytes past a short BIN chunk). */
 static elm_status split_glb(gltf_ctx *c)
