@@ -58,7 +58,7 @@ TEST_SRC    := $(sort $(wildcard tests/unit/test_*.c))
 TEST_BIN    := $(patsubst tests/unit/%.c,$(B)/tests/%,$(TEST_SRC))
 
 # fuzz targets (tests/fuzz/fuzz_*.c): replay drivers and libFuzzer binaries
-FUZZ_TARGETS := gltf lights elm image
+FUZZ_TARGETS := gltf lights elm image apply
 FUZZ_SECONDS ?= 60
 FUZZ_CC      ?= clang-14
 FUZZ_CXX     ?= clang++-14

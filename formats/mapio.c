@@ -39,6 +39,11 @@ elm_status elm_map_write_fd(int fd, const elm_map *map, const elm_write_desc *de
         set_err(err, err_size, "map: unknown layout");
         return ELM_ERR_INVALID_ARGUMENT;
     }
+    if (map->layout == ELM_LAYOUT_SINGLE && map->width != map->height) {
+        snprintf(err, err_size, "map: a single map must be square, not %ux%u",
+                 (unsigned)map->width, (unsigned)map->height);
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
     if (map->layout == ELM_LAYOUT_CUBE && (uint64_t)map->width * 6 != map->height) {
         snprintf(err, err_size, "map: a cube map must be W x 6W, not %ux%u",
                  (unsigned)map->width, (unsigned)map->height);

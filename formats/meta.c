@@ -9,8 +9,8 @@
  * light. RGB is the light channel, A the shadow channel.
  *
  * Image
- *   layout "single": one width x height image (spot and directional
- *     lights). layout "cube": six square faces of width x width stacked top
+ *   layout "single": one square width x width image (spot and directional
+ *     lights; a reader refuses other shapes). layout "cube": six square faces of width x width stacked top
  *     to bottom (height = 6 * width) in the order +X, -X, +Y, -Y, +Z, -Z
  *     of the light's frame, each face in OpenGL's cube-map memory order
  *     (row 0 = t of 0: the four side faces show the light's +Y at the top).
@@ -456,6 +456,11 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
     if (map->near_plane < 0 || (perspective && !(map->near_plane > 0))) {
         snprintf(err, err_size, "%s: metadata elm:near (%.17g) must be %s", path, map->near_plane,
                  perspective ? "positive (a perspective elm:proj)" : "0 or positive");
+        return ELM_ERR_PARSE;
+    }
+    if (map->layout == ELM_LAYOUT_SINGLE && map->width != map->height) {
+        snprintf(err, err_size, "%s: metadata elm:layout single: the image must be square, not %ux%u", path,
+                 (unsigned)map->width, (unsigned)map->height);
         return ELM_ERR_PARSE;
     }
     if (!(map->far_plane > map->near_plane)) {

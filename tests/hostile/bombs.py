@@ -14,10 +14,12 @@ Usage: bombs.py OUT [MAP.png MAP.exr]
                                 overflowing rotations / matrices
   OUT/tiny.gltf                 the same scene at 1e-6 scale (radiance far
                                 beyond half float's 65504)
+  OUT/plain.exr                 a 16384^2 EXR of zeros (2.4 MB), no metadata
 With MAP.png (an ELM PNG map baked from scene.gltf) and MAP.exr:
   OUT/map-bomb.png              MAP.png's metadata, IHDR 16384x16384 RGBA8,
                                 and 318 KB of a deflate stream of zeros
-  OUT/map-full.png              the same with a complete stream (1 MB)
+  OUT/map-full.png              the same with a complete stream (1 MB; only
+                                with ELM_BOMBS_FULL set: 6 GB to read)
   OUT/map-*.png                 MAP.png with one metadata value changed
                                 (emptyValue NaN, near 0, far <= near, a
                                 non-finite matrix, a non-square single map)
@@ -155,6 +157,34 @@ write("matrix-overflow.gltf", scene(spot_node={"rotation": None, "translation": 
 write("scale-overflow.gltf", scene(spot_node={"scale": [1e39, 1, 1]}))
 write("translation-overflow.gltf", scene(spot_node={"translation": [0, 1e39, 0]}))
 
+# ---- item 2, EXR: a 16384^2 scanline EXR of zeros (ZIP, 1024 chunks of 16
+# lines, 2.4 MB) without any ELM metadata: refused before decoding
+def exr_attr(name, typ, data):
+    return name.encode() + b"\0" + typ.encode() + b"\0" + struct.pack("<i", len(data)) + data
+
+
+def exr_zeros(w, h):
+    chl = b"".join(c + b"\0" + struct.pack("<iBBBBii", 1, 0, 0, 0, 0, 1, 1) for c in (b"A", b"B", b"G", b"R")) + b"\0"
+    box = struct.pack("<iiii", 0, 0, w - 1, h - 1)
+    head = (b"\x76\x2f\x31\x01" + struct.pack("<I", 2) + exr_attr("channels", "chlist", chl) +
+            exr_attr("compression", "compression", b"\x03") + exr_attr("dataWindow", "box2i", box) +
+            exr_attr("displayWindow", "box2i", box) + exr_attr("lineOrder", "lineOrder", b"\0") +
+            exr_attr("pixelAspectRatio", "float", struct.pack("<f", 1)) +
+            exr_attr("screenWindowCenter", "v2f", struct.pack("<ff", 0, 0)) +
+            exr_attr("screenWindowWidth", "float", struct.pack("<f", 1)) + b"\0")
+    chunks = (h + 15) // 16
+    data = zlib.compress(bytes(16 * w * 4 * 2), 9)
+    table = b""
+    body = b""
+    pos = len(head) + 8 * chunks
+    for i in range(chunks):
+        table += struct.pack("<Q", pos + len(body))
+        body += struct.pack("<ii", 16 * i, len(data)) + data
+    return head + table + body
+
+
+write("plain.exr", exr_zeros(16384, 16384))
+
 # ---- item 6: a GLB header, good and bad (stdin)
 write("bad-version.glb", b"glTF" + struct.pack("<II", 1, 1 << 20) + bytes(64))
 write("too-long.glb", b"glTF" + struct.pack("<II", 2, 0xFFFFFFF0) + bytes(64))
@@ -184,7 +214,8 @@ if len(sys.argv) >= 4:
     M = 16384
     rgba8 = struct.pack(">IIBBBBB", M, M, 8, 6, 0, 0, 0)
     write("map-bomb.png", png(rgba8, zeros_stream(4 * M, M, stop_at=318 * 1024), text_chunks()))
-    write("map-full.png", png(rgba8, zeros_stream(4 * M, M), text_chunks()))
+    if os.environ.get("ELM_BOMBS_FULL"):    # a complete stream: 1 MB, 6 GB to read (within the default budget)
+        write("map-full.png", png(rgba8, zeros_stream(4 * M, M), text_chunks()))
 
     # metadata out of range, on the real 16x16 pixels
     ihdr = src[16:29]

@@ -270,8 +270,8 @@ static void roundtrip(elm_map_layout layout, uint32_t w, uint32_t h, elm_out_for
 static void test_half_conversion(void)
 {
     /* exr.c's float->half against a reference, through a FLOAT->HALF
-     * write and read of many values (a 256 x 64 map). */
-    uint32_t w = 256, h = 64;
+     * write and read of many values (a 128 x 128 map). */
+    uint32_t w = 128, h = 128;
     elm_map *m = make_map(ELM_LAYOUT_SINGLE, w, h);
     uint32_t seed = 12345;
     for (size_t i = 0; i < (size_t)w * h; i++)
@@ -313,7 +313,7 @@ static void test_half_conversion(void)
 static void test_determinism(void)
 {
     char err[512] = "";
-    elm_map *m = make_map(ELM_LAYOUT_SINGLE, 300, 257);   /* partial last chunk */
+    elm_map *m = make_map(ELM_LAYOUT_SINGLE, 257, 257);   /* partial last chunk */
     static const int comps[] = {EXR_COMPRESSION_NONE, EXR_COMPRESSION_RLE, EXR_COMPRESSION_ZIPS,
                                 EXR_COMPRESSION_ZIP, EXR_COMPRESSION_PIZ, -1};
     for (int k = 0; k < 6; k++)
@@ -433,10 +433,10 @@ static void test_independent_readers(void)
         elm_map_destroy(m);
     }
     if (!tool_missing("oiiotool")) {
-        /* 4 x 2 PNG16 with rgb_scale 1: texel (1, 0) has colour 1.0 and
+        /* 4 x 4 PNG16 with rgb_scale 1: texel (1, 0) has colour 1.0 and
          * alpha 0.25, which must stay unpremultiplied. */
-        elm_map *m = make_map(ELM_LAYOUT_SINGLE, 4, 2);
-        for (int i = 0; i < 8; i++) {
+        elm_map *m = make_map(ELM_LAYOUT_SINGLE, 4, 4);
+        for (int i = 0; i < 16; i++) {
             float *p = m->pixels + i * 4;
             p[0] = p[1] = p[2] = 0.5f;
             p[3] = 0.5f;
@@ -455,7 +455,7 @@ static void test_independent_readers(void)
         CHECK_MSG(out && strstr(out, "elm:rgbScale: \"1\""), "oiiotool: no elm:rgbScale");
         CHECK_MSG(out && strstr(out, "elm:depthBits: \"16\""), "oiiotool: no elm:depthBits");
         CHECK_MSG(out && strstr(out, "elm:view:"), "oiiotool: no elm:view");
-        CHECK_MSG(out && strstr(out, "4 x    2, 4 channel, uint16 png"), "oiiotool: not RGBA16");
+        CHECK_MSG(out && strstr(out, "4 x    4, 4 channel, uint16 png"), "oiiotool: not RGBA16");
         free(out);
         snprintf(cmd, sizeof cmd,
                  "oiiotool --iconfig oiio:UnassociatedAlpha 1 --dumpdata '%s' 2>&1",
@@ -894,7 +894,7 @@ static void test_png_sanitize(void)
 {
     /* NaN/Inf/negative radiance and depth never reach an integer
      * conversion; they come back as 0 or full scale. */
-    elm_map *m = make_map(ELM_LAYOUT_SINGLE, 8, 1);
+    elm_map *m = make_map(ELM_LAYOUT_SINGLE, 8, 8);       /* row 0: */
     float vals[8][4] = {{NAN, -1.0f, INFINITY, NAN},   {2.0f, 0.5f, 0.0f, INFINITY},
                         {-INFINITY, 1e-30f, 1.0f, -5.0f}, {0.0f, 0.0f, 0.0f, -1.0f},
                         {1.0f, 1.0f, 1.0f, 0.5f},       {0.25f, 0.25f, 0.25f, 1.5f},
@@ -930,7 +930,7 @@ static void test_png_sanitize(void)
         CHECK_NEAR(r->pixels[24], 1e30, 1e24);
     elm_map_destroy(r);
     /* a black map: scale 1 */
-    memset(m->pixels, 0, 8 * 16);
+    memset(m->pixels, 0, (size_t)m->width * m->height * 16);
     CHECK(write_file(tpath("black.png"), m, &d, err, sizeof err) == ELM_OK);
     CHECK(elm_map_read(tpath("black.png"), NULL, &r, NULL, NULL, NULL, err, sizeof err) == ELM_OK);
     if (r)
