@@ -100,8 +100,8 @@ print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss // 1024)' "$BAKE" -
     check "$1: peak RSS $(cat "$T/rss") MB < 200 MB" test "$(cat "$T/rss")" -lt 200
 }
 rss "65535^2 PNG (IHDR)" "$A/texture-65535-squared.gltf"
-rss "16384^2 PNG, 120-byte stream" "$A/texture-16384-short-stream.gltf"
-rss "16384^2 progressive JPEG, 1 KB" "$A/texture-jpeg-16384-short-stream.gltf"
+rss "15000^2 PNG, 120-byte stream" "$A/texture-15000-short-stream.gltf"
+rss "15000^2 progressive JPEG, 1 KB" "$A/texture-jpeg-15000-short-stream.gltf"
 rss "64737x8627 progressive JPEG" "$A/texture-jpeg-64737-wide.gltf"
 rss "2^33 bufferless vertices" "$A/bufferless-2-33-vertices.gltf"
 rss "60 million bufferless vertices" "$A/bufferless-60m-vertices.gltf"

@@ -268,23 +268,24 @@ case("texture-truncated", textured("truncated.png"), 3, "images[0]", "corrupt PN
 # 65535 x 65535 RGBA: 16 GiB decoded, from a 100-byte file
 write(os.path.join(A, "bomb-65535.png"), png(65535, 65535, zlib.compress(b"\0" * 1000)))
 case("texture-65535-squared", textured("bomb-65535.png"), 6, "images[0]", "65535x65535", "limit")
-# 16384 x 16384: within the side limit (1 GiB decoded, the whole budget),
+# 15000 x 15000: within the side limit and the texture budget (2.1 GB once
+# loaded, of 2 GiB; 16384^2 is over it since issue 10's second round),
 # but a 1 KB image stream cannot hold 1 GiB of pixels (deflate's ratio is
 # at most 1032:1): refused before anything is allocated
-write(os.path.join(A, "bomb-16384-short.png"), png(16384, 16384, zlib.compress(b"\0" * 100000)))
-case("texture-16384-short-stream", textured("bomb-16384-short.png"), 3, "images[0]", "corrupt PNG")
+write(os.path.join(A, "bomb-15000-short.png"), png(15000, 15000, zlib.compress(b"\0" * 100000)))
+case("texture-15000-short-stream", textured("bomb-15000-short.png"), 3, "images[0]", "corrupt PNG")
 # A progressive JPEG (elm's own 16x4 test image) whose frame header says
-# 16384x16384: libjpeg would allocate the whole coefficient buffer (about
-# 1.5 GB) before noticing that 1 KB cannot hold it; and one over the limit
+# 15000x15000: libjpeg would allocate the whole coefficient buffer (about
+# 1.3 GB) before noticing that 1 KB cannot hold it; and one over the limit
 PROG = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "fuzz", "corpus", "image", "progressive.jpg")
 if os.path.exists(PROG):
     j = bytearray(open(PROG, "rb").read())
     k = j.find(b"\xff\xc2")
-    struct.pack_into(">HH", j, k + 5, 16384, 16384)
-    write(os.path.join(A, "prog-16384.jpg"), bytes(j))
+    struct.pack_into(">HH", j, k + 5, 15000, 15000)
+    write(os.path.join(A, "prog-15000.jpg"), bytes(j))
     struct.pack_into(">HH", j, k + 5, 8627, 64737)
     write(os.path.join(A, "prog-64737.jpg"), bytes(j))
-    case("texture-jpeg-16384-short-stream", textured("prog-16384.jpg"), 3, "images[0]", "corrupt JPEG", "16384x16384")
+    case("texture-jpeg-15000-short-stream", textured("prog-15000.jpg"), 3, "images[0]", "corrupt JPEG", "15000x15000")
     case("texture-jpeg-64737-wide", textured("prog-64737.jpg"), 6, "images[0]", "64737x8627", "limit")
 case("image-from-view-past-buffer", modified(lambda d: (d["bufferViews"].append({"buffer": 0, "byteOffset": 100, "byteLength": 44}),
                                                         d["images"].__setitem__(0, {"bufferView": 4, "mimeType": "image/png"})),
