@@ -102,16 +102,23 @@ $(B)/elm-apply: $(APPLY_OBJ) $(LIBFORMATS) $(LIBELM)
 # ---- the reference renderer, the error metrics, the Pareto benchmark -------
 # libelmref.a (Embree) is separate so that elm-bake and elm-apply do not
 # link Embree. Tests that need it are listed in REF_TESTS.
-REF_SRC     := core/ref.c core/metrics.c
+REF_SRC     := core/ref.c core/metrics.c core/edges.c
 REF_OBJ     := $(call obj,$(REF_SRC))
 LIBREF      := $(B)/libelmref.a
+EDGES_SO    := $(B)/elm-edges.so
 EMBREE_LIBS := -lembree3
 REFCLI_OBJ  := $(call obj,cli/elm-ref.c cli/common.c)
 PARETO_OBJ  := $(call obj,tests/tools/elm-pareto.c)
 REF_TESTS   := $(B)/tests/test_ref $(B)/tests/test_stress
 REF_LIBS    := $(LIBREF) $(LINK_LIBS) $(EMBREE_LIBS)
 
-all: $(B)/elm-ref $(B)/elm-pareto
+all: $(B)/elm-ref $(B)/elm-pareto $(EDGES_SO)
+
+# elm-edges.so: elm-apply --edges exact, elm-ref's rays (dlopen'ed, so that
+# elm-apply itself does not link Embree); libelm's objects inside, hidden.
+$(EDGES_SO): $(call obj,core/edges.c core/ref.c) $(LIBELM)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CC) -shared $(ALL_LDFLAGS) -Wl,--exclude-libs,ALL -o $@ $(call obj,core/edges.c core/ref.c) $(LIBELM) $(EMBREE_LIBS) -lm -lpthread
 
 $(LIBREF): $(REF_OBJ)
 	$(Q)rm -f $@ && ar rcs $@ $^
@@ -201,6 +208,7 @@ install: all
 	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(LIBDIR)/elm $(DESTDIR)$(MANDIR)/man1
 	install -m 755 $(PROGRAMS) $(DESTDIR)$(BINDIR)/
 	install -m 644 $(OIIO_SO) $(DESTDIR)$(LIBDIR)/elm/
+	install -m 644 $(EDGES_SO) $(DESTDIR)$(LIBDIR)/elm/
 	install -m 644 man/elm-bake.1 $(DESTDIR)$(MANDIR)/man1/
 	install -m 755 $(B)/elm-ref $(DESTDIR)$(BINDIR)/
 	install -m 644 man/elm-ref.1 $(DESTDIR)$(MANDIR)/man1/
@@ -211,6 +219,7 @@ uninstall:
 	      $(DESTDIR)$(MANDIR)/man1/elm-bake.1
 	rm -f $(DESTDIR)$(BINDIR)/elm-apply $(DESTDIR)$(MANDIR)/man1/elm-apply.1
 	rm -f $(DESTDIR)$(BINDIR)/elm-ref $(DESTDIR)$(MANDIR)/man1/elm-ref.1
+	rm -f $(DESTDIR)$(LIBDIR)/elm/elm-edges.so
 	-rmdir $(DESTDIR)$(LIBDIR)/elm
 
 clean:

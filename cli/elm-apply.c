@@ -7,6 +7,7 @@
  *              (+ one mask per map) -> temp files beside the targets
  *   all cameras rendered: rename every temp over its target.
  */
+#include <dlfcn.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <getopt.h>
@@ -17,7 +18,9 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "../core/edges.h"
 #include "../formats/formats.h"
+#include "../formats/oiio.h"
 #include "common.h"
 
 #define MAX_MAPS 1024
@@ -29,7 +32,8 @@ static void usage(FILE *f)
         "usage: elm-apply [-qvV] -o OUT [--camera NAME|INDEX|all] [--size WxH]\n"
         "                 [--eye X,Y,Z --target X,Y,Z [--up X,Y,Z] [--fov DEG]]\n"
         "                 [--base none|ambient:R,G,B|unlit] [--filter nearest|pcf[:R]]\n"
-        "                 [--exposure EV] [--bits 8|16] [--masks DIR] [--strict]\n"
+        "                 [--exposure EV] [--bits 8|16] [--masks DIR] [--edges map|exact]\n"
+        "                 [--strict]\n"
         "                 [--lights FILE] [--scene N] [-M DEPFILE] [-j N] [--[no-]progress]\n"
         "                 SCENE ELM...\n"
         "\n"
@@ -51,6 +55,9 @@ static void usage(FILE *f)
         "      --bits N         PNG bits per channel, 8 (default) or 16\n"
         "      --masks DIR      write DIR/<light>.png per map: 255 lit, 0 shadowed,\n"
         "                       128 not covered\n"
+        "      --edges E        map (default: every mask from the maps) or exact: the\n"
+        "                       pixels the maps cannot decide get elm-ref's shadow ray\n"
+        "                       (loads elm-edges.so, Embree)\n"
         "      --strict         a map that does not match the scene is an error\n"
         "      --limit NAME=N   override a resource limit (see LIMITS in elm-bake(1))\n"
         "      --lights FILE    the light definitions the maps were baked with\n"
@@ -157,6 +164,26 @@ static int digest_matches(const elm_scene *s, const elm_light_def *defs, const i
 }
 
 /* path with "-suffix" inserted before the extension. */
+/* --edges exact: elm-edges.so, loaded on first use (it links Embree). */
+static const elm_edges_api *load_edges(char *err, size_t err_size)
+{
+    char why[512];
+    void *h = elm_plugin_open("elm-edges.so", "ELM_EDGES_PATH", why, sizeof why);
+    if (!h) {
+        snprintf(err, err_size, "--edges exact: cannot load elm-edges.so (the Embree ray caster): %s", why);
+        return NULL;
+    }
+    const elm_edges_api *(*entry)(void);
+    *(void **)(&entry) = dlsym(h, "elm_edges_entry");
+    const elm_edges_api *api = entry ? entry() : NULL;
+    if (!api || api->abi != ELM_EDGES_ABI) {
+        snprintf(err, err_size, "--edges exact: elm-edges.so is not this elm-apply's (no elm_edges_entry of ABI %d)",
+                 ELM_EDGES_ABI);
+        return NULL;
+    }
+    return api;
+}
+
 static void insert_suffix(const char *path, const char *suffix, char *out, size_t size)
 {
     const char *slash = strrchr(path, '/');
@@ -172,7 +199,7 @@ int main(int argc, char **argv)
 {
     cli_prog = "elm-apply";
     const char *out = NULL, *camera_sel = NULL, *masks_dir = NULL, *lights_file = NULL, *depfile = NULL;
-    int scene_index = -1, threads = 0, strict = 0, bits = 8, have_bits = 0, have_exposure = 0;
+    int scene_index = -1, threads = 0, strict = 0, bits = 8, have_bits = 0, have_exposure = 0, exact_edges = 0;
     int have_eye = 0, have_target = 0, have_up = 0, have_fov = 0;
     double eye[3] = { 0 }, target[3] = { 0 }, up[3] = { 0, 1, 0 }, fov_deg = 50.0, exposure = 0.0;
     uint32_t size_w = 0, size_h = 0;
@@ -182,7 +209,7 @@ int main(int argc, char **argv)
     uint32_t radius = 0;
     int progress = isatty(2);
     enum { O_CAMERA = 256, O_EYE, O_TARGET, O_UP, O_FOV, O_SIZE, O_BASE, O_FILTER, O_EXPOSURE, O_BITS,
-           O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS, O_LIMIT };
+           O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS, O_LIMIT, O_EDGES };
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "camera", required_argument, NULL, O_CAMERA },
         { "eye", required_argument, NULL, O_EYE }, { "target", required_argument, NULL, O_TARGET },
@@ -190,7 +217,7 @@ int main(int argc, char **argv)
         { "size", required_argument, NULL, O_SIZE }, { "base", required_argument, NULL, O_BASE },
         { "filter", required_argument, NULL, O_FILTER }, { "exposure", required_argument, NULL, O_EXPOSURE },
         { "bits", required_argument, NULL, O_BITS }, { "masks", required_argument, NULL, O_MASKS },
-        { "limit", required_argument, NULL, O_LIMIT },
+        { "limit", required_argument, NULL, O_LIMIT }, { "edges", required_argument, NULL, O_EDGES },
         { "strict", no_argument, NULL, O_STRICT }, { "lights", required_argument, NULL, O_LIGHTS },
         { "scene", required_argument, NULL, O_SCENE }, { "depfile", required_argument, NULL, 'M' },
         { "threads", required_argument, NULL, 'j' }, { "progress", no_argument, NULL, O_PROGRESS },
@@ -263,6 +290,14 @@ int main(int argc, char **argv)
             have_bits = 1;
             break;
         case O_MASKS: masks_dir = optarg; break;
+        case O_EDGES:
+            if (strcmp(optarg, "map") == 0 || strcmp(optarg, "exact") == 0) {
+                exact_edges = optarg[0] == 'e';
+            } else {
+                cli_error("--edges: need map or exact, not '%s'", optarg);
+                return EXIT_USAGE;
+            }
+            break;
         case O_STRICT: strict = 1; break;
         case O_LIMIT:
             if (!cli_parse_limit(optarg, &limits))
@@ -344,6 +379,9 @@ int main(int argc, char **argv)
     int nviews = 0, all_cameras = 0;
     elm_context *ctx = NULL;
     elm_final_pass *pass = NULL;
+    const elm_edges_api *edges_api = NULL;
+    elm_edges *edges = NULL;
+    const elm_light **edge_lights = NULL;
     float *image = NULL;
     uint8_t **mask_px = NULL;
     elm_status st = elm_gltf_load(&gd, &scene, err, sizeof err);
@@ -581,6 +619,42 @@ int main(int argc, char **argv)
         }
     }
 
+    /* ---- exact edges: elm-ref's rays towards each map's light ---- */
+    if (exact_edges) {
+        edge_lights = calloc((size_t)nmaps, sizeof *edge_lights);
+        if (!edge_lights) {
+            cli_error("out of memory");
+            rc = EXIT_LIMIT;
+            goto done;
+        }
+        for (int i = 0; i < nmaps; i++) {
+            for (uint32_t k = 0; k < scene->light_count && !edge_lights[i]; k++)
+                if (strcmp(scene->lights[k].name, maps[i].light) == 0)
+                    edge_lights[i] = &scene->lights[k];
+            if (!edge_lights[i]) {
+                cli_error("%s: light \"%s\" is not in the scene: --edges exact casts its rays towards the scene's "
+                          "lights", maps[i].path, maps[i].light);
+                rc = EXIT_INPUT;
+                goto done;
+            }
+        }
+        edges_api = load_edges(err, sizeof err);
+        if (!edges_api) {
+            cli_error("%s", err);
+            rc = EXIT_FAILURE_OTHER;
+            goto done;
+        }
+        double t_bvh = 0;
+        st = edges_api->create(scene, edge_lights, (uint32_t)nmaps, threads, &log, &edges, &t_bvh);
+        if (st != ELM_OK) {
+            cli_error("--edges exact: %s: the ray caster (%s) cannot hold the scene: %s", scene_path,
+                      edges_api->backend(), elm_status_string(st));
+            rc = cli_exit_for(st);
+            goto done;
+        }
+        cli_info("edges: %s BVH built in %.3f s", edges_api->backend(), t_bvh);
+    }
+
     /* ---- render ---- */
     elm_context_desc cd = { log, threads > 2 ? 2 : threads };
     st = elm_context_create(&cd, &ctx);
@@ -638,6 +712,7 @@ int main(int argc, char **argv)
         ad.pcf_radius = radius;
         ad.threads = threads;
         ad.log = log;
+        ad.edges = edges ? edges_api->resolver(edges) : NULL;
         elm_apply_stats as;
         st = elm_final_pass_render(pass, mp, (uint32_t)nmaps, &ad, NULL, &as, image, masks_dir ? mask_px : NULL);
         if (st != ELM_OK) {
@@ -676,6 +751,10 @@ int main(int argc, char **argv)
                  vj->name, vj->width, vj->height, nmaps, nmaps == 1 ? "" : "s", as.render, as.readback, as.shade,
                  t_write, (unsigned long long)as.covered_pixels, npx, (unsigned long long)as.triangles_drawn,
                  (unsigned long long)as.triangles_culled);
+        if (edges)
+            cli_info("camera \"%s\": edges: %llu ambiguous lookups resolved with %llu rays in %.3f s, %llu changed",
+                     vj->name, (unsigned long long)as.edge_pixels, (unsigned long long)as.edge_rays, as.edges,
+                     (unsigned long long)as.edge_changed);
     }
     free(mp);
     cli_progress_done();
@@ -724,6 +803,9 @@ done:
     free(mask_px);
     free(image);
     elm_final_pass_destroy(pass);
+    if (edges)
+        edges_api->destroy(edges);
+    free(edge_lights);
     elm_context_destroy(ctx);
     if (maps)
         for (int i = 0; i < nmaps; i++)

@@ -455,6 +455,9 @@ typedef struct hit {
     double rgb[3];
     double lit;                 /* lit fraction */
     int covered;
+    int ambiguous;              /* see "Ambiguity" below */
+    int has_full;               /* full: the light channel at lit = 1 */
+    double full[3];
 } hit;
 
 static int clampi(int v, int lo, int hi)
@@ -502,9 +505,10 @@ static double facing(const map_ref *r, const double pl[3], const double nl[3], d
     return c;
 }
 
-/* One tap of a weighted (PCF) lookup. */
+/* One tap of a weighted (PCF) lookup. w_near, w_empty: see "Ambiguity". */
 typedef struct acc {
     double w_all, w_pass, w_rgb, rgb[3];
+    double w_near, w_empty;
 } acc;
 
 static void tap(const map_ref *r, const float *t, double z, double tol, double w, acc *a)
@@ -512,15 +516,21 @@ static void tap(const map_ref *r, const float *t, double z, double tol, double w
     a->w_all += w;
     if (t[3] == r->empty) {
         a->w_pass += w;         /* shadows nothing, adds no colour */
+        a->w_empty += w;
         return;
     }
     double fr = (r->farp - z) * r->inv_range;
-    if (fr < (double)t[3])
-        return;
-    a->w_pass += w;
     double zb = r->farp - (double)t[3] * r->range;    /* stored z + bias */
-    if (zb - z > tol)
+    if (fr < (double)t[3]) {
+        if (z - zb <= tol)
+            a->w_near += w;     /* the occluder lies within tol in front */
+        return;
+    }
+    a->w_pass += w;
+    if (zb - z > tol) {
+        a->w_near += w;
         return;                 /* lit, but the texel saw another surface */
+    }
     a->w_rgb += w;
     a->rgb[0] += w * t[0];
     a->rgb[1] += w * t[1];
@@ -532,13 +542,18 @@ static void finish(const acc *a, hit *out)
     out->covered = 1;
     out->lit = a->w_all > 0 ? a->w_pass / a->w_all : 0.0;
     double k = a->w_rgb > 0 ? out->lit / a->w_rgb : 0.0;
-    for (int c = 0; c < 3; c++)
+    for (int c = 0; c < 3; c++) {
         out->rgb[c] = a->rgb[c] * k;
+        out->full[c] = a->w_rgb > 0 ? a->rgb[c] / a->w_rgb : 0.0;
+    }
+    out->has_full = a->w_rgb > 0;
+    out->ambiguous = (a->w_pass > 0 && a->w_pass < a->w_all) || a->w_near > 0 ||
+                     (a->w_empty > 0 && a->w_empty < a->w_all);
 }
 
 static void nearest_texel(const map_ref *r, const float *t, double z, double tol, hit *out)
 {
-    acc a = { 0, 0, 0, { 0, 0, 0 } };
+    acc a = { 0 };
     tap(r, t, z, tol, 1.0, &a);
     finish(&a, out);
 }
@@ -618,6 +633,7 @@ static void lookup_single(const map_ref *r, const recv *rv, const cfg *cf, hit *
     double cx = P[0] * pl[0] + P[4] * pl[1] + P[8] * pl[2] + P[12];
     double cy = P[1] * pl[0] + P[5] * pl[1] + P[9] * pl[2] + P[13];
     double cw = P[3] * pl[0] + P[7] * pl[1] + P[11] * pl[2] + P[15];
+    memset(out, 0, sizeof *out);
     out->covered = 0;
     out->lit = 0;
     out->rgb[0] = out->rgb[1] = out->rgb[2] = 0;
@@ -643,7 +659,7 @@ static void lookup_single(const map_ref *r, const recv *rv, const cfg *cf, hit *
     double ax = uu - fu, ay = vv - fv;
     int R = cf->radius, n = 2 * R + 2;
     int i0 = (int)fu - R, j0 = (int)fv - R;
-    acc a = { 0, 0, 0, { 0, 0, 0 } };
+    acc a = { 0 };
     plane_fast pf;
     int fast = rv->nl && r->affine;
     if (fast)
@@ -679,6 +695,7 @@ static void lookup_cube(const map_ref *r, const recv *rv, const cfg *cf, hit *ou
     const double *pl = rv->pl;
     double ma, sc, tc;
     int f = cube_face(pl, &ma, &sc, &tc);
+    memset(out, 0, sizeof *out);
     out->covered = 0;
     out->lit = 0;
     out->rgb[0] = out->rgb[1] = out->rgb[2] = 0;
@@ -699,7 +716,7 @@ static void lookup_cube(const map_ref *r, const recv *rv, const cfg *cf, hit *ou
     double fu = floor(uu), fv = floor(vv), ax = uu - fu, ay = vv - fv;
     int R = cf->radius, n = 2 * R + 2;
     int i0 = (int)fu - R, j0 = (int)fv - R;
-    acc a = { 0, 0, 0, { 0, 0, 0 } };
+    acc a = { 0 };
     for (int l = 0; l < n; l++) {
         double wy = l == 0 ? 1.0 - ay : l == n - 1 ? ay : 1.0;
         if (wy <= 0)
@@ -744,6 +761,74 @@ static void lookup_cube(const map_ref *r, const recv *rv, const cfg *cf, hit *ou
     finish(&a, out);
 }
 
+/* ------------------------------------------------------------ edges */
+/* Ambiguity (elm-apply --edges exact). A lookup is ambiguous, and its
+ * pixel gets elm-ref's ray-cast answer, when the maps cannot tell:
+ *   - the taps disagree (some pass, some fail), or empty and non-empty
+ *     texels meet in its footprint (the light's view of a silhouette);
+ *   - a failing tap's occluder lies within tol (receiver_tolerance: twice
+ *     the largest bias, plus the quantisation) in front of the receiver
+ *     (contact shadows, self-shadowing), or a passing tap saw a surface
+ *     more than tol behind the receiver (the receiver is not in the map
+ *     there: its own silhouette as the light sees it);
+ *   - the geometric normal (elm-ref's facing test) and the shading normal
+ *     (the lookup's) disagree about facing the light, or the geometric
+ *     one is within ELM_EDGE_GRAZING of perpendicular to it, or there is
+ *     no normal;
+ *   - the pixel lies on a silhouette or crease as the camera sees it (a
+ *     neighbour without geometry, off this pixel's plane or with another
+ *     normal, or beyond the tile), where the rasteriser and elm-ref's
+ *     primary ray may see different surfaces.
+ * Outside that set every tap agrees with a margin: a lit receiver is the
+ * surface every tap's texel saw (within tol), so no occluder lies between
+ * it and the light along those texel rays; a shadowed one is behind an
+ * occluder that every tap saw more than tol in front of it. The ray cast
+ * can then only disagree through geometry thinner than a texel between
+ * the texel rays (no sampled map can see it): test_edges measures 0 such
+ * pixels on the stress scenes and ToyCar. */
+#define ELM_EDGE_GRAZING 0.1     /* tan > 10: receiver_tolerance's clamp */
+#define EDGE_REACH 1            /* texels beyond the filter's own footprint */
+#define EDGE_OFF_PLANE 0.25     /* |n . d| / |d| of a neighbour: about 14 degrees */
+#define EDGE_CREASE 0.9         /* normals' cosine: about 25 degrees */
+
+typedef struct edge_rec {
+    uint32_t pixel, map;
+    float old[3];               /* the light contribution the lookup gave */
+    float full[3];              /* the light channel at lit = 1 */
+    uint8_t old_mask;
+} edge_rec;
+
+typedef struct edge_list {
+    pthread_mutex_t lock;
+    edge_rec *recs;
+    size_t count, cap;
+    int oom;
+} edge_list;
+
+static void edge_append(edge_list *l, const edge_rec *r, size_t n)
+{
+    if (!n)
+        return;
+    pthread_mutex_lock(&l->lock);
+    if (l->count + n > l->cap && !l->oom) {
+        size_t cap = l->cap ? l->cap : 4096;
+        while (cap < l->count + n)
+            cap *= 2;
+        edge_rec *g = realloc(l->recs, cap * sizeof *g);
+        if (g) {
+            l->recs = g;
+            l->cap = cap;
+        } else {
+            l->oom = 1;
+        }
+    }
+    if (!l->oom) {
+        memcpy(l->recs + l->count, r, n * sizeof *r);
+        l->count += n;
+    }
+    pthread_mutex_unlock(&l->lock);
+}
+
 /* ------------------------------------------------------------ shading */
 
 typedef struct shade_job {
@@ -760,6 +845,7 @@ typedef struct shade_job {
     atomic_int next_row;
     atomic_ullong covered;
     volatile int *cancel;
+    edge_list *edges;           /* desc->edges: the ambiguous lookups */
 } shade_job;
 
 static uint8_t mask_value(const hit *h, int nearest)
@@ -777,8 +863,120 @@ static uint8_t mask_value(const hit *h, int nearest)
     return (uint8_t)v;
 }
 
+/* --edges: 1 when pixel (x, y) of the tile lies on a silhouette or a
+ * crease as the camera sees it (see "Ambiguity"). nw: its geometric
+ * normal, or NULL. */
+static int edge_silhouette(const shade_job *jb, int x, int y, const double *nw)
+{
+    if (!nw)
+        return 1;
+    const float *p = jb->tile[0] + ((size_t)y * jb->stride + x) * 4;
+    for (int dy = -1; dy <= 1; dy++)
+        for (int dx = -1; dx <= 1; dx++) {
+            if (!dx && !dy)
+                continue;
+            int gx = jb->x0 + x + dx, gy = jb->y0 + y + dy;
+            if (gx < 0 || gy < 0 || gx >= (int)jb->desc->width || gy >= (int)jb->desc->height)
+                continue;       /* beyond the image: no neighbour */
+            if (x + dx < 0 || y + dy < 0 || x + dx >= jb->w || y + dy >= jb->h)
+                return 1;       /* in another tile: unknown */
+            size_t q = ((size_t)(y + dy) * jb->stride + (x + dx)) * 4;
+            const float *pn = jb->tile[0] + q, *nn = jb->tile[3] + q;
+            if (!(pn[3] > 0.5f))
+                return 1;
+            double dv[3] = { (double)pn[0] - p[0], (double)pn[1] - p[1], (double)pn[2] - p[2] };
+            double nb[3] = { nn[0], nn[1], nn[2] };
+            double off = dot3(nw, dv), len2 = dot3(dv, dv), c = dot3(nw, nb), nb2 = dot3(nb, nb);
+            if (off * off > EDGE_OFF_PLANE * EDGE_OFF_PLANE * len2 || !(c * c >= EDGE_CREASE * EDGE_CREASE * nb2))
+                return 1;       /* off the plane, or a crease (either side) */
+        }
+    return 0;
+}
+
+/* --edges: 1 when a neighbour of tile pixel (x, y) faces light map r on
+ * the other side than cos_g, the pixel's own facing (the terminator as
+ * the geometric normals draw it: the rasteriser and elm-ref's primary ray
+ * may pick either triangle there). Towards the light as seen from the
+ * pixel's own position pl. */
+static int edge_terminator(const shade_job *jb, const map_ref *r, int x, int y, const double pl[3], double cos_g)
+{
+    double L[3] = { -pl[0], -pl[1], -pl[2] }, Lw[3];
+    if (r->ortho) {
+        L[0] = L[1] = 0.0;
+        L[2] = 1.0;
+    }
+    for (int k = 0; k < 3; k++)
+        Lw[k] = r->nmat[k] * L[0] + r->nmat[3 + k] * L[1] + r->nmat[6 + k] * L[2];
+    for (int dy = -1; dy <= 1; dy++)
+        for (int dx = -1; dx <= 1; dx++) {
+            if ((!dx && !dy) || x + dx < 0 || y + dy < 0 || x + dx >= jb->w || y + dy >= jb->h)
+                continue;       /* beyond the tile: edge_silhouette's */
+            size_t q = ((size_t)(y + dy) * jb->stride + (x + dx)) * 4;
+            const float *pn = jb->tile[0] + q, *nn = jb->tile[3] + q;
+            if (!(pn[3] > 0.5f))
+                continue;
+            double n[3] = { nn[0], nn[1], nn[2] };
+            if (n[0] * pn[0] + n[1] * pn[1] + n[2] * pn[2] > 0)
+                for (int k = 0; k < 3; k++)
+                    n[k] = -n[k];
+            if ((dot3(n, Lw) > 0) != (cos_g > 0))
+                return 1;
+        }
+    return 0;
+}
+
+#define EDGE_PENDING 128
+
+/* --edges: after a covered lookup h of map m at pixel o, adds the facing
+ * and silhouette rules to h->ambiguous and queues an ambiguous lookup,
+ * with the light channel it would have at lit = 1 (from a lookup 2 texels
+ * wider when no tap saw the receiver). */
+static void edge_note(shade_job *jb, const map_ref *r, const recv *rv, int x, int y, int sil, const hit *h,
+                      size_t o, uint32_t m, edge_rec *pend, size_t *np)
+{
+    int amb = h->ambiguous || sil || !rv->nl;
+    if (!amb) {
+        double t;
+        double cg = facing(r, rv->pl, rv->nl, &t), cs = facing(r, rv->pl, rv->sl, &t);
+        amb = (cg > 0) != (cs > 0) || fabs(cg) < ELM_EDGE_GRAZING || edge_terminator(jb, r, x, y, rv->pl, cg);
+    }
+    if (!amb) {
+        hit wide;
+        cfg cf = { 0, jb->cf.radius + EDGE_REACH };
+        if (r->cube)
+            lookup_cube(r, rv, &cf, &wide);
+        else
+            lookup_single(r, rv, &cf, &wide);
+        amb = wide.ambiguous;
+    }
+    if (!amb)
+        return;
+    edge_rec *e = &pend[(*np)++];
+    e->pixel = (uint32_t)o;
+    e->map = m;
+    e->old_mask = mask_value(h, jb->cf.nearest);
+    hit wide = *h;
+    if (!h->has_full) {
+        cfg cf = { 0, jb->cf.radius + 2 };
+        if (r->cube)
+            lookup_cube(r, rv, &cf, &wide);
+        else
+            lookup_single(r, rv, &cf, &wide);
+    }
+    for (int k = 0; k < 3; k++) {
+        e->old[k] = (float)h->rgb[k];
+        e->full[k] = wide.has_full ? (float)wide.full[k] : 0.0f;
+    }
+    if (*np == EDGE_PENDING) {
+        edge_append(jb->edges, pend, *np);
+        *np = 0;
+    }
+}
+
 static void shade_row(shade_job *jb, int y)
 {
+    edge_rec pend[EDGE_PENDING];
+    size_t npend = 0;
     const elm_apply_desc *d = jb->desc;
     const uint32_t W = d->width, H = d->height;
     int gy = jb->y0 + y;
@@ -815,6 +1013,7 @@ static void shade_row(shade_job *jb, int y)
         if (have_s && dot3(sw, nw) < 0)
             for (int k = 0; k < 3; k++)
                 sw[k] = -sw[k];
+        int sil = jb->edges ? edge_silhouette(jb, x, y, have_n ? nw : NULL) : 0;
         double acc_rgb[3] = { 0, 0, 0 };
         for (int k = 0; k < 3; k++) {
             double a = alb[4 * x + k];
@@ -851,12 +1050,16 @@ static void shade_row(shade_job *jb, int y)
                 acc_rgb[k] += h.rgb[k];
             if (jb->masks && jb->masks[m])
                 jb->masks[m][o] = mask_value(&h, jb->cf.nearest);
+            if (jb->edges && h.covered)
+                edge_note(jb, r, &rv, x, y, sil, &h, o, m, pend, &npend);
         }
         dst[0] = (float)acc_rgb[0];
         dst[1] = (float)acc_rgb[1];
         dst[2] = (float)acc_rgb[2];
         dst[3] = 1.0f;
     }
+    if (jb->edges)
+        edge_append(jb->edges, pend, npend);
     atomic_fetch_add(&jb->covered, covered);
 }
 
@@ -890,6 +1093,66 @@ static void shade_tile(shade_job *jb, int threads)
 }
 
 /* ------------------------------------------------------------ render */
+
+static int edge_cmp(const void *a, const void *b)
+{
+    const edge_rec *x = a, *y = b;
+    if (x->map != y->map)
+        return x->map < y->map ? -1 : 1;
+    return x->pixel < y->pixel ? -1 : x->pixel > y->pixel;
+}
+
+/* --edges: the resolver's answers for the queued lookups, map by map,
+ * into the masks and the image. */
+static elm_status resolve_edges(edge_list *l, const elm_apply_desc *d, uint32_t map_count, float *out,
+                                uint8_t *const *masks, elm_apply_stats *st)
+{
+    const elm_log *log = &d->log;
+    if (l->oom) {
+        elm_logf(log, 0, "out of memory for the list of ambiguous pixels");
+        return ELM_ERR_OUT_OF_MEMORY;
+    }
+    qsort(l->recs, l->count, sizeof *l->recs, edge_cmp);
+    uint32_t *px = malloc((l->count ? l->count : 1) * sizeof *px);
+    uint8_t *ans = malloc(l->count ? l->count : 1);
+    if (!px || !ans) {
+        free(px);
+        free(ans);
+        elm_logf(log, 0, "out of memory for the list of ambiguous pixels");
+        return ELM_ERR_OUT_OF_MEMORY;
+    }
+    elm_status rc = ELM_OK;
+    double t0 = now();
+    for (size_t i = 0; i < l->count && rc == ELM_OK;) {
+        uint32_t m = l->recs[i].map;
+        size_t j = i;
+        for (; j < l->count && l->recs[j].map == m; j++)
+            px[j - i] = l->recs[j].pixel;
+        uint64_t rays = 0;
+        memset(ans, ELM_MASK_UNCOVERED, j - i);
+        if (m < map_count)
+            rc = d->edges->resolve(d->edges->user, d, m, px, j - i, ans, &rays);
+        st->edge_rays += rays;
+        for (size_t q = i; q < j && rc == ELM_OK; q++) {
+            const edge_rec *e = &l->recs[q];
+            uint8_t a = ans[q - i];
+            if (a != ELM_MASK_LIT && a != ELM_MASK_SHADOWED)
+                continue;       /* no answer: the map's result stays */
+            st->edge_pixels++;
+            st->edge_changed += (a == ELM_MASK_LIT) != (e->old_mask > 128 && e->old_mask != ELM_MASK_UNCOVERED);
+            float *dst = out + 4 * (size_t)e->pixel;
+            for (int k = 0; k < 3; k++)
+                dst[k] += (a == ELM_MASK_LIT ? e->full[k] : 0.0f) - e->old[k];
+            if (masks && masks[m])
+                masks[m][e->pixel] = a;
+        }
+        i = j;
+    }
+    st->edges += now() - t0;
+    free(px);
+    free(ans);
+    return rc;
+}
 
 static int finite_n(const double *v, int n)
 {
@@ -1093,6 +1356,13 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
     if (threads > 64)
         threads = 64;
 
+    edge_list edges;
+    memset(&edges, 0, sizeof edges);
+    if (desc->edges) {
+        pthread_mutex_init(&edges.lock, NULL);
+        jb.edges = &edges;
+    }
+
     for (int y0 = 0; y0 < H && rc == ELM_OK; y0 += th)
         for (int x0 = 0; x0 < W && rc == ELM_OK; x0 += tw) {
             int w = W - x0 < tw ? W - x0 : tw, h = H - y0 < th ? H - y0 : th;
@@ -1142,6 +1412,12 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
                 rc = ELM_ERR_INTERRUPTED;
         }
     st.covered_pixels = atomic_load(&jb.covered);
+    if (desc->edges) {
+        if (rc == ELM_OK)
+            rc = resolve_edges(&edges, desc, map_count, out_pixels, out_masks, &st);
+        pthread_mutex_destroy(&edges.lock);
+        free(edges.recs);
+    }
     free(refs);
     if (stats)
         *stats = st;

@@ -411,6 +411,24 @@ typedef enum elm_shadow_filter {
 /* PCF: partly lit pixels hold round(255 * lit fraction), with 128 written
  * as 127 or 129 (whichever side the fraction is on). */
 
+/* Exact shadow edges (elm-apply --edges exact). libelm holds no ray
+ * tracer: the caller brings one (cli/edges.c: elm-ref's Embree code in
+ * elm-edges.so). With elm_apply_desc.edges set, the final pass collects,
+ * per map, the covered pixels whose shadow test is ambiguous (see
+ * "Ambiguity" in core/apply.c and man/elm-apply.1), calls resolve once per
+ * map with their indices (row * width + column, top row first, ascending)
+ * and replaces their mask byte and light contribution by the answers:
+ * ELM_MASK_LIT (the light channel of the texels that saw the receiver, at
+ * full weight), ELM_MASK_SHADOWED (no light), or ELM_MASK_UNCOVERED (no
+ * answer: the map's result stays). *out_rays: rays the resolver cast. A
+ * status other than ELM_OK aborts the render with that status. */
+struct elm_apply_desc;
+typedef struct elm_edge_resolver {
+    elm_status (*resolve)(void *user, const struct elm_apply_desc *desc, uint32_t map, const uint32_t *pixels,
+                          size_t count, uint8_t *out_masks, uint64_t *out_rays);
+    void *user;
+} elm_edge_resolver;
+
 typedef struct elm_apply_desc {
     uint32_t width, height;     /* image size, 1..ELM_APPLY_MAX_SIZE */
     double view[16];            /* world-to-camera (the camera looks down -Z) */
@@ -424,12 +442,17 @@ typedef struct elm_apply_desc {
                                    to (2r+1)^2 (r = 0: classic 2x2) */
     int threads;                /* CPU threads of the map lookups; 0 = 1 */
     elm_log log;
+    const elm_edge_resolver *edges;     /* NULL: masks from the maps alone */
 } elm_apply_desc;
 
 typedef struct elm_apply_stats {
     double upload, render, readback, shade;     /* seconds */
     uint64_t triangles_drawn, triangles_culled;
     uint64_t covered_pixels;                    /* pixels showing geometry */
+    uint64_t edge_pixels, edge_rays, edge_changed;  /* desc.edges: ambiguous
+                                   (pixel, map) pairs resolved, rays cast,
+                                   masks the answer changed (lit <-> not) */
+    double edges;                               /* seconds in the resolver */
 } elm_apply_stats;
 
 /* View and projection of a scene camera for an image of width x height:

@@ -514,18 +514,6 @@ typedef struct camera_rays {
     double znear, zfar;                 /* view-space clip distances */
 } camera_rays;
 
-typedef struct render_job {
-    const elm_ref *ref;
-    const elm_ref_render_desc *d;
-    camera_rays cam;
-    float *pixels;
-    uint8_t *const *masks;
-    const elm_ref_surface *surf;
-    atomic_int next_row;
-    atomic_ullong shadow_rays, covered;
-    volatile int *cancel;
-} render_job;
-
 /* The primary ray of pixel (i, j) in world coordinates (dir unnormalised,
  * with view-space depth t along it) and its [tnear, tfar]. */
 static void primary_ray(const camera_rays *c, uint32_t W, uint32_t H, uint32_t i, uint32_t j, double org[3],
@@ -552,16 +540,27 @@ static void primary_ray(const camera_rays *c, uint32_t W, uint32_t H, uint32_t i
     }
 }
 
-static void shade_pixel(render_job *jb, uint32_t i, uint32_t j, uint64_t *shadow_rays, uint64_t *covered)
-{
-    const elm_ref *r = jb->ref;
-    const elm_scene *s = r->scene;
-    const elm_ref_render_desc *d = jb->d;
-    size_t o = (size_t)j * d->width + i;
-    float *dst = jb->pixels + 4 * o;
-    double org[3], dir[3];
-    primary_ray(&jb->cam, d->width, d->height, i, j, org, dir);
+/* What the primary ray of a pixel found. */
+typedef struct surf_hit {
+    unsigned geom, prim;
+    const rgeom *g;
+    const uint32_t *tri;
+    double u, v;
+    double dir[3];              /* the primary ray's direction (world) */
+    double pl[3];               /* the hit, relative to the centre */
+    double ng[3];               /* geometric normal facing the camera */
+    int ok_ng;                  /* ng is a unit vector (the triangle has an area) */
+    double back;                /* -1: the camera sees the triangle's back */
+} surf_hit;
 
+/* Casts the primary ray of pixel (i, j): 1 and *h on geometry, 0 on the
+ * background. */
+static int primary_hit(const elm_ref *r, const camera_rays *cam, uint32_t W, uint32_t H, uint32_t i, uint32_t j,
+                       surf_hit *h)
+{
+    double org[3];
+    primary_ray(cam, W, H, i, j, org, h->dir);
+    const double *dir = h->dir;
     rctx c;
     rtcInitIntersectContext(&c.ctx);
     c.ctx.filter = hit_filter;
@@ -576,14 +575,109 @@ static void shade_pixel(render_job *jb, uint32_t i, uint32_t j, uint64_t *shadow
     rh.ray.dir_x = (float)dir[0];
     rh.ray.dir_y = (float)dir[1];
     rh.ray.dir_z = (float)dir[2];
-    rh.ray.tnear = (float)jb->cam.znear;
-    rh.ray.tfar = isfinite(jb->cam.zfar) ? (float)jb->cam.zfar : INFINITY;
+    rh.ray.tnear = (float)cam->znear;
+    rh.ray.tfar = isfinite(cam->zfar) ? (float)cam->zfar : INFINITY;
     rh.ray.mask = 0xFFFFFFFFu;
     rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
     rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
     rtcIntersect1(r->rtc, &c.ctx, &rh);
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID || rh.hit.geomID >= r->geom_count)
+        return 0;
+    h->geom = rh.hit.geomID;
+    h->prim = rh.hit.primID;
+    h->g = &r->geoms[rh.hit.geomID];
+    h->tri = h->g->idx + 3 * (size_t)rh.hit.primID;
+    h->u = rh.hit.u;
+    h->v = rh.hit.v;
+    /* the hit on the very triangle Embree holds, in double */
+    const float *v0 = h->g->verts + 3 * (size_t)h->tri[0], *v1 = h->g->verts + 3 * (size_t)h->tri[1],
+                *v2 = h->g->verts + 3 * (size_t)h->tri[2];
+    double e1[3], e2[3];
+    for (int k = 0; k < 3; k++) {
+        e1[k] = (double)v1[k] - v0[k];
+        e2[k] = (double)v2[k] - v0[k];
+        h->pl[k] = v0[k] + h->u * e1[k] + h->v * e2[k];
+    }
+    cross3(e1, e2, h->ng);
+    for (int k = 0; k < 3; k++)
+        h->ng[k] *= h->g->sign;
+    h->ok_ng = normalize3(h->ng);
+    h->back = dot3(h->ng, dir) > 0 ? -1.0 : 1.0;    /* the camera sees the back */
+    for (int k = 0; k < 3; k++)
+        h->ng[k] *= h->back;
+    return 1;
+}
 
-    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID || rh.hit.geomID >= r->geom_count) {
+/* The visibility of light L at a primary hit (see ref.h): the mask byte,
+ * and for a covered point the light's irradiance factor E and direction
+ * ldir. One shadow ray (counted in *rays) when the point is covered and
+ * faces the light: from the hit moved r->offset along ng, skipping the
+ * hit's own triangle, to ELM_REF_LIGHT_GAP short of a positional light. */
+static uint8_t light_mask(const elm_ref *r, const surf_hit *h, const elm_light *L, double E[3], double ldir[3],
+                          uint64_t *rays)
+{
+    double pw[3] = { h->pl[0] + r->centre[0], h->pl[1] + r->centre[1], h->pl[2] + r->centre[2] };
+    double dist;
+    if (!elm_ref_light_at(L, pw, E, ldir, &dist))
+        return ELM_MASK_UNCOVERED;
+    if (!h->ok_ng || !(dot3(h->ng, ldir) > 0))
+        return ELM_MASK_SHADOWED;       /* faces away from the light */
+    rctx sc;
+    rtcInitIntersectContext(&sc.ctx);
+    sc.ctx.filter = hit_filter;
+    sc.ref = r;
+    sc.shadow = 1;
+    sc.skip_geom = h->geom;
+    sc.skip_prim = h->prim;
+    struct RTCRay ray;
+    memset(&ray, 0, sizeof ray);
+    double so[3];
+    for (int k = 0; k < 3; k++)
+        so[k] = h->pl[k] + r->offset * h->ng[k];
+    ray.org_x = (float)so[0];
+    ray.org_y = (float)so[1];
+    ray.org_z = (float)so[2];
+    ray.dir_x = (float)ldir[0];
+    ray.dir_y = (float)ldir[1];
+    ray.dir_z = (float)ldir[2];
+    ray.tnear = 0.0f;
+    if (isfinite(dist)) {
+        double lp[3] = { L->position[0] - r->centre[0], L->position[1] - r->centre[1],
+                         L->position[2] - r->centre[2] };
+        double dd[3] = { lp[0] - so[0], lp[1] - so[1], lp[2] - so[2] };
+        ray.tfar = (float)(sqrt(dot3(dd, dd)) * (1.0 - ELM_REF_LIGHT_GAP));
+    } else {
+        ray.tfar = INFINITY;
+    }
+    ray.mask = 0xFFFFFFFFu;
+    rtcOccluded1(r->rtc, &sc.ctx, &ray);
+    (*rays)++;
+    return ray.tfar < 0 || ray.tfar == -INFINITY ? ELM_MASK_SHADOWED : ELM_MASK_LIT;
+}
+
+typedef struct render_job {
+    const elm_ref *ref;
+    const elm_ref_render_desc *d;
+    camera_rays cam;
+    float *pixels;
+    uint8_t *const *masks;
+    const elm_ref_surface *surf;
+    const uint32_t *list;       /* elm_ref_masks_at: the pixels */
+    size_t list_count;
+    atomic_int next_row;
+    atomic_ullong shadow_rays, covered;
+    volatile int *cancel;
+} render_job;
+
+static void shade_pixel(render_job *jb, uint32_t i, uint32_t j, uint64_t *shadow_rays, uint64_t *covered)
+{
+    const elm_ref *r = jb->ref;
+    const elm_scene *s = r->scene;
+    const elm_ref_render_desc *d = jb->d;
+    size_t o = (size_t)j * d->width + i;
+    float *dst = jb->pixels + 4 * o;
+    surf_hit hit;
+    if (!primary_hit(r, &jb->cam, d->width, d->height, i, j, &hit)) {
         dst[0] = dst[1] = dst[2] = dst[3] = 0.0f;
         for (uint32_t l = 0; l < d->light_count; l++)
             if (jb->masks && jb->masks[l])
@@ -596,35 +690,19 @@ static void shade_pixel(render_job *jb, uint32_t i, uint32_t j, uint64_t *shadow
         return;
     }
     (*covered)++;
-    const rgeom *g = &r->geoms[rh.hit.geomID];
-    const uint32_t *tri = g->idx + 3 * (size_t)rh.hit.primID;
-    double u = rh.hit.u, v = rh.hit.v;
-    /* the hit on the very triangle Embree holds, in double */
-    const float *v0 = g->verts + 3 * (size_t)tri[0], *v1 = g->verts + 3 * (size_t)tri[1],
-                *v2 = g->verts + 3 * (size_t)tri[2];
-    double pl[3], e1[3], e2[3], ng[3];
-    for (int k = 0; k < 3; k++) {
-        e1[k] = (double)v1[k] - v0[k];
-        e2[k] = (double)v2[k] - v0[k];
-        pl[k] = v0[k] + u * e1[k] + v * e2[k];
-    }
-    cross3(e1, e2, ng);
-    for (int k = 0; k < 3; k++)
-        ng[k] *= g->sign;
-    int ok_ng = normalize3(ng);
-    double back = dot3(ng, dir) > 0 ? -1.0 : 1.0;    /* the camera sees the back */
-    for (int k = 0; k < 3; k++)
-        ng[k] *= back;
+    const rgeom *g = hit.g;
+    const uint32_t *tri = hit.tri;
+    double u = hit.u, v = hit.v;
     double ns[3];
     {
         double nl[3];
         interp(g->prim->normals, 3, tri, u, v, nl);
         for (int k = 0; k < 3; k++)
-            ns[k] = back * (g->nmat[3 * k] * nl[0] + g->nmat[3 * k + 1] * nl[1] + g->nmat[3 * k + 2] * nl[2]);
+            ns[k] = hit.back * (g->nmat[3 * k] * nl[0] + g->nmat[3 * k + 1] * nl[1] + g->nmat[3 * k + 2] * nl[2]);
         if (!normalize3(ns))
-            memcpy(ns, ng, sizeof ns);
+            memcpy(ns, hit.ng, sizeof ns);
     }
-    double pw[3] = { pl[0] + r->centre[0], pl[1] + r->centre[1], pl[2] + r->centre[2] };
+    double pw[3] = { hit.pl[0] + r->centre[0], hit.pl[1] + r->centre[1], hit.pl[2] + r->centre[2] };
     double albedo[4];
     base_color(s, g, tri, u, v, albedo);
     double rgb[3] = { 0, 0, 0 };
@@ -645,53 +723,13 @@ static void shade_pixel(render_job *jb, uint32_t i, uint32_t j, uint64_t *shadow
     }
 
     for (uint32_t li = 0; li < d->light_count; li++) {
-        const elm_light *L = d->lights[li];
-        double E[3], ldir[3], dist;
-        uint8_t mask;
-        if (!elm_ref_light_at(L, pw, E, ldir, &dist)) {
-            mask = ELM_MASK_UNCOVERED;
-        } else if (!ok_ng || !(dot3(ng, ldir) > 0)) {
-            mask = ELM_MASK_SHADOWED;       /* faces away from the light */
-        } else {
-            rctx sc;
-            rtcInitIntersectContext(&sc.ctx);
-            sc.ctx.filter = hit_filter;
-            sc.ref = r;
-            sc.shadow = 1;
-            sc.skip_geom = rh.hit.geomID;
-            sc.skip_prim = rh.hit.primID;
-            struct RTCRay ray;
-            memset(&ray, 0, sizeof ray);
-            double so[3];
-            for (int k = 0; k < 3; k++)
-                so[k] = pl[k] + r->offset * ng[k];
-            ray.org_x = (float)so[0];
-            ray.org_y = (float)so[1];
-            ray.org_z = (float)so[2];
-            ray.dir_x = (float)ldir[0];
-            ray.dir_y = (float)ldir[1];
-            ray.dir_z = (float)ldir[2];
-            ray.tnear = 0.0f;
-            if (isfinite(dist)) {
-                double lp[3] = { L->position[0] - r->centre[0], L->position[1] - r->centre[1],
-                                 L->position[2] - r->centre[2] };
-                double dd[3] = { lp[0] - so[0], lp[1] - so[1], lp[2] - so[2] };
-                ray.tfar = (float)(sqrt(dot3(dd, dd)) * (1.0 - ELM_REF_LIGHT_GAP));
-            } else {
-                ray.tfar = INFINITY;
-            }
-            ray.mask = 0xFFFFFFFFu;
-            rtcOccluded1(r->rtc, &sc.ctx, &ray);
-            (*shadow_rays)++;
-            if (ray.tfar < 0 || ray.tfar == -INFINITY) {
-                mask = ELM_MASK_SHADOWED;
-            } else {
-                mask = ELM_MASK_LIT;
-                double ndl = dot3(ns, ldir);
-                if (ndl > 0)
-                    for (int k = 0; k < 3; k++)
-                        rgb[k] += albedo[k] / M_PI * E[k] * ndl;
-            }
+        double E[3], ldir[3];
+        uint8_t mask = light_mask(r, &hit, d->lights[li], E, ldir, shadow_rays);
+        if (mask == ELM_MASK_LIT) {
+            double ndl = dot3(ns, ldir);
+            if (ndl > 0)
+                for (int k = 0; k < 3; k++)
+                    rgb[k] += albedo[k] / M_PI * E[k] * ndl;
         }
         if (jb->masks && jb->masks[li])
             jb->masks[li][o] = mask;
@@ -704,7 +742,7 @@ static void shade_pixel(render_job *jb, uint32_t i, uint32_t j, uint64_t *shadow
         if (jb->surf->position) memcpy(jb->surf->position + 3 * o, pw, sizeof pw);
         if (jb->surf->normal)
             for (int k = 0; k < 3; k++)
-                jb->surf->normal[3 * o + k] = (float)ng[k];
+                jb->surf->normal[3 * o + k] = (float)hit.ng[k];
     }
 }
 
@@ -726,6 +764,40 @@ static void *render_worker(void *arg)
     return NULL;
 }
 
+/* elm_ref_masks_at: the list in chunks of LIST_CHUNK pixels. */
+#define LIST_CHUNK 256
+
+static void *list_worker(void *arg)
+{
+    render_job *jb = arg;
+    const elm_ref_render_desc *d = jb->d;
+    uint64_t rays = 0, cov = 0;
+    for (;;) {
+        if (jb->cancel && *jb->cancel)
+            break;
+        size_t c0 = (size_t)atomic_fetch_add(&jb->next_row, 1) * LIST_CHUNK;
+        if (c0 >= jb->list_count)
+            break;
+        size_t c1 = c0 + LIST_CHUNK < jb->list_count ? c0 + LIST_CHUNK : jb->list_count;
+        for (size_t q = c0; q < c1; q++) {
+            uint32_t o = jb->list[q];
+            surf_hit hit;
+            int on = o < (uint64_t)d->width * d->height &&
+                     primary_hit(jb->ref, &jb->cam, d->width, d->height, o % d->width, o / d->width, &hit);
+            cov += on;
+            for (uint32_t li = 0; li < d->light_count; li++) {
+                double E[3], ldir[3];
+                uint8_t m = on ? light_mask(jb->ref, &hit, d->lights[li], E, ldir, &rays) : ELM_MASK_UNCOVERED;
+                if (jb->masks[li])
+                    jb->masks[li][q] = m;
+            }
+        }
+    }
+    atomic_fetch_add(&jb->shadow_rays, rays);
+    atomic_fetch_add(&jb->covered, cov);
+    return NULL;
+}
+
 static int finite_d(const double *v, int n)
 {
     for (int i = 0; i < n; i++)
@@ -734,13 +806,9 @@ static int finite_d(const double *v, int n)
     return 1;
 }
 
-elm_status elm_ref_render(elm_ref *r, const elm_ref_render_desc *d, volatile int *cancel, elm_ref_stats *stats,
-                          float *out_pixels, uint8_t *const *out_masks, const elm_ref_surface *surf)
+/* The checks of a render desc, and its camera's rays. */
+static elm_status render_setup(const elm_ref *r, const elm_ref_render_desc *d, camera_rays *c)
 {
-    if (stats)
-        memset(stats, 0, sizeof *stats);
-    if (!r || !d || !out_pixels || (d->light_count && !d->lights))
-        return ELM_ERR_INVALID_ARGUMENT;
     if (d->width < 1 || d->height < 1 || d->width > ELM_APPLY_MAX_SIZE || d->height > ELM_APPLY_MAX_SIZE) {
         elm_logf(&r->log, 0, "image size %ux%u: need 1..%d each", d->width, d->height, ELM_APPLY_MAX_SIZE);
         return ELM_ERR_INVALID_ARGUMENT;
@@ -758,21 +826,12 @@ elm_status elm_ref_render(elm_ref *r, const elm_ref_render_desc *d, volatile int
             return ELM_ERR_INVALID_ARGUMENT;
         }
     }
-    render_job jb;
-    memset(&jb, 0, sizeof jb);
-    jb.ref = r;
-    jb.d = d;
-    jb.pixels = out_pixels;
-    jb.masks = out_masks;
-    jb.surf = surf;
-    jb.cancel = cancel;
     const double *P = d->proj;
-    if (!finite_d(d->view, 16) || !finite_d(P, 16) || !elm_mat4_invert(d->view, jb.cam.inv_view) ||
+    if (!finite_d(d->view, 16) || !finite_d(P, 16) || !elm_mat4_invert(d->view, c->inv_view) ||
         P[0] == 0 || P[5] == 0) {
         elm_logf(&r->log, 0, "camera: view or projection matrix is not finite or not invertible");
         return ELM_ERR_INVALID_ARGUMENT;
     }
-    camera_rays *c = &jb.cam;
     c->p0 = P[0];
     c->p5 = P[5];
     c->p8 = P[8];
@@ -786,6 +845,7 @@ elm_status elm_ref_render(elm_ref *r, const elm_ref_render_desc *d, volatile int
         c->znear = -c->znear;
         c->zfar = -c->zfar;
     } else {
+        c->ortho = 0;
         c->znear = P[14] / (P[10] - 1.0);
         c->zfar = fabs(P[10] + 1.0) < 1e-12 ? INFINITY : P[14] / (P[10] + 1.0);
     }
@@ -794,26 +854,84 @@ elm_status elm_ref_render(elm_ref *r, const elm_ref_render_desc *d, volatile int
                  c->zfar);
         return ELM_ERR_INVALID_ARGUMENT;
     }
-    double t0 = now();
-    atomic_init(&jb.next_row, 0);
-    atomic_init(&jb.shadow_rays, 0);
-    atomic_init(&jb.covered, 0);
-    int threads = d->threads > 0 ? d->threads : r->threads;
-    if (threads > (int)d->height)
-        threads = (int)d->height;
+    return ELM_OK;
+}
+
+/* Runs worker on threads (d->threads, else the ref's) threads. */
+static void run_workers(render_job *jb, void *(*worker)(void *), size_t units)
+{
+    atomic_init(&jb->next_row, 0);
+    atomic_init(&jb->shadow_rays, 0);
+    atomic_init(&jb->covered, 0);
+    int threads = jb->d->threads > 0 ? jb->d->threads : jb->ref->threads;
+    if ((size_t)threads > units)
+        threads = units ? (int)units : 1;
     if (threads > 256)
         threads = 256;
     pthread_t tids[256];
     int started = 0;
     for (; started < threads - 1; started++)
-        if (pthread_create(&tids[started], NULL, render_worker, &jb) != 0)
+        if (pthread_create(&tids[started], NULL, worker, jb) != 0)
             break;
-    render_worker(&jb);
+    worker(jb);
     for (int t = 0; t < started; t++)
         pthread_join(tids[t], NULL);
+}
+
+elm_status elm_ref_render(elm_ref *r, const elm_ref_render_desc *d, volatile int *cancel, elm_ref_stats *stats,
+                          float *out_pixels, uint8_t *const *out_masks, const elm_ref_surface *surf)
+{
+    if (stats)
+        memset(stats, 0, sizeof *stats);
+    if (!r || !d || !out_pixels || (d->light_count && !d->lights))
+        return ELM_ERR_INVALID_ARGUMENT;
+    render_job jb;
+    memset(&jb, 0, sizeof jb);
+    elm_status st = render_setup(r, d, &jb.cam);
+    if (st != ELM_OK)
+        return st;
+    jb.ref = r;
+    jb.d = d;
+    jb.pixels = out_pixels;
+    jb.masks = out_masks;
+    jb.surf = surf;
+    jb.cancel = cancel;
+    double t0 = now();
+    run_workers(&jb, render_worker, d->height);
     if (stats) {
         stats->render = now() - t0;
         stats->primary_rays = (uint64_t)d->width * d->height;
+        stats->shadow_rays = atomic_load(&jb.shadow_rays);
+        stats->covered_pixels = atomic_load(&jb.covered);
+    }
+    if (cancel && *cancel)
+        return ELM_ERR_INTERRUPTED;
+    return ELM_OK;
+}
+
+elm_status elm_ref_masks_at(elm_ref *r, const elm_ref_render_desc *d, const uint32_t *pixels, size_t count,
+                            volatile int *cancel, elm_ref_stats *stats, uint8_t *const *out_masks)
+{
+    if (stats)
+        memset(stats, 0, sizeof *stats);
+    if (!r || !d || !out_masks || (count && !pixels) || (d->light_count && !d->lights))
+        return ELM_ERR_INVALID_ARGUMENT;
+    render_job jb;
+    memset(&jb, 0, sizeof jb);
+    elm_status st = render_setup(r, d, &jb.cam);
+    if (st != ELM_OK)
+        return st;
+    jb.ref = r;
+    jb.d = d;
+    jb.masks = out_masks;
+    jb.list = pixels;
+    jb.list_count = count;
+    jb.cancel = cancel;
+    double t0 = now();
+    run_workers(&jb, list_worker, (count + LIST_CHUNK - 1) / LIST_CHUNK);
+    if (stats) {
+        stats->render = now() - t0;
+        stats->primary_rays = count;
         stats->shadow_rays = atomic_load(&jb.shadow_rays);
         stats->covered_pixels = atomic_load(&jb.covered);
     }

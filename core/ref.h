@@ -126,6 +126,18 @@ elm_status elm_ref_render(elm_ref *ref, const elm_ref_render_desc *desc, volatil
                           elm_ref_stats *stats, float *out_pixels, uint8_t *const *out_masks,
                           const elm_ref_surface *surface);
 
+/* The reference's masks at chosen pixels only: for each pixels[q] (an
+ * index row * width + column, top row first) writes to out_masks[l][q]
+ * (light_count pointers, each NULL or to count bytes) exactly the byte
+ * elm_ref_render writes to out_masks[l] at that pixel for the same desc:
+ * the same primary ray, material rules, coverage, facing and shadow ray,
+ * by the same code (elm-apply --edges exact). An index outside the image
+ * gets ELM_MASK_UNCOVERED. stats: primary_rays = count, shadow_rays,
+ * covered_pixels (primary hits). cancel: checked between chunks. */
+elm_status elm_ref_masks_at(elm_ref *ref, const elm_ref_render_desc *desc, const uint32_t *pixels,
+                            size_t count, volatile int *cancel, elm_ref_stats *stats,
+                            uint8_t *const *out_masks);
+
 /* The texture lookup of the reference, exposed for its unit test: RGBA of
  * texture ref tr at uv (before the transform), RGB sRGB-decoded, A linear.
  * Writes (1,1,1,1) when tr has no texture. */

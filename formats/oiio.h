@@ -57,6 +57,11 @@ ELM_OIIO_FUNCS(ELM_OIIO_DECL)
  * ELM_LIBDIR (set at build time, e.g. /usr/local/lib/elm). */
 const elm_oiio_api *elm_oiio(char *err, size_t err_size);
 
+/* dlopen's (RTLD_NOW | RTLD_LOCAL) the plugin FILE from $ENV_VAR (may be
+ * NULL), the running executable's directory, its ../ and ../lib/elm/, then
+ * ELM_LIBDIR. NULL with dlerror's reason in err when none loads. */
+void *elm_plugin_open(const char *file, const char *env_var, char *err, size_t err_size);
+
 #ifdef __cplusplus
 }
 #endif

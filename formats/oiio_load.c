@@ -1,4 +1,5 @@
-/* oiio_load.c - dlopen elm-oiio.so on first use (see oiio.h for why). */
+/* oiio_load.c - dlopen elm-oiio.so on first use (see oiio.h for why), and
+ * the search for such a plugin (elm_plugin_open, also for elm-edges.so). */
 #include <dlfcn.h>
 #include <limits.h>
 #include <stdio.h>
@@ -20,13 +21,11 @@ static void *try_open(const char *path)
     return dlopen(path, RTLD_NOW | RTLD_LOCAL);
 }
 
-const elm_oiio_api *elm_oiio(char *err, size_t err_size)
+void *elm_plugin_open(const char *file, const char *env_var, char *err, size_t err_size)
 {
-    if (loaded)
-        return &api;
     void *h = NULL;
     char path[PATH_MAX + 32];
-    const char *env = getenv("ELM_OIIO_PATH");
+    const char *env = env_var ? getenv(env_var) : NULL;
     if (env && *env)
         h = try_open(env);
     if (!h) {
@@ -37,28 +36,39 @@ const elm_oiio_api *elm_oiio(char *err, size_t err_size)
             char *slash = strrchr(exe, '/');
             if (slash) {
                 *slash = '\0';
-                snprintf(path, sizeof path, "%s/elm-oiio.so", exe);
+                snprintf(path, sizeof path, "%s/%s", exe, file);
                 h = try_open(path);
                 if (!h) {
-                    /* build tree: build/tests/x -> build/elm-oiio.so */
-                    snprintf(path, sizeof path, "%s/../elm-oiio.so", exe);
+                    /* build tree: build/tests/x -> build/FILE */
+                    snprintf(path, sizeof path, "%s/../%s", exe, file);
                     h = try_open(path);
                 }
                 if (!h) {
-                    snprintf(path, sizeof path, "%s/../lib/elm/elm-oiio.so", exe);
+                    snprintf(path, sizeof path, "%s/../lib/elm/%s", exe, file);
                     h = try_open(path);
                 }
             }
         }
     }
     if (!h) {
-        snprintf(path, sizeof path, "%s/elm-oiio.so", ELM_LIBDIR);
+        snprintf(path, sizeof path, "%s/%s", ELM_LIBDIR, file);
         h = try_open(path);
     }
     if (!h) {
         const char *why = dlerror();
-        snprintf(err, err_size, "cannot load elm-oiio.so (OpenImageIO support): %s",
-                 why ? why : "not found");
+        snprintf(err, err_size, "%s", why ? why : "not found");
+    }
+    return h;
+}
+
+const elm_oiio_api *elm_oiio(char *err, size_t err_size)
+{
+    if (loaded)
+        return &api;
+    char why[512];
+    void *h = elm_plugin_open("elm-oiio.so", "ELM_OIIO_PATH", why, sizeof why);
+    if (!h) {
+        snprintf(err, err_size, "cannot load elm-oiio.so (OpenImageIO support): %s", why);
         return NULL;
     }
 #define ELM_OIIO_RESOLVE(ret, name, params)                                       \
