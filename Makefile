@@ -109,10 +109,15 @@ EDGES_SO    := $(B)/elm-edges.so
 EMBREE_LIBS := -lembree3
 REFCLI_OBJ  := $(call obj,cli/elm-ref.c cli/common.c)
 PARETO_OBJ  := $(call obj,tests/tools/elm-pareto.c)
-REF_TESTS   := $(B)/tests/test_ref $(B)/tests/test_stress
+REF_TESTS   := $(B)/tests/test_ref $(B)/tests/test_stress $(B)/tests/test_edges
 REF_LIBS    := $(LIBREF) $(LINK_LIBS) $(EMBREE_LIBS)
 
-all: $(B)/elm-ref $(B)/elm-pareto $(EDGES_SO)
+all: $(B)/elm-ref $(B)/elm-pareto $(EDGES_SO) $(B)/elm-maskdiff
+
+# elm-maskdiff: two masks' differing pixels (tests/cli/edges.sh, bench_edges.sh)
+$(B)/elm-maskdiff: $(call obj,tests/tools/elm-maskdiff.c) $(LIBFORMATS) $(LIBELM)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $(call obj,tests/tools/elm-maskdiff.c) $(LINK_LIBS)
 
 # elm-edges.so: elm-apply --edges exact, elm-ref's rays (dlopen'ed, so that
 # elm-apply itself does not link Embree); libelm's objects inside, hidden.
@@ -198,6 +203,7 @@ fuzz-replay: all $(FUZZ_REPLAY)
 bench: all
 	$(Q)sh tests/bench.sh $(B)
 	$(Q)sh tests/bench_apply.sh $(B)
+	$(Q)sh tests/bench_edges.sh $(B)
 	$(Q)sh tests/bench_pareto.sh $(B)
 
 lint-man:

@@ -786,7 +786,7 @@ static void lookup_cube(const map_ref *r, const recv *rv, const cfg *cf, hit *ou
  * can then only disagree through geometry thinner than a texel between
  * the texel rays (no sampled map can see it): test_edges measures 0 such
  * pixels on the stress scenes and ToyCar. */
-#define ELM_EDGE_GRAZING 0.1     /* tan > 10: receiver_tolerance's clamp */
+#define ELM_EDGE_GRAZING 0.2     /* cos: about 78 degrees from the normal */
 #define EDGE_REACH 1            /* texels beyond the filter's own footprint */
 #define EDGE_OFF_PLANE 0.25     /* |n . d| / |d| of a neighbour: about 14 degrees */
 #define EDGE_CREASE 0.9         /* normals' cosine: about 25 degrees */
@@ -894,10 +894,11 @@ static int edge_silhouette(const shade_job *jb, int x, int y, const double *nw)
 }
 
 /* --edges: 1 when a neighbour of tile pixel (x, y) faces light map r on
- * the other side than cos_g, the pixel's own facing (the terminator as
- * the geometric normals draw it: the rasteriser and elm-ref's primary ray
- * may pick either triangle there). Towards the light as seen from the
- * pixel's own position pl. */
+ * the other side than cos_g, the pixel's own facing, or grazes it (the
+ * terminator as the geometric normals draw it, and grazing light: the
+ * rasteriser and elm-ref's primary ray may pick either triangle there,
+ * and the bias hides bumps that shadow a grazed surface). Towards the
+ * light as seen from the pixel's own position pl. */
 static int edge_terminator(const shade_job *jb, const map_ref *r, int x, int y, const double pl[3], double cos_g)
 {
     double L[3] = { -pl[0], -pl[1], -pl[2] }, Lw[3];
@@ -919,7 +920,8 @@ static int edge_terminator(const shade_job *jb, const map_ref *r, int x, int y, 
             if (n[0] * pn[0] + n[1] * pn[1] + n[2] * pn[2] > 0)
                 for (int k = 0; k < 3; k++)
                     n[k] = -n[k];
-            if ((dot3(n, Lw) > 0) != (cos_g > 0))
+            double c = dot3(n, Lw), len = sqrt(dot3(n, n) * dot3(Lw, Lw));
+            if ((c > 0) != (cos_g > 0) || fabs(c) < ELM_EDGE_GRAZING * len)
                 return 1;
         }
     return 0;

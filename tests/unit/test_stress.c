@@ -15,6 +15,7 @@
 
 #include "check.h"
 #include "testscene.h"
+#include "../../core/edges.h"
 #include "../../core/ref.h"
 
 #define IMG 128
@@ -52,16 +53,20 @@ static void cam_top(cam *c, double cx, double cz, double h, double y)
 }
 
 typedef struct result {
-    float elm[IMG * IMG * 4], ref[IMG * IMG * 4];
-    uint8_t em[IMG * IMG], rm[IMG * IMG];
+    float elm[IMG * IMG * 4], ref[IMG * IMG * 4], xelm[IMG * IMG * 4];
+    uint8_t em[IMG * IMG], rm[IMG * IMG], xm[IMG * IMG];    /* xm: --edges exact */
     double pos[IMG * IMG * 3];
     uint8_t hit[IMG * IMG];
     int nan;
     elm_status bake_st, apply_st, ref_st;
 } result;
 
-/* Bakes scene->lights[0] with desc, applies it with filter, renders the
- * reference; everything into r. */
+/* Every case also runs elm-apply --edges exact (the same map, filter and
+ * camera) and compares its mask with the reference's, edge band included. */
+static struct { int cases, diff_cases; uint64_t diff, base_diff, recv, ambiguous, rays; char worst[96]; } X;
+
+/* Bakes scene->lights[0] with desc, applies it with filter (and with
+ * --edges exact into xm), renders the reference; everything into r. */
 static void run_case(const elm_scene *s, const elm_bake_desc *desc, const cam *c, elm_shadow_filter filter,
                      result *r)
 {
@@ -85,6 +90,22 @@ static void run_case(const elm_scene *s, const elm_bake_desc *desc, const cam *c
         const elm_map *mp[1] = { map };
         uint8_t *mm[1] = { r->em };
         r->apply_st = elm_apply_run(ctx, s, mp, 1, &d, NULL, NULL, r->elm, mm);
+        const elm_edges_api *api = elm_edges_entry();
+        elm_edges *e = NULL;
+        if (api->create(s, &l, 1, 2, NULL, &e, NULL) == ELM_OK) {
+            d.edges = api->resolver(e);
+            uint8_t *xm[1] = { r->xm };
+            elm_apply_stats st;
+            if (elm_apply_run(ctx, s, mp, 1, &d, NULL, &st, r->xelm, xm) == ELM_OK) {
+                X.cases++;
+                X.ambiguous += st.edge_pixels;
+                X.rays += st.edge_rays;
+            } else {
+                memset(r->xm, ELM_MASK_UNCOVERED, sizeof r->xm);
+                X.diff_cases++;
+            }
+            api->destroy(e);
+        }
     }
     elm_map_destroy(map);
     elm_ref *ref = NULL;
@@ -102,6 +123,20 @@ static void run_case(const elm_scene *s, const elm_bake_desc *desc, const cam *c
         r->ref_st = elm_ref_render(ref, &rd, NULL, NULL, r->ref, mm, &surf);
     }
     elm_ref_destroy(ref);
+    if (r->apply_st == ELM_OK && r->ref_st == ELM_OK) {
+        uint64_t n = 0;
+        for (size_t i = 0; i < (size_t)IMG * IMG; i++) {
+            if (r->rm[i] == ELM_MASK_UNCOVERED || r->xm[i] == ELM_MASK_UNCOVERED)
+                continue;
+            X.recv++;
+            n += (r->xm[i] > 128) != (r->rm[i] == ELM_MASK_LIT);
+            if (r->em[i] != ELM_MASK_UNCOVERED)
+                X.base_diff += (r->em[i] > 128) != (r->rm[i] == ELM_MASK_LIT);
+        }
+        X.diff += n;
+        if (n && !X.worst[0])
+            snprintf(X.worst, sizeof X.worst, "case %d: %llu px", X.cases, (unsigned long long)n);
+    }
     for (size_t i = 0; i < (size_t)IMG * IMG * 4; i++)
         if (!isfinite(r->elm[i]) || !isfinite(r->ref[i]))
             r->nan = 1;
@@ -586,6 +621,13 @@ int main(void)
     thin_wall_cases();
     contact_cases();
     degenerate_cases();
+    report(X.diff == 0 && X.diff_cases == 0 && X.cases >= 40 && X.recv > 100000 && X.base_diff > 100,
+           "--edges exact on every case above (the same maps, filters and cameras)",
+           "0 mask pixels differ from the reference, edge band included",
+           "%llu differ (%s; default: %llu) of %llu receivers in %d cases (%d failed); %llu ambiguous lookups, "
+           "%llu rays", (unsigned long long)X.diff, X.worst[0] ? X.worst : "none", (unsigned long long)X.base_diff,
+           (unsigned long long)X.recv, X.cases,
+           X.diff_cases, (unsigned long long)X.ambiguous, (unsigned long long)X.rays);
     elm_context_destroy(ctx);
     const char *path = getenv("ELM_STRESS_TABLE");
     FILE *f = path ? fopen(path, "w") : NULL;

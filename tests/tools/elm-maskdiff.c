@@ -1,0 +1,64 @@
+/* elm-maskdiff A.png B.png - compares two shadow masks (elm-apply --masks,
+ * elm-ref --masks): prints the number of pixels that both cover (neither
+ * is 128) whose lit state differs (A: > 128 lit; B likewise), then the
+ * number of such common pixels. Exit 0, or 1 when a file cannot be read or
+ * the sizes differ. For tests/cli/edges.sh and tests/bench_edges.sh. */
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "../../formats/oiio.h"
+
+static uint8_t *read_mask(const elm_oiio_api *api, const char *path, uint32_t *w, uint32_t *h)
+{
+    char err[512];
+    int bits = 0;
+    uint16_t *px = NULL;
+    char *keys = NULL, *vals = NULL;
+    size_t n = 0;
+    if (api->png_read(path, 16384, w, h, &bits, &px, &keys, &vals, &n, err, sizeof err) != 0) {
+        fprintf(stderr, "elm-maskdiff: %s: %s\n", path, err);
+        return NULL;
+    }
+    free(keys);
+    free(vals);
+    size_t count = (size_t)*w * *h;
+    uint8_t *m = malloc(count ? count : 1);
+    for (size_t i = 0; m && i < count; i++)
+        m[i] = (uint8_t)(px[4 * i] / 257);
+    free(px);
+    return m;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc != 3) {
+        fprintf(stderr, "usage: elm-maskdiff A.png B.png\n");
+        return 2;
+    }
+    char err[512];
+    const elm_oiio_api *api = elm_oiio(err, sizeof err);
+    if (!api) {
+        fprintf(stderr, "elm-maskdiff: %s\n", err);
+        return 1;
+    }
+    uint32_t wa, ha, wb, hb;
+    uint8_t *a = read_mask(api, argv[1], &wa, &ha), *b = a ? read_mask(api, argv[2], &wb, &hb) : NULL;
+    if (!a || !b || wa != wb || ha != hb) {
+        if (a && b)
+            fprintf(stderr, "elm-maskdiff: %ux%u and %ux%u differ in size\n", wa, ha, wb, hb);
+        free(a);
+        free(b);
+        return 1;
+    }
+    unsigned long long diff = 0, common = 0;
+    for (size_t i = 0; i < (size_t)wa * ha; i++) {
+        if (a[i] == 128 || b[i] == 128)
+            continue;
+        common++;
+        diff += (a[i] > 128) != (b[i] > 128);
+    }
+    printf("%llu %llu\n", diff, common);
+    free(a);
+    free(b);
+    return 0;
+}
