@@ -927,6 +927,14 @@ static int edge_terminator(const shade_job *jb, const map_ref *r, int x, int y, 
     return 0;
 }
 
+static void lookup(const map_ref *r, const recv *rv, const cfg *cf, hit *h)
+{
+    if (r->cube)
+        lookup_cube(r, rv, cf, h);
+    else
+        lookup_single(r, rv, cf, h);
+}
+
 #define EDGE_PENDING 128
 
 /* --edges: after a covered lookup h of map m at pixel o, adds the facing
@@ -945,10 +953,7 @@ static void edge_note(shade_job *jb, const map_ref *r, const recv *rv, int x, in
     if (!amb) {
         hit wide;
         cfg cf = { 0, jb->cf.radius + EDGE_REACH };
-        if (r->cube)
-            lookup_cube(r, rv, &cf, &wide);
-        else
-            lookup_single(r, rv, &cf, &wide);
+        lookup(r, rv, &cf, &wide);
         amb = wide.ambiguous;
     }
     if (!amb)
@@ -960,10 +965,7 @@ static void edge_note(shade_job *jb, const map_ref *r, const recv *rv, int x, in
     hit wide = *h;
     if (!h->has_full) {
         cfg cf = { 0, jb->cf.radius + 2 };
-        if (r->cube)
-            lookup_cube(r, rv, &cf, &wide);
-        else
-            lookup_single(r, rv, &cf, &wide);
+        lookup(r, rv, &cf, &wide);
     }
     for (int k = 0; k < 3; k++) {
         e->old[k] = (float)h->rgb[k];
