@@ -771,10 +771,13 @@ static void lookup_cube(const map_ref *r, const recv *rv, const cfg *cf, hit *ou
  *     (contact shadows, self-shadowing), or a passing tap saw a surface
  *     more than tol behind the receiver (the receiver is not in the map
  *     there: its own silhouette as the light sees it);
+ *   - any of the above EDGE_REACH texels beyond the filter's footprint
+ *     (an edge just outside it, which the bias or a sub-texel gap hides);
  *   - the geometric normal (elm-ref's facing test) and the shading normal
- *     (the lookup's) disagree about facing the light, or the geometric
- *     one is within ELM_EDGE_GRAZING of perpendicular to it, or there is
- *     no normal;
+ *     (the lookup's) disagree about facing the light, or there is no
+ *     normal; or the geometric normal of the pixel or of a neighbour is
+ *     within ELM_EDGE_GRAZING (cosine) of perpendicular to the light, or a
+ *     neighbour faces the other way (edge_terminator);
  *   - the pixel lies on a silhouette or crease as the camera sees it (a
  *     neighbour without geometry, off this pixel's plane or with another
  *     normal, or beyond the tile), where the rasteriser and elm-ref's
@@ -782,10 +785,15 @@ static void lookup_cube(const map_ref *r, const recv *rv, const cfg *cf, hit *ou
  * Outside that set every tap agrees with a margin: a lit receiver is the
  * surface every tap's texel saw (within tol), so no occluder lies between
  * it and the light along those texel rays; a shadowed one is behind an
- * occluder that every tap saw more than tol in front of it. The ray cast
- * can then only disagree through geometry thinner than a texel between
- * the texel rays (no sampled map can see it): test_edges measures 0 such
- * pixels on the stress scenes and ToyCar. */
+ * occluder that every tap saw more than tol in front of it; no edge,
+ * terminator or grazing light is near. The ray cast can then only disagree
+ * through geometry thinner than a texel between the texel rays, which no
+ * sampled map sees. Measured (test_edges, test_stress): 0 such pixels on
+ * every stress case (all filters) and on ToyCar; ELM_EDGE_GRAZING 0.1 left
+ * 14 on ToyCar (a grazed bumpy surface whose bumps hide in the bias), 0.15
+ * none, 0.2 is the margin. The ray's origin and offset are elm-ref's
+ * (core/ref.h): its own primary hit, ELM_REF_NORMAL_OFFSET * R along the
+ * geometric normal, its own triangle skipped. */
 #define ELM_EDGE_GRAZING 0.2     /* cos: about 78 degrees from the normal */
 #define EDGE_REACH 1            /* texels beyond the filter's own footprint */
 #define EDGE_OFF_PLANE 0.25     /* |n . d| / |d| of a neighbour: about 14 degrees */
@@ -1108,10 +1116,9 @@ static int edge_cmp(const void *a, const void *b)
 
 /* --edges: the resolver's answers for the queued lookups, map by map,
  * into the masks and the image. */
-static elm_status resolve_edges(edge_list *l, const elm_apply_desc *d, uint32_t map_count, float *out,
-                                uint8_t *const *masks, elm_apply_stats *st)
+static elm_status resolve_edges(edge_list *l, const elm_apply_desc *d, const elm_log *log, uint32_t map_count,
+                                float *out, uint8_t *const *masks, elm_apply_stats *st)
 {
-    const elm_log *log = &d->log;
     if (l->oom) {
         elm_logf(log, 0, "out of memory for the list of ambiguous pixels");
         return ELM_ERR_OUT_OF_MEMORY;
@@ -1418,7 +1425,7 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
     st.covered_pixels = atomic_load(&jb.covered);
     if (desc->edges) {
         if (rc == ELM_OK)
-            rc = resolve_edges(&edges, desc, map_count, out_pixels, out_masks, &st);
+            rc = resolve_edges(&edges, desc, log, map_count, out_pixels, out_masks, &st);
         pthread_mutex_destroy(&edges.lock);
         free(edges.recs);
     }
