@@ -105,16 +105,28 @@ $(B)/elm-apply: $(APPLY_OBJ) $(LIBFORMATS) $(LIBELM)
 # ---- the reference renderer, the error metrics, the Pareto benchmark -------
 # libelmref.a (Embree) is separate so that elm-bake and elm-apply do not
 # link Embree. Tests that need it are listed in REF_TESTS.
-REF_SRC     := core/ref.c core/metrics.c
+REF_SRC     := core/ref.c core/metrics.c core/edges.c
 REF_OBJ     := $(call obj,$(REF_SRC))
 LIBREF      := $(B)/libelmref.a
+EDGES_SO    := $(B)/elm-edges.so
 EMBREE_LIBS := -lembree3
 REFCLI_OBJ  := $(call obj,cli/elm-ref.c cli/common.c)
 PARETO_OBJ  := $(call obj,tests/tools/elm-pareto.c)
-REF_TESTS   := $(B)/tests/test_ref $(B)/tests/test_stress
+REF_TESTS   := $(B)/tests/test_ref $(B)/tests/test_stress $(B)/tests/test_edges
 REF_LIBS    := $(LIBREF) $(LINK_LIBS) $(EMBREE_LIBS)
 
-all: $(B)/elm-ref $(B)/elm-pareto
+all: $(B)/elm-ref $(B)/elm-pareto $(EDGES_SO) $(B)/elm-maskdiff
+
+# elm-maskdiff: two masks' differing pixels (tests/cli/edges.sh, bench_edges.sh)
+$(B)/elm-maskdiff: $(call obj,tests/tools/elm-maskdiff.c) $(LIBFORMATS) $(LIBELM)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $(call obj,tests/tools/elm-maskdiff.c) $(LINK_LIBS)
+
+# elm-edges.so: elm-apply --edges exact, elm-ref's rays (dlopen'ed, so that
+# elm-apply itself does not link Embree); libelm's objects inside, hidden.
+$(EDGES_SO): $(call obj,core/edges.c core/ref.c) $(LIBELM)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CC) -shared $(ALL_LDFLAGS) -Wl,--exclude-libs,ALL -o $@ $(call obj,core/edges.c core/ref.c) $(LIBELM) $(EMBREE_LIBS) -lm -lpthread
 
 $(LIBREF): $(REF_OBJ)
 	$(Q)rm -f $@ && ar rcs $@ $^
@@ -194,6 +206,7 @@ fuzz-replay: all $(FUZZ_REPLAY)
 bench: all
 	$(Q)sh tests/bench.sh $(B)
 	$(Q)sh tests/bench_apply.sh $(B)
+	$(Q)sh tests/bench_edges.sh $(B)
 	$(Q)sh tests/bench_pareto.sh $(B)
 
 lint-man:
@@ -204,6 +217,7 @@ install: all install-lib
 	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(LIBDIR)/elm $(DESTDIR)$(MANDIR)/man1
 	install -m 755 $(PROGRAMS) $(DESTDIR)$(BINDIR)/
 	install -m 644 $(OIIO_SO) $(DESTDIR)$(LIBDIR)/elm/
+	install -m 644 $(EDGES_SO) $(DESTDIR)$(LIBDIR)/elm/
 	install -m 644 man/elm-bake.1 $(DESTDIR)$(MANDIR)/man1/
 	install -m 755 $(B)/elm-ref $(DESTDIR)$(BINDIR)/
 	install -m 644 man/elm-ref.1 $(DESTDIR)$(MANDIR)/man1/
@@ -216,6 +230,7 @@ uninstall:
 	rm -f $(DESTDIR)$(BINDIR)/elm-ref $(DESTDIR)$(MANDIR)/man1/elm-ref.1
 	rm -f $(LIB_INSTALLED)
 	-rmdir $(DESTDIR)$(INCLUDEDIR)/elm
+	rm -f $(DESTDIR)$(LIBDIR)/elm/elm-edges.so
 	-rmdir $(DESTDIR)$(LIBDIR)/elm
 
 # The library (elm(3)): static archives, the public headers under

@@ -30,6 +30,7 @@ $P/bin/elm-ref
 $P/include/elm/elm.h
 $P/include/elm/formats.h
 $P/include/elm/job.h
+$P/lib/elm/elm-edges.so
 $P/lib/elm/elm-oiio.so
 $P/lib/libelm.a
 $P/lib/libelmformats.a
