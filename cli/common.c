@@ -201,6 +201,10 @@ void cli_progress_line(const char *fmt, ...)
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
+    if (cli_progress == 2) {    /* not a terminal: plain lines, no escapes */
+        fprintf(stderr, "%s: %s\n", cli_prog, buf);
+        return;
+    }
     fprintf(stderr, "\r\033[K%s", buf);
     fflush(stderr);
     progress_shown = 1;
@@ -553,4 +557,89 @@ int cli_ensure_dir(const char *path)
     if (stat(path, &sb) == 0)
         return S_ISDIR(sb.st_mode) ? 0 : ENOTDIR;
     return mkdir(path, 0777) == 0 || errno == EEXIST ? 0 : errno;
+}
+
+int cli_camera_find(const elm_scene *s, const char *scene_path, const char *sel)
+{
+    if (!s->camera_count) {
+        cli_error("%s: the scene has no cameras: give one with --eye X,Y,Z --target X,Y,Z", scene_path);
+        return -1;
+    }
+    int found = -1;
+    unsigned long want = 0;
+    if (sel) {
+        for (uint32_t k = 0; k < s->camera_count && found < 0; k++)
+            if (strcmp(s->cameras[k].name, sel) == 0)
+                found = (int)k;
+        if (found >= 0)
+            return found;
+        if (!cli_parse_uint(sel, UINT32_MAX, &want))
+            want = ULONG_MAX;
+    }
+    /* By index: the first placement of cameras[want]; by default: the
+     * lowest index placed (its first placement). */
+    for (uint32_t k = 0; k < s->camera_count; k++) {
+        uint32_t src = s->cameras[k].source;
+        if (sel) {
+            if (src == want)
+                return (int)k;
+        } else if (found < 0 || src < s->cameras[found].source) {
+            found = (int)k;
+        }
+    }
+    if (found >= 0)
+        return found;
+    char names[512] = "";
+    for (uint32_t k = 0; k < s->camera_count && strlen(names) < 400; k++) {
+        char one[96];
+        snprintf(one, sizeof one, "%s%.60s (cameras[%u])", k ? ", " : "", s->cameras[k].name,
+                 s->cameras[k].source);
+        strncat(names, one, sizeof names - strlen(names) - 1);
+    }
+    if (want != ULONG_MAX)
+        cli_error("%s: no camera named \"%s\", and no node of the scene places cameras[%lu] (cameras: %s)",
+                  scene_path, sel, want, names);
+    else
+        cli_error("%s: no camera named \"%s\" (cameras: %s; or a cameras[] index)", scene_path, sel, names);
+    return -1;
+}
+
+int cli_stdout_ok(void)
+{
+    if (isatty(1)) {
+        cli_error("refusing to write an image to a terminal (-o -): redirect standard output");
+        return 0;
+    }
+    return 1;
+}
+
+int cli_scene_load(elm_gltf_desc *gd, elm_scene **out_scene)
+{
+    *out_scene = NULL;
+    void *stdin_data = NULL;
+    if (strcmp(gd->path, "-") == 0) {
+        if (isatty(0)) {
+            cli_error("refusing to read a binary scene from a terminal (SCENE is -)");
+            return EXIT_USAGE;
+        }
+        size_t n = 0;
+        if (!cli_read_fd(0, gd->limits.max_file_bytes, &stdin_data, &n)) {
+            int e = errno;
+            cli_error("<stdin>: %s", e == EFBIG ? "more than the input size limit" : strerror(e));
+            return e == EFBIG ? EXIT_LIMIT : EXIT_INPUT;
+        }
+        gd->path = "<stdin>";
+        gd->data = stdin_data;
+        gd->data_size = n;
+    }
+    char err[1024] = "";
+    elm_status st = elm_gltf_load(gd, out_scene, err, sizeof err);
+    free(stdin_data);
+    gd->data = NULL;
+    gd->data_size = 0;
+    if (st != ELM_OK) {
+        cli_error("%s", err[0] ? err : elm_status_string(st));
+        return cli_exit_for(st);
+    }
+    return EXIT_OK;
 }

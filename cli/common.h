@@ -55,7 +55,8 @@ uint64_t cli_fnv(uint64_t h, const void *data, size_t n);
  * leading '.', at most 100 bytes, "light" if empty. */
 void cli_sanitize(const char *name, char *out, size_t out_size);
 
-/* Progress line on stderr, only when enabled (tty or --progress). */
+/* Progress line on stderr, only when enabled: 1 rewritten with \r (a
+ * terminal), 2 plain lines (progress.h). */
 extern int cli_progress;
 void cli_progress_line(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 void cli_progress_done(void);
@@ -116,5 +117,23 @@ int cli_read_fd(int fd, uint64_t max, void **out, size_t *out_size);
  * recomputes it to check that a map belongs to the scene. */
 void cli_map_digest(const elm_scene *scene, const elm_light *light, const elm_bake_params *params,
                     char out[17]);
+
+/* Loads the scene of gd (gd->limits resolved by the caller). gd->path
+ * "-" reads a .glb from standard input (refused on a terminal, held to
+ * gd->limits.max_file_bytes) and names it "<stdin>" in messages (gd->path
+ * is then "<stdin>"). Returns EXIT_OK, or an exit code after a message. */
+int cli_scene_load(elm_gltf_desc *gd, elm_scene **out_scene);
+
+/* 1 when standard output may take an image (-o -); else 0 after a
+ * message: a terminal is refused. */
+int cli_stdout_ok(void);
+
+/* --camera SEL (NULL: the default) among the scene's placed cameras:
+ * SEL is a camera name first, else an index into the glTF file's
+ * cameras[] array (elm_camera.source; a camera placed by several nodes:
+ * the first in scene traversal order). The default is the placed camera
+ * with the lowest cameras[] index. Returns the index into scene->cameras,
+ * or -1 after a message naming the file and listing the cameras. */
+int cli_camera_find(const elm_scene *scene, const char *scene_path, const char *sel);
 
 #endif

@@ -19,6 +19,8 @@
 
 #include "../formats/formats.h"
 #include "common.h"
+#include "progress.h"
+#include "report.h"
 
 #define MAX_MAPS 1024
 #define DEFAULT_WIDTH 1024
@@ -31,13 +33,15 @@ static void usage(FILE *f)
         "                 [--base none|ambient:R,G,B|unlit] [--filter nearest|pcf[:R]]\n"
         "                 [--exposure EV] [--bits 8|16] [--masks DIR] [--strict]\n"
         "                 [--lights FILE] [--scene N] [-M DEPFILE] [-j N] [--[no-]progress]\n"
-        "                 SCENE ELM...\n"
+        "                 [--format exr|png] [--asset-root DIR] [--report FILE] SCENE ELM...\n"
         "\n"
         "Renders the scene from a camera and lights it with extended light maps\n"
         "(the paper's final pass): every ELM is projected onto what the camera\n"
         "sees, tested against its shadow channel and added where lit.\n"
         "\n"
-        "  -o, --output OUT     .exr (linear float RGBA) or .png (sRGB)\n"
+        "  -o, --output OUT     .exr (linear float RGBA) or .png (sRGB), or - for\n"
+        "                       standard output (one camera; EXR unless --format png)\n"
+        "      --format F       exr or png: the format of -o - (else the extension's)\n"
         "      --camera C       glTF camera by name or index (default: the first),\n"
         "                       or 'all': OUT-<camera>.ext per camera\n"
         "      --eye, --target, --up, --fov  an explicit perspective camera instead\n"
@@ -54,8 +58,12 @@ static void usage(FILE *f)
         "      --strict         a map that does not match the scene is an error\n"
         "      --limit NAME=N   override a resource limit (see LIMITS in elm-bake(1))\n"
         "      --lights FILE    the light definitions the maps were baked with\n"
-        "      --scene N        glTF scene N instead of the default scene\n"
+        "      --scene N        glTF scene N instead of the default scene (SCENE - : a .glb\n"
+        "                       on standard input)\n"
+        "      --asset-root DIR folder for external URIs when SCENE is - (stdin)\n"
         "  -M, --depfile FILE   write a make/ninja depfile listing every file read\n"
+        "      --report FILE    write a JSON summary (per camera: stages, seconds, pixels,\n"
+        "                       outputs, digests); - for standard output\n"
         "  -j, --threads N      threads for the lookups and compression\n"
         "      --progress, --no-progress  progress on stderr (default: when a terminal)\n"
         "  -q, --quiet          errors only;  -v, --verbose: per-stage times\n"
@@ -67,6 +75,7 @@ typedef struct input_map {
     elm_map *map;
     char light[64], type[64], digest[64];
     char mask_base[128];        /* sanitized, unique */
+    int matches;                /* its input digest matches the scene */
 } input_map;
 
 typedef struct view_job {
@@ -79,6 +88,10 @@ typedef struct view_job {
     char (*mask_paths)[4096];   /* per map */
     elm_atomic **mask_out;
     int *mask_fd;
+    /* for --report */
+    int64_t source;             /* cameras[] index, -1 for --eye */
+    elm_apply_stats stats;
+    double t_write;
 } view_job;
 
 static const char *type_name(elm_light_type t)
@@ -156,6 +169,97 @@ static int digest_matches(const elm_scene *s, const elm_light_def *defs, const i
     return 0;
 }
 
+typedef struct report_times {
+    double load, maps, upload, total;
+} report_times;
+
+/* --report: the run as JSON (see elm-apply(1), --report). */
+static int write_report(cli_report *r, const elm_scene *s, const char *scene_path, const input_map *maps, int nmaps,
+                        const view_job *views, int nviews, int masks, const report_times *t)
+{
+    cli_json j;
+    memset(&j, 0, sizeof j);
+    cli_json_object(&j, NULL);
+    cli_json_str(&j, "tool", "elm-apply");
+    cli_json_str(&j, "version", ELM_VERSION_STRING);
+    cli_json_object(&j, "scene");
+    cli_json_str(&j, "path", scene_path);
+    cli_json_str(&j, "digest", s->digest);
+    cli_json_uint(&j, "triangles", elm_scene_triangle_count(s));
+    cli_json_uint(&j, "cameras", s->camera_count);
+    cli_json_uint(&j, "lights", s->light_count);
+    cli_json_end(&j);
+    cli_json_object(&j, "seconds");
+    cli_json_seconds(&j, "load", t->load);
+    cli_json_seconds(&j, "maps", t->maps);
+    cli_json_seconds(&j, "upload", t->upload);
+    cli_json_seconds(&j, "total", t->total);
+    cli_json_end(&j);
+    cli_json_array(&j, "maps");
+    for (int i = 0; i < nmaps; i++) {
+        const input_map *im = &maps[i];
+        char fd[17];
+        cli_json_object(&j, NULL);
+        cli_json_str(&j, "path", im->path);
+        cli_json_str(&j, "light", im->light);
+        cli_json_str(&j, "type", im->type);
+        cli_json_str(&j, "layout", im->map->layout == ELM_LAYOUT_CUBE ? "cube" : "single");
+        cli_json_uint(&j, "width", im->map->width);
+        cli_json_uint(&j, "height", im->map->height);
+        cli_json_str(&j, "inputDigest", im->digest);
+        cli_json_bool(&j, "matchesScene", im->matches);
+        cli_file_digest(im->path, fd);
+        cli_json_str(&j, "fileDigest", fd[0] ? fd : NULL);
+        cli_json_end(&j);
+    }
+    cli_json_end(&j);
+    cli_json_array(&j, "cameras");
+    for (int v = 0; v < nviews; v++) {
+        const view_job *vj = &views[v];
+        const elm_apply_stats *as = &vj->stats;
+        char fd[17] = "";
+        cli_json_object(&j, NULL);
+        cli_json_str(&j, "name", vj->name);
+        if (vj->source >= 0)
+            cli_json_uint(&j, "cameraIndex", (uint64_t)vj->source);
+        else
+            cli_json_str(&j, "cameraIndex", NULL);
+        cli_json_uint(&j, "width", vj->width);
+        cli_json_uint(&j, "height", vj->height);
+        cli_json_uint(&j, "pixels", (uint64_t)vj->width * vj->height);
+        cli_json_uint(&j, "pixelsCovered", as->covered_pixels);
+        cli_json_uint(&j, "trianglesDrawn", as->triangles_drawn);
+        cli_json_uint(&j, "trianglesCulled", as->triangles_culled);
+        cli_json_object(&j, "seconds");
+        cli_json_seconds(&j, "render", as->render);
+        cli_json_seconds(&j, "readback", as->readback);
+        cli_json_seconds(&j, "shade", as->shade);
+        cli_json_seconds(&j, "write", vj->t_write);
+        cli_json_end(&j);
+        int is_stdout = vj->fd == 1 && strcmp(vj->path, "<stdout>") == 0;
+        cli_json_str(&j, "output", is_stdout ? "-" : vj->path);
+        if (!is_stdout)
+            cli_file_digest(vj->path, fd);
+        cli_json_str(&j, "outputDigest", fd[0] ? fd : NULL);
+        cli_json_array(&j, "masks");
+        for (int i = 0; i < nmaps && masks; i++) {
+            cli_json_object(&j, NULL);
+            cli_json_str(&j, "light", maps[i].light);
+            cli_json_str(&j, "path", vj->mask_paths[i]);
+            cli_file_digest(vj->mask_paths[i], fd);
+            cli_json_str(&j, "digest", fd[0] ? fd : NULL);
+            cli_json_end(&j);
+        }
+        cli_json_end(&j);
+        cli_json_end(&j);
+    }
+    cli_json_end(&j);
+    cli_json_end(&j);
+    int ok = cli_report_commit(r, &j);
+    cli_json_free(&j);
+    return ok;
+}
+
 /* path with "-suffix" inserted before the extension. */
 static void insert_suffix(const char *path, const char *suffix, char *out, size_t size)
 {
@@ -172,6 +276,9 @@ int main(int argc, char **argv)
 {
     cli_prog = "elm-apply";
     const char *out = NULL, *camera_sel = NULL, *masks_dir = NULL, *lights_file = NULL, *depfile = NULL;
+    const char *format_sel = NULL, *asset_root = NULL, *report_path = NULL;
+    cli_report report = { NULL, NULL, -1 };
+    double t_start = cli_now();
     int scene_index = -1, threads = 0, strict = 0, bits = 8, have_bits = 0, have_exposure = 0;
     int have_eye = 0, have_target = 0, have_up = 0, have_fov = 0;
     double eye[3] = { 0 }, target[3] = { 0 }, up[3] = { 0, 1, 0 }, fov_deg = 50.0, exposure = 0.0;
@@ -180,9 +287,9 @@ int main(int argc, char **argv)
     float ambient[3] = { 0, 0, 0 };
     elm_shadow_filter filter = ELM_SHADOW_PCF;
     uint32_t radius = 0;
-    int progress = isatty(2);
+    int progress = -1;          /* --progress 1, --no-progress 0 */
     enum { O_CAMERA = 256, O_EYE, O_TARGET, O_UP, O_FOV, O_SIZE, O_BASE, O_FILTER, O_EXPOSURE, O_BITS,
-           O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS, O_LIMIT };
+           O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS, O_LIMIT, O_FORMAT, O_ASSET_ROOT, O_REPORT };
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "camera", required_argument, NULL, O_CAMERA },
         { "eye", required_argument, NULL, O_EYE }, { "target", required_argument, NULL, O_TARGET },
@@ -191,6 +298,8 @@ int main(int argc, char **argv)
         { "filter", required_argument, NULL, O_FILTER }, { "exposure", required_argument, NULL, O_EXPOSURE },
         { "bits", required_argument, NULL, O_BITS }, { "masks", required_argument, NULL, O_MASKS },
         { "limit", required_argument, NULL, O_LIMIT },
+        { "format", required_argument, NULL, O_FORMAT }, { "asset-root", required_argument, NULL, O_ASSET_ROOT },
+        { "report", required_argument, NULL, O_REPORT },
         { "strict", no_argument, NULL, O_STRICT }, { "lights", required_argument, NULL, O_LIGHTS },
         { "scene", required_argument, NULL, O_SCENE }, { "depfile", required_argument, NULL, 'M' },
         { "threads", required_argument, NULL, 'j' }, { "progress", no_argument, NULL, O_PROGRESS },
@@ -263,6 +372,15 @@ int main(int argc, char **argv)
             have_bits = 1;
             break;
         case O_MASKS: masks_dir = optarg; break;
+        case O_FORMAT:
+            if (strcmp(optarg, "exr") != 0 && strcmp(optarg, "png") != 0) {
+                cli_error("--format: need exr or png, not '%s'", optarg);
+                return EXIT_USAGE;
+            }
+            format_sel = optarg;
+            break;
+        case O_ASSET_ROOT: asset_root = optarg; break;
+        case O_REPORT: report_path = optarg; break;
         case O_STRICT: strict = 1; break;
         case O_LIMIT:
             if (!cli_parse_limit(optarg, &limits))
@@ -305,12 +423,34 @@ int main(int argc, char **argv)
         return EXIT_USAGE;
     }
     elm_frame_format fmt;
-    if (!cli_frame_format(out, bits, have_bits, &fmt))
+    const int to_stdout = strcmp(out, "-") == 0;
+    /* -o -: the format from --format (default EXR), written as if to a
+     * file of that extension; a file name: its extension, which --format
+     * must agree with. */
+    if (!cli_frame_format(to_stdout ? (format_sel && strcmp(format_sel, "png") == 0 ? "-.png" : "-.exr") : out,
+                          bits, have_bits, &fmt))
         return EXIT_USAGE;
+    if (format_sel && !to_stdout && (fmt == ELM_FRAME_EXR) != (strcmp(format_sel, "exr") == 0)) {
+        cli_error("-o %s: the extension contradicts --format %s", out, format_sel);
+        return EXIT_USAGE;
+    }
+    if (to_stdout && (!cli_stdout_ok() || (camera_sel && strcmp(camera_sel, "all") == 0))) {
+        if (camera_sel && strcmp(camera_sel, "all") == 0)
+            cli_error("-o -: standard output takes one image: --camera all needs -o FILE");
+        return EXIT_USAGE;
+    }
+    if (to_stdout && report_path && strcmp(report_path, "-") == 0) {
+        cli_error("--report -: standard output already takes the image: give a file");
+        return EXIT_USAGE;
+    }
+    if (to_stdout && depfile) {
+        cli_error("-M: standard output cannot be a make target: use -o FILE");
+        return EXIT_USAGE;
+    }
     double dir[3];
     if (!cli_view_check(have_eye, have_target, have_up, have_fov, camera_sel != NULL, eye, target, up, dir))
         return EXIT_USAGE;
-    cli_progress = progress;
+    cli_progress = cli_progress_mode(progress);
     if (threads <= 0) {
         long n = sysconf(_SC_NPROCESSORS_ONLN);
         threads = n < 1 ? 1 : n > 8 ? 8 : (int)n;
@@ -329,6 +469,7 @@ int main(int argc, char **argv)
     gd.path = scene_path;
     gd.scene_index = scene_index;
     gd.log = log;
+    gd.asset_root = asset_root;
     elm_limits user_limits = limits;    /* before defaults: what --limit set */
     elm_limits_resolve(&limits);
     gd.limits = limits;
@@ -346,12 +487,13 @@ int main(int argc, char **argv)
     elm_final_pass *pass = NULL;
     float *image = NULL;
     uint8_t **mask_px = NULL;
-    elm_status st = elm_gltf_load(&gd, &scene, err, sizeof err);
-    if (st != ELM_OK) {
-        cli_error("%s", err[0] ? err : elm_status_string(st));
+    elm_status st;
+    rc = cli_scene_load(&gd, &scene);
+    if (rc != EXIT_OK) {
         cli_paths_free(&deps);
-        return cli_exit_for(st);
+        return rc;
     }
+    scene_path = gd.path;
     if (lights_file) {
         char *real = realpath(lights_file, NULL);
         if (real) {
@@ -420,6 +562,7 @@ int main(int argc, char **argv)
             }
             cli_warn("warning: %s: light \"%s\": %s (--strict makes this an error)", im->path, im->light, why);
         } else {
+            im->matches = 1;
             cli_info("%s: light \"%s\" (%s, %ux%u): input digest matches the scene", im->path, im->light,
                      im->type, im->map->width, im->map->height);
         }
@@ -450,6 +593,7 @@ int main(int argc, char **argv)
     if (have_eye) {
         view_job *vj = &views[nviews++];
         vj->name = "eye";
+        vj->source = -1;
         vj->width = size_w ? size_w : DEFAULT_WIDTH;
         vj->height = size_h ? size_h : (size_w ? (uint32_t)lrint(size_w * 0.75) : 768);
         if (!vj->height)
@@ -458,30 +602,13 @@ int main(int argc, char **argv)
         elm_mat4_perspective(fov_deg * M_PI / 180.0, (double)vj->width / vj->height, cli_explicit_near(scene, eye), 0.0,
                              vj->proj);
     } else {
-        if (!scene->camera_count) {
-            cli_error("%s: the scene has no cameras: give one with --eye X,Y,Z --target X,Y,Z", scene_path);
-            rc = EXIT_INPUT;
-            goto done;
-        }
         uint32_t first = 0, last = 0;
-        if (camera_sel && strcmp(camera_sel, "all") == 0) {
+        if (camera_sel && strcmp(camera_sel, "all") == 0 && scene->camera_count) {
             all_cameras = 1;
             last = scene->camera_count - 1;
-        } else if (camera_sel) {
-            int found = -1;
-            for (uint32_t k = 0; k < scene->camera_count && found < 0; k++)
-                if (strcmp(scene->cameras[k].name, camera_sel) == 0)
-                    found = (int)k;
-            if (found < 0 && cli_parse_uint(camera_sel, 1u << 30, &u) && u < scene->camera_count)
-                found = (int)u;
+        } else {
+            int found = cli_camera_find(scene, scene_path, camera_sel);
             if (found < 0) {
-                char names[512] = "";
-                for (uint32_t k = 0; k < scene->camera_count && strlen(names) < 400; k++) {
-                    strcat(names, k ? ", " : "");
-                    strncat(names, scene->cameras[k].name, 60);
-                }
-                cli_error("%s: no camera named \"%s\" (cameras: %s; or an index 0..%u, or all)", scene_path,
-                          camera_sel, names, scene->camera_count - 1);
                 rc = EXIT_INPUT;
                 goto done;
             }
@@ -491,6 +618,7 @@ int main(int argc, char **argv)
             const elm_camera *cam = &scene->cameras[k];
             view_job *vj = &views[nviews++];
             vj->name = cam->name;
+            vj->source = cam->source;
             double aspect = cam->orthographic ? fabs(cam->xmag / cam->ymag) : cam->aspect;
             vj->width = size_w ? size_w : DEFAULT_WIDTH;
             if (size_h)
@@ -514,6 +642,10 @@ int main(int argc, char **argv)
     }
 
     /* ---- output names; temp files before any rendering ---- */
+    if (report_path && !cli_report_open(&report, report_path)) {
+        rc = EXIT_OUTPUT;
+        goto done;
+    }
     if (masks_dir) {
         int e = cli_ensure_dir(masks_dir);
         if (e) {
@@ -542,15 +674,19 @@ int main(int argc, char **argv)
             }
             snprintf(cam, sizeof cam, "%s", uniq);
         } else {
-            snprintf(vj->path, sizeof vj->path, "%s", out);
+            snprintf(vj->path, sizeof vj->path, "%s", to_stdout ? "<stdout>" : out);
         }
-        st = elm_atomic_open(vj->path, &vj->out, &vj->fd, err, sizeof err);
-        if (st != ELM_OK) {
-            cli_error("%s", err);
-            rc = EXIT_OUTPUT;
-            goto done;
+        if (to_stdout) {
+            vj->fd = 1;
+        } else {
+            st = elm_atomic_open(vj->path, &vj->out, &vj->fd, err, sizeof err);
+            if (st != ELM_OK) {
+                cli_error("%s", err);
+                rc = EXIT_OUTPUT;
+                goto done;
+            }
+            cli_paths_add(&targets, vj->path);
         }
-        cli_paths_add(&targets, vj->path);
         if (masks_dir) {
             vj->mask_paths = calloc((size_t)nmaps, sizeof *vj->mask_paths);
             vj->mask_out = calloc((size_t)nmaps, sizeof *vj->mask_out);
@@ -582,7 +718,7 @@ int main(int argc, char **argv)
     }
 
     /* ---- render ---- */
-    elm_context_desc cd = { log, threads > 2 ? 2 : threads };
+    elm_context_desc cd = { log, threads > 2 ? 2 : threads, { NULL, NULL } };
     st = elm_context_create(&cd, &ctx);
     if (st != ELM_OK) {
         rc = EXIT_RENDER;
@@ -608,6 +744,11 @@ int main(int argc, char **argv)
         mp[i] = maps[i].map;
     char software[64];
     snprintf(software, sizeof software, "elm-apply %s", ELM_VERSION_STRING);
+    /* Progress: each camera weighs its pixels, 90% render, 10% write. */
+    double total_px = 0.0;
+    for (int vi = 0; vi < nviews; vi++)
+        total_px += (double)views[vi].width * views[vi].height;
+    cli_meter_begin(total_px);
     for (int vi = 0; vi < nviews && rc == EXIT_OK; vi++) {
         view_job *vj = &views[vi];
         size_t npx = (size_t)vj->width * vj->height;
@@ -624,8 +765,8 @@ int main(int argc, char **argv)
             rc = EXIT_LIMIT;
             break;
         }
-        cli_progress_line("[%d/%d] camera \"%s\" (%ux%u, %d map%s)", vi + 1, nviews, vj->name, vj->width,
-                          vj->height, nmaps, nmaps == 1 ? "" : "s");
+        cli_meter_step(0.9 * (double)npx, "[%d/%d] camera \"%s\" (%ux%u, %d map%s): render", vi + 1, nviews,
+                       vj->name, vj->width, vj->height, nmaps, nmaps == 1 ? "" : "s");
         elm_apply_desc ad;
         memset(&ad, 0, sizeof ad);
         ad.width = vj->width;
@@ -638,6 +779,7 @@ int main(int argc, char **argv)
         ad.pcf_radius = radius;
         ad.threads = threads;
         ad.log = log;
+        ad.progress = cli_meter_progress();
         elm_apply_stats as;
         st = elm_final_pass_render(pass, mp, (uint32_t)nmaps, &ad, NULL, &as, image, masks_dir ? mask_px : NULL);
         if (st != ELM_OK) {
@@ -650,6 +792,7 @@ int main(int argc, char **argv)
         elm_mat4_mul(vj->proj, vj->view, wtn);
         elm_frame_desc fd = { fmt, vj->width, vj->height, image, exposure, wtc, wtn,
                               have_eye ? NULL : vj->name, software, threads };
+        cli_meter_step(0.1 * (double)npx, "[%d/%d] camera \"%s\": write %s", vi + 1, nviews, vj->name, vj->path);
         double t_write = cli_now();
         st = elm_frame_write_fd(vj->fd, &fd, err, sizeof err);
         if (st != ELM_OK) {
@@ -671,6 +814,8 @@ int main(int argc, char **argv)
             }
         }
         t_write = cli_now() - t_write;
+        vj->stats = as;
+        vj->t_write = t_write;
         cli_info("camera \"%s\" (%ux%u, %d map%s): render %.3f s, readback %.3f s, shade %.3f s, write %.3f s; "
                  "%llu of %zu pixels show geometry; %llu triangles drawn, %llu culled",
                  vj->name, vj->width, vj->height, nmaps, nmaps == 1 ? "" : "s", as.render, as.readback, as.shade,
@@ -678,13 +823,13 @@ int main(int argc, char **argv)
                  (unsigned long long)as.triangles_culled);
     }
     free(mp);
-    cli_progress_done();
+    cli_meter_end();
     if (rc != EXIT_OK)
         goto done;
     /* Everything rendered: make the outputs appear. */
     for (int vi = 0; vi < nviews && rc == EXIT_OK; vi++) {
         view_job *vj = &views[vi];
-        st = elm_atomic_commit(vj->out, err, sizeof err);
+        st = vj->out ? elm_atomic_commit(vj->out, err, sizeof err) : ELM_OK;   /* NULL: stdout */
         vj->out = NULL;
         if (st != ELM_OK) {
             cli_error("%s", err);
@@ -702,11 +847,19 @@ int main(int argc, char **argv)
             }
         }
     }
+    if (rc == EXIT_OK && report_path) {
+        if (strcmp(report_path, "-") != 0)
+            cli_paths_add(&targets, report_path);
+        report_times rt = { t_load, t_maps, t_upload, cli_now() - t_start };
+        if (!write_report(&report, scene, scene_path, maps, nmaps, views, nviews, masks_dir != NULL, &rt))
+            rc = EXIT_OUTPUT;
+    }
     if (rc == EXIT_OK && depfile && !cli_depfile_write(depfile, &targets, &deps))
         rc = EXIT_OUTPUT;
 
 done:
     cli_progress_done();
+    cli_report_abort(&report);
     if (views)
         for (int vi = 0; vi < nviews; vi++) {
             elm_atomic_abort(views[vi].out);

@@ -16,6 +16,8 @@
 
 #include "../formats/formats.h"
 #include "common.h"
+#include "progress.h"
+#include "report.h"
 
 #define MAX_SELECT 256
 
@@ -25,7 +27,8 @@ static void usage(FILE *f)
         "usage: elm-bake [-qvV] [-o OUT] [--lights FILE] [--light NAME]... [--scene N]\n"
         "                [--size N] [--format FMT] [--bias C[,S[,A]]] [--near Z] [--far Z]\n"
         "                [--ambient R,G,B] [-j N] [--list-lights] [--[no-]progress]\n"
-        "                [-M DEPFILE] [--asset-root DIR] [--limit NAME=N]... SCENE\n"
+        "                [-M DEPFILE] [--asset-root DIR] [--limit NAME=N]... [--report FILE]\n"
+        "                SCENE\n"
         "\n"
         "Bakes one extended light map (RGB light channel, A shadow channel) per light\n"
         "of a glTF 2.0 scene (.gltf, .glb, or - for a .glb on standard input).\n"
@@ -44,6 +47,8 @@ static void usage(FILE *f)
         "  -j, --threads N      threads for rendering and compression\n"
         "      --list-lights    print the lights and their bake parameters as JSON lines\n"
         "  -M, --depfile FILE   write a make/ninja depfile listing every file read\n"
+        "      --report FILE    write a JSON summary (per light: stages, seconds, texels,\n"
+        "                       outputs, digests); - for standard output\n"
         "      --asset-root DIR folder for external URIs when SCENE is - (stdin)\n"
         "      --limit NAME=N   override a resource limit (see LIMITS in elm-bake(1))\n"
         "      --progress, --no-progress  progress on stderr (default: when a terminal)\n"
@@ -58,6 +63,13 @@ typedef struct job {
     char path[4096];
     elm_atomic *out;
     int fd;
+    /* for --report */
+    elm_bake_stats stats;
+    double t_write;
+    uint32_t width, height;
+    double near_plane, far_plane;
+    uint64_t covered, drawn, culled;
+    char digest[17];
 } job;
 
 static const char *type_name(elm_light_type t)
@@ -99,6 +111,87 @@ static uint32_t depth_bits(elm_out_format f)
     return f == ELM_FORMAT_PNG8 ? 8 : f == ELM_FORMAT_PNG16 ? 16 : 32;
 }
 
+static double job_texels(const job *j)
+{
+    double r = j->params.resolution;
+    return r * r * (j->params.layout == ELM_LAYOUT_CUBE ? 6.0 : 1.0);
+}
+
+/* --report: the run as JSON (see elm-bake(1), REPORT). */
+static int write_report(cli_report *r, const elm_scene *s, const job *jobs, int njobs, const char *scene_path,
+                        double t_load, double t_decode, double t_upload, double t_total)
+{
+    cli_json j;
+    memset(&j, 0, sizeof j);
+    cli_json_object(&j, NULL);
+    cli_json_str(&j, "tool", "elm-bake");
+    cli_json_str(&j, "version", ELM_VERSION_STRING);
+    cli_json_uint(&j, "elmFormat", ELM_FORMAT_VERSION);
+    cli_json_object(&j, "scene");
+    cli_json_str(&j, "path", scene_path);
+    cli_json_str(&j, "digest", s->digest);
+    cli_json_uint(&j, "triangles", elm_scene_triangle_count(s));
+    cli_json_uint(&j, "instances", s->instance_count);
+    cli_json_uint(&j, "textures", s->texture_count);
+    cli_json_uint(&j, "lights", s->light_count);
+    cli_json_end(&j);
+    cli_json_object(&j, "seconds");
+    cli_json_seconds(&j, "load", t_load);
+    cli_json_seconds(&j, "textureDecode", t_decode);
+    cli_json_seconds(&j, "upload", t_upload);
+    cli_json_seconds(&j, "total", t_total);
+    cli_json_end(&j);
+    cli_json_array(&j, "lights");
+    for (int i = 0; i < njobs; i++) {
+        const job *b = &jobs[i];
+        const elm_bake_params *p = &b->params;
+        cli_json_object(&j, NULL);
+        cli_json_str(&j, "name", b->light->name);
+        cli_json_str(&j, "type", type_name(b->light->type));
+        cli_json_str(&j, "layout", p->layout == ELM_LAYOUT_CUBE ? "cube" : "single");
+        cli_json_uint(&j, "resolution", p->resolution);
+        cli_json_uint(&j, "width", b->width);
+        cli_json_uint(&j, "height", b->height);
+        cli_json_str(&j, "format", format_name(b->def.format));
+        cli_json_num(&j, "near", b->near_plane);
+        cli_json_num(&j, "far", b->far_plane);
+        cli_json_uint(&j, "texels", (uint64_t)b->width * b->height);
+        cli_json_uint(&j, "texelsCovered", b->covered);
+        cli_json_uint(&j, "trianglesDrawn", b->drawn);
+        cli_json_uint(&j, "trianglesCulled", b->culled);
+        cli_json_object(&j, "seconds");
+        cli_json_seconds(&j, "upload", b->stats.upload);
+        cli_json_seconds(&j, "render", b->stats.render);
+        cli_json_seconds(&j, "readback", b->stats.readback);
+        cli_json_seconds(&j, "encode", b->stats.encode);
+        cli_json_seconds(&j, "write", b->t_write);
+        cli_json_end(&j);
+        int is_stdout = strcmp(b->path, "<stdout>") == 0;
+        cli_json_str(&j, "output", is_stdout ? "-" : b->path);
+        cli_json_str(&j, "inputDigest", b->digest);
+        char fd[17] = "";
+        if (!is_stdout)
+            cli_file_digest(b->path, fd);
+        cli_json_str(&j, "outputDigest", fd[0] ? fd : NULL);
+        cli_json_end(&j);
+    }
+    cli_json_end(&j);
+    /* lights of the scene that --light left out */
+    cli_json_array(&j, "skipped");
+    for (uint32_t k = 0; k < s->light_count; k++) {
+        int baked = 0;
+        for (int i = 0; i < njobs && !baked; i++)
+            baked = jobs[i].light == &s->lights[k];
+        if (!baked)
+            cli_json_str(&j, NULL, s->lights[k].name);
+    }
+    cli_json_end(&j);
+    cli_json_end(&j);
+    int ok = cli_report_commit(r, &j);
+    cli_json_free(&j);
+    return ok;
+}
+
 static void print_light_json(const job *j)
 {
     const elm_light *l = j->light;
@@ -133,16 +226,18 @@ static void print_light_json(const job *j)
 int main(int argc, char **argv)
 {
     cli_prog = "elm-bake";
-    const char *out = NULL, *lights_file = NULL, *depfile = NULL, *asset_root = NULL;
+    const char *out = NULL, *lights_file = NULL, *depfile = NULL, *asset_root = NULL, *report_path = NULL;
+    cli_report report = { NULL, NULL, -1 };
+    double t_start = cli_now();
     const char *select[MAX_SELECT];
     int nselect = 0, scene_index = -1, list = 0, threads = 0;
-    int progress = isatty(2);
+    int progress = -1;          /* --progress 1, --no-progress 0 */
     /* command-line bake settings: they override the lights file */
     elm_bake_desc cl = { 0 };
     elm_out_format cl_format = ELM_FORMAT_DEFAULT;
     int cl_ambient = 0;
     enum { O_LIGHTS = 256, O_LIGHT, O_SCENE, O_SIZE, O_FORMAT, O_BIAS, O_NEAR, O_FAR, O_AMBIENT,
-           O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT, O_LIMIT };
+           O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT, O_LIMIT, O_REPORT };
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "lights", required_argument, NULL, O_LIGHTS },
         { "light", required_argument, NULL, O_LIGHT }, { "scene", required_argument, NULL, O_SCENE },
@@ -151,7 +246,7 @@ int main(int argc, char **argv)
         { "far", required_argument, NULL, O_FAR }, { "ambient", required_argument, NULL, O_AMBIENT },
         { "threads", required_argument, NULL, 'j' }, { "list-lights", no_argument, NULL, O_LIST },
         { "progress", no_argument, NULL, O_PROGRESS }, { "no-progress", no_argument, NULL, O_NO_PROGRESS },
-        { "limit", required_argument, NULL, O_LIMIT },
+        { "limit", required_argument, NULL, O_LIMIT }, { "report", required_argument, NULL, O_REPORT },
         { "depfile", required_argument, NULL, 'M' }, { "asset-root", required_argument, NULL, O_ASSET_ROOT },
         { "quiet", no_argument, NULL, 'q' }, { "verbose", no_argument, NULL, 'v' },
         { "help", no_argument, NULL, 'h' }, { "version", no_argument, NULL, 'V' },
@@ -208,6 +303,7 @@ int main(int argc, char **argv)
             break;
         case O_LIST: list = 1; break;
         case 'M': depfile = optarg; break;
+        case O_REPORT: report_path = optarg; break;
         case O_ASSET_ROOT: asset_root = optarg; break;
         case O_LIMIT:
             if (!cli_parse_limit(optarg, &limits))
@@ -235,7 +331,7 @@ int main(int argc, char **argv)
         cli_error("--near %g must be smaller than --far %g", cl.near_plane, cl.far_plane);
         return EXIT_USAGE;
     }
-    cli_progress = progress;
+    cli_progress = cli_progress_mode(progress);
     if (threads <= 0) {
         long n = sysconf(_SC_NPROCESSORS_ONLN);
         threads = n < 1 ? 1 : n > 8 ? 8 : (int)n;
@@ -243,12 +339,10 @@ int main(int argc, char **argv)
     const char *scene_path = argv[optind];
     int from_stdin = strcmp(scene_path, "-") == 0;
     int to_stdout = out && strcmp(out, "-") == 0;
-    if (from_stdin && isatty(0)) {
-        cli_error("refusing to read a binary scene from a terminal (SCENE is -)");
+    if (to_stdout && !list && !cli_stdout_ok())
         return EXIT_USAGE;
-    }
-    if (to_stdout && !list && isatty(1)) {
-        cli_error("refusing to write an image to a terminal (-o -): redirect standard output");
+    if (report_path && strcmp(report_path, "-") == 0 && (to_stdout || list)) {
+        cli_error("--report -: standard output already takes the %s: give a file", list ? "light list" : "map");
         return EXIT_USAGE;
     }
     if (to_stdout && depfile) {
@@ -267,26 +361,13 @@ int main(int argc, char **argv)
     cli_paths deps = { NULL, 0, 0 }, targets = { NULL, 0, 0 };
     gd.file_fn = cli_paths_collect;
     gd.file_user = &deps;
-    void *stdin_data = NULL;
-    if (from_stdin) {
-        size_t n = 0;
-        if (!cli_read_fd(0, limits.max_file_bytes, &stdin_data, &n)) {
-            int e = errno;
-            cli_error("<stdin>: %s", e == EFBIG ? "more than the input size limit" : strerror(e));
-            return e == EFBIG ? EXIT_LIMIT : EXIT_INPUT;
-        }
-        gd.path = "<stdin>";
-        gd.data = stdin_data;
-        gd.data_size = n;
-    }
     elm_scene *scene = NULL;
     char err[1024] = "";
-    elm_status st = elm_gltf_load(&gd, &scene, err, sizeof err);
-    free(stdin_data);
-    if (st != ELM_OK) {
-        cli_error("%s", err[0] ? err : elm_status_string(st));
+    elm_status st;
+    int lrc = cli_scene_load(&gd, &scene);
+    if (lrc != EXIT_OK) {
         cli_paths_free(&deps);
-        return cli_exit_for(st);
+        return lrc;
     }
     if (from_stdin)
         scene_path = "<stdin>";
@@ -480,6 +561,10 @@ int main(int argc, char **argv)
     }
 
     /* Temp files first: an unwritable output fails before any rendering. */
+    if (report_path && !cli_report_open(&report, report_path)) {
+        rc = EXIT_OUTPUT;
+        goto done;
+    }
     for (int i = 0; i < njobs && !to_stdout; i++) {
         st = elm_atomic_open(jobs[i].path, &jobs[i].out, &jobs[i].fd, err, sizeof err);
         if (st != ELM_OK) {
@@ -489,7 +574,7 @@ int main(int argc, char **argv)
         }
     }
 
-    elm_context_desc cd = { log, threads > 2 ? 2 : threads };
+    elm_context_desc cd = { log, threads > 2 ? 2 : threads, cli_meter_progress() };
     st = elm_context_create(&cd, &ctx);
     if (st != ELM_OK) {
         rc = EXIT_RENDER;
@@ -504,11 +589,16 @@ int main(int argc, char **argv)
     t_upload = cli_now() - t_upload;
     cli_info("upload: %.3f s", t_upload);
 
+    /* Progress: each light weighs its texels, half render, half write (measured: about equal). */
+    double total_texels = 0.0;
+    for (int i = 0; i < njobs; i++)
+        total_texels += job_texels(&jobs[i]);
+    cli_meter_begin(total_texels);
     for (int i = 0; i < njobs; i++) {
         job *j = &jobs[i];
         const elm_bake_params *p = &j->params;
-        cli_progress_line("[%d/%d] %s (%s, %u^2%s)", i + 1, njobs, j->light->name, type_name(j->light->type),
-                          p->resolution, p->layout == ELM_LAYOUT_CUBE ? " x 6" : "");
+        cli_meter_step(0.5 * job_texels(j), "[%d/%d] light \"%s\" (%s, %u^2%s): render", i + 1, njobs, j->light->name,
+                       type_name(j->light->type), p->resolution, p->layout == ELM_LAYOUT_CUBE ? " x 6" : "");
         elm_bake_stats bs;
         elm_map *map = NULL;
         st = elm_bake_run(ctx, scene, j->light, p, NULL, &bs, &map);
@@ -517,14 +607,26 @@ int main(int argc, char **argv)
             rc = cli_exit_for(st);
             goto done;
         }
-        char digest[17];
+        char *digest = j->digest;
         cli_map_digest(scene, j->light, &j->params, digest);
         char software[64];
         snprintf(software, sizeof software, "elm-bake %s", ELM_VERSION_STRING);
-        elm_write_desc wd = { j->def.format, threads, 0, 0.0, type_name(j->light->type), j->light->name, digest, software };
+        elm_write_desc wd = { j->def.format, threads, 0, 0.0, type_name(j->light->type), j->light->name, digest, software,
+                              cli_meter_progress() };
+        cli_meter_step(0.5 * job_texels(j), "[%d/%d] light \"%s\": write %s", i + 1, njobs, j->light->name,
+                       j->path);
         double t_write = cli_now();
         st = elm_map_write_fd(to_stdout ? 1 : j->fd, map, &wd, err, sizeof err);
         t_write = cli_now() - t_write;
+        j->stats = bs;
+        j->t_write = t_write;
+        j->width = map->width;
+        j->height = map->height;
+        j->near_plane = map->near_plane;
+        j->far_plane = map->far_plane;
+        j->covered = map->covered_texels;
+        j->drawn = map->triangles_drawn;
+        j->culled = map->triangles_culled;
         if (st != ELM_OK) {
             cli_error("%s: %s", j->path, err);
             elm_map_destroy(map);
@@ -541,7 +643,7 @@ int main(int argc, char **argv)
             cli_warn("warning: light \"%s\" sees no geometry: its map is empty", j->light->name);
         elm_map_destroy(map);
     }
-    cli_progress_done();
+    cli_meter_end();
     /* Everything baked: make the outputs appear. */
     for (int i = 0; i < njobs && !to_stdout; i++) {
         st = elm_atomic_commit(jobs[i].out, err, sizeof err);
@@ -555,11 +657,18 @@ int main(int argc, char **argv)
             cli_info("wrote %s", jobs[i].path);
         cli_paths_add(&targets, jobs[i].path);
     }
-    if (depfile && !cli_depfile_write(depfile, &targets, &deps))
+    if (report_path) {
+        if (strcmp(report_path, "-") != 0)
+            cli_paths_add(&targets, report_path);
+        if (!write_report(&report, scene, jobs, njobs, scene_path, t_load, t_decode, t_upload, cli_now() - t_start))
+            rc = EXIT_OUTPUT;
+    }
+    if (rc == EXIT_OK && depfile && !cli_depfile_write(depfile, &targets, &deps))
         rc = EXIT_OUTPUT;
 
 done:
     cli_progress_done();
+    cli_report_abort(&report);
     for (int i = 0; i < njobs; i++)
         elm_atomic_abort(jobs[i].out);
     elm_context_destroy(ctx);

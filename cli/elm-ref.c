@@ -258,25 +258,8 @@ int main(int argc, char **argv)
         elm_mat4_look_dir(eye, dir, up, view);
         elm_mat4_perspective(fov_deg * M_PI / 180.0, (double)W / H, cli_explicit_near(scene, eye), 0.0, proj);
     } else {
-        if (!scene->camera_count) {
-            cli_error("%s: the scene has no cameras: give one with --eye X,Y,Z --target X,Y,Z", scene_path);
-            rc = EXIT_INPUT;
-            goto done;
-        }
-        int found = camera_sel ? -1 : 0;
-        for (uint32_t k = 0; camera_sel && k < scene->camera_count && found < 0; k++)
-            if (strcmp(scene->cameras[k].name, camera_sel) == 0)
-                found = (int)k;
-        if (found < 0 && cli_parse_uint(camera_sel, 1u << 30, &u) && u < scene->camera_count)
-            found = (int)u;
+        int found = cli_camera_find(scene, scene_path, camera_sel);
         if (found < 0) {
-            char names[512] = "";
-            for (uint32_t k = 0; k < scene->camera_count && strlen(names) < 400; k++) {
-                strcat(names, k ? ", " : "");
-                strncat(names, scene->cameras[k].name, 60);
-            }
-            cli_error("%s: no camera named \"%s\" (cameras: %s; or an index 0..%u)", scene_path, camera_sel, names,
-                      scene->camera_count - 1);
             rc = EXIT_INPUT;
             goto done;
         }

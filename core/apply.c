@@ -1093,6 +1093,7 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
     if (threads > 64)
         threads = 64;
 
+    uint64_t units = (uint64_t)((H + th - 1) / th) * (uint64_t)((W + tw - 1) / tw), units_done = 0;
     for (int y0 = 0; y0 < H && rc == ELM_OK; y0 += th)
         for (int x0 = 0; x0 < W && rc == ELM_OK; x0 += tw) {
             int w = W - x0 < tw ? W - x0 : tw, h = H - y0 < th ? H - y0 : th;
@@ -1138,6 +1139,8 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
             jb.stride = w;
             shade_tile(&jb, threads);
             st.shade += now() - t2;
+            if (desc->progress.fn)
+                desc->progress.fn(desc->progress.user, ++units_done, units);
             if (cancel && *cancel)
                 rc = ELM_ERR_INTERRUPTED;
         }

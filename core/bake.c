@@ -35,6 +35,7 @@ typedef struct program {
 
 struct elm_context {
     elm_log log;
+    elm_progress progress;
     OSMesaContext osmesa;
     unsigned char dummy[4 * 4];
     elm_gpu_scene gpu;          /* the uploaded scene */
@@ -60,6 +61,7 @@ elm_status elm_context_create(const elm_context_desc *desc, elm_context **out_ct
     if (!c)
         return ELM_ERR_OUT_OF_MEMORY;
     c->log = desc->log;
+    c->progress = desc->progress;
     /* llvmpipe reads its thread count at context creation; a batch tool
      * should not write a shader cache into $HOME behind the user's back.
      * Both only when the user has not decided. */
@@ -430,6 +432,7 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
         ps.wconst = 0.0;
     }
     int ntiles = (int)((res + (uint32_t)tile - 1) / (uint32_t)tile);
+    uint64_t units = (uint64_t)faces * (uint64_t)ntiles * (uint64_t)ntiles, units_done = 0;
     for (int face = 0; face < faces; face++) {
         if (faces == 6)
             elm_cube_face_view(params, face, ps.view);
@@ -482,6 +485,8 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
                     goto fail;
                 }
                 st.readback += now() - t2;
+                if (c->progress.fn)
+                    c->progress.fn(c->progress.user, ++units_done, units);
             }
     }
 

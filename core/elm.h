@@ -89,6 +89,16 @@ typedef struct elm_log {
     void *user;
 } elm_log;
 
+/* Progress callback: done of total units of work (tiles of a face, EXR
+ * chunks, ...) are finished; called on the caller's thread, done rising
+ * to total. For meters: never needed for correctness. */
+typedef void (*elm_progress_fn)(void *user, uint64_t done, uint64_t total);
+
+typedef struct elm_progress {
+    elm_progress_fn fn;  /* NULL: none */
+    void *user;
+} elm_progress;
+
 /* ----------------------------------------------------------------- scene */
 
 typedef enum elm_alpha_mode {
@@ -202,6 +212,8 @@ typedef struct elm_camera {
     double xmag, ymag;
     double znear, zfar;     /* zfar 0 = infinite */
     double world[16];       /* camera-to-world */
+    uint32_t source;        /* index in the glTF file's cameras[] array that
+                               this placement (node) uses; 0 elsewhere */
 } elm_camera;
 
 /* The in-memory scene. Plain data: formats/ fills it, core reads it.
@@ -331,6 +343,7 @@ typedef struct elm_bake_stats {
 typedef struct elm_context_desc {
     elm_log log;
     int threads;            /* llvmpipe threads; 0 = default (2) */
+    elm_progress progress;  /* elm_bake_run: per tile of each face */
 } elm_context_desc;
 
 typedef struct elm_context elm_context;
@@ -424,6 +437,7 @@ typedef struct elm_apply_desc {
                                    to (2r+1)^2 (r = 0: classic 2x2) */
     int threads;                /* CPU threads of the map lookups; 0 = 1 */
     elm_log log;
+    elm_progress progress;      /* per image tile rendered and shaded */
 } elm_apply_desc;
 
 typedef struct elm_apply_stats {

@@ -303,6 +303,9 @@ typedef struct encode_job {
     exr_state *state;
     exr_result_t rv;        /* first failure (under state->lock) */
     int oom;
+    atomic_int done;        /* chunks compressed */
+    pthread_t caller;       /* reports progress; the workers do not */
+    elm_progress progress;
 } encode_job;
 
 static exr_result_t keep_chunk(exr_encode_pipeline_t *pipe)
@@ -417,6 +420,9 @@ static void *encode_worker(void *arg)
             job_fail(job, rv);
             break;
         }
+        int d = atomic_fetch_add(&job->done, 1) + 1;
+        if (job->progress.fn && pthread_equal(pthread_self(), job->caller))
+            job->progress.fn(job->progress.user, (uint64_t)d, (uint64_t)job->chunk_count);
     }
 done:
     if (started || pipe.channels)
@@ -618,6 +624,9 @@ static elm_status exr_encode(exr_state *s, const elm_map *map, const elm_write_d
         job.out = out;
         atomic_init(&job.next, 0);
         atomic_init(&job.failed, 0);
+        atomic_init(&job.done, 0);
+        job.caller = pthread_self();
+        job.progress = desc->progress;
         job.state = s;
         job.rv = EXR_ERR_SUCCESS;
 
@@ -642,6 +651,8 @@ static elm_status exr_encode(exr_state *s, const elm_map *map, const elm_write_d
             st = io_or(s, job.rv, "cannot compress a chunk", err, err_size);
             goto out;
         }
+        if (job.progress.fn)
+            job.progress.fn(job.progress.user, (uint64_t)chunk_count, (uint64_t)chunk_count);
     }
 
     for (int i = 0; i < chunk_count; i++) {

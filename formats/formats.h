@@ -132,6 +132,7 @@ typedef struct elm_write_desc {
     const char *light_name;
     const char *digest;        /* input digest (hex) */
     const char *software;      /* e.g. "elm-bake 0.1.0" */
+    elm_progress progress;     /* EXR: per chunk compressed; PNG: at the end */
 } elm_write_desc;
 
 /* Writes the map to an already open file descriptor (the CLI handles temp

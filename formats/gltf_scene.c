@@ -576,6 +576,7 @@ static elm_status add_camera(build *b, uint32_t n)
     cam->ymag = gc->ymag;
     cam->znear = gc->znear;
     cam->zfar = gc->zfar;
+    cam->source = (uint32_t)nd->camera;
     memcpy(cam->world, b->world + 16 * (size_t)n, sizeof cam->world);
     const char *name = gc->name && *gc->name ? gc->name : nd->name;
     cam->name = dup_or(name, "camera", (uint32_t)nd->camera, "");

@@ -439,7 +439,7 @@ int main(int argc, char **argv)
         return 4;
     }
     elm_context *ctx = NULL;
-    if (elm_context_create(&(elm_context_desc){ log, threads > 2 ? 2 : threads }, &ctx) != ELM_OK)
+    if (elm_context_create(&(elm_context_desc){ log, threads > 2 ? 2 : threads, { NULL, NULL } }, &ctx) != ELM_OK)
         return 5;
     elm_final_pass *pass = NULL;
     if (elm_context_upload(ctx, scene) != ELM_OK || elm_final_pass_create(ctx, scene, &log, &pass) != ELM_OK)
@@ -569,7 +569,7 @@ int main(int argc, char **argv)
                 }
                 tbk[r] = now() - t0;
                 int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-                elm_write_desc wd = { bp->fmt, threads, 0, 0.0, type, L->name, scene->digest, "elm-pareto" };
+                elm_write_desc wd = { bp->fmt, threads, 0, 0.0, type, L->name, scene->digest, "elm-pareto", { NULL, NULL } };
                 t0 = now();
                 if (fd < 0 || elm_map_write_fd(fd, bm, &wd, err, sizeof err) != ELM_OK) {
                     fprintf(stderr, "elm-pareto: write: %s\n", err);
