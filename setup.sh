@@ -4,10 +4,11 @@
 # does nothing when everything is installed.
 set -e
 # clang-14 and libclang-rt-14-dev: `make fuzz` (libFuzzer); python3: tests/hostile/gen.py
+# ninja-build: elm-bake --plan runs under ninja (tests/cli/manners.sh); bsdutils: script(1)
 PKGS="build-essential pkg-config libosmesa6-dev libopenexr-dev libopenimageio-dev
 libtinygltf-dev nlohmann-json3-dev libstb-dev openexr openimageio-tools mandoc
 libembree-dev gnuplot-nox
-clang-14 libclang-rt-14-dev python3"
+clang-14 libclang-rt-14-dev python3 ninja-build bsdutils"
 missing=""
 for p in $PKGS; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "ok installed" || missing="$missing $p"

@@ -18,8 +18,10 @@
 #include "common.h"
 #include "progress.h"
 #include "report.h"
+#include "plan.h"
 
 #define MAX_SELECT 256
+#define MAX_FORWARD 256     /* --plan: words repeated by every job */
 
 static void usage(FILE *f)
 {
@@ -28,7 +30,7 @@ static void usage(FILE *f)
         "                [--size N] [--format FMT] [--bias C[,S[,A]]] [--near Z] [--far Z]\n"
         "                [--ambient R,G,B] [-j N] [--list-lights] [--[no-]progress]\n"
         "                [-M DEPFILE] [--asset-root DIR] [--limit NAME=N]... [--report FILE]\n"
-        "                SCENE\n"
+        "                [--plan FILE.ninja] SCENE\n"
         "\n"
         "Bakes one extended light map (RGB light channel, A shadow channel) per light\n"
         "of a glTF 2.0 scene (.gltf, .glb, or - for a .glb on standard input).\n"
@@ -47,6 +49,7 @@ static void usage(FILE *f)
         "  -j, --threads N      threads for rendering and compression\n"
         "      --list-lights    print the lights and their bake parameters as JSON lines\n"
         "  -M, --depfile FILE   write a make/ninja depfile listing every file read\n"
+        "      --plan FILE      write the jobs (one per light) as a ninja file, bake nothing\n"
         "      --report FILE    write a JSON summary (per light: stages, seconds, texels,\n"
         "                       outputs, digests); - for standard output\n"
         "      --asset-root DIR folder for external URIs when SCENE is - (stdin)\n"
@@ -226,7 +229,7 @@ static void print_light_json(const job *j)
 int main(int argc, char **argv)
 {
     cli_prog = "elm-bake";
-    const char *out = NULL, *lights_file = NULL, *depfile = NULL, *asset_root = NULL, *report_path = NULL;
+    const char *out = NULL, *lights_file = NULL, *depfile = NULL, *asset_root = NULL, *report_path = NULL, *plan_path = NULL;
     cli_report report = { NULL, NULL, -1 };
     double t_start = cli_now();
     const char *select[MAX_SELECT];
@@ -237,7 +240,15 @@ int main(int argc, char **argv)
     elm_out_format cl_format = ELM_FORMAT_DEFAULT;
     int cl_ambient = 0;
     enum { O_LIGHTS = 256, O_LIGHT, O_SCENE, O_SIZE, O_FORMAT, O_BIAS, O_NEAR, O_FAR, O_AMBIENT,
-           O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT, O_LIMIT, O_REPORT };
+           O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT, O_LIMIT, O_REPORT, O_PLAN };
+    /* --plan: the options that shape the maps, as given, for every job */
+    static const struct { int c; const char *name; } forward_names[] = {
+        { O_LIGHTS, "--lights" }, { O_SCENE, "--scene" }, { O_SIZE, "--size" }, { O_BIAS, "--bias" },
+        { O_NEAR, "--near" }, { O_FAR, "--far" }, { O_AMBIENT, "--ambient" }, { 'j', "--threads" },
+        { O_ASSET_ROOT, "--asset-root" }, { O_LIMIT, "--limit" },
+    };
+    const char *forward[MAX_FORWARD];
+    int nforward = 0;
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "lights", required_argument, NULL, O_LIGHTS },
         { "light", required_argument, NULL, O_LIGHT }, { "scene", required_argument, NULL, O_SCENE },
@@ -247,6 +258,7 @@ int main(int argc, char **argv)
         { "threads", required_argument, NULL, 'j' }, { "list-lights", no_argument, NULL, O_LIST },
         { "progress", no_argument, NULL, O_PROGRESS }, { "no-progress", no_argument, NULL, O_NO_PROGRESS },
         { "limit", required_argument, NULL, O_LIMIT }, { "report", required_argument, NULL, O_REPORT },
+        { "plan", required_argument, NULL, O_PLAN },
         { "depfile", required_argument, NULL, 'M' }, { "asset-root", required_argument, NULL, O_ASSET_ROOT },
         { "quiet", no_argument, NULL, 'q' }, { "verbose", no_argument, NULL, 'v' },
         { "help", no_argument, NULL, 'h' }, { "version", no_argument, NULL, 'V' },
@@ -257,6 +269,15 @@ int main(int argc, char **argv)
     double v[3];
     elm_limits limits = { 0 };
     while ((c = getopt_long(argc, argv, "o:j:M:qvhV", opts, NULL)) != -1) {
+        for (size_t k = 0; k < sizeof forward_names / sizeof forward_names[0]; k++)
+            if (forward_names[k].c == c) {
+                if (nforward + 2 > MAX_FORWARD) {
+                    cli_error("too many options");
+                    return EXIT_USAGE;
+                }
+                forward[nforward++] = forward_names[k].name;
+                forward[nforward++] = optarg;
+            }
         switch (c) {
         case 'o': out = optarg; break;
         case O_LIGHTS: lights_file = optarg; break;
@@ -304,6 +325,7 @@ int main(int argc, char **argv)
         case O_LIST: list = 1; break;
         case 'M': depfile = optarg; break;
         case O_REPORT: report_path = optarg; break;
+        case O_PLAN: plan_path = optarg; break;
         case O_ASSET_ROOT: asset_root = optarg; break;
         case O_LIMIT:
             if (!cli_parse_limit(optarg, &limits))
@@ -343,6 +365,13 @@ int main(int argc, char **argv)
         return EXIT_USAGE;
     if (report_path && strcmp(report_path, "-") == 0 && (to_stdout || list)) {
         cli_error("--report -: standard output already takes the %s: give a file", list ? "light list" : "map");
+        return EXIT_USAGE;
+    }
+    if (plan_path && (list || to_stdout || from_stdin || depfile || report_path)) {
+        cli_error("--plan: %s", list ? "and --list-lights exclude each other"
+                                : to_stdout ? "the jobs need output files: use -o DIR"
+                                : from_stdin ? "the jobs need a scene file, not standard input"
+                                : "-M and --report belong to the jobs the plan runs");
         return EXIT_USAGE;
     }
     if (to_stdout && depfile) {
@@ -549,6 +578,29 @@ int main(int argc, char **argv)
             rc = EXIT_LIMIT;
             goto done;
         }
+    }
+    if (plan_path) {
+        cli_plan_job *pj = calloc((size_t)njobs, sizeof *pj);
+        char *exe = realpath("/proc/self/exe", NULL);
+        const char *implicit[1] = { lights_file };
+        if (!pj) {
+            cli_error("out of memory");
+            rc = EXIT_LIMIT;
+        } else {
+            for (int i = 0; i < njobs; i++) {
+                pj[i].light = jobs[i].light->name;
+                pj[i].output = jobs[i].path;
+                pj[i].format = format_name(jobs[i].def.format);
+            }
+            if (!cli_plan_write(plan_path, exe ? exe : argv[0], forward, nforward, scene_path, implicit,
+                                lights_file ? 1 : 0, pj, njobs))
+                rc = EXIT_OUTPUT;
+            else
+                cli_info("wrote %s: %d job%s", plan_path, njobs, njobs == 1 ? "" : "s");
+        }
+        free(pj);
+        free(exe);
+        goto done;
     }
     if (list) {
         for (int i = 0; i < njobs; i++)

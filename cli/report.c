@@ -10,7 +10,7 @@
 #include "common.h"
 #include "report.h"
 
-static void put(cli_json *j, const char *s, size_t n)
+void cli_buf_put(cli_json *j, const char *s, size_t n)
 {
     if (j->oom)
         return;
@@ -31,9 +31,9 @@ static void put(cli_json *j, const char *s, size_t n)
     j->buf[j->len] = '\0';
 }
 
-static void puts_(cli_json *j, const char *s)
+void cli_buf_puts(cli_json *j, const char *s)
 {
-    put(j, s, strlen(s));
+    cli_buf_put(j, s, strlen(s));
 }
 
 /* Length of the valid UTF-8 sequence at p (1..4), or 0. */
@@ -52,55 +52,55 @@ static size_t utf8_len(const unsigned char *p)
 
 static void quoted(cli_json *j, const char *s)
 {
-    put(j, "\"", 1);
+    cli_buf_put(j, "\"", 1);
     for (const unsigned char *p = (const unsigned char *)s; *p;) {
         char esc[8];
         if (*p == '"' || *p == '\\') {
             esc[0] = '\\';
             esc[1] = (char)*p;
-            put(j, esc, 2);
+            cli_buf_put(j, esc, 2);
             p++;
         } else if (*p < 0x20 || *p == 0x7F) {
             snprintf(esc, sizeof esc, "\\u%04x", *p);
-            puts_(j, esc);
+            cli_buf_puts(j, esc);
             p++;
         } else if (*p < 0x80) {
-            put(j, (const char *)p, 1);
+            cli_buf_put(j, (const char *)p, 1);
             p++;
         } else {
             size_t n = utf8_len(p);
             if (n) {
-                put(j, (const char *)p, n);
+                cli_buf_put(j, (const char *)p, n);
                 p += n;
             } else {
-                puts_(j, "\\ufffd");
+                cli_buf_puts(j, "\\ufffd");
                 p++;
             }
         }
     }
-    put(j, "\"", 1);
+    cli_buf_put(j, "\"", 1);
 }
 
 /* The separator and key of the next member. */
 static void member(cli_json *j, const char *key)
 {
     if (j->count[j->depth]++)
-        put(j, ",", 1);
+        cli_buf_put(j, ",", 1);
     if (j->depth) {
-        put(j, "\n", 1);
+        cli_buf_put(j, "\n", 1);
         for (int i = 0; i < j->depth; i++)
-            put(j, "  ", 2);
+            cli_buf_put(j, "  ", 2);
     }
     if (key) {
         quoted(j, key);
-        put(j, ": ", 2);
+        cli_buf_put(j, ": ", 2);
     }
 }
 
 static void open_(cli_json *j, const char *key, const char *brace)
 {
     member(j, key);
-    puts_(j, brace);
+    cli_buf_puts(j, brace);
     if (j->depth + 1 < CLI_JSON_DEPTH) {
         j->depth++;
         j->count[j->depth] = 0;
@@ -123,11 +123,11 @@ void cli_json_end(cli_json *j)
     char close = j->close[j->depth];
     j->depth--;
     if (had) {
-        put(j, "\n", 1);
+        cli_buf_put(j, "\n", 1);
         for (int i = 0; i < j->depth; i++)
-            put(j, "  ", 2);
+            cli_buf_put(j, "  ", 2);
     }
-    put(j, &close, 1);
+    cli_buf_put(j, &close, 1);
 }
 
 void cli_json_str(cli_json *j, const char *key, const char *value)
@@ -136,7 +136,7 @@ void cli_json_str(cli_json *j, const char *key, const char *value)
     if (value)
         quoted(j, value);
     else
-        puts_(j, "null");
+        cli_buf_puts(j, "null");
 }
 
 void cli_json_num(cli_json *j, const char *key, double value)
@@ -147,7 +147,7 @@ void cli_json_num(cli_json *j, const char *key, double value)
         snprintf(b, sizeof b, "%.17g", value);
     else
         snprintf(b, sizeof b, "null");
-    puts_(j, b);
+    cli_buf_puts(j, b);
 }
 
 void cli_json_seconds(cli_json *j, const char *key, double seconds)
@@ -155,7 +155,7 @@ void cli_json_seconds(cli_json *j, const char *key, double seconds)
     member(j, key);
     char b[40];
     snprintf(b, sizeof b, "%.6f", isfinite(seconds) && seconds > 0 ? seconds : 0.0);
-    puts_(j, b);
+    cli_buf_puts(j, b);
 }
 
 void cli_json_uint(cli_json *j, const char *key, uint64_t value)
@@ -163,13 +163,13 @@ void cli_json_uint(cli_json *j, const char *key, uint64_t value)
     member(j, key);
     char b[32];
     snprintf(b, sizeof b, "%llu", (unsigned long long)value);
-    puts_(j, b);
+    cli_buf_puts(j, b);
 }
 
 void cli_json_bool(cli_json *j, const char *key, int value)
 {
     member(j, key);
-    puts_(j, value ? "true" : "false");
+    cli_buf_puts(j, value ? "true" : "false");
 }
 
 void cli_json_free(cli_json *j)
@@ -198,7 +198,7 @@ int cli_report_open(cli_report *r, const char *path)
 int cli_report_commit(cli_report *r, cli_json *j)
 {
     char err[512];
-    put(j, "\n", 1);
+    cli_buf_put(j, "\n", 1);
     if (j->oom || j->depth) {
         cli_error("%s: out of memory for the report", r->path);
         cli_report_abort(r);

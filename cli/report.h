@@ -34,6 +34,9 @@ void cli_json_seconds(cli_json *j, const char *key, double seconds);
 void cli_json_uint(cli_json *j, const char *key, uint64_t value);
 void cli_json_bool(cli_json *j, const char *key, int value);
 void cli_json_free(cli_json *j);
+/* Raw text into the buffer (for other text formats: --plan). */
+void cli_buf_put(cli_json *j, const char *s, size_t n);
+void cli_buf_puts(cli_json *j, const char *s);
 
 /* The report's output, opened before any work so that an unwritable
  * path fails first. path "-": standard output. 0 after a message. */

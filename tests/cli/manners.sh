@@ -207,4 +207,41 @@ check "no temp files of reports" test -z "$(ls -A "$T" | grep '\.tmp')"
 expect_rc 0 "$BAKE" -M "$T/rep.d" --light Spot --size 32 --report "$T/r2.json" -o "$T/rep3" "$CAMS"
 check "the report is a target of the depfile" grep -q "r2.json" "$T/rep.d"
 
+# --- 5. --plan FILE: the jobs as a ninja file; ninja runs them ---
+if command -v ninja >/dev/null 2>&1; then
+    mkdir -p "$T/nj" && cp "$T/room.bin" "$T/checker.png" "$CAMS" "$T/qlights.json" "$T/nj/"
+    # ninja runs from the directory the plan was made in
+    expect_rc 0 sh -c "cd '$T/nj' && '$BAKE' --lights qlights.json --size 40 --format exr-float --plan bake.ninja -o maps cams.gltf"
+    check "--plan bakes nothing itself" test ! -e "$T/nj/maps/Spot.exr"
+    check "--plan: one edge per light, with depfile and deps = gcc" sh -c \
+        "test \$(grep -c '^build ' '$T/nj/bake.ninja') -eq 3 && grep -q '^  depfile = \$out.d' '$T/nj/bake.ninja' && grep -q '^  deps = gcc' '$T/nj/bake.ninja'"
+    expect_rc 0 sh -c "cd '$T/nj' && ninja -f bake.ninja"
+    expect_rc 0 "$BAKE" -q --lights "$T/nj/qlights.json" --size 40 --format exr-float -o "$T/nj/plain" "$T/nj/cams.gltf"
+    for f in Spot.exr Bulb.exr Q_uote_back_sl_ash___.exr; do
+        check "ninja's $f = plain elm-bake -o DIR's" cmp -s "$T/nj/maps/$f" "$T/nj/plain/$f"
+    done
+    check "the plain run named the odd light as expected" test -s "$T/nj/plain/Q_uote_back_sl_ash___.exr"
+    expect_rc 0 sh -c "cd '$T/nj' && ninja -f bake.ninja"
+    check "a second ninja run does nothing" grep -q "no work to do" "$T/out"
+    check "ninja took the depfiles (the texture is a dependency)" sh -c \
+        "cd '$T/nj' && ninja -f bake.ninja -t deps maps/Spot.exr | grep -q '/checker.png'"
+    check "the depfiles are consumed" test ! -e "$T/nj/maps/Spot.exr.d"
+    sleep 1; touch "$T/nj/cams.gltf"
+    expect_rc 0 sh -c "cd '$T/nj' && ninja -f bake.ninja"
+    check "touching the scene rebakes every light" grep -q '\[3/3\]' "$T/out"
+    sleep 1; touch "$T/nj/checker.png"
+    expect_rc 0 sh -c "cd '$T/nj' && ninja -f bake.ninja maps/Spot.exr"
+    check "touching a texture rebakes (ninja learnt it from the depfile)" grep -q '\[1/1\] elm-bake maps/Spot.exr' "$T/out"
+    sleep 1; touch "$T/nj/qlights.json"
+    expect_rc 0 sh -c "cd '$T/nj' && ninja -f bake.ninja -n"
+    check "touching the lights file rebakes" grep -q '\[3/3\]' "$T/out"
+    check "the outputs are still the plain ones" cmp -s "$T/nj/maps/Bulb.exr" "$T/nj/plain/Bulb.exr"
+    expect_rc 2 "$BAKE" --plan "$T/x.ninja" -o - "$CAMS"
+    expect_err "the jobs need output files"
+    expect_rc 2 sh -c "'$BAKE' --plan '$T/x.ninja' -o '$T/x' - <'$T/cams.glb'"
+    expect_rc 4 "$BAKE" --plan "$T/nodir/x.ninja" -o "$T/x" "$CAMS"
+else
+    bad "ninja (ninja-build) is not installed: setup.sh installs it"
+fi
+
 summary manners
