@@ -192,6 +192,10 @@ void cli_progress_line(const char *fmt, ...)
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
+    if (cli_progress == 2) {    /* not a terminal: plain lines, no escapes */
+        fprintf(stderr, "%s: %s\n", cli_prog, buf);
+        return;
+    }
     fprintf(stderr, "\r\033[K%s", buf);
     fflush(stderr);
     progress_shown = 1;
@@ -525,4 +529,161 @@ int cli_ensure_dir(const char *path)
     if (stat(path, &sb) == 0)
         return S_ISDIR(sb.st_mode) ? 0 : ENOTDIR;
     return mkdir(path, 0777) == 0 || errno == EEXIST ? 0 : errno;
+}
+
+int cli_camera_find(const elm_scene *s, const char *scene_path, const char *sel)
+{
+    if (!s->camera_count) {
+        cli_error("%s: the scene has no cameras: give one with --eye X,Y,Z --target X,Y,Z", scene_path);
+        return -1;
+    }
+    int found = -1;
+    unsigned long want = 0;
+    if (sel) {
+        for (uint32_t k = 0; k < s->camera_count && found < 0; k++)
+            if (strcmp(s->cameras[k].name, sel) == 0)
+                found = (int)k;
+        if (found >= 0)
+            return found;
+        if (!cli_parse_uint(sel, UINT32_MAX, &want))
+            want = ULONG_MAX;
+    }
+    /* By index: the first placement of cameras[want]; by default: the
+     * lowest index placed (its first placement). */
+    for (uint32_t k = 0; k < s->camera_count; k++) {
+        uint32_t src = s->cameras[k].source;
+        if (sel) {
+            if (src == want)
+                return (int)k;
+        } else if (found < 0 || src < s->cameras[found].source) {
+            found = (int)k;
+        }
+    }
+    if (found >= 0)
+        return found;
+    char names[512] = "";
+    for (uint32_t k = 0; k < s->camera_count && strlen(names) < 400; k++) {
+        char one[96];
+        snprintf(one, sizeof one, "%s%.60s (cameras[%u])", k ? ", " : "", s->cameras[k].name,
+                 s->cameras[k].source);
+        strncat(names, one, sizeof names - strlen(names) - 1);
+    }
+    if (want != ULONG_MAX)
+        cli_error("%s: no camera named \"%s\", and no node of the scene places cameras[%lu] (cameras: %s)",
+                  scene_path, sel, want, names);
+    else
+        cli_error("%s: no camera named \"%s\" (cameras: %s; or a cameras[] index)", scene_path, sel, names);
+    return -1;
+}
+
+int cli_stdout_ok(void)
+{
+    if (isatty(1)) {
+        cli_error("refusing to write an image to a terminal (-o -): redirect standard output");
+        return 0;
+    }
+    return 1;
+}
+
+/* The scene from standard input, its head checked first
+ * (elm_gltf_stream_head): a GLB is read up to its declared length and no
+ * further; reading stops as soon as the input is known not to be glTF (1 GiB
+ * of zeros used to be read in full before the magic was looked at). */
+static elm_status read_scene_stdin(const elm_limits *limits, void **out, size_t *out_size, char *err, size_t err_size)
+{
+    unsigned char head[64];
+    size_t n = 0;
+    int eof = 0;
+    while (n < 12 && !eof) {
+        ssize_t r = read(0, head + n, 12 - n);
+        if (r < 0 && errno == EINTR)
+            continue;
+        if (r < 0) {
+            snprintf(err, err_size, "%s", strerror(errno));
+            return ELM_ERR_IO;
+        }
+        eof = r == 0;
+        n += (size_t)r;
+    }
+    uint64_t total = 0;
+    elm_status st = elm_gltf_stream_head(head, n, eof, limits, &total, err, err_size);
+    if (st != ELM_OK)
+        return st;
+    if (total) {                /* GLB: exactly its declared length */
+        unsigned char *all = malloc((size_t)total);
+        if (!all) {
+            snprintf(err, err_size, "out of memory for the GLB's %llu bytes", (unsigned long long)total);
+            return ELM_ERR_OUT_OF_MEMORY;
+        }
+        memcpy(all, head, n);
+        while (n < total && !eof) {
+            ssize_t r = read(0, all + n, (size_t)(total - n));
+            if (r < 0 && errno == EINTR)
+                continue;
+            if (r < 0) {
+                snprintf(err, err_size, "%s", strerror(errno));
+                free(all);
+                return ELM_ERR_IO;
+            }
+            eof = r == 0;
+            n += (size_t)r;
+        }
+        *out = all;
+        *out_size = n;          /* short: the loader reports the truncation */
+        return ELM_OK;
+    }
+    void *rest = NULL;
+    size_t rn = 0;
+    if (!eof && !cli_read_fd(0, limits->max_file_bytes - n, &rest, &rn)) {
+        int e = errno;
+        snprintf(err, err_size, "%s", e == EFBIG ? "more than the input size limit" : strerror(e));
+        return e == EFBIG ? ELM_ERR_LIMIT : ELM_ERR_IO;
+    }
+    unsigned char *all = malloc(n + rn + 1);
+    if (!all) {
+        free(rest);
+        snprintf(err, err_size, "out of memory");
+        return ELM_ERR_OUT_OF_MEMORY;
+    }
+    memcpy(all, head, n);
+    if (rn)
+        memcpy(all + n, rest, rn);
+    free(rest);
+    *out = all;
+    *out_size = n + rn;
+    return ELM_OK;
+}
+
+int cli_scene_load(elm_gltf_desc *gd, elm_scene **out_scene)
+{
+    *out_scene = NULL;
+    void *stdin_data = NULL;
+    if (strcmp(gd->path, "-") == 0) {
+        if (isatty(0)) {
+            cli_error("refusing to read a binary scene from a terminal (SCENE is -)");
+            return EXIT_USAGE;
+        }
+        size_t n = 0;
+        char herr[256] = "";
+        elm_limits limits = gd->limits;
+        elm_limits_resolve(&limits);
+        elm_status hst = read_scene_stdin(&limits, &stdin_data, &n, herr, sizeof herr);
+        if (hst != ELM_OK) {
+            cli_error("<stdin>: %s", herr);
+            return cli_exit_for(hst);
+        }
+        gd->path = "<stdin>";
+        gd->data = stdin_data;
+        gd->data_size = n;
+    }
+    char err[1024] = "";
+    elm_status st = elm_gltf_load(gd, out_scene, err, sizeof err);
+    free(stdin_data);
+    gd->data = NULL;
+    gd->data_size = 0;
+    if (st != ELM_OK) {
+        cli_error("%s", err[0] ? err : elm_status_string(st));
+        return cli_exit_for(st);
+    }
+    return EXIT_OK;
 }

@@ -387,7 +387,7 @@ static elm_status need_context(elm_job *j, char *err, size_t err_size)
 {
     if (j->ctx)
         return ELM_OK;
-    elm_context_desc cd = { j->log, j->threads > 2 ? 2 : j->threads };
+    elm_context_desc cd = { .log = j->log, .threads = j->threads > 2 ? 2 : j->threads };
     j->last_error[0] = '\0';
     elm_status st = elm_context_create(&cd, &j->ctx);
     if (st != ELM_OK) {
@@ -437,8 +437,8 @@ elm_status elm_job_write(const elm_job *job, uint32_t i, const elm_map *map, con
     if (!jl || !map || !path)
         return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_write: invalid arguments");
     const elm_light *l = &job->scene->lights[i];
-    elm_write_desc wd = { jl->def.format, job->threads, 0, 0.0, elm_light_type_name(l->type), l->name,
-                          jl->digest, job->software };
+    elm_write_desc wd = { .format = jl->def.format, .threads = job->threads, .light_type = elm_light_type_name(l->type),
+                          .light_name = l->name, .digest = jl->digest, .software = job->software };
     return elm_map_write_file(path, map, &wd, err, err_size);
 }
 
