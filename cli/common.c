@@ -554,3 +554,13 @@ int cli_ensure_dir(const char *path)
         return S_ISDIR(sb.st_mode) ? 0 : ENOTDIR;
     return mkdir(path, 0777) == 0 || errno == EEXIST ? 0 : errno;
 }
+
+int cli_parse_pipeline(const char *arg, int *out_paper)
+{
+    if (strcmp(arg, "elm") == 0 || strcmp(arg, "paper") == 0) {
+        *out_paper = arg[0] == 'p';
+        return 1;
+    }
+    cli_error("--pipeline: unknown pipeline '%s' (elm, paper)", arg);
+    return 0;
+}

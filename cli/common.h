@@ -81,6 +81,9 @@ int cli_depfile_write(const char *path, const cli_paths *targets, const cli_path
  * instances, texture-dim, texture-bytes, memory-bytes. 0 and a message
  * on error. */
 int cli_parse_limit(const char *arg, elm_limits *l);
+/* --pipeline elm|paper: *out_paper = 1 for paper. Prints the error and
+ * returns 0 for anything else. */
+int cli_parse_pipeline(const char *arg, int *out_paper);
 
 /* The camera image's format from -o's extension (.exr, or .png with
  * bits 8 or 16); 0 after a usage message. */

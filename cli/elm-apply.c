@@ -31,6 +31,7 @@ static void usage(FILE *f)
         "                 [--base none|ambient:R,G,B|unlit] [--filter nearest|pcf[:R]]\n"
         "                 [--exposure EV] [--bits 8|16] [--masks DIR] [--strict]\n"
         "                 [--lights FILE] [--scene N] [-M DEPFILE] [-j N] [--[no-]progress]\n"
+        "                 [--pipeline elm|paper]\n"
         "                 SCENE ELM...\n"
         "\n"
         "Renders the scene from a camera and lights it with extended light maps\n"
@@ -53,6 +54,8 @@ static void usage(FILE *f)
         "                       128 not covered\n"
         "      --strict         a map that does not match the scene is an error\n"
         "      --limit NAME=N   override a resource limit (see LIMITS in elm-bake(1))\n"
+        "      --pipeline P     elm (default) or paper: the paper's fixed-function final\n"
+        "                       pass (8-bit framebuffer, alpha test, maps <= 1024)\n"
         "      --lights FILE    the light definitions the maps were baked with\n"
         "      --scene N        glTF scene N instead of the default scene\n"
         "  -M, --depfile FILE   write a make/ninja depfile listing every file read\n"
@@ -182,7 +185,8 @@ int main(int argc, char **argv)
     uint32_t radius = 0;
     int progress = isatty(2);
     enum { O_CAMERA = 256, O_EYE, O_TARGET, O_UP, O_FOV, O_SIZE, O_BASE, O_FILTER, O_EXPOSURE, O_BITS,
-           O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS, O_LIMIT };
+           O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS, O_LIMIT, O_PIPELINE };
+    int paper = 0, have_filter = 0;
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "camera", required_argument, NULL, O_CAMERA },
         { "eye", required_argument, NULL, O_EYE }, { "target", required_argument, NULL, O_TARGET },
@@ -190,7 +194,7 @@ int main(int argc, char **argv)
         { "size", required_argument, NULL, O_SIZE }, { "base", required_argument, NULL, O_BASE },
         { "filter", required_argument, NULL, O_FILTER }, { "exposure", required_argument, NULL, O_EXPOSURE },
         { "bits", required_argument, NULL, O_BITS }, { "masks", required_argument, NULL, O_MASKS },
-        { "limit", required_argument, NULL, O_LIMIT },
+        { "limit", required_argument, NULL, O_LIMIT }, { "pipeline", required_argument, NULL, O_PIPELINE },
         { "strict", no_argument, NULL, O_STRICT }, { "lights", required_argument, NULL, O_LIGHTS },
         { "scene", required_argument, NULL, O_SCENE }, { "depfile", required_argument, NULL, 'M' },
         { "threads", required_argument, NULL, 'j' }, { "progress", no_argument, NULL, O_PROGRESS },
@@ -234,6 +238,7 @@ int main(int argc, char **argv)
                 return EXIT_USAGE;
             break;
         case O_FILTER:
+            have_filter = 1;
             if (strcmp(optarg, "nearest") == 0) {
                 filter = ELM_SHADOW_NEAREST;
             } else if (strcmp(optarg, "pcf") == 0) {
@@ -263,6 +268,10 @@ int main(int argc, char **argv)
             have_bits = 1;
             break;
         case O_MASKS: masks_dir = optarg; break;
+        case O_PIPELINE:
+            if (!cli_parse_pipeline(optarg, &paper))
+                return EXIT_USAGE;
+            break;
         case O_STRICT: strict = 1; break;
         case O_LIMIT:
             if (!cli_parse_limit(optarg, &limits))
@@ -310,6 +319,8 @@ int main(int argc, char **argv)
     double dir[3];
     if (!cli_view_check(have_eye, have_target, have_up, have_fov, camera_sel != NULL, eye, target, up, dir))
         return EXIT_USAGE;
+    if (paper && have_filter)
+        cli_warn("note: --pipeline paper makes the paper's single comparison (nearest texel); --filter is ignored");
     cli_progress = progress;
     if (threads <= 0) {
         long n = sysconf(_SC_NPROCESSORS_ONLN);
@@ -343,6 +354,7 @@ int main(int argc, char **argv)
     view_job *views = NULL;
     int nviews = 0, all_cameras = 0;
     elm_context *ctx = NULL;
+    elm_paper *pctx = NULL;
     elm_final_pass *pass = NULL;
     float *image = NULL;
     uint8_t **mask_px = NULL;
@@ -583,13 +595,13 @@ int main(int argc, char **argv)
 
     /* ---- render ---- */
     elm_context_desc cd = { log, threads > 2 ? 2 : threads };
-    st = elm_context_create(&cd, &ctx);
+    st = paper ? elm_paper_create(&cd, &pctx) : elm_context_create(&cd, &ctx);
     if (st != ELM_OK) {
         rc = EXIT_RENDER;
         goto done;
     }
     double t_upload = cli_now();
-    st = elm_final_pass_create(ctx, scene, &log, &pass);
+    st = paper ? ELM_OK : elm_final_pass_create(ctx, scene, &log, &pass);
     if (st != ELM_OK) {
         rc = cli_exit_for(st);
         goto done;
@@ -639,7 +651,19 @@ int main(int argc, char **argv)
         ad.threads = threads;
         ad.log = log;
         elm_apply_stats as;
-        st = elm_final_pass_render(pass, mp, (uint32_t)nmaps, &ad, NULL, &as, image, masks_dir ? mask_px : NULL);
+        if (paper) {
+            elm_paper_apply_info pi;
+            memset(&as, 0, sizeof as);
+            st = elm_paper_apply(pctx, scene, mp, (uint32_t)nmaps, &ad, &pi, image, masks_dir ? mask_px : NULL);
+            as.render = pi.render;
+            as.covered_pixels = pi.covered_pixels;
+            as.triangles_drawn = pi.triangles_drawn;
+            if (st == ELM_OK)
+                cli_info("camera \"%s\" (paper pipeline): %u passes (+%u for masks), frame scale %.6g, "
+                         "render %.3f s", vj->name, pi.passes, pi.mask_passes, pi.frame_scale, pi.render);
+        } else {
+            st = elm_final_pass_render(pass, mp, (uint32_t)nmaps, &ad, NULL, &as, image, masks_dir ? mask_px : NULL);
+        }
         if (st != ELM_OK) {
             cli_error("camera \"%s\": rendering failed: %s", vj->name, elm_status_string(st));
             rc = st == ELM_ERR_INVALID_ARGUMENT ? EXIT_INPUT : cli_exit_for(st);
@@ -725,6 +749,7 @@ done:
     free(image);
     elm_final_pass_destroy(pass);
     elm_context_destroy(ctx);
+    elm_paper_destroy(pctx);
     if (maps)
         for (int i = 0; i < nmaps; i++)
             elm_map_destroy(maps[i].map);

@@ -25,7 +25,8 @@ static void usage(FILE *f)
         "usage: elm-bake [-qvV] [-o OUT] [--lights FILE] [--light NAME]... [--scene N]\n"
         "                [--size N] [--format FMT] [--bias C[,S[,A]]] [--near Z] [--far Z]\n"
         "                [--ambient R,G,B] [-j N] [--list-lights] [--[no-]progress]\n"
-        "                [-M DEPFILE] [--asset-root DIR] [--limit NAME=N]... SCENE\n"
+        "                [-M DEPFILE] [--asset-root DIR] [--limit NAME=N]...\n"
+        "                [--pipeline elm|paper] [--paper-specular X,Y,Z[,N]] SCENE\n"
         "\n"
         "Bakes one extended light map (RGB light channel, A shadow channel) per light\n"
         "of a glTF 2.0 scene (.gltf, .glb, or - for a .glb on standard input).\n"
@@ -46,6 +47,10 @@ static void usage(FILE *f)
         "  -M, --depfile FILE   write a make/ninja depfile listing every file read\n"
         "      --asset-root DIR folder for external URIs when SCENE is - (stdin)\n"
         "      --limit NAME=N   override a resource limit (see LIMITS in elm-bake(1))\n"
+        "      --pipeline P     elm (default) or paper: the paper's fixed-function GL,\n"
+        "                       8-bit framebuffer, maps <= 1024 (see PIPELINES)\n"
+        "      --paper-specular X,Y,Z[,N]  paper: its specular trick, a second light at\n"
+        "                       the camera X,Y,Z with GL_SHININESS N (default 32)\n"
         "      --progress, --no-progress  progress on stderr (default: when a terminal)\n"
         "  -q, --quiet          errors only;  -v, --verbose: per-stage times\n"
         "  -h, --help           this help;    -V, --version: version\n");
@@ -142,7 +147,9 @@ int main(int argc, char **argv)
     elm_out_format cl_format = ELM_FORMAT_DEFAULT;
     int cl_ambient = 0;
     enum { O_LIGHTS = 256, O_LIGHT, O_SCENE, O_SIZE, O_FORMAT, O_BIAS, O_NEAR, O_FAR, O_AMBIENT,
-           O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT, O_LIMIT };
+           O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT, O_LIMIT, O_PIPELINE, O_PAPER_SPECULAR };
+    int paper = 0;
+    elm_paper_bake_options popt = { 0 };
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "lights", required_argument, NULL, O_LIGHTS },
         { "light", required_argument, NULL, O_LIGHT }, { "scene", required_argument, NULL, O_SCENE },
@@ -152,6 +159,8 @@ int main(int argc, char **argv)
         { "threads", required_argument, NULL, 'j' }, { "list-lights", no_argument, NULL, O_LIST },
         { "progress", no_argument, NULL, O_PROGRESS }, { "no-progress", no_argument, NULL, O_NO_PROGRESS },
         { "limit", required_argument, NULL, O_LIMIT },
+        { "pipeline", required_argument, NULL, O_PIPELINE },
+        { "paper-specular", required_argument, NULL, O_PAPER_SPECULAR },
         { "depfile", required_argument, NULL, 'M' }, { "asset-root", required_argument, NULL, O_ASSET_ROOT },
         { "quiet", no_argument, NULL, 'q' }, { "verbose", no_argument, NULL, 'v' },
         { "help", no_argument, NULL, 'h' }, { "version", no_argument, NULL, 'V' },
@@ -213,6 +222,22 @@ int main(int argc, char **argv)
             if (!cli_parse_limit(optarg, &limits))
                 return EXIT_USAGE;
             break;
+        case O_PIPELINE:
+            if (!cli_parse_pipeline(optarg, &paper))
+                return EXIT_USAGE;
+            break;
+        case O_PAPER_SPECULAR: {
+            double sv[4];
+            int n = cli_parse_doubles(optarg, sv, 4);
+            if (n < 3 || (n == 4 && !(sv[3] > 0 && sv[3] <= 128))) {
+                cli_error("--paper-specular: need X,Y,Z[,SHININESS in (0,128]], not '%s'", optarg);
+                return EXIT_USAGE;
+            }
+            popt.specular = 1;
+            memcpy(popt.eye, sv, sizeof popt.eye);
+            popt.shininess = n == 4 ? sv[3] : 32.0;
+            break;
+        }
         case O_PROGRESS: progress = 1; break;
         case O_NO_PROGRESS: progress = 0; break;
         case 'q': cli_verbosity = 0; break;
@@ -233,6 +258,15 @@ int main(int argc, char **argv)
     }
     if (cl.near_plane > 0 && cl.far_plane > 0 && cl.near_plane >= cl.far_plane) {
         cli_error("--near %g must be smaller than --far %g", cl.near_plane, cl.far_plane);
+        return EXIT_USAGE;
+    }
+    if (paper && cl.resolution > ELM_PAPER_MAX_RESOLUTION) {
+        cli_error("--size %u: the paper's pipeline renders maps of at most %u^2 (its 8-bit "
+                  "framebuffer); use --pipeline elm for larger maps", cl.resolution, ELM_PAPER_MAX_RESOLUTION);
+        return EXIT_USAGE;
+    }
+    if (popt.specular && !paper) {
+        cli_error("--paper-specular needs --pipeline paper");
         return EXIT_USAGE;
     }
     cli_progress = progress;
@@ -321,6 +355,7 @@ int main(int argc, char **argv)
     job *jobs = NULL;
     int njobs = 0;
     elm_context *ctx = NULL;
+    elm_paper *pctx = NULL;
 
     if (!scene->light_count) {
         cli_error("%s: the scene has no lights (KHR_lights_punctual); give some with --lights FILE", scene_path);
@@ -451,6 +486,10 @@ int main(int argc, char **argv)
         if (!j->def.format)
             j->def.format = ELM_FORMAT_EXR;
         j->def.bake.depth_bits = depth_bits(j->def.format);
+        if (paper && !j->def.bake.set_bias_constant) {
+            j->def.bake.bias_constant = ELM_PAPER_DEFAULT_BIAS;
+            j->def.bake.set_bias_constant = 1;
+        }
         elm_status ps = elm_bake_params_resolve(scene, j->light, &j->def.bake, &log, &j->params);
         if (ps != ELM_OK) {
             rc = EXIT_INPUT;
@@ -459,6 +498,12 @@ int main(int argc, char **argv)
         /* The map is one float RGBA buffer: hold it to the memory budget
          * before rendering anything. */
         uint64_t r = j->params.resolution;
+        if (paper && r > ELM_PAPER_MAX_RESOLUTION) {
+            cli_error("light \"%s\": resolution %llu: the paper's pipeline renders maps of at most %u^2",
+                      j->light->name, (unsigned long long)r, ELM_PAPER_MAX_RESOLUTION);
+            rc = EXIT_INPUT;
+            goto done;
+        }
         uint64_t map_bytes = r * r * 16u * (j->params.layout == ELM_LAYOUT_CUBE ? 6u : 1u);
         if (map_bytes > limits.max_memory_bytes) {
             cli_error("light \"%s\": a %llu^2%s map needs %llu bytes, over the memory limit of %llu "
@@ -490,13 +535,13 @@ int main(int argc, char **argv)
     }
 
     elm_context_desc cd = { log, threads > 2 ? 2 : threads };
-    st = elm_context_create(&cd, &ctx);
+    st = paper ? elm_paper_create(&cd, &pctx) : elm_context_create(&cd, &ctx);
     if (st != ELM_OK) {
         rc = EXIT_RENDER;
         goto done;
     }
     double t_upload = cli_now();
-    st = elm_context_upload(ctx, scene);
+    st = paper ? ELM_OK : elm_context_upload(ctx, scene);
     if (st != ELM_OK) {
         rc = cli_exit_for(st);
         goto done;
@@ -511,17 +556,39 @@ int main(int argc, char **argv)
                           p->resolution, p->layout == ELM_LAYOUT_CUBE ? " x 6" : "");
         elm_bake_stats bs;
         elm_map *map = NULL;
-        st = elm_bake_run(ctx, scene, j->light, p, NULL, &bs, &map);
+        elm_paper_bake_info pinfo = { 0 };
+        if (paper) {
+            memset(&bs, 0, sizeof bs);
+            st = elm_paper_bake(pctx, scene, j->light, p, &popt, &pinfo, &map);
+            bs.render = pinfo.render;
+            if (st == ELM_OK)
+                cli_info("light \"%s\" (paper pipeline): GL scale %.6g, bias %.6g m, ramp near %.6g far %.6g, "
+                         "spot exponent %.1f cutoff %.1f deg, %u pass%s",
+                         j->light->name, pinfo.gl_scale, pinfo.bias, pinfo.near_plane, pinfo.far_plane,
+                         pinfo.spot_exponent, pinfo.spot_cutoff_deg, pinfo.passes, pinfo.passes == 1 ? "" : "es");
+        } else {
+            st = elm_bake_run(ctx, scene, j->light, p, NULL, &bs, &map);
+        }
         if (st != ELM_OK) {
             cli_error("light \"%s\": bake failed: %s", j->light->name, elm_status_string(st));
             rc = cli_exit_for(st);
             goto done;
         }
         char digest[17];
-        cli_map_digest(scene, j->light, &j->params, digest);
+        elm_bake_params dp = j->params;
+        if (paper) {    /* the map records the paper's bias in metres: digest what elm-apply sees */
+            dp.bias_constant = map->bias_constant;
+            dp.bias_slope = map->bias_slope;
+            dp.bias_absolute = map->bias_absolute;
+        }
+        cli_map_digest(scene, j->light, &dp, digest);
         char software[64];
         snprintf(software, sizeof software, "elm-bake %s", ELM_VERSION_STRING);
-        elm_write_desc wd = { j->def.format, threads, 0, 0.0, type_name(j->light->type), j->light->name, digest, software };
+        elm_write_desc wd = { j->def.format, threads, 0, 0.0, type_name(j->light->type), j->light->name, digest, software, NULL, 0.0 };
+        if (paper) {
+            wd.pipeline = popt.specular ? "paper+specular" : "paper";
+            wd.gl_scale = pinfo.gl_scale;
+        }
         double t_write = cli_now();
         st = elm_map_write_fd(to_stdout ? 1 : j->fd, map, &wd, err, sizeof err);
         t_write = cli_now() - t_write;
@@ -563,6 +630,7 @@ done:
     for (int i = 0; i < njobs; i++)
         elm_atomic_abort(jobs[i].out);
     elm_context_destroy(ctx);
+    elm_paper_destroy(pctx);
     cli_paths_free(&deps);
     cli_paths_free(&targets);
     free(jobs);

@@ -472,6 +472,67 @@ elm_status elm_apply_run(elm_context *ctx, const elm_scene *scene, const elm_map
                          uint32_t map_count, const elm_apply_desc *desc, volatile int *cancel,
                          elm_apply_stats *stats, float *out_pixels, uint8_t *const *out_masks);
 
+/* ------------------------------------------------ the paper's own pipeline */
+/* The pipeline as Brabec & Seidel describe it, for comparison with elm's
+ * (elm-bake/elm-apply --pipeline paper; core/paper.c has the details): a
+ * compatibility-profile OSMesa context, per-vertex fixed-function lighting
+ * (ambient + diffuse), GL_MODULATE texturing, an 8-bit RGBA framebuffer,
+ * the shadow channel by a 1D ramp texture through eye-linear texgen, maps
+ * of at most ELM_PAPER_MAX_RESOLUTION^2, and the final pass by projective
+ * texturing, the ramp for the camera-side z, an alpha test and additive
+ * blending. The maps it makes and reads are ordinary elm_maps. */
+#define ELM_PAPER_MAX_RESOLUTION 1024
+/* Default biasz of elm-bake --pipeline paper, in 8-bit depth steps
+ * (far - near) / 255 (measured: results/paper.md). */
+#define ELM_PAPER_DEFAULT_BIAS 1.5
+
+typedef struct elm_paper elm_paper;
+
+typedef struct elm_paper_bake_options {
+    double gl_scale;        /* GL colour = radiance * gl_scale; 0 = automatic
+                               (1 / the largest per-vertex radiance) */
+    int specular;           /* the paper's specular trick: a second light at */
+    double eye[3];          /* the camera position eye (world) */
+    double shininess;       /* GL_SHININESS; 0 = 32 */
+} elm_paper_bake_options;
+
+typedef struct elm_paper_bake_info {
+    double gl_scale;        /* the scale used */
+    double bias;            /* biasz, metres: bias_constant 8-bit steps of
+                               (far - near) / 255 + bias_absolute */
+    double near_plane, far_plane;   /* the ramp's (= the projection's) */
+    double spot_exponent, spot_cutoff_deg;
+    uint32_t passes;        /* generation passes (faces, masked draws) */
+    uint64_t saturated_texels;      /* texels at 255 in R, G or B */
+    double upload, render;  /* seconds */
+} elm_paper_bake_info;
+
+typedef struct elm_paper_apply_info {
+    uint32_t passes;        /* 1 (depth + base) + one per map (cube: 6) */
+    uint32_t mask_passes;   /* 2 per map face, only for the masks */
+    double frame_scale;     /* framebuffer value = radiance * frame_scale */
+    uint64_t triangles_drawn, covered_pixels;
+    double upload, render;
+} elm_paper_apply_info;
+
+elm_status elm_paper_create(const elm_context_desc *desc, elm_paper **out);
+void elm_paper_destroy(elm_paper *p);
+/* Bakes one light with params as elm_bake_params_resolve gave them
+ * (resolution <= 1024, else ELM_ERR_INVALID_ARGUMENT). bias_slope is not
+ * used: the ramp has no slope term. opt and info may be NULL. */
+elm_status elm_paper_bake(elm_paper *p, const elm_scene *scene, const elm_light *light,
+                          const elm_bake_params *params, const elm_paper_bake_options *opt,
+                          elm_paper_bake_info *info, elm_map **out_map);
+/* The final pass for maps of at most 1024^2 (any pipeline's). Uses
+ * desc's size, view, proj, base and ambient; filter is always the
+ * paper's single nearest comparison. Outputs as elm_final_pass_render. */
+elm_status elm_paper_apply(elm_paper *p, const elm_scene *scene, const elm_map *const *maps,
+                           uint32_t map_count, const elm_apply_desc *desc, elm_paper_apply_info *info,
+                           float *out_pixels, uint8_t *const *out_masks);
+/* GL_SPOT_EXPONENT for a glTF cone: least squares of cos^e against
+ * elm_spot_falloff over [0, outer], e in 0..128 by 0.1. */
+double elm_paper_spot_exponent(double inner_cone, double outer_cone);
+
 /* ---------------------------------------------------------------- math */
 /* Small column-major double 4x4 helpers, exposed for the formats and tests. */
 void elm_mat4_identity(double out[16]);

@@ -132,6 +132,10 @@ typedef struct elm_write_desc {
     const char *light_name;
     const char *digest;        /* input digest (hex) */
     const char *software;      /* e.g. "elm-bake 0.1.0" */
+    /* NULL: elm's pipeline (nothing written). Else elm:pipeline (e.g.
+     * "paper") and elm:glScale = gl_scale (GL colour = radiance * scale). */
+    const char *pipeline;
+    double gl_scale;
 } elm_write_desc;
 
 /* Writes the map to an already open file descriptor (the CLI handles temp

@@ -73,6 +73,11 @@
  *   elm:colorSpace    string  "linear sRGB/Rec.709 primaries"
  *   elm:inputDigest   string  digest of the inputs (16 hex digits)
  *   elm:software      string  e.g. "elm-bake 0.1.0"
+ *   elm:pipeline      string  optional: "paper" (or "paper+specular") for a
+ *                             map from elm-bake --pipeline paper: 8-bit
+ *                             RGB and A, fixed-function GL lighting
+ *   elm:glScale       double  with elm:pipeline: GL colour = radiance *
+ *                             glScale in that bake
  *   chromaticities    chromaticities  EXR only: Rec.709 primaries, D65
  *   elm:rgbTransfer   string  PNG only: "sRGB"
  *   elm:rgbScale      double  PNG only: s above
@@ -240,6 +245,10 @@ elm_status elm_meta_build(const elm_map *map, const elm_write_desc *desc,
     add_string(out, "elm:colorSpace", COLOR_SPACE, 0);
     add_string(out, "elm:inputDigest", desc->digest, 0);
     add_string(out, "elm:software", desc->software, 0);
+    if (desc->pipeline) {
+        add_string(out, "elm:pipeline", desc->pipeline, 0);
+        add_double(out, "elm:glScale", desc->gl_scale, 0);
+    }
     {
         static const double rec709[8] = {0.64, 0.33, 0.30, 0.60, 0.15, 0.06, 0.3127, 0.3290};
         elm_meta_entry *e = add(out, "chromaticities", ELM_META_CHROMATICITIES, ELM_META_EXR_ONLY);

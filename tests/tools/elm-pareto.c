@@ -70,7 +70,11 @@ static void usage(void)
         "                  [--up X,Y,Z] [--fov DEG]] [--size WxH] [--res 256,512,...]\n"
         "                  [--formats png8,png16,exr,exr-float] [--format-res N]\n"
         "                  [--biases C:S:A,...] [--filters nearest,pcf0,pcf1,...] [--runs N]\n"
-        "                  [--tag NAME] [--csv FILE] [--tmp DIR] [-j N] [--builtin spot|sun] SCENE|-\n");
+        "                  [--tag NAME] [--csv FILE] [--tmp DIR] [-j N] [--builtin spot|sun]\n"
+        "                  [--paper 256,512,1024|none] [--paper-biases STEPS,...] [--near Z] [--far Z]\n"
+        "                  SCENE|-\n"
+        "--paper: the paper's pipeline (elm_paper_bake + elm_paper_apply) at these map\n"
+        "sizes, as format and filter \"paper\", bias in 8-bit depth steps (default 1.5).\n");
 }
 
 /* ------------------------------------------------------------ builtin scenes */
@@ -232,7 +236,7 @@ static elm_scene *builtin_stage(const char *kind)
 /* ------------------------------------------------------------ the sweep */
 
 typedef struct bias { double c, s, a; } bias;
-typedef struct bake_pt { uint32_t res; elm_out_format fmt; bias b; } bake_pt;
+typedef struct bake_pt { uint32_t res; elm_out_format fmt; bias b; int paper; } bake_pt;
 typedef struct filt { elm_shadow_filter f; uint32_t r; } filt;
 
 typedef struct row {
@@ -248,6 +252,8 @@ typedef struct row {
 
 static const char *fmt_name(elm_out_format f)
 {
+    if ((int)f < 0)
+        return "paper";
     return f == ELM_FORMAT_PNG8 ? "png8" : f == ELM_FORMAT_PNG16 ? "png16" : f == ELM_FORMAT_EXR_FLOAT ? "exr-float" : "exr";
 }
 
@@ -271,7 +277,9 @@ static int split(char *s, char **out, int max)
 
 static void filt_name(const filt *f, char *buf, size_t n)
 {
-    if (f->f == ELM_SHADOW_NEAREST)
+    if ((int)f->f < 0)
+        snprintf(buf, n, "paper");
+    else if (f->f == ELM_SHADOW_NEAREST)
         snprintf(buf, n, "nearest");
     else
         snprintf(buf, n, "pcf%u", f->r);
@@ -307,7 +315,10 @@ int main(int argc, char **argv)
     char res_s[256] = "256,512,1024,2048,4096,8192", fmt_s[128] = "png8,png16,exr,exr-float";
     char bias_s[256] = "0:0:0,0.25:0.5:0,0.5:1:0,1:2:0,2:4:0,0.5:0:0,0:1:0", filt_s[128] = "nearest,pcf0,pcf1,pcf2,pcf4";
     enum { O_LIGHTS = 256, O_LIGHT, O_CAMERA, O_EYE, O_TARGET, O_UP, O_FOV, O_SIZE, O_RES, O_FORMATS, O_FRES,
-           O_BIASES, O_FILTERS, O_RUNS, O_TAG, O_CSV, O_TMP, O_BUILTIN };
+           O_BIASES, O_FILTERS, O_RUNS, O_TAG, O_CSV, O_TMP, O_BUILTIN, O_PAPER, O_PAPER_BIASES, O_NEAR, O_FAR };
+    char paper_s[128] = "256,512,1024", paper_bias_s[128] = "";
+    double fix_near = 0, fix_far = 0;
+    snprintf(paper_bias_s, sizeof paper_bias_s, "%g", ELM_PAPER_DEFAULT_BIAS);
     static const struct option opts[] = {
         { "lights", 1, NULL, O_LIGHTS }, { "light", 1, NULL, O_LIGHT }, { "camera", 1, NULL, O_CAMERA },
         { "eye", 1, NULL, O_EYE }, { "target", 1, NULL, O_TARGET }, { "up", 1, NULL, O_UP },
@@ -315,6 +326,8 @@ int main(int argc, char **argv)
         { "formats", 1, NULL, O_FORMATS }, { "format-res", 1, NULL, O_FRES }, { "biases", 1, NULL, O_BIASES },
         { "filters", 1, NULL, O_FILTERS }, { "runs", 1, NULL, O_RUNS }, { "tag", 1, NULL, O_TAG },
         { "csv", 1, NULL, O_CSV }, { "tmp", 1, NULL, O_TMP }, { "builtin", 1, NULL, O_BUILTIN },
+        { "paper", 1, NULL, O_PAPER }, { "paper-biases", 1, NULL, O_PAPER_BIASES },
+        { "near", 1, NULL, O_NEAR }, { "far", 1, NULL, O_FAR },
         { NULL, 0, NULL, 0 }
     };
     int c;
@@ -338,6 +351,10 @@ int main(int argc, char **argv)
         case O_CSV: csv_path = optarg; break;
         case O_TMP: tmp = optarg; break;
         case O_BUILTIN: builtin = optarg; break;
+        case O_PAPER: snprintf(paper_s, sizeof paper_s, "%s", optarg); break;
+        case O_PAPER_BIASES: snprintf(paper_bias_s, sizeof paper_bias_s, "%s", optarg); break;
+        case O_NEAR: fix_near = atof(optarg); break;
+        case O_FAR: fix_far = atof(optarg); break;
         case 'j': threads = atoi(optarg); break;
         default: usage(); return 2;
         }
@@ -428,6 +445,16 @@ int main(int argc, char **argv)
         if (!strcmp(tok[i], "nearest")) filts[nfilt++] = (filt){ ELM_SHADOW_NEAREST, 0 };
         else if (!strncmp(tok[i], "pcf", 3)) filts[nfilt++] = (filt){ ELM_SHADOW_PCF, (uint32_t)atoi(tok[i] + 3) };
     }
+    /* the paper's pipeline: resolutions x biases (8-bit steps) */
+    uint32_t paper_res[MAX_LIST];
+    double paper_b[MAX_LIST];
+    int npres = 0, npb = 0;
+    if (strcmp(paper_s, "none") != 0) {
+        n = split(paper_s, tok, MAX_LIST);
+        for (int i = 0; i < n; i++) paper_res[npres++] = (uint32_t)atoi(tok[i]);
+        n = split(paper_bias_s, tok, MAX_LIST);
+        for (int i = 0; i < n; i++) paper_b[npb++] = atof(tok[i]);
+    }
     const bias defb = { 0.5, 1.0, 0.0 };
     uint32_t maxres = 0;
     for (int i = 0; i < nres; i++) if (resl[i] > maxres) maxres = resl[i];
@@ -443,6 +470,9 @@ int main(int argc, char **argv)
         return 5;
     elm_final_pass *pass = NULL;
     if (elm_context_upload(ctx, scene) != ELM_OK || elm_final_pass_create(ctx, scene, &log, &pass) != ELM_OK)
+        return 5;
+    elm_paper *pctx = NULL;
+    if (npres && elm_paper_create(&(elm_context_desc){ log, threads > 2 ? 2 : threads }, &pctx) != ELM_OK)
         return 5;
     const size_t npx = (size_t)W * H;
     float *ref_px = malloc(npx * 4 * sizeof(float)), *elm_px = malloc(npx * 4 * sizeof(float));
@@ -513,27 +543,30 @@ int main(int argc, char **argv)
                 W, H, ref_build, ref_render);
 
         /* bake points: the star */
-        bake_pt bps[4 * MAX_LIST];
+        bake_pt bps[4 * MAX_LIST + MAX_LIST * MAX_LIST];
         int nbp = 0;
-        for (int i = 0; i < nres; i++) bps[nbp++] = (bake_pt){ resl[i], ELM_FORMAT_EXR, defb };
+        for (int i = 0; i < nres; i++) bps[nbp++] = (bake_pt){ resl[i], ELM_FORMAT_EXR, defb, 0 };
         for (int i = 0; i < nfmt; i++) {
-            if (fmts[i] != ELM_FORMAT_EXR) bps[nbp++] = (bake_pt){ 1024, fmts[i], defb };
-            if (format_res != 1024) bps[nbp++] = (bake_pt){ format_res, fmts[i], defb };
+            if (fmts[i] != ELM_FORMAT_EXR) bps[nbp++] = (bake_pt){ 1024, fmts[i], defb, 0 };
+            if (format_res != 1024) bps[nbp++] = (bake_pt){ format_res, fmts[i], defb, 0 };
         }
         for (int i = 0; i < nbias; i++)
             if (biases[i].c != defb.c || biases[i].s != defb.s || biases[i].a != defb.a)
-                bps[nbp++] = (bake_pt){ 1024, ELM_FORMAT_EXR, biases[i] };
+                bps[nbp++] = (bake_pt){ 1024, ELM_FORMAT_EXR, biases[i], 0 };
+        for (int i = 0; i < npres; i++)
+            for (int k = 0; k < npb; k++)
+                bps[nbp++] = (bake_pt){ paper_res[i], (elm_out_format)-1, { paper_b[k], 0, 0 }, 1 };
         /* dedupe */
         int m = 0;
         for (int i = 0; i < nbp; i++) {
             int dup = 0;
             for (int j = 0; j < m && !dup; j++)
-                dup = bps[j].res == bps[i].res && bps[j].fmt == bps[i].fmt && bps[j].b.c == bps[i].b.c &&
+                dup = bps[j].res == bps[i].res && bps[j].fmt == bps[i].fmt && bps[j].paper == bps[i].paper && bps[j].b.c == bps[i].b.c &&
                       bps[j].b.s == bps[i].b.s && bps[j].b.a == bps[i].b.a;
             if (!dup) bps[m++] = bps[i];
         }
         nbp = m;
-        row *rows = calloc((size_t)nbp * (size_t)nfilt, sizeof *rows);
+        row *rows = calloc((size_t)nbp * (size_t)(nfilt > 0 ? nfilt : 1), sizeof *rows);
         int nrows = 0;
         for (int bi = 0; bi < nbp; bi++) {
             bake_pt *bp = &bps[bi];
@@ -544,6 +577,10 @@ int main(int argc, char **argv)
             bd.bias_slope = bp->b.s; bd.set_bias_slope = 1;
             bd.bias_absolute = bp->b.a; bd.set_bias_absolute = 1;
             bd.depth_bits = bp->fmt == ELM_FORMAT_PNG8 ? 8 : bp->fmt == ELM_FORMAT_PNG16 ? 16 : 32;
+            bd.near_plane = fix_near;
+            bd.far_plane = fix_far;
+            /* the paper's maps are stored as EXR holding their 8-bit values */
+            elm_out_format wfmt = bp->paper ? ELM_FORMAT_EXR : bp->fmt;
             elm_bake_params params;
             if (elm_bake_params_resolve(scene, L, &bd, &log, &params) != ELM_OK)
                 continue;
@@ -554,7 +591,7 @@ int main(int argc, char **argv)
             }
             char path[4096];
             snprintf(path, sizeof path, "%s/elm-pareto-%d.%s", tmp, (int)getpid(),
-                     bp->fmt == ELM_FORMAT_PNG8 || bp->fmt == ELM_FORMAT_PNG16 ? "png" : "exr");
+                     wfmt == ELM_FORMAT_PNG8 || wfmt == ELM_FORMAT_PNG16 ? "png" : "exr");
             double tbk[99], twr[99], trd[99];
             unsigned long long bytes = 0;
             elm_map *map = NULL;
@@ -563,13 +600,16 @@ int main(int argc, char **argv)
                 elm_map *bm = NULL;
                 elm_bake_stats bs;
                 double t0 = now();
-                if (elm_bake_run(ctx, scene, L, &params, NULL, &bs, &bm) != ELM_OK) {
+                elm_paper_bake_info pbi;
+                if (bp->paper ? elm_paper_bake(pctx, scene, L, &params, NULL, &pbi, &bm) != ELM_OK
+                              : elm_bake_run(ctx, scene, L, &params, NULL, &bs, &bm) != ELM_OK) {
                     failed = 1;
                     break;
                 }
                 tbk[r] = now() - t0;
                 int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-                elm_write_desc wd = { bp->fmt, threads, 0, 0.0, type, L->name, scene->digest, "elm-pareto" };
+                elm_write_desc wd = { wfmt, threads, 0, 0.0, type, L->name, scene->digest, "elm-pareto",
+                                      bp->paper ? "paper" : NULL, bp->paper ? pbi.gl_scale : 0.0 };
                 t0 = now();
                 if (fd < 0 || elm_map_write_fd(fd, bm, &wd, err, sizeof err) != ELM_OK) {
                     fprintf(stderr, "elm-pareto: write: %s\n", err);
@@ -616,11 +656,12 @@ int main(int argc, char **argv)
                 double pixel = cam_ortho ? 2.0 / (cam_fy * H) : 2.0 * fabs(c2[2]) / (cam_fy * H);
                 tpp[i] = texel > 0 ? (float)(pixel / texel) : 0;
             }
-            for (int fi = 0; fi < nfilt; fi++) {
+            const filt paper_filt = { (elm_shadow_filter)-1, 0 };
+            for (int fi = 0; fi < (bp->paper ? 1 : nfilt); fi++) {
                 row *rw = &rows[nrows];
                 rw->bp = *bp;
-                rw->fl = filts[fi];
-                rw->is_default = bp->res == 1024 && bp->fmt == ELM_FORMAT_EXR && bp->b.c == defb.c &&
+                rw->fl = bp->paper ? paper_filt : filts[fi];
+                rw->is_default = !bp->paper && bp->res == 1024 && bp->fmt == ELM_FORMAT_EXR && bp->b.c == defb.c &&
                                  bp->b.s == defb.s && bp->b.a == defb.a && filts[fi].f == ELM_SHADOW_PCF &&
                                  filts[fi].r == 1;
                 elm_apply_desc ad;
@@ -639,7 +680,8 @@ int main(int argc, char **argv)
                 int bad = 0;
                 for (int r = 0; r < runs; r++) {
                     double t0 = now();
-                    if (elm_final_pass_render(pass, mp, 1, &ad, NULL, NULL, elm_px, em) != ELM_OK) {
+                    if (bp->paper ? elm_paper_apply(pctx, scene, mp, 1, &ad, NULL, elm_px, em) != ELM_OK
+                                  : elm_final_pass_render(pass, mp, 1, &ad, NULL, NULL, elm_px, em) != ELM_OK) {
                         bad = 1;
                         break;
                     }
@@ -657,7 +699,7 @@ int main(int argc, char **argv)
                 elm_compare(&cd, &rw->mm, &rw->rm);
                 nrows++;
                 char fname[32];
-                filt_name(&filts[fi], fname, sizeof fname);
+                filt_name(&rw->fl, fname, sizeof fname);
                 fprintf(stderr, "elm-pareto: %s/%s %5u %-9s bias %g,%g,%g %-7s bake %.3f+%.3f s apply %.4f s: "
                         "mask %.3f%% (out %.3f%%) relRMSE %.4f%s\n", tag, L->name, bp->res, fmt_name(bp->fmt),
                         bp->b.c, bp->b.s, bp->b.a, fname, bake_s, write_s, rw->apply_s, rw->mm.mismatch_pct,
@@ -692,6 +734,7 @@ int main(int argc, char **argv)
         fclose(csv);
     free(ref_px); free(elm_px); free(tpp); free(ref_m); free(elm_m); free(pos); free(hit);
     elm_final_pass_destroy(pass);
+    elm_paper_destroy(pctx);
     elm_context_destroy(ctx);
     elm_scene_destroy(scene);
     return 0;

@@ -582,7 +582,7 @@ static void test_formats(elm_context *ctx)
         char path[128], err[512] = "";
         snprintf(path, sizeof path, "%s/%d.elm", dir, i);
         int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        elm_write_desc wd = { fmts[i].f, 2, 0, 0.0, "spot", "spot", "0000000000000000", "test" };
+        elm_write_desc wd = { fmts[i].f, 2, 0, 0.0, "spot", "spot", "0000000000000000", "test", NULL, 0.0 };
         CHECK(fd >= 0 && elm_map_write_fd(fd, map, &wd, err, sizeof err) == ELM_OK);
         if (fd >= 0)
             close(fd);
