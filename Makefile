@@ -111,7 +111,13 @@ PARETO_OBJ  := $(call obj,tests/tools/elm-pareto.c)
 REF_TESTS   := $(B)/tests/test_ref $(B)/tests/test_stress
 REF_LIBS    := $(LIBREF) $(LINK_LIBS) $(EMBREE_LIBS)
 
-all: $(B)/elm-ref $(B)/elm-pareto
+all: $(B)/elm-ref $(B)/elm-pareto $(B)/elm-compare
+
+# elm-compare: elm_compare on image files, for tests/cli/paper.sh.
+$(B)/elm-compare: tests/tools/elm-compare.cpp $(LIBREF) $(LIBELM) core/ref.h
+	@mkdir -p $(dir $@)
+	@$(if $(Q),echo "  CXX-LD  $@")
+	$(Q)$(CXX) $(ALL_CPPFLAGS) $(ALL_CXXFLAGS) -o $@ $< $(LIBREF) $(LIBELM) $(ALL_LDFLAGS) $(OIIO_LIBS) -lm
 
 $(LIBREF): $(REF_OBJ)
 	$(Q)rm -f $@ && ar rcs $@ $^
