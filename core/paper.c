@@ -443,6 +443,24 @@ static void ramp_plane(double nearp, double farp, double bias, double out[4])
     out[3] = k * (farp - bias) + 0.5 / 256.0;
 }
 
+/* GL_COMBINE on the active unit: RGB = rgb_src; alpha = the texture's, or
+ * with add_signed the shadow test's f_r + (1 - A_previous) - 0.5, which is
+ * >= 0.5 iff f_r >= A. */
+static void tex_combine(GLint rgb_src, int add_signed)
+{
+    glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_COMBINE);
+    glTexEnvi(GL_TEXTURE_ENV, GL_COMBINE_RGB, GL_REPLACE);
+    glTexEnvi(GL_TEXTURE_ENV, GL_SOURCE0_RGB, rgb_src);
+    glTexEnvi(GL_TEXTURE_ENV, GL_OPERAND0_RGB, GL_SRC_COLOR);
+    glTexEnvi(GL_TEXTURE_ENV, GL_COMBINE_ALPHA, add_signed ? GL_ADD_SIGNED : GL_REPLACE);
+    glTexEnvi(GL_TEXTURE_ENV, GL_SOURCE0_ALPHA, GL_TEXTURE);
+    glTexEnvi(GL_TEXTURE_ENV, GL_OPERAND0_ALPHA, GL_SRC_ALPHA);
+    if (add_signed) {
+        glTexEnvi(GL_TEXTURE_ENV, GL_SOURCE1_ALPHA, GL_PREVIOUS);
+        glTexEnvi(GL_TEXTURE_ENV, GL_OPERAND1_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+    }
+}
+
 static void ramp_unit_bake(elm_paper *p, const double plane[4])
 {
     glActiveTexture(GL_TEXTURE1);
@@ -455,13 +473,7 @@ static void ramp_unit_bake(elm_paper *p, const double plane[4])
     glTexGeni(GL_S, GL_TEXTURE_GEN_MODE, GL_EYE_LINEAR);
     glTexGendv(GL_S, GL_EYE_PLANE, plane);
     glEnable(GL_TEXTURE_GEN_S);
-    glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_COMBINE);
-    glTexEnvi(GL_TEXTURE_ENV, GL_COMBINE_RGB, GL_REPLACE);
-    glTexEnvi(GL_TEXTURE_ENV, GL_SOURCE0_RGB, GL_PREVIOUS);
-    glTexEnvi(GL_TEXTURE_ENV, GL_OPERAND0_RGB, GL_SRC_COLOR);
-    glTexEnvi(GL_TEXTURE_ENV, GL_COMBINE_ALPHA, GL_REPLACE);
-    glTexEnvi(GL_TEXTURE_ENV, GL_SOURCE0_ALPHA, GL_TEXTURE);
-    glTexEnvi(GL_TEXTURE_ENV, GL_OPERAND0_ALPHA, GL_SRC_ALPHA);
+    tex_combine(GL_PREVIOUS, 0);
     glActiveTexture(GL_TEXTURE0);
 }
 
@@ -825,13 +837,7 @@ static void map_face_state(elm_paper *p, const elm_map *m, GLuint tex, const dou
     }
     glMatrixMode(GL_TEXTURE);
     glLoadMatrixd(t0);
-    glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_COMBINE);
-    glTexEnvi(GL_TEXTURE_ENV, GL_COMBINE_RGB, GL_REPLACE);
-    glTexEnvi(GL_TEXTURE_ENV, GL_SOURCE0_RGB, constant_rgb ? GL_CONSTANT : GL_TEXTURE);
-    glTexEnvi(GL_TEXTURE_ENV, GL_OPERAND0_RGB, GL_SRC_COLOR);
-    glTexEnvi(GL_TEXTURE_ENV, GL_COMBINE_ALPHA, GL_REPLACE);
-    glTexEnvi(GL_TEXTURE_ENV, GL_SOURCE0_ALPHA, GL_TEXTURE);
-    glTexEnvi(GL_TEXTURE_ENV, GL_OPERAND0_ALPHA, GL_SRC_ALPHA);
+    tex_combine(constant_rgb ? GL_CONSTANT : GL_TEXTURE, 0);
     /* unit 1: the ramp for the camera-side z, unbiased */
     glActiveTexture(GL_TEXTURE1);
     glEnable(GL_TEXTURE_1D);
@@ -851,16 +857,7 @@ static void map_face_state(elm_paper *p, const elm_map *m, GLuint tex, const dou
     }
     glMatrixMode(GL_TEXTURE);
     glLoadMatrixd(t1);
-    glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_COMBINE);
-    glTexEnvi(GL_TEXTURE_ENV, GL_COMBINE_RGB, GL_REPLACE);
-    glTexEnvi(GL_TEXTURE_ENV, GL_SOURCE0_RGB, GL_PREVIOUS);
-    glTexEnvi(GL_TEXTURE_ENV, GL_OPERAND0_RGB, GL_SRC_COLOR);
-    /* f_r + (1 - A) - 0.5: >= 0.5 iff f_r >= A */
-    glTexEnvi(GL_TEXTURE_ENV, GL_COMBINE_ALPHA, GL_ADD_SIGNED);
-    glTexEnvi(GL_TEXTURE_ENV, GL_SOURCE0_ALPHA, GL_TEXTURE);
-    glTexEnvi(GL_TEXTURE_ENV, GL_OPERAND0_ALPHA, GL_SRC_ALPHA);
-    glTexEnvi(GL_TEXTURE_ENV, GL_SOURCE1_ALPHA, GL_PREVIOUS);
-    glTexEnvi(GL_TEXTURE_ENV, GL_OPERAND1_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+    tex_combine(GL_PREVIOUS, 1);
     glActiveTexture(GL_TEXTURE0);
     glMatrixMode(GL_MODELVIEW);
     glLoadIdentity();

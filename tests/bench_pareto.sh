@@ -70,8 +70,9 @@ NR == 1 { next }
     star = ""
     if ($35) star = star "T"; if ($36) star = star "A"; if ($37) star = star "t"; if ($38) star = star "a"
     paper = ($5 == 1024 && $6 == "png8" && $10 == "nearest" && $7 == 0.5 && $8 == 1 && $9 == 0)
-    if (!(star != "" || $11 || paper)) next
-    tag = $11 ? " **default**" : (paper ? " paper" : "")
+    pp = ($6 == "paper")
+    if (!(star != "" || $11 || paper || pp)) next
+    tag = $11 ? " **default**" : (pp ? " **paper pipeline**" : (paper ? " paper" : ""))
     line = sprintf("| %s | %s | %s,%s,%s | %s%s | %.3f | %.3f | %s | %.4f | %.3f | %.3f | %.3f | %.3f | %.3f | %.2f | %.4f | %.3f | %s |",
         $5, $6, $7, $8, $9, $10, tag, $12, $13, fmtb($15), $16, $20, $21, $24, $25, $26, $29, $30, $31, star)
     rows[key] = rows[key] line "\n"
@@ -101,10 +102,10 @@ if command -v gnuplot >/dev/null 2>&1; then
         d="$tmp/$name"
         awk -F, -v s="$scene" -v l="$light" 'NR > 1 && $1 == s && $2 == l' "$csv" >"$d.all"
         # x, y per panel; fronts sorted by time
-        awk -F, '{ print $12 + $13 + $14 + $16, ($21 > 0 ? $21 : 1e-4), $11 }' "$d.all" >"$d.p1"
-        awk -F, '{ print $16, ($21 > 0 ? $21 : 1e-4), $11 }' "$d.all" >"$d.p2"
-        awk -F, '{ print $12 + $13 + $14 + $16, ($30 > 0 ? $30 : 1e-5), $11 }' "$d.all" >"$d.p3"
-        awk -F, '{ print $16, ($30 > 0 ? $30 : 1e-5), $11 }' "$d.all" >"$d.p4"
+        awk -F, '{ print $12 + $13 + $14 + $16, ($21 > 0 ? $21 : 1e-4), $11, ($6 == "paper") }' "$d.all" >"$d.p1"
+        awk -F, '{ print $16, ($21 > 0 ? $21 : 1e-4), $11, ($6 == "paper") }' "$d.all" >"$d.p2"
+        awk -F, '{ print $12 + $13 + $14 + $16, ($30 > 0 ? $30 : 1e-5), $11, ($6 == "paper") }' "$d.all" >"$d.p3"
+        awk -F, '{ print $16, ($30 > 0 ? $30 : 1e-5), $11, ($6 == "paper") }' "$d.all" >"$d.p4"
         awk -F, '$35 { print $12 + $13 + $14 + $16, ($21 > 0 ? $21 : 1e-4) }' "$d.all" | sort -g >"$d.f1"
         awk -F, '$36 { print $16, ($21 > 0 ? $21 : 1e-4) }' "$d.all" | sort -g >"$d.f2"
         awk -F, '$37 { print $12 + $13 + $14 + $16, ($30 > 0 ? $30 : 1e-5) }' "$d.all" | sort -g >"$d.f3"
@@ -122,24 +123,25 @@ set key top right
 set style line 1 lc rgb "#4477aa" pt 7 ps 0.8
 set style line 2 lc rgb "#cc3311" lw 2 pt 5 ps 1.2
 set style line 3 lc rgb "#000000" pt 6 ps 3 lw 2
+set style line 4 lc rgb "#ee7733" pt 9 ps 1.6
 set xlabel "bake + write + read + apply, one camera (s)"
 set ylabel "shadow-mask mismatch outside the edge band (%)"
 set arrow 1 from $rb, graph 0 to $rb, graph 1 nohead dt 2 lc rgb "#228833" lw 2
 set label 1 "reference (build+render)" at $rb, graph 0.95 rotate by 90 right offset -1,0 tc rgb "#228833"
-plot "$d.p1" u 1:2 ls 1 t "settings", "$d.f1" u 1:2 w lp ls 2 t "Pareto front", "$d.p1" u (\$3 > 0 ? \$1 : 1/0):2 ls 3 t "default"
+plot "$d.p1" u 1:2 ls 1 t "settings", "$d.f1" u 1:2 w lp ls 2 t "Pareto front", "$d.p1" u (\$3 > 0 ? \$1 : 1/0):2 ls 3 t "default", "$d.p1" u (\$4 > 0 ? \$1 : 1/0):2 ls 4 t "the paper's pipeline (--pipeline paper)"
 set xlabel "apply only, per camera (s)"
 set arrow 1 from $rr, graph 0 to $rr, graph 1 nohead dt 2 lc rgb "#228833" lw 2
 set label 1 "reference render" at $rr, graph 0.95 rotate by 90 right offset -1,0 tc rgb "#228833"
-plot "$d.p2" u 1:2 ls 1 t "settings", "$d.f2" u 1:2 w lp ls 2 t "Pareto front", "$d.p2" u (\$3 > 0 ? \$1 : 1/0):2 ls 3 t "default"
+plot "$d.p2" u 1:2 ls 1 t "settings", "$d.f2" u 1:2 w lp ls 2 t "Pareto front", "$d.p2" u (\$3 > 0 ? \$1 : 1/0):2 ls 3 t "default", "$d.p2" u (\$4 > 0 ? \$1 : 1/0):2 ls 4 t "the paper's pipeline (--pipeline paper)"
 set xlabel "bake + write + read + apply, one camera (s)"
 set ylabel "radiance relative RMSE (lit pixels)"
 set arrow 1 from $rb, graph 0 to $rb, graph 1 nohead dt 2 lc rgb "#228833" lw 2
 set label 1 "reference (build+render)" at $rb, graph 0.95 rotate by 90 right offset -1,0 tc rgb "#228833"
-plot "$d.p3" u 1:2 ls 1 t "settings", "$d.f3" u 1:2 w lp ls 2 t "Pareto front", "$d.p3" u (\$3 > 0 ? \$1 : 1/0):2 ls 3 t "default"
+plot "$d.p3" u 1:2 ls 1 t "settings", "$d.f3" u 1:2 w lp ls 2 t "Pareto front", "$d.p3" u (\$3 > 0 ? \$1 : 1/0):2 ls 3 t "default", "$d.p3" u (\$4 > 0 ? \$1 : 1/0):2 ls 4 t "the paper's pipeline (--pipeline paper)"
 set xlabel "apply only, per camera (s)"
 set arrow 1 from $rr, graph 0 to $rr, graph 1 nohead dt 2 lc rgb "#228833" lw 2
 set label 1 "reference render" at $rr, graph 0.95 rotate by 90 right offset -1,0 tc rgb "#228833"
-plot "$d.p4" u 1:2 ls 1 t "settings", "$d.f4" u 1:2 w lp ls 2 t "Pareto front", "$d.p4" u (\$3 > 0 ? \$1 : 1/0):2 ls 3 t "default"
+plot "$d.p4" u 1:2 ls 1 t "settings", "$d.f4" u 1:2 w lp ls 2 t "Pareto front", "$d.p4" u (\$3 > 0 ? \$1 : 1/0):2 ls 3 t "default", "$d.p4" u (\$4 > 0 ? \$1 : 1/0):2 ls 4 t "the paper's pipeline (--pipeline paper)"
 unset multiplot
 EOF
     done
@@ -147,3 +149,7 @@ else
     echo "bench_pareto: SKIPPED plots: gnuplot not installed" >&2
 fi
 echo "bench_pareto: wrote $md, $csv and the plots in $OUT ($secs s)"
+# the paper's 8-bit depth against the depth range (results/paper/)
+if [ -z "$QUICK" ] && [ -z "$PLOT_ONLY" ]; then
+    sh tests/bench_paper.sh "$B" || exit 1
+fi

@@ -70,7 +70,7 @@ static void usage(void)
         "                  [--up X,Y,Z] [--fov DEG]] [--size WxH] [--res 256,512,...]\n"
         "                  [--formats png8,png16,exr,exr-float] [--format-res N]\n"
         "                  [--biases C:S:A,...] [--filters nearest,pcf0,pcf1,...] [--runs N]\n"
-        "                  [--tag NAME] [--csv FILE] [--tmp DIR] [-j N] [--builtin spot|sun]\n"
+        "                  [--tag NAME] [--csv FILE] [--tmp DIR] [-j N] [--builtin spot|sun|plane:DEG]\n"
         "                  [--paper 256,512,1024|none] [--paper-biases STEPS,...] [--near Z] [--far Z]\n"
         "                  SCENE|-\n"
         "--paper: the paper's pipeline (elm_paper_bake + elm_paper_apply) at these map\n"
@@ -176,6 +176,47 @@ static void add_sphere(elm_scene *s, const double c[3], double r, int seg, int r
             p->indices[k++] = a + 1; p->indices[k++] = b; p->indices[k++] = b + 1;
         }
     bounds(p);
+}
+
+/* "plane:DEG": the stress suite's acne case (tests/unit/test_stress.c): a
+ * 4 m square of two triangles, nothing on it, lit by a spot 5 m from its
+ * centre at DEG degrees off the normal (cone 0.4 / 0.5 rad). Every shadowed
+ * pixel is acne. */
+static elm_scene *builtin_plane(double deg)
+{
+    elm_scene *s;
+    if (elm_scene_create(&s) != ELM_OK)
+        return NULL;
+    elm_primitive *p = add_mesh(s, 4, 6, add_material(s, 0.8f, 0.8f, 0.8f, 0));
+    const float q[4][3] = { { -2, 0, 2 }, { 2, 0, 2 }, { 2, 0, -2 }, { -2, 0, -2 } };
+    for (int i = 0; i < 4; i++)
+        for (int k = 0; k < 3; k++) {
+            p->positions[3 * i + k] = q[i][k];
+            p->normals[3 * i + k] = k == 1 ? 1.0f : 0.0f;
+        }
+    const uint32_t idx[6] = { 0, 1, 2, 0, 2, 3 };
+    memcpy(p->indices, idx, sizeof idx);
+    bounds(p);
+    s->lights = calloc(1, sizeof *s->lights);
+    elm_light *l = &s->lights[0];
+    s->light_count = 1;
+    l->name = elm_scene_strdup("Spot");
+    l->type = ELM_LIGHT_SPOT;
+    l->color[0] = l->color[1] = l->color[2] = 1;
+    l->intensity = 40;
+    l->inner_cone = 0.4f;
+    l->outer_cone = 0.5f;
+    double th = deg * M_PI / 180;
+    l->position[0] = 5 * sin(th); l->position[1] = 5 * cos(th); l->position[2] = 0;
+    double n = 0;
+    for (int k = 0; k < 3; k++) { l->direction[k] = -l->position[k]; n += l->direction[k] * l->direction[k]; }
+    for (int k = 0; k < 3; k++) l->direction[k] /= sqrt(n);
+    double a[3] = { 0, 0, 1 };
+    double dd = a[0] * l->direction[0] + a[1] * l->direction[1] + a[2] * l->direction[2], un = 0;
+    for (int k = 0; k < 3; k++) { l->up[k] = a[k] - dd * l->direction[k]; un += l->up[k] * l->up[k]; }
+    for (int k = 0; k < 3; k++) l->up[k] /= sqrt(un);
+    snprintf(s->digest, sizeof s->digest, "%016x", 0x91a4e);
+    return s;
 }
 
 /* "stage": a 10 m floor, a box resting on it (contact shadows), a sphere
@@ -369,7 +410,7 @@ int main(int argc, char **argv)
     elm_limits limits = { 0 };
     elm_limits_resolve(&limits);
     if (builtin) {
-        scene = builtin_stage(builtin);
+        scene = strncmp(builtin, "plane:", 6) == 0 ? builtin_plane(atof(builtin + 6)) : builtin_stage(builtin);
     } else {
         elm_gltf_desc gd;
         memset(&gd, 0, sizeof gd);
@@ -434,7 +475,7 @@ int main(int argc, char **argv)
     bias biases[MAX_LIST];
     filt filts[MAX_LIST];
     int n = split(res_s, tok, MAX_LIST);
-    for (int i = 0; i < n; i++) resl[nres++] = (uint32_t)atoi(tok[i]);
+    for (int i = 0; i < n; i++) if (atoi(tok[i]) > 0) resl[nres++] = (uint32_t)atoi(tok[i]);   /* "none": no elm points */
     n = split(fmt_s, tok, MAX_LIST);
     for (int i = 0; i < n; i++) if (parse_fmt(tok[i], &fmts[nfmt])) nfmt++;
     n = split(bias_s, tok, MAX_LIST);
