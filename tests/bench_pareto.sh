@@ -11,6 +11,9 @@
 #                   radiance error, against bake+apply and apply alone),
 #                   the Pareto front joined, the default circled, the
 #                   reference's time as a vertical line
+# elm-pareto adds the paper's own pipeline (--pipeline paper) as its own
+# series, format and filter "paper", at 256/512/1024; the full run also
+# runs tests/bench_paper.sh (results/paper/).
 # Times are medians of $RUNS runs (default 3). PLOT_ONLY=1 remakes the
 # tables and plots from an existing pareto.csv.
 B=${1:-build}
