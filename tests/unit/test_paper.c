@@ -5,28 +5,6 @@
 #include "check.h"
 #include "testscene.h"
 
-static void box(elm_scene *s, const double lo[3], const double hi[3], int32_t mat)
-{
-    elm_primitive *p = ts_add_mesh(s, 24, 36, mat);
-    static const int f4[6][4][3] = {
-        { { 1, 0, 0 }, { 1, 1, 0 }, { 1, 1, 1 }, { 1, 0, 1 } }, { { 0, 0, 1 }, { 0, 1, 1 }, { 0, 1, 0 }, { 0, 0, 0 } },
-        { { 0, 1, 0 }, { 0, 1, 1 }, { 1, 1, 1 }, { 1, 1, 0 } }, { { 0, 0, 1 }, { 0, 0, 0 }, { 1, 0, 0 }, { 1, 0, 1 } },
-        { { 0, 0, 1 }, { 1, 0, 1 }, { 1, 1, 1 }, { 0, 1, 1 } }, { { 1, 0, 0 }, { 0, 0, 0 }, { 0, 1, 0 }, { 1, 1, 0 } },
-    };
-    static const float nn[6][3] = { { 1, 0, 0 }, { -1, 0, 0 }, { 0, 1, 0 }, { 0, -1, 0 }, { 0, 0, 1 }, { 0, 0, -1 } };
-    for (int f = 0; f < 6; f++) {
-        for (int c = 0; c < 4; c++)
-            for (int k = 0; k < 3; k++) {
-                p->positions[3 * (4 * f + c) + k] = (float)(f4[f][c][k] ? hi[k] : lo[k]);
-                p->normals[3 * (4 * f + c) + k] = nn[f][k];
-            }
-        uint32_t b = (uint32_t)(4 * f);
-        const uint32_t idx[6] = { b, b + 1, b + 2, b, b + 2, b + 3 };
-        memcpy(p->indices + 6 * f, idx, sizeof idx);
-    }
-    ts_bounds(p);
-}
-
 static double fit_error(double e, double inner, double outer)
 {
     double err = 0;
@@ -53,7 +31,7 @@ int main(void)
     int32_t grey = (int32_t)ts_add_material(s, 0.5f, 0.5f, 0.5f);
     ts_plane_y(s, 0.0, 2.0, grey);
     const double lo[3] = { -0.3, 0.0, -0.3 }, hi[3] = { 0.3, 0.6, 0.3 };
-    box(s, lo, hi, grey);
+    ts_box(s, lo, hi, grey);
     elm_light *sun = ts_add_light(s, ELM_LIGHT_DIRECTIONAL, "sun");
     sun->intensity = 3.0f;
     sun->direction[0] = 0; sun->direction[1] = -1; sun->direction[2] = 0;

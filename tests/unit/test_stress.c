@@ -176,27 +176,6 @@ static void floor_plane(elm_scene *s, double h, int32_t m)
     quad(s, c, u, v, m);
 }
 
-static void box(elm_scene *s, const double lo[3], const double hi[3], int32_t mat)
-{
-    elm_primitive *p = ts_add_mesh(s, 24, 36, mat);
-    static const int f4[6][4][3] = {
-        { { 1, 0, 0 }, { 1, 1, 0 }, { 1, 1, 1 }, { 1, 0, 1 } }, { { 0, 0, 1 }, { 0, 1, 1 }, { 0, 1, 0 }, { 0, 0, 0 } },
-        { { 0, 1, 0 }, { 0, 1, 1 }, { 1, 1, 1 }, { 1, 1, 0 } }, { { 0, 0, 1 }, { 0, 0, 0 }, { 1, 0, 0 }, { 1, 0, 1 } },
-        { { 0, 0, 1 }, { 1, 0, 1 }, { 1, 1, 1 }, { 0, 1, 1 } }, { { 1, 0, 0 }, { 0, 0, 0 }, { 0, 1, 0 }, { 1, 1, 0 } },
-    };
-    static const float nn[6][3] = { { 1, 0, 0 }, { -1, 0, 0 }, { 0, 1, 0 }, { 0, -1, 0 }, { 0, 0, 1 }, { 0, 0, -1 } };
-    for (int f = 0; f < 6; f++) {
-        for (int c = 0; c < 4; c++)
-            for (int k = 0; k < 3; k++) {
-                p->positions[3 * (4 * f + c) + k] = (float)(f4[f][c][k] ? hi[k] : lo[k]);
-                p->normals[3 * (4 * f + c) + k] = nn[f][k];
-            }
-        uint32_t b = (uint32_t)(4 * f);
-        const uint32_t idx[6] = { b, b + 1, b + 2, b, b + 2, b + 3 };
-        memcpy(p->indices + 6 * f, idx, sizeof idx);
-    }
-    ts_bounds(p);
-}
 
 static void aim(elm_light *l, const double pos[3], const double target[3])
 {
@@ -273,7 +252,7 @@ static elm_scene *box_scene(double T, double k, int sun)
     int32_t m = (int32_t)ts_add_material(s, 0.8f, 0.8f, 0.8f);
     floor_plane(s, 4.0, m);
     const double lo[3] = { -0.5, 0, -0.5 }, hi[3] = { 0.5, 1, 0.5 };
-    box(s, lo, hi, m);
+    ts_box(s, lo, hi, m);
     for (uint32_t i = 0; i < s->instance_count; i++) {
         double *w = s->instances[i].world;
         w[0] = w[5] = w[10] = k;
@@ -352,7 +331,7 @@ static void thin_wall_cases(void)
         floor_plane(s, 4.0, m);
         if (kind == 0) {
             const double lo[3] = { -1.5, 0.02, -0.0005 }, hi[3] = { 1.5, 1.2, 0.0005 };   /* 1 mm box wall */
-            box(s, lo, hi, m);
+            ts_box(s, lo, hi, m);
         } else {
             int32_t ds = (int32_t)ts_add_material(s, 0.8f, 0.8f, 0.8f);
             s->materials[ds].double_sided = 1;
@@ -474,7 +453,7 @@ static void degenerate_cases(void)
         int32_t bm = (int32_t)ts_add_material(s, 0.8f, 0.8f, 0.8f);
         s->materials[bm].double_sided = ds;
         const double lo[3] = { -0.5, 0.1, -0.5 }, hi[3] = { 0.5, 1.1, 0.5 };
-        box(s, lo, hi, bm);
+        ts_box(s, lo, hi, bm);
         elm_light *l = ts_add_light(s, ELM_LIGHT_POINT, "bulb");
         l->position[0] = 0; l->position[1] = 0.6; l->position[2] = 0;
         elm_bake_desc d;

@@ -100,6 +100,29 @@ __attribute__((unused)) static void ts_sphere(elm_scene *s, const double c[3], d
     ts_bounds(p);
 }
 
+/* Axis-aligned box lo..hi with outward faces (4 vertices per face). */
+__attribute__((unused)) static void ts_box(elm_scene *s, const double lo[3], const double hi[3], int32_t mat)
+{
+    elm_primitive *p = ts_add_mesh(s, 24, 36, mat);
+    static const int f4[6][4][3] = {
+        { { 1, 0, 0 }, { 1, 1, 0 }, { 1, 1, 1 }, { 1, 0, 1 } }, { { 0, 0, 1 }, { 0, 1, 1 }, { 0, 1, 0 }, { 0, 0, 0 } },
+        { { 0, 1, 0 }, { 0, 1, 1 }, { 1, 1, 1 }, { 1, 1, 0 } }, { { 0, 0, 1 }, { 0, 0, 0 }, { 1, 0, 0 }, { 1, 0, 1 } },
+        { { 0, 0, 1 }, { 1, 0, 1 }, { 1, 1, 1 }, { 0, 1, 1 } }, { { 1, 0, 0 }, { 0, 0, 0 }, { 0, 1, 0 }, { 1, 1, 0 } },
+    };
+    static const float nn[6][3] = { { 1, 0, 0 }, { -1, 0, 0 }, { 0, 1, 0 }, { 0, -1, 0 }, { 0, 0, 1 }, { 0, 0, -1 } };
+    for (int f = 0; f < 6; f++) {
+        for (int c = 0; c < 4; c++)
+            for (int k = 0; k < 3; k++) {
+                p->positions[3 * (4 * f + c) + k] = (float)(f4[f][c][k] ? hi[k] : lo[k]);
+                p->normals[3 * (4 * f + c) + k] = nn[f][k];
+            }
+        uint32_t b = (uint32_t)(4 * f);
+        const uint32_t idx[6] = { b, b + 1, b + 2, b, b + 2, b + 3 };
+        memcpy(p->indices + 6 * f, idx, sizeof idx);
+    }
+    ts_bounds(p);
+}
+
 __attribute__((unused)) static elm_light *ts_add_light(elm_scene *s, elm_light_type type, const char *name)
 {
     s->lights = realloc(s->lights, (s->light_count + 1) * sizeof *s->lights);
