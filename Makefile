@@ -35,7 +35,7 @@ ALL_LDFLAGS  := $(LDFLAGS) $(EXTRA_LDFLAGS)
 
 # ---- sources (explicit lists) -------------------------------------------------
 CORE_SRC    := core/status.c core/math.c core/scene.c core/light.c core/params.c \
-               core/gl.c core/gpu.c core/bake.c core/apply.c
+               core/gl.c core/gpu.c core/bake.c core/apply.c core/paper.c
 FORMATS_SRC := formats/limits.c formats/oiio_load.c formats/atomic.c \
                formats/gltf.cpp formats/gltf_io.c formats/gltf_doc.c formats/gltf_objects.c \
                formats/gltf_mesh.c formats/gltf_scene.c formats/image.c formats/json.c formats/lights.c \
@@ -127,6 +127,13 @@ $(B)/elm-maskdiff: $(call obj,tests/tools/elm-maskdiff.c) $(LIBFORMATS) $(LIBELM
 $(EDGES_SO): $(call obj,core/edges.c core/ref.c) $(LIBELM)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CC) -shared $(ALL_LDFLAGS) -Wl,--exclude-libs,ALL -o $@ $(call obj,core/edges.c core/ref.c) $(LIBELM) $(EMBREE_LIBS) -lm -lpthread
+all: $(B)/elm-ref $(B)/elm-pareto $(B)/elm-compare
+
+# elm-compare: elm_compare on image files, for tests/cli/paper.sh.
+$(B)/elm-compare: tests/tools/elm-compare.cpp $(LIBREF) $(LIBELM) core/ref.h
+	@mkdir -p $(dir $@)
+	@$(if $(Q),echo "  CXX-LD  $@")
+	$(Q)$(CXX) $(ALL_CPPFLAGS) $(ALL_CXXFLAGS) -o $@ $< $(LIBREF) $(LIBELM) $(ALL_LDFLAGS) $(OIIO_LIBS) -lm
 
 $(LIBREF): $(REF_OBJ)
 	$(Q)rm -f $@ && ar rcs $@ $^

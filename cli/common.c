@@ -686,4 +686,12 @@ int cli_scene_load(elm_gltf_desc *gd, elm_scene **out_scene)
         return cli_exit_for(st);
     }
     return EXIT_OK;
+int cli_parse_pipeline(const char *arg, int *out_paper)
+{
+    if (strcmp(arg, "elm") == 0 || strcmp(arg, "paper") == 0) {
+        *out_paper = arg[0] == 'p';
+        return 1;
+    }
+    cli_error("--pipeline: unknown pipeline '%s' (elm, paper)", arg);
+    return 0;
 }

@@ -38,6 +38,7 @@ static void usage(FILE *f)
         "                 [--strict]\n"
         "                 [--lights FILE] [--scene N] [-M DEPFILE] [-j N] [--[no-]progress]\n"
         "                 [--format exr|png] [--asset-root DIR] [--report FILE]\n"
+        "                 [--pipeline elm|paper]\n"
         "                 SCENE ELM...\n"
         "\n"
         "Renders the scene from a camera and lights it with extended light maps\n"
@@ -65,6 +66,8 @@ static void usage(FILE *f)
         "                       (loads elm-edges.so, Embree)\n"
         "      --strict         a map that does not match the scene is an error\n"
         "      --limit NAME=N   override a resource limit (see LIMITS in elm-bake(1))\n"
+        "      --pipeline P     elm (default) or paper: the paper's fixed-function final\n"
+        "                       pass (8-bit framebuffer, alpha test, maps <= 1024)\n"
         "      --lights FILE    the light definitions the maps were baked with\n"
         "      --scene N        glTF scene N instead of the default scene\n"
         "                       (SCENE -: a .glb on standard input)\n"
@@ -259,7 +262,8 @@ int main(int argc, char **argv)
     int progress = -1;          /* --progress 1, --no-progress 0 */
     enum { O_CAMERA = 256, O_EYE, O_TARGET, O_UP, O_FOV, O_SIZE, O_BASE, O_FILTER, O_EXPOSURE, O_BITS,
            O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS, O_LIMIT, O_EDGES, O_FORMAT, O_ASSET_ROOT,
-           O_REPORT };
+           O_REPORT, O_PIPELINE };
+    int paper = 0, have_filter = 0;
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "camera", required_argument, NULL, O_CAMERA },
         { "eye", required_argument, NULL, O_EYE }, { "target", required_argument, NULL, O_TARGET },
@@ -270,6 +274,7 @@ int main(int argc, char **argv)
         { "limit", required_argument, NULL, O_LIMIT }, { "edges", required_argument, NULL, O_EDGES },
         { "format", required_argument, NULL, O_FORMAT }, { "asset-root", required_argument, NULL, O_ASSET_ROOT },
         { "report", required_argument, NULL, O_REPORT },
+        { "pipeline", required_argument, NULL, O_PIPELINE },
         { "strict", no_argument, NULL, O_STRICT }, { "lights", required_argument, NULL, O_LIGHTS },
         { "scene", required_argument, NULL, O_SCENE }, { "depfile", required_argument, NULL, 'M' },
         { "threads", required_argument, NULL, 'j' }, { "progress", no_argument, NULL, O_PROGRESS },
@@ -313,6 +318,7 @@ int main(int argc, char **argv)
                 return EXIT_USAGE;
             break;
         case O_FILTER:
+            have_filter = 1;
             if (strcmp(optarg, "nearest") == 0) {
                 filter = ELM_SHADOW_NEAREST;
             } else if (strcmp(optarg, "pcf") == 0) {
@@ -359,6 +365,10 @@ int main(int argc, char **argv)
             break;
         case O_ASSET_ROOT: asset_root = optarg; break;
         case O_REPORT: report_path = optarg; break;
+        case O_PIPELINE:
+            if (!cli_parse_pipeline(optarg, &paper))
+                return EXIT_USAGE;
+            break;
         case O_STRICT: strict = 1; break;
         case O_LIMIT:
             if (!cli_parse_limit(optarg, &limits))
@@ -428,6 +438,8 @@ int main(int argc, char **argv)
     double dir[3];
     if (!cli_view_check(have_eye, have_target, have_up, have_fov, camera_sel != NULL, eye, target, up, dir))
         return EXIT_USAGE;
+    if (paper && have_filter)
+        cli_warn("note: --pipeline paper makes the paper's single comparison (nearest texel); --filter is ignored");
     cli_progress = cli_progress_mode(progress);
     if (threads <= 0) {
         long n = sysconf(_SC_NPROCESSORS_ONLN);
@@ -462,6 +474,7 @@ int main(int argc, char **argv)
     view_job *views = NULL;
     int nviews = 0, all_cameras = 0;
     elm_context *ctx = NULL;
+    elm_paper *pctx = NULL;
     elm_final_pass *pass = NULL;
     const elm_edges_api *edges_api = NULL;
     elm_edges *edges = NULL;
@@ -747,13 +760,13 @@ int main(int argc, char **argv)
 
     /* ---- render ---- */
     elm_context_desc cd = { log, threads > 2 ? 2 : threads, { NULL, NULL } };
-    st = elm_context_create(&cd, &ctx);
+    st = paper ? elm_paper_create(&cd, &pctx) : elm_context_create(&cd, &ctx);
     if (st != ELM_OK) {
         rc = EXIT_RENDER;
         goto done;
     }
     double t_upload = cli_now();
-    st = elm_final_pass_create(ctx, scene, &log, &pass);
+    st = paper ? ELM_OK : elm_final_pass_create(ctx, scene, &log, &pass);
     if (st != ELM_OK) {
         rc = cli_exit_for(st);
         goto done;
@@ -810,7 +823,19 @@ int main(int argc, char **argv)
         ad.edges = edges ? edges_api->resolver(edges) : NULL;
         ad.progress = cli_meter_progress();
         elm_apply_stats as;
-        st = elm_final_pass_render(pass, mp, (uint32_t)nmaps, &ad, NULL, &as, image, masks_dir ? mask_px : NULL);
+        if (paper) {
+            elm_paper_apply_info pi;
+            memset(&as, 0, sizeof as);
+            st = elm_paper_apply(pctx, scene, mp, (uint32_t)nmaps, &ad, &pi, image, masks_dir ? mask_px : NULL);
+            as.render = pi.render;
+            as.covered_pixels = pi.covered_pixels;
+            as.triangles_drawn = pi.triangles_drawn;
+            if (st == ELM_OK)
+                cli_info("camera \"%s\" (paper pipeline): %u passes (+%u for masks), frame scale %.6g, "
+                         "render %.3f s", vj->name, pi.passes, pi.mask_passes, pi.frame_scale, pi.render);
+        } else {
+            st = elm_final_pass_render(pass, mp, (uint32_t)nmaps, &ad, NULL, &as, image, masks_dir ? mask_px : NULL);
+        }
         if (st != ELM_OK) {
             cli_error("camera \"%s\": rendering failed: %s", vj->name, elm_status_string(st));
             rc = st == ELM_ERR_INVALID_ARGUMENT ? EXIT_INPUT : cli_exit_for(st);
@@ -914,6 +939,7 @@ done:
         edges_api->destroy(edges);
     free(edge_lights);
     elm_context_destroy(ctx);
+    elm_paper_destroy(pctx);
     if (maps)
         for (int i = 0; i < nmaps; i++)
             elm_map_destroy(maps[i].map);

@@ -154,6 +154,10 @@ typedef struct elm_write_desc {
     const char *digest;        /* input digest (hex) */
     const char *software;      /* e.g. "elm-bake 0.1.0" */
     elm_progress progress;     /* EXR: per chunk compressed; PNG: at the end */
+    /* NULL: elm's pipeline (nothing written). Else elm:pipeline (e.g.
+     * "paper") and elm:glScale = gl_scale (GL colour = radiance * scale). */
+    const char *pipeline;
+    double gl_scale;
 } elm_write_desc;
 
 /* Texels whose R, G or B the "exr" format (RGB half) saturates to 65504: finite

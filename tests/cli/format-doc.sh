@@ -26,7 +26,11 @@ check "the PNG has elm: keys" [ "$(grep -c '^elm:' "$T/png")" -ge 15 ]
 for k in $(cat "$T/exr" "$T/png" | sort -u); do
     check "key $k, written by elm-bake, is documented in elm(5)" grep -qx -- "$k" "$T/doc"
 done
-cat "$T/exr" "$T/png" | sort -u >"$T/written"
+# the keys only the paper's pipeline writes
+expect_rc 0 "$BAKE" -q --size 8 --light Spot --pipeline paper --format png8 -o "$T/paper.png" samples/room.gltf
+strings "$T/paper.png" | grep -o 'tEXtelm:[A-Za-z]*' | sed 's/^tEXt//' >"$T/paperkeys"
+check "a paper map has elm:pipeline" grep -qx 'elm:pipeline' "$T/paperkeys"
+cat "$T/exr" "$T/png" "$T/paperkeys" | sort -u >"$T/written"
 for k in $(cat "$T/doc"); do
     check "key $k, documented in elm(5), is written by elm-bake" grep -qx -- "$k" "$T/written"
 done
