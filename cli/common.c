@@ -686,6 +686,8 @@ int cli_scene_load(elm_gltf_desc *gd, elm_scene **out_scene)
         return cli_exit_for(st);
     }
     return EXIT_OK;
+}
+
 int cli_parse_pipeline(const char *arg, int *out_paper)
 {
     if (strcmp(arg, "elm") == 0 || strcmp(arg, "paper") == 0) {

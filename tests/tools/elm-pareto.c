@@ -513,7 +513,7 @@ int main(int argc, char **argv)
     if (elm_context_upload(ctx, scene) != ELM_OK || elm_final_pass_create(ctx, scene, &log, &pass) != ELM_OK)
         return 5;
     elm_paper *pctx = NULL;
-    if (npres && elm_paper_create(&(elm_context_desc){ log, threads > 2 ? 2 : threads }, &pctx) != ELM_OK)
+    if (npres && elm_paper_create(&(elm_context_desc){ .log = log, .threads = threads > 2 ? 2 : threads }, &pctx) != ELM_OK)
         return 5;
     const size_t npx = (size_t)W * H;
     float *ref_px = malloc(npx * 4 * sizeof(float)), *elm_px = malloc(npx * 4 * sizeof(float));
