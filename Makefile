@@ -108,7 +108,7 @@ LIBREF      := $(B)/libelmref.a
 EMBREE_LIBS := -lembree3
 REFCLI_OBJ  := $(call obj,cli/elm-ref.c cli/common.c)
 PARETO_OBJ  := $(call obj,tests/tools/elm-pareto.c)
-REF_TESTS   := $(B)/tests/test_ref $(B)/tests/test_stress
+REF_TESTS   := $(B)/tests/test_ref $(B)/tests/test_stress $(B)/tests/test_accuracy
 REF_LIBS    := $(LIBREF) $(LINK_LIBS) $(EMBREE_LIBS)
 
 all: $(B)/elm-ref $(B)/elm-pareto

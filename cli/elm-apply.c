@@ -29,7 +29,7 @@ static void usage(FILE *f)
         "usage: elm-apply [-qvV] -o OUT [--camera NAME|INDEX|all] [--size WxH]\n"
         "                 [--eye X,Y,Z --target X,Y,Z [--up X,Y,Z] [--fov DEG]]\n"
         "                 [--base none|ambient:R,G,B|unlit] [--filter nearest|pcf[:R]]\n"
-        "                 [--exposure EV] [--bits 8|16] [--masks DIR] [--strict]\n"
+        "                 [--exposure EV] [--bits 8|16] [--masks DIR] [--strict] [--no-incident]\n"
         "                 [--lights FILE] [--scene N] [-M DEPFILE] [-j N] [--[no-]progress]\n"
         "                 SCENE ELM...\n"
         "\n"
@@ -52,6 +52,8 @@ static void usage(FILE *f)
         "      --masks DIR      write DIR/<light>.png per map: 255 lit, 0 shadowed,\n"
         "                       128 not covered\n"
         "      --strict         a map that does not match the scene is an error\n"
+        "      --no-incident    light with the maps' RGB even where they carry the\n"
+        "                       incident layer (default: albedo and N.L of the camera)\n"
         "      --limit NAME=N   override a resource limit (see LIMITS in elm-bake(1))\n"
         "      --lights FILE    the light definitions the maps were baked with\n"
         "      --scene N        glTF scene N instead of the default scene\n"
@@ -180,9 +182,9 @@ int main(int argc, char **argv)
     float ambient[3] = { 0, 0, 0 };
     elm_shadow_filter filter = ELM_SHADOW_PCF;
     uint32_t radius = 0;
-    int progress = isatty(2);
+    int progress = isatty(2), no_incident = 0;
     enum { O_CAMERA = 256, O_EYE, O_TARGET, O_UP, O_FOV, O_SIZE, O_BASE, O_FILTER, O_EXPOSURE, O_BITS,
-           O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS, O_LIMIT };
+           O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS, O_LIMIT, O_NO_INCIDENT };
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "camera", required_argument, NULL, O_CAMERA },
         { "eye", required_argument, NULL, O_EYE }, { "target", required_argument, NULL, O_TARGET },
@@ -190,7 +192,7 @@ int main(int argc, char **argv)
         { "size", required_argument, NULL, O_SIZE }, { "base", required_argument, NULL, O_BASE },
         { "filter", required_argument, NULL, O_FILTER }, { "exposure", required_argument, NULL, O_EXPOSURE },
         { "bits", required_argument, NULL, O_BITS }, { "masks", required_argument, NULL, O_MASKS },
-        { "limit", required_argument, NULL, O_LIMIT },
+        { "limit", required_argument, NULL, O_LIMIT }, { "no-incident", no_argument, NULL, O_NO_INCIDENT },
         { "strict", no_argument, NULL, O_STRICT }, { "lights", required_argument, NULL, O_LIGHTS },
         { "scene", required_argument, NULL, O_SCENE }, { "depfile", required_argument, NULL, 'M' },
         { "threads", required_argument, NULL, 'j' }, { "progress", no_argument, NULL, O_PROGRESS },
@@ -282,6 +284,7 @@ int main(int argc, char **argv)
         case O_NO_PROGRESS: progress = 0; break;
         case 'q': cli_verbosity = 0; break;
         case 'v': cli_verbosity = 2; break;
+        case O_NO_INCIDENT: no_incident = 1; break;
         case 'h': usage(stdout); return EXIT_OK;
         case 'V': printf("elm-apply %s (ELM format %d)\n", ELM_VERSION_STRING, ELM_FORMAT_VERSION); return EXIT_OK;
         default: usage(stderr); return EXIT_USAGE;
@@ -636,6 +639,7 @@ int main(int argc, char **argv)
         memcpy(ad.ambient, ambient, sizeof ad.ambient);
         ad.filter = filter;
         ad.pcf_radius = radius;
+        ad.no_incident = no_incident;
         ad.threads = threads;
         ad.log = log;
         elm_apply_stats as;

@@ -24,7 +24,7 @@ static void usage(FILE *f)
     fprintf(f,
         "usage: elm-bake [-qvV] [-o OUT] [--lights FILE] [--light NAME]... [--scene N]\n"
         "                [--size N] [--format FMT] [--bias C[,S[,A]]] [--near Z] [--far Z]\n"
-        "                [--ambient R,G,B] [-j N] [--list-lights] [--[no-]progress]\n"
+        "                [--ambient R,G,B] [--no-incident] [-j N] [--list-lights] [--[no-]progress]\n"
         "                [-M DEPFILE] [--asset-root DIR] [--limit NAME=N]... SCENE\n"
         "\n"
         "Bakes one extended light map (RGB light channel, A shadow channel) per light\n"
@@ -41,6 +41,8 @@ static void usage(FILE *f)
         "                       (default 0.5,1,0)\n"
         "      --near Z, --far Z  fix the depth range (default: fitted to what the light sees)\n"
         "      --ambient R,G,B  ambient radiance factor times albedo (default 0,0,0)\n"
+        "      --no-incident    EXR: leave out the incident-light layer (written by\n"
+        "                       default; PNG never has it)\n"
         "  -j, --threads N      threads for rendering and compression\n"
         "      --list-lights    print the lights and their bake parameters as JSON lines\n"
         "  -M, --depfile FILE   write a make/ninja depfile listing every file read\n"
@@ -140,9 +142,9 @@ int main(int argc, char **argv)
     /* command-line bake settings: they override the lights file */
     elm_bake_desc cl = { 0 };
     elm_out_format cl_format = ELM_FORMAT_DEFAULT;
-    int cl_ambient = 0;
+    int cl_ambient = 0, no_incident = 0;
     enum { O_LIGHTS = 256, O_LIGHT, O_SCENE, O_SIZE, O_FORMAT, O_BIAS, O_NEAR, O_FAR, O_AMBIENT,
-           O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT, O_LIMIT };
+           O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT, O_LIMIT, O_NO_INCIDENT };
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "lights", required_argument, NULL, O_LIGHTS },
         { "light", required_argument, NULL, O_LIGHT }, { "scene", required_argument, NULL, O_SCENE },
@@ -151,7 +153,7 @@ int main(int argc, char **argv)
         { "far", required_argument, NULL, O_FAR }, { "ambient", required_argument, NULL, O_AMBIENT },
         { "threads", required_argument, NULL, 'j' }, { "list-lights", no_argument, NULL, O_LIST },
         { "progress", no_argument, NULL, O_PROGRESS }, { "no-progress", no_argument, NULL, O_NO_PROGRESS },
-        { "limit", required_argument, NULL, O_LIMIT },
+        { "limit", required_argument, NULL, O_LIMIT }, { "no-incident", no_argument, NULL, O_NO_INCIDENT },
         { "depfile", required_argument, NULL, 'M' }, { "asset-root", required_argument, NULL, O_ASSET_ROOT },
         { "quiet", no_argument, NULL, 'q' }, { "verbose", no_argument, NULL, 'v' },
         { "help", no_argument, NULL, 'h' }, { "version", no_argument, NULL, 'V' },
@@ -213,6 +215,7 @@ int main(int argc, char **argv)
             if (!cli_parse_limit(optarg, &limits))
                 return EXIT_USAGE;
             break;
+        case O_NO_INCIDENT: no_incident = 1; break;
         case O_PROGRESS: progress = 1; break;
         case O_NO_PROGRESS: progress = 0; break;
         case 'q': cli_verbosity = 0; break;
@@ -467,6 +470,16 @@ int main(int argc, char **argv)
                       (unsigned long long)limits.max_memory_bytes);
             rc = EXIT_LIMIT;
             goto done;
+        }
+        /* The incident layer (12 more bytes a texel): EXR only, and only
+         * when it fits the budget too. */
+        if (j->def.format == ELM_FORMAT_PNG8 || j->def.format == ELM_FORMAT_PNG16 || no_incident) {
+            j->params.no_incident = 1;
+        } else if (map_bytes / 4 * 7 > limits.max_memory_bytes) {
+            j->params.no_incident = 1;
+            cli_warn("light \"%s\": the map is written without its incident layer: RGBA and the layer "
+                     "need %llu bytes, over the memory limit of %llu", j->light->name,
+                     (unsigned long long)(map_bytes / 4 * 7), (unsigned long long)limits.max_memory_bytes);
         }
     }
     if (list) {

@@ -197,18 +197,18 @@ static const char *fs_src =
     "layout(location = 2) out vec4 o_emissive;\n"
     "layout(location = 3) out vec4 o_normal;\n"
     "void main() {\n"
-    "    // derivatives and implicit-LOD lookups before any discard\n"
+    "    // derivatives before any discard; textures at level 0, as elm-ref\n"
     "    vec3 n = cross(dFdx(v_rel), dFdy(v_rel));\n"
     "    float nl = length(n);\n"
     "    vec4 base = u_base_color * v_color;\n"
     "#if HAS_TEX\n"
     "    vec2 uv = u_texcoord == 1 ? v_uv1 : v_uv0;\n"
-    "    base *= texture(u_tex, (u_uvxf * vec3(uv, 1.0)).xy);\n"
+    "    base *= textureLod(u_tex, (u_uvxf * vec3(uv, 1.0)).xy, 0.0);\n"
     "#endif\n"
     "    vec3 e = u_emissive;\n"
     "#if HAS_ETEX\n"
     "    vec2 euv = u_etexcoord == 1 ? v_uv1 : v_uv0;\n"
-    "    e *= texture(u_etex, (u_euvxf * vec3(euv, 1.0)).xy).rgb;\n"
+    "    e *= textureLod(u_etex, (u_euvxf * vec3(euv, 1.0)).xy, 0.0).rgb;\n"
     "#endif\n"
     "#if HAS_MASK\n"
     "    if (base.a < u_cutoff) discard;\n"
@@ -429,6 +429,9 @@ static int cube_face(const double d[3], double *ma, double *sc, double *tc)
 
 typedef struct map_ref {
     const float *px;
+    const float *inc;           /* the incident layer (3 floats a texel), or NULL */
+    double ambient[3];          /* the bake's ambient factor (with inc) */
+    double light_range;         /* the layer's range window, 0 = infinite */
     int cube, ortho;
     int w, h;                   /* single: map size; cube: face edge (w = h) */
     double view[16], proj[16], inv_proj[16];
@@ -453,7 +456,11 @@ typedef struct cfg {
 
 typedef struct hit {
     double rgb[3];
+    double inc[3];              /* incident layer, weighted as rgb (if any) */
     double lit;                 /* lit fraction */
+    double seen;                /* lit fraction that has a light channel */
+    double ndl;                 /* N.L of the shading normal (if has_ndl) */
+    int has_ndl;
     int covered;
 } hit;
 
@@ -487,6 +494,7 @@ static double receiver_tolerance(const map_ref *r, double w, double tan_theta, d
            2.0 * r->quant + 1e-5 * fabs(z);
 }
 
+
 /* cos of the angle between the receiver's normal and the direction to
  * the light; <= 0: the camera sees the side facing away from the light. */
 static double facing(const map_ref *r, const double pl[3], const double nl[3], double *tan_theta)
@@ -502,9 +510,11 @@ static double facing(const map_ref *r, const double pl[3], const double nl[3], d
     return c;
 }
 
+
 /* One tap of a weighted (PCF) lookup. */
 typedef struct acc {
     double w_all, w_pass, w_rgb, rgb[3];
+    double w_inc, inc[3];       /* the incident layer's (if any) */
 } acc;
 
 static void tap(const map_ref *r, const float *t, double z, double tol, double w, acc *a)
@@ -519,6 +529,17 @@ static void tap(const map_ref *r, const float *t, double z, double tol, double w
         return;
     a->w_pass += w;
     double zb = r->farp - (double)t[3] * r->range;    /* stored z + bias */
+    /* The incident layer depends on the texel's direction only: every
+     * passing texel that saw geometry is a sample of it, whatever its
+     * depth (at a terminator the receiver's own surface is seen at a
+     * grazing angle, its texels carry a large bias or lie past the rim). */
+    if (r->inc) {
+        const float *e = r->inc + (size_t)(t - r->px) / 4 * 3;
+        a->w_inc += w;
+        a->inc[0] += w * e[0];
+        a->inc[1] += w * e[1];
+        a->inc[2] += w * e[2];
+    }
     if (zb - z > tol)
         return;                 /* lit, but the texel saw another surface */
     a->w_rgb += w;
@@ -532,13 +553,17 @@ static void finish(const acc *a, hit *out)
     out->covered = 1;
     out->lit = a->w_all > 0 ? a->w_pass / a->w_all : 0.0;
     double k = a->w_rgb > 0 ? out->lit / a->w_rgb : 0.0;
-    for (int c = 0; c < 3; c++)
+    double ki = a->w_inc > 0 ? out->lit / a->w_inc : 0.0;
+    out->seen = a->w_inc > 0 ? out->lit : 0.0;
+    for (int c = 0; c < 3; c++) {
         out->rgb[c] = a->rgb[c] * k;
+        out->inc[c] = a->inc[c] * ki;
+    }
 }
 
 static void nearest_texel(const map_ref *r, const float *t, double z, double tol, hit *out)
 {
-    acc a = { 0, 0, 0, { 0, 0, 0 } };
+    acc a = { 0, 0, 0, { 0, 0, 0 }, 0, { 0, 0, 0 } };
     tap(r, t, z, tol, 1.0, &a);
     finish(&a, out);
 }
@@ -618,9 +643,7 @@ static void lookup_single(const map_ref *r, const recv *rv, const cfg *cf, hit *
     double cx = P[0] * pl[0] + P[4] * pl[1] + P[8] * pl[2] + P[12];
     double cy = P[1] * pl[0] + P[5] * pl[1] + P[9] * pl[2] + P[13];
     double cw = P[3] * pl[0] + P[7] * pl[1] + P[11] * pl[2] + P[15];
-    out->covered = 0;
-    out->lit = 0;
-    out->rgb[0] = out->rgb[1] = out->rgb[2] = 0;
+    memset(out, 0, sizeof *out);
     if (!(cw > 0))
         return;                 /* behind the light */
     double x = cx / cw, y = cy / cw;
@@ -628,10 +651,11 @@ static void lookup_single(const map_ref *r, const recv *rv, const cfg *cf, hit *
         return;                 /* outside the frustum */
     double z = -pl[2];
     double tan_theta = 10.0;
-    if (rv->nl && facing(r, pl, rv->sl, &tan_theta) <= 0.0) {
+    if (rv->nl && (out->ndl = facing(r, pl, rv->sl, &tan_theta)) <= 0.0) {
         backside(out);
         return;
     }
+    out->has_ndl = rv->nl != NULL;
     double tol = receiver_tolerance(r, cw * fmax(r->texel[0], r->texel[1]), tan_theta, z);
     double u = (x + 1.0) * 0.5 * r->w, v = (1.0 - y) * 0.5 * r->h;
     if (cf->nearest) {
@@ -643,7 +667,7 @@ static void lookup_single(const map_ref *r, const recv *rv, const cfg *cf, hit *
     double ax = uu - fu, ay = vv - fv;
     int R = cf->radius, n = 2 * R + 2;
     int i0 = (int)fu - R, j0 = (int)fv - R;
-    acc a = { 0, 0, 0, { 0, 0, 0 } };
+    acc a = { 0, 0, 0, { 0, 0, 0 }, 0, { 0, 0, 0 } };
     plane_fast pf;
     int fast = rv->nl && r->affine;
     if (fast)
@@ -679,16 +703,15 @@ static void lookup_cube(const map_ref *r, const recv *rv, const cfg *cf, hit *ou
     const double *pl = rv->pl;
     double ma, sc, tc;
     int f = cube_face(pl, &ma, &sc, &tc);
-    out->covered = 0;
-    out->lit = 0;
-    out->rgb[0] = out->rgb[1] = out->rgb[2] = 0;
+    memset(out, 0, sizeof *out);
     if (!(ma > 0) || !isfinite(sc) || !isfinite(tc))
         return;                 /* at the light itself */
     double tan_theta = 10.0;
-    if (rv->nl && facing(r, pl, rv->sl, &tan_theta) <= 0.0) {
+    if (rv->nl && (out->ndl = facing(r, pl, rv->sl, &tan_theta)) <= 0.0) {
         backside(out);
         return;
     }
+    out->has_ndl = rv->nl != NULL;
     double tol = receiver_tolerance(r, ma * r->texel[0], tan_theta, ma);
     int res = r->w;
     if (cf->nearest) {
@@ -699,7 +722,7 @@ static void lookup_cube(const map_ref *r, const recv *rv, const cfg *cf, hit *ou
     double fu = floor(uu), fv = floor(vv), ax = uu - fu, ay = vv - fv;
     int R = cf->radius, n = 2 * R + 2;
     int i0 = (int)fu - R, j0 = (int)fv - R;
-    acc a = { 0, 0, 0, { 0, 0, 0 } };
+    acc a = { 0, 0, 0, { 0, 0, 0 }, 0, { 0, 0, 0 } };
     for (int l = 0; l < n; l++) {
         double wy = l == 0 ? 1.0 - ay : l == n - 1 ? ay : 1.0;
         if (wy <= 0)
@@ -847,8 +870,17 @@ static void shade_row(shade_job *jb, int y)
                 lookup_cube(r, &rv, &jb->cf, &h);
             else
                 lookup_single(r, &rv, &jb->cf, &h);
-            for (int k = 0; k < 3; k++)
-                acc_rgb[k] += h.rgb[k];
+            if (r->inc && h.has_ndl && !d->no_incident) {
+                /* the map's incident layer: the camera's own albedo and
+                 * shading normal (Lambert), so neither the texture nor
+                 * N.L is resampled at the map's resolution */
+                double fall = r->ortho ? 1.0 : elm_range_attenuation(sqrt(dot3(rv.pl, rv.pl)), r->light_range);
+                for (int k = 0; k < 3; k++)
+                    acc_rgb[k] += alb[4 * x + k] * (h.ndl * fall * h.inc[k] + r->ambient[k] * h.seen);
+            } else {
+                for (int k = 0; k < 3; k++)
+                    acc_rgb[k] += h.rgb[k];
+            }
             if (jb->masks && jb->masks[m])
                 jb->masks[m][o] = mask_value(&h, jb->cf.nearest);
         }
@@ -950,6 +982,10 @@ static elm_status prepare_map(const elm_log *log, uint32_t index, const elm_map 
         return ELM_ERR_INVALID_ARGUMENT;
     }
     r->px = m->pixels;
+    r->inc = m->incident;
+    r->light_range = isfinite(m->light_range) && m->light_range > 0 ? m->light_range : 0.0;
+    for (int k = 0; k < 3; k++)
+        r->ambient[k] = isfinite(m->ambient[k]) ? m->ambient[k] : 0.0;
     r->w = (int)m->width;
     r->h = r->cube ? (int)m->width : (int)m->height;
     memcpy(r->view, m->view, sizeof r->view);

@@ -38,7 +38,7 @@ struct elm_context {
     OSMesaContext osmesa;
     unsigned char dummy[4 * 4];
     elm_gpu_scene gpu;          /* the uploaded scene */
-    GLuint fbo, color_tex, depth_rb;
+    GLuint fbo, color_tex, incident_tex, depth_rb;
     int fbo_size;
     program programs[VAR_COUNT];
 };
@@ -102,6 +102,7 @@ void elm_context_destroy(elm_context *c)
     if (c->fbo) {
         elm_gl.DeleteFramebuffers(1, &c->fbo);
         elm_gl.DeleteTextures(1, &c->color_tex);
+        elm_gl.DeleteTextures(1, &c->incident_tex);
         elm_gl.DeleteRenderbuffers(1, &c->depth_rb);
     }
     OSMesaMakeCurrent(NULL, NULL, 0, 0, 0);
@@ -163,6 +164,7 @@ static const char *fs_src =
     "uniform float u_wscale, u_wconst;   // texel footprint w = wscale*z + wconst\n"
     "uniform float u_bias_c, u_bias_s, u_bias_a;\n"
     "layout(location = 0) out vec4 o_light;   // radiance, z + bias\n"
+    "layout(location = 1) out vec4 o_incident; // light per unit albedo and N.L\n"
     "const float PI = 3.14159265358979;\n"
     "void main() {\n"
     "    vec4 base = u_base_color * v_color;\n"
@@ -177,7 +179,8 @@ static const char *fs_src =
     "    if (!gl_FrontFacing) n = -n;\n"
     "#if DIRECTIONAL\n"
     "    float ndl = max(dot(n, vec3(0.0, 0.0, 1.0)), 0.0);\n"
-    "    vec3 radiance = base.rgb / PI * u_light_rgb * ndl;\n"
+    "    vec3 incident = u_light_rgb / PI;\n"
+    "    vec3 radiance = base.rgb * incident * ndl;\n"
     "#else\n"
     "    float d = length(v_eye);\n"
     "    vec3 l = -v_eye / d;\n"
@@ -185,8 +188,10 @@ static const char *fs_src =
     "    float att;\n"
     "    if (u_range > 0.0) { float r = d / u_range; r *= r; att = clamp(1.0 - r * r, 0.0, 1.0) / (d * d); }\n"
     "    else att = 1.0 / (d * d);\n"
-    "    if (u_spot != 0) { float a = clamp(dot(u_spot_dir, -l) * u_spot_scale + u_spot_offset, 0.0, 1.0); att *= a * a; }\n"
-    "    vec3 radiance = base.rgb / PI * u_light_rgb * (ndl * att);\n"
+    "    float spot = 1.0;\n"
+    "    if (u_spot != 0) { float a = clamp(dot(u_spot_dir, -l) * u_spot_scale + u_spot_offset, 0.0, 1.0); spot = a * a; }\n"
+    "    vec3 incident = u_light_rgb / PI * spot;\n"
+    "    vec3 radiance = base.rgb * incident * (ndl * att);\n"
     "#endif\n"
     "    radiance += u_ambient * base.rgb;\n"
     "    float z = -v_eye.z;\n"
@@ -194,6 +199,7 @@ static const char *fs_src =
     "    float slope = abs(dFdx(z)) + abs(dFdy(z));\n"
     "    float bias = u_bias_c * w + u_bias_s * min(slope, 1000.0 * w) + u_bias_a;\n"
     "    o_light = vec4(radiance, z + bias);\n"
+    "    o_incident = vec4(incident, 1.0);\n"
     "}\n";
 
 static program *get_program(elm_context *c, int variant)
@@ -226,6 +232,7 @@ static elm_status ensure_fbo(elm_context *c, int size)
     if (c->fbo) {
         elm_gl.DeleteFramebuffers(1, &c->fbo);
         elm_gl.DeleteTextures(1, &c->color_tex);
+        elm_gl.DeleteTextures(1, &c->incident_tex);
         elm_gl.DeleteRenderbuffers(1, &c->depth_rb);
         c->fbo = 0;
     }
@@ -237,12 +244,18 @@ static elm_status ensure_fbo(elm_context *c, int size)
     elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
     elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
     elm_gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, c->color_tex, 0);
+    elm_gl.GenTextures(1, &c->incident_tex);
+    elm_gl.BindTexture(GL_TEXTURE_2D, c->incident_tex);
+    elm_gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, size, size, 0, GL_RGBA, GL_FLOAT, NULL);
+    elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    elm_gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_TEXTURE_2D, c->incident_tex, 0);
     elm_gl.GenRenderbuffers(1, &c->depth_rb);
     elm_gl.BindRenderbuffer(GL_RENDERBUFFER, c->depth_rb);
     elm_gl.RenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, size, size);
     elm_gl.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, c->depth_rb);
-    const GLenum bufs[1] = { GL_COLOR_ATTACHMENT0 };
-    elm_gl.DrawBuffers(1, bufs);
+    const GLenum bufs[2] = { GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1 };
+    elm_gl.DrawBuffers(2, bufs);
     GLenum st = elm_gl.CheckFramebufferStatus(GL_FRAMEBUFFER);
     if (st != GL_FRAMEBUFFER_COMPLETE || elm_gl.GetError() != GL_NO_ERROR) {
         elm_logf(&c->log, 0, "cannot create a %dx%d float framebuffer (status 0x%x)", size, size, st);
@@ -400,7 +413,9 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     map->height = res * (uint32_t)faces;
     size_t texels = (size_t)map->width * map->height;
     map->pixels = malloc(texels * 4 * sizeof(float));
-    if (!map->pixels) {
+    if (!params->no_incident)
+        map->incident = malloc(texels * 3 * sizeof(float));
+    if (!map->pixels || (!params->no_incident && !map->incident)) {
         elm_map_destroy(map);
         elm_logf(&c->log, 0, "out of memory for a %ux%u map", map->width, map->height);
         return ELM_ERR_OUT_OF_MEMORY;
@@ -411,6 +426,11 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
         goto fail;
 
     elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
+    {
+        /* without the layer, the shader's second output goes nowhere */
+        const GLenum bufs[2] = { GL_COLOR_ATTACHMENT0, map->incident ? GL_COLOR_ATTACHMENT1 : GL_NONE };
+        elm_gl.DrawBuffers(2, bufs);
+    }
     elm_gl.ClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
     elm_gl.Enable(GL_DEPTH_TEST);
     elm_gl.DepthFunc(GL_GREATER);
@@ -459,6 +479,10 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
                 elm_gl.Viewport(0, 0, w, h);
                 const float clear_light[4] = { 0, 0, 0, -1 }, zero = 0.0f;   /* A < 0: empty */
                 elm_gl.ClearBufferfv(GL_COLOR, 0, clear_light);
+                if (map->incident) {
+                    const float zero4[4] = { 0, 0, 0, 0 };
+                    elm_gl.ClearBufferfv(GL_COLOR, 1, zero4);
+                }
                 elm_gl.ClearBufferfv(GL_DEPTH, 0, &zero);
                 rc = draw_scene(c, &ps, cancel, map);
                 if (rc != ELM_OK)
@@ -474,6 +498,11 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
                 elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
                 float *dst = map->pixels + (((size_t)face * res + (size_t)y0) * res + (size_t)x0) * 4;
                 elm_gl.ReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, dst);
+                if (map->incident) {
+                    elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT1);
+                    elm_gl.ReadPixels(0, 0, w, h, GL_RGB, GL_FLOAT,
+                                      map->incident + (((size_t)face * res + (size_t)y0) * res + (size_t)x0) * 3);
+                }
                 elm_gl.PixelStorei(GL_PACK_ROW_LENGTH, 0);
                 GLenum e = elm_gl.GetError();
                 if (e != GL_NO_ERROR) {
@@ -503,6 +532,16 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
             memcpy(a, b, row_bytes);
             memcpy(b, tmp, row_bytes);
         }
+        if (map->incident)
+            for (uint32_t y = 0; y < res / 2; y++) {
+                float *a = map->incident + (size_t)y * res * 3;
+                float *b = map->incident + (size_t)(res - 1 - y) * res * 3;
+                for (size_t k = 0; k < (size_t)res * 3; k++) {
+                    float t = a[k];
+                    a[k] = b[k];
+                    b[k] = t;
+                }
+            }
         free(tmp);
     }
     /* Fit near/far to what the light sees, then encode A. */
@@ -545,6 +584,8 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     map->bias_slope = params->bias_slope;
     map->bias_absolute = params->bias_absolute;
     map->empty_value = EMPTY_FLOAT;
+    memcpy(map->ambient, params->ambient, sizeof map->ambient);
+    map->light_range = light->type == ELM_LIGHT_DIRECTIONAL ? 0.0 : light->range;
     memcpy(map->view, params->view, sizeof map->view);
     if (params->orthographic)
         elm_mat4_ortho(-params->ortho_half[0], params->ortho_half[0], -params->ortho_half[1],
@@ -567,5 +608,6 @@ void elm_map_destroy(elm_map *map)
     if (!map)
         return;
     free(map->pixels);
+    free(map->incident);
     free(map);
 }

@@ -259,6 +259,9 @@ typedef struct elm_bake_desc {
      * Used for the quantisation term of the bias. 0 = 32. */
     uint32_t depth_bits;
     int set_bias_constant, set_bias_slope, set_bias_absolute; /* nonzero: use the value even if 0 */
+    /* Nonzero: do not render the incident-light layer (elm_map.incident);
+     * formats that cannot store it (PNG) need not pay for it. */
+    int no_incident;
 } elm_bake_desc;
 
 typedef enum elm_map_layout {
@@ -279,6 +282,7 @@ typedef struct elm_bake_params {
     double bias_constant, bias_slope, bias_absolute;
     float ambient[3];
     uint32_t depth_bits;
+    int no_incident;        /* as elm_bake_desc */
     /* World-to-light view matrix (for cubes: of the light's frame; faces
      * derive from it, see elm_cube_face_view) and projection. */
     double view[16];
@@ -317,6 +321,24 @@ typedef struct elm_map {
                                    and the projection with the encoding's
                                    near/far (cubes: of one 90-degree face) */
     float empty_value;          /* A of texels that see no geometry */
+    /* The incident-light layer, or NULL (maps from PNG files, maps baked
+     * with no_incident, maps of older writers): width*height*3 floats, the
+     * texels in the order of pixels: the light leaving the light towards
+     * the texel's direction, per unit albedo, N.L and distance falloff:
+     *   incident = colour * intensity * spot / pi   (directional: lux / pi)
+     * at every texel that sees geometry (0 elsewhere). For a Lambert
+     * surface at distance d from the light
+     *   RGB = albedo * (max(0, N.L) * F(d) * incident + ambient),
+     *   F(d) = elm_range_attenuation(d, light_range) (directional: 1),
+     * exactly, so a reader with its own albedo, shading normal and position
+     * (the camera's) rebuilds RGB at its own resolution: see the final
+     * pass. It depends on the direction alone: not on the material (it is
+     * continuous across material and texture edges), not on the depth (a
+     * texel that saw a surface behind the receiver has the receiver's
+     * value). */
+    float *incident;
+    float ambient[3];           /* the bake's ambient factor (elm_bake_desc) */
+    double light_range;         /* F's range (point, spot); 0 = infinite */
     uint64_t covered_texels;    /* texels that see geometry */
     uint64_t triangles_drawn, triangles_culled;
 } elm_map;
@@ -423,6 +445,8 @@ typedef struct elm_apply_desc {
                                    (2r+2)^2 taps, bilinear weights summing
                                    to (2r+1)^2 (r = 0: classic 2x2) */
     int threads;                /* CPU threads of the map lookups; 0 = 1 */
+    int no_incident;            /* nonzero: ignore the maps' incident layers
+                                   (RGB only, as the paper) */
     elm_log log;
 } elm_apply_desc;
 

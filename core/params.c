@@ -130,6 +130,7 @@ elm_status elm_bake_params_resolve(const elm_scene *scene, const elm_light *ligh
     }
     memcpy(out->ambient, desc->ambient, sizeof out->ambient);
     out->depth_bits = desc->depth_bits ? desc->depth_bits : 32;
+    out->no_incident = desc->no_incident;
     if (out->depth_bits != 8 && out->depth_bits != 16 && out->depth_bits != 32) {
         elm_logf(log, 0, "light \"%s\": depth bits must be 8, 16 or 32", name);
         return ELM_ERR_INVALID_ARGUMENT;

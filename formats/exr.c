@@ -320,8 +320,16 @@ static exr_result_t keep_chunk(exr_encode_pipeline_t *pipe)
     return EXR_ERR_SUCCESS;
 }
 
+/* The incident-light layer (elm_map.incident): channels incident.R, .G, .B
+ * are components 4, 5, 6 here. */
+#define INCIDENT_LAYER "incident."
+
 static int channel_index(const char *name)
 {
+    if (name && strncmp(name, INCIDENT_LAYER, sizeof INCIDENT_LAYER - 1) == 0) {
+        int k = channel_index(name + sizeof INCIDENT_LAYER - 1);
+        return k >= 0 && k < 3 ? 4 + k : -1;
+    }
     if (!name || !name[0] || name[1])
         return -1;
     switch (name[0]) {
@@ -352,8 +360,10 @@ static void *encode_worker(void *arg)
     memset(&pipe, 0, sizeof pipe);
     int started = 0;
     uint16_t *staging = NULL;
+    /* half staging: RGB, then the incident layer's three (if any) */
+    const size_t sc = map->incident ? 6 : 3;
     if (job->half) {
-        staging = malloc(w * (size_t)job->lines_per_chunk * 3 * sizeof(uint16_t));
+        staging = malloc(w * (size_t)job->lines_per_chunk * sc * sizeof(uint16_t));
         if (!staging) {
             job_fail(job, EXR_ERR_OUT_OF_MEMORY);
             return NULL;
@@ -373,25 +383,35 @@ static void *encode_worker(void *arg)
             break;
         }
         const float *rows = map->pixels + (size_t)ci->start_y * w * 4;
+        const float *irows = map->incident ? map->incident + (size_t)ci->start_y * w * 3 : NULL;
         if (job->half) {
             size_t n = w * (size_t)ci->height;
             for (size_t k = 0; k < n; k++)
-                for (int c = 0; c < 3; c++)
-                    staging[k * 3 + (size_t)c] = float_to_half(rows[k * 4 + (size_t)c]);
+                for (int c = 0; c < 3; c++) {
+                    staging[k * sc + (size_t)c] = float_to_half(rows[k * 4 + (size_t)c]);
+                    if (irows)
+                        staging[k * sc + 3 + (size_t)c] = float_to_half(irows[k * 3 + (size_t)c]);
+                }
         }
         for (int c = 0; c < pipe.channel_count; c++) {
             exr_coding_channel_info_t *ch = &pipe.channels[c];
             int comp = channel_index(ch->channel_name);
-            if (comp < 0) {
+            if (comp < 0 || (comp > 3 && !irows)) {
                 job_fail(job, EXR_ERR_INVALID_ARGUMENT);
                 goto done;
             }
-            if (comp < 3 && job->half) {
-                ch->encode_from_ptr = (const uint8_t *)(staging + comp);
+            if (comp != 3 && job->half) {
+                ch->encode_from_ptr = (const uint8_t *)(staging + (comp > 3 ? comp - 1 : comp));
                 ch->user_data_type = EXR_PIXEL_HALF;
                 ch->user_bytes_per_element = 2;
-                ch->user_pixel_stride = 3 * 2;
-                ch->user_line_stride = (int32_t)(w * 3 * 2);
+                ch->user_pixel_stride = (int32_t)(sc * 2);
+                ch->user_line_stride = (int32_t)(w * sc * 2);
+            } else if (comp > 3) {
+                ch->encode_from_ptr = (const uint8_t *)(irows + (comp - 4));
+                ch->user_data_type = EXR_PIXEL_FLOAT;
+                ch->user_bytes_per_element = 4;
+                ch->user_pixel_stride = 3 * 4;
+                ch->user_line_stride = (int32_t)(w * 3 * 4);
             } else {
                 ch->encode_from_ptr = (const uint8_t *)(rows + comp);
                 ch->user_data_type = EXR_PIXEL_FLOAT;
@@ -564,6 +584,16 @@ static elm_status exr_encode(exr_state *s, const elm_map *map, const elm_write_d
             int r = exr_add_channel(ctx, part, names[c], t,
                                     c < 3 ? EXR_PERCEPTUALLY_LOGARITHMIC : EXR_PERCEPTUALLY_LINEAR,
                                     1, 1);
+            if (r != EXR_ERR_SUCCESS) {
+                st = io_or(s, r, "cannot add a channel", err, err_size);
+                goto out;
+            }
+        }
+        for (int c = 0; c < 3 && map->incident; c++) {
+            static const char *const inames[3] = {INCIDENT_LAYER "R", INCIDENT_LAYER "G",
+                                                  INCIDENT_LAYER "B"};
+            int r = exr_add_channel(ctx, part, inames[c], half ? EXR_PIXEL_HALF : EXR_PIXEL_FLOAT,
+                                    EXR_PERCEPTUALLY_LOGARITHMIC, 1, 1);
             if (r != EXR_ERR_SUCCESS) {
                 st = io_or(s, r, "cannot add a channel", err, err_size);
                 goto out;
@@ -878,10 +908,10 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
         st = ELM_ERR_PARSE;
         goto out;
     }
-    int have[4] = {0, 0, 0, 0};
+    int have[7] = {0, 0, 0, 0, 0, 0, 0};
     for (int c = 0; c < chl->num_channels; c++) {
         const exr_attr_chlist_entry_t *e = &chl->entries[c];
-        int k = e->name.length == 1 ? channel_index(e->name.str) : -1;
+        int k = channel_index(e->name.str);
         if (k < 0)
             continue;
         if (e->pixel_type != EXR_PIXEL_HALF && e->pixel_type != EXR_PIXEL_FLOAT) {
@@ -905,10 +935,19 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
             goto out;
         }
 
+    /* The incident layer is read when all three channels are there (a
+     * file with only some of them is still a valid map without it). */
+    int with_incident = have[4] && have[5] && have[6];
+    /* ... and when it fits the memory budget beside RGBA (else the map is
+     * read as one without it: RGB alone is a complete light channel). */
+    if (bytes / 4 * 3 > limits->max_memory_bytes - bytes || bytes / 4 * 7 > SIZE_MAX)
+        with_incident = 0;
     map = calloc(1, sizeof *map);
     if (map)
         map->pixels = malloc((size_t)bytes);
-    if (!map || !map->pixels) {
+    if (map && with_incident)
+        map->incident = malloc((size_t)(bytes / 4 * 3));
+    if (!map || !map->pixels || (with_incident && !map->incident)) {
         snprintf(err, err_size, "%s: out of memory for %ux%u pixels", path, (unsigned)w,
                  (unsigned)h);
         st = ELM_ERR_OUT_OF_MEMORY;
@@ -943,18 +982,22 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
             goto out;
         }
         uint8_t *rows = (uint8_t *)(map->pixels + (size_t)(ci.start_y - dw.min.y) * w * 4);
+        uint8_t *irows = map->incident
+                             ? (uint8_t *)(map->incident + (size_t)(ci.start_y - dw.min.y) * w * 3)
+                             : NULL;
         for (int c = 0; c < pipe.channel_count; c++) {
             exr_coding_channel_info_t *ch = &pipe.channels[c];
             int k = channel_index(ch->channel_name);
-            if (k < 0) {
+            if (k < 0 || (k > 3 && !irows)) {
                 ch->decode_to_ptr = NULL;
                 continue;
             }
-            ch->decode_to_ptr = rows + (size_t)k * 4;
+            int n = k > 3 ? 3 : 4;
+            ch->decode_to_ptr = k > 3 ? irows + (size_t)(k - 4) * 4 : rows + (size_t)k * 4;
             ch->user_data_type = EXR_PIXEL_FLOAT;
             ch->user_bytes_per_element = 4;
-            ch->user_pixel_stride = 16;
-            ch->user_line_stride = (int32_t)(w * 16);
+            ch->user_pixel_stride = 4 * n;
+            ch->user_line_stride = (int32_t)(w * 4 * (size_t)n);
         }
         if (!pipe_started) {
             rv = exr_decoding_choose_default_routines(ctx, 0, &pipe);
@@ -1017,6 +1060,7 @@ out:
     free(values);
     if (st != ELM_OK && map) {
         free(map->pixels);
+        free(map->incident);
         free(map);
         map = NULL;
     }

@@ -24,6 +24,21 @@
  *     bias = the bias used for the bake (see elm:bias*). A receiver at
  *     unbiased f_r is lit iff f_r >= A. Texels that see no geometry hold
  *     elm:emptyValue.
+ *  incident.R, incident.G, incident.B (EXR only, optional; elm-bake writes
+ *     them by default): the light leaving the light towards the texel, per
+ *     unit albedo, N.L and distance falloff: colour * intensity * spot / pi
+ *     (directional: colour * lux / pi), 0 where no geometry is seen. For a
+ *     Lambert surface at distance d from the light
+ *       RGB = albedo * (max(0, N.L) * F(d) * incident + ambient)
+ *     exactly, F(d) = max(min(1 - (d/range)^4, 1), 0) / d^2 with range =
+ *     elm:range (0: 1/d^2; directional: F = 1), N = the shading normal on
+ *     the side the light sees, ambient = elm:ambient*. A reader that knows
+ *     albedo, normal and position at a finer resolution than the map's (a
+ *     camera) rebuilds RGB there. The layer depends on the texel's
+ *     direction alone, not on the material or the depth: it is continuous
+ *     across material, texture and depth edges. Future lobes
+ *     (view-dependent specular) will be further layers, with RGB = the sum
+ *     of all lobes; incident stays the diffuse lobe's factor.
  *
  * EXR (.exr): one single-part scanline image, INCREASING_Y, dataWindow =
  *   displayWindow = (0,0)-(width-1,height-1). Channels R, G, B HALF (format
@@ -73,6 +88,11 @@
  *   elm:colorSpace    string  "linear sRGB/Rec.709 primaries"
  *   elm:inputDigest   string  digest of the inputs (16 hex digits)
  *   elm:software      string  e.g. "elm-bake 0.1.0"
+ *   elm:incident      string  EXR with the incident layer only: its formula
+ *   elm:ambientR/G/B  double  EXR with the incident layer only: the bake's
+ *                             ambient factor (0 when absent)
+ *   elm:range         double  EXR with the incident layer only: the light's
+ *                             range for F (0 = infinite; 0 when absent)
  *   chromaticities    chromaticities  EXR only: Rec.709 primaries, D65
  *   elm:rgbTransfer   string  PNG only: "sRGB"
  *   elm:rgbScale      double  PNG only: s above
@@ -103,6 +123,10 @@ static const char DEPTH_ENCODING[] =
     "linear-fog: A = (far - bias - z) / (far - near), z = eye-plane distance (cube: of the face)";
 static const char UNITS[] = "radiance, cd/m^2 per glTF photometric units";
 static const char COLOR_SPACE[] = "linear sRGB/Rec.709 primaries";
+static const char INCIDENT[] =
+    "incident.RGB = colour * intensity * spot / pi; Lambert: RGB = albedo * (max(0, N.L) * "
+    "F(d) * incident + ambient), F = glTF range window / d^2 (elm:range, 0 = infinite; "
+    "directional: F = 1)";
 
 uint64_t elm_meta_pixel_bytes(uint32_t width, uint32_t height)
 {
@@ -240,6 +264,13 @@ elm_status elm_meta_build(const elm_map *map, const elm_write_desc *desc,
     add_string(out, "elm:colorSpace", COLOR_SPACE, 0);
     add_string(out, "elm:inputDigest", desc->digest, 0);
     add_string(out, "elm:software", desc->software, 0);
+    if (map->incident && !is_png) {
+        add_string(out, "elm:incident", INCIDENT, ELM_META_EXR_ONLY);
+        add_double(out, "elm:ambientR", map->ambient[0], ELM_META_EXR_ONLY);
+        add_double(out, "elm:ambientG", map->ambient[1], ELM_META_EXR_ONLY);
+        add_double(out, "elm:ambientB", map->ambient[2], ELM_META_EXR_ONLY);
+        add_double(out, "elm:range", map->light_range, ELM_META_EXR_ONLY);
+    }
     {
         static const double rec709[8] = {0.64, 0.33, 0.30, 0.60, 0.15, 0.06, 0.3127, 0.3290};
         elm_meta_entry *e = add(out, "chromaticities", ELM_META_CHROMATICITIES, ELM_META_EXR_ONLY);
@@ -465,6 +496,22 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
             return bad(path, "elm:emptyValue", v, err, err_size);
         map->empty_value = (float)d;
     }
+
+    /* The ambient factor of the incident layer: optional, 0 if absent. */
+    static const char *const amb_keys[3] = {"elm:ambientR", "elm:ambientG", "elm:ambientB"};
+    for (int k = 0; k < 3; k++) {
+        double a = 0.0;
+        if (find(keys, values, count, amb_keys[k]) &&
+            (st = get_double(path, keys, values, count, amb_keys[k], &a, err, err_size)))
+            return st;
+        map->ambient[k] = (float)a;
+    }
+    map->light_range = 0.0;
+    if (find(keys, values, count, "elm:range") &&
+        (st = get_double(path, keys, values, count, "elm:range", &map->light_range, err, err_size)))
+        return st;
+    if (map->light_range < 0)
+        return bad(path, "elm:range", find(keys, values, count, "elm:range"), err, err_size);
 
     copy_string(info->light_name, sizeof info->light_name,
                 find(keys, values, count, "elm:lightName"));
