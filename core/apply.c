@@ -6,7 +6,10 @@
  *      bake.c does), into four RGBA32F targets with a reversed-Z float
  *      depth buffer: the surface position relative to the camera's eye
  *      (world axes), the albedo (baseColorFactor * sRGB baseColorTexture *
- *      COLOR_0), the emissive term and the geometric normal. MASK holes,
+ *      COLOR_0; textures at level 0, as elm-ref samples them: on the sample
+ *      room mipmaps put 0.75% of the pixels more than 0.05 off the
+ *      reference, level 0 0.04%, the isotropic LOD blurring edges at
+ *      grazing angles), the emissive term and the geometric normal. MASK holes,
  *      doubleSided culling and mirrored instances follow the bake exactly,
  *      so the camera sees the surfaces the light saw.
  *   2. Each tile is read back and shaded on the CPU in double precision:

@@ -406,7 +406,13 @@ double elm_depth_encode(double z, double near_plane, double far_plane, double bi
  *     bleeds across depth discontinuities): the nearest texel's RGB
  *     (ELM_SHADOW_NEAREST) or, with PCF, their bilinear-weighted RGB
  *     times the weighted fraction of passing taps. A lit receiver that no
- *     texel saw gets no light channel.
+ *     texel saw gets no light channel;
+ *   maps with an incident layer (elm_map.incident; unless no_incident):
+ *     lit pixels receive instead albedo * (max(0, Ns.L) * F(d) * incident
+ *     + ambient * s), with albedo, Ns and d from the camera's G-buffer,
+ *     incident weighted like RGB but over every passing texel that saw
+ *     geometry (whatever its depth: the layer depends on the direction
+ *     only), s the lit fraction when some texel contributed, else 0.
  * Every map adds its contribution; on top of the base term and the
  * emissive term (emissive factor * sRGB-decoded emissiveTexture).
  * Background pixels (no geometry) are 0 in all four channels. */
