@@ -35,7 +35,7 @@ static void usage(FILE *f)
         "                 [--eye X,Y,Z --target X,Y,Z [--up X,Y,Z] [--fov DEG]]\n"
         "                 [--base none|ambient:R,G,B|unlit] [--filter nearest|pcf[:R]]\n"
         "                 [--exposure EV] [--bits 8|16] [--masks DIR] [--edges map|exact]\n"
-        "                 [--strict]\n"
+        "                 [--strict] [--no-incident]\n"
         "                 [--lights FILE] [--scene N] [-M DEPFILE] [-j N] [--[no-]progress]\n"
         "                 [--format exr|png] [--asset-root DIR] [--report FILE]\n"
         "                 [--pipeline elm|paper]\n"
@@ -65,6 +65,8 @@ static void usage(FILE *f)
         "                       pixels the maps cannot decide get elm-ref's shadow ray\n"
         "                       (loads elm-edges.so, Embree)\n"
         "      --strict         a map that does not match the scene is an error\n"
+        "      --no-incident    light with the maps' RGB even where they carry the\n"
+        "                       incident layer (default: albedo and N.L of the camera)\n"
         "      --limit NAME=N   override a resource limit (see LIMITS in elm-bake(1))\n"
         "      --pipeline P     elm (default) or paper: the paper's fixed-function final\n"
         "                       pass (8-bit framebuffer, alpha test, maps <= 1024)\n"
@@ -259,10 +261,10 @@ int main(int argc, char **argv)
     float ambient[3] = { 0, 0, 0 };
     elm_shadow_filter filter = ELM_SHADOW_PCF;
     uint32_t radius = 0;
-    int progress = -1;          /* --progress 1, --no-progress 0 */
+    int progress = -1, no_incident = 0; /* --progress 1, --no-progress 0 */
     enum { O_CAMERA = 256, O_EYE, O_TARGET, O_UP, O_FOV, O_SIZE, O_BASE, O_FILTER, O_EXPOSURE, O_BITS,
            O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS, O_LIMIT, O_EDGES, O_FORMAT, O_ASSET_ROOT,
-           O_REPORT, O_PIPELINE };
+           O_REPORT, O_PIPELINE, O_NO_INCIDENT };
     int paper = 0, have_filter = 0;
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "camera", required_argument, NULL, O_CAMERA },
@@ -275,6 +277,7 @@ int main(int argc, char **argv)
         { "format", required_argument, NULL, O_FORMAT }, { "asset-root", required_argument, NULL, O_ASSET_ROOT },
         { "report", required_argument, NULL, O_REPORT },
         { "pipeline", required_argument, NULL, O_PIPELINE },
+        { "no-incident", no_argument, NULL, O_NO_INCIDENT },
         { "strict", no_argument, NULL, O_STRICT }, { "lights", required_argument, NULL, O_LIGHTS },
         { "scene", required_argument, NULL, O_SCENE }, { "depfile", required_argument, NULL, 'M' },
         { "threads", required_argument, NULL, 'j' }, { "progress", no_argument, NULL, O_PROGRESS },
@@ -388,6 +391,7 @@ int main(int argc, char **argv)
         case O_NO_PROGRESS: progress = 0; break;
         case 'q': cli_verbosity = 0; break;
         case 'v': cli_verbosity = 2; break;
+        case O_NO_INCIDENT: no_incident = 1; break;
         case 'h': usage(stdout); return EXIT_OK;
         case 'V': printf("elm-apply %s (ELM format %d)\n", ELM_VERSION_STRING, ELM_FORMAT_VERSION); return EXIT_OK;
         default: usage(stderr); return EXIT_USAGE;
@@ -818,6 +822,7 @@ int main(int argc, char **argv)
         memcpy(ad.ambient, ambient, sizeof ad.ambient);
         ad.filter = filter;
         ad.pcf_radius = radius;
+        ad.no_incident = no_incident;
         ad.threads = threads;
         ad.log = log;
         ad.edges = edges ? edges_api->resolver(edges) : NULL;

@@ -28,9 +28,9 @@ static void usage(FILE *f)
     fprintf(f,
         "usage: elm-bake [-qvV] [-o OUT] [--lights FILE] [--light NAME]... [--scene N]\n"
         "                [--size N] [--format FMT] [--bias C[,S[,A]]] [--near Z] [--far Z]\n"
-        "                [--ambient R,G,B] [-j N] [--list-lights] [--[no-]progress]\n"
+        "                [--ambient R,G,B] [--no-incident] [-j N] [--list-lights] [--[no-]progress]\n"
         "                [-M DEPFILE] [--asset-root DIR] [--limit NAME=N]...\n"
-        "                [--report FILE] [--plan FILE.ninja] SCENE\n"
+        "                [--report FILE] [--plan FILE.ninja]\n"
         "                [--pipeline elm|paper] [--paper-specular X,Y,Z[,N]] SCENE\n"
         "\n"
         "Bakes one extended light map (RGB light channel, A shadow channel) per light\n"
@@ -47,6 +47,8 @@ static void usage(FILE *f)
         "                       (default 0.5,1,0)\n"
         "      --near Z, --far Z  fix the depth range (default: fitted to what the light sees)\n"
         "      --ambient R,G,B  ambient radiance factor times albedo (default 0,0,0)\n"
+        "      --no-incident    EXR: leave out the incident-light layer (written by\n"
+        "                       default; PNG never has it)\n"
         "  -j, --threads N      threads for rendering and compression\n"
         "      --list-lights    print the lights and their bake parameters as JSON lines\n"
         "  -M, --depfile FILE   write a make/ninja depfile listing every file read\n"
@@ -245,15 +247,16 @@ int main(int argc, char **argv)
     /* command-line bake settings: they override the lights file */
     elm_bake_desc cl = { 0 };
     elm_out_format cl_format = ELM_FORMAT_DEFAULT;
-    int cl_ambient = 0;
+    int cl_ambient = 0, no_incident = 0;
     enum { O_LIGHTS = 256, O_LIGHT, O_SCENE, O_SIZE, O_FORMAT, O_BIAS, O_NEAR, O_FAR, O_AMBIENT,
            O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT, O_LIMIT, O_REPORT, O_PLAN, O_PIPELINE,
-           O_PAPER_SPECULAR };
+           O_PAPER_SPECULAR, O_NO_INCIDENT };
     /* --plan: the options that shape the maps, as given, for every job */
     static const struct { int c; const char *name; } forward_names[] = {
         { O_LIGHTS, "--lights" }, { O_SCENE, "--scene" }, { O_SIZE, "--size" }, { O_BIAS, "--bias" },
         { O_NEAR, "--near" }, { O_FAR, "--far" }, { O_AMBIENT, "--ambient" }, { 'j', "--threads" },
-        { O_ASSET_ROOT, "--asset-root" }, { O_LIMIT, "--limit" },
+        { O_ASSET_ROOT, "--asset-root" }, { O_LIMIT, "--limit" }, { O_PIPELINE, "--pipeline" },
+        { O_PAPER_SPECULAR, "--paper-specular" }, { O_NO_INCIDENT, "--no-incident" },
     };
     const char *forward[MAX_FORWARD];
     int nforward = 0;
@@ -271,6 +274,7 @@ int main(int argc, char **argv)
         { "plan", required_argument, NULL, O_PLAN },
         { "pipeline", required_argument, NULL, O_PIPELINE },
         { "paper-specular", required_argument, NULL, O_PAPER_SPECULAR },
+        { "no-incident", no_argument, NULL, O_NO_INCIDENT },
         { "depfile", required_argument, NULL, 'M' }, { "asset-root", required_argument, NULL, O_ASSET_ROOT },
         { "quiet", no_argument, NULL, 'q' }, { "verbose", no_argument, NULL, 'v' },
         { "help", no_argument, NULL, 'h' }, { "version", no_argument, NULL, 'V' },
@@ -288,7 +292,8 @@ int main(int argc, char **argv)
                     return EXIT_USAGE;
                 }
                 forward[nforward++] = forward_names[k].name;
-                forward[nforward++] = optarg;
+                if (optarg)     /* options without an argument forward their name alone */
+                    forward[nforward++] = optarg;
             }
         switch (c) {
         case 'o': out = optarg; break;
@@ -359,6 +364,7 @@ int main(int argc, char **argv)
             popt.shininess = n == 4 ? sv[3] : 32.0;
             break;
         }
+        case O_NO_INCIDENT: no_incident = 1; break;
         case O_PROGRESS: progress = 1; break;
         case O_NO_PROGRESS: progress = 0; break;
         case 'q': cli_verbosity = 0; break;
@@ -625,6 +631,16 @@ int main(int argc, char **argv)
                       (unsigned long long)limits.max_memory_bytes);
             rc = EXIT_LIMIT;
             goto done;
+        }
+        /* The incident layer (12 more bytes a texel): EXR only, and only
+         * when it fits the budget too. */
+        if (j->def.format == ELM_FORMAT_PNG8 || j->def.format == ELM_FORMAT_PNG16 || no_incident) {
+            j->params.no_incident = 1;
+        } else if (map_bytes / 4 * 7 > limits.max_memory_bytes) {
+            j->params.no_incident = 1;
+            cli_warn("light \"%s\": the map is written without its incident layer: RGBA and the layer "
+                     "need %llu bytes, over the memory limit of %llu", j->light->name,
+                     (unsigned long long)(map_bytes / 4 * 7), (unsigned long long)limits.max_memory_bytes);
         }
     }
     if (plan_path) {

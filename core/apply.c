@@ -6,7 +6,10 @@
  *      bake.c does), into four RGBA32F targets with a reversed-Z float
  *      depth buffer: the surface position relative to the camera's eye
  *      (world axes), the albedo (baseColorFactor * sRGB baseColorTexture *
- *      COLOR_0), the emissive term and the geometric normal. MASK holes,
+ *      COLOR_0; textures at level 0, as elm-ref samples them: on the sample
+ *      room mipmaps put 0.75% of the pixels more than 0.05 off the
+ *      reference, level 0 0.04%, the isotropic LOD blurring edges at
+ *      grazing angles), the emissive term and the geometric normal. MASK holes,
  *      doubleSided culling and mirrored instances follow the bake exactly,
  *      so the camera sees the surfaces the light saw.
  *   2. Each tile is read back and shaded on the CPU in double precision:
@@ -197,18 +200,18 @@ static const char *fs_src =
     "layout(location = 2) out vec4 o_emissive;\n"
     "layout(location = 3) out vec4 o_normal;\n"
     "void main() {\n"
-    "    // derivatives and implicit-LOD lookups before any discard\n"
+    "    // derivatives before any discard; textures at level 0, as elm-ref\n"
     "    vec3 n = cross(dFdx(v_rel), dFdy(v_rel));\n"
     "    float nl = length(n);\n"
     "    vec4 base = u_base_color * v_color;\n"
     "#if HAS_TEX\n"
     "    vec2 uv = u_texcoord == 1 ? v_uv1 : v_uv0;\n"
-    "    base *= texture(u_tex, (u_uvxf * vec3(uv, 1.0)).xy);\n"
+    "    base *= textureLod(u_tex, (u_uvxf * vec3(uv, 1.0)).xy, 0.0);\n"
     "#endif\n"
     "    vec3 e = u_emissive;\n"
     "#if HAS_ETEX\n"
     "    vec2 euv = u_etexcoord == 1 ? v_uv1 : v_uv0;\n"
-    "    e *= texture(u_etex, (u_euvxf * vec3(euv, 1.0)).xy).rgb;\n"
+    "    e *= textureLod(u_etex, (u_euvxf * vec3(euv, 1.0)).xy, 0.0).rgb;\n"
     "#endif\n"
     "#if HAS_MASK\n"
     "    if (base.a < u_cutoff) discard;\n"
@@ -429,6 +432,9 @@ static int cube_face(const double d[3], double *ma, double *sc, double *tc)
 
 typedef struct map_ref {
     const float *px;
+    const float *inc;           /* the incident layer (3 floats a texel), or NULL */
+    double ambient[3];          /* the bake's ambient factor (with inc) */
+    double light_range;         /* the layer's range window, 0 = infinite */
     int cube, ortho;
     int w, h;                   /* single: map size; cube: face edge (w = h) */
     double view[16], proj[16], inv_proj[16];
@@ -453,11 +459,17 @@ typedef struct cfg {
 
 typedef struct hit {
     double rgb[3];
+    double inc[3];              /* incident layer, weighted as rgb (if any) */
     double lit;                 /* lit fraction */
+    double seen;                /* lit fraction that has a light channel */
+    double ndl;                 /* N.L of the shading normal (if has_ndl) */
+    int has_ndl;
     int covered;
     int ambiguous;              /* see "Ambiguity" below */
     int has_full;               /* full: the light channel at lit = 1 */
     double full[3];
+    int has_full_inc;           /* full_inc: the incident layer at lit = 1 */
+    double full_inc[3];
 } hit;
 
 static int clampi(int v, int lo, int hi)
@@ -490,6 +502,7 @@ static double receiver_tolerance(const map_ref *r, double w, double tan_theta, d
            2.0 * r->quant + 1e-5 * fabs(z);
 }
 
+
 /* cos of the angle between the receiver's normal and the direction to
  * the light; <= 0: the camera sees the side facing away from the light. */
 static double facing(const map_ref *r, const double pl[3], const double nl[3], double *tan_theta)
@@ -509,6 +522,7 @@ static double facing(const map_ref *r, const double pl[3], const double nl[3], d
 typedef struct acc {
     double w_all, w_pass, w_rgb, rgb[3];
     double w_near, w_empty;
+    double w_inc, inc[3];       /* the incident layer's (if any) */
 } acc;
 
 static void tap(const map_ref *r, const float *t, double z, double tol, double w, acc *a)
@@ -527,6 +541,17 @@ static void tap(const map_ref *r, const float *t, double z, double tol, double w
         return;
     }
     a->w_pass += w;
+    /* The incident layer depends on the texel's direction only: every
+     * passing texel that saw geometry is a sample of it, whatever its
+     * depth (at a terminator the receiver's own surface is seen at a
+     * grazing angle, its texels carry a large bias or lie past the rim). */
+    if (r->inc) {
+        const float *e = r->inc + (size_t)(t - r->px) / 4 * 3;
+        a->w_inc += w;
+        a->inc[0] += w * e[0];
+        a->inc[1] += w * e[1];
+        a->inc[2] += w * e[2];
+    }
     if (zb - z > tol) {
         a->w_near += w;
         return;                 /* lit, but the texel saw another surface */
@@ -542,11 +567,16 @@ static void finish(const acc *a, hit *out)
     out->covered = 1;
     out->lit = a->w_all > 0 ? a->w_pass / a->w_all : 0.0;
     double k = a->w_rgb > 0 ? out->lit / a->w_rgb : 0.0;
+    double ki = a->w_inc > 0 ? out->lit / a->w_inc : 0.0;
+    out->seen = a->w_inc > 0 ? out->lit : 0.0;
     for (int c = 0; c < 3; c++) {
         out->rgb[c] = a->rgb[c] * k;
         out->full[c] = a->w_rgb > 0 ? a->rgb[c] / a->w_rgb : 0.0;
+        out->inc[c] = a->inc[c] * ki;
+        out->full_inc[c] = a->w_inc > 0 ? a->inc[c] / a->w_inc : 0.0;
     }
     out->has_full = a->w_rgb > 0;
+    out->has_full_inc = a->w_inc > 0;
     out->ambiguous = (a->w_pass > 0 && a->w_pass < a->w_all) || a->w_near > 0 ||
                      (a->w_empty > 0 && a->w_empty < a->w_all);
 }
@@ -634,9 +664,6 @@ static void lookup_single(const map_ref *r, const recv *rv, const cfg *cf, hit *
     double cy = P[1] * pl[0] + P[5] * pl[1] + P[9] * pl[2] + P[13];
     double cw = P[3] * pl[0] + P[7] * pl[1] + P[11] * pl[2] + P[15];
     memset(out, 0, sizeof *out);
-    out->covered = 0;
-    out->lit = 0;
-    out->rgb[0] = out->rgb[1] = out->rgb[2] = 0;
     if (!(cw > 0))
         return;                 /* behind the light */
     double x = cx / cw, y = cy / cw;
@@ -644,10 +671,11 @@ static void lookup_single(const map_ref *r, const recv *rv, const cfg *cf, hit *
         return;                 /* outside the frustum */
     double z = -pl[2];
     double tan_theta = 10.0;
-    if (rv->nl && facing(r, pl, rv->sl, &tan_theta) <= 0.0) {
+    if (rv->nl && (out->ndl = facing(r, pl, rv->sl, &tan_theta)) <= 0.0) {
         backside(out);
         return;
     }
+    out->has_ndl = rv->nl != NULL;
     double tol = receiver_tolerance(r, cw * fmax(r->texel[0], r->texel[1]), tan_theta, z);
     double u = (x + 1.0) * 0.5 * r->w, v = (1.0 - y) * 0.5 * r->h;
     if (cf->nearest) {
@@ -696,16 +724,14 @@ static void lookup_cube(const map_ref *r, const recv *rv, const cfg *cf, hit *ou
     double ma, sc, tc;
     int f = cube_face(pl, &ma, &sc, &tc);
     memset(out, 0, sizeof *out);
-    out->covered = 0;
-    out->lit = 0;
-    out->rgb[0] = out->rgb[1] = out->rgb[2] = 0;
     if (!(ma > 0) || !isfinite(sc) || !isfinite(tc))
         return;                 /* at the light itself */
     double tan_theta = 10.0;
-    if (rv->nl && facing(r, pl, rv->sl, &tan_theta) <= 0.0) {
+    if (rv->nl && (out->ndl = facing(r, pl, rv->sl, &tan_theta)) <= 0.0) {
         backside(out);
         return;
     }
+    out->has_ndl = rv->nl != NULL;
     double tol = receiver_tolerance(r, ma * r->texel[0], tan_theta, ma);
     int res = r->w;
     if (cf->nearest) {
@@ -949,7 +975,11 @@ static void lookup(const map_ref *r, const recv *rv, const cfg *cf, hit *h)
  * and silhouette rules to h->ambiguous and queues an ambiguous lookup,
  * with the light channel it would have at lit = 1 (from a lookup 2 texels
  * wider when no tap saw the receiver). */
+/* contrib: what the lookup added to the pixel; inc_k (non-NULL when the
+ * pixel was lit through the incident layer): albedo * N.L * falloff, per
+ * channel, and albedo in alb, so the lit answer is rebuilt the same way. */
 static void edge_note(shade_job *jb, const map_ref *r, const recv *rv, int x, int y, int sil, const hit *h,
+                      const double contrib[3], const double *inc_k, const float *alb,
                       size_t o, uint32_t m, edge_rec *pend, size_t *np)
 {
     int amb = h->ambiguous || sil || !rv->nl;
@@ -971,13 +1001,16 @@ static void edge_note(shade_job *jb, const map_ref *r, const recv *rv, int x, in
     e->map = m;
     e->old_mask = mask_value(h, jb->cf.nearest);
     hit wide = *h;
-    if (!h->has_full) {
+    if (inc_k ? !h->has_full_inc : !h->has_full) {
         cfg cf = { 0, jb->cf.radius + 2 };
         lookup(r, rv, &cf, &wide);
     }
     for (int k = 0; k < 3; k++) {
-        e->old[k] = (float)h->rgb[k];
-        e->full[k] = wide.has_full ? (float)wide.full[k] : 0.0f;
+        e->old[k] = (float)contrib[k];
+        if (inc_k)
+            e->full[k] = wide.has_full_inc ? (float)(inc_k[k] * wide.full_inc[k] + alb[k] * r->ambient[k]) : 0.0f;
+        else
+            e->full[k] = wide.has_full ? (float)wide.full[k] : 0.0f;
     }
     if (*np == EDGE_PENDING) {
         edge_append(jb->edges, pend, *np);
@@ -1058,12 +1091,28 @@ static void shade_row(shade_job *jb, int y)
                 lookup_cube(r, &rv, &jb->cf, &h);
             else
                 lookup_single(r, &rv, &jb->cf, &h);
+            double contrib[3], inc_k[3];
+            int use_inc = r->inc && h.has_ndl && !d->no_incident;
+            if (use_inc) {
+                /* the map's incident layer: the camera's own albedo and
+                 * shading normal (Lambert), so neither the texture nor
+                 * N.L is resampled at the map's resolution */
+                double fall = r->ortho ? 1.0 : elm_range_attenuation(sqrt(dot3(rv.pl, rv.pl)), r->light_range);
+                for (int k = 0; k < 3; k++) {
+                    inc_k[k] = alb[4 * x + k] * h.ndl * fall;
+                    contrib[k] = inc_k[k] * h.inc[k] + alb[4 * x + k] * r->ambient[k] * h.seen;
+                }
+            } else {
+                for (int k = 0; k < 3; k++)
+                    contrib[k] = h.rgb[k];
+            }
             for (int k = 0; k < 3; k++)
-                acc_rgb[k] += h.rgb[k];
+                acc_rgb[k] += contrib[k];
             if (jb->masks && jb->masks[m])
                 jb->masks[m][o] = mask_value(&h, jb->cf.nearest);
             if (jb->edges && h.covered)
-                edge_note(jb, r, &rv, x, y, sil, &h, o, m, pend, &npend);
+                edge_note(jb, r, &rv, x, y, sil, &h, contrib, use_inc ? inc_k : NULL, alb + 4 * x, o, m, pend,
+                          &npend);
         }
         dst[0] = (float)acc_rgb[0];
         dst[1] = (float)acc_rgb[1];
@@ -1224,6 +1273,10 @@ static elm_status prepare_map(const elm_log *log, uint32_t index, const elm_map 
         return ELM_ERR_INVALID_ARGUMENT;
     }
     r->px = m->pixels;
+    r->inc = m->incident;
+    r->light_range = isfinite(m->light_range) && m->light_range > 0 ? m->light_range : 0.0;
+    for (int k = 0; k < 3; k++)
+        r->ambient[k] = isfinite(m->ambient[k]) ? m->ambient[k] : 0.0;
     r->w = (int)m->width;
     r->h = r->cube ? (int)m->width : (int)m->height;
     memcpy(r->view, m->view, sizeof r->view);

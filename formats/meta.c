@@ -20,6 +20,10 @@ static const char DEPTH_ENCODING[] =
     "linear-fog: A = (far - bias - z) / (far - near), z = eye-plane distance (cube: of the face)";
 static const char UNITS[] = "radiance, cd/m^2 per glTF photometric units";
 static const char COLOR_SPACE[] = "linear sRGB/Rec.709 primaries";
+static const char INCIDENT[] =
+    "incident.RGB = colour * intensity * spot / pi; Lambert: RGB = albedo * (max(0, N.L) * "
+    "F(d) * incident + ambient), F = glTF range window / d^2 (elm:range, 0 = infinite; "
+    "directional: F = 1)";
 
 uint64_t elm_meta_pixel_bytes(uint32_t width, uint32_t height)
 {
@@ -160,6 +164,13 @@ elm_status elm_meta_build(const elm_map *map, const elm_write_desc *desc,
     if (desc->pipeline) {
         add_string(out, "elm:pipeline", desc->pipeline, 0);
         add_double(out, "elm:glScale", desc->gl_scale, 0);
+    }
+    if (map->incident && !is_png) {
+        add_string(out, "elm:incident", INCIDENT, ELM_META_EXR_ONLY);
+        add_double(out, "elm:ambientR", map->ambient[0], ELM_META_EXR_ONLY);
+        add_double(out, "elm:ambientG", map->ambient[1], ELM_META_EXR_ONLY);
+        add_double(out, "elm:ambientB", map->ambient[2], ELM_META_EXR_ONLY);
+        add_double(out, "elm:range", map->light_range, ELM_META_EXR_ONLY);
     }
     {
         static const double rec709[8] = {0.64, 0.33, 0.30, 0.60, 0.15, 0.06, 0.3127, 0.3290};
@@ -401,6 +412,22 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
             return bad(path, "elm:emptyValue", v, err, err_size);
         map->empty_value = (float)d;
     }
+
+    /* The ambient factor of the incident layer: optional, 0 if absent. */
+    static const char *const amb_keys[3] = {"elm:ambientR", "elm:ambientG", "elm:ambientB"};
+    for (int k = 0; k < 3; k++) {
+        double a = 0.0;
+        if (find(keys, values, count, amb_keys[k]) &&
+            (st = get_double(path, keys, values, count, amb_keys[k], &a, err, err_size)))
+            return st;
+        map->ambient[k] = (float)a;
+    }
+    map->light_range = 0.0;
+    if (find(keys, values, count, "elm:range") &&
+        (st = get_double(path, keys, values, count, "elm:range", &map->light_range, err, err_size)))
+        return st;
+    if (map->light_range < 0)
+        return bad(path, "elm:range", find(keys, values, count, "elm:range"), err, err_size);
 
     copy_string(info->light_name, sizeof info->light_name,
                 find(keys, values, count, "elm:lightName"));
