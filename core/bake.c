@@ -399,7 +399,7 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     map->width = res;
     map->height = res * (uint32_t)faces;
     size_t texels = (size_t)map->width * map->height;
-    map->pixels = malloc(texels * 4 * sizeof(float));
+    map->pixels = elm_big_alloc(texels * 4 * sizeof(float));
     if (!map->pixels) {
         elm_map_destroy(map);
         elm_logf(&c->log, 0, "out of memory for a %ux%u map", map->width, map->height);
@@ -566,6 +566,6 @@ void elm_map_destroy(elm_map *map)
 {
     if (!map)
         return;
-    free(map->pixels);
+    elm_big_free(map->pixels);
     free(map);
 }

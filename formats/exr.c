@@ -32,6 +32,7 @@
 
 #include <openexr.h>
 
+#include "../core/internal.h"
 #include "meta.h"
 
 /*
@@ -907,7 +908,7 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
 
     map = calloc(1, sizeof *map);
     if (map)
-        map->pixels = malloc((size_t)bytes);
+        map->pixels = elm_big_alloc((size_t)bytes);
     if (!map || !map->pixels) {
         snprintf(err, err_size, "%s: out of memory for %ux%u pixels", path, (unsigned)w,
                  (unsigned)h);
@@ -1016,7 +1017,7 @@ out:
     free(keys);
     free(values);
     if (st != ELM_OK && map) {
-        free(map->pixels);
+        elm_big_free(map->pixels);
         free(map);
         map = NULL;
     }

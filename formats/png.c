@@ -16,6 +16,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "../core/internal.h"
 #include "meta.h"
 #include "oiio.h"
 
@@ -331,7 +332,7 @@ elm_status elm_png_read(int fd, uint64_t file_size, const char *path,
     values = calloc(nt + 1, sizeof *values);
     map = calloc(1, sizeof *map);
     if (map)
-        map->pixels = malloc((size_t)bytes);
+        map->pixels = elm_big_alloc((size_t)bytes);
     if (!keys || !values || !map || !map->pixels) {
         snprintf(err, err_size, "%s: out of memory", path);
         st = ELM_ERR_OUT_OF_MEMORY;
@@ -388,7 +389,7 @@ out:
     free(vblock);
     free(px);
     if (st != ELM_OK && map) {
-        free(map->pixels);
+        elm_big_free(map->pixels);
         free(map);
         map = NULL;
     }
