@@ -24,6 +24,7 @@ EXR_CFLAGS := $(shell $(PKG_CONFIG) --cflags OpenEXR 2>/dev/null || echo -I/usr/
 EXR_LIBS   := -lOpenEXRCore-3_1
 GL_LIBS    := $(shell $(PKG_CONFIG) --libs osmesa 2>/dev/null || echo -lOSMesa)
 OIIO_LIBS  := $(shell $(PKG_CONFIG) --libs OpenImageIO 2>/dev/null || echo -lOpenImageIO -lOpenImageIO_Util)
+IMG_LIBS   := $(shell $(PKG_CONFIG) --libs libpng 2>/dev/null || echo -lpng16) -ljpeg
 GLTF_LIBS  := $(shell $(PKG_CONFIG) --libs tinygltf 2>/dev/null || echo -ltinygltf)
 
 ALL_CPPFLAGS := -D_GNU_SOURCE -DELM_LIBDIR='"$(LIBDIR)/elm"' $(CPPFLAGS)
@@ -36,7 +37,7 @@ CORE_SRC    := core/status.c core/math.c core/scene.c core/light.c core/params.c
                core/gl.c core/gpu.c core/bake.c core/apply.c core/mem.c
 FORMATS_SRC := formats/limits.c formats/oiio_load.c formats/atomic.c \
                formats/gltf.cpp formats/gltf_io.c formats/gltf_doc.c formats/gltf_objects.c \
-               formats/gltf_mesh.c formats/gltf_scene.c formats/image.c formats/json.c formats/lights.c \
+               formats/gltf_mesh.c formats/gltf_scene.c formats/image.c formats/imgdec.c formats/json.c formats/lights.c \
                formats/exr.c formats/png.c formats/meta.c formats/mapio.c formats/frame.c
 OIIO_SRC    := formats/oiio_decode.cpp formats/oiio_png.cpp
 BAKE_SRC    := cli/elm-bake.c cli/common.c
@@ -66,7 +67,7 @@ FUZZ_B       := $(B)/fuzz
 FUZZ_REPLAY  := $(patsubst %,$(B)/tests/test_fuzz_%,$(FUZZ_TARGETS))
 FUZZ_BIN     := $(patsubst %,$(B)/fuzz/fuzz_%,$(FUZZ_TARGETS))
 
-LINK_LIBS   := $(LIBFORMATS) $(LIBELM) $(GLTF_LIBS) $(EXR_LIBS) $(GL_LIBS) -lz -ldl -lm -lpthread
+LINK_LIBS   := $(LIBFORMATS) $(LIBELM) $(GLTF_LIBS) $(EXR_LIBS) $(GL_LIBS) $(IMG_LIBS) -lz -ldl -lm -lpthread
 
 .PHONY: all test check bench bench-quick install uninstall clean help asan lint-man fuzz fuzz-build fuzz-bins fuzz-replay
 all: $(PROGRAMS) $(OIIO_SO)

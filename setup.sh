@@ -4,7 +4,7 @@
 # does nothing when everything is installed.
 set -e
 # clang-14 and libclang-rt-14-dev: `make fuzz` (libFuzzer); python3: tests/hostile/gen.py
-PKGS="build-essential pkg-config libosmesa6-dev libopenexr-dev libopenimageio-dev
+PKGS="build-essential pkg-config libosmesa6-dev libpng-dev libjpeg62-turbo-dev libopenexr-dev libopenimageio-dev
 libtinygltf-dev nlohmann-json3-dev libstb-dev openexr openimageio-tools mandoc
 libembree-dev gnuplot-nox
 clang-14 libclang-rt-14-dev python3"

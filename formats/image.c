@@ -1,12 +1,13 @@
 /* image.c - elm_image_decode: PNG and JPEG only (by magic bytes), decoded
- * by the OpenImageIO shim (elm-oiio.so, loaded on first use). A PNG's
- * declared size is checked here already, from its IHDR chunk, so a
- * decompression bomb is refused without loading OpenImageIO at all.
+ * with libpng / libjpeg (imgdec.c; OpenImageIO was used before and costs
+ * 0.3-0.8 s to load). A PNG's declared size is checked here already, from
+ * its IHDR chunk, so a decompression bomb is refused before any decoder
+ * allocates anything.
  *
  * The decoder only ever sees pixels: the metadata elm has no use for
  * (JPEG APP1..APP15 but APP14, comments; PNG ancillary chunks but tRNS)
- * is cut from a copy first, because OpenImageIO 2.4 parses it with bugs
- * of its own (a JPEG ICC profile whose 'mluc' record points past the
+ * is cut from a copy first: less code to trust (OpenImageIO 2.4, the
+ * decoder before, parsed it with bugs of its own: a JPEG ICC profile whose 'mluc' record points past the
  * profile makes decode_icc_profile read out of bounds: found by
  * tests/fuzz/fuzz_image, regression tests/fuzz/regress/image/). */
 #include <stdio.h>
@@ -14,7 +15,7 @@
 #include <string.h>
 
 #include "formats.h"
-#include "oiio.h"
+#include "imgdec.h"
 
 static const unsigned char png_magic[8] = { 0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n' };
 
@@ -368,17 +369,9 @@ elm_status elm_image_decode(const void *data, size_t size, const elm_limits *lim
             snprintf(err, err_size, "%s", jerr);
         return cst;
     }
-    char why[512] = "";
-    const elm_oiio_api *api = elm_oiio(why, sizeof why);
-    if (!api) {
-        free(clean);
-        if (err && err_size)
-            snprintf(err, err_size, "cannot decode textures: %s", why);
-        return ELM_ERR_UNSUPPORTED;
-    }
     uint32_t w = 0, h = 0;
     uint8_t *px = NULL;
-    int st = api->decode(clean, clean_size, l.max_texture_dim, l.max_texture_bytes, &w, &h, &px, err, err_size);
+    int st = elm_imgdec_decode(clean, clean_size, l.max_texture_dim, l.max_texture_bytes, &w, &h, &px, err, err_size);
     free(clean);
     if (st != ELM_OK) {
         if (st <= ELM_OK || st >= ELM_STATUS_COUNT)
