@@ -40,8 +40,8 @@ FORMATS_SRC := formats/limits.c formats/oiio_load.c formats/atomic.c \
                formats/gltf_mesh.c formats/gltf_scene.c formats/image.c formats/imgdec.c formats/json.c formats/lights.c \
                formats/exr.c formats/png.c formats/meta.c formats/mapio.c formats/frame.c
 OIIO_SRC    := formats/oiio_decode.cpp formats/oiio_png.cpp
-BAKE_SRC    := cli/elm-bake.c cli/common.c
-APPLY_SRC   := cli/elm-apply.c cli/common.c
+BAKE_SRC    := cli/elm-bake.c cli/common.c cli/startup.c
+APPLY_SRC   := cli/elm-apply.c cli/common.c cli/startup.c
 
 obj = $(patsubst %,$(B)/%.o,$(basename $(1)))
 CORE_OBJ    := $(call obj,$(CORE_SRC))

@@ -133,6 +133,9 @@ static void print_light_json(const job *j)
 int main(int argc, char **argv)
 {
     cli_prog = "elm-bake";
+    cli_startup(argc, argv, 1024ull * 1024, 1024ull * 1024);
+    double t_main = cli_now(), t_before_main = cli_since_start();
+    double t_context = 0.0, t_upload = 0.0, t_lights = 0.0, t_commit = 0.0;
     const char *out = NULL, *lights_file = NULL, *depfile = NULL, *asset_root = NULL;
     const char *select[MAX_SELECT];
     int nselect = 0, scene_index = -1, list = 0, threads = 0;
@@ -490,12 +493,15 @@ int main(int argc, char **argv)
     }
 
     elm_context_desc cd = { log, threads > 2 ? 2 : threads };
+    t_context = cli_now();
     st = elm_context_create(&cd, &ctx);
+    t_context = cli_now() - t_context;
     if (st != ELM_OK) {
         rc = EXIT_RENDER;
         goto done;
     }
-    double t_upload = cli_now();
+    cli_info("context: %.3f s", t_context);
+    t_upload = cli_now();
     st = elm_context_upload(ctx, scene);
     if (st != ELM_OK) {
         rc = cli_exit_for(st);
@@ -504,6 +510,7 @@ int main(int argc, char **argv)
     t_upload = cli_now() - t_upload;
     cli_info("upload: %.3f s", t_upload);
 
+    t_lights = cli_now();
     for (int i = 0; i < njobs; i++) {
         job *j = &jobs[i];
         const elm_bake_params *p = &j->params;
@@ -542,6 +549,8 @@ int main(int argc, char **argv)
         elm_map_destroy(map);
     }
     cli_progress_done();
+    t_lights = cli_now() - t_lights;
+    t_commit = cli_now();
     /* Everything baked: make the outputs appear. */
     for (int i = 0; i < njobs && !to_stdout; i++) {
         st = elm_atomic_commit(jobs[i].out, err, sizeof err);
@@ -557,9 +566,11 @@ int main(int argc, char **argv)
     }
     if (depfile && !cli_depfile_write(depfile, &targets, &deps))
         rc = EXIT_OUTPUT;
+    t_commit = cli_now() - t_commit;
 
 done:
     cli_progress_done();
+    double t_exit = cli_now();
     for (int i = 0; i < njobs; i++)
         elm_atomic_abort(jobs[i].out);
     elm_context_destroy(ctx);
@@ -568,5 +579,14 @@ done:
     free(jobs);
     free(defs);
     elm_scene_destroy(scene);
+    if (cli_verbosity >= 2 && rc == EXIT_OK && !list) {
+        double now = cli_now();
+        t_exit = now - t_exit;
+        double main_s = now - t_main;
+        cli_info("time: %.3f s in all = start-up %.3f s (exec to main) + load %.3f s + context %.3f s + upload %.3f s"
+                 " + lights %.3f s + commit %.3f s + exit %.3f s + other %.3f s", t_before_main + main_s,
+                 t_before_main, t_load, t_context, t_upload, t_lights, t_commit, t_exit,
+                 main_s - t_load - t_context - t_upload - t_lights - t_commit - t_exit);
+    }
     return rc;
 }

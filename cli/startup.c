@@ -1,0 +1,122 @@
+/* startup.c - what a command does before anything else: the huge-page
+ * re-exec, and the clock -v accounts the whole run with.
+ *
+ * Page faults cost about 10 us each on the VMs elm runs on, and most of a
+ * bake's come from memory llvmpipe allocates (framebuffers, vertex and
+ * bin buffers) through malloc, which elm cannot mark for huge pages.
+ * glibc can (the tunable glibc.malloc.hugetlb=1: malloc then advises
+ * MADV_HUGEPAGE on what it maps), but only read at process start. So a
+ * command whose work will be large re-executes itself once with the
+ * tunable added: measured on the sample room (two 1024^2 maps) 1770 ->
+ * 1420 ms CPU and 16.6k -> 6.4k page faults, for about 70 ms CPU of the
+ * second exec. Not done when the tunable is already set, when THP is not
+ * in "madvise" mode, for small jobs (below min_texels), for commands
+ * that render nothing (--help, --version, --list-lights), or with
+ * ELM_HUGEPAGES=0. The outputs do not depend on it. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "common.h"
+
+#define TUNABLE "glibc.malloc.hugetlb=1"
+
+static int thp_madvise(void)
+{
+    FILE *f = fopen("/sys/kernel/mm/transparent_hugepage/enabled", "r");
+    if (!f)
+        return 0;
+    char buf[128] = "";
+    size_t n = fread(buf, 1, sizeof buf - 1, f);
+    fclose(f);
+    buf[n] = 0;
+    return strstr(buf, "[madvise]") != NULL;
+}
+
+/* Texels of the largest --size given (N or WxH), 0 when none. */
+static unsigned long long size_arg(int argc, char **argv)
+{
+    unsigned long long best = 0;
+    for (int i = 1; i < argc; i++) {
+        const char *v = NULL;
+        if (strcmp(argv[i], "--size") == 0 && i + 1 < argc)
+            v = argv[i + 1];
+        else if (strncmp(argv[i], "--size=", 7) == 0)
+            v = argv[i] + 7;
+        if (!v)
+            continue;
+        char *end;
+        unsigned long long w = strtoull(v, &end, 10), h = w;
+        if (*end == 'x')
+            h = strtoull(end + 1, NULL, 10);
+        if (w * h > best)
+            best = w * h;
+    }
+    return best;
+}
+
+static int renders_nothing(int argc, char **argv)
+{
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (strcmp(a, "--") == 0)
+            break;
+        if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0 || strcmp(a, "--version") == 0 ||
+            strcmp(a, "-V") == 0 || strcmp(a, "--list-lights") == 0)
+            return 1;
+    }
+    return 0;
+}
+
+void cli_startup(int argc, char **argv, unsigned long long min_texels, unsigned long long default_texels)
+{
+    const char *off = getenv("ELM_HUGEPAGES");
+    const char *tun = getenv("GLIBC_TUNABLES");
+    if ((off && strcmp(off, "0") == 0) || (tun && strstr(tun, "glibc.malloc.hugetlb")) || renders_nothing(argc, argv))
+        return;
+    unsigned long long texels = size_arg(argc, argv);
+    if ((texels ? texels : default_texels) < min_texels || !thp_madvise())
+        return;
+    char buf[1024];
+    if (tun && *tun)
+        snprintf(buf, sizeof buf, "%s:%s", tun, TUNABLE);
+    else
+        snprintf(buf, sizeof buf, "%s", TUNABLE);
+    if (setenv("GLIBC_TUNABLES", buf, 1) != 0)
+        return;
+    execv("/proc/self/exe", argv);
+    /* could not: go on without */
+    if (tun)
+        setenv("GLIBC_TUNABLES", tun, 1);
+    else
+        unsetenv("GLIBC_TUNABLES");
+}
+
+double cli_since_start(void)
+{
+    /* field 22 of /proc/self/stat: start time in clock ticks after boot */
+    FILE *f = fopen("/proc/self/stat", "r");
+    if (!f)
+        return 0.0;
+    char buf[1024];
+    size_t n = fread(buf, 1, sizeof buf - 1, f);
+    fclose(f);
+    buf[n] = 0;
+    const char *p = strrchr(buf, ')');
+    if (!p)
+        return 0.0;
+    unsigned long long start = 0;
+    int field = 2;
+    for (; *p && field < 22; p++)
+        if (*p == ' ')
+            field++;
+    if (field != 22 || sscanf(p, "%llu", &start) != 1)
+        return 0.0;
+    struct timespec ts;
+    clock_gettime(CLOCK_BOOTTIME, &ts);
+    double up = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+    double t = up - (double)start / (double)sysconf(_SC_CLK_TCK);
+    return t > 0 ? t : 0.0;
+}
