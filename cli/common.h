@@ -117,7 +117,8 @@ int cli_read_fd(int fd, uint64_t max, void **out, size_t *out_size);
 void cli_map_digest(const elm_scene *scene, const elm_light *light, const elm_bake_params *params,
                     char out[17]);
 
-/* startup.c: first thing in main. Re-executes the command once with
+/* startup.c: first thing in main. Points Mesa's shader cache at elm's
+ * own directory (unless the user chose), then re-executes the command once with
  * GLIBC_TUNABLES=glibc.malloc.hugetlb=1 when the job is large (the
  * largest --size, else default_texels, at least min_texels) and THP is in
  * madvise mode; returns when it does not. */

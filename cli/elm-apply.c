@@ -171,6 +171,7 @@ static void insert_suffix(const char *path, const char *suffix, char *out, size_
 int main(int argc, char **argv)
 {
     cli_prog = "elm-apply";
+    cli_startup(argc, argv, 512ull * 512, 1024ull * 1024);
     const char *out = NULL, *camera_sel = NULL, *masks_dir = NULL, *lights_file = NULL, *depfile = NULL;
     int scene_index = -1, threads = 0, strict = 0, bits = 8, have_bits = 0, have_exposure = 0;
     int have_eye = 0, have_target = 0, have_up = 0, have_fov = 0;

@@ -12,10 +12,22 @@
  * second exec. Not done when the tunable is already set, when THP is not
  * in "madvise" mode, for small jobs (below min_texels), for commands
  * that render nothing (--help, --version, --list-lights), or with
- * ELM_HUGEPAGES=0. The outputs do not depend on it. */
+ * ELM_HUGEPAGES=0. The outputs do not depend on it.
+ *
+ * The shader cache: llvmpipe compiles every shader with LLVM when a
+ * command runs (about half of a small bake's CPU time). Mesa can keep the
+ * compiled code on disk; elm keeps it in a directory of its own,
+ * $ELM_SHADER_CACHE, else $XDG_CACHE_HOME/elm, else ~/.cache/elm (at most
+ * 64 MB): measured on a Box bake at 256^2, 330 -> 170-220 ms CPU once
+ * warm, byte-identical maps. ELM_SHADER_CACHE=0 turns it off; a user who
+ * set MESA_SHADER_CACHE_DISABLE or MESA_SHADER_CACHE_DIR decides alone
+ * (the tests set MESA_SHADER_CACHE_DISABLE=true: they write nothing
+ * outside their temp folder). */
+#include <limits.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -70,8 +82,38 @@ static int renders_nothing(int argc, char **argv)
     return 0;
 }
 
+static void shader_cache(void)
+{
+    if (getenv("MESA_SHADER_CACHE_DISABLE") || getenv("MESA_SHADER_CACHE_DIR"))
+        return;
+    const char *e = getenv("ELM_SHADER_CACHE");
+    if (e && (strcmp(e, "0") == 0 || strcmp(e, "off") == 0))
+        return;     /* the library's default: no disk cache */
+    char dir[PATH_MAX];
+    const char *xdg = getenv("XDG_CACHE_HOME"), *home = getenv("HOME");
+    if (e && *e) {
+        snprintf(dir, sizeof dir, "%s", e);
+    } else if (xdg && xdg[0] == '/') {
+        snprintf(dir, sizeof dir, "%s/elm", xdg);
+        mkdir(xdg, 0700);
+    } else if (home && home[0] == '/') {
+        snprintf(dir, sizeof dir, "%s/.cache", home);
+        mkdir(dir, 0700);
+        snprintf(dir, sizeof dir, "%s/.cache/elm", home);
+    } else {
+        return;
+    }
+    struct stat sb;
+    if (mkdir(dir, 0700) != 0 && (stat(dir, &sb) != 0 || !S_ISDIR(sb.st_mode)))
+        return;     /* nowhere to keep it: no cache */
+    setenv("MESA_SHADER_CACHE_DIR", dir, 1);
+    setenv("MESA_SHADER_CACHE_DISABLE", "false", 1);
+    setenv("MESA_SHADER_CACHE_MAX_SIZE", "64M", 0);
+}
+
 void cli_startup(int argc, char **argv, unsigned long long min_texels, unsigned long long default_texels)
 {
+    shader_cache();
     const char *off = getenv("ELM_HUGEPAGES");
     const char *tun = getenv("GLIBC_TUNABLES");
     if ((off && strcmp(off, "0") == 0) || (tun && strstr(tun, "glibc.malloc.hugetlb")) || renders_nothing(argc, argv))
