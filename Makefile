@@ -131,6 +131,18 @@ $(REF_TESTS): $(B)/tests/%: tests/unit/%.c $(LIBREF) $(LIBFORMATS) $(LIBELM) tes
 	$(Q)$(CC) $(ALL_CPPFLAGS) $(ALL_CFLAGS) $(EXR_CFLAGS) -MMD -MP -c $< -o $@.o
 	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $@.o $(REF_LIBS)
 
+# Benchmark tools (tests/tools): micro-benchmarks and the bare-OSMesa floor.
+$(B)/elm-speed: tests/tools/elm-speed.c $(LIBFORMATS) $(LIBELM)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CC) $(ALL_CPPFLAGS) $(ALL_CFLAGS) $(EXR_CFLAGS) -o $@.o -c $<
+	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $@.o $(LINK_LIBS)
+
+$(B)/bare-osmesa: tests/tools/bare-osmesa.c
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CC) $(ALL_CPPFLAGS) $(ALL_CFLAGS) -o $@ $< $(GL_LIBS)
+
+all: $(B)/elm-speed $(B)/bare-osmesa
+
 # make bench-quick: the Pareto benchmark on the sample scene, under a minute.
 bench-quick: $(B)/elm-pareto $(OIIO_SO)
 	$(Q)QUICK=1 sh tests/bench_pareto.sh $(B)
@@ -192,6 +204,7 @@ fuzz-replay: all $(FUZZ_REPLAY)
 bench: all
 	$(Q)sh tests/bench.sh $(B)
 	$(Q)sh tests/bench_apply.sh $(B)
+	$(Q)sh tests/bench_speed.sh $(B)
 	$(Q)sh tests/bench_pareto.sh $(B)
 
 lint-man:

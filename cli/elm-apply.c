@@ -316,6 +316,7 @@ int main(int argc, char **argv)
         long n = sysconf(_SC_NPROCESSORS_ONLN);
         threads = n < 1 ? 1 : n > 8 ? 8 : (int)n;
     }
+    elm_map_set_read_threads(threads);
     const char *scene_path = argv[optind];
     const int nmaps = argc - optind - 1;
     cli_install_signals();

@@ -786,6 +786,102 @@ static char *attr_text(const exr_attribute_t *a)
     return strdup(buf);
 }
 
+/* ------------------------------------------------------------ reading */
+
+#define ELM_EXR_MAX_READ_THREADS 64
+static atomic_int read_threads = 1;
+
+void elm_map_set_read_threads(int threads)
+{
+    atomic_store(&read_threads, threads < 1 ? 1 : threads > ELM_EXR_MAX_READ_THREADS ? ELM_EXR_MAX_READ_THREADS : threads);
+}
+
+/* Chunks decoded in parallel: each worker owns a decode pipeline and takes
+ * the next chunk index; the pixels do not depend on the thread count. On
+ * a bad chunk the lowest failing index is kept (workers finish the chunks
+ * below it), so the message is the same for any thread count. */
+typedef struct decode_job {
+    exr_context_t ctx;
+    exr_state *state;
+    elm_map *map;
+    uint32_t w;
+    int64_t h64;
+    int min_y, lpc;
+    int32_t chunks;
+    atomic_int next;
+    int32_t fail_chunk;     /* under state->lock; INT32_MAX: none */
+    exr_result_t rv;
+} decode_job;
+
+static exr_result_t decode_chunk(decode_job *job, int32_t i, exr_decode_pipeline_t *pipe, int *started)
+{
+    exr_chunk_info_t ci;
+    int y = job->min_y + i * job->lpc;
+    exr_result_t rv = exr_read_scanline_chunk_info(job->ctx, 0, y, &ci);
+    if (rv == EXR_ERR_SUCCESS &&
+        (ci.start_y != y || ci.height <= 0 || ci.width != (int32_t)job->w ||
+         (int64_t)ci.start_y - job->min_y + ci.height > job->h64))
+        rv = EXR_ERR_CORRUPT_CHUNK;
+    if (rv == EXR_ERR_SUCCESS)
+        rv = *started || pipe->channels ? exr_decoding_update(job->ctx, 0, &ci, pipe)
+                                        : exr_decoding_initialize(job->ctx, 0, &ci, pipe);
+    if (rv != EXR_ERR_SUCCESS)
+        return rv;
+    uint8_t *rows = (uint8_t *)(job->map->pixels + (size_t)(ci.start_y - job->min_y) * job->w * 4);
+    for (int c = 0; c < pipe->channel_count; c++) {
+        exr_coding_channel_info_t *ch = &pipe->channels[c];
+        int k = channel_index(ch->channel_name);
+        if (k < 0) {
+            ch->decode_to_ptr = NULL;
+            continue;
+        }
+        ch->decode_to_ptr = rows + (size_t)k * 4;
+        ch->user_data_type = EXR_PIXEL_FLOAT;
+        ch->user_bytes_per_element = 4;
+        ch->user_pixel_stride = 16;
+        ch->user_line_stride = (int32_t)(job->w * 16);
+    }
+    if (!*started) {
+        rv = exr_decoding_choose_default_routines(job->ctx, 0, pipe);
+        *started = 1;
+    }
+    if (rv == EXR_ERR_SUCCESS)
+        rv = exr_decoding_run(job->ctx, 0, pipe);
+    return rv;
+}
+
+static void *decode_worker(void *arg)
+{
+    decode_job *job = arg;
+    tls_state = job->state;
+    exr_decode_pipeline_t pipe;
+    memset(&pipe, 0, sizeof pipe);
+    int started = 0;
+    for (;;) {
+        int32_t i = atomic_fetch_add(&job->next, 1);
+        if (i >= job->chunks)
+            break;
+        pthread_mutex_lock(&job->state->lock);
+        int beyond = i > job->fail_chunk;
+        pthread_mutex_unlock(&job->state->lock);
+        if (beyond)
+            break;
+        exr_result_t rv = decode_chunk(job, i, &pipe, &started);
+        if (rv != EXR_ERR_SUCCESS) {
+            pthread_mutex_lock(&job->state->lock);
+            if (i < job->fail_chunk) {
+                job->fail_chunk = i;
+                job->rv = rv;
+            }
+            pthread_mutex_unlock(&job->state->lock);
+            break;
+        }
+    }
+    if (started || pipe.channels)
+        exr_decoding_destroy(job->ctx, &pipe);
+    return NULL;
+}
+
 elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
                         const elm_limits *limits, elm_map **out_map,
                         elm_meta_info *info, char *err, size_t err_size)
@@ -816,9 +912,6 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
     char **keys = NULL, **values = NULL;
     int32_t nattr = 0;
     elm_status st = ELM_OK;
-    exr_decode_pipeline_t pipe;
-    memset(&pipe, 0, sizeof pipe);
-    int pipe_started = 0;
 
     exr_result_t rv = exr_start_read(&ctx, path, &init);
     if (rv != EXR_ERR_SUCCESS) {
@@ -926,46 +1019,32 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
         st = ELM_ERR_PARSE;
         goto out;
     }
-    for (int32_t i = 0; i < chunks; i++) {
-        exr_chunk_info_t ci;
-        int y = dw.min.y + i * lpc;
-        rv = exr_read_scanline_chunk_info(ctx, 0, y, &ci);
-        if (rv == EXR_ERR_SUCCESS &&
-            (ci.start_y != y || ci.height <= 0 || ci.width != (int32_t)w ||
-             (int64_t)ci.start_y - dw.min.y + ci.height > h64))
-            rv = EXR_ERR_CORRUPT_CHUNK;
-        if (rv == EXR_ERR_SUCCESS)
-            rv = pipe_started ? exr_decoding_update(ctx, 0, &ci, &pipe)
-                              : exr_decoding_initialize(ctx, 0, &ci, &pipe);
+    {
+        /* The chunk table is read once here; then the chunks are decoded on
+         * up to elm_map_read_threads threads (decode_worker). */
+        exr_chunk_info_t ci0;
+        rv = exr_read_scanline_chunk_info(ctx, 0, dw.min.y, &ci0);
+        decode_job job = { ctx, &s, map, w, h64, dw.min.y, lpc, chunks, 0, INT32_MAX, EXR_ERR_SUCCESS };
         if (rv != EXR_ERR_SUCCESS) {
-            snprintf(err, err_size, "%s: corrupt or truncated EXR at scanline %d: %s", path, y,
-                     state_msg(&s, rv));
-            st = s.io_errno ? ELM_ERR_IO : ELM_ERR_PARSE;
-            goto out;
+            job.fail_chunk = 0;
+            job.rv = rv;
+        } else {
+            int threads = atomic_load(&read_threads);
+            if (threads > chunks)
+                threads = chunks;
+            pthread_t tids[ELM_EXR_MAX_READ_THREADS];
+            int started = 0;
+            for (int t = 1; t < threads; t++)
+                if (pthread_create(&tids[started], NULL, decode_worker, &job) == 0)
+                    started++;
+            decode_worker(&job);
+            for (int t = 0; t < started; t++)
+                pthread_join(tids[t], NULL);
+            tls_state = &s;
         }
-        uint8_t *rows = (uint8_t *)(map->pixels + (size_t)(ci.start_y - dw.min.y) * w * 4);
-        for (int c = 0; c < pipe.channel_count; c++) {
-            exr_coding_channel_info_t *ch = &pipe.channels[c];
-            int k = channel_index(ch->channel_name);
-            if (k < 0) {
-                ch->decode_to_ptr = NULL;
-                continue;
-            }
-            ch->decode_to_ptr = rows + (size_t)k * 4;
-            ch->user_data_type = EXR_PIXEL_FLOAT;
-            ch->user_bytes_per_element = 4;
-            ch->user_pixel_stride = 16;
-            ch->user_line_stride = (int32_t)(w * 16);
-        }
-        if (!pipe_started) {
-            rv = exr_decoding_choose_default_routines(ctx, 0, &pipe);
-            pipe_started = 1;
-        }
-        if (rv == EXR_ERR_SUCCESS)
-            rv = exr_decoding_run(ctx, 0, &pipe);
-        if (rv != EXR_ERR_SUCCESS) {
-            snprintf(err, err_size, "%s: corrupt or truncated EXR at scanline %d: %s", path, y,
-                     state_msg(&s, rv));
+        if (job.fail_chunk != INT32_MAX) {
+            snprintf(err, err_size, "%s: corrupt or truncated EXR at scanline %d: %s", path,
+                     dw.min.y + job.fail_chunk * lpc, state_msg(&s, job.rv));
             st = s.io_errno ? ELM_ERR_IO : ELM_ERR_PARSE;
             goto out;
         }
@@ -1004,8 +1083,6 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
                         info, err, err_size);
 
 out:
-    if (pipe_started || pipe.channels)
-        exr_decoding_destroy(ctx, &pipe);
     if (ctx)
         exr_finish(&ctx);
     if (keys)

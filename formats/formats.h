@@ -147,6 +147,9 @@ elm_status elm_map_write_fd(int fd, const elm_map *map, const elm_write_desc *de
 elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **out_map,
                         char *out_light_name, char *out_light_type, char *out_digest,
                         char *err, size_t err_size);
+/* Threads elm_map_read decodes an EXR's chunks on (process-wide; default
+ * 1). The pixels do not depend on it. */
+void elm_map_set_read_threads(int threads);
 
 /* ------------------------------------------------------------ atomic output */
 /* An output file that appears atomically: created as a temp file in the

@@ -1,0 +1,143 @@
+/* test_speed.c - what the speed work must not change: large buffers
+ * (core/mem.c: mapped, reused, and malloc'ed ones freed alike) and EXR
+ * maps decoded on several threads (the same pixels and the same error as
+ * on one, for every format and compression, for damaged files too). */
+#include <fcntl.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "../../core/internal.h"
+#include "../../formats/formats.h"
+#include "check.h"
+
+static char dir[] = "/tmp/elm-speed-XXXXXX";
+
+static void test_big_alloc(void)
+{
+    /* mapped (>= 4 MiB), written end to end, freed, reused */
+    size_t n = (size_t)9 << 20;
+    unsigned char *a = elm_big_alloc(n);
+    CHECK(a != NULL);
+    if (!a)
+        return;
+    memset(a, 0x5a, n);
+    CHECK(a[0] == 0x5a && a[n - 1] == 0x5a);
+    elm_big_free(a);
+    unsigned char *b = elm_big_alloc(n - 4096);
+    CHECK_MSG(b == a, "the freed mapping is reused (%p, %p)", (void *)a, (void *)b);
+    unsigned char *c = elm_big_alloc(n);    /* the spare is taken: a new one */
+    CHECK(c != NULL && c != b);
+    if (c)
+        memset(c, 1, n);
+    elm_big_free(b);
+    elm_big_free(c);
+    /* far smaller than the spare: not handed a 9 MiB block */
+    unsigned char *d = elm_big_alloc((size_t)4 << 20);
+    CHECK(d != NULL && d != a && d != c);
+    elm_big_free(d);
+    /* small ones and plain malloc'ed ones go through free() */
+    void *e = elm_big_alloc(100), *f = malloc(1000);
+    CHECK(e != NULL && f != NULL);
+    elm_big_free(e);
+    elm_big_free(f);
+    elm_big_free(NULL);
+    elm_big_trim();
+}
+
+static elm_map *make_map(uint32_t w, uint32_t h)
+{
+    elm_map *m = calloc(1, sizeof *m);
+    m->layout = ELM_LAYOUT_SINGLE;
+    m->width = w;
+    m->height = h;
+    m->pixels = malloc((size_t)w * h * 16);
+    m->near_plane = 0.5;
+    m->far_plane = 20.0;
+    m->bias_constant = 0.5;
+    m->bias_slope = 1.0;
+    m->empty_value = -1.0f;
+    for (int i = 0; i < 16; i++)
+        m->view[i] = m->proj[i] = (i % 5 == 0);
+    uint32_t seed = 12345;
+    for (size_t i = 0; i < (size_t)w * h * 4; i++) {
+        seed = seed * 1664525u + 1013904223u;
+        m->pixels[i] = (i % 4 == 3) ? (float)(seed >> 8) / 16777216.0f : (float)(seed >> 16) / 4096.0f;
+    }
+    return m;
+}
+
+static void test_threaded_read(void)
+{
+    elm_map *m = make_map(301, 517);    /* not a multiple of any chunk height */
+    static const elm_out_format fmts[] = { ELM_FORMAT_EXR, ELM_FORMAT_EXR_FLOAT };
+    /* default, NONE, RLE, ZIPS, ZIP, PIZ */
+    static const int comps[] = { 0, 1, 2, 3, 4, 5 };
+    char path[512], err[512];
+    snprintf(path, sizeof path, "%s/m.exr", dir);
+    for (int f = 0; f < 2; f++)
+        for (size_t c = 0; c < sizeof comps / sizeof comps[0]; c++) {
+            elm_write_desc d = { fmts[f], 2, comps[c], 0.0, "spot", "Key", "0123456789abcdef", "test" };
+            int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+            elm_status st = elm_map_write_fd(fd, m, &d, err, sizeof err);
+            close(fd);
+            CHECK_MSG(st == ELM_OK, "write %d/%d: %s", f, comps[c], err);
+            elm_map *one = NULL;
+            elm_map_set_read_threads(1);
+            st = elm_map_read(path, NULL, &one, NULL, NULL, NULL, err, sizeof err);
+            CHECK_MSG(st == ELM_OK, "read 1 thread: %s", err);
+            for (int t = 2; t <= 5; t += 3) {
+                elm_map *many = NULL;
+                elm_map_set_read_threads(t);
+                st = elm_map_read(path, NULL, &many, NULL, NULL, NULL, err, sizeof err);
+                CHECK_MSG(st == ELM_OK && one && many && many->width == one->width && many->height == one->height &&
+                              memcmp(many->pixels, one->pixels, (size_t)one->width * one->height * 16) == 0,
+                          "format %d compression %d: %d threads decode differently (%s)", f, comps[c], t, err);
+                elm_map_destroy(many);
+            }
+            elm_map_destroy(one);
+        }
+    /* a file cut short: the same refusal, naming the same scanline */
+    struct stat sb;
+    stat(path, &sb);
+    char cut[512];
+    snprintf(cut, sizeof cut, "%s/cut.exr", dir);
+    FILE *in = fopen(path, "rb"), *out = fopen(cut, "wb");
+    size_t keep = (size_t)sb.st_size * 2 / 3;
+    char *buf = malloc(keep);
+    if (fread(buf, 1, keep, in) == keep)
+        fwrite(buf, 1, keep, out);
+    fclose(in);
+    fclose(out);
+    free(buf);
+    char e1[512] = "", e2[512] = "";
+    elm_map *x = NULL;
+    elm_map_set_read_threads(1);
+    elm_status s1 = elm_map_read(cut, NULL, &x, NULL, NULL, NULL, e1, sizeof e1);
+    elm_map_destroy(x);
+    x = NULL;
+    elm_map_set_read_threads(4);
+    elm_status s2 = elm_map_read(cut, NULL, &x, NULL, NULL, NULL, e2, sizeof e2);
+    elm_map_destroy(x);
+    CHECK_MSG(s1 != ELM_OK && s1 == s2 && strstr(e1, "scanline") && strcmp(e1, e2) == 0,
+              "truncated: 1 thread %d '%s', 4 threads %d '%s'", s1, e1, s2, e2);
+    elm_map_set_read_threads(1);
+    unlink(cut);
+    unlink(path);
+    elm_map_destroy(m);
+}
+
+int main(void)
+{
+    if (!mkdtemp(dir)) {
+        perror("mkdtemp");
+        return 1;
+    }
+    test_big_alloc();
+    test_threaded_read();
+    rmdir(dir);
+    return check_summary("test_speed");
+}
