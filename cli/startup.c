@@ -128,6 +128,13 @@ void cli_startup(int argc, char **argv, unsigned long long min_texels, unsigned 
         snprintf(buf, sizeof buf, "%s", TUNABLE);
     if (setenv("GLIBC_TUNABLES", buf, 1) != 0)
         return;
+    /* the real path, so that the process keeps its name (ps, top, perf) */
+    char exe[PATH_MAX];
+    ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
+    if (n > 0 && (size_t)n < sizeof exe - 1) {
+        exe[n] = 0;
+        execv(exe, argv);
+    }
     execv("/proc/self/exe", argv);
     /* could not: go on without */
     if (tun)
