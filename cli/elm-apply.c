@@ -56,7 +56,7 @@ static void usage(FILE *f)
         "      --lights FILE    the light definitions the maps were baked with\n"
         "      --scene N        glTF scene N instead of the default scene\n"
         "  -M, --depfile FILE   write a make/ninja depfile listing every file read\n"
-        "  -j, --threads N      threads for the lookups and compression\n"
+        "  -j, --threads N      threads for the lookups, map decoding and compression\n"
         "      --progress, --no-progress  progress on stderr (default: when a terminal)\n"
         "  -q, --quiet          errors only;  -v, --verbose: per-stage times\n"
         "  -h, --help           this help;    -V, --version: version\n");

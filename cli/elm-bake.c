@@ -25,7 +25,7 @@ static void usage(FILE *f)
         "usage: elm-bake [-qvV] [-o OUT] [--lights FILE] [--light NAME]... [--scene N]\n"
         "                [--size N] [--format FMT] [--bias C[,S[,A]]] [--near Z] [--far Z]\n"
         "                [--ambient R,G,B] [-j N] [--list-lights] [--[no-]progress]\n"
-        "                [-M DEPFILE] [--asset-root DIR] [--limit NAME=N]... SCENE\n"
+        "                [-M DEPFILE] [--asset-root DIR] [--limit NAME=N]... [--force] SCENE\n"
         "\n"
         "Bakes one extended light map (RGB light channel, A shadow channel) per light\n"
         "of a glTF 2.0 scene (.gltf, .glb, or - for a .glb on standard input).\n"
@@ -43,6 +43,7 @@ static void usage(FILE *f)
         "      --ambient R,G,B  ambient radiance factor times albedo (default 0,0,0)\n"
         "  -j, --threads N      threads for rendering and compression\n"
         "      --list-lights    print the lights and their bake parameters as JSON lines\n"
+        "      --force          rebake outputs that are up to date (same elm:inputDigest)\n"
         "  -M, --depfile FILE   write a make/ninja depfile listing every file read\n"
         "      --asset-root DIR folder for external URIs when SCENE is - (stdin)\n"
         "      --limit NAME=N   override a resource limit (see LIMITS in elm-bake(1))\n"
@@ -58,6 +59,8 @@ typedef struct job {
     char path[4096];
     elm_atomic *out;
     int fd;
+    int skip;                  /* the output is up to date: not rebaked */
+    char digest[17];
 } job;
 
 static const char *type_name(elm_light_type t)
@@ -138,14 +141,14 @@ int main(int argc, char **argv)
     double t_context = 0.0, t_upload = 0.0, t_lights = 0.0, t_commit = 0.0;
     const char *out = NULL, *lights_file = NULL, *depfile = NULL, *asset_root = NULL;
     const char *select[MAX_SELECT];
-    int nselect = 0, scene_index = -1, list = 0, threads = 0;
+    int nselect = 0, scene_index = -1, list = 0, threads = 0, force = 0;
     int progress = isatty(2);
     /* command-line bake settings: they override the lights file */
     elm_bake_desc cl = { 0 };
     elm_out_format cl_format = ELM_FORMAT_DEFAULT;
     int cl_ambient = 0;
     enum { O_LIGHTS = 256, O_LIGHT, O_SCENE, O_SIZE, O_FORMAT, O_BIAS, O_NEAR, O_FAR, O_AMBIENT,
-           O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT, O_LIMIT };
+           O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT, O_LIMIT, O_FORCE };
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "lights", required_argument, NULL, O_LIGHTS },
         { "light", required_argument, NULL, O_LIGHT }, { "scene", required_argument, NULL, O_SCENE },
@@ -154,7 +157,7 @@ int main(int argc, char **argv)
         { "far", required_argument, NULL, O_FAR }, { "ambient", required_argument, NULL, O_AMBIENT },
         { "threads", required_argument, NULL, 'j' }, { "list-lights", no_argument, NULL, O_LIST },
         { "progress", no_argument, NULL, O_PROGRESS }, { "no-progress", no_argument, NULL, O_NO_PROGRESS },
-        { "limit", required_argument, NULL, O_LIMIT },
+        { "limit", required_argument, NULL, O_LIMIT }, { "force", no_argument, NULL, O_FORCE },
         { "depfile", required_argument, NULL, 'M' }, { "asset-root", required_argument, NULL, O_ASSET_ROOT },
         { "quiet", no_argument, NULL, 'q' }, { "verbose", no_argument, NULL, 'v' },
         { "help", no_argument, NULL, 'h' }, { "version", no_argument, NULL, 'V' },
@@ -210,6 +213,7 @@ int main(int argc, char **argv)
             threads = (int)u;
             break;
         case O_LIST: list = 1; break;
+        case O_FORCE: force = 1; break;
         case 'M': depfile = optarg; break;
         case O_ASSET_ROOT: asset_root = optarg; break;
         case O_LIMIT:
@@ -482,8 +486,47 @@ int main(int argc, char **argv)
         goto done;
     }
 
+    /* An output whose header records this bake's input digest, format and
+     * software version is up to date: left alone (unless --force). */
+    int todo = njobs;
+    char software[64];
+    snprintf(software, sizeof software, "elm-bake %s", ELM_VERSION_STRING);
+    for (int i = 0; i < njobs; i++) {
+        job *j = &jobs[i];
+        cli_map_digest(scene, j->light, &j->params, j->digest);
+        if (force || to_stdout)
+            continue;
+        elm_out_format have_format;
+        char have_digest[64], have_software[64];
+        if (elm_map_peek(j->path, &have_format, have_digest, sizeof have_digest, have_software,
+                         sizeof have_software) != ELM_OK)
+            continue;
+        const char *why = strcmp(have_digest, j->digest) != 0 ? "its elm:inputDigest differs"
+                          : have_format != j->def.format    ? "its format differs"
+                          : strcmp(have_software, software) != 0 ? "another elm-bake version wrote it"
+                                                              : NULL;
+        if (why) {
+            if (cli_verbosity >= 2)
+                cli_info("light \"%s\": %s exists but %s: rebaking", j->light->name, j->path, why);
+            continue;
+        }
+        j->skip = 1;
+        todo--;
+        if (cli_verbosity >= 2)
+            cli_info("light \"%s\": %s is up to date (elm:inputDigest %s): not rebaked (--force rebakes)",
+                     j->light->name, j->path, j->digest);
+        cli_paths_add(&targets, j->path);
+    }
+    if (!todo) {
+        if (depfile && !cli_depfile_write(depfile, &targets, &deps))
+            rc = EXIT_OUTPUT;
+        goto done;
+    }
+
     /* Temp files first: an unwritable output fails before any rendering. */
     for (int i = 0; i < njobs && !to_stdout; i++) {
+        if (jobs[i].skip)
+            continue;
         st = elm_atomic_open(jobs[i].path, &jobs[i].out, &jobs[i].fd, err, sizeof err);
         if (st != ELM_OK) {
             cli_error("%s", err);
@@ -513,6 +556,8 @@ int main(int argc, char **argv)
     t_lights = cli_now();
     for (int i = 0; i < njobs; i++) {
         job *j = &jobs[i];
+        if (j->skip)
+            continue;
         const elm_bake_params *p = &j->params;
         cli_progress_line("[%d/%d] %s (%s, %u^2%s)", i + 1, njobs, j->light->name, type_name(j->light->type),
                           p->resolution, p->layout == ELM_LAYOUT_CUBE ? " x 6" : "");
@@ -524,11 +569,8 @@ int main(int argc, char **argv)
             rc = cli_exit_for(st);
             goto done;
         }
-        char digest[17];
-        cli_map_digest(scene, j->light, &j->params, digest);
-        char software[64];
-        snprintf(software, sizeof software, "elm-bake %s", ELM_VERSION_STRING);
-        elm_write_desc wd = { j->def.format, threads, 0, 0.0, type_name(j->light->type), j->light->name, digest, software };
+        elm_write_desc wd = { j->def.format, threads, 0, 0.0, type_name(j->light->type), j->light->name, j->digest,
+                              software };
         double t_write = cli_now();
         st = elm_map_write_fd(to_stdout ? 1 : j->fd, map, &wd, err, sizeof err);
         t_write = cli_now() - t_write;
@@ -553,6 +595,8 @@ int main(int argc, char **argv)
     t_commit = cli_now();
     /* Everything baked: make the outputs appear. */
     for (int i = 0; i < njobs && !to_stdout; i++) {
+        if (jobs[i].skip)
+            continue;
         st = elm_atomic_commit(jobs[i].out, err, sizeof err);
         jobs[i].out = NULL;
         if (st != ELM_OK) {

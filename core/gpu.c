@@ -118,9 +118,22 @@ elm_status elm_gpu_scene_upload(elm_gpu_scene *g, const elm_scene *s, int uses, 
     g->mesh_count = s->mesh_count;
     g->texture_count = s->texture_count;
     elm_gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    for (uint32_t t = 0; t < s->texture_count; t++)
-        if (texture_used(s, t, uses))
+    for (uint32_t t = 0; t < s->texture_count; t++) {
+        if (!texture_used(s, t, uses))
+            continue;
+        /* Two glTF textures of one image with the same sampler settings
+         * share one GL texture: uploaded and mipmapped once. (Deleting
+         * the array later deletes the name once; GL ignores the repeat.) */
+        const elm_texture *a = &s->textures[t];
+        for (uint32_t k = 0; k < t && !g->textures[t]; k++) {
+            const elm_texture *b = &s->textures[k];
+            if (g->textures[k] && b->image == a->image && b->min_filter == a->min_filter &&
+                b->mag_filter == a->mag_filter && b->wrap_s == a->wrap_s && b->wrap_t == a->wrap_t)
+                g->textures[t] = g->textures[k];
+        }
+        if (!g->textures[t])
             upload_texture(s, t, &g->textures[t]);
+    }
     for (uint32_t m = 0; m < s->mesh_count; m++) {
         const elm_mesh *mesh = &s->meshes[m];
         g->prims[m] = calloc(mesh->primitive_count ? mesh->primitive_count : 1, sizeof(elm_gpu_prim));

@@ -1103,3 +1103,51 @@ out:
     *out_map = map;
     return st;
 }
+
+/* ------------------------------------------------------------ peek */
+
+static void copy_attr_string(exr_context_t ctx, const char *name, char *out, size_t out_size)
+{
+    const exr_attribute_t *a = NULL;
+    out[0] = 0;
+    if (exr_get_attribute_by_name(ctx, 0, name, &a) == EXR_ERR_SUCCESS && a && a->type == EXR_ATTR_STRING &&
+        a->string && a->string->str) {
+        size_t n = (size_t)a->string->length < out_size - 1 ? (size_t)a->string->length : out_size - 1;
+        memcpy(out, a->string->str, n);
+        out[n] = 0;
+    }
+}
+
+elm_status elm_exr_peek(int fd, uint64_t file_size, elm_out_format *out_format, char *digest, size_t digest_size,
+                        char *software, size_t software_size)
+{
+    exr_state s;
+    state_init(&s);
+    s.fd = fd;
+    s.file_size = file_size;
+    tls_state = &s;
+    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+    init.error_handler_fn = on_exr_error;
+    init.user_data = &s;
+    init.read_fn = source_read;
+    init.size_fn = source_size;
+    init.flags = EXR_CONTEXT_FLAG_DISABLE_CHUNK_RECONSTRUCTION;
+    exr_context_t ctx = NULL;
+    elm_status st = ELM_ERR_PARSE;
+    const exr_attr_chlist_t *chl = NULL;
+    if (exr_start_read(&ctx, "peek", &init) == EXR_ERR_SUCCESS && exr_get_channels(ctx, 0, &chl) == EXR_ERR_SUCCESS &&
+        chl) {
+        *out_format = ELM_FORMAT_DEFAULT;
+        for (int c = 0; c < chl->num_channels; c++)
+            if (chl->entries[c].name.length == 1 && chl->entries[c].name.str[0] == 'R')
+                *out_format = chl->entries[c].pixel_type == EXR_PIXEL_FLOAT ? ELM_FORMAT_EXR_FLOAT : ELM_FORMAT_EXR;
+        copy_attr_string(ctx, "elm:inputDigest", digest, digest_size);
+        copy_attr_string(ctx, "elm:software", software, software_size);
+        st = ELM_OK;
+    }
+    if (ctx)
+        exr_finish(&ctx);
+    tls_state = NULL;
+    state_fini(&s);
+    return st;
+}

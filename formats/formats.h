@@ -147,6 +147,12 @@ elm_status elm_map_write_fd(int fd, const elm_map *map, const elm_write_desc *de
 elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **out_map,
                         char *out_light_name, char *out_light_type, char *out_digest,
                         char *err, size_t err_size);
+/* What the ELM at path was baked from, from its header alone: the format
+ * (EXR vs EXR_FLOAT by the R channel, PNG8/PNG16 by bit depth),
+ * elm:inputDigest and elm:software ("" when absent). ELM_ERR_IO: no such
+ * file; ELM_ERR_PARSE: not an EXR/PNG (or not a regular file). */
+elm_status elm_map_peek(const char *path, elm_out_format *out_format, char *digest, size_t digest_size,
+                        char *software, size_t software_size);
 /* Threads elm_map_read decodes an EXR's chunks on (process-wide; default
  * 1). The pixels do not depend on it. */
 void elm_map_set_read_threads(int threads);

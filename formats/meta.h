@@ -105,6 +105,10 @@ uint64_t elm_meta_pixel_bytes(uint32_t width, uint32_t height);
  * offset) or anything else (encoded into memory, then written in order). */
 elm_status elm_exr_write_fd(int fd, const elm_map *map, const elm_write_desc *desc,
                             const elm_meta *meta, char *err, size_t err_size);
+/* The output format (EXR or EXR_FLOAT, by the R channel), elm:inputDigest
+ * and elm:software of the EXR at fd, from its header alone (peek.c). */
+elm_status elm_exr_peek(int fd, uint64_t file_size, elm_out_format *out_format, char *digest, size_t digest_size,
+                        char *software, size_t software_size);
 /* Encodes an EXR into a malloc'ed buffer. */
 elm_status elm_exr_write_mem(const elm_map *map, const elm_write_desc *desc,
                              const elm_meta *meta, void **out_data, size_t *out_size,
