@@ -460,9 +460,22 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
                 const float clear_light[4] = { 0, 0, 0, -1 }, zero = 0.0f;   /* A < 0: empty */
                 elm_gl.ClearBufferfv(GL_COLOR, 0, clear_light);
                 elm_gl.ClearBufferfv(GL_DEPTH, 0, &zero);
+                uint64_t drawn = map->triangles_drawn;
                 rc = draw_scene(c, &ps, cancel, map);
                 if (rc != ELM_OK)
                     goto fail;
+                float *dst = map->pixels + (((size_t)face * res + (size_t)y0) * res + (size_t)x0) * 4;
+                if (map->triangles_drawn == drawn) {
+                    /* Nothing in this tile's frustum: it stays clear, and
+                     * is filled here without rendering or reading back. */
+                    for (int y = 0; y < h; y++) {
+                        float *row = dst + (size_t)y * res * 4;
+                        for (int x = 0; x < w; x++)
+                            memcpy(row + 4 * x, clear_light, sizeof clear_light);
+                    }
+                    st.render += now() - t1;
+                    continue;
+                }
                 elm_gl.Finish();
                 double t2 = now();
                 st.render += t2 - t1;
@@ -472,7 +485,6 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
                 elm_gl.PixelStorei(GL_PACK_ALIGNMENT, 4);
                 elm_gl.PixelStorei(GL_PACK_ROW_LENGTH, (GLint)res);
                 elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
-                float *dst = map->pixels + (((size_t)face * res + (size_t)y0) * res + (size_t)x0) * 4;
                 elm_gl.ReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, dst);
                 elm_gl.PixelStorei(GL_PACK_ROW_LENGTH, 0);
                 GLenum e = elm_gl.GetError();

@@ -304,7 +304,59 @@ typedef struct encode_job {
     exr_state *state;
     exr_result_t rv;        /* first failure (under state->lock) */
     int oom;
+    /* A chunk whose texels are all one value (an empty face or border)
+     * compresses to bytes that depend on that value and its height only:
+     * the first one's bytes are kept (under state->lock) and copied for
+     * the others, which are then not compressed again. */
+    uint32_t uniform_texel[4];
+    int uniform_height;
+    void *uniform_data;
+    uint64_t uniform_size;
 } encode_job;
+
+static int chunk_uniform(const float *rows, size_t texels)
+{
+    uint32_t t[4];
+    memcpy(t, rows, sizeof t);
+    const uint32_t *p = (const uint32_t *)(const void *)rows;
+    for (size_t k = 1; k < texels; k++)
+        if (p[4 * k] != t[0] || p[4 * k + 1] != t[1] || p[4 * k + 2] != t[2] || p[4 * k + 3] != t[3])
+            return 0;
+    return 1;
+}
+
+/* 1: out was filled from the uniform chunk already compressed. */
+static int reuse_uniform(encode_job *job, const float *rows, int height, chunk_out *out)
+{
+    int done = 0;
+    pthread_mutex_lock(&job->state->lock);
+    if (job->uniform_data && job->uniform_height == height &&
+        memcmp(job->uniform_texel, rows, sizeof job->uniform_texel) == 0) {
+        out->data = malloc((size_t)job->uniform_size);
+        if (out->data) {
+            memcpy(out->data, job->uniform_data, (size_t)job->uniform_size);
+            out->size = job->uniform_size;
+            done = 1;
+        }
+    }
+    pthread_mutex_unlock(&job->state->lock);
+    return done;
+}
+
+static void keep_uniform(encode_job *job, const float *rows, int height, const chunk_out *out)
+{
+    pthread_mutex_lock(&job->state->lock);
+    if (!job->uniform_data) {
+        job->uniform_data = malloc((size_t)out->size);
+        if (job->uniform_data) {
+            memcpy(job->uniform_data, out->data, (size_t)out->size);
+            memcpy(job->uniform_texel, rows, sizeof job->uniform_texel);
+            job->uniform_height = height;
+            job->uniform_size = out->size;
+        }
+    }
+    pthread_mutex_unlock(&job->state->lock);
+}
 
 static exr_result_t keep_chunk(exr_encode_pipeline_t *pipe)
 {
@@ -367,13 +419,17 @@ static void *encode_worker(void *arg)
         if (i >= job->chunk_count)
             break;
         const exr_chunk_info_t *ci = &job->cinfo[i];
+        const float *rows = map->pixels + (size_t)ci->start_y * w * 4;
+        int uniform = chunk_uniform(rows, w * (size_t)ci->height);
+        job->out[i].start_y = ci->start_y;
+        if (uniform && reuse_uniform(job, rows, ci->height, &job->out[i]))
+            continue;
         exr_result_t rv = started ? exr_encoding_update(job->ctx, 0, ci, &pipe)
                                   : exr_encoding_initialize(job->ctx, 0, ci, &pipe);
         if (rv != EXR_ERR_SUCCESS) {
             job_fail(job, rv);
             break;
         }
-        const float *rows = map->pixels + (size_t)ci->start_y * w * 4;
         if (job->half) {
             size_t n = w * (size_t)ci->height;
             for (size_t k = 0; k < n; k++)
@@ -412,12 +468,13 @@ static void *encode_worker(void *arg)
             started = 1;
         }
         pipe.encoding_user_data = &job->out[i];
-        job->out[i].start_y = ci->start_y;
         rv = exr_encoding_run(job->ctx, 0, &pipe);
         if (rv != EXR_ERR_SUCCESS) {
             job_fail(job, rv);
             break;
         }
+        if (uniform)
+            keep_uniform(job, rows, ci->height, &job->out[i]);
     }
 done:
     if (started || pipe.channels)
@@ -638,6 +695,7 @@ static elm_status exr_encode(exr_state *s, const elm_map *map, const elm_write_d
         encode_worker(&job);        /* the calling thread works too */
         for (int t = 0; t < started; t++)
             pthread_join(tids[t], NULL);
+        free(job.uniform_data);
         tls_state = s;
         if (atomic_load(&job.failed)) {
             st = io_or(s, job.rv, "cannot compress a chunk", err, err_size);

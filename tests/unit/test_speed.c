@@ -130,6 +130,53 @@ static void test_threaded_read(void)
     elm_map_destroy(m);
 }
 
+/* Chunks of one value (empty rows) are compressed once and copied: the
+ * file reads back exactly and is the same for any thread count. */
+static void test_uniform_chunks(void)
+{
+    elm_map *m = make_map(97, 300);
+    for (uint32_t y = 0; y < 300; y++)
+        if (y < 70 || (y >= 130 && y < 250) || y == 299)
+            for (uint32_t x = 0; x < 97; x++) {
+                float *p = m->pixels + ((size_t)y * 97 + x) * 4;
+                p[0] = p[1] = p[2] = 0.0f;
+                p[3] = y >= 200 ? 0.25f : -1.0f;    /* two uniform values */
+            }
+    static const int comps[] = { 0, 2, 3, 4, 5 };
+    char path[512], err[512];
+    snprintf(path, sizeof path, "%s/u.exr", dir);
+    for (int f = 0; f < 2; f++)
+        for (size_t c = 0; c < sizeof comps / sizeof comps[0]; c++) {
+            void *bytes[2] = { NULL, NULL };
+            size_t sizes[2] = { 0, 0 };
+            for (int k = 0; k < 2; k++) {
+                elm_write_desc d = { f ? ELM_FORMAT_EXR_FLOAT : ELM_FORMAT_EXR, k ? 3 : 1, comps[c], 0.0, "spot", "K",
+                                     "0123456789abcdef", "test" };
+                int fd = open(path, O_RDWR | O_CREAT | O_TRUNC, 0644);
+                CHECK(elm_map_write_fd(fd, m, &d, err, sizeof err) == ELM_OK);
+                struct stat sb;
+                fstat(fd, &sb);
+                sizes[k] = (size_t)sb.st_size;
+                bytes[k] = malloc(sizes[k]);
+                CHECK(pread(fd, bytes[k], sizes[k], 0) == (ssize_t)sizes[k]);
+                close(fd);
+            }
+            CHECK_MSG(sizes[0] == sizes[1] && memcmp(bytes[0], bytes[1], sizes[0]) == 0,
+                      "format %d compression %d: 1 and 3 threads write different files", f, comps[c]);
+            free(bytes[0]);
+            free(bytes[1]);
+            if (f) {
+                elm_map *back = NULL;
+                CHECK(elm_map_read(path, NULL, &back, NULL, NULL, NULL, err, sizeof err) == ELM_OK);
+                CHECK_MSG(back && memcmp(back->pixels, m->pixels, (size_t)97 * 300 * 16) == 0,
+                          "compression %d: the float map does not read back exactly", comps[c]);
+                elm_map_destroy(back);
+            }
+        }
+    unlink(path);
+    elm_map_destroy(m);
+}
+
 int main(void)
 {
     if (!mkdtemp(dir)) {
@@ -138,6 +185,7 @@ int main(void)
     }
     test_big_alloc();
     test_threaded_read();
+    test_uniform_chunks();
     rmdir(dir);
     return check_summary("test_speed");
 }
