@@ -71,7 +71,13 @@ typedef struct elm_gltf_desc {
      * buffers, images), e.g. for a depfile. */
     void (*file_fn)(void *user, const char *path);
     void *file_user;
+    /* Optional: textures not to decode, ELM_GLTF_SKIP_* bits (0: decode
+     * all). A skipped slot of a material has no texture (-1); the image
+     * files are still read, so the digest and file_fn see the same files. */
+    unsigned skip_textures;
 } elm_gltf_desc;
+#define ELM_GLTF_SKIP_BASE_COLOR 1u
+#define ELM_GLTF_SKIP_EMISSIVE 2u
 
 /* Loads and validates a glTF 2.0 file into a new elm_scene (triangles only,
  * in local space per mesh; instances with world matrices; lights from

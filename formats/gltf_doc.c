@@ -961,8 +961,10 @@ void gltf_doc_free(gltf_ctx *c)
     free(c->materials);
     free(c->textures);
     free(c->samplers);
-    for (uint32_t i = 0; c->images && i < c->image_count; i++)
+    for (uint32_t i = 0; c->images && i < c->image_count; i++) {
         free(c->images[i].rel);
+        free(c->images[i].stash);
+    }
     free(c->images);
     free(c->cameras);
     free(c->lights);

@@ -112,6 +112,9 @@ typedef struct gltf_image {
     char *rel;                /* file URIs: decoded relative path */
     int64_t view;
     int64_t scene_image;      /* index in scene->images once decoded, else -1 */
+    uint8_t *stash;           /* a file's bytes read (and hashed) but not decoded */
+    size_t stash_size;
+    int read;                 /* the bytes have been read (stashed or decoded) */
 } gltf_image;
 
 typedef struct gltf_texture {

@@ -127,7 +127,10 @@ static elm_status data_uri_bytes(gltf_ctx *c, const gltf_image *im, const char *
     return ELM_OK;
 }
 
-static elm_status use_image(build *b, uint32_t ii, uint32_t *out)
+/* The image as a scene image (decode = 1), or only read so that its file
+ * is hashed and reported as a dependency now, in the order a full load
+ * reads it (decode = 0: the bytes are kept for a later use that decodes). */
+static elm_status use_image(build *b, uint32_t ii, int decode, uint32_t *out)
 {
     gltf_ctx *c = b->c;
     gltf_image *im = &c->images[ii];
@@ -135,6 +138,8 @@ static elm_status use_image(build *b, uint32_t ii, uint32_t *out)
         *out = (uint32_t)im->scene_image;
         return ELM_OK;
     }
+    if (!decode && im->read)
+        return ELM_OK;
     char elem[64], q[256], where[400];
     snprintf(elem, sizeof elem, "images[%u]", ii);
     const uint8_t *bytes = NULL;
@@ -151,6 +156,13 @@ static elm_status use_image(build *b, uint32_t ii, uint32_t *out)
     } else if (im->uri_len >= 5 && memcmp(im->uri, "data:", 5) == 0) {
         snprintf(where, sizeof where, "%s (data: URI)", elem);
         TRY(data_uri_bytes(c, im, where, &owned, &size));
+        bytes = owned;
+    } else if (im->stash) {
+        gltf_quote(im->uri, im->uri_len, q, sizeof q);
+        snprintf(where, sizeof where, "%s (uri '%s')", elem, q);
+        owned = im->stash;
+        size = im->stash_size;
+        im->stash = NULL;
         bytes = owned;
     } else {
         int fd;
@@ -170,6 +182,16 @@ static elm_status use_image(build *b, uint32_t ii, uint32_t *out)
         }
         bytes = owned;
         size = (size_t)fsize;
+    }
+    im->read = 1;
+    if (!decode) {
+        if (im->view < 0 && !(im->uri_len >= 5 && memcmp(im->uri, "data:", 5) == 0)) {
+            im->stash = owned;      /* a file: keep its bytes */
+            im->stash_size = size;
+        } else {
+            free(owned);
+        }
+        return ELM_OK;
     }
     elm_limits l = c->lim;
     if (b->tex_bytes >= c->lim.max_texture_bytes) {
@@ -206,7 +228,7 @@ static elm_status use_image(build *b, uint32_t ii, uint32_t *out)
     return ELM_OK;
 }
 
-static elm_status use_texture(build *b, int32_t ti, int32_t *out)
+static elm_status use_texture(build *b, int32_t ti, int decode, int32_t *out)
 {
     gltf_ctx *c = b->c;
     gltf_texture *t = &c->textures[ti];
@@ -217,7 +239,9 @@ static elm_status use_texture(build *b, int32_t ti, int32_t *out)
     if (t->source < 0)
         return gltf_fail(c, ELM_ERR_UNSUPPORTED, "textures[%d]: has no source image (elm reads PNG and JPEG images only)", ti);
     uint32_t img;
-    TRY(use_image(b, (uint32_t)t->source, &img));
+    TRY(use_image(b, (uint32_t)t->source, decode, &img));
+    if (!decode)
+        return ELM_OK;      /* *out stays -1 */
     elm_scene *s = b->s;
     elm_texture *st = &s->textures[s->texture_count];
     memset(st, 0, sizeof *st);
@@ -254,10 +278,13 @@ static elm_status use_material(build *b, int32_t mi, int32_t *out)
     if (!m->name)
         return gltf_fail(b->c, ELM_ERR_OUT_OF_MEMORY, "materials[%d]: out of memory", mi);
     const elm_material *src = &b->c->materials[mi];
+    unsigned skip = b->c->desc->skip_textures;
     if (src->base_color_texture.texture >= 0)
-        TRY(use_texture(b, src->base_color_texture.texture, &m->base_color_texture.texture));
+        TRY(use_texture(b, src->base_color_texture.texture, !(skip & ELM_GLTF_SKIP_BASE_COLOR),
+                        &m->base_color_texture.texture));
     if (src->emissive_texture.texture >= 0)
-        TRY(use_texture(b, src->emissive_texture.texture, &m->emissive_texture.texture));
+        TRY(use_texture(b, src->emissive_texture.texture, !(skip & ELM_GLTF_SKIP_EMISSIVE),
+                        &m->emissive_texture.texture));
     *out = (int32_t)b->mat_map[mi];
     return ELM_OK;
 }

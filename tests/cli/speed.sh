@@ -102,4 +102,26 @@ EOF2
     check "two textures of one image give the same frame" cmp -s "$T/one.png" "$T/two.png"
 fi
 
+# ---- only what a pass samples is decoded: --list-lights nothing, a bake
+# no emissive texture; the digest is the one elm-apply (which decodes
+# all) computes, and the depfile still lists every image
+if have_shared; then
+    LAMP="$SCENES/LightsPunctualLamp/glTF/LightsPunctualLamp.gltf"
+    expect_rc 0 "$BAKE" -v --list-lights "$LAMP"
+    expect_err "texture decode 0.000 s (6000 triangles, 5 lights, 0 textures)"
+    expect_rc 0 "$BAKE" -v --light Point --size 64 -o "$T/lamp/" -M "$T/lamp.d" "$LAMP"
+    expect_err "5 lights, 2 textures)"
+    emissive=$(python3 -c "
+import json, sys
+d = json.load(open(sys.argv[1]))
+print(' '.join(d['images'][d['textures'][m['emissiveTexture']['index']]['source']]['uri']
+               for m in d['materials'] if 'emissiveTexture' in m))" "$LAMP")
+    check "the lamp has an emissive texture" test -n "$emissive"
+    for img in $emissive; do
+        check "the depfile lists the emissive image $img, read but not decoded" grep -qF "$img" "$T/lamp.d"
+    done
+    expect_rc 0 "$APPLY" -v --size 64x64 --eye 0,0.3,1 --target 0,0.2,0 -o "$T/lamp.png" "$LAMP" "$T/lamp/Point.exr"
+    expect_err "input digest matches the scene"
+fi
+
 summary speed
