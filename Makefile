@@ -26,6 +26,7 @@ EXR_CFLAGS := $(shell $(PKG_CONFIG) --cflags OpenEXR 2>/dev/null || echo -I/usr/
 EXR_LIBS   := -lOpenEXRCore-3_1
 GL_LIBS    := $(shell $(PKG_CONFIG) --libs osmesa 2>/dev/null || echo -lOSMesa)
 OIIO_LIBS  := $(shell $(PKG_CONFIG) --libs OpenImageIO 2>/dev/null || echo -lOpenImageIO -lOpenImageIO_Util)
+IMG_LIBS   := $(shell $(PKG_CONFIG) --libs libpng 2>/dev/null || echo -lpng16) -ljpeg
 GLTF_LIBS  := $(shell $(PKG_CONFIG) --libs tinygltf 2>/dev/null || echo -ltinygltf)
 
 ALL_CPPFLAGS := -D_GNU_SOURCE -DELM_LIBDIR='"$(LIBDIR)/elm"' $(CPPFLAGS)
@@ -35,15 +36,15 @@ ALL_LDFLAGS  := $(LDFLAGS) $(EXTRA_LDFLAGS)
 
 # ---- sources (explicit lists) -------------------------------------------------
 CORE_SRC    := core/status.c core/math.c core/scene.c core/light.c core/params.c \
-               core/gl.c core/gpu.c core/bake.c core/apply.c core/paper.c
+               core/gl.c core/gpu.c core/bake.c core/apply.c core/paper.c core/mem.c
 FORMATS_SRC := formats/limits.c formats/oiio_load.c formats/atomic.c \
                formats/gltf.cpp formats/gltf_io.c formats/gltf_doc.c formats/gltf_objects.c \
-               formats/gltf_mesh.c formats/gltf_scene.c formats/image.c formats/json.c formats/lights.c \
-               formats/exr.c formats/png.c formats/meta.c formats/mapio.c formats/frame.c \
+               formats/gltf_mesh.c formats/gltf_scene.c formats/image.c formats/imgdec.c formats/json.c formats/lights.c \
+               formats/exr.c formats/png.c formats/peek.c formats/meta.c formats/mapio.c formats/frame.c \
                formats/job.c
 OIIO_SRC    := formats/oiio_decode.cpp formats/oiio_png.cpp
-BAKE_SRC    := cli/elm-bake.c cli/common.c cli/progress.c cli/report.c cli/plan.c
-APPLY_SRC   := cli/elm-apply.c cli/common.c cli/progress.c cli/report.c
+BAKE_SRC    := cli/elm-bake.c cli/common.c cli/progress.c cli/report.c cli/plan.c cli/startup.c
+APPLY_SRC   := cli/elm-apply.c cli/common.c cli/progress.c cli/report.c cli/startup.c
 
 obj = $(patsubst %,$(B)/%.o,$(basename $(1)))
 CORE_OBJ    := $(call obj,$(CORE_SRC))
@@ -69,7 +70,7 @@ FUZZ_B       := $(B)/fuzz
 FUZZ_REPLAY  := $(patsubst %,$(B)/tests/test_fuzz_%,$(FUZZ_TARGETS))
 FUZZ_BIN     := $(patsubst %,$(B)/fuzz/fuzz_%,$(FUZZ_TARGETS))
 
-LINK_LIBS   := $(LIBFORMATS) $(LIBELM) $(GLTF_LIBS) $(EXR_LIBS) $(GL_LIBS) -lz -ldl -lm -lpthread
+LINK_LIBS   := $(LIBFORMATS) $(LIBELM) $(GLTF_LIBS) $(EXR_LIBS) $(GL_LIBS) $(IMG_LIBS) -lz -ldl -lm -lpthread
 
 .PHONY: all test check bench bench-quick install install-lib uninstall clean help asan lint-man fuzz fuzz-build fuzz-bins fuzz-replay
 all: $(PROGRAMS) $(OIIO_SO)
@@ -152,6 +153,18 @@ $(REF_TESTS): $(B)/tests/%: tests/unit/%.c $(LIBREF) $(LIBFORMATS) $(LIBELM) tes
 	$(Q)$(CC) $(ALL_CPPFLAGS) $(ALL_CFLAGS) $(EXR_CFLAGS) -MMD -MP -c $< -o $@.o
 	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $@.o $(REF_LIBS)
 
+# Benchmark tools (tests/tools): micro-benchmarks and the bare-OSMesa floor.
+$(B)/elm-speed: tests/tools/elm-speed.c $(LIBFORMATS) $(LIBELM)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CC) $(ALL_CPPFLAGS) $(ALL_CFLAGS) $(EXR_CFLAGS) -o $@.o -c $<
+	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $@.o $(LINK_LIBS)
+
+$(B)/bare-osmesa: tests/tools/bare-osmesa.c
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CC) $(ALL_CPPFLAGS) $(ALL_CFLAGS) -o $@ $< $(GL_LIBS)
+
+all: $(B)/elm-speed $(B)/bare-osmesa
+
 # make bench-quick: the Pareto benchmark on the sample scene, under a minute.
 bench-quick: $(B)/elm-pareto $(OIIO_SO)
 	$(Q)QUICK=1 sh tests/bench_pareto.sh $(B)
@@ -214,6 +227,7 @@ bench: all
 	$(Q)sh tests/bench.sh $(B)
 	$(Q)sh tests/bench_apply.sh $(B)
 	$(Q)sh tests/bench_edges.sh $(B)
+	$(Q)sh tests/bench_speed.sh $(B)
 	$(Q)sh tests/bench_pareto.sh $(B)
 
 lint-man:

@@ -139,5 +139,13 @@ int cli_stdout_ok(void);
  * with the lowest cameras[] index. Returns the index into scene->cameras,
  * or -1 after a message naming the file and listing the cameras. */
 int cli_camera_find(const elm_scene *scene, const char *scene_path, const char *sel);
+/* startup.c: first thing in main. Points Mesa's shader cache at elm's
+ * own directory (unless the user chose), then re-executes the command once with
+ * GLIBC_TUNABLES=glibc.malloc.hugetlb=1 when the job is large (the
+ * largest --size, else default_texels, at least min_texels) and THP is in
+ * madvise mode; returns when it does not. */
+void cli_startup(int argc, char **argv, unsigned long long min_texels, unsigned long long default_texels);
+/* Seconds since the process started (the first exec included; 10 ms steps). */
+double cli_since_start(void);
 
 #endif

@@ -77,7 +77,7 @@ static void usage(FILE *f)
         "  -M, --depfile FILE   write a make/ninja depfile listing every file read\n"
         "      --report FILE    write a JSON summary (per camera: stages, seconds,\n"
         "                       pixels, outputs, digests); - for standard output\n"
-        "  -j, --threads N      threads for the lookups and compression\n"
+        "  -j, --threads N      threads for the lookups, map decoding and compression\n"
         "      --progress, --no-progress  progress on stderr (default: when a terminal)\n"
         "  -q, --quiet          errors only;  -v, --verbose: per-stage times\n"
         "  -h, --help           this help;    -V, --version: version\n");
@@ -249,6 +249,7 @@ static void insert_suffix(const char *path, const char *suffix, char *out, size_
 int main(int argc, char **argv)
 {
     cli_prog = "elm-apply";
+    cli_startup(argc, argv, 512ull * 512, 1024ull * 1024);
     const char *out = NULL, *camera_sel = NULL, *masks_dir = NULL, *lights_file = NULL, *depfile = NULL;
     const char *format_sel = NULL, *asset_root = NULL, *report_path = NULL;
     cli_report report = { NULL, NULL, -1 };
@@ -449,6 +450,7 @@ int main(int argc, char **argv)
         long n = sysconf(_SC_NPROCESSORS_ONLN);
         threads = n < 1 ? 1 : n > 8 ? 8 : (int)n;
     }
+    elm_map_set_read_threads(threads);
     const char *scene_path = argv[optind];
     const int nmaps = argc - optind - 1;
     cli_install_signals();

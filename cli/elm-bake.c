@@ -30,7 +30,7 @@ static void usage(FILE *f)
         "                [--size N] [--format FMT] [--bias C[,S[,A]]] [--near Z] [--far Z]\n"
         "                [--ambient R,G,B] [--no-incident] [-j N] [--list-lights] [--[no-]progress]\n"
         "                [-M DEPFILE] [--asset-root DIR] [--limit NAME=N]...\n"
-        "                [--report FILE] [--plan FILE.ninja]\n"
+        "                [--report FILE] [--plan FILE.ninja] [--force]\n"
         "                [--pipeline elm|paper] [--paper-specular X,Y,Z[,N]] SCENE\n"
         "\n"
         "Bakes one extended light map (RGB light channel, A shadow channel) per light\n"
@@ -51,6 +51,7 @@ static void usage(FILE *f)
         "                       default; PNG never has it)\n"
         "  -j, --threads N      threads for rendering and compression\n"
         "      --list-lights    print the lights and their bake parameters as JSON lines\n"
+        "      --force          rebake outputs that are up to date (same elm:inputDigest)\n"
         "  -M, --depfile FILE   write a make/ninja depfile listing every file read\n"
         "      --plan FILE      write the jobs (one per light) as a ninja file;\n"
         "                       bake nothing\n"
@@ -80,6 +81,7 @@ typedef struct job {
     uint32_t width, height;
     double near_plane, far_plane;
     uint64_t covered, drawn, culled;
+    int skip;                  /* the output is up to date: not rebaked */
     char digest[17];
 } job;
 
@@ -238,11 +240,14 @@ static void print_light_json(const job *j)
 int main(int argc, char **argv)
 {
     cli_prog = "elm-bake";
+    cli_startup(argc, argv, 1024ull * 1024, 1024ull * 1024);
+    double t_main = cli_now(), t_before_main = cli_since_start();
+    double t_context = 0.0, t_upload = 0.0, t_lights = 0.0, t_commit = 0.0;
     const char *out = NULL, *lights_file = NULL, *depfile = NULL, *asset_root = NULL, *report_path = NULL, *plan_path = NULL;
     cli_report report = { NULL, NULL, -1 };
     double t_start = cli_now();
     const char *select[MAX_SELECT];
-    int nselect = 0, scene_index = -1, list = 0, threads = 0;
+    int nselect = 0, scene_index = -1, list = 0, threads = 0, force = 0;
     int progress = -1;          /* --progress 1, --no-progress 0 */
     /* command-line bake settings: they override the lights file */
     elm_bake_desc cl = { 0 };
@@ -250,7 +255,7 @@ int main(int argc, char **argv)
     int cl_ambient = 0, no_incident = 0;
     enum { O_LIGHTS = 256, O_LIGHT, O_SCENE, O_SIZE, O_FORMAT, O_BIAS, O_NEAR, O_FAR, O_AMBIENT,
            O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT, O_LIMIT, O_REPORT, O_PLAN, O_PIPELINE,
-           O_PAPER_SPECULAR, O_NO_INCIDENT };
+           O_PAPER_SPECULAR, O_NO_INCIDENT, O_FORCE };
     /* --plan: the options that shape the maps, as given, for every job */
     static const struct { int c; const char *name; } forward_names[] = {
         { O_LIGHTS, "--lights" }, { O_SCENE, "--scene" }, { O_SIZE, "--size" }, { O_BIAS, "--bias" },
@@ -275,6 +280,7 @@ int main(int argc, char **argv)
         { "pipeline", required_argument, NULL, O_PIPELINE },
         { "paper-specular", required_argument, NULL, O_PAPER_SPECULAR },
         { "no-incident", no_argument, NULL, O_NO_INCIDENT },
+        { "force", no_argument, NULL, O_FORCE },
         { "depfile", required_argument, NULL, 'M' }, { "asset-root", required_argument, NULL, O_ASSET_ROOT },
         { "quiet", no_argument, NULL, 'q' }, { "verbose", no_argument, NULL, 'v' },
         { "help", no_argument, NULL, 'h' }, { "version", no_argument, NULL, 'V' },
@@ -340,6 +346,7 @@ int main(int argc, char **argv)
             threads = (int)u;
             break;
         case O_LIST: list = 1; break;
+        case O_FORCE: force = 1; break;
         case 'M': depfile = optarg; break;
         case O_REPORT: report_path = optarg; break;
         case O_PLAN: plan_path = optarg; break;
@@ -427,7 +434,9 @@ int main(int argc, char **argv)
     /* ---- load ---- */
     double t_load = cli_now();
     double t_decode = 0.0;
-    elm_gltf_desc gd = { scene_path, scene_index, { 0 }, log, &t_decode, NULL, 0, asset_root, NULL, NULL };
+    /* A bake samples base colour only; --list-lights samples nothing. */
+    elm_gltf_desc gd = { scene_path, scene_index, { 0 }, log, &t_decode, NULL, 0, asset_root, NULL, NULL,
+                         ELM_GLTF_SKIP_EMISSIVE | (list ? ELM_GLTF_SKIP_BASE_COLOR : 0u) };
     elm_limits_resolve(&limits);
     gd.limits = limits;
     cli_paths deps = { NULL, 0, 0 }, targets = { NULL, 0, 0 };
@@ -676,12 +685,53 @@ int main(int argc, char **argv)
         goto done;
     }
 
+    /* An output whose header records this bake's input digest, format and
+     * software version is up to date: left alone (unless --force). */
+    int todo = njobs;
+    char software[64];
+    snprintf(software, sizeof software, "elm-bake %s", ELM_VERSION_STRING);
+    for (int i = 0; i < njobs; i++) {
+        job *j = &jobs[i];
+        cli_map_digest(scene, j->light, &j->params, j->digest);
+        if (force || to_stdout || paper)    /* a paper map's digest needs its bias: known after the bake */
+            continue;
+        elm_out_format have_format;
+        char have_digest[64], have_software[64];
+        int have_incident = 0;
+        if (elm_map_peek(j->path, &have_format, have_digest, sizeof have_digest, have_software,
+                         sizeof have_software, &have_incident) != ELM_OK)
+            continue;
+        const char *why = strcmp(have_digest, j->digest) != 0 ? "its elm:inputDigest differs"
+                          : have_format != j->def.format    ? "its format differs"
+                          : have_incident != !j->params.no_incident ? "its incident layer differs"
+                          : strcmp(have_software, software) != 0 ? "another elm-bake version wrote it"
+                                                              : NULL;
+        if (why) {
+            if (cli_verbosity >= 2)
+                cli_info("light \"%s\": %s exists but %s: rebaking", j->light->name, j->path, why);
+            continue;
+        }
+        j->skip = 1;
+        todo--;
+        if (cli_verbosity >= 2)
+            cli_info("light \"%s\": %s is up to date (elm:inputDigest %s): not rebaked (--force rebakes)",
+                     j->light->name, j->path, j->digest);
+        cli_paths_add(&targets, j->path);
+    }
+    if (!todo) {
+        if (depfile && !cli_depfile_write(depfile, &targets, &deps))
+            rc = EXIT_OUTPUT;
+        goto done;
+    }
+
     /* Temp files first: an unwritable output fails before any rendering. */
     if (report_path && !cli_report_open(&report, report_path)) {
         rc = EXIT_OUTPUT;
         goto done;
     }
     for (int i = 0; i < njobs && !to_stdout; i++) {
+        if (jobs[i].skip)
+            continue;
         st = elm_atomic_open(jobs[i].path, &jobs[i].out, &jobs[i].fd, err, sizeof err);
         if (st != ELM_OK) {
             cli_error("%s", err);
@@ -691,12 +741,15 @@ int main(int argc, char **argv)
     }
 
     elm_context_desc cd = { log, threads > 2 ? 2 : threads, cli_meter_progress() };
+    t_context = cli_now();
     st = paper ? elm_paper_create(&cd, &pctx) : elm_context_create(&cd, &ctx);
+    t_context = cli_now() - t_context;
     if (st != ELM_OK) {
         rc = EXIT_RENDER;
         goto done;
     }
-    double t_upload = cli_now();
+    cli_info("context: %.3f s", t_context);
+    t_upload = cli_now();
     st = paper ? ELM_OK : elm_context_upload(ctx, scene);
     if (st != ELM_OK) {
         rc = cli_exit_for(st);
@@ -708,10 +761,14 @@ int main(int argc, char **argv)
     /* Progress: each light weighs its texels, half render, half write (measured: about equal). */
     double total_texels = 0.0;
     for (int i = 0; i < njobs; i++)
-        total_texels += job_texels(&jobs[i]);
+        if (!jobs[i].skip)
+            total_texels += job_texels(&jobs[i]);
     cli_meter_begin(total_texels);
+    t_lights = cli_now();
     for (int i = 0; i < njobs; i++) {
         job *j = &jobs[i];
+        if (j->skip)
+            continue;
         const elm_bake_params *p = &j->params;
         cli_meter_step(0.5 * job_texels(j), "[%d/%d] light \"%s\" (%s, %u^2%s): render", i + 1, njobs, j->light->name,
                        type_name(j->light->type), p->resolution, p->layout == ELM_LAYOUT_CUBE ? " x 6" : "");
@@ -743,8 +800,6 @@ int main(int argc, char **argv)
             dp.bias_absolute = map->bias_absolute;
         }
         cli_map_digest(scene, j->light, &dp, digest);
-        char software[64];
-        snprintf(software, sizeof software, "elm-bake %s", ELM_VERSION_STRING);
         elm_write_desc wd = { .format = j->def.format, .threads = threads, .light_type = type_name(j->light->type),
                               .light_name = j->light->name, .digest = digest, .software = software,
                               .progress = cli_meter_progress() };
@@ -792,8 +847,12 @@ int main(int argc, char **argv)
         elm_map_destroy(map);
     }
     cli_meter_end();
+    t_lights = cli_now() - t_lights;
+    t_commit = cli_now();
     /* Everything baked: make the outputs appear. */
     for (int i = 0; i < njobs && !to_stdout; i++) {
+        if (jobs[i].skip)
+            continue;
         st = elm_atomic_commit(jobs[i].out, err, sizeof err);
         jobs[i].out = NULL;
         if (st != ELM_OK) {
@@ -813,10 +872,12 @@ int main(int argc, char **argv)
     }
     if (rc == EXIT_OK && depfile && !cli_depfile_write(depfile, &targets, &deps))
         rc = EXIT_OUTPUT;
+    t_commit = cli_now() - t_commit;
 
 done:
     cli_progress_done();
     cli_report_abort(&report);
+    double t_exit = cli_now();
     for (int i = 0; i < njobs; i++)
         elm_atomic_abort(jobs[i].out);
     elm_context_destroy(ctx);
@@ -826,5 +887,14 @@ done:
     free(jobs);
     free(defs);
     elm_scene_destroy(scene);
+    if (cli_verbosity >= 2 && rc == EXIT_OK && !list) {
+        double now = cli_now();
+        t_exit = now - t_exit;
+        double main_s = now - t_main;
+        cli_info("time: %.3f s in all = start-up %.3f s (exec to main) + load %.3f s + context %.3f s + upload %.3f s"
+                 " + lights %.3f s + commit %.3f s + exit %.3f s + other %.3f s", t_before_main + main_s,
+                 t_before_main, t_load, t_context, t_upload, t_lights, t_commit, t_exit,
+                 main_s - t_load - t_context - t_upload - t_lights - t_commit - t_exit);
+    }
     return rc;
 }

@@ -414,7 +414,7 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     map->width = res;
     map->height = res * (uint32_t)faces;
     size_t texels = (size_t)map->width * map->height;
-    map->pixels = malloc(texels * 4 * sizeof(float));
+    map->pixels = elm_big_alloc(texels * 4 * sizeof(float));
     if (!params->no_incident)
         map->incident = malloc(texels * 3 * sizeof(float));
     if (!map->pixels || (!params->no_incident && !map->incident)) {
@@ -487,9 +487,22 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
                     elm_gl.ClearBufferfv(GL_COLOR, 1, zero4);
                 }
                 elm_gl.ClearBufferfv(GL_DEPTH, 0, &zero);
+                uint64_t drawn = map->triangles_drawn;
                 rc = draw_scene(c, &ps, cancel, map);
                 if (rc != ELM_OK)
                     goto fail;
+                float *dst = map->pixels + (((size_t)face * res + (size_t)y0) * res + (size_t)x0) * 4;
+                if (map->triangles_drawn == drawn) {
+                    /* Nothing in this tile's frustum: it stays clear, and
+                     * is filled here without rendering or reading back. */
+                    for (int y = 0; y < h; y++) {
+                        float *row = dst + (size_t)y * res * 4;
+                        for (int x = 0; x < w; x++)
+                            memcpy(row + 4 * x, clear_light, sizeof clear_light);
+                    }
+                    st.render += now() - t1;
+                    continue;
+                }
                 elm_gl.Finish();
                 double t2 = now();
                 st.render += t2 - t1;
@@ -499,7 +512,6 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
                 elm_gl.PixelStorei(GL_PACK_ALIGNMENT, 4);
                 elm_gl.PixelStorei(GL_PACK_ROW_LENGTH, (GLint)res);
                 elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
-                float *dst = map->pixels + (((size_t)face * res + (size_t)y0) * res + (size_t)x0) * 4;
                 elm_gl.ReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, dst);
                 if (map->incident) {
                     elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT1);
@@ -612,7 +624,7 @@ void elm_map_destroy(elm_map *map)
 {
     if (!map)
         return;
-    free(map->pixels);
+    elm_big_free(map->pixels);
     free(map->incident);
     free(map);
 }

@@ -34,6 +34,7 @@
 
 #include <openexr.h>
 
+#include "../core/internal.h"
 #include "meta.h"
 
 /*
@@ -331,7 +332,68 @@ typedef struct encode_job {
     atomic_int done;        /* chunks compressed */
     pthread_t caller;       /* reports progress; the workers do not */
     elm_progress progress;
+    /* A chunk whose texels are all one value (an empty face or border)
+     * compresses to bytes that depend on that value and its height only:
+     * the first one's bytes are kept (under state->lock) and copied for
+     * the others, which are then not compressed again. */
+    uint32_t uniform_texel[7];  /* RGBA, then the incident layer's RGB (or 0) */
+    int uniform_height;
+    void *uniform_data;
+    uint64_t uniform_size;
 } encode_job;
+
+/* 1 when every texel of the chunk holds the same RGBA (and, with irows,
+ * the same incident RGB); key receives those 7 words (incident 0 without). */
+static int chunk_uniform(const float *rows, const float *irows, size_t texels, uint32_t key[7])
+{
+    memset(key, 0, 7 * sizeof *key);
+    memcpy(key, rows, 4 * sizeof *key);
+    const uint32_t *p = (const uint32_t *)(const void *)rows;
+    for (size_t k = 1; k < texels; k++)
+        if (p[4 * k] != key[0] || p[4 * k + 1] != key[1] || p[4 * k + 2] != key[2] || p[4 * k + 3] != key[3])
+            return 0;
+    if (irows) {
+        memcpy(key + 4, irows, 3 * sizeof *key);
+        const uint32_t *q = (const uint32_t *)(const void *)irows;
+        for (size_t k = 1; k < texels; k++)
+            if (q[3 * k] != key[4] || q[3 * k + 1] != key[5] || q[3 * k + 2] != key[6])
+                return 0;
+    }
+    return 1;
+}
+
+/* 1: out was filled from the uniform chunk already compressed. */
+static int reuse_uniform(encode_job *job, const uint32_t key[7], int height, chunk_out *out)
+{
+    int done = 0;
+    pthread_mutex_lock(&job->state->lock);
+    if (job->uniform_data && job->uniform_height == height &&
+        memcmp(job->uniform_texel, key, sizeof job->uniform_texel) == 0) {
+        out->data = malloc((size_t)job->uniform_size);
+        if (out->data) {
+            memcpy(out->data, job->uniform_data, (size_t)job->uniform_size);
+            out->size = job->uniform_size;
+            done = 1;
+        }
+    }
+    pthread_mutex_unlock(&job->state->lock);
+    return done;
+}
+
+static void keep_uniform(encode_job *job, const uint32_t key[7], int height, const chunk_out *out)
+{
+    pthread_mutex_lock(&job->state->lock);
+    if (!job->uniform_data) {
+        job->uniform_data = malloc((size_t)out->size);
+        if (job->uniform_data) {
+            memcpy(job->uniform_data, out->data, (size_t)out->size);
+            memcpy(job->uniform_texel, key, sizeof job->uniform_texel);
+            job->uniform_height = height;
+            job->uniform_size = out->size;
+        }
+    }
+    pthread_mutex_unlock(&job->state->lock);
+}
 
 static exr_result_t keep_chunk(exr_encode_pipeline_t *pipe)
 {
@@ -404,14 +466,19 @@ static void *encode_worker(void *arg)
         if (i >= job->chunk_count)
             break;
         const exr_chunk_info_t *ci = &job->cinfo[i];
+        const float *rows = map->pixels + (size_t)ci->start_y * w * 4;
+        const float *irows = map->incident ? map->incident + (size_t)ci->start_y * w * 3 : NULL;
+        uint32_t key[7];
+        int uniform = chunk_uniform(rows, irows, w * (size_t)ci->height, key);
+        job->out[i].start_y = ci->start_y;
+        if (uniform && reuse_uniform(job, key, ci->height, &job->out[i]))
+            continue;
         exr_result_t rv = started ? exr_encoding_update(job->ctx, 0, ci, &pipe)
                                   : exr_encoding_initialize(job->ctx, 0, ci, &pipe);
         if (rv != EXR_ERR_SUCCESS) {
             job_fail(job, rv);
             break;
         }
-        const float *rows = map->pixels + (size_t)ci->start_y * w * 4;
-        const float *irows = map->incident ? map->incident + (size_t)ci->start_y * w * 3 : NULL;
         if (job->half) {
             size_t n = w * (size_t)ci->height;
             for (size_t k = 0; k < n; k++)
@@ -459,7 +526,6 @@ static void *encode_worker(void *arg)
             started = 1;
         }
         pipe.encoding_user_data = &job->out[i];
-        job->out[i].start_y = ci->start_y;
         rv = exr_encoding_run(job->ctx, 0, &pipe);
         if (rv != EXR_ERR_SUCCESS) {
             job_fail(job, rv);
@@ -468,6 +534,8 @@ static void *encode_worker(void *arg)
         int d = atomic_fetch_add(&job->done, 1) + 1;
         if (job->progress.fn && pthread_equal(pthread_self(), job->caller))
             job->progress.fn(job->progress.user, (uint64_t)d, (uint64_t)job->chunk_count);
+        if (uniform)
+            keep_uniform(job, key, ci->height, &job->out[i]);
     }
 done:
     if (started || pipe.channels)
@@ -701,6 +769,7 @@ static elm_status exr_encode(exr_state *s, const elm_map *map, const elm_write_d
         encode_worker(&job);        /* the calling thread works too */
         for (int t = 0; t < started; t++)
             pthread_join(tids[t], NULL);
+        free(job.uniform_data);
         tls_state = s;
         if (atomic_load(&job.failed)) {
             st = io_or(s, job.rv, "cannot compress a chunk", err, err_size);
@@ -851,6 +920,106 @@ static char *attr_text(const exr_attribute_t *a)
     return strdup(buf);
 }
 
+/* ------------------------------------------------------------ reading */
+
+#define ELM_EXR_MAX_READ_THREADS 64
+static atomic_int read_threads = 1;
+
+void elm_map_set_read_threads(int threads)
+{
+    atomic_store(&read_threads, threads < 1 ? 1 : threads > ELM_EXR_MAX_READ_THREADS ? ELM_EXR_MAX_READ_THREADS : threads);
+}
+
+/* Chunks decoded in parallel: each worker owns a decode pipeline and takes
+ * the next chunk index; the pixels do not depend on the thread count. On
+ * a bad chunk the lowest failing index is kept (workers finish the chunks
+ * below it), so the message is the same for any thread count. */
+typedef struct decode_job {
+    exr_context_t ctx;
+    exr_state *state;
+    elm_map *map;
+    uint32_t w;
+    int64_t h64;
+    int min_y, lpc;
+    int32_t chunks;
+    atomic_int next;
+    int32_t fail_chunk;     /* under state->lock; INT32_MAX: none */
+    exr_result_t rv;
+} decode_job;
+
+static exr_result_t decode_chunk(decode_job *job, int32_t i, exr_decode_pipeline_t *pipe, int *started)
+{
+    exr_chunk_info_t ci;
+    int y = job->min_y + i * job->lpc;
+    exr_result_t rv = exr_read_scanline_chunk_info(job->ctx, 0, y, &ci);
+    if (rv == EXR_ERR_SUCCESS &&
+        (ci.start_y != y || ci.height <= 0 || ci.width != (int32_t)job->w ||
+         (int64_t)ci.start_y - job->min_y + ci.height > job->h64))
+        rv = EXR_ERR_CORRUPT_CHUNK;
+    if (rv == EXR_ERR_SUCCESS)
+        rv = *started || pipe->channels ? exr_decoding_update(job->ctx, 0, &ci, pipe)
+                                        : exr_decoding_initialize(job->ctx, 0, &ci, pipe);
+    if (rv != EXR_ERR_SUCCESS)
+        return rv;
+    uint8_t *rows = (uint8_t *)(job->map->pixels + (size_t)(ci.start_y - job->min_y) * job->w * 4);
+    uint8_t *irows = job->map->incident
+                         ? (uint8_t *)(job->map->incident + (size_t)(ci.start_y - job->min_y) * job->w * 3)
+                         : NULL;
+    for (int c = 0; c < pipe->channel_count; c++) {
+        exr_coding_channel_info_t *ch = &pipe->channels[c];
+        int k = channel_index(ch->channel_name);
+        if (k < 0 || (k > 3 && !irows)) {
+            ch->decode_to_ptr = NULL;
+            continue;
+        }
+        int n = k > 3 ? 3 : 4;
+        ch->decode_to_ptr = k > 3 ? irows + (size_t)(k - 4) * 4 : rows + (size_t)k * 4;
+        ch->user_data_type = EXR_PIXEL_FLOAT;
+        ch->user_bytes_per_element = 4;
+        ch->user_pixel_stride = 4 * n;
+        ch->user_line_stride = (int32_t)(job->w * 4 * (size_t)n);
+    }
+    if (!*started) {
+        rv = exr_decoding_choose_default_routines(job->ctx, 0, pipe);
+        *started = 1;
+    }
+    if (rv == EXR_ERR_SUCCESS)
+        rv = exr_decoding_run(job->ctx, 0, pipe);
+    return rv;
+}
+
+static void *decode_worker(void *arg)
+{
+    decode_job *job = arg;
+    tls_state = job->state;
+    exr_decode_pipeline_t pipe;
+    memset(&pipe, 0, sizeof pipe);
+    int started = 0;
+    for (;;) {
+        int32_t i = atomic_fetch_add(&job->next, 1);
+        if (i >= job->chunks)
+            break;
+        pthread_mutex_lock(&job->state->lock);
+        int beyond = i > job->fail_chunk;
+        pthread_mutex_unlock(&job->state->lock);
+        if (beyond)
+            break;
+        exr_result_t rv = decode_chunk(job, i, &pipe, &started);
+        if (rv != EXR_ERR_SUCCESS) {
+            pthread_mutex_lock(&job->state->lock);
+            if (i < job->fail_chunk) {
+                job->fail_chunk = i;
+                job->rv = rv;
+            }
+            pthread_mutex_unlock(&job->state->lock);
+            break;
+        }
+    }
+    if (started || pipe.channels)
+        exr_decoding_destroy(job->ctx, &pipe);
+    return NULL;
+}
+
 elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
                         const elm_limits *limits, elm_map **out_map,
                         elm_meta_info *info, char *err, size_t err_size)
@@ -881,9 +1050,6 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
     char **keys = NULL, **values = NULL;
     int32_t nattr = 0;
     elm_status st = ELM_OK;
-    exr_decode_pipeline_t pipe;
-    memset(&pipe, 0, sizeof pipe);
-    int pipe_started = 0;
 
     exr_result_t rv = exr_start_read(&ctx, path, &init);
     if (rv != EXR_ERR_SUCCESS) {
@@ -987,7 +1153,7 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
     map->width = w;
     map->height = h;
 
-    /* Metadata first: every elm: attribute as text, in file order. */
+    /* Metadata: every elm: attribute as text, in file order. */
     if ((rv = exr_get_attribute_count(ctx, 0, &nattr)) != EXR_ERR_SUCCESS || nattr < 0)
         nattr = 0;
     keys = calloc((size_t)nattr + 1, sizeof *keys);
@@ -1023,7 +1189,7 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
 
     /* Pixels only once the header is known to be an ELM's: a small file
      * declaring a large image is refused before anything is decoded. */
-    map->pixels = malloc((size_t)bytes);
+    map->pixels = elm_big_alloc((size_t)bytes);
     if (map->pixels && with_incident)
         map->incident = malloc((size_t)(bytes / 4 * 3));
     if (!map->pixels || (with_incident && !map->incident)) {
@@ -1041,58 +1207,39 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
         st = ELM_ERR_PARSE;
         goto out;
     }
-    for (int32_t i = 0; i < chunks; i++) {
-        exr_chunk_info_t ci;
-        int y = dw.min.y + i * lpc;
-        rv = exr_read_scanline_chunk_info(ctx, 0, y, &ci);
-        if (rv == EXR_ERR_SUCCESS &&
-            (ci.start_y != y || ci.height <= 0 || ci.width != (int32_t)w ||
-             (int64_t)ci.start_y - dw.min.y + ci.height > h64))
-            rv = EXR_ERR_CORRUPT_CHUNK;
-        if (rv == EXR_ERR_SUCCESS)
-            rv = pipe_started ? exr_decoding_update(ctx, 0, &ci, &pipe)
-                              : exr_decoding_initialize(ctx, 0, &ci, &pipe);
+    {
+        /* The chunk table is read once here; then the chunks are decoded on
+         * up to elm_map_read_threads threads (decode_worker). */
+        exr_chunk_info_t ci0;
+        rv = exr_read_scanline_chunk_info(ctx, 0, dw.min.y, &ci0);
+        decode_job job = { ctx, &s, map, w, h64, dw.min.y, lpc, chunks, 0, INT32_MAX, EXR_ERR_SUCCESS };
         if (rv != EXR_ERR_SUCCESS) {
-            snprintf(err, err_size, "%s: corrupt or truncated EXR at scanline %d: %s", path, y,
-                     state_msg(&s, rv));
-            st = s.io_errno ? ELM_ERR_IO : ELM_ERR_PARSE;
-            goto out;
+            job.fail_chunk = 0;
+            job.rv = rv;
+        } else {
+            int threads = atomic_load(&read_threads);
+            if (threads > chunks)
+                threads = chunks;
+            pthread_t tids[ELM_EXR_MAX_READ_THREADS];
+            int started = 0;
+            for (int t = 1; t < threads; t++)
+                if (pthread_create(&tids[started], NULL, decode_worker, &job) == 0)
+                    started++;
+            decode_worker(&job);
+            for (int t = 0; t < started; t++)
+                pthread_join(tids[t], NULL);
+            tls_state = &s;
         }
-        uint8_t *rows = (uint8_t *)(map->pixels + (size_t)(ci.start_y - dw.min.y) * w * 4);
-        uint8_t *irows = map->incident
-                             ? (uint8_t *)(map->incident + (size_t)(ci.start_y - dw.min.y) * w * 3)
-                             : NULL;
-        for (int c = 0; c < pipe.channel_count; c++) {
-            exr_coding_channel_info_t *ch = &pipe.channels[c];
-            int k = channel_index(ch->channel_name);
-            if (k < 0 || (k > 3 && !irows)) {
-                ch->decode_to_ptr = NULL;
-                continue;
-            }
-            int n = k > 3 ? 3 : 4;
-            ch->decode_to_ptr = k > 3 ? irows + (size_t)(k - 4) * 4 : rows + (size_t)k * 4;
-            ch->user_data_type = EXR_PIXEL_FLOAT;
-            ch->user_bytes_per_element = 4;
-            ch->user_pixel_stride = 4 * n;
-            ch->user_line_stride = (int32_t)(w * 4 * (size_t)n);
-        }
-        if (!pipe_started) {
-            rv = exr_decoding_choose_default_routines(ctx, 0, &pipe);
-            pipe_started = 1;
-        }
-        if (rv == EXR_ERR_SUCCESS)
-            rv = exr_decoding_run(ctx, 0, &pipe);
-        if (rv != EXR_ERR_SUCCESS) {
-            snprintf(err, err_size, "%s: corrupt or truncated EXR at scanline %d: %s", path, y,
-                     state_msg(&s, rv));
+        if (job.fail_chunk != INT32_MAX) {
+            snprintf(err, err_size, "%s: corrupt or truncated EXR at scanline %d: %s", path,
+                     dw.min.y + job.fail_chunk * lpc, state_msg(&s, job.rv));
             st = s.io_errno ? ELM_ERR_IO : ELM_ERR_PARSE;
             goto out;
         }
     }
 
+
 out:
-    if (pipe_started || pipe.channels)
-        exr_decoding_destroy(ctx, &pipe);
     if (ctx)
         exr_finish(&ctx);
     if (keys)
@@ -1104,7 +1251,7 @@ out:
     free(keys);
     free(values);
     if (st != ELM_OK && map) {
-        free(map->pixels);
+        elm_big_free(map->pixels);
         free(map->incident);
         free(map);
         map = NULL;
@@ -1112,5 +1259,56 @@ out:
     tls_state = NULL;
     state_fini(&s);
     *out_map = map;
+    return st;
+}
+
+/* ------------------------------------------------------------ peek */
+
+static void copy_attr_string(exr_context_t ctx, const char *name, char *out, size_t out_size)
+{
+    const exr_attribute_t *a = NULL;
+    out[0] = 0;
+    if (exr_get_attribute_by_name(ctx, 0, name, &a) == EXR_ERR_SUCCESS && a && a->type == EXR_ATTR_STRING &&
+        a->string && a->string->str) {
+        size_t n = (size_t)a->string->length < out_size - 1 ? (size_t)a->string->length : out_size - 1;
+        memcpy(out, a->string->str, n);
+        out[n] = 0;
+    }
+}
+
+elm_status elm_exr_peek(int fd, uint64_t file_size, elm_out_format *out_format, char *digest, size_t digest_size,
+                        char *software, size_t software_size, int *out_incident)
+{
+    exr_state s;
+    state_init(&s);
+    s.fd = fd;
+    s.file_size = file_size;
+    tls_state = &s;
+    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+    init.error_handler_fn = on_exr_error;
+    init.user_data = &s;
+    init.read_fn = source_read;
+    init.size_fn = source_size;
+    init.flags = EXR_CONTEXT_FLAG_DISABLE_CHUNK_RECONSTRUCTION;
+    exr_context_t ctx = NULL;
+    elm_status st = ELM_ERR_PARSE;
+    const exr_attr_chlist_t *chl = NULL;
+    if (exr_start_read(&ctx, "peek", &init) == EXR_ERR_SUCCESS && exr_get_channels(ctx, 0, &chl) == EXR_ERR_SUCCESS &&
+        chl) {
+        *out_format = ELM_FORMAT_DEFAULT;
+        for (int c = 0; c < chl->num_channels; c++) {
+            if (chl->entries[c].name.length == 1 && chl->entries[c].name.str[0] == 'R')
+                *out_format = chl->entries[c].pixel_type == EXR_PIXEL_FLOAT ? ELM_FORMAT_EXR_FLOAT : ELM_FORMAT_EXR;
+            if (strcmp(chl->entries[c].name.str, "incident.R") == 0)
+                *out_incident = 1;
+        }
+        copy_attr_string(ctx, "elm:inputDigest", digest, digest_size);
+        copy_attr_string(ctx, "elm:software", software, software_size);
+        st = ELM_OK;
+    }
+    if (ctx)
+        exr_finish(&ctx);
+    tls_state = NULL;
+    state_fini(&s);
     return st;
 }

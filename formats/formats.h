@@ -74,7 +74,13 @@ typedef struct elm_gltf_desc {
      * buffers, images), e.g. for a depfile. */
     void (*file_fn)(void *user, const char *path);
     void *file_user;
+    /* Optional: textures not to decode, ELM_GLTF_SKIP_* bits (0: decode
+     * all). A skipped slot of a material has no texture (-1); the image
+     * files are still read, so the digest and file_fn see the same files. */
+    unsigned skip_textures;
 } elm_gltf_desc;
+#define ELM_GLTF_SKIP_BASE_COLOR 1u
+#define ELM_GLTF_SKIP_EMISSIVE 2u
 
 /* Loads and validates a glTF 2.0 file into a new elm_scene (triangles only,
  * in local space per mesh; instances with world matrices; lights from
@@ -177,6 +183,16 @@ elm_status elm_map_write_fd(int fd, const elm_map *map, const elm_write_desc *de
 elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **out_map,
                         char *out_light_name, char *out_light_type, char *out_digest,
                         char *err, size_t err_size);
+/* What the ELM at path was baked from, from its header alone: the format
+ * (EXR vs EXR_FLOAT by the R channel, PNG8/PNG16 by bit depth),
+ * elm:inputDigest and elm:software ("" when absent), and whether the map
+ * has the incident layer (*out_incident: 1 or 0; PNG maps never have it). ELM_ERR_IO: no such
+ * file; ELM_ERR_PARSE: not an EXR/PNG (or not a regular file). */
+elm_status elm_map_peek(const char *path, elm_out_format *out_format, char *digest, size_t digest_size,
+                        char *software, size_t software_size, int *out_incident);
+/* Threads elm_map_read decodes an EXR's chunks on (process-wide; default
+ * 1). The pixels do not depend on it. */
+void elm_map_set_read_threads(int threads);
 
 /* ------------------------------------------------------------ atomic output */
 /* An output file that appears atomically: created as a temp file in the
