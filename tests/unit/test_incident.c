@@ -42,7 +42,8 @@ static elm_map *make_map(uint32_t w, uint32_t h, int with_layer)
 
 static elm_map *roundtrip(const elm_map *m, elm_out_format f, const char *path, const elm_limits *lim)
 {
-    elm_write_desc wd = { f, 1, 0, 0.0, "spot", "L", "0123456789abcdef", "test" };
+    elm_write_desc wd = { .format = f, .threads = 1, .light_type = "spot", .light_name = "L", .digest = "0123456789abcdef",
+                          .software = "test" };
     char err[256];
     int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
     CHECK(fd >= 0);
@@ -59,7 +60,7 @@ int main(void)
 {
     char dir[] = "/tmp/elm-incident.XXXXXX", path[256];
     CHECK(mkdtemp(dir) != NULL);
-    const uint32_t W = 37, H = 23;
+    const uint32_t W = 37, H = 37;   /* single maps are square (elm(5)) */
     elm_map *m = make_map(W, H, 1);
 
     snprintf(path, sizeof path, "%s/f.exr", dir);

@@ -72,7 +72,7 @@ static elm_map *make_map(uint32_t w, uint32_t h)
 
 static void test_threaded_read(void)
 {
-    elm_map *m = make_map(301, 517);    /* not a multiple of any chunk height */
+    elm_map *m = make_map(301, 301);    /* square (elm(5)), not a multiple of any chunk height */
     static const elm_out_format fmts[] = { ELM_FORMAT_EXR, ELM_FORMAT_EXR_FLOAT };
     /* default, NONE, RLE, ZIPS, ZIP, PIZ */
     static const int comps[] = { 0, 1, 2, 3, 4, 5 };
@@ -80,7 +80,8 @@ static void test_threaded_read(void)
     snprintf(path, sizeof path, "%s/m.exr", dir);
     for (int f = 0; f < 2; f++)
         for (size_t c = 0; c < sizeof comps / sizeof comps[0]; c++) {
-            elm_write_desc d = { fmts[f], 2, comps[c], 0.0, "spot", "Key", "0123456789abcdef", "test" };
+            elm_write_desc d = { .format = fmts[f], .threads = 2, .compression = comps[c], .light_type = "spot", .light_name = "Key",
+                                 .digest = "0123456789abcdef", .software = "test" };
             int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
             elm_status st = elm_map_write_fd(fd, m, &d, err, sizeof err);
             close(fd);
@@ -134,11 +135,11 @@ static void test_threaded_read(void)
  * file reads back exactly and is the same for any thread count. */
 static void test_uniform_chunks(void)
 {
-    elm_map *m = make_map(97, 300);
+    elm_map *m = make_map(300, 300);   /* single maps are square (elm(5)) */
     for (uint32_t y = 0; y < 300; y++)
         if (y < 70 || (y >= 130 && y < 250) || y == 299)
-            for (uint32_t x = 0; x < 97; x++) {
-                float *p = m->pixels + ((size_t)y * 97 + x) * 4;
+            for (uint32_t x = 0; x < 300; x++) {
+                float *p = m->pixels + ((size_t)y * 300 + x) * 4;
                 p[0] = p[1] = p[2] = 0.0f;
                 p[3] = y >= 200 ? 0.25f : -1.0f;    /* two uniform values */
             }
@@ -150,8 +151,9 @@ static void test_uniform_chunks(void)
             void *bytes[2] = { NULL, NULL };
             size_t sizes[2] = { 0, 0 };
             for (int k = 0; k < 2; k++) {
-                elm_write_desc d = { f ? ELM_FORMAT_EXR_FLOAT : ELM_FORMAT_EXR, k ? 3 : 1, comps[c], 0.0, "spot", "K",
-                                     "0123456789abcdef", "test" };
+                elm_write_desc d = { .format = f ? ELM_FORMAT_EXR_FLOAT : ELM_FORMAT_EXR, .threads = k ? 3 : 1,
+                                     .compression = comps[c], .light_type = "spot", .light_name = "K",
+                                     .digest = "0123456789abcdef", .software = "test" };
                 int fd = open(path, O_RDWR | O_CREAT | O_TRUNC, 0644);
                 CHECK(elm_map_write_fd(fd, m, &d, err, sizeof err) == ELM_OK);
                 struct stat sb;
@@ -168,7 +170,7 @@ static void test_uniform_chunks(void)
             if (f) {
                 elm_map *back = NULL;
                 CHECK(elm_map_read(path, NULL, &back, NULL, NULL, NULL, err, sizeof err) == ELM_OK);
-                CHECK_MSG(back && memcmp(back->pixels, m->pixels, (size_t)97 * 300 * 16) == 0,
+                CHECK_MSG(back && memcmp(back->pixels, m->pixels, (size_t)300 * 300 * 16) == 0,
                           "compression %d: the float map does not read back exactly", comps[c]);
                 elm_map_destroy(back);
             }
