@@ -258,10 +258,11 @@ uninstall:
 # $(INCLUDEDIR)/elm/ (formats.h's include of "../core/elm.h" becomes the
 # installed "elm.h"), elm.pc, the section 3 and 5 pages.
 PUBLIC_HEADERS := core/elm.h formats/formats.h formats/job.h
-PC_MODULES     := osmesa tinygltf zlib
+PC_MODULES     := osmesa tinygltf zlib libpng libjpeg
 PC_REQUIRES    = $(foreach m,$(PC_MODULES),$(if $(shell $(PKG_CONFIG) --exists $(m) && echo y),$(m)))
 PC_FALLBACK    = $(if $(filter osmesa,$(PC_REQUIRES)),,$(GL_LIBS)) $(if $(filter tinygltf,$(PC_REQUIRES)),,$(GLTF_LIBS)) \
-                  $(if $(filter zlib,$(PC_REQUIRES)),,-lz)
+                  $(if $(filter zlib,$(PC_REQUIRES)),,-lz) $(if $(filter libpng,$(PC_REQUIRES)),,-lpng16) \
+                  $(if $(filter libjpeg,$(PC_REQUIRES)),,-ljpeg)
 LIB_INSTALLED  := $(DESTDIR)$(LIBDIR)/libelm.a $(DESTDIR)$(LIBDIR)/libelmformats.a \
                   $(patsubst %,$(DESTDIR)$(INCLUDEDIR)/elm/%,$(notdir $(PUBLIC_HEADERS))) \
                   $(DESTDIR)$(PKGCONFIGDIR)/elm.pc $(DESTDIR)$(MANDIR)/man3/elm.3 $(DESTDIR)$(MANDIR)/man5/elm.5
