@@ -125,19 +125,19 @@ check "terminal: the line is cleared at the end" test "$(tail -c 4 "$T/tty.txt" 
 check "terminal: the maps are the plain ones" test -s "$T/pt/Spot.exr" -a -s "$T/pt/Bulb.exr"
 script -qec "'$BAKE' -q --size 64 -o '$T/pq' '$CAMS'" /dev/null >"$T/tty.txt" 2>&1
 check "terminal with -q: silent" test ! -s "$T/tty.txt"
-script -qec "'$BAKE' --no-progress --size 64 -o '$T/pq' '$CAMS'" /dev/null >"$T/tty.txt" 2>&1
+script -qec "'$BAKE' --no-progress --force --size 64 -o '$T/pq' '$CAMS'" /dev/null >"$T/tty.txt" 2>&1
 check "terminal with --no-progress: silent" test ! -s "$T/tty.txt"
 script -qec "'$APPLY' --camera all --size 64 -o '$T/pa.exr' '$CAMS' $M" /dev/null >"$T/tty.txt" 2>&1
 check "elm-apply on a terminal: per camera" grep -q '\[3/3\] camera "camera1"' "$T/tty.txt"
 check "elm-apply on a terminal: cleared" test "$(tail -c 4 "$T/tty.txt" | od -An -c | tr -d ' ')" = '\r033[K'
 expect_rc 0 "$BAKE" --size 64 -o "$T/pl" "$CAMS"
 check "a log without -v: no progress" test ! -s "$T/err"
-expect_rc 0 "$BAKE" -v --size 64 -o "$T/pl" "$CAMS"
+expect_rc 0 "$BAKE" -v --force --size 64 -o "$T/pl" "$CAMS"   # --force: the maps are up to date
 check "a log with -v: no terminal escapes" no_esc "$T/err"
 check "a log with -v: one line per step" test "$(grep -c '^elm-bake: *[0-9]*% \[[12]/2\] light' "$T/err")" -eq 4
 check "a log with -v: render, then write" grep -q '^elm-bake: *[0-9]*% \[1/2\] light "Spot" (spot, 64^2): render$' "$T/err"
 check "a log with -v: the total" grep -q '^elm-bake: 100% done in [0-9.]* s$' "$T/err"
-expect_rc 0 "$BAKE" --progress --size 64 -o "$T/pl" "$CAMS"
+expect_rc 0 "$BAKE" --progress --force --size 64 -o "$T/pl" "$CAMS"
 check "--progress in a log: the step lines" test "$(grep -c '% \[[12]/2\] light' "$T/err")" -eq 4
 expect_rc 0 "$APPLY" --progress --size 64 -o "$T/pl.exr" "$CAMS" $M
 check "elm-apply --progress in a log: plain lines" grep -q '^elm-apply: *[0-9]*% \[1/1\] camera "camera0" (64x43, 2 maps): render$' "$T/err"
