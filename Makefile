@@ -68,6 +68,8 @@ FUZZ_BIN     := $(patsubst %,$(B)/fuzz/fuzz_%,$(FUZZ_TARGETS))
 
 LINK_LIBS   := $(LIBFORMATS) $(LIBELM) $(GLTF_LIBS) $(EXR_LIBS) $(GL_LIBS) -lz -ldl -lm -lpthread
 
+
+.PHONY: faults
 .PHONY: all test check bench bench-quick install uninstall clean help asan lint-man fuzz fuzz-build fuzz-bins fuzz-replay
 all: $(PROGRAMS) $(OIIO_SO)
 
@@ -140,10 +142,21 @@ $(B)/tests/%: tests/unit/%.c $(LIBFORMATS) $(LIBELM) tests/unit/check.h
 	$(Q)$(CC) $(ALL_CPPFLAGS) $(ALL_CFLAGS) $(EXR_CFLAGS) -MMD -MP -c $< -o $@.o
 	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $@.o $(LINK_LIBS)
 
+# The fault injector of tests/faults (LD_PRELOAD), never sanitized itself.
+INJECT_SO   := $(B)/tests/libelm-inject.so
+$(INJECT_SO): tests/faults/inject.cpp
+	@mkdir -p $(dir $@)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CXX) -std=c++17 -O1 -g -fPIC -shared $(WARN) -o $@ $< -ldl -lpthread
+
 # ---- tests ------------------------------------------------------------------
 # Unit tests (tests/unit), CLI tests (tests/cli); one summary line at the end.
-test check: all $(TEST_BIN) $(FUZZ_REPLAY)
+test check: all $(TEST_BIN) $(FUZZ_REPLAY) $(INJECT_SO)
 	$(Q)sh tests/run.sh $(B)
+
+# Every fault point of elm's own calls (tests/faults/run.sh full; slow).
+faults: all $(INJECT_SO)
+	$(Q)sh tests/faults/run.sh $(B) full
 
 # The same suite under AddressSanitizer + UndefinedBehaviorSanitizer.
 asan:
@@ -221,6 +234,7 @@ help:
 	@echo "  all        build elm-bake, elm-apply, libelm.a and elm-oiio.so into $(B)/ (default)"
 	@echo "  test       build and run the unit and CLI tests (summary: N passed, N failed)"
 	@echo "  asan       the test suite under ASan+UBSan, in build-asan/"
+	@echo "  faults     fault injection at every allocation, write, read, open, fsync, rename (slow)"
 	@echo "  fuzz       libFuzzer+ASan+UBSan on each fuzz target for FUZZ_SECONDS (60), in build/fuzz/"
 	@echo "  fuzz-replay  run the fuzz corpus and regressions without libFuzzer (part of test)"
 	@echo "  bench      benchmarks: medians of repeated runs, ratios to a baseline"

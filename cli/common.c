@@ -19,17 +19,156 @@ int cli_verbosity = 1;
 int cli_progress = 0;
 static int progress_shown;
 
+/* The code point of the UTF-8 sequence at p (n bytes left), its length in
+ * *len; -1 (and *len 1) for a byte that starts no valid sequence
+ * (overlong forms, surrogates and values over U+10FFFF are invalid). */
+static long utf8_next(const unsigned char *p, size_t n, size_t *len)
+{
+    *len = 1;
+    unsigned c = p[0];
+    if (c < 0x80)
+        return (long)c;
+    size_t k = c >= 0xc2 && c <= 0xdf ? 2 : c >= 0xe0 && c <= 0xef ? 3 : c >= 0xf0 && c <= 0xf4 ? 4 : 0;
+    if (!k || n < k)
+        return -1;
+    long cp = (long)(c & (0x7f >> k));
+    for (size_t i = 1; i < k; i++) {
+        if ((p[i] & 0xc0) != 0x80)
+            return -1;
+        cp = (cp << 6) | (p[i] & 0x3f);
+    }
+    if ((k == 3 && cp < 0x800) || (k == 4 && (cp < 0x10000 || cp > 0x10ffff)) || (cp >= 0xd800 && cp <= 0xdfff))
+        return -1;
+    *len = k;
+    return cp;
+}
+
+/* Code points that act on a terminal or mislead a reader: C0 and C1
+ * controls, DEL, the line and paragraph separators and the bidirectional
+ * controls (which reorder what is shown). */
+static int hostile_cp(long cp)
+{
+    return cp < 0x20 || (cp >= 0x7f && cp <= 0x9f) || cp == 0x061c || cp == 0x200e || cp == 0x200f ||
+           (cp >= 0x2028 && cp <= 0x202e) || (cp >= 0x2066 && cp <= 0x2069);
+}
+
+int cli_escape(FILE *f, const char *s, size_t n, cli_esc mode)
+{
+    const unsigned char *p = (const unsigned char *)s;
+    int ok = 1;
+    for (size_t i = 0; i < n;) {
+        size_t len;
+        long cp = utf8_next(p + i, n - i, &len);
+        if (mode == CLI_ESC_MAKE) {
+            /* make cannot name a file with a control byte in it at all */
+            if (cp >= 0 && (cp < 0x20 || cp == 0x7f)) {
+                ok = 0;
+                fputc('?', f);
+            } else if (p[i] == '$') {
+                fputs("$$", f);
+            } else {
+                if (p[i] == ' ' || p[i] == '\t' || p[i] == '#' || p[i] == ':' ||
+                    (p[i] == '\\' && i + 1 < n && strchr(" #:", p[i + 1])))
+                    fputc('\\', f);
+                fwrite(p + i, 1, len, f);
+            }
+        } else if (mode == CLI_ESC_JSON) {
+            if (cp < 0)
+                fputs("\\ufffd", f);  /* JSON text is UTF-8: the byte cannot stay */
+            else if (cp == '"' || cp == '\\')
+                fprintf(f, "\\%c", (int)cp);
+            else if (cp == '\n')
+                fputs("\\n", f);
+            else if (cp == '\t')
+                fputs("\\t", f);
+            else if (hostile_cp(cp))
+                fprintf(f, "\\u%04lx", cp);
+            else
+                fwrite(p + i, 1, len, f);
+        } else {
+            if (cp < 0)
+                fprintf(f, "\\x%02x", p[i]);
+            else if (cp == '\n')
+                fputs("\\n", f);
+            else if (cp == '\t')
+                fputs("\\t", f);
+            else if (cp < 0x80 && hostile_cp(cp))
+                fprintf(f, "\\x%02lx", cp);
+            else if (hostile_cp(cp))
+                fprintf(f, "\\u%04lx", cp);
+            else
+                fwrite(p + i, 1, len, f);
+        }
+        i += len;
+    }
+    return ok;
+}
+
 static void vmsg(const char *fmt, va_list ap)
 {
     if (progress_shown)
         cli_progress_done();
+    /* The message holds names and texts from the input files and from
+     * libraries: every byte goes through cli_escape. */
+    char buf[4096];
+    va_list aq;
+    va_copy(aq, ap);
+    int n = vsnprintf(buf, sizeof buf, fmt, ap);
+    char *text = buf;
+    if (n >= (int)sizeof buf) {
+        char *big = malloc((size_t)n + 1);
+        if (big && vsnprintf(big, (size_t)n + 1, fmt, aq) == n)
+            text = big;
+        else
+            free(big);
+    }
+    va_end(aq);
+    if (n < 0) {
+        buf[0] = '\0';
+        n = 0;
+    }
+    size_t len = text == buf && (size_t)n >= sizeof buf ? sizeof buf - 1 : (size_t)n;
     fprintf(stderr, "%s: ", cli_prog);
-    vfprintf(stderr, fmt, ap);
+    cli_escape(stderr, text, len, CLI_ESC_TEXT);
     fputc('\n', stderr);
+    if (text != buf)
+        free(text);
+}
+
+int cli_stdout_done(void)
+{
+    /* stdio reports a failed write (a full disk, a closed descriptor)
+     * only here: at the flush and the close */
+    int bad = fflush(stdout) != 0 || ferror(stdout);
+    int e = errno;
+    if (fclose(stdout) != 0 && !bad) {
+        bad = 1;
+        e = errno;
+    }
+    if (!bad)
+        return EXIT_OK;
+    cli_error("standard output: %s", strerror(e ? e : EIO));
+    return EXIT_OUTPUT;
+}
+
+unsigned cli_error_count;
+
+void cli_fail(elm_status st, unsigned before, const char *what)
+{
+    if (cli_error_count == before)
+        cli_error("%s: %s", what, elm_status_string(st));
+}
+
+int cli_exit(int rc)
+{
+    if (rc != EXIT_OK && !cli_error_count)
+        cli_error("failed (exit %d) without a more precise message", rc);
+    return rc;
 }
 
 void cli_error(const char *fmt, ...)
 {
+    cli_error_count++;
     va_list ap;
     va_start(ap, fmt);
     vmsg(fmt, ap);
@@ -201,7 +340,8 @@ void cli_progress_line(const char *fmt, ...)
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
-    fprintf(stderr, "\r\033[K%s", buf);
+    fputs("\r\033[K", stderr);
+    cli_escape(stderr, buf, strlen(buf), CLI_ESC_TEXT);
     fflush(stderr);
     progress_shown = 1;
 }
@@ -223,15 +363,19 @@ int cli_paths_add(cli_paths *l, const char *path)
     if (l->count == l->cap) {
         size_t cap = l->cap ? 2 * l->cap : 16;
         char **n = realloc(l->items, cap * sizeof *n);
-        if (!n)
+        if (!n) {
+            l->failed = 1;
             return 0;
+        }
         l->items = n;
         l->cap = cap;
     }
     size_t len = strlen(path) + 1;
     char *d = malloc(len);
-    if (!d)
+    if (!d) {
+        l->failed = 1;
         return 0;
+    }
     memcpy(d, path, len);
     l->items[l->count++] = d;
     return 1;
@@ -244,6 +388,7 @@ void cli_paths_free(cli_paths *l)
     free(l->items);
     l->items = NULL;
     l->count = l->cap = 0;
+    l->failed = 0;
 }
 
 void cli_paths_collect(void *user, const char *path)
@@ -251,25 +396,25 @@ void cli_paths_collect(void *user, const char *path)
     cli_paths_add(user, path);
 }
 
-static int dep_escaped(FILE *f, const char *p)
+/* One name of a depfile; 0 (after a message) when make cannot spell it. */
+static int dep_name(FILE *f, const char *depfile, const char *p)
 {
-    for (; *p; p++) {
-        if (*p == '$')
-            fputs("$$", f);
-        else {
-            if (*p == ' ' || *p == '#' || *p == '\\' || *p == '\t')
-                fputc('\\', f);
-            fputc(*p, f);
-        }
-    }
-    return !ferror(f);
+    if (cli_escape(f, p, strlen(p), CLI_ESC_MAKE))
+        return 1;
+    cli_error("%s: cannot name %s in a depfile: make has no spelling for a control character", depfile, p);
+    return 0;
 }
 
-int cli_depfile_write(const char *path, const cli_paths *targets, const cli_paths *deps)
+int cli_depfile_write(const char *path, const cli_paths *targets, const cli_paths *deps, elm_atomic **out)
 {
     char err[512];
     elm_atomic *a = NULL;
     int fd = -1;
+    *out = NULL;
+    if (targets->failed || deps->failed) {
+        cli_error("%s: out of memory for the depfile's list of files", path);
+        return 0;
+    }
     if (elm_atomic_open(path, &a, &fd, err, sizeof err) != ELM_OK) {
         cli_error("%s", err);
         return 0;
@@ -278,33 +423,41 @@ int cli_depfile_write(const char *path, const cli_paths *targets, const cli_path
     int fd2 = dup(fd);
     FILE *f = fd2 >= 0 ? fdopen(fd2, "w") : NULL;
     if (!f) {
+        cli_error("%s: %s", path, strerror(errno));
         if (fd2 >= 0)
             close(fd2);
-        cli_error("%s: %s", path, strerror(errno));
         elm_atomic_abort(a);
         return 0;
     }
     int ok = 1;
-    for (size_t i = 0; i < targets->count; i++) {
+    for (size_t i = 0; i < targets->count && ok; i++) {
         if (i)
             fputc(' ', f);
-        ok &= dep_escaped(f, targets->items[i]);
+        ok = dep_name(f, path, targets->items[i]);
     }
     fputc(':', f);
-    for (size_t i = 0; i < deps->count; i++) {
+    for (size_t i = 0; i < deps->count && ok; i++) {
         fputs(" \\\n ", f);
-        ok &= dep_escaped(f, deps->items[i]);
+        ok = dep_name(f, path, deps->items[i]);
     }
     fputc('\n', f);
-    if (fclose(f) != 0 || !ok) {
-        cli_error("%s: write error: %s", path, strerror(errno));
+    /* A phony target per prerequisite (like gcc -MP): a deleted or renamed
+     * input then makes make rebuild instead of failing. */
+    for (size_t i = 0; i < deps->count && ok; i++) {
+        fputc('\n', f);
+        ok = dep_name(f, path, deps->items[i]);
+        fputs(":\n", f);
+    }
+    int e = ferror(f) ? errno : 0;
+    if (fclose(f) != 0 && !e)
+        e = errno;
+    if (!ok || e) {
+        if (ok)
+            cli_error("%s: write error: %s", path, strerror(e ? e : EIO));
         elm_atomic_abort(a);
         return 0;
     }
-    if (elm_atomic_commit(a, err, sizeof err) != ELM_OK) {
-        cli_error("%s", err);
-        return 0;
-    }
+    *out = a;
     return 1;
 }
 

@@ -28,8 +28,38 @@ extern int cli_verbosity;     /* 0 quiet, 1 normal, 2 verbose */
 void cli_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 void cli_warn(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 void cli_info(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+/* Errors printed so far (cli_error and level-0 log messages). */
+extern unsigned cli_error_count;
+/* After a failed call of core: "WHAT: <status>" unless the call printed an
+ * error itself (cli_error_count is no longer before). */
+void cli_fail(elm_status st, unsigned before, const char *what);
+/* main's last word: rc, after a message if rc fails and none was printed. */
+int cli_exit(int rc);
 /* An elm_log that routes core/formats messages by level and verbosity. */
 elm_log cli_log(void);
+
+/* Writes the n bytes of untrusted text s (names and texts from input
+ * files, paths, library messages) to f, every byte that could act on a
+ * terminal or a log reader made visible; every place that prints such
+ * text goes through it. Modes:
+ *   CLI_ESC_TEXT  messages: C0/C1 controls and DEL as \xHH (\n, \t),
+ *                 bidirectional controls and U+2028/9 as \uXXXX, bytes
+ *                 that are not UTF-8 as \xHH;
+ *   CLI_ESC_JSON  the inside of a JSON string: '"', '\\' and the same
+ *                 code points as \uXXXX (\n, \t), bytes that are not
+ *                 UTF-8 as \ufffd (JSON is UTF-8);
+ *   CLI_ESC_MAKE  a make/ninja depfile name: ' ', tab, '#', ':' and a '\\'
+ *                 before them with a backslash, '$' as "$$"; control
+ *                 bytes have no spelling there: written as '?' and 0 is
+ *                 returned.
+ * Returns 1, or 0 when the text could not be written faithfully. */
+typedef enum cli_esc { CLI_ESC_TEXT = 0, CLI_ESC_JSON = 1, CLI_ESC_MAKE = 2 } cli_esc;
+int cli_escape(FILE *f, const char *s, size_t n, cli_esc mode);
+
+/* After --help or --version: flushes and closes standard output;
+ * EXIT_OK, or EXIT_OUTPUT after a message when it could not be written
+ * (a full disk, a closed descriptor). */
+int cli_stdout_done(void);
 
 /* Exit code for an input-side status. */
 int cli_exit_for(elm_status st);
@@ -64,17 +94,21 @@ void cli_progress_done(void);
 typedef struct cli_paths {
     char **items;
     size_t count, cap;
+    int failed;         /* an add ran out of memory: the list is incomplete */
 } cli_paths;
-/* Adds a copy of path unless present; 0 when out of memory. */
+/* Adds a copy of path unless present; 0 (and failed set) when out of memory. */
 int cli_paths_add(cli_paths *list, const char *path);
 void cli_paths_free(cli_paths *list);
 /* An elm_gltf_desc.file_fn that adds to the cli_paths in user. */
 void cli_paths_collect(void *user, const char *path);
 
-/* Writes a make/ninja depfile "t1 t2: d1 d2 ..." atomically to path
- * (spaces, '#', '\\' escaped with a backslash, '$' as "$$"). 0 and a
- * message (cli_error) on failure. */
-int cli_depfile_write(const char *path, const cli_paths *targets, const cli_paths *deps);
+/* Writes a make/ninja depfile "t1 t2: d1 d2 ..." plus an empty rule per
+ * prerequisite (like gcc -MP) into a new elm_atomic for path, handed back
+ * in *out uncommitted: the caller commits it with the outputs it lists,
+ * all together. Names are escaped by cli_escape (CLI_ESC_MAKE). 0 and a
+ * message (cli_error) on failure, also when a list is incomplete (out of
+ * memory) or a name has no make spelling. */
+int cli_depfile_write(const char *path, const cli_paths *targets, const cli_paths *deps, elm_atomic **out);
 
 /* --limit NAME=VALUE: sets one field of *l (VALUE may end in K, M, G or
  * T, powers of 1024). Names: file-bytes, json-depth, vertices, indices,

@@ -282,8 +282,8 @@ int main(int argc, char **argv)
         case O_NO_PROGRESS: progress = 0; break;
         case 'q': cli_verbosity = 0; break;
         case 'v': cli_verbosity = 2; break;
-        case 'h': usage(stdout); return EXIT_OK;
-        case 'V': printf("elm-apply %s (ELM format %d)\n", ELM_VERSION_STRING, ELM_FORMAT_VERSION); return EXIT_OK;
+        case 'h': usage(stdout); return cli_stdout_done();
+        case 'V': printf("elm-apply %s (ELM format %d)\n", ELM_VERSION_STRING, ELM_FORMAT_VERSION); return cli_stdout_done();
         default: usage(stderr); return EXIT_USAGE;
         }
     }
@@ -332,7 +332,7 @@ int main(int argc, char **argv)
     elm_limits user_limits = limits;    /* before defaults: what --limit set */
     elm_limits_resolve(&limits);
     gd.limits = limits;
-    cli_paths deps = { NULL, 0, 0 }, targets = { NULL, 0, 0 };
+    cli_paths deps = { NULL, 0, 0, 0 }, targets = { NULL, 0, 0, 0 };
     gd.file_fn = cli_paths_collect;
     gd.file_user = &deps;
     elm_scene *scene = NULL;
@@ -583,14 +583,18 @@ int main(int argc, char **argv)
 
     /* ---- render ---- */
     elm_context_desc cd = { log, threads > 2 ? 2 : threads };
+    unsigned errs = cli_error_count;
     st = elm_context_create(&cd, &ctx);
     if (st != ELM_OK) {
-        rc = EXIT_RENDER;
+        cli_fail(st, errs, "cannot create the OpenGL context (OSMesa)");
+        rc = st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_RENDER;
         goto done;
     }
     double t_upload = cli_now();
+    errs = cli_error_count;
     st = elm_final_pass_create(ctx, scene, &log, &pass);
     if (st != ELM_OK) {
+        cli_fail(st, errs, "cannot upload the scene to OpenGL");
         rc = cli_exit_for(st);
         goto done;
     }
@@ -681,29 +685,41 @@ int main(int argc, char **argv)
     cli_progress_done();
     if (rc != EXIT_OK)
         goto done;
-    /* Everything rendered: make the outputs appear. */
-    for (int vi = 0; vi < nviews && rc == EXIT_OK; vi++) {
-        view_job *vj = &views[vi];
-        st = elm_atomic_commit(vj->out, err, sizeof err);
-        vj->out = NULL;
-        if (st != ELM_OK) {
-            cli_error("%s", err);
-            rc = EXIT_OUTPUT;
-            break;
+    /* Everything rendered: make the outputs appear, all together. */
+    {
+        size_t nout = (size_t)nviews * (size_t)(1 + (masks_dir ? nmaps : 0)), k = 0;
+        elm_atomic **outs = calloc(nout + 1, sizeof *outs);
+        if (!outs) {
+            cli_error("out of memory");
+            rc = EXIT_LIMIT;
+            goto done;
         }
-        cli_info("wrote %s", vj->path);
-        for (int i = 0; i < nmaps && masks_dir; i++) {
-            st = elm_atomic_commit(vj->mask_out[i], err, sizeof err);
-            vj->mask_out[i] = NULL;
-            if (st != ELM_OK) {
-                cli_error("%s", err);
-                rc = EXIT_OUTPUT;
-                break;
+        if (depfile && !cli_depfile_write(depfile, &targets, &deps, &outs[nout])) {
+            free(outs);
+            rc = targets.failed || deps.failed ? EXIT_LIMIT : EXIT_OUTPUT;
+            goto done;
+        }
+        for (int vi = 0; vi < nviews; vi++) {
+            view_job *vj = &views[vi];
+            outs[k++] = vj->out;
+            vj->out = NULL;
+            for (int i = 0; i < nmaps && masks_dir; i++) {
+                outs[k++] = vj->mask_out[i];
+                vj->mask_out[i] = NULL;
             }
         }
+        if (depfile)
+            outs[k++] = outs[nout];
+        st = elm_atomic_commit_all(outs, k, err, sizeof err);
+        free(outs);
+        if (st != ELM_OK) {
+            cli_error("%s", err);
+            rc = st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
+            goto done;
+        }
+        for (int vi = 0; vi < nviews; vi++)
+            cli_info("wrote %s", views[vi].path);
     }
-    if (rc == EXIT_OK && depfile && !cli_depfile_write(depfile, &targets, &deps))
-        rc = EXIT_OUTPUT;
 
 done:
     cli_progress_done();
@@ -733,5 +749,5 @@ done:
     cli_paths_free(&deps);
     cli_paths_free(&targets);
     elm_scene_destroy(scene);
-    return rc;
+    return cli_exit(rc);
 }

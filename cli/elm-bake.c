@@ -104,14 +104,7 @@ static void print_light_json(const job *j)
     const elm_light *l = j->light;
     const elm_bake_params *p = &j->params;
     printf("{\"name\":\"");
-    for (const char *c = l->name; *c; c++) {
-        if (*c == '"' || *c == '\\')
-            printf("\\%c", *c);
-        else if ((unsigned char)*c < 0x20)
-            printf("\\u%04x", *c);
-        else
-            putchar(*c);
-    }
+    cli_escape(stdout, l->name, strlen(l->name), CLI_ESC_JSON);
     printf("\",\"type\":\"%s\",\"color\":[%.9g,%.9g,%.9g],\"intensity\":%.9g,\"range\":", type_name(l->type),
            l->color[0], l->color[1], l->color[2], l->intensity);
     if (l->range > 0) printf("%.9g", l->range); else printf("null");
@@ -125,9 +118,11 @@ static void print_light_json(const job *j)
     printf(",\"far\":");
     if (p->far_plane > 0) printf("%.17g", p->far_plane); else printf("\"fit\"");
     printf(",\"bias\":{\"constant\":%.9g,\"slope\":%.9g,\"absolute\":%.9g},\"ambient\":[%.9g,%.9g,%.9g],"
-           "\"format\":\"%s\",\"output\":\"%s\"}}\n",
+           "\"format\":\"%s\",\"output\":\"",
            p->bias_constant, p->bias_slope, p->bias_absolute, p->ambient[0], p->ambient[1], p->ambient[2],
-           format_name(j->def.format), j->path);
+           format_name(j->def.format));
+    cli_escape(stdout, j->path, strlen(j->path), CLI_ESC_JSON);
+    printf("\"}}\n");
 }
 
 int main(int argc, char **argv)
@@ -217,8 +212,8 @@ int main(int argc, char **argv)
         case O_NO_PROGRESS: progress = 0; break;
         case 'q': cli_verbosity = 0; break;
         case 'v': cli_verbosity = 2; break;
-        case 'h': usage(stdout); return EXIT_OK;
-        case 'V': printf("elm-bake %s (ELM format %d)\n", ELM_VERSION_STRING, ELM_FORMAT_VERSION); return EXIT_OK;
+        case 'h': usage(stdout); return cli_stdout_done();
+        case 'V': printf("elm-bake %s (ELM format %d)\n", ELM_VERSION_STRING, ELM_FORMAT_VERSION); return cli_stdout_done();
         default: usage(stderr); return EXIT_USAGE;
         }
     }
@@ -264,7 +259,7 @@ int main(int argc, char **argv)
     elm_gltf_desc gd = { scene_path, scene_index, { 0 }, log, &t_decode, NULL, 0, asset_root, NULL, NULL };
     elm_limits_resolve(&limits);
     gd.limits = limits;
-    cli_paths deps = { NULL, 0, 0 }, targets = { NULL, 0, 0 };
+    cli_paths deps = { NULL, 0, 0, 0 }, targets = { NULL, 0, 0, 0 };
     gd.file_fn = cli_paths_collect;
     gd.file_user = &deps;
     void *stdin_data = NULL;
@@ -490,14 +485,18 @@ int main(int argc, char **argv)
     }
 
     elm_context_desc cd = { log, threads > 2 ? 2 : threads };
+    unsigned errs = cli_error_count;
     st = elm_context_create(&cd, &ctx);
     if (st != ELM_OK) {
-        rc = EXIT_RENDER;
+        cli_fail(st, errs, "cannot create the OpenGL context (OSMesa)");
+        rc = st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_RENDER;
         goto done;
     }
     double t_upload = cli_now();
+    errs = cli_error_count;
     st = elm_context_upload(ctx, scene);
     if (st != ELM_OK) {
+        cli_fail(st, errs, "cannot upload the scene to OpenGL");
         rc = cli_exit_for(st);
         goto done;
     }
@@ -542,21 +541,36 @@ int main(int argc, char **argv)
         elm_map_destroy(map);
     }
     cli_progress_done();
-    /* Everything baked: make the outputs appear. */
-    for (int i = 0; i < njobs && !to_stdout; i++) {
-        st = elm_atomic_commit(jobs[i].out, err, sizeof err);
-        jobs[i].out = NULL;
-        if (st != ELM_OK) {
-            cli_error("%s", err);
-            rc = EXIT_OUTPUT;
+    /* Everything baked: make the outputs (and the depfile) appear, all
+     * together. */
+    if (!to_stdout) {
+        elm_atomic **outs = calloc((size_t)njobs + 1, sizeof *outs);
+        if (!outs) {
+            cli_error("out of memory");
+            rc = EXIT_LIMIT;
             goto done;
         }
-        if (cli_verbosity >= 2)
+        for (int i = 0; i < njobs; i++)
+            cli_paths_add(&targets, jobs[i].path);
+        if (depfile && !cli_depfile_write(depfile, &targets, &deps, &outs[njobs])) {
+            free(outs);
+            rc = targets.failed || deps.failed ? EXIT_LIMIT : EXIT_OUTPUT;
+            goto done;
+        }
+        for (int i = 0; i < njobs; i++) {
+            outs[i] = jobs[i].out;
+            jobs[i].out = NULL;
+        }
+        st = elm_atomic_commit_all(outs, (size_t)njobs + (depfile ? 1 : 0), err, sizeof err);
+        free(outs);
+        if (st != ELM_OK) {
+            cli_error("%s", err);
+            rc = st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
+            goto done;
+        }
+        for (int i = 0; i < njobs; i++)
             cli_info("wrote %s", jobs[i].path);
-        cli_paths_add(&targets, jobs[i].path);
     }
-    if (depfile && !cli_depfile_write(depfile, &targets, &deps))
-        rc = EXIT_OUTPUT;
 
 done:
     cli_progress_done();
@@ -568,5 +582,5 @@ done:
     free(jobs);
     free(defs);
     elm_scene_destroy(scene);
-    return rc;
+    return cli_exit(rc);
 }

@@ -143,8 +143,8 @@ int main(int argc, char **argv)
             break;
         case 'q': cli_verbosity = 0; break;
         case 'v': cli_verbosity = 2; break;
-        case 'h': usage(stdout); return EXIT_OK;
-        case 'V': printf("elm-ref %s (%s)\n", ELM_VERSION_STRING, elm_ref_backend()); return EXIT_OK;
+        case 'h': usage(stdout); return cli_stdout_done();
+        case 'V': printf("elm-ref %s (%s)\n", ELM_VERSION_STRING, elm_ref_backend()); return cli_stdout_done();
         default: usage(stderr); return EXIT_USAGE;
         }
     }
@@ -424,19 +424,26 @@ int main(int argc, char **argv)
             goto done;
         }
     }
-    st = elm_atomic_commit(img_out, err, sizeof err);
-    img_out = NULL;
-    if (st != ELM_OK) {
-        cli_error("%s", err);
-        rc = EXIT_OUTPUT;
-        goto done;
-    }
-    for (uint32_t i = 0; i < nl && masks_dir; i++) {
-        st = elm_atomic_commit(mask_out[i], err, sizeof err);
-        mask_out[i] = NULL;
+    {
+        /* all outputs together: the image and its masks */
+        elm_atomic **outs = calloc((size_t)nl + 1, sizeof *outs);
+        if (!outs) {
+            cli_error("out of memory");
+            rc = EXIT_LIMIT;
+            goto done;
+        }
+        size_t k = 0;
+        outs[k++] = img_out;
+        img_out = NULL;
+        for (uint32_t i = 0; i < nl && masks_dir; i++) {
+            outs[k++] = mask_out[i];
+            mask_out[i] = NULL;
+        }
+        st = elm_atomic_commit_all(outs, k, err, sizeof err);
+        free(outs);
         if (st != ELM_OK) {
             cli_error("%s", err);
-            rc = EXIT_OUTPUT;
+            rc = st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
             goto done;
         }
     }
@@ -458,5 +465,5 @@ done:
     free(lights);
     elm_ref_destroy(ref);
     elm_scene_destroy(scene);
-    return rc;
+    return cli_exit(rc);
 }

@@ -401,8 +401,8 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     size_t texels = (size_t)map->width * map->height;
     map->pixels = malloc(texels * 4 * sizeof(float));
     if (!map->pixels) {
-        elm_map_destroy(map);
         elm_logf(&c->log, 0, "out of memory for a %ux%u map", map->width, map->height);
+        elm_map_destroy(map);
         return ELM_ERR_OUT_OF_MEMORY;
     }
     int tile = res < TILE_MAX ? (int)res : TILE_MAX;

@@ -1,19 +1,28 @@
 /*
  * atomic.c - output files that appear whole or not at all.
  *
- * elm_atomic_open creates ".<name>.XXXXXX.tmp" next to the final path
- * (same directory, so the rename cannot cross file systems) with O_EXCL
- * and mode 0666 less the umask, like any new file; it is meant to be
- * called BEFORE the expensive work so that an unwritable directory fails
- * fast. elm_atomic_commit fsyncs and closes the temp (each checked),
- * renames it over the final path (rename(2) replaces a symlink there
- * rather than following it) and fsyncs the directory. elm_atomic_abort
- * closes and unlinks it.
+ * elm_atomic_open is meant to be called BEFORE the expensive work, so that
+ * an unwritable directory fails fast. Where the file system allows it
+ * (Linux O_TMPFILE: ext4, xfs, btrfs, tmpfs, ...) the data goes into an
+ * unnamed file in the destination's directory: nothing of it can outlive
+ * the process, whatever kills it. Elsewhere it goes into a named temp
+ * ".<name>.XXXXXX.tmp" beside the target (O_EXCL, mode 0666 less the
+ * umask), which a SIGKILL or a crash leaves behind (elm-bake(1), FILES).
  *
- * Every temp path lives in a fixed static table until commit or abort so
- * that elm_atomic_cleanup_all, called from a signal handler, can unlink
- * them with nothing but unlink(2) and atomic loads. A slot is claimed and
- * released with compare-and-swap; its path is complete before the slot
+ * elm_atomic_commit_all makes several outputs appear together: first every
+ * file is synced and, when unnamed, linked under a temp name
+ * (linkat of /proc/self/fd/N, else AT_EMPTY_PATH); any failure there
+ * removes those names and changes no target. Then each temp is renamed
+ * over its target (rename(2) replaces a symlink there rather than
+ * following it) and each directory synced. elm_atomic_abort closes the
+ * file and removes its name if it has one.
+ *
+ * Every temp name lives in a registry until commit or abort so that
+ * elm_atomic_cleanup_all, called from a signal handler, can unlink them
+ * with nothing but unlink(2) and atomic loads. The registry is a chain of
+ * blocks of slots that grows (malloc, outside any handler) and never
+ * shrinks; a block is complete before it is linked in. A slot is claimed
+ * and released with compare-and-swap; its path is complete before the slot
  * turns ACTIVE and the slot stops being ACTIVE before its path changes.
  */
 #include <errno.h>
@@ -30,54 +39,94 @@
 
 #include "formats.h"
 
-#define ATOMIC_SLOTS 64
+#define ATOMIC_BLOCK 32
 #define ATOMIC_PATH_MAX 4096
 
 enum { SLOT_FREE = 0, SLOT_CLAIMED = 1, SLOT_ACTIVE = 2 };
 
-static atomic_int slot_state[ATOMIC_SLOTS];
-static char slot_path[ATOMIC_SLOTS][ATOMIC_PATH_MAX];
+typedef struct slot {
+    atomic_int state;
+    char path[ATOMIC_PATH_MAX];
+} slot;
+
+typedef struct block {
+    slot slots[ATOMIC_BLOCK];
+    struct block *_Atomic next;
+} block;
+
+static block first_block;
+static atomic_int use_tmpfile = 1;
 
 struct elm_atomic {
     int fd;
-    int slot;
+    slot *slot;             /* the registered temp name, or NULL */
+    int anonymous;          /* O_TMPFILE: no name until commit */
     char *final_path;
     char *dir_path;
+    char *tmp_path;         /* the name to give the data at commit */
 };
 
-static int slot_claim(const char *path)
+static slot *slot_claim(const char *path)
 {
     size_t len = strlen(path);
     if (len >= ATOMIC_PATH_MAX)
-        return -1;
-    for (int i = 0; i < ATOMIC_SLOTS; i++) {
-        int expect = SLOT_FREE;
-        if (atomic_compare_exchange_strong(&slot_state[i], &expect, SLOT_CLAIMED)) {
-            memcpy(slot_path[i], path, len + 1);
-            atomic_store(&slot_state[i], SLOT_ACTIVE);
-            return i;
+        return NULL;
+    for (block *b = &first_block;;) {
+        for (int i = 0; i < ATOMIC_BLOCK; i++) {
+            int expect = SLOT_FREE;
+            if (atomic_compare_exchange_strong(&b->slots[i].state, &expect, SLOT_CLAIMED)) {
+                memcpy(b->slots[i].path, path, len + 1);
+                atomic_store(&b->slots[i].state, SLOT_ACTIVE);
+                return &b->slots[i];
+            }
         }
+        block *next = atomic_load(&b->next);
+        if (!next) {
+            /* all full: add a block (zeroed: every slot FREE) */
+            block *nb = calloc(1, sizeof *nb);
+            if (!nb)
+                return NULL;
+            block *expect = NULL;
+            if (!atomic_compare_exchange_strong(&b->next, &expect, nb)) {
+                free(nb);       /* another thread linked one first */
+                next = expect;
+            } else {
+                next = nb;
+            }
+        }
+        b = next;
     }
-    return -1;
 }
 
-static void slot_release(int i)
+static void slot_release(slot *s)
 {
-    if (i < 0 || i >= ATOMIC_SLOTS)
+    if (!s)
         return;
-    atomic_store(&slot_state[i], SLOT_CLAIMED);
-    slot_path[i][0] = '\0';
-    atomic_store(&slot_state[i], SLOT_FREE);
+    atomic_store(&s->state, SLOT_CLAIMED);
+    s->path[0] = '\0';
+    atomic_store(&s->state, SLOT_FREE);
 }
 
 void elm_atomic_cleanup_all(void)
 {
-    /* async-signal-safe: atomic loads (lock-free for int) and unlink(2) */
+    /* async-signal-safe: atomic loads (lock-free for int and pointers)
+     * and unlink(2) */
     int saved = errno;
-    for (int i = 0; i < ATOMIC_SLOTS; i++)
-        if (atomic_load(&slot_state[i]) == SLOT_ACTIVE)
-            unlink(slot_path[i]);
+    for (block *b = &first_block; b; b = atomic_load(&b->next))
+        for (int i = 0; i < ATOMIC_BLOCK; i++)
+            if (atomic_load(&b->slots[i].state) == SLOT_ACTIVE)
+                unlink(b->slots[i].path);
     errno = saved;
+}
+
+void elm_atomic_use_tmpfile(int on)
+{
+    atomic_store(&use_tmpfile, on != 0);
+}
+
+int elm_atomic_is_anonymous(const elm_atomic *a)
+{
+    return a && a->anonymous;
 }
 
 static uint64_t random_bits(void)
@@ -97,6 +146,76 @@ static void set_errf(char *err, size_t err_size, const char *path, const char *w
 {
     if (err && err_size)
         snprintf(err, err_size, "%s: %s: %s", path, what, strerror(e));
+}
+
+/* A fresh ".<base>.XXXXXX.tmp" beside the target into a->tmp_path. */
+static void temp_name(elm_atomic *a)
+{
+    static const char alphabet[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";
+    const char *slash = strrchr(a->final_path, '/');
+    const char *base = slash ? slash + 1 : a->final_path;
+    size_t dir_len = slash ? (size_t)(slash - a->final_path) : 0;
+    /* the base cut so the name fits NAME_MAX */
+    size_t base_len = strlen(base);
+    if (base_len > 200)
+        base_len = 200;
+    uint64_t r = random_bits();
+    char suffix[7];
+    for (int k = 0; k < 6; k++) {
+        suffix[k] = alphabet[r % 62];
+        r /= 62;
+    }
+    suffix[6] = '\0';
+    size_t size = dir_len + base_len + 16;
+    if (slash)
+        snprintf(a->tmp_path, size, "%.*s/.%.*s.%s.tmp", (int)dir_len, a->final_path, (int)base_len, base, suffix);
+    else
+        snprintf(a->tmp_path, size, ".%.*s.%s.tmp", (int)base_len, base, suffix);
+}
+
+static void atomic_free(elm_atomic *a)
+{
+    slot_release(a->slot);
+    free(a->final_path);
+    free(a->dir_path);
+    free(a->tmp_path);
+    free(a);
+}
+
+/* Gives the data a->tmp_path (registered first, so that no signal can leave
+ * an unregistered name behind): the named temp of the fallback at open,
+ * the link of the unnamed file at commit. Returns 0 or an errno value. */
+static int make_name(elm_atomic *a)
+{
+    int e = 0;
+    for (int attempt = 0; attempt < 100; attempt++) {
+        temp_name(a);
+        a->slot = slot_claim(a->tmp_path);
+        if (!a->slot)
+            return strlen(a->tmp_path) >= ATOMIC_PATH_MAX ? ENAMETOOLONG : ENOMEM;
+        if (a->anonymous) {
+            char proc[64];
+            snprintf(proc, sizeof proc, "/proc/self/fd/%d", a->fd);
+            if (linkat(AT_FDCWD, proc, AT_FDCWD, a->tmp_path, AT_SYMLINK_FOLLOW) == 0)
+                return 0;
+            e = errno;
+            /* no /proc: linkat with AT_EMPTY_PATH (needs CAP_DAC_READ_SEARCH) */
+            if (e == ENOENT && linkat(a->fd, "", AT_FDCWD, a->tmp_path, AT_EMPTY_PATH) == 0)
+                return 0;
+            if (e == ENOENT)
+                e = errno;
+        } else {
+            a->fd = open(a->tmp_path, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW | O_NOCTTY, 0666);
+            if (a->fd >= 0)
+                return 0;
+            e = errno;
+        }
+        slot_release(a->slot);
+        a->slot = NULL;
+        if (e != EEXIST)
+            return e;
+    }
+    return e;
 }
 
 elm_status elm_atomic_open(const char *final_path, elm_atomic **out, int *out_fd,
@@ -122,25 +241,29 @@ elm_status elm_atomic_open(const char *final_path, elm_atomic **out, int *out_fd
             snprintf(err, err_size, "%s: names a directory, not a file", final_path);
         return ELM_ERR_INVALID_ARGUMENT;
     }
+    /* What is there now (through a symlink, which the rename replaces):
+     * a directory, or a device, FIFO or socket, which a rename would
+     * silently replace by a regular file. */
     struct stat sb;
-    if (stat(final_path, &sb) == 0 && S_ISDIR(sb.st_mode)) {
+    if (stat(final_path, &sb) == 0 && !S_ISREG(sb.st_mode)) {
         if (err && err_size)
-            snprintf(err, err_size, "%s: is a directory", final_path);
+            snprintf(err, err_size, S_ISDIR(sb.st_mode) ? "%s: is a directory"
+                     : "%s: is a device, FIFO or socket, not a regular file: elm replaces outputs "
+                       "by renaming, so it writes regular files only", final_path);
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    if (len + 16 > ATOMIC_PATH_MAX) {
+        if (err && err_size)
+            snprintf(err, err_size, "%s: path too long", final_path);
         return ELM_ERR_INVALID_ARGUMENT;
     }
 
     const char *slash = strrchr(final_path, '/');
-    const char *base = slash ? slash + 1 : final_path;
     size_t dir_len = slash ? (size_t)(slash - final_path) : 0;
     elm_atomic *a = calloc(1, sizeof *a);
     char *dir = malloc(dir_len + 2);
     char *fin = strdup(final_path);
-    /* ".<base>.XXXXXX.tmp", the base cut so the name fits NAME_MAX */
-    size_t base_len = strlen(base);
-    if (base_len > 200)
-        base_len = 200;
-    size_t tmp_size = dir_len + 1 + 1 + base_len + 1 + 6 + 4 + 1;
-    char *tmp = malloc(tmp_size);
+    char *tmp = malloc(len + 16);
     if (!a || !dir || !fin || !tmp) {
         free(a);
         free(dir);
@@ -161,74 +284,36 @@ elm_status elm_atomic_open(const char *final_path, elm_atomic **out, int *out_fd
         strcpy(dir, ".");
     }
     a->fd = -1;
-    a->slot = -1;
     a->final_path = fin;
     a->dir_path = dir;
-    if (tmp_size > ATOMIC_PATH_MAX) {
-        if (err && err_size)
-            snprintf(err, err_size, "%s: path too long", final_path);
-        free(tmp);
-        free(dir);
-        free(fin);
-        free(a);
-        return ELM_ERR_INVALID_ARGUMENT;
-    }
+    a->tmp_path = tmp;
 
-    static const char alphabet[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";
-    int fd = -1, e = 0;
-    for (int attempt = 0; attempt < 100; attempt++) {
-        uint64_t r = random_bits();
-        char suffix[7];
-        for (int k = 0; k < 6; k++) {
-            suffix[k] = alphabet[r % 62];
-            r /= 62;
-        }
-        suffix[6] = '\0';
-        if (slash)
-            snprintf(tmp, tmp_size, "%.*s/.%.*s.%s.tmp", (int)dir_len, final_path,
-                     (int)base_len, base, suffix);
+    int e = 0;
+#ifdef O_TMPFILE
+    if (atomic_load(&use_tmpfile)) {
+        a->fd = open(dir, O_TMPFILE | O_WRONLY | O_CLOEXEC, 0666);
+        if (a->fd >= 0)
+            a->anonymous = 1;
         else
-            snprintf(tmp, tmp_size, ".%.*s.%s.tmp", (int)base_len, base, suffix);
-        /* Claim the table slot first: no window in which a signal could
-         * leave an unregistered temp behind. */
-        a->slot = slot_claim(tmp);
-        if (a->slot < 0) {
-            e = EMFILE;
-            break;
-        }
-        fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW | O_NOCTTY, 0666);
-        if (fd >= 0)
-            break;
-        e = errno;
-        slot_release(a->slot);
-        a->slot = -1;
-        if (e != EEXIST)
-            break;
+            e = errno;
+        /* not supported here (file system, kernel): the named temp */
+        if (e == EOPNOTSUPP || e == EISDIR || e == EINVAL)
+            e = 0;
     }
-    if (fd < 0) {
-        if (a->slot < 0 && e == EMFILE && err && err_size)
-            snprintf(err, err_size, "%s: too many output files open at once", final_path);
-        else if (a->slot >= 0 || e != EMFILE)
+#endif
+    if (a->fd < 0 && !e)
+        e = make_name(a);
+    if (a->fd < 0) {
+        if (e == ENOMEM && err && err_size)
+            snprintf(err, err_size, "%s: out of memory", final_path);
+        else
             set_errf(err, err_size, final_path, "cannot create a temporary file in the output directory", e);
-        free(tmp);
-        free(dir);
-        free(fin);
-        free(a);
-        return e == EMFILE ? ELM_ERR_LIMIT : ELM_ERR_IO;
+        atomic_free(a);
+        return e == EMFILE || e == ENFILE ? ELM_ERR_LIMIT : e == ENOMEM ? ELM_ERR_OUT_OF_MEMORY : ELM_ERR_IO;
     }
-    free(tmp);
-    a->fd = fd;
     *out = a;
-    *out_fd = fd;
+    *out_fd = a->fd;
     return ELM_OK;
-}
-
-static void atomic_free(elm_atomic *a)
-{
-    slot_release(a->slot);
-    free(a->final_path);
-    free(a->dir_path);
-    free(a);
 }
 
 void elm_atomic_abort(elm_atomic *a)
@@ -237,9 +322,88 @@ void elm_atomic_abort(elm_atomic *a)
         return;
     if (a->fd >= 0)
         close(a->fd);
-    if (a->slot >= 0)
-        unlink(slot_path[a->slot]);
+    if (a->slot)
+        unlink(a->slot->path);
     atomic_free(a);
+}
+
+elm_status elm_atomic_commit_all(elm_atomic **list, size_t count, char *err, size_t err_size)
+{
+    for (size_t i = 0; i < count; i++)
+        if (!list[i]) {
+            if (err && err_size)
+                snprintf(err, err_size, "elm_atomic_commit: no file");
+            for (size_t k = 0; k < count; k++) {
+                elm_atomic_abort(list[k]);
+                list[k] = NULL;
+            }
+            return ELM_ERR_INVALID_ARGUMENT;
+        }
+    /* 1: every file written, durable and named; nothing replaced yet */
+    const char *what = NULL;
+    int e = 0;
+    size_t bad = 0;
+    for (size_t i = 0; i < count && !what; i++) {
+        elm_atomic *a = list[i];
+        bad = i;
+        if (fsync(a->fd) != 0) {
+            e = errno;
+            what = "cannot write (fsync)";
+        } else if (a->anonymous && (e = make_name(a)) != 0) {
+            what = e == ENOMEM ? "out of memory" : "cannot link the temporary file into the output directory";
+        } else {
+            int fd = a->fd;
+            a->fd = -1;
+            if (close(fd) != 0) {
+                e = errno;
+                what = "cannot write (close)";
+            }
+        }
+    }
+    if (what) {
+        set_errf(err, err_size, list[bad]->final_path, what, e);
+        for (size_t k = 0; k < count; k++) {
+            elm_atomic_abort(list[k]);
+            list[k] = NULL;
+        }
+        return e == ENOMEM ? ELM_ERR_OUT_OF_MEMORY : ELM_ERR_IO;
+    }
+    /* 2: the renames, then the directories (a rename is durable once its
+     * directory is). A rename that fails here leaves the targets before it
+     * replaced: the message names the one that failed. */
+    elm_status st = ELM_OK;
+    for (size_t i = 0; i < count; i++) {
+        elm_atomic *a = list[i];
+        if (st == ELM_OK && rename(a->slot->path, a->final_path) != 0) {
+            set_errf(err, err_size, a->final_path, "cannot rename the temporary file into place", errno);
+            st = ELM_ERR_IO;
+        }
+        if (st != ELM_OK) {
+            elm_atomic_abort(a);
+            list[i] = NULL;
+        }
+    }
+    for (size_t i = 0; i < count && st == ELM_OK; i++) {
+        int seen = 0;
+        for (size_t k = 0; k < i && !seen; k++)
+            seen = strcmp(list[k]->dir_path, list[i]->dir_path) == 0;
+        if (seen)
+            continue;
+        int dfd = open(list[i]->dir_path, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+        if (dfd >= 0) {
+            if (fsync(dfd) != 0 && errno != EINVAL && errno != EROFS) {
+                set_errf(err, err_size, list[i]->final_path, "cannot sync the directory", errno);
+                st = ELM_ERR_IO;
+            }
+            close(dfd);
+        }
+    }
+    for (size_t i = 0; i < count; i++) {
+        if (list[i])
+            atomic_free(list[i]);
+        list[i] = NULL;
+    }
+    return st;
 }
 
 elm_status elm_atomic_commit(elm_atomic *a, char *err, size_t err_size)
@@ -249,38 +413,5 @@ elm_status elm_atomic_commit(elm_atomic *a, char *err, size_t err_size)
             snprintf(err, err_size, "elm_atomic_commit: no file");
         return ELM_ERR_INVALID_ARGUMENT;
     }
-    const char *tmp = slot_path[a->slot];
-    int e = 0;
-    const char *what = NULL;
-    if (fsync(a->fd) != 0) {
-        e = errno;
-        what = "cannot write (fsync)";
-    }
-    if (close(a->fd) != 0 && !what) {
-        e = errno;
-        what = "cannot write (close)";
-    }
-    a->fd = -1;
-    if (!what && rename(tmp, a->final_path) != 0) {
-        e = errno;
-        what = "cannot rename the temporary file into place";
-    }
-    if (what) {
-        set_errf(err, err_size, a->final_path, what, e);
-        unlink(tmp);
-        atomic_free(a);
-        return ELM_ERR_IO;
-    }
-    /* The rename is durable once the directory is. */
-    int dfd = open(a->dir_path, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-    elm_status st = ELM_OK;
-    if (dfd >= 0) {
-        if (fsync(dfd) != 0 && errno != EINVAL && errno != EROFS) {
-            set_errf(err, err_size, a->final_path, "cannot sync the directory", errno);
-            st = ELM_ERR_IO;
-        }
-        close(dfd);
-    }
-    atomic_free(a);
-    return st;
+    return elm_atomic_commit_all(&a, 1, err, err_size);
 }

@@ -149,21 +149,33 @@ elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **ou
                         char *err, size_t err_size);
 
 /* ------------------------------------------------------------ atomic output */
-/* An output file that appears atomically: created as a temp file in the
- * destination's directory, renamed over the target on commit, unlinked on
- * abort. The temp path is registered in a process-wide table that
- * elm_atomic_cleanup_all() (async-signal-safe) unlinks, for signal
- * handlers. */
+/* An output file that appears atomically. The data goes into an unnamed
+ * file in the destination's directory (O_TMPFILE) where the file system
+ * allows it, else into a named temp ".<name>.XXXXXX.tmp" there; commit
+ * renames it over the target, abort removes it. Named temps are registered
+ * in a process-wide table (it grows: no limit but memory and descriptors)
+ * that elm_atomic_cleanup_all() (async-signal-safe) unlinks, for signal
+ * handlers. An existing target that is a directory, a device, a FIFO or a
+ * socket is refused (ELM_ERR_INVALID_ARGUMENT): it is never replaced. */
 typedef struct elm_atomic elm_atomic;
 
 elm_status elm_atomic_open(const char *final_path, elm_atomic **out, int *out_fd,
                            char *err, size_t err_size);
 /* fsync, rename over final_path, fsync the directory. Frees a. */
 elm_status elm_atomic_commit(elm_atomic *a, char *err, size_t err_size);
+/* Commits count files together and frees them all (list[i] set to NULL):
+ * every one is synced and named first; a failure there replaces no target.
+ * Only a failure of a rename itself (the last step) leaves the targets
+ * before it replaced. */
+elm_status elm_atomic_commit_all(elm_atomic **list, size_t count, char *err, size_t err_size);
 /* Closes and unlinks the temp. Frees a. NULL is fine. */
 void elm_atomic_abort(elm_atomic *a);
 /* Unlinks every registered temp; async-signal-safe. */
 void elm_atomic_cleanup_all(void);
+/* 0: never use O_TMPFILE (named temps only), for tests; default 1. */
+void elm_atomic_use_tmpfile(int on);
+/* 1 while a's data is in an unnamed (O_TMPFILE) file. */
+int elm_atomic_is_anonymous(const elm_atomic *a);
 
 /* ------------------------------------------------------------ camera images */
 /* elm-apply's outputs (frame.c). Neither needs OpenImageIO. */

@@ -852,7 +852,7 @@ static elm_status load_primitive(gltf_ctx *c, const json_value *o, const char *e
     if (p->mode < 4)
         return ELM_OK;          /* points and lines: skipped later */
     if (p->position < 0)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: POSITION is required for a triangle primitive", elem);
+        return ELM_OK;          /* not rendered (glTF 3.7.2.1): skipped later, with a warning */
     static const char *const vec3[] = { "VEC3", NULL }, *const vec2[] = { "VEC2", NULL },
                              *const vec34[] = { "VEC3", "VEC4", NULL };
     TRY(check_attribute(c, elem, "POSITION", (uint32_t)p->position, vec3, "f", "b bn B Bn s sn S Sn"));

@@ -165,7 +165,7 @@ elm_status gltf_primitive_size(gltf_ctx *c, const gltf_prim *p, uint64_t *out_ve
                                uint64_t *out_indices)
 {
     *out_vertices = *out_indices = 0;
-    if (p->mode < 4)
+    if (p->mode < 4 || p->position < 0)
         return ELM_OK;
     uint64_t n = p->indices >= 0 ? c->accessors[p->indices].count : p->vertex_count;
     uint64_t tris = gltf_mode_triangles(p->mode, n);

@@ -408,6 +408,9 @@ static void note_skipped(gltf_ctx *c, uint32_t m)
         if (gp->mode < 4)
             gltf_log(c, 2, "meshes[%u].primitives[%u]: mode %s skipped (elm bakes triangles only)",
                      m, p, mode_name(gp->mode));
+        else if (gp->position < 0)
+            gltf_log(c, 1, "meshes[%u] (\"%s\").primitives[%u]: no POSITION attribute: skipped (glTF does "
+                     "not render such a primitive)", m, c->meshes[m].name ? c->meshes[m].name : "", p);
         else if (i == 0)
             gltf_log(c, 1, "meshes[%u].primitives[%u]: %s without a complete triangle skipped",
                      m, p, mode_name(gp->mode));

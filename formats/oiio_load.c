@@ -1,9 +1,11 @@
 /* oiio_load.c - dlopen elm-oiio.so on first use (see oiio.h for why). */
 #include <dlfcn.h>
+#include <errno.h>
 #include <limits.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "oiio.h"
@@ -15,9 +17,31 @@
 static elm_oiio_api api;
 static int loaded;
 
+/* Why the first candidate that exists failed to load (the loader's text,
+ * or the errno of a file that could not be opened): a later candidate
+ * that simply is not there must not hide it. */
+static char first_error[512];
+
 static void *try_open(const char *path)
 {
-    return dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    errno = 0;
+    void *h = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (h)
+        return h;
+    int e = errno;
+    const char *why = dlerror();
+    if (first_error[0])
+        return NULL;
+    struct stat sb;
+    if (stat(path, &sb) == 0) {
+        if (e && e != ENOENT)
+            snprintf(first_error, sizeof first_error, "%s: %s", path, strerror(e));
+        else
+            snprintf(first_error, sizeof first_error, "%s", why ? why : path);
+    } else if (errno != ENOENT) {
+        snprintf(first_error, sizeof first_error, "%s: %s", path, strerror(errno));
+    }
+    return NULL;
 }
 
 const elm_oiio_api *elm_oiio(char *err, size_t err_size)
@@ -56,9 +80,12 @@ const elm_oiio_api *elm_oiio(char *err, size_t err_size)
         h = try_open(path);
     }
     if (!h) {
-        const char *why = dlerror();
-        snprintf(err, err_size, "cannot load elm-oiio.so (OpenImageIO support): %s",
-                 why ? why : "not found");
+        if (first_error[0])
+            snprintf(err, err_size, "cannot load elm-oiio.so (OpenImageIO support): %s", first_error);
+        else
+            snprintf(err, err_size, "cannot load elm-oiio.so (OpenImageIO support): not found "
+                     "(beside the program, in ../lib/elm, in %s, or ELM_OIIO_PATH)", ELM_LIBDIR);
+        first_error[0] = '\0';
         return NULL;
     }
 #define ELM_OIIO_RESOLVE(ret, name, params)                                       \

@@ -28,6 +28,14 @@ ln -s ../secret/secret.bin "$A/link.bin"
 ln -s ../secret/secret.png "$A/link.png"
 ln -s ../secret "$A/linkdir"
 
+writing_unnamed() {   # writing_unnamed PID DIR: PID's unnamed file in DIR that has data
+    for l in /proc/$1/fd/*; do
+        case $(readlink "$l" 2>/dev/null) in
+        "$2/#"*" (deleted)"|"$2/"*" (deleted)") [ "$(stat -L -c %s "$l" 2>/dev/null || echo 0)" -gt 0 ] && echo "$l" && return ;;
+        esac
+    done
+}
+
 no_temps() {   # no elm temp file (".NAME.XXXXXX.tmp") anywhere under $T
     test -z "$(find "$T" -name '.*.tmp' 2>/dev/null)"
 }
@@ -187,6 +195,8 @@ for size in 2048 4096; do
     i=0
     while [ $i -lt 3000 ] && kill -0 $pid 2>/dev/null; do
         tmp=$(find "$T/int" -name '.*.tmp' -size +0 2>/dev/null | head -n 1)
+        # an unnamed (O_TMPFILE) temp: only the writer's descriptor shows it
+        [ -z "$tmp" ] && tmp=$(writing_unnamed $pid "$T/int")
         if [ -n "$tmp" ]; then kill -INT $pid; caught=1; break; fi
         sleep 0.005; i=$((i + 1))
     done

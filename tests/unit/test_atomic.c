@@ -14,6 +14,9 @@
 #include "check.h"
 
 static char tmpdir[256];
+/* 1: named temps (elm_atomic_use_tmpfile(0), the fallback), 0: O_TMPFILE
+ * where the file system has it (then no temp has a name before commit). */
+static int named = 1;
 
 static const char *tpath(const char *name)
 {
@@ -78,8 +81,10 @@ static void test_basic(void)
     int fd = -1, temps = 0;
     elm_status st = elm_atomic_open(tpath("out.exr"), &a, &fd, err, sizeof err);
     CHECK_MSG(st == ELM_OK && a && fd >= 0, "open: %s", err);
-    /* the temp exists before anything is written; the target does not */
-    CHECK(count_entries(tmpdir, &temps) == 1 && temps == 1);
+    /* the temp exists before anything is written (unnamed with O_TMPFILE);
+     * the target does not */
+    CHECK(elm_atomic_is_anonymous(a) == !named);
+    CHECK(count_entries(tmpdir, &temps) == named && temps == named);
     CHECK(access(tpath("out.exr"), F_OK) != 0);
     CHECK(write_str(fd, "new"));
     st = elm_atomic_commit(a, err, sizeof err);
@@ -202,22 +207,21 @@ static void test_failures(void)
 static void test_table(void)
 {
     char err[512] = "";
-    enum { N = 80 };
+    enum { N = 200 };
     elm_atomic *a[N];
     int fd[N], opened = 0, temps = 0;
     elm_status last = ELM_OK;
     for (int i = 0; i < N; i++) {
         char name[32];
-        snprintf(name, sizeof name, "many%02d.exr", i);
+        snprintf(name, sizeof name, "many%03d.exr", i);
         last = elm_atomic_open(tpath(name), &a[i], &fd[i], err, sizeof err);
         if (last != ELM_OK)
             break;
         opened++;
     }
-    /* the table is fixed-size: the overflow is a clear error, not a crash */
-    CHECK_MSG(opened >= 32 && opened < N && last == ELM_ERR_LIMIT, "opened %d, last %d: %s",
-              opened, last, err);
-    CHECK(count_entries(tmpdir, &temps) == opened && temps == opened);
+    /* the table grows: no fixed limit (this was 64) */
+    CHECK_MSG(opened == N && last == ELM_OK, "opened %d, last %d: %s", opened, last, err);
+    CHECK(count_entries(tmpdir, &temps) == opened * named && temps == opened * named);
     /* cleanup_all unlinks every registered temp */
     elm_atomic_cleanup_all();
     CHECK(count_entries(tmpdir, &temps) == 0);
@@ -228,6 +232,21 @@ static void test_table(void)
     CHECK(elm_atomic_open(tpath("again.exr"), &a[0], &fd[0], err, sizeof err) == ELM_OK);
     elm_atomic_abort(a[0]);
     CHECK(count_entries(tmpdir, NULL) == 0);
+    /* 100 outputs committed together, all appear */
+    for (int i = 0; i < 100; i++) {
+        char name[32];
+        snprintf(name, sizeof name, "all%03d.exr", i);
+        CHECK(elm_atomic_open(tpath(name), &a[i], &fd[i], err, sizeof err) == ELM_OK);
+        CHECK(write_str(fd[i], name));
+    }
+    CHECK_MSG(elm_atomic_commit_all(a, 100, err, sizeof err) == ELM_OK, "%s", err);
+    CHECK(count_entries(tmpdir, &temps) == 100 && temps == 0);
+    CHECK(file_is(tpath("all042.exr"), "all042.exr"));
+    for (int i = 0; i < 100; i++) {
+        char name[32];
+        snprintf(name, sizeof name, "all%03d.exr", i);
+        unlink(tpath(name));
+    }
 }
 
 static void on_term(int sig)
@@ -262,12 +281,50 @@ static void test_signal(void)
     CHECK(read(ready[0], &c, 1) == 1);
     close(ready[0]);
     int temps = -1;
-    CHECK(count_entries(tmpdir, &temps) == 2 && temps == 2);
+    CHECK(count_entries(tmpdir, &temps) == 2 * named && temps == 2 * named);
     kill(pid, SIGTERM);
     int status = 0;
     waitpid(pid, &status, 0);
     CHECK(WIFSIGNALED(status) && WTERMSIG(status) == SIGTERM);
     CHECK_MSG(count_entries(tmpdir, &temps) == 0, "temps left after SIGTERM: %d", temps);
+}
+
+/* Several outputs commit together: a failure before the renames changes
+ * no target; device and FIFO targets are refused, never replaced. */
+static void test_commit_all(void)
+{
+    char err[512] = "";
+    elm_atomic *a[3];
+    int fd[3];
+    put_file(tpath("one.exr"), "old1");
+    put_file(tpath("two.exr"), "old2");
+    CHECK(elm_atomic_open(tpath("one.exr"), &a[0], &fd[0], err, sizeof err) == ELM_OK);
+    CHECK(elm_atomic_open(tpath("two.exr"), &a[1], &fd[1], err, sizeof err) == ELM_OK);
+    CHECK(elm_atomic_open(tpath("three.exr"), &a[2], &fd[2], err, sizeof err) == ELM_OK);
+    CHECK(write_str(fd[0], "new1") && write_str(fd[1], "new2"));
+    /* the third file's descriptor goes bad: its fsync fails */
+    close(fd[2]);
+    CHECK(elm_atomic_commit_all(a, 3, err, sizeof err) == ELM_ERR_IO && strstr(err, "three.exr"));
+    CHECK(a[0] == NULL && a[1] == NULL && a[2] == NULL);
+    CHECK_MSG(file_is(tpath("one.exr"), "old1") && file_is(tpath("two.exr"), "old2"), "targets replaced");
+    int temps = -1;
+    CHECK_MSG(count_entries(tmpdir, &temps) == 2 && temps == 0, "left: %d temps", temps);
+    unlink(tpath("one.exr"));
+    unlink(tpath("two.exr"));
+    /* a FIFO and a device are not regular files: refused, left alone */
+    CHECK(mkfifo(tpath("fifo.exr"), 0644) == 0);
+    elm_atomic *f = NULL;
+    int ffd;
+    CHECK_MSG(elm_atomic_open(tpath("fifo.exr"), &f, &ffd, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT &&
+              strstr(err, "FIFO") && !f, "%s", err);
+    struct stat sb;
+    CHECK(lstat(tpath("fifo.exr"), &sb) == 0 && S_ISFIFO(sb.st_mode));
+    unlink(tpath("fifo.exr"));
+    CHECK(symlink("/dev/null", tpath("null.exr")) == 0);
+    CHECK(elm_atomic_open(tpath("null.exr"), &f, &ffd, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK(lstat("/dev/null", &sb) == 0 && S_ISCHR(sb.st_mode));
+    unlink(tpath("null.exr"));
+    CHECK(count_entries(tmpdir, NULL) == 0);
 }
 
 int main(void)
@@ -279,11 +336,28 @@ int main(void)
         perror("mkdtemp");
         return 1;
     }
-    test_basic();
-    test_symlink();
-    test_failures();
-    test_table();
-    test_signal();
+    /* the named temps (the fallback), then O_TMPFILE where /tmp has it */
+    for (named = 1; named >= 0; named--) {
+        elm_atomic_use_tmpfile(!named);
+        if (!named) {
+            elm_atomic *probe = NULL;
+            int fd = -1;
+            char err[256];
+            if (elm_atomic_open(tpath("probe"), &probe, &fd, err, sizeof err) == ELM_OK &&
+                !elm_atomic_is_anonymous(probe)) {
+                printf("SKIPPED: no O_TMPFILE in %s: only the named temps were tested\n", tmpdir);
+                elm_atomic_abort(probe);
+                break;
+            }
+            elm_atomic_abort(probe);
+        }
+        test_basic();
+        test_symlink();
+        test_failures();
+        test_table();
+        test_signal();
+        test_commit_all();
+    }
     char cmd[600];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
     if (system(cmd) != 0)

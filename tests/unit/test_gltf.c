@@ -937,8 +937,14 @@ static void test_structure(void)
     /* primitives */
     EXPECT_FAIL(write_text("p1.gltf", doc(NULL, "\"meshes\":[{\"primitives\":[{\"attributes\":{\"POSITION\":0},\"mode\":7}]}]", NULL, NULL, NULL, NULL)),
                 ELM_ERR_INVALID_SCENE, "meshes[0].primitives[0]: mode 7");
-    EXPECT_FAIL(write_text("p2.gltf", doc(NULL, "\"meshes\":[{\"primitives\":[{\"attributes\":{\"NORMAL\":0}}]}]", NULL, NULL, NULL, NULL)),
-                ELM_ERR_INVALID_SCENE, "meshes[0].primitives[0]: POSITION is required");
+    {   /* no POSITION: glTF does not render it; skipped with a warning naming it */
+        elm_scene *ps = load_ok(write_text("p2.gltf", doc(NULL, "\"meshes\":[{\"name\":\"m\\u001b[31m\",\"primitives\":[{\"attributes\":{\"POSITION\":0}},"
+                                                          "{\"attributes\":{\"NORMAL\":0}}]}]", NULL, NULL, NULL, NULL)), -1);
+        CHECK(ps && ps->mesh_count == 1 && ps->meshes[0].primitive_count == 1);
+        CHECK_MSG(strstr(notes, "meshes[0] (\"m\x1b[31m\").primitives[1]: no POSITION attribute: skipped") &&
+                  note_count[1] == 1, "%s", notes);
+        elm_scene_destroy(ps);
+    }
     EXPECT_FAIL(write_text("p3.gltf", doc(NULL, "\"meshes\":[{\"primitives\":[{\"attributes\":{\"POSITION\":0,\"TEXCOORD_0\":2}}]}]",
                                           "\"accessors\":[{\"bufferView\":0,\"componentType\":5126,\"count\":3,\"type\":\"VEC3\"},"
                                           "{\"bufferView\":1,\"componentType\":5123,\"count\":3,\"type\":\"SCALAR\"},"

@@ -1,0 +1,152 @@
+#!/bin/sh
+# Fault injection: a bake and an apply of samples/room.gltf (16^2 maps, a
+# 32x24 frame with masks and a depfile) run again and again under
+# build/tests/libelm-inject.so (tests/faults/inject.cpp), each time with
+# exactly one failing call: the Nth allocation, write, read, open, fsync or
+# rename/link, counted among the calls of one group of objects (elm itself,
+# tinygltf, OpenEXR, OpenImageIO and its codecs, Mesa/LLVM).
+#
+# Every run must end either
+#   - in success (exit 0) with outputs byte-identical to a clean run, or
+#   - in a clean error: an exit code of cli/common.h (1..6), a message
+#     "elm-bake: ..." / "elm-apply: ..." on stderr, an output directory as
+#     it was before (no file, no temp), and no sanitizer report,
+# never in a signal, a timeout, or a sanitizer report (under make asan).
+# Short writes, short reads and EINTR (every other call) must succeed.
+#
+# Usage: tests/faults/run.sh BUILD_DIR [quick|full]
+#   quick (default; what make test and make asan run): for each kind of
+#         fault the first and the last call and ELM_FAULTS_EACH (default 3)
+#         spread evenly between (all when there are few); the third-party
+#         groups ELM_FAULTS_LIB (default 0) between their first and last.
+#   full: every N of elm's own calls, ELM_FAULTS_LIB (default 40) points
+#         in each third-party group.
+# ELM_FAULTS_KINDS="alloc write ..." limits the kinds, PROGS="bake" the programs.
+# Prints "faults: N passed, M failed" last, like the other CLI tests.
+. tests/cli/lib.inc
+MODE=${2:-${ELM_FAULTS_MODE:-quick}}
+APPLY="$B/elm-apply"
+INJ="$B/tests/libelm-inject.so"
+[ -f "$INJ" ] || INJ="$ROOT/build/tests/libelm-inject.so"
+if [ "$MODE" = full ]; then EACH=${ELM_FAULTS_EACH:-100000}; LIB=${ELM_FAULTS_LIB:-40}
+else EACH=${ELM_FAULTS_EACH:-3}; LIB=${ELM_FAULTS_LIB:-0}; fi
+if [ ! -f "$INJ" ]; then
+    bad "no $INJ (make builds it)"
+    summary faults
+    exit
+fi
+SCENE=$ROOT/samples/room.gltf
+ELM_GROUP="exe,elm-oiio"
+# under ASan the injector must come first, ahead of the runtime
+export ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}verify_asan_link_order=0"
+
+# ---- the clean runs: references and call counts
+REF=$T/ref
+mkdir -p "$REF/maps" "$REF/masks"
+bake_cmd() {   # bake_cmd DIR
+    echo "$BAKE" -q --size 16 -j 1 -M "$1/maps.d" -o "$1/maps/" "$SCENE"
+}
+apply_cmd() {  # apply_cmd DIR
+    echo "$APPLY" -q --size 32x24 -j 1 --masks "$1/masks" -M "$1/frame.d" -o "$1/frame.png" "$SCENE" \
+        "$REF/maps/Spot.exr" "$REF/maps/Bulb.exr"
+}
+# shellcheck disable=SC2046
+if ! $(bake_cmd "$REF") 2>"$T/err" || ! $(apply_cmd "$REF") 2>>"$T/err"; then
+    bad "the clean runs failed"; cat "$T/err" >&2
+    summary faults
+    exit
+fi
+(cd "$REF" && find . -type f ! -name '*.d' | sort) >"$T/ref.list"
+check "the clean runs made 2 maps, a frame and 2 masks" test "$(wc -l <"$T/ref.list")" -eq 5
+
+count() {      # count PROG KIND SCOPE: calls of KIND from SCOPE in a clean run
+    d=$T/count; rm -rf "$d"; mkdir -p "$d/maps" "$d/masks"; rm -f "$T/log"
+    # shellcheck disable=SC2046
+    ELM_FAULT_SCOPE=$3 ELM_FAULT_LOG=$T/log LD_PRELOAD=$INJ $($1_cmd "$d") >/dev/null 2>&1
+    sed -n "s/^$2 //p" "$T/log"
+}
+
+# The N's to try out of 1..total: all, or up to EACH spread out.
+points() {     # points TOTAL EACH
+    awk -v t="$1" -v e="$2" 'BEGIN {
+        if (t <= e + 2) { for (i = 1; i <= t; i++) print i; exit }
+        print 1; print t
+        for (k = 1; k <= e; k++) print int(1 + k * (t - 1) / (e + 1))
+    }' | sort -n | uniq
+}
+
+runs=0; crashes=0
+one() {        # one PROG KIND N WHAT SCOPE
+    prog=$1 kind=$2 n=$3 what=$4 scope=$5
+    d=$T/run; rm -rf "$d"; mkdir -p "$d/maps" "$d/masks"; rm -f "$T/log"
+    # shellcheck disable=SC2046
+    ELM_FAULT="$kind:$n:$what" ELM_FAULT_SCOPE=$scope ELM_FAULT_LOG=$T/log LD_PRELOAD=$INJ \
+        timeout 120 $(${prog}_cmd "$d") >"$T/out" 2>"$T/err"
+    rc=$?
+    runs=$((runs + 1))
+    where=$(sed -n 's/^injected //p' "$T/log" 2>/dev/null)
+    label="$prog $kind:$n:$what [$scope] (${where:-not reached})"
+    if grep -q 'Sanitizer' "$T/err"; then
+        bad "$label: sanitizer report"; grep -m 3 -E 'Sanitizer|#[0-4] ' "$T/err" | sed 's/^/  /' >&2; return
+    fi
+    if [ "$rc" -gt 6 ]; then
+        crashes=$((crashes + 1))
+        bad "$label: exit $rc (signal or timeout)"; tail -n 3 "$T/err" | sed 's/^/  stderr: /' >&2; return
+    fi
+    if [ "$rc" -eq 0 ]; then
+        for f in $(cat "$T/ref.list"); do
+            [ "$prog" = bake ] && case $f in ./maps/*) ;; *) continue ;; esac
+            [ "$prog" = apply ] && case $f in ./maps/*) continue ;; esac
+            if ! cmp -s "$REF/$f" "$d/$f"; then bad "$label: exit 0 but $f differs from the clean run"; return; fi
+        done
+        ok; return
+    fi
+    case $what in short|EINTR)
+        bad "$label: exit $rc: a short transfer or EINTR must be retried"; head -n 2 "$T/err" | sed 's/^/  stderr: /' >&2
+        return ;;
+    esac
+    if ! grep -q "^elm-$prog: ..*" "$T/err"; then
+        bad "$label: exit $rc without a message"; head -n 3 "$T/err" | sed 's/^/  stderr: /' >&2; return
+    fi
+    left=$(cd "$d" && find . ! -type d | head -n 3)
+    if [ -n "$left" ]; then bad "$label: exit $rc but left $left"; return; fi
+    ok
+}
+
+walk() {       # walk PROG KIND WHAT SCOPE EACH
+    case " ${ELM_FAULTS_KINDS:-$2} " in *" $2 "*) ;; *) return ;; esac
+    total=$(count "$1" "$2" "$4")
+    [ -z "$total" ] && total=0
+    t0=$(date +%s)
+    r0=$runs
+    for n in $(points "$total" "$5"); do
+        one "$1" "$2" "$n" "$3" "$4"
+    done
+    echo "$1 $2:$3 [$4]: $((runs - r0)) of $total calls tried, $(( $(date +%s) - t0 )) s" >&2
+}
+
+for prog in ${PROGS:-bake apply}; do
+    walk $prog alloc ENOMEM "$ELM_GROUP" "$EACH"
+    walk $prog write ENOSPC "$ELM_GROUP" "$EACH"
+    walk $prog write EIO "$ELM_GROUP" 0
+    walk $prog write short "$ELM_GROUP" 0
+    walk $prog read EIO "$ELM_GROUP" "$EACH"
+    walk $prog read short "$ELM_GROUP" 0
+    walk $prog dlopen ENOMEM "$ELM_GROUP" "$EACH"
+    walk $prog open EMFILE "$ELM_GROUP" "$EACH"
+    walk $prog fsync EIO "$ELM_GROUP" "$EACH"
+    walk $prog link ENOSPC "$ELM_GROUP" "$EACH"
+    for k in write read; do
+        case " ${ELM_FAULTS_KINDS:-$k} " in *" $k "*) ;; *) continue ;; esac
+        one $prog $k every EINTR "$ELM_GROUP"
+    done
+    walk $prog alloc ENOMEM tinygltf "$LIB"
+    walk $prog alloc ENOMEM OpenEXR "$LIB"
+    walk $prog alloc ENOMEM "OpenImageIO,libpng,libjpeg" "$LIB"
+    # Mesa and LLVM (llvmpipe): several hundred thousand allocations; in the
+    # full mode only (see the report of ELM_FAULTS_MODE=full in LIMITS).
+    [ "$MODE" = full ] && walk $prog alloc ENOMEM "OSMesa,gallium,LLVM,glapi" "$LIB"
+done
+check "the faults ran ($runs runs)" test "$runs" -gt 60
+echo "$runs fault runs ($MODE), $crashes ended in a signal or timeout" >&2
+summary faults
