@@ -238,6 +238,29 @@ static void on_signal(int sig)
     raise(sig);
 }
 
+/* A crash (in practice: a library that aborts or dereferences NULL when
+ * an allocation fails, e.g. LLVM's "out of memory" handler or a
+ * std::bad_alloc that escapes a noexcept function): named temps are
+ * removed, one line says so, and the process dies by the same signal.
+ * async-signal-safe: write(2), unlink(2), raise(3). */
+static void on_crash(int sig)
+{
+    elm_atomic_cleanup_all();
+    char msg[200];
+    size_t n = 0;
+    const char *parts[] = { cli_prog, ": fatal: ",
+                            sig == SIGABRT ? "aborted" : sig == SIGSEGV ? "segmentation fault"
+                            : sig == SIGBUS ? "bus error" : sig == SIGFPE ? "arithmetic exception"
+                            : "illegal instruction",
+                            " (inside a library; out of memory?): no output was written\n" };
+    for (size_t i = 0; i < sizeof parts / sizeof parts[0]; i++)
+        for (const char *p = parts[i]; *p && n < sizeof msg; p++)
+            msg[n++] = *p;
+    (void)!write(2, msg, n);
+    signal(sig, SIG_DFL);
+    raise(sig);
+}
+
 void cli_install_signals(void)
 {
     struct sigaction sa;
@@ -247,6 +270,14 @@ void cli_install_signals(void)
     const int sigs[] = { SIGINT, SIGTERM, SIGHUP, SIGQUIT };
     for (size_t i = 0; i < sizeof sigs / sizeof sigs[0]; i++)
         sigaction(sigs[i], &sa, NULL);
+#ifndef __SANITIZE_ADDRESS__
+    /* (under AddressSanitizer its own report is worth more) */
+    sa.sa_handler = on_crash;
+    sa.sa_flags = SA_RESETHAND;
+    const int crashes[] = { SIGABRT, SIGSEGV, SIGBUS, SIGFPE, SIGILL };
+    for (size_t i = 0; i < sizeof crashes / sizeof crashes[0]; i++)
+        sigaction(crashes[i], &sa, NULL);
+#endif
     /* A closed pipe is an error we report, not a silent death; so is a
      * file-size limit (ulimit -f): write then fails with EFBIG and the
      * temp file is removed like on any other write error. */

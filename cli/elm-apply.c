@@ -547,7 +547,7 @@ int main(int argc, char **argv)
         st = elm_atomic_open(vj->path, &vj->out, &vj->fd, err, sizeof err);
         if (st != ELM_OK) {
             cli_error("%s", err);
-            rc = EXIT_OUTPUT;
+            rc = st == ELM_ERR_LIMIT || st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
             goto done;
         }
         cli_paths_add(&targets, vj->path);
@@ -573,7 +573,7 @@ int main(int argc, char **argv)
                 st = elm_atomic_open(vj->mask_paths[i], &vj->mask_out[i], &vj->mask_fd[i], err, sizeof err);
                 if (st != ELM_OK) {
                     cli_error("%s", err);
-                    rc = EXIT_OUTPUT;
+                    rc = st == ELM_ERR_LIMIT || st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
                     goto done;
                 }
                 cli_paths_add(&targets, vj->mask_paths[i]);

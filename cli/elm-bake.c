@@ -479,7 +479,7 @@ int main(int argc, char **argv)
         st = elm_atomic_open(jobs[i].path, &jobs[i].out, &jobs[i].fd, err, sizeof err);
         if (st != ELM_OK) {
             cli_error("%s", err);
-            rc = EXIT_OUTPUT;
+            rc = st == ELM_ERR_LIMIT || st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
             goto done;
         }
     }

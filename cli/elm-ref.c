@@ -307,7 +307,7 @@ int main(int argc, char **argv)
     st = elm_atomic_open(out, &img_out, &img_fd, err, sizeof err);
     if (st != ELM_OK) {
         cli_error("%s", err);
-        rc = EXIT_OUTPUT;
+        rc = st == ELM_ERR_LIMIT || st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
         goto done;
     }
     size_t npx = (size_t)W * H;
@@ -355,7 +355,7 @@ int main(int argc, char **argv)
             st = elm_atomic_open(mask_paths[i], &mask_out[i], &mask_fd[i], err, sizeof err);
             if (st != ELM_OK) {
                 cli_error("%s", err);
-                rc = EXIT_OUTPUT;
+                rc = st == ELM_ERR_LIMIT || st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
                 goto done;
             }
         }

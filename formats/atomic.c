@@ -306,6 +306,9 @@ elm_status elm_atomic_open(const char *final_path, elm_atomic **out, int *out_fd
     if (a->fd < 0) {
         if (e == ENOMEM && err && err_size)
             snprintf(err, err_size, "%s: out of memory", final_path);
+        else if ((e == EMFILE || e == ENFILE) && err && err_size)
+            snprintf(err, err_size, "%s: cannot create a temporary file in the output directory: %s (every "
+                     "output holds a descriptor until the run ends: raise ulimit -n)", final_path, strerror(e));
         else
             set_errf(err, err_size, final_path, "cannot create a temporary file in the output directory", e);
         atomic_free(a);

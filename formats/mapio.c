@@ -132,7 +132,18 @@ elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **ou
         return ELM_ERR_LIMIT;
     }
     uint8_t magic[8] = {0};
-    ssize_t got = pread(fd, magic, sizeof magic, 0);
+    ssize_t got = 0;
+    while (got < (ssize_t)sizeof magic) {    /* EINTR and short reads retried */
+        ssize_t r = pread(fd, magic + got, sizeof magic - (size_t)got, got);
+        if (r < 0 && errno == EINTR)
+            continue;
+        if (r <= 0) {
+            if (r < 0)
+                got = -1;
+            break;
+        }
+        got += r;
+    }
     if (got < 0) {
         snprintf(err, err_size, "%s: %s", path, strerror(errno));
         close(fd);

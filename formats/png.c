@@ -185,6 +185,24 @@ static uint32_t crc_update(uint32_t crc, const uint8_t *p, size_t n)
         crc = crc_table[(crc ^ p[i]) & 0xffu] ^ (crc >> 8);
     return crc;
 }
+/* pread of n bytes at off, retried after EINTR and short reads: the count
+ * read (less than n only at the end of the file), or -1 with errno. */
+static ssize_t pread_all(int fd, void *buf, size_t n, off_t off)
+{
+    size_t done = 0;
+    while (done < n) {
+        ssize_t r = pread(fd, (uint8_t *)buf + done, n - done, off + (off_t)done);
+        if (r < 0 && errno == EINTR)
+            continue;
+        if (r < 0)
+            return -1;
+        if (r == 0)
+            break;
+        done += (size_t)r;
+    }
+    return (ssize_t)done;
+}
+
 
 /* Walks the chunk structure (lengths, CRCs, IHDR first, IDAT, IEND) before
  * libpng sees the file: libpng reports a truncated or corrupt file on
@@ -198,7 +216,7 @@ static elm_status png_check_chunks(int fd, uint64_t file_size, const char *path,
     uint8_t buf[65536];
     for (;;) {
         uint8_t hdr[8];
-        if (off + 12 > file_size || pread(fd, hdr, 8, (off_t)off) != 8) {
+        if (off + 12 > file_size || pread_all(fd, hdr, 8, (off_t)off) != 8) {
             snprintf(err, err_size, "%s: truncated PNG (no IEND chunk)", path);
             return ELM_ERR_PARSE;
         }
@@ -224,7 +242,7 @@ static elm_status png_check_chunks(int fd, uint64_t file_size, const char *path,
         uint64_t pos = off + 8, end = off + 8 + len;
         while (pos < end) {
             size_t want = end - pos > sizeof buf ? sizeof buf : (size_t)(end - pos);
-            ssize_t n = pread(fd, buf, want, (off_t)pos);
+            ssize_t n = pread_all(fd, buf, want, (off_t)pos);
             if (n <= 0) {
                 snprintf(err, err_size, "%s: %s", path, n < 0 ? strerror(errno) : "short read");
                 return ELM_ERR_IO;
@@ -233,7 +251,7 @@ static elm_status png_check_chunks(int fd, uint64_t file_size, const char *path,
             pos += (uint64_t)n;
         }
         uint8_t crcb[4];
-        if (pread(fd, crcb, 4, (off_t)end) != 4) {
+        if (pread_all(fd, crcb, 4, (off_t)end) != 4) {
             snprintf(err, err_size, "%s: truncated PNG", path);
             return ELM_ERR_PARSE;
         }
@@ -262,7 +280,7 @@ elm_status elm_png_read(int fd, uint64_t file_size, const char *path,
     *out_map = NULL;
     /* The IHDR, checked before anything decodes a pixel. */
     uint8_t head[33];
-    ssize_t got = file_size >= sizeof head ? pread(fd, head, sizeof head, 0) : 0;
+    ssize_t got = file_size >= sizeof head ? pread_all(fd, head, sizeof head, 0) : 0;
     if (got != (ssize_t)sizeof head || be32(head + 8) != 13 || memcmp(head + 12, "IHDR", 4) != 0) {
         snprintf(err, err_size, "%s: truncated or invalid PNG (no IHDR)", path);
         return ELM_ERR_PARSE;

@@ -10,17 +10,20 @@
 #   - in success (exit 0) with outputs byte-identical to a clean run, or
 #   - in a clean error: an exit code of cli/common.h (1..6), a message
 #     "elm-bake: ..." / "elm-apply: ..." on stderr, an output directory as
-#     it was before (no file, no temp), and no sanitizer report,
+#     it was before (no file, no temp; only a failed rename or directory
+#     sync, the last step, may leave the outputs renamed before it, each
+#     complete), and no sanitizer report,
 # never in a signal, a timeout, or a sanitizer report (under make asan).
 # Short writes, short reads and EINTR (every other call) must succeed.
 #
 # Usage: tests/faults/run.sh BUILD_DIR [quick|full]
-#   quick (default; what make test and make asan run): for each kind of
-#         fault the first and the last call and ELM_FAULTS_EACH (default 3)
-#         spread evenly between (all when there are few); the third-party
-#         groups ELM_FAULTS_LIB (default 0) between their first and last.
-#   full: every N of elm's own calls, ELM_FAULTS_LIB (default 40) points
-#         in each third-party group.
+#   quick (default; what make test and make asan run): the allocations
+#         at the first and the last call and ELM_FAULTS_EACH (default 2)
+#         spread evenly between; the other kinds at their first and last
+#         call; each third-party group's first allocation.
+#   full (make faults): every N of elm's own calls, ELM_FAULTS_LIB
+#         (default 40) points in each third-party group, and a sample of
+#         Mesa/LLVM's allocations, reported as THIRD-PARTY lines.
 # ELM_FAULTS_KINDS="alloc write ..." limits the kinds, PROGS="bake" the programs.
 # Prints "faults: N passed, M failed" last, like the other CLI tests.
 . tests/cli/lib.inc
@@ -29,7 +32,7 @@ APPLY="$B/elm-apply"
 INJ="$B/tests/libelm-inject.so"
 [ -f "$INJ" ] || INJ="$ROOT/build/tests/libelm-inject.so"
 if [ "$MODE" = full ]; then EACH=${ELM_FAULTS_EACH:-100000}; LIB=${ELM_FAULTS_LIB:-40}
-else EACH=${ELM_FAULTS_EACH:-3}; LIB=${ELM_FAULTS_LIB:-0}; fi
+else EACH=${ELM_FAULTS_EACH:-2}; LIB=${ELM_FAULTS_LIB:-0}; fi
 if [ ! -f "$INJ" ]; then
     bad "no $INJ (make builds it)"
     summary faults
@@ -108,8 +111,17 @@ one() {        # one PROG KIND N WHAT SCOPE
     if ! grep -q "^elm-$prog: ..*" "$T/err"; then
         bad "$label: exit $rc without a message"; head -n 3 "$T/err" | sed 's/^/  stderr: /' >&2; return
     fi
-    left=$(cd "$d" && find . ! -type d | head -n 3)
-    if [ -n "$left" ]; then bad "$label: exit $rc but left $left"; return; fi
+    left=$(cd "$d" && find . ! -type d | sort)
+    if [ -n "$left" ]; then
+        # The renames are the last step and cannot be undone: a failed
+        # rename or directory sync may leave the outputs renamed before
+        # it, each one complete (elm-bake(1)). Anything else is a defect.
+        case $kind in link|fsync) ;; *) bad "$label: exit $rc but left $(echo $left)"; return ;; esac
+        for f in $left; do
+            case $f in *.d) continue ;; */.*) bad "$label: exit $rc but left a temp $f"; return ;; esac
+            if ! cmp -s "$REF/$f" "$d/$f"; then bad "$label: exit $rc and left $f, not the complete output"; return; fi
+        done
+    fi
     ok
 }
 
@@ -125,28 +137,48 @@ walk() {       # walk PROG KIND WHAT SCOPE EACH
     echo "$1 $2:$3 [$4]: $((runs - r0)) of $total calls tried, $(( $(date +%s) - t0 )) s" >&2
 }
 
+# quick: what `make test` can afford (each run that gets past the load pays
+# for an OSMesa context, about a second of CPU); full: every point.
+if [ "$MODE" = full ]; then IO=$EACH; else IO=0; fi
 for prog in ${PROGS:-bake apply}; do
     walk $prog alloc ENOMEM "$ELM_GROUP" "$EACH"
-    walk $prog write ENOSPC "$ELM_GROUP" "$EACH"
+    walk $prog write ENOSPC "$ELM_GROUP" "$IO"
     walk $prog write EIO "$ELM_GROUP" 0
     walk $prog write short "$ELM_GROUP" 0
-    walk $prog read EIO "$ELM_GROUP" "$EACH"
+    walk $prog read EIO "$ELM_GROUP" "$IO"
     walk $prog read short "$ELM_GROUP" 0
-    walk $prog dlopen ENOMEM "$ELM_GROUP" "$EACH"
-    walk $prog open EMFILE "$ELM_GROUP" "$EACH"
-    walk $prog fsync EIO "$ELM_GROUP" "$EACH"
-    walk $prog link ENOSPC "$ELM_GROUP" "$EACH"
+    walk $prog open EMFILE "$ELM_GROUP" "$IO"
+    walk $prog fsync EIO "$ELM_GROUP" "$IO"
+    walk $prog link ENOSPC "$ELM_GROUP" "$IO"
+    walk $prog dlopen ENOMEM "$ELM_GROUP" 0
     for k in write read; do
         case " ${ELM_FAULTS_KINDS:-$k} " in *" $k "*) ;; *) continue ;; esac
         one $prog $k every EINTR "$ELM_GROUP"
     done
-    walk $prog alloc ENOMEM tinygltf "$LIB"
-    walk $prog alloc ENOMEM OpenEXR "$LIB"
-    walk $prog alloc ENOMEM "OpenImageIO,libpng,libjpeg" "$LIB"
-    # Mesa and LLVM (llvmpipe): several hundred thousand allocations; in the
-    # full mode only (see the report of ELM_FAULTS_MODE=full in LIMITS).
-    [ "$MODE" = full ] && walk $prog alloc ENOMEM "OSMesa,gallium,LLVM,glapi" "$LIB"
+    # third-party libraries: their first allocation in quick mode (they
+    # must turn a failure into an error elm reports), LIB points in full
+    for lib in tinygltf OpenEXR "OpenImageIO,libpng,libjpeg"; do
+        if [ "$MODE" = full ]; then walk $prog alloc ENOMEM "$lib" "$LIB"; else one $prog alloc 1 ENOMEM "$lib"; fi
+    done
+    # Mesa and LLVM (llvmpipe): several hundred thousand allocations, and
+    # they abort or crash on a failed one (LLVM's "out of memory" handler,
+    # std::bad_alloc through noexcept code, NULL dereferences): elm cannot
+    # turn that into an error exit; its crash handler removes named temps
+    # and says so. Sampled in the full mode, reported, not counted as
+    # failures of elm.
+    if [ "$MODE" = full ] && { [ -z "$ELM_FAULTS_KINDS" ] || case " $ELM_FAULTS_KINDS " in *" alloc "*) true ;; *) false ;; esac; }; then
+        total=$(count $prog alloc "OSMesa,gallium,LLVM,glapi")
+        for n in $(points "${total:-0}" "$LIB"); do
+            d=$T/run; rm -rf "$d"; mkdir -p "$d/maps" "$d/masks"
+            # shellcheck disable=SC2046
+            ELM_FAULT="alloc:$n:ENOMEM" ELM_FAULT_SCOPE="OSMesa,gallium,LLVM,glapi" LD_PRELOAD=$INJ \
+                timeout 120 $(${prog}_cmd "$d") >/dev/null 2>"$T/err"
+            rc=$?
+            left=$(cd "$d" && find . ! -type d | head -n 1)
+            echo "THIRD-PARTY: $prog alloc:$n:ENOMEM [Mesa/LLVM of $total]: exit $rc${left:+, left $left}: $(grep -v '^ *$' "$T/err" | head -n 1)" >&2
+        done
+    fi
 done
-check "the faults ran ($runs runs)" test "$runs" -gt 60
+check "the faults ran ($runs runs)" test "$runs" -gt 30
 echo "$runs fault runs ($MODE), $crashes ended in a signal or timeout" >&2
 summary faults
