@@ -10,7 +10,11 @@ APPLY="$B/elm-apply"
 REFCLI="$B/elm-ref"
 INJ="$B/tests/libelm-inject.so"
 SAMPLE=$ROOT/samples/room.gltf
-export ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}verify_asan_link_order=0"
+# the injector cannot run under AddressSanitizer (tests/faults/run.sh)
+if ldd "$BAKE" 2>/dev/null | grep -q libasan; then
+    echo "SKIPPED: AddressSanitizer build: the cases with injected faults did not run" >&2
+    INJ=/nonexistent
+fi
 
 if ! command -v python3 >/dev/null 2>&1; then
     echo "SKIPPED: python3 not found: tests/faults/gen.py did not run" >&2
@@ -42,7 +46,7 @@ if [ -f "$INJ" ]; then
     expect_err "elm-oiio.so: Cannot allocate memory"
     check "dlopen ENOMEM: not reported as missing" sh -c "! grep -q 'No such file' '$T/err'"
     check "dlopen ENOMEM: output directory untouched" empty "$T/oom"
-else
+elif [ "$INJ" != /nonexistent ]; then
     bad "no $INJ (make builds it)"
 fi
 # an elm-oiio.so beside the program that is no shared object: the loader's

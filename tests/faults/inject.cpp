@@ -78,7 +78,7 @@ __thread int busy;              // inside the injector: do not count
 
 // A small arena for the allocations dlsym may make before the real
 // allocator is known; never handed back.
-alignas(16) char arena[1 << 14];
+alignas(16) char arena[1 << 20];
 size_t arena_used;
 
 typedef void *(*malloc_fn)(size_t);
@@ -115,7 +115,9 @@ int in_arena(const void *p)
 
 void resolve(void)
 {
-    if (real_malloc || resolving)
+    // retried until all four are known: under AddressSanitizer the first
+    // calls come from its own start-up, before RTLD_NEXT can find them
+    if ((real_malloc && real_calloc && real_realloc && real_free) || resolving)
         return;
     resolving = 1;
     real_calloc = (calloc_fn)dlsym(RTLD_NEXT, "calloc");
@@ -327,18 +329,20 @@ extern "C" {
 void *malloc(size_t n)
 {
     resolve();
-    if (!real_malloc)
+    malloc_fn f = real_malloc;
+    if (!f)
         return arena_alloc(n);
     alloc_size = n;
     if (should_fail(K_ALLOC, RET))
         return NULL;
-    return real_malloc(n);
+    return f(n);
 }
 
 void *calloc(size_t a, size_t b)
 {
     resolve();
-    if (!real_calloc) {
+    calloc_fn f = real_calloc;
+    if (!f) {
         void *p = arena_alloc(a * b);
         if (p)
             memset(p, 0, a * b);
@@ -347,7 +351,7 @@ void *calloc(size_t a, size_t b)
     alloc_size = a * b;
     if (should_fail(K_ALLOC, RET))
         return NULL;
-    return real_calloc(a, b);
+    return f(a, b);
 }
 
 void *realloc(void *p, size_t n)
@@ -360,15 +364,18 @@ void *realloc(void *p, size_t n)
         return q;
     }
     alloc_size = n;
+    realloc_fn f = real_realloc;
+    if (!f)
+        return NULL;
     if (should_fail(K_ALLOC, RET))
         return NULL;
-    return real_realloc(p, n);
+    return f(p, n);
 }
 
 void free(void *p)
 {
     resolve();
-    if (!p || in_arena(p))
+    if (!p || in_arena(p) || !real_free)
         return;
     real_free(p);
 }

@@ -33,9 +33,17 @@ INJ="$B/tests/libelm-inject.so"
 [ -f "$INJ" ] || INJ="$ROOT/build/tests/libelm-inject.so"
 if [ "$MODE" = full ]; then EACH=${ELM_FAULTS_EACH:-100000}; LIB=${ELM_FAULTS_LIB:-40}
 else EACH=${ELM_FAULTS_EACH:-2}; LIB=${ELM_FAULTS_LIB:-0}; fi
+if ldd "$BAKE" 2>/dev/null | grep -q libasan; then
+    # An LD_PRELOAD allocator ahead of AddressSanitizer's runtime crashes in
+    # the runtime's own start-up (measured: SIGSEGV before main), and behind
+    # it sees no call: the tier needs an uninstrumented build.
+    echo "SKIPPED: $BAKE is built with AddressSanitizer: the fault injector cannot run under it" >&2
+    summary inject
+    exit
+fi
 if [ ! -f "$INJ" ]; then
     bad "no $INJ (make builds it)"
-    summary faults
+    summary inject
     exit
 fi
 SCENE=$ROOT/samples/room.gltf
@@ -56,7 +64,7 @@ apply_cmd() {  # apply_cmd DIR
 # shellcheck disable=SC2046
 if ! $(bake_cmd "$REF") 2>"$T/err" || ! $(apply_cmd "$REF") 2>>"$T/err"; then
     bad "the clean runs failed"; cat "$T/err" >&2
-    summary faults
+    summary inject
     exit
 fi
 (cd "$REF" && find . -type f ! -name '*.d' | sort) >"$T/ref.list"
@@ -181,4 +189,4 @@ for prog in ${PROGS:-bake apply}; do
 done
 check "the faults ran ($runs runs)" test "$runs" -gt 30
 echo "$runs fault runs ($MODE), $crashes ended in a signal or timeout" >&2
-summary faults
+summary inject
