@@ -210,14 +210,7 @@ static void print_light_json(const job *j)
     const elm_light *l = j->light;
     const elm_bake_params *p = &j->params;
     printf("{\"name\":\"");
-    for (const char *c = l->name; *c; c++) {
-        if (*c == '"' || *c == '\\')
-            printf("\\%c", *c);
-        else if ((unsigned char)*c < 0x20)
-            printf("\\u%04x", *c);
-        else
-            putchar(*c);
-    }
+    cli_escape(stdout, l->name, strlen(l->name), CLI_ESC_JSON);
     printf("\",\"type\":\"%s\",\"color\":[%.9g,%.9g,%.9g],\"intensity\":%.9g,\"range\":", type_name(l->type),
            l->color[0], l->color[1], l->color[2], l->intensity);
     if (l->range > 0) printf("%.9g", l->range); else printf("null");
@@ -231,9 +224,11 @@ static void print_light_json(const job *j)
     printf(",\"far\":");
     if (p->far_plane > 0) printf("%.17g", p->far_plane); else printf("\"fit\"");
     printf(",\"bias\":{\"constant\":%.9g,\"slope\":%.9g,\"absolute\":%.9g},\"ambient\":[%.9g,%.9g,%.9g],"
-           "\"format\":\"%s\",\"output\":\"%s\"}}\n",
+           "\"format\":\"%s\",\"output\":\"",
            p->bias_constant, p->bias_slope, p->bias_absolute, p->ambient[0], p->ambient[1], p->ambient[2],
-           format_name(j->def.format), j->path);
+           format_name(j->def.format));
+    cli_escape(stdout, j->path, strlen(j->path), CLI_ESC_JSON);
+    printf("\"}}\n");
 }
 
 
@@ -376,8 +371,8 @@ int main(int argc, char **argv)
         case O_NO_PROGRESS: progress = 0; break;
         case 'q': cli_verbosity = 0; break;
         case 'v': cli_verbosity = 2; break;
-        case 'h': usage(stdout); return EXIT_OK;
-        case 'V': printf("elm-bake %s (ELM format %d)\n", ELM_VERSION_STRING, ELM_FORMAT_VERSION); return EXIT_OK;
+        case 'h': usage(stdout); return cli_stdout_done();
+        case 'V': printf("elm-bake %s (ELM format %d)\n", ELM_VERSION_STRING, ELM_FORMAT_VERSION); return cli_stdout_done();
         default: usage(stderr); return EXIT_USAGE;
         }
     }
@@ -439,7 +434,7 @@ int main(int argc, char **argv)
                          ELM_GLTF_SKIP_EMISSIVE | (list ? ELM_GLTF_SKIP_BASE_COLOR : 0u) };
     elm_limits_resolve(&limits);
     gd.limits = limits;
-    cli_paths deps = { NULL, 0, 0 }, targets = { NULL, 0, 0 };
+    cli_paths deps = { NULL, 0, 0, 0 }, targets = { NULL, 0, 0, 0 };
     gd.file_fn = cli_paths_collect;
     gd.file_user = &deps;
     elm_scene *scene = NULL;
@@ -719,7 +714,7 @@ int main(int argc, char **argv)
         cli_paths_add(&targets, j->path);
     }
     if (!todo) {
-        if (depfile && !cli_depfile_write(depfile, &targets, &deps))
+        if (depfile && !cli_depfile_commit(depfile, &targets, &deps))
             rc = EXIT_OUTPUT;
         goto done;
     }
@@ -735,23 +730,27 @@ int main(int argc, char **argv)
         st = elm_atomic_open(jobs[i].path, &jobs[i].out, &jobs[i].fd, err, sizeof err);
         if (st != ELM_OK) {
             cli_error("%s", err);
-            rc = EXIT_OUTPUT;
+            rc = st == ELM_ERR_LIMIT || st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
             goto done;
         }
     }
 
     elm_context_desc cd = { log, threads > 2 ? 2 : threads, cli_meter_progress() };
+    unsigned errs = cli_error_count;
     t_context = cli_now();
     st = paper ? elm_paper_create(&cd, &pctx) : elm_context_create(&cd, &ctx);
     t_context = cli_now() - t_context;
     if (st != ELM_OK) {
-        rc = EXIT_RENDER;
+        cli_fail(st, errs, "cannot create the OpenGL context (OSMesa)");
+        rc = st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_RENDER;
         goto done;
     }
     cli_info("context: %.3f s", t_context);
     t_upload = cli_now();
+    errs = cli_error_count;
     st = paper ? ELM_OK : elm_context_upload(ctx, scene);
     if (st != ELM_OK) {
+        cli_fail(st, errs, "cannot upload the scene to OpenGL");
         rc = cli_exit_for(st);
         goto done;
     }
@@ -849,29 +848,50 @@ int main(int argc, char **argv)
     cli_meter_end();
     t_lights = cli_now() - t_lights;
     t_commit = cli_now();
-    /* Everything baked: make the outputs appear. */
-    for (int i = 0; i < njobs && !to_stdout; i++) {
-        if (jobs[i].skip)
-            continue;
-        st = elm_atomic_commit(jobs[i].out, err, sizeof err);
-        jobs[i].out = NULL;
-        if (st != ELM_OK) {
-            cli_error("%s", err);
-            rc = EXIT_OUTPUT;
+    /* Everything baked: make the outputs (and the depfile) appear, all
+     * together; then the report, which describes them. */
+    if (!to_stdout) {
+        elm_atomic **outs = calloc((size_t)njobs + 1, sizeof *outs);
+        size_t nout = 0;
+        if (!outs) {
+            cli_error("out of memory");
+            rc = EXIT_LIMIT;
             goto done;
         }
-        if (cli_verbosity >= 2)
-            cli_info("wrote %s", jobs[i].path);
-        cli_paths_add(&targets, jobs[i].path);
+        for (int i = 0; i < njobs; i++)
+            if (!jobs[i].skip)      /* skipped ones are targets already */
+                cli_paths_add(&targets, jobs[i].path);
+        if (report_path && strcmp(report_path, "-") != 0)
+            cli_paths_add(&targets, report_path);
+        for (int i = 0; i < njobs; i++)
+            if (!jobs[i].skip) {
+                outs[nout++] = jobs[i].out;
+                jobs[i].out = NULL;
+            }
+        if (depfile && !cli_depfile_write(depfile, &targets, &deps, &outs[nout])) {
+            for (size_t k = 0; k < nout; k++)
+                elm_atomic_abort(outs[k]);
+            free(outs);
+            rc = targets.failed || deps.failed ? EXIT_LIMIT : EXIT_OUTPUT;
+            goto done;
+        }
+        if (depfile)
+            nout++;
+        st = elm_atomic_commit_all(outs, nout, err, sizeof err);
+        free(outs);
+        if (st != ELM_OK) {
+            cli_error("%s", err);
+            rc = st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
+            goto done;
+        }
+        for (int i = 0; i < njobs; i++)
+            if (!jobs[i].skip && cli_verbosity >= 2)
+                cli_info("wrote %s", jobs[i].path);
     }
     if (report_path) {
-        if (strcmp(report_path, "-") != 0)
-            cli_paths_add(&targets, report_path);
         if (!write_report(&report, scene, jobs, njobs, scene_path, t_load, t_decode, t_upload, cli_now() - t_start))
             rc = EXIT_OUTPUT;
     }
-    if (rc == EXIT_OK && depfile && !cli_depfile_write(depfile, &targets, &deps))
-        rc = EXIT_OUTPUT;
     t_commit = cli_now() - t_commit;
 
 done:
@@ -896,5 +916,5 @@ done:
                  t_before_main, t_load, t_context, t_upload, t_lights, t_commit, t_exit,
                  main_s - t_load - t_context - t_upload - t_lights - t_commit - t_exit);
     }
-    return rc;
+    return cli_exit(rc);
 }

@@ -1,10 +1,12 @@
 /* oiio_load.c - dlopen elm-oiio.so on first use (see oiio.h for why), and
  * the search for such a plugin (elm_plugin_open, also for elm-edges.so). */
 #include <dlfcn.h>
+#include <errno.h>
 #include <limits.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "oiio.h"
@@ -16,9 +18,31 @@
 static elm_oiio_api api;
 static int loaded;
 
+/* Why the first candidate that exists failed to load (the loader's text,
+ * or the errno of a file that could not be opened): a later candidate
+ * that simply is not there must not hide it. */
+static char first_error[512];
+
 static void *try_open(const char *path)
 {
-    return dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    errno = 0;
+    void *h = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (h)
+        return h;
+    int e = errno;
+    const char *why = dlerror();
+    if (first_error[0])
+        return NULL;
+    struct stat sb;
+    if (stat(path, &sb) == 0) {
+        if (e && e != ENOENT)
+            snprintf(first_error, sizeof first_error, "%s: %s", path, strerror(e));
+        else
+            snprintf(first_error, sizeof first_error, "%s", why ? why : path);
+    } else if (errno != ENOENT) {
+        snprintf(first_error, sizeof first_error, "%s: %s", path, strerror(errno));
+    }
+    return NULL;
 }
 
 void *elm_plugin_open(const char *file, const char *env_var, char *err, size_t err_size)
@@ -55,8 +79,12 @@ void *elm_plugin_open(const char *file, const char *env_var, char *err, size_t e
         h = try_open(path);
     }
     if (!h) {
-        const char *why = dlerror();
-        snprintf(err, err_size, "%s", why ? why : "not found");
+        if (first_error[0])
+            snprintf(err, err_size, "%s", first_error);
+        else
+            snprintf(err, err_size, "not found (beside the program, in ../lib/elm, in %s, or %s)", ELM_LIBDIR,
+                     env_var ? env_var : "its variable");
+        first_error[0] = '\0';
     }
     return h;
 }
@@ -65,7 +93,7 @@ const elm_oiio_api *elm_oiio(char *err, size_t err_size)
 {
     if (loaded)
         return &api;
-    char why[512];
+    char why[640];
     void *h = elm_plugin_open("elm-oiio.so", "ELM_OIIO_PATH", why, sizeof why);
     if (!h) {
         snprintf(err, err_size, "cannot load elm-oiio.so (OpenImageIO support): %s", why);
