@@ -38,11 +38,12 @@ if [ -f "$INJ" ]; then
     mkdir "$T/oom"
     expect_rc 6 env ELM_FAULT=alloc:1:ENOMEM ELM_FAULT_SCOPE=exe ELM_FAULT_MIN_SIZE=4000000 LD_PRELOAD="$INJ" \
         "$BAKE" --size 512 -o "$T/oom/" "$SAMPLE"
-    expect_err "out of memory for a 512x512 map"
+    expect_err "out of memory for a 512x"      # the first map buffer malloc'ed (large ones are mmap'ed)
     check "out of memory: output directory untouched" empty "$T/oom"
     check "out of memory: no sanitizer report" sh -c "! grep -q Sanitizer '$T/err'"
     # dlopen of elm-oiio.so failing with ENOMEM: the real cause, not "not found"
-    expect_rc 3 env ELM_FAULT=dlopen:1:ENOMEM LD_PRELOAD="$INJ" "$BAKE" --size 16 -o "$T/oom/" "$SAMPLE"
+    # (PNG maps are written through OpenImageIO; textures no longer load it)
+    expect_rc 4 env ELM_FAULT=dlopen:1:ENOMEM LD_PRELOAD="$INJ" "$BAKE" --size 16 --format png16 -o "$T/oom/" "$SAMPLE"
     expect_err "elm-oiio.so: Cannot allocate memory"
     check "dlopen ENOMEM: not reported as missing" sh -c "! grep -q 'No such file' '$T/err'"
     check "dlopen ENOMEM: output directory untouched" empty "$T/oom"
@@ -54,7 +55,7 @@ fi
 mkdir "$T/bin"
 cp "$BAKE" "$T/bin/elm-bake"
 head -c 4096 /dev/zero >"$T/bin/elm-oiio.so"
-expect_rc 3 "$T/bin/elm-bake" --size 16 -o "$T/oom/" "$SAMPLE"
+expect_rc 4 "$T/bin/elm-bake" --size 16 --format png16 -o "$T/oom/" "$SAMPLE"
 expect_err "$T/bin/elm-oiio.so"
 expect_err "invalid ELF header"
 
