@@ -10,6 +10,15 @@ log=$(mktemp); trap 'rm -f "$log"' EXIT
 run() {
     name=$1; shift
     "$@" >"$log" 2>&1; rc=$?
+    # LeakSanitizer's tracer crashing at exit under load is not a finding
+    # (see tests/cli/lib.inc): run such a program once more
+    tries=1
+    while [ "$rc" -ne 0 ] && [ "$tries" -lt 3 ] && grep -q 'LeakSanitizer has encountered a fatal error' "$log" &&
+        ! grep -q 'detected memory leaks' "$log"; do
+        echo "$name: LeakSanitizer's tracer crashed (not a finding); running it again"
+        "$@" >"$log" 2>&1; rc=$?
+        tries=$((tries + 1))
+    done
     line=$(grep -E '^[^ ]+: [0-9]+ passed, [0-9]+ failed$' "$log" | tail -n 1)
     if [ -z "$line" ]; then
         echo "$name: crashed or gave no summary (exit $rc)"; cat "$log"
