@@ -384,6 +384,27 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
     /* A perspective projection (spot, point: the last row 0 0 -1 0) needs a
      * positive near plane; an orthographic one (directional) may start at
      * the eye (0), never behind it. */
+    /* elm:proj as elm-bake writes it (elm_mat4_perspective, elm_mat4_ortho):
+     * a symmetric perspective projection or an orthographic one, with no
+     * entry beyond 1e15 (elm:view likewise). Anything else is not a light's
+     * projection, and its products overflow in the final pass. */
+    {
+        const double *P = map->proj;
+        int ok = 1;
+        for (int k = 0; k < 16; k++)
+            ok &= fabs(P[k]) <= 1e15 && fabs(map->view[k]) <= 1e15;
+        static const int zero[] = { 1, 2, 3, 4, 6, 7, 8, 9 };
+        for (size_t k = 0; k < sizeof zero / sizeof zero[0]; k++)
+            ok &= P[zero[k]] == 0.0;
+        ok &= P[0] != 0.0 && P[5] != 0.0 && P[10] != 0.0;
+        int persp = P[11] == -1.0 && P[15] == 0.0 && P[12] == 0.0 && P[13] == 0.0;
+        int ortho = P[11] == 0.0 && P[15] == 1.0;
+        if (!ok || !(persp || ortho)) {
+            snprintf(err, err_size, "%s: metadata %s is not a light's projection and view (a symmetric perspective "
+                     "or an orthographic elm:proj, entries within 1e15)", path, ok ? "elm:proj" : "elm:proj/elm:view");
+            return ELM_ERR_PARSE;
+        }
+    }
     int perspective = map->proj[15] == 0.0;
     if (map->near_plane < 0 || (perspective && !(map->near_plane > 0))) {
         snprintf(err, err_size, "%s: metadata elm:near (%.17g) must be %s", path, map->near_plane,
