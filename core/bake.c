@@ -62,13 +62,7 @@ elm_status elm_context_create(const elm_context_desc *desc, elm_context **out_ct
         return ELM_ERR_OUT_OF_MEMORY;
     c->log = desc->log;
     c->progress = desc->progress;
-    /* llvmpipe reads its thread count at context creation; a batch tool
-     * should not write a shader cache into $HOME behind the user's back.
-     * Both only when the user has not decided. */
-    char buf[16];
-    snprintf(buf, sizeof buf, "%d", desc->threads > 0 ? desc->threads : 2);
-    setenv("LP_NUM_THREADS", buf, 0);
-    setenv("MESA_SHADER_CACHE_DISABLE", "true", 0);
+    elm_osmesa_env(desc->threads);     /* read at context creation */
     const int attribs[] = {
         OSMESA_FORMAT, OSMESA_RGBA, OSMESA_DEPTH_BITS, 0, OSMESA_STENCIL_BITS, 0,
         OSMESA_ACCUM_BITS, 0, OSMESA_PROFILE, OSMESA_CORE_PROFILE,

@@ -1,4 +1,5 @@
 /* gl.c - OSMesa context and the GL entry point table. */
+#include <stdio.h>
 #include <stdlib.h>
 
 #include "gl.h"
@@ -11,4 +12,12 @@ void elm_gl_load(void)
     *(void **)(&elm_gl.name) = (void *)OSMesaGetProcAddress("gl" #name);
     ELM_GL_FUNCS(ELM_GL_LOAD)
 #undef ELM_GL_LOAD
+}
+
+void elm_osmesa_env(int threads)
+{
+    char buf[16];
+    snprintf(buf, sizeof buf, "%d", threads > 0 ? threads : 2);
+    setenv("LP_NUM_THREADS", buf, 0);
+    setenv("MESA_SHADER_CACHE_DISABLE", "true", 0);
 }

@@ -88,5 +88,9 @@ extern elm_gl_table elm_gl;
 
 /* Fills elm_gl for the current context. */
 void elm_gl_load(void);
+/* Before an OSMesa context is created: llvmpipe's thread count (threads,
+ * 0 = 2) and no Mesa shader cache behind the user's back, each only when
+ * the user has not set it. Shared by the core and the paper's contexts. */
+void elm_osmesa_env(int threads);
 
 #endif

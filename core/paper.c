@@ -93,10 +93,7 @@ static elm_status paper_create(const elm_context_desc *desc, elm_paper **out)
     if (!p)
         return ELM_ERR_OUT_OF_MEMORY;
     p->log = desc->log;
-    char buf[16];
-    snprintf(buf, sizeof buf, "%d", desc->threads > 0 ? desc->threads : 2);
-    setenv("LP_NUM_THREADS", buf, 0);
-    setenv("MESA_SHADER_CACHE_DISABLE", "true", 0);
+    elm_osmesa_env(desc->threads);
     const int attribs[] = {
         OSMESA_FORMAT, OSMESA_RGBA, OSMESA_DEPTH_BITS, 24, OSMESA_STENCIL_BITS, 0,
         OSMESA_ACCUM_BITS, 0, OSMESA_PROFILE, OSMESA_COMPAT_PROFILE, 0
