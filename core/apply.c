@@ -308,10 +308,7 @@ static elm_status draw_scene(elm_final_pass *p, const double view[16], const dou
                              const double eye[3], volatile int *cancel, elm_apply_stats *st)
 {
     const elm_scene *s = p->scene;
-    static const elm_material def = {
-        "", { 1, 1, 1, 1 }, { -1, 0, { 1, 0, 0, 1, 0, 0 } }, { 0, 0, 0 },
-        { -1, 0, { 1, 0, 0, 1, 0, 0 } }, ELM_ALPHA_OPAQUE, 0.5f, 0
-    };
+    const elm_material *def = elm_material_default();
     double vp[16], to_rel[16];
     elm_mat4_mul(proj, view, vp);
     elm_mat4_identity(to_rel);
@@ -342,7 +339,7 @@ static elm_status draw_scene(elm_final_pass *p, const double view[16], const dou
                 st->triangles_culled += pr->index_count / 3;
                 continue;
             }
-            const elm_material *mat = pr->material >= 0 ? &s->materials[pr->material] : &def;
+            const elm_material *mat = pr->material >= 0 ? &s->materials[pr->material] : def;
             int tex = mat->base_color_texture.texture;
             int has_tex = tex >= 0 && p->gpu.textures[tex] && pr->texcoords[mat->base_color_texture.texcoord];
             int etex = mat->emissive_texture.texture;

@@ -299,11 +299,8 @@ static elm_status draw_scene(elm_context *c, const pass *ps, volatile int *cance
                 map->triangles_culled += pr->index_count / 3;
                 continue;
             }
-            static const elm_material def = {
-                "", { 1, 1, 1, 1 }, { -1, 0, { 1, 0, 0, 1, 0, 0 } }, { 0, 0, 0 },
-                { -1, 0, { 1, 0, 0, 1, 0, 0 } }, ELM_ALPHA_OPAQUE, 0.5f, 0
-            };
-            const elm_material *mat = pr->material >= 0 ? &s->materials[pr->material] : &def;
+            const elm_material *def = elm_material_default();
+            const elm_material *mat = pr->material >= 0 ? &s->materials[pr->material] : def;
             int tex = mat->base_color_texture.texture;
             int has_tex = tex >= 0 && c->gpu.textures[tex] &&
                           pr->texcoords[mat->base_color_texture.texcoord] != NULL;

@@ -314,11 +314,6 @@ static double radiance_bound(const elm_scene *s, const elm_light *l, const elm_b
  * called per primitive to set per-material state (colours, textures). */
 typedef void (*prim_fn)(void *user, const elm_material *mat, const elm_primitive *pr, int has_tex);
 
-static const elm_material default_material = {
-    "", { 1, 1, 1, 1 }, { -1, 0, { 1, 0, 0, 1, 0, 0 } }, { 0, 0, 0 },
-    { -1, 0, { 1, 0, 0, 1, 0, 0 } }, ELM_ALPHA_OPAQUE, 0.5f, 0
-};
-
 /* mode: 0 all primitives, 1 opaque only, 2 masked only. */
 static uint64_t draw_scene(elm_paper *p, const elm_scene *s, const double view[16], int mode,
                            int texture_unit0, int use_colors, prim_fn fn, void *user)
@@ -341,7 +336,7 @@ static uint64_t draw_scene(elm_paper *p, const elm_scene *s, const double view[1
             const elm_gpu_prim *g = &p->gpu.prims[inst->mesh][k];
             if (!g->index_count)
                 continue;
-            const elm_material *mat = pr->material >= 0 ? &s->materials[pr->material] : &default_material;
+            const elm_material *mat = pr->material >= 0 ? &s->materials[pr->material] : elm_material_default();
             int masked = mat->alpha_mode != ELM_ALPHA_OPAQUE;
             if ((mode == 1 && masked) || (mode == 2 && !masked))
                 continue;

@@ -60,11 +60,6 @@ typedef struct rctx {
     unsigned skip_geom, skip_prim;
 } rctx;
 
-static const elm_material default_material = {
-    "", { 1, 1, 1, 1 }, { -1, 0, { 1, 0, 0, 1, 0, 0 } }, { 0, 0, 0 },
-    { -1, 0, { 1, 0, 0, 1, 0, 0 } }, ELM_ALPHA_OPAQUE, 0.5f, 0
-};
-
 static double now(void)
 {
     struct timespec ts;
@@ -429,7 +424,7 @@ elm_status elm_ref_create(const elm_scene *s, const elm_ref_desc *desc, elm_ref 
             rgeom *rg = &r->geoms[r->geom_count];
             rg->prim = pr;
             rg->mat = pr->material >= 0 && (uint32_t)pr->material < s->material_count
-                          ? &s->materials[pr->material] : &default_material;
+                          ? &s->materials[pr->material] : elm_material_default();
             for (int q = 0; q < 9; q++)
                 rg->nmat[q] = det != 0 ? cof[q] / det : 0.0;
             rg->sign = det < 0 ? -1.0 : 1.0;

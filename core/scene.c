@@ -44,6 +44,7 @@ void elm_scene_destroy(elm_scene *scene)
             free(pr->texcoords[0]);
             free(pr->texcoords[1]);
             free(pr->colors);
+            free(pr->tangents);
             free(pr->indices);
         }
         free(m->primitives);
@@ -214,4 +215,26 @@ uint64_t elm_scene_triangle_count(const elm_scene *s)
             n += m->primitives[p].index_count / 3;
     }
     return n;
+}
+
+const elm_material *elm_material_default(void)
+{
+    /* glTF 2.0, 3.9.6: the default material is opaque white, metallic and
+     * rough factors 1, no textures, single-sided. */
+    static const elm_material def = {
+        .name = "",
+        .base_color = { 1, 1, 1, 1 },
+        .base_color_texture = { -1, 0, { 1, 0, 0, 1, 0, 0 } },
+        .emissive_texture = { -1, 0, { 1, 0, 0, 1, 0, 0 } },
+        .alpha_mode = ELM_ALPHA_OPAQUE,
+        .alpha_cutoff = 0.5f,
+        .metallic = 1,
+        .roughness = 1,
+        .metallic_roughness_texture = { -1, 0, { 1, 0, 0, 1, 0, 0 } },
+        .normal_texture = { -1, 0, { 1, 0, 0, 1, 0, 0 } },
+        .normal_scale = 1,
+        .occlusion_texture = { -1, 0, { 1, 0, 0, 1, 0, 0 } },
+        .occlusion_strength = 1,
+    };
+    return &def;
 }

@@ -99,6 +99,16 @@ static elm_status load_materials(gltf_ctx *c)
         snprintf(e2, sizeof e2, "%s.pbrMetallicRoughness", elem);
         m->base_color_texture.texture = -1;
         identity2x3(m->base_color_texture.transform);
+        m->metallic = 1;
+        m->roughness = 1;
+        m->normal_scale = 1;
+        m->occlusion_strength = 1;
+        m->metallic_roughness_texture.texture = -1;
+        m->normal_texture.texture = -1;
+        m->occlusion_texture.texture = -1;
+        identity2x3(m->metallic_roughness_texture.transform);
+        identity2x3(m->normal_texture.transform);
+        identity2x3(m->occlusion_texture.transform);
         if (pbr) {
             TRY(gltf_nums(c, pbr, "baseColorFactor", e2, 4, base, NULL));
             TRY(load_texinfo(c, pbr, "baseColorTexture", e2, &m->base_color_texture));

@@ -275,6 +275,9 @@ static elm_status use_material(build *b, int32_t mi, int32_t *out)
     m->name = NULL;
     m->base_color_texture.texture = -1;
     m->emissive_texture.texture = -1;
+    m->metallic_roughness_texture.texture = -1;
+    m->normal_texture.texture = -1;
+    m->occlusion_texture.texture = -1;
     b->mat_map[mi] = s->material_count++;
     m->name = elm_scene_strdup(b->c->materials[mi].name);
     if (!m->name)
