@@ -24,7 +24,10 @@ WARN      := -Wall -Wextra -Wshadow -Wpointer-arith -Wcast-align -Wformat=2 \
 CWARN     := $(WARN) -Wstrict-prototypes -Wmissing-prototypes -Werror=implicit-function-declaration
 EXR_CFLAGS := $(shell $(PKG_CONFIG) --cflags OpenEXR 2>/dev/null || echo -I/usr/include/OpenEXR)
 EXR_LIBS   := -lOpenEXRCore-3_1
-GL_LIBS    := $(shell $(PKG_CONFIG) --libs osmesa 2>/dev/null || echo -lOSMesa)
+OSMESA_LIBS := $(shell $(PKG_CONFIG) --libs osmesa 2>/dev/null || echo -lOSMesa)
+EGL_LIBS   := $(shell $(PKG_CONFIG) --libs egl 2>/dev/null || echo -lEGL)
+# both GL back ends (core/context.c), chosen at run time
+GL_LIBS    := $(OSMESA_LIBS) $(EGL_LIBS)
 OIIO_LIBS  := $(shell $(PKG_CONFIG) --libs OpenImageIO 2>/dev/null || echo -lOpenImageIO -lOpenImageIO_Util)
 IMG_LIBS   := $(shell $(PKG_CONFIG) --libs libpng 2>/dev/null || echo -lpng16) -ljpeg
 GLTF_LIBS  := $(shell $(PKG_CONFIG) --libs tinygltf 2>/dev/null || echo -ltinygltf)
@@ -36,7 +39,7 @@ ALL_LDFLAGS  := $(LDFLAGS) $(EXTRA_LDFLAGS)
 
 # ---- sources (explicit lists) -------------------------------------------------
 CORE_SRC    := core/status.c core/math.c core/scene.c core/light.c core/params.c \
-               core/gl.c core/gpu.c core/bake.c core/apply.c core/paper.c core/mem.c
+               core/gl.c core/context.c core/gpu.c core/bake.c core/apply.c core/paper.c core/mem.c
 FORMATS_SRC := formats/limits.c formats/oiio_load.c formats/atomic.c \
                formats/gltf.cpp formats/gltf_io.c formats/gltf_doc.c formats/gltf_objects.c \
                formats/gltf_mesh.c formats/gltf_scene.c formats/image.c formats/imgdec.c formats/json.c formats/lights.c \
@@ -163,7 +166,7 @@ $(B)/elm-speed: tests/tools/elm-speed.c $(LIBFORMATS) $(LIBELM)
 
 $(B)/bare-osmesa: tests/tools/bare-osmesa.c
 	@$(if $(Q),echo "  LD      $@")
-	$(Q)$(CC) $(ALL_CPPFLAGS) $(ALL_CFLAGS) -o $@ $< $(GL_LIBS)
+	$(Q)$(CC) $(ALL_CPPFLAGS) $(ALL_CFLAGS) -o $@ $< $(OSMESA_LIBS)
 
 all: $(B)/elm-speed $(B)/bare-osmesa
 
@@ -271,9 +274,9 @@ uninstall:
 # $(INCLUDEDIR)/elm/ (formats.h's include of "../core/elm.h" becomes the
 # installed "elm.h"), elm.pc, the section 3 and 5 pages.
 PUBLIC_HEADERS := core/elm.h formats/formats.h formats/job.h
-PC_MODULES     := osmesa tinygltf zlib libpng libjpeg
+PC_MODULES     := osmesa egl tinygltf zlib libpng libjpeg
 PC_REQUIRES    = $(foreach m,$(PC_MODULES),$(if $(shell $(PKG_CONFIG) --exists $(m) && echo y),$(m)))
-PC_FALLBACK    = $(if $(filter osmesa,$(PC_REQUIRES)),,$(GL_LIBS)) $(if $(filter tinygltf,$(PC_REQUIRES)),,$(GLTF_LIBS)) \
+PC_FALLBACK    = $(if $(filter osmesa,$(PC_REQUIRES)),,$(OSMESA_LIBS)) $(if $(filter egl,$(PC_REQUIRES)),,$(EGL_LIBS)) $(if $(filter tinygltf,$(PC_REQUIRES)),,$(GLTF_LIBS)) \
                   $(if $(filter zlib,$(PC_REQUIRES)),,-lz) $(if $(filter libpng,$(PC_REQUIRES)),,-lpng16) \
                   $(if $(filter libjpeg,$(PC_REQUIRES)),,-ljpeg)
 LIB_INSTALLED  := $(DESTDIR)$(LIBDIR)/libelm.a $(DESTDIR)$(LIBDIR)/libelmformats.a \

@@ -896,3 +896,13 @@ int cli_parse_pipeline(const char *arg, int *out_paper)
     cli_error("--pipeline: unknown pipeline '%s' (elm, paper)", arg);
     return 0;
 }
+
+int cli_parse_gl(const char *arg, elm_gl_api *out)
+{
+    const char *v = arg ? arg : getenv("ELM_GL");
+    *out = ELM_GL_AUTO;
+    if (!v || (!arg && !*v) || elm_gl_api_parse(v, out) == ELM_OK)
+        return 1;
+    cli_error("%s: unknown OpenGL back end '%s' (osmesa, egl, auto)", arg ? "--gl" : "ELM_GL", v);
+    return 0;
+}

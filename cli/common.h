@@ -123,6 +123,10 @@ int cli_parse_limit(const char *arg, elm_limits *l);
 /* --pipeline elm|paper: *out_paper = 1 for paper. Prints the error and
  * returns 0 for anything else. */
 int cli_parse_pipeline(const char *arg, int *out_paper);
+/* The OpenGL back end: --gl's argument, else (arg NULL) $ELM_GL, else
+ * auto. Prints the error (naming --gl or ELM_GL) and returns 0 for a
+ * name that is not osmesa, egl or auto. */
+int cli_parse_gl(const char *arg, elm_gl_api *out);
 
 /* The camera image's format from -o's extension (.exr, or .png with
  * bits 8 or 16); 0 after a usage message. */

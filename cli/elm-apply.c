@@ -70,6 +70,8 @@ static void usage(FILE *f)
         "      --limit NAME=N   override a resource limit (see LIMITS in elm-bake(1))\n"
         "      --pipeline P     elm (default) or paper: the paper's fixed-function final\n"
         "                       pass (8-bit framebuffer, alpha test, maps <= 1024)\n"
+        "      --gl API         OpenGL back end: osmesa, egl or auto (default: $ELM_GL,\n"
+        "                       else auto: OSMesa, EGL where OSMesa has no context)\n"
         "      --lights FILE    the light definitions the maps were baked with\n"
         "      --scene N        glTF scene N instead of the default scene\n"
         "                       (SCENE -: a .glb on standard input)\n"
@@ -265,8 +267,10 @@ int main(int argc, char **argv)
     int progress = -1, no_incident = 0; /* --progress 1, --no-progress 0 */
     enum { O_CAMERA = 256, O_EYE, O_TARGET, O_UP, O_FOV, O_SIZE, O_BASE, O_FILTER, O_EXPOSURE, O_BITS,
            O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS, O_LIMIT, O_EDGES, O_FORMAT, O_ASSET_ROOT,
-           O_REPORT, O_PIPELINE, O_NO_INCIDENT };
+           O_REPORT, O_PIPELINE, O_NO_INCIDENT, O_GL };
     int paper = 0, have_filter = 0;
+    const char *gl_arg = NULL;     /* --gl */
+    elm_gl_api gl = ELM_GL_AUTO;
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "camera", required_argument, NULL, O_CAMERA },
         { "eye", required_argument, NULL, O_EYE }, { "target", required_argument, NULL, O_TARGET },
@@ -278,6 +282,7 @@ int main(int argc, char **argv)
         { "format", required_argument, NULL, O_FORMAT }, { "asset-root", required_argument, NULL, O_ASSET_ROOT },
         { "report", required_argument, NULL, O_REPORT },
         { "pipeline", required_argument, NULL, O_PIPELINE },
+        { "gl", required_argument, NULL, O_GL },
         { "no-incident", no_argument, NULL, O_NO_INCIDENT },
         { "strict", no_argument, NULL, O_STRICT }, { "lights", required_argument, NULL, O_LIGHTS },
         { "scene", required_argument, NULL, O_SCENE }, { "depfile", required_argument, NULL, 'M' },
@@ -373,6 +378,7 @@ int main(int argc, char **argv)
             if (!cli_parse_pipeline(optarg, &paper))
                 return EXIT_USAGE;
             break;
+        case O_GL: gl_arg = optarg; break;
         case O_STRICT: strict = 1; break;
         case O_LIMIT:
             if (!cli_parse_limit(optarg, &limits))
@@ -398,6 +404,8 @@ int main(int argc, char **argv)
         default: usage(stderr); return EXIT_USAGE;
         }
     }
+    if (!cli_parse_gl(gl_arg, &gl))
+        return EXIT_USAGE;
     if (optind >= argc) {
         cli_error("no scene file given");
         usage(stderr);
@@ -765,11 +773,11 @@ int main(int argc, char **argv)
     }
 
     /* ---- render ---- */
-    elm_context_desc cd = { log, threads > 2 ? 2 : threads, { NULL, NULL } };
+    elm_context_desc cd = { log, threads > 2 ? 2 : threads, { NULL, NULL }, gl };
     unsigned errs = cli_error_count;
     st = paper ? elm_paper_create(&cd, &pctx) : elm_context_create(&cd, &ctx);
     if (st != ELM_OK) {
-        cli_fail(st, errs, "cannot create the OpenGL context (OSMesa)");
+        cli_fail(st, errs, "cannot create the OpenGL context");
         rc = st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_RENDER;
         goto done;
     }

@@ -63,6 +63,8 @@ static void usage(FILE *f)
         "                       8-bit framebuffer, maps <= 1024 (see PIPELINES)\n"
         "      --paper-specular X,Y,Z[,N]  paper: its specular trick, a second light at\n"
         "                       the camera X,Y,Z with GL_SHININESS N (default 32)\n"
+        "      --gl API         OpenGL back end: osmesa, egl or auto (default: $ELM_GL,\n"
+        "                       else auto: OSMesa, EGL where OSMesa has no context)\n"
         "      --progress, --no-progress  progress on stderr (default: when a terminal)\n"
         "  -q, --quiet          errors only;  -v, --verbose: per-stage times\n"
         "  -h, --help           this help;    -V, --version: version\n");
@@ -250,17 +252,19 @@ int main(int argc, char **argv)
     int cl_ambient = 0, no_incident = 0;
     enum { O_LIGHTS = 256, O_LIGHT, O_SCENE, O_SIZE, O_FORMAT, O_BIAS, O_NEAR, O_FAR, O_AMBIENT,
            O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT, O_LIMIT, O_REPORT, O_PLAN, O_PIPELINE,
-           O_PAPER_SPECULAR, O_NO_INCIDENT, O_FORCE };
+           O_PAPER_SPECULAR, O_NO_INCIDENT, O_FORCE, O_GL };
     /* --plan: the options that shape the maps, as given, for every job */
     static const struct { int c; const char *name; } forward_names[] = {
         { O_LIGHTS, "--lights" }, { O_SCENE, "--scene" }, { O_SIZE, "--size" }, { O_BIAS, "--bias" },
         { O_NEAR, "--near" }, { O_FAR, "--far" }, { O_AMBIENT, "--ambient" }, { 'j', "--threads" },
         { O_ASSET_ROOT, "--asset-root" }, { O_LIMIT, "--limit" }, { O_PIPELINE, "--pipeline" },
-        { O_PAPER_SPECULAR, "--paper-specular" }, { O_NO_INCIDENT, "--no-incident" },
+        { O_PAPER_SPECULAR, "--paper-specular" }, { O_NO_INCIDENT, "--no-incident" }, { O_GL, "--gl" },
     };
     const char *forward[MAX_FORWARD];
     int nforward = 0;
     int paper = 0;
+    const char *gl_arg = NULL;     /* --gl */
+    elm_gl_api gl = ELM_GL_AUTO;
     elm_paper_bake_options popt = { 0 };
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "lights", required_argument, NULL, O_LIGHTS },
@@ -273,6 +277,7 @@ int main(int argc, char **argv)
         { "limit", required_argument, NULL, O_LIMIT }, { "report", required_argument, NULL, O_REPORT },
         { "plan", required_argument, NULL, O_PLAN },
         { "pipeline", required_argument, NULL, O_PIPELINE },
+        { "gl", required_argument, NULL, O_GL },
         { "paper-specular", required_argument, NULL, O_PAPER_SPECULAR },
         { "no-incident", no_argument, NULL, O_NO_INCIDENT },
         { "force", no_argument, NULL, O_FORCE },
@@ -354,6 +359,7 @@ int main(int argc, char **argv)
             if (!cli_parse_pipeline(optarg, &paper))
                 return EXIT_USAGE;
             break;
+        case O_GL: gl_arg = optarg; break;
         case O_PAPER_SPECULAR: {
             double sv[4];
             int n = cli_parse_doubles(optarg, sv, 4);
@@ -376,6 +382,8 @@ int main(int argc, char **argv)
         default: usage(stderr); return EXIT_USAGE;
         }
     }
+    if (!cli_parse_gl(gl_arg, &gl))
+        return EXIT_USAGE;
     if (optind != argc - 1) {
         cli_error(optind >= argc ? "no scene file given" : "one scene file only (got %d)", argc - optind);
         usage(stderr);
@@ -735,13 +743,13 @@ int main(int argc, char **argv)
         }
     }
 
-    elm_context_desc cd = { log, threads > 2 ? 2 : threads, cli_meter_progress() };
+    elm_context_desc cd = { log, threads > 2 ? 2 : threads, cli_meter_progress(), gl };
     unsigned errs = cli_error_count;
     t_context = cli_now();
     st = paper ? elm_paper_create(&cd, &pctx) : elm_context_create(&cd, &ctx);
     t_context = cli_now() - t_context;
     if (st != ELM_OK) {
-        cli_fail(st, errs, "cannot create the OpenGL context (OSMesa)");
+        cli_fail(st, errs, "cannot create the OpenGL context");
         rc = st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_RENDER;
         goto done;
     }

@@ -42,6 +42,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "context.h"
 #include "gpu.h"
 
 #define TILE_MAX 1024
@@ -124,7 +125,7 @@ elm_status elm_final_pass_create(elm_context *ctx, const elm_scene *scene, const
         return ELM_ERR_OUT_OF_MEMORY;
     if (log)
         p->log = *log;
-    if (!OSMesaGetCurrentContext()) {
+    if (!elm_glctx_current()) {
         elm_logf(&p->log, 0, "final pass: no current OpenGL context (create one with elm_context_create)");
         free(p);
         return ELM_ERR_GL;

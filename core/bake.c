@@ -19,6 +19,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "context.h"
 #include "gpu.h"
 
 #define TILE_MAX 2048
@@ -36,8 +37,7 @@ typedef struct program {
 struct elm_context {
     elm_log log;
     elm_progress progress;
-    OSMesaContext osmesa;
-    unsigned char dummy[4 * 4];
+    elm_glctx *gl;              /* context.c */
     elm_gpu_scene gpu;          /* the uploaded scene */
     GLuint fbo, color_tex, incident_tex, depth_rb;
     int fbo_size;
@@ -62,26 +62,12 @@ elm_status elm_context_create(const elm_context_desc *desc, elm_context **out_ct
         return ELM_ERR_OUT_OF_MEMORY;
     c->log = desc->log;
     c->progress = desc->progress;
-    elm_osmesa_env(desc->threads);     /* read at context creation */
-    const int attribs[] = {
-        OSMESA_FORMAT, OSMESA_RGBA, OSMESA_DEPTH_BITS, 0, OSMESA_STENCIL_BITS, 0,
-        OSMESA_ACCUM_BITS, 0, OSMESA_PROFILE, OSMESA_CORE_PROFILE,
-        OSMESA_CONTEXT_MAJOR_VERSION, 4, OSMESA_CONTEXT_MINOR_VERSION, 5, 0
-    };
-    c->osmesa = OSMesaCreateContextAttribs(attribs, NULL);
-    if (!c->osmesa) {
-        elm_logf(&c->log, 0, "OSMesa: cannot create an OpenGL 4.5 core context");
+    elm_status st = elm_glctx_create(desc->gl, ELM_GLCTX_CORE45, desc->threads, &c->log, &c->gl);
+    if (st != ELM_OK) {
         free(c);
-        return ELM_ERR_GL;
+        return st;
     }
-    if (!OSMesaMakeCurrent(c->osmesa, c->dummy, GL_UNSIGNED_BYTE, 2, 2)) {
-        elm_logf(&c->log, 0, "OSMesa: cannot make the context current");
-        OSMesaDestroyContext(c->osmesa);
-        free(c);
-        return ELM_ERR_GL;
-    }
-    elm_gl_load();
-    elm_logf(&c->log, 3, "GL: %s, %s", (const char *)elm_gl.GetString(GL_RENDERER),
+    elm_logf(&c->log, 3, "GL: %s, %s, %s", elm_glctx_describe(c->gl), (const char *)elm_gl.GetString(GL_RENDERER),
              (const char *)elm_gl.GetString(GL_VERSION));
     *out_ctx = c;
     return ELM_OK;
@@ -91,6 +77,7 @@ void elm_context_destroy(elm_context *c)
 {
     if (!c)
         return;
+    elm_glctx_make_current(c->gl);
     elm_gpu_scene_release(&c->gpu);
     for (int i = 0; i < VAR_COUNT; i++)
         if (c->programs[i].id)
@@ -101,8 +88,7 @@ void elm_context_destroy(elm_context *c)
         elm_gl.DeleteTextures(1, &c->incident_tex);
         elm_gl.DeleteRenderbuffers(1, &c->depth_rb);
     }
-    OSMesaMakeCurrent(NULL, NULL, 0, 0, 0);
-    OSMesaDestroyContext(c->osmesa);
+    elm_glctx_destroy(c->gl);
     free(c);
 }
 

@@ -403,15 +403,29 @@ typedef struct elm_bake_stats {
     double upload, render, readback, encode;
 } elm_bake_stats;
 
+/* The OpenGL back end of a context. ELM_GL_AUTO: $ELM_GL when set (osmesa,
+ * egl or auto), else OSMesa, and EGL where OSMesa cannot create a context.
+ * Both render with the same Mesa driver here (llvmpipe) and give the same
+ * maps and images; EGL (a surfaceless or device display, no window system)
+ * is the one that reaches a GPU's driver and outlives OSMesa (gone from
+ * Mesa 25.1). */
+typedef enum elm_gl_api { ELM_GL_AUTO = 0, ELM_GL_OSMESA = 1, ELM_GL_EGL = 2 } elm_gl_api;
+/* "auto", "osmesa", "egl". */
+const char *elm_gl_api_name(elm_gl_api api);
+/* Parses one of those names; ELM_ERR_INVALID_ARGUMENT otherwise. */
+elm_status elm_gl_api_parse(const char *name, elm_gl_api *out);
+
 typedef struct elm_context_desc {
     elm_log log;
     int threads;            /* llvmpipe threads; 0 = default (2) */
     elm_progress progress;  /* elm_bake_run: per tile of each face */
+    elm_gl_api gl;          /* back end; 0 = auto */
 } elm_context_desc;
 
 typedef struct elm_context elm_context;
 
-/* Creates the OSMesa GL 4.5 core context. One per thread. */
+/* Creates a GL 4.5 core context (desc->gl's back end) and makes it
+ * current. One per thread. */
 elm_status elm_context_create(const elm_context_desc *desc, elm_context **out_ctx);
 void elm_context_destroy(elm_context *ctx);
 

@@ -1,7 +1,8 @@
 /* gl.h - the OpenGL 4.5 core entry points libelm uses, fetched through
- * OSMesaGetProcAddress (libOSMesa does not export ~169 core functions and
- * never returns NULL for unknown names, so every name here is one that
- * exists in GL 4.5 core). Use as elm_gl.Viewport(...). */
+ * the current back end's OSMesaGetProcAddress or eglGetProcAddress
+ * (libOSMesa does not export ~169 core functions and neither returns NULL
+ * for unknown names, so every name here is one that exists in GL 4.5
+ * core). Use as elm_gl.Viewport(...). */
 #ifndef ELM_GL_H
 #define ELM_GL_H
 
@@ -86,11 +87,12 @@ typedef struct elm_gl_table {
 
 extern elm_gl_table elm_gl;
 
-/* Fills elm_gl for the current context. */
+/* Fills elm_gl for the current context (context.c calls it when a context
+ * of another back end than the last load's becomes current). */
 void elm_gl_load(void);
-/* Before an OSMesa context is created: llvmpipe's thread count (threads,
- * 0 = 2) and no Mesa shader cache behind the user's back, each only when
- * the user has not set it. Shared by the core and the paper's contexts. */
+/* Before a context is created (context.c, either back end): llvmpipe's
+ * thread count (threads, 0 = 2) and no Mesa shader cache behind the user's
+ * back, each only when the user has not set it. */
 void elm_osmesa_env(int threads);
 
 #endif

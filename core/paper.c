@@ -41,15 +41,15 @@
 #include <string.h>
 #include <time.h>
 
+#include "context.h"
 #include "gpu.h"
 
 #define RAMP_TEXELS 256
 
 struct elm_paper {
     elm_log log;
-    OSMesaContext osmesa;
-    unsigned char *buf;         /* the 8-bit RGBA framebuffer */
-    size_t buf_size;
+    elm_glctx *gl;              /* context.c: compatibility profile */
+    unsigned char *buf;         /* the 8-bit RGBA framebuffer's colour */
     elm_gpu_scene gpu;
     GLuint ramp;
 };
@@ -62,26 +62,7 @@ static double now(void)
 }
 
 /* Each call leaves whatever context was current before (e.g. elm's own, in
- * a program that runs both pipelines) current again. */
-typedef struct saved_context {
-    OSMesaContext ctx;
-    void *buf;
-    GLint w, h, format;
-} saved_context;
-
-static void save_context(saved_context *s)
-{
-    memset(s, 0, sizeof *s);
-    s->ctx = OSMesaGetCurrentContext();
-    if (s->ctx && !OSMesaGetColorBuffer(s->ctx, &s->w, &s->h, &s->format, &s->buf))
-        s->ctx = NULL;
-}
-
-static void restore_context(const elm_paper *p, const saved_context *s)
-{
-    if (s->ctx && s->ctx != p->osmesa)
-        OSMesaMakeCurrent(s->ctx, s->buf, GL_UNSIGNED_BYTE, s->w, s->h);
-}
+ * a program that runs both pipelines) current again (elm_glctx_save). */
 
 static elm_status paper_create(const elm_context_desc *desc, elm_paper **out)
 {
@@ -93,34 +74,20 @@ static elm_status paper_create(const elm_context_desc *desc, elm_paper **out)
     if (!p)
         return ELM_ERR_OUT_OF_MEMORY;
     p->log = desc->log;
-    elm_osmesa_env(desc->threads);
-    const int attribs[] = {
-        OSMESA_FORMAT, OSMESA_RGBA, OSMESA_DEPTH_BITS, 24, OSMESA_STENCIL_BITS, 0,
-        OSMESA_ACCUM_BITS, 0, OSMESA_PROFILE, OSMESA_COMPAT_PROFILE, 0
-    };
-    p->osmesa = OSMesaCreateContextAttribs(attribs, NULL);
-    if (!p->osmesa)
-        p->osmesa = OSMesaCreateContextExt(OSMESA_RGBA, 24, 0, 0, NULL);
-    if (!p->osmesa) {
-        elm_logf(&p->log, 0, "OSMesa: cannot create a compatibility-profile context");
+    elm_status st = elm_glctx_create(desc->gl, ELM_GLCTX_COMPAT, desc->threads, &p->log, &p->gl);
+    if (st == ELM_OK)
+        st = elm_glctx_framebuffer(p->gl, 2, 2, &p->buf);
+    if (st != ELM_OK) {
+        elm_glctx_destroy(p->gl);
         free(p);
-        return ELM_ERR_GL;
+        return st;
     }
-    p->buf_size = 16;
-    p->buf = malloc(p->buf_size);
-    if (!p->buf || !OSMesaMakeCurrent(p->osmesa, p->buf, GL_UNSIGNED_BYTE, 2, 2)) {
-        elm_logf(&p->log, 0, "OSMesa: cannot make the context current");
-        OSMesaDestroyContext(p->osmesa);
-        free(p->buf);
-        free(p);
-        return ELM_ERR_GL;
-    }
-    elm_gl_load();
     GLint bits[2] = { 0, 0 };
     glGetIntegerv(GL_ALPHA_BITS, &bits[0]);
     glGetIntegerv(GL_DEPTH_BITS, &bits[1]);
-    elm_logf(&p->log, 3, "GL (paper pipeline): %s, %s; RGBA8 framebuffer, %d alpha bits, %d depth bits",
-             (const char *)glGetString(GL_RENDERER), (const char *)glGetString(GL_VERSION), bits[0], bits[1]);
+    elm_logf(&p->log, 3, "GL (paper pipeline): %s, %s, %s; RGBA8 framebuffer, %d alpha bits, %d depth bits",
+             elm_glctx_describe(p->gl), (const char *)glGetString(GL_RENDERER), (const char *)glGetString(GL_VERSION),
+             bits[0], bits[1]);
     /* The ramp: alpha = i/255 at texel i. */
     unsigned char ramp[RAMP_TEXELS];
     for (int i = 0; i < RAMP_TEXELS; i++)
@@ -138,11 +105,11 @@ static elm_status paper_create(const elm_context_desc *desc, elm_paper **out)
 
 elm_status elm_paper_create(const elm_context_desc *desc, elm_paper **out)
 {
-    saved_context sc;
-    save_context(&sc);
+    elm_glctx_saved sc;
+    elm_glctx_save(&sc);
     elm_status st = paper_create(desc, out);
     if (*out)
-        restore_context(*out, &sc);
+        elm_glctx_restore(&sc, (*out)->gl);
     return st;
 }
 
@@ -150,35 +117,23 @@ void elm_paper_destroy(elm_paper *p)
 {
     if (!p)
         return;
-    saved_context sc;
-    save_context(&sc);
-    OSMesaMakeCurrent(p->osmesa, p->buf, GL_UNSIGNED_BYTE, 2, 2);
-    elm_gpu_scene_release(&p->gpu);
-    glDeleteTextures(1, &p->ramp);
-    OSMesaMakeCurrent(NULL, NULL, 0, 0, 0);
-    OSMesaDestroyContext(p->osmesa);
-    restore_context(p, &sc);
-    free(p->buf);
+    elm_glctx_saved sc;
+    elm_glctx_save(&sc);
+    if (elm_glctx_make_current(p->gl)) {
+        elm_gpu_scene_release(&p->gpu);
+        glDeleteTextures(1, &p->ramp);
+    }
+    elm_glctx_destroy(p->gl);
+    elm_glctx_restore(&sc, p->gl);
     free(p);
 }
 
 /* Binds the 8-bit framebuffer at w x h (GL's rows bottom up). */
 static elm_status framebuffer(elm_paper *p, uint32_t w, uint32_t h)
 {
-    size_t need = (size_t)w * h * 4;
-    if (need > p->buf_size) {
-        unsigned char *nb = realloc(p->buf, need);
-        if (!nb) {
-            elm_logf(&p->log, 0, "out of memory for a %ux%u framebuffer", w, h);
-            return ELM_ERR_OUT_OF_MEMORY;
-        }
-        p->buf = nb;
-        p->buf_size = need;
-    }
-    if (!OSMesaMakeCurrent(p->osmesa, p->buf, GL_UNSIGNED_BYTE, (GLsizei)w, (GLsizei)h)) {
-        elm_logf(&p->log, 0, "OSMesa: cannot bind a %ux%u framebuffer", w, h);
-        return ELM_ERR_GL;
-    }
+    elm_status st = elm_glctx_framebuffer(p->gl, w, h, &p->buf);
+    if (st != ELM_OK)
+        return st;
     glViewport(0, 0, (GLsizei)w, (GLsizei)h);
     return ELM_OK;
 }
@@ -681,7 +636,7 @@ static elm_status paper_bake(elm_paper *p, const elm_scene *scene, const elm_lig
             draw_scene(p, scene, fv, 2, 0, 0, NULL, NULL);
             inf.passes++;
         }
-        glFinish();
+        elm_glctx_finish(p->gl);
         /* Read back: GL rows bottom up. */
         glPixelStorei(GL_PACK_ALIGNMENT, 1);
         glReadPixels(0, 0, (GLsizei)res, (GLsizei)res, GL_DEPTH_COMPONENT, GL_FLOAT, depth);
@@ -1026,7 +981,7 @@ static elm_status paper_apply(elm_paper *p, const elm_scene *scene, const elm_ma
         glBlendColor((float)c, (float)c, (float)c, 1.0f);
         draw_map(p, scene, desc->view, maps[i], &mg[i], cam_inv, 0, &inf.triangles_drawn, &inf.passes);
     }
-    glFinish();
+    elm_glctx_finish(p->gl);
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
     glReadPixels(0, 0, (GLsizei)w, (GLsizei)h, GL_DEPTH_COMPONENT, GL_FLOAT, depth);
     for (uint32_t y = 0; y < h; y++) {
@@ -1065,7 +1020,7 @@ static elm_status paper_apply(elm_paper *p, const elm_scene *scene, const elm_ma
         glTexEnvfv(GL_TEXTURE_ENV, GL_TEXTURE_ENV_COLOR, yellow);
         draw_map(p, scene, desc->view, maps[i], &mg[i], cam_inv, 1, &dummy, &mp);
         inf.mask_passes += mp;
-        glFinish();
+        elm_glctx_finish(p->gl);
         for (uint32_t y = 0; y < h; y++) {
             const unsigned char *src = p->buf + (size_t)y * w * 4;
             const float *dz = depth + (size_t)y * w;
@@ -1096,10 +1051,10 @@ elm_status elm_paper_bake(elm_paper *p, const elm_scene *scene, const elm_light 
                           const elm_bake_params *params, const elm_paper_bake_options *opt,
                           elm_paper_bake_info *info, elm_map **out_map)
 {
-    saved_context sc;
-    save_context(&sc);
+    elm_glctx_saved sc;
+    elm_glctx_save(&sc);
     elm_status st = paper_bake(p, scene, light, params, opt, info, out_map);
-    restore_context(p, &sc);
+    elm_glctx_restore(&sc, p->gl);
     return st;
 }
 
@@ -1107,9 +1062,9 @@ elm_status elm_paper_apply(elm_paper *p, const elm_scene *scene, const elm_map *
                            uint32_t map_count, const elm_apply_desc *desc, elm_paper_apply_info *info,
                            float *out_pixels, uint8_t *const *out_masks)
 {
-    saved_context sc;
-    save_context(&sc);
+    elm_glctx_saved sc;
+    elm_glctx_save(&sc);
     elm_status st = paper_apply(p, scene, maps, map_count, desc, info, out_pixels, out_masks);
-    restore_context(p, &sc);
+    elm_glctx_restore(&sc, p->gl);
     return st;
 }

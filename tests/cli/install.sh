@@ -71,13 +71,13 @@ pc() { pkg-config "$@"; }
 FLAGS=$(pc --cflags --libs --static elm 2>"$T/pc.err")
 check "pkg-config --static elm works ($(cat "$T/pc.err"))" [ -n "$FLAGS" ]
 case " $FLAGS " in *" -I$STAGE$P/include "*) ok ;; *) bad "pkg-config Cflags lack -I$STAGE$P/include: $FLAGS" ;; esac
-for l in -lelmformats -lelm -lOSMesa -lOpenEXRCore-3_1 -ltinygltf -lz -ldl -lpthread -lm -lstdc++; do
+for l in -lelmformats -lelm -lOSMesa -lEGL -lOpenEXRCore-3_1 -ltinygltf -lz -ldl -lpthread -lm -lstdc++; do
     case " $FLAGS " in *" $l "*) ok ;; *) bad "pkg-config --libs --static elm lacks $l: $FLAGS" ;; esac
 done
 ver=$("$STAGE$P/bin/elm-bake" -V | sed -n 's/^elm-bake \([^ ]*\).*/\1/p')
 check "pkg-config --modversion elm ($(pc --modversion elm)) is elm-bake's version ($ver)" [ "$(pc --modversion elm)" = "$ver" ]
 check "elm.pc's oiiodir is where elm-oiio.so is installed" [ -f "$(pc --variable=oiiodir elm)/elm-oiio.so" ]
-case " $(pc --libs elm) " in *" -lOSMesa "*) bad "pkg-config --libs elm (not --static) lists private libraries" ;; *) ok ;; esac
+case " $(pc --libs elm) " in *" -lOSMesa "*|*" -lEGL "*) bad "pkg-config --libs elm (not --static) lists private libraries" ;; *) ok ;; esac
 
 # A build of libelm with sanitizers needs them at link time too.
 SAN=

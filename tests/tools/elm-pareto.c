@@ -507,7 +507,7 @@ int main(int argc, char **argv)
         return 4;
     }
     elm_context *ctx = NULL;
-    if (elm_context_create(&(elm_context_desc){ log, threads > 2 ? 2 : threads, { NULL, NULL } }, &ctx) != ELM_OK)
+    if (elm_context_create(&(elm_context_desc){ log, threads > 2 ? 2 : threads, { NULL, NULL }, ELM_GL_AUTO }, &ctx) != ELM_OK)
         return 5;
     elm_final_pass *pass = NULL;
     if (elm_context_upload(ctx, scene) != ELM_OK || elm_final_pass_create(ctx, scene, &log, &pass) != ELM_OK)
