@@ -176,6 +176,7 @@ static int write_report(cli_report *r, const elm_scene *s, const job *jobs, int 
         cli_json_uint(&j, "trianglesCulled", b->culled);
         cli_json_object(&j, "seconds");
         cli_json_seconds(&j, "upload", b->stats.upload);
+        cli_json_seconds(&j, "setup", b->stats.setup);
         cli_json_seconds(&j, "render", b->stats.render);
         cli_json_seconds(&j, "readback", b->stats.readback);
         cli_json_seconds(&j, "encode", b->stats.encode);
@@ -777,6 +778,7 @@ int main(int argc, char **argv)
         if (j->skip)
             continue;
         const elm_bake_params *p = &j->params;
+        double t_light = cli_now();
         cli_meter_step(0.5 * job_texels(j), "[%d/%d] light \"%s\" (%s, %u^2%s): render", i + 1, njobs, j->light->name,
                        type_name(j->light->type), p->resolution, p->layout == ELM_LAYOUT_CUBE ? " x 6" : "");
         elm_bake_stats bs;
@@ -784,8 +786,11 @@ int main(int argc, char **argv)
         elm_paper_bake_info pinfo = { 0 };
         if (paper) {
             memset(&bs, 0, sizeof bs);
+            double t_call = cli_now();
             st = elm_paper_bake(pctx, scene, j->light, p, &popt, &pinfo, &map);
-            bs.render = pinfo.render;
+            bs.upload = pinfo.upload;   /* the first light's: the paper uploads as it bakes */
+            bs.render = pinfo.render;   /* readback included */
+            bs.setup = cli_now() - t_call - pinfo.upload - pinfo.render;  /* framebuffer and the rest */
             if (st == ELM_OK)
                 cli_info("light \"%s\" (paper pipeline): GL scale %.6g, bias %.6g m, ramp near %.6g far %.6g, "
                          "spot exponent %.1f cutoff %.1f deg, %u pass%s",
@@ -834,12 +839,6 @@ int main(int argc, char **argv)
             rc = EXIT_OUTPUT;
             goto done;
         }
-        cli_info("light \"%s\" (%s, %ux%u): render %.3f s, readback %.3f s, encode %.3f s, write %.3f s; "
-                 "near %.6g far %.6g; %llu of %llu texels covered; %llu triangles drawn, %llu culled",
-                 j->light->name, type_name(j->light->type), map->width, map->height, bs.render, bs.readback,
-                 bs.encode, t_write, map->near_plane, map->far_plane, (unsigned long long)map->covered_texels,
-                 (unsigned long long)map->width * map->height, (unsigned long long)map->triangles_drawn,
-                 (unsigned long long)map->triangles_culled);
         if (!map->covered_texels)
             cli_warn("warning: light \"%s\" sees no geometry: its map is empty", j->light->name);
         if (j->def.format == ELM_FORMAT_EXR || j->def.format == ELM_FORMAT_DEFAULT) {
@@ -852,6 +851,17 @@ int main(int argc, char **argv)
                          100.0 * (double)clipped / (double)texels, (double)mx);
         }
         elm_map_destroy(map);
+        /* other: the digest, the saturation scan, the map's release, -v */
+        t_light = cli_now() - t_light;
+        cli_info("light \"%s\" (%s, %ux%u): %.3f s = upload %.3f s + setup %.3f s + render %.3f s + readback %.3f s"
+                 " + encode %.3f s + write %.3f s + other %.3f s; near %.6g far %.6g; %llu of %llu texels covered;"
+                 " %llu triangles drawn, %llu culled",
+                 j->light->name, type_name(j->light->type), j->width, j->height, t_light, bs.upload, bs.setup,
+                 bs.render, bs.readback, bs.encode, t_write,
+                 t_light - bs.upload - bs.setup - bs.render - bs.readback - bs.encode - t_write, j->near_plane,
+                 j->far_plane,
+                 (unsigned long long)j->covered, (unsigned long long)j->width * j->height,
+                 (unsigned long long)j->drawn, (unsigned long long)j->culled);
     }
     cli_meter_end();
     t_lights = cli_now() - t_lights;

@@ -372,7 +372,7 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
                         elm_bake_stats *stats, elm_map **out_map)
 {
     *out_map = NULL;
-    elm_bake_stats st = { 0, 0, 0, 0 };
+    elm_bake_stats st = { 0, 0, 0, 0, 0 };
     elm_status rc;
     if (c->gpu.scene != scene) {
         double t0 = now();
@@ -382,6 +382,7 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
         st.upload = now() - t0;
     }
 
+    double t_setup = now();
     uint32_t res = params->resolution;
     int faces = params->layout == ELM_LAYOUT_CUBE ? 6 : 1;
     elm_map *map = calloc(1, sizeof *map);
@@ -403,6 +404,7 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     rc = ensure_fbo(c, tile);
     if (rc != ELM_OK)
         goto fail;
+    st.setup = now() - t_setup;
 
     elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
     {

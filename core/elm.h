@@ -398,9 +398,11 @@ typedef struct elm_map {
 
 void elm_map_destroy(elm_map *map);
 
-/* Stage timings of one bake, seconds. */
+/* Stage timings of one bake, seconds. setup: the map's and the
+ * framebuffer's allocation (render includes the shaders' compilation). */
 typedef struct elm_bake_stats {
     double upload, render, readback, encode;
+    double setup;
 } elm_bake_stats;
 
 /* The OpenGL back end of a context. ELM_GL_AUTO: $ELM_GL when set (osmesa,

@@ -1,0 +1,96 @@
+# CLI tests of elm-bake -v's time accounting: the "time:" line's named
+# stages (start-up, load, context, upload, lights, commit, exit) add up to
+# its total, the total is the wall time measured from outside the process,
+# and each light's line (upload + setup + render + readback + encode +
+# write) adds up to that light's seconds, which add up to the lights stage;
+# each within a few per cent ("other" is what no stage names). A loaded machine can
+# stretch one run anywhere, so a case passes when one of three runs holds.
+. tests/cli/lib.inc
+if ! command -v python3 >/dev/null 2>&1; then
+    echo "SKIPPED: python3 not found: the -v time cases did not run" >&2
+    [ -n "$CI" ] && bad "python3 required in CI"
+    summary vtime
+    exit $?
+fi
+ROOM=samples/room.gltf
+
+# vtime NAME ARGS...: three runs of elm-bake -v ARGS -o DIR/; checks the sums
+vtime() {
+    name=$1; shift
+    python3 - "$T/$name" "$BAKE" -v "$@" <<'EOF'
+import re, shutil, subprocess, sys, time
+out, cmd = sys.argv[1], sys.argv[2:]
+S = r'([0-9]+\.[0-9]+) s'
+def close(a, b, rel, ab):
+    return abs(a - b) <= rel * max(a, b) + ab
+best = None
+for run in range(3):
+    shutil.rmtree(out, ignore_errors=True)
+    t0 = time.monotonic()
+    p = subprocess.run(cmd + ['-o', out + '/'], stderr=subprocess.PIPE, text=True)
+    wall = time.monotonic() - t0
+    if p.returncode != 0:
+        print('exit %d: %s' % (p.returncode, p.stderr[-400:]))
+        sys.exit(1)
+    lines = p.stderr.splitlines()
+    tl = [l for l in lines if ': time: ' in l]
+    m = tl and re.search(r'time: ' + S + ' in all = (.*)$', tl[-1])
+    if not m:
+        print('no "time: ... in all" line')
+        sys.exit(1)
+    total = float(m.group(1))
+    st = dict((k, float(v)) for k, v in re.findall(r'([a-z-]+) ' + S, m.group(2)))
+    need = ['start-up', 'load', 'context', 'upload', 'lights', 'commit', 'exit', 'other']
+    if any(k not in st for k in need):
+        print('time line lacks a stage: ' + tl[-1])
+        sys.exit(1)
+    named = sum(st[k] for k in need if k != 'other')
+    lights = []
+    for l in lines:
+        lm = re.search(r': light "[^"]*" \([^)]*\): ' + S + ' = (.*?);', l)
+        if lm:
+            parts = dict((k, float(v)) for k, v in re.findall(r'([a-z]+) ' + S, lm.group(2)))
+            lights.append((float(lm.group(1)), parts))
+    if not lights:
+        print('no light lines')
+        sys.exit(1)
+    problems = []
+    if not close(named + st['other'], total, 0.0, 0.0021):
+        problems.append('stages + other %.3f != total %.3f' % (named + st['other'], total))
+    if not close(named, total, 0.03, 0.005):
+        problems.append('named stages %.3f vs total %.3f' % (named, total))
+    if not close(total, wall, 0.05, 0.02):
+        problems.append('total %.3f vs wall %.3f' % (total, wall))
+    for lt, parts in lights:
+        lnamed = sum(v for k, v in parts.items() if k != 'other')
+        if sorted(parts) != sorted(['upload', 'setup', 'render', 'readback', 'encode', 'write', 'other']):
+            problems.append('light line stages: %s' % sorted(parts))
+        elif not close(lnamed, lt, 0.05, 0.005):
+            problems.append('light: stages %.3f vs %.3f' % (lnamed, lt))
+    lsum = sum(lt for lt, _ in lights)
+    if not (lsum <= st['lights'] + 0.0021 and close(lsum, st['lights'], 0.03, 0.005)):
+        problems.append('lights %.3f vs the lights stage %.3f' % (lsum, st['lights']))
+    print('run %d: wall %.3f s, total %.3f s, named stages %.3f s, %d lights %.3f s of %.3f s%s' %
+          (run + 1, wall, total, named, len(lights), lsum, st['lights'],
+           ': ' + '; '.join(problems) if problems else ''))
+    if not problems:
+        sys.exit(0)
+sys.exit(1)
+EOF
+}
+
+check "room, 2 lights at 512 (spot + cube): -v accounts for the wall time" vtime room --size 512 $ROOM
+check "room, paper pipeline at 256: -v accounts for the wall time" vtime paper --pipeline paper --size 256 $ROOM
+if have_shared; then
+    cat >"$T/sun.json" <<'EOJ'
+{ "lights": [ { "name": "Sun", "type": "directional", "intensity": 3, "direction": [0.3, -1, -0.5] } ] }
+EOJ
+    check "Box at 256: -v accounts for the wall time" vtime box --lights "$T/sun.json" --size 256 "$SCENES/Box/glTF/Box.gltf"
+    if "$BAKE" -q --gl egl --lights "$T/sun.json" --size 16 -o "$T/probe/" "$SCENES/Box/glTF/Box.gltf" 2>/dev/null; then
+        check "Box at 256, EGL: -v accounts for the wall time" vtime boxegl --gl egl --lights "$T/sun.json" --size 256 \
+            "$SCENES/Box/glTF/Box.gltf"
+    else
+        echo "SKIPPED: EGL has no context here: the EGL case did not run (tests/cli/egl.sh says why)" >&2
+    fi
+fi
+summary vtime
