@@ -168,7 +168,11 @@ $(B)/bare-osmesa: tests/tools/bare-osmesa.c
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CC) $(ALL_CPPFLAGS) $(ALL_CFLAGS) -o $@ $< $(OSMESA_LIBS)
 
-all: $(B)/elm-speed $(B)/bare-osmesa
+$(B)/bare-egl: tests/tools/bare-egl.c
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CC) $(ALL_CPPFLAGS) $(ALL_CFLAGS) -o $@ $< $(EGL_LIBS)
+
+all: $(B)/elm-speed $(B)/bare-osmesa $(B)/bare-egl
 
 # make bench-quick: the Pareto benchmark on the sample scene, under a minute.
 bench-quick: $(B)/elm-pareto $(OIIO_SO)

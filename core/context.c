@@ -252,20 +252,46 @@ static int osmesa_create(elm_glctx *c)
 }
 
 /* ------------------------------------------------------------ the room */
+static void release_current(elm_glctx *c)
+{
+    if (c->api == ELM_GL_OSMESA)
+        OSMesaMakeCurrent(NULL, NULL, 0, 0, 0);
+    else
+        eglMakeCurrent(egl_dpy, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+    current = NULL;
+}
+
+/* Before a context of api becomes current: the other back end's context
+ * is released. Both reach Mesa's one dispatch, and EGL would take making
+ * its context current again for a no-op if it were never told that an
+ * OSMesa one had come in between (the draws would go to the OSMesa one). */
+static void leave_other(elm_gl_api api)
+{
+    if (current && current->api != api)
+        release_current(current);
+}
+
+/* c has just been made current */
+static void now_current(elm_glctx *c)
+{
+    current = c;
+    if (loaded_api != c->api) {
+        elm_gl_load();
+        loaded_api = c->api;
+    }
+}
+
 static int bind(elm_glctx *c)
 {
     int ok;
+    leave_other(c->api);
     if (c->api == ELM_GL_OSMESA)
         ok = OSMesaMakeCurrent(c->osmesa, c->buf, GL_UNSIGNED_BYTE, (GLsizei)c->w, (GLsizei)c->h);
     else
         ok = eglMakeCurrent(egl_dpy, c->pbuffer, c->pbuffer, c->egl);
     if (!ok)
         return 0;
-    current = c;
-    if (loaded_api != c->api) {
-        elm_gl_load();
-        loaded_api = c->api;
-    }
+    now_current(c);
     return 1;
 }
 
@@ -279,15 +305,6 @@ void *elm_glctx_proc(const char *name)
     if (current && current->api == ELM_GL_EGL)
         return (void *)eglGetProcAddress(name);
     return (void *)OSMesaGetProcAddress(name);
-}
-
-static void release_current(elm_glctx *c)
-{
-    if (c->api == ELM_GL_OSMESA)
-        OSMesaMakeCurrent(NULL, NULL, 0, 0, 0);
-    else
-        eglMakeCurrent(egl_dpy, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
-    current = NULL;
 }
 
 static void glctx_free(elm_glctx *c)
@@ -402,6 +419,7 @@ elm_status elm_glctx_framebuffer(elm_glctx *c, uint32_t w, uint32_t h, unsigned 
         c->buf_size = need;
     }
     *pixels = c->buf;
+    leave_other(c->api);
     if (c->api == ELM_GL_OSMESA) {
         if (!OSMesaMakeCurrent(c->osmesa, c->buf, GL_UNSIGNED_BYTE, (GLsizei)w, (GLsizei)h)) {
             elm_logf(&c->log, 0, "OSMesa: cannot bind a %ux%u framebuffer", w, h);
@@ -409,7 +427,7 @@ elm_status elm_glctx_framebuffer(elm_glctx *c, uint32_t w, uint32_t h, unsigned 
         }
         c->w = w;
         c->h = h;
-        current = c;
+        now_current(c);
         return ELM_OK;
     }
     if (c->pbuffer != EGL_NO_SURFACE && c->w == w && c->h == h)
@@ -432,11 +450,7 @@ elm_status elm_glctx_framebuffer(elm_glctx *c, uint32_t w, uint32_t h, unsigned 
     c->pbuffer = pb;
     c->w = w;
     c->h = h;
-    current = c;
-    if (loaded_api != c->api) {
-        elm_gl_load();
-        loaded_api = c->api;
-    }
+    now_current(c);
     return ELM_OK;
 }
 
@@ -480,6 +494,7 @@ void elm_glctx_restore(const elm_glctx_saved *s, const elm_glctx *except)
     if (s->elm && s->elm != except) {
         elm_glctx_make_current(s->elm);
     } else if (s->osmesa) {
+        leave_other(ELM_GL_OSMESA);
         OSMesaMakeCurrent((OSMesaContext)s->osmesa, s->buf, GL_UNSIGNED_BYTE, s->w, s->h);
         current = NULL;
         loaded_api = ELM_GL_AUTO;   /* elm_gl reloads on the next bind */

@@ -7,6 +7,9 @@
 #                                                 goal <= 1.3x
 #   a Box bake at 256^2 / a bare OSMesa process   goal <= 2x
 #     (shader cache off, and warm in a cache of the bench's own)
+#   the same bake through --gl osmesa and --gl egl, whole process and its
+#     start-up (exec to main + context, from -v), beside bare OSMesa and
+#     bare EGL processes (the default back end is chosen from this)
 #   1M triangles into a 2048^2 map, whole process goal < 1 s
 #   EXR encode and decode, 2 threads / 1 thread   goal >= 1.7x
 # Wall and CPU (user + sys) seconds; the load average before and after,
@@ -96,6 +99,30 @@ EOJ
         timed boxt "$BAKE" --lights "$tmp/box-lights.json" --size 256 -o "$tmp/o/" "$boxt"
         say "BoxTextured 256^2 (shader cache warm): $W s wall, $C s CPU: $(ratio "$W" "$xw")x Box (goal <= 1.3x)"
     )
+    # 4b. the GL back ends: OSMesa and EGL, whole process and start-up
+    if "$B/bare-egl" 2>/dev/null; then
+        timed bare_egl "$B/bare-egl"; ew=$W; ec=$C
+        say "bare EGL process: $ew s wall, $ec s CPU: $(ratio "$ew" "$bw")x bare OSMesa"
+        for gl in osmesa egl; do
+            : >"$tmp/su"; : >"$tmp/whole"
+            i=0
+            while [ $i -lt "$RUNS" ]; do
+                rm -rf "$tmp/o"
+                run1 "$tmp/whole" "$BAKE" -v --gl $gl --lights "$tmp/box-lights.json" --size 256 -o "$tmp/o/" "$box"
+                sed -n 's/.* start-up \([0-9.]*\) s (exec to main) + load [0-9.]* s + context \([0-9.]*\) s.*/\1 \2/p' \
+                    "$tmp/err" >>"$tmp/su"
+                i=$((i + 1))
+            done
+            gw=$(med "$tmp/whole" 1); gc=$(med "$tmp/whole" 2)
+            su=$(awk '{print $1 + $2}' "$tmp/su" | median); cx=$(med "$tmp/su" 2)
+            say "Box 256^2 bake --gl $gl (shader cache off): $gw s wall, $gc s CPU: $(ratio "$gw" "$bw")x bare OSMesa" \
+                "(goal <= 2x); start-up + context $su s (context $cx s)"
+            eval "w_$gl=\$gw"
+        done
+        say "EGL / OSMesa, whole Box bake: $(ratio "$w_egl" "$w_osmesa")x"
+    else
+        say "bench: SKIPPED the EGL points: bare-egl has no EGL context here"
+    fi
     # 5. 1M triangles into 2048^2
     sph="$SHARED/scenes/MetalRoughSpheresNoTextures/glTF-Binary/MetalRoughSpheresNoTextures.glb"
     timed sph "$BAKE" --lights tests/bench/spheres-lights.json --light Sun --size 2048 -o "$tmp/o/" "$sph"
