@@ -216,6 +216,7 @@ static int egl_create(elm_glctx *c)
 }
 
 /* ------------------------------------------------------------ OSMesa */
+/* 1, 0 (no context) or -1 (out of memory) */
 static int osmesa_create(elm_glctx *c)
 {
     const int core[] = {
@@ -246,7 +247,7 @@ static int osmesa_create(elm_glctx *c)
         elm_logf(&c->log, 0, "OSMesa: out of memory");
         OSMesaDestroyContext(c->osmesa);
         c->osmesa = NULL;
-        return 0;
+        return -1;
     }
     return 1;
 }
@@ -333,9 +334,10 @@ static elm_status try_create(elm_gl_api api, elm_glctx_profile profile, const el
     c->log = *log;
     c->egl = EGL_NO_CONTEXT;
     c->pbuffer = EGL_NO_SURFACE;
-    if (!(api == ELM_GL_OSMESA ? osmesa_create(c) : egl_create(c))) {
+    int made = api == ELM_GL_OSMESA ? osmesa_create(c) : egl_create(c);
+    if (made <= 0) {
         glctx_free(c);
-        return ELM_ERR_GL;
+        return made < 0 ? ELM_ERR_OUT_OF_MEMORY : ELM_ERR_GL;
     }
     elm_glctx *before = current;
     if (!bind(c)) {
@@ -376,7 +378,10 @@ elm_status elm_glctx_create(elm_gl_api api, elm_glctx_profile profile, int threa
     if (st == ELM_OK || st == ELM_ERR_OUT_OF_MEMORY)
         return st;
     elm_logf(&note, 3, "OSMesa: no context; trying EGL");
-    return try_create(ELM_GL_EGL, profile, log, out);
+    st = try_create(ELM_GL_EGL, profile, log, out);
+    if (st == ELM_ERR_GL)
+        elm_logf(log, 0, "no OpenGL back end: OSMesa cannot create a context either");
+    return st;
 }
 
 void elm_glctx_destroy(elm_glctx *c)
