@@ -621,6 +621,13 @@ int main(int argc, char **argv)
         /* The map is one float RGBA buffer: hold it to the memory budget
          * before rendering anything. */
         uint64_t r = j->params.resolution;
+        if (paper && j->light->cookie) {
+            cli_error("light \"%s\": its texture (%s) is not supported by --pipeline paper (fixed-function GL "
+                      "has no per-pixel light colour); bake it with --pipeline elm", j->light->name,
+                      j->light->cookie_name ? j->light->cookie_name : "a projected texture");
+            rc = EXIT_INPUT;
+            goto done;
+        }
         if (paper && r > ELM_PAPER_MAX_RESOLUTION) {
             cli_error("light \"%s\": resolution %llu: the paper's pipeline renders maps of at most %u^2",
                       j->light->name, (unsigned long long)r, ELM_PAPER_MAX_RESOLUTION);
@@ -805,6 +812,12 @@ int main(int argc, char **argv)
         if (paper) {
             wd.pipeline = popt.specular ? "paper+specular" : "paper";
             wd.gl_scale = pinfo.gl_scale;
+        }
+        char cookie_digest[17];
+        if (j->light->cookie) {
+            snprintf(cookie_digest, sizeof cookie_digest, "%016llx", (unsigned long long)j->light->cookie_digest);
+            wd.cookie = j->light->cookie_name ? j->light->cookie_name : "";
+            wd.cookie_digest = cookie_digest;
         }
         cli_meter_step(0.5 * job_texels(j), "[%d/%d] light \"%s\": write %s", i + 1, njobs, j->light->name,
                        j->path);

@@ -24,13 +24,14 @@
 #define TILE_MAX 2048
 #define EMPTY_FLOAT (-1.0f)
 
-enum { VAR_TEX = 1, VAR_MASK = 2, VAR_DIRECTIONAL = 4, VAR_COUNT = 8 };
+/* VAR_COOKIE: the light's elm_cookie_type times this (bits 3-4). */
+enum { VAR_TEX = 1, VAR_MASK = 2, VAR_DIRECTIONAL = 4, VAR_COOKIE = 8, VAR_COUNT = 32 };
 
 typedef struct program {
     GLuint id;
     GLint u_mvp, u_mv, u_nmat, u_light_rgb, u_ambient, u_spot_dir, u_spot_scale, u_spot_offset,
         u_spot, u_range, u_base_color, u_tex, u_uvxf, u_texcoord, u_cutoff, u_wscale, u_wconst,
-        u_bias_c, u_bias_s, u_bias_a;
+        u_bias_c, u_bias_s, u_bias_a, u_cookie, u_cookie_cube, u_cookie_xf, u_cookie_k, u_cookie_scale;
 } program;
 
 struct elm_context {
@@ -162,7 +163,33 @@ static const char *fs_src =
     "layout(location = 0) out vec4 o_light;   // radiance, z + bias\n"
     "layout(location = 1) out vec4 o_incident; // light per unit albedo and N.L\n"
     "const float PI = 3.14159265358979;\n"
+    "#if COOKIE\n"
+    "// The light's projected texture, as elm.h's elm_cookie_type defines it.\n"
+    "uniform sampler2D u_cookie;\n"
+    "uniform samplerCube u_cookie_cube;\n"
+    "uniform mat4 u_cookie_xf;   // this pass's eye space to the light's frame\n"
+    "uniform vec2 u_cookie_k;    // spot: 1 / tan(outer); directional: 1 / extent\n"
+    "uniform vec3 u_cookie_scale;\n"
+    "vec3 cookie_rgb() {\n"
+    "    vec3 c = (u_cookie_xf * vec4(v_eye, 1.0)).xyz;\n"
+    "#if COOKIE == 1 && DIRECTIONAL\n"
+    "    return texture(u_cookie, vec2(0.5 + c.x * u_cookie_k.x, 0.5 - c.y * u_cookie_k.y)).rgb * u_cookie_scale;\n"
+    "#elif COOKIE == 1\n"
+    "    if (!(-c.z > 0.0)) return vec3(0.0);\n"
+    "    return texture(u_cookie, 0.5 + 0.5 * vec2(c.x, -c.y) * u_cookie_k / -c.z).rgb * u_cookie_scale;\n"
+    "#elif COOKIE == 2\n"
+    "    return texture(u_cookie_cube, c).rgb * u_cookie_scale;\n"
+    "#else\n"
+    "    float t = 0.5 - asin(clamp(c.y / length(c), -1.0, 1.0)) / PI;\n"
+    "    return texture(u_cookie, vec2(0.5 + atan(c.x, -c.z) / (2.0 * PI), t)).rgb * u_cookie_scale;\n"
+    "#endif\n"
+    "}\n"
+    "#endif\n"
     "void main() {\n"
+    "    vec3 light_rgb = u_light_rgb;   // the light's colour arriving here: every term uses it\n"
+    "#if COOKIE\n"
+    "    light_rgb *= cookie_rgb();\n"
+    "#endif\n"
     "    vec4 base = u_base_color * v_color;\n"
     "#if HAS_TEX\n"
     "    vec2 uv = u_texcoord == 1 ? v_uv1 : v_uv0;\n"
@@ -175,7 +202,7 @@ static const char *fs_src =
     "    if (!gl_FrontFacing) n = -n;\n"
     "#if DIRECTIONAL\n"
     "    float ndl = max(dot(n, vec3(0.0, 0.0, 1.0)), 0.0);\n"
-    "    vec3 incident = u_light_rgb / PI;\n"
+    "    vec3 incident = light_rgb / PI;\n"
     "    vec3 radiance = base.rgb * incident * ndl;\n"
     "#else\n"
     "    float d = length(v_eye);\n"
@@ -186,7 +213,7 @@ static const char *fs_src =
     "    else att = 1.0 / (d * d);\n"
     "    float spot = 1.0;\n"
     "    if (u_spot != 0) { float a = clamp(dot(u_spot_dir, -l) * u_spot_scale + u_spot_offset, 0.0, 1.0); spot = a * a; }\n"
-    "    vec3 incident = u_light_rgb / PI * spot;\n"
+    "    vec3 incident = light_rgb / PI * spot;\n"
     "    vec3 radiance = base.rgb * incident * (ndl * att);\n"
     "#endif\n"
     "    radiance += u_ambient * base.rgb;\n"
@@ -203,9 +230,9 @@ static program *get_program(elm_context *c, int variant)
     program *p = &c->programs[variant];
     if (p->id)
         return p;
-    char defines[128];
-    snprintf(defines, sizeof defines, "#define HAS_TEX %d\n#define HAS_MASK %d\n#define DIRECTIONAL %d\n",
-             !!(variant & VAR_TEX), !!(variant & VAR_MASK), !!(variant & VAR_DIRECTIONAL));
+    char defines[160];
+    snprintf(defines, sizeof defines, "#define HAS_TEX %d\n#define HAS_MASK %d\n#define DIRECTIONAL %d\n#define COOKIE %d\n",
+             !!(variant & VAR_TEX), !!(variant & VAR_MASK), !!(variant & VAR_DIRECTIONAL), variant / VAR_COOKIE);
     GLuint id = elm_gl_program(&c->log, "bake", defines, vs_src, fs_src);
     if (!id)
         return NULL;
@@ -214,7 +241,8 @@ static program *get_program(elm_context *c, int variant)
     LOC(u_mvp); LOC(u_mv); LOC(u_nmat); LOC(u_light_rgb); LOC(u_ambient); LOC(u_spot_dir);
     LOC(u_spot_scale); LOC(u_spot_offset); LOC(u_spot); LOC(u_range); LOC(u_base_color);
     LOC(u_tex); LOC(u_uvxf); LOC(u_texcoord); LOC(u_cutoff); LOC(u_wscale); LOC(u_wconst);
-    LOC(u_bias_c); LOC(u_bias_s); LOC(u_bias_a);
+    LOC(u_bias_c); LOC(u_bias_s); LOC(u_bias_a); LOC(u_cookie); LOC(u_cookie_cube); LOC(u_cookie_xf);
+    LOC(u_cookie_k); LOC(u_cookie_scale);
 #undef LOC
     return p;
 }
@@ -271,6 +299,8 @@ typedef struct pass {
     double proj[16];        /* reversed-Z, zero-to-one, narrowed to the tile */
     double wscale, wconst;
     float spot_dir[3];
+    float cookie_xf[16];    /* eye space of this face to the light's frame */
+    float cookie_k[2];
 } pass;
 
 static elm_status draw_scene(elm_context *c, const pass *ps, volatile int *cancel, elm_map *map)
@@ -307,7 +337,8 @@ static elm_status draw_scene(elm_context *c, const pass *ps, volatile int *cance
             /* BLEND is baked like MASK at its cutoff: a surface casts a
              * shadow and receives light where alpha >= cutoff (0.5). */
             int mask = mat->alpha_mode != ELM_ALPHA_OPAQUE;
-            int variant = (has_tex ? VAR_TEX : 0) | (mask ? VAR_MASK : 0) | (directional ? VAR_DIRECTIONAL : 0);
+            int variant = (has_tex ? VAR_TEX : 0) | (mask ? VAR_MASK : 0) | (directional ? VAR_DIRECTIONAL : 0) |
+                          (int)l->cookie * VAR_COOKIE;
             program *prog = get_program(c, variant);
             if (!prog)
                 return ELM_ERR_GL;
@@ -332,6 +363,13 @@ static elm_status draw_scene(elm_context *c, const pass *ps, volatile int *cance
             elm_gl.Uniform1f(prog->u_bias_c, (float)ps->params->bias_constant);
             elm_gl.Uniform1f(prog->u_bias_s, (float)ps->params->bias_slope);
             elm_gl.Uniform1f(prog->u_bias_a, (float)ps->params->bias_absolute);
+            if (l->cookie) {
+                elm_gl.UniformMatrix4fv(prog->u_cookie_xf, 1, GL_FALSE, ps->cookie_xf);
+                elm_gl.Uniform1i(prog->u_cookie, 1);
+                elm_gl.Uniform1i(prog->u_cookie_cube, 2);
+                elm_gl.Uniform3fv(prog->u_cookie_scale, 1, l->cookie_scale);
+                elm_gl.Uniform2fv(prog->u_cookie_k, 1, ps->cookie_k);
+            }
             if (has_tex) {
                 float uvxf[9];
                 elm_uv_matrix(mat->base_color_texture.transform, uvxf);
@@ -358,6 +396,37 @@ static elm_status draw_scene(elm_context *c, const pass *ps, volatile int *cance
     }
     elm_gl.BindVertexArray(0);
     return ELM_OK;
+}
+
+/* The light's projected texture on unit 1 (2D) or 2 (cube), sRGB, level 0
+ * only, with elm_cookie_type's edge rules; 0 when the light has none. */
+static GLuint cookie_upload(const elm_scene *s, const elm_light *l)
+{
+    if (!l->cookie)
+        return 0;
+    GLuint t = 0;
+    GLenum target = l->cookie == ELM_COOKIE_CUBE ? GL_TEXTURE_CUBE_MAP : GL_TEXTURE_2D;
+    elm_gl.GenTextures(1, &t);
+    elm_gl.ActiveTexture(l->cookie == ELM_COOKIE_CUBE ? GL_TEXTURE2 : GL_TEXTURE1);
+    elm_gl.BindTexture(target, t);
+    elm_gl.PixelStorei(GL_UNPACK_ALIGNMENT, 4);
+    for (int k = 0; k < (l->cookie == ELM_COOKIE_CUBE ? 6 : 1); k++) {
+        const elm_image *im = &s->images[l->cookie_images[k]];     /* rows top first: t = 0 */
+        elm_gl.TexImage2D(target == GL_TEXTURE_2D ? GL_TEXTURE_2D : (GLenum)(GL_TEXTURE_CUBE_MAP_POSITIVE_X + k), 0,
+                          GL_SRGB8_ALPHA8, (GLsizei)im->width, (GLsizei)im->height, 0, GL_RGBA, GL_UNSIGNED_BYTE,
+                          im->pixels);
+    }
+    GLint ws = l->type == ELM_LIGHT_SPOT || l->cookie == ELM_COOKIE_CUBE ? GL_CLAMP_TO_EDGE : GL_REPEAT;
+    GLint wt = l->type == ELM_LIGHT_DIRECTIONAL ? GL_REPEAT : GL_CLAMP_TO_EDGE;
+    elm_gl.TexParameteri(target, GL_TEXTURE_WRAP_S, ws);
+    elm_gl.TexParameteri(target, GL_TEXTURE_WRAP_T, wt);
+    elm_gl.TexParameteri(target, GL_TEXTURE_WRAP_R, GL_CLAMP_TO_EDGE);
+    elm_gl.TexParameteri(target, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+    elm_gl.TexParameteri(target, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    elm_gl.TexParameteri(target, GL_TEXTURE_MAX_LEVEL, 0);
+    elm_gl.Disable(GL_TEXTURE_CUBE_MAP_SEAMLESS);  /* each face filtered on its own (GL's default) */
+    elm_gl.ActiveTexture(GL_TEXTURE0);
+    return t;
 }
 
 /* Reversed-Z projection with GL_ZERO_TO_ONE depth: near -> 1, far -> 0. */
@@ -398,6 +467,7 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
 
     uint32_t res = params->resolution;
     int faces = params->layout == ELM_LAYOUT_CUBE ? 6 : 1;
+    GLuint cookie_tex = 0;
     elm_map *map = calloc(1, sizeof *map);
     if (!map)
         return ELM_ERR_OUT_OF_MEMORY;
@@ -417,6 +487,7 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     rc = ensure_fbo(c, tile);
     if (rc != ELM_OK)
         goto fail;
+    cookie_tex = cookie_upload(scene, light);
 
     elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
     {
@@ -453,6 +524,16 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
         double dir_w[3] = { light->direction[0], light->direction[1], light->direction[2] };
         for (int r = 0; r < 3; r++)
             ps.spot_dir[r] = (float)(ps.view[r] * dir_w[0] + ps.view[4 + r] * dir_w[1] + ps.view[8 + r] * dir_w[2]);
+        if (light->cookie) {
+            double frame[16], inv[16], xf[16];
+            elm_mat4_look_dir(light->position, light->direction, light->up, frame);
+            elm_mat4_invert(ps.view, inv);
+            elm_mat4_mul(frame, inv, xf);
+            elm_to_float(xf, ps.cookie_xf, 16);
+            double k = light->type == ELM_LIGHT_SPOT ? 1.0 / tan(light->outer_cone) : 0.0;
+            ps.cookie_k[0] = (float)(light->type == ELM_LIGHT_DIRECTIONAL ? 1.0 / light->cookie_extent[0] : k);
+            ps.cookie_k[1] = (float)(light->type == ELM_LIGHT_DIRECTIONAL ? 1.0 / light->cookie_extent[1] : k);
+        }
         for (int ty = 0; ty < ntiles; ty++)
             for (int tx = 0; tx < ntiles; tx++) {
                 /* Tile in texels (GL bottom-up y), and its NDC window. */
@@ -604,10 +685,12 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     if (stats)
         *stats = st;
     *out_map = map;
-    return ELM_OK;
-
+    map = NULL;
+    rc = ELM_OK;
 fail:
     elm_map_destroy(map);
+    if (cookie_tex)
+        elm_gl.DeleteTextures(1, &cookie_tex);
     return rc;
 }
 

@@ -229,6 +229,32 @@ typedef enum elm_light_type {
     ELM_LIGHT_DIRECTIONAL = 3
 } elm_light_type;
 
+/* A light's projected texture ("cookie", the paper's spotlight texture):
+ * its linear RGB times cookie_scale multiplies the light's colour per
+ * direction (elm(5), LIGHT DEFINITION FILES, "texture", has the exact
+ * projections; the reference lookup is elm_ref_cookie in core/ref.h).
+ * In the light's frame (x right, y up, the light looks down -z):
+ *   PROJECT, spot: s = 0.5 + 0.5 x / (-z tan(outer_cone)), t = 0.5 - 0.5 y /
+ *     (-z tan(outer_cone)) (the image's square holds the outer cone's
+ *     circle inscribed; 0 where -z <= 0), clamped to the edge texels;
+ *   PROJECT, directional: x, y relative to the light's position,
+ *     s = 0.5 + x / cookie_extent[0], t = 0.5 - y / cookie_extent[1],
+ *     repeating;
+ *   CUBE (point): GL's cube-map face selection on (x, y, z), images 0..5
+ *     = +X -X +Y -Y +Z -Z, each face clamped at its own edges;
+ *   EQUIRECT (point): s = 0.5 + atan2(x, -z) / (2 pi) repeating,
+ *     t = 0.5 - asin(y / |p|) / pi clamped (the image's centre is the
+ *     light's direction, its top row straight up).
+ * (s, t) are texture coordinates with t = 0 at the image's top row;
+ * lookups are bilinear between texel centres on level 0 (no mipmaps),
+ * sRGB-decoded (the images are RGBA8; alpha is ignored). */
+typedef enum elm_cookie_type {
+    ELM_COOKIE_NONE = 0,
+    ELM_COOKIE_PROJECT = 1,     /* spot: over the cone; directional: over cookie_extent */
+    ELM_COOKIE_CUBE = 2,        /* point: six images */
+    ELM_COOKIE_EQUIRECT = 3     /* point: one equirectangular image */
+} elm_cookie_type;
+
 /* A light in world space. Units are glTF's KHR_lights_punctual units:
  * point and spot intensity in candela, directional in lux. */
 typedef struct elm_light {
@@ -241,6 +267,20 @@ typedef struct elm_light {
     float intensity;
     float range;            /* 0 = infinite */
     float inner_cone, outer_cone;    /* radians, spot only */
+    /* The projected texture (see elm_cookie_type); a zeroed light has
+     * none. The images belong to the scene (scene->images). */
+    elm_cookie_type cookie;
+    uint32_t cookie_images[6];  /* indices into scene->images; CUBE: all
+                                   six (square, one size), else [0] */
+    float cookie_scale[3];      /* linear factor on the texels (the light
+                                   file's default: 1) */
+    double cookie_extent[2];    /* PROJECT on a directional light: metres
+                                   along right and up */
+    const char *cookie_name;    /* the file name(s) as the light file gives
+                                   them, ", " between cube faces: owned by
+                                   the scene; NULL when none */
+    uint64_t cookie_digest;     /* FNV-1a 64 of the image files' bytes;
+                                   part of the input digest */
 } elm_light;
 
 typedef struct elm_camera {

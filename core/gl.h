@@ -68,6 +68,7 @@
     X(void, TexParameteri, (GLenum, GLenum, GLint))                                  \
     X(void, Uniform1f, (GLint, GLfloat))                                             \
     X(void, Uniform1i, (GLint, GLint))                                               \
+    X(void, Uniform2fv, (GLint, GLsizei, const GLfloat *))                           \
     X(void, Uniform3fv, (GLint, GLsizei, const GLfloat *))                           \
     X(void, Uniform4fv, (GLint, GLsizei, const GLfloat *))                           \
     X(void, UniformMatrix3fv, (GLint, GLsizei, GLboolean, const GLfloat *))          \

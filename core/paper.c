@@ -1096,6 +1096,12 @@ elm_status elm_paper_bake(elm_paper *p, const elm_scene *scene, const elm_light 
                           const elm_bake_params *params, const elm_paper_bake_options *opt,
                           elm_paper_bake_info *info, elm_map **out_map)
 {
+    if (light && light->cookie) {
+        *out_map = NULL;
+        elm_logf(&p->log, 0, "light \"%s\": the paper's pipeline has no projected textures (cookies)",
+                 light->name ? light->name : "");
+        return ELM_ERR_UNSUPPORTED;
+    }
     saved_context sc;
     save_context(&sc);
     elm_status st = paper_bake(p, scene, light, params, opt, info, out_map);

@@ -130,10 +130,8 @@ static void texel(const elm_image *im, int x, int y, double out[4])
 
 /* Level-0 lookup at (already transformed) uv: bilinear between texel
  * centres, or nearest when the sampler magnifies with NEAREST. */
-static void sample(const elm_scene *s, int32_t tex, double u, double v, double out[4])
+static void sample_image(const elm_image *im, const elm_texture *t, double u, double v, double out[4])
 {
-    const elm_texture *t = &s->textures[tex];
-    const elm_image *im = &s->images[t->image];
     int W = (int)im->width, H = (int)im->height;
     if (W <= 0 || H <= 0 || !im->pixels || !isfinite(u) || !isfinite(v)) {
         out[0] = out[1] = out[2] = out[3] = 1.0;
@@ -166,6 +164,11 @@ static void sample(const elm_scene *s, int32_t tex, double u, double v, double o
     texel(im, xb, yb, c11);
     for (int k = 0; k < 4; k++)
         out[k] = (1 - ay) * ((1 - ax) * c00[k] + ax * c10[k]) + ay * ((1 - ax) * c01[k] + ax * c11[k]);
+}
+
+static void sample(const elm_scene *s, int32_t tex, double u, double v, double out[4])
+{
+    sample_image(&s->images[s->textures[tex].image], &s->textures[tex], u, v, out);
 }
 
 static void sample_ref(const elm_scene *s, const elm_texture_ref *tr, double u, double v, double out[4])
@@ -257,6 +260,73 @@ int elm_ref_light_at(const elm_light *l, const double p[3], double rgb[3], doubl
     for (int k = 0; k < 3; k++)
         rgb[k] = l->color[k] * f;
     return 1;
+}
+
+/* The projected texture, from its definition in elm.h (elm_cookie_type);
+ * the GLSL of bake.c is the other implementation. */
+void elm_ref_cookie(const elm_scene *s, const elm_light *l, const double p[3], double out_rgb[3])
+{
+    out_rgb[0] = out_rgb[1] = out_rgb[2] = 1.0;
+    if (!l->cookie)
+        return;
+    pthread_once(&srgb_once, srgb_init);
+    double frame[16], c[3];
+    elm_mat4_look_dir(l->position, l->direction, l->up, frame);
+    elm_mat4_transform_point(frame, p, c);
+    elm_texture t = { 0, ELM_WRAP_CLAMP, ELM_WRAP_CLAMP, ELM_FILTER_LINEAR, ELM_FILTER_LINEAR };
+    uint32_t image = l->cookie_images[0];
+    double u, v;
+    if (l->cookie == ELM_COOKIE_PROJECT && l->type == ELM_LIGHT_DIRECTIONAL) {
+        u = 0.5 + c[0] / l->cookie_extent[0];
+        v = 0.5 - c[1] / l->cookie_extent[1];
+        t.wrap_s = t.wrap_t = ELM_WRAP_REPEAT;
+    } else if (l->cookie == ELM_COOKIE_PROJECT) {
+        double k = 1.0 / tan(l->outer_cone);
+        if (!(-c[2] > 0)) {
+            out_rgb[0] = out_rgb[1] = out_rgb[2] = 0.0;
+            return;
+        }
+        u = 0.5 + 0.5 * c[0] * k / -c[2];
+        v = 0.5 - 0.5 * c[1] * k / -c[2];
+    } else if (l->cookie == ELM_COOKIE_CUBE) {
+        /* GL's selection (the largest |coordinate|, ties to x then y) and
+         * its (sc, tc) table: +X (-z, -y), -X (z, -y), +Y (x, z), -Y (x, -z),
+         * +Z (x, -y), -Z (-x, -y) */
+        double ax = fabs(c[0]), ay = fabs(c[1]), az = fabs(c[2]), ma, sc, tc;
+        int f;
+        if (ax >= ay && ax >= az) {
+            f = c[0] >= 0 ? 0 : 1;
+            ma = ax;
+            sc = c[0] >= 0 ? -c[2] : c[2];
+            tc = -c[1];
+        } else if (ay >= az) {
+            f = c[1] >= 0 ? 2 : 3;
+            ma = ay;
+            sc = c[0];
+            tc = c[1] >= 0 ? c[2] : -c[2];
+        } else {
+            f = c[2] >= 0 ? 4 : 5;
+            ma = az;
+            sc = c[2] >= 0 ? c[0] : -c[0];
+            tc = -c[1];
+        }
+        if (!(ma > 0))
+            return;
+        image = l->cookie_images[f];
+        u = 0.5 * (sc / ma + 1.0);
+        v = 0.5 * (tc / ma + 1.0);
+    } else {
+        double r = sqrt(dot3(c, c));
+        if (!(r > 0))
+            return;
+        u = 0.5 + atan2(c[0], -c[2]) / (2.0 * M_PI);
+        v = 0.5 - asin(fmax(-1.0, fmin(1.0, c[1] / r))) / M_PI;
+        t.wrap_s = ELM_WRAP_REPEAT;
+    }
+    double rgba[4];
+    sample_image(&s->images[image], &t, u, v, rgba);
+    for (int k = 0; k < 3; k++)
+        out_rgb[k] = rgba[k] * l->cookie_scale[k];
 }
 
 /* ------------------------------------------------------------ build */
@@ -615,6 +685,12 @@ static uint8_t light_mask(const elm_ref *r, const surf_hit *h, const elm_light *
     double dist;
     if (!elm_ref_light_at(L, pw, E, ldir, &dist))
         return ELM_MASK_UNCOVERED;
+    if (L->cookie) {    /* the light's colour arriving at pw: every term uses E */
+        double ck[3];
+        elm_ref_cookie(r->scene, L, pw, ck);
+        for (int k = 0; k < 3; k++)
+            E[k] *= ck[k];
+    }
     if (!h->ok_ng || !(dot3(h->ng, ldir) > 0))
         return ELM_MASK_SHADOWED;       /* faces away from the light */
     rctx sc;

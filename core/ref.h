@@ -151,6 +151,11 @@ void elm_ref_sample_texture(const elm_scene *scene, const elm_texture_ref *tr, c
 int elm_ref_light_at(const elm_light *light, const double p[3], double out_rgb[3], double out_dir[3],
                      double *out_distance);
 
+/* The reference's projected-texture lookup (elm.h, elm_cookie_type): the
+ * linear RGB factor, cookie_scale included, that light's texture puts on
+ * its colour at world point p; (1, 1, 1) when the light has none. */
+void elm_ref_cookie(const elm_scene *scene, const elm_light *light, const double p[3], double out_rgb[3]);
+
 /* -------------------------------------------------------------- metrics */
 /* Comparison of an elm-apply result (image + one mask per light) with the
  * reference's for the same camera and lights.

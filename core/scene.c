@@ -54,8 +54,10 @@ void elm_scene_destroy(elm_scene *scene)
     for (uint32_t i = 0; i < scene->instance_count; i++)
         free((char *)scene->instances[i].node_name);
     free(scene->instances);
-    for (uint32_t i = 0; i < scene->light_count; i++)
+    for (uint32_t i = 0; i < scene->light_count; i++) {
         free((char *)scene->lights[i].name);
+        free((char *)scene->lights[i].cookie_name);
+    }
     free(scene->lights);
     for (uint32_t i = 0; i < scene->camera_count; i++)
         free((char *)scene->cameras[i].name);
@@ -162,6 +164,25 @@ elm_status elm_scene_validate(const elm_scene *s, char *msg, size_t size)
         if (l->type == ELM_LIGHT_SPOT &&
             !(l->outer_cone > 0 && l->outer_cone <= M_PI / 2 + 1e-6 && l->inner_cone >= 0 && l->inner_cone <= l->outer_cone))
             return fail(msg, size, "light \"%s\": spot cone angles must satisfy 0 <= inner <= outer <= pi/2, outer > 0", n);
+        if (l->cookie != ELM_COOKIE_NONE) {
+            int faces = l->cookie == ELM_COOKIE_CUBE ? 6 : 1;
+            if (l->cookie > ELM_COOKIE_EQUIRECT ||
+                (l->cookie == ELM_COOKIE_PROJECT) != (l->type != ELM_LIGHT_POINT))
+                return fail(msg, size, "light \"%s\": texture kind %d does not fit a %s light", n, (int)l->cookie,
+                            l->type == ELM_LIGHT_POINT ? "point" : "spot or directional");
+            for (int k = 0; k < faces; k++) {
+                if (l->cookie_images[k] >= s->image_count)
+                    return fail(msg, size, "light \"%s\": texture image %u out of range", n, l->cookie_images[k]);
+                const elm_image *a = &s->images[l->cookie_images[k]], *b = &s->images[l->cookie_images[0]];
+                if (faces == 6 && (a->width != a->height || a->width != b->width))
+                    return fail(msg, size, "light \"%s\": cube texture faces must be square and of one size", n);
+            }
+            if (!finite_n(l->cookie_scale, 3) || l->cookie_scale[0] < 0 || l->cookie_scale[1] < 0 || l->cookie_scale[2] < 0)
+                return fail(msg, size, "light \"%s\": texture scale must be finite and >= 0", n);
+            if (l->type == ELM_LIGHT_DIRECTIONAL && !(l->cookie_extent[0] > 0 && l->cookie_extent[1] > 0 &&
+                                                      finite_nd(l->cookie_extent, 2)))
+                return fail(msg, size, "light \"%s\": texture extent must be finite and > 0", n);
+        }
         for (uint32_t j = 0; j < i; j++)
             if (strcmp(n, s->lights[j].name ? s->lights[j].name : "") == 0)
                 return fail(msg, size, "light \"%s\": name not unique", n);

@@ -164,6 +164,11 @@ typedef struct elm_write_desc {
      * "paper") and elm:glScale = gl_scale (GL colour = radiance * scale). */
     const char *pipeline;
     double gl_scale;
+    /* NULL: the light has no projected texture (nothing written). Else
+     * elm:cookie = its file name(s) (elm_light.cookie_name) and
+     * elm:cookieDigest = cookie_digest (16 hex digits of elm_light's). */
+    const char *cookie;
+    const char *cookie_digest;
 } elm_write_desc;
 
 /* Texels whose R, G or B the "exr" format (RGB half) saturates to 65504: finite

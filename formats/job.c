@@ -102,6 +102,12 @@ void elm_digest_compute(const elm_scene *s, const elm_light *l, const elm_bake_p
     h = gltf_fnv1a(h, &l->range, sizeof l->range);
     h = gltf_fnv1a(h, &l->inner_cone, sizeof l->inner_cone);
     h = gltf_fnv1a(h, &l->outer_cone, sizeof l->outer_cone);
+    if (l->cookie) {    /* only then: the digests of lights without one stay what they were */
+        h = gltf_fnv1a(h, &l->cookie, sizeof l->cookie);
+        h = gltf_fnv1a(h, &l->cookie_digest, sizeof l->cookie_digest);
+        h = gltf_fnv1a(h, l->cookie_scale, sizeof l->cookie_scale);
+        h = gltf_fnv1a(h, l->cookie_extent, sizeof l->cookie_extent);
+    }
     h = gltf_fnv1a(h, &p->resolution, sizeof p->resolution);
     h = gltf_fnv1a(h, &p->near_plane, sizeof p->near_plane);
     h = gltf_fnv1a(h, &p->far_plane, sizeof p->far_plane);

@@ -112,7 +112,8 @@ elm_status elm_job_apply_camera(elm_job *job, uint32_t camera, uint32_t width, u
 /* The digest elm-bake records in elm:inputDigest and elm-apply checks:
  * 16 lowercase hex digits of FNV-1a 64 over the scene's digest (its input
  * files), the light (name, type, position, direction, up, colour,
- * intensity, range, cones) and the bake parameters (resolution, the
+ * intensity, range, cones; for a light with a projected texture also its
+ * kind, its files' digest, scale and extent) and the bake parameters (resolution, the
  * user's near and far, bias, ambient, depth bits), in memory order. */
 void elm_digest_compute(const elm_scene *scene, const elm_light *light, const elm_bake_params *params,
                         char out[17]);

@@ -79,7 +79,15 @@ typedef struct entry {
     num_field inner, outer;
     vec_field position, direction, target, up;
     bake_spec bake;
+    /* the projected texture: state 0 absent, 1 given, 2 null */
+    int tex_state;
+    const json_value *tex;     /* a string, or an array of 6 strings */
+    vec_field tex_scale;       /* a number is stored in v[0..2] */
+    num_field tex_extent[2];
+    size_t tex_extent_off;
     elm_light light;           /* resolved */
+    elm_image cookie[6];       /* decoded by load_cookies, moved to the scene on commit */
+    char *cookie_name;
 } entry;
 
 /* ------------------------------------------------------------ messages */
@@ -471,7 +479,8 @@ static void bake_to_desc(const bake_spec *b, elm_bake_desc *desc, elm_out_format
 /* ------------------------------------------------------------ one light entry */
 
 static const char *const light_keys[] = { "name", "type", "color", "intensity", "range", "spot", "position",
-                                          "direction", "target", "up", "bake", NULL };
+                                          "direction", "target", "up", "bake", "texture", "textureScale",
+                                          "textureExtent", NULL };
 static const char *const spot_keys[] = { "innerConeAngle", "outerConeAngle", NULL };
 
 static const char *type_name(elm_light_type t)
@@ -482,6 +491,54 @@ static const char *type_name(elm_light_type t)
     case ELM_LIGHT_DIRECTIONAL: return "directional";
     default: return "unknown";
     }
+}
+
+/* "texture", "textureScale", "textureExtent" of one entry, on their own
+ * (the files are read by load_cookies once the whole file is valid). */
+static elm_status parse_texture(ctx *c, const json_value *obj, entry *e)
+{
+    const json_value *t = json_get(obj, "texture");
+    if (t && json_is_null(t)) {
+        e->tex_state = 2;
+    } else if (t) {
+        int ok = json_is_string(t) || (json_is_array(t) && t->count == 6);
+        for (const json_value *m = json_is_array(t) ? t->child : NULL; m; m = m->next)
+            ok = ok && json_is_string(m);
+        if (!ok)
+            return errf(c, ELM_ERR_INVALID_SCENE, t->offset,
+                        "%s: texture must be a file name, an array of 6 file names (a point light's cube: +X, -X, "
+                        "+Y, -Y, +Z, -Z) or null, not %s%s", c->elem, type_phrase(t),
+                        json_is_array(t) ? (t->count == 6 ? " holding a non-string" : " of another length") : "");
+        e->tex_state = 1;
+        e->tex = t;
+    }
+    const json_value *sc = json_get(obj, "textureScale");
+    if (sc && json_is_number(sc)) {
+        e->tex_scale.has = 1;
+        e->tex_scale.off = sc->offset;
+        e->tex_scale.v[0] = e->tex_scale.v[1] = e->tex_scale.v[2] = sc->number;
+    } else if (sc) {
+        elm_status st = get_vec3(c, obj, "textureScale", "textureScale", &e->tex_scale);
+        if (st != ELM_OK)
+            return st;
+    }
+    if (e->tex_scale.has && !color_ok(e->tex_scale.v))
+        return errf(c, ELM_ERR_INVALID_SCENE, e->tex_scale.off,
+                    "%s: textureScale must be a number or 3 numbers, finite and >= 0", c->elem);
+    const json_value *ex = json_get(obj, "textureExtent");
+    if (ex) {
+        int ok = json_is_array(ex) && ex->count == 2;
+        for (const json_value *m = ok ? ex->child : NULL; m; m = m->next)
+            ok = ok && json_is_number(m) && m->number > 0 && float_ok(m->number);
+        if (!ok)
+            return errf(c, ELM_ERR_INVALID_SCENE, ex->offset,
+                        "%s: textureExtent must be [width, height]: 2 finite numbers > 0 (metres)", c->elem);
+        e->tex_extent[0].has = e->tex_extent[1].has = 1;
+        e->tex_extent[0].v = ex->child->number;
+        e->tex_extent[1].v = ex->child->next->number;
+        e->tex_extent_off = ex->offset;
+    }
+    return ELM_OK;
 }
 
 /* Reads and checks every member of lights[i] on its own; what depends on
@@ -626,6 +683,9 @@ static elm_status parse_entry(ctx *c, const json_value *obj, size_t i, entry *e)
             return errf(c, ELM_ERR_INVALID_SCENE, e->up.off, "%s: up must not be zero-length", c->elem);
     }
 
+    if ((st = parse_texture(c, obj, e)) != ELM_OK)
+        return st;
+
     const json_value *bake = get_object(c, obj, "bake", "bake", &st);
     if (st != ELM_OK)
         return st;
@@ -661,6 +721,19 @@ static elm_status resolve(ctx *c, entry *e, const elm_light *base, const bake_sp
                         "%s: type is required for a new light (no scene light has this name)", c->elem);
     }
     elm_light_type old_type = base ? base->type : ELM_LIGHT_NONE;
+    /* The scene light's texture stays unless "texture" is given (a new one
+     * or null) or the type changes (a texture means another projection
+     * for another type): then textureScale and textureExtent are this
+     * entry's too. */
+    int keep_cookie = base && base->cookie && !e->tex_state && !(e->has_type && e->type != old_type);
+    if (!keep_cookie) {
+        l->cookie = ELM_COOKIE_NONE;
+        memset(l->cookie_images, 0, sizeof l->cookie_images);
+        memset(l->cookie_scale, 0, sizeof l->cookie_scale);
+        memset(l->cookie_extent, 0, sizeof l->cookie_extent);
+        l->cookie_name = NULL;
+        l->cookie_digest = 0;
+    }
     if (e->has_type) {
         l->type = e->type;
         if (e->type == ELM_LIGHT_SPOT && old_type != ELM_LIGHT_SPOT) {
@@ -748,6 +821,36 @@ static elm_status resolve(ctx *c, entry *e, const elm_light *base, const bake_sp
                         (double)l->inner_cone, (double)l->outer_cone);
     }
 
+    /* the projected texture */
+    int has_cookie = keep_cookie || e->tex_state == 1;
+    if (e->tex_state == 1) {
+        if (json_is_array(e->tex) && l->type != ELM_LIGHT_POINT)
+            return errf(c, ELM_ERR_INVALID_SCENE, e->tex->offset,
+                        "%s: texture: six images (a cube) are for point lights only; a %s light takes one image",
+                        c->elem, tn);
+        l->cookie = l->type != ELM_LIGHT_POINT ? ELM_COOKIE_PROJECT
+                    : json_is_array(e->tex) ? ELM_COOKIE_CUBE : ELM_COOKIE_EQUIRECT;
+        l->cookie_scale[0] = l->cookie_scale[1] = l->cookie_scale[2] = 1.0f;
+    }
+    if (!has_cookie && (e->tex_scale.has || e->tex_extent[0].has))
+        return errf(c, ELM_ERR_INVALID_SCENE, e->tex_scale.has ? e->tex_scale.off : e->tex_extent_off,
+                    "%s: %s needs a texture (this light has none)", c->elem,
+                    e->tex_scale.has ? "textureScale" : "textureExtent");
+    if (e->tex_scale.has)
+        for (int k = 0; k < 3; k++)
+            l->cookie_scale[k] = (float)e->tex_scale.v[k];
+    if (e->tex_extent[0].has && l->type != ELM_LIGHT_DIRECTIONAL)
+        return errf(c, ELM_ERR_INVALID_SCENE, e->tex_extent_off,
+                    "%s: textureExtent is for directional lights only (a %s light's texture covers %s)", c->elem, tn,
+                    l->type == ELM_LIGHT_SPOT ? "its cone" : "all directions");
+    if (e->tex_extent[0].has) {
+        l->cookie_extent[0] = e->tex_extent[0].v;
+        l->cookie_extent[1] = e->tex_extent[1].v;
+    }
+    if (has_cookie && l->type == ELM_LIGHT_DIRECTIONAL && !(l->cookie_extent[0] > 0 && l->cookie_extent[1] > 0))
+        return errf(c, ELM_ERR_INVALID_SCENE, e->tex_state == 1 ? e->tex->offset : e->obj->offset,
+                    "%s: a directional light's texture needs textureExtent [width, height] in metres", c->elem);
+
     /* bake: near/far may now come from two places */
     bake_spec m;
     bake_merge(defaults, &e->bake, &m);
@@ -761,13 +864,13 @@ static elm_status resolve(ctx *c, entry *e, const elm_light *base, const bake_sp
 
 /* ------------------------------------------------------------ the file */
 
-static elm_status read_file(const char *path, uint64_t max_bytes, char **out, size_t *out_len, char *err,
-                            size_t err_size)
+static elm_status read_file(const char *path, uint64_t max_bytes, int nofollow, char **out, size_t *out_len,
+                            char *err, size_t err_size)
 {
     *out = NULL;
     *out_len = 0;
     /* O_NONBLOCK: opening a FIFO must not wait for a writer. */
-    int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
+    int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY | (nofollow ? O_NOFOLLOW : 0));
     if (fd < 0)
         return plain_err(err, err_size, ELM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
     struct stat st;
@@ -811,6 +914,172 @@ static elm_status read_file(const char *path, uint64_t max_bytes, char **out, si
     *out = buf;
     *out_len = n;
     return ELM_OK;
+}
+
+/* ------------------------------------------------------------ textures */
+
+/* Why a texture path may not be used, or NULL: it must name a file inside
+ * the light file's folder, as the glTF loader's URIs must stay inside the
+ * asset's (gltf_io.c), but it is a path, not a URI: no schemes, no
+ * percent-escapes. Symbolic links leading out are caught by load_cookie. */
+static const char *cookie_path_problem(const char *s, size_t n)
+{
+    if (n == 0)
+        return "is empty";
+    if (memchr(s, 0, n))
+        return "contains \\u0000";
+    if (s[0] == '/')
+        return "is an absolute path (texture paths are relative to the light file's folder)";
+    const char *seg = s, *last = s;
+    for (;;) {
+        const char *end = strchr(seg, '/');
+        size_t sl = end ? (size_t)(end - seg) : strlen(seg);
+        if (sl == 2 && seg[0] == '.' && seg[1] == '.')
+            return "contains a '..' segment (texture paths must stay inside the light file's folder)";
+        last = seg;
+        if (!end)
+            break;
+        seg = end + 1;
+    }
+    if (last[0] == 0 || (last[0] == '.' && last[1] == 0))
+        return "names a directory, not a file";
+    return NULL;
+}
+
+static uint64_t fnv1a(uint64_t h, const void *data, size_t n)
+{
+    const unsigned char *p = data;
+    for (size_t i = 0; i < n; i++)
+        h = (h ^ p[i]) * 0x100000001b3ULL;
+    return h;
+}
+
+/* Reads and decodes one texture file (string v, `what` is "texture" or
+ * "texture[k]") of entry e into *out, inside the folder dir (a realpath),
+ * within what is left of the texture and memory budgets (*used: the cost
+ * of the textures so far, elm_texture_cost). */
+static elm_status load_cookie(ctx *c, entry *e, const json_value *v, const char *what, const char *dir,
+                              const elm_limits *lim, uint64_t *used, uint64_t *digest, elm_image *out)
+{
+    char shown[80], msg[768];
+    display(v->str, v->str_len, shown, sizeof shown);
+    const char *why = cookie_path_problem(v->str, v->str_len);
+    if (why)
+        return errf(c, ELM_ERR_INVALID_SCENE, v->offset, "%s: %s '%s' %s", e->elem, what, shown, why);
+    size_t dl = strlen(dir);
+    char *full = malloc(dl + v->str_len + 2);
+    if (!full)
+        return errf(c, ELM_ERR_OUT_OF_MEMORY, v->offset, "%s: %s: out of memory", e->elem, what);
+    snprintf(full, dl + v->str_len + 2, "%s/%s", dir, v->str);
+    char *real = realpath(full, NULL);
+    int e_no = errno;
+    free(full);
+    if (!real)
+        return errf(c, ELM_ERR_IO, v->offset, "%s: %s '%s': cannot open: %s", e->elem, what, shown, strerror(e_no));
+    int root = dl == 1 && dir[0] == '/';
+    if (!root && !(strncmp(real, dir, dl) == 0 && real[dl] == '/')) {
+        display(real, strlen(real), msg, 80);
+        free(real);
+        return errf(c, ELM_ERR_INVALID_SCENE, v->offset, "%s: %s '%s' resolves to %s, outside the light file's folder",
+                    e->elem, what, shown, msg);
+    }
+    char *bytes = NULL;
+    size_t size = 0;
+    elm_status st = read_file(real, lim->max_file_bytes, 1, &bytes, &size, msg, sizeof msg);
+    free(real);
+    if (st != ELM_OK)
+        return errf(c, st, v->offset, "%s: %s '%s': %s", e->elem, what, shown, msg);
+    *digest = fnv1a(*digest, bytes, size);
+    /* the same budgets as a glTF's textures: what the images cost once
+     * loaded against max_texture_bytes, and against what is left of
+     * max_memory_bytes with what decoding takes (image.c) */
+    elm_limits l = *lim;
+    uint64_t tex_left = lim->max_texture_bytes > *used ? lim->max_texture_bytes - *used : 0;
+    uint64_t mem_left = lim->max_memory_bytes > *used ? lim->max_memory_bytes - *used : 0;
+    l.max_texture_bytes = (tex_left < mem_left ? tex_left : mem_left) ? (tex_left < mem_left ? tex_left : mem_left) : 1;
+    l.max_memory_bytes = mem_left ? mem_left : 1;
+    st = elm_image_decode(bytes, size, &l, out, msg, sizeof msg);
+    free(bytes);
+    if (st != ELM_OK)
+        return errf(c, st, v->offset, "%s: %s '%s': %s%s", e->elem, what, shown, msg,
+                    st == ELM_ERR_LIMIT && *used ? " (the scene's textures and the light textures before this one "
+                                                   "count too)" : "");
+    *used += elm_texture_cost(out->width, out->height);
+    return ELM_OK;
+}
+
+/* Reads every texture the file names, after the file itself was found
+ * valid; decoded images stay in the entries until the commit. */
+static elm_status load_cookies(ctx *c, entry *ents, size_t n, const elm_scene *scene, const elm_limits *lim)
+{
+    char *dir = NULL;
+    uint64_t used = 0;
+    for (uint32_t i = 0; i < scene->image_count; i++)
+        used += elm_texture_cost(scene->images[i].width, scene->images[i].height);
+    elm_status st = ELM_OK;
+    for (size_t i = 0; i < n && st == ELM_OK; i++) {
+        entry *e = &ents[i];
+        if (e->tex_state != 1)
+            continue;
+        if (!dir) {
+            size_t pl = strlen(c->path);
+            char *d = malloc(pl + 2);
+            if (!d)
+                return plain_err(c->err, c->err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", c->path);
+            memcpy(d, c->path, pl + 1);
+            char *slash = strrchr(d, '/');
+            if (!slash)
+                strcpy(d, ".");
+            else
+                slash[slash == d] = 0;
+            dir = realpath(d, NULL);
+            int e_no = errno;
+            free(d);
+            if (!dir)
+                return plain_err(c->err, c->err_size, ELM_ERR_IO, "%s: cannot resolve the light file's folder: %s",
+                                 c->path, strerror(e_no));
+        }
+        int faces = json_is_array(e->tex) ? 6 : 1;
+        uint64_t digest = 0xcbf29ce484222325ull;
+        size_t name_len = 1;
+        const json_value *v = faces == 6 ? e->tex->child : e->tex;
+        for (int k = 0; k < faces && st == ELM_OK; k++, v = v->next) {
+            char what[16];
+            snprintf(what, sizeof what, faces == 6 ? "texture[%d]" : "texture", k);
+            st = load_cookie(c, e, v, what, dir, lim, &used, &digest, &e->cookie[k]);
+            name_len += v->str_len + 2;
+            if (st == ELM_OK && faces == 6 && (e->cookie[k].width != e->cookie[k].height ||
+                                               e->cookie[k].width != e->cookie[0].width)) {
+                char shown[80];
+                display(v->str, v->str_len, shown, sizeof shown);
+                st = errf(c, ELM_ERR_INVALID_SCENE, v->offset,
+                          "%s: %s '%s' is %ux%u: the six cube faces must be square and of one size (texture[0] is "
+                          "%ux%u)", e->elem, what, shown, e->cookie[k].width, e->cookie[k].height,
+                          e->cookie[0].width, e->cookie[0].height);
+            }
+        }
+        if (st != ELM_OK)
+            break;
+        e->light.cookie_digest = digest;
+        e->cookie_name = malloc(name_len);
+        if (!e->cookie_name) {
+            st = plain_err(c->err, c->err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", c->path);
+            break;
+        }
+        size_t o = 0;
+        v = faces == 6 ? e->tex->child : e->tex;
+        for (int k = 0; k < faces; k++, v = v->next) {
+            if (k) {
+                memcpy(e->cookie_name + o, ", ", 2);
+                o += 2;
+            }
+            memcpy(e->cookie_name + o, v->str, v->str_len);
+            o += v->str_len;
+        }
+        e->cookie_name[o] = 0;
+    }
+    free(dir);
+    return st;
 }
 
 static int cmp_scene_light(const void *a, const void *b, const elm_light *lights)
@@ -899,7 +1168,7 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
 
     char *text = NULL;
     size_t len = 0;
-    elm_status st = read_file(path, lim.max_file_bytes, &text, &len, err, err_size);
+    elm_status st = read_file(path, lim.max_file_bytes, 0, &text, &len, err, err_size);
     if (st != ELM_OK)
         return st;
 
@@ -1029,6 +1298,32 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
             goto out;
     }
 
+    if ((st = load_cookies(&c, ents, n_ents, scene, &lim)) != ELM_OK)
+        goto out;
+    /* the textures' slots in scene->images, made now (count unchanged) */
+    {
+        size_t n_img = 0;
+        for (size_t i = 0; i < n_ents; i++)
+            if (ents[i].cookie_name) {
+                int faces = ents[i].light.cookie == ELM_COOKIE_CUBE ? 6 : 1;
+                for (int k = 0; k < faces; k++)
+                    ents[i].light.cookie_images[k] = scene->image_count + (uint32_t)n_img++;
+                ents[i].light.cookie_name = ents[i].cookie_name;
+            }
+        if (n_img) {
+            if ((uint64_t)scene->image_count + n_img > UINT32_MAX) {
+                st = plain_err(err, err_size, ELM_ERR_LIMIT, "%s: too many images", path);
+                goto out;
+            }
+            elm_image *im = realloc(scene->images, (scene->image_count + n_img) * sizeof *im);
+            if (!im) {
+                st = plain_err(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+                goto out;
+            }
+            scene->images = im;
+        }
+    }
+
     /* everything is valid: build the new arrays, then swap them in */
     total = (size_t)scene->light_count + n_new;
     if (total > UINT32_MAX || total > SIZE_MAX / sizeof(elm_light_def)) {
@@ -1076,6 +1371,19 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
             }
         }
     }
+    for (size_t i = 0; i < n_ents; i++) {
+        entry *e = &ents[i];
+        if (e->scene_index >= 0 && scene->lights[e->scene_index].cookie_name != e->light.cookie_name)
+            free((char *)scene->lights[e->scene_index].cookie_name);     /* replaced or dropped */
+        if (e->cookie_name) {
+            int faces = e->light.cookie == ELM_COOKIE_CUBE ? 6 : 1;
+            for (int k = 0; k < faces; k++) {
+                scene->images[scene->image_count++] = e->cookie[k];
+                e->cookie[k].pixels = NULL;
+            }
+            e->cookie_name = NULL;      /* the scene's now */
+        }
+    }
     free(scene->lights);
     scene->lights = lights;
     scene->light_count = (uint32_t)total;
@@ -1098,6 +1406,11 @@ out:
     free(utmp);
     free(eidx);
     free(etmp);
+    for (size_t i = 0; ents && i < n_ents; i++) {
+        for (int k = 0; k < 6; k++)
+            free(ents[i].cookie[k].pixels);
+        free(ents[i].cookie_name);
+    }
     free(ents);
     json_free(&doc);
     free(text);

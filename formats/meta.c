@@ -165,6 +165,10 @@ elm_status elm_meta_build(const elm_map *map, const elm_write_desc *desc,
         add_string(out, "elm:pipeline", desc->pipeline, 0);
         add_double(out, "elm:glScale", desc->gl_scale, 0);
     }
+    if (desc->cookie) {
+        add_string(out, "elm:cookie", desc->cookie, 0);
+        add_string(out, "elm:cookieDigest", desc->cookie_digest ? desc->cookie_digest : "", 0);
+    }
     if (map->incident && !is_png) {
         add_string(out, "elm:incident", INCIDENT, ELM_META_EXR_ONLY);
         add_double(out, "elm:ambientR", map->ambient[0], ELM_META_EXR_ONLY);
