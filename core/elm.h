@@ -418,7 +418,8 @@ typedef struct elm_map {
      * with no_incident, maps of older writers): width*height*3 floats, the
      * texels in the order of pixels: the light leaving the light towards
      * the texel's direction, per unit albedo, N.L and distance falloff:
-     *   incident = colour * intensity * spot / pi   (directional: lux / pi)
+     *   incident = colour * intensity * spot * cookie / pi   (directional: lux / pi;
+ *   cookie: the light's projected texture, 1 without one)
      * at every texel that sees geometry (0 elsewhere). For a Lambert
      * surface at distance d from the light
      *   RGB = albedo * (max(0, N.L) * F(d) * incident + ambient),
@@ -667,7 +668,8 @@ elm_status elm_paper_create(const elm_context_desc *desc, elm_paper **out);
 void elm_paper_destroy(elm_paper *p);
 /* Bakes one light with params as elm_bake_params_resolve gave them
  * (resolution <= 1024, else ELM_ERR_INVALID_ARGUMENT). bias_slope is not
- * used: the ramp has no slope term. opt and info may be NULL. */
+ * used: the ramp has no slope term. A light with a cookie is refused
+ * (ELM_ERR_UNSUPPORTED): fixed-function GL has no per-pixel light colour. opt and info may be NULL. */
 elm_status elm_paper_bake(elm_paper *p, const elm_scene *scene, const elm_light *light,
                           const elm_bake_params *params, const elm_paper_bake_options *opt,
                           elm_paper_bake_info *info, elm_map **out_map);

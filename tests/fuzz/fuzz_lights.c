@@ -6,6 +6,10 @@
  *
  * The scene: a 2x2 plane and three lights, "Key" (spot), "Lamp" (point)
  * and "Sun" (directional), so entries can both override and add.
+ * Next to the light file, in the fuzzer's own folder: the textures
+ * "c.png" (4x4 grey, also for cube faces) and "r.png" (4x2, no cube
+ * face), so "texture" entries load (tests/fuzz/lights.dict names them);
+ * the loader reads nothing outside the light file's folder.
  */
 #define FUZZ_NAME "lights"
 #include <math.h>
@@ -14,6 +18,20 @@
 #include "fuzz.h"
 
 static char in_path[600];
+
+static void write_png(const char *name, uint32_t w, uint32_t h)
+{
+    char path[700];
+    uint8_t px[16];
+    for (int i = 0; i < 16; i++)
+        px[i] = (uint8_t)(i * 17);
+    fuzz_path(path, sizeof path, name);
+    int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+    char err[256];
+    FUZZ_ASSERT(fd >= 0);
+    FUZZ_ASSERT(elm_gray_png_write_fd(fd, px, w, h, NULL, NULL, 0, err, sizeof err) == ELM_OK);
+    close(fd);
+}
 
 static void log_fn(void *user, int level, const char *msg)
 {
@@ -82,8 +100,11 @@ static elm_scene *make_scene(void)
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    if (!in_path[0])
+    if (!in_path[0]) {
         fuzz_path(in_path, sizeof in_path, "lights.json");
+        write_png("c.png", 4, 4);
+        write_png("r.png", 4, 2);
+    }
     fuzz_write(in_path, data, size);
     elm_scene *s = make_scene();
     char msg[512];
@@ -109,6 +130,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         for (uint32_t i = 0; i < s->light_count; i++) {
             const elm_light *l = &s->lights[i];
             FUZZ_ASSERT(l->name != NULL);
+            FUZZ_ASSERT(!l->cookie || l->cookie_name != NULL);
             for (uint32_t k = 0; k < i; k++)
                 FUZZ_ASSERT(strcmp(l->name, s->lights[k].name) != 0);
             elm_bake_desc d;
