@@ -30,6 +30,12 @@ done
 expect_rc 0 "$BAKE" -q --size 8 --light Spot --pipeline paper --format png8 -o "$T/paper.png" samples/room.gltf
 strings "$T/paper.png" | grep -o 'tEXtelm:[A-Za-z]*' | sed 's/^tEXt//' >"$T/paperkeys"
 check "a paper map has elm:pipeline" grep -qx 'elm:pipeline' "$T/paperkeys"
+# the keys only a light with a projected texture writes
+cp samples/checker.png "$T/checker.png"
+printf '{ "lights": [ { "name": "Spot", "texture": "checker.png" } ] }\n' >"$T/cookie.json"
+expect_rc 0 "$BAKE" -q --size 8 --light Spot --lights "$T/cookie.json" --format png8 -o "$T/cookie.png" samples/room.gltf
+strings "$T/cookie.png" | grep -o 'tEXtelm:[A-Za-z]*' | sed 's/^tEXt//' >>"$T/paperkeys"
+check "a cookie map has elm:cookie" grep -qx 'elm:cookie' "$T/paperkeys"
 cat "$T/exr" "$T/png" "$T/paperkeys" | sort -u >"$T/written"
 for k in $(cat "$T/doc"); do
     check "key $k, documented in elm(5), is written by elm-bake" grep -qx -- "$k" "$T/written"
