@@ -85,6 +85,38 @@ typedef struct job {
     char digest[17];
 } job;
 
+/* A light's texture file names (elm_light.cookie_name) as elm:cookie
+ * records them: ", " between the faces of a cube. */
+static const char *cookie_names(const elm_light *l, char *out, size_t size)
+{
+    size_t o = 0;
+    out[0] = 0;
+    for (const char *n = l->cookie_name; n && *n; n += strlen(n) + 1) {
+        int w = snprintf(out + o, size - o, "%s%s", o ? ", " : "", n);
+        if (w < 0 || (size_t)w >= size - o)
+            break;              /* cut: what fits stays */
+        o += (size_t)w;
+    }
+    return out;
+}
+
+/* The texture files of the light file's lights, for the depfile. */
+static void cookie_deps(const elm_scene *s, const char *lights_file, cli_paths *deps)
+{
+    const char *slash = strrchr(lights_file, '/');
+    int dl = slash ? (int)(slash - lights_file) + 1 : 0;
+    for (uint32_t i = 0; i < s->light_count; i++)
+        for (const char *n = s->lights[i].cookie_name; n && *n; n += strlen(n) + 1) {
+            char path[8192];
+            snprintf(path, sizeof path, "%.*s%s", dl, lights_file, n);
+            char *real = realpath(path, NULL);
+            if (real) {
+                cli_paths_add(deps, real);
+                free(real);
+            }
+        }
+}
+
 static const char *type_name(elm_light_type t)
 {
     return elm_light_type_name(t);
@@ -461,6 +493,7 @@ int main(int argc, char **argv)
             cli_paths_free(&deps);
             return cli_exit_for(st);
         }
+        cookie_deps(scene, lights_file, &deps);
     }
     st = elm_scene_validate(scene, err, sizeof err);
     if (st != ELM_OK) {
@@ -622,9 +655,10 @@ int main(int argc, char **argv)
          * before rendering anything. */
         uint64_t r = j->params.resolution;
         if (paper && j->light->cookie) {
+            char names[2048];
             cli_error("light \"%s\": its texture (%s) is not supported by --pipeline paper (fixed-function GL "
                       "has no per-pixel light colour); bake it with --pipeline elm", j->light->name,
-                      j->light->cookie_name ? j->light->cookie_name : "a projected texture");
+                      cookie_names(j->light, names, sizeof names));
             rc = EXIT_INPUT;
             goto done;
         }
@@ -813,10 +847,10 @@ int main(int argc, char **argv)
             wd.pipeline = popt.specular ? "paper+specular" : "paper";
             wd.gl_scale = pinfo.gl_scale;
         }
-        char cookie_digest[17];
+        char cookie_digest[17], cookie[2048];
         if (j->light->cookie) {
             snprintf(cookie_digest, sizeof cookie_digest, "%016llx", (unsigned long long)j->light->cookie_digest);
-            wd.cookie = j->light->cookie_name ? j->light->cookie_name : "";
+            wd.cookie = cookie_names(j->light, cookie, sizeof cookie);
             wd.cookie_digest = cookie_digest;
         }
         cli_meter_step(0.5 * job_texels(j), "[%d/%d] light \"%s\": write %s", i + 1, njobs, j->light->name,

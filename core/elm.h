@@ -277,8 +277,9 @@ typedef struct elm_light {
     double cookie_extent[2];    /* PROJECT on a directional light: metres
                                    along right and up */
     const char *cookie_name;    /* the file name(s) as the light file gives
-                                   them, ", " between cube faces: owned by
-                                   the scene; NULL when none */
+                                   them, each ending in '\0', then one more
+                                   '\0' ("a.png\0\0"; a cube: six names):
+                                   owned by the scene; NULL when none */
     uint64_t cookie_digest;     /* FNV-1a 64 of the image files' bytes;
                                    part of the input digest */
 } elm_light;

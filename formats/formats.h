@@ -165,7 +165,8 @@ typedef struct elm_write_desc {
     const char *pipeline;
     double gl_scale;
     /* NULL: the light has no projected texture (nothing written). Else
-     * elm:cookie = its file name(s) (elm_light.cookie_name) and
+     * elm:cookie = its file name(s) (elm_light.cookie_name, ", " between
+     * the six of a cube) and
      * elm:cookieDigest = cookie_digest (16 hex digits of elm_light's). */
     const char *cookie;
     const char *cookie_digest;

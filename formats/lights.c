@@ -1047,7 +1047,7 @@ static elm_status load_cookies(ctx *c, entry *ents, size_t n, const elm_scene *s
             char what[16];
             snprintf(what, sizeof what, faces == 6 ? "texture[%d]" : "texture", k);
             st = load_cookie(c, e, v, what, dir, lim, &used, &digest, &e->cookie[k]);
-            name_len += v->str_len + 2;
+            name_len += v->str_len + 1;
             if (st == ELM_OK && faces == 6 && (e->cookie[k].width != e->cookie[k].height ||
                                                e->cookie[k].width != e->cookie[0].width)) {
                 char shown[80];
@@ -1066,15 +1066,11 @@ static elm_status load_cookies(ctx *c, entry *ents, size_t n, const elm_scene *s
             st = plain_err(c->err, c->err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", c->path);
             break;
         }
-        size_t o = 0;
+        size_t o = 0;           /* the names, each NUL-terminated, then a NUL */
         v = faces == 6 ? e->tex->child : e->tex;
         for (int k = 0; k < faces; k++, v = v->next) {
-            if (k) {
-                memcpy(e->cookie_name + o, ", ", 2);
-                o += 2;
-            }
-            memcpy(e->cookie_name + o, v->str, v->str_len);
-            o += v->str_len;
+            memcpy(e->cookie_name + o, v->str, v->str_len + 1);
+            o += v->str_len + 1;
         }
         e->cookie_name[o] = 0;
     }

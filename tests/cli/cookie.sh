@@ -120,6 +120,17 @@ lights "$D/l.json" Key spot '"texture": "missing.png"'
 run "$REF" --lights "$D/l.json" -o "$T/x.exr" "$PLANE"
 refused 3 "elm-ref: unknown file" 'lights[0] "Key": texture '"'"'missing.png'"'"''
 
+cat >"$D/all.json" <<'JSON'
+{ "lights": [
+  { "name": "Key", "type": "spot", "position": [0, 2, 0], "direction": [0, -1, 0], "up": [0, 0, -1], "intensity": 10,
+    "spot": { "innerConeAngle": 0.4, "outerConeAngle": 0.5 }, "texture": "sub/checker.png", "textureScale": [1, 0.8, 1.2] },
+  { "name": "Bulb", "type": "point", "position": [0.5, 1.5, 0.5], "intensity": 3,
+    "texture": ["px.png", "nx.png", "py.png", "ny.png", "pz.png", "nz.png"] },
+  { "name": "Globe", "type": "point", "position": [-1, 1, -1], "intensity": 2, "texture": "equi.png" },
+  { "name": "Sun", "type": "directional", "direction": [0.3, -1, 0.2], "intensity": 1,
+    "texture": "sub/checker.png", "textureExtent": [1.5, 1.5] } ] }
+JSON
+
 # --- a cookie light: metadata, up-to-date skip, rebake on change ---
 lights "$D/l.json" Key spot '"texture": "sub/checker.png"'
 expect_rc 0 "$BAKE" -q --lights "$D/l.json" --light Key --size 256 -o "$T/key.exr" "$PLANE"
@@ -140,6 +151,13 @@ open(sys.argv[1], 'wb').write(b'\x89PNG\r\n\x1a\n' + chunk(b'IHDR', struct.pack(
     chunk(b'IDAT', zlib.compress(raw)) + chunk(b'IEND', b''))
 PY
 expect_rc 0 "$BAKE" -q --lights "$D/l.json" --light Key --size 256 -o "$T/key.exr" "$PLANE"
+# the depfile lists the texture files with the light file
+expect_rc 0 "$BAKE" -q --force -M "$T/key.d" --lights "$D/all.json" --light Bulb --light Key --size 16 -o "$T/deps/" "$PLANE"
+for f in sub/checker.png px.png nx.png py.png ny.png pz.png nz.png; do
+    check "depfile lists $f" grep -q "$(cd "$D" && pwd -P)/$f" "$T/key.d"
+done
+run exrheader "$T/deps/Bulb.exr"
+expect_out 'elm:cookie (type string): "px.png, nx.png, py.png, ny.png, pz.png, nz.png"'
 
 # --- a white cookie changes no pixel (RGB, A and the incident layer) ---
 lights "$D/w.json" Key spot '"texture": "white.png"'
@@ -158,16 +176,6 @@ refused 3 "--pipeline paper" 'light "Key": its texture (sub/checker.png) is not 
 # --- elm-apply against elm-ref, from the scene's camera ---
 # (checker on the spot, cube faces on a point light, an equirect on
 # another, a checker over 1.5 m on a directional light)
-cat >"$D/all.json" <<'JSON'
-{ "lights": [
-  { "name": "Key", "type": "spot", "position": [0, 2, 0], "direction": [0, -1, 0], "up": [0, 0, -1], "intensity": 10,
-    "spot": { "innerConeAngle": 0.4, "outerConeAngle": 0.5 }, "texture": "sub/checker.png", "textureScale": [1, 0.8, 1.2] },
-  { "name": "Bulb", "type": "point", "position": [0.5, 1.5, 0.5], "intensity": 3,
-    "texture": ["px.png", "nx.png", "py.png", "ny.png", "pz.png", "nz.png"] },
-  { "name": "Globe", "type": "point", "position": [-1, 1, -1], "intensity": 2, "texture": "equi.png" },
-  { "name": "Sun", "type": "directional", "direction": [0.3, -1, 0.2], "intensity": 1,
-    "texture": "sub/checker.png", "textureExtent": [1.5, 1.5] } ] }
-JSON
 expect_rc 0 "$BAKE" -q --lights "$D/all.json" --size 1024 -o "$T/maps/" "$PLANE"
 expect_rc 0 "$APPLY" -q --size 320x240 --masks "$T/am" -o "$T/app.exr" "$PLANE" \
     "$T/maps/Key.exr" "$T/maps/Bulb.exr" "$T/maps/Globe.exr" "$T/maps/Sun.exr"
