@@ -18,8 +18,12 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include "../../core/elm.h"
 #include "../../core/ref.h"
+#include "../../formats/formats.h"
 #include "check.h"
 #include "testscene.h"
 
@@ -216,8 +220,83 @@ static void check_ref(const char *what, const elm_scene *s, const elm_light *l, 
     }
 }
 
+static void write_text(const char *dir, const char *name, const char *text)
+{
+    char path[512];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    FILE *f = fopen(path, "w");
+    if (f) {
+        fputs(text, f);
+        fclose(f);
+    }
+}
+
+/* Light files applied one after another: a texture added, replaced,
+ * kept, dropped by null and by a new type; the images stay the scene's
+ * and every name string is freed once (run under ASan: make asan). */
+static void check_files(void)
+{
+    char dir[] = "/tmp/elm-cookie.XXXXXX", path[512], err[1024];
+    if (!mkdtemp(dir)) {
+        CHECK(0);
+        return;
+    }
+    uint8_t px[16] = { 0, 255, 0, 255, 255, 0, 255, 0, 0, 255, 0, 255, 255, 0, 255, 0 };
+    static const char *const names[2] = { "a.png", "b.png" };
+    for (int k = 0; k < 2; k++) {
+        snprintf(path, sizeof path, "%s/%s", dir, names[k]);
+        int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0600);
+        CHECK(fd >= 0 && elm_gray_png_write_fd(fd, px, 4, 4 >> k, NULL, NULL, 0, err, sizeof err) == ELM_OK);
+        close(fd);
+    }
+    elm_scene *s = plane_scene();
+    static const struct {
+        const char *json;
+        elm_cookie_type kind;
+        const char *name;       /* first name of cookie_name */
+        uint32_t images;        /* scene->image_count after */
+    } steps[] = {
+        { "{\"lights\": [{\"name\": \"K\", \"type\": \"spot\", \"position\": [0, 2, 0], \"direction\": [0, -1, 0], "
+          "\"texture\": \"a.png\", \"textureScale\": 2}]}", ELM_COOKIE_PROJECT, "a.png", 1 },
+        { "{\"lights\": [{\"name\": \"K\", \"intensity\": 5}]}", ELM_COOKIE_PROJECT, "a.png", 1 },
+        { "{\"lights\": [{\"name\": \"K\", \"texture\": \"b.png\"}]}", ELM_COOKIE_PROJECT, "b.png", 2 },
+        { "{\"lights\": [{\"name\": \"K\", \"type\": \"point\", \"texture\": [\"a.png\", \"a.png\", \"a.png\", "
+          "\"a.png\", \"a.png\", \"a.png\"]}]}", ELM_COOKIE_CUBE, "a.png", 8 },
+        { "{\"lights\": [{\"name\": \"K\", \"type\": \"spot\", \"direction\": [0, -1, 0]}]}", ELM_COOKIE_NONE, NULL, 8 },
+        { "{\"lights\": [{\"name\": \"K\", \"texture\": \"b.png\"}]}", ELM_COOKIE_PROJECT, "b.png", 9 },
+        { "{\"lights\": [{\"name\": \"K\", \"texture\": null}]}", ELM_COOKIE_NONE, NULL, 9 },
+        /* refused: nothing changes */
+        { "{\"lights\": [{\"name\": \"K\", \"texture\": \"a.png\"}, {\"name\": \"J\", \"type\": \"point\", "
+          "\"position\": [0, 1, 0], \"texture\": \"c.png\"}]}", ELM_COOKIE_NONE, NULL, 9 },
+    };
+    for (size_t i = 0; i < sizeof steps / sizeof steps[0]; i++) {
+        write_text(dir, "l.json", steps[i].json);
+        snprintf(path, sizeof path, "%s/l.json", dir);
+        elm_status st = elm_lights_file_apply(path, NULL, s, NULL, err, sizeof err);
+        int last = i + 1 == sizeof steps / sizeof steps[0];
+        CHECK_MSG(last ? st == ELM_ERR_IO && strstr(err, "lights[1] \"J\": texture 'c.png': cannot open")
+                       : st == ELM_OK, "step %zu: %s", i, err);
+        const elm_light *l = &s->lights[0];
+        CHECK_MSG(l->cookie == steps[i].kind, "step %zu: kind %d", i, (int)l->cookie);
+        CHECK_MSG(steps[i].name ? l->cookie_name && strcmp(l->cookie_name, steps[i].name) == 0 : !l->cookie_name,
+                  "step %zu: name", i);
+        CHECK_MSG(s->image_count == steps[i].images, "step %zu: %u images", i, s->image_count);
+        CHECK(l->cookie != ELM_COOKIE_PROJECT || l->cookie_scale[0] == (i < 2 ? 2.0f : 1.0f));
+        char msg[256];
+        CHECK_MSG(elm_scene_validate(s, msg, sizeof msg) == ELM_OK, "step %zu: %s", i, msg);
+    }
+    elm_scene_destroy(s);
+    static const char *const files[3] = { "a.png", "b.png", "l.json" };
+    for (int k = 0; k < 3; k++) {
+        snprintf(path, sizeof path, "%s/%s", dir, files[k]);
+        unlink(path);
+    }
+    rmdir(dir);
+}
+
 int main(void)
 {
+    check_files();
     elm_scene *s = plane_scene();
     uint32_t dot = add_image(s, 8, 8, 5, 2), white = add_image(s, 8, 8, -1, 0), black = add_image(s, 8, 8, 8, 8);
     uint32_t equi = add_image(s, 16, 8, 11, 6);
