@@ -1332,7 +1332,8 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
             st = plain_err(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
             goto out;
         }
-        memcpy(lights, scene->lights, scene->light_count * sizeof *lights);
+        if (scene->light_count)     /* scene->lights may be NULL */
+            memcpy(lights, scene->lights, scene->light_count * sizeof *lights);
         size_t k = scene->light_count;
         for (size_t i = 0; i < n_ents; i++) {
             entry *e = &ents[i];
