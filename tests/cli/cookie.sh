@@ -139,7 +139,11 @@ expect_out 'elm:cookie (type string): "sub/checker.png"'
 expect_out 'elm:cookieDigest'
 expect_rc 0 "$BAKE" -v --lights "$D/l.json" --light Key --size 256 -o "$T/key.exr" "$PLANE"
 expect_err "is up to date"
+expect_rc 0 "$APPLY" -v --lights "$D/l.json" --size 32x32 -o "$T/k.exr" "$PLANE" "$T/key.exr"
+expect_err 'light "Key" (spot, 256x256): input digest matches the scene'
 cp "$D/dot.png" "$D/sub/checker.png"       # same name, new pixels
+expect_rc 0 "$APPLY" -v --lights "$D/l.json" --size 32x32 -o "$T/k.exr" "$PLANE" "$T/key.exr"
+expect_err 'light "Key": elm:inputDigest does not match'
 expect_rc 0 "$BAKE" -v --lights "$D/l.json" --light Key --size 256 -o "$T/key.exr" "$PLANE"
 check "a changed cookie rebakes" sh -c "! grep -q 'is up to date' '$T/err'"
 python3 - "$D/sub/checker.png" <<'PY'
