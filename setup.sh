@@ -5,9 +5,11 @@
 set -e
 # clang-14 and libclang-rt-14-dev: `make fuzz` (libFuzzer); python3: tests/hostile/gen.py
 # ninja-build: elm-bake --plan runs under ninja (tests/cli/manners.sh); bsdutils: script(1)
+# libdraco-dev, libmeshoptimizer-dev: compressed glTF geometry; draco (draco_encoder,
+# draco_decoder) and gltfpack: tests/cli/compressed.sh makes compressed scenes with them
 PKGS="build-essential pkg-config libosmesa6-dev libpng-dev libjpeg62-turbo-dev libopenexr-dev libopenimageio-dev
 libtinygltf-dev nlohmann-json3-dev libstb-dev openexr openimageio-tools mandoc
-libembree-dev gnuplot-nox
+libembree-dev gnuplot-nox libdraco-dev libmeshoptimizer-dev draco gltfpack
 clang-14 libclang-rt-14-dev python3 ninja-build bsdutils"
 missing=""
 for p in $PKGS; do

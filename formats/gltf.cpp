@@ -169,6 +169,63 @@ std::string one_line(const std::string &s)
     return r;
 }
 
+// JSON string literal of s (n bytes; our parser checked its UTF-8).
+void json_quote(std::string &out, const char *s, size_t n)
+{
+    out += '"';
+    for (size_t i = 0; i < n; i++) {
+        unsigned char ch = static_cast<unsigned char>(s[i]);
+        if (ch == '"' || ch == '\\') {
+            out += '\\';
+            out += static_cast<char>(ch);
+        } else if (ch < 0x20) {
+            char u[8];
+            std::snprintf(u, sizeof u, "\\u%04x", ch);
+            out += u;
+        } else {
+            out += static_cast<char>(ch);
+        }
+    }
+    out += '"';
+}
+
+// tinygltf 2.7.0 cannot load a buffer without uri outside a GLB's first
+// one (an EXT_meshopt_compression fallback buffer), would read a
+// fallback's file, and refuses indices accessors without a bufferView (a
+// KHR_draco_mesh_compression primitive's). For a file with either,
+// tinygltf gets a document of the buffers alone: the fallbacks and the GLB
+// BIN chunk as one-byte placeholders, the others as written (gltf_doc.c
+// checked them all).
+bool compressed(const gltf_ctx *c)
+{
+    for (uint32_t i = 0; i < c->buffer_count; i++)
+        if (c->buffers[i].kind == GLTF_BUFFER_FALLBACK)
+            return true;
+    for (uint32_t m = 0; m < c->mesh_count; m++)
+        for (uint32_t p = 0; p < c->meshes[m].prim_count; p++)
+            if (c->meshes[m].prims[p].draco_view >= 0)
+                return true;
+    return false;
+}
+
+std::string buffers_only(const gltf_ctx *c)
+{
+    std::string j = "{\"asset\":{\"version\":\"2.0\"},\"buffers\":[";
+    for (uint32_t i = 0; i < c->buffer_count; i++) {
+        const gltf_buffer *b = &c->buffers[i];
+        if (i)
+            j += ',';
+        if (b->kind == GLTF_BUFFER_FALLBACK || b->kind == GLTF_BUFFER_GLB) {
+            j += "{\"byteLength\":1,\"uri\":\"data:application/octet-stream;base64,AA==\"}";
+            continue;
+        }
+        j += "{\"byteLength\":" + std::to_string(b->byte_length) + ",\"uri\":";
+        json_quote(j, b->uri, std::strlen(b->uri));
+        j += '}';
+    }
+    return j + "]}";
+}
+
 elm_status tiny_load(gltf_ctx *c)
 {
     std::unique_ptr<gltf_tiny> t(new gltf_tiny);
@@ -194,7 +251,11 @@ elm_status tiny_load(gltf_ctx *c)
 
     std::string err, warn;
     bool ok;
-    if (c->glb)
+    const bool only_buffers = compressed(c);
+    if (only_buffers) {
+        const std::string j = buffers_only(c);
+        ok = loader.LoadASCIIFromString(&t->model, &err, &warn, j.c_str(), static_cast<unsigned int>(j.size()), root);
+    } else if (c->glb)
         ok = loader.LoadBinaryFromMemory(&t->model, &err, &warn, c->file,
                                          static_cast<unsigned int>(c->file_size), root);
     else
@@ -208,6 +269,12 @@ elm_status tiny_load(gltf_ctx *c)
         return gltf_fail(c, ELM_ERR_INVALID_SCENE, "buffers: tinygltf loaded %zu buffers, the file declares %u",
                          t->model.buffers.size(), c->buffer_count);
     for (uint32_t i = 0; i < c->buffer_count; i++) {
+        if (only_buffers && c->buffers[i].kind == GLTF_BUFFER_FALLBACK)
+            continue;           // data stays NULL
+        if (only_buffers && c->buffers[i].kind == GLTF_BUFFER_GLB) {
+            c->buffers[i].data = c->bin;      // byte_length <= bin_len (gltf_doc.c)
+            continue;
+        }
         const std::vector<unsigned char> &d = t->model.buffers[i].data;
         if (d.size() != c->buffers[i].byte_length)
             return gltf_fail(c, ELM_ERR_INVALID_SCENE, "buffers[%u]: tinygltf loaded %zu bytes, byteLength is %llu",

@@ -386,7 +386,8 @@ static elm_status check_asset(gltf_ctx *c)
 
 static const char *const supported_ext[] = {
     "KHR_texture_transform", "KHR_materials_emissive_strength", "KHR_lights_punctual",
-    "EXT_mesh_gpu_instancing", "KHR_mesh_quantization", NULL
+    "EXT_mesh_gpu_instancing", "KHR_mesh_quantization", "EXT_meshopt_compression",
+    "KHR_draco_mesh_compression", NULL
 };
 
 static int ext_supported(const char *name)
@@ -399,8 +400,8 @@ static int ext_supported(const char *name)
 
 static const char *ext_reason(const char *name)
 {
-    if (strcmp(name, "KHR_draco_mesh_compression") == 0 || strcmp(name, "EXT_meshopt_compression") == 0)
-        return " (compressed geometry cannot be decoded)";
+    if (strcmp(name, "KHR_meshopt_compression") == 0)
+        return " (elm decodes EXT_meshopt_compression, not its KHR successor)";
     if (strcmp(name, "KHR_materials_unlit") == 0)
         return " (elm lights every surface; unlit shading cannot be honoured)";
     if (strcmp(name, "KHR_texture_basisu") == 0 || strcmp(name, "EXT_texture_webp") == 0 ||
@@ -535,6 +536,27 @@ static int64_t base64_size(const char *s, size_t len)
     return (int64_t)(len / 4 * 3 + (len % 4 ? len % 4 - 1 : 0));
 }
 
+/* Whether buffers[i] is an EXT_meshopt_compression fallback buffer, which
+ * elm never loads: one marked "fallback": true, or one without a uri (that
+ * is not the GLB BIN chunk) in a file that declares the extension. */
+static elm_status meshopt_fallback(gltf_ctx *c, const json_value *o, const char *elem, int has_uri,
+                                   uint32_t i, int *out)
+{
+    const json_value *ext, *mo = NULL;
+    char e[128];
+    *out = 0;
+    TRY(gltf_obj(c, o, "extensions", elem, 0, &ext));
+    snprintf(e, sizeof e, "%s.extensions", elem);
+    if (ext)
+        TRY(gltf_obj(c, ext, "EXT_meshopt_compression", e, 0, &mo));
+    snprintf(e, sizeof e, "%s.extensions.EXT_meshopt_compression", elem);
+    if (mo)
+        TRY(gltf_bool(c, mo, "fallback", e, 0, out));
+    if (!*out && !has_uri && !(c->glb && i == 0) && gltf_ext_declared(c, "EXT_meshopt_compression"))
+        *out = 1;
+    return ELM_OK;
+}
+
 static elm_status load_buffers(gltf_ctx *c)
 {
     const json_value *arr = gltf_top(c, "buffers");
@@ -553,6 +575,12 @@ static elm_status load_buffers(gltf_ctx *c)
         size_t ul = 0;
         TRY(gltf_uint(c, o, "byteLength", elem, 1, 1, UINT64_MAX, 0, &b->byte_length, NULL));
         TRY(gltf_str(c, o, "uri", elem, 0, &uri, &ul));
+        int fallback;
+        TRY(meshopt_fallback(c, o, elem, uri != NULL, i, &fallback));
+        if (fallback) {
+            b->kind = GLTF_BUFFER_FALLBACK;   /* never loaded: no size limit, no memory */
+            continue;
+        }
         if (b->byte_length > c->lim.max_file_bytes)
             return gltf_fail(c, ELM_ERR_LIMIT, "%s: byteLength %llu exceeds the file size limit of %llu bytes",
                              elem, (unsigned long long)b->byte_length, (unsigned long long)c->lim.max_file_bytes);
@@ -598,7 +626,8 @@ static elm_status load_buffers(gltf_ctx *c)
      * is at most max_file_bytes, and there are fewer than 2^32: no overflow). */
     uint64_t mem = c->file_size;
     for (uint32_t k = 0; k < c->buffer_count; k++)
-        mem += c->buffers[k].byte_length;
+        if (c->buffers[k].kind != GLTF_BUFFER_FALLBACK)
+            mem += c->buffers[k].byte_length;
     if (mem > c->lim.max_memory_bytes)
         return gltf_fail(c, ELM_ERR_LIMIT, "buffers: the file and its buffers take %llu bytes, over the memory budget of %llu",
                          (unsigned long long)mem, (unsigned long long)c->lim.max_memory_bytes);
@@ -637,6 +666,18 @@ static elm_status load_views(gltf_ctx *c)
             return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteOffset %llu + byteLength %llu exceeds buffers[%u] (byteLength %llu)",
                              elem, (unsigned long long)v->offset, (unsigned long long)v->length, v->buffer,
                              (unsigned long long)b->byte_length);
+        const json_value *ext, *mo = NULL;
+        TRY(gltf_obj(c, o, "extensions", elem, 0, &ext));
+        if (ext) {
+            char e2[96];
+            snprintf(e2, sizeof e2, "%s.extensions", elem);
+            TRY(gltf_obj(c, ext, "EXT_meshopt_compression", e2, 0, &mo));
+        }
+        if (mo)
+            TRY(gltf_meshopt_view(c, mo, elem, v));
+        else if (b->kind == GLTF_BUFFER_FALLBACK)
+            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: buffers[%u] is an EXT_meshopt_compression fallback buffer "
+                             "(not loaded), but the bufferView is not compressed", elem, v->buffer);
     }
     return ELM_OK;
 }
@@ -884,13 +925,22 @@ static elm_status load_primitive(gltf_ctx *c, const json_value *o, const char *e
         else if (strcmp(v->key, "COLOR_0") == 0) p->color = ai;
     }
     p->vertex_count = count;
+    p->attrs = attrs;
+    p->draco_view = -1;
+    const json_value *ext, *draco = NULL;
+    TRY(gltf_obj(c, o, "extensions", elem, 0, &ext));
+    snprintf(e2, sizeof e2, "%s.extensions", elem);
+    if (ext)
+        TRY(gltf_obj(c, ext, "KHR_draco_mesh_compression", e2, 0, &draco));
+    if (draco)
+        TRY(gltf_draco_prim(c, draco, elem, p));
     if (p->indices >= 0) {
         const gltf_accessor *a = &c->accessors[p->indices];
         if (strcmp(a->type, "SCALAR") != 0 || a->normalized ||
             (a->ctype != GLTF_UNSIGNED_BYTE && a->ctype != GLTF_UNSIGNED_SHORT && a->ctype != GLTF_UNSIGNED_INT))
             return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: indices accessors[%lld] must be SCALAR UNSIGNED_BYTE/SHORT/INT, not normalized (got %s %s)",
                              elem, (long long)p->indices, a->type, component_name(a->ctype));
-        if (a->view < 0)
+        if (a->view < 0 && p->draco_view < 0)
             return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: indices accessors[%lld] has no bufferView", elem, (long long)p->indices);
     }
     if (p->mode < 4)
@@ -994,7 +1044,11 @@ void gltf_doc_free(gltf_ctx *c)
     for (uint32_t i = 0; c->buffers && i < c->buffer_count; i++)
         free(c->buffers[i].rel);
     free(c->buffers);
+    for (uint32_t i = 0; c->views && i < c->view_count; i++)
+        free(c->views[i].decoded);
     free(c->views);
+    for (uint32_t i = 0; c->accessors && i < c->accessor_count; i++)
+        free(c->accessors[i].decoded);
     free(c->accessors);
     for (uint32_t i = 0; c->meshes && i < c->mesh_count; i++)
         free(c->meshes[i].prims);

@@ -42,7 +42,9 @@ enum {
 typedef enum gltf_buffer_kind {
     GLTF_BUFFER_GLB = 1,      /* the GLB BIN chunk */
     GLTF_BUFFER_DATA = 2,     /* base64 data: URI */
-    GLTF_BUFFER_FILE = 3      /* external file */
+    GLTF_BUFFER_FILE = 3,     /* external file */
+    GLTF_BUFFER_FALLBACK = 4  /* EXT_meshopt_compression fallback: never loaded
+                                 (data stays NULL) */
 } gltf_buffer_kind;
 
 typedef struct gltf_buffer {
@@ -57,7 +59,17 @@ typedef struct gltf_view {
     uint32_t buffer;
     uint64_t offset, length;
     uint32_t stride;          /* 0: tightly packed */
+    /* EXT_meshopt_compression (mo_mode != 0): the length bytes are decoded
+     * from mo_length bytes at mo_offset of buffers[mo_buffer] (gltf_meshopt.c) */
+    int mo_mode;              /* 0 none, GLTF_MO_ATTRIBUTES .. GLTF_MO_INDICES */
+    int mo_filter;            /* GLTF_MO_NONE .. GLTF_MO_EXPONENTIAL */
+    uint32_t mo_buffer, mo_stride;
+    uint64_t mo_offset, mo_length, mo_count;
+    uint8_t *decoded;         /* length bytes once decoded (owned), else NULL */
 } gltf_view;
+
+enum { GLTF_MO_ATTRIBUTES = 1, GLTF_MO_TRIANGLES = 2, GLTF_MO_INDICES = 3 };
+enum { GLTF_MO_NONE = 0, GLTF_MO_OCTAHEDRAL = 1, GLTF_MO_QUATERNION = 2, GLTF_MO_EXPONENTIAL = 3 };
 
 typedef struct gltf_accessor {
     int64_t view;             /* -1: no bufferView (zeros) */
@@ -76,6 +88,10 @@ typedef struct gltf_accessor {
     uint64_t sparse_idx_offset;
     uint32_t sparse_val_view;
     uint64_t sparse_val_offset;
+    uint8_t *decoded;         /* KHR_draco_mesh_compression: count * elem_size
+                                 bytes, tightly packed, replacing the bufferView
+                                 (owned; gltf_draco.cpp), else NULL */
+    int draco;                /* decoded from a Draco primitive (no zeros) */
 } gltf_accessor;
 
 /* One mesh primitive, checked. Accessor indices are -1 when absent. */
@@ -84,6 +100,9 @@ typedef struct gltf_prim {
     int64_t indices, position, normal, texcoord[2], color;
     int32_t material;
     uint64_t vertex_count;    /* the attributes' common count (0: none) */
+    int64_t draco_view;       /* KHR_draco_mesh_compression bufferView, -1: none */
+    const json_value *draco_attrs;  /* its attributes (semantic -> Draco id) */
+    const json_value *attrs;  /* the primitive's attributes (semantic -> accessor) */
 } gltf_prim;
 
 typedef struct gltf_mesh {
@@ -303,6 +322,20 @@ elm_status gltf_build_primitive(gltf_ctx *c, const gltf_prim *p, const char *ele
  * for the limits check before anything is allocated. */
 elm_status gltf_primitive_size(gltf_ctx *c, const gltf_prim *p, uint64_t *out_vertices,
                                uint64_t *out_indices);
+
+/* ------------------------------------------- gltf_meshopt.c, gltf_draco.cpp */
+
+/* Checks the EXT_meshopt_compression object ext of bufferViews[i] (already
+ * read into *v) and fills v->mo_*. */
+elm_status gltf_meshopt_view(gltf_ctx *c, const json_value *ext, const char *elem, gltf_view *v);
+/* Decodes every compressed bufferView (after gltf_tiny_load). */
+elm_status gltf_meshopt_decode(gltf_ctx *c);
+/* Checks the KHR_draco_mesh_compression object ext of primitive p (its
+ * accessors already checked) and fills p->draco_*. */
+elm_status gltf_draco_prim(gltf_ctx *c, const json_value *ext, const char *elem, gltf_prim *p);
+/* Decodes primitive p's Draco bufferView into its accessors' decoded bytes
+ * (nothing to do when p has no Draco extension or was decoded before). */
+elm_status gltf_draco_decode(gltf_ctx *c, const gltf_prim *p, const char *elem);
 
 /* ---------------------------------------------------------- gltf_scene.c */
 

@@ -65,8 +65,20 @@ static uint32_t rd_index(const uint8_t *p, uint32_t ctype)
 static const uint8_t *view_data(gltf_ctx *c, uint32_t v)
 {
     const gltf_view *bv = &c->views[v];
+    if (bv->decoded)            /* EXT_meshopt_compression */
+        return bv->decoded;
     const uint8_t *d = c->buffers[bv->buffer].data;
     return d ? d + bv->offset : NULL;
+}
+
+/* Start of accessor a's first element: Draco-decoded bytes, else its
+ * bufferView's (NULL: not loaded). */
+static const uint8_t *accessor_data(gltf_ctx *c, const gltf_accessor *a)
+{
+    if (a->decoded)             /* KHR_draco_mesh_compression */
+        return a->decoded;
+    const uint8_t *d = view_data(c, (uint32_t)a->view);
+    return d ? d + a->offset : NULL;
 }
 
 /* One element (ncomp components) at p into out. */
@@ -112,11 +124,10 @@ static elm_status apply_sparse(gltf_ctx *c, uint32_t ai, float *out, uint32_t *u
 elm_status gltf_read_floats(gltf_ctx *c, uint32_t ai, float *out, const char *what)
 {
     const gltf_accessor *a = &c->accessors[ai];
-    if (a->view >= 0) {
-        const uint8_t *base = view_data(c, (uint32_t)a->view);
+    if (a->view >= 0 || a->decoded) {
+        const uint8_t *base = accessor_data(c, a);
         if (!base)
             return gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%u]: buffer data is not loaded", ai);
-        base += a->offset;
         for (uint64_t e = 0; e < a->count; e++)
             rd_element(a, base + e * a->stride, out + e * a->ncomp);
     } else {
@@ -135,11 +146,10 @@ elm_status gltf_read_floats(gltf_ctx *c, uint32_t ai, float *out, const char *wh
 elm_status gltf_read_uints(gltf_ctx *c, uint32_t ai, uint32_t *out, const char *what)
 {
     const gltf_accessor *a = &c->accessors[ai];
-    if (a->view >= 0) {
-        const uint8_t *base = view_data(c, (uint32_t)a->view);
+    if (a->view >= 0 || a->decoded) {
+        const uint8_t *base = accessor_data(c, a);
         if (!base)
             return gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%u]: buffer data is not loaded", ai);
-        base += a->offset;
         for (uint64_t e = 0; e < a->count; e++)
             out[e] = rd_index(base + e * a->stride, a->ctype);
     } else {
@@ -235,6 +245,7 @@ static elm_status build(gltf_ctx *c, const gltf_prim *p, const char *elem, elm_p
         return gltf_fail(c, ELM_ERR_LIMIT, "%s: %llu vertices / %llu indices exceed the limits (%llu / %llu)", elem,
                          (unsigned long long)nv, (unsigned long long)n, (unsigned long long)c->lim.max_vertices,
                          (unsigned long long)c->lim.max_indices);
+    TRY(gltf_draco_decode(c, p, elem));
     if (p->mode == 4 && n % 3)
         gltf_log(c, 1, "%s: TRIANGLES with %llu %s (not a multiple of 3): the last %llu ignored", elem,
                  (unsigned long long)n, p->indices >= 0 ? "indices" : "vertices", (unsigned long long)(n % 3));

@@ -351,7 +351,7 @@ static uint64_t mesh_bytes(gltf_ctx *c, uint32_t m)
  * (its elements that no sparse value gives); 0 for accessors with data. */
 static uint64_t implied_bytes(gltf_ctx *c, int64_t a)
 {
-    if (a < 0 || (uint64_t)a >= c->accessor_count || c->accessors[a].view >= 0)
+    if (a < 0 || (uint64_t)a >= c->accessor_count || c->accessors[a].view >= 0 || c->accessors[a].draco)
         return 0;
     const gltf_accessor *ac = &c->accessors[a];
     return sat_mul(ac->count > ac->sparse_count ? ac->count - ac->sparse_count : 0, ac->elem_size);
@@ -801,6 +801,8 @@ elm_status gltf_load(const elm_gltf_desc *desc, elm_scene **out_scene, char *err
         st = pick_scene(&c, desc->scene_index, &scene_index);
     if (st == ELM_OK)
         st = gltf_tiny_load(&c);
+    if (st == ELM_OK)
+        st = gltf_meshopt_decode(&c);
     if (st == ELM_OK && elm_scene_create(&scene) != ELM_OK)
         st = gltf_fail(&c, ELM_ERR_OUT_OF_MEMORY, "out of memory");
     if (st == ELM_OK)

@@ -118,8 +118,8 @@ expect_err "a 1024^2 x 6 cube map needs 100663296 bytes, over the memory limit"
 
 # --- third-party scenes ---
 if have_shared; then
-    expect_rc 3 "$BAKE" -o "$T/d" "$SCENES/Box/glTF-Draco/Box.gltf"
-    expect_err "KHR_draco_mesh_compression"
+    expect_rc 3 "$BAKE" -o "$T/d" "$SCENES/UnlitTest/glTF-Binary/UnlitTest.glb"
+    expect_err "KHR_materials_unlit"
     expect_rc 3 "$BAKE" -o "$T/d" "$SCENES/Box/glTF-Binary/Box.glb"
     expect_err "no lights"
     expect_rc 0 "$BAKE" --size 128 -o "$T/lamp" "$SCENES/LightsPunctualLamp/glTF/LightsPunctualLamp.gltf"

@@ -71,7 +71,7 @@ pc() { pkg-config "$@"; }
 FLAGS=$(pc --cflags --libs --static elm 2>"$T/pc.err")
 check "pkg-config --static elm works ($(cat "$T/pc.err"))" [ -n "$FLAGS" ]
 case " $FLAGS " in *" -I$STAGE$P/include "*) ok ;; *) bad "pkg-config Cflags lack -I$STAGE$P/include: $FLAGS" ;; esac
-for l in -lelmformats -lelm -lOSMesa -lOpenEXRCore-3_1 -ltinygltf -lz -ldl -lpthread -lm -lstdc++; do
+for l in -lelmformats -lelm -lOSMesa -lOpenEXRCore-3_1 -ltinygltf -ldraco -lmeshoptimizer -lz -ldl -lpthread -lm -lstdc++; do
     case " $FLAGS " in *" $l "*) ok ;; *) bad "pkg-config --libs --static elm lacks $l: $FLAGS" ;; esac
 done
 ver=$("$STAGE$P/bin/elm-bake" -V | sed -n 's/^elm-bake \([^ ]*\).*/\1/p')

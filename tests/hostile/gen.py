@@ -172,12 +172,12 @@ case("json-bad-utf8", b'{"asset":{"version":"2.0","generator":"\xff\xfe"}}', 3, 
 case("version-1", modified(lambda d: d["asset"].update(version="1.0")), 3, "asset: version 1.0")
 case("version-number", modified(lambda d: d["asset"].update(version=2)), 3, "version must be a string")
 case("min-version-3", modified(lambda d: d["asset"].update(version="3.0", minVersion="3.0")), 3, "version 3.0", "not supported")
-case("draco-required", modified(lambda d: (d["extensionsUsed"].append("KHR_draco_mesh_compression"),
-                                           d.setdefault("extensionsRequired", []).append("KHR_draco_mesh_compression"))),
-     3, "KHR_draco_mesh_compression")
-case("meshopt-required", modified(lambda d: (d["extensionsUsed"].append("EXT_meshopt_compression"),
-                                             d.setdefault("extensionsRequired", []).append("EXT_meshopt_compression"))),
-     3, "EXT_meshopt_compression")
+case("meshopt-khr-required", modified(lambda d: (d["extensionsUsed"].append("KHR_meshopt_compression"),
+                                                 d.setdefault("extensionsRequired", []).append("KHR_meshopt_compression"))),
+     3, "KHR_meshopt_compression")
+case("basisu-required", modified(lambda d: (d["extensionsUsed"].append("KHR_texture_basisu"),
+                                            d.setdefault("extensionsRequired", []).append("KHR_texture_basisu"))),
+     3, "KHR_texture_basisu")
 
 # ---- missing files
 case("missing-bin", base(uri="missing.bin"), 3, "buffers[0]", "missing.bin")

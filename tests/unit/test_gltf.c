@@ -162,6 +162,9 @@ static const struct { const char *path; uint64_t tris; } good_files[] = {
     { "Box_With_Spaces/glTF/Box With Spaces.gltf", 12 },
     { "Duck/glTF-Binary/Duck.glb", 4212 },
     { "Duck/glTF-Quantized/Duck.gltf", 4212 },
+    { "Duck/glTF-Draco/Duck.gltf", 4212 },
+    { "Box/glTF-Draco/Box.gltf", 12 },
+    { "assimp-testmodels/glTF2/draco/2CylinderEngine.gltf", 110336 },
     { "CesiumMilkTruck/glTF-Binary/CesiumMilkTruck.glb", 3624 },
     { "LightsPunctualLamp/glTF/LightsPunctualLamp.gltf", 6000 },
     { "Cameras/glTF/Cameras.gltf", 2 },
@@ -194,10 +197,7 @@ static const struct { const char *path; uint64_t tris; } good_files[] = {
 };
 
 static const struct { const char *path; elm_status st; const char *sub1, *sub2; } bad_files[] = {
-    { "Box/glTF-Draco/Box.gltf", ELM_ERR_UNSUPPORTED, "extensionsRequired", "KHR_draco_mesh_compression" },
-    { "Duck/glTF-Draco/Duck.gltf", ELM_ERR_UNSUPPORTED, "extensionsRequired", "KHR_draco_mesh_compression" },
     { "UnlitTest/glTF-Binary/UnlitTest.glb", ELM_ERR_UNSUPPORTED, "extensionsRequired", "KHR_materials_unlit" },
-    { "assimp-testmodels/glTF2/draco/2CylinderEngine.gltf", ELM_ERR_UNSUPPORTED, "extensionsRequired", "KHR_draco_mesh_compression" },
     { "assimp-testmodels/glTF2/BoxWithInfinites-glTF-Binary/BoxWithInfinites.glb", ELM_ERR_INVALID_SCENE, "accessors[", "non-finite" },
     { "assimp-testmodels/glTF2/IncorrectVertexArrays/Cube.gltf", ELM_ERR_INVALID_SCENE, "bufferViews[2]", "exceeds buffers[0]" },
     { "assimp-testmodels/glTF2/IndexOutOfRange/AllIndicesOutOfRange.gltf", ELM_ERR_INVALID_SCENE, "accessors[0]: index 65535", ">= vertex count 24" },
@@ -494,7 +494,6 @@ static void test_scenes(const char *dir)
         elm_scene_destroy(s);
     }
 
-    /* Draco: UNSUPPORTED naming the extension, nothing read. */
     nftw(dir, walk_one, 16, FTW_PHYS);
     CHECK(walked_files >= 60);
     CHECK(walk_crashes == 0);
@@ -818,10 +817,10 @@ static void test_structure(void)
         elm_scene_destroy(s);
     }
     /* extensions */
-    EXPECT_FAIL(write_text("e1.gltf", S("{" ASSET ",\"extensionsUsed\":[\"KHR_draco_mesh_compression\"],\"extensionsRequired\":[\"KHR_draco_mesh_compression\"]}")),
-                ELM_ERR_UNSUPPORTED, "KHR_draco_mesh_compression");
-    EXPECT_FAIL(write_text("e2.gltf", S("{" ASSET ",\"extensionsRequired\":[\"EXT_meshopt_compression\"]}")),
-                ELM_ERR_UNSUPPORTED, "EXT_meshopt_compression");
+    EXPECT_FAIL(write_text("e1.gltf", S("{" ASSET ",\"extensionsUsed\":[\"KHR_meshopt_compression\"],\"extensionsRequired\":[\"KHR_meshopt_compression\"]}")),
+                ELM_ERR_UNSUPPORTED, "KHR_meshopt_compression");
+    EXPECT_FAIL(write_text("e2.gltf", S("{" ASSET ",\"extensionsRequired\":[\"KHR_texture_basisu\"]}")),
+                ELM_ERR_UNSUPPORTED, "KHR_texture_basisu");
     s = load_ok(write_text("e3.gltf", doc(NULL, NULL, NULL, NULL, NULL,
                                          "\"extensionsUsed\":[\"KHR_materials_unlit\",\"KHR_texture_transform\"],"
                                          "\"extensionsRequired\":[\"KHR_texture_transform\"]")), -1);
