@@ -73,7 +73,7 @@ FUZZ_BIN     := $(patsubst %,$(B)/fuzz/fuzz_%,$(FUZZ_TARGETS))
 LINK_LIBS   := $(LIBFORMATS) $(LIBELM) $(GLTF_LIBS) $(EXR_LIBS) $(GL_LIBS) $(IMG_LIBS) -lz -ldl -lm -lpthread
 
 
-.PHONY: faults
+.PHONY: faults faults-asan
 .PHONY: all test check bench bench-quick install install-lib uninstall clean help asan lint-man fuzz fuzz-build fuzz-bins fuzz-replay
 all: $(PROGRAMS) $(OIIO_SO)
 
@@ -93,17 +93,35 @@ $(LIBELM): $(CORE_OBJ)
 $(LIBFORMATS): $(FORMATS_OBJ)
 	$(Q)rm -f $@ && ar rcs $@ $^
 
-$(OIIO_SO): $(OIIO_OBJ)
-	@$(if $(Q),echo "  LD      $@")
-	$(Q)$(CXX) -shared $(ALL_LDFLAGS) -o $@ $^ $(OIIO_LIBS)
+# INJECT_WRAP=1 (make asan): the fault injector of tests/faults linked into
+# elm-bake and elm-apply with --wrap (an LD_PRELOAD one cannot run under
+# ASan), elm-oiio.so linked with the same list; inert unless ELM_FAULT or
+# ELM_FAULT_LOG is set (tests/faults/inject.cpp).
+INJECT_WRAP_SYMS := malloc calloc realloc aligned_alloc memalign posix_memalign strdup strndup realpath \
+                    write pwrite pwrite64 writev read pread pread64 open open64 openat openat64 dup pipe \
+                    dlopen fsync fdatasync rename renameat linkat link \
+                    _Znwm _Znam _ZnwmRKSt9nothrow_t _ZnamRKSt9nothrow_t
+comma := ,
+INJECT_WRAP_O := $(B)/tests/inject-wrap.o
+INJECT_PASS_O := $(B)/tests/inject-pass.o
+ifeq ($(INJECT_WRAP),1)
+PROG_INJECT   := $(INJECT_WRAP_O) $(patsubst %,-Wl$(comma)--wrap=%,$(INJECT_WRAP_SYMS)) '-Wl,--export-dynamic-symbol=__wrap_*'
+OIIO_INJECT   := $(INJECT_PASS_O) $(patsubst %,-Wl$(comma)--wrap=%,$(INJECT_WRAP_SYMS))
+PROG_INJECT_DEP := $(INJECT_WRAP_O)
+OIIO_INJECT_DEP := $(INJECT_PASS_O)
+endif
 
-$(B)/elm-bake: $(BAKE_OBJ) $(LIBFORMATS) $(LIBELM)
+$(OIIO_SO): $(OIIO_OBJ) $(OIIO_INJECT_DEP)
 	@$(if $(Q),echo "  LD      $@")
-	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $(BAKE_OBJ) $(LINK_LIBS)
+	$(Q)$(CXX) -shared $(ALL_LDFLAGS) -o $@ $(OIIO_OBJ) $(OIIO_INJECT) $(OIIO_LIBS)
 
-$(B)/elm-apply: $(APPLY_OBJ) $(LIBFORMATS) $(LIBELM)
+$(B)/elm-bake: $(BAKE_OBJ) $(LIBFORMATS) $(LIBELM) $(PROG_INJECT_DEP)
 	@$(if $(Q),echo "  LD      $@")
-	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $(APPLY_OBJ) $(LINK_LIBS)
+	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $(BAKE_OBJ) $(PROG_INJECT) $(LINK_LIBS)
+
+$(B)/elm-apply: $(APPLY_OBJ) $(LIBFORMATS) $(LIBELM) $(PROG_INJECT_DEP)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $(APPLY_OBJ) $(PROG_INJECT) $(LINK_LIBS)
 
 # ---- the reference renderer, the error metrics, the Pareto benchmark -------
 # libelmref.a (Embree) is separate so that elm-bake and elm-apply do not
@@ -183,6 +201,14 @@ $(INJECT_SO): tests/faults/inject.cpp
 	@mkdir -p $(dir $@)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CXX) -std=c++17 -O1 -g -fPIC -shared $(WARN) -o $@ $< -ldl -lpthread
+$(INJECT_WRAP_O): tests/faults/inject.cpp
+	@mkdir -p $(dir $@)
+	@$(if $(Q),echo "  CXX     $@")
+	$(Q)$(CXX) -std=c++17 -O1 -g -fPIC -DELM_INJECT_WRAP $(WARN) -c -o $@ $<
+$(INJECT_PASS_O): tests/faults/inject.cpp
+	@mkdir -p $(dir $@)
+	@$(if $(Q),echo "  CXX     $@")
+	$(Q)$(CXX) -std=c++17 -O1 -g -fPIC -DELM_INJECT_WRAP -DELM_INJECT_PASSTHRU $(WARN) -c -o $@ $<
 
 # ---- tests ------------------------------------------------------------------
 # Unit tests (tests/unit), CLI tests (tests/cli); one summary line at the end.
@@ -193,12 +219,19 @@ test check: all $(TEST_BIN) $(FUZZ_REPLAY) $(INJECT_SO)
 faults: all $(INJECT_SO)
 	$(Q)sh tests/faults/run.sh $(B) full
 
-# The same suite under AddressSanitizer + UndefinedBehaviorSanitizer.
+# The same suite under AddressSanitizer + UndefinedBehaviorSanitizer (the
+# fault injector linked into the programs: INJECT_WRAP).
+ASAN_ENV  := ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp:print_suppressions=0 \
+	     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+ASAN_MAKE := $(MAKE) B=build-asan INJECT_WRAP=1 EXTRA_CFLAGS="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" \
+	     EXTRA_LDFLAGS="-fsanitize=address,undefined"
 asan:
-	ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp:print_suppressions=0 \
-	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-	$(MAKE) B=build-asan EXTRA_CFLAGS="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" \
-	        EXTRA_LDFLAGS="-fsanitize=address,undefined" test
+	$(ASAN_ENV) $(ASAN_MAKE) test
+
+# Every fault point of elm's own calls under ASan + UBSan (slow: about
+# 600 runs of a sanitized bake or apply).
+faults-asan:
+	$(ASAN_ENV) $(ASAN_MAKE) faults
 
 # ---- fuzzing ----------------------------------------------------------------
 # libFuzzer targets, tests/fuzz/fuzz_*.c. Built with the normal compiler they
@@ -313,6 +346,7 @@ help:
 	@echo "  test       build and run the unit and CLI tests (summary: N passed, N failed)"
 	@echo "  asan       the test suite under ASan+UBSan, in build-asan/"
 	@echo "  faults     fault injection at every allocation, write, read, open, fsync, rename (slow)"
+	@echo "  faults-asan  the same under ASan+UBSan, in build-asan/ (slower)"
 	@echo "  fuzz       libFuzzer+ASan+UBSan on each fuzz target for FUZZ_SECONDS (60), in build/fuzz/"
 	@echo "  fuzz-replay  run the fuzz corpus and regressions without libFuzzer (part of test)"
 	@echo "  bench      benchmarks: medians of repeated runs, ratios to a baseline"

@@ -8,13 +8,9 @@
 . tests/cli/lib.inc
 APPLY="$B/elm-apply"
 REFCLI="$B/elm-ref"
-INJ="$B/tests/libelm-inject.so"
 SAMPLE=$ROOT/samples/room.gltf
-# the injector cannot run under AddressSanitizer (tests/faults/run.sh)
-if ldd "$BAKE" 2>/dev/null | grep -q libasan; then
-    echo "SKIPPED: AddressSanitizer build: the cases with injected faults did not run" >&2
-    INJ=/nonexistent
-fi
+# the fault injector: LD_PRELOAD, or linked in under ASan (tests/faults/env.inc)
+. tests/faults/env.inc
 
 if ! command -v python3 >/dev/null 2>&1; then
     echo "SKIPPED: python3 not found: tests/faults/gen.py did not run" >&2
@@ -34,21 +30,21 @@ no_raw_controls() {   # stderr holds no ESC, BEL, CR and no C1 CSI (U+009B)
 
 # ---- 1. out of memory for the map: a clean exit 6 naming the map (the
 # message used to read the freed map: a use-after-free under ASan)
-if [ -f "$INJ" ]; then
+if [ "$INJ_MODE" != none ]; then
     mkdir "$T/oom"
-    expect_rc 6 env ELM_FAULT=alloc:1:ENOMEM ELM_FAULT_SCOPE=exe ELM_FAULT_MIN_SIZE=4000000 LD_PRELOAD="$INJ" \
+    expect_rc 6 env ELM_FAULT=alloc:1:ENOMEM ELM_FAULT_SCOPE=exe ELM_FAULT_MIN_SIZE=4000000 LD_PRELOAD="$PRELOAD" \
         "$BAKE" --size 512 -o "$T/oom/" "$SAMPLE"
     expect_err "out of memory for a 512x"      # the first map buffer malloc'ed (large ones are mmap'ed)
     check "out of memory: output directory untouched" empty "$T/oom"
     check "out of memory: no sanitizer report" sh -c "! grep -q Sanitizer '$T/err'"
     # dlopen of elm-oiio.so failing with ENOMEM: the real cause, not "not found"
     # (PNG maps are written through OpenImageIO; textures no longer load it)
-    expect_rc 4 env ELM_FAULT=dlopen:1:ENOMEM LD_PRELOAD="$INJ" "$BAKE" --size 16 --format png16 -o "$T/oom/" "$SAMPLE"
+    expect_rc 4 env ELM_FAULT=dlopen:1:ENOMEM LD_PRELOAD="$PRELOAD" "$BAKE" --size 16 --format png16 -o "$T/oom/" "$SAMPLE"
     expect_err "elm-oiio.so: Cannot allocate memory"
     check "dlopen ENOMEM: not reported as missing" sh -c "! grep -q 'No such file' '$T/err'"
     check "dlopen ENOMEM: output directory untouched" empty "$T/oom"
-elif [ "$INJ" != /nonexistent ]; then
-    bad "no $INJ (make builds it)"
+else
+    bad "no fault injector: $INJ_WHY"
 fi
 # an elm-oiio.so beside the program that is no shared object: the loader's
 # reason, not the "not found" of the candidates tried after it
@@ -134,9 +130,9 @@ expect_err "Too many open files"
 expect_err "ulimit -n"
 check "ulimit -n: no map written" empty "$T/fds/maps"
 # all or nothing: the 40th rename link failing leaves no map at all
-if [ -f "$INJ" ]; then
+if [ "$INJ_MODE" != none ]; then
     mkdir -p "$T/aon/maps"
-    expect_rc 4 env ELM_FAULT=link:40:EIO ELM_FAULT_SCOPE=exe LD_PRELOAD="$INJ" \
+    expect_rc 4 env ELM_FAULT=link:40:EIO ELM_FAULT_SCOPE=exe LD_PRELOAD="$PRELOAD" \
         "$BAKE" --size 8 -o "$T/aon/maps/" "$G/lights72.gltf"
     expect_err "Input/output error"
     check "a failed link among 72 outputs: none written" empty "$T/aon/maps"
@@ -172,7 +168,7 @@ else
 fi
 # without O_TMPFILE (a file system that lacks it): the named temp stays
 # behind, as elm-bake(1) documents (FILES)
-if [ -f "$INJ" ] && killed ELM_FAULT_NO_TMPFILE=1 LD_PRELOAD="$INJ"; then
+if [ "$INJ_MODE" != none ] && killed ELM_FAULT_NO_TMPFILE=1 LD_PRELOAD="$PRELOAD"; then
     check "SIGKILL, named temps: the old map intact" cmp -s "$T/kill/spot.exr" "$T/prev.exr"
     check "SIGKILL, named temps: the documented .spot.exr.XXXXXX.tmp is left" \
         test -n "$(find "$T/kill" -name '.spot.exr.??????.tmp')"

@@ -34,12 +34,34 @@
  *
  * Only the callers' own calls are seen: glibc's internal calls (fopen's
  * open, stdio's write) bypass the PLT and are not counted.
+ *
+ * Built three ways (Makefile):
+ *   libelm-inject.so  (default) LD_PRELOAD: every object's calls are seen,
+ *                     ELM_FAULT_SCOPE picks the callers. An LD_PRELOAD
+ *                     allocator cannot run with AddressSanitizer's runtime
+ *                     (ahead of it: SIGSEGV in its start-up; behind it: no
+ *                     call reaches the injector), so under ASan:
+ *   inject-wrap.o     -DELM_INJECT_WRAP, linked into the ASan build's
+ *                     elm-bake and elm-apply with -Wl,--wrap=malloc,... (the
+ *                     list is INJECT_WRAP_SYMS in the Makefile): the calls of
+ *                     the program's own objects (scope "exe") reach
+ *                     __wrap_X here, which calls __real_X, i.e. ASan's
+ *                     interceptor. The __wrap_ symbols are exported so that
+ *                     elm-oiio.so (linked with the same --wrap list) binds
+ *                     to them too (scope "elm-oiio").
+ *   inject-pass.o     -DELM_INJECT_WRAP -DELM_INJECT_PASSTHRU: the __wrap_
+ *                     symbols for elm-oiio.so when the program that loads it
+ *                     has none (the ASan build's unit tests): straight to
+ *                     __real_X, nothing counted or failed.
+ * Third-party libraries (tinygltf, OpenEXR, libpng, Mesa) are only reached
+ * by the LD_PRELOAD build.
  */
 #include <dlfcn.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
 #include <link.h>
+#include <malloc.h>
 #include <atomic>
 #include <new>
 #include <stdarg.h>
@@ -51,6 +73,27 @@
 #include <sys/types.h>
 #include <sys/uio.h>
 #include <unistd.h>
+
+#ifdef ELM_INJECT_WRAP
+// the program's own call of X is linked to __wrap_X; __real_X is X itself
+#define DEF(name) __wrap_##name
+#define REAL(name) (&__real_##name)
+#define REAL_DECL(name) decltype(::name) __real_##name;
+extern "C" {
+REAL_DECL(malloc) REAL_DECL(calloc) REAL_DECL(realloc) REAL_DECL(aligned_alloc) REAL_DECL(memalign)
+REAL_DECL(posix_memalign) REAL_DECL(realpath) REAL_DECL(write) REAL_DECL(pwrite) REAL_DECL(writev)
+REAL_DECL(read) REAL_DECL(pread) REAL_DECL(open) REAL_DECL(open64) REAL_DECL(openat) REAL_DECL(openat64)
+REAL_DECL(dup) REAL_DECL(pipe) REAL_DECL(dlopen) REAL_DECL(fsync) REAL_DECL(fdatasync) REAL_DECL(rename)
+REAL_DECL(renameat) REAL_DECL(linkat) REAL_DECL(link)
+void *__real__Znwm(size_t);
+void *__real__Znam(size_t);
+void *__real__ZnwmRKSt9nothrow_t(size_t, const std::nothrow_t &) noexcept;
+void *__real__ZnamRKSt9nothrow_t(size_t, const std::nothrow_t &) noexcept;
+}
+#else
+#define DEF(name) name
+#define REAL(name) ((decltype(&::name))next(#name))
+#endif
 
 namespace {
 
@@ -76,6 +119,9 @@ void *injected_caller;
 long injected_n;
 __thread int busy;              // inside the injector: do not count
 
+int resolving;                  // looking up the real allocator
+
+#ifndef ELM_INJECT_WRAP
 // A small arena for the allocations dlsym may make before the real
 // allocator is known; never handed back.
 alignas(16) char arena[1 << 20];
@@ -89,7 +135,7 @@ malloc_fn real_malloc;
 calloc_fn real_calloc;
 realloc_fn real_realloc;
 free_fn real_free;
-int resolving;
+#endif
 
 const struct { const char *name; int value; } errnos[] = {
     { "ENOMEM", ENOMEM }, { "ENOSPC", ENOSPC }, { "EIO", EIO }, { "EINTR", EINTR },
@@ -98,6 +144,7 @@ const struct { const char *name; int value; } errnos[] = {
     { "EXDEV", EXDEV }, { "ENOENT", ENOENT }, { "EBADF", EBADF },
 };
 
+#ifndef ELM_INJECT_WRAP
 void *arena_alloc(size_t n)
 {
     n = (n + 15) & ~(size_t)15;
@@ -126,6 +173,7 @@ void resolve(void)
     real_malloc = (malloc_fn)dlsym(RTLD_NEXT, "malloc");
     resolving = 0;
 }
+#endif
 
 void parse_config(void)
 {
@@ -241,6 +289,10 @@ int in_scope(void *ret)
 // Should this call (kind, from ret) fail? Sets errno when it should.
 int should_fail(int kind, void *ret)
 {
+#ifdef ELM_INJECT_PASSTHRU
+    (void)kind, (void)ret;
+    return 0;
+#endif
     if (busy || resolving)
         return 0;
     if (!cfg.ready) {
@@ -278,6 +330,7 @@ int should_fail(int kind, void *ret)
     return 1;
 }
 
+#ifndef ELM_INJECT_WRAP
 void *next(const char *name)
 {
     busy++;
@@ -285,10 +338,18 @@ void *next(const char *name)
     busy--;
     return f;
 }
+#endif
 
 struct Reporter {
     ~Reporter()
     {
+#ifdef ELM_INJECT_PASSTHRU
+        return;
+#endif
+        if (!cfg.ready) {       // a run without a counted call
+            busy = 1;
+            parse_config();
+        }
         if (!cfg.log[0])
             return;
         busy = 1;
@@ -326,6 +387,32 @@ Reporter reporter;
 
 extern "C" {
 
+#ifdef ELM_INJECT_WRAP
+// free is not wrapped: every block comes from the real allocator
+void *__wrap_malloc(size_t n)
+{
+    alloc_size = n;
+    if (should_fail(K_ALLOC, RET))
+        return NULL;
+    return __real_malloc(n);
+}
+
+void *__wrap_calloc(size_t a, size_t b)
+{
+    alloc_size = a * b;
+    if (should_fail(K_ALLOC, RET))
+        return NULL;
+    return __real_calloc(a, b);
+}
+
+void *__wrap_realloc(void *p, size_t n)
+{
+    alloc_size = n;
+    if (should_fail(K_ALLOC, RET))
+        return NULL;
+    return __real_realloc(p, n);
+}
+#else
 void *malloc(size_t n)
 {
     resolve();
@@ -379,35 +466,36 @@ void free(void *p)
         return;
     real_free(p);
 }
+#endif
 
-void *aligned_alloc(size_t al, size_t n)
+void *DEF(aligned_alloc)(size_t al, size_t n)
 {
-    static void *(*f)(size_t, size_t) = (void *(*)(size_t, size_t))next("aligned_alloc");
+    static auto f = REAL(aligned_alloc);
     alloc_size = n;
     if (should_fail(K_ALLOC, RET))
         return NULL;
     return f(al, n);
 }
 
-void *memalign(size_t al, size_t n)
+void *DEF(memalign)(size_t al, size_t n)
 {
-    static void *(*f)(size_t, size_t) = (void *(*)(size_t, size_t))next("memalign");
+    static auto f = REAL(memalign);
     alloc_size = n;
     if (should_fail(K_ALLOC, RET))
         return NULL;
     return f(al, n);
 }
 
-int posix_memalign(void **out, size_t al, size_t n)
+int DEF(posix_memalign)(void **out, size_t al, size_t n)
 {
-    static int (*f)(void **, size_t, size_t) = (int (*)(void **, size_t, size_t))next("posix_memalign");
+    static auto f = REAL(posix_memalign);
     alloc_size = n;
     if (should_fail(K_ALLOC, RET))
         return ENOMEM;
     return f(out, al, n);
 }
 
-char *strdup(const char *s)
+char *DEF(strdup)(const char *s)
 {
     alloc_size = strlen(s) + 1;
     if (should_fail(K_ALLOC, RET))
@@ -421,7 +509,7 @@ char *strdup(const char *s)
     return d;
 }
 
-char *strndup(const char *s, size_t max)
+char *DEF(strndup)(const char *s, size_t max)
 {
     alloc_size = strnlen(s, max) + 1;
     if (should_fail(K_ALLOC, RET))
@@ -437,9 +525,9 @@ char *strndup(const char *s, size_t max)
     return d;
 }
 
-char *realpath(const char *path, char *resolved)
+char *DEF(realpath)(const char *path, char *resolved)
 {
-    static char *(*f)(const char *, char *) = (char *(*)(const char *, char *))next("realpath");
+    static auto f = REAL(realpath);
     alloc_size = PATH_MAX;
     if (!resolved && should_fail(K_ALLOC, RET))
         return NULL;
@@ -455,9 +543,9 @@ static ssize_t short_len(size_t n)
     return n > 1 ? (ssize_t)(n / 2) : (ssize_t)n;
 }
 
-ssize_t write(int fd, const void *buf, size_t n)
+ssize_t DEF(write)(int fd, const void *buf, size_t n)
 {
-    static ssize_t (*f)(int, const void *, size_t) = (ssize_t(*)(int, const void *, size_t))next("write");
+    static auto f = REAL(write);
     if (should_fail(K_WRITE, RET)) {
         if (!cfg.is_short || cfg.target == -1)
             return -1;
@@ -466,10 +554,9 @@ ssize_t write(int fd, const void *buf, size_t n)
     return f(fd, buf, n);
 }
 
-ssize_t pwrite(int fd, const void *buf, size_t n, off_t off)
+ssize_t DEF(pwrite)(int fd, const void *buf, size_t n, off_t off)
 {
-    static ssize_t (*f)(int, const void *, size_t, off_t) =
-        (ssize_t(*)(int, const void *, size_t, off_t))next("pwrite");
+    static auto f = REAL(pwrite);
     if (should_fail(K_WRITE, RET)) {
         if (!cfg.is_short || cfg.target == -1)
             return -1;
@@ -478,14 +565,14 @@ ssize_t pwrite(int fd, const void *buf, size_t n, off_t off)
     return f(fd, buf, n, off);
 }
 
-ssize_t pwrite64(int fd, const void *buf, size_t n, off_t off)
+ssize_t DEF(pwrite64)(int fd, const void *buf, size_t n, off_t off)
 {
     return pwrite(fd, buf, n, off);
 }
 
-ssize_t writev(int fd, const struct iovec *iov, int cnt)
+ssize_t DEF(writev)(int fd, const struct iovec *iov, int cnt)
 {
-    static ssize_t (*f)(int, const struct iovec *, int) = (ssize_t(*)(int, const struct iovec *, int))next("writev");
+    static auto f = REAL(writev);
     if (should_fail(K_WRITE, RET)) {
         if (!cfg.is_short || cfg.target == -1 || cnt < 1)
             return -1;
@@ -494,9 +581,9 @@ ssize_t writev(int fd, const struct iovec *iov, int cnt)
     return f(fd, iov, cnt);
 }
 
-ssize_t read(int fd, void *buf, size_t n)
+ssize_t DEF(read)(int fd, void *buf, size_t n)
 {
-    static ssize_t (*f)(int, void *, size_t) = (ssize_t(*)(int, void *, size_t))next("read");
+    static auto f = REAL(read);
     if (should_fail(K_READ, RET)) {
         if (!cfg.is_short || cfg.target == -1)
             return -1;
@@ -505,9 +592,9 @@ ssize_t read(int fd, void *buf, size_t n)
     return f(fd, buf, n);
 }
 
-ssize_t pread(int fd, void *buf, size_t n, off_t off)
+ssize_t DEF(pread)(int fd, void *buf, size_t n, off_t off)
 {
-    static ssize_t (*f)(int, void *, size_t, off_t) = (ssize_t(*)(int, void *, size_t, off_t))next("pread");
+    static auto f = REAL(pread);
     if (should_fail(K_READ, RET)) {
         if (!cfg.is_short || cfg.target == -1)
             return -1;
@@ -516,7 +603,7 @@ ssize_t pread(int fd, void *buf, size_t n, off_t off)
     return f(fd, buf, n, off);
 }
 
-ssize_t pread64(int fd, void *buf, size_t n, off_t off)
+ssize_t DEF(pread64)(int fd, void *buf, size_t n, off_t off)
 {
     return pread(fd, buf, n, off);
 }
@@ -535,9 +622,9 @@ static int no_tmpfile(int flags)
     return 1;
 }
 
-int open(const char *path, int flags, ...)
+int DEF(open)(const char *path, int flags, ...)
 {
-    static int (*f)(const char *, int, ...) = (int (*)(const char *, int, ...))next("open");
+    static auto f = REAL(open);
     mode_t mode = 0;
     if (flags & (O_CREAT | O_TMPFILE)) {
         va_list ap;
@@ -552,7 +639,7 @@ int open(const char *path, int flags, ...)
     return f(path, flags, mode);
 }
 
-int open64(const char *path, int flags, ...)
+int DEF(open64)(const char *path, int flags, ...)
 {
     mode_t mode = 0;
     if (flags & (O_CREAT | O_TMPFILE)) {
@@ -561,15 +648,15 @@ int open64(const char *path, int flags, ...)
         mode = (mode_t)va_arg(ap, int);
         va_end(ap);
     }
-    static int (*f)(const char *, int, ...) = (int (*)(const char *, int, ...))next("open64");
+    static auto f = REAL(open64);
     if (should_fail(K_OPEN, RET))
         return -1;
     return f(path, flags, mode);
 }
 
-int openat(int dir, const char *path, int flags, ...)
+int DEF(openat)(int dir, const char *path, int flags, ...)
 {
-    static int (*f)(int, const char *, int, ...) = (int (*)(int, const char *, int, ...))next("openat");
+    static auto f = REAL(openat);
     mode_t mode = 0;
     if (flags & (O_CREAT | O_TMPFILE)) {
         va_list ap;
@@ -584,9 +671,9 @@ int openat(int dir, const char *path, int flags, ...)
     return f(dir, path, flags, mode);
 }
 
-int openat64(int dir, const char *path, int flags, ...)
+int DEF(openat64)(int dir, const char *path, int flags, ...)
 {
-    static int (*f)(int, const char *, int, ...) = (int (*)(int, const char *, int, ...))next("openat64");
+    static auto f = REAL(openat64);
     mode_t mode = 0;
     if (flags & (O_CREAT | O_TMPFILE)) {
         va_list ap;
@@ -599,25 +686,25 @@ int openat64(int dir, const char *path, int flags, ...)
     return f(dir, path, flags, mode);
 }
 
-int dup(int fd)
+int DEF(dup)(int fd)
 {
-    static int (*f)(int) = (int (*)(int))next("dup");
+    static auto f = REAL(dup);
     if (should_fail(K_OPEN, RET))
         return -1;
     return f(fd);
 }
 
-int pipe(int fds[2])
+int DEF(pipe)(int fds[2])
 {
-    static int (*f)(int *) = (int (*)(int *))next("pipe");
+    static auto f = REAL(pipe);
     if (should_fail(K_OPEN, RET))
         return -1;
     return f(fds);
 }
 
-void *dlopen(const char *file, int mode)
+void *DEF(dlopen)(const char *file, int mode)
 {
-    static void *(*f)(const char *, int) = (void *(*)(const char *, int))next("dlopen");
+    static auto f = REAL(dlopen);
     // dlopen(NULL) and RTLD_NOLOAD look-ups open nothing
     if (file && !(mode & RTLD_NOLOAD) && should_fail(K_DLOPEN, RET)) {
         return NULL;    // errno set; dlerror() has nothing new
@@ -628,51 +715,49 @@ void *dlopen(const char *file, int mode)
     return h;
 }
 
-int fsync(int fd)
+int DEF(fsync)(int fd)
 {
-    static int (*f)(int) = (int (*)(int))next("fsync");
+    static auto f = REAL(fsync);
     if (should_fail(K_FSYNC, RET))
         return -1;
     return f(fd);
 }
 
-int fdatasync(int fd)
+int DEF(fdatasync)(int fd)
 {
-    static int (*f)(int) = (int (*)(int))next("fdatasync");
+    static auto f = REAL(fdatasync);
     if (should_fail(K_FSYNC, RET))
         return -1;
     return f(fd);
 }
 
-int rename(const char *a, const char *b)
+int DEF(rename)(const char *a, const char *b)
 {
-    static int (*f)(const char *, const char *) = (int (*)(const char *, const char *))next("rename");
+    static auto f = REAL(rename);
     if (should_fail(K_LINK, RET))
         return -1;
     return f(a, b);
 }
 
-int renameat(int da, const char *a, int db, const char *b)
+int DEF(renameat)(int da, const char *a, int db, const char *b)
 {
-    static int (*f)(int, const char *, int, const char *) =
-        (int (*)(int, const char *, int, const char *))next("renameat");
+    static auto f = REAL(renameat);
     if (should_fail(K_LINK, RET))
         return -1;
     return f(da, a, db, b);
 }
 
-int linkat(int da, const char *a, int db, const char *b, int flags)
+int DEF(linkat)(int da, const char *a, int db, const char *b, int flags)
 {
-    static int (*f)(int, const char *, int, const char *, int) =
-        (int (*)(int, const char *, int, const char *, int))next("linkat");
+    static auto f = REAL(linkat);
     if (should_fail(K_LINK, RET))
         return -1;
     return f(da, a, db, b, flags);
 }
 
-int link(const char *a, const char *b)
+int DEF(link)(const char *a, const char *b)
 {
-    static int (*f)(const char *, const char *) = (int (*)(const char *, const char *))next("link");
+    static auto f = REAL(link);
     if (should_fail(K_LINK, RET))
         return -1;
     return f(a, b);
@@ -681,6 +766,43 @@ int link(const char *a, const char *b)
 } // extern "C"
 
 /* ---- C++ allocation ---- */
+#ifdef ELM_INJECT_WRAP
+// operator new of the program's own code (the mangled names), to the real
+// operator new (ASan pairs it with operator delete, which is not wrapped)
+extern "C" {
+void *__wrap__Znwm(size_t n)
+{
+    alloc_size = n;
+    if (should_fail(K_ALLOC, RET))
+        throw std::bad_alloc();
+    return __real__Znwm(n);
+}
+
+void *__wrap__Znam(size_t n)
+{
+    alloc_size = n;
+    if (should_fail(K_ALLOC, RET))
+        throw std::bad_alloc();
+    return __real__Znam(n);
+}
+
+void *__wrap__ZnwmRKSt9nothrow_t(size_t n, const std::nothrow_t &t) noexcept
+{
+    alloc_size = n;
+    if (should_fail(K_ALLOC, RET))
+        return NULL;
+    return __real__ZnwmRKSt9nothrow_t(n, t);
+}
+
+void *__wrap__ZnamRKSt9nothrow_t(size_t n, const std::nothrow_t &t) noexcept
+{
+    alloc_size = n;
+    if (should_fail(K_ALLOC, RET))
+        return NULL;
+    return __real__ZnamRKSt9nothrow_t(n, t);
+}
+}
+#else
 void *operator new(size_t n)
 {
     alloc_size = n;
@@ -733,3 +855,4 @@ void operator delete(void *p) noexcept { free(p); }
 void operator delete[](void *p) noexcept { free(p); }
 void operator delete(void *p, size_t) noexcept { free(p); }
 void operator delete[](void *p, size_t) noexcept { free(p); }
+#endif

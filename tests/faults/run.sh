@@ -16,6 +16,10 @@
 # never in a signal, a timeout, or a sanitizer report (under make asan).
 # Short writes, short reads and EINTR (every other call) must succeed.
 #
+# Under make asan the programs carry the injector themselves (linked with
+# --wrap, tests/faults/env.inc): elm's own calls are walked, not the
+# third-party libraries'.
+#
 # Usage: tests/faults/run.sh BUILD_DIR [quick|full]
 #   quick (default; what make test and make asan run): the allocations
 #         at the first and the last call and ELM_FAULTS_EACH (default 2)
@@ -29,27 +33,17 @@
 . tests/cli/lib.inc
 MODE=${2:-${ELM_FAULTS_MODE:-quick}}
 APPLY="$B/elm-apply"
-INJ="$B/tests/libelm-inject.so"
-[ -f "$INJ" ] || INJ="$ROOT/build/tests/libelm-inject.so"
+. tests/faults/env.inc
 if [ "$MODE" = full ]; then EACH=${ELM_FAULTS_EACH:-100000}; LIB=${ELM_FAULTS_LIB:-40}
 else EACH=${ELM_FAULTS_EACH:-2}; LIB=${ELM_FAULTS_LIB:-0}; fi
-if ldd "$BAKE" 2>/dev/null | grep -q libasan; then
-    # An LD_PRELOAD allocator ahead of AddressSanitizer's runtime crashes in
-    # the runtime's own start-up (measured: SIGSEGV before main), and behind
-    # it sees no call: the tier needs an uninstrumented build.
-    echo "SKIPPED: $BAKE is built with AddressSanitizer: the fault injector cannot run under it" >&2
+if [ "$INJ_MODE" = none ]; then
+    bad "no fault injector: $INJ_WHY"
     summary inject
     exit
 fi
-if [ ! -f "$INJ" ]; then
-    bad "no $INJ (make builds it)"
-    summary inject
-    exit
-fi
+echo "fault injector: $INJ_MODE${PRELOAD:+ ($PRELOAD)}" >&2
 SCENE=$ROOT/samples/room.gltf
 ELM_GROUP="exe,elm-oiio"
-# under ASan the injector must come first, ahead of the runtime
-export ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}verify_asan_link_order=0"
 
 # ---- the clean runs: references and call counts
 REF=$T/ref
@@ -73,7 +67,7 @@ check "the clean runs made 2 maps, a frame and 2 masks" test "$(wc -l <"$T/ref.l
 count() {      # count PROG KIND SCOPE: calls of KIND from SCOPE in a clean run
     d=$T/count; rm -rf "$d"; mkdir -p "$d/maps" "$d/masks"; rm -f "$T/log"
     # shellcheck disable=SC2046
-    ELM_FAULT_SCOPE=$3 ELM_FAULT_LOG=$T/log LD_PRELOAD=$INJ $($1_cmd "$d") >/dev/null 2>&1
+    ELM_FAULT_SCOPE=$3 ELM_FAULT_LOG=$T/log LD_PRELOAD=$PRELOAD $($1_cmd "$d") >/dev/null 2>&1
     sed -n "s/^$2 //p" "$T/log"
 }
 
@@ -91,7 +85,7 @@ one() {        # one PROG KIND N WHAT SCOPE
     prog=$1 kind=$2 n=$3 what=$4 scope=$5
     d=$T/run; rm -rf "$d"; mkdir -p "$d/maps" "$d/masks"; rm -f "$T/log"
     # shellcheck disable=SC2046
-    ELM_FAULT="$kind:$n:$what" ELM_FAULT_SCOPE=$scope ELM_FAULT_LOG=$T/log LD_PRELOAD=$INJ \
+    ELM_FAULT="$kind:$n:$what" ELM_FAULT_SCOPE=$scope ELM_FAULT_LOG=$T/log LD_PRELOAD=$PRELOAD \
         timeout 120 $(${prog}_cmd "$d") >"$T/out" 2>"$T/err"
     rc=$?
     runs=$((runs + 1))
@@ -165,7 +159,10 @@ for prog in ${PROGS:-bake apply}; do
     done
     # third-party libraries: their first allocation in quick mode (they
     # must turn a failure into an error elm reports), LIB points in full
-    for lib in tinygltf OpenEXR "OpenImageIO,libpng,libjpeg"; do
+    # (only the LD_PRELOAD injector reaches them: not under ASan)
+    libs="tinygltf OpenEXR OpenImageIO,libpng,libjpeg"
+    [ "$INJ_MODE" = preload ] || libs=""
+    for lib in $libs; do
         if [ "$MODE" = full ]; then walk $prog alloc ENOMEM "$lib" "$LIB"; else one $prog alloc 1 ENOMEM "$lib"; fi
     done
     # Mesa and LLVM (llvmpipe): several hundred thousand allocations, and
@@ -174,12 +171,12 @@ for prog in ${PROGS:-bake apply}; do
     # turn that into an error exit; its crash handler removes named temps
     # and says so. Sampled in the full mode, reported, not counted as
     # failures of elm.
-    if [ "$MODE" = full ] && { [ -z "$ELM_FAULTS_KINDS" ] || case " $ELM_FAULTS_KINDS " in *" alloc "*) true ;; *) false ;; esac; }; then
+    if [ "$MODE" = full ] && [ "$INJ_MODE" = preload ] && { [ -z "$ELM_FAULTS_KINDS" ] || case " $ELM_FAULTS_KINDS " in *" alloc "*) true ;; *) false ;; esac; }; then
         total=$(count $prog alloc "OSMesa,gallium,LLVM,glapi")
         for n in $(points "${total:-0}" "$LIB"); do
             d=$T/run; rm -rf "$d"; mkdir -p "$d/maps" "$d/masks"
             # shellcheck disable=SC2046
-            ELM_FAULT="alloc:$n:ENOMEM" ELM_FAULT_SCOPE="OSMesa,gallium,LLVM,glapi" LD_PRELOAD=$INJ \
+            ELM_FAULT="alloc:$n:ENOMEM" ELM_FAULT_SCOPE="OSMesa,gallium,LLVM,glapi" LD_PRELOAD=$PRELOAD \
                 timeout 120 $(${prog}_cmd "$d") >/dev/null 2>"$T/err"
             rc=$?
             left=$(cd "$d" && find . ! -type d | head -n 1)
