@@ -535,7 +535,22 @@ int main(int argc, char **argv)
     elm_limits_resolve(&map_limits);
     /* The maps together: each is read within what the ones before it left
      * of the memory budget (16 bytes per texel each, elm_meta_pixel_bytes). */
-    const uint64_t map_budget = map_limits.max_memory_bytes;
+    uint64_t map_budget = map_limits.max_memory_bytes;
+    /* A budget the user set holds the whole run (elm-apply(1) LIMITS):
+     * the scene with its OpenGL copies, then the maps, then the image. */
+    const uint64_t user_memory = user_limits.max_memory_bytes;
+    const uint64_t scene_need = user_memory ? elm_memory_scene(scene, 1) : 0;
+    uint64_t run_need = scene_need;
+    if (user_memory) {
+        if (scene_need > user_memory) {
+            cli_error("%s: the scene needs %llu bytes with its OpenGL copies, over the memory budget of %llu "
+                      "(--limit memory-bytes; elm-apply(1) LIMITS)", scene_path, (unsigned long long)scene_need,
+                      (unsigned long long)user_memory);
+            rc = EXIT_LIMIT;
+            goto done;
+        }
+        map_budget = user_memory - scene_need;
+    }
     uint64_t maps_held = 0;
     for (int i = 0; i < nmaps; i++) {
         input_map *im = &maps[i];
@@ -548,6 +563,16 @@ int main(int argc, char **argv)
                       (unsigned long long)maps_held, (unsigned long long)map_budget);
         else if (st == ELM_OK)
             maps_held += (uint64_t)im->map->width * im->map->height * 16;
+        if (st == ELM_OK && user_memory) {
+            run_need += elm_memory_apply_map(im->map->width, im->map->height);
+            if (run_need > user_memory) {
+                cli_error("%s: the scene and the maps up to this one need %llu bytes with their OpenGL copies, over "
+                          "the memory budget of %llu (--limit memory-bytes; elm-apply(1) LIMITS)", im->path,
+                          (unsigned long long)run_need, (unsigned long long)user_memory);
+                rc = EXIT_LIMIT;
+                goto done;
+            }
+        }
         if (st != ELM_OK) {
             if (!(st == ELM_ERR_LIMIT && maps_held))
                 cli_error("%s", err[0] ? err : elm_status_string(st));
@@ -649,6 +674,20 @@ int main(int argc, char **argv)
                 cli_warn("note: camera \"%s\": the image's aspect %ux%u differs from the camera's %.6g: "
                          "kept the vertical %s, the horizontal one follows the image",
                          cam->name, vj->width, vj->height, aspect, cam->orthographic ? "ymag" : "field of view");
+        }
+    }
+
+    /* the largest image (views are rendered one at a time) */
+    for (int vi = 0; vi < nviews && user_memory; vi++) {
+        uint64_t need = run_need + elm_memory_apply_image(views[vi].width, views[vi].height,
+                                                           masks_dir ? (unsigned)nmaps : 0u);
+        if (need > user_memory) {
+            cli_error("view \"%s\": a %ux%u image%s with the scene and the maps needs %llu bytes, over the memory "
+                      "budget of %llu (--limit memory-bytes; elm-apply(1) LIMITS)", views[vi].name, views[vi].width,
+                      views[vi].height, masks_dir ? " and its masks" : "", (unsigned long long)need,
+                      (unsigned long long)user_memory);
+            rc = EXIT_LIMIT;
+            goto done;
         }
     }
 

@@ -432,6 +432,9 @@ int main(int argc, char **argv)
     /* A bake samples base colour only; --list-lights samples nothing. */
     elm_gltf_desc gd = { scene_path, scene_index, { 0 }, log, &t_decode, NULL, 0, asset_root, NULL, NULL,
                          ELM_GLTF_SKIP_EMISSIVE | (list ? ELM_GLTF_SKIP_BASE_COLOR : 0u) };
+    /* --limit memory-bytes as the user gave it: then the whole run is held
+     * to it (elm_memory_*), not only each part */
+    const uint64_t user_memory = limits.max_memory_bytes;
     elm_limits_resolve(&limits);
     gd.limits = limits;
     cli_paths deps = { NULL, 0, 0, 0 }, targets = { NULL, 0, 0, 0 };
@@ -645,6 +648,30 @@ int main(int argc, char **argv)
             cli_warn("light \"%s\": the map is written without its incident layer: RGBA and the layer "
                      "need %llu bytes, over the memory limit of %llu", j->light->name,
                      (unsigned long long)(map_bytes / 4 * 7), (unsigned long long)limits.max_memory_bytes);
+        }
+        /* A budget the user set holds the whole run: the scene with its
+         * OpenGL copies and this map with its render targets (maps are
+         * baked one at a time), elm-bake(1) LIMITS. */
+        if (user_memory) {
+            unsigned faces = j->params.layout == ELM_LAYOUT_CUBE ? 6u : 1u;
+            uint64_t scene_need = elm_memory_scene(scene, 0);
+            uint64_t need = scene_need + elm_memory_bake_map((uint32_t)r, faces, !j->params.no_incident);
+            uint64_t least = scene_need + elm_memory_bake_map((uint32_t)r, faces, 0);
+            if (need > user_memory && least <= user_memory) {
+                j->params.no_incident = 1;
+                cli_warn("light \"%s\": the map is written without its incident layer: with it the run needs "
+                         "%llu bytes, over the memory budget of %llu (--limit memory-bytes)", j->light->name,
+                         (unsigned long long)need, (unsigned long long)user_memory);
+            } else if (need > user_memory) {
+                cli_error("light \"%s\": the scene (%llu bytes with its OpenGL copies) and a %llu^2%s map (%llu "
+                          "bytes with its render targets%s) need %llu bytes, over the memory budget of %llu "
+                          "(--limit memory-bytes; elm-bake(1) LIMITS)", j->light->name, (unsigned long long)scene_need,
+                          (unsigned long long)r, faces > 1 ? " x 6 cube" : "", (unsigned long long)(least - scene_need),
+                          j->params.no_incident ? "" : ", without its incident layer", (unsigned long long)least,
+                          (unsigned long long)user_memory);
+                rc = EXIT_LIMIT;
+                goto done;
+            }
         }
     }
     if (plan_path) {

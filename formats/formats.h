@@ -46,6 +46,51 @@ typedef struct elm_limits {
 /* Fills zero fields of *limits with the defaults. */
 void elm_limits_resolve(elm_limits *limits);
 
+/* What a run takes beside a constant process base, for a --limit
+ * memory-bytes that holds peak RSS (elm-bake(1), elm-apply(1) LIMITS):
+ * elm's own copies and what OSMesa's llvmpipe allocates for them, per unit
+ * measured over generated scenes of growing size (tests/faults/memscene.py,
+ * tests/cli/memory.sh) and rounded up:
+ *   scene   per byte of vertex and index data elm holds: 2 (bake) or 3
+ *           (apply): elm's arrays, llvmpipe's buffer copies and the file's
+ *           buffers while loading; per triangle drawn (over all
+ *           instances) ELM_MEM_TRIANGLE: llvmpipe's set-up and binned
+ *           triangles (measured up to 293 a triangle at 125k triangles,
+ *           190 at 2M, every triangle covering pixels); per texel of a
+ *           loaded image ELM_MEM_TEXEL (measured 7.9, 11.3 with mipmaps);
+ *           per instance ELM_MEM_INSTANCE
+ *   bake    a map of res^2 per face: (32 * faces + 40) * res^2: elm's
+ *           RGBA32F map and incident layer, the two RGBA32F render targets
+ *           and the depth buffer of one face (measured 64 a texel for a
+ *           single map, 206 per res^2 for a cube); without the incident
+ *           layer 12 bytes a texel less. Maps are baked one at a time.
+ *   apply   32 per map texel, all maps held together (measured 28); 64 per
+ *           pixel of the largest image (measured 27 to 100), and 1 per
+ *           pixel for each mask written
+ * The process base (the programs, Mesa, LLVM and its shader compiles,
+ * measured 57 to 90 MB for elm-bake, 83 to 175 MB for elm-apply) is not
+ * counted: ELM_MEM_BASE_MIB bounds it. All results saturate. */
+#define ELM_MEM_GEOMETRY_BAKE 2
+#define ELM_MEM_GEOMETRY_APPLY 3
+#define ELM_MEM_TRIANGLE 320
+#define ELM_MEM_TEXEL 13
+#define ELM_MEM_INSTANCE 256
+#define ELM_MEM_MAP_FACE 32
+#define ELM_MEM_MAP_TARGETS 40
+#define ELM_MEM_APPLY_TEXEL 32
+#define ELM_MEM_APPLY_PIXEL 64
+#define ELM_MEM_BASE_MIB 256
+/* Bytes of vertex and index data the scene's primitives hold. */
+uint64_t elm_scene_geometry_bytes(const elm_scene *scene);
+/* The scene with its OpenGL copies; for_apply selects elm-apply's factor. */
+uint64_t elm_memory_scene(const elm_scene *scene, int for_apply);
+/* One map being baked (maps are baked one after another). */
+uint64_t elm_memory_bake_map(uint32_t res, unsigned faces, int incident);
+/* One map as elm-apply reads and samples it (map->width * map->height texels). */
+uint64_t elm_memory_apply_map(uint32_t width, uint32_t height);
+/* One image of elm-apply with its render targets and masks. */
+uint64_t elm_memory_apply_image(uint32_t width, uint32_t height, unsigned masks);
+
 /* Scans JSON text and returns the maximum nesting depth of arrays/objects
  * (strings and escapes honoured), stopping early once max_depth is
  * exceeded (then returns max_depth + 1). Never recurses. */

@@ -14,6 +14,55 @@ void elm_limits_resolve(elm_limits *l)
     if (!l->max_instances) l->max_instances = (uint64_t)1 << 20;
 }
 
+static uint64_t sat_add(uint64_t a, uint64_t b)
+{
+    return a > UINT64_MAX - b ? UINT64_MAX : a + b;
+}
+
+static uint64_t sat_mul(uint64_t a, uint64_t b)
+{
+    return b && a > UINT64_MAX / b ? UINT64_MAX : a * b;
+}
+
+uint64_t elm_scene_geometry_bytes(const elm_scene *s)
+{
+    uint64_t bytes = 0;
+    for (uint32_t m = 0; m < s->mesh_count; m++)
+        for (uint32_t p = 0; p < s->meshes[m].primitive_count; p++) {
+            const elm_primitive *pr = &s->meshes[m].primitives[p];
+            uint64_t per = (pr->positions ? 12 : 0) + (pr->normals ? 12 : 0) + (pr->texcoords[0] ? 8 : 0) +
+                           (pr->texcoords[1] ? 8 : 0) + (pr->colors ? 16 : 0) + (pr->tangents ? 16 : 0);
+            bytes = sat_add(bytes, sat_add(sat_mul(pr->vertex_count, per), sat_mul(pr->index_count, 4)));
+        }
+    return bytes;
+}
+
+uint64_t elm_memory_scene(const elm_scene *s, int for_apply)
+{
+    uint64_t need = sat_mul(elm_scene_geometry_bytes(s), for_apply ? ELM_MEM_GEOMETRY_APPLY : ELM_MEM_GEOMETRY_BAKE);
+    need = sat_add(need, sat_mul(elm_scene_triangle_count(s), ELM_MEM_TRIANGLE));
+    for (uint32_t i = 0; i < s->image_count; i++)
+        if (s->images[i].pixels)
+            need = sat_add(need, sat_mul((uint64_t)s->images[i].width * s->images[i].height, ELM_MEM_TEXEL));
+    return sat_add(need, sat_mul(s->instance_count, ELM_MEM_INSTANCE));
+}
+
+uint64_t elm_memory_bake_map(uint32_t res, unsigned faces, int incident)
+{
+    uint64_t texels = (uint64_t)res * res;
+    return sat_mul(texels, (uint64_t)(incident ? ELM_MEM_MAP_FACE : ELM_MEM_MAP_FACE - 12) * faces + ELM_MEM_MAP_TARGETS);
+}
+
+uint64_t elm_memory_apply_map(uint32_t width, uint32_t height)
+{
+    return sat_mul((uint64_t)width * height, ELM_MEM_APPLY_TEXEL);
+}
+
+uint64_t elm_memory_apply_image(uint32_t width, uint32_t height, unsigned masks)
+{
+    return sat_mul((uint64_t)width * height, ELM_MEM_APPLY_PIXEL + (uint64_t)masks);
+}
+
 uint32_t elm_json_depth(const char *text, size_t len, uint32_t max_depth)
 {
     uint32_t depth = 0, deepest = 0;
