@@ -78,10 +78,17 @@ check "PNG map bomb: no frame written" test ! -e "$T/frame.png"
 # memory budget, and the maps together
 expect_rc 6 "$APPLY" --size 64 --limit memory-bytes=6000 -o "$T/frame.png" "$G/scene.gltf" "$G/small.png"
 expect_err "small.png"; expect_err "6144 bytes to read"
-expect_rc 0 "$APPLY" --size 64 --limit memory-bytes=6144 -o "$T/frame.png" "$G/scene.gltf" "$G/small.png"
+# 8 KiB leave the reader its 6144 bytes beside the scene's account (about
+# 1.2 KB): it reads the map, and the run's own account (the scene, the map
+# at 32 bytes a texel with its OpenGL copy, the image: elm-apply(1) LIMITS)
+# refuses it
+expect_rc 6 "$APPLY" --size 64 --limit memory-bytes=8K -o "$T/frame.png" "$G/scene.gltf" "$G/small.png"
+check "8 KiB: the reader reads the map" sh -c "! grep -q 'bytes to read' '$T/err'"
+expect_err "small.png: the scene and the maps up to this one need"
+expect_err "over the memory budget of 8192 (--limit memory-bytes"
 rm -f "$T/frame.png"
 expect_rc 6 "$APPLY" --size 64 --limit memory-bytes=6K -o "$T/frame.png" "$G/scene.gltf" "$G/small.exr" "$G/small.exr"
-expect_err "the maps before it hold 4096 bytes"
+expect_err "over the memory budget of 6144"
 check "maps over the budget together: no frame written" test ! -e "$T/frame.png"
 # EXR: the metadata before the pixels: an EXR without it is refused before
 # its 16384^2 pixels are decoded

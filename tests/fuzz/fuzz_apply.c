@@ -2,8 +2,9 @@
  * fuzz_apply.c - elm-apply's whole read path from one input: a scene, its
  * buffer, a light definition file and up to four ELM maps, then what
  * elm-apply does with them (cli/elm-apply.c): the scene loads, the light
- * file applies to it, every map reads within what the maps before it left
- * of one memory budget, each map is matched with a light of the scene by
+ * file applies to it, the scene is validated and held to the run's memory
+ * budget with its OpenGL copies (elm_memory_scene), every map reads within
+ * what the scene and the maps before it left of that budget, each map is matched with a light of the scene by
  * name and type, and the maps that match are composited into a 16x12 image
  * from the scene's first camera (or a fixed eye), on the CPU and llvmpipe.
  *
@@ -162,11 +163,29 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         }
     }
 
+    /* elm-apply refuses a scene the light file made invalid */
+    err[0] = 0;
+    if (elm_scene_validate(scene, err, sizeof err) != ELM_OK) {
+        FUZZ_ASSERT(err[0]);
+        free(defs);
+        elm_scene_destroy(scene);
+        return 0;
+    }
+    /* the run's budget (elm-apply with --limit memory-bytes): the scene
+     * with its OpenGL copies, then the maps as they are read */
+    uint64_t run_need = elm_memory_scene(scene, 1);
+    FUZZ_ASSERT(run_need >= elm_scene_geometry_bytes(scene));
+    if (run_need > lim.max_memory_bytes) {
+        free(defs);
+        elm_scene_destroy(scene);
+        return 0;
+    }
+
     /* the maps, within one budget for all of them, as elm-apply reads them */
     elm_map *maps[MAX_MAPS] = { NULL };
     const elm_map *use[MAX_MAPS];
     uint32_t nuse = 0, nmaps = 0, nread = 0;
-    uint64_t held = 0;
+    uint64_t held = run_need;
     for (int i = 3; i < parts; i++, nmaps++) {
         char name[64], type[64], digest[64];
         snprintf(map_path[nmaps], sizeof map_path[nmaps], "%s/map%u.elm", fuzz_dir(), nmaps);
@@ -187,6 +206,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         FUZZ_ASSERT(m->far_plane > m->near_plane && m->near_plane >= 0 && !isnan(m->empty_value));
         held += (uint64_t)m->width * m->height * 16;
         FUZZ_ASSERT(held <= lim.max_memory_bytes);
+        run_need += elm_memory_apply_map(m->width, m->height);
+        if (run_need > lim.max_memory_bytes)
+            break;              /* refused: over the run's budget */
         /* matched with the scene's light of that name and type */
         for (uint32_t k = 0; k < scene->light_count; k++) {
             const elm_light *l = &scene->lights[k];
