@@ -62,10 +62,13 @@ void elm_osmesa_env(int threads)
 
 /* ------------------------------------------------------------ EGL display */
 /* One display for the process, initialised by the first EGL context and
- * terminated with the last (eglInitialize is not reference counted). */
+ * kept until the process exits: terminating it with the last context and
+ * initialising it again for the next costs the driver's load (about 0.1 s)
+ * each time, and Mesa 22.3 leaks a little on every such cycle (seen by
+ * LeakSanitizer in tests/unit/test_context.c). */
 static pthread_mutex_t egl_lock = PTHREAD_MUTEX_INITIALIZER;
 static EGLDisplay egl_dpy = EGL_NO_DISPLAY;
-static int egl_users, egl_is_device, egl_no_config;
+static int egl_is_device, egl_no_config;
 static EGLConfig egl_config;
 
 static int has_ext(const char *list, const char *name)
@@ -108,10 +111,8 @@ static EGLDisplay egl_open(const elm_log *log, int *is_device)
 /* Locked. */
 static int egl_acquire(const elm_log *log)
 {
-    if (egl_users > 0) {
-        egl_users++;
+    if (egl_dpy != EGL_NO_DISPLAY)
         return 1;
-    }
     EGLDisplay d = egl_open(log, &egl_is_device);
     EGLint major = 0, minor = 0;
     if (d == EGL_NO_DISPLAY)
@@ -142,17 +143,7 @@ static int egl_acquire(const elm_log *log)
         }
     }
     egl_dpy = d;
-    egl_users = 1;
     return 1;
-}
-
-/* Locked. */
-static void egl_release(void)
-{
-    if (egl_users > 0 && --egl_users == 0) {
-        eglTerminate(egl_dpy);
-        egl_dpy = EGL_NO_DISPLAY;
-    }
 }
 
 /* Locked. The compatibility profile draws into a pbuffer with OSMesa's
@@ -188,7 +179,6 @@ static int egl_create(elm_glctx *c)
     int ok = egl_acquire(&c->log);
     if (ok && !eglBindAPI(EGL_OPENGL_API)) {
         elm_logf(&c->log, 0, "EGL: the driver has no desktop OpenGL (eglBindAPI)");
-        egl_release();
         ok = 0;
     }
     if (ok) {
@@ -197,17 +187,16 @@ static int egl_create(elm_glctx *c)
         const EGLint compat[] = { EGL_CONTEXT_OPENGL_PROFILE_MASK, EGL_CONTEXT_OPENGL_COMPATIBILITY_PROFILE_BIT,
                                   EGL_NONE };
         EGLConfig cfg = egl_no_config ? EGL_NO_CONFIG_KHR : egl_config;
-        if (c->profile == ELM_GLCTX_COMPAT && !(cfg = c->pb_config = pbuffer_config(&c->log)))
+        if (c->profile == ELM_GLCTX_COMPAT && !(cfg = c->pb_config = pbuffer_config(&c->log))) {
             ok = 0;
-        else
+        } else {
             c->egl = eglCreateContext(egl_dpy, cfg, EGL_NO_CONTEXT, c->profile == ELM_GLCTX_CORE45 ? core : compat);
-        if (!ok) {
-            egl_release();
-        } else if (c->egl == EGL_NO_CONTEXT) {
-            elm_logf(&c->log, 0, "EGL: cannot create an OpenGL %s context (0x%x)",
-                     c->profile == ELM_GLCTX_CORE45 ? "4.5 core" : "compatibility-profile", (unsigned)eglGetError());
-            egl_release();
-            ok = 0;
+            if (c->egl == EGL_NO_CONTEXT) {
+                elm_logf(&c->log, 0, "EGL: cannot create an OpenGL %s context (0x%x)",
+                         c->profile == ELM_GLCTX_CORE45 ? "4.5 core" : "compatibility-profile",
+                         (unsigned)eglGetError());
+                ok = 0;
+            }
         }
     }
     c->egl_device = egl_is_device;
@@ -317,7 +306,6 @@ static void glctx_free(elm_glctx *c)
         eglDestroyContext(egl_dpy, c->egl);
         if (c->pbuffer != EGL_NO_SURFACE)
             eglDestroySurface(egl_dpy, c->pbuffer);
-        egl_release();
         pthread_mutex_unlock(&egl_lock);
     }
     free(c->buf);
