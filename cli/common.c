@@ -135,6 +135,17 @@ static void vmsg(const char *fmt, va_list ap)
         free(text);
 }
 
+void cli_start(const char *prog)
+{
+    cli_prog = prog;
+    /* Line-buffered stderr: a message leaves in one write(2), not one per
+     * escaped piece (unbuffered stderr made a -v run about 1000 system
+     * calls), and lines of concurrent runs sharing a log do not interleave
+     * inside a line. Progress lines flush themselves. */
+    static char buf[8192];
+    setvbuf(stderr, buf, _IOLBF, sizeof buf);
+}
+
 int cli_stdout_done(void)
 {
     /* stdio reports a failed write (a full disk, a closed descriptor)

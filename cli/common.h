@@ -23,6 +23,8 @@ enum {
 };
 
 extern const char *cli_prog;  /* program name for diagnostics */
+/* First call of a main: sets cli_prog and buffers stderr by lines. */
+void cli_start(const char *prog);
 extern int cli_verbosity;     /* 0 quiet, 1 normal, 2 verbose */
 
 /* "prog: message" to stderr, for errors (always) and warnings (unless -q). */

@@ -250,7 +250,7 @@ static void insert_suffix(const char *path, const char *suffix, char *out, size_
 
 int main(int argc, char **argv)
 {
-    cli_prog = "elm-apply";
+    cli_start("elm-apply");
     cli_startup(argc, argv, 512ull * 512, 1024ull * 1024);
     const char *out = NULL, *camera_sel = NULL, *masks_dir = NULL, *lights_file = NULL, *depfile = NULL;
     const char *format_sel = NULL, *asset_root = NULL, *report_path = NULL;

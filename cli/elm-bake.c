@@ -269,7 +269,7 @@ static void print_light_json(const job *j)
 
 int main(int argc, char **argv)
 {
-    cli_prog = "elm-bake";
+    cli_start("elm-bake");
     cli_startup(argc, argv, 1024ull * 1024, 1024ull * 1024);
     double t_main = cli_now(), t_before_main = cli_since_start();
     double t_context = 0.0, t_upload = 0.0, t_lights = 0.0, t_commit = 0.0;

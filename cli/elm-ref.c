@@ -56,7 +56,7 @@ static void usage(FILE *f)
 
 int main(int argc, char **argv)
 {
-    cli_prog = "elm-ref";
+    cli_start("elm-ref");
     const char *out = NULL, *camera_sel = NULL, *masks_dir = NULL, *lights_file = NULL;
     const char *select[MAX_SELECT];
     int nselect = 0, scene_index = -1, threads = 0, bits = 8, have_bits = 0, have_exposure = 0;
