@@ -663,6 +663,105 @@ int cli_view_check(int have_eye, int have_target, int have_up, int have_fov, int
     return 1;
 }
 
+int cli_view_option(int c, const char *arg, cli_view_opts *v, int *ok)
+{
+    double v3[3];
+    switch (c) {
+    case CLI_OPT_CAMERA:
+        v->camera = arg;
+        return 1;
+    case CLI_OPT_EYE:
+    case CLI_OPT_TARGET:
+    case CLI_OPT_UP:
+        if (cli_parse_doubles(arg, v3, 3) != 3) {
+            cli_error("--%s: need X,Y,Z, not '%s'", c == CLI_OPT_EYE ? "eye" : c == CLI_OPT_TARGET ? "target" : "up",
+                      arg);
+            *ok = 0;
+            return 1;
+        }
+        memcpy(c == CLI_OPT_EYE ? v->eye : c == CLI_OPT_TARGET ? v->target : v->up, v3, sizeof v3);
+        if (c == CLI_OPT_EYE) v->have_eye = 1; else if (c == CLI_OPT_TARGET) v->have_target = 1; else v->have_up = 1;
+        return 1;
+    case CLI_OPT_FOV:
+        if (!cli_parse_double(arg, &v->fov_deg) || !(v->fov_deg > 0 && v->fov_deg < 180)) {
+            cli_error("--fov: need degrees in (0, 180), not '%s'", arg);
+            *ok = 0;
+        }
+        v->have_fov = 1;
+        return 1;
+    default:
+        return 0;
+    }
+}
+
+int cli_view_opts_check(cli_view_opts *v)
+{
+    return cli_view_check(v->have_eye, v->have_target, v->have_up, v->have_fov, v->camera != NULL, v->eye, v->target,
+                          v->up, v->dir);
+}
+
+int cli_view_all(const cli_view_opts *v)
+{
+    return v->camera && strcmp(v->camera, "all") == 0;
+}
+
+int cli_views_resolve(const elm_scene *scene, const char *scene_path, const cli_view_opts *v, uint32_t size_w,
+                      uint32_t size_h, cli_view *out)
+{
+    int n = 0;
+    if (v->have_eye) {
+        cli_view *vj = &out[n++];
+        memset(vj, 0, sizeof *vj);
+        vj->name = "eye";
+        vj->source = -1;
+        vj->width = size_w ? size_w : 1024;
+        vj->height = size_h ? size_h : (size_w ? (uint32_t)lrint(size_w * 0.75) : 768);
+        if (!vj->height)
+            vj->height = 1;
+        elm_mat4_look_dir(v->eye, v->dir, v->up, vj->view);
+        elm_mat4_perspective(v->fov_deg * M_PI / 180.0, (double)vj->width / vj->height,
+                             cli_explicit_near(scene, v->eye), 0.0, vj->proj);
+        memcpy(vj->position, v->eye, sizeof vj->position);
+        return n;
+    }
+    uint32_t first = 0, last = 0;
+    if (cli_view_all(v) && scene->camera_count) {
+        last = scene->camera_count - 1;
+    } else {
+        int found = cli_camera_find(scene, scene_path, v->camera);
+        if (found < 0)
+            return -1;
+        first = last = (uint32_t)found;
+    }
+    for (uint32_t k = first; k <= last; k++) {
+        const elm_camera *cam = &scene->cameras[k];
+        cli_view *vj = &out[n++];
+        memset(vj, 0, sizeof *vj);
+        vj->name = cam->name;
+        vj->source = cam->source;
+        double aspect = cam->orthographic ? fabs(cam->xmag / cam->ymag) : cam->aspect;
+        vj->width = size_w ? size_w : 1024;
+        if (size_h)
+            vj->height = size_h;
+        else if (aspect > 0)
+            vj->height = (uint32_t)fmax(1.0, fmin((double)ELM_APPLY_MAX_SIZE, floor(vj->width / aspect + 0.5)));
+        else
+            vj->height = size_w ? (uint32_t)fmax(1.0, floor(size_w * 0.75 + 0.5)) : 768;
+        int adjusted = 0;
+        if (elm_camera_matrices(cam, vj->width, vj->height, vj->view, vj->proj, &adjusted) != ELM_OK) {
+            cli_error("%s: camera \"%s\": invalid (singular transform or projection)", scene_path, cam->name);
+            return -1;
+        }
+        for (int r = 0; r < 3; r++)
+            vj->position[r] = cam->world[12 + r];
+        if (adjusted)
+            cli_warn("note: camera \"%s\": the image's aspect %ux%u differs from the camera's %.6g: "
+                     "kept the vertical %s, the horizontal one follows the image",
+                     cam->name, vj->width, vj->height, aspect, cam->orthographic ? "ymag" : "field of view");
+    }
+    return n;
+}
+
 int cli_parse_size(const char *s, uint32_t *w, uint32_t *h)
 {
     char buf[64];

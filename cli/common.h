@@ -133,6 +133,47 @@ int cli_frame_format(const char *out, int bits, int have_bits, elm_frame_format 
 int cli_view_check(int have_eye, int have_target, int have_up, int have_fov, int have_camera,
                    const double eye[3], const double target[3], const double up[3], double out_dir[3]);
 
+/* The camera options both commands take: --camera NAME|INDEX|all, or an
+ * explicit perspective camera --eye X,Y,Z --target X,Y,Z [--up X,Y,Z]
+ * [--fov DEG] (vertical, default 50). */
+typedef struct cli_view_opts {
+    const char *camera;         /* --camera SEL, or NULL */
+    int have_eye, have_target, have_up, have_fov;
+    double eye[3], target[3], up[3], fov_deg;
+    double dir[3];              /* cli_view_opts_check: unit view direction */
+} cli_view_opts;
+#define CLI_VIEW_OPTS_INIT { NULL, 0, 0, 0, 0, { 0, 0, 0 }, { 0, 0, 0 }, { 0, 1, 0 }, 50.0, { 0, 0, 0 } }
+enum { CLI_OPT_CAMERA = 1000, CLI_OPT_EYE, CLI_OPT_TARGET, CLI_OPT_UP, CLI_OPT_FOV };
+/* For a getopt_long table. */
+#define CLI_VIEW_LONGOPTS                                                                       \
+    { "camera", required_argument, NULL, CLI_OPT_CAMERA }, { "eye", required_argument, NULL, CLI_OPT_EYE }, \
+    { "target", required_argument, NULL, CLI_OPT_TARGET }, { "up", required_argument, NULL, CLI_OPT_UP },   \
+    { "fov", required_argument, NULL, CLI_OPT_FOV }
+/* Handles getopt's c when it is one of CLI_OPT_*: returns 1 (*ok = 0 after
+ * a usage message when arg is bad); 0 when c is another option. */
+int cli_view_option(int c, const char *arg, cli_view_opts *v, int *ok);
+/* cli_view_check on v, filling v->dir; 0 after a usage message. */
+int cli_view_opts_check(cli_view_opts *v);
+/* 1 when --camera all was given. */
+int cli_view_all(const cli_view_opts *v);
+
+/* One camera the options name, for an image of width x height. */
+typedef struct cli_view {
+    const char *name;           /* the camera's name; "eye" for --eye */
+    int64_t source;             /* cameras[] index, -1 for --eye */
+    uint32_t width, height;
+    double view[16], proj[16];
+    double position[3];         /* world */
+} cli_view;
+/* The views of v (checked): --eye one, --camera all every placed camera
+ * (cli_camera_find's message when there are none), else the one
+ * cli_camera_find picks.
+ * size_w, size_h as --size (0: 1024 wide, the height from the camera's
+ * aspect ratio, else 3/4 of the width). out holds scene->camera_count + 1.
+ * Returns the count, or -1 after a message (exit EXIT_INPUT). */
+int cli_views_resolve(const elm_scene *scene, const char *scene_path, const cli_view_opts *v, uint32_t size_w,
+                      uint32_t size_h, cli_view *out);
+
 /* --size: "1024x768" or "1024" (height 0: from the camera's aspect), each
  * 1..ELM_APPLY_MAX_SIZE. 0 on error (no message). */
 int cli_parse_size(const char *s, uint32_t *w, uint32_t *h);

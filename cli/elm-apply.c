@@ -26,7 +26,6 @@
 #include "report.h"
 
 #define MAX_MAPS 1024
-#define DEFAULT_WIDTH 1024
 
 static void usage(FILE *f)
 {
@@ -35,7 +34,7 @@ static void usage(FILE *f)
         "                 [--eye X,Y,Z --target X,Y,Z [--up X,Y,Z] [--fov DEG]]\n"
         "                 [--base none|ambient:R,G,B|unlit] [--filter nearest|pcf[:R]]\n"
         "                 [--exposure EV] [--bits 8|16] [--masks DIR] [--edges map|exact]\n"
-        "                 [--strict] [--no-incident]\n"
+        "                 [--strict] [--no-incident] [--allow-other-camera]\n"
         "                 [--lights FILE] [--scene N] [-M DEPFILE] [-j N] [--[no-]progress]\n"
         "                 [--format exr|png] [--asset-root DIR] [--report FILE]\n"
         "                 [--pipeline elm|paper]\n"
@@ -67,6 +66,8 @@ static void usage(FILE *f)
         "      --strict         a map that does not match the scene is an error\n"
         "      --no-incident    light with the maps' RGB even where they carry the\n"
         "                       incident layer (default: albedo and N.L of the camera)\n"
+        "      --allow-other-camera  apply view-dependent maps (elm-bake --camera) from\n"
+        "                       a camera they were not baked for (default: refused)\n"
         "      --limit NAME=N   override a resource limit (see LIMITS in elm-bake(1))\n"
         "      --pipeline P     elm (default) or paper: the paper's fixed-function final\n"
         "                       pass (8-bit framebuffer, alpha test, maps <= 1024)\n"
@@ -94,6 +95,7 @@ typedef struct input_map {
 typedef struct view_job {
     const char *name;           /* camera name, for messages and files */
     double view[16], proj[16];
+    double position[3];         /* world */
     uint32_t width, height;
     char path[4096];
     elm_atomic *out;
@@ -246,31 +248,80 @@ static void insert_suffix(const char *path, const char *suffix, char *out, size_
         snprintf(out, size, "%.*s-%s%s", (int)(dot - path), path, suffix, dot);
 }
 
+/* Is the map for this view? View-independent maps are for every view; a
+ * view-dependent one (elm-bake --camera) for the camera at its
+ * elm:cameraPosition. */
+static int map_for_view(const elm_map *m, const view_job *v)
+{
+    if (m->camera.model == ELM_MODEL_LAMBERT)
+        return 1;
+    double d = 0, n = 0;
+    for (int k = 0; k < 3; k++) {
+        d += (m->camera.position[k] - v->position[k]) * (m->camera.position[k] - v->position[k]);
+        n += v->position[k] * v->position[k];
+    }
+    return sqrt(d) <= 1e-6 * (1.0 + sqrt(n));
+}
+
+static void describe_camera(const elm_map *m, char *out, size_t size)
+{
+    snprintf(out, size, "\"%s\" at (%.6g, %.6g, %.6g)", m->camera.name[0] ? m->camera.name : "eye",
+             m->camera.position[0], m->camera.position[1], m->camera.position[2]);
+}
+
+/* Refuses (EXIT_INPUT, after a message naming the map, its camera and the
+ * apply's) a view-dependent map that no view is for, unless allowed. */
+static int check_map_cameras(const input_map *maps, int nmaps, const view_job *views, int nviews, int allow)
+{
+    for (int i = 0; i < nmaps; i++) {
+        const elm_map *m = maps[i].map;
+        int used = 0;
+        for (int v = 0; v < nviews && !used; v++)
+            used = map_for_view(m, &views[v]);
+        if (used || !nviews)
+            continue;
+        char mc[256];
+        describe_camera(m, mc, sizeof mc);
+        if (allow) {
+            cli_warn("warning: %s: view-dependent map for camera %s applied from %s%s: its specular is that "
+                     "camera's (--allow-other-camera)", maps[i].path, mc, nviews > 1 ? "other cameras, e.g. " : "",
+                     views[0].name);
+            continue;
+        }
+        cli_error("%s: a view-dependent map for camera %s; this apply's camera%s \"%s\" at (%.6g, %.6g, %.6g)%s: "
+                  "its specular would be wrong (bake it for this camera with elm-bake --camera, or "
+                  "--allow-other-camera)", maps[i].path, mc, nviews > 1 ? "s are" : " is", views[0].name,
+                  views[0].position[0], views[0].position[1], views[0].position[2],
+                  nviews > 1 ? " and the others" : "");
+        return EXIT_INPUT;
+    }
+    return EXIT_OK;
+}
+
 int main(int argc, char **argv)
 {
     cli_prog = "elm-apply";
     cli_startup(argc, argv, 512ull * 512, 1024ull * 1024);
-    const char *out = NULL, *camera_sel = NULL, *masks_dir = NULL, *lights_file = NULL, *depfile = NULL;
+    const char *out = NULL, *masks_dir = NULL, *lights_file = NULL, *depfile = NULL;
     const char *format_sel = NULL, *asset_root = NULL, *report_path = NULL;
     cli_report report = { NULL, NULL, -1 };
     double t_start = cli_now();
     int scene_index = -1, threads = 0, strict = 0, bits = 8, have_bits = 0, have_exposure = 0, exact_edges = 0;
-    int have_eye = 0, have_target = 0, have_up = 0, have_fov = 0;
-    double eye[3] = { 0 }, target[3] = { 0 }, up[3] = { 0, 1, 0 }, fov_deg = 50.0, exposure = 0.0;
+    cli_view_opts vo = CLI_VIEW_OPTS_INIT;
+    double exposure = 0.0;
     uint32_t size_w = 0, size_h = 0;
     elm_apply_base base = ELM_BASE_NONE;
     float ambient[3] = { 0, 0, 0 };
     elm_shadow_filter filter = ELM_SHADOW_PCF;
     uint32_t radius = 0;
     int progress = -1, no_incident = 0; /* --progress 1, --no-progress 0 */
-    enum { O_CAMERA = 256, O_EYE, O_TARGET, O_UP, O_FOV, O_SIZE, O_BASE, O_FILTER, O_EXPOSURE, O_BITS,
+    enum { O_SIZE = 256, O_BASE, O_FILTER, O_EXPOSURE, O_BITS,
            O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS, O_LIMIT, O_EDGES, O_FORMAT, O_ASSET_ROOT,
-           O_REPORT, O_PIPELINE, O_NO_INCIDENT };
+           O_REPORT, O_PIPELINE, O_NO_INCIDENT, O_ALLOW_OTHER_CAMERA };
+    int allow_other_camera = 0;
     int paper = 0, have_filter = 0;
     static const struct option opts[] = {
-        { "output", required_argument, NULL, 'o' }, { "camera", required_argument, NULL, O_CAMERA },
-        { "eye", required_argument, NULL, O_EYE }, { "target", required_argument, NULL, O_TARGET },
-        { "up", required_argument, NULL, O_UP }, { "fov", required_argument, NULL, O_FOV },
+        { "output", required_argument, NULL, 'o' }, CLI_VIEW_LONGOPTS,
         { "size", required_argument, NULL, O_SIZE }, { "base", required_argument, NULL, O_BASE },
         { "filter", required_argument, NULL, O_FILTER }, { "exposure", required_argument, NULL, O_EXPOSURE },
         { "bits", required_argument, NULL, O_BITS }, { "masks", required_argument, NULL, O_MASKS },
@@ -279,6 +330,7 @@ int main(int argc, char **argv)
         { "report", required_argument, NULL, O_REPORT },
         { "pipeline", required_argument, NULL, O_PIPELINE },
         { "no-incident", no_argument, NULL, O_NO_INCIDENT },
+        { "allow-other-camera", no_argument, NULL, O_ALLOW_OTHER_CAMERA },
         { "strict", no_argument, NULL, O_STRICT }, { "lights", required_argument, NULL, O_LIGHTS },
         { "scene", required_argument, NULL, O_SCENE }, { "depfile", required_argument, NULL, 'M' },
         { "threads", required_argument, NULL, 'j' }, { "progress", no_argument, NULL, O_PROGRESS },
@@ -289,28 +341,15 @@ int main(int argc, char **argv)
     int c;
     elm_limits limits = { 0 };
     unsigned long u;
-    double v3[3];
     while ((c = getopt_long(argc, argv, "o:j:M:qvhV", opts, NULL)) != -1) {
+        int view_ok = 1;
+        if (cli_view_option(c, optarg, &vo, &view_ok)) {
+            if (!view_ok)
+                return EXIT_USAGE;
+            continue;
+        }
         switch (c) {
         case 'o': out = optarg; break;
-        case O_CAMERA: camera_sel = optarg; break;
-        case O_EYE:
-        case O_TARGET:
-        case O_UP:
-            if (cli_parse_doubles(optarg, v3, 3) != 3) {
-                cli_error("--%s: need X,Y,Z, not '%s'", c == O_EYE ? "eye" : c == O_TARGET ? "target" : "up", optarg);
-                return EXIT_USAGE;
-            }
-            memcpy(c == O_EYE ? eye : c == O_TARGET ? target : up, v3, sizeof v3);
-            if (c == O_EYE) have_eye = 1; else if (c == O_TARGET) have_target = 1; else have_up = 1;
-            break;
-        case O_FOV:
-            if (!cli_parse_double(optarg, &fov_deg) || !(fov_deg > 0 && fov_deg < 180)) {
-                cli_error("--fov: need degrees in (0, 180), not '%s'", optarg);
-                return EXIT_USAGE;
-            }
-            have_fov = 1;
-            break;
         case O_SIZE:
             if (!cli_parse_size(optarg, &size_w, &size_h)) {
                 cli_error("--size: need WxH or W with 1..%d each, not '%s'", ELM_APPLY_MAX_SIZE, optarg);
@@ -393,6 +432,7 @@ int main(int argc, char **argv)
         case 'q': cli_verbosity = 0; break;
         case 'v': cli_verbosity = 2; break;
         case O_NO_INCIDENT: no_incident = 1; break;
+        case O_ALLOW_OTHER_CAMERA: allow_other_camera = 1; break;
         case 'h': usage(stdout); return cli_stdout_done();
         case 'V': printf("elm-apply %s (ELM format %d)\n", ELM_VERSION_STRING, ELM_FORMAT_VERSION); return cli_stdout_done();
         default: usage(stderr); return EXIT_USAGE;
@@ -427,8 +467,8 @@ int main(int argc, char **argv)
         cli_error("-o %s: the extension contradicts --format %s", out, format_sel);
         return EXIT_USAGE;
     }
-    if (to_stdout && (!cli_stdout_ok() || (camera_sel && strcmp(camera_sel, "all") == 0))) {
-        if (camera_sel && strcmp(camera_sel, "all") == 0)
+    if (to_stdout && (!cli_stdout_ok() || cli_view_all(&vo))) {
+        if (cli_view_all(&vo))
             cli_error("-o -: standard output takes one image: --camera all needs -o FILE");
         return EXIT_USAGE;
     }
@@ -440,8 +480,7 @@ int main(int argc, char **argv)
         cli_error("-M: standard output cannot be a make target: use -o FILE");
         return EXIT_USAGE;
     }
-    double dir[3];
-    if (!cli_view_check(have_eye, have_target, have_up, have_fov, camera_sel != NULL, eye, target, up, dir))
+    if (!cli_view_opts_check(&vo))
         return EXIT_USAGE;
     if (paper && have_filter)
         cli_warn("note: --pipeline paper makes the paper's single comparison (nearest texel); --filter is ignored");
@@ -601,56 +640,33 @@ int main(int argc, char **argv)
         rc = EXIT_LIMIT;
         goto done;
     }
-    if (have_eye) {
-        view_job *vj = &views[nviews++];
-        vj->name = "eye";
-        vj->source = -1;
-        vj->width = size_w ? size_w : DEFAULT_WIDTH;
-        vj->height = size_h ? size_h : (size_w ? (uint32_t)lrint(size_w * 0.75) : 768);
-        if (!vj->height)
-            vj->height = 1;
-        elm_mat4_look_dir(eye, dir, up, vj->view);
-        elm_mat4_perspective(fov_deg * M_PI / 180.0, (double)vj->width / vj->height, cli_explicit_near(scene, eye), 0.0,
-                             vj->proj);
-    } else {
-        uint32_t first = 0, last = 0;
-        if (camera_sel && strcmp(camera_sel, "all") == 0 && scene->camera_count) {
-            all_cameras = 1;
-            last = scene->camera_count - 1;
-        } else {
-            int found = cli_camera_find(scene, scene_path, camera_sel);
-            if (found < 0) {
-                rc = EXIT_INPUT;
-                goto done;
-            }
-            first = last = (uint32_t)found;
+    {
+        all_cameras = cli_view_all(&vo) && scene->camera_count;
+        cli_view *cv = calloc(scene->camera_count + 1, sizeof *cv);
+        int oom = !cv;
+        nviews = cv ? cli_views_resolve(scene, scene_path, &vo, size_w, size_h, cv) : -1;
+        for (int k = 0; k < nviews; k++) {
+            views[k].name = cv[k].name;
+            views[k].source = cv[k].source;
+            views[k].width = cv[k].width;
+            views[k].height = cv[k].height;
+            memcpy(views[k].view, cv[k].view, sizeof views[k].view);
+            memcpy(views[k].proj, cv[k].proj, sizeof views[k].proj);
+            memcpy(views[k].position, cv[k].position, sizeof views[k].position);
         }
-        for (uint32_t k = first; k <= last; k++) {
-            const elm_camera *cam = &scene->cameras[k];
-            view_job *vj = &views[nviews++];
-            vj->name = cam->name;
-            vj->source = cam->source;
-            double aspect = cam->orthographic ? fabs(cam->xmag / cam->ymag) : cam->aspect;
-            vj->width = size_w ? size_w : DEFAULT_WIDTH;
-            if (size_h)
-                vj->height = size_h;
-            else if (aspect > 0)
-                vj->height = (uint32_t)fmax(1.0, fmin((double)ELM_APPLY_MAX_SIZE, floor(vj->width / aspect + 0.5)));
-            else
-                vj->height = size_w ? (uint32_t)fmax(1.0, floor(size_w * 0.75 + 0.5)) : 768;
-            int adjusted = 0;
-            st = elm_camera_matrices(cam, vj->width, vj->height, vj->view, vj->proj, &adjusted);
-            if (st != ELM_OK) {
-                cli_error("%s: camera \"%s\": invalid (singular transform or projection)", scene_path, cam->name);
-                rc = EXIT_INPUT;
-                goto done;
-            }
-            if (adjusted)
-                cli_warn("note: camera \"%s\": the image's aspect %ux%u differs from the camera's %.6g: "
-                         "kept the vertical %s, the horizontal one follows the image",
-                         cam->name, vj->width, vj->height, aspect, cam->orthographic ? "ymag" : "field of view");
+        if (oom)
+            cli_error("out of memory");
+        free(cv);
+        if (nviews < 0) {
+            nviews = 0;
+            rc = oom ? EXIT_LIMIT : EXIT_INPUT;
+            goto done;
         }
     }
+
+    rc = check_map_cameras(maps, nmaps, views, nviews, allow_other_camera);
+    if (rc != EXIT_OK)
+        goto done;
 
     /* ---- output names; temp files before any rendering ---- */
     if (report_path && !cli_report_open(&report, report_path)) {
@@ -784,15 +800,15 @@ int main(int argc, char **argv)
     t_upload = cli_now() - t_upload;
     cli_info("upload: %.3f s", t_upload);
     const elm_map **mp = calloc((size_t)nmaps, sizeof *mp);
+    uint8_t **mpx = calloc((size_t)nmaps, sizeof *mpx);
     mask_px = calloc((size_t)nmaps, sizeof *mask_px);
-    if (!mp || !mask_px) {
+    if (!mp || !mask_px || !mpx) {
         free(mp);
+        free(mpx);
         cli_error("out of memory");
         rc = EXIT_LIMIT;
         goto done;
     }
-    for (int i = 0; i < nmaps; i++)
-        mp[i] = maps[i].map;
     char software[64];
     snprintf(software, sizeof software, "elm-apply %s", ELM_VERSION_STRING);
     /* Progress: each camera weighs its pixels, 90% render, 10% write. */
@@ -816,8 +832,27 @@ int main(int argc, char **argv)
             rc = EXIT_LIMIT;
             break;
         }
+        /* the maps for this camera: view-independent ones and those baked
+         * for it (all of them with --allow-other-camera) */
+        int nused = 0;
+        for (int i = 0; i < nmaps; i++)
+            if (allow_other_camera || map_for_view(maps[i].map, vj)) {
+                mp[nused] = maps[i].map;
+                mpx[nused++] = mask_px[i];
+            } else if (mask_px[i]) {
+                memset(mask_px[i], ELM_MASK_UNCOVERED, npx);     /* not applied from this camera */
+            }
+        if (nused < nmaps && edges) {   /* the resolver numbers the maps as given */
+            cli_error("--edges exact: camera \"%s\" takes %d of the %d maps (view-dependent maps of other cameras): "
+                      "apply each camera with its own maps", vj->name, nused, nmaps);
+            rc = EXIT_USAGE;
+            break;
+        }
+        if (nused < nmaps)
+            cli_info("camera \"%s\": %d of %d maps are for it (the others are view-dependent maps of other "
+                     "cameras)", vj->name, nused, nmaps);
         cli_meter_step(0.9 * (double)npx, "[%d/%d] camera \"%s\" (%ux%u, %d map%s): render", vi + 1, nviews,
-                       vj->name, vj->width, vj->height, nmaps, nmaps == 1 ? "" : "s");
+                       vj->name, vj->width, vj->height, nused, nused == 1 ? "" : "s");
         elm_apply_desc ad;
         memset(&ad, 0, sizeof ad);
         ad.width = vj->width;
@@ -837,7 +872,7 @@ int main(int argc, char **argv)
         if (paper) {
             elm_paper_apply_info pi;
             memset(&as, 0, sizeof as);
-            st = elm_paper_apply(pctx, scene, mp, (uint32_t)nmaps, &ad, &pi, image, masks_dir ? mask_px : NULL);
+            st = elm_paper_apply(pctx, scene, mp, (uint32_t)nused, &ad, &pi, image, masks_dir ? mpx : NULL);
             as.render = pi.render;
             as.covered_pixels = pi.covered_pixels;
             as.triangles_drawn = pi.triangles_drawn;
@@ -845,7 +880,7 @@ int main(int argc, char **argv)
                 cli_info("camera \"%s\" (paper pipeline): %u passes (+%u for masks), frame scale %.6g, "
                          "render %.3f s", vj->name, pi.passes, pi.mask_passes, pi.frame_scale, pi.render);
         } else {
-            st = elm_final_pass_render(pass, mp, (uint32_t)nmaps, &ad, NULL, &as, image, masks_dir ? mask_px : NULL);
+            st = elm_final_pass_render(pass, mp, (uint32_t)nused, &ad, NULL, &as, image, masks_dir ? mpx : NULL);
         }
         if (st != ELM_OK) {
             cli_error("camera \"%s\": rendering failed: %s", vj->name, elm_status_string(st));
@@ -856,7 +891,7 @@ int main(int argc, char **argv)
         memcpy(wtc, vj->view, sizeof wtc);
         elm_mat4_mul(vj->proj, vj->view, wtn);
         elm_frame_desc fd = { fmt, vj->width, vj->height, image, exposure, wtc, wtn,
-                              have_eye ? NULL : vj->name, software, threads };
+                              vo.have_eye ? NULL : vj->name, software, threads };
         cli_meter_step(0.1 * (double)npx, "[%d/%d] camera \"%s\": write %s", vi + 1, nviews, vj->name, vj->path);
         double t_write = cli_now();
         st = elm_frame_write_fd(vj->fd, &fd, err, sizeof err);
@@ -892,6 +927,7 @@ int main(int argc, char **argv)
                      (unsigned long long)as.edge_changed);
     }
     free(mp);
+    free(mpx);
     cli_meter_end();
     if (rc != EXIT_OK)
         goto done;

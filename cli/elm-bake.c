@@ -31,7 +31,9 @@ static void usage(FILE *f)
         "                [--ambient R,G,B] [--no-incident] [-j N] [--list-lights] [--[no-]progress]\n"
         "                [-M DEPFILE] [--asset-root DIR] [--limit NAME=N]...\n"
         "                [--report FILE] [--plan FILE.ninja] [--force]\n"
-        "                [--pipeline elm|paper] [--paper-specular X,Y,Z[,N]] SCENE\n"
+        "                [--pipeline elm|paper] [--paper-specular X,Y,Z[,N]]\n"
+        "                [--camera NAME|INDEX|all | --eye X,Y,Z --target X,Y,Z [--up X,Y,Z] [--fov DEG]]\n"
+        "                [--specular gltf|paper] SCENE\n"
         "\n"
         "Bakes one extended light map (RGB light channel, A shadow channel) per light\n"
         "of a glTF 2.0 scene (.gltf, .glb, or - for a .glb on standard input).\n"
@@ -63,6 +65,13 @@ static void usage(FILE *f)
         "                       8-bit framebuffer, maps <= 1024 (see PIPELINES)\n"
         "      --paper-specular X,Y,Z[,N]  paper: its specular trick, a second light at\n"
         "                       the camera X,Y,Z with GL_SHININESS N (default 32)\n"
+        "      --camera C       camera-aware bake for glTF camera C (name, index in\n"
+        "                       cameras[], or 'all'): glTF BRDF with specular for that\n"
+        "                       camera, layers diffuse.* and specular.*; several\n"
+        "                       cameras: files LIGHT.CAMERA.exr\n"
+        "      --eye, --target, --up, --fov  an explicit camera instead, as elm-apply's\n"
+        "      --specular M     gltf (default: glTF 2.0 metallic-roughness) or paper (its\n"
+        "                       trick: Blinn-Phong of a second light at the camera)\n"
         "      --progress, --no-progress  progress on stderr (default: when a terminal)\n"
         "  -q, --quiet          errors only;  -v, --verbose: per-stage times\n"
         "  -h, --help           this help;    -V, --version: version\n");
@@ -70,6 +79,7 @@ static void usage(FILE *f)
 
 typedef struct job {
     elm_light *light;
+    const cli_view *view;      /* camera-aware: the camera, else NULL */
     elm_light_def def;         /* bake desc + format after all overrides */
     elm_bake_params params;
     char path[4096];
@@ -250,7 +260,12 @@ int main(int argc, char **argv)
     int cl_ambient = 0, no_incident = 0;
     enum { O_LIGHTS = 256, O_LIGHT, O_SCENE, O_SIZE, O_FORMAT, O_BIAS, O_NEAR, O_FAR, O_AMBIENT,
            O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT, O_LIMIT, O_REPORT, O_PLAN, O_PIPELINE,
-           O_PAPER_SPECULAR, O_NO_INCIDENT, O_FORCE };
+           O_PAPER_SPECULAR, O_NO_INCIDENT, O_FORCE, O_SPECULAR };
+    cli_view_opts vo = CLI_VIEW_OPTS_INIT;
+    elm_shading_model model = ELM_MODEL_GLTF;
+    int have_specular = 0;
+    cli_view *views = NULL;
+    int nviews = 0;
     /* --plan: the options that shape the maps, as given, for every job */
     static const struct { int c; const char *name; } forward_names[] = {
         { O_LIGHTS, "--lights" }, { O_SCENE, "--scene" }, { O_SIZE, "--size" }, { O_BIAS, "--bias" },
@@ -275,7 +290,8 @@ int main(int argc, char **argv)
         { "pipeline", required_argument, NULL, O_PIPELINE },
         { "paper-specular", required_argument, NULL, O_PAPER_SPECULAR },
         { "no-incident", no_argument, NULL, O_NO_INCIDENT },
-        { "force", no_argument, NULL, O_FORCE },
+        { "force", no_argument, NULL, O_FORCE }, { "specular", required_argument, NULL, O_SPECULAR },
+        CLI_VIEW_LONGOPTS,
         { "depfile", required_argument, NULL, 'M' }, { "asset-root", required_argument, NULL, O_ASSET_ROOT },
         { "quiet", no_argument, NULL, 'q' }, { "verbose", no_argument, NULL, 'v' },
         { "help", no_argument, NULL, 'h' }, { "version", no_argument, NULL, 'V' },
@@ -296,8 +312,22 @@ int main(int argc, char **argv)
                 if (optarg)     /* options without an argument forward their name alone */
                     forward[nforward++] = optarg;
             }
+        int view_ok = 1;
+        if (cli_view_option(c, optarg, &vo, &view_ok)) {
+            if (!view_ok)
+                return EXIT_USAGE;
+            continue;
+        }
         switch (c) {
         case 'o': out = optarg; break;
+        case O_SPECULAR:
+            if (strcmp(optarg, "gltf") != 0 && strcmp(optarg, "paper") != 0) {
+                cli_error("--specular: need gltf or paper, not '%s'", optarg);
+                return EXIT_USAGE;
+            }
+            model = optarg[0] == 'g' ? ELM_MODEL_GLTF : ELM_MODEL_PAPER;
+            have_specular = 1;
+            break;
         case O_LIGHTS: lights_file = optarg; break;
         case O_LIGHT:
             if (nselect >= MAX_SELECT) { cli_error("too many --light options (max %d)", MAX_SELECT); return EXIT_USAGE; }
@@ -396,6 +426,18 @@ int main(int argc, char **argv)
     }
     if (popt.specular && !paper) {
         cli_error("--paper-specular needs --pipeline paper");
+        return EXIT_USAGE;
+    }
+    if (!cli_view_opts_check(&vo))
+        return EXIT_USAGE;
+    const int camera_aware = vo.camera || vo.have_eye;
+    if (have_specular && !camera_aware) {
+        cli_error("--specular needs a camera (--camera or --eye/--target): view-independent maps are Lambert");
+        return EXIT_USAGE;
+    }
+    if (camera_aware && (paper || plan_path)) {
+        cli_error("--camera/--eye: %s", paper ? "the paper's pipeline has its own trick, --paper-specular"
+                                             : "camera-aware bakes cannot be planned (--plan) yet");
         return EXIT_USAGE;
     }
     cli_progress = cli_progress_mode(progress);
@@ -501,8 +543,23 @@ int main(int argc, char **argv)
         }
     }
 
-    /* ---- jobs: which lights, with which settings, to which files ---- */
-    jobs = calloc(scene->light_count, sizeof *jobs);
+    /* ---- cameras (camera-aware bakes) ---- */
+    if (camera_aware && !list) {
+        views = calloc(scene->camera_count + 1, sizeof *views);
+        nviews = views ? cli_views_resolve(scene, scene_path, &vo, 0, 0, views) : -1;
+        if (!views) {
+            cli_error("out of memory");
+            rc = EXIT_LIMIT;
+            goto done;
+        }
+        if (nviews < 0) {
+            rc = EXIT_INPUT;
+            goto done;
+        }
+    }
+
+    /* ---- jobs: which lights (times which cameras), with which settings, to which files ---- */
+    jobs = calloc((size_t)scene->light_count * (size_t)(nviews ? nviews : 1), sizeof *jobs);
     if (!jobs) {
         cli_error("out of memory");
         rc = EXIT_LIMIT;
@@ -514,20 +571,23 @@ int main(int argc, char **argv)
             take |= strcmp(scene->lights[k].name, select[i]) == 0;
         if (!take)
             continue;
-        job *j = &jobs[njobs++];
-        j->light = &scene->lights[k];
-        j->fd = -1;
-        if (defs)
-            j->def = defs[k];
-        elm_bake_desc *d = &j->def.bake;
-        if (cl.resolution) d->resolution = cl.resolution;
-        if (cl.near_plane > 0) d->near_plane = cl.near_plane;
-        if (cl.far_plane > 0) d->far_plane = cl.far_plane;
-        if (cl.set_bias_constant) { d->bias_constant = cl.bias_constant; d->set_bias_constant = 1; }
-        if (cl.set_bias_slope) { d->bias_slope = cl.bias_slope; d->set_bias_slope = 1; }
-        if (cl.set_bias_absolute) { d->bias_absolute = cl.bias_absolute; d->set_bias_absolute = 1; }
-        if (cl_ambient) memcpy(d->ambient, cl.ambient, sizeof d->ambient);
-        if (cl_format) j->def.format = cl_format;
+        for (int vi = 0; vi < (nviews ? nviews : 1); vi++) {
+            job *j = &jobs[njobs++];
+            j->light = &scene->lights[k];
+            j->view = nviews ? &views[vi] : NULL;
+            j->fd = -1;
+            if (defs)
+                j->def = defs[k];
+            elm_bake_desc *d = &j->def.bake;
+            if (cl.resolution) d->resolution = cl.resolution;
+            if (cl.near_plane > 0) d->near_plane = cl.near_plane;
+            if (cl.far_plane > 0) d->far_plane = cl.far_plane;
+            if (cl.set_bias_constant) { d->bias_constant = cl.bias_constant; d->set_bias_constant = 1; }
+            if (cl.set_bias_slope) { d->bias_slope = cl.bias_slope; d->set_bias_slope = 1; }
+            if (cl.set_bias_absolute) { d->bias_absolute = cl.bias_absolute; d->set_bias_absolute = 1; }
+            if (cl_ambient) memcpy(d->ambient, cl.ambient, sizeof d->ambient);
+            if (cl_format) j->def.format = cl_format;
+        }
     }
 
     /* Output paths. A directory (existing, or spelled with a trailing
@@ -585,8 +645,13 @@ int main(int argc, char **argv)
                 job *j = &jobs[i];
                 if (!j->def.format)
                     j->def.format = ELM_FORMAT_EXR;
-                char base[128], cand[160];
+                char base[256], cand[300];
                 cli_sanitize(j->light->name, base, sizeof base);
+                if (j->view && nviews > 1) {   /* LIGHT.CAMERA.exr */
+                    char cam[128];
+                    cli_sanitize(j->view->name, cam, sizeof cam);
+                    snprintf(base + strlen(base), sizeof base - strlen(base), ".%s", cam);
+                }
                 /* unique, case-insensitively (for case-folding file systems) */
                 for (int n = 1;; n++) {
                     if (n == 1) snprintf(cand, sizeof cand, "%s%s", base, format_ext(j->def.format));
@@ -618,6 +683,14 @@ int main(int argc, char **argv)
             rc = EXIT_INPUT;
             goto done;
         }
+        if (j->view) {
+            elm_view_camera *vc = &j->params.camera;
+            vc->model = model;
+            memcpy(vc->position, j->view->position, sizeof vc->position);
+            memcpy(vc->view, j->view->view, sizeof vc->view);
+            memcpy(vc->proj, j->view->proj, sizeof vc->proj);
+            snprintf(vc->name, sizeof vc->name, "%s", j->view->source < 0 ? "" : j->view->name);
+        }
         /* The map is one float RGBA buffer: hold it to the memory budget
          * before rendering anything. */
         uint64_t r = j->params.resolution;
@@ -628,6 +701,8 @@ int main(int argc, char **argv)
             goto done;
         }
         uint64_t map_bytes = r * r * 16u * (j->params.layout == ELM_LAYOUT_CUBE ? 6u : 1u);
+        if (j->view)        /* the diffuse and specular layers: 24 bytes a texel more */
+            map_bytes = map_bytes / 4 * 10;
         if (map_bytes > limits.max_memory_bytes) {
             cli_error("light \"%s\": a %llu^2%s map needs %llu bytes, over the memory limit of %llu "
                       "(--limit memory-bytes=N)", j->light->name, (unsigned long long)r,
@@ -638,13 +713,14 @@ int main(int argc, char **argv)
         }
         /* The incident layer (12 more bytes a texel): EXR only, and only
          * when it fits the budget too. */
+        uint64_t with_inc = map_bytes + map_bytes / (j->view ? 10 : 4) * 3;
         if (j->def.format == ELM_FORMAT_PNG8 || j->def.format == ELM_FORMAT_PNG16 || no_incident) {
             j->params.no_incident = 1;
-        } else if (map_bytes / 4 * 7 > limits.max_memory_bytes) {
+        } else if (with_inc > limits.max_memory_bytes) {
             j->params.no_incident = 1;
-            cli_warn("light \"%s\": the map is written without its incident layer: RGBA and the layer "
+            cli_warn("light \"%s\": the map is written without its incident layer: RGBA and the layers "
                      "need %llu bytes, over the memory limit of %llu", j->light->name,
-                     (unsigned long long)(map_bytes / 4 * 7), (unsigned long long)limits.max_memory_bytes);
+                     (unsigned long long)with_inc, (unsigned long long)limits.max_memory_bytes);
         }
     }
     if (plan_path) {
@@ -692,13 +768,15 @@ int main(int argc, char **argv)
             continue;
         elm_out_format have_format;
         char have_digest[64], have_software[64];
-        int have_incident = 0;
+        int have_layers = 0, png = j->def.format == ELM_FORMAT_PNG8 || j->def.format == ELM_FORMAT_PNG16;
+        int want_layers = (j->params.no_incident ? 0 : ELM_LAYER_INCIDENT) |
+                          (j->view && !png ? ELM_LAYER_DIFFUSE | ELM_LAYER_SPECULAR : 0);
         if (elm_map_peek(j->path, &have_format, have_digest, sizeof have_digest, have_software,
-                         sizeof have_software, &have_incident) != ELM_OK)
+                         sizeof have_software, &have_layers) != ELM_OK)
             continue;
         const char *why = strcmp(have_digest, j->digest) != 0 ? "its elm:inputDigest differs"
                           : have_format != j->def.format    ? "its format differs"
-                          : have_incident != !j->params.no_incident ? "its incident layer differs"
+                          : have_layers != want_layers ? "its layers (incident, diffuse, specular) differ"
                           : strcmp(have_software, software) != 0 ? "another elm-bake version wrote it"
                                                               : NULL;
         if (why) {
@@ -832,6 +910,11 @@ int main(int argc, char **argv)
                  bs.encode, t_write, map->near_plane, map->far_plane, (unsigned long long)map->covered_texels,
                  (unsigned long long)map->width * map->height, (unsigned long long)map->triangles_drawn,
                  (unsigned long long)map->triangles_culled);
+        if (j->view)
+            cli_info("light \"%s\": view-dependent (%s) for camera \"%s\" at (%.6g, %.6g, %.6g): layers diffuse, "
+                     "specular%s", j->light->name, model == ELM_MODEL_PAPER ? "the paper's Blinn-Phong" : "glTF BRDF",
+                     j->view->name, j->view->position[0], j->view->position[1], j->view->position[2],
+                     j->params.no_incident ? "" : ", incident");
         if (!map->covered_texels)
             cli_warn("warning: light \"%s\" sees no geometry: its map is empty", j->light->name);
         if (j->def.format == ELM_FORMAT_EXR || j->def.format == ELM_FORMAT_DEFAULT) {
@@ -905,6 +988,7 @@ done:
     cli_paths_free(&deps);
     cli_paths_free(&targets);
     free(jobs);
+    free(views);
     free(defs);
     elm_scene_destroy(scene);
     if (cli_verbosity >= 2 && rc == EXIT_OK && !list) {

@@ -430,6 +430,7 @@ static int cube_face(const double d[3], double *ma, double *sc, double *tc)
 typedef struct map_ref {
     const float *px;
     const float *inc;           /* the incident layer (3 floats a texel), or NULL */
+    const float *spec;          /* the specular layer (view-dependent maps), or NULL */
     double ambient[3];          /* the bake's ambient factor (with inc) */
     double light_range;         /* the layer's range window, 0 = infinite */
     int cube, ortho;
@@ -457,6 +458,7 @@ typedef struct cfg {
 typedef struct hit {
     double rgb[3];
     double inc[3];              /* incident layer, weighted as rgb (if any) */
+    double spec[3];             /* specular layer, weighted as rgb (if any) */
     double lit;                 /* lit fraction */
     double seen;                /* lit fraction that has a light channel */
     double ndl;                 /* N.L of the shading normal (if has_ndl) */
@@ -520,6 +522,7 @@ typedef struct acc {
     double w_all, w_pass, w_rgb, rgb[3];
     double w_near, w_empty;
     double w_inc, inc[3];       /* the incident layer's (if any) */
+    double spec[3];             /* the specular layer's, over the texels of rgb */
 } acc;
 
 static void tap(const map_ref *r, const float *t, double z, double tol, double w, acc *a)
@@ -557,6 +560,11 @@ static void tap(const map_ref *r, const float *t, double z, double tol, double w
     a->rgb[0] += w * t[0];
     a->rgb[1] += w * t[1];
     a->rgb[2] += w * t[2];
+    if (r->spec) {              /* view-dependent: of the receiver's own surface, like rgb */
+        const float *e = r->spec + (size_t)(t - r->px) / 4 * 3;
+        for (int k = 0; k < 3; k++)
+            a->spec[k] += w * e[k];
+    }
 }
 
 static void finish(const acc *a, hit *out)
@@ -568,6 +576,7 @@ static void finish(const acc *a, hit *out)
     out->seen = a->w_inc > 0 ? out->lit : 0.0;
     for (int c = 0; c < 3; c++) {
         out->rgb[c] = a->rgb[c] * k;
+        out->spec[c] = a->spec[c] * k;
         out->full[c] = a->w_rgb > 0 ? a->rgb[c] / a->w_rgb : 0.0;
         out->inc[c] = a->inc[c] * ki;
         out->full_inc[c] = a->w_inc > 0 ? a->inc[c] / a->w_inc : 0.0;
@@ -1097,7 +1106,7 @@ static void shade_row(shade_job *jb, int y)
                 double fall = r->ortho ? 1.0 : elm_range_attenuation(sqrt(dot3(rv.pl, rv.pl)), r->light_range);
                 for (int k = 0; k < 3; k++) {
                     inc_k[k] = alb[4 * x + k] * h.ndl * fall;
-                    contrib[k] = inc_k[k] * h.inc[k] + alb[4 * x + k] * r->ambient[k] * h.seen;
+                    contrib[k] = inc_k[k] * h.inc[k] + alb[4 * x + k] * r->ambient[k] * h.seen + h.spec[k];
                 }
             } else {
                 for (int k = 0; k < 3; k++)
@@ -1271,6 +1280,7 @@ static elm_status prepare_map(const elm_log *log, uint32_t index, const elm_map 
     }
     r->px = m->pixels;
     r->inc = m->incident;
+    r->spec = m->incident ? m->specular : NULL;    /* only the incident path adds it: RGB holds it */
     r->light_range = isfinite(m->light_range) && m->light_range > 0 ? m->light_range : 0.0;
     for (int k = 0; k < 3; k++)
         r->ambient[k] = isfinite(m->ambient[k]) ? m->ambient[k] : 0.0;

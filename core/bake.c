@@ -24,13 +24,20 @@
 #define TILE_MAX 2048
 #define EMPTY_FLOAT (-1.0f)
 
-enum { VAR_TEX = 1, VAR_MASK = 2, VAR_DIRECTIONAL = 4, VAR_COUNT = 8 };
+/* Shader variants, chosen per draw; each compiled when first used. A
+ * view-independent (Lambert) bake uses only the first eight, unchanged;
+ * camera-aware bakes add VAR_VIEW and, per material, the texture bits. */
+enum { VAR_TEX = 1, VAR_MASK = 2, VAR_DIRECTIONAL = 4, VAR_VIEW = 8, VAR_MR = 16, VAR_NRM = 32, VAR_OCC = 64,
+       VAR_COUNT = 128 };
 
 typedef struct program {
     GLuint id;
     GLint u_mvp, u_mv, u_nmat, u_light_rgb, u_ambient, u_spot_dir, u_spot_scale, u_spot_offset,
         u_spot, u_range, u_base_color, u_tex, u_uvxf, u_texcoord, u_cutoff, u_wscale, u_wconst,
         u_bias_c, u_bias_s, u_bias_a;
+    /* VAR_VIEW */
+    GLint u_cam, u_model, u_metallic, u_roughness, u_mr_tex, u_mr_uvxf, u_mr_texcoord, u_nrm_tex, u_nrm_uvxf,
+        u_nrm_texcoord, u_nrm_scale, u_occ_tex, u_occ_uvxf, u_occ_texcoord, u_occ_strength;
 } program;
 
 struct elm_context {
@@ -40,6 +47,7 @@ struct elm_context {
     unsigned char dummy[4 * 4];
     elm_gpu_scene gpu;          /* the uploaded scene */
     GLuint fbo, color_tex, incident_tex, depth_rb;
+    GLuint layer_tex[2];        /* diffuse, specular: camera-aware bakes only */
     int fbo_size;
     program programs[VAR_COUNT];
 };
@@ -100,6 +108,8 @@ void elm_context_destroy(elm_context *c)
         elm_gl.DeleteTextures(1, &c->color_tex);
         elm_gl.DeleteTextures(1, &c->incident_tex);
         elm_gl.DeleteRenderbuffers(1, &c->depth_rb);
+        if (c->layer_tex[0])
+            elm_gl.DeleteTextures(2, c->layer_tex);
     }
     OSMesaMakeCurrent(NULL, NULL, 0, 0, 0);
     OSMesaDestroyContext(c->osmesa);
@@ -125,6 +135,10 @@ static const char *vs_src =
     "layout(location = 2) in vec2 a_uv0;\n"
     "layout(location = 3) in vec2 a_uv1;\n"
     "layout(location = 4) in vec4 a_color;\n"
+    "#if HAS_NRM\n"
+    "layout(location = 5) in vec4 a_tangent;\n"
+    "out vec3 v_tangent, v_bitangent;\n"
+    "#endif\n"
     "uniform mat4 u_mvp;\n"
     "uniform mat4 u_mv;\n"
     "uniform mat3 u_nmat;\n"
@@ -137,6 +151,10 @@ static const char *vs_src =
     "    v_eye = (u_mv * vec4(a_pos, 1.0)).xyz;\n"
     "    v_normal = u_nmat * a_normal;\n"
     "    v_uv0 = a_uv0; v_uv1 = a_uv1; v_color = a_color;\n"
+    "#if HAS_NRM\n"
+    "    v_tangent = mat3(u_mv) * a_tangent.xyz;\n"
+    "    v_bitangent = mat3(u_mv) * (cross(a_normal, a_tangent.xyz) * a_tangent.w);\n"
+    "#endif\n"
     "    gl_Position = u_mvp * vec4(a_pos, 1.0);\n"
     "}\n";
 
@@ -162,6 +180,21 @@ static const char *fs_src =
     "layout(location = 0) out vec4 o_light;   // radiance, z + bias\n"
     "layout(location = 1) out vec4 o_incident; // light per unit albedo and N.L\n"
     "const float PI = 3.14159265358979;\n"
+    "#if VIEW\n"
+    "uniform vec3 u_cam;          // the camera, this face's eye space\n"
+    "uniform int u_model;         // 1 glTF metallic-roughness, 2 the paper's Blinn-Phong\n"
+    "uniform float u_metallic, u_roughness;\n"
+    "uniform sampler2D u_mr_tex, u_nrm_tex, u_occ_tex;\n"
+    "uniform mat3 u_mr_uvxf, u_nrm_uvxf, u_occ_uvxf;\n"
+    "uniform int u_mr_texcoord, u_nrm_texcoord, u_occ_texcoord;\n"
+    "uniform float u_nrm_scale, u_occ_strength;\n"
+    "#if HAS_NRM\n"
+    "in vec3 v_tangent, v_bitangent;\n"
+    "#endif\n"
+    "layout(location = 2) out vec4 o_diffuse;\n"
+    "layout(location = 3) out vec4 o_specular;\n"
+    "vec2 uv_of(int tc, mat3 xf) { return (xf * vec3(tc == 1 ? v_uv1 : v_uv0, 1.0)).xy; }\n"
+    "#endif\n"
     "void main() {\n"
     "    vec4 base = u_base_color * v_color;\n"
     "#if HAS_TEX\n"
@@ -173,9 +206,10 @@ static const char *fs_src =
     "#endif\n"
     "    vec3 n = normalize(v_normal);\n"
     "    if (!gl_FrontFacing) n = -n;\n"
+    "    vec3 light_rgb = u_light_rgb;   // per fragment: every term uses it\n"
     "#if DIRECTIONAL\n"
     "    float ndl = max(dot(n, vec3(0.0, 0.0, 1.0)), 0.0);\n"
-    "    vec3 incident = u_light_rgb / PI;\n"
+    "    vec3 incident = light_rgb / PI;\n"
     "    vec3 radiance = base.rgb * incident * ndl;\n"
     "#else\n"
     "    float d = length(v_eye);\n"
@@ -186,10 +220,66 @@ static const char *fs_src =
     "    else att = 1.0 / (d * d);\n"
     "    float spot = 1.0;\n"
     "    if (u_spot != 0) { float a = clamp(dot(u_spot_dir, -l) * u_spot_scale + u_spot_offset, 0.0, 1.0); spot = a * a; }\n"
-    "    vec3 incident = u_light_rgb / PI * spot;\n"
+    "    vec3 incident = light_rgb / PI * spot;\n"
     "    vec3 radiance = base.rgb * incident * (ndl * att);\n"
     "#endif\n"
     "    radiance += u_ambient * base.rgb;\n"
+    "#if VIEW\n"
+    "#if DIRECTIONAL\n"
+    "    vec3 lv = vec3(0.0, 0.0, 1.0), e_rgb = light_rgb;\n"
+    "#else\n"
+    "    vec3 lv = l, e_rgb = light_rgb * (spot * att);\n"
+    "#endif\n"
+    "    vec3 ns = n;\n"
+    "#if HAS_NRM\n"
+    "    {\n"
+    "        vec3 tn = texture(u_nrm_tex, uv_of(u_nrm_texcoord, u_nrm_uvxf)).xyz * 2.0 - 1.0;\n"
+    "        tn.xy *= u_nrm_scale;\n"
+    "        vec3 T = v_tangent, B = v_bitangent;\n"
+    "        if (!gl_FrontFacing) { T = -T; B = -B; }\n"
+    "        vec3 m = T * tn.x + B * tn.y + n * tn.z;\n"
+    "        if (dot(m, m) > 0.0) ns = normalize(m);\n"
+    "    }\n"
+    "#endif\n"
+    "    float metal = u_metallic, rough = u_roughness, occ = 1.0;\n"
+    "#if HAS_MR\n"
+    "    { vec4 mr = texture(u_mr_tex, uv_of(u_mr_texcoord, u_mr_uvxf)); rough *= mr.g; metal *= mr.b; }\n"
+    "#endif\n"
+    "#if HAS_OCC\n"
+    "    occ = 1.0 + u_occ_strength * (texture(u_occ_tex, uv_of(u_occ_texcoord, u_occ_uvxf)).r - 1.0);\n"
+    "#endif\n"
+    "    metal = clamp(metal, 0.0, 1.0); rough = clamp(rough, 0.0, 1.0);\n"
+    "    vec3 v = normalize(u_cam - v_eye);\n"
+    "    float nl = max(dot(ns, lv), 0.0), nv = dot(ns, v);\n"
+    "    vec3 h = normalize(lv + v);\n"
+    "    float nh = max(dot(ns, h), 0.0), vh = max(dot(v, h), 0.0);\n"
+    "    vec3 diff, spec = vec3(0.0);\n"
+    "    float a = rough * rough, a2 = max(a * a, 1e-7);\n"
+    "    if (u_model == 2) {\n"
+    "        // the paper: Lambert + energy-normalised Blinn-Phong, F0 0.04\n"
+    "        float sh = clamp(2.0 / a2 - 2.0, 1.0, 1e4);\n"
+    "        diff = base.rgb / PI * e_rgb * nl;\n"
+    "        if (nl > 0.0) spec = e_rgb * (0.04 * (sh + 8.0) / (8.0 * PI) * pow(nh, sh));\n"
+    "    } else {\n"
+    "        // glTF 2.0 Appendix B: mix(dielectric, metal, metallic)\n"
+    "        float fw = pow(1.0 - vh, 5.0);\n"
+    "        vec3 F = mix(vec3(0.04), base.rgb, metal);\n"
+    "        F += (1.0 - F) * fw;\n"
+    "        float kd = (1.0 - metal) * (1.0 - (0.04 + 0.96 * fw));\n"
+    "        float dd = nh * nh * (a2 - 1.0) + 1.0;\n"
+    "        float D = a2 / (PI * dd * dd);\n"
+    "        float nvc = max(nv, 0.0);\n"
+    "        float den = nl * sqrt(nvc * nvc * (1.0 - a2) + a2) + nvc * sqrt(nl * nl * (1.0 - a2) + a2);\n"
+    "        float vis = den > 0.0 ? 0.5 / den : 0.0;\n"
+    "        diff = kd * base.rgb / PI * e_rgb * nl;\n"
+    "        if (nl > 0.0 && nv > 0.0) spec = F * (D * vis) * e_rgb * nl;\n"
+    "        incident *= kd;\n"
+    "    }\n"
+    "    diff += u_ambient * base.rgb * occ;\n"
+    "    radiance = diff + spec;\n"
+    "    o_diffuse = vec4(diff, 1.0);\n"
+    "    o_specular = vec4(spec, 1.0);\n"
+    "#endif\n"
     "    float z = -v_eye.z;\n"
     "    float w = u_wscale * z + u_wconst;\n"
     "    float slope = abs(dFdx(z)) + abs(dFdy(z));\n"
@@ -203,9 +293,14 @@ static program *get_program(elm_context *c, int variant)
     program *p = &c->programs[variant];
     if (p->id)
         return p;
-    char defines[128];
-    snprintf(defines, sizeof defines, "#define HAS_TEX %d\n#define HAS_MASK %d\n#define DIRECTIONAL %d\n",
-             !!(variant & VAR_TEX), !!(variant & VAR_MASK), !!(variant & VAR_DIRECTIONAL));
+    char defines[256];
+    snprintf(defines, sizeof defines, "#define HAS_TEX %d\n#define HAS_MASK %d\n#define DIRECTIONAL %d\n%s",
+             !!(variant & VAR_TEX), !!(variant & VAR_MASK), !!(variant & VAR_DIRECTIONAL),
+             variant < VAR_VIEW ? "#define VIEW 0\n#define HAS_NRM 0\n" : "");
+    if (variant >= VAR_VIEW)
+        snprintf(defines + strlen(defines), sizeof defines - strlen(defines),
+                 "#define VIEW 1\n#define HAS_MR %d\n#define HAS_NRM %d\n#define HAS_OCC %d\n", !!(variant & VAR_MR),
+                 !!(variant & VAR_NRM), !!(variant & VAR_OCC));
     GLuint id = elm_gl_program(&c->log, "bake", defines, vs_src, fs_src);
     if (!id)
         return NULL;
@@ -215,11 +310,35 @@ static program *get_program(elm_context *c, int variant)
     LOC(u_spot_scale); LOC(u_spot_offset); LOC(u_spot); LOC(u_range); LOC(u_base_color);
     LOC(u_tex); LOC(u_uvxf); LOC(u_texcoord); LOC(u_cutoff); LOC(u_wscale); LOC(u_wconst);
     LOC(u_bias_c); LOC(u_bias_s); LOC(u_bias_a);
+    LOC(u_cam); LOC(u_model); LOC(u_metallic); LOC(u_roughness); LOC(u_mr_tex); LOC(u_mr_uvxf); LOC(u_mr_texcoord);
+    LOC(u_nrm_tex); LOC(u_nrm_uvxf); LOC(u_nrm_texcoord); LOC(u_nrm_scale); LOC(u_occ_tex); LOC(u_occ_uvxf);
+    LOC(u_occ_texcoord); LOC(u_occ_strength);
 #undef LOC
     return p;
 }
 
 /* ------------------------------------------------------------ FBO */
+
+/* Attachments 2 and 3 (diffuse, specular) of a camera-aware bake, added
+ * to the current FBO when first needed. */
+static elm_status ensure_layer_targets(elm_context *c)
+{
+    if (c->layer_tex[0])
+        return ELM_OK;
+    elm_gl.GenTextures(2, c->layer_tex);
+    for (int k = 0; k < 2; k++) {
+        elm_gl.BindTexture(GL_TEXTURE_2D, c->layer_tex[k]);
+        elm_gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, c->fbo_size, c->fbo_size, 0, GL_RGBA, GL_FLOAT, NULL);
+        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+        elm_gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT2 + (GLenum)k, GL_TEXTURE_2D, c->layer_tex[k], 0);
+    }
+    if (elm_gl.CheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE || elm_gl.GetError() != GL_NO_ERROR) {
+        elm_logf(&c->log, 0, "cannot add the diffuse and specular targets to the framebuffer");
+        return ELM_ERR_GL;
+    }
+    return ELM_OK;
+}
 
 static elm_status ensure_fbo(elm_context *c, int size)
 {
@@ -230,6 +349,9 @@ static elm_status ensure_fbo(elm_context *c, int size)
         elm_gl.DeleteTextures(1, &c->color_tex);
         elm_gl.DeleteTextures(1, &c->incident_tex);
         elm_gl.DeleteRenderbuffers(1, &c->depth_rb);
+        if (c->layer_tex[0])
+            elm_gl.DeleteTextures(2, c->layer_tex);
+        c->layer_tex[0] = c->layer_tex[1] = 0;
         c->fbo = 0;
     }
     elm_gl.GenFramebuffers(1, &c->fbo);
@@ -271,7 +393,53 @@ typedef struct pass {
     double proj[16];        /* reversed-Z, zero-to-one, narrowed to the tile */
     double wscale, wconst;
     float spot_dir[3];
+    float cam[3];           /* camera-aware: the camera in this face's eye space */
 } pass;
+
+/* A camera-aware draw's material uniforms and textures (units 1..3); returns
+ * the VAR_MR/NRM/OCC bits the draw can use. */
+static int view_bits(const elm_context *c, const elm_primitive *pr, const elm_material *mat)
+{
+    const elm_texture_ref *refs[3] = { &mat->metallic_roughness_texture, &mat->normal_texture,
+                                       &mat->occlusion_texture };
+    const int bits[3] = { VAR_MR, VAR_NRM, VAR_OCC };
+    int v = 0;
+    for (int k = 0; k < 3; k++) {
+        int t = refs[k]->texture;
+        if (t >= 0 && c->gpu.linear_textures && c->gpu.linear_textures[t] && refs[k]->texcoord < 2 &&
+            pr->texcoords[refs[k]->texcoord] && (k != 1 || pr->tangents))
+            v |= bits[k];
+    }
+    return v;
+}
+
+static void view_uniforms(const elm_context *c, const program *prog, const pass *ps, const elm_material *mat, int bits)
+{
+    elm_gl.Uniform3fv(prog->u_cam, 1, ps->cam);
+    elm_gl.Uniform1i(prog->u_model, ps->params->camera.model == ELM_MODEL_PAPER ? 2 : 1);
+    elm_gl.Uniform1f(prog->u_metallic, mat->metallic);
+    elm_gl.Uniform1f(prog->u_roughness, mat->roughness);
+    elm_gl.Uniform1f(prog->u_nrm_scale, mat->normal_scale);
+    elm_gl.Uniform1f(prog->u_occ_strength, mat->occlusion_strength);
+    const elm_texture_ref *refs[3] = { &mat->metallic_roughness_texture, &mat->normal_texture,
+                                       &mat->occlusion_texture };
+    const GLint tex[3] = { prog->u_mr_tex, prog->u_nrm_tex, prog->u_occ_tex };
+    const GLint xf[3] = { prog->u_mr_uvxf, prog->u_nrm_uvxf, prog->u_occ_uvxf };
+    const GLint tc[3] = { prog->u_mr_texcoord, prog->u_nrm_texcoord, prog->u_occ_texcoord };
+    const int want[3] = { VAR_MR, VAR_NRM, VAR_OCC };
+    for (int k = 0; k < 3; k++) {
+        if (!(bits & want[k]))
+            continue;
+        float m[9];
+        elm_uv_matrix(refs[k]->transform, m);
+        elm_gl.UniformMatrix3fv(xf[k], 1, GL_FALSE, m);
+        elm_gl.Uniform1i(tc[k], (GLint)refs[k]->texcoord);
+        elm_gl.ActiveTexture(GL_TEXTURE1 + (GLenum)k);
+        elm_gl.BindTexture(GL_TEXTURE_2D, c->gpu.linear_textures[refs[k]->texture]);
+        elm_gl.Uniform1i(tex[k], 1 + k);
+    }
+    elm_gl.ActiveTexture(GL_TEXTURE0);
+}
 
 static elm_status draw_scene(elm_context *c, const pass *ps, volatile int *cancel, elm_map *map)
 {
@@ -308,6 +476,8 @@ static elm_status draw_scene(elm_context *c, const pass *ps, volatile int *cance
              * shadow and receives light where alpha >= cutoff (0.5). */
             int mask = mat->alpha_mode != ELM_ALPHA_OPAQUE;
             int variant = (has_tex ? VAR_TEX : 0) | (mask ? VAR_MASK : 0) | (directional ? VAR_DIRECTIONAL : 0);
+            int vbits = ps->params->camera.model != ELM_MODEL_LAMBERT ? VAR_VIEW | view_bits(c, pr, mat) : 0;
+            variant |= vbits;
             program *prog = get_program(c, variant);
             if (!prog)
                 return ELM_ERR_GL;
@@ -332,6 +502,8 @@ static elm_status draw_scene(elm_context *c, const pass *ps, volatile int *cance
             elm_gl.Uniform1f(prog->u_bias_c, (float)ps->params->bias_constant);
             elm_gl.Uniform1f(prog->u_bias_s, (float)ps->params->bias_slope);
             elm_gl.Uniform1f(prog->u_bias_a, (float)ps->params->bias_absolute);
+            if (vbits)
+                view_uniforms(c, prog, ps, mat, vbits);
             if (has_tex) {
                 float uvxf[9];
                 elm_uv_matrix(mat->base_color_texture.transform, uvxf);
@@ -407,22 +579,36 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     size_t texels = (size_t)map->width * map->height;
     map->pixels = elm_big_alloc(texels * 4 * sizeof(float));
     if (!params->no_incident)
-        map->incident = malloc(texels * 3 * sizeof(float));
-    if (!map->pixels || (!params->no_incident && !map->incident)) {
+        map->incident = calloc(texels * 3, sizeof(float));    /* tiles with nothing drawn stay 0 */
+    const int view = params->camera.model != ELM_MODEL_LAMBERT;
+    if (view) {
+        map->camera = params->camera;
+        map->diffuse = calloc(texels * 3, sizeof(float));
+        map->specular = calloc(texels * 3, sizeof(float));
+    }
+    float *const planes[3] = { map->incident, map->diffuse, map->specular };   /* 3 floats a texel */
+    if (!map->pixels || (!params->no_incident && !map->incident) || (view && (!map->diffuse || !map->specular))) {
         elm_logf(&c->log, 0, "out of memory for a %ux%u map", map->width, map->height);
         elm_map_destroy(map);
         return ELM_ERR_OUT_OF_MEMORY;
     }
     int tile = res < TILE_MAX ? (int)res : TILE_MAX;
     rc = ensure_fbo(c, tile);
+    if (rc == ELM_OK && view) {
+        elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
+        rc = ensure_layer_targets(c);
+        if (rc == ELM_OK)
+            rc = elm_gpu_scene_upload_extras(&c->gpu, scene, &c->log);
+    }
     if (rc != ELM_OK)
         goto fail;
 
     elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
     {
         /* without the layer, the shader's second output goes nowhere */
-        const GLenum bufs[2] = { GL_COLOR_ATTACHMENT0, map->incident ? GL_COLOR_ATTACHMENT1 : GL_NONE };
-        elm_gl.DrawBuffers(2, bufs);
+        const GLenum bufs[4] = { GL_COLOR_ATTACHMENT0, map->incident ? GL_COLOR_ATTACHMENT1 : GL_NONE,
+                                 GL_COLOR_ATTACHMENT2, GL_COLOR_ATTACHMENT3 };
+        elm_gl.DrawBuffers(view ? 4 : 2, bufs);
     }
     elm_gl.ClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
     elm_gl.Enable(GL_DEPTH_TEST);
@@ -453,6 +639,9 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
         double dir_w[3] = { light->direction[0], light->direction[1], light->direction[2] };
         for (int r = 0; r < 3; r++)
             ps.spot_dir[r] = (float)(ps.view[r] * dir_w[0] + ps.view[4 + r] * dir_w[1] + ps.view[8 + r] * dir_w[2]);
+        double cam_e[3];
+        elm_mat4_transform_point(ps.view, params->camera.position, cam_e);
+        elm_to_float(cam_e, ps.cam, 3);
         for (int ty = 0; ty < ntiles; ty++)
             for (int tx = 0; tx < ntiles; tx++) {
                 /* Tile in texels (GL bottom-up y), and its NDC window. */
@@ -473,10 +662,11 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
                 elm_gl.Viewport(0, 0, w, h);
                 const float clear_light[4] = { 0, 0, 0, -1 }, zero = 0.0f;   /* A < 0: empty */
                 elm_gl.ClearBufferfv(GL_COLOR, 0, clear_light);
-                if (map->incident) {
-                    const float zero4[4] = { 0, 0, 0, 0 };
-                    elm_gl.ClearBufferfv(GL_COLOR, 1, zero4);
-                }
+                for (int k = 0; k < 3; k++)
+                    if (planes[k]) {
+                        const float zero4[4] = { 0, 0, 0, 0 };
+                        elm_gl.ClearBufferfv(GL_COLOR, 1 + k, zero4);
+                    }
                 elm_gl.ClearBufferfv(GL_DEPTH, 0, &zero);
                 uint64_t drawn = map->triangles_drawn;
                 rc = draw_scene(c, &ps, cancel, map);
@@ -504,11 +694,12 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
                 elm_gl.PixelStorei(GL_PACK_ROW_LENGTH, (GLint)res);
                 elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
                 elm_gl.ReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, dst);
-                if (map->incident) {
-                    elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT1);
-                    elm_gl.ReadPixels(0, 0, w, h, GL_RGB, GL_FLOAT,
-                                      map->incident + (((size_t)face * res + (size_t)y0) * res + (size_t)x0) * 3);
-                }
+                for (int k = 0; k < 3; k++)
+                    if (planes[k]) {
+                        elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT1 + (GLenum)k);
+                        elm_gl.ReadPixels(0, 0, w, h, GL_RGB, GL_FLOAT,
+                                          planes[k] + (((size_t)face * res + (size_t)y0) * res + (size_t)x0) * 3);
+                    }
                 elm_gl.PixelStorei(GL_PACK_ROW_LENGTH, 0);
                 GLenum e = elm_gl.GetError();
                 if (e != GL_NO_ERROR) {
@@ -540,10 +731,10 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
             memcpy(a, b, row_bytes);
             memcpy(b, tmp, row_bytes);
         }
-        if (map->incident)
-            for (uint32_t y = 0; y < res / 2; y++) {
-                float *a = map->incident + (size_t)y * res * 3;
-                float *b = map->incident + (size_t)(res - 1 - y) * res * 3;
+        for (int p = 0; p < 3; p++)
+            for (uint32_t y = 0; planes[p] && y < res / 2; y++) {
+                float *a = planes[p] + (size_t)y * res * 3;
+                float *b = planes[p] + (size_t)(res - 1 - y) * res * 3;
                 for (size_t k = 0; k < (size_t)res * 3; k++) {
                     float t = a[k];
                     a[k] = b[k];
@@ -617,5 +808,7 @@ void elm_map_destroy(elm_map *map)
         return;
     elm_big_free(map->pixels);
     free(map->incident);
+    free(map->diffuse);
+    free(map->specular);
     free(map);
 }

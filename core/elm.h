@@ -317,6 +317,27 @@ typedef struct elm_bake_desc {
     int no_incident;
 } elm_bake_desc;
 
+/* The camera of a camera-aware (view-dependent) bake. A zeroed one (model
+ * ELM_MODEL_LAMBERT) is today's view-independent bake: ambient + Lambert
+ * diffuse on base colour. */
+typedef enum elm_shading_model {
+    ELM_MODEL_LAMBERT = 0,      /* view-independent (the default) */
+    ELM_MODEL_GLTF = 1,         /* glTF 2.0 Appendix B metallic-roughness
+                                   BRDF for the camera at position */
+    ELM_MODEL_PAPER = 2         /* the paper's trick: Lambert + Blinn-Phong
+                                   (halfway vector) of a second light at the
+                                   camera, shininess from roughness */
+} elm_shading_model;
+
+#define ELM_CAMERA_NAME_MAX 128
+
+typedef struct elm_view_camera {
+    elm_shading_model model;
+    double position[3];         /* world: where the specular is seen from */
+    double view[16], proj[16];  /* the camera's (recorded, not rendered with) */
+    char name[ELM_CAMERA_NAME_MAX];     /* "" for an explicit --eye camera */
+} elm_view_camera;
+
 typedef enum elm_map_layout {
     ELM_LAYOUT_NONE = 0,
     ELM_LAYOUT_SINGLE = 1,  /* one width x height image (spot, directional) */
@@ -336,6 +357,10 @@ typedef struct elm_bake_params {
     float ambient[3];
     uint32_t depth_bits;
     int no_incident;        /* as elm_bake_desc */
+    /* Camera-aware bakes: set by the caller after elm_bake_params_resolve
+     * (zero: view-independent). Not ELM_MODEL_LAMBERT: the map gets the
+     * diffuse and specular layers (elm_map.diffuse, .specular). */
+    elm_view_camera camera;
     /* World-to-light view matrix (for cubes: of the light's frame; faces
      * derive from it, see elm_cube_face_view) and projection. */
     double view[16];
@@ -390,6 +415,17 @@ typedef struct elm_map {
      * texel that saw a surface behind the receiver has the receiver's
      * value). */
     float *incident;
+    /* View-dependent maps (camera.model != ELM_MODEL_LAMBERT): the light
+     * channel split as RGB = diffuse + specular, width*height*3 floats
+     * each in the order of pixels, else NULL. diffuse: ambient * albedo *
+     * occlusion + the BRDF's diffuse lobe; specular: its specular lobe for
+     * camera.position. With them the incident layer holds the diffuse
+     * lobe's weight too: incident = (1 - F)(1 - metallic) * colour *
+     * intensity * spot / pi (ELM_MODEL_GLTF; F Schlick's Fresnel at the
+     * texel's surface), so albedo * N.L * F(d) * incident is its diffuse
+     * term. */
+    float *diffuse, *specular;
+    elm_view_camera camera;     /* the bake's camera (zero: Lambert) */
     float ambient[3];           /* the bake's ambient factor (elm_bake_desc) */
     double light_range;         /* F's range (point, spot); 0 = infinite */
     uint64_t covered_texels;    /* texels that see geometry */

@@ -43,6 +43,8 @@ void elm_gpu_scene_release(elm_gpu_scene *g)
                 if (!gp->vao)
                     continue;
                 elm_gl.DeleteVertexArrays(1, &gp->vao);
+                if (gp->tangent_vbo)
+                    elm_gl.DeleteBuffers(1, &gp->tangent_vbo);
                 elm_gl.DeleteBuffers(5, gp->vbo);
                 elm_gl.DeleteBuffers(1, &gp->ebo);
             }
@@ -54,10 +56,13 @@ void elm_gpu_scene_release(elm_gpu_scene *g)
     if (g->textures)
         elm_gl.DeleteTextures((GLsizei)g->texture_count, g->textures);
     free(g->textures);
+    if (g->linear_textures)
+        elm_gl.DeleteTextures((GLsizei)g->texture_count, g->linear_textures);
+    free(g->linear_textures);
     memset(g, 0, sizeof *g);
 }
 
-static void upload_texture(const elm_scene *s, uint32_t t, GLuint *out)
+static void upload_texture(const elm_scene *s, uint32_t t, GLuint *out, GLint internal_format)
 {
     const elm_texture *tx = &s->textures[t];
     const elm_image *im = &s->images[tx->image];
@@ -66,7 +71,7 @@ static void upload_texture(const elm_scene *s, uint32_t t, GLuint *out)
     /* Rows top first: glTF's uv (0,0) is the image's top-left, which is
      * where GL's t = 0 lands; no flip. Base colour and emissive are both
      * sRGB-encoded: GL decodes before filtering. */
-    elm_gl.TexImage2D(GL_TEXTURE_2D, 0, GL_SRGB8_ALPHA8, (GLsizei)im->width, (GLsizei)im->height, 0, GL_RGBA,
+    elm_gl.TexImage2D(GL_TEXTURE_2D, 0, internal_format, (GLsizei)im->width, (GLsizei)im->height, 0, GL_RGBA,
                       GL_UNSIGNED_BYTE, im->pixels);
     GLint minf = gl_filter(tx->min_filter, 1);
     if (minf != GL_NEAREST && minf != GL_LINEAR)
@@ -132,7 +137,7 @@ elm_status elm_gpu_scene_upload(elm_gpu_scene *g, const elm_scene *s, int uses, 
                 g->textures[t] = g->textures[k];
         }
         if (!g->textures[t])
-            upload_texture(s, t, &g->textures[t]);
+            upload_texture(s, t, &g->textures[t], GL_SRGB8_ALPHA8);
     }
     for (uint32_t m = 0; m < s->mesh_count; m++) {
         const elm_mesh *mesh = &s->meshes[m];
@@ -152,6 +157,45 @@ elm_status elm_gpu_scene_upload(elm_gpu_scene *g, const elm_scene *s, int uses, 
         return ELM_ERR_GL;
     }
     g->scene = s;
+    return ELM_OK;
+}
+
+elm_status elm_gpu_scene_upload_extras(elm_gpu_scene *g, const elm_scene *s, const elm_log *log)
+{
+    if (g->linear_textures)
+        return ELM_OK;
+    g->linear_textures = calloc(s->texture_count ? s->texture_count : 1, sizeof *g->linear_textures);
+    if (!g->linear_textures)
+        return ELM_ERR_OUT_OF_MEMORY;
+    elm_gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    for (uint32_t i = 0; i < s->material_count; i++) {
+        const elm_material *m = &s->materials[i];
+        const int32_t refs[3] = { m->metallic_roughness_texture.texture, m->normal_texture.texture,
+                                  m->occlusion_texture.texture };
+        for (int k = 0; k < 3; k++)
+            if (refs[k] >= 0 && (uint32_t)refs[k] < s->texture_count && !g->linear_textures[refs[k]])
+                upload_texture(s, (uint32_t)refs[k], &g->linear_textures[refs[k]], GL_RGBA8);
+    }
+    for (uint32_t m = 0; m < s->mesh_count && m < g->mesh_count; m++)
+        for (uint32_t p = 0; p < s->meshes[m].primitive_count && p < g->prim_counts[m]; p++) {
+            const elm_primitive *pr = &s->meshes[m].primitives[p];
+            elm_gpu_prim *gp = &g->prims[m][p];
+            if (!gp->vao || !pr->tangents || gp->tangent_vbo)
+                continue;
+            elm_gl.BindVertexArray(gp->vao);
+            elm_gl.GenBuffers(1, &gp->tangent_vbo);
+            elm_gl.BindBuffer(GL_ARRAY_BUFFER, gp->tangent_vbo);
+            elm_gl.BufferData(GL_ARRAY_BUFFER, (GLsizeiptr)pr->vertex_count * 4 * (GLsizeiptr)sizeof(float),
+                              pr->tangents, GL_STATIC_DRAW);
+            elm_gl.VertexAttribPointer(5, 4, GL_FLOAT, GL_FALSE, 0, NULL);
+            elm_gl.EnableVertexAttribArray(5);
+            elm_gl.BindVertexArray(0);
+        }
+    GLenum e = elm_gl.GetError();
+    if (e != GL_NO_ERROR) {
+        elm_logf(log, 0, "GL error 0x%x while uploading tangents and material textures (out of memory?)", e);
+        return ELM_ERR_GL;
+    }
     return ELM_OK;
 }
 

@@ -10,6 +10,7 @@
 typedef struct elm_gpu_prim {
     GLuint vao, vbo[5], ebo;    /* attributes 0..4: position, normal, uv0, uv1, colour */
     uint32_t index_count;       /* 0: nothing to draw (no VAO) */
+    GLuint tangent_vbo;         /* attribute 5 (elm_gpu_scene_upload_extras), or 0 */
 } elm_gpu_prim;
 
 /* Which textures a pass samples. */
@@ -23,6 +24,9 @@ typedef struct elm_gpu_scene {
     uint32_t *prim_counts;      /* per mesh */
     elm_gpu_prim **prims;       /* per mesh, per primitive */
     GLuint *textures;           /* per scene texture; 0 = not uploaded */
+    /* elm_gpu_scene_upload_extras: the metallicRoughness, normal and
+     * occlusion textures (linear RGBA8) per scene texture, or NULL */
+    GLuint *linear_textures;
 } elm_gpu_scene;
 
 /* Uploads every primitive and the textures `uses` (ELM_GPU_*) needs, as
@@ -30,6 +34,10 @@ typedef struct elm_gpu_scene {
  * released. On failure everything is released again. */
 elm_status elm_gpu_scene_upload(elm_gpu_scene *g, const elm_scene *s, int uses, const elm_log *log);
 void elm_gpu_scene_release(elm_gpu_scene *g);
+/* What only camera-aware bakes sample, added to an uploaded scene once:
+ * TANGENTs (attribute 5) and the metallicRoughness, normal and occlusion
+ * textures, linear (they are not colours). No-op when already there. */
+elm_status elm_gpu_scene_upload_extras(elm_gpu_scene *g, const elm_scene *s, const elm_log *log);
 
 /* Compiles and links "#version 450 core" + defines + each source. Returns
  * 0 after logging the compiler's message (`what` names the pass). */

@@ -26,6 +26,7 @@
 #include <stdatomic.h>
 #include <float.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -310,6 +311,31 @@ uint64_t elm_map_half_saturated(const elm_map *map, float *out_max)
 
 /* ------------------------------------------------------------ writing */
 
+/* The optional layers of an elm_map (3 floats a texel each, NULL when
+ * absent): channels PREFIX R, G, B, components 4 + 3 L + c of
+ * channel_index. The writer, the reader, the uniform-chunk reuse and the
+ * decoders all go through this table; bit L of elm_map_peek's mask. */
+#define LAYER_COUNT 3
+static const struct {
+    const char *prefix;
+    size_t offset;          /* of the plane pointer in elm_map */
+} LAYERS[LAYER_COUNT] = {
+    { "incident.", offsetof(elm_map, incident) },
+    { "diffuse.", offsetof(elm_map, diffuse) },
+    { "specular.", offsetof(elm_map, specular) },
+};
+#define KEY_WORDS (4 + 3 * LAYER_COUNT)
+
+static float **layer_slot(elm_map *m, int l)
+{
+    return (float **)(void *)((char *)m + LAYERS[l].offset);
+}
+
+static const float *layer_plane(const elm_map *m, int l)
+{
+    return *layer_slot((elm_map *)m, l);
+}
+
 typedef struct chunk_out {
     void *data;
     uint64_t size;
@@ -336,34 +362,39 @@ typedef struct encode_job {
      * compresses to bytes that depend on that value and its height only:
      * the first one's bytes are kept (under state->lock) and copied for
      * the others, which are then not compressed again. */
-    uint32_t uniform_texel[7];  /* RGBA, then the incident layer's RGB (or 0) */
+    uint32_t uniform_texel[KEY_WORDS];  /* RGBA, then each layer's RGB (0 without) */
     int uniform_height;
     void *uniform_data;
     uint64_t uniform_size;
 } encode_job;
 
-/* 1 when every texel of the chunk holds the same RGBA (and, with irows,
- * the same incident RGB); key receives those 7 words (incident 0 without). */
-static int chunk_uniform(const float *rows, const float *irows, size_t texels, uint32_t key[7])
+/* 1 when every texel of the chunk holds the same RGBA (and the same RGB
+ * in each layer present, lrows[L] non-NULL); key receives those words
+ * (0 for absent layers). */
+static int chunk_uniform(const float *rows, const float *const lrows[LAYER_COUNT], size_t texels,
+                         uint32_t key[KEY_WORDS])
 {
-    memset(key, 0, 7 * sizeof *key);
+    memset(key, 0, KEY_WORDS * sizeof *key);
     memcpy(key, rows, 4 * sizeof *key);
     const uint32_t *p = (const uint32_t *)(const void *)rows;
     for (size_t k = 1; k < texels; k++)
         if (p[4 * k] != key[0] || p[4 * k + 1] != key[1] || p[4 * k + 2] != key[2] || p[4 * k + 3] != key[3])
             return 0;
-    if (irows) {
-        memcpy(key + 4, irows, 3 * sizeof *key);
-        const uint32_t *q = (const uint32_t *)(const void *)irows;
+    for (int l = 0; l < LAYER_COUNT; l++) {
+        if (!lrows[l])
+            continue;
+        uint32_t *kl = key + 4 + 3 * l;
+        memcpy(kl, lrows[l], 3 * sizeof *key);
+        const uint32_t *q = (const uint32_t *)(const void *)lrows[l];
         for (size_t k = 1; k < texels; k++)
-            if (q[3 * k] != key[4] || q[3 * k + 1] != key[5] || q[3 * k + 2] != key[6])
+            if (q[3 * k] != kl[0] || q[3 * k + 1] != kl[1] || q[3 * k + 2] != kl[2])
                 return 0;
     }
     return 1;
 }
 
 /* 1: out was filled from the uniform chunk already compressed. */
-static int reuse_uniform(encode_job *job, const uint32_t key[7], int height, chunk_out *out)
+static int reuse_uniform(encode_job *job, const uint32_t key[KEY_WORDS], int height, chunk_out *out)
 {
     int done = 0;
     pthread_mutex_lock(&job->state->lock);
@@ -380,7 +411,7 @@ static int reuse_uniform(encode_job *job, const uint32_t key[7], int height, chu
     return done;
 }
 
-static void keep_uniform(encode_job *job, const uint32_t key[7], int height, const chunk_out *out)
+static void keep_uniform(encode_job *job, const uint32_t key[KEY_WORDS], int height, const chunk_out *out)
 {
     pthread_mutex_lock(&job->state->lock);
     if (!job->uniform_data) {
@@ -410,15 +441,15 @@ static exr_result_t keep_chunk(exr_encode_pipeline_t *pipe)
     return EXR_ERR_SUCCESS;
 }
 
-/* The incident-light layer (elm_map.incident): channels incident.R, .G, .B
- * are components 4, 5, 6 here. */
-#define INCIDENT_LAYER "incident."
-
+/* R, G, B, A: 0..3; layer L's R, G, B: 4 + 3 L + 0..2; else -1. */
 static int channel_index(const char *name)
 {
-    if (name && strncmp(name, INCIDENT_LAYER, sizeof INCIDENT_LAYER - 1) == 0) {
-        int k = channel_index(name + sizeof INCIDENT_LAYER - 1);
-        return k >= 0 && k < 3 ? 4 + k : -1;
+    for (int l = 0; name && l < LAYER_COUNT; l++) {
+        size_t n = strlen(LAYERS[l].prefix);
+        if (strncmp(name, LAYERS[l].prefix, n) == 0) {
+            int k = channel_index(name + n);
+            return k >= 0 && k < 3 ? 4 + 3 * l + k : -1;
+        }
     }
     if (!name || !name[0] || name[1])
         return -1;
@@ -450,8 +481,13 @@ static void *encode_worker(void *arg)
     memset(&pipe, 0, sizeof pipe);
     int started = 0;
     uint16_t *staging = NULL;
-    /* half staging: RGB, then the incident layer's three (if any) */
-    const size_t sc = map->incident ? 6 : 3;
+    /* half staging: RGB, then three per layer present, in table order
+     * (slot[L]: where layer L starts) */
+    size_t sc = 3, slot[LAYER_COUNT];
+    for (int l = 0; l < LAYER_COUNT; l++) {
+        slot[l] = sc;
+        sc += layer_plane(map, l) ? 3 : 0;
+    }
     if (job->half) {
         staging = malloc(w * (size_t)job->lines_per_chunk * sc * sizeof(uint16_t));
         if (!staging) {
@@ -467,9 +503,11 @@ static void *encode_worker(void *arg)
             break;
         const exr_chunk_info_t *ci = &job->cinfo[i];
         const float *rows = map->pixels + (size_t)ci->start_y * w * 4;
-        const float *irows = map->incident ? map->incident + (size_t)ci->start_y * w * 3 : NULL;
-        uint32_t key[7];
-        int uniform = chunk_uniform(rows, irows, w * (size_t)ci->height, key);
+        const float *lrows[LAYER_COUNT];
+        for (int l = 0; l < LAYER_COUNT; l++)
+            lrows[l] = layer_plane(map, l) ? layer_plane(map, l) + (size_t)ci->start_y * w * 3 : NULL;
+        uint32_t key[KEY_WORDS];
+        int uniform = chunk_uniform(rows, lrows, w * (size_t)ci->height, key);
         job->out[i].start_y = ci->start_y;
         if (uniform && reuse_uniform(job, key, ci->height, &job->out[i]))
             continue;
@@ -484,25 +522,27 @@ static void *encode_worker(void *arg)
             for (size_t k = 0; k < n; k++)
                 for (int c = 0; c < 3; c++) {
                     staging[k * sc + (size_t)c] = float_to_half(rows[k * 4 + (size_t)c]);
-                    if (irows)
-                        staging[k * sc + 3 + (size_t)c] = float_to_half(irows[k * 3 + (size_t)c]);
+                    for (int l = 0; l < LAYER_COUNT; l++)
+                        if (lrows[l])
+                            staging[k * sc + slot[l] + (size_t)c] = float_to_half(lrows[l][k * 3 + (size_t)c]);
                 }
         }
         for (int c = 0; c < pipe.channel_count; c++) {
             exr_coding_channel_info_t *ch = &pipe.channels[c];
             int comp = channel_index(ch->channel_name);
-            if (comp < 0 || (comp > 3 && !irows)) {
+            int l = comp > 3 ? (comp - 4) / 3 : -1, lc = comp > 3 ? (comp - 4) % 3 : 0;
+            if (comp < 0 || (l >= 0 && !lrows[l])) {
                 job_fail(job, EXR_ERR_INVALID_ARGUMENT);
                 goto done;
             }
             if (comp != 3 && job->half) {
-                ch->encode_from_ptr = (const uint8_t *)(staging + (comp > 3 ? comp - 1 : comp));
+                ch->encode_from_ptr = (const uint8_t *)(staging + (l >= 0 ? slot[l] + (size_t)lc : (size_t)comp));
                 ch->user_data_type = EXR_PIXEL_HALF;
                 ch->user_bytes_per_element = 2;
                 ch->user_pixel_stride = (int32_t)(sc * 2);
                 ch->user_line_stride = (int32_t)(w * sc * 2);
-            } else if (comp > 3) {
-                ch->encode_from_ptr = (const uint8_t *)(irows + (comp - 4));
+            } else if (l >= 0) {
+                ch->encode_from_ptr = (const uint8_t *)(lrows[l] + lc);
                 ch->user_data_type = EXR_PIXEL_FLOAT;
                 ch->user_bytes_per_element = 4;
                 ch->user_pixel_stride = 3 * 4;
@@ -583,6 +623,11 @@ static elm_status set_attributes(exr_context_t ctx, const elm_meta *meta, exr_st
             for (int j = 0; j < 16; j++)
                 m.m[j] = (float)e->m[j];
             rv = exr_attr_set_m44f(ctx, 0, e->key, &m);
+            break;
+        }
+        case ELM_META_V3D: {
+            exr_attr_v3d_t v = { .x = e->m[0], .y = e->m[1], .z = e->m[2] };
+            rv = exr_attr_set_v3d(ctx, 0, e->key, &v);
             break;
         }
         case ELM_META_CHROMATICITIES: {
@@ -688,10 +733,12 @@ static elm_status exr_encode(exr_state *s, const elm_map *map, const elm_write_d
                 goto out;
             }
         }
-        for (int c = 0; c < 3 && map->incident; c++) {
-            static const char *const inames[3] = {INCIDENT_LAYER "R", INCIDENT_LAYER "G",
-                                                  INCIDENT_LAYER "B"};
-            int r = exr_add_channel(ctx, part, inames[c], half ? EXR_PIXEL_HALF : EXR_PIXEL_FLOAT,
+        for (int c = 0; c < 3 * LAYER_COUNT; c++) {
+            if (!layer_plane(map, c / 3))
+                continue;
+            char lname[32];
+            snprintf(lname, sizeof lname, "%s%c", LAYERS[c / 3].prefix, "RGB"[c % 3]);
+            int r = exr_add_channel(ctx, part, lname, half ? EXR_PIXEL_HALF : EXR_PIXEL_FLOAT,
                                     EXR_PERCEPTUALLY_LOGARITHMIC, 1, 1);
             if (r != EXR_ERR_SUCCESS) {
                 st = io_or(s, r, "cannot add a channel", err, err_size);
@@ -893,6 +940,9 @@ static char *attr_text(const exr_attribute_t *a)
         s[len] = '\0';
         return s;
     }
+    case EXR_ATTR_V3D:
+        n = snprintf(buf, sizeof buf, "%.17g %.17g %.17g", a->v3d->x, a->v3d->y, a->v3d->z);
+        break;
     case EXR_ATTR_M44D:
     case EXR_ATTR_M44F: {
         size_t used = 0;
@@ -962,18 +1012,21 @@ static exr_result_t decode_chunk(decode_job *job, int32_t i, exr_decode_pipeline
     if (rv != EXR_ERR_SUCCESS)
         return rv;
     uint8_t *rows = (uint8_t *)(job->map->pixels + (size_t)(ci.start_y - job->min_y) * job->w * 4);
-    uint8_t *irows = job->map->incident
-                         ? (uint8_t *)(job->map->incident + (size_t)(ci.start_y - job->min_y) * job->w * 3)
-                         : NULL;
+    uint8_t *lrows[LAYER_COUNT];
+    for (int l = 0; l < LAYER_COUNT; l++) {
+        float *pl = layer_plane(job->map, l) ? *layer_slot(job->map, l) : NULL;
+        lrows[l] = pl ? (uint8_t *)(pl + (size_t)(ci.start_y - job->min_y) * job->w * 3) : NULL;
+    }
     for (int c = 0; c < pipe->channel_count; c++) {
         exr_coding_channel_info_t *ch = &pipe->channels[c];
         int k = channel_index(ch->channel_name);
-        if (k < 0 || (k > 3 && !irows)) {
+        int l = k > 3 ? (k - 4) / 3 : -1;
+        if (k < 0 || (l >= 0 && !lrows[l])) {
             ch->decode_to_ptr = NULL;
             continue;
         }
         int n = k > 3 ? 3 : 4;
-        ch->decode_to_ptr = k > 3 ? irows + (size_t)(k - 4) * 4 : rows + (size_t)k * 4;
+        ch->decode_to_ptr = l >= 0 ? lrows[l] + (size_t)((k - 4) % 3) * 4 : rows + (size_t)k * 4;
         ch->user_data_type = EXR_PIXEL_FLOAT;
         ch->user_bytes_per_element = 4;
         ch->user_pixel_stride = 4 * n;
@@ -1110,7 +1163,7 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
         st = ELM_ERR_PARSE;
         goto out;
     }
-    int have[7] = {0, 0, 0, 0, 0, 0, 0};
+    int have[KEY_WORDS] = {0};
     for (int c = 0; c < chl->num_channels; c++) {
         const exr_attr_chlist_entry_t *e = &chl->entries[c];
         int k = channel_index(e->name.str);
@@ -1137,13 +1190,19 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
             goto out;
         }
 
-    /* The incident layer is read when all three channels are there (a
-     * file with only some of them is still a valid map without it). */
-    int with_incident = have[4] && have[5] && have[6];
-    /* ... and when it fits the memory budget beside RGBA (else the map is
-     * read as one without it: RGB alone is a complete light channel). */
-    if (bytes / 4 * 3 > limits->max_memory_bytes - bytes || bytes / 4 * 7 > SIZE_MAX)
-        with_incident = 0;
+    /* A layer is read when all three of its channels are there (a file
+     * with only some of them is still a valid map without it), and when
+     * it fits the memory budget beside RGBA and the layers before it
+     * (else the map is read without it: RGB alone is a complete light
+     * channel). */
+    int with_layer[LAYER_COUNT];
+    uint64_t held = bytes;
+    for (int l = 0; l < LAYER_COUNT; l++) {
+        with_layer[l] = have[4 + 3 * l] && have[5 + 3 * l] && have[6 + 3 * l] &&
+                        bytes / 4 * 3 <= limits->max_memory_bytes - held && held + bytes / 4 * 3 <= SIZE_MAX;
+        if (with_layer[l])
+            held += bytes / 4 * 3;
+    }
     map = calloc(1, sizeof *map);
     if (!map) {
         snprintf(err, err_size, "%s: out of memory", path);
@@ -1190,9 +1249,11 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
     /* Pixels only once the header is known to be an ELM's: a small file
      * declaring a large image is refused before anything is decoded. */
     map->pixels = elm_big_alloc((size_t)bytes);
-    if (map->pixels && with_incident)
-        map->incident = malloc((size_t)(bytes / 4 * 3));
-    if (!map->pixels || (with_incident && !map->incident)) {
+    int layers_ok = 1;
+    for (int l = 0; l < LAYER_COUNT && map->pixels; l++)
+        if (with_layer[l] && !(*layer_slot(map, l) = malloc((size_t)(bytes / 4 * 3))))
+            layers_ok = 0;
+    if (!map->pixels || !layers_ok) {
         snprintf(err, err_size, "%s: out of memory for %ux%u pixels", path, (unsigned)w,
                  (unsigned)h);
         st = ELM_ERR_OUT_OF_MEMORY;
@@ -1252,7 +1313,8 @@ out:
     free(values);
     if (st != ELM_OK && map) {
         elm_big_free(map->pixels);
-        free(map->incident);
+        for (int l = 0; l < LAYER_COUNT; l++)
+            free(*layer_slot(map, l));
         free(map);
         map = NULL;
     }
@@ -1277,7 +1339,7 @@ static void copy_attr_string(exr_context_t ctx, const char *name, char *out, siz
 }
 
 elm_status elm_exr_peek(int fd, uint64_t file_size, elm_out_format *out_format, char *digest, size_t digest_size,
-                        char *software, size_t software_size, int *out_incident)
+                        char *software, size_t software_size, int *out_layers)
 {
     exr_state s;
     state_init(&s);
@@ -1299,8 +1361,8 @@ elm_status elm_exr_peek(int fd, uint64_t file_size, elm_out_format *out_format, 
         for (int c = 0; c < chl->num_channels; c++) {
             if (chl->entries[c].name.length == 1 && chl->entries[c].name.str[0] == 'R')
                 *out_format = chl->entries[c].pixel_type == EXR_PIXEL_FLOAT ? ELM_FORMAT_EXR_FLOAT : ELM_FORMAT_EXR;
-            if (strcmp(chl->entries[c].name.str, "incident.R") == 0)
-                *out_incident = 1;
+            if (channel_index(chl->entries[c].name.str) >= 4 && (channel_index(chl->entries[c].name.str) - 4) % 3 == 0)
+                *out_layers |= 1 << ((channel_index(chl->entries[c].name.str) - 4) / 3);
         }
         copy_attr_string(ctx, "elm:inputDigest", digest, digest_size);
         copy_attr_string(ctx, "elm:software", software, software_size);

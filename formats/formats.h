@@ -185,11 +185,15 @@ elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **ou
                         char *err, size_t err_size);
 /* What the ELM at path was baked from, from its header alone: the format
  * (EXR vs EXR_FLOAT by the R channel, PNG8/PNG16 by bit depth),
- * elm:inputDigest and elm:software ("" when absent), and whether the map
- * has the incident layer (*out_incident: 1 or 0; PNG maps never have it). ELM_ERR_IO: no such
- * file; ELM_ERR_PARSE: not an EXR/PNG (or not a regular file). */
+ * elm:inputDigest and elm:software ("" when absent), and which optional
+ * layers the map has (*out_layers: ELM_LAYER_* bits; PNG maps have none).
+ * ELM_ERR_IO: no such file; ELM_ERR_PARSE: not an EXR/PNG (or not a
+ * regular file). */
+#define ELM_LAYER_INCIDENT 1    /* incident.R/G/B: elm_map.incident */
+#define ELM_LAYER_DIFFUSE 2     /* diffuse.R/G/B: elm_map.diffuse */
+#define ELM_LAYER_SPECULAR 4    /* specular.R/G/B: elm_map.specular */
 elm_status elm_map_peek(const char *path, elm_out_format *out_format, char *digest, size_t digest_size,
-                        char *software, size_t software_size, int *out_incident);
+                        char *software, size_t software_size, int *out_layers);
 /* Threads elm_map_read decodes an EXR's chunks on (process-wide; default
  * 1). The pixels do not depend on it. */
 void elm_map_set_read_threads(int threads);

@@ -110,6 +110,10 @@ void elm_digest_compute(const elm_scene *s, const elm_light *l, const elm_bake_p
     h = gltf_fnv1a(h, &p->bias_absolute, sizeof p->bias_absolute);
     h = gltf_fnv1a(h, p->ambient, sizeof p->ambient);
     h = gltf_fnv1a(h, &p->depth_bits, sizeof p->depth_bits);
+    if (p->camera.model != ELM_MODEL_LAMBERT) {     /* view-independent digests stay as they were */
+        h = gltf_fnv1a(h, &p->camera.model, sizeof p->camera.model);
+        h = gltf_fnv1a(h, p->camera.position, sizeof p->camera.position);
+    }
     snprintf(out, 17, "%016llx", (unsigned long long)h);
 }
 
@@ -145,6 +149,7 @@ int elm_digest_check(const elm_scene *s, const elm_light_def *defs, const elm_ma
     p.bias_constant = map->bias_constant;
     p.bias_slope = map->bias_slope;
     p.bias_absolute = map->bias_absolute;
+    p.camera = map->camera;
     const double nears[2] = { 0.0, map->near_plane }, fars[2] = { 0.0, map->far_plane };
     const uint32_t bits[3] = { 32, 16, 8 };
     for (int a = 0; a < (defs ? 2 : 1); a++) {

@@ -25,6 +25,9 @@ static const char INCIDENT[] =
     "F(d) * incident + ambient), F = glTF range window / d^2 (elm:range, 0 = infinite; "
     "directional: F = 1)";
 
+/* elm:model, by elm_shading_model */
+static const char *const MODELS[3] = { "lambert", "gltf-metallic-roughness", "paper-blinn-phong" };
+
 uint64_t elm_meta_pixel_bytes(uint32_t width, uint32_t height)
 {
     uint64_t n = (uint64_t)width * (uint64_t)height;
@@ -161,6 +164,22 @@ elm_status elm_meta_build(const elm_map *map, const elm_write_desc *desc,
     add_string(out, "elm:colorSpace", COLOR_SPACE, 0);
     add_string(out, "elm:inputDigest", desc->digest, 0);
     add_string(out, "elm:software", desc->software, 0);
+    {
+        int model = map->camera.model >= 0 && map->camera.model <= ELM_MODEL_PAPER ? (int)map->camera.model : 0;
+        add_string(out, "elm:model", MODELS[model], 0);
+        add_int(out, "elm:viewDependent", model != ELM_MODEL_LAMBERT, 0);
+        if (model != ELM_MODEL_LAMBERT) {
+            if (!all_finite(map->camera.position, 3) || !all_finite(map->camera.view, 16) ||
+                !all_finite(map->camera.proj, 16)) {
+                snprintf(err, err_size, "map: the camera is not finite");
+                return ELM_ERR_INVALID_ARGUMENT;
+            }
+            add_string(out, "elm:cameraName", map->camera.name, 0);
+            memcpy(add(out, "elm:cameraPosition", ELM_META_V3D, 0)->m, map->camera.position, 3 * sizeof(double));
+            add_matrix(out, "elm:cameraView", ELM_META_M44D, map->camera.view, 0);
+            add_matrix(out, "elm:cameraProj", ELM_META_M44D, map->camera.proj, 0);
+        }
+    }
     if (desc->pipeline) {
         add_string(out, "elm:pipeline", desc->pipeline, 0);
         add_double(out, "elm:glScale", desc->gl_scale, 0);
@@ -204,12 +223,13 @@ int elm_meta_value_text(const elm_meta_entry *e, char *buf, size_t size)
         break;
     case ELM_META_M44D:
     case ELM_META_M44F:
+    case ELM_META_V3D:
     case ELM_META_CHROMATICITIES: {
-        int count = e->type == ELM_META_CHROMATICITIES ? 8 : 16;
+        int count = e->type == ELM_META_CHROMATICITIES ? 8 : e->type == ELM_META_V3D ? 3 : 16;
         for (int k = 0; k < count; k++) {
             if (used >= size)
                 return -1;
-            if (e->type == ELM_META_M44D)
+            if (e->type == ELM_META_M44D || e->type == ELM_META_V3D)
                 n = snprintf(buf + used, size - used, k ? " %.17g" : "%.17g", e->m[k]);
             else
                 n = snprintf(buf + used, size - used, k ? " %.9g" : "%.9g", (double)(float)e->m[k]);
@@ -309,15 +329,15 @@ static elm_status get_int(const char *path, const char *const *keys,
     return ELM_OK;
 }
 
-static elm_status get_matrix(const char *path, const char *const *keys,
+static elm_status get_vector(const char *path, const char *const *keys,
                              const char *const *values, size_t count, const char *key,
-                             double out[16], char *err, size_t err_size)
+                             double *out, int n, char *err, size_t err_size)
 {
     const char *v = find(keys, values, count, key);
     if (!v)
         return missing(path, key, err, err_size);
     const char *p = v;
-    for (int k = 0; k < 16; k++)
+    for (int k = 0; k < n; k++)
         if (!parse_double_at(&p, &out[k]) || !isfinite(out[k]))
             return bad(path, key, v, err, err_size);
     if (!at_end(p))
@@ -370,8 +390,8 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
         return bad(path, "elm:layout", layout, err, err_size);
     }
 
-    if ((st = get_matrix(path, keys, values, count, "elm:view", map->view, err, err_size)) ||
-        (st = get_matrix(path, keys, values, count, "elm:proj", map->proj, err, err_size)) ||
+    if ((st = get_vector(path, keys, values, count, "elm:view", map->view, 16, err, err_size)) ||
+        (st = get_vector(path, keys, values, count, "elm:proj", map->proj, 16, err, err_size)) ||
         (st = get_double(path, keys, values, count, "elm:near", &map->near_plane, err, err_size)) ||
         (st = get_double(path, keys, values, count, "elm:far", &map->far_plane, err, err_size)) ||
         (st = get_double(path, keys, values, count, "elm:biasConstant", &map->bias_constant,
@@ -449,6 +469,31 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
         return st;
     if (map->light_range < 0)
         return bad(path, "elm:range", find(keys, values, count, "elm:range"), err, err_size);
+
+    /* The shading model (absent: lambert, as every map before it) and,
+     * for a view-dependent map, its camera. */
+    memset(&map->camera, 0, sizeof map->camera);
+    const char *model = find(keys, values, count, "elm:model");
+    if (model) {
+        int m = -1;
+        for (int k = 0; k < 3; k++)
+            if (strcmp(model, MODELS[k]) == 0)
+                m = k;
+        if (m < 0) {
+            snprintf(err, err_size, "%s: metadata elm:model: unknown model '%.64s' (lambert, "
+                     "gltf-metallic-roughness, paper-blinn-phong)", path, model);
+            return ELM_ERR_UNSUPPORTED;
+        }
+        map->camera.model = (elm_shading_model)m;
+    }
+    if (map->camera.model != ELM_MODEL_LAMBERT) {
+        if ((st = get_vector(path, keys, values, count, "elm:cameraPosition", map->camera.position, 3, err,
+                             err_size)) ||
+            (st = get_vector(path, keys, values, count, "elm:cameraView", map->camera.view, 16, err, err_size)) ||
+            (st = get_vector(path, keys, values, count, "elm:cameraProj", map->camera.proj, 16, err, err_size)))
+            return st;
+        copy_string(map->camera.name, sizeof map->camera.name, find(keys, values, count, "elm:cameraName"));
+    }
 
     copy_string(info->light_name, sizeof info->light_name,
                 find(keys, values, count, "elm:lightName"));

@@ -30,7 +30,8 @@ typedef enum elm_meta_type {
     ELM_META_STRING,
     ELM_META_M44D,          /* 16 doubles in elm's column-major order */
     ELM_META_M44F,          /* 16 floats in elm's column-major order */
-    ELM_META_CHROMATICITIES /* 8 floats: rx ry gx gy bx by wx wy */
+    ELM_META_CHROMATICITIES, /* 8 floats: rx ry gx gy bx by wx wy */
+    ELM_META_V3D            /* 3 doubles (m[0..2]) */
 } elm_meta_type;
 
 /* Entry flags. */
@@ -107,9 +108,9 @@ elm_status elm_exr_write_fd(int fd, const elm_map *map, const elm_write_desc *de
                             const elm_meta *meta, char *err, size_t err_size);
 /* The output format (EXR or EXR_FLOAT, by the R channel), elm:inputDigest
  * and elm:software of the EXR at fd, from its header alone (peek.c);
- * *out_incident = 1 when it has the incident layer. */
+ * *out_layers: the ELM_LAYER_* bits of the layers it has. */
 elm_status elm_exr_peek(int fd, uint64_t file_size, elm_out_format *out_format, char *digest, size_t digest_size,
-                        char *software, size_t software_size, int *out_incident);
+                        char *software, size_t software_size, int *out_layers);
 /* Encodes an EXR into a malloc'ed buffer. */
 elm_status elm_exr_write_mem(const elm_map *map, const elm_write_desc *desc,
                              const elm_meta *meta, void **out_data, size_t *out_size,

@@ -60,10 +60,10 @@ out:
 }
 
 elm_status elm_map_peek(const char *path, elm_out_format *out_format, char *digest, size_t digest_size,
-                        char *software, size_t software_size, int *out_incident)
+                        char *software, size_t software_size, int *out_layers)
 {
     digest[0] = software[0] = 0;
-    *out_incident = 0;
+    *out_layers = 0;
     *out_format = ELM_FORMAT_DEFAULT;
     int fd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK);
     if (fd < 0)
@@ -74,7 +74,7 @@ elm_status elm_map_peek(const char *path, elm_out_format *out_format, char *dige
     if (fstat(fd, &sb) == 0 && S_ISREG(sb.st_mode) && pread(fd, magic, 8, 0) == 8) {
         static const unsigned char png[8] = { 0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n' };
         if (memcmp(magic, "\x76\x2f\x31\x01", 4) == 0)
-            st = elm_exr_peek(fd, (uint64_t)sb.st_size, out_format, digest, digest_size, software, software_size, out_incident);
+            st = elm_exr_peek(fd, (uint64_t)sb.st_size, out_format, digest, digest_size, software, software_size, out_layers);
         else if (memcmp(magic, png, 8) == 0)
             st = png_peek(fd, (uint64_t)sb.st_size, out_format, digest, digest_size, software, software_size);
     }

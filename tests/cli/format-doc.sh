@@ -30,7 +30,18 @@ done
 expect_rc 0 "$BAKE" -q --size 8 --light Spot --pipeline paper --format png8 -o "$T/paper.png" samples/room.gltf
 strings "$T/paper.png" | grep -o 'tEXtelm:[A-Za-z]*' | sed 's/^tEXt//' >"$T/paperkeys"
 check "a paper map has elm:pipeline" grep -qx 'elm:pipeline' "$T/paperkeys"
-cat "$T/exr" "$T/png" "$T/paperkeys" | sort -u >"$T/written"
+# the keys only view-dependent (camera-aware) maps write
+expect_rc 0 "$BAKE" -q --size 8 --light Spot --camera Main -o "$T/vd.exr" samples/room.gltf
+expect_rc 0 "$BAKE" -q --size 8 --light Spot --camera Main --format png8 -o "$T/vd.png" samples/room.gltf
+exrheader "$T/vd.exr" | sed -n 's/^\([A-Za-z:]*\) (type .*/\1/p' | grep '^elm:' >"$T/vdexr"
+strings "$T/vd.png" | grep -o 'tEXtelm:[A-Za-z]*' | sed 's/^tEXt//' >"$T/vdpng"
+check "a view-dependent map has elm:cameraPosition" grep -qx 'elm:cameraPosition' "$T/vdexr"
+for k in $(cat "$T/vdexr" "$T/vdpng" | sort -u); do
+    check "key $k, written by elm-bake --camera, is documented in elm(5)" grep -qx -- "$k" "$T/doc"
+done
+doc_keys | grep -xF -f "$T/vdpng" >"$T/vd-order"
+check "elm(5) lists a view-dependent PNG's keys in file order" cmp -s "$T/vd-order" "$T/vdpng"
+cat "$T/exr" "$T/png" "$T/paperkeys" "$T/vdexr" "$T/vdpng" | sort -u >"$T/written"
 for k in $(cat "$T/doc"); do
     check "key $k, documented in elm(5), is written by elm-bake" grep -qx -- "$k" "$T/written"
 done
