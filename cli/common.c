@@ -754,6 +754,7 @@ int cli_views_resolve(const elm_scene *scene, const char *scene_path, const cli_
         }
         for (int r = 0; r < 3; r++)
             vj->position[r] = cam->world[12 + r];
+        vj->orthographic = cam->orthographic;
         if (adjusted)
             cli_warn("note: camera \"%s\": the image's aspect %ux%u differs from the camera's %.6g: "
                      "kept the vertical %s, the horizontal one follows the image",

@@ -164,6 +164,7 @@ typedef struct cli_view {
     uint32_t width, height;
     double view[16], proj[16];
     double position[3];         /* world */
+    int orthographic;
 } cli_view;
 /* The views of v (checked): --eye one, --camera all every placed camera
  * (cli_camera_find's message when there are none), else the one

@@ -556,6 +556,29 @@ int main(int argc, char **argv)
             rc = EXIT_INPUT;
             goto done;
         }
+        /* The specular is for a point of view: an orthographic camera has
+         * none (skipped by --camera all, refused when chosen). */
+        int kept = 0;
+        for (int v = 0; v < nviews; v++) {
+            if (!views[v].orthographic) {
+                views[kept++] = views[v];
+                continue;
+            }
+            if (!cli_view_all(&vo)) {
+                cli_error("%s: camera \"%s\" is orthographic: a camera-aware bake needs a perspective camera (its "
+                          "position is where the specular is seen from)", scene_path, views[v].name);
+                rc = EXIT_INPUT;
+                goto done;
+            }
+            cli_warn("note: %s: camera \"%s\" is orthographic: --camera all bakes no maps for it", scene_path,
+                     views[v].name);
+        }
+        nviews = kept;
+        if (!nviews) {
+            cli_error("%s: no perspective camera to bake for", scene_path);
+            rc = EXIT_INPUT;
+            goto done;
+        }
     }
 
     /* ---- jobs: which lights (times which cameras), with which settings, to which files ---- */
@@ -929,6 +952,9 @@ int main(int argc, char **argv)
         elm_map_destroy(map);
     }
     cli_meter_end();
+    if (nviews > 1)
+        cli_info("%d cameras: each light's map rendered in full per camera (its shadow channel, the same for every "
+                 "camera, is not shared)", nviews);
     t_lights = cli_now() - t_lights;
     t_commit = cli_now();
     /* Everything baked: make the outputs (and the depfile) appear, all

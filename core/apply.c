@@ -459,6 +459,7 @@ typedef struct hit {
     double rgb[3];
     double inc[3];              /* incident layer, weighted as rgb (if any) */
     double spec[3];             /* specular layer, weighted as rgb (if any) */
+    double full_spec[3];        /* the specular layer at lit = 1 (with has_full) */
     double lit;                 /* lit fraction */
     double seen;                /* lit fraction that has a light channel */
     double ndl;                 /* N.L of the shading normal (if has_ndl) */
@@ -577,6 +578,7 @@ static void finish(const acc *a, hit *out)
     for (int c = 0; c < 3; c++) {
         out->rgb[c] = a->rgb[c] * k;
         out->spec[c] = a->spec[c] * k;
+        out->full_spec[c] = a->w_rgb > 0 ? a->spec[c] / a->w_rgb : 0.0;
         out->full[c] = a->w_rgb > 0 ? a->rgb[c] / a->w_rgb : 0.0;
         out->inc[c] = a->inc[c] * ki;
         out->full_inc[c] = a->w_inc > 0 ? a->inc[c] / a->w_inc : 0.0;
@@ -1014,7 +1016,8 @@ static void edge_note(shade_job *jb, const map_ref *r, const recv *rv, int x, in
     for (int k = 0; k < 3; k++) {
         e->old[k] = (float)contrib[k];
         if (inc_k)
-            e->full[k] = wide.has_full_inc ? (float)(inc_k[k] * wide.full_inc[k] + alb[k] * r->ambient[k]) : 0.0f;
+            e->full[k] = wide.has_full_inc ? (float)(inc_k[k] * wide.full_inc[k] + alb[k] * r->ambient[k] +
+                                                     wide.full_spec[k]) : 0.0f;
         else
             e->full[k] = wide.has_full ? (float)wide.full[k] : 0.0f;
     }

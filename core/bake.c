@@ -305,6 +305,12 @@ static program *get_program(elm_context *c, int variant)
     if (!id)
         return NULL;
     p->id = id;
+    elm_logf(&c->log, 3, "bake: shader variant %s%s%s%s%s%s compiled (used from now on by the draws that need it)",
+             variant & VAR_VIEW ? (variant & VAR_DIRECTIONAL ? "camera-aware directional" : "camera-aware")
+                                : (variant & VAR_DIRECTIONAL ? "Lambert directional" : "Lambert"),
+             variant & VAR_TEX ? " +base colour texture" : "", variant & VAR_MASK ? " +alpha mask" : "",
+             variant & VAR_MR ? " +metallicRoughness texture" : "", variant & VAR_NRM ? " +normal map" : "",
+             variant & VAR_OCC ? " +occlusion texture" : "");
 #define LOC(name) p->name = elm_gl.GetUniformLocation(id, #name)
     LOC(u_mvp); LOC(u_mv); LOC(u_nmat); LOC(u_light_rgb); LOC(u_ambient); LOC(u_spot_dir);
     LOC(u_spot_scale); LOC(u_spot_offset); LOC(u_spot); LOC(u_range); LOC(u_base_color);

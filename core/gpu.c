@@ -168,20 +168,25 @@ elm_status elm_gpu_scene_upload_extras(elm_gpu_scene *g, const elm_scene *s, con
     if (!g->linear_textures)
         return ELM_ERR_OUT_OF_MEMORY;
     elm_gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    uint32_t ntex = 0, ntan = 0, nprim = 0;
     for (uint32_t i = 0; i < s->material_count; i++) {
         const elm_material *m = &s->materials[i];
         const int32_t refs[3] = { m->metallic_roughness_texture.texture, m->normal_texture.texture,
                                   m->occlusion_texture.texture };
         for (int k = 0; k < 3; k++)
-            if (refs[k] >= 0 && (uint32_t)refs[k] < s->texture_count && !g->linear_textures[refs[k]])
+            if (refs[k] >= 0 && (uint32_t)refs[k] < s->texture_count && !g->linear_textures[refs[k]]) {
                 upload_texture(s, (uint32_t)refs[k], &g->linear_textures[refs[k]], GL_RGBA8);
+                ntex++;
+            }
     }
     for (uint32_t m = 0; m < s->mesh_count && m < g->mesh_count; m++)
         for (uint32_t p = 0; p < s->meshes[m].primitive_count && p < g->prim_counts[m]; p++) {
             const elm_primitive *pr = &s->meshes[m].primitives[p];
             elm_gpu_prim *gp = &g->prims[m][p];
+            nprim += gp->vao != 0;
             if (!gp->vao || !pr->tangents || gp->tangent_vbo)
                 continue;
+            ntan++;
             elm_gl.BindVertexArray(gp->vao);
             elm_gl.GenBuffers(1, &gp->tangent_vbo);
             elm_gl.BindBuffer(GL_ARRAY_BUFFER, gp->tangent_vbo);
@@ -196,6 +201,9 @@ elm_status elm_gpu_scene_upload_extras(elm_gpu_scene *g, const elm_scene *s, con
         elm_logf(log, 0, "GL error 0x%x while uploading tangents and material textures (out of memory?)", e);
         return ELM_ERR_GL;
     }
+    elm_logf(log, 3, "camera-aware bakes: uploaded %u metallicRoughness/normal/occlusion texture%s and the "
+             "TANGENTs of %u of %u primitives (once; view-independent bakes upload neither)", ntex, ntex == 1 ? "" : "s",
+             ntan, nprim);
     return ELM_OK;
 }
 

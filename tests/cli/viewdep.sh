@@ -66,14 +66,16 @@ doc = {
   "meshes": [{"name": "floor", "primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1}, "indices": 2, "material": 0}]},
              {"name": "ball", "primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1}, "indices": 3, "material": 1}]}],
   "cameras": [{"name": "Front", "type": "perspective", "perspective": {"yfov": 0.8, "aspectRatio": 1.0, "znear": 0.1}},
-              {"name": "Side", "type": "perspective", "perspective": {"yfov": 0.8, "aspectRatio": 1.0, "znear": 0.1}}],
+              {"name": "Side", "type": "perspective", "perspective": {"yfov": 0.8, "aspectRatio": 1.0, "znear": 0.1}},
+              {"name": "Top", "type": "orthographic", "orthographic": {"xmag": 3, "ymag": 3, "znear": 0.1, "zfar": 20}}],
   "nodes": [{"mesh": 0}, {"mesh": 1},
             {"name": "front", "camera": 0, "translation": [0, 2, 4], "rotation": look((0, 2, 4), (0, 0.3, 0))},
             {"name": "side", "camera": 1, "translation": [4, 1.5, 0.5], "rotation": look((4, 1.5, 0.5), (0, 0.3, 0))},
+            {"name": "top", "camera": 2, "translation": [0, 6, 0], "rotation": [-0.7071068, 0, 0, 0.7071068]},
             {"name": "spot", "translation": [-1, 3, 1], "rotation": look((-1, 3, 1), (0, 0, 0)),
              "extensions": {"KHR_lights_punctual": {"light": 0}}},
             {"name": "bulb", "translation": [1.5, 2, -1], "extensions": {"KHR_lights_punctual": {"light": 1}}}],
-  "scenes": [{"nodes": [0, 1, 2, 3, 4, 5]}], "scene": 0}
+  "scenes": [{"nodes": [0, 1, 2, 3, 4, 5, 6]}], "scene": 0}
 json.dump(doc, open(sys.argv[1], "w"))
 EOF
 S="$T/scene.gltf"
@@ -89,8 +91,9 @@ check "view-independent: elm:viewDependent 0" sh -c "exrheader '$T/vi/Spot.exr' 
 check "view-independent: no specular layer" [ "$(chan "$T/vi/Spot.exr" specular.R)" -eq 0 ]
 check "view-independent: no camera key" sh -c "! exrheader '$T/vi/Spot.exr' | grep -q elm:camera"
 
-# ---- --camera all: one map per light and camera, LIGHT.CAMERA.exr ----
-expect_rc 0 "$BAKE" -q --size 64 --camera all -o "$T/all" "$S"
+# ---- --camera all: one map per light and perspective camera, LIGHT.CAMERA.exr ----
+expect_rc 0 "$BAKE" --size 64 --camera all -o "$T/all" "$S"
+expect_err 'camera "Top" is orthographic: --camera all bakes no maps for it'
 for f in Spot.Front Spot.Side Bulb.Front Bulb.Side; do
     check "--camera all wrote $f.exr" [ -f "$T/all/$f.exr" ]
 done
@@ -147,6 +150,9 @@ check "a view-dependent PNG records the camera position" sh -c "tr '\\000' ' ' <
 expect_rc 3 "$BAKE" -q --size 64 --camera Nope -o "$T/bad" "$S"
 expect_err "Nope"
 check "no camera: nothing written" [ ! -e "$T/bad" ] || [ -z "$(ls "$T/bad")" ]
+expect_rc 3 "$BAKE" -q --size 64 --camera Top -o "$T/bad" "$S"
+expect_err "orthographic"
+check "an orthographic camera: nothing written" [ ! -e "$T/bad" ] || [ -z "$(ls "$T/bad")" ]
 expect_rc 2 "$BAKE" -q --size 64 --specular gltf -o "$T/bad2" "$S"
 expect_err "--specular needs a camera"
 expect_rc 2 "$BAKE" -q --size 64 --specular phong --camera 0 -o "$T/bad2" "$S"
@@ -173,7 +179,7 @@ expect_rc 0 "$APPLY" -q --eye 3,3,3 --target 0,0,0 --size 64 -o "$T/eyeimg.exr" 
 
 # ---- --camera all pairs maps and cameras; masks as the view-independent bake's ----
 expect_rc 0 "$APPLY" -v --camera all --size 64 --masks "$T/masks" -o "$T/img.exr" "$S" "$T"/all/*.exr
-check "--camera all: one image per camera" [ -s "$T/img-Front.exr" ] && [ -s "$T/img-Side.exr" ]
+check "--camera all: one image per camera" [ -s "$T/img-Front.exr" ] && [ -s "$T/img-Side.exr" ] && [ -s "$T/img-Top.exr" ]
 expect_err "2 of 4 maps are for it"
 expect_rc 0 "$APPLY" -q --camera all --size 64 --masks "$T/masks_vi" -o "$T/imgvi.exr" "$S" "$T/vi/Spot.exr" "$T/vi/Bulb.exr"
 # maps in glob order Bulb.Front Bulb.Side Spot.Front Spot.Side: masks Bulb, Bulb-2, Spot, Spot-2
