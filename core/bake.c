@@ -254,7 +254,7 @@ static const char *fs_src =
     "    vec3 h = normalize(lv + v);\n"
     "    float nh = max(dot(ns, h), 0.0), vh = max(dot(v, h), 0.0);\n"
     "    vec3 diff, spec = vec3(0.0);\n"
-    "    float a = rough * rough, a2 = max(a * a, 1e-7);\n"
+    "    float a = max(rough * rough, 0.001), a2 = a * a;   // as elm-ref: alpha >= 0.001\n"
     "    if (u_model == 2) {\n"
     "        // the paper: Lambert + energy-normalised Blinn-Phong, F0 0.04\n"
     "        float sh = clamp(2.0 / a2 - 2.0, 1.0, 1e4);\n"
