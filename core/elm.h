@@ -439,6 +439,35 @@ double elm_spot_falloff(double cos_angle, double inner_cone, double outer_cone);
 /* The shadow channel encoding: (far - bias - z) / (far - near). */
 double elm_depth_encode(double z, double near_plane, double far_plane, double bias);
 
+/* --------------------------------------------------------- the material */
+/* The glTF 2.0 metallic-roughness BRDF (the specification's Appendix B),
+ * f = mix(dielectric, metal, metallic) with
+ *   alpha = roughness^2 (roughness clamped to 0..1, alpha to at least
+ *           ELM_BRDF_MIN_ALPHA so that a mirror's highlight stays finite),
+ *   H = normalize(L + V), w = (1 - |V.H|)^5,
+ *   D   = alpha^2 / (pi ((N.H)^2 (alpha^2 - 1) + 1)^2)           (GGX),
+ *   Vis = 0.5 / (N.L sqrt((N.V)^2 (1 - alpha^2) + alpha^2)
+ *              + N.V sqrt((N.L)^2 (1 - alpha^2) + alpha^2))
+ *         (the height-correlated Smith form, not Appendix B's separable
+ *         G1 G1 / (4 N.L N.V), which is a few % away at grazing angles),
+ *   dielectric = (1 - F) c / pi + F Vis D, F = 0.04 + 0.96 w (ior 1.5),
+ *   metal      = Vis D (c + (1 - c) w),
+ * c = base colour (linear RGB). elm_brdf_gltf writes f split into
+ *   out_diffuse  = (1 - metallic) (1 - F) c / pi,
+ *   out_specular = (1 - metallic) F Vis D + metallic Vis D (c + (1 - c) w)
+ * (1/sr, RGB; their sum is f). n, v (towards the eye), l (towards the
+ * light) are unit vectors. The radiance of a point lit by one light is
+ * (out_diffuse + out_specular) * color * intensity * spot * window * N.L.
+ * N.V is clamped to 0..1. Returns 0, with both parts 0, when N.L <= 0
+ * (or v = -l), else 1. */
+#define ELM_BRDF_MIN_ALPHA 1e-3
+int elm_brdf_gltf(const double n[3], const double v[3], const double l[3], const double base_color[3],
+                  double metallic, double roughness, double out_diffuse[3], double out_specular[3]);
+/* The two factors of the specular lobe, as elm_brdf_gltf uses them (no
+ * clamping here): GGX D(N.H) and the height-correlated Smith Vis. */
+double elm_brdf_ggx_d(double n_dot_h, double alpha);
+double elm_brdf_smith_vis(double n_dot_l, double n_dot_v, double alpha);
+
 /* ------------------------------------------------------- the final pass */
 /* The paper's final pass: the scene rendered from a camera, every ELM
  * projected onto what the camera sees. For each pixel and each map:
