@@ -466,6 +466,7 @@ int main(int argc, char **argv)
     gd.scene_index = scene_index;
     gd.log = log;
     gd.asset_root = asset_root;
+    gd.skip_textures = ELM_GLTF_SKIP_PBR;   /* the final pass samples base colour and emissive */
     elm_limits user_limits = limits;    /* before defaults: what --limit set */
     elm_limits_resolve(&limits);
     gd.limits = limits;

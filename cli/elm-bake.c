@@ -429,9 +429,10 @@ int main(int argc, char **argv)
     /* ---- load ---- */
     double t_load = cli_now();
     double t_decode = 0.0;
-    /* A bake samples base colour only; --list-lights samples nothing. */
+    /* A bake samples base colour only (view-independent: Lambert, none of
+     * the glTF BRDF's textures); --list-lights samples nothing. */
     elm_gltf_desc gd = { scene_path, scene_index, { 0 }, log, &t_decode, NULL, 0, asset_root, NULL, NULL,
-                         ELM_GLTF_SKIP_EMISSIVE | (list ? ELM_GLTF_SKIP_BASE_COLOR : 0u) };
+                         ELM_GLTF_SKIP_EMISSIVE | ELM_GLTF_SKIP_PBR | (list ? ELM_GLTF_SKIP_BASE_COLOR : 0u) };
     elm_limits_resolve(&limits);
     gd.limits = limits;
     cli_paths deps = { NULL, 0, 0, 0 }, targets = { NULL, 0, 0, 0 };

@@ -5,12 +5,7 @@
  * it; the GL shaders are to be held to it by tests. Double precision. */
 #include <math.h>
 
-#include "elm.h"
-
-static double dot3(const double a[3], const double b[3])
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
+#include "internal.h"
 
 double elm_brdf_ggx_d(double n_dot_h, double alpha)
 {
@@ -33,19 +28,19 @@ int elm_brdf_gltf(const double n[3], const double v[3], const double l[3], const
 {
     for (int k = 0; k < 3; k++)
         out_diffuse[k] = out_specular[k] = 0.0;
-    double nl = dot3(n, l);
+    double nl = elm_dot3(n, l);
     if (!(nl > 0.0))
         return 0;
-    double nv = dot3(n, v);
+    double nv = elm_dot3(n, v);
     nv = nv > 0.0 ? (nv < 1.0 ? nv : 1.0) : 0.0;
     nl = nl < 1.0 ? nl : 1.0;
     double h[3] = { l[0] + v[0], l[1] + v[1], l[2] + v[2] };
-    double hl = sqrt(dot3(h, h));
+    double hl = sqrt(elm_dot3(h, h));
     if (!(hl > 0.0) || !isfinite(hl))
         return 0;               /* v = -l: no half vector, no specular */
     for (int k = 0; k < 3; k++)
         h[k] /= hl;
-    double nh = dot3(n, h), vh = fabs(dot3(v, h));
+    double nh = elm_dot3(n, h), vh = fabs(elm_dot3(v, h));
     nh = nh > 0.0 ? (nh < 1.0 ? nh : 1.0) : 0.0;
     vh = vh < 1.0 ? vh : 1.0;
     metallic = metallic > 0.0 ? (metallic < 1.0 ? metallic : 1.0) : 0.0;

@@ -468,6 +468,22 @@ int elm_brdf_gltf(const double n[3], const double v[3], const double l[3], const
 double elm_brdf_ggx_d(double n_dot_h, double alpha);
 double elm_brdf_smith_vis(double n_dot_l, double n_dot_v, double alpha);
 
+/* Tangents for prim's normal texture, by MikkTSpace's rules (core/tangent.c
+ * has them): per-triangle dP/du from the UV derivatives of
+ * texcoords[texcoord], accumulated per vertex over the corners of every
+ * vertex sharing position, normal and uv (weighted by the corner angle,
+ * separately per orientation), made orthogonal to the normal and unit;
+ * w = +1 when cross(N, T) points along -dP/dv, else -1: glTF's bitangent
+ * cross(normal, tangent.xyz) * w points up the image (v runs down it), as
+ * the normal texture's green axis and exporters' MikkTSpace tangents do
+ * (tests/unit/test_tangent.c compares with the files'). Vertices without UV information
+ * (degenerate UVs, no texcoords[texcoord]) get a stable tangent orthogonal
+ * to N with w = +1; *out_fallback (may be NULL) counts them. Replaces
+ * prim->tangents (malloc'ed, owned by the primitive). ELM_ERR_INVALID_ARGUMENT
+ * for a primitive without positions/normals or with an index out of range,
+ * ELM_ERR_OUT_OF_MEMORY (prim unchanged). */
+elm_status elm_tangents_generate(elm_primitive *prim, uint32_t texcoord, uint32_t *out_fallback);
+
 /* ------------------------------------------------------- the final pass */
 /* The paper's final pass: the scene rendered from a camera, every ELM
  * projected onto what the camera sees. For each pixel and each map:

@@ -19,4 +19,30 @@ void *elm_big_alloc(size_t bytes);
 void elm_big_free(void *p);
 void elm_big_trim(void);
 
+/* Small double 3-vector helpers. elm_normalize3 returns 0 (v unchanged)
+ * for a zero or non-finite length. */
+#include <math.h>
+static inline double elm_dot3(const double a[3], const double b[3])
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+static inline void elm_cross3(const double a[3], const double b[3], double out[3])
+{
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static inline int elm_normalize3(double v[3])
+{
+    double l = sqrt(elm_dot3(v, v));
+    if (!(l > 0) || !isfinite(l))
+        return 0;
+    v[0] /= l;
+    v[1] /= l;
+    v[2] /= l;
+    return 1;
+}
+
 #endif

@@ -67,29 +67,6 @@ static double now(void)
     return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
-static double dot3(const double a[3], const double b[3])
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
-static void cross3(const double a[3], const double b[3], double out[3])
-{
-    out[0] = a[1] * b[2] - a[2] * b[1];
-    out[1] = a[2] * b[0] - a[0] * b[2];
-    out[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static int normalize3(double v[3])
-{
-    double l = sqrt(dot3(v, v));
-    if (!(l > 0) || !isfinite(l))
-        return 0;
-    v[0] /= l;
-    v[1] /= l;
-    v[2] /= l;
-    return 1;
-}
-
 /* ------------------------------------------------------------ textures */
 
 static float srgb_lut[256];
@@ -231,7 +208,7 @@ int elm_ref_light_at(const elm_light *l, const double p[3], double rgb[3], doubl
         *dist = INFINITY;
     } else {
         double L[3] = { l->position[0] - p[0], l->position[1] - p[1], l->position[2] - p[2] };
-        double d = sqrt(dot3(L, L));
+        double d = sqrt(elm_dot3(L, L));
         *dist = d;
         if (!(d > 0) || !isfinite(d))
             return 0;
@@ -246,7 +223,7 @@ int elm_ref_light_at(const elm_light *l, const double p[3], double rgb[3], doubl
         f /= d * d;
         if (l->type == ELM_LIGHT_SPOT) {
             double cos_o = cos(l->outer_cone), cos_i = cos(l->inner_cone);
-            double c = -dot3(l->direction, dir);
+            double c = -elm_dot3(l->direction, dir);
             if (!(c > cos_o))
                 return 0;
             double a = (c - cos_o) / fmax(1e-3, cos_i - cos_o);
@@ -300,8 +277,8 @@ static void hit_filter(const struct RTCFilterFunctionNArguments *a)
             double e2[3] = { (double)v2[0] - v0[0], (double)v2[1] - v0[1], (double)v2[2] - v0[2] };
             double n[3], d[3] = { RAYN_DIR(a->ray, a->N, i, 0), RAYN_DIR(a->ray, a->N, i, 1),
                                   RAYN_DIR(a->ray, a->N, i, 2) };
-            cross3(e1, e2, n);
-            double s = g->sign * dot3(n, d);
+            elm_cross3(e1, e2, n);
+            double s = g->sign * elm_dot3(n, d);
             /* primary: the ray must meet the front (s < 0); shadow: the
              * light, ahead along the ray, must see the front (s > 0) */
             if (c->shadow ? !(s > 0) : !(s < 0)) {
@@ -593,11 +570,11 @@ static int primary_hit(const elm_ref *r, const camera_rays *cam, uint32_t W, uin
         e2[k] = (double)v2[k] - v0[k];
         h->pl[k] = v0[k] + h->u * e1[k] + h->v * e2[k];
     }
-    cross3(e1, e2, h->ng);
+    elm_cross3(e1, e2, h->ng);
     for (int k = 0; k < 3; k++)
         h->ng[k] *= h->g->sign;
-    h->ok_ng = normalize3(h->ng);
-    h->back = dot3(h->ng, dir) > 0 ? -1.0 : 1.0;    /* the camera sees the back */
+    h->ok_ng = elm_normalize3(h->ng);
+    h->back = elm_dot3(h->ng, dir) > 0 ? -1.0 : 1.0;    /* the camera sees the back */
     for (int k = 0; k < 3; k++)
         h->ng[k] *= h->back;
     return 1;
@@ -615,7 +592,7 @@ static uint8_t light_mask(const elm_ref *r, const surf_hit *h, const elm_light *
     double dist;
     if (!elm_ref_light_at(L, pw, E, ldir, &dist))
         return ELM_MASK_UNCOVERED;
-    if (!h->ok_ng || !(dot3(h->ng, ldir) > 0))
+    if (!h->ok_ng || !(elm_dot3(h->ng, ldir) > 0))
         return ELM_MASK_SHADOWED;       /* faces away from the light */
     rctx sc;
     rtcInitIntersectContext(&sc.ctx);
@@ -640,7 +617,7 @@ static uint8_t light_mask(const elm_ref *r, const surf_hit *h, const elm_light *
         double lp[3] = { L->position[0] - r->centre[0], L->position[1] - r->centre[1],
                          L->position[2] - r->centre[2] };
         double dd[3] = { lp[0] - so[0], lp[1] - so[1], lp[2] - so[2] };
-        ray.tfar = (float)(sqrt(dot3(dd, dd)) * (1.0 - ELM_REF_LIGHT_GAP));
+        ray.tfar = (float)(sqrt(elm_dot3(dd, dd)) * (1.0 - ELM_REF_LIGHT_GAP));
     } else {
         ray.tfar = INFINITY;
     }
@@ -694,7 +671,7 @@ static void shade_pixel(render_job *jb, uint32_t i, uint32_t j, uint64_t *shadow
         interp(g->prim->normals, 3, tri, u, v, nl);
         for (int k = 0; k < 3; k++)
             ns[k] = hit.back * (g->nmat[3 * k] * nl[0] + g->nmat[3 * k + 1] * nl[1] + g->nmat[3 * k + 2] * nl[2]);
-        if (!normalize3(ns))
+        if (!elm_normalize3(ns))
             memcpy(ns, hit.ng, sizeof ns);
     }
     double pw[3] = { hit.pl[0] + r->centre[0], hit.pl[1] + r->centre[1], hit.pl[2] + r->centre[2] };
@@ -721,7 +698,7 @@ static void shade_pixel(render_job *jb, uint32_t i, uint32_t j, uint64_t *shadow
         double E[3], ldir[3];
         uint8_t mask = light_mask(r, &hit, d->lights[li], E, ldir, shadow_rays);
         if (mask == ELM_MASK_LIT) {
-            double ndl = dot3(ns, ldir);
+            double ndl = elm_dot3(ns, ldir);
             if (ndl > 0)
                 for (int k = 0; k < 3; k++)
                     rgb[k] += albedo[k] / M_PI * E[k] * ndl;

@@ -107,17 +107,26 @@ elm_status elm_scene_validate(const elm_scene *s, char *msg, size_t size)
             return fail(msg, size, "images[%u]: empty image", i);
     for (uint32_t i = 0; i < s->material_count; i++) {
         const elm_material *m = &s->materials[i];
-        const elm_texture_ref *refs[2] = { &m->base_color_texture, &m->emissive_texture };
-        for (int k = 0; k < 2; k++) {
+        const elm_texture_ref *refs[5] = { &m->base_color_texture, &m->emissive_texture, &m->metallic_roughness_texture,
+                                           &m->normal_texture, &m->occlusion_texture };
+        static const char *const ref_names[5] = { "baseColorTexture", "emissiveTexture", "metallicRoughnessTexture",
+                                                  "normalTexture", "occlusionTexture" };
+        for (int k = 0; k < 5; k++) {
             if (refs[k]->texture >= 0 && (uint32_t)refs[k]->texture >= s->texture_count)
-                return fail(msg, size, "materials[%u]: texture %d out of range", i, refs[k]->texture);
+                return fail(msg, size, "materials[%u]: %s: texture %d out of range (%u textures)", i, ref_names[k],
+                            refs[k]->texture, s->texture_count);
             if (refs[k]->texcoord > 1)
-                return fail(msg, size, "materials[%u]: texCoord %u unsupported", i, refs[k]->texcoord);
+                return fail(msg, size, "materials[%u]: %s: texCoord %u unsupported", i, ref_names[k], refs[k]->texcoord);
             if (!finite_n(refs[k]->transform, 6))
-                return fail(msg, size, "materials[%u]: non-finite texture transform", i);
+                return fail(msg, size, "materials[%u]: %s: non-finite texture transform", i, ref_names[k]);
         }
-        if (!finite_n(m->base_color, 4) || !finite_n(m->emissive, 3) || !isfinite(m->alpha_cutoff))
+        if (!finite_n(m->base_color, 4) || !finite_n(m->emissive, 3) || !isfinite(m->alpha_cutoff) ||
+            !isfinite(m->normal_scale))
             return fail(msg, size, "materials[%u]: non-finite factor", i);
+        if (!(m->metallic >= 0 && m->metallic <= 1) || !(m->roughness >= 0 && m->roughness <= 1) ||
+            !(m->occlusion_strength >= 0 && m->occlusion_strength <= 1))
+            return fail(msg, size, "materials[%u]: metallic %g, roughness %g and occlusion strength %g must be in [0, 1]", i,
+                        m->metallic, m->roughness, m->occlusion_strength);
     }
     for (uint32_t i = 0; i < s->mesh_count; i++) {
         const elm_mesh *m = &s->meshes[i];
@@ -135,6 +144,14 @@ elm_status elm_scene_validate(const elm_scene *s, char *msg, size_t size)
             if (!finite_n(pr->positions, 3 * (size_t)pr->vertex_count) ||
                 !finite_n(pr->normals, 3 * (size_t)pr->vertex_count))
                 return fail(msg, size, "meshes[%u].primitives[%u]: non-finite position or normal", i, p);
+            if (pr->tangents)
+                for (uint32_t v = 0; v < pr->vertex_count; v++) {
+                    const float *t = pr->tangents + 4 * (size_t)v;
+                    double l = sqrt((double)t[0] * t[0] + (double)t[1] * t[1] + (double)t[2] * t[2]);
+                    if (!finite_n(t, 4) || !(fabs(l - 1.0) <= 1e-3) || (t[3] != 1.0f && t[3] != -1.0f))
+                        return fail(msg, size, "meshes[%u].primitives[%u]: tangent %u is not a unit xyz with w = +-1",
+                                    i, p, v);
+                }
         }
     }
     for (uint32_t i = 0; i < s->instance_count; i++) {

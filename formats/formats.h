@@ -81,6 +81,13 @@ typedef struct elm_gltf_desc {
 } elm_gltf_desc;
 #define ELM_GLTF_SKIP_BASE_COLOR 1u
 #define ELM_GLTF_SKIP_EMISSIVE 2u
+#define ELM_GLTF_SKIP_METALLIC_ROUGHNESS 4u
+/* A skipped normal texture also skips the primitives' tangents (TANGENT
+ * is then neither read nor generated: elm_primitive.tangents stays NULL). */
+#define ELM_GLTF_SKIP_NORMAL 8u
+#define ELM_GLTF_SKIP_OCCLUSION 16u
+/* The textures only the glTF BRDF samples (view-dependent shading). */
+#define ELM_GLTF_SKIP_PBR (ELM_GLTF_SKIP_METALLIC_ROUGHNESS | ELM_GLTF_SKIP_NORMAL | ELM_GLTF_SKIP_OCCLUSION)
 
 /* Loads and validates a glTF 2.0 file into a new elm_scene (triangles only,
  * in local space per mesh; instances with world matrices; lights from

@@ -852,6 +852,7 @@ static elm_status load_primitive(gltf_ctx *c, const json_value *o, const char *e
     TRY(gltf_index(c, o, "material", elem, 0, c->material_count, "materials", &mat));
     p->material = (int32_t)mat;
     p->position = p->normal = p->texcoord[0] = p->texcoord[1] = p->color = -1;
+    p->tangent = -1;
     const char *first = NULL;
     uint64_t count = 0;
     size_t k = 0;
@@ -882,6 +883,7 @@ static elm_status load_primitive(gltf_ctx *c, const json_value *o, const char *e
         else if (strcmp(v->key, "TEXCOORD_0") == 0) p->texcoord[0] = ai;
         else if (strcmp(v->key, "TEXCOORD_1") == 0) p->texcoord[1] = ai;
         else if (strcmp(v->key, "COLOR_0") == 0) p->color = ai;
+        else if (strcmp(v->key, "TANGENT") == 0) p->tangent = ai;
     }
     p->vertex_count = count;
     if (p->indices >= 0) {
@@ -908,6 +910,9 @@ static elm_status load_primitive(gltf_ctx *c, const json_value *o, const char *e
                                 "f Bn Sn", "b bn s sn B S"));
     if (p->color >= 0)
         TRY(check_attribute(c, elem, "COLOR_0", (uint32_t)p->color, vec34, "f Bn Sn", NULL));
+    static const char *const vec4[] = { "VEC4", NULL };
+    if (p->tangent >= 0)
+        TRY(check_attribute(c, elem, "TANGENT", (uint32_t)p->tangent, vec4, "f", "bn sn"));
     return ELM_OK;
 }
 

@@ -82,6 +82,7 @@ typedef struct gltf_accessor {
 typedef struct gltf_prim {
     int mode;                 /* 0..6 */
     int64_t indices, position, normal, texcoord[2], color;
+    int64_t tangent;          /* TANGENT, -1 when absent */
     int32_t material;
     uint64_t vertex_count;    /* the attributes' common count (0: none) */
 } gltf_prim;
@@ -295,9 +296,11 @@ elm_status gltf_read_floats(gltf_ctx *c, uint32_t a, float *out, const char *wha
 elm_status gltf_read_uints(gltf_ctx *c, uint32_t a, uint32_t *out, const char *what);
 
 /* Builds one elm_primitive from a triangle-mode primitive. elem is
- * "meshes[m].primitives[p]". */
+ * "meshes[m].primitives[p]". tangents: nonzero to read TANGENT (checked:
+ * finite, xyz not zero (normalized), w = +-1), when present and the
+ * primitive has NORMAL (glTF: without normals, tangents are ignored). */
 elm_status gltf_build_primitive(gltf_ctx *c, const gltf_prim *p, const char *elem,
-                                elm_primitive *out);
+                                int tangents, elm_primitive *out);
 
 /* Vertices and indices primitive p will occupy (0 for non-triangle modes),
  * for the limits check before anything is allocated. */

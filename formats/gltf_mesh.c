@@ -205,11 +205,34 @@ static int normalize3(double n[3])
     return 1;
 }
 
+/* TANGENT as glTF requires it: xyz a unit vector (normalized here, as
+ * NORMAL is; a zero one is refused), w = +-1 (within TANGENT_W_TOL, then
+ * made exact). The values are finite already (gltf_read_floats). */
+#define TANGENT_W_TOL 1e-3
+
+static elm_status check_tangents(gltf_ctx *c, const gltf_prim *p, const char *elem, uint64_t nv, float *tan)
+{
+    for (uint64_t v = 0; v < nv; v++) {
+        float *t = tan + 4 * v;
+        double x[3] = { t[0], t[1], t[2] };
+        if (!normalize3(x))
+            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: TANGENT (accessors[%lld]) element %llu has a zero xyz (%g, %g, %g)",
+                             elem, (long long)p->tangent, (unsigned long long)v, t[0], t[1], t[2]);
+        if (!(fabs(fabs(t[3]) - 1.0) <= TANGENT_W_TOL))
+            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: TANGENT (accessors[%lld]) element %llu has w = %g (glTF requires 1 or -1)",
+                             elem, (long long)p->tangent, (unsigned long long)v, t[3]);
+        for (int k = 0; k < 3; k++)
+            t[k] = (float)x[k];
+        t[3] = t[3] < 0 ? -1.0f : 1.0f;
+    }
+    return ELM_OK;
+}
+
 /* Scratch arrays of one primitive build, freed in one place. */
 typedef struct prim_tmp {
     uint32_t *src;      /* indices as written (or 0..n-1) */
     uint32_t *tri;      /* triangle list into the source vertices */
-    float *pos, *nrm, *uv[2], *col;
+    float *pos, *nrm, *uv[2], *col, *tan;
 } prim_tmp;
 
 static void tmp_free(prim_tmp *t)
@@ -221,9 +244,11 @@ static void tmp_free(prim_tmp *t)
     free(t->uv[0]);
     free(t->uv[1]);
     free(t->col);
+    free(t->tan);
 }
 
-static elm_status build(gltf_ctx *c, const gltf_prim *p, const char *elem, elm_primitive *out, prim_tmp *t)
+static elm_status build(gltf_ctx *c, const gltf_prim *p, const char *elem, int tangents, elm_primitive *out,
+                        prim_tmp *t)
 {
     uint64_t nv = p->vertex_count;
     uint64_t n = p->indices >= 0 ? c->accessors[p->indices].count : nv;
@@ -310,6 +335,15 @@ static elm_status build(gltf_ctx *c, const gltf_prim *p, const char *elem, elm_p
             }
     }
 
+    if (tangents && p->tangent >= 0 && p->normal >= 0) {
+        t->tan = alloc_array(nv * 4, sizeof(float));
+        if (!t->tan)
+            return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+        snprintf(what, sizeof what, "TANGENT of %s", elem);
+        TRY(gltf_read_floats(c, (uint32_t)p->tangent, t->tan, what));
+        TRY(check_tangents(c, p, elem, nv, t->tan));
+    }
+
     /* 4. the output arrays */
     out->material = p->material;
     if (p->normal >= 0) {
@@ -322,6 +356,7 @@ static elm_status build(gltf_ctx *c, const gltf_prim *p, const char *elem, elm_p
         out->texcoords[0] = t->uv[0]; t->uv[0] = NULL;
         out->texcoords[1] = t->uv[1]; t->uv[1] = NULL;
         out->colors = t->col; t->col = NULL;
+        out->tangents = t->tan; t->tan = NULL;
         out->indices = t->tri; t->tri = NULL;
         double *acc = NULL;
         uint64_t zero = 0;
@@ -420,12 +455,13 @@ static elm_status build(gltf_ctx *c, const gltf_prim *p, const char *elem, elm_p
     return ELM_OK;
 }
 
-elm_status gltf_build_primitive(gltf_ctx *c, const gltf_prim *p, const char *elem, elm_primitive *out)
+elm_status gltf_build_primitive(gltf_ctx *c, const gltf_prim *p, const char *elem, int tangents,
+                                elm_primitive *out)
 {
     prim_tmp t;
     memset(&t, 0, sizeof t);
     memset(out, 0, sizeof *out);
-    elm_status st = build(c, p, elem, out, &t);
+    elm_status st = build(c, p, elem, tangents, out, &t);
     tmp_free(&t);
     if (st != ELM_OK) {
         free(out->positions);
@@ -433,6 +469,7 @@ elm_status gltf_build_primitive(gltf_ctx *c, const gltf_prim *p, const char *ele
         free(out->texcoords[0]);
         free(out->texcoords[1]);
         free(out->colors);
+        free(out->tangents);
         free(out->indices);
         memset(out, 0, sizeof *out);
     }

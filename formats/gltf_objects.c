@@ -110,11 +110,36 @@ static elm_status load_materials(gltf_ctx *c)
         identity2x3(m->normal_texture.transform);
         identity2x3(m->occlusion_texture.transform);
         if (pbr) {
+            double metal = 1, rough = 1;
             TRY(gltf_nums(c, pbr, "baseColorFactor", e2, 4, base, NULL));
             TRY(load_texinfo(c, pbr, "baseColorTexture", e2, &m->base_color_texture));
+            TRY(gltf_num(c, pbr, "metallicFactor", e2, 0, 1, 1, &metal, NULL));
+            TRY(gltf_num(c, pbr, "roughnessFactor", e2, 0, 1, 1, &rough, NULL));
+            TRY(load_texinfo(c, pbr, "metallicRoughnessTexture", e2, &m->metallic_roughness_texture));
+            m->metallic = (float)metal;
+            m->roughness = (float)rough;
         }
         TRY(gltf_nums(c, o, "emissiveFactor", elem, 3, emis, NULL));
         TRY(load_texinfo(c, o, "emissiveTexture", elem, &m->emissive_texture));
+        TRY(load_texinfo(c, o, "normalTexture", elem, &m->normal_texture));
+        TRY(load_texinfo(c, o, "occlusionTexture", elem, &m->occlusion_texture));
+        {
+            /* normalTextureInfo.scale, occlusionTextureInfo.strength */
+            const json_value *nt, *ot;
+            double scale = 1, occl = 1;
+            TRY(gltf_obj(c, o, "normalTexture", elem, 0, &nt));
+            if (nt) {
+                snprintf(e2, sizeof e2, "%s.normalTexture", elem);
+                TRY(gltf_num(c, nt, "scale", e2, -FLT_MAX, FLT_MAX, 1, &scale, NULL));
+            }
+            TRY(gltf_obj(c, o, "occlusionTexture", elem, 0, &ot));
+            if (ot) {
+                snprintf(e2, sizeof e2, "%s.occlusionTexture", elem);
+                TRY(gltf_num(c, ot, "strength", e2, 0, 1, 1, &occl, NULL));
+            }
+            m->normal_scale = (float)scale;
+            m->occlusion_strength = (float)occl;
+        }
         TRY(gltf_str(c, o, "alphaMode", elem, 0, &mode, &ml));
         m->alpha_mode = ELM_ALPHA_OPAQUE;
         if (mode) {

@@ -290,6 +290,15 @@ static elm_status use_material(build *b, int32_t mi, int32_t *out)
     if (src->emissive_texture.texture >= 0)
         TRY(use_texture(b, src->emissive_texture.texture, !(skip & ELM_GLTF_SKIP_EMISSIVE),
                         &m->emissive_texture.texture));
+    if (src->metallic_roughness_texture.texture >= 0)
+        TRY(use_texture(b, src->metallic_roughness_texture.texture, !(skip & ELM_GLTF_SKIP_METALLIC_ROUGHNESS),
+                        &m->metallic_roughness_texture.texture));
+    if (src->normal_texture.texture >= 0)
+        TRY(use_texture(b, src->normal_texture.texture, !(skip & ELM_GLTF_SKIP_NORMAL),
+                        &m->normal_texture.texture));
+    if (src->occlusion_texture.texture >= 0)
+        TRY(use_texture(b, src->occlusion_texture.texture, !(skip & ELM_GLTF_SKIP_OCCLUSION),
+                        &m->occlusion_texture.texture));
     *out = (int32_t)b->mat_map[mi];
     return ELM_OK;
 }
@@ -329,9 +338,17 @@ static uint64_t sat_mul(uint64_t a, uint64_t b)
     return b && a > UINT64_MAX / b ? UINT64_MAX : a * b;
 }
 
+/* Whether primitive gp will carry tangents: its material has a normal
+ * texture that is decoded (TANGENT read, or generated). */
+static int wants_tangents(gltf_ctx *c, const gltf_prim *gp)
+{
+    return gp->material >= 0 && c->materials[gp->material].normal_texture.texture >= 0 &&
+           !(c->desc->skip_textures & ELM_GLTF_SKIP_NORMAL);
+}
+
 /* The host memory mesh m's primitives will take, for the memory budget:
  * positions and normals (24 bytes per vertex), 8 per TEXCOORD_n, 16 for
- * COLOR_0, 4 per index. */
+ * COLOR_0, 16 for tangents, 4 per index. */
 static uint64_t mesh_bytes(gltf_ctx *c, uint32_t m)
 {
     uint64_t bytes = 0;
@@ -341,7 +358,8 @@ static uint64_t mesh_bytes(gltf_ctx *c, uint32_t m)
         gltf_primitive_size(c, gp, &v, &i);
         if (!i)
             continue;
-        uint64_t per = 24 + (gp->texcoord[0] >= 0 ? 8 : 0) + (gp->texcoord[1] >= 0 ? 8 : 0) + (gp->color >= 0 ? 16 : 0);
+        uint64_t per = 24 + (gp->texcoord[0] >= 0 ? 8 : 0) + (gp->texcoord[1] >= 0 ? 8 : 0) + (gp->color >= 0 ? 16 : 0) +
+                       (wants_tangents(c, gp) ? 16 : 0);
         bytes = sat_add(bytes, sat_add(sat_mul(v, per), sat_mul(i, 4)));
     }
     return bytes;
@@ -367,8 +385,9 @@ static uint64_t mesh_implied_bytes(gltf_ctx *c, uint32_t m)
         uint64_t n = gp->indices >= 0 ? c->accessors[gp->indices].count : gp->vertex_count;
         if (!i || gp->vertex_count > c->lim.max_vertices || n > c->lim.max_indices)
             continue;           /* refused by gltf_build_primitive before it allocates */
-        const int64_t used[6] = { gp->position, gp->normal, gp->texcoord[0], gp->texcoord[1], gp->color, gp->indices };
-        for (int k = 0; k < 6; k++)
+        const int64_t used[7] = { gp->position, gp->normal, gp->texcoord[0], gp->texcoord[1], gp->color, gp->indices,
+                                  wants_tangents(c, gp) && gp->normal >= 0 ? gp->tangent : -1 };
+        for (int k = 0; k < 7; k++)
             bytes = sat_add(bytes, implied_bytes(c, used[k]));
     }
     return bytes;
@@ -407,15 +426,21 @@ static elm_status build_mesh(build *b, uint32_t m)
         if (i == 0)
             continue;           /* noted by note_skipped */
         elm_primitive *ep = &em->primitives[em->primitive_count];
-        TRY(gltf_build_primitive(c, gp, elem, ep));
+        int tangents = wants_tangents(c, gp);
+        TRY(gltf_build_primitive(c, gp, elem, tangents, ep));
         em->primitive_count++;
         int32_t mat = -1;
         TRY(use_material(b, gp->material, &mat));
         ep->material = mat;
         if (gp->material >= 0) {
             const elm_material *gmat = &c->materials[gp->material];
-            const elm_texture_ref *refs[2] = { &gmat->base_color_texture, &gmat->emissive_texture };
-            for (int k = 0; k < 2; k++) {
+            const elm_material *smat = &s->materials[mat];
+            /* base colour and emissive as written; the BRDF's textures
+             * when they are decoded */
+            const elm_texture_ref *refs[5] = { &gmat->base_color_texture, &gmat->emissive_texture,
+                                               &smat->metallic_roughness_texture, &smat->normal_texture,
+                                               &smat->occlusion_texture };
+            for (int k = 0; k < 5; k++) {
                 uint32_t tc = refs[k]->texcoord;
                 if (refs[k]->texture < 0 || ep->texcoords[tc])
                     continue;
@@ -425,6 +450,15 @@ static elm_status build_mesh(build *b, uint32_t m)
                 if (!ep->texcoords[tc])
                     return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
             }
+        }
+        if (tangents && !ep->tangents) {
+            /* glTF 3.7.2.1: no TANGENT (or no NORMAL, whose flat normals
+             * make the file's tangents void): MikkTSpace's rules */
+            uint32_t fell = 0;
+            if (elm_tangents_generate(ep, s->materials[mat].normal_texture.texcoord, &fell) != ELM_OK)
+                return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+            gltf_log(c, 3, "%s: tangents generated for the normal texture (%u of %u vertices without UV information)",
+                     elem, fell, ep->vertex_count);
         }
     }
     return ELM_OK;

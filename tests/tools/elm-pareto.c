@@ -119,7 +119,7 @@ static int32_t add_material(elm_scene *s, float r, float g, float b, int double_
 {
     s->materials = realloc(s->materials, (s->material_count + 1) * sizeof *s->materials);
     elm_material *m = &s->materials[s->material_count];
-    memset(m, 0, sizeof *m);
+    *m = *elm_material_default();  /* glTF's defaults: no textures (-1), identity transforms */
     m->name = elm_scene_strdup("bench");
     m->base_color[0] = r; m->base_color[1] = g; m->base_color[2] = b; m->base_color[3] = 1;
     m->base_color_texture.texture = -1;

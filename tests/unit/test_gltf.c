@@ -188,13 +188,14 @@ static const struct { const char *path; uint64_t tris; } good_files[] = {
     { "assimp-testmodels/glTF2/issue_3269/texcoord_crash.gltf", 10 },
     { "assimp-testmodels/glTF2/simple_skin/simple_skin.gltf", 8 },
     { "assimp-testmodels/glTF2/textureTransform/TextureTransformTest.gltf", 24 },
-    /* a wrong type where elm does not look: normalTexture.scale, scene name */
-    { "assimp-testmodels/glTF2/wrongTypes/badNumber.gltf", 12 },
+    /* a wrong type where elm does not look: the scene name */
     { "assimp-testmodels/glTF2/wrongTypes/badString.gltf", 12 },
 };
 
 static const struct { const char *path; elm_status st; const char *sub1, *sub2; } bad_files[] = {
     { "Box/glTF-Draco/Box.gltf", ELM_ERR_UNSUPPORTED, "extensionsRequired", "KHR_draco_mesh_compression" },
+    /* normalTexture without an index (and a string scale): elm reads normal textures */
+    { "assimp-testmodels/glTF2/wrongTypes/badNumber.gltf", ELM_ERR_INVALID_SCENE, "materials[0].normalTexture", "index is required" },
     { "Duck/glTF-Draco/Duck.gltf", ELM_ERR_UNSUPPORTED, "extensionsRequired", "KHR_draco_mesh_compression" },
     { "UnlitTest/glTF-Binary/UnlitTest.glb", ELM_ERR_UNSUPPORTED, "extensionsRequired", "KHR_materials_unlit" },
     { "assimp-testmodels/glTF2/draco/2CylinderEngine.gltf", ELM_ERR_UNSUPPORTED, "extensionsRequired", "KHR_draco_mesh_compression" },
