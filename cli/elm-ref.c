@@ -30,7 +30,7 @@ static void usage(FILE *f)
         "               [--eye X,Y,Z --target X,Y,Z [--up X,Y,Z] [--fov DEG]]\n"
         "               [--base none|ambient:R,G,B|unlit] [--exposure EV] [--bits 8|16]\n"
         "               [--masks DIR] [--lights FILE] [--light NAME]... [--scene N]\n"
-        "               [-j N] SCENE\n"
+        "               [--brdf lambert|gltf] [-j N] SCENE\n"
         "\n"
         "Renders the reference for elm-apply: direct light with exact hard shadows,\n"
         "one Embree shadow ray per light and pixel, in the same units (cd/m^2).\n"
@@ -49,6 +49,9 @@ static void usage(FILE *f)
         "      --lights FILE    JSON light definitions: add lights or override by name\n"
         "      --light NAME     render only this light (repeatable)\n"
         "      --scene N        glTF scene N instead of the default scene\n"
+        "      --brdf M         lambert (default: albedo / pi, as the maps' light channel)\n"
+        "                       or gltf (glTF's metallic-roughness BRDF for this camera,\n"
+        "                       with metallicRoughness, normal and occlusion textures)\n"
         "  -j, --threads N      threads for the BVH build and the rays\n"
         "  -q, --quiet          errors only;  -v, --verbose: times and ray counts\n"
         "  -h, --help           this help;    -V, --version: version\n");
@@ -65,8 +68,9 @@ int main(int argc, char **argv)
     uint32_t size_w = 0, size_h = 0;
     elm_apply_base base = ELM_BASE_NONE;
     float ambient[3] = { 0, 0, 0 };
+    elm_ref_brdf brdf = ELM_REF_BRDF_LAMBERT;
     enum { O_CAMERA = 256, O_EYE, O_TARGET, O_UP, O_FOV, O_SIZE, O_BASE, O_EXPOSURE, O_BITS, O_MASKS,
-           O_LIGHTS, O_LIGHT, O_SCENE };
+           O_LIGHTS, O_LIGHT, O_SCENE, O_BRDF };
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "camera", required_argument, NULL, O_CAMERA },
         { "eye", required_argument, NULL, O_EYE }, { "target", required_argument, NULL, O_TARGET },
@@ -75,6 +79,7 @@ int main(int argc, char **argv)
         { "exposure", required_argument, NULL, O_EXPOSURE }, { "bits", required_argument, NULL, O_BITS },
         { "masks", required_argument, NULL, O_MASKS }, { "lights", required_argument, NULL, O_LIGHTS },
         { "light", required_argument, NULL, O_LIGHT }, { "scene", required_argument, NULL, O_SCENE },
+        { "brdf", required_argument, NULL, O_BRDF },
         { "threads", required_argument, NULL, 'j' }, { "quiet", no_argument, NULL, 'q' },
         { "verbose", no_argument, NULL, 'v' }, { "help", no_argument, NULL, 'h' },
         { "version", no_argument, NULL, 'V' }, { NULL, 0, NULL, 0 }
@@ -129,6 +134,16 @@ int main(int argc, char **argv)
             have_bits = 1;
             break;
         case O_MASKS: masks_dir = optarg; break;
+        case O_BRDF:
+            if (strcmp(optarg, "lambert") == 0)
+                brdf = ELM_REF_BRDF_LAMBERT;
+            else if (strcmp(optarg, "gltf") == 0)
+                brdf = ELM_REF_BRDF_GLTF;
+            else {
+                cli_error("--brdf: need lambert or gltf, not '%s'", optarg);
+                return EXIT_USAGE;
+            }
+            break;
         case O_LIGHTS: lights_file = optarg; break;
         case O_LIGHT:
             if (nselect >= MAX_SELECT) { cli_error("too many --light options (max %d)", MAX_SELECT); return EXIT_USAGE; }
@@ -177,6 +192,8 @@ int main(int argc, char **argv)
     gd.path = scene_path;
     gd.scene_index = scene_index;
     gd.log = log;
+    /* Lambert samples base colour and emissive only */
+    gd.skip_textures = brdf == ELM_REF_BRDF_LAMBERT ? ELM_GLTF_SKIP_PBR : 0u;
     elm_limits limits = { 0 };
     elm_limits_resolve(&limits);
     gd.limits = limits;
@@ -370,6 +387,7 @@ int main(int argc, char **argv)
     rr.base = base;
     memcpy(rr.ambient, ambient, sizeof ambient);
     rr.threads = threads;
+    rr.brdf = brdf;
     elm_ref_stats rs;
     st = elm_ref_render(ref, &rr, NULL, &rs, image, masks_dir ? masks : NULL, NULL);
     if (st != ELM_OK) {
@@ -377,8 +395,9 @@ int main(int argc, char **argv)
         rc = st == ELM_ERR_INVALID_ARGUMENT ? EXIT_INPUT : EXIT_RENDER;
         goto done;
     }
-    cli_info("camera \"%s\" (%ux%u, %u light%s): render %.3f s; %llu primary and %llu shadow rays; "
-             "%llu of %zu pixels show geometry", cam_name, W, H, nl, nl == 1 ? "" : "s", rs.render,
+    cli_info("camera \"%s\" (%ux%u, %u light%s, %s BRDF): render %.3f s; %llu primary and %llu shadow rays; "
+             "%llu of %zu pixels show geometry", cam_name, W, H, nl, nl == 1 ? "" : "s",
+             brdf == ELM_REF_BRDF_GLTF ? "glTF metallic-roughness" : "Lambert", rs.render,
              (unsigned long long)rs.primary_rays, (unsigned long long)rs.shadow_rays,
              (unsigned long long)rs.covered_pixels, npx);
 

@@ -31,6 +31,7 @@
 
 typedef struct rgeom {
     const elm_primitive *prim;
+    double wmat[9];             /* the world matrix's 3x3, row major (tangents) */
     const elm_material *mat;
     const float *verts;         /* Embree's vertex buffer: world - centre */
     const uint32_t *idx;
@@ -96,18 +97,19 @@ static int wrap_coord(int i, int n, elm_wrap w)
     return m < 0 ? m + n : m;
 }
 
-static void texel(const elm_image *im, int x, int y, double out[4])
+/* RGB sRGB-decoded (colours), or linear (data: normals, metallic-roughness,
+ * occlusion); A linear */
+static void texel(const elm_image *im, int x, int y, int linear, double out[4])
 {
     const uint8_t *p = im->pixels + ((size_t)y * im->width + (size_t)x) * 4;
-    out[0] = srgb_lut[p[0]];
-    out[1] = srgb_lut[p[1]];
-    out[2] = srgb_lut[p[2]];
+    for (int k = 0; k < 3; k++)
+        out[k] = linear ? p[k] / 255.0 : srgb_lut[p[k]];
     out[3] = p[3] / 255.0;
 }
 
 /* Level-0 lookup at (already transformed) uv: bilinear between texel
  * centres, or nearest when the sampler magnifies with NEAREST. */
-static void sample(const elm_scene *s, int32_t tex, double u, double v, double out[4])
+static void sample(const elm_scene *s, int32_t tex, double u, double v, int linear, double out[4])
 {
     const elm_texture *t = &s->textures[tex];
     const elm_image *im = &s->images[t->image];
@@ -126,7 +128,7 @@ static void sample(const elm_scene *s, int32_t tex, double u, double v, double o
     double x = u * W, y = v * H;
     if (t->mag_filter == ELM_FILTER_NEAREST) {
         int ix = wrap_coord((int)floor(x), W, t->wrap_s), iy = wrap_coord((int)floor(y), H, t->wrap_t);
-        texel(im, ix, iy, out);
+        texel(im, ix, iy, linear, out);
         return;
     }
     x -= 0.5;
@@ -137,15 +139,16 @@ static void sample(const elm_scene *s, int32_t tex, double u, double v, double o
     int xa = wrap_coord(x0, W, t->wrap_s), xb = wrap_coord(x0 + 1, W, t->wrap_s);
     int ya = wrap_coord(y0, H, t->wrap_t), yb = wrap_coord(y0 + 1, H, t->wrap_t);
     double c00[4], c10[4], c01[4], c11[4];
-    texel(im, xa, ya, c00);
-    texel(im, xb, ya, c10);
-    texel(im, xa, yb, c01);
-    texel(im, xb, yb, c11);
+    texel(im, xa, ya, linear, c00);
+    texel(im, xb, ya, linear, c10);
+    texel(im, xa, yb, linear, c01);
+    texel(im, xb, yb, linear, c11);
     for (int k = 0; k < 4; k++)
         out[k] = (1 - ay) * ((1 - ax) * c00[k] + ax * c10[k]) + ay * ((1 - ax) * c01[k] + ax * c11[k]);
 }
 
-static void sample_ref(const elm_scene *s, const elm_texture_ref *tr, double u, double v, double out[4])
+static void sample_ref(const elm_scene *s, const elm_texture_ref *tr, double u, double v, int linear,
+                       double out[4])
 {
     if (tr->texture < 0 || (uint32_t)tr->texture >= s->texture_count) {
         out[0] = out[1] = out[2] = out[3] = 1.0;
@@ -153,7 +156,7 @@ static void sample_ref(const elm_scene *s, const elm_texture_ref *tr, double u, 
     }
     const float *m = tr->transform;
     double tu = m[0] * u + m[2] * v + m[4], tv = m[1] * u + m[3] * v + m[5];
-    sample(s, tr->texture, tu, tv, out);
+    sample(s, tr->texture, tu, tv, linear, out);
 }
 
 void elm_ref_sample_texture(const elm_scene *scene, const elm_texture_ref *tr, const float uv[2],
@@ -161,7 +164,7 @@ void elm_ref_sample_texture(const elm_scene *scene, const elm_texture_ref *tr, c
 {
     pthread_once(&srgb_once, srgb_init);
     double c[4];
-    sample_ref(scene, tr, uv[0], uv[1], c);
+    sample_ref(scene, tr, uv[0], uv[1], 0, c);
     for (int k = 0; k < 4; k++)
         out_rgba[k] = (float)c[k];
 }
@@ -185,7 +188,7 @@ static void base_color(const elm_scene *s, const rgeom *g, const uint32_t *tri, 
     if (tr->texture >= 0 && tr->texcoord < 2 && g->prim->texcoords[tr->texcoord]) {
         double uv[2], c[4];
         interp(g->prim->texcoords[tr->texcoord], 2, tri, u, v, uv);
-        sample_ref(s, tr, uv[0], uv[1], c);
+        sample_ref(s, tr, uv[0], uv[1], 0, c);
         for (int k = 0; k < 4; k++)
             out[k] *= c[k];
     }
@@ -195,6 +198,58 @@ static void base_color(const elm_scene *s, const rgeom *g, const uint32_t *tri, 
         for (int k = 0; k < 4; k++)
             out[k] *= c[k];
     }
+}
+
+/* Texture tr of a hit, at its texcoord set: 1 and out when there is one,
+ * else 0 (out untouched). */
+static int hit_texture(const elm_scene *s, const rgeom *g, const uint32_t *tri, double u, double v,
+                       const elm_texture_ref *tr, int linear, double out[4])
+{
+    if (tr->texture < 0 || tr->texcoord > 1 || !g->prim->texcoords[tr->texcoord])
+        return 0;
+    double uv[2];
+    interp(g->prim->texcoords[tr->texcoord], 2, tri, u, v, uv);
+    sample_ref(s, tr, uv[0], uv[1], linear, out);
+    return 1;
+}
+
+/* The glTF material at a hit (ELM_REF_BRDF_GLTF, see ref.h): the shading
+ * normal n (in: the interpolated one, facing the camera's side; out: with
+ * the normal texture), metallic, roughness and the ambient occlusion. */
+static void gltf_material(const elm_scene *s, const rgeom *g, const uint32_t *tri, double u, double v, double back,
+                          double n[3], double *metal, double *rough, double *ao)
+{
+    const elm_material *m = g->mat;
+    double c[4];
+    *metal = m->metallic;
+    *rough = m->roughness;
+    if (hit_texture(s, g, tri, u, v, &m->metallic_roughness_texture, 1, c)) {
+        *metal *= c[2];
+        *rough *= c[1];
+    }
+    *ao = 1.0;
+    if (hit_texture(s, g, tri, u, v, &m->occlusion_texture, 1, c))
+        *ao = 1.0 + m->occlusion_strength * (c[0] - 1.0);
+    if (!g->prim->tangents || !hit_texture(s, g, tri, u, v, &m->normal_texture, 1, c))
+        return;
+    double tl[4], t[3], b[3], n0[3] = { back * n[0], back * n[1], back * n[2] };
+    interp(g->prim->tangents, 4, tri, u, v, tl);
+    for (int k = 0; k < 3; k++)
+        t[k] = g->wmat[3 * k] * tl[0] + g->wmat[3 * k + 1] * tl[1] + g->wmat[3 * k + 2] * tl[2];
+    double d = elm_dot3(t, n0);
+    for (int k = 0; k < 3; k++)
+        t[k] -= d * n0[k];
+    if (!elm_normalize3(t))
+        return;
+    /* a mirroring instance turns the frame's handedness with it */
+    double w = (tl[3] < 0 ? -1.0 : 1.0) * g->sign;
+    elm_cross3(n0, t, b);
+    double x = (2.0 * c[0] - 1.0) * m->normal_scale, y = (2.0 * c[1] - 1.0) * m->normal_scale, z = 2.0 * c[2] - 1.0;
+    double nm[3];
+    for (int k = 0; k < 3; k++)
+        nm[k] = back * (t[k] * x + w * b[k] * y + n0[k] * z);
+    if (elm_normalize3(nm))
+        memcpy(n, nm, sizeof nm);
 }
 
 /* ------------------------------------------------------------ lights */
@@ -404,6 +459,9 @@ elm_status elm_ref_create(const elm_scene *s, const elm_ref_desc *desc, elm_ref 
                           ? &s->materials[pr->material] : elm_material_default();
             for (int q = 0; q < 9; q++)
                 rg->nmat[q] = det != 0 ? cof[q] / det : 0.0;
+            for (int row = 0; row < 3; row++)
+                for (int col = 0; col < 3; col++)
+                    rg->wmat[3 * row + col] = W[4 * col + row];
             rg->sign = det < 0 ? -1.0 : 1.0;
             rg->one_sided = !rg->mat->double_sided;
             rg->alpha_test = rg->mat->alpha_mode != ELM_ALPHA_OPAQUE;
@@ -658,6 +716,8 @@ static void shade_pixel(render_job *jb, uint32_t i, uint32_t j, uint64_t *shadow
             if (jb->surf->hit) jb->surf->hit[o] = 0;
             if (jb->surf->position) memset(jb->surf->position + 3 * o, 0, 3 * sizeof(double));
             if (jb->surf->normal) memset(jb->surf->normal + 3 * o, 0, 3 * sizeof(float));
+            if (jb->surf->diffuse) memset(jb->surf->diffuse + 3 * o, 0, 3 * sizeof(float));
+            if (jb->surf->specular) memset(jb->surf->specular + 3 * o, 0, 3 * sizeof(float));
         }
         return;
     }
@@ -677,19 +737,26 @@ static void shade_pixel(render_job *jb, uint32_t i, uint32_t j, uint64_t *shadow
     double pw[3] = { hit.pl[0] + r->centre[0], hit.pl[1] + r->centre[1], hit.pl[2] + r->centre[2] };
     double albedo[4];
     base_color(s, g, tri, u, v, albedo);
-    double rgb[3] = { 0, 0, 0 };
+    double rgb[3] = { 0, 0, 0 }, diffuse[3] = { 0, 0, 0 }, specular[3] = { 0, 0, 0 };
+    int gltf = d->brdf == ELM_REF_BRDF_GLTF;
+    double metal = 0, rough = 1, ao = 1, eye[3] = { -hit.dir[0], -hit.dir[1], -hit.dir[2] };
+    if (gltf) {
+        gltf_material(s, g, tri, u, v, hit.back, ns, &metal, &rough, &ao);
+        if (!elm_normalize3(eye))
+            gltf = 0;
+    }
     const elm_material *m = g->mat;
     double em[4] = { 1, 1, 1, 1 };
     const elm_texture_ref *et = &m->emissive_texture;
     if (et->texture >= 0 && et->texcoord < 2 && g->prim->texcoords[et->texcoord]) {
         double uv[2];
         interp(g->prim->texcoords[et->texcoord], 2, tri, u, v, uv);
-        sample_ref(s, et, uv[0], uv[1], em);
+        sample_ref(s, et, uv[0], uv[1], 0, em);
     }
     for (int k = 0; k < 3; k++) {
         rgb[k] += m->emissive[k] * em[k];
         if (d->base == ELM_BASE_AMBIENT)
-            rgb[k] += d->ambient[k] * albedo[k];
+            rgb[k] += d->ambient[k] * albedo[k] * ao;
         else if (d->base == ELM_BASE_UNLIT)
             rgb[k] += albedo[k];
     }
@@ -699,9 +766,22 @@ static void shade_pixel(render_job *jb, uint32_t i, uint32_t j, uint64_t *shadow
         uint8_t mask = light_mask(r, &hit, d->lights[li], E, ldir, shadow_rays);
         if (mask == ELM_MASK_LIT) {
             double ndl = elm_dot3(ns, ldir);
-            if (ndl > 0)
-                for (int k = 0; k < 3; k++)
-                    rgb[k] += albedo[k] / M_PI * E[k] * ndl;
+            if (gltf) {
+                double fd[3], fs[3];
+                if (elm_brdf_gltf(ns, eye, ldir, albedo, metal, rough, fd, fs))
+                    for (int k = 0; k < 3; k++) {
+                        double td = fd[k] * E[k] * ndl, ts = fs[k] * E[k] * ndl;
+                        diffuse[k] += td;
+                        specular[k] += ts;
+                        rgb[k] += td + ts;
+                    }
+            } else if (ndl > 0) {
+                for (int k = 0; k < 3; k++) {
+                    double td = albedo[k] / M_PI * E[k] * ndl;
+                    diffuse[k] += td;
+                    rgb[k] += td;
+                }
+            }
         }
         if (jb->masks && jb->masks[li])
             jb->masks[li][o] = mask;
@@ -709,6 +789,12 @@ static void shade_pixel(render_job *jb, uint32_t i, uint32_t j, uint64_t *shadow
     for (int k = 0; k < 3; k++)
         dst[k] = isfinite(rgb[k]) ? (float)rgb[k] : 0.0f;
     dst[3] = 1.0f;
+    if (jb->surf && jb->surf->diffuse)
+        for (int k = 0; k < 3; k++)
+            jb->surf->diffuse[3 * o + k] = isfinite(diffuse[k]) ? (float)diffuse[k] : 0.0f;
+    if (jb->surf && jb->surf->specular)
+        for (int k = 0; k < 3; k++)
+            jb->surf->specular[3 * o + k] = isfinite(specular[k]) ? (float)specular[k] : 0.0f;
     if (jb->surf) {
         if (jb->surf->hit) jb->surf->hit[o] = 1;
         if (jb->surf->position) memcpy(jb->surf->position + 3 * o, pw, sizeof pw);
@@ -787,6 +873,10 @@ static elm_status render_setup(const elm_ref *r, const elm_ref_render_desc *d, c
     }
     if ((unsigned)d->base > ELM_BASE_UNLIT) {
         elm_logf(&r->log, 0, "unknown base mode");
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    if ((unsigned)d->brdf > ELM_REF_BRDF_GLTF) {
+        elm_logf(&r->log, 0, "unknown BRDF");
         return ELM_ERR_INVALID_ARGUMENT;
     }
     for (uint32_t l = 0; l < d->light_count; l++) {

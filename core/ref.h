@@ -91,6 +91,28 @@ elm_status elm_ref_create(const elm_scene *scene, const elm_ref_desc *desc, elm_
                           double *out_build_seconds);
 void elm_ref_destroy(elm_ref *ref);
 
+/* The shading model of elm_ref_render. */
+typedef enum elm_ref_brdf {
+    ELM_REF_BRDF_LAMBERT = 0,   /* default: albedo / pi, the shading normal (above) */
+    /* The glTF 2.0 metallic-roughness material (elm_brdf_gltf, core/brdf.c:
+     * Appendix B, height-correlated Smith), for the camera's eye:
+     *   V = the unit direction from the hit back along the primary ray;
+     *   metallic = factor * B, roughness = factor * G of the
+     *     metallicRoughnessTexture (linear, bilinear like the base colour);
+     *   N = the shading normal, or with a normalTexture
+     *     normalize(T x + B y + N z), (x, y, z) = (2 rgb - 1) * (scale,
+     *     scale, 1) (linear texel), T = the interpolated TANGENT under the
+     *     instance's matrix made orthogonal to N, B = cross(N, T) w; on
+     *     the back of a doubleSided triangle T, B and N are all reversed;
+     *   radiance per lit light: (diffuse + specular) * color * intensity *
+     *     window * spot * max(0, N.L);
+     *   occlusionTexture (R, linear) scales the ambient base term only:
+     *     ambient * albedo * (1 + strength (R - 1)).
+     * Shadows and masks are those of the Lambert model (the geometric
+     * normal decides facing). */
+    ELM_REF_BRDF_GLTF = 1
+} elm_ref_brdf;
+
 typedef struct elm_ref_render_desc {
     uint32_t width, height;     /* 1..ELM_APPLY_MAX_SIZE */
     double view[16];            /* world-to-camera */
@@ -100,6 +122,7 @@ typedef struct elm_ref_render_desc {
     elm_apply_base base;
     float ambient[3];           /* ELM_BASE_AMBIENT */
     int threads;                /* 0: the desc of elm_ref_create */
+    elm_ref_brdf brdf;          /* 0: Lambert */
 } elm_ref_render_desc;
 
 typedef struct elm_ref_stats {
@@ -115,6 +138,10 @@ typedef struct elm_ref_surface {
     double *position;           /* width*height*3 */
     float *normal;              /* width*height*3 */
     uint8_t *hit;               /* width*height: 1 geometry, 0 background */
+    /* width*height*3 floats each: the light terms split as the maps carry
+     * them (sums over the lights; ELM_REF_BRDF_LAMBERT: all diffuse); the
+     * image's RGB = diffuse + specular + emissive + base. */
+    float *diffuse, *specular;
 } elm_ref_surface;
 
 /* Renders one camera image. out_pixels: width*height*4 floats, RGBA, top

@@ -573,7 +573,7 @@ int main(int argc, char **argv)
             rd.threads = threads;
             elm_ref_stats rs;
             uint8_t *mm[1] = { ref_m };
-            elm_ref_surface surf = { pos, NULL, hit };
+            elm_ref_surface surf = { pos, NULL, hit, NULL, NULL };
             if (elm_ref_render(ref, &rd, NULL, &rs, ref_px, mm, &surf) != ELM_OK)
                 return 5;
             tr[r] = rs.render;

@@ -191,7 +191,7 @@ static int run(const char *name, const elm_scene *s, const view *v, scores *with
         memcpy(rd.proj, v->proj, sizeof rd.proj);
         rd.lights = lights;
         rd.light_count = nl;
-        elm_ref_surface surf = { NULL, NULL, hit };
+        elm_ref_surface surf = { NULL, NULL, hit, NULL, NULL };
         ok = elm_ref_render(ref, &rd, NULL, NULL, r, rm, &surf) == ELM_OK;
     }
     elm_ref_destroy(ref);

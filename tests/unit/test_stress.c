@@ -119,7 +119,7 @@ static void run_case(const elm_scene *s, const elm_bake_desc *desc, const cam *c
         rd.lights = &l;
         rd.light_count = 1;
         uint8_t *mm[1] = { r->rm };
-        elm_ref_surface surf = { r->pos, NULL, r->hit };
+        elm_ref_surface surf = { r->pos, NULL, r->hit, NULL, NULL };
         r->ref_st = elm_ref_render(ref, &rd, NULL, NULL, r->ref, mm, &surf);
     }
     elm_ref_destroy(ref);
