@@ -30,7 +30,7 @@ static void usage(FILE *f)
         "               [--eye X,Y,Z --target X,Y,Z [--up X,Y,Z] [--fov DEG]]\n"
         "               [--base none|ambient:R,G,B|unlit] [--exposure EV] [--bits 8|16]\n"
         "               [--masks DIR] [--lights FILE] [--light NAME]... [--scene N]\n"
-        "               [--brdf lambert|gltf] [-j N] SCENE\n"
+        "               [--brdf lambert|gltf] [--layers] [-j N] SCENE\n"
         "\n"
         "Renders the reference for elm-apply: direct light with exact hard shadows,\n"
         "one Embree shadow ray per light and pixel, in the same units (cd/m^2).\n"
@@ -52,6 +52,8 @@ static void usage(FILE *f)
         "      --brdf M         lambert (default: albedo / pi, as the maps' light channel)\n"
         "                       or gltf (glTF's metallic-roughness BRDF for this camera,\n"
         "                       with metallicRoughness, normal and occlusion textures)\n"
+        "      --layers         also write OUT's diffuse and specular light terms as\n"
+        "                       NAME.diffuse.EXT and NAME.specular.EXT beside it\n"
         "  -j, --threads N      threads for the BVH build and the rays\n"
         "  -q, --quiet          errors only;  -v, --verbose: times and ray counts\n"
         "  -h, --help           this help;    -V, --version: version\n");
@@ -69,8 +71,9 @@ int main(int argc, char **argv)
     elm_apply_base base = ELM_BASE_NONE;
     float ambient[3] = { 0, 0, 0 };
     elm_ref_brdf brdf = ELM_REF_BRDF_LAMBERT;
+    int layers = 0;
     enum { O_CAMERA = 256, O_EYE, O_TARGET, O_UP, O_FOV, O_SIZE, O_BASE, O_EXPOSURE, O_BITS, O_MASKS,
-           O_LIGHTS, O_LIGHT, O_SCENE, O_BRDF };
+           O_LIGHTS, O_LIGHT, O_SCENE, O_BRDF, O_LAYERS };
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "camera", required_argument, NULL, O_CAMERA },
         { "eye", required_argument, NULL, O_EYE }, { "target", required_argument, NULL, O_TARGET },
@@ -79,7 +82,7 @@ int main(int argc, char **argv)
         { "exposure", required_argument, NULL, O_EXPOSURE }, { "bits", required_argument, NULL, O_BITS },
         { "masks", required_argument, NULL, O_MASKS }, { "lights", required_argument, NULL, O_LIGHTS },
         { "light", required_argument, NULL, O_LIGHT }, { "scene", required_argument, NULL, O_SCENE },
-        { "brdf", required_argument, NULL, O_BRDF },
+        { "brdf", required_argument, NULL, O_BRDF }, { "layers", no_argument, NULL, O_LAYERS },
         { "threads", required_argument, NULL, 'j' }, { "quiet", no_argument, NULL, 'q' },
         { "verbose", no_argument, NULL, 'v' }, { "help", no_argument, NULL, 'h' },
         { "version", no_argument, NULL, 'V' }, { NULL, 0, NULL, 0 }
@@ -134,6 +137,7 @@ int main(int argc, char **argv)
             have_bits = 1;
             break;
         case O_MASKS: masks_dir = optarg; break;
+        case O_LAYERS: layers = 1; break;
         case O_BRDF:
             if (strcmp(optarg, "lambert") == 0)
                 brdf = ELM_REF_BRDF_LAMBERT;
@@ -204,8 +208,11 @@ int main(int argc, char **argv)
     float *image = NULL;
     uint8_t **masks = NULL;
     const elm_light **lights = NULL;
-    elm_atomic *img_out = NULL, **mask_out = NULL;
-    int img_fd = -1, *mask_fd = NULL;
+    elm_atomic *img_out = NULL, **mask_out = NULL, *layer_out[2] = { NULL, NULL };
+    int img_fd = -1, *mask_fd = NULL, layer_fd[2] = { -1, -1 };
+    char layer_paths[2][4096];
+    float *layer_px[2] = { NULL, NULL };
+    uint8_t *hit = NULL;
     char (*mask_paths)[4096] = NULL;
     uint32_t nl = 0;
     elm_status st = elm_gltf_load(&gd, &scene, err, sizeof err);
@@ -312,6 +319,32 @@ int main(int argc, char **argv)
         goto done;
     }
     size_t npx = (size_t)W * H;
+    for (int q = 0; layers && q < 2; q++) {
+        /* NAME.EXT -> NAME.diffuse.EXT, NAME.specular.EXT */
+        const char *slash = strrchr(out, '/'), *dot = strrchr(out, '.');
+        size_t stem = dot && (!slash || dot > slash) ? (size_t)(dot - out) : strlen(out);
+        int n = snprintf(layer_paths[q], sizeof layer_paths[q], "%.*s.%s%s", (int)stem, out,
+                         q ? "specular" : "diffuse", out + stem);
+        if (n < 0 || (size_t)n >= sizeof layer_paths[q]) {
+            cli_error("%s: the path is too long for --layers", out);
+            rc = EXIT_USAGE;
+            goto done;
+        }
+        st = elm_atomic_open(layer_paths[q], &layer_out[q], &layer_fd[q], err, sizeof err);
+        if (st != ELM_OK) {
+            cli_error("%s", err);
+            rc = st == ELM_ERR_LIMIT || st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
+            goto done;
+        }
+        layer_px[q] = malloc(npx * 4 * sizeof(float));
+        if (!hit)
+            hit = malloc(npx);
+        if (!layer_px[q] || !hit) {
+            cli_error("out of memory for a %ux%u image", W, H);
+            rc = EXIT_LIMIT;
+            goto done;
+        }
+    }
     image = malloc(npx * 4 * sizeof(float));
     masks = calloc(nl + 1, sizeof *masks);
     mask_out = calloc(nl + 1, sizeof *mask_out);
@@ -389,15 +422,18 @@ int main(int argc, char **argv)
     rr.threads = threads;
     rr.brdf = brdf;
     elm_ref_stats rs;
-    st = elm_ref_render(ref, &rr, NULL, &rs, image, masks_dir ? masks : NULL, NULL);
+    /* the layers are rendered as RGB (3 floats per pixel) into the first
+     * three quarters of their RGBA buffers, then spread out */
+    elm_ref_surface surf = { NULL, NULL, hit, layer_px[0], layer_px[1] };
+    st = elm_ref_render(ref, &rr, NULL, &rs, image, masks_dir ? masks : NULL, layers ? &surf : NULL);
     if (st != ELM_OK) {
         cli_error("camera \"%s\": rendering failed: %s", cam_name, elm_status_string(st));
         rc = st == ELM_ERR_INVALID_ARGUMENT ? EXIT_INPUT : EXIT_RENDER;
         goto done;
     }
-    cli_info("camera \"%s\" (%ux%u, %u light%s, %s BRDF): render %.3f s; %llu primary and %llu shadow rays; "
-             "%llu of %zu pixels show geometry", cam_name, W, H, nl, nl == 1 ? "" : "s",
-             brdf == ELM_REF_BRDF_GLTF ? "glTF metallic-roughness" : "Lambert", rs.render,
+    cli_info("shading: %s", brdf == ELM_REF_BRDF_GLTF ? "glTF metallic-roughness BRDF" : "Lambert");
+    cli_info("camera \"%s\" (%ux%u, %u light%s): render %.3f s; %llu primary and %llu shadow rays; "
+             "%llu of %zu pixels show geometry", cam_name, W, H, nl, nl == 1 ? "" : "s", rs.render,
              (unsigned long long)rs.primary_rays, (unsigned long long)rs.shadow_rays,
              (unsigned long long)rs.covered_pixels, npx);
 
@@ -415,6 +451,22 @@ int main(int argc, char **argv)
         rc = EXIT_OUTPUT;
         goto done;
     }
+    for (int q = 0; layers && q < 2; q++) {
+        float *px = layer_px[q];
+        for (size_t i = npx; i-- > 0;) {    /* RGB -> RGBA in place, back to front */
+            float r = px[3 * i], g = px[3 * i + 1], b = px[3 * i + 2];
+            px[4 * i] = r; px[4 * i + 1] = g; px[4 * i + 2] = b;
+            px[4 * i + 3] = hit[i] ? 1.0f : 0.0f;
+        }
+        elm_frame_desc ld = fd;
+        ld.pixels = px;
+        st = elm_frame_write_fd(layer_fd[q], &ld, err, sizeof err);
+        if (st != ELM_OK) {
+            cli_error("%s: %s", layer_paths[q], err);
+            rc = EXIT_OUTPUT;
+            goto done;
+        }
+    }
     for (uint32_t i = 0; i < nl && masks_dir; i++) {
         const char *keys[4] = { "Software", "elm:lightName", "elm:camera", "elm:maskValues" };
         const char *vals[4] = { software, lights[i]->name, cam_name,
@@ -429,7 +481,7 @@ int main(int argc, char **argv)
     }
     {
         /* all outputs together: the image and its masks */
-        elm_atomic **outs = calloc((size_t)nl + 1, sizeof *outs);
+        elm_atomic **outs = calloc((size_t)nl + 3, sizeof *outs);
         if (!outs) {
             cli_error("out of memory");
             rc = EXIT_LIMIT;
@@ -438,6 +490,10 @@ int main(int argc, char **argv)
         size_t k = 0;
         outs[k++] = img_out;
         img_out = NULL;
+        for (int q = 0; layers && q < 2; q++) {
+            outs[k++] = layer_out[q];
+            layer_out[q] = NULL;
+        }
         for (uint32_t i = 0; i < nl && masks_dir; i++) {
             outs[k++] = mask_out[i];
             mask_out[i] = NULL;
@@ -454,6 +510,11 @@ int main(int argc, char **argv)
 
 done:
     elm_atomic_abort(img_out);
+    for (int q = 0; q < 2; q++) {
+        elm_atomic_abort(layer_out[q]);
+        free(layer_px[q]);
+    }
+    free(hit);
     if (mask_out)
         for (uint32_t i = 0; i < nl; i++)
             elm_atomic_abort(mask_out[i]);
