@@ -36,7 +36,8 @@ ALL_LDFLAGS  := $(LDFLAGS) $(EXTRA_LDFLAGS)
 
 # ---- sources (explicit lists) -------------------------------------------------
 CORE_SRC    := core/status.c core/math.c core/scene.c core/light.c core/params.c \
-               core/gl.c core/gpu.c core/bake.c core/apply.c core/paper.c core/mem.c
+               core/gl.c core/gpu.c core/bake.c core/apply.c core/paper.c core/mem.c \
+               core/brdf.c core/tangent.c
 FORMATS_SRC := formats/limits.c formats/oiio_load.c formats/atomic.c \
                formats/gltf.cpp formats/gltf_io.c formats/gltf_doc.c formats/gltf_objects.c \
                formats/gltf_mesh.c formats/gltf_scene.c formats/image.c formats/imgdec.c formats/json.c formats/lights.c \
@@ -115,7 +116,8 @@ EDGES_SO    := $(B)/elm-edges.so
 EMBREE_LIBS := -lembree3
 REFCLI_OBJ  := $(call obj,cli/elm-ref.c cli/common.c)
 PARETO_OBJ  := $(call obj,tests/tools/elm-pareto.c)
-REF_TESTS   := $(B)/tests/test_ref $(B)/tests/test_stress $(B)/tests/test_edges $(B)/tests/test_accuracy
+REF_TESTS   := $(B)/tests/test_ref $(B)/tests/test_stress $(B)/tests/test_edges $(B)/tests/test_accuracy \
+               $(B)/tests/test_ref_brdf
 REF_LIBS    := $(LIBREF) $(LINK_LIBS) $(EMBREE_LIBS)
 
 all: $(B)/elm-ref $(B)/elm-pareto $(EDGES_SO) $(B)/elm-maskdiff
