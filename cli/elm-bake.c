@@ -472,9 +472,11 @@ int main(int argc, char **argv)
     double t_load = cli_now();
     double t_decode = 0.0;
     /* A bake samples base colour only (view-independent: Lambert, none of
-     * the glTF BRDF's textures); --list-lights samples nothing. */
+     * the glTF BRDF's textures; camera-aware: those too); --list-lights
+     * samples nothing. */
     elm_gltf_desc gd = { scene_path, scene_index, { 0 }, log, &t_decode, NULL, 0, asset_root, NULL, NULL,
-                         ELM_GLTF_SKIP_EMISSIVE | ELM_GLTF_SKIP_PBR | (list ? ELM_GLTF_SKIP_BASE_COLOR : 0u) };
+                         ELM_GLTF_SKIP_EMISSIVE | (camera_aware && !list ? 0u : ELM_GLTF_SKIP_PBR) |
+                             (list ? ELM_GLTF_SKIP_BASE_COLOR : 0u) };
     elm_limits_resolve(&limits);
     gd.limits = limits;
     cli_paths deps = { NULL, 0, 0, 0 }, targets = { NULL, 0, 0, 0 };
@@ -560,19 +562,19 @@ int main(int argc, char **argv)
         /* The specular is for a point of view: an orthographic camera has
          * none (skipped by --camera all, refused when chosen). */
         int kept = 0;
-        for (int v = 0; v < nviews; v++) {
-            if (!views[v].orthographic) {
-                views[kept++] = views[v];
+        for (int w = 0; w < nviews; w++) {
+            if (!views[w].orthographic) {
+                views[kept++] = views[w];
                 continue;
             }
             if (!cli_view_all(&vo)) {
                 cli_error("%s: camera \"%s\" is orthographic: a camera-aware bake needs a perspective camera (its "
-                          "position is where the specular is seen from)", scene_path, views[v].name);
+                          "position is where the specular is seen from)", scene_path, views[w].name);
                 rc = EXIT_INPUT;
                 goto done;
             }
             cli_warn("note: %s: camera \"%s\" is orthographic: --camera all bakes no maps for it", scene_path,
-                     views[v].name);
+                     views[w].name);
         }
         nviews = kept;
         if (!nviews) {
