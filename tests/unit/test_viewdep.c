@@ -275,6 +275,24 @@ int main(void)
         }
     }
 
+    /* ---- a camera behind the light, on its line to the plane's origin:
+     * V = L there (V.H rounds above 1), every value stays finite ---- */
+    {
+        const float base[3] = { 0.5f, 0.5f, 0.5f };
+        const double behind[3] = { LIGHT[0] * 1.5, LIGHT[1] * 1.5, LIGHT[2] * 1.5 };
+        elm_scene *s = plane_scene(base, 0.0f, 0.5f);
+        elm_map *m = bake(ctx, s, behind, ELM_MODEL_GLTF);
+        CHECK(m && m->specular);
+        size_t bad = 0;
+        for (size_t k = 0; m && k < (size_t)m->width * m->height; k++)
+            for (int c = 0; c < 3; c++)
+                bad += !isfinite(m->pixels[4 * k + c]) || !isfinite(m->specular[3 * k + c]) ||
+                       !isfinite(m->diffuse[3 * k + c]) || (m->incident && !isfinite(m->incident[3 * k + c]));
+        CHECK_MSG(bad == 0, "camera behind the light: %zu non-finite values", bad);
+        elm_map_destroy(m);
+        elm_scene_destroy(s);
+    }
+
     /* ---- the paper's trick: Blinn-Phong of a light at the camera ---- */
     {
         const float base[3] = { 0.5f, 0.5f, 0.5f };
