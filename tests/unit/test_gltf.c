@@ -191,12 +191,13 @@ static const struct { const char *path; uint64_t tris; } good_files[] = {
     { "assimp-testmodels/glTF2/issue_3269/texcoord_crash.gltf", 10 },
     { "assimp-testmodels/glTF2/simple_skin/simple_skin.gltf", 8 },
     { "assimp-testmodels/glTF2/textureTransform/TextureTransformTest.gltf", 24 },
-    /* a wrong type where elm does not look: normalTexture.scale, scene name */
-    { "assimp-testmodels/glTF2/wrongTypes/badNumber.gltf", 12 },
+    /* a wrong type where elm does not look: the scene name */
     { "assimp-testmodels/glTF2/wrongTypes/badString.gltf", 12 },
 };
 
 static const struct { const char *path; elm_status st; const char *sub1, *sub2; } bad_files[] = {
+    /* normalTexture without an index (and a string scale): elm reads normal textures */
+    { "assimp-testmodels/glTF2/wrongTypes/badNumber.gltf", ELM_ERR_INVALID_SCENE, "materials[0].normalTexture", "index is required" },
     { "UnlitTest/glTF-Binary/UnlitTest.glb", ELM_ERR_UNSUPPORTED, "extensionsRequired", "KHR_materials_unlit" },
     { "assimp-testmodels/glTF2/BoxWithInfinites-glTF-Binary/BoxWithInfinites.glb", ELM_ERR_INVALID_SCENE, "accessors[", "non-finite" },
     { "assimp-testmodels/glTF2/IncorrectVertexArrays/Cube.gltf", ELM_ERR_INVALID_SCENE, "bufferViews[2]", "exceeds buffers[0]" },
