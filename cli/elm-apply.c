@@ -38,7 +38,7 @@ static void usage(FILE *f)
         "                 [--strict] [--no-incident]\n"
         "                 [--lights FILE] [--scene N] [-M DEPFILE] [-j N] [--[no-]progress]\n"
         "                 [--format exr|png] [--asset-root DIR] [--report FILE]\n"
-        "                 [--pipeline elm|paper]\n"
+        "                 [--pipeline elm|paper] [--shade gpu|exact]\n"
         "                 SCENE ELM...\n"
         "\n"
         "Renders the scene from a camera and lights it with extended light maps\n"
@@ -64,6 +64,9 @@ static void usage(FILE *f)
         "      --edges E        map (default: every mask from the maps) or exact: the\n"
         "                       pixels the maps cannot decide get elm-ref's shadow ray\n"
         "                       (loads elm-edges.so, Embree)\n"
+        "      --shade S        gpu (default where the maps fit as textures): the lookups\n"
+        "                       in a fragment shader, in float; or exact: on the CPU in\n"
+        "                       double precision (always with --edges exact)\n"
         "      --strict         a map that does not match the scene is an error\n"
         "      --no-incident    light with the maps' RGB even where they carry the\n"
         "                       incident layer (default: albedo and N.L of the camera)\n"
@@ -184,6 +187,7 @@ static int write_report(cli_report *r, const elm_scene *s, const char *scene_pat
         cli_json_uint(&j, "pixelsCovered", as->covered_pixels);
         cli_json_uint(&j, "trianglesDrawn", as->triangles_drawn);
         cli_json_uint(&j, "trianglesCulled", as->triangles_culled);
+        cli_json_str(&j, "shading", as->shade_path == ELM_SHADE_GPU ? "gpu" : "exact");
         cli_json_object(&j, "seconds");
         cli_json_seconds(&j, "render", as->render);
         cli_json_seconds(&j, "readback", as->readback);
@@ -265,8 +269,12 @@ int main(int argc, char **argv)
     int progress = -1, no_incident = 0; /* --progress 1, --no-progress 0 */
     enum { O_CAMERA = 256, O_EYE, O_TARGET, O_UP, O_FOV, O_SIZE, O_BASE, O_FILTER, O_EXPOSURE, O_BITS,
            O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS, O_LIMIT, O_EDGES, O_FORMAT, O_ASSET_ROOT,
-           O_REPORT, O_PIPELINE, O_NO_INCIDENT };
+           O_REPORT, O_PIPELINE, O_NO_INCIDENT, O_SHADE };
     int paper = 0, have_filter = 0;
+    enum { MAX_CAMERA_SELS = 256 };
+    const char *camera_sels[MAX_CAMERA_SELS];  /* every --camera, in order */
+    int ncamera_sels = 0, camera_all = 0, multi_camera = 0;
+    elm_shade_mode shade = ELM_SHADE_DEFAULT;
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "camera", required_argument, NULL, O_CAMERA },
         { "eye", required_argument, NULL, O_EYE }, { "target", required_argument, NULL, O_TARGET },
@@ -278,7 +286,7 @@ int main(int argc, char **argv)
         { "format", required_argument, NULL, O_FORMAT }, { "asset-root", required_argument, NULL, O_ASSET_ROOT },
         { "report", required_argument, NULL, O_REPORT },
         { "pipeline", required_argument, NULL, O_PIPELINE },
-        { "no-incident", no_argument, NULL, O_NO_INCIDENT },
+        { "no-incident", no_argument, NULL, O_NO_INCIDENT }, { "shade", required_argument, NULL, O_SHADE },
         { "strict", no_argument, NULL, O_STRICT }, { "lights", required_argument, NULL, O_LIGHTS },
         { "scene", required_argument, NULL, O_SCENE }, { "depfile", required_argument, NULL, 'M' },
         { "threads", required_argument, NULL, 'j' }, { "progress", no_argument, NULL, O_PROGRESS },
@@ -293,7 +301,18 @@ int main(int argc, char **argv)
     while ((c = getopt_long(argc, argv, "o:j:M:qvhV", opts, NULL)) != -1) {
         switch (c) {
         case 'o': out = optarg; break;
-        case O_CAMERA: camera_sel = optarg; break;
+        case O_CAMERA:
+            if (camera_sel && strcmp(camera_sel, "all") != 0 && strcmp(optarg, "all") != 0)
+                multi_camera = 1;       /* several: one file per camera */
+            if (ncamera_sels == MAX_CAMERA_SELS) {
+                cli_error("--camera: at most %d (--camera all renders every camera)", MAX_CAMERA_SELS);
+                return EXIT_USAGE;
+            }
+            camera_sels[ncamera_sels++] = optarg;
+            camera_sel = optarg;
+            if (strcmp(optarg, "all") == 0)
+                camera_all = 1;
+            break;
         case O_EYE:
         case O_TARGET:
         case O_UP:
@@ -357,6 +376,14 @@ int main(int argc, char **argv)
                 exact_edges = optarg[0] == 'e';
             } else {
                 cli_error("--edges: need map or exact, not '%s'", optarg);
+                return EXIT_USAGE;
+            }
+            break;
+        case O_SHADE:
+            if (strcmp(optarg, "gpu") == 0 || strcmp(optarg, "exact") == 0) {
+                shade = optarg[0] == 'g' ? ELM_SHADE_GPU : ELM_SHADE_EXACT;
+            } else {
+                cli_error("--shade: need gpu or exact, not '%s'", optarg);
                 return EXIT_USAGE;
             }
             break;
@@ -427,9 +454,11 @@ int main(int argc, char **argv)
         cli_error("-o %s: the extension contradicts --format %s", out, format_sel);
         return EXIT_USAGE;
     }
-    if (to_stdout && (!cli_stdout_ok() || (camera_sel && strcmp(camera_sel, "all") == 0))) {
-        if (camera_sel && strcmp(camera_sel, "all") == 0)
-            cli_error("-o -: standard output takes one image: --camera all needs -o FILE");
+    multi_camera |= camera_all;
+    if (to_stdout && (!cli_stdout_ok() || multi_camera)) {
+        if (multi_camera)
+            cli_error("-o -: standard output takes one image: --camera %s needs -o FILE",
+                      camera_all ? "all" : "(several)");
         return EXIT_USAGE;
     }
     if (to_stdout && report_path && strcmp(report_path, "-") == 0) {
@@ -443,6 +472,10 @@ int main(int argc, char **argv)
     double dir[3];
     if (!cli_view_check(have_eye, have_target, have_up, have_fov, camera_sel != NULL, eye, target, up, dir))
         return EXIT_USAGE;
+    if (shade == ELM_SHADE_GPU && exact_edges) {
+        cli_error("--shade gpu: --edges exact shades on the CPU (its ambiguous pixels come from the exact path)");
+        return EXIT_USAGE;
+    }
     if (paper && have_filter)
         cli_warn("note: --pipeline paper makes the paper's single comparison (nearest texel); --filter is ignored");
     cli_progress = cli_progress_mode(progress);
@@ -613,20 +646,39 @@ int main(int argc, char **argv)
         elm_mat4_perspective(fov_deg * M_PI / 180.0, (double)vj->width / vj->height, cli_explicit_near(scene, eye), 0.0,
                              vj->proj);
     } else {
-        uint32_t first = 0, last = 0;
-        if (camera_sel && strcmp(camera_sel, "all") == 0 && scene->camera_count) {
-            all_cameras = 1;
-            last = scene->camera_count - 1;
-        } else {
-            int found = cli_camera_find(scene, scene_path, camera_sel);
-            if (found < 0) {
-                rc = EXIT_INPUT;
-                goto done;
-            }
-            first = last = (uint32_t)found;
+        /* the cameras to render, each once, in scene order for all, else in
+         * the order given */
+        uint32_t *pick = calloc(scene->camera_count + 1, sizeof *pick);
+        uint32_t npick = 0;
+        if (!pick) {
+            cli_error("out of memory");
+            rc = EXIT_LIMIT;
+            goto done;
         }
-        for (uint32_t k = first; k <= last; k++) {
-            const elm_camera *cam = &scene->cameras[k];
+        if (camera_all && scene->camera_count) {
+            all_cameras = 1;
+            for (uint32_t k = 0; k < scene->camera_count; k++)
+                pick[npick++] = k;
+        } else {
+            all_cameras = multi_camera;
+            for (int q = 0; q < (ncamera_sels ? ncamera_sels : 1); q++) {
+                if (ncamera_sels && strcmp(camera_sels[q], "all") == 0)
+                    continue;
+                int found = cli_camera_find(scene, scene_path, ncamera_sels ? camera_sels[q] : NULL);
+                if (found < 0) {
+                    free(pick);
+                    rc = EXIT_INPUT;
+                    goto done;
+                }
+                uint32_t k = 0;
+                while (k < npick && pick[k] != (uint32_t)found)
+                    k++;
+                if (k == npick)
+                    pick[npick++] = (uint32_t)found;
+            }
+        }
+        for (uint32_t q = 0; q < npick; q++) {
+            const elm_camera *cam = &scene->cameras[pick[q]];
             view_job *vj = &views[nviews++];
             vj->name = cam->name;
             vj->source = cam->source;
@@ -642,6 +694,7 @@ int main(int argc, char **argv)
             st = elm_camera_matrices(cam, vj->width, vj->height, vj->view, vj->proj, &adjusted);
             if (st != ELM_OK) {
                 cli_error("%s: camera \"%s\": invalid (singular transform or projection)", scene_path, cam->name);
+                free(pick);
                 rc = EXIT_INPUT;
                 goto done;
             }
@@ -650,6 +703,7 @@ int main(int argc, char **argv)
                          "kept the vertical %s, the horizontal one follows the image",
                          cam->name, vj->width, vj->height, aspect, cam->orthographic ? "ymag" : "field of view");
         }
+        free(pick);
     }
 
     /* ---- output names; temp files before any rendering ---- */
@@ -829,6 +883,7 @@ int main(int argc, char **argv)
         ad.filter = filter;
         ad.pcf_radius = radius;
         ad.no_incident = no_incident;
+        ad.shade = shade;
         ad.threads = threads;
         ad.log = log;
         ad.edges = edges ? edges_api->resolver(edges) : NULL;
@@ -881,9 +936,10 @@ int main(int argc, char **argv)
         t_write = cli_now() - t_write;
         vj->stats = as;
         vj->t_write = t_write;
-        cli_info("camera \"%s\" (%ux%u, %d map%s): render %.3f s, readback %.3f s, shade %.3f s, write %.3f s; "
+        cli_info("camera \"%s\" (%ux%u, %d map%s): render %.3f s, readback %.3f s, shade %.3f s (%s), write %.3f s; "
                  "%llu of %zu pixels show geometry; %llu triangles drawn, %llu culled",
-                 vj->name, vj->width, vj->height, nmaps, nmaps == 1 ? "" : "s", as.render, as.readback, as.shade,
+                 vj->name, vj->width, vj->height, nmaps, nmaps == 1 ? "" : "s", as.render, as.readback,
+                 as.shade, as.shade_path == ELM_SHADE_GPU ? "gpu" : "exact",
                  t_write, (unsigned long long)as.covered_pixels, npx, (unsigned long long)as.triangles_drawn,
                  (unsigned long long)as.triangles_culled);
         if (edges)

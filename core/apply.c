@@ -42,7 +42,7 @@
 #include <string.h>
 #include <time.h>
 
-#include "gpu.h"
+#include "apply.h"
 
 #define TILE_MAX 1024
 #define ATTACHMENTS 4
@@ -63,7 +63,25 @@ struct elm_final_pass {
     GLuint fbo, color[ATTACHMENTS], depth_rb;
     int fbo_w, fbo_h;
     float *tile[ATTACHMENTS];
+    /* What the pass derived from the maps of its last render, kept for the
+     * next camera (see map_slot) */
+    struct map_slot *slots;
+    uint32_t slot_count;
+    shade_gpu *shade;           /* the GPU shading passes (shade.c), on first use */
+    int shade_failed;           /* they did not compile: exact from then on */
 };
+
+/* One map of the last render: the integer-map depth step (a scan of every
+ * texel) and the map's textures, reused by the next render that passes
+ * the same map (same address, pixel buffers, size, matrices and sampled
+ * texels; see elm_final_pass_render in elm.h). */
+typedef struct map_slot {
+    const elm_map *map;
+    uint64_t key;
+    double step;
+    int uploaded;               /* 1: tex holds the layers; -1: GL refused */
+    GLuint tex[MAP_LAYERS];
+} map_slot;
 
 static double now(void)
 {
@@ -154,6 +172,10 @@ void elm_final_pass_destroy(elm_final_pass *p)
     }
     for (int i = 0; i < ATTACHMENTS; i++)
         free(p->tile[i]);
+    for (uint32_t i = 0; i < p->slot_count; i++)
+        elm_gl.DeleteTextures(MAP_LAYERS, p->slots[i].tex);
+    free(p->slots);
+    shade_gpu_destroy(p->shade);
     free(p);
 }
 
@@ -427,32 +449,6 @@ static int cube_face(const double d[3], double *ma, double *sc, double *tc)
     return f;
 }
 
-typedef struct map_ref {
-    const float *px;
-    const float *inc;           /* the incident layer (3 floats a texel), or NULL */
-    double ambient[3];          /* the bake's ambient factor (with inc) */
-    double light_range;         /* the layer's range window, 0 = infinite */
-    int cube, ortho;
-    int w, h;                   /* single: map size; cube: face edge (w = h) */
-    double view[16], proj[16], inv_proj[16];
-    double nmat[9];             /* world-to-light normal matrix, row major */
-    double farp, range, inv_range;
-    double texel[2];            /* single: texel footprint per unit of clip w
-                                   (x, y); cube: per unit of face depth */
-    double bias_c, bias_s, bias_a;
-    double quant;               /* depth step of an integer (PNG) map, else 0 */
-    float empty;
-    /* single maps whose inverse projection is affine in NDC x, y (every
-     * perspective or orthographic matrix elm writes): the texel ray at
-     * NDC (x, y) is o = oc0 + x oc1 + y oc2, direction d = dc0 + x dc1 + y dc2 */
-    int affine;
-    double oc[3][3], dc[3][3];
-} map_ref;
-
-typedef struct cfg {
-    int nearest;
-    int radius;
-} cfg;
 
 typedef struct hit {
     double rgb[3];
@@ -1243,7 +1239,7 @@ static double integer_step(const elm_map *m)
     return 0.0;
 }
 
-static elm_status prepare_map(const elm_log *log, uint32_t index, const elm_map *m, map_ref *r)
+static elm_status prepare_map(const elm_log *log, uint32_t index, const elm_map *m, double step, map_ref *r)
 {
     memset(r, 0, sizeof *r);
     if (!m || !m->pixels || !m->width || !m->height) {
@@ -1313,7 +1309,7 @@ static elm_status prepare_map(const elm_log *log, uint32_t index, const elm_map 
         r->texel[0] = 2.0 / (r->w * fmax(fabs(m->proj[0]), 1e-300));
         r->texel[1] = 2.0 / (r->h * fmax(fabs(m->proj[5]), 1e-300));
     }
-    r->quant = integer_step(m) * r->range;
+    r->quant = step * r->range;
     if (!r->cube) {
         const double *iv = r->inv_proj;
         double wo = iv[15] - iv[11], we = iv[15] + iv[11];
@@ -1331,6 +1327,113 @@ static elm_status prepare_map(const elm_log *log, uint32_t index, const elm_map 
         }
     }
     return ELM_OK;
+}
+
+/* The identity of a map for map_slot: its addresses, size, matrices and
+ * 1024 texels spread over it (and 256 of its incident layer), FNV-1a. */
+static uint64_t map_key(const elm_map *m)
+{
+    uint64_t h = 1469598103934665603ull;
+#define MIX(ptr, bytes)                                                        \
+    do {                                                                       \
+        const unsigned char *b_ = (const unsigned char *)(ptr);                \
+        for (size_t q_ = 0; q_ < (size_t)(bytes); q_++)                        \
+            h = (h ^ b_[q_]) * 1099511628211ull;                               \
+    } while (0)
+    const void *ptrs[3] = { m, m->pixels, m->incident };
+    MIX(ptrs, sizeof ptrs);
+    MIX(&m->layout, sizeof m->layout);
+    MIX(&m->width, sizeof m->width);
+    MIX(&m->height, sizeof m->height);
+    MIX(&m->near_plane, sizeof m->near_plane);
+    MIX(&m->far_plane, sizeof m->far_plane);
+    MIX(m->view, sizeof m->view);
+    MIX(m->proj, sizeof m->proj);
+    MIX(&m->empty_value, sizeof m->empty_value);
+    size_t n = (size_t)m->width * m->height;
+    for (size_t k = 0; k < 1024; k++)
+        MIX(m->pixels + 4 * (k * (n - 1) / 1023), 4 * sizeof(float));
+    for (size_t k = 0; m->incident && k < 256; k++)
+        MIX(m->incident + 3 * (k * (n - 1) / 255), 3 * sizeof(float));
+#undef MIX
+    return h;
+}
+
+/* The slots of this render's maps: those of the last render reused where
+ * the map is the same, the rest released. */
+static elm_status update_slots(elm_final_pass *p, const elm_map *const *maps, uint32_t n)
+{
+    map_slot *ns = calloc(n ? n : 1, sizeof *ns);
+    if (!ns)
+        return ELM_ERR_OUT_OF_MEMORY;
+    for (uint32_t m = 0; m < n; m++) {
+        uint64_t key = map_key(maps[m]);
+        uint32_t k = 0;
+        for (; k < p->slot_count; k++)
+            if (p->slots[k].map == maps[m] && p->slots[k].key == key)
+                break;
+        if (k < p->slot_count) {
+            ns[m] = p->slots[k];
+            p->slots[k].map = NULL;     /* taken */
+            memset(p->slots[k].tex, 0, sizeof p->slots[k].tex);
+        } else {
+            ns[m].map = maps[m];
+            ns[m].key = key;
+            ns[m].step = integer_step(maps[m]);
+        }
+    }
+    for (uint32_t k = 0; k < p->slot_count; k++)
+        elm_gl.DeleteTextures(MAP_LAYERS, p->slots[k].tex);
+    free(p->slots);
+    p->slots = ns;
+    p->slot_count = n;
+    return ELM_OK;
+}
+
+/* Whether this render shades on the GPU: 1 yes, 0 exact path, or an error
+ * (desc->shade = ELM_SHADE_GPU and the GPU cannot). Uploads the maps. */
+static int choose_gpu(elm_final_pass *p, const map_ref *refs, uint32_t map_count, const elm_apply_desc *desc,
+                      const elm_log *log, elm_status *rc)
+{
+    *rc = ELM_OK;
+    if (desc->shade == ELM_SHADE_EXACT)
+        return 0;
+    char why[160] = "";
+    if (desc->edges)
+        snprintf(why, sizeof why, "the ambiguous pixels of exact edges come from the exact path");
+    GLint max_tex = 0;
+    elm_gl.GetIntegerv(GL_MAX_TEXTURE_SIZE, &max_tex);
+    for (uint32_t m = 0; m < map_count && !why[0]; m++) {
+        const char *w = shade_gpu_unsupported(&refs[m], max_tex);
+        if (w)
+            snprintf(why, sizeof why, "maps[%u]: %s", m, w);
+    }
+    if (!why[0] && !p->shade && !p->shade_failed) {
+        elm_status st = shade_gpu_create(log, &p->shade);
+        if (st == ELM_ERR_OUT_OF_MEMORY) {
+            *rc = st;
+            return 0;
+        }
+        p->shade_failed = st != ELM_OK;
+    }
+    if (!why[0] && !p->shade)
+        snprintf(why, sizeof why, "the shading programs do not compile");
+    for (uint32_t m = 0; m < map_count && !why[0]; m++) {
+        map_slot *sl = &p->slots[m];
+        if (!sl->uploaded)
+            sl->uploaded = shade_gpu_upload(&refs[m], sl->tex, log) == ELM_OK ? 1 : -1;
+        if (sl->uploaded < 0)
+            snprintf(why, sizeof why, "maps[%u]: OpenGL has no room for its float textures", m);
+    }
+    if (!why[0])
+        return 1;
+    if (desc->shade == ELM_SHADE_GPU) {
+        elm_logf(log, 0, "final pass: cannot shade on the GPU: %s", why);
+        *rc = ELM_ERR_UNSUPPORTED;
+    } else {
+        elm_logf(log, 3, "final pass: exact (CPU) shading: %s", why);
+    }
+    return 0;
 }
 
 elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, uint32_t map_count,
@@ -1353,8 +1456,9 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
         elm_logf(log, 0, "PCF radius %u exceeds %d", desc->pcf_radius, ELM_PCF_MAX_RADIUS);
         return ELM_ERR_INVALID_ARGUMENT;
     }
-    if ((unsigned)desc->filter > ELM_SHADOW_PCF || (unsigned)desc->base > ELM_BASE_UNLIT) {
-        elm_logf(log, 0, "unknown filter or base mode");
+    if ((unsigned)desc->filter > ELM_SHADOW_PCF || (unsigned)desc->base > ELM_BASE_UNLIT ||
+        (unsigned)desc->shade > ELM_SHADE_EXACT) {
+        elm_logf(log, 0, "unknown filter, base or shading mode");
         return ELM_ERR_INVALID_ARGUMENT;
     }
     double inv_view[16];
@@ -1363,15 +1467,31 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
         return ELM_ERR_INVALID_ARGUMENT;
     }
     map_ref *refs = calloc(map_count ? map_count : 1, sizeof *refs);
-    if (!refs)
+    GLuint *tex = calloc(map_count ? map_count : 1, MAP_LAYERS * sizeof *tex);
+    if (!refs || !tex) {
+        free(refs);
+        free(tex);
         return ELM_ERR_OUT_OF_MEMORY;
+    }
     elm_status rc = ELM_OK;
     for (uint32_t m = 0; m < map_count && rc == ELM_OK; m++)
-        rc = prepare_map(log, m, maps[m], &refs[m]);
+        rc = prepare_map(log, m, maps[m], 0.0, &refs[m]);
+    if (rc == ELM_OK)
+        rc = update_slots(p, maps, map_count);
+    int gpu = 0;
+    if (rc == ELM_OK) {
+        for (uint32_t m = 0; m < map_count; m++)
+            refs[m].quant = p->slots[m].step * refs[m].range;
+        gpu = choose_gpu(p, refs, map_count, desc, log, &rc);
+    }
     if (rc != ELM_OK) {
         free(refs);
+        free(tex);
         return rc;
     }
+    for (uint32_t m = 0; m < map_count && gpu; m++)
+        memcpy(tex + (size_t)m * MAP_LAYERS, p->slots[m].tex, sizeof p->slots[m].tex);
+    st.shade_path = gpu ? ELM_SHADE_GPU : ELM_SHADE_EXACT;
     double eye[3] = { inv_view[12], inv_view[13], inv_view[14] };
 
     /* Reversed-Z with zero-to-one clip depth: z' = (w - z) / 2 maps the
@@ -1386,15 +1506,11 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
     rc = ensure_fbo(p, tw, th);
     if (rc != ELM_OK) {
         free(refs);
+        free(tex);
         return rc;
     }
-    elm_gl.BindFramebuffer(GL_FRAMEBUFFER, p->fbo);
     elm_gl.ClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
-    elm_gl.Disable(GL_BLEND);
     elm_gl.Disable(GL_SCISSOR_TEST);
-    elm_gl.Enable(GL_DEPTH_TEST);
-    elm_gl.DepthFunc(GL_GREATER);
-    elm_gl.DepthMask(GL_TRUE);
 
     shade_job jb;
     memset(&jb, 0, sizeof jb);
@@ -1413,6 +1529,7 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
     jb.masks = out_masks;
     jb.cancel = cancel;
     atomic_init(&jb.covered, 0);
+    uint64_t gpu_covered = 0;
     int threads = desc->threads > 0 ? desc->threads : 1;
     if (threads > 64)
         threads = 64;
@@ -1439,6 +1556,11 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
             elm_mat4_mul(narrow, rproj, tproj);
 
             double t0 = now();
+            elm_gl.BindFramebuffer(GL_FRAMEBUFFER, p->fbo);
+            elm_gl.Disable(GL_BLEND);
+            elm_gl.Enable(GL_DEPTH_TEST);
+            elm_gl.DepthFunc(GL_GREATER);
+            elm_gl.DepthMask(GL_TRUE);
             elm_gl.Viewport(0, 0, w, h);
             const float zero4[4] = { 0, 0, 0, 0 }, zero = 0.0f;
             for (int a = 0; a < ATTACHMENTS; a++)
@@ -1450,32 +1572,41 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
             elm_gl.Finish();
             double t1 = now();
             st.render += t1 - t0;
-            elm_gl.PixelStorei(GL_PACK_ALIGNMENT, 4);
-            for (int a = 0; a < ATTACHMENTS; a++) {
-                elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT0 + (GLenum)a);
-                elm_gl.ReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, p->tile[a]);
+            if (gpu) {
+                shade_tile_in in = { desc, jb.cf, { eye[0], eye[1], eye[2] }, x0, y0, w, h, p->color, out_pixels,
+                                     out_masks };
+                rc = shade_gpu_tile(p->shade, refs, tex, map_count, &in, &gpu_covered, &st.shade, &st.readback,
+                                    log);
+                if (rc != ELM_OK)
+                    break;
+            } else {
+                elm_gl.PixelStorei(GL_PACK_ALIGNMENT, 4);
+                for (int a = 0; a < ATTACHMENTS; a++) {
+                    elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT0 + (GLenum)a);
+                    elm_gl.ReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, p->tile[a]);
+                }
+                GLenum e = elm_gl.GetError();
+                if (e != GL_NO_ERROR) {
+                    elm_logf(log, 0, "GL error 0x%x while rendering the camera image", e);
+                    rc = ELM_ERR_GL;
+                    break;
+                }
+                double t2 = now();
+                st.readback += t2 - t1;
+                jb.x0 = x0;
+                jb.y0 = y0;
+                jb.w = w;
+                jb.h = h;
+                jb.stride = w;
+                shade_tile(&jb, threads);
+                st.shade += now() - t2;
             }
-            GLenum e = elm_gl.GetError();
-            if (e != GL_NO_ERROR) {
-                elm_logf(log, 0, "GL error 0x%x while rendering the camera image", e);
-                rc = ELM_ERR_GL;
-                break;
-            }
-            double t2 = now();
-            st.readback += t2 - t1;
-            jb.x0 = x0;
-            jb.y0 = y0;
-            jb.w = w;
-            jb.h = h;
-            jb.stride = w;
-            shade_tile(&jb, threads);
-            st.shade += now() - t2;
             if (desc->progress.fn)
                 desc->progress.fn(desc->progress.user, ++units_done, units);
             if (cancel && *cancel)
                 rc = ELM_ERR_INTERRUPTED;
         }
-    st.covered_pixels = atomic_load(&jb.covered);
+    st.covered_pixels = atomic_load(&jb.covered) + gpu_covered;
     if (desc->edges) {
         if (rc == ELM_OK)
             rc = resolve_edges(&edges, desc, log, map_count, out_pixels, out_masks, &st);
@@ -1483,6 +1614,7 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
         free(edges.recs);
     }
     free(refs);
+    free(tex);
     if (stats)
         *stats = st;
     return rc;

@@ -483,6 +483,23 @@ typedef enum elm_shadow_filter {
     ELM_SHADOW_PCF = 2      /* percentage-closer filtering of radius pcf_radius */
 } elm_shadow_filter;
 
+/* Where the per-pixel lookups run. Both follow the rules above; the GPU
+ * path (the paper's way: a fragment shader with the maps as float
+ * textures) computes in float, the exact path on the CPU in double. They
+ * differ only where float rounding decides a tie (a receiver's depth
+ * within rounding of the stored one, a lookup on a texel or frustum
+ * boundary, a PCF fraction at k + 1/2 of 1/255) and by float sums
+ * (results/gpu-shade.md has the measured counts). */
+typedef enum elm_shade_mode {
+    ELM_SHADE_DEFAULT = 0,  /* GPU where it can, else exact: with desc.edges
+                               (the ambiguous pixels need the exact path),
+                               maps larger than GL's largest texture (a cube
+                               is one W x 6W texture), a projection with no
+                               affine texel ray, or no texture memory left */
+    ELM_SHADE_GPU = 1,      /* GPU, or ELM_ERR_UNSUPPORTED where it cannot */
+    ELM_SHADE_EXACT = 2     /* CPU, double precision: the reference */
+} elm_shade_mode;
+
 #define ELM_PCF_MAX_RADIUS 16
 #define ELM_APPLY_MAX_SIZE 16384
 
@@ -528,6 +545,7 @@ typedef struct elm_apply_desc {
     elm_log log;
     const elm_edge_resolver *edges;     /* NULL: masks from the maps alone */
     elm_progress progress;      /* per image tile rendered and shaded */
+    elm_shade_mode shade;       /* 0 = GPU where it can, else exact */
 } elm_apply_desc;
 
 typedef struct elm_apply_stats {
@@ -538,6 +556,8 @@ typedef struct elm_apply_stats {
                                    (pixel, map) pairs resolved, rays cast,
                                    masks the answer changed (lit <-> not) */
     double edges;                               /* seconds in the resolver */
+    elm_shade_mode shade_path;                  /* the path that shaded:
+                                                   ELM_SHADE_GPU or _EXACT */
 } elm_apply_stats;
 
 /* View and projection of a scene camera for an image of width x height:
@@ -561,7 +581,12 @@ elm_status elm_final_pass_create(elm_context *ctx, const elm_scene *scene, const
                                  elm_final_pass **out_pass);
 void elm_final_pass_destroy(elm_final_pass *pass);
 
-/* Renders one camera image lit by maps[0..map_count-1].
+/* Renders one camera image lit by maps[0..map_count-1]. The pass keeps
+ * what it derives from the maps (their float textures, the depth step of
+ * integer maps) for the next render with the same maps, recognised by the
+ * elm_map's address, its pixel buffers' addresses, size, matrices and a
+ * sample of its texels: a map edited in place between two renders of one
+ * pass must get new pixel buffers (or a new pass).
  * out_pixels: width*height*4 floats (caller's), RGBA, top row first,
  *   linear radiance (cd/m^2); A = 1 where there is geometry, else 0.
  * out_masks: NULL, or map_count pointers (each may be NULL) to

@@ -16,6 +16,7 @@
     X(void, BindRenderbuffer, (GLenum, GLuint))                                      \
     X(void, BindTexture, (GLenum, GLuint))                                           \
     X(void, BindVertexArray, (GLuint))                                               \
+    X(void, BlendFunc, (GLenum, GLenum))                                             \
     X(void, BufferData, (GLenum, GLsizeiptr, const void *, GLenum))                  \
     X(GLenum, CheckFramebufferStatus, (GLenum))                                      \
     X(void, ClearBufferfv, (GLenum, GLint, const GLfloat *))                         \
@@ -35,6 +36,7 @@
     X(void, DepthMask, (GLboolean))                                                  \
     X(void, Disable, (GLenum))                                                       \
     X(void, DisableVertexAttribArray, (GLuint))                                      \
+    X(void, DrawArrays, (GLenum, GLint, GLsizei))                                    \
     X(void, DrawBuffers, (GLsizei, const GLenum *))                                  \
     X(void, DrawElements, (GLenum, GLsizei, GLenum, const void *))                   \
     X(void, Enable, (GLenum))                                                        \

@@ -161,6 +161,7 @@ static void contract(void)
     elm_apply_desc d;
     memset(&d, 0, sizeof d);
     d.width = d.height = N;
+    d.shade = ELM_SHADE_EXACT;  /* a resolver always shades on the exact path: like with like */
     const double eye[3] = { 0, 5, 0.01 }, dir[3] = { 0, -1, 0 }, up[3] = { 0, 0, -1 };
     elm_mat4_look_dir(eye, dir, up, d.view);
     elm_mat4_perspective(0.8, 1.0, 0.1, 20, d.proj);

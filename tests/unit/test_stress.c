@@ -55,6 +55,8 @@ static void cam_top(cam *c, double cx, double cz, double h, double y)
 typedef struct result {
     float elm[IMG * IMG * 4], ref[IMG * IMG * 4], xelm[IMG * IMG * 4];
     uint8_t em[IMG * IMG], rm[IMG * IMG], xm[IMG * IMG];    /* xm: --edges exact */
+    float cpu[IMG * IMG * 4];   /* the same apply shaded by the exact (CPU) path */
+    uint8_t cm[IMG * IMG];
     double pos[IMG * IMG * 3];
     uint8_t hit[IMG * IMG];
     int nan;
@@ -64,6 +66,52 @@ typedef struct result {
 /* Every case also runs elm-apply --edges exact (the same map, filter and
  * camera) and compares its mask with the reference's, edge band included. */
 static struct { int cases, diff_cases; uint64_t diff, base_diff, recv, ambiguous, rays; char worst[96]; } X;
+
+/* Every case's apply runs on both shading paths (elm_shade_mode): the GPU
+ * path (float, the default) above and the exact path (double, CPU); G
+ * counts where they part. */
+static struct {
+    int cases, failed;
+    uint64_t px, bytes_diff, off_by_one, lit_flip, cover_diff;
+    double rel_max, dim_max;    /* see compare_paths */
+    uint64_t rel_big;           /* channels off by more than 1e-4 relative */
+} G;
+
+static void compare_paths(const result *r)
+{
+    G.cases++;
+    for (size_t i = 0; i < (size_t)IMG * IMG; i++) {
+        uint8_t a = r->em[i], b = r->cm[i];
+        G.px++;
+        if (a == b)
+            continue;
+        G.bytes_diff++;
+        if ((a == ELM_MASK_UNCOVERED) != (b == ELM_MASK_UNCOVERED))
+            G.cover_diff++;
+        else if ((a > 128) != (b > 128))
+            G.lit_flip++;
+        else if (abs((int)a - (int)b) <= 1 || (a == 127 && b == 129) || (a == 129 && b == 127))
+            G.off_by_one++;
+    }
+    /* radiance: relative to the pixel where it is at least 1% of the
+     * image's brightest (dimmer: N.L near 0, where float's N.L loses
+     * relative precision), else relative to that brightest */
+    double top = 0;
+    for (size_t i = 0; i < (size_t)IMG * IMG * 4; i++)
+        if (i % 4 != 3)
+            top = fmax(top, fabs((double)r->cpu[i]));
+    for (size_t i = 0; i < (size_t)IMG * IMG * 4; i++) {
+        double a = r->elm[i], b = r->cpu[i], d = fabs(a - b), m = fmax(fabs(a), fabs(b));
+        if (!(d > 0))
+            continue;
+        double rel = m >= 0.01 * top ? d / m : d / top;
+        if (m >= 0.01 * top)
+            G.rel_max = fmax(G.rel_max, rel);
+        else
+            G.dim_max = fmax(G.dim_max, rel);
+        G.rel_big += rel > 1e-4;
+    }
+}
 
 /* Bakes scene->lights[0] with desc, applies it with filter (and with
  * --edges exact into xm), renders the reference; everything into r. */
@@ -89,7 +137,15 @@ static void run_case(const elm_scene *s, const elm_bake_desc *desc, const cam *c
         d.threads = 2;
         const elm_map *mp[1] = { map };
         uint8_t *mm[1] = { r->em };
+        d.shade = ELM_SHADE_GPU;
         r->apply_st = elm_apply_run(ctx, s, mp, 1, &d, NULL, NULL, r->elm, mm);
+        d.shade = ELM_SHADE_EXACT;
+        uint8_t *cm[1] = { r->cm };
+        if (r->apply_st == ELM_OK && elm_apply_run(ctx, s, mp, 1, &d, NULL, NULL, r->cpu, cm) == ELM_OK)
+            compare_paths(r);
+        else
+            G.failed++;
+        d.shade = ELM_SHADE_DEFAULT;
         const elm_edges_api *api = elm_edges_entry();
         elm_edges *e = NULL;
         if (api->create(s, &l, 1, 2, NULL, &e, NULL) == ELM_OK) {
@@ -607,6 +663,25 @@ int main(void)
            "%llu rays", (unsigned long long)X.diff, X.worst[0] ? X.worst : "none", (unsigned long long)X.base_diff,
            (unsigned long long)X.recv, X.cases,
            X.diff_cases, (unsigned long long)X.ambiguous, (unsigned long long)X.rays);
+    printf("GPU vs exact shade: %d cases (%d failed), %llu pixels: %llu mask bytes differ (%llu by one PCF step, "
+           "%llu lit state, %llu coverage); radiance max rel %.3g (dim pixels: of the brightest %.3g), %llu channels > 1e-4\n",
+           G.cases, G.failed, (unsigned long long)G.px, (unsigned long long)G.bytes_diff,
+           (unsigned long long)G.off_by_one, (unsigned long long)G.lit_flip, (unsigned long long)G.cover_diff,
+           G.rel_max, G.dim_max, (unsigned long long)G.rel_big);
+    /* Where float and double part (see core/shade.c): a PCF fraction at
+     * k + 1/2 of 1/255 (the bilinear weights come from a float texel
+     * coordinate, about res * 2^-24 off: one mask step), the same weights
+     * in a partly lit pixel's radiance (relative error up to about that
+     * over the lit fraction), float sums and N.L. A lit state or the
+     * coverage would need a depth within rounding of the stored one. */
+    report(G.cases >= 60 && !G.failed && !G.lit_flip && !G.cover_diff && G.bytes_diff == G.off_by_one &&
+               G.bytes_diff * 10000 <= G.px && G.rel_max <= 2e-3 && G.dim_max <= 1e-4,
+           "GPU shade (float) against exact shade (double) on every case above",
+           "the same lit state and coverage everywhere; mask bytes one PCF step apart on <= 0.01%; radiance "
+           "within 0.2% (dim pixels: 1e-4 of the brightest)",
+           "%llu of %llu mask bytes differ, all by one step; %llu lit, %llu coverage; radiance max %.2g (dim %.2g), "
+           "%d cases", (unsigned long long)G.bytes_diff, (unsigned long long)G.px, (unsigned long long)G.lit_flip,
+           (unsigned long long)G.cover_diff, G.rel_max, G.dim_max, G.cases);
     elm_context_destroy(ctx);
     const char *path = getenv("ELM_STRESS_TABLE");
     FILE *f = path ? fopen(path, "w") : NULL;
