@@ -1,6 +1,6 @@
 /* apply.c - the final pass: the scene seen from a camera, lit by ELMs.
  *
- * How: a G-buffer pass on the GPU (OSMesa), the map lookups on the CPU.
+ * How: a G-buffer pass on the GPU (OSMesa), then the map lookups (GPU or CPU).
  *   1. The scene is rasterised from the camera, tile by tile (at most
  *      TILE_MAX^2 pixels per tile, the projection narrowed to the tile, as
  *      bake.c does), into four RGBA32F targets with a reversed-Z float
@@ -12,21 +12,23 @@
  *      grazing angles), the emissive term and the geometric normal. MASK holes,
  *      doubleSided culling and mirrored instances follow the bake exactly,
  *      so the camera sees the surfaces the light saw.
- *   2. Each tile is read back and shaded on the CPU in double precision:
- *      world position = eye + relative position, then for every map the
- *      projective lookup, the depth encoding f_r = (far - z) / (far - near)
- *      and the comparison f_r >= A (see elm.h for the exact rules).
+ *   2. Each tile is shaded, by default on the GPU (shade.c: the lookups in
+ *      a fragment shader reading the G-buffer and the maps as float
+ *      textures, the paper's way, in float), or read back and shaded on
+ *      the CPU in double precision (ELM_SHADE_EXACT, and whenever the GPU
+ *      path cannot: see elm_shade_mode): world position = eye + relative
+ *      position, then for every map the projective lookup, the depth
+ *      encoding f_r = (far - z) / (far - near) and the comparison f_r >= A
+ *      (see elm.h for the exact rules). Both paths follow the same rules
+ *      line by line; test_stress holds them to each other.
  *
- * Why on the CPU and not in a fragment shader with the ELM as a texture
- * (the paper's way): llvmpipe is itself a CPU rasteriser, so a shader buys
- * no hardware; a float cube map of 16384^2 per face (6 GiB), or a 16384^2
- * single map with PCF, does not fit llvmpipe's 2 GiB texture limit; and C
- * gives double precision for the transforms, GL's cube-face selection
- * written out where it can be read, seamless PCF across cube faces, and
- * the exact per-map mask of elm-apply --masks from the very code that
- * composites. Only the receiver's position is float (relative to the eye,
- * so its error scales with the distance to the camera, not with the
- * scene's offset from the origin).
+ * Why the exact path stays: C gives double precision for the transforms,
+ * GL's cube-face selection written out where it can be read, seamless PCF
+ * across cube faces, no texture-size limit (a float cube map of 16384^2
+ * per face is 6 GiB, past llvmpipe's 2 GiB per texture), and the per-pixel
+ * ambiguity of --edges exact. Only the receiver's position is float in
+ * both (relative to the eye, so its error scales with the distance to the
+ * camera, not with the scene's offset from the origin).
  *
  * PCF compares every tap against the receiver's own plane (the G-buffer
  * normal) intersected with that tap's texel ray: a flat receiver then
