@@ -240,6 +240,7 @@ bench: all
 	$(Q)sh tests/bench.sh $(B)
 	$(Q)sh tests/bench_apply.sh $(B)
 	$(Q)sh tests/bench_edges.sh $(B)
+	$(Q)sh tests/bench_shade.sh $(B)
 	$(Q)sh tests/bench_speed.sh $(B)
 	$(Q)sh tests/bench_pareto.sh $(B)
 
