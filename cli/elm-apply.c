@@ -189,6 +189,7 @@ static int write_report(cli_report *r, const elm_scene *s, const char *scene_pat
         cli_json_uint(&j, "trianglesCulled", as->triangles_culled);
         cli_json_str(&j, "shading", as->shade_path == ELM_SHADE_GPU ? "gpu" : "exact");
         cli_json_object(&j, "seconds");
+        cli_json_seconds(&j, "textures", as->upload);
         cli_json_seconds(&j, "render", as->render);
         cli_json_seconds(&j, "readback", as->readback);
         cli_json_seconds(&j, "shade", as->shade);
@@ -936,9 +937,10 @@ int main(int argc, char **argv)
         t_write = cli_now() - t_write;
         vj->stats = as;
         vj->t_write = t_write;
-        cli_info("camera \"%s\" (%ux%u, %d map%s): render %.3f s, readback %.3f s, shade %.3f s (%s), write %.3f s; "
+        cli_info("camera \"%s\" (%ux%u, %d map%s): map textures %.3f s, render %.3f s, readback %.3f s, shade %.3f s (%s), "
+                 "write %.3f s; "
                  "%llu of %zu pixels show geometry; %llu triangles drawn, %llu culled",
-                 vj->name, vj->width, vj->height, nmaps, nmaps == 1 ? "" : "s", as.render, as.readback,
+                 vj->name, vj->width, vj->height, nmaps, nmaps == 1 ? "" : "s", as.upload, as.render, as.readback,
                  as.shade, as.shade_path == ELM_SHADE_GPU ? "gpu" : "exact",
                  t_write, (unsigned long long)as.covered_pixels, npx, (unsigned long long)as.triangles_drawn,
                  (unsigned long long)as.triangles_culled);

@@ -82,6 +82,7 @@ typedef struct map_slot {
     uint64_t key;
     double step;
     int uploaded;               /* 1: tex holds the layers; -1: GL refused */
+    int too_big;                /* 0 unknown, 1 values past float sums, -1 fine */
     GLuint tex[MAP_LAYERS];
 } map_slot;
 
@@ -1392,6 +1393,18 @@ static elm_status update_slots(elm_final_pass *p, const elm_map *const *maps, ui
     return ELM_OK;
 }
 
+/* 1 when a light channel or incident value is so large (> 1e30) that
+ * float sums of the PCF taps could overflow, where double sums do not. */
+static int past_float(const elm_map *m)
+{
+    size_t n = (size_t)m->width * m->height;
+    for (size_t k = 0; k < n; k++)
+        for (int c = 0; c < 3; c++)
+            if (fabsf(m->pixels[4 * k + c]) > 1e30f || (m->incident && fabsf(m->incident[3 * k + c]) > 1e30f))
+                return 1;
+    return 0;
+}
+
 /* Whether this render shades on the GPU: 1 yes, 0 exact path, or an error
  * (desc->shade = ELM_SHADE_GPU and the GPU cannot). Uploads the maps. */
 static int choose_gpu(elm_final_pass *p, const map_ref *refs, uint32_t map_count, const elm_apply_desc *desc,
@@ -1401,12 +1414,23 @@ static int choose_gpu(elm_final_pass *p, const map_ref *refs, uint32_t map_count
     if (desc->shade == ELM_SHADE_EXACT)
         return 0;
     char why[160] = "";
+    const char *gl = (const char *)elm_gl.GetString(GL_RENDERER);
     if (desc->edges)
         snprintf(why, sizeof why, "the ambiguous pixels of exact edges come from the exact path");
+    else if (desc->shade == ELM_SHADE_DEFAULT && gl && (strstr(gl, "llvmpipe") || strstr(gl, "softpipe")))
+        /* a CPU rasteriser: the shader runs on the same CPUs, slower than
+         * the C code (results/gpu-shade.md), and pays texture copies */
+        snprintf(why, sizeof why, "%.40s rasterises on the CPU, where the exact path is faster (--shade gpu forces "
+                 "the shader)", gl);
     GLint max_tex = 0;
     elm_gl.GetIntegerv(GL_MAX_TEXTURE_SIZE, &max_tex);
     for (uint32_t m = 0; m < map_count && !why[0]; m++) {
         const char *w = shade_gpu_unsupported(&refs[m], max_tex);
+        map_slot *sl = &p->slots[m];
+        if (!w && !sl->too_big)
+            sl->too_big = past_float(sl->map) ? 1 : -1;
+        if (!w && sl->too_big > 0)
+            w = "it holds values past 1e30, where float sums could overflow";
         if (w)
             snprintf(why, sizeof why, "maps[%u]: %s", m, w);
     }
@@ -1484,7 +1508,9 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
     if (rc == ELM_OK) {
         for (uint32_t m = 0; m < map_count; m++)
             refs[m].quant = p->slots[m].step * refs[m].range;
+        double t0 = now();
         gpu = choose_gpu(p, refs, map_count, desc, log, &rc);
+        st.upload = now() - t0;     /* the maps' textures, when not kept from the last render */
     }
     if (rc != ELM_OK) {
         free(refs);
@@ -1636,7 +1662,7 @@ elm_status elm_apply_run(elm_context *ctx, const elm_scene *scene, const elm_map
     double upload = now() - t0;
     rc = elm_final_pass_render(p, maps, map_count, desc, cancel, stats, out_pixels, out_masks);
     if (stats)
-        stats->upload = upload;
+        stats->upload += upload;
     elm_final_pass_destroy(p);
     return rc;
 }

@@ -491,7 +491,10 @@ typedef enum elm_shadow_filter {
  * boundary, a PCF fraction at k + 1/2 of 1/255) and by float sums
  * (results/gpu-shade.md has the measured counts). */
 typedef enum elm_shade_mode {
-    ELM_SHADE_DEFAULT = 0,  /* GPU where it can, else exact: with desc.edges
+    ELM_SHADE_DEFAULT = 0,  /* GPU where it can and is faster, else exact:
+                               on a CPU rasteriser (llvmpipe, softpipe:
+                               the shader measured slower than the C code
+                               there), with desc.edges
                                (the ambiguous pixels need the exact path),
                                maps larger than GL's largest texture (a cube
                                is one W x 6W texture), a projection with no
@@ -545,11 +548,13 @@ typedef struct elm_apply_desc {
     elm_log log;
     const elm_edge_resolver *edges;     /* NULL: masks from the maps alone */
     elm_progress progress;      /* per image tile rendered and shaded */
-    elm_shade_mode shade;       /* 0 = GPU where it can, else exact */
+    elm_shade_mode shade;       /* 0 = GPU where it can and is faster, else exact */
 } elm_apply_desc;
 
 typedef struct elm_apply_stats {
-    double upload, render, readback, shade;     /* seconds */
+    double upload, render, readback, shade;     /* seconds; upload: the maps'
+                                   textures (GPU shading; elm_apply_run: and
+                                   the scene) */
     uint64_t triangles_drawn, triangles_culled;
     uint64_t covered_pixels;                    /* pixels showing geometry */
     uint64_t edge_pixels, edge_rays, edge_changed;  /* desc.edges: ambiguous

@@ -7,7 +7,8 @@
 #      vs elm-ref of the same lights, scene and camera (goal: no slower);
 #   b) ToyCar's 8 cameras (1024 wide) from one bake of its two benchmark
 #      lights, one elm-apply --camera all, vs 8 elm-ref runs (goal: >= 10x);
-#   c) elm-apply --shade gpu (the default) vs --shade exact on both.
+#   c) elm-apply --shade gpu vs --shade exact on both (a and b use the
+#      default: exact on llvmpipe).
 # Per-stage medians from -v; the load average beside the figures (the
 # machine may be shared). Results: build/bench/shade.md and .csv.
 B=${1:-build}
@@ -49,13 +50,13 @@ while [ $i -lt "$RUNS" ]; do
     run "$B/elm-bake" -q $L2 --size 1024 -o "$tmp/two/" --force $ROOM
     run "$B/elm-apply" -v --lights $TWO --size 1024x768 -o "$tmp/a.exr" $ROOM "$tmp/two/P1.exr" "$tmp/two/P2.exr"
     since "$t" >>"$tmp/ta_elm"
-    { echo "=== run $i"; cat "$tmp/err"; } >>"$tmp/va_gpu"
+    { echo "=== run $i"; cat "$tmp/err"; } >>"$tmp/va_def"
     : >"$tmp/err"
-    t=$(now); run "$B/elm-apply" -v --shade exact --lights $TWO --size 1024x768 -o "$tmp/x.exr" $ROOM \
+    t=$(now); run "$B/elm-apply" -q --shade exact --lights $TWO --size 1024x768 -o "$tmp/x.exr" $ROOM \
         "$tmp/two/P1.exr" "$tmp/two/P2.exr"; since "$t" >>"$tmp/ta_exact"
-    { echo "=== run $i"; cat "$tmp/err"; } >>"$tmp/va_exact"
-    t=$(now); run "$B/elm-apply" -q --lights $TWO --size 1024x768 -o "$tmp/g.exr" $ROOM \
+    t=$(now); run "$B/elm-apply" -v --shade gpu --lights $TWO --size 1024x768 -o "$tmp/g.exr" $ROOM \
         "$tmp/two/P1.exr" "$tmp/two/P2.exr"; since "$t" >>"$tmp/ta_gpu"
+    { echo "=== run $i"; cat "$tmp/err"; } >>"$tmp/va_gpu"
     t=$(now); run "$B/elm-ref" -q $L2 --size 1024x768 -o "$tmp/r.exr" $ROOM; since "$t" >>"$tmp/ta_ref"
     i=$((i + 1))
 done
@@ -72,18 +73,20 @@ rmse=$(awk '$1 == "rel_rmse" {print $2}' "$tmp/cmp")
 # ---- b) ToyCar, 8 cameras from one bake ----
 have_car=0; [ -f "$CAR" ] && have_car=1
 if [ $have_car = 1 ]; then
-    for f in tb_bake tb_apply tb_ref tb_exact; do : >"$tmp/$f"; done
+    for f in tb_bake tb_apply tb_ref tb_exact tb_gpu; do : >"$tmp/$f"; done
     i=0
     while [ $i -lt "$RUNS" ]; do
         : >"$tmp/err"
         t=$(now); run "$B/elm-bake" -q --lights $CARL -o "$tmp/car/" --force "$CAR"; since "$t" >>"$tmp/tb_bake"
         t=$(now); run "$B/elm-apply" -v --lights $CARL --camera all --size 1024 -o "$tmp/car.exr" "$CAR" \
             "$tmp/car/Key.exr" "$tmp/car/Fill.exr"; since "$t" >>"$tmp/tb_apply"
-        { echo "=== run $i"; cat "$tmp/err"; } >>"$tmp/vb_gpu"
+        { echo "=== run $i"; cat "$tmp/err"; } >>"$tmp/vb_def"
         : >"$tmp/err"
-        t=$(now); run "$B/elm-apply" -v --shade exact --lights $CARL --camera all --size 1024 -o "$tmp/carx.exr" \
+        t=$(now); run "$B/elm-apply" -q --shade exact --lights $CARL --camera all --size 1024 -o "$tmp/carx.exr" \
             "$CAR" "$tmp/car/Key.exr" "$tmp/car/Fill.exr"; since "$t" >>"$tmp/tb_exact"
-        { echo "=== run $i"; cat "$tmp/err"; } >>"$tmp/vb_exact"
+        t=$(now); run "$B/elm-apply" -v --shade gpu --lights $CARL --camera all --size 1024 -o "$tmp/carg.exr" \
+            "$CAR" "$tmp/car/Key.exr" "$tmp/car/Fill.exr"; since "$t" >>"$tmp/tb_gpu"
+        { echo "=== run $i"; cat "$tmp/err"; } >>"$tmp/vb_gpu"
         t=$(now)
         for c in 0 1 2 3 4 5 6 7; do
             run "$B/elm-ref" -q --lights $CARL --camera $c --size 1024 -o "$tmp/ref$c.exr" "$CAR"
@@ -92,21 +95,23 @@ if [ $have_car = 1 ]; then
         i=$((i + 1))
     done
     b_bake=$(median <"$tmp/tb_bake"); b_apply=$(median <"$tmp/tb_apply")
-    b_ref=$(median <"$tmp/tb_ref"); b_exact=$(median <"$tmp/tb_exact")
+    b_ref=$(median <"$tmp/tb_ref"); b_exact=$(median <"$tmp/tb_exact"); b_gpu=$(median <"$tmp/tb_gpu")
     b_elm=$(awk -v a="$b_bake" -v b="$b_apply" 'BEGIN {printf "%.4f", a + b}')
 fi
 load1=$(load)
 
 stages() {  # one line of -v stage medians: stages FILE
-    printf "load %s, read maps %s, upload %s, render %s, readback %s, shade %s, write %s" \
-        "$(stage "$1" "load:")" "$(stage "$1" "maps:")" "$(stage "$1" "upload:")" "$(stage "$1" "render")" \
+    printf "load %s, read maps %s, upload %s, map textures %s, render %s, readback %s, shade %s, write %s" \
+        "$(stage "$1" "load:")" "$(stage "$1" "maps:")" "$(stage "$1" "upload:")" "$(stage "$1" "textures")" \
+        "$(stage "$1" "render")" \
         "$(stage "$1" "readback")" "$(stage "$1" "shade")" "$(stage "$1" "write")"
 }
 {
 echo "# Final pass: GPU shading and several cameras ($(date -u +%Y-%m-%d), $(nproc) CPUs, median of $RUNS runs)"
 echo
 echo "Load average before: $load0; after: $load1 (1, 5, 15 min)."
-echo "Whole processes, wall time; Mesa's shader cache off (every run compiles its shaders)."
+echo "Whole processes, wall time; Mesa's shader cache off (every run compiles its shaders);"
+echo "a) and b) with elm-apply's default shading (on llvmpipe: exact)."
 echo
 echo "| figure | elm (s) | baseline (s) | ratio baseline/elm | goal |"
 echo "|---|---|---|---|---|"
@@ -117,17 +122,17 @@ echo "| b) the same, elm-apply --camera all alone (bake not counted) | $b_apply 
 }
 echo "| c) elm-apply --shade gpu vs --shade exact, a)'s maps and image | $a_gpu | $a_exact | $(ratio "$a_exact" "$a_gpu") | |"
 [ $have_car = 1 ] &&
-echo "| c) the same, ToyCar --camera all | $b_apply | $b_exact | $(ratio "$b_exact" "$b_apply") | |"
+echo "| c) the same, ToyCar --camera all | $b_gpu | $b_exact | $(ratio "$b_exact" "$b_gpu") | |"
 echo
 echo "a) the default's masks against elm-ref's: mismatch $mism of receivers (P1, P2); radiance rel. RMSE $rmse."
 echo
 echo "Where elm-apply's time goes (-v, medians, seconds; render/readback/shade summed over cameras):"
 echo
-echo "- a) gpu: $(stages "$tmp/va_gpu")"
-echo "- a) exact: $(stages "$tmp/va_exact")"
+echo "- a) default: $(stages "$tmp/va_def")"
+echo "- a) --shade gpu: $(stages "$tmp/va_gpu")"
 [ $have_car = 1 ] && {
-echo "- b) gpu: $(stages "$tmp/vb_gpu")"
-echo "- b) exact: $(stages "$tmp/vb_exact")"
+echo "- b) default: $(stages "$tmp/vb_def")"
+echo "- b) --shade gpu: $(stages "$tmp/vb_gpu")"
 }
 } >"$md"
 {
@@ -135,6 +140,6 @@ echo "a_bake_apply_vs_ref,$a_elm,$a_ref,$(ratio "$a_ref" "$a_elm"),1"
 [ $have_car = 1 ] && echo "b_toycar_8cams_vs_8ref,$b_elm,$b_ref,$(ratio "$b_ref" "$b_elm"),10"
 [ $have_car = 1 ] && echo "b_toycar_apply_only_vs_8ref,$b_apply,$b_ref,$(ratio "$b_ref" "$b_apply"),"
 echo "c_gpu_vs_exact_room,$a_gpu,$a_exact,$(ratio "$a_exact" "$a_gpu"),"
-[ $have_car = 1 ] && echo "c_gpu_vs_exact_toycar,$b_apply,$b_exact,$(ratio "$b_exact" "$b_apply"),"
+[ $have_car = 1 ] && echo "c_gpu_vs_exact_toycar,$b_gpu,$b_exact,$(ratio "$b_exact" "$b_gpu"),"
 } >>"$csv"
 cat "$md"

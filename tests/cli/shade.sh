@@ -42,12 +42,14 @@ for maps in maps pmaps; do
         done
     done
 done
-# the default is the GPU path; the report says which path shaded
+# the default on llvmpipe (a CPU rasteriser) is the exact path, and -v says
+# why; the report says which path shaded
 expect_rc 0 "$APPLY" -v $SZ --report "$T/r.json" -o "$T/d.exr" $ROOM "$T/maps/Spot.exr"
-expect_err "(gpu)"
-check "report: shading gpu" grep -q '"shading": *"gpu"' "$T/r.json"
-expect_rc 0 "$APPLY" -q --shade exact $SZ --report "$T/r.json" -o "$T/d.exr" $ROOM "$T/maps/Spot.exr"
+expect_err "(exact)"
+expect_err "rasterises on the CPU, where the exact path is faster"
 check "report: shading exact" grep -q '"shading": *"exact"' "$T/r.json"
+expect_rc 0 "$APPLY" -q --shade gpu $SZ --report "$T/r.json" -o "$T/d.exr" $ROOM "$T/maps/Spot.exr"
+check "report: shading gpu" grep -q '"shading": *"gpu"' "$T/r.json"
 # --edges exact shades on the CPU and says why; with --shade gpu that is a usage error
 expect_rc 0 "$APPLY" -v --edges exact $SZ -o "$T/e.exr" $ROOM "$T/maps/Spot.exr"
 expect_err "(exact)"
