@@ -12,11 +12,12 @@
  *      grazing angles), the emissive term and the geometric normal. MASK holes,
  *      doubleSided culling and mirrored instances follow the bake exactly,
  *      so the camera sees the surfaces the light saw.
- *   2. Each tile is shaded, by default on the GPU (shade.c: the lookups in
- *      a fragment shader reading the G-buffer and the maps as float
- *      textures, the paper's way, in float), or read back and shaded on
- *      the CPU in double precision (ELM_SHADE_EXACT, and whenever the GPU
- *      path cannot: see elm_shade_mode): world position = eye + relative
+ *   2. Each tile is shaded on the GPU (shade.c: the lookups in a fragment
+ *      shader reading the G-buffer and the maps as float textures, the
+ *      paper's way, in float; the default on a hardware GL), or read back
+ *      and shaded on the CPU in double precision (ELM_SHADE_EXACT; the
+ *      default on llvmpipe, where it is faster, and whenever the GPU path
+ *      cannot: see elm_shade_mode): world position = eye + relative
  *      position, then for every map the projective lookup, the depth
  *      encoding f_r = (far - z) / (far - near) and the comparison f_r >= A
  *      (see elm.h for the exact rules). Both paths follow the same rules

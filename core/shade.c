@@ -1,5 +1,6 @@
 /* shade.c - the final pass's map lookups in a fragment shader (the
- * paper's way): elm_apply_desc.shade = ELM_SHADE_GPU, the default.
+ * paper's way): elm_apply_desc.shade = ELM_SHADE_GPU (the default on a
+ * hardware GL; on llvmpipe the exact path measured faster, see elm.h).
  *
  * The G-buffer apply.c rendered stays on the GPU; per tile a base pass
  * writes base + emissive into an RGBA32F target, then one full-screen pass
