@@ -41,7 +41,7 @@ ALL_LDFLAGS  := $(LDFLAGS) $(EXTRA_LDFLAGS)
 
 # ---- sources (explicit lists) -------------------------------------------------
 CORE_SRC    := core/status.c core/math.c core/scene.c core/light.c core/params.c \
-               core/gl.c core/context.c core/gpu.c core/bake.c core/apply.c core/paper.c core/mem.c \
+               core/gl.c core/context.c core/gpu.c core/bake.c core/apply.c core/shade.c core/paper.c core/mem.c \
                core/brdf.c core/tangent.c
 FORMATS_SRC := formats/limits.c formats/oiio_load.c formats/atomic.c \
                formats/gltf.cpp formats/gltf_io.c formats/gltf_doc.c formats/gltf_objects.c \
@@ -285,6 +285,7 @@ bench: all
 	$(Q)sh tests/bench_apply.sh $(B)
 	$(Q)sh tests/bench_edges.sh $(B)
 	$(Q)sh tests/bench_viewdep.sh $(B)
+	$(Q)sh tests/bench_shade.sh $(B)
 	$(Q)sh tests/bench_speed.sh $(B)
 	$(Q)sh tests/bench_pareto.sh $(B)
 

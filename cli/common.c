@@ -679,6 +679,12 @@ int cli_view_option(int c, const char *arg, cli_view_opts *v, int *ok)
     double v3[3];
     switch (c) {
     case CLI_OPT_CAMERA:
+        if (v->ncameras == CLI_MAX_CAMERAS) {
+            cli_error("--camera: at most %d (--camera all renders every camera)", CLI_MAX_CAMERAS);
+            *ok = 0;
+            return 1;
+        }
+        v->cameras[v->ncameras++] = arg;
         v->camera = arg;
         return 1;
     case CLI_OPT_EYE:
@@ -713,7 +719,20 @@ int cli_view_opts_check(cli_view_opts *v)
 
 int cli_view_all(const cli_view_opts *v)
 {
-    return v->camera && strcmp(v->camera, "all") == 0;
+    for (int k = 0; k < v->ncameras; k++)
+        if (strcmp(v->cameras[k], "all") == 0)
+            return 1;
+    return 0;
+}
+
+int cli_view_multi(const cli_view_opts *v)
+{
+    if (cli_view_all(v))
+        return 1;
+    for (int k = 1; k < v->ncameras; k++)
+        if (strcmp(v->cameras[k], v->cameras[0]) != 0)
+            return 1;
+    return 0;
 }
 
 int cli_views_resolve(const elm_scene *scene, const char *scene_path, const cli_view_opts *v, uint32_t size_w,
@@ -735,17 +754,35 @@ int cli_views_resolve(const elm_scene *scene, const char *scene_path, const cli_
         memcpy(vj->position, v->eye, sizeof vj->position);
         return n;
     }
-    uint32_t first = 0, last = 0;
-    if (cli_view_all(v) && scene->camera_count) {
-        last = scene->camera_count - 1;
-    } else {
-        int found = cli_camera_find(scene, scene_path, v->camera);
-        if (found < 0)
-            return -1;
-        first = last = (uint32_t)found;
+    /* the cameras, each once: all in scene order, else in the order given
+     * (none given: cli_camera_find's default) */
+    uint32_t *pick = calloc(scene->camera_count + 1, sizeof *pick);
+    uint32_t npick = 0;
+    if (!pick) {
+        cli_error("out of memory");
+        return -1;
     }
-    for (uint32_t k = first; k <= last; k++) {
-        const elm_camera *cam = &scene->cameras[k];
+    if (cli_view_all(v) && scene->camera_count) {
+        for (uint32_t k = 0; k < scene->camera_count; k++)
+            pick[npick++] = k;
+    } else {
+        for (int q = 0; q < (v->ncameras ? v->ncameras : 1); q++) {
+            if (v->ncameras && strcmp(v->cameras[q], "all") == 0)
+                continue;
+            int found = cli_camera_find(scene, scene_path, v->ncameras ? v->cameras[q] : NULL);
+            if (found < 0) {
+                free(pick);
+                return -1;
+            }
+            uint32_t k = 0;
+            while (k < npick && pick[k] != (uint32_t)found)
+                k++;
+            if (k == npick)
+                pick[npick++] = (uint32_t)found;
+        }
+    }
+    for (uint32_t q = 0; q < npick; q++) {
+        const elm_camera *cam = &scene->cameras[pick[q]];
         cli_view *vj = &out[n++];
         memset(vj, 0, sizeof *vj);
         vj->name = cam->name;
@@ -761,6 +798,7 @@ int cli_views_resolve(const elm_scene *scene, const char *scene_path, const cli_
         int adjusted = 0;
         if (elm_camera_matrices(cam, vj->width, vj->height, vj->view, vj->proj, &adjusted) != ELM_OK) {
             cli_error("%s: camera \"%s\": invalid (singular transform or projection)", scene_path, cam->name);
+            free(pick);
             return -1;
         }
         for (int r = 0; r < 3; r++)
@@ -771,6 +809,7 @@ int cli_views_resolve(const elm_scene *scene, const char *scene_path, const cli_
                      "kept the vertical %s, the horizontal one follows the image",
                      cam->name, vj->width, vj->height, aspect, cam->orthographic ? "ymag" : "field of view");
     }
+    free(pick);
     return n;
 }
 

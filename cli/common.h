@@ -142,13 +142,16 @@ int cli_view_check(int have_eye, int have_target, int have_up, int have_fov, int
 /* The camera options both commands take: --camera NAME|INDEX|all, or an
  * explicit perspective camera --eye X,Y,Z --target X,Y,Z [--up X,Y,Z]
  * [--fov DEG] (vertical, default 50). */
+#define CLI_MAX_CAMERAS 256
 typedef struct cli_view_opts {
-    const char *camera;         /* --camera SEL, or NULL */
+    const char *camera;         /* the last --camera SEL, or NULL */
+    const char *cameras[CLI_MAX_CAMERAS];   /* every --camera, in order */
+    int ncameras;
     int have_eye, have_target, have_up, have_fov;
     double eye[3], target[3], up[3], fov_deg;
     double dir[3];              /* cli_view_opts_check: unit view direction */
 } cli_view_opts;
-#define CLI_VIEW_OPTS_INIT { NULL, 0, 0, 0, 0, { 0, 0, 0 }, { 0, 0, 0 }, { 0, 1, 0 }, 50.0, { 0, 0, 0 } }
+#define CLI_VIEW_OPTS_INIT { NULL, { NULL }, 0, 0, 0, 0, 0, { 0, 0, 0 }, { 0, 0, 0 }, { 0, 1, 0 }, 50.0, { 0, 0, 0 } }
 enum { CLI_OPT_CAMERA = 1000, CLI_OPT_EYE, CLI_OPT_TARGET, CLI_OPT_UP, CLI_OPT_FOV };
 /* For a getopt_long table. */
 #define CLI_VIEW_LONGOPTS                                                                       \
@@ -162,6 +165,9 @@ int cli_view_option(int c, const char *arg, cli_view_opts *v, int *ok);
 int cli_view_opts_check(cli_view_opts *v);
 /* 1 when --camera all was given. */
 int cli_view_all(const cli_view_opts *v);
+/* 1 when the options name several cameras (all, or --camera given more
+ * than once with different selections): one output per camera. */
+int cli_view_multi(const cli_view_opts *v);
 
 /* One camera the options name, for an image of width x height. */
 typedef struct cli_view {

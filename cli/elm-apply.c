@@ -37,7 +37,7 @@ static void usage(FILE *f)
         "                 [--strict] [--no-incident] [--allow-other-camera]\n"
         "                 [--lights FILE] [--scene N] [-M DEPFILE] [-j N] [--[no-]progress]\n"
         "                 [--format exr|png] [--asset-root DIR] [--report FILE]\n"
-        "                 [--pipeline elm|paper]\n"
+        "                 [--pipeline elm|paper] [--shade gpu|exact]\n"
         "                 SCENE ELM...\n"
         "\n"
         "Renders the scene from a camera and lights it with extended light maps\n"
@@ -63,6 +63,9 @@ static void usage(FILE *f)
         "      --edges E        map (default: every mask from the maps) or exact: the\n"
         "                       pixels the maps cannot decide get elm-ref's shadow ray\n"
         "                       (loads elm-edges.so, Embree)\n"
+        "      --shade S        gpu (default where the maps fit as textures): the lookups\n"
+        "                       in a fragment shader, in float; or exact: on the CPU in\n"
+        "                       double precision (always with --edges exact)\n"
         "      --strict         a map that does not match the scene is an error\n"
         "      --no-incident    light with the maps' RGB even where they carry the\n"
         "                       incident layer (default: albedo and N.L of the camera)\n"
@@ -188,7 +191,9 @@ static int write_report(cli_report *r, const elm_scene *s, const char *scene_pat
         cli_json_uint(&j, "pixelsCovered", as->covered_pixels);
         cli_json_uint(&j, "trianglesDrawn", as->triangles_drawn);
         cli_json_uint(&j, "trianglesCulled", as->triangles_culled);
+        cli_json_str(&j, "shading", as->shade_path == ELM_SHADE_GPU ? "gpu" : "exact");
         cli_json_object(&j, "seconds");
+        cli_json_seconds(&j, "textures", as->upload);
         cli_json_seconds(&j, "render", as->render);
         cli_json_seconds(&j, "readback", as->readback);
         cli_json_seconds(&j, "shade", as->shade);
@@ -319,11 +324,12 @@ int main(int argc, char **argv)
     int progress = -1, no_incident = 0; /* --progress 1, --no-progress 0 */
     enum { O_SIZE = 256, O_BASE, O_FILTER, O_EXPOSURE, O_BITS,
            O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS, O_LIMIT, O_EDGES, O_FORMAT, O_ASSET_ROOT,
-           O_REPORT, O_PIPELINE, O_NO_INCIDENT, O_GL, O_ALLOW_OTHER_CAMERA };
+           O_REPORT, O_PIPELINE, O_NO_INCIDENT, O_GL, O_ALLOW_OTHER_CAMERA, O_SHADE };
     int allow_other_camera = 0;
     int paper = 0, have_filter = 0;
     const char *gl_arg = NULL;     /* --gl */
     elm_gl_api gl = ELM_GL_AUTO;
+    elm_shade_mode shade = ELM_SHADE_DEFAULT;
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, CLI_VIEW_LONGOPTS,
         { "size", required_argument, NULL, O_SIZE }, { "base", required_argument, NULL, O_BASE },
@@ -336,6 +342,7 @@ int main(int argc, char **argv)
         { "gl", required_argument, NULL, O_GL },
         { "no-incident", no_argument, NULL, O_NO_INCIDENT },
         { "allow-other-camera", no_argument, NULL, O_ALLOW_OTHER_CAMERA },
+        { "shade", required_argument, NULL, O_SHADE },
         { "strict", no_argument, NULL, O_STRICT }, { "lights", required_argument, NULL, O_LIGHTS },
         { "scene", required_argument, NULL, O_SCENE }, { "depfile", required_argument, NULL, 'M' },
         { "threads", required_argument, NULL, 'j' }, { "progress", no_argument, NULL, O_PROGRESS },
@@ -401,6 +408,14 @@ int main(int argc, char **argv)
                 exact_edges = optarg[0] == 'e';
             } else {
                 cli_error("--edges: need map or exact, not '%s'", optarg);
+                return EXIT_USAGE;
+            }
+            break;
+        case O_SHADE:
+            if (strcmp(optarg, "gpu") == 0 || strcmp(optarg, "exact") == 0) {
+                shade = optarg[0] == 'g' ? ELM_SHADE_GPU : ELM_SHADE_EXACT;
+            } else {
+                cli_error("--shade: need gpu or exact, not '%s'", optarg);
                 return EXIT_USAGE;
             }
             break;
@@ -475,9 +490,10 @@ int main(int argc, char **argv)
         cli_error("-o %s: the extension contradicts --format %s", out, format_sel);
         return EXIT_USAGE;
     }
-    if (to_stdout && (!cli_stdout_ok() || cli_view_all(&vo))) {
-        if (cli_view_all(&vo))
-            cli_error("-o -: standard output takes one image: --camera all needs -o FILE");
+    if (to_stdout && (!cli_stdout_ok() || cli_view_multi(&vo))) {
+        if (cli_view_multi(&vo))
+            cli_error("-o -: standard output takes one image: --camera %s needs -o FILE",
+                      cli_view_all(&vo) ? "all" : "(several)");
         return EXIT_USAGE;
     }
     if (to_stdout && report_path && strcmp(report_path, "-") == 0) {
@@ -490,6 +506,10 @@ int main(int argc, char **argv)
     }
     if (!cli_view_opts_check(&vo))
         return EXIT_USAGE;
+    if (shade == ELM_SHADE_GPU && exact_edges) {
+        cli_error("--shade gpu: --edges exact shades on the CPU (its ambiguous pixels come from the exact path)");
+        return EXIT_USAGE;
+    }
     if (paper && have_filter)
         cli_warn("note: --pipeline paper makes the paper's single comparison (nearest texel); --filter is ignored");
     cli_progress = cli_progress_mode(progress);
@@ -675,7 +695,7 @@ int main(int argc, char **argv)
         goto done;
     }
     {
-        all_cameras = cli_view_all(&vo) && scene->camera_count;
+        all_cameras = cli_view_multi(&vo) && scene->camera_count;
         cli_view *cv = calloc(scene->camera_count + 1, sizeof *cv);
         int oom = !cv;
         nviews = cv ? cli_views_resolve(scene, scene_path, &vo, size_w, size_h, cv) : -1;
@@ -912,6 +932,7 @@ int main(int argc, char **argv)
         ad.filter = filter;
         ad.pcf_radius = radius;
         ad.no_incident = no_incident;
+        ad.shade = shade;
         ad.threads = threads;
         ad.log = log;
         ad.edges = edges ? edges_api->resolver(edges) : NULL;
@@ -964,9 +985,11 @@ int main(int argc, char **argv)
         t_write = cli_now() - t_write;
         vj->stats = as;
         vj->t_write = t_write;
-        cli_info("camera \"%s\" (%ux%u, %d map%s): render %.3f s, readback %.3f s, shade %.3f s, write %.3f s; "
+        cli_info("camera \"%s\" (%ux%u, %d map%s): map textures %.3f s, render %.3f s, readback %.3f s, shade %.3f s (%s), "
+                 "write %.3f s; "
                  "%llu of %zu pixels show geometry; %llu triangles drawn, %llu culled",
-                 vj->name, vj->width, vj->height, nmaps, nmaps == 1 ? "" : "s", as.render, as.readback, as.shade,
+                 vj->name, vj->width, vj->height, nmaps, nmaps == 1 ? "" : "s", as.upload, as.render, as.readback,
+                 as.shade, as.shade_path == ELM_SHADE_GPU ? "gpu" : "exact",
                  t_write, (unsigned long long)as.covered_pixels, npx, (unsigned long long)as.triangles_drawn,
                  (unsigned long long)as.triangles_culled);
         if (edges)
