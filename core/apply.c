@@ -180,7 +180,7 @@ void elm_final_pass_destroy(elm_final_pass *p)
     for (uint32_t i = 0; i < p->slot_count; i++)
         elm_gl.DeleteTextures(MAP_LAYERS, p->slots[i].tex);
     free(p->slots);
-    shade_gpu_destroy(p->shade);
+    elm_shade_gpu_destroy(p->shade);
     free(p);
 }
 
@@ -1439,7 +1439,7 @@ static int choose_gpu(elm_final_pass *p, const map_ref *refs, uint32_t map_count
     GLint max_tex = 0;
     elm_gl.GetIntegerv(GL_MAX_TEXTURE_SIZE, &max_tex);
     for (uint32_t m = 0; m < map_count && !why[0]; m++) {
-        const char *w = shade_gpu_unsupported(&refs[m], max_tex);
+        const char *w = elm_shade_gpu_unsupported(&refs[m], max_tex);
         map_slot *sl = &p->slots[m];
         if (!w && !sl->too_big)
             sl->too_big = past_float(sl->map) ? 1 : -1;
@@ -1449,7 +1449,7 @@ static int choose_gpu(elm_final_pass *p, const map_ref *refs, uint32_t map_count
             snprintf(why, sizeof why, "maps[%u]: %s", m, w);
     }
     if (!why[0] && !p->shade && !p->shade_failed) {
-        elm_status st = shade_gpu_create(log, &p->shade);
+        elm_status st = elm_shade_gpu_create(log, &p->shade);
         if (st == ELM_ERR_OUT_OF_MEMORY) {
             *rc = st;
             return 0;
@@ -1461,7 +1461,7 @@ static int choose_gpu(elm_final_pass *p, const map_ref *refs, uint32_t map_count
     for (uint32_t m = 0; m < map_count && !why[0]; m++) {
         map_slot *sl = &p->slots[m];
         if (!sl->uploaded)
-            sl->uploaded = shade_gpu_upload(&refs[m], sl->tex, log) == ELM_OK ? 1 : -1;
+            sl->uploaded = elm_shade_gpu_upload(&refs[m], sl->tex, log) == ELM_OK ? 1 : -1;
         if (sl->uploaded < 0)
             snprintf(why, sizeof why, "maps[%u]: OpenGL has no room for its float textures", m);
     }
@@ -1617,7 +1617,7 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
             if (gpu) {
                 shade_tile_in in = { desc, jb.cf, { eye[0], eye[1], eye[2] }, x0, y0, w, h, p->color, out_pixels,
                                      out_masks };
-                rc = shade_gpu_tile(p->shade, refs, tex, map_count, &in, &gpu_covered, &st.shade, &st.readback,
+                rc = elm_shade_gpu_tile(p->shade, refs, tex, map_count, &in, &gpu_covered, &st.shade, &st.readback,
                                     log);
                 if (rc != ELM_OK)
                     break;

@@ -57,18 +57,18 @@ typedef struct shade_tile_in {
 
 /* Why a map cannot be shaded on the GPU (NULL: it can): a projection the
  * shader has no affine form for, or a texture larger than GL allows. */
-const char *shade_gpu_unsupported(const map_ref *r, int max_texture);
+const char *elm_shade_gpu_unsupported(const map_ref *r, int max_texture);
 
-elm_status shade_gpu_create(const elm_log *log, shade_gpu **out);
-void shade_gpu_destroy(shade_gpu *s);
+elm_status elm_shade_gpu_create(const elm_log *log, shade_gpu **out);
+void elm_shade_gpu_destroy(shade_gpu *s);
 /* Uploads the layers of refs[i] as float textures into tex[i*MAP_LAYERS..]
  * (0 where a map has no such layer). ELM_ERR_GL when GL refuses (out of
  * texture memory): the caller may fall back to the exact path. */
-elm_status shade_gpu_upload(const map_ref *r, GLuint tex[MAP_LAYERS], const elm_log *log);
+elm_status elm_shade_gpu_upload(const map_ref *r, GLuint tex[MAP_LAYERS], const elm_log *log);
 /* Shades one tile: base and emissive, then one additive pass per map;
  * writes the tile's pixels (and masks) into the image. covered: pixels
  * with geometry. *seconds_shade, *seconds_readback accumulate. */
-elm_status shade_gpu_tile(shade_gpu *s, const map_ref *refs, const GLuint *tex, uint32_t map_count,
+elm_status elm_shade_gpu_tile(shade_gpu *s, const map_ref *refs, const GLuint *tex, uint32_t map_count,
                           const shade_tile_in *in, uint64_t *covered, double *seconds_shade,
                           double *seconds_readback, const elm_log *log);
 

@@ -300,7 +300,7 @@ static void set_units(GLuint prog, int with_layers)
     }
 }
 
-elm_status shade_gpu_create(const elm_log *log, shade_gpu **out)
+elm_status elm_shade_gpu_create(const elm_log *log, shade_gpu **out)
 {
     *out = NULL;
     shade_gpu *s = calloc(1, sizeof *s);
@@ -308,7 +308,7 @@ elm_status shade_gpu_create(const elm_log *log, shade_gpu **out)
         return ELM_ERR_OUT_OF_MEMORY;
     s->base_prog = elm_gl_program(log, "final-pass shading (base)", "#define BASE_PASS 1\n", vs_src, fs_src);
     if (!s->base_prog) {
-        shade_gpu_destroy(s);
+        elm_shade_gpu_destroy(s);
         return ELM_ERR_GL;
     }
     set_units(s->base_prog, 0);
@@ -355,7 +355,7 @@ static void release_fbo(shade_gpu *s)
     s->mask = NULL;
 }
 
-void shade_gpu_destroy(shade_gpu *s)
+void elm_shade_gpu_destroy(shade_gpu *s)
 {
     if (!s)
         return;
@@ -433,7 +433,7 @@ static const float *map_layer(const map_ref *r, int k, GLenum *internal, GLenum 
     }
 }
 
-const char *shade_gpu_unsupported(const map_ref *r, int max_texture)
+const char *elm_shade_gpu_unsupported(const map_ref *r, int max_texture)
 {
     if (!r->cube && !r->affine)
         return "its projection has no affine texel-ray form";
@@ -445,7 +445,7 @@ const char *shade_gpu_unsupported(const map_ref *r, int max_texture)
     return NULL;
 }
 
-elm_status shade_gpu_upload(const map_ref *r, GLuint tex[MAP_LAYERS], const elm_log *log)
+elm_status elm_shade_gpu_upload(const map_ref *r, GLuint tex[MAP_LAYERS], const elm_log *log)
 {
     int rows = r->cube ? 6 * r->w : r->h;
     while (elm_gl.GetError() != GL_NO_ERROR)
@@ -532,7 +532,7 @@ static void put_rows(const shade_tile_in *in, const void *src, size_t texel, voi
     }
 }
 
-elm_status shade_gpu_tile(shade_gpu *s, const map_ref *refs, const GLuint *tex, uint32_t map_count,
+elm_status elm_shade_gpu_tile(shade_gpu *s, const map_ref *refs, const GLuint *tex, uint32_t map_count,
                           const shade_tile_in *in, uint64_t *covered, double *seconds_shade,
                           double *seconds_readback, const elm_log *log)
 {

@@ -108,13 +108,13 @@ bool fs_read(std::vector<unsigned char> *out, std::string *err, const std::strin
     const gltf_buffer *b = &c->buffers[f->buffer];
     char elem[48], q[256];
     std::snprintf(elem, sizeof elem, "buffers[%u]", f->buffer);
-    gltf_quote(b->uri, std::strlen(b->uri), q, sizeof q);
+    elm_gltf_quote(b->uri, std::strlen(b->uri), q, sizeof q);
     int fd = -1;
     uint64_t size = 0;
-    elm_status st = gltf_open_asset(c, b->rel, elem, q, &fd, &size);
+    elm_status st = elm_gltf_open_asset(c, b->rel, elem, q, &fd, &size);
     if (st == ELM_OK && size != b->byte_length) {
         ::close(fd);
-        st = gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: '%s' has %llu bytes, byteLength says %llu", elem, q,
+        st = elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: '%s' has %llu bytes, byteLength says %llu", elem, q,
                        static_cast<unsigned long long>(size), static_cast<unsigned long long>(b->byte_length));
     }
     if (st == ELM_OK) {
@@ -122,11 +122,11 @@ bool fs_read(std::vector<unsigned char> *out, std::string *err, const std::strin
             out->resize(static_cast<size_t>(size));
         } catch (...) {
             ::close(fd);
-            c->io_status = gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory for %llu bytes", elem,
+            c->io_status = elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory for %llu bytes", elem,
                                      static_cast<unsigned long long>(size));
             return false;
         }
-        st = gltf_read_asset(c, fd, out->data(), size, elem, q);
+        st = elm_gltf_read_asset(c, fd, out->data(), size, elem, q);
     }
     if (st != ELM_OK) {
         c->io_status = st;
@@ -233,7 +233,7 @@ elm_status tiny_load(gltf_ctx *c)
     for (uint32_t i = 0; i < c->buffer_count; i++)
         if (c->buffers[i].kind == GLTF_BUFFER_FILE) {
             if (!c->root)   /* main file from memory without an asset root */
-                return gltf_fail(c, ELM_ERR_IO, "buffers[%u]: external URI '%s' needs an asset folder (input read "
+                return elm_gltf_fail(c, ELM_ERR_IO, "buffers[%u]: external URI '%s' needs an asset folder (input read "
                                  "from memory or stdin: give one with --asset-root)", i, c->buffers[i].uri);
             t->files.push_back(Served{ tiny_join(c->root, tiny_urldecode(c->buffers[i].uri)), i, false });
         }
@@ -264,9 +264,9 @@ elm_status tiny_load(gltf_ctx *c)
     if (c->io_status != ELM_OK)
         return c->io_status;
     if (!ok)
-        return gltf_fail(c, ELM_ERR_PARSE, "tinygltf: %s", one_line(err.empty() ? "load failed" : err).c_str());
+        return elm_gltf_fail(c, ELM_ERR_PARSE, "tinygltf: %s", one_line(err.empty() ? "load failed" : err).c_str());
     if (t->model.buffers.size() != c->buffer_count)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "buffers: tinygltf loaded %zu buffers, the file declares %u",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "buffers: tinygltf loaded %zu buffers, the file declares %u",
                          t->model.buffers.size(), c->buffer_count);
     for (uint32_t i = 0; i < c->buffer_count; i++) {
         if (only_buffers && c->buffers[i].kind == GLTF_BUFFER_FALLBACK)
@@ -277,7 +277,7 @@ elm_status tiny_load(gltf_ctx *c)
         }
         const std::vector<unsigned char> &d = t->model.buffers[i].data;
         if (d.size() != c->buffers[i].byte_length)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "buffers[%u]: tinygltf loaded %zu bytes, byteLength is %llu",
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "buffers[%u]: tinygltf loaded %zu bytes, byteLength is %llu",
                              i, d.size(), static_cast<unsigned long long>(c->buffers[i].byte_length));
         c->buffers[i].data = d.data();
     }
@@ -287,20 +287,20 @@ elm_status tiny_load(gltf_ctx *c)
 
 }  // namespace
 
-extern "C" elm_status gltf_tiny_load(gltf_ctx *c)
+extern "C" elm_status elm_gltf_tiny_load(gltf_ctx *c)
 {
     try {
         return tiny_load(c);
     } catch (const std::bad_alloc &) {
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "tinygltf: out of memory");
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "tinygltf: out of memory");
     } catch (const std::exception &e) {
-        return gltf_fail(c, ELM_ERR_PARSE, "tinygltf: %s", e.what());
+        return elm_gltf_fail(c, ELM_ERR_PARSE, "tinygltf: %s", e.what());
     } catch (...) {
-        return gltf_fail(c, ELM_ERR_PARSE, "tinygltf: unknown exception");
+        return elm_gltf_fail(c, ELM_ERR_PARSE, "tinygltf: unknown exception");
     }
 }
 
-extern "C" void gltf_tiny_free(gltf_ctx *c)
+extern "C" void elm_gltf_tiny_free(gltf_ctx *c)
 {
     try {
         delete c->tiny;
@@ -313,7 +313,7 @@ extern "C" elm_status elm_gltf_load(const elm_gltf_desc *desc, elm_scene **out_s
                                     size_t err_size)
 {
     try {
-        return gltf_load(desc, out_scene, err, err_size);
+        return elm_gltf_load_impl(desc, out_scene, err, err_size);
     } catch (...) {
         if (err && err_size)
             std::snprintf(err, err_size, "%s: internal error", desc && desc->path ? desc->path : "glTF");

@@ -24,7 +24,7 @@ static const char *got(const json_value *v, char *buf, size_t size)
     char q[200];
     switch (v ? v->type : JSON_INVALID) {
     case JSON_NUMBER: snprintf(buf, size, "%.17g", v->number); break;
-    case JSON_STRING: snprintf(buf, size, "the string '%s'", gltf_quote(v->str, v->str_len, q, sizeof q)); break;
+    case JSON_STRING: snprintf(buf, size, "the string '%s'", elm_gltf_quote(v->str, v->str_len, q, sizeof q)); break;
     case JSON_BOOL: snprintf(buf, size, "%s", v->boolean ? "true" : "false"); break;
     case JSON_NULL: snprintf(buf, size, "null"); break;
     case JSON_ARRAY: snprintf(buf, size, "an array"); break;
@@ -37,40 +37,40 @@ static const char *got(const json_value *v, char *buf, size_t size)
 /* "<elem>: <key>" or "<key>:" for top-level properties. */
 #define WHERE(elem, key) (elem) ? (elem) : (key), (elem) ? ": " : "", (elem) ? (key) : ""
 
-elm_status gltf_obj(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
+elm_status elm_gltf_obj(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                     int required, const json_value **out)
 {
-    const json_value *v = json_get(obj, key);
+    const json_value *v = elm_json_get(obj, key);
     *out = NULL;
     char g[256];
     if (!v) {
         if (required)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s is required", WHERE(elem, key));
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s is required", WHERE(elem, key));
         return ELM_OK;
     }
-    if (!json_is_object(v))
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be an object (got %s)",
+    if (!elm_json_is_object(v))
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be an object (got %s)",
                          WHERE(elem, key), got(v, g, sizeof g));
     *out = v;
     return ELM_OK;
 }
 
-elm_status gltf_arr(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
+elm_status elm_gltf_arr(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                     int required, size_t min_len, const json_value **out)
 {
-    const json_value *v = json_get(obj, key);
+    const json_value *v = elm_json_get(obj, key);
     *out = NULL;
     char g[256];
     if (!v) {
         if (required)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s is required", WHERE(elem, key));
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s is required", WHERE(elem, key));
         return ELM_OK;
     }
-    if (!json_is_array(v))
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be an array (got %s)",
+    if (!elm_json_is_array(v))
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be an array (got %s)",
                          WHERE(elem, key), got(v, g, sizeof g));
     if (v->count < min_len)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must have at least %zu element%s",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must have at least %zu element%s",
                          WHERE(elem, key), min_len, min_len == 1 ? "" : "s");
     *out = v;
     return ELM_OK;
@@ -78,39 +78,39 @@ elm_status gltf_arr(gltf_ctx *c, const json_value *obj, const char *key, const c
 
 static int as_uint(const json_value *v, double limit, uint64_t *out)
 {
-    if (!json_is_number(v) || v->number != floor(v->number) || v->number < 0 || v->number > limit)
+    if (!elm_json_is_number(v) || v->number != floor(v->number) || v->number < 0 || v->number > limit)
         return 0;
     *out = (uint64_t)v->number;
     return 1;
 }
 
-elm_status gltf_uint(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
+elm_status elm_gltf_uint(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                      int required, uint64_t min, uint64_t max, uint64_t dflt, uint64_t *out,
                      int *present)
 {
-    const json_value *v = json_get(obj, key);
+    const json_value *v = elm_json_get(obj, key);
     char g[256];
     if (present)
         *present = 0;
     if (!v) {
         if (required)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s is required", WHERE(elem, key));
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s is required", WHERE(elem, key));
         *out = dflt;
         return ELM_OK;
     }
     uint64_t u;
     if (!as_uint(v, GLTF_MAX_UINT_BIG, &u)) {
-        if (json_is_number(v) && v->number == floor(v->number) && v->number > 0)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s %s is too large",
+        if (elm_json_is_number(v) && v->number == floor(v->number) && v->number > 0)
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s %s is too large",
                              WHERE(elem, key), got(v, g, sizeof g));
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be a non-negative integer (got %s)",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be a non-negative integer (got %s)",
                          WHERE(elem, key), got(v, g, sizeof g));
     }
     if (u < min && max == UINT64_MAX)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be at least %llu (got %llu)",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be at least %llu (got %llu)",
                          WHERE(elem, key), (unsigned long long)min, (unsigned long long)u);
     if (u < min || u > max)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s %llu is out of range [%llu, %llu]",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s %llu is out of range [%llu, %llu]",
                          WHERE(elem, key), (unsigned long long)u, (unsigned long long)min,
                          (unsigned long long)max);
     *out = u;
@@ -119,41 +119,41 @@ elm_status gltf_uint(gltf_ctx *c, const json_value *obj, const char *key, const 
     return ELM_OK;
 }
 
-elm_status gltf_index(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
+elm_status elm_gltf_index(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                       int required, uint32_t n, const char *what, int64_t *out)
 {
     uint64_t u;
     int present;
     *out = -1;
-    TRY(gltf_uint(c, obj, key, elem, required, 0, UINT64_MAX, 0, &u, &present));
+    TRY(elm_gltf_uint(c, obj, key, elem, required, 0, UINT64_MAX, 0, &u, &present));
     if (!present)
         return ELM_OK;
     if (u >= n)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s %llu is out of range (%u %s)",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s %llu is out of range (%u %s)",
                          WHERE(elem, key), (unsigned long long)u, n, what);
     *out = (int64_t)u;
     return ELM_OK;
 }
 
-elm_status gltf_index_value(gltf_ctx *c, const json_value *v, const char *elem, const char *key,
+elm_status elm_gltf_index_value(gltf_ctx *c, const json_value *v, const char *elem, const char *key,
                             size_t pos, uint32_t n, const char *what, uint32_t *out)
 {
     uint64_t u;
     char g[256];
     if (!as_uint(v, GLTF_MAX_UINT, &u))
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s[%zu] must be a non-negative integer (got %s)",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s[%zu] must be a non-negative integer (got %s)",
                          elem, key, pos, got(v, g, sizeof g));
     if (u >= n)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s[%zu] = %llu is out of range (%u %s)",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s[%zu] = %llu is out of range (%u %s)",
                          elem, key, pos, (unsigned long long)u, n, what);
     *out = (uint32_t)u;
     return ELM_OK;
 }
 
-elm_status gltf_num(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
+elm_status elm_gltf_num(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                     double min, double max, double dflt, double *out, int *present)
 {
-    const json_value *v = json_get(obj, key);
+    const json_value *v = elm_json_get(obj, key);
     char g[256];
     if (present)
         *present = 0;
@@ -161,11 +161,11 @@ elm_status gltf_num(gltf_ctx *c, const json_value *obj, const char *key, const c
         *out = dflt;
         return ELM_OK;
     }
-    if (!json_is_number(v))
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be a number (got %s)",
+    if (!elm_json_is_number(v))
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be a number (got %s)",
                          WHERE(elem, key), got(v, g, sizeof g));
     if (!(v->number >= min && v->number <= max))
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s = %.17g is out of range [%g, %g]",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s = %.17g is out of range [%g, %g]",
                          WHERE(elem, key), v->number, min, max);
     *out = v->number;
     if (present)
@@ -173,21 +173,21 @@ elm_status gltf_num(gltf_ctx *c, const json_value *obj, const char *key, const c
     return ELM_OK;
 }
 
-elm_status gltf_nums(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
+elm_status elm_gltf_nums(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                      size_t n, double *out, int *present)
 {
-    const json_value *v = json_get(obj, key);
+    const json_value *v = elm_json_get(obj, key);
     if (present)
         *present = 0;
     if (!v)
         return ELM_OK;
-    if (!json_is_array(v) || v->count != n)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be an array of %zu numbers",
+    if (!elm_json_is_array(v) || v->count != n)
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be an array of %zu numbers",
                          WHERE(elem, key), n);
     size_t i = 0;
     for (const json_value *e = v->child; e; e = e->next, i++) {
-        if (!json_is_number(e))
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be an array of %zu numbers",
+        if (!elm_json_is_number(e))
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be an array of %zu numbers",
                              WHERE(elem, key), n);
         out[i] = e->number;
     }
@@ -196,18 +196,18 @@ elm_status gltf_nums(gltf_ctx *c, const json_value *obj, const char *key, const 
     return ELM_OK;
 }
 
-elm_status gltf_str(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
+elm_status elm_gltf_str(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                     int required, const char **out, size_t *out_len)
 {
-    const json_value *v = json_get(obj, key);
+    const json_value *v = elm_json_get(obj, key);
     char g[256];
     if (!v) {
         if (required)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s is required", WHERE(elem, key));
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s is required", WHERE(elem, key));
         return ELM_OK;
     }
-    if (!json_is_string(v))
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be a string (got %s)",
+    if (!elm_json_is_string(v))
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be a string (got %s)",
                          WHERE(elem, key), got(v, g, sizeof g));
     *out = v->str;
     if (out_len)
@@ -215,25 +215,25 @@ elm_status gltf_str(gltf_ctx *c, const json_value *obj, const char *key, const c
     return ELM_OK;
 }
 
-elm_status gltf_bool(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
+elm_status elm_gltf_bool(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                      int dflt, int *out)
 {
-    const json_value *v = json_get(obj, key);
+    const json_value *v = elm_json_get(obj, key);
     char g[256];
     if (!v) {
         *out = dflt;
         return ELM_OK;
     }
-    if (!json_is_bool(v))
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be a boolean (got %s)",
+    if (!elm_json_is_bool(v))
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be a boolean (got %s)",
                          WHERE(elem, key), got(v, g, sizeof g));
     *out = v->boolean;
     return ELM_OK;
 }
 
-const json_value *gltf_top(gltf_ctx *c, const char *key)
+const json_value *elm_gltf_top(gltf_ctx *c, const char *key)
 {
-    return json_get(c->top, key);
+    return elm_json_get(c->top, key);
 }
 
 /* ------------------------------------------------------------ container */
@@ -294,39 +294,39 @@ static elm_status split_glb(gltf_ctx *c)
     const uint8_t *f = c->file;
     uint64_t size = c->file_size;
     if (size < 12)
-        return gltf_fail(c, ELM_ERR_PARSE, "GLB header: file too short (%llu bytes)", (unsigned long long)size);
+        return elm_gltf_fail(c, ELM_ERR_PARSE, "GLB header: file too short (%llu bytes)", (unsigned long long)size);
     uint32_t version = le32(f + 4), length = le32(f + 8);
     if (version != 2)
-        return gltf_fail(c, ELM_ERR_UNSUPPORTED, "GLB header: version %u is not supported (glTF 2.0 GLB is version 2)", version);
+        return elm_gltf_fail(c, ELM_ERR_UNSUPPORTED, "GLB header: version %u is not supported (glTF 2.0 GLB is version 2)", version);
     if (length > size)
-        return gltf_fail(c, ELM_ERR_PARSE, "GLB header: length %u exceeds the file size %llu (truncated file?)",
+        return elm_gltf_fail(c, ELM_ERR_PARSE, "GLB header: length %u exceeds the file size %llu (truncated file?)",
                          length, (unsigned long long)size);
     if (length < size)
-        gltf_log(c, 1, "GLB header: length %u is less than the file size %llu; ignoring the trailing bytes",
+        elm_gltf_log(c, 1, "GLB header: length %u is less than the file size %llu; ignoring the trailing bytes",
                  length, (unsigned long long)size);
     if (length < 20)
-        return gltf_fail(c, ELM_ERR_PARSE, "GLB: no JSON chunk (length %u)", length);
+        return elm_gltf_fail(c, ELM_ERR_PARSE, "GLB: no JSON chunk (length %u)", length);
     uint32_t jlen = le32(f + 12), jtype = le32(f + 16);
     if (jtype != 0x4E4F534Au)
-        return gltf_fail(c, ELM_ERR_PARSE, "GLB: the first chunk is not JSON (type 0x%08x)", jtype);
+        return elm_gltf_fail(c, ELM_ERR_PARSE, "GLB: the first chunk is not JSON (type 0x%08x)", jtype);
     if (jlen == 0 || (uint64_t)jlen > (uint64_t)length - 20)
-        return gltf_fail(c, ELM_ERR_PARSE, "GLB: JSON chunk length %u does not fit the file (length %u)", jlen, length);
+        return elm_gltf_fail(c, ELM_ERR_PARSE, "GLB: JSON chunk length %u does not fit the file (length %u)", jlen, length);
     c->json = (const char *)f + 20;
     c->json_len = jlen;
     uint64_t off = 20 + (uint64_t)jlen;
     if (off < length) {
         if (jlen % 4)
-            return gltf_fail(c, ELM_ERR_PARSE, "GLB: JSON chunk length %u is not a multiple of 4", jlen);
+            return elm_gltf_fail(c, ELM_ERR_PARSE, "GLB: JSON chunk length %u is not a multiple of 4", jlen);
         if (off + 8 > length)
-            return gltf_fail(c, ELM_ERR_PARSE, "GLB: truncated chunk header at byte %llu", (unsigned long long)off);
+            return elm_gltf_fail(c, ELM_ERR_PARSE, "GLB: truncated chunk header at byte %llu", (unsigned long long)off);
         uint32_t blen = le32(f + off), btype = le32(f + off + 4);
         if (btype != 0x004E4942u)
-            return gltf_fail(c, ELM_ERR_UNSUPPORTED, "GLB: second chunk has type 0x%08x, not BIN (not supported)", btype);
+            return elm_gltf_fail(c, ELM_ERR_UNSUPPORTED, "GLB: second chunk has type 0x%08x, not BIN (not supported)", btype);
         if ((uint64_t)blen > (uint64_t)length - off - 8)
-            return gltf_fail(c, ELM_ERR_PARSE, "GLB: BIN chunk length %u exceeds the file (%llu bytes left)",
+            return elm_gltf_fail(c, ELM_ERR_PARSE, "GLB: BIN chunk length %u exceeds the file (%llu bytes left)",
                              blen, (unsigned long long)((uint64_t)length - off - 8));
         if (blen < 4 || blen % 4)
-            return gltf_fail(c, ELM_ERR_PARSE, "GLB: BIN chunk length %u is not a positive multiple of 4", blen);
+            return elm_gltf_fail(c, ELM_ERR_PARSE, "GLB: BIN chunk length %u is not a positive multiple of 4", blen);
         c->bin = f + off + 8;
         c->bin_len = blen;
         /* tinygltf is handed exactly `length` bytes (see gltf.cpp) */
@@ -362,24 +362,24 @@ static elm_status check_asset(gltf_ctx *c)
     const char *ver = NULL, *minv = NULL;
     size_t vl = 0, ml = 0;
     char q[256];
-    TRY(gltf_obj(c, c->top, "asset", NULL, 1, &asset));
-    TRY(gltf_str(c, asset, "version", "asset", 1, &ver, &vl));
-    TRY(gltf_str(c, asset, "minVersion", "asset", 0, &minv, &ml));
+    TRY(elm_gltf_obj(c, c->top, "asset", NULL, 1, &asset));
+    TRY(elm_gltf_str(c, asset, "version", "asset", 1, &ver, &vl));
+    TRY(elm_gltf_str(c, asset, "minVersion", "asset", 0, &minv, &ml));
     unsigned long major, minor;
     if (!parse_version(ver, vl, &major, &minor))
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "asset: version '%s' is not of the form MAJOR.MINOR",
-                         gltf_quote(ver, vl, q, sizeof q));
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "asset: version '%s' is not of the form MAJOR.MINOR",
+                         elm_gltf_quote(ver, vl, q, sizeof q));
     if (major != 2)
-        return gltf_fail(c, ELM_ERR_UNSUPPORTED, "asset: version %s is not supported (elm reads glTF 2.0)",
-                         gltf_quote(ver, vl, q, sizeof q));
+        return elm_gltf_fail(c, ELM_ERR_UNSUPPORTED, "asset: version %s is not supported (elm reads glTF 2.0)",
+                         elm_gltf_quote(ver, vl, q, sizeof q));
     if (minv) {
         unsigned long mj, mn;
         if (!parse_version(minv, ml, &mj, &mn))
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "asset: minVersion '%s' is not of the form MAJOR.MINOR",
-                             gltf_quote(minv, ml, q, sizeof q));
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "asset: minVersion '%s' is not of the form MAJOR.MINOR",
+                             elm_gltf_quote(minv, ml, q, sizeof q));
         if (mj != 2 || mn > 0)
-            return gltf_fail(c, ELM_ERR_UNSUPPORTED, "asset: minVersion %s is newer than 2.0 (not supported)",
-                             gltf_quote(minv, ml, q, sizeof q));
+            return elm_gltf_fail(c, ELM_ERR_UNSUPPORTED, "asset: minVersion %s is newer than 2.0 (not supported)",
+                             elm_gltf_quote(minv, ml, q, sizeof q));
     }
     return ELM_OK;
 }
@@ -410,15 +410,15 @@ static const char *ext_reason(const char *name)
     return "";
 }
 
-int gltf_ext_declared(gltf_ctx *c, const char *name)
+int elm_gltf_ext_declared(gltf_ctx *c, const char *name)
 {
     const char *keys[2] = { "extensionsUsed", "extensionsRequired" };
     for (int k = 0; k < 2; k++) {
-        const json_value *a = json_get(c->top, keys[k]);
-        if (!json_is_array(a))
+        const json_value *a = elm_json_get(c->top, keys[k]);
+        if (!elm_json_is_array(a))
             continue;
         for (const json_value *e = a->child; e; e = e->next)
-            if (json_is_string(e) && strcmp(e->str, name) == 0)
+            if (elm_json_is_string(e) && strcmp(e->str, name) == 0)
                 return 1;
     }
     return 0;
@@ -428,26 +428,26 @@ static elm_status check_extensions(gltf_ctx *c)
 {
     const json_value *req, *used, *ext;
     char q[256];
-    TRY(gltf_arr(c, c->top, "extensionsRequired", NULL, 0, 0, &req));
-    TRY(gltf_arr(c, c->top, "extensionsUsed", NULL, 0, 0, &used));
-    TRY(gltf_obj(c, c->top, "extensions", NULL, 0, &ext));
+    TRY(elm_gltf_arr(c, c->top, "extensionsRequired", NULL, 0, 0, &req));
+    TRY(elm_gltf_arr(c, c->top, "extensionsUsed", NULL, 0, 0, &used));
+    TRY(elm_gltf_obj(c, c->top, "extensions", NULL, 0, &ext));
     size_t i = 0;
     for (const json_value *e = req ? req->child : NULL; e; e = e->next, i++) {
-        if (!json_is_string(e) || strlen(e->str) != e->str_len)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "extensionsRequired[%zu] must be a string", i);
+        if (!elm_json_is_string(e) || strlen(e->str) != e->str_len)
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "extensionsRequired[%zu] must be a string", i);
         if (!ext_supported(e->str))
-            return gltf_fail(c, ELM_ERR_UNSUPPORTED, "extensionsRequired: %s is not supported by elm%s",
-                             gltf_quote(e->str, e->str_len, q, sizeof q), ext_reason(e->str));
+            return elm_gltf_fail(c, ELM_ERR_UNSUPPORTED, "extensionsRequired: %s is not supported by elm%s",
+                             elm_gltf_quote(e->str, e->str_len, q, sizeof q), ext_reason(e->str));
     }
     i = 0;
     for (const json_value *e = used ? used->child : NULL; e; e = e->next, i++) {
-        if (!json_is_string(e))
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "extensionsUsed[%zu] must be a string", i);
+        if (!elm_json_is_string(e))
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "extensionsUsed[%zu] must be a string", i);
         if (!ext_supported(e->str))
-            gltf_log(c, 2, "extension %s is used but not required: ignored",
-                     gltf_quote(e->str, e->str_len, q, sizeof q));
+            elm_gltf_log(c, 2, "extension %s is used but not required: ignored",
+                     elm_gltf_quote(e->str, e->str_len, q, sizeof q));
     }
-    c->quantization = gltf_ext_declared(c, "KHR_mesh_quantization");
+    c->quantization = elm_gltf_ext_declared(c, "KHR_mesh_quantization");
     return ELM_OK;
 }
 
@@ -466,33 +466,33 @@ static elm_status check_top_arrays(gltf_ctx *c)
     char g[256];
     for (int k = 0; keys[k]; k++) {
         const json_value *a;
-        TRY(gltf_arr(c, c->top, keys[k], NULL, 0, 0, &a));
+        TRY(elm_gltf_arr(c, c->top, keys[k], NULL, 0, 0, &a));
         *counts[k] = 0;
         if (!a)
             continue;
         if (a->count > UINT32_MAX / 2)
-            return gltf_fail(c, ELM_ERR_LIMIT, "%s: too many elements", keys[k]);
+            return elm_gltf_fail(c, ELM_ERR_LIMIT, "%s: too many elements", keys[k]);
         size_t i = 0;
         for (const json_value *e = a->child; e; e = e->next, i++)
-            if (!json_is_object(e))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s[%zu]: must be an object (got %s)",
+            if (!elm_json_is_object(e))
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s[%zu]: must be an object (got %s)",
                                  keys[k], i, got(e, g, sizeof g));
         *counts[k] = (uint32_t)a->count;
     }
     /* KHR_lights_punctual.lights */
-    const json_value *ext = json_get(c->top, "extensions"), *lp, *lights;
-    TRY(gltf_obj(c, ext, "KHR_lights_punctual", "extensions", 0, &lp));
+    const json_value *ext = elm_json_get(c->top, "extensions"), *lp, *lights;
+    TRY(elm_gltf_obj(c, ext, "KHR_lights_punctual", "extensions", 0, &lp));
     c->light_count = 0;
     if (lp) {
-        TRY(gltf_arr(c, lp, "lights", "extensions.KHR_lights_punctual", 0, 0, &lights));
+        TRY(elm_gltf_arr(c, lp, "lights", "extensions.KHR_lights_punctual", 0, 0, &lights));
         if (lights) {
             size_t i = 0;
             for (const json_value *e = lights->child; e; e = e->next, i++)
-                if (!json_is_object(e))
-                    return gltf_fail(c, ELM_ERR_INVALID_SCENE, "KHR_lights_punctual.lights[%zu]: must be an object (got %s)",
+                if (!elm_json_is_object(e))
+                    return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "KHR_lights_punctual.lights[%zu]: must be an object (got %s)",
                                      i, got(e, g, sizeof g));
             if (lights->count > UINT32_MAX / 2)
-                return gltf_fail(c, ELM_ERR_LIMIT, "KHR_lights_punctual.lights: too many elements");
+                return elm_gltf_fail(c, ELM_ERR_LIMIT, "KHR_lights_punctual.lights: too many elements");
             c->light_count = (uint32_t)lights->count;
         }
     }
@@ -545,26 +545,26 @@ static elm_status meshopt_fallback(gltf_ctx *c, const json_value *o, const char 
     const json_value *ext, *mo = NULL;
     char e[128];
     *out = 0;
-    TRY(gltf_obj(c, o, "extensions", elem, 0, &ext));
+    TRY(elm_gltf_obj(c, o, "extensions", elem, 0, &ext));
     snprintf(e, sizeof e, "%s.extensions", elem);
     if (ext)
-        TRY(gltf_obj(c, ext, "EXT_meshopt_compression", e, 0, &mo));
+        TRY(elm_gltf_obj(c, ext, "EXT_meshopt_compression", e, 0, &mo));
     snprintf(e, sizeof e, "%s.extensions.EXT_meshopt_compression", elem);
     if (mo)
-        TRY(gltf_bool(c, mo, "fallback", e, 0, out));
-    if (!*out && !has_uri && !(c->glb && i == 0) && gltf_ext_declared(c, "EXT_meshopt_compression"))
+        TRY(elm_gltf_bool(c, mo, "fallback", e, 0, out));
+    if (!*out && !has_uri && !(c->glb && i == 0) && elm_gltf_ext_declared(c, "EXT_meshopt_compression"))
         *out = 1;
     return ELM_OK;
 }
 
 static elm_status load_buffers(gltf_ctx *c)
 {
-    const json_value *arr = gltf_top(c, "buffers");
+    const json_value *arr = elm_gltf_top(c, "buffers");
     if (!c->buffer_count)
         return ELM_OK;
     c->buffers = calloc(c->buffer_count, sizeof *c->buffers);
     if (!c->buffers)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "buffers: out of memory");
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "buffers: out of memory");
     uint64_t external = 0;
     uint32_t i = 0;
     char elem[64], q[256];
@@ -573,8 +573,8 @@ static elm_status load_buffers(gltf_ctx *c)
         snprintf(elem, sizeof elem, "buffers[%u]", i);
         const char *uri = NULL;
         size_t ul = 0;
-        TRY(gltf_uint(c, o, "byteLength", elem, 1, 1, UINT64_MAX, 0, &b->byte_length, NULL));
-        TRY(gltf_str(c, o, "uri", elem, 0, &uri, &ul));
+        TRY(elm_gltf_uint(c, o, "byteLength", elem, 1, 1, UINT64_MAX, 0, &b->byte_length, NULL));
+        TRY(elm_gltf_str(c, o, "uri", elem, 0, &uri, &ul));
         int fallback;
         TRY(meshopt_fallback(c, o, elem, uri != NULL, i, &fallback));
         if (fallback) {
@@ -582,36 +582,36 @@ static elm_status load_buffers(gltf_ctx *c)
             continue;
         }
         if (b->byte_length > c->lim.max_file_bytes)
-            return gltf_fail(c, ELM_ERR_LIMIT, "%s: byteLength %llu exceeds the file size limit of %llu bytes",
+            return elm_gltf_fail(c, ELM_ERR_LIMIT, "%s: byteLength %llu exceeds the file size limit of %llu bytes",
                              elem, (unsigned long long)b->byte_length, (unsigned long long)c->lim.max_file_bytes);
         b->uri = uri;
         if (!uri) {
             if (!c->glb || i != 0)
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: uri is required (only buffers[0] of a .glb refers to the BIN chunk)", elem);
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: uri is required (only buffers[0] of a .glb refers to the BIN chunk)", elem);
             if (!c->bin)
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: refers to the BIN chunk, but the GLB has none", elem);
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: refers to the BIN chunk, but the GLB has none", elem);
             if (b->byte_length > c->bin_len)
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteLength %llu exceeds the BIN chunk (%llu bytes)",
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteLength %llu exceeds the BIN chunk (%llu bytes)",
                                  elem, (unsigned long long)b->byte_length, (unsigned long long)c->bin_len);
             b->kind = GLTF_BUFFER_GLB;
         } else if (ul >= 5 && memcmp(uri, "data:", 5) == 0) {
             size_t pl = data_prefix(uri, ul);
             if (!pl)
-                return gltf_fail(c, ELM_ERR_UNSUPPORTED, "%s: unsupported data URI '%s' (expected base64 with media type application/octet-stream or application/gltf-buffer)",
-                                 elem, gltf_quote(uri, ul > 48 ? 48 : ul, q, sizeof q));
+                return elm_gltf_fail(c, ELM_ERR_UNSUPPORTED, "%s: unsupported data URI '%s' (expected base64 with media type application/octet-stream or application/gltf-buffer)",
+                                 elem, elm_gltf_quote(uri, ul > 48 ? 48 : ul, q, sizeof q));
             int64_t n = base64_size(uri + pl, ul - pl);
             if (n < 0)
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: data URI is not valid base64", elem);
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: data URI is not valid base64", elem);
             if ((uint64_t)n != b->byte_length)
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: data URI holds %lld bytes, byteLength says %llu",
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: data URI holds %lld bytes, byteLength says %llu",
                                  elem, (long long)n, (unsigned long long)b->byte_length);
             b->kind = GLTF_BUFFER_DATA;
         } else {
             const char *why = NULL;
-            b->rel = gltf_uri_to_rel(uri, ul, &why);
+            b->rel = elm_gltf_uri_to_rel(uri, ul, &why);
             if (!b->rel)
-                return gltf_fail(c, strcmp(why, "out of memory") ? ELM_ERR_INVALID_SCENE : ELM_ERR_OUT_OF_MEMORY,
-                                 "%s: uri '%s' %s", elem, gltf_quote(uri, ul, q, sizeof q), why);
+                return elm_gltf_fail(c, strcmp(why, "out of memory") ? ELM_ERR_INVALID_SCENE : ELM_ERR_OUT_OF_MEMORY,
+                                 "%s: uri '%s' %s", elem, elm_gltf_quote(uri, ul, q, sizeof q), why);
             b->kind = GLTF_BUFFER_FILE;
             external += b->byte_length;
         }
@@ -620,7 +620,7 @@ static elm_status load_buffers(gltf_ctx *c)
     if (cap / 4 != c->lim.max_file_bytes)
         cap = UINT64_MAX;
     if (external > cap)
-        return gltf_fail(c, ELM_ERR_LIMIT, "buffers: external buffers total %llu bytes, over the limit of %llu",
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "buffers: external buffers total %llu bytes, over the limit of %llu",
                          (unsigned long long)external, (unsigned long long)cap);
     /* The memory budget: the file and every buffer as loaded (each buffer
      * is at most max_file_bytes, and there are fewer than 2^32: no overflow). */
@@ -629,7 +629,7 @@ static elm_status load_buffers(gltf_ctx *c)
         if (c->buffers[k].kind != GLTF_BUFFER_FALLBACK)
             mem += c->buffers[k].byte_length;
     if (mem > c->lim.max_memory_bytes)
-        return gltf_fail(c, ELM_ERR_LIMIT, "buffers: the file and its buffers take %llu bytes, over the memory budget of %llu",
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "buffers: the file and its buffers take %llu bytes, over the memory budget of %llu",
                          (unsigned long long)mem, (unsigned long long)c->lim.max_memory_bytes);
     c->mem_bytes = mem;
     return ELM_OK;
@@ -637,12 +637,12 @@ static elm_status load_buffers(gltf_ctx *c)
 
 static elm_status load_views(gltf_ctx *c)
 {
-    const json_value *arr = gltf_top(c, "bufferViews");
+    const json_value *arr = elm_gltf_top(c, "bufferViews");
     if (!c->view_count)
         return ELM_OK;
     c->views = calloc(c->view_count, sizeof *c->views);
     if (!c->views)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "bufferViews: out of memory");
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "bufferViews: out of memory");
     uint32_t i = 0;
     char elem[64];
     for (const json_value *o = arr->child; o; o = o->next, i++) {
@@ -651,32 +651,32 @@ static elm_status load_views(gltf_ctx *c)
         int64_t buf;
         uint64_t stride;
         int has_stride;
-        TRY(gltf_index(c, o, "buffer", elem, 1, c->buffer_count, "buffers", &buf));
-        TRY(gltf_uint(c, o, "byteOffset", elem, 0, 0, UINT64_MAX, 0, &v->offset, NULL));
-        TRY(gltf_uint(c, o, "byteLength", elem, 1, 1, UINT64_MAX, 0, &v->length, NULL));
-        TRY(gltf_uint(c, o, "byteStride", elem, 0, 0, UINT64_MAX, 0, &stride, &has_stride));
+        TRY(elm_gltf_index(c, o, "buffer", elem, 1, c->buffer_count, "buffers", &buf));
+        TRY(elm_gltf_uint(c, o, "byteOffset", elem, 0, 0, UINT64_MAX, 0, &v->offset, NULL));
+        TRY(elm_gltf_uint(c, o, "byteLength", elem, 1, 1, UINT64_MAX, 0, &v->length, NULL));
+        TRY(elm_gltf_uint(c, o, "byteStride", elem, 0, 0, UINT64_MAX, 0, &stride, &has_stride));
         if (has_stride && (stride < 4 || stride > 252 || stride % 4))
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteStride %llu must be a multiple of 4 in [4, 252]",
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteStride %llu must be a multiple of 4 in [4, 252]",
                              elem, (unsigned long long)stride);
         v->buffer = (uint32_t)buf;
         v->stride = (uint32_t)stride;
         const gltf_buffer *b = &c->buffers[v->buffer];
         uint64_t end;
         if (__builtin_add_overflow(v->offset, v->length, &end) || end > b->byte_length)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteOffset %llu + byteLength %llu exceeds buffers[%u] (byteLength %llu)",
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteOffset %llu + byteLength %llu exceeds buffers[%u] (byteLength %llu)",
                              elem, (unsigned long long)v->offset, (unsigned long long)v->length, v->buffer,
                              (unsigned long long)b->byte_length);
         const json_value *ext, *mo = NULL;
-        TRY(gltf_obj(c, o, "extensions", elem, 0, &ext));
+        TRY(elm_gltf_obj(c, o, "extensions", elem, 0, &ext));
         if (ext) {
             char e2[96];
             snprintf(e2, sizeof e2, "%s.extensions", elem);
-            TRY(gltf_obj(c, ext, "EXT_meshopt_compression", e2, 0, &mo));
+            TRY(elm_gltf_obj(c, ext, "EXT_meshopt_compression", e2, 0, &mo));
         }
         if (mo)
-            TRY(gltf_meshopt_view(c, mo, elem, v));
+            TRY(elm_gltf_meshopt_view(c, mo, elem, v));
         else if (b->kind == GLTF_BUFFER_FALLBACK)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: buffers[%u] is an EXT_meshopt_compression fallback buffer "
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: buffers[%u] is an EXT_meshopt_compression fallback buffer "
                              "(not loaded), but the bufferView is not compressed", elem, v->buffer);
     }
     return ELM_OK;
@@ -729,33 +729,33 @@ static elm_status load_sparse(gltf_ctx *c, const json_value *sp, const char *ele
     int64_t view;
     uint64_t ct, end;
     snprintf(e2, sizeof e2, "%s.sparse", elem);
-    TRY(gltf_uint(c, sp, "count", e2, 1, 1, UINT64_MAX, 0, &a->sparse_count, NULL));
+    TRY(elm_gltf_uint(c, sp, "count", e2, 1, 1, UINT64_MAX, 0, &a->sparse_count, NULL));
     if (a->sparse_count > a->count)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: count %llu exceeds the accessor's count %llu",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: count %llu exceeds the accessor's count %llu",
                          e2, (unsigned long long)a->sparse_count, (unsigned long long)a->count);
-    TRY(gltf_obj(c, sp, "indices", e2, 1, &idx));
-    TRY(gltf_obj(c, sp, "values", e2, 1, &val));
+    TRY(elm_gltf_obj(c, sp, "indices", e2, 1, &idx));
+    TRY(elm_gltf_obj(c, sp, "values", e2, 1, &val));
     snprintf(e2, sizeof e2, "%s.sparse.indices", elem);
-    TRY(gltf_index(c, idx, "bufferView", e2, 1, c->view_count, "bufferViews", &view));
-    TRY(gltf_uint(c, idx, "byteOffset", e2, 0, 0, UINT64_MAX, 0, &a->sparse_idx_offset, NULL));
-    TRY(gltf_uint(c, idx, "componentType", e2, 1, 0, UINT64_MAX, 0, &ct, NULL));
+    TRY(elm_gltf_index(c, idx, "bufferView", e2, 1, c->view_count, "bufferViews", &view));
+    TRY(elm_gltf_uint(c, idx, "byteOffset", e2, 0, 0, UINT64_MAX, 0, &a->sparse_idx_offset, NULL));
+    TRY(elm_gltf_uint(c, idx, "componentType", e2, 1, 0, UINT64_MAX, 0, &ct, NULL));
     if (ct != GLTF_UNSIGNED_BYTE && ct != GLTF_UNSIGNED_SHORT && ct != GLTF_UNSIGNED_INT)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: componentType %llu must be 5121, 5123 or 5125",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: componentType %llu must be 5121, 5123 or 5125",
                          e2, (unsigned long long)ct);
     a->sparse_idx_view = (uint32_t)view;
     a->sparse_idx_ctype = (uint32_t)ct;
     const gltf_view *v = &c->views[view];
     if (!span(a->sparse_idx_offset, component_size(ct), a->sparse_count, 0, &end) || end > v->length)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteOffset %llu + count %llu * %u bytes exceeds bufferViews[%lld] (byteLength %llu)",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteOffset %llu + count %llu * %u bytes exceeds bufferViews[%lld] (byteLength %llu)",
                          e2, (unsigned long long)a->sparse_idx_offset, (unsigned long long)a->sparse_count,
                          component_size(ct), (long long)view, (unsigned long long)v->length);
     snprintf(e2, sizeof e2, "%s.sparse.values", elem);
-    TRY(gltf_index(c, val, "bufferView", e2, 1, c->view_count, "bufferViews", &view));
-    TRY(gltf_uint(c, val, "byteOffset", e2, 0, 0, UINT64_MAX, 0, &a->sparse_val_offset, NULL));
+    TRY(elm_gltf_index(c, val, "bufferView", e2, 1, c->view_count, "bufferViews", &view));
+    TRY(elm_gltf_uint(c, val, "byteOffset", e2, 0, 0, UINT64_MAX, 0, &a->sparse_val_offset, NULL));
     a->sparse_val_view = (uint32_t)view;
     v = &c->views[view];
     if (!span(a->sparse_val_offset, a->elem_size, a->sparse_count, 0, &end) || end > v->length)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteOffset %llu + count %llu * %llu bytes exceeds bufferViews[%lld] (byteLength %llu)",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteOffset %llu + count %llu * %llu bytes exceeds bufferViews[%lld] (byteLength %llu)",
                          e2, (unsigned long long)a->sparse_val_offset, (unsigned long long)a->sparse_count,
                          (unsigned long long)a->elem_size, (long long)view, (unsigned long long)v->length);
     return ELM_OK;
@@ -763,12 +763,12 @@ static elm_status load_sparse(gltf_ctx *c, const json_value *sp, const char *ele
 
 static elm_status load_accessors(gltf_ctx *c)
 {
-    const json_value *arr = gltf_top(c, "accessors");
+    const json_value *arr = elm_gltf_top(c, "accessors");
     if (!c->accessor_count)
         return ELM_OK;
     c->accessors = calloc(c->accessor_count, sizeof *c->accessors);
     if (!c->accessors)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "accessors: out of memory");
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "accessors: out of memory");
     uint32_t i = 0;
     char elem[64], q[256];
     for (const json_value *o = arr->child; o; o = o->next, i++) {
@@ -778,19 +778,19 @@ static elm_status load_accessors(gltf_ctx *c)
         const char *type = NULL;
         size_t tl = 0;
         const json_value *sp;
-        TRY(gltf_index(c, o, "bufferView", elem, 0, c->view_count, "bufferViews", &a->view));
-        TRY(gltf_uint(c, o, "byteOffset", elem, 0, 0, UINT64_MAX, 0, &a->offset, NULL));
-        TRY(gltf_uint(c, o, "componentType", elem, 1, 0, UINT64_MAX, 0, &ct, NULL));
+        TRY(elm_gltf_index(c, o, "bufferView", elem, 0, c->view_count, "bufferViews", &a->view));
+        TRY(elm_gltf_uint(c, o, "byteOffset", elem, 0, 0, UINT64_MAX, 0, &a->offset, NULL));
+        TRY(elm_gltf_uint(c, o, "componentType", elem, 1, 0, UINT64_MAX, 0, &ct, NULL));
         a->csize = component_size(ct);
         if (!a->csize)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: componentType %llu is not a glTF 2.0 component type (5120, 5121, 5122, 5123, 5125, 5126)",
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: componentType %llu is not a glTF 2.0 component type (5120, 5121, 5122, 5123, 5125, 5126)",
                              elem, (unsigned long long)ct);
         a->ctype = (uint32_t)ct;
-        TRY(gltf_bool(c, o, "normalized", elem, 0, &a->normalized));
+        TRY(elm_gltf_bool(c, o, "normalized", elem, 0, &a->normalized));
         if (a->normalized && (ct == GLTF_FLOAT || ct == GLTF_UNSIGNED_INT))
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: normalized must not be true for %s", elem, component_name(a->ctype));
-        TRY(gltf_uint(c, o, "count", elem, 1, 1, UINT64_MAX, 0, &a->count, NULL));
-        TRY(gltf_str(c, o, "type", elem, 1, &type, &tl));
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: normalized must not be true for %s", elem, component_name(a->ctype));
+        TRY(elm_gltf_uint(c, o, "count", elem, 1, 1, UINT64_MAX, 0, &a->count, NULL));
+        TRY(elm_gltf_str(c, o, "type", elem, 1, &type, &tl));
         for (int k = 0; accessor_types[k].name; k++)
             if (strcmp(type, accessor_types[k].name) == 0 && strlen(type) == tl) {
                 a->type = accessor_types[k].name;
@@ -798,8 +798,8 @@ static elm_status load_accessors(gltf_ctx *c)
                 a->columns = accessor_types[k].columns;
             }
         if (!a->type)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: type '%s' is not one of SCALAR, VEC2, VEC3, VEC4, MAT2, MAT3, MAT4",
-                             elem, gltf_quote(type, tl, q, sizeof q));
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: type '%s' is not one of SCALAR, VEC2, VEC3, VEC4, MAT2, MAT3, MAT4",
+                             elem, elm_gltf_quote(type, tl, q, sizeof q));
         /* Matrix columns start on 4-byte boundaries. */
         uint64_t rows = a->ncomp / a->columns;
         uint64_t col = rows * a->csize;
@@ -810,20 +810,20 @@ static elm_status load_accessors(gltf_ctx *c)
             const gltf_view *v = &c->views[a->view];
             a->stride = v->stride ? v->stride : a->elem_size;
             if (v->stride && (v->stride < a->elem_size || v->stride % a->csize))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteStride %u of bufferViews[%lld] does not fit elements of %llu bytes (%s %s)",
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteStride %u of bufferViews[%lld] does not fit elements of %llu bytes (%s %s)",
                                  elem, v->stride, (long long)a->view, (unsigned long long)a->elem_size,
                                  a->type, component_name(a->ctype));
             uint64_t end;
             if (!span(a->offset, a->stride, a->count - 1, a->elem_size, &end))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: count %llu * byteStride %llu overflows (bufferViews[%lld] has byteLength %llu)",
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: count %llu * byteStride %llu overflows (bufferViews[%lld] has byteLength %llu)",
                                  elem, (unsigned long long)a->count, (unsigned long long)a->stride,
                                  (long long)a->view, (unsigned long long)v->length);
             if (end > v->length)
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteOffset %llu + count %llu * byteStride %llu exceeds bufferViews[%lld] (byteLength %llu)",
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteOffset %llu + count %llu * byteStride %llu exceeds bufferViews[%lld] (byteLength %llu)",
                                  elem, (unsigned long long)a->offset, (unsigned long long)a->count,
                                  (unsigned long long)a->stride, (long long)a->view, (unsigned long long)v->length);
         }
-        TRY(gltf_obj(c, o, "sparse", elem, 0, &sp));
+        TRY(elm_gltf_obj(c, o, "sparse", elem, 0, &sp));
         if (sp)
             TRY(load_sparse(c, sp, elem, a));
     }
@@ -863,17 +863,17 @@ static elm_status check_attribute(gltf_ctx *c, const char *elem, const char *sem
         if (strcmp(a->type, types[k]) == 0)
             type_ok = 1;
     if (!type_ok)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s uses accessors[%u] of type %s (expected %s%s)",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s uses accessors[%u] of type %s (expected %s%s)",
                          elem, sem, ai, a->type, types[0], types[1] ? " or VEC4" : "");
     if (ct_in(a->ctype, a->normalized, core))
         return ELM_OK;
     if (quant && ct_in(a->ctype, a->normalized, quant)) {
         if (c->quantization)
             return ELM_OK;
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s uses accessors[%u] with componentType %s%s, which needs KHR_mesh_quantization",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s uses accessors[%u] with componentType %s%s, which needs KHR_mesh_quantization",
                          elem, sem, ai, component_name(a->ctype), a->normalized ? " (normalized)" : "");
     }
-    return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s uses accessors[%u] with componentType %s%s, which glTF does not allow there",
+    return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s uses accessors[%u] with componentType %s%s, which glTF does not allow there",
                      elem, sem, ai, component_name(a->ctype), a->normalized ? " (normalized)" : "");
 }
 
@@ -883,14 +883,14 @@ static elm_status load_primitive(gltf_ctx *c, const json_value *o, const char *e
     uint64_t mode;
     int64_t mat;
     char q[256];
-    TRY(gltf_obj(c, o, "attributes", elem, 1, &attrs));
-    TRY(gltf_uint(c, o, "mode", elem, 0, 0, UINT64_MAX, 4, &mode, NULL));
+    TRY(elm_gltf_obj(c, o, "attributes", elem, 1, &attrs));
+    TRY(elm_gltf_uint(c, o, "mode", elem, 0, 0, UINT64_MAX, 4, &mode, NULL));
     if (mode > 6)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: mode %llu is not a glTF primitive mode (0..6)", elem,
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: mode %llu is not a glTF primitive mode (0..6)", elem,
                          (unsigned long long)mode);
     p->mode = (int)mode;
-    TRY(gltf_index(c, o, "indices", elem, 0, c->accessor_count, "accessors", &p->indices));
-    TRY(gltf_index(c, o, "material", elem, 0, c->material_count, "materials", &mat));
+    TRY(elm_gltf_index(c, o, "indices", elem, 0, c->accessor_count, "accessors", &p->indices));
+    TRY(elm_gltf_index(c, o, "material", elem, 0, c->material_count, "materials", &mat));
     p->material = (int32_t)mat;
     p->position = p->normal = p->texcoord[0] = p->texcoord[1] = p->color = -1;
     p->tangent = -1;
@@ -902,12 +902,12 @@ static elm_status load_primitive(gltf_ctx *c, const json_value *o, const char *e
     for (const json_value *v = attrs->child; v; v = v->next, k++) {
         uint64_t u;
         char key[200], g[256];
-        gltf_quote(v->key, v->key_len, key, sizeof key);
+        elm_gltf_quote(v->key, v->key_len, key, sizeof key);
         if (!as_uint(v, GLTF_MAX_UINT, &u))
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s must be an accessor index (got %s)",
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s must be an accessor index (got %s)",
                              e2, key, got(v, g, sizeof g));
         if (u >= c->accessor_count)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s = %llu is out of range (%u accessors)",
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s = %llu is out of range (%u accessors)",
                              e2, key, (unsigned long long)u, c->accessor_count);
         uint32_t ai = (uint32_t)u;
         const gltf_accessor *a = &c->accessors[ai];
@@ -915,8 +915,8 @@ static elm_status load_primitive(gltf_ctx *c, const json_value *o, const char *e
             first = v->key;
             count = a->count;
         } else if (a->count != count) {
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s (accessors[%u]) has count %llu, but %s has %llu (all attributes must have the same count)",
-                             e2, key, ai, (unsigned long long)a->count, gltf_quote(first, strlen(first), q, sizeof q),
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s (accessors[%u]) has count %llu, but %s has %llu (all attributes must have the same count)",
+                             e2, key, ai, (unsigned long long)a->count, elm_gltf_quote(first, strlen(first), q, sizeof q),
                              (unsigned long long)count);
         }
         if (strcmp(v->key, "POSITION") == 0) p->position = ai;
@@ -930,20 +930,20 @@ static elm_status load_primitive(gltf_ctx *c, const json_value *o, const char *e
     p->attrs = attrs;
     p->draco_view = -1;
     const json_value *ext, *draco = NULL;
-    TRY(gltf_obj(c, o, "extensions", elem, 0, &ext));
+    TRY(elm_gltf_obj(c, o, "extensions", elem, 0, &ext));
     snprintf(e2, sizeof e2, "%s.extensions", elem);
     if (ext)
-        TRY(gltf_obj(c, ext, "KHR_draco_mesh_compression", e2, 0, &draco));
+        TRY(elm_gltf_obj(c, ext, "KHR_draco_mesh_compression", e2, 0, &draco));
     if (draco)
-        TRY(gltf_draco_prim(c, draco, elem, p));
+        TRY(elm_gltf_draco_prim(c, draco, elem, p));
     if (p->indices >= 0) {
         const gltf_accessor *a = &c->accessors[p->indices];
         if (strcmp(a->type, "SCALAR") != 0 || a->normalized ||
             (a->ctype != GLTF_UNSIGNED_BYTE && a->ctype != GLTF_UNSIGNED_SHORT && a->ctype != GLTF_UNSIGNED_INT))
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: indices accessors[%lld] must be SCALAR UNSIGNED_BYTE/SHORT/INT, not normalized (got %s %s)",
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: indices accessors[%lld] must be SCALAR UNSIGNED_BYTE/SHORT/INT, not normalized (got %s %s)",
                              elem, (long long)p->indices, a->type, component_name(a->ctype));
         if (a->view < 0 && p->draco_view < 0)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: indices accessors[%lld] has no bufferView", elem, (long long)p->indices);
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: indices accessors[%lld] has no bufferView", elem, (long long)p->indices);
     }
     if (p->mode < 4)
         return ELM_OK;          /* points and lines: skipped later */
@@ -968,12 +968,12 @@ static elm_status load_primitive(gltf_ctx *c, const json_value *o, const char *e
 
 static elm_status load_meshes(gltf_ctx *c)
 {
-    const json_value *arr = gltf_top(c, "meshes");
+    const json_value *arr = elm_gltf_top(c, "meshes");
     if (!c->mesh_count)
         return ELM_OK;
     c->meshes = calloc(c->mesh_count, sizeof *c->meshes);
     if (!c->meshes)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "meshes: out of memory");
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "meshes: out of memory");
     uint32_t m = 0;
     char elem[96];
     for (const json_value *o = arr->child; o; o = o->next, m++) {
@@ -982,19 +982,19 @@ static elm_status load_meshes(gltf_ctx *c)
         mesh->scene_mesh = -1;
         mesh->name = "";
         snprintf(elem, sizeof elem, "meshes[%u]", m);
-        TRY(gltf_str(c, o, "name", elem, 0, &mesh->name, NULL));
-        TRY(gltf_arr(c, o, "primitives", elem, 1, 1, &prims));
+        TRY(elm_gltf_str(c, o, "name", elem, 0, &mesh->name, NULL));
+        TRY(elm_gltf_arr(c, o, "primitives", elem, 1, 1, &prims));
         if (prims->count > UINT32_MAX / 2)
-            return gltf_fail(c, ELM_ERR_LIMIT, "%s: too many primitives", elem);
+            return elm_gltf_fail(c, ELM_ERR_LIMIT, "%s: too many primitives", elem);
         mesh->prims = calloc(prims->count, sizeof *mesh->prims);
         if (!mesh->prims)
-            return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+            return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
         mesh->prim_count = (uint32_t)prims->count;
         uint32_t p = 0;
         for (const json_value *po = prims->child; po; po = po->next, p++) {
             snprintf(elem, sizeof elem, "meshes[%u].primitives[%u]", m, p);
-            if (!json_is_object(po))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: must be an object", elem);
+            if (!elm_json_is_object(po))
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: must be an object", elem);
             TRY(load_primitive(c, po, elem, &mesh->prims[p]));
         }
     }
@@ -1003,7 +1003,7 @@ static elm_status load_meshes(gltf_ctx *c)
 
 /* ------------------------------------------------------------ entry */
 
-elm_status gltf_doc_load(gltf_ctx *c)
+elm_status elm_gltf_doc_load(gltf_ctx *c)
 {
     c->glb = c->file_size >= 4 && memcmp(c->file, "glTF", 4) == 0;
     if (c->glb) {
@@ -1017,22 +1017,22 @@ elm_status gltf_doc_load(gltf_ctx *c)
     while (c->glb && jl > 0 && c->json[jl - 1] == 0)
         jl--;
     if (elm_json_depth(c->json, jl, c->lim.max_json_depth) > c->lim.max_json_depth)
-        return gltf_fail(c, ELM_ERR_LIMIT, "JSON nesting is deeper than %u levels", c->lim.max_json_depth);
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "JSON nesting is deeper than %u levels", c->lim.max_json_depth);
     char perr[256] = "";
     size_t off = 0;
-    elm_status st = json_parse(c->json, jl, c->lim.max_json_depth, GLTF_MAX_JSON_VALUES, &c->doc,
+    elm_status st = elm_json_parse(c->json, jl, c->lim.max_json_depth, GLTF_MAX_JSON_VALUES, &c->doc,
                                &off, perr, sizeof perr);
     if (st == ELM_ERR_PARSE) {
         int line, col;
         elm_text_position(c->json, jl, off, &line, &col);
-        return gltf_fail(c, st, "%sline %d, column %d: malformed JSON: %s", c->glb ? "JSON chunk, " : "",
+        return elm_gltf_fail(c, st, "%sline %d, column %d: malformed JSON: %s", c->glb ? "JSON chunk, " : "",
                          line, col, perr);
     }
     if (st != ELM_OK)
-        return gltf_fail(c, st, "JSON: %s", perr);
+        return elm_gltf_fail(c, st, "JSON: %s", perr);
     c->top = c->doc.root;
-    if (!json_is_object(c->top))
-        return gltf_fail(c, ELM_ERR_PARSE, "the top level of a glTF file must be a JSON object");
+    if (!elm_json_is_object(c->top))
+        return elm_gltf_fail(c, ELM_ERR_PARSE, "the top level of a glTF file must be a JSON object");
     TRY(check_asset(c));
     TRY(check_extensions(c));
     TRY(check_top_arrays(c));
@@ -1040,11 +1040,11 @@ elm_status gltf_doc_load(gltf_ctx *c)
     TRY(load_views(c));
     TRY(load_accessors(c));
     TRY(load_meshes(c));
-    TRY(gltf_doc_objects(c));
+    TRY(elm_gltf_doc_objects(c));
     return ELM_OK;
 }
 
-void gltf_doc_free(gltf_ctx *c)
+void elm_gltf_doc_free(gltf_ctx *c)
 {
     for (uint32_t i = 0; c->buffers && i < c->buffer_count; i++)
         free(c->buffers[i].rel);
@@ -1074,5 +1074,5 @@ void gltf_doc_free(gltf_ctx *c)
     for (uint32_t i = 0; c->scenes && i < c->scene_count; i++)
         free(c->scenes[i].nodes);
     free(c->scenes);
-    json_free(&c->doc);
+    elm_json_free(&c->doc);
 }

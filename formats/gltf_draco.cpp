@@ -34,39 +34,39 @@ int64_t attribute_accessor(const gltf_prim *p, const json_value *sem)
 
 }  // namespace
 
-extern "C" elm_status gltf_draco_prim(gltf_ctx *c, const json_value *ext, const char *elem, gltf_prim *p)
+extern "C" elm_status elm_gltf_draco_prim(gltf_ctx *c, const json_value *ext, const char *elem, gltf_prim *p)
 {
     char e[192], q[200];
     std::snprintf(e, sizeof e, "%s.extensions.KHR_draco_mesh_compression", elem);
     const json_value *attrs;
-    TRY(gltf_index(c, ext, "bufferView", e, 1, c->view_count, "bufferViews", &p->draco_view));
-    TRY(gltf_obj(c, ext, "attributes", e, 1, &attrs));
+    TRY(elm_gltf_index(c, ext, "bufferView", e, 1, c->view_count, "bufferViews", &p->draco_view));
+    TRY(elm_gltf_obj(c, ext, "attributes", e, 1, &attrs));
     if (p->mode < 4)
         return ELM_OK;          // points and lines: skipped, never decoded
     if (p->mode != 4)
-        return gltf_fail(c, ELM_ERR_UNSUPPORTED, "%s: primitive mode %d (elm decodes Draco triangle lists, mode 4)",
+        return elm_gltf_fail(c, ELM_ERR_UNSUPPORTED, "%s: primitive mode %d (elm decodes Draco triangle lists, mode 4)",
                          e, p->mode);
     if (p->indices < 0)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: the primitive has no indices accessor (a Draco mesh's faces)", e);
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: the primitive has no indices accessor (a Draco mesh's faces)", e);
     for (const json_value *v = attrs->child; v; v = v->next) {
-        gltf_quote(v->key, v->key_len, q, sizeof q);
+        elm_gltf_quote(v->key, v->key_len, q, sizeof q);
         if (v->type != JSON_NUMBER || v->number != static_cast<double>(static_cast<uint32_t>(v->number)))
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: attributes.%s must be a Draco attribute id (an integer in [0, 2^32))",
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: attributes.%s must be a Draco attribute id (an integer in [0, 2^32))",
                              e, q);
         int64_t ai = attribute_accessor(p, v);
         if (ai < 0)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: attributes.%s is not an attribute of the primitive", e, q);
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: attributes.%s is not an attribute of the primitive", e, q);
         const gltf_accessor *a = &c->accessors[ai];
         if (a->columns > 1 || a->sparse_count)
-            return gltf_fail(c, ELM_ERR_UNSUPPORTED, "%s: attributes.%s: accessors[%lld] is %s (elm decodes Draco into "
+            return elm_gltf_fail(c, ELM_ERR_UNSUPPORTED, "%s: attributes.%s: accessors[%lld] is %s (elm decodes Draco into "
                              "plain SCALAR and VEC accessors)", e, q, static_cast<long long>(ai),
                              a->sparse_count ? "sparse" : a->type);
     }
     const gltf_accessor *ia = &c->accessors[p->indices];
     if (ia->sparse_count)
-        return gltf_fail(c, ELM_ERR_UNSUPPORTED, "%s: the indices accessor is sparse", e);
+        return elm_gltf_fail(c, ELM_ERR_UNSUPPORTED, "%s: the indices accessor is sparse", e);
     if (ia->count % 3)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: the indices accessor's count %llu is not a multiple of 3 (Draco faces)",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: the indices accessor's count %llu is not a multiple of 3 (Draco faces)",
                          e, static_cast<unsigned long long>(ia->count));
     p->draco_attrs = attrs;
     for (const json_value *v = attrs->child; v; v = v->next)
@@ -127,7 +127,7 @@ elm_status decode(gltf_ctx *c, const gltf_prim *p, const char *e)
     const gltf_view *v = &c->views[p->draco_view];
     const uint8_t *src = v->decoded ? v->decoded : c->buffers[v->buffer].data;
     if (!src)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: bufferViews[%lld] is not loaded", e,
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: bufferViews[%lld] is not loaded", e,
                          static_cast<long long>(p->draco_view));
     if (!v->decoded)
         src += v->offset;
@@ -140,7 +140,7 @@ elm_status decode(gltf_ctx *c, const gltf_prim *p, const char *e)
     for (const json_value *s = p->draco_attrs->child; s; s = s->next)
         bytes += 2 * nv * c->accessors[attribute_accessor(p, s)].elem_size;
     if (c->mem_bytes > c->lim.max_memory_bytes || bytes > c->lim.max_memory_bytes - c->mem_bytes)
-        return gltf_fail(c, ELM_ERR_LIMIT, "%s: decoding %llu vertices and %llu indices needs about %llu bytes, over the "
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "%s: decoding %llu vertices and %llu indices needs about %llu bytes, over the "
                          "memory budget of %llu bytes", e, static_cast<unsigned long long>(nv),
                          static_cast<unsigned long long>(ni), static_cast<unsigned long long>(bytes),
                          static_cast<unsigned long long>(c->lim.max_memory_bytes));
@@ -150,45 +150,45 @@ elm_status decode(gltf_ctx *c, const gltf_prim *p, const char *e)
     draco::Decoder dec;
     auto res = dec.DecodeMeshFromBuffer(&buf);
     if (!res.ok())
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: bufferViews[%lld] does not decode as a Draco mesh (Draco: %s)", e,
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: bufferViews[%lld] does not decode as a Draco mesh (Draco: %s)", e,
                          static_cast<long long>(p->draco_view), res.status().error_msg());
     std::unique_ptr<draco::Mesh> mesh = std::move(res).value();
     if (!mesh)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: bufferViews[%lld] does not decode as a Draco mesh", e,
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: bufferViews[%lld] does not decode as a Draco mesh", e,
                          static_cast<long long>(p->draco_view));
     if (mesh->num_points() != nv || static_cast<uint64_t>(mesh->num_faces()) * 3 != ni)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: the Draco data holds %u points and %u faces, the accessors declare "
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: the Draco data holds %u points and %u faces, the accessors declare "
                          "%llu vertices and %llu indices", e, mesh->num_points(), mesh->num_faces(),
                          static_cast<unsigned long long>(nv), static_cast<unsigned long long>(ni));
     c->mem_bytes += bytes;
 
     char q[200];
     for (const json_value *s = p->draco_attrs->child; s; s = s->next) {
-        gltf_quote(s->key, s->key_len, q, sizeof q);
+        elm_gltf_quote(s->key, s->key_len, q, sizeof q);
         int64_t ai = attribute_accessor(p, s);
         gltf_accessor *a = &c->accessors[ai];
         const draco::PointAttribute *att = mesh->GetAttributeByUniqueId(static_cast<uint32_t>(s->number));
         if (!att)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: attributes.%s: the Draco data has no attribute %u", e, q,
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: attributes.%s: the Draco data has no attribute %u", e, q,
                              static_cast<uint32_t>(s->number));
         if (att->num_components() != a->ncomp)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: attributes.%s: Draco attribute %u has %d components, "
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: attributes.%s: Draco attribute %u has %d components, "
                              "accessors[%lld] is %s", e, q, static_cast<uint32_t>(s->number), att->num_components(),
                              static_cast<long long>(ai), a->type);
         if (att->is_mapping_identity() ? att->size() < nv : att->indices_map_size() < nv)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: attributes.%s: Draco attribute %u maps fewer than %llu points",
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: attributes.%s: Draco attribute %u maps fewer than %llu points",
                              e, q, static_cast<uint32_t>(s->number), static_cast<unsigned long long>(nv));
         std::free(a->decoded);
         if (!alloc_decoded(c, a))
-            return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", e);
+            return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", e);
         if (!convert_any(att, a, static_cast<uint32_t>(nv), a->decoded))
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: attributes.%s: Draco attribute %u does not convert to "
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: attributes.%s: Draco attribute %u does not convert to "
                              "accessors[%lld]'s componentType %u", e, q, static_cast<uint32_t>(s->number),
                              static_cast<long long>(ai), a->ctype);
     }
     std::free(ia->decoded);
     if (!alloc_decoded(c, ia))
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", e);
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", e);
     const uint32_t isize = ia->csize;
     const uint64_t imax = isize == 1 ? 0xff : isize == 2 ? 0xffff : 0xffffffffu;
     for (uint32_t f = 0; f < mesh->num_faces(); f++) {
@@ -196,7 +196,7 @@ elm_status decode(gltf_ctx *c, const gltf_prim *p, const char *e)
         for (int k = 0; k < 3; k++) {
             uint32_t x = face[k].value();
             if (x >= nv || x > imax)
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: Draco face %u has point %u (%llu points; the indices "
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: Draco face %u has point %u (%llu points; the indices "
                                  "accessor holds %u-byte values)", e, f, x, static_cast<unsigned long long>(nv), isize);
             uint8_t *o = ia->decoded + (static_cast<size_t>(f) * 3 + k) * isize;
             for (uint32_t b = 0; b < isize; b++)
@@ -208,7 +208,7 @@ elm_status decode(gltf_ctx *c, const gltf_prim *p, const char *e)
 
 }  // namespace
 
-extern "C" elm_status gltf_draco_decode(gltf_ctx *c, const gltf_prim *p, const char *elem)
+extern "C" elm_status elm_gltf_draco_decode(gltf_ctx *c, const gltf_prim *p, const char *elem)
 {
     if (p->draco_view < 0 || !p->draco_attrs || c->accessors[p->indices].decoded)
         return ELM_OK;
@@ -218,9 +218,9 @@ extern "C" elm_status gltf_draco_decode(gltf_ctx *c, const gltf_prim *p, const c
     try {
         st = decode(c, p, e);
     } catch (const std::bad_alloc &) {
-        st = gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory while decoding the Draco data", e);
+        st = elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory while decoding the Draco data", e);
     } catch (...) {
-        st = gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: the Draco decoder failed", e);
+        st = elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: the Draco decoder failed", e);
     }
     if (st != ELM_OK)
         drop(c, p);

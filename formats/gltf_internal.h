@@ -221,139 +221,139 @@ typedef struct gltf_ctx {
 /* ------------------------------------------------------------ gltf_io.c */
 
 /* Writes "<path>: <formatted>" into c->err and returns st. */
-elm_status gltf_fail(gltf_ctx *c, elm_status st, const char *fmt, ...)
+elm_status elm_gltf_fail(gltf_ctx *c, elm_status st, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 /* Log at level (0 error .. 3 verbose), prefixed with the path. */
-void gltf_log(gltf_ctx *c, int level, const char *fmt, ...)
+void elm_gltf_log(gltf_ctx *c, int level, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 
 /* FNV-1a 64. */
 #define GLTF_FNV_OFFSET 0xcbf29ce484222325ULL
-uint64_t gltf_fnv1a(uint64_t h, const void *data, size_t size);
+uint64_t elm_gltf_fnv1a(uint64_t h, const void *data, size_t size);
 
 /* Reads the main file (regular file only, capped, never blocks). Sets
  * c->file/c->file_size and c->root. */
-elm_status gltf_read_main(gltf_ctx *c);
+elm_status elm_gltf_read_main(gltf_ctx *c);
 
 /* Checks a URI that names a file and decodes it (RFC 3986 percent
  * escapes) into a path relative to the asset folder. On failure returns
  * NULL and points *why at a static explanation. */
-char *gltf_uri_to_rel(const char *uri, size_t uri_len, const char **why);
+char *elm_gltf_uri_to_rel(const char *uri, size_t uri_len, const char **why);
 
 /* Opens rel inside the asset folder (realpath confined, regular file only,
  * capped, non-blocking). elem names the referencing element for messages.
  * On success *out_fd is open for reading *out_size bytes. */
-elm_status gltf_open_asset(gltf_ctx *c, const char *rel, const char *elem,
+elm_status elm_gltf_open_asset(gltf_ctx *c, const char *rel, const char *elem,
                            const char *uri, int *out_fd, uint64_t *out_size);
 /* Reads exactly size bytes of fd into dst, folds them into the digest and
  * closes fd. */
-elm_status gltf_read_asset(gltf_ctx *c, int fd, void *dst, uint64_t size,
+elm_status elm_gltf_read_asset(gltf_ctx *c, int fd, void *dst, uint64_t size,
                            const char *elem, const char *uri);
 
 /* Decodes standard base64 (padding optional, no whitespace). Returns a
  * malloc'ed buffer or NULL (bad input / out of memory: *bad tells). */
-uint8_t *gltf_base64_decode(const char *s, size_t len, size_t *out_size, int *bad);
+uint8_t *elm_gltf_base64_decode(const char *s, size_t len, size_t *out_size, int *bad);
 
 /* ----------------------------------------------------------- gltf_doc.c */
 
 /* Typed property readers. Each returns ELM_OK, or ELM_ERR_INVALID_SCENE with
  * "<elem>: <key> must be ..." in c->err. Absent optional properties leave
  * the default and set *present = 0 (present may be NULL). */
-elm_status gltf_obj(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
+elm_status elm_gltf_obj(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                     int required, const json_value **out);
-elm_status gltf_arr(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
+elm_status elm_gltf_arr(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                     int required, size_t min_len, const json_value **out);
-elm_status gltf_uint(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
+elm_status elm_gltf_uint(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                      int required, uint64_t min, uint64_t max, uint64_t dflt, uint64_t *out,
                      int *present);
 /* Index into an array of n elements named what ("accessors"); -1 absent. */
-elm_status gltf_index(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
+elm_status elm_gltf_index(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                       int required, uint32_t n, const char *what, int64_t *out);
 /* A number in [min, max] (inclusive). */
-elm_status gltf_num(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
+elm_status elm_gltf_num(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                     double min, double max, double dflt, double *out, int *present);
 /* An array of exactly n numbers. */
-elm_status gltf_nums(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
+elm_status elm_gltf_nums(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                      size_t n, double *out, int *present);
-elm_status gltf_str(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
+elm_status elm_gltf_str(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                     int required, const char **out, size_t *out_len);
-elm_status gltf_bool(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
+elm_status elm_gltf_bool(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                      int dflt, int *out);
 /* An array element as an index (for scene.nodes, node.children). */
-elm_status gltf_index_value(gltf_ctx *c, const json_value *v, const char *elem, const char *key,
+elm_status elm_gltf_index_value(gltf_ctx *c, const json_value *v, const char *elem, const char *key,
                             size_t pos, uint32_t n, const char *what, uint32_t *out);
 
-/* The top-level property key (NULL when absent); gltf_doc_load has
+/* The top-level property key (NULL when absent); elm_gltf_doc_load has
  * checked the arrays elm reads to hold objects only. */
-const json_value *gltf_top(gltf_ctx *c, const char *key);
+const json_value *elm_gltf_top(gltf_ctx *c, const char *key);
 
 /* Parses the JSON (GLB container included) and checks the document:
  * asset, extensions, array shapes, buffers, bufferViews, accessors and the
  * structure of every mesh primitive. No buffer byte is read here. */
-elm_status gltf_doc_load(gltf_ctx *c);
-/* Frees what gltf_doc_load allocated. */
-void gltf_doc_free(gltf_ctx *c);
-/* gltf_objects.c: materials .. scenes (called by gltf_doc_load). */
-elm_status gltf_doc_objects(gltf_ctx *c);
+elm_status elm_gltf_doc_load(gltf_ctx *c);
+/* Frees what elm_gltf_doc_load allocated. */
+void elm_gltf_doc_free(gltf_ctx *c);
+/* gltf_objects.c: materials .. scenes (called by elm_gltf_doc_load). */
+elm_status elm_gltf_doc_objects(gltf_ctx *c);
 
 /* Whether extension name is in extensionsUsed or extensionsRequired. */
-int gltf_ext_declared(gltf_ctx *c, const char *name);
+int elm_gltf_ext_declared(gltf_ctx *c, const char *name);
 
 /* Quotes s for a message: control bytes escaped, long strings cut. */
-const char *gltf_quote(const char *s, size_t n, char *buf, size_t size);
+const char *elm_gltf_quote(const char *s, size_t n, char *buf, size_t size);
 
 /* ---------------------------------------------------------- gltf_mesh.c */
 
 /* Triangles that mode (4, 5 or 6; else 0) makes of n vertices or indices. */
-uint64_t gltf_mode_triangles(int mode, uint64_t n);
+uint64_t elm_gltf_mode_triangles(int mode, uint64_t n);
 
 /* Decodes accessor a into count*ncomp floats (normalized ints per the
  * spec, sparse applied, non-finite values refused). what names the use
  * for messages ("POSITION of meshes[0].primitives[1]"). */
-elm_status gltf_read_floats(gltf_ctx *c, uint32_t a, float *out, const char *what);
+elm_status elm_gltf_read_floats(gltf_ctx *c, uint32_t a, float *out, const char *what);
 /* Decodes a SCALAR unsigned-integer accessor into uint32 values. */
-elm_status gltf_read_uints(gltf_ctx *c, uint32_t a, uint32_t *out, const char *what);
+elm_status elm_gltf_read_uints(gltf_ctx *c, uint32_t a, uint32_t *out, const char *what);
 
 /* Builds one elm_primitive from a triangle-mode primitive. elem is
  * "meshes[m].primitives[p]". tangents: nonzero to read TANGENT (checked:
  * finite, xyz not zero (normalized), w = +-1), when present and the
  * primitive has NORMAL (glTF: without normals, tangents are ignored). */
-elm_status gltf_build_primitive(gltf_ctx *c, const gltf_prim *p, const char *elem,
+elm_status elm_gltf_build_primitive(gltf_ctx *c, const gltf_prim *p, const char *elem,
                                 int tangents, elm_primitive *out);
 
 /* Vertices and indices primitive p will occupy (0 for non-triangle modes),
  * for the limits check before anything is allocated. */
-elm_status gltf_primitive_size(gltf_ctx *c, const gltf_prim *p, uint64_t *out_vertices,
+elm_status elm_gltf_primitive_size(gltf_ctx *c, const gltf_prim *p, uint64_t *out_vertices,
                                uint64_t *out_indices);
 
 /* ------------------------------------------- gltf_meshopt.c, gltf_draco.cpp */
 
 /* Checks the EXT_meshopt_compression object ext of bufferViews[i] (already
  * read into *v) and fills v->mo_*. */
-elm_status gltf_meshopt_view(gltf_ctx *c, const json_value *ext, const char *elem, gltf_view *v);
-/* Decodes every compressed bufferView (after gltf_tiny_load). */
-elm_status gltf_meshopt_decode(gltf_ctx *c);
+elm_status elm_gltf_meshopt_view(gltf_ctx *c, const json_value *ext, const char *elem, gltf_view *v);
+/* Decodes every compressed bufferView (after elm_gltf_tiny_load). */
+elm_status elm_gltf_meshopt_decode(gltf_ctx *c);
 /* Checks the KHR_draco_mesh_compression object ext of primitive p (its
  * accessors already checked) and fills p->draco_*. */
-elm_status gltf_draco_prim(gltf_ctx *c, const json_value *ext, const char *elem, gltf_prim *p);
+elm_status elm_gltf_draco_prim(gltf_ctx *c, const json_value *ext, const char *elem, gltf_prim *p);
 /* Decodes primitive p's Draco bufferView into its accessors' decoded bytes
  * (nothing to do when p has no Draco extension or was decoded before). */
-elm_status gltf_draco_decode(gltf_ctx *c, const gltf_prim *p, const char *elem);
+elm_status elm_gltf_draco_decode(gltf_ctx *c, const gltf_prim *p, const char *elem);
 
 /* ---------------------------------------------------------- gltf_scene.c */
 
 /* Builds the scene from the checked document and the loaded buffers. */
-elm_status gltf_scene_build(gltf_ctx *c, int scene_index, elm_scene *scene);
+elm_status elm_gltf_scene_build(gltf_ctx *c, int scene_index, elm_scene *scene);
 
 /* --------------------------------------------------------------- gltf.cpp */
 
 /* Runs tinygltf on the document (with the confined callbacks), then points
  * c->buffers[i].data at the loaded bytes. */
-elm_status gltf_tiny_load(gltf_ctx *c);
-void gltf_tiny_free(gltf_ctx *c);
+elm_status elm_gltf_tiny_load(gltf_ctx *c);
+void elm_gltf_tiny_free(gltf_ctx *c);
 
 /* The C entry (gltf_scene.c); elm_gltf_load wraps it. */
-elm_status gltf_load(const elm_gltf_desc *desc, elm_scene **out_scene, char *err, size_t err_size);
+elm_status elm_gltf_load_impl(const elm_gltf_desc *desc, elm_scene **out_scene, char *err, size_t err_size);
 
 #ifdef __cplusplus
 }

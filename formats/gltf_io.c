@@ -18,7 +18,7 @@
  * thousand times must not make us read a terabyte). */
 #define GLTF_TOTAL_FACTOR 4
 
-elm_status gltf_fail(gltf_ctx *c, elm_status st, const char *fmt, ...)
+elm_status elm_gltf_fail(gltf_ctx *c, elm_status st, const char *fmt, ...)
 {
     if (c->err && c->err_size) {
         int n = snprintf(c->err, c->err_size, "%s: ", c->path);
@@ -34,7 +34,7 @@ elm_status gltf_fail(gltf_ctx *c, elm_status st, const char *fmt, ...)
     return st;
 }
 
-void gltf_log(gltf_ctx *c, int level, const char *fmt, ...)
+void elm_gltf_log(gltf_ctx *c, int level, const char *fmt, ...)
 {
     if (!c->log || !c->log->fn)
         return;
@@ -51,7 +51,7 @@ void gltf_log(gltf_ctx *c, int level, const char *fmt, ...)
     c->log->fn(c->log->user, level, msg);
 }
 
-uint64_t gltf_fnv1a(uint64_t h, const void *data, size_t size)
+uint64_t elm_gltf_fnv1a(uint64_t h, const void *data, size_t size)
 {
     const unsigned char *p = data;
     for (size_t i = 0; i < size; i++) {
@@ -133,21 +133,21 @@ static elm_status read_main_memory(gltf_ctx *c)
 {
     const elm_gltf_desc *d = c->desc;
     if ((uint64_t)d->data_size > c->lim.max_file_bytes)
-        return gltf_fail(c, ELM_ERR_LIMIT, "input of %zu bytes exceeds the limit of %llu bytes", d->data_size,
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "input of %zu bytes exceeds the limit of %llu bytes", d->data_size,
                          (unsigned long long)c->lim.max_file_bytes);
     if ((uint64_t)d->data_size > UINT32_MAX - 1)
-        return gltf_fail(c, ELM_ERR_LIMIT, "input of %zu bytes exceeds 4 GiB (glTF/tinygltf limit)", d->data_size);
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "input of %zu bytes exceeds 4 GiB (glTF/tinygltf limit)", d->data_size);
     c->file = malloc(d->data_size + 1);
     if (!c->file)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "out of memory reading %zu bytes", d->data_size);
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "out of memory reading %zu bytes", d->data_size);
     memcpy(c->file, d->data, d->data_size);
     c->file[d->data_size] = 0;
     c->file_size = d->data_size;
-    c->digest = gltf_fnv1a(c->digest, c->file, d->data_size);
+    c->digest = elm_gltf_fnv1a(c->digest, c->file, d->data_size);
     return ELM_OK;
 }
 
-elm_status gltf_read_main(gltf_ctx *c)
+elm_status elm_gltf_read_main(gltf_ctx *c)
 {
     if (c->desc && c->desc->data) {
         elm_status ms = read_main_memory(c);
@@ -155,39 +155,39 @@ elm_status gltf_read_main(gltf_ctx *c)
             return ms;          /* no asset folder: external URIs refused */
         c->root = realpath(c->desc->asset_root, NULL);
         if (!c->root)
-            return gltf_fail(c, ELM_ERR_IO, "asset root %s: %s", c->desc->asset_root, strerror(errno));
+            return elm_gltf_fail(c, ELM_ERR_IO, "asset root %s: %s", c->desc->asset_root, strerror(errno));
         return ELM_OK;
     }
     struct stat st;
     const char *kind = NULL;
     int fd = open_regular(c->path, 0, &st, &kind);
     if (fd == -2)
-        return gltf_fail(c, ELM_ERR_IO, "cannot read: %s", kind);
+        return elm_gltf_fail(c, ELM_ERR_IO, "cannot read: %s", kind);
     if (fd < 0)
-        return gltf_fail(c, ELM_ERR_IO, "cannot open: %s", strerror(errno));
+        return elm_gltf_fail(c, ELM_ERR_IO, "cannot open: %s", strerror(errno));
     if (st.st_size < 0 || (uint64_t)st.st_size > c->lim.max_file_bytes) {
         close(fd);
-        return gltf_fail(c, ELM_ERR_LIMIT, "file size %lld exceeds the limit of %llu bytes",
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "file size %lld exceeds the limit of %llu bytes",
                          (long long)st.st_size, (unsigned long long)c->lim.max_file_bytes);
     }
     if ((uint64_t)st.st_size > UINT32_MAX - 1) {
         close(fd);
-        return gltf_fail(c, ELM_ERR_LIMIT, "file size %lld exceeds 4 GiB (glTF/tinygltf limit)",
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "file size %lld exceeds 4 GiB (glTF/tinygltf limit)",
                          (long long)st.st_size);
     }
     size_t size = (size_t)st.st_size;
     c->file = malloc(size + 1);
     if (!c->file) {
         close(fd);
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "out of memory reading %zu bytes", size);
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "out of memory reading %zu bytes", size);
     }
     int e = read_all(fd, c->file, size);
     close(fd);
     if (e)
-        return gltf_fail(c, ELM_ERR_IO, "read error: %s", e == EIO ? "file changed while reading" : strerror(e));
+        return elm_gltf_fail(c, ELM_ERR_IO, "read error: %s", e == EIO ? "file changed while reading" : strerror(e));
     c->file[size] = 0;
     c->file_size = size;
-    c->digest = gltf_fnv1a(c->digest, c->file, size);
+    c->digest = elm_gltf_fnv1a(c->digest, c->file, size);
     char *main_real = realpath(c->path, NULL);
     if (main_real) {
         report_file(c, main_real);
@@ -196,7 +196,7 @@ elm_status gltf_read_main(gltf_ctx *c)
     if (c->desc && c->desc->asset_root) {
         c->root = realpath(c->desc->asset_root, NULL);
         if (!c->root)
-            return gltf_fail(c, ELM_ERR_IO, "asset root %s: %s", c->desc->asset_root, strerror(errno));
+            return elm_gltf_fail(c, ELM_ERR_IO, "asset root %s: %s", c->desc->asset_root, strerror(errno));
         return ELM_OK;
     }
 
@@ -204,7 +204,7 @@ elm_status gltf_read_main(gltf_ctx *c)
     size_t n = strlen(c->path);
     char *dir = malloc(n + 2);
     if (!dir)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "out of memory");
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "out of memory");
     memcpy(dir, c->path, n + 1);
     char *slash = strrchr(dir, '/');
     if (!slash)
@@ -216,7 +216,7 @@ elm_status gltf_read_main(gltf_ctx *c)
     c->root = realpath(dir, NULL);
     free(dir);
     if (!c->root)
-        return gltf_fail(c, ELM_ERR_IO, "cannot resolve the asset folder: %s", strerror(errno));
+        return elm_gltf_fail(c, ELM_ERR_IO, "cannot resolve the asset folder: %s", strerror(errno));
     return ELM_OK;
 }
 
@@ -228,7 +228,7 @@ static int hexval(int ch)
     return -1;
 }
 
-char *gltf_uri_to_rel(const char *uri, size_t len, const char **why)
+char *elm_gltf_uri_to_rel(const char *uri, size_t len, const char **why)
 {
     if (len == 0) {
         *why = "is empty (names the asset folder itself)";
@@ -308,17 +308,17 @@ char *gltf_uri_to_rel(const char *uri, size_t len, const char **why)
     return out;
 }
 
-elm_status gltf_open_asset(gltf_ctx *c, const char *rel, const char *elem,
+elm_status elm_gltf_open_asset(gltf_ctx *c, const char *rel, const char *elem,
                            const char *uri, int *out_fd, uint64_t *out_size)
 {
     *out_fd = -1;
     if (!c->root)
-        return gltf_fail(c, ELM_ERR_IO, "%s: external URI '%s' needs an asset folder (input read from memory or stdin: "
+        return elm_gltf_fail(c, ELM_ERR_IO, "%s: external URI '%s' needs an asset folder (input read from memory or stdin: "
                          "give one with --asset-root)", elem, uri);
     size_t rl = strlen(c->root), pl = strlen(rel);
     char *full = malloc(rl + pl + 2);
     if (!full)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
     int root_is_slash = (rl == 1 && c->root[0] == '/');
     memcpy(full, c->root, rl);
     size_t o = rl;
@@ -328,11 +328,11 @@ elm_status gltf_open_asset(gltf_ctx *c, const char *rel, const char *elem,
     char *real = realpath(full, NULL);
     free(full);
     if (!real)
-        return gltf_fail(c, ELM_ERR_IO, "%s: cannot open '%s': %s", elem, uri, strerror(errno));
+        return elm_gltf_fail(c, ELM_ERR_IO, "%s: cannot open '%s': %s", elem, uri, strerror(errno));
     int inside = root_is_slash ||
                  (strncmp(real, c->root, rl) == 0 && real[rl] == '/');
     if (!inside) {
-        elm_status st = gltf_fail(c, ELM_ERR_IO, "%s: '%s' resolves to %s, outside the asset folder %s",
+        elm_status st = elm_gltf_fail(c, ELM_ERR_IO, "%s: '%s' resolves to %s, outside the asset folder %s",
                                   elem, uri, real, c->root);
         free(real);
         return st;
@@ -344,13 +344,13 @@ elm_status gltf_open_asset(gltf_ctx *c, const char *rel, const char *elem,
         report_file(c, real);
     free(real);
     if (fd == -2)
-        return gltf_fail(c, ELM_ERR_IO, "%s: '%s' is %s", elem, uri, kind);
+        return elm_gltf_fail(c, ELM_ERR_IO, "%s: '%s' is %s", elem, uri, kind);
     if (fd < 0)
-        return gltf_fail(c, ELM_ERR_IO, "%s: cannot open '%s': %s", elem, uri, strerror(errno));
+        return elm_gltf_fail(c, ELM_ERR_IO, "%s: cannot open '%s': %s", elem, uri, strerror(errno));
     uint64_t size = (uint64_t)st.st_size;
     if (st.st_size < 0 || size > c->lim.max_file_bytes) {
         close(fd);
-        return gltf_fail(c, ELM_ERR_LIMIT, "%s: '%s' is %lld bytes, over the limit of %llu",
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "%s: '%s' is %lld bytes, over the limit of %llu",
                          elem, uri, (long long)st.st_size, (unsigned long long)c->lim.max_file_bytes);
     }
     uint64_t total_cap = c->lim.max_file_bytes * GLTF_TOTAL_FACTOR;
@@ -358,7 +358,7 @@ elm_status gltf_open_asset(gltf_ctx *c, const char *rel, const char *elem,
         total_cap = UINT64_MAX;
     if (size > total_cap - c->external_bytes) {
         close(fd);
-        return gltf_fail(c, ELM_ERR_LIMIT, "%s: reading '%s' would bring the external files to more than %llu bytes",
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "%s: reading '%s' would bring the external files to more than %llu bytes",
                          elem, uri, (unsigned long long)total_cap);
     }
     c->external_bytes += size;
@@ -367,15 +367,15 @@ elm_status gltf_open_asset(gltf_ctx *c, const char *rel, const char *elem,
     return ELM_OK;
 }
 
-elm_status gltf_read_asset(gltf_ctx *c, int fd, void *dst, uint64_t size,
+elm_status elm_gltf_read_asset(gltf_ctx *c, int fd, void *dst, uint64_t size,
                            const char *elem, const char *uri)
 {
     int e = read_all(fd, dst, size);
     close(fd);
     if (e)
-        return gltf_fail(c, ELM_ERR_IO, "%s: read error on '%s': %s", elem, uri,
+        return elm_gltf_fail(c, ELM_ERR_IO, "%s: read error on '%s': %s", elem, uri,
                          e == EIO ? "file changed while reading" : strerror(e));
-    c->digest = gltf_fnv1a(c->digest, dst, (size_t)size);
+    c->digest = elm_gltf_fnv1a(c->digest, dst, (size_t)size);
     return ELM_OK;
 }
 
@@ -389,7 +389,7 @@ static int b64val(int ch)
     return -1;
 }
 
-uint8_t *gltf_base64_decode(const char *s, size_t len, size_t *out_size, int *bad)
+uint8_t *elm_gltf_base64_decode(const char *s, size_t len, size_t *out_size, int *bad)
 {
     *bad = 0;
     while (len > 0 && s[len - 1] == '=')
@@ -424,7 +424,7 @@ uint8_t *gltf_base64_decode(const char *s, size_t len, size_t *out_size, int *ba
     return out;
 }
 
-const char *gltf_quote(const char *s, size_t n, char *buf, size_t size)
+const char *elm_gltf_quote(const char *s, size_t n, char *buf, size_t size)
 {
     size_t o = 0;
     if (!size)

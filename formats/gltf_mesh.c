@@ -98,7 +98,7 @@ static elm_status apply_sparse(gltf_ctx *c, uint32_t ai, float *out, uint32_t *u
     const gltf_accessor *a = &c->accessors[ai];
     const uint8_t *ib = view_data(c, a->sparse_idx_view), *vb = view_data(c, a->sparse_val_view);
     if (!ib || !vb)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%u]: sparse data is not loaded", ai);
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%u]: sparse data is not loaded", ai);
     ib += a->sparse_idx_offset;
     vb += a->sparse_val_offset;
     uint32_t isize = a->sparse_idx_ctype == GLTF_UNSIGNED_BYTE ? 1 : a->sparse_idx_ctype == GLTF_UNSIGNED_SHORT ? 2 : 4;
@@ -106,10 +106,10 @@ static elm_status apply_sparse(gltf_ctx *c, uint32_t ai, float *out, uint32_t *u
     for (uint64_t j = 0; j < a->sparse_count; j++) {
         uint64_t idx = rd_index(ib + j * isize, a->sparse_idx_ctype);
         if (idx >= a->count)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%u]: sparse.indices[%llu] = %llu is out of range (count %llu; %s)",
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%u]: sparse.indices[%llu] = %llu is out of range (count %llu; %s)",
                              ai, (unsigned long long)j, (unsigned long long)idx, (unsigned long long)a->count, what);
         if (j > 0 && idx <= prev)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%u]: sparse.indices must be strictly increasing (element %llu: %llu after %llu)",
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%u]: sparse.indices must be strictly increasing (element %llu: %llu after %llu)",
                              ai, (unsigned long long)j, (unsigned long long)idx, (unsigned long long)prev);
         prev = idx;
         const uint8_t *p = vb + j * a->elem_size;
@@ -121,13 +121,13 @@ static elm_status apply_sparse(gltf_ctx *c, uint32_t ai, float *out, uint32_t *u
     return ELM_OK;
 }
 
-elm_status gltf_read_floats(gltf_ctx *c, uint32_t ai, float *out, const char *what)
+elm_status elm_gltf_read_floats(gltf_ctx *c, uint32_t ai, float *out, const char *what)
 {
     const gltf_accessor *a = &c->accessors[ai];
     if (a->view >= 0 || a->decoded) {
         const uint8_t *base = accessor_data(c, a);
         if (!base)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%u]: buffer data is not loaded", ai);
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%u]: buffer data is not loaded", ai);
         for (uint64_t e = 0; e < a->count; e++)
             rd_element(a, base + e * a->stride, out + e * a->ncomp);
     } else {
@@ -138,18 +138,18 @@ elm_status gltf_read_floats(gltf_ctx *c, uint32_t ai, float *out, const char *wh
     uint64_t n = a->count * a->ncomp;
     for (uint64_t k = 0; k < n; k++)
         if (!isfinite(out[k]))
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%u]: element %llu has a non-finite value (%s)",
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%u]: element %llu has a non-finite value (%s)",
                              ai, (unsigned long long)(k / a->ncomp), what);
     return ELM_OK;
 }
 
-elm_status gltf_read_uints(gltf_ctx *c, uint32_t ai, uint32_t *out, const char *what)
+elm_status elm_gltf_read_uints(gltf_ctx *c, uint32_t ai, uint32_t *out, const char *what)
 {
     const gltf_accessor *a = &c->accessors[ai];
     if (a->view >= 0 || a->decoded) {
         const uint8_t *base = accessor_data(c, a);
         if (!base)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%u]: buffer data is not loaded", ai);
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%u]: buffer data is not loaded", ai);
         for (uint64_t e = 0; e < a->count; e++)
             out[e] = rd_index(base + e * a->stride, a->ctype);
     } else {
@@ -162,7 +162,7 @@ elm_status gltf_read_uints(gltf_ctx *c, uint32_t ai, uint32_t *out, const char *
 
 /* ------------------------------------------------------------ primitives */
 
-uint64_t gltf_mode_triangles(int mode, uint64_t n)
+uint64_t elm_gltf_mode_triangles(int mode, uint64_t n)
 {
     switch (mode) {
     case 4: return n / 3;
@@ -171,14 +171,14 @@ uint64_t gltf_mode_triangles(int mode, uint64_t n)
     }
 }
 
-elm_status gltf_primitive_size(gltf_ctx *c, const gltf_prim *p, uint64_t *out_vertices,
+elm_status elm_gltf_primitive_size(gltf_ctx *c, const gltf_prim *p, uint64_t *out_vertices,
                                uint64_t *out_indices)
 {
     *out_vertices = *out_indices = 0;
     if (p->mode < 4 || p->position < 0)
         return ELM_OK;
     uint64_t n = p->indices >= 0 ? c->accessors[p->indices].count : p->vertex_count;
-    uint64_t tris = gltf_mode_triangles(p->mode, n);
+    uint64_t tris = elm_gltf_mode_triangles(p->mode, n);
     *out_indices = tris * 3;
     *out_vertices = p->normal >= 0 ? p->vertex_count : tris * 3;
     return ELM_OK;
@@ -217,7 +217,7 @@ static int normalize3(double n[3])
 
 /* TANGENT as glTF requires it: xyz a unit vector (normalized here, as
  * NORMAL is; a zero one is refused), w = +-1 (within TANGENT_W_TOL, then
- * made exact). The values are finite already (gltf_read_floats). */
+ * made exact). The values are finite already (elm_gltf_read_floats). */
 #define TANGENT_W_TOL 1e-3
 
 static elm_status check_tangents(gltf_ctx *c, const gltf_prim *p, const char *elem, uint64_t nv, float *tan)
@@ -226,10 +226,10 @@ static elm_status check_tangents(gltf_ctx *c, const gltf_prim *p, const char *el
         float *t = tan + 4 * v;
         double x[3] = { t[0], t[1], t[2] };
         if (!normalize3(x))
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: TANGENT (accessors[%lld]) element %llu has a zero xyz (%g, %g, %g)",
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: TANGENT (accessors[%lld]) element %llu has a zero xyz (%g, %g, %g)",
                              elem, (long long)p->tangent, (unsigned long long)v, t[0], t[1], t[2]);
         if (!(fabs(fabs(t[3]) - 1.0) <= TANGENT_W_TOL))
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: TANGENT (accessors[%lld]) element %llu has w = %g (glTF requires 1 or -1)",
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: TANGENT (accessors[%lld]) element %llu has w = %g (glTF requires 1 or -1)",
                              elem, (long long)p->tangent, (unsigned long long)v, t[3]);
         for (int k = 0; k < 3; k++)
             t[k] = (float)x[k];
@@ -262,29 +262,29 @@ static elm_status build(gltf_ctx *c, const gltf_prim *p, const char *elem, int t
 {
     uint64_t nv = p->vertex_count;
     uint64_t n = p->indices >= 0 ? c->accessors[p->indices].count : nv;
-    uint64_t ntri = gltf_mode_triangles(p->mode, n);
+    uint64_t ntri = elm_gltf_mode_triangles(p->mode, n);
     char what[192];
     /* what is read, before anything is allocated (gltf_scene.c checked
      * what the scene will hold) */
     if (nv > UINT32_MAX || ntri * 3 > UINT32_MAX || nv > c->lim.max_vertices || n > c->lim.max_indices)
-        return gltf_fail(c, ELM_ERR_LIMIT, "%s: %llu vertices / %llu indices exceed the limits (%llu / %llu)", elem,
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "%s: %llu vertices / %llu indices exceed the limits (%llu / %llu)", elem,
                          (unsigned long long)nv, (unsigned long long)n, (unsigned long long)c->lim.max_vertices,
                          (unsigned long long)c->lim.max_indices);
-    TRY(gltf_draco_decode(c, p, elem));
+    TRY(elm_gltf_draco_decode(c, p, elem));
     if (p->mode == 4 && n % 3)
-        gltf_log(c, 1, "%s: TRIANGLES with %llu %s (not a multiple of 3): the last %llu ignored", elem,
+        elm_gltf_log(c, 1, "%s: TRIANGLES with %llu %s (not a multiple of 3): the last %llu ignored", elem,
                  (unsigned long long)n, p->indices >= 0 ? "indices" : "vertices", (unsigned long long)(n % 3));
 
     /* 1. the element list, checked against the vertex count */
     t->src = alloc_array(n, sizeof *t->src);
     if (!t->src)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
     if (p->indices >= 0) {
         snprintf(what, sizeof what, "indices of %s", elem);
-        TRY(gltf_read_uints(c, (uint32_t)p->indices, t->src, what));
+        TRY(elm_gltf_read_uints(c, (uint32_t)p->indices, t->src, what));
         for (uint64_t k = 0; k < n; k++)
             if (t->src[k] >= nv)
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%lld]: index %u (element %llu) >= vertex count %llu (indices of %s)",
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%lld]: index %u (element %llu) >= vertex count %llu (indices of %s)",
                                  (long long)p->indices, t->src[k], (unsigned long long)k, (unsigned long long)nv, elem);
     } else {
         for (uint64_t k = 0; k < n; k++)
@@ -294,7 +294,7 @@ static elm_status build(gltf_ctx *c, const gltf_prim *p, const char *elem, int t
     /* 2. triangle list, per the glTF spec's vertex order */
     t->tri = alloc_array(ntri * 3, sizeof *t->tri);
     if (!t->tri)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
     for (uint64_t i = 0; i < ntri; i++) {
         uint32_t *o = t->tri + 3 * i;
         if (p->mode == 4) {
@@ -313,32 +313,32 @@ static elm_status build(gltf_ctx *c, const gltf_prim *p, const char *elem, int t
     /* 3. attributes */
     t->pos = alloc_array(nv * 3, sizeof(float));
     if (!t->pos)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
     snprintf(what, sizeof what, "POSITION of %s", elem);
-    TRY(gltf_read_floats(c, (uint32_t)p->position, t->pos, what));
+    TRY(elm_gltf_read_floats(c, (uint32_t)p->position, t->pos, what));
     if (p->normal >= 0) {
         t->nrm = alloc_array(nv * 3, sizeof(float));
         if (!t->nrm)
-            return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+            return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
         snprintf(what, sizeof what, "NORMAL of %s", elem);
-        TRY(gltf_read_floats(c, (uint32_t)p->normal, t->nrm, what));
+        TRY(elm_gltf_read_floats(c, (uint32_t)p->normal, t->nrm, what));
     }
     for (int k = 0; k < 2; k++) {
         if (p->texcoord[k] < 0)
             continue;
         t->uv[k] = alloc_array(nv * 2, sizeof(float));
         if (!t->uv[k])
-            return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+            return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
         snprintf(what, sizeof what, "TEXCOORD_%d of %s", k, elem);
-        TRY(gltf_read_floats(c, (uint32_t)p->texcoord[k], t->uv[k], what));
+        TRY(elm_gltf_read_floats(c, (uint32_t)p->texcoord[k], t->uv[k], what));
     }
     if (p->color >= 0) {
         const gltf_accessor *a = &c->accessors[p->color];
         t->col = alloc_array(nv * 4, sizeof(float));
         if (!t->col)
-            return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+            return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
         snprintf(what, sizeof what, "COLOR_0 of %s", elem);
-        TRY(gltf_read_floats(c, (uint32_t)p->color, t->col, what));
+        TRY(elm_gltf_read_floats(c, (uint32_t)p->color, t->col, what));
         if (a->ncomp == 3)      /* expand RGB in place, back to front: alpha 1 */
             for (uint64_t v = nv; v-- > 0;) {
                 float r = t->col[3 * v], g = t->col[3 * v + 1], b = t->col[3 * v + 2];
@@ -349,9 +349,9 @@ static elm_status build(gltf_ctx *c, const gltf_prim *p, const char *elem, int t
     if (tangents && p->tangent >= 0 && p->normal >= 0) {
         t->tan = alloc_array(nv * 4, sizeof(float));
         if (!t->tan)
-            return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+            return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
         snprintf(what, sizeof what, "TANGENT of %s", elem);
-        TRY(gltf_read_floats(c, (uint32_t)p->tangent, t->tan, what));
+        TRY(elm_gltf_read_floats(c, (uint32_t)p->tangent, t->tan, what));
         TRY(check_tangents(c, p, elem, nv, t->tan));
     }
 
@@ -384,7 +384,7 @@ static elm_status build(gltf_ctx *c, const gltf_prim *p, const char *elem, int t
         if (zero) {
             acc = calloc((size_t)nv * 3, sizeof *acc);
             if (!acc)
-                return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+                return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
             for (uint64_t i = 0; i < ntri; i++) {
                 const uint32_t *tv = out->indices + 3 * i;
                 double fn[3];
@@ -405,7 +405,7 @@ static elm_status build(gltf_ctx *c, const gltf_prim *p, const char *elem, int t
                     out->normals[3 * v + k] = (float)nn[k];
             }
             free(acc);
-            gltf_log(c, 3, "%s: %llu zero-length normals replaced by face normals", elem, (unsigned long long)zero);
+            elm_gltf_log(c, 3, "%s: %llu zero-length normals replaced by face normals", elem, (unsigned long long)zero);
         }
     } else {
         /* No NORMAL: flat shading; each triangle gets its own three vertices. */
@@ -422,7 +422,7 @@ static elm_status build(gltf_ctx *c, const gltf_prim *p, const char *elem, int t
             out->colors = alloc_array(onv * 4, sizeof(float));
         if (!out->positions || !out->normals || !out->indices || (t->uv[0] && !out->texcoords[0]) ||
             (t->uv[1] && !out->texcoords[1]) || (t->col && !out->colors))
-            return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+            return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
         for (uint64_t i = 0; i < ntri; i++) {
             const uint32_t *tv = t->tri + 3 * i;
             double fn[3];
@@ -466,7 +466,7 @@ static elm_status build(gltf_ctx *c, const gltf_prim *p, const char *elem, int t
     return ELM_OK;
 }
 
-elm_status gltf_build_primitive(gltf_ctx *c, const gltf_prim *p, const char *elem, int tangents,
+elm_status elm_gltf_build_primitive(gltf_ctx *c, const gltf_prim *p, const char *elem, int tangents,
                                 elm_primitive *out)
 {
     prim_tmp t;

@@ -21,7 +21,7 @@ static int pick(const char *s, size_t n, const char *const *names)
     return -1;
 }
 
-elm_status gltf_meshopt_view(gltf_ctx *c, const json_value *ext, const char *elem, gltf_view *v)
+elm_status elm_gltf_meshopt_view(gltf_ctx *c, const json_value *ext, const char *elem, gltf_view *v)
 {
     static const char *const modes[] = { "ATTRIBUTES", "TRIANGLES", "INDICES", NULL };
     static const char *const filters[] = { "NONE", "OCTAHEDRAL", "QUATERNION", "EXPONENTIAL", NULL };
@@ -31,22 +31,22 @@ elm_status gltf_meshopt_view(gltf_ctx *c, const json_value *ext, const char *ele
     uint64_t stride, end;
     const char *s = NULL;
     size_t sl = 0;
-    TRY(gltf_index(c, ext, "buffer", e, 1, c->buffer_count, "buffers", &buf));
-    TRY(gltf_uint(c, ext, "byteOffset", e, 0, 0, UINT64_MAX, 0, &v->mo_offset, NULL));
-    TRY(gltf_uint(c, ext, "byteLength", e, 1, 1, UINT64_MAX, 0, &v->mo_length, NULL));
-    TRY(gltf_uint(c, ext, "byteStride", e, 1, 1, 256, 0, &stride, NULL));
-    TRY(gltf_uint(c, ext, "count", e, 1, 1, UINT64_MAX, 0, &v->mo_count, NULL));
-    TRY(gltf_str(c, ext, "mode", e, 1, &s, &sl));
+    TRY(elm_gltf_index(c, ext, "buffer", e, 1, c->buffer_count, "buffers", &buf));
+    TRY(elm_gltf_uint(c, ext, "byteOffset", e, 0, 0, UINT64_MAX, 0, &v->mo_offset, NULL));
+    TRY(elm_gltf_uint(c, ext, "byteLength", e, 1, 1, UINT64_MAX, 0, &v->mo_length, NULL));
+    TRY(elm_gltf_uint(c, ext, "byteStride", e, 1, 1, 256, 0, &stride, NULL));
+    TRY(elm_gltf_uint(c, ext, "count", e, 1, 1, UINT64_MAX, 0, &v->mo_count, NULL));
+    TRY(elm_gltf_str(c, ext, "mode", e, 1, &s, &sl));
     int mode = pick(s, sl, modes);
     if (mode < 0)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: mode '%s' is not ATTRIBUTES, TRIANGLES or INDICES",
-                         e, gltf_quote(s, sl, q, sizeof q));
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: mode '%s' is not ATTRIBUTES, TRIANGLES or INDICES",
+                         e, elm_gltf_quote(s, sl, q, sizeof q));
     int filter = 0;
     s = NULL;
-    TRY(gltf_str(c, ext, "filter", e, 0, &s, &sl));
+    TRY(elm_gltf_str(c, ext, "filter", e, 0, &s, &sl));
     if (s && (filter = pick(s, sl, filters)) < 0)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: filter '%s' is not NONE, OCTAHEDRAL, QUATERNION or EXPONENTIAL",
-                         e, gltf_quote(s, sl, q, sizeof q));
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: filter '%s' is not NONE, OCTAHEDRAL, QUATERNION or EXPONENTIAL",
+                         e, elm_gltf_quote(s, sl, q, sizeof q));
     v->mo_mode = mode + 1;
     v->mo_filter = filter;
     v->mo_buffer = (uint32_t)buf;
@@ -54,41 +54,41 @@ elm_status gltf_meshopt_view(gltf_ctx *c, const json_value *ext, const char *ele
 
     /* the extension's rules (the meshopt decoders assert them) */
     if (v->mo_mode == GLTF_MO_ATTRIBUTES && stride % 4)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteStride %llu of ATTRIBUTES must be a multiple of 4",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteStride %llu of ATTRIBUTES must be a multiple of 4",
                          e, (unsigned long long)stride);
     if (v->mo_mode != GLTF_MO_ATTRIBUTES && stride != 2 && stride != 4)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteStride %llu of %s must be 2 or 4",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteStride %llu of %s must be 2 or 4",
                          e, (unsigned long long)stride, modes[mode]);
     if (v->mo_mode == GLTF_MO_TRIANGLES && v->mo_count % 3)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: count %llu of TRIANGLES is not a multiple of 3",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: count %llu of TRIANGLES is not a multiple of 3",
                          e, (unsigned long long)v->mo_count);
     if (filter && v->mo_mode != GLTF_MO_ATTRIBUTES)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: filter %s needs mode ATTRIBUTES (not %s)",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: filter %s needs mode ATTRIBUTES (not %s)",
                          e, filters[filter], modes[mode]);
     if ((filter == GLTF_MO_OCTAHEDRAL && stride != 4 && stride != 8) ||
         (filter == GLTF_MO_QUATERNION && stride != 8))
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteStride %llu does not suit filter %s (%s)",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteStride %llu does not suit filter %s (%s)",
                          e, (unsigned long long)stride, filters[filter],
                          filter == GLTF_MO_OCTAHEDRAL ? "4 or 8" : "8");
     if (v->stride && v->stride != stride)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteStride %llu differs from the bufferView's byteStride %u",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteStride %llu differs from the bufferView's byteStride %u",
                          e, (unsigned long long)stride, v->stride);
     /* the decoded size is the bufferView's: count * byteStride = byteLength */
     if (__builtin_mul_overflow(v->mo_count, stride, &end) || end != v->length)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: count %llu * byteStride %llu is not the bufferView's byteLength %llu",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: count %llu * byteStride %llu is not the bufferView's byteLength %llu",
                          e, (unsigned long long)v->mo_count, (unsigned long long)stride,
                          (unsigned long long)v->length);
     const gltf_buffer *b = &c->buffers[v->mo_buffer];
     if (b->kind == GLTF_BUFFER_FALLBACK)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: buffers[%u] is a fallback buffer (it holds no compressed data)",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: buffers[%u] is a fallback buffer (it holds no compressed data)",
                          e, v->mo_buffer);
     if (__builtin_add_overflow(v->mo_offset, v->mo_length, &end) || end > b->byte_length)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteOffset %llu + byteLength %llu exceeds buffers[%u] (byteLength %llu)",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteOffset %llu + byteLength %llu exceeds buffers[%u] (byteLength %llu)",
                          e, (unsigned long long)v->mo_offset, (unsigned long long)v->mo_length, v->mo_buffer,
                          (unsigned long long)b->byte_length);
     /* the decoded bytes join the memory budget before anything is read */
     if (c->mem_bytes > c->lim.max_memory_bytes || v->length > c->lim.max_memory_bytes - c->mem_bytes)
-        return gltf_fail(c, ELM_ERR_LIMIT, "%s: %llu decoded bytes would take the scene over the memory budget of %llu bytes",
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "%s: %llu decoded bytes would take the scene over the memory budget of %llu bytes",
                          e, (unsigned long long)v->length, (unsigned long long)c->lim.max_memory_bytes);
     c->mem_bytes += v->length;
     return ELM_OK;
@@ -99,12 +99,12 @@ static elm_status decode_view(gltf_ctx *c, uint32_t i)
     gltf_view *v = &c->views[i];
     const uint8_t *src = c->buffers[v->mo_buffer].data;
     if (!src)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "bufferViews[%u]: EXT_meshopt_compression: buffers[%u] is not loaded",
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "bufferViews[%u]: EXT_meshopt_compression: buffers[%u] is not loaded",
                          i, v->mo_buffer);
     src += v->mo_offset;
     v->decoded = malloc((size_t)v->length);
     if (!v->decoded)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "bufferViews[%u]: out of memory for %llu decoded bytes",
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "bufferViews[%u]: out of memory for %llu decoded bytes",
                          i, (unsigned long long)v->length);
     size_t n = (size_t)v->mo_count, len = (size_t)v->mo_length, stride = v->mo_stride;
     int rc;
@@ -117,7 +117,7 @@ static elm_status decode_view(gltf_ctx *c, uint32_t i)
     if (rc != 0) {
         free(v->decoded);
         v->decoded = NULL;
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "bufferViews[%u]: EXT_meshopt_compression: the %llu compressed bytes "
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "bufferViews[%u]: EXT_meshopt_compression: the %llu compressed bytes "
                          "do not decode as %llu %s of %u bytes (meshoptimizer error %d: corrupt or truncated data)",
                          i, (unsigned long long)v->mo_length, (unsigned long long)v->mo_count,
                          v->mo_mode == GLTF_MO_ATTRIBUTES ? "elements" : "indices", v->mo_stride, rc);
@@ -131,7 +131,7 @@ static elm_status decode_view(gltf_ctx *c, uint32_t i)
     return ELM_OK;
 }
 
-elm_status gltf_meshopt_decode(gltf_ctx *c)
+elm_status elm_gltf_meshopt_decode(gltf_ctx *c)
 {
     for (uint32_t i = 0; i < c->view_count; i++)
         if (c->views[i].mo_mode && !c->views[i].decoded)

@@ -35,27 +35,27 @@ static elm_status load_texinfo(gltf_ctx *c, const json_value *parent, const char
     out->texture = -1;
     out->texcoord = 0;
     identity2x3(out->transform);
-    TRY(gltf_obj(c, parent, key, elem, 0, &ti));
+    TRY(elm_gltf_obj(c, parent, key, elem, 0, &ti));
     if (!ti)
         return ELM_OK;
     snprintf(e, sizeof e, "%s.%s", elem, key);
-    TRY(gltf_index(c, ti, "index", e, 1, c->texture_count, "textures", &index));
-    TRY(gltf_uint(c, ti, "texCoord", e, 0, 0, UINT64_MAX, 0, &texcoord, NULL));
-    TRY(gltf_obj(c, ti, "extensions", e, 0, &ext));
+    TRY(elm_gltf_index(c, ti, "index", e, 1, c->texture_count, "textures", &index));
+    TRY(elm_gltf_uint(c, ti, "texCoord", e, 0, 0, UINT64_MAX, 0, &texcoord, NULL));
+    TRY(elm_gltf_obj(c, ti, "extensions", e, 0, &ext));
     tt = NULL;
     if (ext) {
         snprintf(e2, sizeof e2, "%s.extensions", e);
-        TRY(gltf_obj(c, ext, "KHR_texture_transform", e2, 0, &tt));
+        TRY(elm_gltf_obj(c, ext, "KHR_texture_transform", e2, 0, &tt));
     }
     if (tt) {
         double off[2] = { 0, 0 }, scale[2] = { 1, 1 }, rot = 0;
         int has_tc;
         uint64_t tc;
         snprintf(e2, sizeof e2, "%s.extensions.KHR_texture_transform", e);
-        TRY(gltf_nums(c, tt, "offset", e2, 2, off, NULL));
-        TRY(gltf_nums(c, tt, "scale", e2, 2, scale, NULL));
-        TRY(gltf_num(c, tt, "rotation", e2, -INF, INF, 0, &rot, NULL));
-        TRY(gltf_uint(c, tt, "texCoord", e2, 0, 0, UINT64_MAX, 0, &tc, &has_tc));
+        TRY(elm_gltf_nums(c, tt, "offset", e2, 2, off, NULL));
+        TRY(elm_gltf_nums(c, tt, "scale", e2, 2, scale, NULL));
+        TRY(elm_gltf_num(c, tt, "rotation", e2, -INF, INF, 0, &rot, NULL));
+        TRY(elm_gltf_uint(c, tt, "texCoord", e2, 0, 0, UINT64_MAX, 0, &tc, &has_tc));
         if (has_tc)
             texcoord = tc;
         /* uv' = T * R * S * uv (the extension's reference): R rotates the
@@ -65,11 +65,11 @@ static elm_status load_texinfo(gltf_ctx *c, const json_value *parent, const char
         for (int k = 0; k < 6; k++) {
             out->transform[k] = (float)m[k];
             if (!isfinite(out->transform[k]))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: the transform is not finite", e2);
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: the transform is not finite", e2);
         }
     }
     if (texcoord > 1)
-        return gltf_fail(c, ELM_ERR_UNSUPPORTED, "%s: texCoord %llu (TEXCOORD_%llu) is not supported (elm reads TEXCOORD_0 and TEXCOORD_1)",
+        return elm_gltf_fail(c, ELM_ERR_UNSUPPORTED, "%s: texCoord %llu (TEXCOORD_%llu) is not supported (elm reads TEXCOORD_0 and TEXCOORD_1)",
                          e, (unsigned long long)texcoord, (unsigned long long)texcoord);
     out->texture = (int32_t)index;
     out->texcoord = (uint32_t)texcoord;
@@ -78,12 +78,12 @@ static elm_status load_texinfo(gltf_ctx *c, const json_value *parent, const char
 
 static elm_status load_materials(gltf_ctx *c)
 {
-    const json_value *arr = gltf_top(c, "materials");
+    const json_value *arr = elm_gltf_top(c, "materials");
     if (!c->material_count)
         return ELM_OK;
     c->materials = calloc(c->material_count, sizeof *c->materials);
     if (!c->materials)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "materials: out of memory");
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "materials: out of memory");
     uint32_t i = 0;
     char elem[64], e2[128];
     for (const json_value *o = arr->child; o; o = o->next, i++) {
@@ -94,8 +94,8 @@ static elm_status load_materials(gltf_ctx *c)
         double base[4] = { 1, 1, 1, 1 }, emis[3] = { 0, 0, 0 }, cutoff, strength = 1;
         snprintf(elem, sizeof elem, "materials[%u]", i);
         m->name = "";
-        TRY(gltf_str(c, o, "name", elem, 0, &m->name, NULL));
-        TRY(gltf_obj(c, o, "pbrMetallicRoughness", elem, 0, &pbr));
+        TRY(elm_gltf_str(c, o, "name", elem, 0, &m->name, NULL));
+        TRY(elm_gltf_obj(c, o, "pbrMetallicRoughness", elem, 0, &pbr));
         snprintf(e2, sizeof e2, "%s.pbrMetallicRoughness", elem);
         m->base_color_texture.texture = -1;
         identity2x3(m->base_color_texture.transform);
@@ -111,15 +111,15 @@ static elm_status load_materials(gltf_ctx *c)
         identity2x3(m->occlusion_texture.transform);
         if (pbr) {
             double metal = 1, rough = 1;
-            TRY(gltf_nums(c, pbr, "baseColorFactor", e2, 4, base, NULL));
+            TRY(elm_gltf_nums(c, pbr, "baseColorFactor", e2, 4, base, NULL));
             TRY(load_texinfo(c, pbr, "baseColorTexture", e2, &m->base_color_texture));
-            TRY(gltf_num(c, pbr, "metallicFactor", e2, 0, 1, 1, &metal, NULL));
-            TRY(gltf_num(c, pbr, "roughnessFactor", e2, 0, 1, 1, &rough, NULL));
+            TRY(elm_gltf_num(c, pbr, "metallicFactor", e2, 0, 1, 1, &metal, NULL));
+            TRY(elm_gltf_num(c, pbr, "roughnessFactor", e2, 0, 1, 1, &rough, NULL));
             TRY(load_texinfo(c, pbr, "metallicRoughnessTexture", e2, &m->metallic_roughness_texture));
             m->metallic = (float)metal;
             m->roughness = (float)rough;
         }
-        TRY(gltf_nums(c, o, "emissiveFactor", elem, 3, emis, NULL));
+        TRY(elm_gltf_nums(c, o, "emissiveFactor", elem, 3, emis, NULL));
         TRY(load_texinfo(c, o, "emissiveTexture", elem, &m->emissive_texture));
         TRY(load_texinfo(c, o, "normalTexture", elem, &m->normal_texture));
         TRY(load_texinfo(c, o, "occlusionTexture", elem, &m->occlusion_texture));
@@ -127,20 +127,20 @@ static elm_status load_materials(gltf_ctx *c)
             /* normalTextureInfo.scale, occlusionTextureInfo.strength */
             const json_value *nt, *ot;
             double scale = 1, occl = 1;
-            TRY(gltf_obj(c, o, "normalTexture", elem, 0, &nt));
+            TRY(elm_gltf_obj(c, o, "normalTexture", elem, 0, &nt));
             if (nt) {
                 snprintf(e2, sizeof e2, "%s.normalTexture", elem);
-                TRY(gltf_num(c, nt, "scale", e2, -FLT_MAX, FLT_MAX, 1, &scale, NULL));
+                TRY(elm_gltf_num(c, nt, "scale", e2, -FLT_MAX, FLT_MAX, 1, &scale, NULL));
             }
-            TRY(gltf_obj(c, o, "occlusionTexture", elem, 0, &ot));
+            TRY(elm_gltf_obj(c, o, "occlusionTexture", elem, 0, &ot));
             if (ot) {
                 snprintf(e2, sizeof e2, "%s.occlusionTexture", elem);
-                TRY(gltf_num(c, ot, "strength", e2, 0, 1, 1, &occl, NULL));
+                TRY(elm_gltf_num(c, ot, "strength", e2, 0, 1, 1, &occl, NULL));
             }
             m->normal_scale = (float)scale;
             m->occlusion_strength = (float)occl;
         }
-        TRY(gltf_str(c, o, "alphaMode", elem, 0, &mode, &ml));
+        TRY(elm_gltf_str(c, o, "alphaMode", elem, 0, &mode, &ml));
         m->alpha_mode = ELM_ALPHA_OPAQUE;
         if (mode) {
             if (strcmp(mode, "MASK") == 0)
@@ -148,34 +148,34 @@ static elm_status load_materials(gltf_ctx *c)
             else if (strcmp(mode, "BLEND") == 0)
                 m->alpha_mode = ELM_ALPHA_BLEND;
             else if (strcmp(mode, "OPAQUE") != 0)
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: alphaMode must be OPAQUE, MASK or BLEND", elem);
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: alphaMode must be OPAQUE, MASK or BLEND", elem);
         }
-        TRY(gltf_num(c, o, "alphaCutoff", elem, 0, INF, 0.5, &cutoff, NULL));
-        TRY(gltf_bool(c, o, "doubleSided", elem, 0, &m->double_sided));
-        TRY(gltf_obj(c, o, "extensions", elem, 0, &ext));
+        TRY(elm_gltf_num(c, o, "alphaCutoff", elem, 0, INF, 0.5, &cutoff, NULL));
+        TRY(elm_gltf_bool(c, o, "doubleSided", elem, 0, &m->double_sided));
+        TRY(elm_gltf_obj(c, o, "extensions", elem, 0, &ext));
         if (ext) {
             snprintf(e2, sizeof e2, "%s.extensions", elem);
-            TRY(gltf_obj(c, ext, "KHR_materials_emissive_strength", e2, 0, &es));
+            TRY(elm_gltf_obj(c, ext, "KHR_materials_emissive_strength", e2, 0, &es));
             if (es) {
                 snprintf(e2, sizeof e2, "%s.extensions.KHR_materials_emissive_strength", elem);
-                TRY(gltf_num(c, es, "emissiveStrength", e2, 0, INF, 1, &strength, NULL));
+                TRY(elm_gltf_num(c, es, "emissiveStrength", e2, 0, INF, 1, &strength, NULL));
             }
         }
         for (int k = 0; k < 4; k++) {
             if (base[k] < 0)
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: baseColorFactor[%d] = %g is negative", elem, k, base[k]);
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: baseColorFactor[%d] = %g is negative", elem, k, base[k]);
             m->base_color[k] = (float)base[k];
         }
         for (int k = 0; k < 3; k++) {
             if (emis[k] < 0)
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: emissiveFactor[%d] = %g is negative", elem, k, emis[k]);
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: emissiveFactor[%d] = %g is negative", elem, k, emis[k]);
             m->emissive[k] = (float)(emis[k] * strength);
             if (!isfinite(m->emissive[k]))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: emissiveFactor * emissiveStrength is not finite", elem);
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: emissiveFactor * emissiveStrength is not finite", elem);
         }
         m->alpha_cutoff = (float)cutoff;
         if (!isfinite(m->alpha_cutoff) || !isfinite(m->base_color[0] + m->base_color[1] + m->base_color[2] + m->base_color[3]))
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: a factor is out of float range", elem);
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: a factor is out of float range", elem);
     }
     return ELM_OK;
 }
@@ -184,32 +184,32 @@ static elm_status load_materials(gltf_ctx *c)
 
 static elm_status load_textures(gltf_ctx *c)
 {
-    const json_value *arr = gltf_top(c, "textures");
+    const json_value *arr = elm_gltf_top(c, "textures");
     if (!c->texture_count)
         return ELM_OK;
     c->textures = calloc(c->texture_count, sizeof *c->textures);
     if (!c->textures)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "textures: out of memory");
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "textures: out of memory");
     uint32_t i = 0;
     char elem[64];
     for (const json_value *o = arr->child; o; o = o->next, i++) {
         gltf_texture *t = &c->textures[i];
         snprintf(elem, sizeof elem, "textures[%u]", i);
         t->scene_texture = -1;
-        TRY(gltf_index(c, o, "source", elem, 0, c->image_count, "images", &t->source));
-        TRY(gltf_index(c, o, "sampler", elem, 0, c->sampler_count, "samplers", &t->sampler));
+        TRY(elm_gltf_index(c, o, "source", elem, 0, c->image_count, "images", &t->source));
+        TRY(elm_gltf_index(c, o, "sampler", elem, 0, c->sampler_count, "samplers", &t->sampler));
     }
     return ELM_OK;
 }
 
 static elm_status load_samplers(gltf_ctx *c)
 {
-    const json_value *arr = gltf_top(c, "samplers");
+    const json_value *arr = elm_gltf_top(c, "samplers");
     if (!c->sampler_count)
         return ELM_OK;
     c->samplers = calloc(c->sampler_count, sizeof *c->samplers);
     if (!c->samplers)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "samplers: out of memory");
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "samplers: out of memory");
     uint32_t i = 0;
     char elem[64];
     for (const json_value *o = arr->child; o; o = o->next, i++) {
@@ -217,22 +217,22 @@ static elm_status load_samplers(gltf_ctx *c)
         uint64_t mag, min, ws, wt;
         int has_mag, has_min;
         snprintf(elem, sizeof elem, "samplers[%u]", i);
-        TRY(gltf_uint(c, o, "magFilter", elem, 0, 0, UINT64_MAX, 0, &mag, &has_mag));
-        TRY(gltf_uint(c, o, "minFilter", elem, 0, 0, UINT64_MAX, 0, &min, &has_min));
-        TRY(gltf_uint(c, o, "wrapS", elem, 0, 0, UINT64_MAX, 10497, &ws, NULL));
-        TRY(gltf_uint(c, o, "wrapT", elem, 0, 0, UINT64_MAX, 10497, &wt, NULL));
+        TRY(elm_gltf_uint(c, o, "magFilter", elem, 0, 0, UINT64_MAX, 0, &mag, &has_mag));
+        TRY(elm_gltf_uint(c, o, "minFilter", elem, 0, 0, UINT64_MAX, 0, &min, &has_min));
+        TRY(elm_gltf_uint(c, o, "wrapS", elem, 0, 0, UINT64_MAX, 10497, &ws, NULL));
+        TRY(elm_gltf_uint(c, o, "wrapT", elem, 0, 0, UINT64_MAX, 10497, &wt, NULL));
         s->mag_filter = ELM_FILTER_DEFAULT;
         if (has_mag) {
             if (mag == 9728) s->mag_filter = ELM_FILTER_NEAREST;
             else if (mag == 9729) s->mag_filter = ELM_FILTER_LINEAR;
-            else return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: magFilter %llu must be 9728 or 9729", elem, (unsigned long long)mag);
+            else return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: magFilter %llu must be 9728 or 9729", elem, (unsigned long long)mag);
         }
         s->min_filter = ELM_FILTER_DEFAULT;
         if (has_min) {
             if (min == 9728) s->min_filter = ELM_FILTER_NEAREST;
             else if (min == 9729) s->min_filter = ELM_FILTER_LINEAR;
             else if (min >= 9984 && min <= 9987) s->min_filter = (elm_filter)(ELM_FILTER_NEAREST_MIPMAP_NEAREST + (min - 9984));
-            else return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: minFilter %llu must be 9728, 9729 or 9984..9987", elem, (unsigned long long)min);
+            else return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: minFilter %llu must be 9728, 9729 or 9984..9987", elem, (unsigned long long)min);
         }
         uint64_t w[2] = { ws, wt };
         elm_wrap *out[2] = { &s->wrap_s, &s->wrap_t };
@@ -240,7 +240,7 @@ static elm_status load_samplers(gltf_ctx *c)
             if (w[k] == 10497) *out[k] = ELM_WRAP_REPEAT;
             else if (w[k] == 33071) *out[k] = ELM_WRAP_CLAMP;
             else if (w[k] == 33648) *out[k] = ELM_WRAP_MIRROR;
-            else return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s %llu must be 10497, 33071 or 33648",
+            else return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s %llu must be 10497, 33071 or 33648",
                                   elem, k ? "wrapT" : "wrapS", (unsigned long long)w[k]);
         }
     }
@@ -267,12 +267,12 @@ static int tiny_image_data_uri(const char *uri, size_t len, size_t *payload)
 
 static elm_status load_images(gltf_ctx *c)
 {
-    const json_value *arr = gltf_top(c, "images");
+    const json_value *arr = elm_gltf_top(c, "images");
     if (!c->image_count)
         return ELM_OK;
     c->images = calloc(c->image_count, sizeof *c->images);
     if (!c->images)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "images: out of memory");
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "images: out of memory");
     uint32_t i = 0;
     char elem[64], q[256];
     for (const json_value *o = arr->child; o; o = o->next, i++) {
@@ -280,11 +280,11 @@ static elm_status load_images(gltf_ctx *c)
         const char *mime = NULL;
         snprintf(elem, sizeof elem, "images[%u]", i);
         im->scene_image = -1;
-        TRY(gltf_str(c, o, "uri", elem, 0, &im->uri, &im->uri_len));
-        TRY(gltf_index(c, o, "bufferView", elem, 0, c->view_count, "bufferViews", &im->view));
-        TRY(gltf_str(c, o, "mimeType", elem, 0, &mime, NULL));
+        TRY(elm_gltf_str(c, o, "uri", elem, 0, &im->uri, &im->uri_len));
+        TRY(elm_gltf_index(c, o, "bufferView", elem, 0, c->view_count, "bufferViews", &im->view));
+        TRY(elm_gltf_str(c, o, "mimeType", elem, 0, &mime, NULL));
         if (!im->uri == (im->view < 0))
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: exactly one of uri and bufferView must be given", elem);
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: exactly one of uri and bufferView must be given", elem);
         if (!im->uri)
             continue;
         size_t pl;
@@ -300,15 +300,15 @@ static elm_status load_images(gltf_ctx *c)
                     ok = (ch >= 'A' && ch <= 'Z') || (ch >= 'a' && ch <= 'z') || (ch >= '0' && ch <= '9') || ch == '+' || ch == '/';
                 }
                 if (!ok)
-                    return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: the data URI is empty or not valid base64", elem);
+                    return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: the data URI is empty or not valid base64", elem);
             }
             continue;
         }
         const char *why = NULL;
-        im->rel = gltf_uri_to_rel(im->uri, im->uri_len, &why);
+        im->rel = elm_gltf_uri_to_rel(im->uri, im->uri_len, &why);
         if (!im->rel)
-            return gltf_fail(c, strcmp(why, "out of memory") ? ELM_ERR_INVALID_SCENE : ELM_ERR_OUT_OF_MEMORY,
-                             "%s: uri '%s' %s", elem, gltf_quote(im->uri, im->uri_len, q, sizeof q), why);
+            return elm_gltf_fail(c, strcmp(why, "out of memory") ? ELM_ERR_INVALID_SCENE : ELM_ERR_OUT_OF_MEMORY,
+                             "%s: uri '%s' %s", elem, elm_gltf_quote(im->uri, im->uri_len, q, sizeof q), why);
     }
     return ELM_OK;
 }
@@ -317,12 +317,12 @@ static elm_status load_images(gltf_ctx *c)
 
 static elm_status load_cameras(gltf_ctx *c)
 {
-    const json_value *arr = gltf_top(c, "cameras");
+    const json_value *arr = elm_gltf_top(c, "cameras");
     if (!c->camera_count)
         return ELM_OK;
     c->cameras = calloc(c->camera_count, sizeof *c->cameras);
     if (!c->cameras)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "cameras: out of memory");
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "cameras: out of memory");
     uint32_t i = 0;
     char elem[64], e2[96];
     for (const json_value *o = arr->child; o; o = o->next, i++) {
@@ -330,42 +330,42 @@ static elm_status load_cameras(gltf_ctx *c)
         const char *type = NULL;
         const json_value *p;
         snprintf(elem, sizeof elem, "cameras[%u]", i);
-        TRY(gltf_str(c, o, "name", elem, 0, &cam->name, NULL));
-        TRY(gltf_str(c, o, "type", elem, 1, &type, NULL));
+        TRY(elm_gltf_str(c, o, "name", elem, 0, &cam->name, NULL));
+        TRY(elm_gltf_str(c, o, "type", elem, 1, &type, NULL));
         if (strcmp(type, "perspective") == 0) {
             int has;
-            TRY(gltf_obj(c, o, "perspective", elem, 1, &p));
+            TRY(elm_gltf_obj(c, o, "perspective", elem, 1, &p));
             snprintf(e2, sizeof e2, "%s.perspective", elem);
-            if (!json_get(p, "yfov") || !json_get(p, "znear"))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: yfov and znear are required", e2);
-            TRY(gltf_num(c, p, "yfov", e2, -INF, INF, 0, &cam->yfov, NULL));
-            TRY(gltf_num(c, p, "znear", e2, -INF, INF, 0, &cam->znear, NULL));
-            TRY(gltf_num(c, p, "zfar", e2, -INF, INF, 0, &cam->zfar, &has));
-            TRY(gltf_num(c, p, "aspectRatio", e2, -INF, INF, 0, &cam->aspect, NULL));
+            if (!elm_json_get(p, "yfov") || !elm_json_get(p, "znear"))
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: yfov and znear are required", e2);
+            TRY(elm_gltf_num(c, p, "yfov", e2, -INF, INF, 0, &cam->yfov, NULL));
+            TRY(elm_gltf_num(c, p, "znear", e2, -INF, INF, 0, &cam->znear, NULL));
+            TRY(elm_gltf_num(c, p, "zfar", e2, -INF, INF, 0, &cam->zfar, &has));
+            TRY(elm_gltf_num(c, p, "aspectRatio", e2, -INF, INF, 0, &cam->aspect, NULL));
             if (!(cam->yfov > 0 && cam->yfov < M_PI))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: yfov %g must be in (0, pi)", e2, cam->yfov);
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: yfov %g must be in (0, pi)", e2, cam->yfov);
             if (!(cam->znear > 0))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: znear %g must be > 0", e2, cam->znear);
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: znear %g must be > 0", e2, cam->znear);
             if (has && !(cam->zfar > cam->znear))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: zfar %g must be greater than znear %g", e2, cam->zfar, cam->znear);
-            if (cam->aspect < 0 || (json_get(p, "aspectRatio") && cam->aspect == 0))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: aspectRatio %g must be > 0", e2, cam->aspect);
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: zfar %g must be greater than znear %g", e2, cam->zfar, cam->znear);
+            if (cam->aspect < 0 || (elm_json_get(p, "aspectRatio") && cam->aspect == 0))
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: aspectRatio %g must be > 0", e2, cam->aspect);
         } else if (strcmp(type, "orthographic") == 0) {
             cam->orthographic = 1;
-            TRY(gltf_obj(c, o, "orthographic", elem, 1, &p));
+            TRY(elm_gltf_obj(c, o, "orthographic", elem, 1, &p));
             snprintf(e2, sizeof e2, "%s.orthographic", elem);
-            if (!json_get(p, "xmag") || !json_get(p, "ymag") || !json_get(p, "znear") || !json_get(p, "zfar"))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: xmag, ymag, znear and zfar are required", e2);
-            TRY(gltf_num(c, p, "xmag", e2, -INF, INF, 0, &cam->xmag, NULL));
-            TRY(gltf_num(c, p, "ymag", e2, -INF, INF, 0, &cam->ymag, NULL));
-            TRY(gltf_num(c, p, "znear", e2, -INF, INF, 0, &cam->znear, NULL));
-            TRY(gltf_num(c, p, "zfar", e2, -INF, INF, 0, &cam->zfar, NULL));
+            if (!elm_json_get(p, "xmag") || !elm_json_get(p, "ymag") || !elm_json_get(p, "znear") || !elm_json_get(p, "zfar"))
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: xmag, ymag, znear and zfar are required", e2);
+            TRY(elm_gltf_num(c, p, "xmag", e2, -INF, INF, 0, &cam->xmag, NULL));
+            TRY(elm_gltf_num(c, p, "ymag", e2, -INF, INF, 0, &cam->ymag, NULL));
+            TRY(elm_gltf_num(c, p, "znear", e2, -INF, INF, 0, &cam->znear, NULL));
+            TRY(elm_gltf_num(c, p, "zfar", e2, -INF, INF, 0, &cam->zfar, NULL));
             if (cam->xmag == 0 || cam->ymag == 0)
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: xmag and ymag must not be zero", e2);
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: xmag and ymag must not be zero", e2);
             if (!(cam->znear >= 0) || !(cam->zfar > cam->znear))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: need 0 <= znear < zfar (got %g, %g)", e2, cam->znear, cam->zfar);
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: need 0 <= znear < zfar (got %g, %g)", e2, cam->znear, cam->zfar);
         } else {
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: type must be \"perspective\" or \"orthographic\"", elem);
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: type must be \"perspective\" or \"orthographic\"", elem);
         }
     }
     return ELM_OK;
@@ -375,10 +375,10 @@ static elm_status load_lights(gltf_ctx *c)
 {
     if (!c->light_count)
         return ELM_OK;
-    const json_value *arr = json_get(json_get(json_get(c->top, "extensions"), "KHR_lights_punctual"), "lights");
+    const json_value *arr = elm_json_get(elm_json_get(elm_json_get(c->top, "extensions"), "KHR_lights_punctual"), "lights");
     c->lights = calloc(c->light_count, sizeof *c->lights);
     if (!c->lights)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "KHR_lights_punctual: out of memory");
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "KHR_lights_punctual: out of memory");
     uint32_t i = 0;
     char elem[64], e2[96];
     for (const json_value *o = arr->child; o; o = o->next, i++) {
@@ -387,16 +387,16 @@ static elm_status load_lights(gltf_ctx *c)
         double color[3] = { 1, 1, 1 }, intensity, range, inner = 0, outer = M_PI / 4;
         int has_range;
         snprintf(elem, sizeof elem, "KHR_lights_punctual.lights[%u]", i);
-        TRY(gltf_str(c, o, "name", elem, 0, &l->name, NULL));
-        TRY(gltf_str(c, o, "type", elem, 1, &type, NULL));
-        TRY(gltf_nums(c, o, "color", elem, 3, color, NULL));
-        TRY(gltf_num(c, o, "intensity", elem, 0, INF, 1, &intensity, NULL));
-        TRY(gltf_num(c, o, "range", elem, -INF, INF, 0, &range, &has_range));
+        TRY(elm_gltf_str(c, o, "name", elem, 0, &l->name, NULL));
+        TRY(elm_gltf_str(c, o, "type", elem, 1, &type, NULL));
+        TRY(elm_gltf_nums(c, o, "color", elem, 3, color, NULL));
+        TRY(elm_gltf_num(c, o, "intensity", elem, 0, INF, 1, &intensity, NULL));
+        TRY(elm_gltf_num(c, o, "range", elem, -INF, INF, 0, &range, &has_range));
         if (has_range && !(range > 0))
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: range %g must be > 0", elem, range);
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: range %g must be > 0", elem, range);
         for (int k = 0; k < 3; k++)
             if (color[k] < 0)
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: color[%d] = %g is negative", elem, k, color[k]);
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: color[%d] = %g is negative", elem, k, color[k]);
         if (strcmp(type, "point") == 0) {
             l->type = ELM_LIGHT_POINT;
         } else if (strcmp(type, "directional") == 0) {
@@ -404,16 +404,16 @@ static elm_status load_lights(gltf_ctx *c)
         } else if (strcmp(type, "spot") == 0) {
             const json_value *spot;
             l->type = ELM_LIGHT_SPOT;
-            TRY(gltf_obj(c, o, "spot", elem, 1, &spot));
+            TRY(elm_gltf_obj(c, o, "spot", elem, 1, &spot));
             snprintf(e2, sizeof e2, "%s.spot", elem);
-            TRY(gltf_num(c, spot, "innerConeAngle", e2, -INF, INF, 0, &inner, NULL));
-            TRY(gltf_num(c, spot, "outerConeAngle", e2, -INF, INF, M_PI / 4, &outer, NULL));
+            TRY(elm_gltf_num(c, spot, "innerConeAngle", e2, -INF, INF, 0, &inner, NULL));
+            TRY(elm_gltf_num(c, spot, "outerConeAngle", e2, -INF, INF, M_PI / 4, &outer, NULL));
             if (!(outer > 0 && outer <= M_PI / 2))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: outerConeAngle %g must be in (0, pi/2]", e2, outer);
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: outerConeAngle %g must be in (0, pi/2]", e2, outer);
             if (!(inner >= 0 && inner <= outer))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: innerConeAngle %g must be in [0, outerConeAngle %g]", e2, inner, outer);
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: innerConeAngle %g must be in [0, outerConeAngle %g]", e2, inner, outer);
         } else {
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: type must be \"point\", \"spot\" or \"directional\"", elem);
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: type must be \"point\", \"spot\" or \"directional\"", elem);
         }
         for (int k = 0; k < 3; k++)
             l->color[k] = (float)color[k];
@@ -424,7 +424,7 @@ static elm_status load_lights(gltf_ctx *c)
         if (l->outer > (float)(M_PI / 2))
             l->outer = (float)(M_PI / 2);   /* float rounding of pi/2 */
         if (!isfinite(l->intensity) || !isfinite(l->range) || !isfinite(l->color[0] + l->color[1] + l->color[2]))
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: a value is out of float range", elem);
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: a value is out of float range", elem);
     }
     return ELM_OK;
 }
@@ -433,21 +433,21 @@ static elm_status load_lights(gltf_ctx *c)
 
 static elm_status load_skins(gltf_ctx *c)
 {
-    const json_value *arr = gltf_top(c, "skins");
+    const json_value *arr = elm_gltf_top(c, "skins");
     uint32_t i = 0;
     char elem[64];
     for (const json_value *o = arr ? arr->child : NULL; o; o = o->next, i++) {
         const json_value *joints;
         int64_t ibm, skel;
         snprintf(elem, sizeof elem, "skins[%u]", i);
-        TRY(gltf_arr(c, o, "joints", elem, 1, 1, &joints));
+        TRY(elm_gltf_arr(c, o, "joints", elem, 1, 1, &joints));
         size_t k = 0;
         for (const json_value *j = joints->child; j; j = j->next, k++) {
             uint32_t n;
-            TRY(gltf_index_value(c, j, elem, "joints", k, c->node_count, "nodes", &n));
+            TRY(elm_gltf_index_value(c, j, elem, "joints", k, c->node_count, "nodes", &n));
         }
-        TRY(gltf_index(c, o, "inverseBindMatrices", elem, 0, c->accessor_count, "accessors", &ibm));
-        TRY(gltf_index(c, o, "skeleton", elem, 0, c->node_count, "nodes", &skel));
+        TRY(elm_gltf_index(c, o, "inverseBindMatrices", elem, 0, c->accessor_count, "accessors", &ibm));
+        TRY(elm_gltf_index(c, o, "skeleton", elem, 0, c->node_count, "nodes", &skel));
     }
     return ELM_OK;
 }
@@ -459,11 +459,11 @@ static elm_status load_instancing(gltf_ctx *c, const json_value *ext, const char
     const json_value *attrs;
     char e2[128];
     snprintf(e2, sizeof e2, "%s.extensions.EXT_mesh_gpu_instancing", elem);
-    TRY(gltf_obj(c, ext, "attributes", e2, 1, &attrs));
+    TRY(elm_gltf_obj(c, ext, "attributes", e2, 1, &attrs));
     snprintf(e2, sizeof e2, "%s.extensions.EXT_mesh_gpu_instancing.attributes", elem);
-    TRY(gltf_index(c, attrs, "TRANSLATION", e2, 0, c->accessor_count, "accessors", &n->inst_t));
-    TRY(gltf_index(c, attrs, "ROTATION", e2, 0, c->accessor_count, "accessors", &n->inst_r));
-    TRY(gltf_index(c, attrs, "SCALE", e2, 0, c->accessor_count, "accessors", &n->inst_s));
+    TRY(elm_gltf_index(c, attrs, "TRANSLATION", e2, 0, c->accessor_count, "accessors", &n->inst_t));
+    TRY(elm_gltf_index(c, attrs, "ROTATION", e2, 0, c->accessor_count, "accessors", &n->inst_r));
+    TRY(elm_gltf_index(c, attrs, "SCALE", e2, 0, c->accessor_count, "accessors", &n->inst_s));
     int64_t idx[3] = { n->inst_t, n->inst_r, n->inst_s };
     const char *names[3] = { "TRANSLATION", "ROTATION", "SCALE" };
     uint64_t count = 0;
@@ -478,15 +478,15 @@ static elm_status load_instancing(gltf_ctx *c, const json_value *ext, const char
         else
             ok = strcmp(a->type, "VEC3") == 0 && a->ctype == GLTF_FLOAT;
         if (!ok)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s accessors[%lld] has the wrong type (%s, componentType %u)",
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s accessors[%lld] has the wrong type (%s, componentType %u)",
                              e2, names[k], (long long)idx[k], a->type, a->ctype);
         if (count && a->count != count)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s has count %llu, the other attributes %llu",
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s has count %llu, the other attributes %llu",
                              e2, names[k], (unsigned long long)a->count, (unsigned long long)count);
         count = a->count;
     }
     if (!count)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: needs at least one of TRANSLATION, ROTATION, SCALE", e2);
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: needs at least one of TRANSLATION, ROTATION, SCALE", e2);
     n->instanced = 1;
     n->inst_count = count;
     return ELM_OK;
@@ -505,7 +505,7 @@ static elm_status node_transform_check(gltf_ctx *c, const gltf_node *n, const ch
 {
     char q[200], who[260];
     if (n->name)
-        snprintf(who, sizeof who, "%s ('%s')", elem, gltf_quote(n->name, strlen(n->name), q, sizeof q));
+        snprintf(who, sizeof who, "%s ('%s')", elem, elm_gltf_quote(n->name, strlen(n->name), q, sizeof q));
     else
         snprintf(who, sizeof who, "%s", elem);
     const struct { const char *key; const double *v; int n, has; } f[4] = {
@@ -514,16 +514,16 @@ static elm_status node_transform_check(gltf_ctx *c, const gltf_node *n, const ch
     for (int k = 0; k < 4; k++)
         for (int e = 0; f[k].has && e < f[k].n; e++)
             if (!(fabs(f[k].v[e]) <= FLT_MAX))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s[%d] = %g is beyond the 32-bit float range of glTF "
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: %s[%d] = %g is beyond the 32-bit float range of glTF "
                                  "(+-3.4e38)", who, f[k].key, e, f[k].v[e]);
     if (!has_r || has_m)
         return ELM_OK;
     double len = sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3]);
     if (!(len >= 1e-6))
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: rotation [%g, %g, %g, %g] is not a unit quaternion (length %g: "
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: rotation [%g, %g, %g, %g] is not a unit quaternion (length %g: "
                          "no rotation can be meant)", who, r[0], r[1], r[2], r[3], len);
     if (fabs(len - 1) > 1e-3)
-        gltf_log(c, 1, "%s: rotation [%g, %g, %g, %g] has length %g, not 1: normalised", who, r[0], r[1], r[2], r[3], len);
+        elm_gltf_log(c, 1, "%s: rotation [%g, %g, %g, %g] has length %g, not 1: normalised", who, r[0], r[1], r[2], r[3], len);
     for (int e = 0; e < 4; e++)
         r[e] /= len;
     return ELM_OK;
@@ -531,12 +531,12 @@ static elm_status node_transform_check(gltf_ctx *c, const gltf_node *n, const ch
 
 static elm_status load_nodes(gltf_ctx *c)
 {
-    const json_value *arr = gltf_top(c, "nodes");
+    const json_value *arr = elm_gltf_top(c, "nodes");
     if (!c->node_count)
         return ELM_OK;
     c->nodes = calloc(c->node_count, sizeof *c->nodes);
     if (!c->nodes)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "nodes: out of memory");
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "nodes: out of memory");
     for (uint32_t i = 0; i < c->node_count; i++)
         c->nodes[i].parent = -1;
     uint32_t i = 0;
@@ -546,22 +546,22 @@ static elm_status load_nodes(gltf_ctx *c)
         const json_value *children, *ext;
         snprintf(elem, sizeof elem, "nodes[%u]", i);
         n->inst_t = n->inst_r = n->inst_s = -1;
-        TRY(gltf_str(c, o, "name", elem, 0, &n->name, NULL));
-        TRY(gltf_index(c, o, "mesh", elem, 0, c->mesh_count, "meshes", &n->mesh));
-        TRY(gltf_index(c, o, "camera", elem, 0, c->camera_count, "cameras", &n->camera));
-        TRY(gltf_index(c, o, "skin", elem, 0, c->skin_count, "skins", &n->skin));
+        TRY(elm_gltf_str(c, o, "name", elem, 0, &n->name, NULL));
+        TRY(elm_gltf_index(c, o, "mesh", elem, 0, c->mesh_count, "meshes", &n->mesh));
+        TRY(elm_gltf_index(c, o, "camera", elem, 0, c->camera_count, "cameras", &n->camera));
+        TRY(elm_gltf_index(c, o, "skin", elem, 0, c->skin_count, "skins", &n->skin));
         double m[16], t[3] = { 0, 0, 0 }, r[4] = { 0, 0, 0, 1 }, s[3] = { 1, 1, 1 };
         int has_m, has_t, has_r, has_s;
-        TRY(gltf_nums(c, o, "matrix", elem, 16, m, &has_m));
-        TRY(gltf_nums(c, o, "translation", elem, 3, t, &has_t));
-        TRY(gltf_nums(c, o, "rotation", elem, 4, r, &has_r));
-        TRY(gltf_nums(c, o, "scale", elem, 3, s, &has_s));
+        TRY(elm_gltf_nums(c, o, "matrix", elem, 16, m, &has_m));
+        TRY(elm_gltf_nums(c, o, "translation", elem, 3, t, &has_t));
+        TRY(elm_gltf_nums(c, o, "rotation", elem, 4, r, &has_r));
+        TRY(elm_gltf_nums(c, o, "scale", elem, 3, s, &has_s));
         TRY(node_transform_check(c, n, elem, m, has_m, t, has_t, r, has_r, s, has_s));
         if (has_m) {
             if (has_t || has_r || has_s)
-                gltf_log(c, 1, "%s: both matrix and translation/rotation/scale given; using matrix", elem);
+                elm_gltf_log(c, 1, "%s: both matrix and translation/rotation/scale given; using matrix", elem);
             if (fabs(m[3]) > 1e-9 || fabs(m[7]) > 1e-9 || fabs(m[11]) > 1e-9 || fabs(m[15] - 1) > 1e-9)
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: matrix is not affine (last row must be 0, 0, 0, 1)", elem);
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: matrix is not affine (last row must be 0, 0, 0, 1)", elem);
             memcpy(n->local, m, sizeof m);
             n->local[3] = n->local[7] = n->local[11] = 0;
             n->local[15] = 1;
@@ -570,38 +570,38 @@ static elm_status load_nodes(gltf_ctx *c)
         }
         for (int k = 0; k < 16; k++)
             if (!isfinite(n->local[k]))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: the local transform is not finite", elem);
-        TRY(gltf_arr(c, o, "children", elem, 0, 0, &children));
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: the local transform is not finite", elem);
+        TRY(elm_gltf_arr(c, o, "children", elem, 0, 0, &children));
         if (children && children->count) {
             n->children = malloc(children->count * sizeof *n->children);
             if (!n->children)
-                return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+                return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
             size_t k = 0;
             for (const json_value *ch = children->child; ch; ch = ch->next, k++) {
                 uint32_t ci;
-                TRY(gltf_index_value(c, ch, elem, "children", k, c->node_count, "nodes", &ci));
+                TRY(elm_gltf_index_value(c, ch, elem, "children", k, c->node_count, "nodes", &ci));
                 if (ci == i)
-                    return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: is its own child (a cycle in the node hierarchy)", elem);
+                    return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: is its own child (a cycle in the node hierarchy)", elem);
                 if (c->nodes[ci].parent >= 0)
-                    return gltf_fail(c, ELM_ERR_INVALID_SCENE, "nodes[%u]: has two parents (nodes[%lld] and nodes[%u])",
+                    return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "nodes[%u]: has two parents (nodes[%lld] and nodes[%u])",
                                      ci, (long long)c->nodes[ci].parent, i);
                 c->nodes[ci].parent = i;
                 n->children[k] = ci;
             }
             n->child_count = (uint32_t)children->count;
         }
-        TRY(gltf_obj(c, o, "extensions", elem, 0, &ext));
+        TRY(elm_gltf_obj(c, o, "extensions", elem, 0, &ext));
         if (ext) {
             const json_value *lp, *inst;
             snprintf(e2, sizeof e2, "%s.extensions", elem);
-            TRY(gltf_obj(c, ext, "KHR_lights_punctual", e2, 0, &lp));
+            TRY(elm_gltf_obj(c, ext, "KHR_lights_punctual", e2, 0, &lp));
             n->light = -1;
             if (lp) {
                 snprintf(e2, sizeof e2, "%s.extensions.KHR_lights_punctual", elem);
-                TRY(gltf_index(c, lp, "light", e2, 1, c->light_count, "lights", &n->light));
+                TRY(elm_gltf_index(c, lp, "light", e2, 1, c->light_count, "lights", &n->light));
             }
             snprintf(e2, sizeof e2, "%s.extensions", elem);
-            TRY(gltf_obj(c, ext, "EXT_mesh_gpu_instancing", e2, 0, &inst));
+            TRY(elm_gltf_obj(c, ext, "EXT_mesh_gpu_instancing", e2, 0, &inst));
             if (inst)
                 TRY(load_instancing(c, inst, elem, n));
         } else {
@@ -612,7 +612,7 @@ static elm_status load_nodes(gltf_ctx *c)
      * node, marking (1 = on the current walk, 2 = known to end at a root). */
     uint8_t *state = calloc(c->node_count, 1);
     if (!state)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "nodes: out of memory");
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "nodes: out of memory");
     for (uint32_t s = 0; s < c->node_count; s++) {
         int64_t k = s;
         while (k >= 0 && state[k] == 0) {
@@ -621,7 +621,7 @@ static elm_status load_nodes(gltf_ctx *c)
         }
         if (k >= 0 && state[k] == 1) {
             free(state);
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "nodes[%lld]: is part of a cycle in the node hierarchy", (long long)k);
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "nodes[%lld]: is part of a cycle in the node hierarchy", (long long)k);
         }
         for (k = s; k >= 0 && state[k] == 1; k = c->nodes[k].parent)
             state[k] = 2;
@@ -632,17 +632,17 @@ static elm_status load_nodes(gltf_ctx *c)
 
 static elm_status load_scenes(gltf_ctx *c)
 {
-    const json_value *arr = gltf_top(c, "scenes");
-    if (json_get(c->top, "scene") && !c->scene_count)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "scene: names a default scene, but the file has no scenes (no scene to load)");
-    TRY(gltf_index(c, c->top, "scene", NULL, 0, c->scene_count, "scenes", &c->default_scene));
+    const json_value *arr = elm_gltf_top(c, "scenes");
+    if (elm_json_get(c->top, "scene") && !c->scene_count)
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "scene: names a default scene, but the file has no scenes (no scene to load)");
+    TRY(elm_gltf_index(c, c->top, "scene", NULL, 0, c->scene_count, "scenes", &c->default_scene));
     if (!c->scene_count)
         return ELM_OK;
     c->scenes = calloc(c->scene_count, sizeof *c->scenes);
     uint8_t *seen = calloc(c->node_count ? c->node_count : 1, 1);
     if (!c->scenes || !seen) {
         free(seen);
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "scenes: out of memory");
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "scenes: out of memory");
     }
     uint32_t i = 0;
     char elem[64];
@@ -651,28 +651,28 @@ static elm_status load_scenes(gltf_ctx *c)
         gltf_scene_def *s = &c->scenes[i];
         const json_value *nodes;
         snprintf(elem, sizeof elem, "scenes[%u]", i);
-        st = gltf_arr(c, o, "nodes", elem, 0, 0, &nodes);
+        st = elm_gltf_arr(c, o, "nodes", elem, 0, 0, &nodes);
         if (st != ELM_OK || !nodes || !nodes->count)
             continue;
         s->nodes = malloc(nodes->count * sizeof *s->nodes);
         if (!s->nodes) {
-            st = gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+            st = elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
             break;
         }
         memset(seen, 0, c->node_count);
         size_t k = 0;
         for (const json_value *e = nodes->child; e; e = e->next, k++) {
             uint32_t ni;
-            st = gltf_index_value(c, e, elem, "nodes", k, c->node_count, "nodes", &ni);
+            st = elm_gltf_index_value(c, e, elem, "nodes", k, c->node_count, "nodes", &ni);
             if (st != ELM_OK)
                 break;
             if (seen[ni]) {
-                st = gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: nodes lists nodes[%u] twice", elem, ni);
+                st = elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: nodes lists nodes[%u] twice", elem, ni);
                 break;
             }
             seen[ni] = 1;
             if (c->nodes[ni].parent >= 0) {
-                st = gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: nodes[%u] is not a root node (it is a child of nodes[%lld])",
+                st = elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: nodes[%u] is not a root node (it is a child of nodes[%lld])",
                                elem, ni, (long long)c->nodes[ni].parent);
                 break;
             }
@@ -684,7 +684,7 @@ static elm_status load_scenes(gltf_ctx *c)
     return st;
 }
 
-elm_status gltf_doc_objects(gltf_ctx *c)
+elm_status elm_gltf_doc_objects(gltf_ctx *c)
 {
     TRY(load_materials(c));
     TRY(load_samplers(c));

@@ -70,7 +70,7 @@ static elm_status walk(build *b, const gltf_scene_def *sd)
     b->world = malloc((c->node_count ? c->node_count : 1) * 16 * sizeof *b->world);
     if (!stack || !b->order || !b->world) {
         free(stack);
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "nodes: out of memory");
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "nodes: out of memory");
     }
     /* The graph is a forest (one parent per node, no cycles) and the scene's
      * nodes are distinct roots, so each node is pushed at most once. */
@@ -88,7 +88,7 @@ static elm_status walk(build *b, const gltf_scene_def *sd)
         for (int k = 0; k < 16; k++)
             if (!isfinite(w[k])) {
                 free(stack);
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "nodes[%u]: the world transform is not finite", n);
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "nodes[%u]: the world transform is not finite", n);
             }
         b->order[b->order_count++] = n;
         for (uint32_t k = nd->child_count; k-- > 0;)
@@ -103,7 +103,7 @@ static elm_status walk(build *b, const gltf_scene_def *sd)
         const double *w = b->world + 16 * (size_t)b->order[k];
         for (int e = 0; e < 16; e++)
             if (!(fabs(w[e]) <= FLT_MAX))
-                return gltf_fail(c, ELM_ERR_INVALID_SCENE, "nodes[%u]: the world transform is not finite in 32-bit float "
+                return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "nodes[%u]: the world transform is not finite in 32-bit float "
                                  "(an element is beyond +-3.4e38)", b->order[k]);
     }
     return ELM_OK;
@@ -117,13 +117,13 @@ static elm_status data_uri_bytes(gltf_ctx *c, const gltf_image *im, const char *
 {
     const char *comma = memchr(im->uri, ',', im->uri_len);
     if (!comma || comma - im->uri < 12 || memcmp(comma - 7, ";base64", 7) != 0)
-        return gltf_fail(c, ELM_ERR_UNSUPPORTED, "%s: only base64 data: URIs are supported", elem);
+        return elm_gltf_fail(c, ELM_ERR_UNSUPPORTED, "%s: only base64 data: URIs are supported", elem);
     size_t off = (size_t)(comma + 1 - im->uri);
     int bad = 0;
-    *out = gltf_base64_decode(comma + 1, im->uri_len - off, out_size, &bad);
+    *out = elm_gltf_base64_decode(comma + 1, im->uri_len - off, out_size, &bad);
     if (!*out)
-        return bad ? gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: the data URI is not valid base64", elem)
-                   : gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+        return bad ? elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: the data URI is not valid base64", elem)
+                   : elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
     return ELM_OK;
 }
 
@@ -149,7 +149,7 @@ static elm_status use_image(build *b, uint32_t ii, int decode, uint32_t *out)
         const gltf_view *v = &c->views[im->view];
         const uint8_t *d = c->buffers[v->buffer].data;
         if (!d)
-            return gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: buffer data is not loaded", elem);
+            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: buffer data is not loaded", elem);
         bytes = d + v->offset;
         size = (size_t)v->length;
         snprintf(where, sizeof where, "%s (bufferViews[%lld])", elem, (long long)im->view);
@@ -158,7 +158,7 @@ static elm_status use_image(build *b, uint32_t ii, int decode, uint32_t *out)
         TRY(data_uri_bytes(c, im, where, &owned, &size));
         bytes = owned;
     } else if (im->stash) {
-        gltf_quote(im->uri, im->uri_len, q, sizeof q);
+        elm_gltf_quote(im->uri, im->uri_len, q, sizeof q);
         snprintf(where, sizeof where, "%s (uri '%s')", elem, q);
         owned = im->stash;
         size = im->stash_size;
@@ -167,15 +167,15 @@ static elm_status use_image(build *b, uint32_t ii, int decode, uint32_t *out)
     } else {
         int fd;
         uint64_t fsize;
-        gltf_quote(im->uri, im->uri_len, q, sizeof q);
+        elm_gltf_quote(im->uri, im->uri_len, q, sizeof q);
         snprintf(where, sizeof where, "%s (uri '%s')", elem, q);
-        TRY(gltf_open_asset(c, im->rel, elem, q, &fd, &fsize));
+        TRY(elm_gltf_open_asset(c, im->rel, elem, q, &fd, &fsize));
         owned = malloc(fsize ? (size_t)fsize : 1);
         if (!owned) {
             close(fd);
-            return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", where);
+            return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", where);
         }
-        elm_status st = gltf_read_asset(c, fd, owned, fsize, elem, q);
+        elm_status st = elm_gltf_read_asset(c, fd, owned, fsize, elem, q);
         if (st != ELM_OK) {
             free(owned);
             return st;
@@ -196,7 +196,7 @@ static elm_status use_image(build *b, uint32_t ii, int decode, uint32_t *out)
     elm_limits l = c->lim;
     if (b->tex_bytes >= c->lim.max_texture_bytes) {
         free(owned);
-        return gltf_fail(c, ELM_ERR_LIMIT, "%s: the textures exceed the limit of %llu decoded bytes",
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "%s: the textures exceed the limit of %llu decoded bytes",
                          where, (unsigned long long)c->lim.max_texture_bytes);
     }
     l.max_texture_bytes = c->lim.max_texture_bytes - b->tex_bytes;
@@ -217,10 +217,10 @@ static elm_status use_image(build *b, uint32_t ii, int decode, uint32_t *out)
     c->decode_seconds += (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
     free(owned);
     if (st == ELM_ERR_LIMIT && by_memory)
-        return gltf_fail(c, st, "%s: decoding it would take the scene over the memory budget of %llu bytes (%s)", where,
+        return elm_gltf_fail(c, st, "%s: decoding it would take the scene over the memory budget of %llu bytes (%s)", where,
                          (unsigned long long)c->lim.max_memory_bytes, derr);
     if (st != ELM_OK)
-        return gltf_fail(c, st, "%s: %s", where, derr);
+        return elm_gltf_fail(c, st, "%s: %s", where, derr);
     elm_scene *s = b->s;
     s->images[s->image_count] = img;
     b->tex_bytes += elm_texture_cost(img.width, img.height);
@@ -239,7 +239,7 @@ static elm_status use_texture(build *b, int32_t ti, int decode, int32_t *out)
         return ELM_OK;
     }
     if (t->source < 0)
-        return gltf_fail(c, ELM_ERR_UNSUPPORTED, "textures[%d]: has no source image (elm reads PNG and JPEG images only)", ti);
+        return elm_gltf_fail(c, ELM_ERR_UNSUPPORTED, "textures[%d]: has no source image (elm reads PNG and JPEG images only)", ti);
     uint32_t img;
     TRY(use_image(b, (uint32_t)t->source, decode, &img));
     if (!decode)
@@ -281,7 +281,7 @@ static elm_status use_material(build *b, int32_t mi, int32_t *out)
     b->mat_map[mi] = s->material_count++;
     m->name = elm_scene_strdup(b->c->materials[mi].name);
     if (!m->name)
-        return gltf_fail(b->c, ELM_ERR_OUT_OF_MEMORY, "materials[%d]: out of memory", mi);
+        return elm_gltf_fail(b->c, ELM_ERR_OUT_OF_MEMORY, "materials[%d]: out of memory", mi);
     const elm_material *src = &b->c->materials[mi];
     unsigned skip = b->c->desc->skip_textures;
     if (src->base_color_texture.texture >= 0)
@@ -317,7 +317,7 @@ static uint64_t mesh_indices(gltf_ctx *c, uint32_t m, uint64_t *out_vertices)
     uint64_t vi = 0, ii = 0;
     for (uint32_t p = 0; p < c->meshes[m].prim_count; p++) {
         uint64_t v, i;
-        gltf_primitive_size(c, &c->meshes[m].prims[p], &v, &i);
+        elm_gltf_primitive_size(c, &c->meshes[m].prims[p], &v, &i);
         vi += v;
         ii += i;
     }
@@ -355,7 +355,7 @@ static uint64_t mesh_bytes(gltf_ctx *c, uint32_t m)
     for (uint32_t p = 0; p < c->meshes[m].prim_count; p++) {
         const gltf_prim *gp = &c->meshes[m].prims[p];
         uint64_t v, i;
-        gltf_primitive_size(c, gp, &v, &i);
+        elm_gltf_primitive_size(c, gp, &v, &i);
         if (!i)
             continue;
         uint64_t per = 24 + (gp->texcoord[0] >= 0 ? 8 : 0) + (gp->texcoord[1] >= 0 ? 8 : 0) + (gp->color >= 0 ? 16 : 0) +
@@ -381,10 +381,10 @@ static uint64_t mesh_implied_bytes(gltf_ctx *c, uint32_t m)
     for (uint32_t p = 0; p < c->meshes[m].prim_count; p++) {
         const gltf_prim *gp = &c->meshes[m].prims[p];
         uint64_t v, i;
-        gltf_primitive_size(c, gp, &v, &i);
+        elm_gltf_primitive_size(c, gp, &v, &i);
         uint64_t n = gp->indices >= 0 ? c->accessors[gp->indices].count : gp->vertex_count;
         if (!i || gp->vertex_count > c->lim.max_vertices || n > c->lim.max_indices)
-            continue;           /* refused by gltf_build_primitive before it allocates */
+            continue;           /* refused by elm_gltf_build_primitive before it allocates */
         const int64_t used[7] = { gp->position, gp->normal, gp->texcoord[0], gp->texcoord[1], gp->color, gp->indices,
                                   wants_tangents(c, gp) && gp->normal >= 0 ? gp->tangent : -1 };
         for (int k = 0; k < 7; k++)
@@ -417,17 +417,17 @@ static elm_status build_mesh(build *b, uint32_t m)
     em->name = elm_scene_strdup(gm->name);
     em->primitives = calloc(gm->prim_count, sizeof *em->primitives);
     if (!em->name || !em->primitives)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
     for (uint32_t p = 0; p < gm->prim_count; p++) {
         const gltf_prim *gp = &gm->prims[p];
         snprintf(elem, sizeof elem, "meshes[%u].primitives[%u]", m, p);
         uint64_t v, i;
-        gltf_primitive_size(c, gp, &v, &i);
+        elm_gltf_primitive_size(c, gp, &v, &i);
         if (i == 0)
             continue;           /* noted by note_skipped */
         elm_primitive *ep = &em->primitives[em->primitive_count];
         int tangents = wants_tangents(c, gp);
-        TRY(gltf_build_primitive(c, gp, elem, tangents, ep));
+        TRY(elm_gltf_build_primitive(c, gp, elem, tangents, ep));
         em->primitive_count++;
         int32_t mat = -1;
         TRY(use_material(b, gp->material, &mat));
@@ -444,11 +444,11 @@ static elm_status build_mesh(build *b, uint32_t m)
                 uint32_t tc = refs[k]->texcoord;
                 if (refs[k]->texture < 0 || ep->texcoords[tc])
                     continue;
-                gltf_log(c, 1, "%s: materials[%d] reads TEXCOORD_%u, which the primitive lacks; using (0, 0)",
+                elm_gltf_log(c, 1, "%s: materials[%d] reads TEXCOORD_%u, which the primitive lacks; using (0, 0)",
                          elem, gp->material, tc);
                 ep->texcoords[tc] = calloc((size_t)ep->vertex_count * 2 + 2, sizeof(float));
                 if (!ep->texcoords[tc])
-                    return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+                    return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
             }
         }
         if (tangents && !ep->tangents) {
@@ -456,8 +456,8 @@ static elm_status build_mesh(build *b, uint32_t m)
              * make the file's tangents void): MikkTSpace's rules */
             uint32_t fell = 0;
             if (elm_tangents_generate(ep, s->materials[mat].normal_texture.texcoord, &fell) != ELM_OK)
-                return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
-            gltf_log(c, 3, "%s: tangents generated for the normal texture (%u of %u vertices without UV information)",
+                return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", elem);
+            elm_gltf_log(c, 3, "%s: tangents generated for the normal texture (%u of %u vertices without UV information)",
                      elem, fell, ep->vertex_count);
         }
     }
@@ -470,15 +470,15 @@ static void note_skipped(gltf_ctx *c, uint32_t m)
     for (uint32_t p = 0; p < c->meshes[m].prim_count; p++) {
         const gltf_prim *gp = &c->meshes[m].prims[p];
         uint64_t v, i;
-        gltf_primitive_size(c, gp, &v, &i);
+        elm_gltf_primitive_size(c, gp, &v, &i);
         if (gp->mode < 4)
-            gltf_log(c, 2, "meshes[%u].primitives[%u]: mode %s skipped (elm bakes triangles only)",
+            elm_gltf_log(c, 2, "meshes[%u].primitives[%u]: mode %s skipped (elm bakes triangles only)",
                      m, p, mode_name(gp->mode));
         else if (gp->position < 0)
-            gltf_log(c, 1, "meshes[%u] (\"%s\").primitives[%u]: no POSITION attribute: skipped (glTF does "
+            elm_gltf_log(c, 1, "meshes[%u] (\"%s\").primitives[%u]: no POSITION attribute: skipped (glTF does "
                      "not render such a primitive)", m, c->meshes[m].name ? c->meshes[m].name : "", p);
         else if (i == 0)
-            gltf_log(c, 1, "meshes[%u].primitives[%u]: %s without a complete triangle skipped",
+            elm_gltf_log(c, 1, "meshes[%u].primitives[%u]: %s without a complete triangle skipped",
                      m, p, mode_name(gp->mode));
     }
 }
@@ -499,7 +499,7 @@ static elm_status add_instances(build *b, uint32_t n)
         in->node_name = dup_or(nd->name, "nodes[", n, "]");
         s->instance_count++;
         if (!in->node_name)
-            return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "nodes[%u]: out of memory", n);
+            return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "nodes[%u]: out of memory", n);
         return ELM_OK;
     }
     uint64_t cnt = nd->inst_count;
@@ -511,10 +511,10 @@ static elm_status add_instances(build *b, uint32_t n)
     if (nd->inst_r >= 0 && (r = malloc((size_t)cnt * 4 * sizeof *r)) == NULL) st = ELM_ERR_OUT_OF_MEMORY;
     if (nd->inst_s >= 0 && (sc = malloc((size_t)cnt * 3 * sizeof *sc)) == NULL) st = ELM_ERR_OUT_OF_MEMORY;
     if (st != ELM_OK)
-        st = gltf_fail(c, st, "nodes[%u]: out of memory", n);
-    if (st == ELM_OK && t) st = gltf_read_floats(c, (uint32_t)nd->inst_t, t, what);
-    if (st == ELM_OK && r) st = gltf_read_floats(c, (uint32_t)nd->inst_r, r, what);
-    if (st == ELM_OK && sc) st = gltf_read_floats(c, (uint32_t)nd->inst_s, sc, what);
+        st = elm_gltf_fail(c, st, "nodes[%u]: out of memory", n);
+    if (st == ELM_OK && t) st = elm_gltf_read_floats(c, (uint32_t)nd->inst_t, t, what);
+    if (st == ELM_OK && r) st = elm_gltf_read_floats(c, (uint32_t)nd->inst_r, r, what);
+    if (st == ELM_OK && sc) st = elm_gltf_read_floats(c, (uint32_t)nd->inst_s, sc, what);
     for (uint64_t k = 0; st == ELM_OK && k < cnt; k++) {
         double tt[3] = { 0, 0, 0 }, rr[4] = { 0, 0, 0, 1 }, ss[3] = { 1, 1, 1 }, m[16];
         for (int j = 0; j < 3; j++) {
@@ -525,7 +525,7 @@ static elm_status add_instances(build *b, uint32_t n)
             for (int j = 0; j < 4; j++)
                 rr[j] = r[4 * k + j];
         if (!(rr[0] * rr[0] + rr[1] * rr[1] + rr[2] * rr[2] + rr[3] * rr[3] > 1e-12)) {
-            st = gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%lld]: ROTATION of instance %llu is not a unit quaternion (%s)",
+            st = elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%lld]: ROTATION of instance %llu is not a unit quaternion (%s)",
                            (long long)nd->inst_r, (unsigned long long)k, what);
             break;
         }
@@ -536,12 +536,12 @@ static elm_status add_instances(build *b, uint32_t n)
         in->node_name = dup_instance_name(nd->name, n);
         s->instance_count++;
         if (!in->node_name) {
-            st = gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "nodes[%u]: out of memory", n);
+            st = elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "nodes[%u]: out of memory", n);
             break;
         }
         for (int j = 0; j < 16; j++)
             if (!isfinite(in->world[j])) {
-                st = gltf_fail(c, ELM_ERR_INVALID_SCENE, "nodes[%u]: the world transform of instance %llu is not finite",
+                st = elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "nodes[%u]: the world transform of instance %llu is not finite",
                                n, (unsigned long long)k);
                 break;
             }
@@ -593,7 +593,7 @@ static elm_status add_light(build *b, uint32_t n)
     }
     double dl = sqrt(l->direction[0] * l->direction[0] + l->direction[1] * l->direction[1] + l->direction[2] * l->direction[2]);
     if (!(dl > 1e-12) || !isfinite(dl))
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "nodes[%u]: the light's direction is degenerate (zero scale along Z?)", n);
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "nodes[%u]: the light's direction is degenerate (zero scale along Z?)", n);
     for (int k = 0; k < 3; k++)
         l->direction[k] /= dl;
     double d = l->up[0] * l->direction[0] + l->up[1] * l->direction[1] + l->up[2] * l->direction[2];
@@ -601,7 +601,7 @@ static elm_status add_light(build *b, uint32_t n)
         l->up[k] -= d * l->direction[k];
     double ul = sqrt(l->up[0] * l->up[0] + l->up[1] * l->up[1] + l->up[2] * l->up[2]);
     if (!(ul > 1e-12) || !isfinite(ul))
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "nodes[%u]: the light's up vector is degenerate (zero scale along Y, or Y parallel to Z)", n);
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "nodes[%u]: the light's up vector is degenerate (zero scale along Y, or Y parallel to Z)", n);
     for (int k = 0; k < 3; k++)
         l->up[k] /= ul;
     /* one Gram-Schmidt pass more keeps dot(up, direction) at rounding level */
@@ -626,7 +626,7 @@ static elm_status add_light(build *b, uint32_t n)
     l->name = unique_light_name(s, name);
     s->light_count++;
     if (!l->name)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "nodes[%u]: out of memory", n);
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "nodes[%u]: out of memory", n);
     return ELM_OK;
 }
 
@@ -651,7 +651,7 @@ static elm_status add_camera(build *b, uint32_t n)
     cam->name = dup_or(name, "camera", (uint32_t)nd->camera, "");
     s->camera_count++;
     if (!cam->name)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "nodes[%u]: out of memory", n);
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "nodes[%u]: out of memory", n);
     return ELM_OK;
 }
 
@@ -670,7 +670,7 @@ static elm_status build_scene(build *b, int scene_index)
     uint32_t lights = 0, cameras = 0, meshes = 0;
     uint8_t *mesh_seen = calloc(c->mesh_count ? c->mesh_count : 1, 1);
     if (!mesh_seen)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "meshes: out of memory");
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "meshes: out of memory");
     for (uint32_t k = 0; k < b->order_count; k++) {
         const gltf_node *nd = &c->nodes[b->order[k]];
         if (nd->light >= 0) lights++;
@@ -703,27 +703,27 @@ static elm_status build_scene(build *b, int scene_index)
     }
     free(mesh_seen);
     if (verts > c->lim.max_vertices)
-        return gltf_fail(c, ELM_ERR_LIMIT, "meshes: the scene has %llu vertices, over the limit of %llu",
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "meshes: the scene has %llu vertices, over the limit of %llu",
                          (unsigned long long)verts, (unsigned long long)c->lim.max_vertices);
     if (idx > c->lim.max_indices)
-        return gltf_fail(c, ELM_ERR_LIMIT, "meshes: the scene has %llu indices, over the limit of %llu",
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "meshes: the scene has %llu indices, over the limit of %llu",
                          (unsigned long long)idx, (unsigned long long)c->lim.max_indices);
     if (drawn > c->lim.max_indices || instances > UINT32_MAX)
-        return gltf_fail(c, ELM_ERR_LIMIT, "nodes: the %llu instances draw %llu indices, over the limit of %llu",
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "nodes: the %llu instances draw %llu indices, over the limit of %llu",
                          (unsigned long long)instances, (unsigned long long)drawn, (unsigned long long)c->lim.max_indices);
     if (implied > sat_add(c->mem_bytes, IMPLIED_ALLOWANCE))
-        return gltf_fail(c, ELM_ERR_LIMIT, "accessors: accessors without a bufferView imply %llu bytes of zeros, more than "
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "accessors: accessors without a bufferView imply %llu bytes of zeros, more than "
                          "the %llu bytes of data the file holds (plus %llu)", (unsigned long long)implied,
                          (unsigned long long)c->mem_bytes, (unsigned long long)IMPLIED_ALLOWANCE);
     if (instances > c->lim.max_instances)
-        return gltf_fail(c, ELM_ERR_LIMIT, "nodes: the scene places %llu mesh instances, over the limit of %llu",
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "nodes: the scene places %llu mesh instances, over the limit of %llu",
                          (unsigned long long)instances, (unsigned long long)c->lim.max_instances);
     /* The memory budget, before the geometry and instances are allocated
      * (a 1 KB file declaring 40 million bufferless instances took 7 GB and
      * a minute before this check: tests/cli/hostile.sh instances-40m). */
     uint64_t mem = sat_add(c->mem_bytes, sat_add(geometry, sat_mul(instances, INSTANCE_BYTES)));
     if (mem > c->lim.max_memory_bytes)
-        return gltf_fail(c, ELM_ERR_LIMIT, "meshes: %llu bytes of geometry and %llu instances bring the scene to %llu bytes, "
+        return elm_gltf_fail(c, ELM_ERR_LIMIT, "meshes: %llu bytes of geometry and %llu instances bring the scene to %llu bytes, "
                          "over the memory budget of %llu", (unsigned long long)geometry, (unsigned long long)instances,
                          (unsigned long long)mem, (unsigned long long)c->lim.max_memory_bytes);
     c->mem_bytes = mem;
@@ -738,7 +738,7 @@ static elm_status build_scene(build *b, int scene_index)
     b->mat_map = malloc((c->material_count ? c->material_count : 1) * sizeof *b->mat_map);
     if (!s->meshes || !s->instances || !s->lights || !s->cameras || !s->materials || !s->textures ||
         !s->images || !b->mat_map)
-        return gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "out of memory");
+        return elm_gltf_fail(c, ELM_ERR_OUT_OF_MEMORY, "out of memory");
     for (uint32_t k = 0; k < c->material_count; k++)
         b->mat_map[k] = -1;
 
@@ -750,7 +750,7 @@ static elm_status build_scene(build *b, int scene_index)
                 TRY(build_mesh(b, (uint32_t)nd->mesh));
             TRY(add_instances(b, n));
         } else if (nd->mesh >= 0 && nd->instanced) {
-            gltf_log(c, 3, "nodes[%u]: instanced mesh draws no triangles", n);
+            elm_gltf_log(c, 3, "nodes[%u]: instanced mesh draws no triangles", n);
         }
         if (nd->light >= 0)
             TRY(add_light(b, n));
@@ -760,7 +760,7 @@ static elm_status build_scene(build *b, int scene_index)
     return ELM_OK;
 }
 
-elm_status gltf_scene_build(gltf_ctx *c, int scene_index, elm_scene *scene)
+elm_status elm_gltf_scene_build(gltf_ctx *c, int scene_index, elm_scene *scene)
 {
     build b;
     memset(&b, 0, sizeof b);
@@ -779,7 +779,7 @@ static elm_status pick_scene(gltf_ctx *c, int requested, int *out)
 {
     if (requested >= 0) {
         if ((uint32_t)requested >= c->scene_count)
-            return gltf_fail(c, ELM_ERR_NOT_FOUND, "scenes[%d]: no such scene (the file has %u)", requested, c->scene_count);
+            return elm_gltf_fail(c, ELM_ERR_NOT_FOUND, "scenes[%d]: no such scene (the file has %u)", requested, c->scene_count);
         *out = requested;
         return ELM_OK;
     }
@@ -788,18 +788,18 @@ static elm_status pick_scene(gltf_ctx *c, int requested, int *out)
         return ELM_OK;
     }
     if (c->scene_count) {
-        gltf_log(c, 2, "no default scene (`scene`): using scenes[0]");
+        elm_gltf_log(c, 2, "no default scene (`scene`): using scenes[0]");
         *out = 0;
         return ELM_OK;
     }
     if (c->node_count)
-        return gltf_fail(c, ELM_ERR_INVALID_SCENE, "scenes: no scene (the file has %u nodes but no scenes)", c->node_count);
-    gltf_log(c, 2, "the file has no scenes and no nodes: the scene is empty");
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "scenes: no scene (the file has %u nodes but no scenes)", c->node_count);
+    elm_gltf_log(c, 2, "the file has no scenes and no nodes: the scene is empty");
     *out = -1;
     return ELM_OK;
 }
 
-elm_status gltf_load(const elm_gltf_desc *desc, elm_scene **out_scene, char *err, size_t err_size)
+elm_status elm_gltf_load_impl(const elm_gltf_desc *desc, elm_scene **out_scene, char *err, size_t err_size)
 {
     if (err && err_size)
         err[0] = 0;
@@ -828,39 +828,39 @@ elm_status gltf_load(const elm_gltf_desc *desc, elm_scene **out_scene, char *err
 
     elm_scene *scene = NULL;
     int scene_index = -1;
-    elm_status st = gltf_read_main(&c);
+    elm_status st = elm_gltf_read_main(&c);
     if (st == ELM_OK)
-        st = gltf_doc_load(&c);
+        st = elm_gltf_doc_load(&c);
     if (st == ELM_OK)
         st = pick_scene(&c, desc->scene_index, &scene_index);
     if (st == ELM_OK)
-        st = gltf_tiny_load(&c);
+        st = elm_gltf_tiny_load(&c);
     if (st == ELM_OK)
-        st = gltf_meshopt_decode(&c);
+        st = elm_gltf_meshopt_decode(&c);
     if (st == ELM_OK && elm_scene_create(&scene) != ELM_OK)
-        st = gltf_fail(&c, ELM_ERR_OUT_OF_MEMORY, "out of memory");
+        st = elm_gltf_fail(&c, ELM_ERR_OUT_OF_MEMORY, "out of memory");
     if (st == ELM_OK)
-        st = gltf_scene_build(&c, scene_index, scene);
+        st = elm_gltf_scene_build(&c, scene_index, scene);
     if (st == ELM_OK) {
         char msg[512] = "";
         st = elm_scene_validate(scene, msg, sizeof msg);
         if (st != ELM_OK)
-            gltf_fail(&c, st, "%s", msg);
+            elm_gltf_fail(&c, st, "%s", msg);
     }
     if (st == ELM_OK) {
         if (c.skin_count)
-            gltf_log(&c, 2, "skins are ignored: skinned meshes are drawn unposed");
-        if (json_is_array(json_get(c.top, "animations")))
-            gltf_log(&c, 2, "animations are ignored: the scene is baked in its static pose");
+            elm_gltf_log(&c, 2, "skins are ignored: skinned meshes are drawn unposed");
+        if (elm_json_is_array(elm_json_get(c.top, "animations")))
+            elm_gltf_log(&c, 2, "animations are ignored: the scene is baked in its static pose");
         char idx[32];
         int n = snprintf(idx, sizeof idx, "scene=%d", scene_index);
-        c.digest = gltf_fnv1a(c.digest, idx, (size_t)n);
+        c.digest = elm_gltf_fnv1a(c.digest, idx, (size_t)n);
         snprintf(scene->digest, sizeof scene->digest, "%016" PRIx64, c.digest);
     }
     if (desc->out_decode_seconds)
         *desc->out_decode_seconds = c.decode_seconds;
-    gltf_tiny_free(&c);
-    gltf_doc_free(&c);
+    elm_gltf_tiny_free(&c);
+    elm_gltf_doc_free(&c);
     free(c.file);
     free(c.root);
     if (st != ELM_OK) {

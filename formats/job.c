@@ -91,34 +91,34 @@ void elm_file_name_safe(const char *name, char *out, size_t out_size)
 
 void elm_digest_compute(const elm_scene *s, const elm_light *l, const elm_bake_params *p, char out[17])
 {
-    uint64_t h = gltf_fnv1a(FNV_INIT, s->digest, strlen(s->digest));
-    h = gltf_fnv1a(h, l->name, strlen(l->name));
-    h = gltf_fnv1a(h, &l->type, sizeof l->type);
-    h = gltf_fnv1a(h, l->position, sizeof l->position);
-    h = gltf_fnv1a(h, l->direction, sizeof l->direction);
-    h = gltf_fnv1a(h, l->up, sizeof l->up);
-    h = gltf_fnv1a(h, l->color, sizeof l->color);
-    h = gltf_fnv1a(h, &l->intensity, sizeof l->intensity);
-    h = gltf_fnv1a(h, &l->range, sizeof l->range);
-    h = gltf_fnv1a(h, &l->inner_cone, sizeof l->inner_cone);
-    h = gltf_fnv1a(h, &l->outer_cone, sizeof l->outer_cone);
+    uint64_t h = elm_gltf_fnv1a(FNV_INIT, s->digest, strlen(s->digest));
+    h = elm_gltf_fnv1a(h, l->name, strlen(l->name));
+    h = elm_gltf_fnv1a(h, &l->type, sizeof l->type);
+    h = elm_gltf_fnv1a(h, l->position, sizeof l->position);
+    h = elm_gltf_fnv1a(h, l->direction, sizeof l->direction);
+    h = elm_gltf_fnv1a(h, l->up, sizeof l->up);
+    h = elm_gltf_fnv1a(h, l->color, sizeof l->color);
+    h = elm_gltf_fnv1a(h, &l->intensity, sizeof l->intensity);
+    h = elm_gltf_fnv1a(h, &l->range, sizeof l->range);
+    h = elm_gltf_fnv1a(h, &l->inner_cone, sizeof l->inner_cone);
+    h = elm_gltf_fnv1a(h, &l->outer_cone, sizeof l->outer_cone);
     if (l->cookie) {    /* only then: the digests of lights without one stay what they were */
-        h = gltf_fnv1a(h, &l->cookie, sizeof l->cookie);
-        h = gltf_fnv1a(h, &l->cookie_digest, sizeof l->cookie_digest);
-        h = gltf_fnv1a(h, l->cookie_scale, sizeof l->cookie_scale);
-        h = gltf_fnv1a(h, l->cookie_extent, sizeof l->cookie_extent);
+        h = elm_gltf_fnv1a(h, &l->cookie, sizeof l->cookie);
+        h = elm_gltf_fnv1a(h, &l->cookie_digest, sizeof l->cookie_digest);
+        h = elm_gltf_fnv1a(h, l->cookie_scale, sizeof l->cookie_scale);
+        h = elm_gltf_fnv1a(h, l->cookie_extent, sizeof l->cookie_extent);
     }
-    h = gltf_fnv1a(h, &p->resolution, sizeof p->resolution);
-    h = gltf_fnv1a(h, &p->near_plane, sizeof p->near_plane);
-    h = gltf_fnv1a(h, &p->far_plane, sizeof p->far_plane);
-    h = gltf_fnv1a(h, &p->bias_constant, sizeof p->bias_constant);
-    h = gltf_fnv1a(h, &p->bias_slope, sizeof p->bias_slope);
-    h = gltf_fnv1a(h, &p->bias_absolute, sizeof p->bias_absolute);
-    h = gltf_fnv1a(h, p->ambient, sizeof p->ambient);
-    h = gltf_fnv1a(h, &p->depth_bits, sizeof p->depth_bits);
+    h = elm_gltf_fnv1a(h, &p->resolution, sizeof p->resolution);
+    h = elm_gltf_fnv1a(h, &p->near_plane, sizeof p->near_plane);
+    h = elm_gltf_fnv1a(h, &p->far_plane, sizeof p->far_plane);
+    h = elm_gltf_fnv1a(h, &p->bias_constant, sizeof p->bias_constant);
+    h = elm_gltf_fnv1a(h, &p->bias_slope, sizeof p->bias_slope);
+    h = elm_gltf_fnv1a(h, &p->bias_absolute, sizeof p->bias_absolute);
+    h = elm_gltf_fnv1a(h, p->ambient, sizeof p->ambient);
+    h = elm_gltf_fnv1a(h, &p->depth_bits, sizeof p->depth_bits);
     if (p->camera.model != ELM_MODEL_LAMBERT) {     /* view-independent digests stay as they were */
-        h = gltf_fnv1a(h, &p->camera.model, sizeof p->camera.model);
-        h = gltf_fnv1a(h, p->camera.position, sizeof p->camera.position);
+        h = elm_gltf_fnv1a(h, &p->camera.model, sizeof p->camera.model);
+        h = elm_gltf_fnv1a(h, p->camera.position, sizeof p->camera.position);
     }
     snprintf(out, 17, "%016llx", (unsigned long long)h);
 }

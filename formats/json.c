@@ -557,7 +557,7 @@ static elm_status run(parser *p)
     }
 }
 
-elm_status json_parse(const char *text, size_t len, uint32_t max_depth, size_t max_values,
+elm_status elm_json_parse(const char *text, size_t len, uint32_t max_depth, size_t max_values,
                       json_doc *out_doc, size_t *out_err_offset, char *err, size_t err_size)
 {
     parser p;
@@ -613,7 +613,7 @@ out:
     return st;
 }
 
-void json_free(json_doc *doc)
+void elm_json_free(json_doc *doc)
 {
     if (!doc)
         return;
@@ -622,7 +622,7 @@ void json_free(json_doc *doc)
     memset(doc, 0, sizeof *doc);
 }
 
-const json_value *json_get(const json_value *obj, const char *key)
+const json_value *elm_json_get(const json_value *obj, const char *key)
 {
     if (!obj || obj->type != JSON_OBJECT || !key)
         return NULL;
@@ -633,12 +633,12 @@ const json_value *json_get(const json_value *obj, const char *key)
     return NULL;
 }
 
-size_t json_array_len(const json_value *arr)
+size_t elm_json_array_len(const json_value *arr)
 {
     return arr && arr->type == JSON_ARRAY ? arr->count : 0;
 }
 
-const json_value *json_array_at(const json_value *arr, size_t i)
+const json_value *elm_json_array_at(const json_value *arr, size_t i)
 {
     if (!arr || arr->type != JSON_ARRAY || i >= arr->count)
         return NULL;
@@ -648,24 +648,24 @@ const json_value *json_array_at(const json_value *arr, size_t i)
     return c;
 }
 
-int json_is_null(const json_value *v) { return v && v->type == JSON_NULL; }
-int json_is_bool(const json_value *v) { return v && v->type == JSON_BOOL; }
-int json_is_number(const json_value *v) { return v && v->type == JSON_NUMBER; }
-int json_is_string(const json_value *v) { return v && v->type == JSON_STRING; }
-int json_is_array(const json_value *v) { return v && v->type == JSON_ARRAY; }
-int json_is_object(const json_value *v) { return v && v->type == JSON_OBJECT; }
+int elm_json_is_null(const json_value *v) { return v && v->type == JSON_NULL; }
+int elm_json_is_bool(const json_value *v) { return v && v->type == JSON_BOOL; }
+int elm_json_is_number(const json_value *v) { return v && v->type == JSON_NUMBER; }
+int elm_json_is_string(const json_value *v) { return v && v->type == JSON_STRING; }
+int elm_json_is_array(const json_value *v) { return v && v->type == JSON_ARRAY; }
+int elm_json_is_object(const json_value *v) { return v && v->type == JSON_OBJECT; }
 
-double json_number(const json_value *v)
+double elm_json_number(const json_value *v)
 {
-    return json_is_number(v) ? v->number : 0.0;
+    return elm_json_is_number(v) ? v->number : 0.0;
 }
 
-const char *json_string(const json_value *v)
+const char *elm_json_string(const json_value *v)
 {
-    return json_is_string(v) ? v->str : NULL;
+    return elm_json_is_string(v) ? v->str : NULL;
 }
 
-const char *json_type_name(const json_value *v)
+const char *elm_json_type_name(const json_value *v)
 {
     if (!v)
         return "nothing";

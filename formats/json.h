@@ -1,7 +1,7 @@
 /*
  * json.h - a small strict JSON (RFC 8259) parser, private to formats/.
  *
- * json_parse builds a read-only tree in two malloc'ed blocks (a value array
+ * elm_json_parse builds a read-only tree in two malloc'ed blocks (a value array
  * and a string arena) owned by a json_doc. The parser never recurses: it
  * keeps an explicit stack bounded by max_depth. It refuses everything RFC
  * 8259 does not allow: leading zeros, "+1", ".5", "1.", hex, NaN/Infinity,
@@ -61,43 +61,43 @@ typedef struct json_doc {
 /* Parses text[0..len). max_depth bounds the nesting of arrays/objects (a
  * top-level scalar is depth 0, "[]" is depth 1); max_values bounds the
  * number of values (0 = no bound). On success fills *out_doc (free with
- * json_free). On failure *out_doc is empty, *out_err_offset is the byte
+ * elm_json_free). On failure *out_doc is empty, *out_err_offset is the byte
  * offset of the problem and err holds the problem without a position (e.g.
  * "expected ',' or '}' after an object member"). Returns ELM_ERR_PARSE for
  * bad text, ELM_ERR_LIMIT when max_depth or max_values is exceeded,
  * ELM_ERR_OUT_OF_MEMORY. */
-elm_status json_parse(const char *text, size_t len, uint32_t max_depth, size_t max_values,
+elm_status elm_json_parse(const char *text, size_t len, uint32_t max_depth, size_t max_values,
                       json_doc *out_doc, size_t *out_err_offset, char *err, size_t err_size);
 
-/* Frees what json_parse allocated; an empty or zeroed doc is fine. */
-void json_free(json_doc *doc);
+/* Frees what elm_json_parse allocated; an empty or zeroed doc is fine. */
+void elm_json_free(json_doc *doc);
 
 /* Member of an object by key (exact, byte-wise), or NULL (also when obj is
  * not an object). Linear in the object's size. */
-const json_value *json_get(const json_value *obj, const char *key);
+const json_value *elm_json_get(const json_value *obj, const char *key);
 
 /* Number of elements of an array (0 for anything else). */
-size_t json_array_len(const json_value *arr);
+size_t elm_json_array_len(const json_value *arr);
 
 /* Element i of an array, or NULL. Linear in i: iterate child/next instead
  * when walking a whole array. */
-const json_value *json_array_at(const json_value *arr, size_t i);
+const json_value *elm_json_array_at(const json_value *arr, size_t i);
 
 /* Type queries; NULL is none of them. */
-int json_is_null(const json_value *v);
-int json_is_bool(const json_value *v);
-int json_is_number(const json_value *v);
-int json_is_string(const json_value *v);
-int json_is_array(const json_value *v);
-int json_is_object(const json_value *v);
+int elm_json_is_null(const json_value *v);
+int elm_json_is_bool(const json_value *v);
+int elm_json_is_number(const json_value *v);
+int elm_json_is_string(const json_value *v);
+int elm_json_is_array(const json_value *v);
+int elm_json_is_object(const json_value *v);
 
 /* The number (0 when v is not a number). */
-double json_number(const json_value *v);
+double elm_json_number(const json_value *v);
 /* The string (NULL when v is not a string). */
-const char *json_string(const json_value *v);
+const char *elm_json_string(const json_value *v);
 
 /* "null", "boolean", "number", "string", "array", "object" ("nothing" for
  * NULL): for messages such as "intensity must be a number, not a string". */
-const char *json_type_name(const json_value *v);
+const char *elm_json_type_name(const json_value *v);
 
 #endif

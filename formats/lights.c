@@ -266,10 +266,10 @@ static elm_status check_keys(ctx *c, const json_value *obj, const char *where,
 static elm_status get_number(ctx *c, const json_value *obj, const char *key, const char *field,
                              num_field *out)
 {
-    const json_value *v = json_get(obj, key);
+    const json_value *v = elm_json_get(obj, key);
     if (!v)
         return ELM_OK;
-    if (!json_is_number(v))
+    if (!elm_json_is_number(v))
         return errf(c, ELM_ERR_INVALID_SCENE, v->offset, "%s: %s must be a number, not %s", c->elem,
                     field, type_phrase(v));
     out->has = 1;
@@ -281,16 +281,16 @@ static elm_status get_number(ctx *c, const json_value *obj, const char *key, con
 static elm_status get_vec3(ctx *c, const json_value *obj, const char *key, const char *field,
                            vec_field *out)
 {
-    const json_value *v = json_get(obj, key);
+    const json_value *v = elm_json_get(obj, key);
     if (!v)
         return ELM_OK;
-    int ok = json_is_array(v) && v->count == 3;
+    int ok = elm_json_is_array(v) && v->count == 3;
     for (const json_value *e = ok ? v->child : NULL; e; e = e->next)
-        ok = ok && json_is_number(e);
+        ok = ok && elm_json_is_number(e);
     if (!ok)
         return errf(c, ELM_ERR_INVALID_SCENE, v->offset, "%s: %s must be an array of 3 numbers, not %s%s",
                     c->elem, field, type_phrase(v),
-                    json_is_array(v) ? (v->count == 3 ? " holding a non-number" : " of another length") : "");
+                    elm_json_is_array(v) ? (v->count == 3 ? " holding a non-number" : " of another length") : "");
     size_t k = 0;
     for (const json_value *e = v->child; e; e = e->next)
         out->v[k++] = e->number;
@@ -302,9 +302,9 @@ static elm_status get_vec3(ctx *c, const json_value *obj, const char *key, const
 static const json_value *get_object(ctx *c, const json_value *obj, const char *key, const char *field,
                                     elm_status *st)
 {
-    const json_value *v = json_get(obj, key);
+    const json_value *v = elm_json_get(obj, key);
     *st = ELM_OK;
-    if (v && !json_is_object(v)) {
+    if (v && !elm_json_is_object(v)) {
         *st = errf(c, ELM_ERR_INVALID_SCENE, v->offset, "%s: %s must be an object, not %s", c->elem, field,
                    type_phrase(v));
         return NULL;
@@ -398,9 +398,9 @@ static elm_status parse_bake(ctx *c, const json_value *b, const char *where, bak
         return errf(c, ELM_ERR_INVALID_SCENE, out->ambient.off,
                     "%s: bake.ambient must be 3 finite numbers >= 0", c->elem);
 
-    const json_value *fmt = json_get(b, "format");
+    const json_value *fmt = elm_json_get(b, "format");
     if (fmt) {
-        if (!json_is_string(fmt))
+        if (!elm_json_is_string(fmt))
             return errf(c, ELM_ERR_INVALID_SCENE, fmt->offset, "%s: bake.format must be a string, not %s",
                         c->elem, type_phrase(fmt));
         size_t k;
@@ -497,23 +497,23 @@ static const char *type_name(elm_light_type t)
  * (the files are read by load_cookies once the whole file is valid). */
 static elm_status parse_texture(ctx *c, const json_value *obj, entry *e)
 {
-    const json_value *t = json_get(obj, "texture");
-    if (t && json_is_null(t)) {
+    const json_value *t = elm_json_get(obj, "texture");
+    if (t && elm_json_is_null(t)) {
         e->tex_state = 2;
     } else if (t) {
-        int ok = json_is_string(t) || (json_is_array(t) && t->count == 6);
-        for (const json_value *m = json_is_array(t) ? t->child : NULL; m; m = m->next)
-            ok = ok && json_is_string(m);
+        int ok = elm_json_is_string(t) || (elm_json_is_array(t) && t->count == 6);
+        for (const json_value *m = elm_json_is_array(t) ? t->child : NULL; m; m = m->next)
+            ok = ok && elm_json_is_string(m);
         if (!ok)
             return errf(c, ELM_ERR_INVALID_SCENE, t->offset,
                         "%s: texture must be a file name, an array of 6 file names (a point light's cube: +X, -X, "
                         "+Y, -Y, +Z, -Z) or null, not %s%s", c->elem, type_phrase(t),
-                        json_is_array(t) ? (t->count == 6 ? " holding a non-string" : " of another length") : "");
+                        elm_json_is_array(t) ? (t->count == 6 ? " holding a non-string" : " of another length") : "");
         e->tex_state = 1;
         e->tex = t;
     }
-    const json_value *sc = json_get(obj, "textureScale");
-    if (sc && json_is_number(sc)) {
+    const json_value *sc = elm_json_get(obj, "textureScale");
+    if (sc && elm_json_is_number(sc)) {
         e->tex_scale.has = 1;
         e->tex_scale.off = sc->offset;
         e->tex_scale.v[0] = e->tex_scale.v[1] = e->tex_scale.v[2] = sc->number;
@@ -525,11 +525,11 @@ static elm_status parse_texture(ctx *c, const json_value *obj, entry *e)
     if (e->tex_scale.has && !color_ok(e->tex_scale.v))
         return errf(c, ELM_ERR_INVALID_SCENE, e->tex_scale.off,
                     "%s: textureScale must be a number or 3 numbers, finite and >= 0", c->elem);
-    const json_value *ex = json_get(obj, "textureExtent");
+    const json_value *ex = elm_json_get(obj, "textureExtent");
     if (ex) {
-        int ok = json_is_array(ex) && ex->count == 2;
+        int ok = elm_json_is_array(ex) && ex->count == 2;
         for (const json_value *m = ok ? ex->child : NULL; m; m = m->next)
-            ok = ok && json_is_number(m) && m->number > 0 && float_ok(m->number);
+            ok = ok && elm_json_is_number(m) && m->number > 0 && float_ok(m->number);
         if (!ok)
             return errf(c, ELM_ERR_INVALID_SCENE, ex->offset,
                         "%s: textureExtent must be [width, height]: 2 finite numbers > 0 (metres)", c->elem);
@@ -551,16 +551,16 @@ static elm_status parse_entry(ctx *c, const json_value *obj, size_t i, entry *e)
     snprintf(c->elem, sizeof c->elem, "%s", where);
     e->obj = obj;
     e->scene_index = -1;
-    if (!json_is_object(obj))
+    if (!elm_json_is_object(obj))
         return errf(c, ELM_ERR_INVALID_SCENE, obj->offset, "%s: must be an object, not %s", where,
                     type_phrase(obj));
     if ((st = check_keys(c, obj, where, light_keys)) != ELM_OK)
         return st;
 
-    const json_value *name = json_get(obj, "name");
+    const json_value *name = elm_json_get(obj, "name");
     if (!name)
         return errf(c, ELM_ERR_INVALID_SCENE, obj->offset, "%s: name is required", where);
-    if (!json_is_string(name))
+    if (!elm_json_is_string(name))
         return errf(c, ELM_ERR_INVALID_SCENE, name->offset, "%s: name must be a string, not %s", where,
                     type_phrase(name));
     if (name->str_len == 0)
@@ -574,9 +574,9 @@ static elm_status parse_entry(ctx *c, const json_value *obj, size_t i, entry *e)
     snprintf(c->elem, sizeof c->elem, "%s \"%s\"", where, shown);
     memcpy(e->elem, c->elem, sizeof e->elem);
 
-    const json_value *type = json_get(obj, "type");
+    const json_value *type = elm_json_get(obj, "type");
     if (type) {
-        if (!json_is_string(type))
+        if (!elm_json_is_string(type))
             return errf(c, ELM_ERR_INVALID_SCENE, type->offset, "%s: type must be a string, not %s", c->elem,
                         type_phrase(type));
         static const elm_light_type types[3] = { ELM_LIGHT_POINT, ELM_LIGHT_SPOT, ELM_LIGHT_DIRECTIONAL };
@@ -606,12 +606,12 @@ static elm_status parse_entry(ctx *c, const json_value *obj, size_t i, entry *e)
                     "%s: intensity must be a finite number >= 0, not %s", c->elem,
                     num_at(c, e->intensity.off).s);
 
-    const json_value *range = json_get(obj, "range");
+    const json_value *range = elm_json_get(obj, "range");
     if (range) {
         e->range_off = range->offset;
-        if (json_is_null(range)) {
+        if (elm_json_is_null(range)) {
             e->range_state = 2;
-        } else if (json_is_number(range)) {
+        } else if (elm_json_is_number(range)) {
             if (!(float_ok(range->number) && (float)range->number > 0))
                 return errf(c, ELM_ERR_INVALID_SCENE, range->offset,
                             "%s: range must be > 0 (or null for infinite), not %s", c->elem,
@@ -670,7 +670,7 @@ static elm_status parse_entry(ctx *c, const json_value *obj, size_t i, entry *e)
         return errf(c, ELM_ERR_INVALID_SCENE, e->target.off,
                     "%s: target must hold numbers within +-3.4e38 (32-bit float range)", c->elem);
     if (e->target.has && e->direction.has) {
-        const json_value *t = json_get(obj, "target"), *d = json_get(obj, "direction");
+        const json_value *t = elm_json_get(obj, "target"), *d = elm_json_get(obj, "direction");
         const json_value *later = t->offset > d->offset ? t : d;
         return errf(c, ELM_ERR_INVALID_SCENE, later->key_offset, "%s: give direction or target, not both",
                     c->elem);
@@ -824,12 +824,12 @@ static elm_status resolve(ctx *c, entry *e, const elm_light *base, const bake_sp
     /* the projected texture */
     int has_cookie = keep_cookie || e->tex_state == 1;
     if (e->tex_state == 1) {
-        if (json_is_array(e->tex) && l->type != ELM_LIGHT_POINT)
+        if (elm_json_is_array(e->tex) && l->type != ELM_LIGHT_POINT)
             return errf(c, ELM_ERR_INVALID_SCENE, e->tex->offset,
                         "%s: texture: six images (a cube) are for point lights only; a %s light takes one image",
                         c->elem, tn);
         l->cookie = l->type != ELM_LIGHT_POINT ? ELM_COOKIE_PROJECT
-                    : json_is_array(e->tex) ? ELM_COOKIE_CUBE : ELM_COOKIE_EQUIRECT;
+                    : elm_json_is_array(e->tex) ? ELM_COOKIE_CUBE : ELM_COOKIE_EQUIRECT;
         l->cookie_scale[0] = l->cookie_scale[1] = l->cookie_scale[2] = 1.0f;
     }
     if (!has_cookie && (e->tex_scale.has || e->tex_extent[0].has))
@@ -1039,7 +1039,7 @@ static elm_status load_cookies(ctx *c, entry *ents, size_t n, const elm_scene *s
                 return plain_err(c->err, c->err_size, ELM_ERR_IO, "%s: cannot resolve the light file's folder: %s",
                                  c->path, strerror(e_no));
         }
-        int faces = json_is_array(e->tex) ? 6 : 1;
+        int faces = elm_json_is_array(e->tex) ? 6 : 1;
         uint64_t digest = 0xcbf29ce484222325ull;
         size_t name_len = 1;
         const json_value *v = faces == 6 ? e->tex->child : e->tex;
@@ -1188,7 +1188,7 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
     {
         size_t off = 0;
         char msg[256];
-        st = json_parse(text, len, lim.max_json_depth, MAX_JSON_VALUES, &doc, &off, msg, sizeof msg);
+        st = elm_json_parse(text, len, lim.max_json_depth, MAX_JSON_VALUES, &doc, &off, msg, sizeof msg);
         if (st != ELM_OK) {
             errf(&c, st, off, "%s", msg);
             goto out;
@@ -1196,7 +1196,7 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
     }
 
     const json_value *root = doc.root;
-    if (!json_is_object(root)) {
+    if (!elm_json_is_object(root)) {
         st = errf(&c, ELM_ERR_INVALID_SCENE, root->offset, "the top level must be an object, not %s",
                   type_phrase(root));
         goto out;
@@ -1207,9 +1207,9 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
     bake_spec defaults;
     memset(&defaults, 0, sizeof defaults);
     snprintf(c.elem, sizeof c.elem, "defaults");
-    const json_value *dv = json_get(root, "defaults");
+    const json_value *dv = elm_json_get(root, "defaults");
     if (dv) {
-        if (!json_is_object(dv)) {
+        if (!elm_json_is_object(dv)) {
             st = errf(&c, ELM_ERR_INVALID_SCENE, dv->offset, "defaults must be an object, not %s",
                       type_phrase(dv));
             goto out;
@@ -1223,8 +1223,8 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
             goto out;
     }
 
-    const json_value *lv = json_get(root, "lights");
-    if (lv && !json_is_array(lv)) {
+    const json_value *lv = elm_json_get(root, "lights");
+    if (lv && !elm_json_is_array(lv)) {
         st = errf(&c, ELM_ERR_INVALID_SCENE, lv->offset, "lights must be an array, not %s", type_phrase(lv));
         goto out;
     }
@@ -1409,7 +1409,7 @@ out:
         free(ents[i].cookie_name);
     }
     free(ents);
-    json_free(&doc);
+    elm_json_free(&doc);
     free(text);
     return st;
 }

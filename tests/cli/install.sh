@@ -44,6 +44,15 @@ EOF
 (cd "$STAGE" && find . ! -type d | sed 's|^\.||' | LC_ALL=C sort) >"$T/got"
 if cmp -s "$T/want" "$T/got"; then ok; else bad "installed files differ from the expected list"; diff "$T/want" "$T/got" >&2; fi
 
+# Every external C symbol the installed libraries define carries elm's
+# prefix, so they link beside any program (C++ symbols are namespaced:
+# tinygltf::, draco::, std::, and the unwinder's DW.ref.* stubs).
+for a in libelm.a libelmformats.a; do
+    nm -g --defined-only "$STAGE$P/lib/$a" 2>/dev/null | awk 'NF == 3 && $2 ~ /[TDBRCVW]/ { print $3 }' |
+        grep -v -e '^elm_' -e '^_Z' -e '^DW\.ref\.' | LC_ALL=C sort -u >"$T/unprefixed.$a"
+    check "$a defines only elm_* C symbols ($(head -n 5 "$T/unprefixed.$a" | tr '\n' ' '))" [ ! -s "$T/unprefixed.$a" ]
+done
+
 INC="$STAGE$P/include/elm"
 # Installed headers include only each other (and system headers).
 for h in "$INC"/*.h; do

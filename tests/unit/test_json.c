@@ -7,7 +7,7 @@
 
 static elm_status parse_n(const char *text, size_t len, uint32_t depth, json_doc *doc, size_t *off, char *msg)
 {
-    return json_parse(text, len, depth, 0, doc, off, msg, 256);
+    return elm_json_parse(text, len, depth, 0, doc, off, msg, 256);
 }
 
 static elm_status parse(const char *text, json_doc *doc, size_t *off, char *msg)
@@ -28,7 +28,7 @@ static void bad_n(int line, const char *text, size_t len, elm_status st, size_t 
     CHECK_MSG(off == want_off, "line %d: offset %zu, want %zu (msg \"%s\")", line, off, want_off, msg);
     CHECK_MSG(strstr(msg, part) != NULL, "line %d: message \"%s\" lacks \"%s\"", line, msg, part);
     CHECK(doc.root == NULL && doc.values == NULL && doc.strings == NULL);
-    json_free(&doc);
+    elm_json_free(&doc);
 }
 #define BAD(text, st, off, part) bad_n(__LINE__, text, strlen(text), st, off, part)
 
@@ -41,58 +41,58 @@ static void test_values(void)
                     " \"s\": \"x\\\"\\\\\\/\\b\\f\\n\\r\\t\\u00e9\\u20AC\\uD83D\\uDE00\", \"\": 1}";
     CHECK(parse(t, &doc, &off, msg) == ELM_OK);
     const json_value *r = doc.root;
-    CHECK(json_is_object(r) && r->count == 4 && r->offset == 0);
-    const json_value *a = json_get(r, "a");
-    CHECK(json_is_array(a) && json_array_len(a) == 6);
+    CHECK(elm_json_is_object(r) && r->count == 4 && r->offset == 0);
+    const json_value *a = elm_json_get(r, "a");
+    CHECK(elm_json_is_array(a) && elm_json_array_len(a) == 6);
     CHECK(a->key_offset == 1 && a->offset == 6);
-    CHECK(json_number(json_array_at(a, 0)) == 1);
-    CHECK(json_number(json_array_at(a, 1)) == -2500);
-    CHECK(json_number(json_array_at(a, 2)) == 0);
-    CHECK(json_number(json_array_at(a, 3)) == 0 && signbit(json_number(json_array_at(a, 3))));
-    CHECK(json_number(json_array_at(a, 4)) == 100);
-    CHECK(json_number(json_array_at(a, 5)) == 0.0125);
-    CHECK(json_array_at(a, 6) == NULL);
-    CHECK(json_array_at(a, 1)->offset == 10);
-    const json_value *b = json_get(r, "b");
-    CHECK(json_is_object(b) && json_array_len(b) == 0);
-    CHECK(json_is_bool(json_get(b, "c")) && json_get(b, "c")->boolean == 1);
-    CHECK(json_is_bool(json_get(b, "d")) && json_get(b, "d")->boolean == 0);
-    CHECK(json_is_null(json_get(b, "e")));
-    CHECK(json_get(b, "f") == NULL && json_get(a, "c") == NULL && json_get(NULL, "c") == NULL);
-    const json_value *s = json_get(r, "s");
+    CHECK(elm_json_number(elm_json_array_at(a, 0)) == 1);
+    CHECK(elm_json_number(elm_json_array_at(a, 1)) == -2500);
+    CHECK(elm_json_number(elm_json_array_at(a, 2)) == 0);
+    CHECK(elm_json_number(elm_json_array_at(a, 3)) == 0 && signbit(elm_json_number(elm_json_array_at(a, 3))));
+    CHECK(elm_json_number(elm_json_array_at(a, 4)) == 100);
+    CHECK(elm_json_number(elm_json_array_at(a, 5)) == 0.0125);
+    CHECK(elm_json_array_at(a, 6) == NULL);
+    CHECK(elm_json_array_at(a, 1)->offset == 10);
+    const json_value *b = elm_json_get(r, "b");
+    CHECK(elm_json_is_object(b) && elm_json_array_len(b) == 0);
+    CHECK(elm_json_is_bool(elm_json_get(b, "c")) && elm_json_get(b, "c")->boolean == 1);
+    CHECK(elm_json_is_bool(elm_json_get(b, "d")) && elm_json_get(b, "d")->boolean == 0);
+    CHECK(elm_json_is_null(elm_json_get(b, "e")));
+    CHECK(elm_json_get(b, "f") == NULL && elm_json_get(a, "c") == NULL && elm_json_get(NULL, "c") == NULL);
+    const json_value *s = elm_json_get(r, "s");
     const char want[] = "x\"\\/\b\f\n\r\t\xc3\xa9\xe2\x82\xac\xf0\x9f\x98\x80";
-    CHECK(json_is_string(s) && s->str_len == sizeof want - 1 && memcmp(json_string(s), want, sizeof want) == 0);
-    CHECK(json_number(json_get(r, "")) == 1);
-    CHECK(json_string(a) == NULL && json_number(s) == 0);
-    CHECK(strcmp(json_type_name(s), "string") == 0 && strcmp(json_type_name(NULL), "nothing") == 0);
+    CHECK(elm_json_is_string(s) && s->str_len == sizeof want - 1 && memcmp(elm_json_string(s), want, sizeof want) == 0);
+    CHECK(elm_json_number(elm_json_get(r, "")) == 1);
+    CHECK(elm_json_string(a) == NULL && elm_json_number(s) == 0);
+    CHECK(strcmp(elm_json_type_name(s), "string") == 0 && strcmp(elm_json_type_name(NULL), "nothing") == 0);
     /* iteration by child/next */
     double sum = 0;
     size_t n = 0;
     for (const json_value *e = a->child; e; e = e->next, n++)
         sum += e->number;
     CHECK(n == 6 && fabs(sum - (1 - 2500 + 0 + 0 + 100 + 0.0125)) < 1e-9);
-    json_free(&doc);
-    json_free(&doc);          /* twice is fine */
+    elm_json_free(&doc);
+    elm_json_free(&doc);          /* twice is fine */
 
     /* top-level scalars, whitespace, BOM */
-    CHECK(parse(" \t\r\n 42 \n", &doc, &off, msg) == ELM_OK && json_number(doc.root) == 42);
-    json_free(&doc);
-    CHECK(parse("\xEF\xBB\xBF\"bom\"", &doc, &off, msg) == ELM_OK && strcmp(json_string(doc.root), "bom") == 0);
-    json_free(&doc);
-    CHECK(parse("[]", &doc, &off, msg) == ELM_OK && json_array_len(doc.root) == 0 && !doc.root->child);
-    json_free(&doc);
+    CHECK(parse(" \t\r\n 42 \n", &doc, &off, msg) == ELM_OK && elm_json_number(doc.root) == 42);
+    elm_json_free(&doc);
+    CHECK(parse("\xEF\xBB\xBF\"bom\"", &doc, &off, msg) == ELM_OK && strcmp(elm_json_string(doc.root), "bom") == 0);
+    elm_json_free(&doc);
+    CHECK(parse("[]", &doc, &off, msg) == ELM_OK && elm_json_array_len(doc.root) == 0 && !doc.root->child);
+    elm_json_free(&doc);
     /* \u0000 is legal JSON: kept, with its length */
     CHECK(parse("\"a\\u0000b\"", &doc, &off, msg) == ELM_OK && doc.root->str_len == 3 &&
           memcmp(doc.root->str, "a\0b", 4) == 0);
-    json_free(&doc);
+    elm_json_free(&doc);
     /* raw multi-byte UTF-8 passes through */
     CHECK(parse("[\"\xc3\xa9\xe2\x82\xac\xf0\x9f\x98\x80\"]", &doc, &off, msg) == ELM_OK &&
-          strcmp(json_string(doc.root->child), "\xc3\xa9\xe2\x82\xac\xf0\x9f\x98\x80") == 0);
-    json_free(&doc);
+          strcmp(elm_json_string(doc.root->child), "\xc3\xa9\xe2\x82\xac\xf0\x9f\x98\x80") == 0);
+    elm_json_free(&doc);
     /* numbers: tiny values underflow quietly, big ones do not overflow */
     CHECK(parse("[1e-400, 1.7976931348623157e308, -1e308]", &doc, &off, msg) == ELM_OK &&
-          json_number(doc.root->child) == 0 && isfinite(json_number(json_array_at(doc.root, 1))));
-    json_free(&doc);
+          elm_json_number(doc.root->child) == 0 && isfinite(elm_json_number(elm_json_array_at(doc.root, 1))));
+    elm_json_free(&doc);
     /* a long number (heap copy path) */
     {
         char big[400];
@@ -100,8 +100,8 @@ static void test_values(void)
         big[0] = '0';
         big[1] = '.';
         big[sizeof big - 1] = '\0';
-        CHECK(parse(big, &doc, &off, msg) == ELM_OK && fabs(json_number(doc.root) - 0.111111111111) < 1e-9);
-        json_free(&doc);
+        CHECK(parse(big, &doc, &off, msg) == ELM_OK && fabs(elm_json_number(doc.root) - 0.111111111111) < 1e-9);
+        elm_json_free(&doc);
     }
 }
 
@@ -180,14 +180,14 @@ static void test_limits(void)
             CHECK(st == ELM_OK);
         else
             CHECK(st == ELM_ERR_LIMIT && off == 64 && strstr(msg, "nesting deeper than 64") != NULL);
-        json_free(&doc);
+        elm_json_free(&doc);
     }
     /* 20000 deep: no recursion, so no stack overflow even when allowed */
     memset(t, '[', 20000);
     memset(t + 20000, ']', 20000);
     t[40000] = '\0';
     CHECK(parse(t, &doc, &off, msg) == ELM_ERR_LIMIT && off == 64);
-    json_free(&doc);
+    elm_json_free(&doc);
     CHECK(parse_n(t, 40000, 100000, &doc, &off, msg) == ELM_OK);
     {
         const json_value *v = doc.root;
@@ -198,20 +198,20 @@ static void test_limits(void)
         }
         CHECK(depth == 19999 && v->count == 0);
     }
-    json_free(&doc);
+    elm_json_free(&doc);
     /* unbalanced deep input */
     CHECK(parse_n(t, 20000, 100000, &doc, &off, msg) == ELM_ERR_PARSE && off == 20000);
-    json_free(&doc);
+    elm_json_free(&doc);
     /* max_values */
-    CHECK(json_parse("[1,2,3]", 7, 64, 4, &doc, &off, msg, sizeof msg) == ELM_OK);
-    json_free(&doc);
-    CHECK(json_parse("[1,2,3,4]", 9, 64, 4, &doc, &off, msg, sizeof msg) == ELM_ERR_LIMIT && off == 7);
-    json_free(&doc);
+    CHECK(elm_json_parse("[1,2,3]", 7, 64, 4, &doc, &off, msg, sizeof msg) == ELM_OK);
+    elm_json_free(&doc);
+    CHECK(elm_json_parse("[1,2,3,4]", 9, 64, 4, &doc, &off, msg, sizeof msg) == ELM_ERR_LIMIT && off == 7);
+    elm_json_free(&doc);
     /* depth 0: scalars only */
     CHECK(parse_n("1", 1, 0, &doc, &off, msg) == ELM_OK);
-    json_free(&doc);
+    elm_json_free(&doc);
     CHECK(parse_n("[]", 2, 0, &doc, &off, msg) == ELM_ERR_LIMIT);
-    json_free(&doc);
+    elm_json_free(&doc);
     /* a big object: duplicate found by sorting, reported at its first repeat */
     {
         size_t cap = 20000 * 16;
@@ -222,21 +222,21 @@ static void test_limits(void)
             n += (size_t)snprintf(big + n, cap - n, "%s\"k%d\":%d", i ? "," : "", i, i);
         big[n++] = '}';
         CHECK(parse_n(big, n, 64, &doc, &off, msg) == ELM_OK && doc.root->count == 20000);
-        CHECK(json_number(json_get(doc.root, "k19999")) == 19999);
-        json_free(&doc);
+        CHECK(elm_json_number(elm_json_get(doc.root, "k19999")) == 19999);
+        elm_json_free(&doc);
         size_t at = n - 1;
         n = at + (size_t)snprintf(big + at, cap - at, ",\"k5\":0,\"k7\":1}");
         CHECK(parse_n(big, n, 64, &doc, &off, msg) == ELM_ERR_PARSE && off == at + 1 &&
               strstr(msg, "\"k5\"") != NULL);
-        json_free(&doc);
+        elm_json_free(&doc);
         free(big);
     }
     /* bad arguments, tiny error buffers */
-    CHECK(json_parse(NULL, 3, 64, 0, &doc, &off, msg, sizeof msg) == ELM_ERR_INVALID_ARGUMENT);
-    CHECK(json_parse("[", 1, 64, 0, &doc, &off, NULL, 0) == ELM_ERR_PARSE);
-    CHECK(json_parse("[", 1, 64, 0, &doc, &off, msg, 1) == ELM_ERR_PARSE && msg[0] == '\0');
-    CHECK(json_parse("[", 1, 64, 0, &doc, NULL, msg, 5) == ELM_ERR_PARSE && strlen(msg) == 4);
-    json_free(NULL);
+    CHECK(elm_json_parse(NULL, 3, 64, 0, &doc, &off, msg, sizeof msg) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK(elm_json_parse("[", 1, 64, 0, &doc, &off, NULL, 0) == ELM_ERR_PARSE);
+    CHECK(elm_json_parse("[", 1, 64, 0, &doc, &off, msg, 1) == ELM_ERR_PARSE && msg[0] == '\0');
+    CHECK(elm_json_parse("[", 1, 64, 0, &doc, NULL, msg, 5) == ELM_ERR_PARSE && strlen(msg) == 4);
+    elm_json_free(NULL);
 }
 
 /* The text positions the lights file reports are elm_text_position's. */
