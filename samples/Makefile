@@ -17,7 +17,7 @@ MAPS      := $(OUT)/Spot.exr $(OUT)/Bulb.exr
 # PNG exposure in stops: the spot's pool of light is about 2 cd/m^2.
 EXPOSURE  ?= -1.5
 
-all: $(OUT)/frame.png $(OUT)/frame.exr $(OUT)/Spot.png
+all: $(OUT)/frame.png $(OUT)/frame.exr $(OUT)/Spot.png figure1
 
 $(OUT)/%.exr: $(INPUTS) $(ELM_BAKE)
 	@mkdir -p $(OUT)
@@ -38,6 +38,31 @@ $(OUT)/frame.png: $(INPUTS) $(MAPS) $(ELM_APPLY)
 $(OUT)/frame.exr: $(INPUTS) $(MAPS) $(ELM_APPLY)
 	$(ELM_APPLY) -o $@ $(SCENE) $(MAPS)
 
+# The paper's Figure 1: a scene lit by two ELMs (two spots:
+# figure1-lights.json turns the Bulb into a spot), all lighting and
+# texturing in the maps' light channels (--no-incident: RGB as baked, the
+# final pass draws geometry only and adds the maps); the same with the
+# paper's own pipeline (--pipeline paper: fixed-function, 8-bit). Passes:
+# two generation passes, then a depth pass and one pass per map.
+FIG1_LIGHTS := figure1-lights.json
+figure1: $(OUT)/figure1.png $(OUT)/figure1-paper.png
+
+$(OUT)/fig1/%.exr: $(INPUTS) $(FIG1_LIGHTS) $(ELM_BAKE)
+	@mkdir -p $(OUT)/fig1
+	$(ELM_BAKE) --lights $(FIG1_LIGHTS) --light $* --size $(SIZE) --no-incident -o $@ $(SCENE)
+
+$(OUT)/fig1-paper/%.exr: $(INPUTS) $(FIG1_LIGHTS) $(ELM_BAKE)
+	@mkdir -p $(OUT)/fig1-paper
+	$(ELM_BAKE) --pipeline paper --lights $(FIG1_LIGHTS) --light $* --size $(SIZE) -o $@ $(SCENE)
+
+$(OUT)/figure1.png: $(OUT)/fig1/Spot.exr $(OUT)/fig1/Bulb.exr $(ELM_APPLY)
+	$(ELM_APPLY) --lights $(FIG1_LIGHTS) --no-incident --exposure $(EXPOSURE) -o $@ $(SCENE) \
+	    $(OUT)/fig1/Spot.exr $(OUT)/fig1/Bulb.exr
+
+$(OUT)/figure1-paper.png: $(OUT)/fig1-paper/Spot.exr $(OUT)/fig1-paper/Bulb.exr $(ELM_APPLY)
+	$(ELM_APPLY) --pipeline paper --lights $(FIG1_LIGHTS) --exposure $(EXPOSURE) -o $@ $(SCENE) \
+	    $(OUT)/fig1-paper/Spot.exr $(OUT)/fig1-paper/Bulb.exr
+
 $(ELM_BAKE):
 	$(MAKE) -C .. all
 
@@ -48,4 +73,4 @@ $(ELM_APPLY): | $(ELM_BAKE)
 clean:
 	rm -rf $(OUT)
 
-.PHONY: all clean
+.PHONY: all clean figure1
