@@ -14,7 +14,7 @@
  *      against the reference.
  * One CSV row per point, appended to --csv; points on the Pareto front of
  * each (time, error) pair are flagged. The sweep is a star around the
- * defaults (1024, exr, bias 0.5,1,0, pcf:1) plus the encodings at the
+ * defaults (1024, exr, bias 0.5,1,0, pcf:0) plus the encodings at the
  * largest resolution of the sweep and the bias options; every bake is
  * applied with every filter.
  *
@@ -705,7 +705,7 @@ int main(int argc, char **argv)
                 rw->fl = bp->paper ? paper_filt : filts[fi];
                 rw->is_default = !bp->paper && bp->res == 1024 && bp->fmt == ELM_FORMAT_EXR && bp->b.c == defb.c &&
                                  bp->b.s == defb.s && bp->b.a == defb.a && filts[fi].f == ELM_SHADOW_PCF &&
-                                 filts[fi].r == 1;
+                                 filts[fi].r == 0;
                 elm_apply_desc ad;
                 memset(&ad, 0, sizeof ad);
                 ad.width = W;
