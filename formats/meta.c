@@ -428,6 +428,17 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
                      "or an orthographic elm:proj, entries within 1e15)", path, ok ? "elm:proj" : "elm:proj/elm:view");
             return ELM_ERR_PARSE;
         }
+        /* elm:view is a light's frame: affine (last row 0 0 0 1) with an
+         * invertible 3x3 (the final pass needs its normal matrix; a
+         * singular one reached elm_final_pass_render, found by fuzz_apply) */
+        const double *V = map->view;
+        double det = V[0] * (V[5] * V[10] - V[9] * V[6]) - V[4] * (V[1] * V[10] - V[9] * V[2]) +
+                     V[8] * (V[1] * V[6] - V[5] * V[2]);
+        if (V[3] != 0.0 || V[7] != 0.0 || V[11] != 0.0 || V[15] != 1.0 || !(fabs(det) > 1e-300)) {
+            snprintf(err, err_size, "%s: metadata elm:view is not a light's view (an affine matrix, last row 0 0 0 1, "
+                     "whose 3x3 part is invertible: determinant %.3g)", path, det);
+            return ELM_ERR_PARSE;
+        }
     }
     int perspective = map->proj[15] == 0.0;
     if (map->near_plane < 0 || (perspective && !(map->near_plane > 0))) {
