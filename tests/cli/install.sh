@@ -46,10 +46,11 @@ if cmp -s "$T/want" "$T/got"; then ok; else bad "installed files differ from the
 
 # Every external C symbol the installed libraries define carries elm's
 # prefix, so they link beside any program (C++ symbols are namespaced:
-# tinygltf::, draco::, std::, and the unwinder's DW.ref.* stubs).
+# tinygltf::, draco::, std::, the unwinder's DW.ref.* stubs, and ASan's
+# __odr_asan.* markers in make asan's build).
 for a in libelm.a libelmformats.a; do
     nm -g --defined-only "$STAGE$P/lib/$a" 2>/dev/null | awk 'NF == 3 && $2 ~ /[TDBRCVW]/ { print $3 }' |
-        grep -v -e '^elm_' -e '^_Z' -e '^DW\.ref\.' | LC_ALL=C sort -u >"$T/unprefixed.$a"
+        grep -v -e '^elm_' -e '^_Z' -e '^DW\.ref\.' -e '^__odr_asan\.' | LC_ALL=C sort -u >"$T/unprefixed.$a"
     check "$a defines only elm_* C symbols ($(head -n 5 "$T/unprefixed.$a" | tr '\n' ' '))" [ ! -s "$T/unprefixed.$a" ]
 done
 

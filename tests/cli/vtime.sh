@@ -13,12 +13,21 @@ if ! command -v python3 >/dev/null 2>&1; then
     exit $?
 fi
 ROOM=samples/room.gltf
+# Under AddressSanitizer its start-up and exit-time leak scan run outside
+# main, where no stage can see them (measured: 0.06-0.35 s a run): the
+# total is then not compared with the outside wall time; the sums are.
+VTIME_SAN=0
+if ldd "$BAKE" 2>/dev/null | grep -q libasan; then
+    VTIME_SAN=1
+    echo "note: AddressSanitizer build: -v's total is not compared with the wall time measured outside" >&2
+fi
+export VTIME_SAN
 
 # vtime NAME ARGS...: three runs of elm-bake -v ARGS -o DIR/; checks the sums
 vtime() {
     name=$1; shift
     python3 - "$T/$name" "$BAKE" -v "$@" <<'EOF'
-import re, shutil, subprocess, sys, time
+import os, re, shutil, subprocess, sys, time
 out, cmd = sys.argv[1], sys.argv[2:]
 S = r'([0-9]+\.[0-9]+) s'
 def close(a, b, rel, ab):
@@ -59,7 +68,7 @@ for run in range(3):
         problems.append('stages + other %.3f != total %.3f' % (named + st['other'], total))
     if not close(named, total, 0.03, 0.005):
         problems.append('named stages %.3f vs total %.3f' % (named, total))
-    if not close(total, wall, 0.05, 0.02):
+    if os.environ.get('VTIME_SAN') != '1' and not close(total, wall, 0.05, 0.02):
         problems.append('total %.3f vs wall %.3f' % (total, wall))
     for lt, parts in lights:
         lnamed = sum(v for k, v in parts.items() if k != 'other')
