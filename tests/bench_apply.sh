@@ -33,7 +33,7 @@ LIGHTS1="Spot"
 LIGHTS2="Spot Bulb"
 LIGHTS8="Spot Bulb S2 S3 S4 P2 P3 P4"
 
-median() { sort -g | awk '{a[NR]=$1} END {if (NR%2) print a[(NR+1)/2]; else print (a[NR/2]+a[NR/2+1])/2}'; }
+. tests/bench/lib.inc
 
 time_cmd() {  # prints wall seconds of one run of "$@"; stderr kept in $tmp/err
     s=$(date +%s.%N); "$@" >/dev/null 2>"$tmp/err"; rc=$?; e=$(date +%s.%N)

@@ -15,12 +15,8 @@ mkdir -p "$OUT"
 export MESA_SHADER_CACHE_DISABLE=true
 if [ ! -f "$SCENE" ]; then echo "bench_edges: SKIPPED: $SCENE not found"; exit 0; fi
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-median() { sort -g | awk '{a[NR]=$1} END {if (NR%2) print a[(NR+1)/2]; else print (a[NR/2]+a[NR/2+1])/2}'; }
-time_cmd() {  # wall seconds of "$@"; stderr in $tmp/err
-    s=$(date +%s.%N); "$@" >/dev/null 2>"$tmp/err"; rc=$?; e=$(date +%s.%N)
-    [ $rc -eq 0 ] || { echo "bench_edges: failed: $*" >&2; cat "$tmp/err" >&2; exit 1; }
-    awk -v a="$e" -v b="$s" 'BEGIN {printf "%.4f\n", a - b}'
-}
+BENCH=bench_edges
+. tests/bench/lib.inc
 "$B/elm-bake" -q --lights "$LIGHTS" -o "$tmp/maps/" "$SCENE" || exit 1
 set -- "$tmp/maps/Key.exr" "$tmp/maps/Fill.exr"
 : >"$tmp/t0"; : >"$tmp/t1"

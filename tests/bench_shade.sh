@@ -23,7 +23,7 @@ TWO=tests/bench/room-two-points.json
 CAR=${ELM_SHARED:-../shared}/scenes/ToyCar/glTF/ToyCar.gltf
 CARL=tests/bench/toycar-lights.json
 
-median() { sort -g | awk '{a[NR]=$1} END {if (NR%2) print a[(NR+1)/2]; else print (a[NR/2]+a[NR/2+1])/2}'; }
+. tests/bench/lib.inc
 now() { date +%s.%N; }
 since() { awk -v a="$(now)" -v b="$1" 'BEGIN {printf "%.4f\n", a - b}'; }
 run() {  # "$@", stderr appended to $tmp/err; a failure ends the benchmark

@@ -23,7 +23,7 @@ mkdir -p "$OUT"
 export MESA_SHADER_CACHE_DISABLE=true
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 md="$OUT/speed.md"
-median() { sort -g | awk '{a[NR]=$1} END {if (NR%2) print a[(NR+1)/2]; else print (a[NR/2]+a[NR/2+1])/2}'; }
+. tests/bench/lib.inc
 
 # run1 FILE CMD...: appends "wall cpu" of one run of CMD to FILE; stderr in $tmp/err
 run1() {

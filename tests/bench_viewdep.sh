@@ -17,12 +17,8 @@ mkdir -p "$OUT"
 export MESA_SHADER_CACHE_DISABLE=true
 if [ ! -f "$SCENE" ]; then echo "bench_viewdep: SKIPPED: $SCENE not found"; exit 0; fi
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-median() { sort -g | awk '{a[NR]=$1} END {if (NR%2) print a[(NR+1)/2]; else print (a[NR/2]+a[NR/2+1])/2}'; }
-time_cmd() {  # wall seconds of "$@"; stderr in $tmp/err
-    s=$(date +%s.%N); "$@" >/dev/null 2>"$tmp/err"; rc=$?; e=$(date +%s.%N)
-    [ $rc -eq 0 ] || { echo "bench_viewdep: failed: $*" >&2; cat "$tmp/err" >&2; exit 1; }
-    awk -v a="$e" -v b="$s" 'BEGIN {printf "%.4f\n", a - b}'
-}
+BENCH=bench_viewdep
+. tests/bench/lib.inc
 : >"$tmp/t0"; : >"$tmp/t1"; : >"$tmp/t8"
 i=0
 while [ $i -lt "$RUNS" ]; do
