@@ -114,11 +114,6 @@ typedef struct view_job {
     double t_write;
 } view_job;
 
-static int finite_map(const elm_map *m)
-{
-    return elm_map_is_finite(m);
-}
-
 /* Does the map's elm:inputDigest come from this scene? Recomputes
  * elm-bake's digest for the light of that name under the bake settings
  * the map records or implies: its resolution and bias; near and far as
@@ -651,11 +646,6 @@ int main(int argc, char **argv)
         if (real) {
             cli_paths_add(&deps, real);
             free(real);
-        }
-        if (!finite_map(im->map)) {
-            cli_error("%s: the map holds non-finite values", im->path);
-            rc = EXIT_INPUT;
-            goto done;
         }
         const char *why = NULL;
         if (!digest_matches(scene, defs, im, &why)) {

@@ -237,7 +237,9 @@ elm_status elm_map_write_fd(int fd, const elm_map *map, const elm_write_desc *de
 /* Reads an ELM back (EXR or PNG, by magic bytes) with its metadata: the
  * inverse of elm_map_write_fd, bounded by limits. Used by tests and by
  * elm-apply. Name/type/digest are copied into the caller's buffers when
- * non-NULL (64 bytes each at least). */
+ * non-NULL (64 bytes each at least). A map that is not finite (see
+ * elm_map_is_finite) is refused with ELM_ERR_PARSE, naming the layer and
+ * the texel. */
 elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **out_map,
                         char *out_light_name, char *out_light_type, char *out_digest,
                         char *err, size_t err_size);
@@ -250,6 +252,12 @@ elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **ou
 #define ELM_LAYER_INCIDENT 1    /* incident.R/G/B: elm_map.incident */
 #define ELM_LAYER_DIFFUSE 2     /* diffuse.R/G/B: elm_map.diffuse */
 #define ELM_LAYER_SPECULAR 4    /* specular.R/G/B: elm_map.specular */
+/* 1 when every value of every layer (RGB, incident, diffuse, specular) is
+ * finite and every A finite or the map's empty_value (what the final pass
+ * accepts), else 0; then *out_layer (optional) names the first layer found
+ * not finite ("RGB", "A", "incident", "diffuse", "specular") and *out_x,
+ * *out_y (optional) its texel (x right, y down from the map's first row). */
+int elm_map_is_finite(const elm_map *map, const char **out_layer, uint32_t *out_x, uint32_t *out_y);
 elm_status elm_map_peek(const char *path, elm_out_format *out_format, char *digest, size_t digest_size,
                         char *software, size_t software_size, int *out_layers);
 /* Threads elm_map_read decodes an EXR's chunks on (process-wide; default

@@ -465,19 +465,6 @@ elm_status elm_job_bake_file(elm_job *job, uint32_t i, const char *path, char *e
     return st;
 }
 
-int elm_map_is_finite(const elm_map *m)
-{
-    size_t n = (size_t)m->width * m->height;
-    for (size_t i = 0; i < n; i++) {
-        const float *p = m->pixels + 4 * i;
-        if (!isfinite(p[0]) || !isfinite(p[1]) || !isfinite(p[2]))
-            return 0;
-        if (!isfinite(p[3]) && p[3] != m->empty_value && !(isnan(p[3]) && isnan(m->empty_value)))
-            return 0;
-    }
-    return 1;
-}
-
 elm_status elm_job_read_map(const elm_job *job, const char *path, elm_map **out_map, int *out_light,
                             char *err, size_t err_size)
 {
@@ -501,10 +488,6 @@ elm_status elm_job_read_map(const elm_job *job, const char *path, elm_map **out_
     elm_status st = elm_map_read(path, &lim, &map, name, type, digest, err, err_size);
     if (st != ELM_OK)
         return st;
-    if (!elm_map_is_finite(map)) {
-        elm_map_destroy(map);
-        return fail(err, err_size, ELM_ERR_PARSE, "%s: the map holds non-finite values", path);
-    }
     const char *why = NULL;
     int li = elm_digest_check(job->scene, job->defs, map, name, type, digest, &why);
     if (li < 0)

@@ -128,10 +128,6 @@ int elm_digest_check(const elm_scene *scene, const elm_light_def *defs, const el
                      const char *light_name, const char *light_type, const char *digest,
                      const char **why);
 
-/* 1 when every RGB value is finite and every A finite or the map's
- * empty_value (what elm-apply accepts), else 0. */
-int elm_map_is_finite(const elm_map *map);
-
 /* "point", "spot", "directional" (as the maps record it), else "none". */
 const char *elm_light_type_name(elm_light_type type);
 

@@ -4,6 +4,7 @@
  * elm(5), man/elm.5.
  */
 #include <errno.h>
+#include <math.h>
 #include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -71,6 +72,53 @@ elm_status elm_map_write_fd(int fd, const elm_map *map, const elm_write_desc *de
         snprintf(err, err_size, "unknown output format %d", (int)desc->format);
         return ELM_ERR_INVALID_ARGUMENT;
     }
+}
+
+static int layer_finite(const float *v, size_t texels, size_t stride, size_t *at)
+{
+    if (!v)
+        return 1;
+    for (size_t i = 0; i < texels; i++)
+        for (size_t k = 0; k < 3; k++)
+            if (!isfinite(v[i * stride + k])) {
+                *at = i;
+                return 0;
+            }
+    return 1;
+}
+
+int elm_map_is_finite(const elm_map *m, const char **out_layer, uint32_t *out_x, uint32_t *out_y)
+{
+    if (!m || !m->pixels || !m->width)
+        return 0;
+    size_t n = (size_t)m->width * m->height, at = 0;
+    const char *layer = NULL;
+    if (!layer_finite(m->pixels, n, 4, &at))
+        layer = "RGB";
+    else {
+        for (size_t i = 0; i < n && !layer; i++) {
+            float a = m->pixels[4 * i + 3];
+            if (!isfinite(a) && a != m->empty_value && !(isnan(a) && isnan(m->empty_value))) {
+                layer = "A";
+                at = i;
+            }
+        }
+    }
+    if (!layer && !layer_finite(m->incident, n, 3, &at))
+        layer = "incident";
+    if (!layer && !layer_finite(m->diffuse, n, 3, &at))
+        layer = "diffuse";
+    if (!layer && !layer_finite(m->specular, n, 3, &at))
+        layer = "specular";
+    if (!layer)
+        return 1;
+    if (out_layer)
+        *out_layer = layer;
+    if (out_x)
+        *out_x = (uint32_t)(at % m->width);
+    if (out_y)
+        *out_y = (uint32_t)(at / m->width);
+    return 0;
 }
 
 /* Copies at most 63 bytes (the API's 64-byte buffers), never cutting a
@@ -169,6 +217,14 @@ elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **ou
     close(fd);
     if (st != ELM_OK)
         return st;
+    const char *layer = NULL;
+    uint32_t x = 0, y = 0;
+    if (!elm_map_is_finite(*out_map, &layer, &x, &y)) {
+        snprintf(err, err_size, "%s: the map holds non-finite values (layer %s, texel %u,%u)", path, layer, x, y);
+        elm_map_destroy(*out_map);
+        *out_map = NULL;
+        return ELM_ERR_PARSE;
+    }
     copy_out(out_light_name, info.light_name);
     copy_out(out_light_type, info.light_type);
     copy_out(out_digest, info.digest);
