@@ -533,7 +533,11 @@ int main(int argc, char **argv)
     gd.scene_index = scene_index;
     gd.log = log;
     gd.asset_root = asset_root;
-    gd.skip_textures = ELM_GLTF_SKIP_PBR;   /* the final pass samples base colour and emissive */
+    /* The final pass samples base colour and emissive; the glTF BRDF of
+     * camera-aware maps also metallicRoughness, normal and occlusion: a
+     * file scene is loaded again with them when such a map comes (below),
+     * a scene from standard input (read once) has them from the start. */
+    gd.skip_textures = strcmp(scene_path, "-") == 0 ? 0u : ELM_GLTF_SKIP_PBR;
     elm_limits user_limits = limits;    /* before defaults: what --limit set */
     elm_limits_resolve(&limits);
     gd.limits = limits;
@@ -686,6 +690,42 @@ int main(int argc, char **argv)
     cli_progress_done();
     t_maps = cli_now() - t_maps;
     cli_info("read %d map%s: %.3f s", nmaps, nmaps == 1 ? "" : "s", t_maps);
+
+    /* glTF maps with the incident layer: the camera evaluates the BRDF
+     * with the scene's whole material, so its textures are loaded now */
+    int need_pbr = 0;
+    for (int i = 0; i < nmaps && !no_incident; i++)
+        need_pbr |= maps[i].map->camera.model == ELM_MODEL_GLTF && maps[i].map->incident != NULL;
+    if (need_pbr && gd.skip_textures) {
+        double t_reload = cli_now();
+        elm_gltf_desc gd2 = gd;
+        gd2.skip_textures = 0;
+        elm_scene *s2 = NULL;
+        elm_light_def *defs2 = NULL;
+        rc = cli_scene_load(&gd2, &s2);
+        if (rc != EXIT_OK)
+            goto done;
+        st = lights_file ? elm_lights_file_apply(lights_file, &limits, s2, &defs2, err, sizeof err) : ELM_OK;
+        if (st == ELM_OK)
+            st = elm_scene_validate(s2, err, sizeof err);
+        if (st == ELM_OK && strcmp(s2->digest, scene->digest) != 0) {
+            snprintf(err, sizeof err, "the file changed while it was read");
+            st = ELM_ERR_INVALID_SCENE;
+        }
+        if (st != ELM_OK) {
+            cli_error("%s: %s", scene_path, err[0] ? err : elm_status_string(st));
+            free(defs2);
+            elm_scene_destroy(s2);
+            rc = cli_exit_for(st);
+            goto done;
+        }
+        free(defs);
+        defs = defs2;
+        elm_scene_destroy(scene);
+        scene = s2;
+        cli_info("load: %.3f s more for the metallicRoughness, normal and occlusion textures (glTF maps: the camera "
+                 "evaluates the BRDF)", cli_now() - t_reload);
+    }
 
     /* ---- cameras ---- */
     views = calloc(scene->camera_count + 1, sizeof *views);

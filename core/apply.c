@@ -49,14 +49,22 @@
 #include "context.h"
 
 #define TILE_MAX 1024
-#define ATTACHMENTS 4
+#define ATTACHMENTS 4           /* the G-buffer of every render */
+#define PBR_ATTACHMENTS 6       /* with the glTF material (see fs_src) */
 
-enum { VAR_TEX = 1, VAR_MASK = 2, VAR_ETEX = 4, VAR_COUNT = 8 };
+/* G-buffer variants; VAR_PBR and its texture bits only when a map asks the
+ * camera for the glTF BRDF (map_ref.brdf), so Lambert renders draw what
+ * they always drew. */
+enum { VAR_TEX = 1, VAR_MASK = 2, VAR_ETEX = 4, VAR_PBR = 8, VAR_MR = 16, VAR_NRM = 32, VAR_OCC = 64,
+       VAR_COUNT = 128 };
 
 typedef struct fp_program {
     GLuint id;
     GLint u_mvp, u_mrel, u_nmat, u_base_color, u_tex, u_uvxf, u_texcoord, u_emissive, u_etex, u_euvxf,
         u_etexcoord, u_cutoff;
+    /* VAR_PBR */
+    GLint u_metallic, u_roughness, u_nrm_scale, u_occ_strength, u_mirror, u_mr_tex, u_mr_uvxf, u_mr_texcoord,
+        u_nrm_tex, u_nrm_uvxf, u_nrm_texcoord, u_occ_tex, u_occ_uvxf, u_occ_texcoord;
 } fp_program;
 
 struct elm_final_pass {
@@ -64,9 +72,10 @@ struct elm_final_pass {
     const elm_scene *scene;
     elm_gpu_scene gpu;          /* its own upload: base colour and emissive */
     fp_program programs[VAR_COUNT];
-    GLuint fbo, color[ATTACHMENTS], depth_rb;
+    GLuint fbo, color[PBR_ATTACHMENTS], depth_rb;   /* color[4..5]: on first use */
     int fbo_w, fbo_h;
-    float *tile[ATTACHMENTS];
+    float *tile[PBR_ATTACHMENTS];
+    int pbr;                    /* this render fills the material targets */
     /* What the pass derived from the maps of its last render, kept for the
      * next camera (see map_slot) */
     struct map_slot *slots;
@@ -172,10 +181,10 @@ void elm_final_pass_destroy(elm_final_pass *p)
             elm_gl.DeleteProgram(p->programs[i].id);
     if (p->fbo) {
         elm_gl.DeleteFramebuffers(1, &p->fbo);
-        elm_gl.DeleteTextures(ATTACHMENTS, p->color);
+        elm_gl.DeleteTextures(p->color[ATTACHMENTS] ? PBR_ATTACHMENTS : ATTACHMENTS, p->color);
         elm_gl.DeleteRenderbuffers(1, &p->depth_rb);
     }
-    for (int i = 0; i < ATTACHMENTS; i++)
+    for (int i = 0; i < PBR_ATTACHMENTS; i++)
         free(p->tile[i]);
     for (uint32_t i = 0; i < p->slot_count; i++)
         elm_gl.DeleteTextures(MAP_LAYERS, p->slots[i].tex);
@@ -192,6 +201,10 @@ static const char *vs_src =
     "layout(location = 2) in vec2 a_uv0;\n"
     "layout(location = 3) in vec2 a_uv1;\n"
     "layout(location = 4) in vec4 a_color;\n"
+    "#if HAS_NRM\n"
+    "layout(location = 5) in vec4 a_tangent;\n"
+    "out vec4 v_tangent;\n"
+    "#endif\n"
     "uniform mat4 u_mvp;\n"
     "uniform mat4 u_mrel;        // model -> world minus the camera's eye\n"
     "uniform mat3 u_nmat;        // model -> world, for normals\n"
@@ -204,6 +217,9 @@ static const char *vs_src =
     "    v_rel = (u_mrel * vec4(a_pos, 1.0)).xyz;\n"
     "    v_normal = u_nmat * a_normal;\n"
     "    v_uv0 = a_uv0; v_uv1 = a_uv1; v_color = a_color;\n"
+    "#if HAS_NRM\n"
+    "    v_tangent = vec4(mat3(u_mrel) * a_tangent.xyz, a_tangent.w);\n"
+    "#endif\n"
     "    gl_Position = u_mvp * vec4(a_pos, 1.0);\n"
     "}\n";
 
@@ -226,6 +242,20 @@ static const char *fs_src =
     "layout(location = 1) out vec4 o_albedo;\n"
     "layout(location = 2) out vec4 o_emissive;\n"
     "layout(location = 3) out vec4 o_normal;\n"
+    "#if PBR\n"
+    "// the glTF material, as elm-ref's gltf_material reads it\n"
+    "uniform float u_metallic, u_roughness, u_nrm_scale, u_occ_strength;\n"
+    "uniform float u_mirror;     // -1 under a mirroring world matrix\n"
+    "uniform sampler2D u_mr_tex, u_nrm_tex, u_occ_tex;\n"
+    "uniform mat3 u_mr_uvxf, u_nrm_uvxf, u_occ_uvxf;\n"
+    "uniform int u_mr_texcoord, u_nrm_texcoord, u_occ_texcoord;\n"
+    "#if HAS_NRM\n"
+    "in vec4 v_tangent;\n"
+    "#endif\n"
+    "layout(location = 4) out vec4 o_pbr0;   // normal-mapped shading normal, metallic\n"
+    "layout(location = 5) out vec4 o_pbr1;   // roughness, occlusion\n"
+    "vec2 uv_of(int tc, mat3 xf) { return (xf * vec3(tc == 1 ? v_uv1 : v_uv0, 1.0)).xy; }\n"
+    "#endif\n"
     "void main() {\n"
     "    // derivatives before any discard; textures at level 0, as elm-ref\n"
     "    vec3 n = cross(dFdx(v_rel), dFdy(v_rel));\n"
@@ -250,6 +280,30 @@ static const char *fs_src =
     "    o_albedo = vec4(base.rgb, ns.x);\n"
     "    o_emissive = vec4(e, ns.y);\n"
     "    o_normal = vec4(nl > 0.0 ? n / nl : vec3(0.0), ns.z);\n"
+    "#if PBR\n"
+    "    float metal = u_metallic, rough = u_roughness, occ = 1.0;\n"
+    "#if HAS_MR\n"
+    "    { vec4 mr = textureLod(u_mr_tex, uv_of(u_mr_texcoord, u_mr_uvxf), 0.0); metal *= mr.b; rough *= mr.g; }\n"
+    "#endif\n"
+    "#if HAS_OCC\n"
+    "    occ = 1.0 + u_occ_strength * (textureLod(u_occ_tex, uv_of(u_occ_texcoord, u_occ_uvxf), 0.0).r - 1.0);\n"
+    "#endif\n"
+    "    vec3 nm = ns;\n"
+    "#if HAS_NRM\n"
+    "    // tangent frame: the tangent made orthogonal to the normal, the\n"
+    "    // bitangent their cross product times w (and the mirror sign)\n"
+    "    vec3 t = v_tangent.xyz - dot(v_tangent.xyz, ns) * ns;\n"
+    "    if (sl > 0.0 && dot(t, t) > 0.0) {\n"
+    "        t = normalize(t);\n"
+    "        vec3 b = cross(ns, t) * ((v_tangent.w < 0.0 ? -1.0 : 1.0) * u_mirror);\n"
+    "        vec3 c = textureLod(u_nrm_tex, uv_of(u_nrm_texcoord, u_nrm_uvxf), 0.0).xyz * 2.0 - 1.0;\n"
+    "        vec3 m = t * (c.x * u_nrm_scale) + b * (c.y * u_nrm_scale) + ns * c.z;\n"
+    "        if (dot(m, m) > 0.0) nm = normalize(m);\n"
+    "    }\n"
+    "#endif\n"
+    "    o_pbr0 = vec4(nm, metal);\n"
+    "    o_pbr1 = vec4(rough, occ, 0.0, 1.0);\n"
+    "#endif\n"
     "}\n";
 
 static fp_program *get_program(elm_final_pass *p, int variant)
@@ -257,9 +311,11 @@ static fp_program *get_program(elm_final_pass *p, int variant)
     fp_program *pr = &p->programs[variant];
     if (pr->id)
         return pr;
-    char defines[128];
-    snprintf(defines, sizeof defines, "#define HAS_TEX %d\n#define HAS_MASK %d\n#define HAS_ETEX %d\n",
-             !!(variant & VAR_TEX), !!(variant & VAR_MASK), !!(variant & VAR_ETEX));
+    char defines[224];
+    snprintf(defines, sizeof defines, "#define HAS_TEX %d\n#define HAS_MASK %d\n#define HAS_ETEX %d\n#define PBR %d\n"
+             "#define HAS_MR %d\n#define HAS_NRM %d\n#define HAS_OCC %d\n", !!(variant & VAR_TEX),
+             !!(variant & VAR_MASK), !!(variant & VAR_ETEX), !!(variant & VAR_PBR), !!(variant & VAR_MR),
+             !!(variant & VAR_NRM), !!(variant & VAR_OCC));
     GLuint id = elm_gl_program(&p->log, "final-pass", defines, vs_src, fs_src);
     if (!id)
         return NULL;
@@ -267,6 +323,9 @@ static fp_program *get_program(elm_final_pass *p, int variant)
 #define LOC(name) pr->name = elm_gl.GetUniformLocation(id, #name)
     LOC(u_mvp); LOC(u_mrel); LOC(u_nmat); LOC(u_base_color); LOC(u_tex); LOC(u_uvxf); LOC(u_texcoord);
     LOC(u_emissive); LOC(u_etex); LOC(u_euvxf); LOC(u_etexcoord); LOC(u_cutoff);
+    LOC(u_metallic); LOC(u_roughness); LOC(u_nrm_scale); LOC(u_occ_strength); LOC(u_mirror); LOC(u_mr_tex);
+    LOC(u_mr_uvxf); LOC(u_mr_texcoord); LOC(u_nrm_tex); LOC(u_nrm_uvxf); LOC(u_nrm_texcoord); LOC(u_occ_tex);
+    LOC(u_occ_uvxf); LOC(u_occ_texcoord);
 #undef LOC
     return pr;
 }
@@ -279,9 +338,14 @@ static elm_status ensure_fbo(elm_final_pass *p, int w, int h)
         return ELM_OK;
     if (p->fbo) {
         elm_gl.DeleteFramebuffers(1, &p->fbo);
-        elm_gl.DeleteTextures(ATTACHMENTS, p->color);
+        elm_gl.DeleteTextures(p->color[ATTACHMENTS] ? PBR_ATTACHMENTS : ATTACHMENTS, p->color);
+        memset(p->color, 0, sizeof p->color);
         elm_gl.DeleteRenderbuffers(1, &p->depth_rb);
         p->fbo = 0;
+    }
+    for (int i = ATTACHMENTS; i < PBR_ATTACHMENTS; i++) {
+        free(p->tile[i]);
+        p->tile[i] = NULL;
     }
     if (w < p->fbo_w)
         w = p->fbo_w;
@@ -323,12 +387,89 @@ static elm_status ensure_fbo(elm_final_pass *p, int w, int h)
     return ELM_OK;
 }
 
+/* The material targets (attachments 4 and 5) and their tile buffers,
+ * added to the G-buffer when a render first needs them. */
+static elm_status ensure_pbr_targets(elm_final_pass *p)
+{
+    if (p->color[ATTACHMENTS])
+        return ELM_OK;
+    for (int i = ATTACHMENTS; i < PBR_ATTACHMENTS; i++) {
+        p->tile[i] = malloc((size_t)p->fbo_w * p->fbo_h * 4 * sizeof(float));
+        if (!p->tile[i]) {
+            elm_logf(&p->log, 0, "out of memory for a %dx%d G-buffer tile", p->fbo_w, p->fbo_h);
+            return ELM_ERR_OUT_OF_MEMORY;
+        }
+    }
+    elm_gl.BindFramebuffer(GL_FRAMEBUFFER, p->fbo);
+    elm_gl.GenTextures(PBR_ATTACHMENTS - ATTACHMENTS, p->color + ATTACHMENTS);
+    for (int i = ATTACHMENTS; i < PBR_ATTACHMENTS; i++) {
+        elm_gl.BindTexture(GL_TEXTURE_2D, p->color[i]);
+        elm_gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, p->fbo_w, p->fbo_h, 0, GL_RGBA, GL_FLOAT, NULL);
+        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+        elm_gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0 + (GLenum)i, GL_TEXTURE_2D, p->color[i], 0);
+    }
+    GLenum st = elm_gl.CheckFramebufferStatus(GL_FRAMEBUFFER);
+    if (st != GL_FRAMEBUFFER_COMPLETE || elm_gl.GetError() != GL_NO_ERROR) {
+        elm_logf(&p->log, 0, "cannot add the material targets to the %dx%d G-buffer (status 0x%x)", p->fbo_w,
+                 p->fbo_h, st);
+        return ELM_ERR_GL;
+    }
+    return ELM_OK;
+}
+
 /* ------------------------------------------------------------ draw */
 
 static double det3(const double m[16])
 {
     return m[0] * (m[5] * m[10] - m[9] * m[6]) - m[4] * (m[1] * m[10] - m[9] * m[2]) +
            m[8] * (m[1] * m[6] - m[5] * m[2]);
+}
+
+/* The metallicRoughness, normal and occlusion textures a draw can sample
+ * (VAR_MR, VAR_NRM, VAR_OCC), as bake.c's view_bits. */
+static int pbr_bits(const elm_final_pass *p, const elm_primitive *pr, const elm_material *mat)
+{
+    const elm_texture_ref *refs[3] = { &mat->metallic_roughness_texture, &mat->normal_texture,
+                                       &mat->occlusion_texture };
+    const int bits[3] = { VAR_MR, VAR_NRM, VAR_OCC };
+    int v = 0;
+    for (int k = 0; k < 3; k++) {
+        int t = refs[k]->texture;
+        if (t >= 0 && p->gpu.linear_textures && p->gpu.linear_textures[t] && refs[k]->texcoord < 2 &&
+            pr->texcoords[refs[k]->texcoord] && (k != 1 || pr->tangents))
+            v |= bits[k];
+    }
+    return v;
+}
+
+/* The material uniforms of a VAR_PBR draw; its textures on units 2..4. */
+static void pbr_uniforms(const elm_final_pass *p, const fp_program *prog, const elm_material *mat, int variant,
+                         int mirrored_world)
+{
+    elm_gl.Uniform1f(prog->u_metallic, mat->metallic);
+    elm_gl.Uniform1f(prog->u_roughness, mat->roughness);
+    elm_gl.Uniform1f(prog->u_nrm_scale, mat->normal_scale);
+    elm_gl.Uniform1f(prog->u_occ_strength, mat->occlusion_strength);
+    elm_gl.Uniform1f(prog->u_mirror, mirrored_world ? -1.0f : 1.0f);
+    const elm_texture_ref *refs[3] = { &mat->metallic_roughness_texture, &mat->normal_texture,
+                                       &mat->occlusion_texture };
+    const GLint tex[3] = { prog->u_mr_tex, prog->u_nrm_tex, prog->u_occ_tex };
+    const GLint xf[3] = { prog->u_mr_uvxf, prog->u_nrm_uvxf, prog->u_occ_uvxf };
+    const GLint tc[3] = { prog->u_mr_texcoord, prog->u_nrm_texcoord, prog->u_occ_texcoord };
+    const int want[3] = { VAR_MR, VAR_NRM, VAR_OCC };
+    for (int k = 0; k < 3; k++) {
+        if (!(variant & want[k]))
+            continue;
+        float m[9];
+        elm_uv_matrix(refs[k]->transform, m);
+        elm_gl.UniformMatrix3fv(xf[k], 1, GL_FALSE, m);
+        elm_gl.Uniform1i(tc[k], (GLint)refs[k]->texcoord);
+        elm_gl.ActiveTexture(GL_TEXTURE2 + (GLenum)k);
+        elm_gl.BindTexture(GL_TEXTURE_2D, p->gpu.linear_textures[refs[k]->texture]);
+        elm_gl.Uniform1i(tex[k], 2 + k);
+    }
+    elm_gl.ActiveTexture(GL_TEXTURE0);
 }
 
 static elm_status draw_scene(elm_final_pass *p, const double view[16], const double proj[16],
@@ -357,6 +498,7 @@ static elm_status draw_scene(elm_final_pass *p, const double view[16], const dou
         elm_normal_matrix(inst->world, fnmat);
         /* A mirroring transform (instance or camera) flips the winding. */
         int mirrored = (det3(mv) < 0) != (proj[0] * proj[5] < 0);
+        int mirrored_world = det3(inst->world) < 0;
         for (uint32_t k = 0; k < mesh->primitive_count; k++) {
             const elm_primitive *pr = &mesh->primitives[k];
             const elm_gpu_prim *g = &p->gpu.prims[inst->mesh][k];
@@ -374,6 +516,8 @@ static elm_status draw_scene(elm_final_pass *p, const double view[16], const dou
             /* BLEND like the bake: a surface where alpha >= cutoff (0.5). */
             int mask = mat->alpha_mode != ELM_ALPHA_OPAQUE;
             int variant = (has_tex ? VAR_TEX : 0) | (mask ? VAR_MASK : 0) | (has_etex ? VAR_ETEX : 0);
+            if (p->pbr)
+                variant |= VAR_PBR | pbr_bits(p, pr, mat);
             fp_program *prog = get_program(p, variant);
             if (!prog)
                 return ELM_ERR_GL;
@@ -402,6 +546,8 @@ static elm_status draw_scene(elm_final_pass *p, const double view[16], const dou
                 elm_gl.Uniform1i(prog->u_etex, 1);
                 elm_gl.ActiveTexture(GL_TEXTURE0);
             }
+            if (variant & VAR_PBR)
+                pbr_uniforms(p, prog, mat, variant, mirrored_world);
             if (mat->double_sided) {
                 elm_gl.Disable(GL_CULL_FACE);
             } else {
@@ -879,6 +1025,9 @@ typedef struct shade_job {
     const elm_apply_desc *desc;
     cfg cf;
     double eye[3];
+    int pbr;                    /* tile[4], tile[5] hold the glTF material */
+    int cam_ortho;              /* an orthographic camera: V = cam_back */
+    double cam_back[3];         /* world, unit: the camera's +Z (towards it) */
     int x0, y0, w, h;           /* tile, GL (bottom-up) pixel coordinates */
     int stride;                 /* tile buffer row length (pixels) */
     float *const *tile;
@@ -984,10 +1133,12 @@ static void lookup(const map_ref *r, const recv *rv, const cfg *cf, hit *h)
  * with the light channel it would have at lit = 1 (from a lookup 2 texels
  * wider when no tap saw the receiver). */
 /* contrib: what the lookup added to the pixel; inc_k (non-NULL when the
- * pixel was lit through the incident layer): albedo * N.L * falloff, per
- * channel, and albedo in alb, so the lit answer is rebuilt the same way. */
+ * pixel was lit through the incident layer): what multiplies the incident
+ * light per channel (albedo * N.L * falloff, or the glTF BRDF's), and
+ * amb_k the ambient term at lit = 1, so the lit answer is rebuilt the
+ * same way. */
 static void edge_note(shade_job *jb, const map_ref *r, const recv *rv, int x, int y, int sil, const hit *h,
-                      const double contrib[3], const double *inc_k, const float *alb,
+                      const double contrib[3], const double *inc_k, const double *amb_k,
                       size_t o, uint32_t m, edge_rec *pend, size_t *np)
 {
     int amb = h->ambiguous || sil || !rv->nl;
@@ -1016,7 +1167,7 @@ static void edge_note(shade_job *jb, const map_ref *r, const recv *rv, int x, in
     for (int k = 0; k < 3; k++) {
         e->old[k] = (float)contrib[k];
         if (inc_k)
-            e->full[k] = wide.has_full_inc ? (float)(inc_k[k] * wide.full_inc[k] + alb[k] * r->ambient[k] +
+            e->full[k] = wide.has_full_inc ? (float)(inc_k[k] * wide.full_inc[k] + amb_k[k] +
                                                      wide.full_spec[k]) : 0.0f;
         else
             e->full[k] = wide.has_full ? (float)wide.full[k] : 0.0f;
@@ -1039,6 +1190,8 @@ static void shade_row(shade_job *jb, int y)
     const float *alb = jb->tile[1] + (size_t)y * jb->stride * 4;
     const float *emi = jb->tile[2] + (size_t)y * jb->stride * 4;
     const float *nrm = jb->tile[3] + (size_t)y * jb->stride * 4;
+    const float *pbr0 = jb->pbr ? jb->tile[4] + (size_t)y * jb->stride * 4 : NULL;
+    const float *pbr1 = jb->pbr ? jb->tile[5] + (size_t)y * jb->stride * 4 : NULL;
     unsigned long long covered = 0;
     for (int x = 0; x < jb->w; x++) {
         size_t o = out_row * W + (size_t)(jb->x0 + x);
@@ -1064,9 +1217,31 @@ static void shade_row(shade_job *jb, int y)
             for (int k = 0; k < 3; k++)
                 nw[k] = -nw[k];
         int have_s = have_n && dot3(sw, sw) > 0.25;
-        if (have_s && dot3(sw, nw) < 0)
+        int flip_s = have_s && dot3(sw, nw) < 0;
+        if (flip_s)
             for (int k = 0; k < 3; k++)
                 sw[k] = -sw[k];
+        /* the glTF material (maps with brdf): the normal-mapped shading
+         * normal, turned as sw, metallic, roughness, occlusion; V */
+        double nm[3] = { 0, 0, 0 }, metal = 1, rough = 1, occ = 1, vw[3] = { 0, 0, 0 };
+        int have_brdf = 0;
+        if (pbr0 && have_n) {
+            for (int k = 0; k < 3; k++)
+                nm[k] = flip_s ? -(double)pbr0[4 * x + k] : (double)pbr0[4 * x + k];
+            if (!(have_s && dot3(nm, nm) > 0.25))
+                memcpy(nm, have_s ? sw : nw, sizeof nm);
+            elm_normalize3(nm);
+            metal = pbr0[4 * x + 3];
+            rough = pbr1[4 * x];
+            occ = pbr1[4 * x + 1];
+            if (jb->cam_ortho) {
+                memcpy(vw, jb->cam_back, sizeof vw);
+            } else {
+                for (int k = 0; k < 3; k++)
+                    vw[k] = -(double)pos[4 * x + k];
+            }
+            have_brdf = elm_normalize3(vw);
+        }
         int sil = jb->edges ? edge_silhouette(jb, x, y, have_n ? nw : NULL) : 0;
         double acc_rgb[3] = { 0, 0, 0 };
         for (int k = 0; k < 3; k++) {
@@ -1100,15 +1275,35 @@ static void shade_row(shade_job *jb, int y)
                 lookup_cube(r, &rv, &jb->cf, &h);
             else
                 lookup_single(r, &rv, &jb->cf, &h);
-            double contrib[3], inc_k[3];
+            double contrib[3], inc_k[3], amb_k[3] = { 0, 0, 0 };
             int use_inc = r->inc && h.has_ndl && !d->no_incident;
-            if (use_inc) {
+            if (use_inc && r->brdf && have_brdf) {
+                /* a glTF map: the whole BRDF of glTF 2.0 Appendix B
+                 * (elm_brdf_gltf) with the camera's material, normal and
+                 * eye, lit by the incident layer from the map's light */
+                double fall = r->ortho ? 1.0 : elm_range_attenuation(sqrt(dot3(rv.pl, rv.pl)), r->light_range);
+                double lw[3], fd[3], fs[3], alb3[3] = { alb[4 * x], alb[4 * x + 1], alb[4 * x + 2] };
+                if (r->ortho)
+                    memcpy(lw, r->light_dir, sizeof lw);
+                else
+                    for (int k = 0; k < 3; k++)
+                        lw[k] = r->light_pos[k] - pw[k];
+                double ndl = elm_normalize3(lw) ? dot3(nm, lw) : 0.0;
+                if (!elm_brdf_gltf(nm, vw, lw, alb3, metal, rough, fd, fs))
+                    ndl = 0.0;
+                for (int k = 0; k < 3; k++) {
+                    inc_k[k] = ndl > 0 ? M_PI * (fd[k] + fs[k]) * ndl * fall : 0.0;
+                    amb_k[k] = alb3[k] * r->ambient[k] * occ;
+                    contrib[k] = inc_k[k] * h.inc[k] + amb_k[k] * h.seen;
+                }
+            } else if (use_inc) {
                 /* the map's incident layer: the camera's own albedo and
                  * shading normal (Lambert), so neither the texture nor
                  * N.L is resampled at the map's resolution */
                 double fall = r->ortho ? 1.0 : elm_range_attenuation(sqrt(dot3(rv.pl, rv.pl)), r->light_range);
                 for (int k = 0; k < 3; k++) {
                     inc_k[k] = alb[4 * x + k] * h.ndl * fall;
+                    amb_k[k] = alb[4 * x + k] * r->ambient[k];
                     contrib[k] = inc_k[k] * h.inc[k] + alb[4 * x + k] * r->ambient[k] * h.seen + h.spec[k];
                 }
             } else {
@@ -1120,8 +1315,7 @@ static void shade_row(shade_job *jb, int y)
             if (jb->masks && jb->masks[m])
                 jb->masks[m][o] = mask_value(&h, jb->cf.nearest);
             if (jb->edges && h.covered)
-                edge_note(jb, r, &rv, x, y, sil, &h, contrib, use_inc ? inc_k : NULL, alb + 4 * x, o, m, pend,
-                          &npend);
+                edge_note(jb, r, &rv, x, y, sil, &h, contrib, use_inc ? inc_k : NULL, amb_k, o, m, pend, &npend);
         }
         dst[0] = (float)acc_rgb[0];
         dst[1] = (float)acc_rgb[1];
@@ -1283,7 +1477,12 @@ static elm_status prepare_map(const elm_log *log, uint32_t index, const elm_map 
     }
     r->px = m->pixels;
     r->inc = m->incident;
-    r->spec = m->incident ? m->specular : NULL;    /* only the incident path adds it: RGB holds it */
+    /* glTF maps with the incident layer: the camera evaluates the whole
+     * BRDF with its own material (shade_row), so their specular layer is
+     * not looked up; the paper's model adds its layer as sampled. Only
+     * the incident path uses either: RGB holds both lobes. */
+    r->brdf = m->incident && m->camera.model == ELM_MODEL_GLTF;
+    r->spec = m->incident && m->camera.model == ELM_MODEL_PAPER ? m->specular : NULL;
     r->light_range = isfinite(m->light_range) && m->light_range > 0 ? m->light_range : 0.0;
     for (int k = 0; k < 3; k++)
         r->ambient[k] = isfinite(m->ambient[k]) ? m->ambient[k] : 0.0;
@@ -1311,6 +1510,18 @@ static elm_status prepare_map(const elm_log *log, uint32_t index, const elm_map 
     const double cof[9] = { A, B, C, D, E, F, G, Hc, I };
     for (int k = 0; k < 9; k++)
         r->nmat[k] = cof[k] / det;
+    /* the light in world space: the view's origin, and (orthographic maps)
+     * the direction of the light frame's +Z */
+    double vinv[16];
+    if (!elm_mat4_invert(m->view, vinv)) {
+        elm_logf(log, 0, "maps[%u]: the view matrix is singular", index);
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    double dl = sqrt(vinv[8] * vinv[8] + vinv[9] * vinv[9] + vinv[10] * vinv[10]);
+    for (int k = 0; k < 3; k++) {
+        r->light_pos[k] = vinv[12 + k];
+        r->light_dir[k] = dl > 0 ? vinv[8 + k] / dl : 0.0;
+    }
     r->farp = m->far_plane;
     r->range = m->far_plane - m->near_plane;
     r->inv_range = 1.0 / r->range;
@@ -1535,6 +1746,22 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
         memcpy(tex + (size_t)m * MAP_LAYERS, p->slots[m].tex, sizeof p->slots[m].tex);
     st.shade_path = gpu ? ELM_SHADE_GPU : ELM_SHADE_EXACT;
     double eye[3] = { inv_view[12], inv_view[13], inv_view[14] };
+    /* glTF maps with the incident layer need the camera's material: the
+     * G-buffer's targets 4 and 5 (the exact path only: choose_gpu sends
+     * such maps there) */
+    p->pbr = 0;
+    for (uint32_t m = 0; m < map_count && !desc->no_incident; m++)
+        p->pbr |= refs[m].brdf;
+    if (p->pbr && !gpu)
+        rc = elm_gpu_scene_upload_extras(&p->gpu, p->scene, log);
+    else
+        p->pbr = 0;
+    if (rc != ELM_OK) {
+        free(refs);
+        free(tex);
+        return rc;
+    }
+    const int natt = p->pbr ? PBR_ATTACHMENTS : ATTACHMENTS;
 
     /* Reversed-Z with zero-to-one clip depth: z' = (w - z) / 2 maps the
      * near plane to 1 and the far plane (or infinity) to 0. */
@@ -1546,6 +1773,8 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
     int W = (int)desc->width, H = (int)desc->height;
     int tw = W < TILE_MAX ? W : TILE_MAX, th = H < TILE_MAX ? H : TILE_MAX;
     rc = ensure_fbo(p, tw, th);
+    if (rc == ELM_OK && p->pbr)
+        rc = ensure_pbr_targets(p);
     if (rc != ELM_OK) {
         free(refs);
         free(tex);
@@ -1565,6 +1794,11 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
      * (radius 1 also blurs the light channel), and faster. */
     jb.cf.radius = desc->filter == ELM_SHADOW_PCF ? (int)desc->pcf_radius : 0;
     memcpy(jb.eye, eye, sizeof jb.eye);
+    jb.pbr = p->pbr;
+    jb.cam_ortho = desc->proj[3] == 0 && desc->proj[7] == 0 && desc->proj[11] == 0;
+    for (int k = 0; k < 3; k++)
+        jb.cam_back[k] = inv_view[8 + k];
+    elm_normalize3(jb.cam_back);
     jb.stride = 0;
     jb.tile = p->tile;
     jb.out = out_pixels;
@@ -1605,7 +1839,10 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
             elm_gl.DepthMask(GL_TRUE);
             elm_gl.Viewport(0, 0, w, h);
             const float zero4[4] = { 0, 0, 0, 0 }, zero = 0.0f;
-            for (int a = 0; a < ATTACHMENTS; a++)
+            const GLenum bufs[PBR_ATTACHMENTS] = { GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2,
+                                                   GL_COLOR_ATTACHMENT3, GL_COLOR_ATTACHMENT4, GL_COLOR_ATTACHMENT5 };
+            elm_gl.DrawBuffers(natt, bufs);
+            for (int a = 0; a < natt; a++)
                 elm_gl.ClearBufferfv(GL_COLOR, a, zero4);
             elm_gl.ClearBufferfv(GL_DEPTH, 0, &zero);
             rc = draw_scene(p, desc->view, tproj, eye, cancel, &st);
@@ -1623,7 +1860,7 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
                     break;
             } else {
                 elm_gl.PixelStorei(GL_PACK_ALIGNMENT, 4);
-                for (int a = 0; a < ATTACHMENTS; a++) {
+                for (int a = 0; a < natt; a++) {
                     elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT0 + (GLenum)a);
                     elm_gl.ReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, p->tile[a]);
                 }

@@ -10,7 +10,11 @@
 typedef struct map_ref {
     const float *px;
     const float *inc;           /* the incident layer (3 floats a texel), or NULL */
-    const float *spec;          /* the specular layer (view-dependent maps), or NULL */
+    const float *spec;          /* the specular layer (paper-blinn-phong maps), or NULL */
+    int brdf;                   /* a glTF metallic-roughness map with the incident
+                                   layer: the camera evaluates the BRDF itself */
+    double light_pos[3];        /* world: the light (the view's origin) */
+    double light_dir[3];        /* world, unit: towards the light (orthographic maps) */
     double ambient[3];          /* the bake's ambient factor (with inc) */
     double light_range;         /* the layer's range window, 0 = infinite */
     int cube, ortho;

@@ -289,7 +289,6 @@ static const char *fs_src =
     "        float vis = den > 0.0 ? 0.5 / den : 0.0;\n"
     "        diff = kd * base.rgb / PI * e_rgb * nl;\n"
     "        if (nl > 0.0 && nv > 0.0) spec = F * (D * vis) * e_rgb * nl;\n"
-    "        incident *= kd;\n"
     "    }\n"
     "    diff += u_ambient * base.rgb * occ;\n"
     "    radiance = diff + spec;\n"

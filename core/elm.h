@@ -461,11 +461,10 @@ typedef struct elm_map {
      * channel split as RGB = diffuse + specular, width*height*3 floats
      * each in the order of pixels, else NULL. diffuse: ambient * albedo *
      * occlusion + the BRDF's diffuse lobe; specular: its specular lobe for
-     * camera.position. With them the incident layer holds the diffuse
-     * lobe's weight too: incident = (1 - F)(1 - metallic) * colour *
-     * intensity * spot / pi (ELM_MODEL_GLTF; F Schlick's Fresnel at the
-     * texel's surface), so albedo * N.L * F(d) * incident is its diffuse
-     * term. */
+     * camera.position. The incident layer is the same as in a Lambert
+     * map (view- and material-independent): the final pass evaluates
+     * the whole glTF BRDF from it with the camera's own material
+     * (ELM_MODEL_GLTF), or adds the specular layer (ELM_MODEL_PAPER). */
     float *diffuse, *specular;
     elm_view_camera camera;     /* the bake's camera (zero: Lambert) */
     float ambient[3];           /* the bake's ambient factor (elm_bake_desc) */
@@ -605,7 +604,13 @@ elm_status elm_tangents_generate(elm_primitive *prim, uint32_t texcoord, uint32_
  *     + ambient * s), with albedo, Ns and d from the camera's G-buffer,
  *     incident weighted like RGB but over every passing texel that saw
  *     geometry (whatever its depth: the layer depends on the direction
- *     only), s the lit fraction when some texel contributed, else 0.
+ *     only), s the lit fraction when some texel contributed, else 0;
+ *     maps of ELM_MODEL_GLTF: instead pi * (f_d + f_s) * max(0, Nm.L) *
+ *     F(d) * incident + ambient * albedo * occlusion * s, f_d, f_s of
+ *     elm_brdf_gltf for the camera's eye, the G-buffer's material
+ *     (metallic, roughness, occlusion, the normal-mapped Nm) and the
+ *     light's direction (the exact path only: ELM_SHADE_GPU refuses them);
+ *     ELM_MODEL_PAPER: + the specular layer, weighted like RGB.
  * Every map adds its contribution; on top of the base term and the
  * emissive term (emissive factor * sRGB-decoded emissiveTexture).
  * Background pixels (no geometry) are 0 in all four channels. */

@@ -438,7 +438,9 @@ const char *elm_shade_gpu_unsupported(const map_ref *r, int max_texture)
     if (!r->cube && !r->affine)
         return "its projection has no affine texel-ray form";
     if (r->spec)
-        return "it has a specular layer (a camera-aware map), which only the exact path adds";
+        return "it has a specular layer (a paper-blinn-phong map), which only the exact path adds";
+    if (r->brdf)
+        return "it is a glTF metallic-roughness map, whose BRDF only the exact path evaluates from the camera";
     int64_t rows = r->cube ? 6 * (int64_t)r->w : r->h;
     if (r->w > max_texture || rows > max_texture)
         return "it is larger than the largest OpenGL texture";

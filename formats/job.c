@@ -119,6 +119,11 @@ void elm_digest_compute(const elm_scene *s, const elm_light *l, const elm_bake_p
     if (p->camera.model != ELM_MODEL_LAMBERT) {     /* view-independent digests stay as they were */
         h = elm_gltf_fnv1a(h, &p->camera.model, sizeof p->camera.model);
         h = elm_gltf_fnv1a(h, p->camera.position, sizeof p->camera.position);
+        /* glTF maps whose incident layer no longer carries the diffuse
+         * lobe's weight (elm(5)): older ones are out of date */
+        const int incident_unweighted = 2;
+        if (p->camera.model == ELM_MODEL_GLTF)
+            h = elm_gltf_fnv1a(h, &incident_unweighted, sizeof incident_unweighted);
     }
     snprintf(out, 17, "%016llx", (unsigned long long)h);
 }
