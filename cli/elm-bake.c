@@ -937,6 +937,13 @@ int main(int argc, char **argv)
     }
     t_upload = cli_now() - t_upload;
     cli_info("upload: %.3f s", t_upload);
+    /* Several cameras: each light's view-independent part is rendered once
+     * (the jobs of a light are consecutive) and only the view pass per camera */
+    const char *share_env = getenv("ELM_SHARE_VIEWS");
+    if (ctx && nviews > 1 && !(share_env && strcmp(share_env, "0") == 0))
+        elm_context_share_views(ctx, 1);
+    int nshared = 0;
+    uint64_t shared_tris = 0;
 
     /* Progress: each light weighs its texels, half render, half write (measured: about equal). */
     double total_texels = 0.0;
@@ -1022,6 +1029,13 @@ int main(int argc, char **argv)
                      "specular%s", j->light->name, model == ELM_MODEL_PAPER ? "the paper's Blinn-Phong" : "glTF BRDF",
                      j->view->name, j->view->position[0], j->view->position[1], j->view->position[2],
                      j->params.no_incident ? "" : ", incident");
+        if (j->view && bs.shared) {
+            nshared++;
+            shared_tris += map->triangles_drawn;
+            cli_info("light \"%s\", camera \"%s\": shadow channel, incident layer and light-space G-buffer shared "
+                     "from camera \"%s\" (geometry pass skipped: %llu triangles not drawn again); view pass only",
+                     j->light->name, j->view->name, bs.shared_from, (unsigned long long)map->triangles_drawn);
+        }
         if (!map->covered_texels)
             cli_warn("warning: light \"%s\" sees no geometry: its map is empty", j->light->name);
         if (j->def.format == ELM_FORMAT_EXR || j->def.format == ELM_FORMAT_DEFAULT) {
@@ -1048,8 +1062,9 @@ int main(int argc, char **argv)
     }
     cli_meter_end();
     if (nviews > 1)
-        cli_info("%d cameras: each light's map rendered in full per camera (its shadow channel, the same for every "
-                 "camera, is not shared)", nviews);
+        cli_info("%d cameras: %d of the maps shared their light's view-independent part (shadow channel, incident "
+                 "layer, light-space G-buffer) with the map before them; %llu triangle draws skipped", nviews, nshared,
+                 (unsigned long long)shared_tris);
     t_lights = cli_now() - t_lights;
     t_commit = cli_now();
     /* Everything baked: make the outputs (and the depfile) appear, all

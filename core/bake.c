@@ -33,6 +33,34 @@
 enum { VAR_TEX = 1, VAR_MASK = 2, VAR_DIRECTIONAL = 4, VAR_COOKIE = 8, VAR_VIEW = 32, VAR_MR = 64, VAR_NRM = 128,
        VAR_OCC = 256, VAR_COUNT = 512 };
 
+/* The view-independent part of the last camera-aware bake (shared with
+ * elm_context_share_views): for the same scene, light and parameters but
+ * another camera only the view pass runs. Per texel, in the order the
+ * tiles were read back (GL rows, before the flip): the G-buffer (4 x RGBA)
+ * and the incident layer. */
+typedef struct view_cache {
+    int valid;
+    const elm_scene *scene;
+    elm_light light;
+    elm_bake_params params;     /* camera zeroed */
+    size_t texels;
+    float *g[4], *incident;
+    uint8_t *tile_drawn;        /* per face and tile */
+    uint64_t triangles_drawn, triangles_culled;
+    char camera[ELM_CAMERA_NAME_MAX];   /* the camera that rendered it */
+} view_cache;
+
+#define VIEW_CACHE_MAX ((size_t)1 << 30)   /* bytes: larger maps render it per camera */
+
+static void view_cache_release(view_cache *v)
+{
+    for (int k = 0; k < 4; k++)
+        elm_big_free(v->g[k]);
+    elm_big_free(v->incident);
+    free(v->tile_drawn);
+    memset(v, 0, sizeof *v);
+}
+
 typedef struct program {
     GLuint id;
     GLint u_mvp, u_mv, u_nmat, u_light_rgb, u_ambient, u_spot_dir, u_spot_scale, u_spot_offset,
@@ -49,9 +77,16 @@ struct elm_context {
     elm_glctx *gl;              /* context.c */
     elm_gpu_scene gpu;          /* the uploaded scene */
     GLuint fbo, color_tex, incident_tex, depth_rb;
-    GLuint layer_tex[2];        /* diffuse, specular: camera-aware bakes only */
+    /* camera-aware bakes only: the light-space G-buffer (attachments 2-5
+     * of fbo) and the view pass's framebuffer (light, diffuse, specular) */
+    GLuint gbuf_tex[4], view_fbo, view_tex[3];
     int fbo_size;
     program programs[VAR_COUNT];
+    GLuint view_prog[2];        /* the view pass: point/spot, directional */
+    GLuint view_vao;            /* its full-screen triangle (no attributes) */
+    GLint vu_cam[2], vu_model[2], vu_ambient[2];
+    int share_views;            /* elm_context_share_views */
+    view_cache vc;
 };
 
 static double now(void)
@@ -97,9 +132,19 @@ void elm_context_destroy(elm_context *c)
         elm_gl.DeleteTextures(1, &c->color_tex);
         elm_gl.DeleteTextures(1, &c->incident_tex);
         elm_gl.DeleteRenderbuffers(1, &c->depth_rb);
-        if (c->layer_tex[0])
-            elm_gl.DeleteTextures(2, c->layer_tex);
+        if (c->gbuf_tex[0])
+            elm_gl.DeleteTextures(4, c->gbuf_tex);
     }
+    if (c->view_fbo) {
+        elm_gl.DeleteFramebuffers(1, &c->view_fbo);
+        elm_gl.DeleteTextures(3, c->view_tex);
+    }
+    for (int k = 0; k < 2; k++)
+        if (c->view_prog[k])
+            elm_gl.DeleteProgram(c->view_prog[k]);
+    if (c->view_vao)
+        elm_gl.DeleteVertexArrays(1, &c->view_vao);
+    view_cache_release(&c->vc);
     elm_glctx_destroy(c->gl);
     free(c);
 }
@@ -109,6 +154,7 @@ void elm_context_destroy(elm_context *c)
 elm_status elm_context_upload(elm_context *c, const elm_scene *s)
 {
     elm_gpu_scene_release(&c->gpu);
+    view_cache_release(&c->vc);
     if (!s)
         return ELM_OK;
     /* A bake samples base colour only: emissive light is not in an ELM. */
@@ -201,8 +247,10 @@ static const char *fs_src =
     "#if HAS_NRM\n"
     "in vec3 v_tangent, v_bitangent;\n"
     "#endif\n"
-    "layout(location = 2) out vec4 o_diffuse;\n"
-    "layout(location = 3) out vec4 o_specular;\n"
+    "layout(location = 2) out vec4 o_g0;   // eye-space position, z + bias\n"
+    "layout(location = 3) out vec4 o_g1;   // shading normal, metallic\n"
+    "layout(location = 4) out vec4 o_g2;   // base colour, roughness (clear: -1, no geometry)\n"
+    "layout(location = 5) out vec4 o_g3;   // the light arriving (E), occlusion\n"
     "vec2 uv_of(int tc, mat3 xf) { return (xf * vec3(tc == 1 ? v_uv1 : v_uv0, 1.0)).xy; }\n"
     "#endif\n"
     "void main() {\n"
@@ -262,6 +310,55 @@ static const char *fs_src =
     "    occ = 1.0 + u_occ_strength * (texture(u_occ_tex, uv_of(u_occ_texcoord, u_occ_uvxf)).r - 1.0);\n"
     "#endif\n"
     "    metal = clamp(metal, 0.0, 1.0); rough = clamp(rough, 0.0, 1.0);\n"
+    "    // the light-space G-buffer: view_fs shades it for each camera\n"
+    "    o_g1 = vec4(ns, metal);\n"
+    "    o_g2 = vec4(base.rgb, rough);\n"
+    "    o_g3 = vec4(e_rgb, occ);\n"
+    "    radiance = vec3(0.0);\n"
+    "#endif\n"
+    "    float z = -v_eye.z;\n"
+    "    float w = u_wscale * z + u_wconst;\n"
+    "    float slope = abs(dFdx(z)) + abs(dFdy(z));\n"
+    "    float bias = u_bias_c * w + u_bias_s * min(slope, 1000.0 * w) + u_bias_a;\n"
+    "    o_light = vec4(radiance, z + bias);\n"
+    "    o_incident = vec4(incident, 1.0);\n"
+    "#if VIEW\n"
+    "    o_g0 = vec4(v_eye, z + bias);\n"
+    "#endif\n"
+    "}\n";
+
+/* The view-dependent part of a camera-aware bake, one full-screen pass per
+ * tile and camera over the light-space G-buffer fs_src wrote (units 0-3):
+ * the BRDF for the camera at u_cam, RGB = diffuse + specular, A = z + bias
+ * as stored. The shadow channel and the incident layer do not depend on
+ * the camera: with several cameras they, and the G-buffer, are rendered
+ * once per light (elm_context_share_views). */
+static const char *view_vs_src =
+    "void main() {\n"
+    "    gl_Position = vec4(float((gl_VertexID & 1) * 4 - 1), float((gl_VertexID >> 1) * 4 - 1), 0.0, 1.0);\n"
+    "}\n";
+
+static const char *view_fs_src =
+    "uniform sampler2D u_g0, u_g1, u_g2, u_g3;\n"
+    "uniform vec3 u_cam;          // the camera, this face's eye space\n"
+    "uniform int u_model;         // 1 glTF metallic-roughness, 2 the paper's Blinn-Phong\n"
+    "uniform vec3 u_ambient;\n"
+    "layout(location = 0) out vec4 o_light;\n"
+    "layout(location = 1) out vec4 o_diffuse;\n"
+    "layout(location = 2) out vec4 o_specular;\n"
+    "const float PI = 3.14159265358979;\n"
+    "void main() {\n"
+    "    ivec2 p = ivec2(gl_FragCoord.xy);\n"
+    "    vec4 g0 = texelFetch(u_g0, p, 0), g1 = texelFetch(u_g1, p, 0), g2 = texelFetch(u_g2, p, 0),\n"
+    "         g3 = texelFetch(u_g3, p, 0);\n"
+    "    if (g2.a < 0.0) { o_light = vec4(0.0, 0.0, 0.0, g0.a); o_diffuse = vec4(0.0); o_specular = vec4(0.0); return; }\n"
+    "    vec3 v_eye = g0.xyz, ns = g1.xyz, base = g2.rgb, e_rgb = g3.rgb;\n"
+    "    float metal = g1.a, rough = g2.a, occ = g3.a;\n"
+    "#if DIRECTIONAL\n"
+    "    vec3 lv = vec3(0.0, 0.0, 1.0);\n"
+    "#else\n"
+    "    vec3 lv = -v_eye / length(v_eye);\n"
+    "#endif\n"
     "    vec3 v = normalize(u_cam - v_eye);\n"
     "    float nl = max(dot(ns, lv), 0.0), nv = dot(ns, v);\n"
     "    vec3 h = lv + v;\n"
@@ -274,12 +371,12 @@ static const char *fs_src =
     "    if (u_model == 2) {\n"
     "        // the paper: Lambert + energy-normalised Blinn-Phong, F0 0.04\n"
     "        float sh = clamp(2.0 / a2 - 2.0, 1.0, 1e4);\n"
-    "        diff = base.rgb / PI * e_rgb * nl;\n"
+    "        diff = base / PI * e_rgb * nl;\n"
     "        if (nl > 0.0) spec = e_rgb * (0.04 * (sh + 8.0) / (8.0 * PI) * pow(nh, sh));\n"
     "    } else {\n"
     "        // glTF 2.0 Appendix B: mix(dielectric, metal, metallic)\n"
     "        float fw = pow(1.0 - vh, 5.0);\n"
-    "        vec3 F = mix(vec3(0.04), base.rgb, metal);\n"
+    "        vec3 F = mix(vec3(0.04), base, metal);\n"
     "        F += (1.0 - F) * fw;\n"
     "        float kd = (1.0 - metal) * (1.0 - (0.04 + 0.96 * fw));\n"
     "        float dd = nh * nh * (a2 - 1.0) + 1.0;\n"
@@ -287,20 +384,13 @@ static const char *fs_src =
     "        float nvc = max(nv, 0.0);\n"
     "        float den = nl * sqrt(nvc * nvc * (1.0 - a2) + a2) + nvc * sqrt(nl * nl * (1.0 - a2) + a2);\n"
     "        float vis = den > 0.0 ? 0.5 / den : 0.0;\n"
-    "        diff = kd * base.rgb / PI * e_rgb * nl;\n"
+    "        diff = kd * base / PI * e_rgb * nl;\n"
     "        if (nl > 0.0 && nv > 0.0) spec = F * (D * vis) * e_rgb * nl;\n"
     "    }\n"
-    "    diff += u_ambient * base.rgb * occ;\n"
-    "    radiance = diff + spec;\n"
+    "    diff += u_ambient * base * occ;\n"
+    "    o_light = vec4(diff + spec, g0.a);\n"
     "    o_diffuse = vec4(diff, 1.0);\n"
     "    o_specular = vec4(spec, 1.0);\n"
-    "#endif\n"
-    "    float z = -v_eye.z;\n"
-    "    float w = u_wscale * z + u_wconst;\n"
-    "    float slope = abs(dFdx(z)) + abs(dFdy(z));\n"
-    "    float bias = u_bias_c * w + u_bias_s * min(slope, 1000.0 * w) + u_bias_a;\n"
-    "    o_light = vec4(radiance, z + bias);\n"
-    "    o_incident = vec4(incident, 1.0);\n"
     "}\n";
 
 static program *get_program(elm_context *c, int variant)
@@ -341,25 +431,73 @@ static program *get_program(elm_context *c, int variant)
 
 /* ------------------------------------------------------------ FBO */
 
-/* Attachments 2 and 3 (diffuse, specular) of a camera-aware bake, added
- * to the current FBO when first needed. */
-static elm_status ensure_layer_targets(elm_context *c)
+static GLuint float_target(int size)
 {
-    if (c->layer_tex[0])
+    GLuint t;
+    elm_gl.GenTextures(1, &t);
+    elm_gl.BindTexture(GL_TEXTURE_2D, t);
+    elm_gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, size, size, 0, GL_RGBA, GL_FLOAT, NULL);
+    elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    return t;
+}
+
+/* A camera-aware bake's targets, when first needed: the G-buffer as
+ * attachments 2-5 of the current FBO, and the view pass's framebuffer. */
+static elm_status ensure_view_targets(elm_context *c)
+{
+    if (c->gbuf_tex[0])
         return ELM_OK;
-    elm_gl.GenTextures(2, c->layer_tex);
-    for (int k = 0; k < 2; k++) {
-        elm_gl.BindTexture(GL_TEXTURE_2D, c->layer_tex[k]);
-        elm_gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, c->fbo_size, c->fbo_size, 0, GL_RGBA, GL_FLOAT, NULL);
-        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-        elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-        elm_gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT2 + (GLenum)k, GL_TEXTURE_2D, c->layer_tex[k], 0);
+    for (int k = 0; k < 4; k++) {
+        c->gbuf_tex[k] = float_target(c->fbo_size);
+        elm_gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT2 + (GLenum)k, GL_TEXTURE_2D, c->gbuf_tex[k], 0);
     }
-    if (elm_gl.CheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE || elm_gl.GetError() != GL_NO_ERROR) {
-        elm_logf(&c->log, 0, "cannot add the diffuse and specular targets to the framebuffer");
+    GLenum st = elm_gl.CheckFramebufferStatus(GL_FRAMEBUFFER);
+    elm_gl.GenFramebuffers(1, &c->view_fbo);
+    elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->view_fbo);
+    const GLenum bufs[3] = { GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2 };
+    for (int k = 0; k < 3; k++) {
+        c->view_tex[k] = float_target(c->fbo_size);
+        elm_gl.FramebufferTexture2D(GL_FRAMEBUFFER, bufs[k], GL_TEXTURE_2D, c->view_tex[k], 0);
+    }
+    elm_gl.DrawBuffers(3, bufs);
+    GLenum st2 = elm_gl.CheckFramebufferStatus(GL_FRAMEBUFFER);
+    if (!c->view_vao)
+        elm_gl.GenVertexArrays(1, &c->view_vao);
+    elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
+    if (st != GL_FRAMEBUFFER_COMPLETE || st2 != GL_FRAMEBUFFER_COMPLETE || elm_gl.GetError() != GL_NO_ERROR) {
+        elm_logf(&c->log, 0, "cannot add the camera-aware targets to the framebuffer");
         return ELM_ERR_GL;
     }
     return ELM_OK;
+}
+
+static GLuint view_program(elm_context *c, int directional)
+{
+    if (c->view_prog[directional])
+        return c->view_prog[directional];
+    GLuint id = elm_gl_program(&c->log, "bake (view pass)", directional ? "#define DIRECTIONAL 1\n" :
+                               "#define DIRECTIONAL 0\n", view_vs_src, view_fs_src);
+    if (!id)
+        return 0;
+    elm_gl.UseProgram(id);
+    static const char *const names[4] = { "u_g0", "u_g1", "u_g2", "u_g3" };
+    for (int k = 0; k < 4; k++)
+        elm_gl.Uniform1i(elm_gl.GetUniformLocation(id, names[k]), k);
+    c->vu_cam[directional] = elm_gl.GetUniformLocation(id, "u_cam");
+    c->vu_model[directional] = elm_gl.GetUniformLocation(id, "u_model");
+    c->vu_ambient[directional] = elm_gl.GetUniformLocation(id, "u_ambient");
+    c->view_prog[directional] = id;
+    return id;
+}
+
+void elm_context_share_views(elm_context *c, int on)
+{
+    if (!c)
+        return;
+    c->share_views = on;
+    if (!on)
+        view_cache_release(&c->vc);
 }
 
 static elm_status ensure_fbo(elm_context *c, int size)
@@ -371,9 +509,14 @@ static elm_status ensure_fbo(elm_context *c, int size)
         elm_gl.DeleteTextures(1, &c->color_tex);
         elm_gl.DeleteTextures(1, &c->incident_tex);
         elm_gl.DeleteRenderbuffers(1, &c->depth_rb);
-        if (c->layer_tex[0])
-            elm_gl.DeleteTextures(2, c->layer_tex);
-        c->layer_tex[0] = c->layer_tex[1] = 0;
+        if (c->gbuf_tex[0])
+            elm_gl.DeleteTextures(4, c->gbuf_tex);
+        memset(c->gbuf_tex, 0, sizeof c->gbuf_tex);
+        if (c->view_fbo) {
+            elm_gl.DeleteFramebuffers(1, &c->view_fbo);
+            elm_gl.DeleteTextures(3, c->view_tex);
+        }
+        c->view_fbo = 0;
         c->fbo = 0;
     }
     elm_gl.GenFramebuffers(1, &c->fbo);
@@ -617,12 +760,131 @@ static void reversed_proj(const elm_bake_params *p, double out[16])
     }
 }
 
+/* One tile of a camera-aware bake: the light-space G-buffer rendered (and
+ * kept when keep) or taken from the view cache (hit), then the view pass
+ * for the camera into the map's RGBA, diffuse and specular. tix: the
+ * tile's index within its face. */
+static elm_status view_tile(elm_context *c, const pass *ps, elm_map *map, float *const planes[3], int hit, int keep,
+                            int face, int tix, int ntiles, int x0, int y0, int w, int h, volatile int *cancel,
+                            elm_bake_stats *st)
+{
+    const uint32_t res = ps->params->resolution;
+    view_cache *vc = &c->vc;
+    const size_t off = ((size_t)face * res + (size_t)y0) * res + (size_t)x0;
+    const size_t ti = (size_t)face * (size_t)ntiles * (size_t)ntiles + (size_t)tix;
+    float *dst = map->pixels + off * 4;
+    const float clear_light[4] = { 0, 0, 0, -1 }, zero4[4] = { 0, 0, 0, 0 }, zero = 0.0f;
+    double t1 = now();
+    int drawn_tile;
+    elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
+    elm_gl.Viewport(0, 0, w, h);
+    if (hit) {
+        drawn_tile = vc->tile_drawn[ti];
+        if (drawn_tile) {
+            elm_gl.PixelStorei(GL_UNPACK_ALIGNMENT, 4);
+            elm_gl.PixelStorei(GL_UNPACK_ROW_LENGTH, (GLint)res);
+            for (int k = 0; k < 4; k++) {
+                elm_gl.BindTexture(GL_TEXTURE_2D, c->gbuf_tex[k]);
+                elm_gl.TexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w, h, GL_RGBA, GL_FLOAT, vc->g[k] + off * 4);
+            }
+            elm_gl.PixelStorei(GL_UNPACK_ROW_LENGTH, 0);
+        }
+    } else {
+        elm_gl.ClearBufferfv(GL_COLOR, 0, clear_light);
+        if (planes[0])
+            elm_gl.ClearBufferfv(GL_COLOR, 1, zero4);
+        for (int k = 0; k < 4; k++)   /* g0.a: A of an empty texel; g2.a < 0: no geometry */
+            elm_gl.ClearBufferfv(GL_COLOR, 2 + k, k == 0 || k == 2 ? clear_light : zero4);
+        elm_gl.ClearBufferfv(GL_DEPTH, 0, &zero);
+        uint64_t drawn = map->triangles_drawn;
+        elm_status rc = draw_scene(c, ps, cancel, map);
+        if (rc != ELM_OK)
+            return rc;
+        drawn_tile = map->triangles_drawn != drawn;
+        if (drawn_tile) {
+            elm_gl.Finish();
+            double t2 = now();
+            st->render += t2 - t1;
+            t1 = t2;
+            elm_gl.PixelStorei(GL_PACK_ALIGNMENT, 4);
+            elm_gl.PixelStorei(GL_PACK_ROW_LENGTH, (GLint)res);
+            if (planes[0]) {
+                elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT1);
+                elm_gl.ReadPixels(0, 0, w, h, GL_RGB, GL_FLOAT, planes[0] + off * 3);
+            }
+            for (int k = 0; keep && k < 4; k++) {
+                elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT2 + (GLenum)k);
+                elm_gl.ReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, vc->g[k] + off * 4);
+            }
+            elm_gl.PixelStorei(GL_PACK_ROW_LENGTH, 0);
+            st->readback += now() - t1;
+            t1 = now();
+        }
+        if (keep)
+            vc->tile_drawn[ti] = (uint8_t)drawn_tile;
+    }
+    if (!drawn_tile) {
+        /* nothing in this tile's frustum: it stays clear */
+        for (int y = 0; y < h; y++) {
+            float *row = dst + (size_t)y * res * 4;
+            for (int x = 0; x < w; x++)
+                memcpy(row + 4 * x, clear_light, sizeof clear_light);
+        }
+        st->render += now() - t1;
+        return ELM_OK;
+    }
+    /* the view pass */
+    int dir = ps->light->type == ELM_LIGHT_DIRECTIONAL;
+    elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->view_fbo);
+    elm_gl.Viewport(0, 0, w, h);
+    elm_gl.Disable(GL_DEPTH_TEST);
+    elm_gl.Disable(GL_CULL_FACE);
+    elm_gl.UseProgram(c->view_prog[dir]);
+    elm_gl.Uniform3fv(c->vu_cam[dir], 1, ps->cam);
+    elm_gl.Uniform1i(c->vu_model[dir], ps->params->camera.model == ELM_MODEL_PAPER ? 2 : 1);
+    elm_gl.Uniform3fv(c->vu_ambient[dir], 1, ps->params->ambient);
+    for (int k = 0; k < 4; k++) {
+        elm_gl.ActiveTexture(GL_TEXTURE0 + (GLenum)k);
+        elm_gl.BindTexture(GL_TEXTURE_2D, c->gbuf_tex[k]);
+    }
+    elm_gl.BindVertexArray(c->view_vao);
+    elm_gl.DrawArrays(GL_TRIANGLES, 0, 3);
+    elm_gl.BindVertexArray(0);
+    for (int k = 3; k >= 0; k--) {
+        elm_gl.ActiveTexture(GL_TEXTURE0 + (GLenum)k);
+        elm_gl.BindTexture(GL_TEXTURE_2D, 0);
+    }
+    elm_gl.Finish();
+    double t2 = now();
+    st->render += t2 - t1;
+    elm_gl.PixelStorei(GL_PACK_ALIGNMENT, 4);
+    elm_gl.PixelStorei(GL_PACK_ROW_LENGTH, (GLint)res);
+    elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
+    elm_gl.ReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, dst);
+    elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT1);
+    elm_gl.ReadPixels(0, 0, w, h, GL_RGB, GL_FLOAT, planes[1] + off * 3);
+    elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT2);
+    elm_gl.ReadPixels(0, 0, w, h, GL_RGB, GL_FLOAT, planes[2] + off * 3);
+    elm_gl.PixelStorei(GL_PACK_ROW_LENGTH, 0);
+    elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
+    elm_gl.Enable(GL_DEPTH_TEST);
+    elm_gl.DepthFunc(GL_GREATER);
+    GLenum e = elm_gl.GetError();
+    if (e != GL_NO_ERROR) {
+        elm_logf(&c->log, 0, "GL error 0x%x while rendering", e);
+        return ELM_ERR_GL;
+    }
+    st->readback += now() - t2;
+    return ELM_OK;
+}
+
 elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light *light,
                         const elm_bake_params *params, volatile int *cancel,
                         elm_bake_stats *stats, elm_map **out_map)
 {
     *out_map = NULL;
-    elm_bake_stats st = { 0, 0, 0, 0, 0 };
+    elm_bake_stats st;
+    memset(&st, 0, sizeof st);
     elm_status rc;
     if (c->gpu.scene != scene) {
         double t0 = now();
@@ -653,6 +915,33 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
         map->specular = calloc(texels * 3, sizeof(float));
     }
     float *const planes[3] = { map->incident, map->diffuse, map->specular };   /* 3 floats a texel */
+    /* Camera-aware: the view-independent part (the G-buffer, the shadow
+     * channel in it, the incident layer) from the last bake of the same
+     * light when shared (hit), or rendered and kept for the next camera. */
+    view_cache *vc = &c->vc;
+    int hit = 0, keep = 0;
+    elm_bake_params key;
+    if (view) {
+        key = *params;
+        memset(&key.camera, 0, sizeof key.camera);
+        hit = c->share_views && vc->valid && vc->scene == scene && vc->texels == texels &&
+              memcmp(&vc->light, light, sizeof *light) == 0 && memcmp(&vc->params, &key, sizeof key) == 0;
+        if (!hit && c->share_views) {
+            view_cache_release(vc);
+            size_t ntiles_all = (size_t)faces * (((size_t)res + TILE_MAX - 1) / TILE_MAX) *
+                                (((size_t)res + TILE_MAX - 1) / TILE_MAX);
+            if (texels <= VIEW_CACHE_MAX / (16 * 4 + 12)) {
+                keep = 1;
+                for (int k = 0; k < 4; k++)
+                    keep &= (vc->g[k] = elm_big_alloc(texels * 4 * sizeof(float))) != NULL;
+                if (map->incident)
+                    keep &= (vc->incident = elm_big_alloc(texels * 3 * sizeof(float))) != NULL;
+                keep &= (vc->tile_drawn = calloc(ntiles_all, 1)) != NULL;
+                if (!keep)
+                    view_cache_release(vc);
+            }
+        }
+    }
     if (!map->pixels || (!params->no_incident && !map->incident) || (view && (!map->diffuse || !map->specular))) {
         elm_logf(&c->log, 0, "out of memory for a %ux%u map", map->width, map->height);
         elm_map_destroy(map);
@@ -662,7 +951,9 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     rc = ensure_fbo(c, tile);
     if (rc == ELM_OK && view) {
         elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
-        rc = ensure_layer_targets(c);
+        rc = ensure_view_targets(c);
+        if (rc == ELM_OK && !view_program(c, light->type == ELM_LIGHT_DIRECTIONAL))
+            rc = ELM_ERR_GL;
         if (rc == ELM_OK)
             rc = elm_gpu_scene_upload_extras(&c->gpu, scene, &c->log);
     }
@@ -674,9 +965,10 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
     {
         /* without the layer, the shader's second output goes nowhere */
-        const GLenum bufs[4] = { GL_COLOR_ATTACHMENT0, map->incident ? GL_COLOR_ATTACHMENT1 : GL_NONE,
-                                 GL_COLOR_ATTACHMENT2, GL_COLOR_ATTACHMENT3 };
-        elm_gl.DrawBuffers(view ? 4 : 2, bufs);
+        const GLenum bufs[6] = { GL_COLOR_ATTACHMENT0, map->incident ? GL_COLOR_ATTACHMENT1 : GL_NONE,
+                                 GL_COLOR_ATTACHMENT2, GL_COLOR_ATTACHMENT3, GL_COLOR_ATTACHMENT4,
+                                 GL_COLOR_ATTACHMENT5 };
+        elm_gl.DrawBuffers(view ? 6 : 2, bufs);
     }
     elm_gl.ClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
     elm_gl.Enable(GL_DEPTH_TEST);
@@ -736,6 +1028,15 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
                 narrow[13] = -(ny1 + ny0) / (ny1 - ny0);
                 elm_mat4_mul(narrow, base_proj, ps.proj);
 
+                if (view) {
+                    rc = view_tile(c, &ps, map, planes, hit, keep, face, ty * ntiles + tx, ntiles, x0, y0, w, h,
+                                   cancel, &st);
+                    if (rc != ELM_OK)
+                        goto fail;
+                    if (c->progress.fn)
+                        c->progress.fn(c->progress.user, ++units_done, units);
+                    continue;
+                }
                 double t1 = now();
                 elm_gl.Viewport(0, 0, w, h);
                 const float clear_light[4] = { 0, 0, 0, -1 }, zero = 0.0f;   /* A < 0: empty */
@@ -791,6 +1092,25 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
             }
     }
 
+    if (view && hit) {
+        if (map->incident)
+            memcpy(map->incident, vc->incident, texels * 3 * sizeof(float));
+        map->triangles_drawn = vc->triangles_drawn;
+        map->triangles_culled = vc->triangles_culled;
+        st.shared = 1;
+        snprintf(st.shared_from, sizeof st.shared_from, "%s", vc->camera);
+    } else if (view && keep) {
+        if (map->incident)
+            memcpy(vc->incident, map->incident, texels * 3 * sizeof(float));
+        vc->scene = scene;
+        vc->light = *light;
+        vc->params = key;
+        vc->texels = texels;
+        vc->triangles_drawn = map->triangles_drawn;
+        vc->triangles_culled = map->triangles_culled;
+        snprintf(vc->camera, sizeof vc->camera, "%s", params->camera.name);
+        vc->valid = 1;
+    }
     /* A single map is stored top row first (the light's up is up in the
      * image); cube faces stay in GL's cube-map memory order (row 0 is
      * t = 0), which puts the light frame's +Y at the top of the four side

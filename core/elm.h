@@ -480,6 +480,12 @@ void elm_map_destroy(elm_map *map);
 typedef struct elm_bake_stats {
     double upload, render, readback, encode;
     double setup;
+    /* camera-aware bakes with elm_context_share_views: 1 when the
+     * view-independent part (light-space G-buffer, shadow channel,
+     * incident layer) was that of the previous bake of the same light,
+     * rendered for the camera shared_from; only the view pass ran */
+    int shared;
+    char shared_from[ELM_CAMERA_NAME_MAX];
 } elm_bake_stats;
 
 /* The OpenGL back end of a context. ELM_GL_AUTO: $ELM_GL when set (osmesa,
@@ -513,6 +519,14 @@ void elm_context_destroy(elm_context *ctx);
  * (by pointer), so call this explicitly whenever a scene was freed and
  * another may have been allocated at the same address. */
 elm_status elm_context_upload(elm_context *ctx, const elm_scene *scene);
+/* Camera-aware bakes of one light for several cameras, one after the
+ * other: on (nonzero), the context keeps the view-independent part of the
+ * last camera-aware bake (its light-space G-buffer, shadow channel and
+ * incident layer; 76 bytes a texel, maps of at most 2^30 / 76 texels) and
+ * the next bake of the same scene, light and parameters for another
+ * camera runs only the view pass (elm_bake_stats.shared). The maps are
+ * byte-identical either way. Off (the default) releases it. */
+void elm_context_share_views(elm_context *ctx, int on);
 
 /* Bakes one light. The map is allocated here; free it with elm_map_destroy.
  * stats may be NULL. Interruption: if *cancel becomes nonzero (checked

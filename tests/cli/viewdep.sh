@@ -124,6 +124,35 @@ oiiotool "$T/all/Spot.Side.exr" --ch specular.R -o "$T/s_side.exr" >/dev/null 2>
 oiiotool "$M" --ch specular.R -o "$T/s_front.exr" >/dev/null 2>&1
 check "the two cameras' specular layers differ" sh -c "! oiiotool --diff --fail 1e-4 '$T/s_side.exr' '$T/s_front.exr' >/dev/null 2>&1"
 
+# ---- several cameras share each light's view-independent part, byte-identical to baking each alone ----
+expect_rc 0 "$BAKE" -v --size 64 --camera all -o "$T/share" "$S"
+expect_err 'light "Spot", camera "Side": shadow channel, incident layer and light-space G-buffer shared from camera "Front"'
+expect_err 'light "Bulb", camera "Side": shadow channel, incident layer and light-space G-buffer shared from camera "Front"'
+expect_err '2 cameras: 2 of the maps shared'
+for c in Front Side; do
+    expect_rc 0 "$BAKE" -q --size 64 --camera $c -o "$T/alone-$c" "$S"
+    for l in Spot Bulb; do
+        check "--camera all: $l.$c.exr is byte-identical to --camera $c alone" cmp -s "$T/share/$l.$c.exr" "$T/alone-$c/$l.exr"
+    done
+done
+TC="$SCENES/ToyCar/glTF/ToyCar.gltf"
+if [ -f "$TC" ]; then
+    # textures, normal maps, a cube map; cameras 0 and 7 of its 8
+    expect_rc 0 "$BAKE" -v --size 128 --lights tests/bench/toycar-lights.json --camera all -o "$T/tc-all" "$TC"
+    expect_err '8 cameras: 14 of the maps shared'
+    for c in 0 7; do
+        expect_rc 0 "$BAKE" -q --size 128 --lights tests/bench/toycar-lights.json --camera $c -o "$T/tc-$c" "$TC"
+        name=$(exrheader "$T/tc-$c/Key.exr" | sed -n 's/^elm:cameraName (type string): "\(.*\)"$/\1/p')
+        for l in Key Fill; do
+            f=$(ls "$T/tc-all" | grep -F "$l." | grep -F ".$name.exr" | head -1)
+            check "ToyCar --camera all: $f is byte-identical to --camera $c alone" cmp -s "$T/tc-all/$f" "$T/tc-$c/$l.exr"
+        done
+    done
+else
+    echo "SKIPPED: $TC not found: the several-camera sharing is not checked on ToyCar" >&2
+    [ -n "$CI" ] && bad "ToyCar is required in CI"
+fi
+
 # ---- one camera, by index: the file keeps the light's name ----
 expect_rc 0 "$BAKE" -q --size 64 --camera 1 --light Spot -o "$T/one" "$S"
 check "--camera 1: Spot.exr" [ -f "$T/one/Spot.exr" ]
@@ -308,6 +337,35 @@ check "the specular layer is not empty" sh -c "oiiotool '$F' --ch specular.R --p
 oiiotool "$T/all/Spot.Side.exr" --ch specular.R -o "$T/s_side.exr" >/dev/null 2>&1
 oiiotool "$M" --ch specular.R -o "$T/s_front.exr" >/dev/null 2>&1
 check "the two cameras' specular layers differ" sh -c "! oiiotool --diff --fail 1e-4 '$T/s_side.exr' '$T/s_front.exr' >/dev/null 2>&1"
+
+# ---- several cameras share each light's view-independent part, byte-identical to baking each alone ----
+expect_rc 0 "$BAKE" -v --size 64 --camera all -o "$T/share" "$S"
+expect_err 'light "Spot", camera "Side": shadow channel, incident layer and light-space G-buffer shared from camera "Front"'
+expect_err 'light "Bulb", camera "Side": shadow channel, incident layer and light-space G-buffer shared from camera "Front"'
+expect_err '2 cameras: 2 of the maps shared'
+for c in Front Side; do
+    expect_rc 0 "$BAKE" -q --size 64 --camera $c -o "$T/alone-$c" "$S"
+    for l in Spot Bulb; do
+        check "--camera all: $l.$c.exr is byte-identical to --camera $c alone" cmp -s "$T/share/$l.$c.exr" "$T/alone-$c/$l.exr"
+    done
+done
+TC="$SCENES/ToyCar/glTF/ToyCar.gltf"
+if [ -f "$TC" ]; then
+    # textures, normal maps, a cube map; cameras 0 and 7 of its 8
+    expect_rc 0 "$BAKE" -v --size 128 --lights tests/bench/toycar-lights.json --camera all -o "$T/tc-all" "$TC"
+    expect_err '8 cameras: 14 of the maps shared'
+    for c in 0 7; do
+        expect_rc 0 "$BAKE" -q --size 128 --lights tests/bench/toycar-lights.json --camera $c -o "$T/tc-$c" "$TC"
+        name=$(exrheader "$T/tc-$c/Key.exr" | sed -n 's/^elm:cameraName (type string): "\(.*\)"$/\1/p')
+        for l in Key Fill; do
+            f=$(ls "$T/tc-all" | grep -F "$l." | grep -F ".$name.exr" | head -1)
+            check "ToyCar --camera all: $f is byte-identical to --camera $c alone" cmp -s "$T/tc-all/$f" "$T/tc-$c/$l.exr"
+        done
+    done
+else
+    echo "SKIPPED: $TC not found: the several-camera sharing is not checked on ToyCar" >&2
+    [ -n "$CI" ] && bad "ToyCar is required in CI"
+fi
 
 # ---- one camera, by index: the file keeps the light's name ----
 expect_rc 0 "$BAKE" -q --size 64 --camera 1 --light Spot -o "$T/one" "$S"
