@@ -300,7 +300,7 @@ int main(int argc, char **argv)
     elm_shading_model model = ELM_MODEL_GLTF;
     int have_specular = 0;
     cli_view *views = NULL;
-    int nviews = 0;
+    int nviews = 0, share_fits = 1;
     /* --plan: the options that shape the maps, as given, for every job */
     static const struct { int c; const char *name; } forward_names[] = {
         { O_LIGHTS, "--lights" }, { O_SCENE, "--scene" }, { O_SIZE, "--size" }, { O_BIAS, "--bias" },
@@ -809,6 +809,10 @@ int main(int argc, char **argv)
             uint64_t scene_need = elm_memory_scene(scene, 0);
             uint64_t need = scene_need + elm_memory_bake_map((uint32_t)r, faces, !j->params.no_incident);
             uint64_t least = scene_need + elm_memory_bake_map((uint32_t)r, faces, 0);
+            /* sharing a light's view-independent part between cameras keeps
+             * 76 bytes a texel more (elm_context_share_views) */
+            if (j->view && need + r * r * faces * 76u > user_memory)
+                share_fits = 0;
             if (need > user_memory && least <= user_memory) {
                 j->params.no_incident = 1;
                 cli_warn("light \"%s\": the map is written without its incident layer: with it the run needs "
@@ -940,8 +944,13 @@ int main(int argc, char **argv)
     /* Several cameras: each light's view-independent part is rendered once
      * (the jobs of a light are consecutive) and only the view pass per camera */
     const char *share_env = getenv("ELM_SHARE_VIEWS");
-    if (ctx && nviews > 1 && !(share_env && strcmp(share_env, "0") == 0))
-        elm_context_share_views(ctx, 1);
+    if (ctx && nviews > 1 && !(share_env && strcmp(share_env, "0") == 0)) {
+        if (share_fits)
+            elm_context_share_views(ctx, 1);
+        else
+            cli_info("%d cameras: each light's view-independent part is rendered per camera (keeping it for the next "
+                     "camera would pass the memory budget)", nviews);
+    }
     int nshared = 0;
     uint64_t shared_tris = 0;
 

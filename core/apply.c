@@ -1747,15 +1747,12 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
     st.shade_path = gpu ? ELM_SHADE_GPU : ELM_SHADE_EXACT;
     double eye[3] = { inv_view[12], inv_view[13], inv_view[14] };
     /* glTF maps with the incident layer need the camera's material: the
-     * G-buffer's targets 4 and 5 (the exact path only: choose_gpu sends
-     * such maps there) */
+     * G-buffer's targets 4 and 5 */
     p->pbr = 0;
     for (uint32_t m = 0; m < map_count && !desc->no_incident; m++)
         p->pbr |= refs[m].brdf;
-    if (p->pbr && !gpu)
+    if (p->pbr)
         rc = elm_gpu_scene_upload_extras(&p->gpu, p->scene, log);
-    else
-        p->pbr = 0;
     if (rc != ELM_OK) {
         free(refs);
         free(tex);
@@ -1852,8 +1849,9 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
             double t1 = now();
             st.render += t1 - t0;
             if (gpu) {
-                shade_tile_in in = { desc, jb.cf, { eye[0], eye[1], eye[2] }, x0, y0, w, h, p->color, out_pixels,
-                                     out_masks };
+                shade_tile_in in = { desc, jb.cf, { eye[0], eye[1], eye[2] }, x0, y0, w, h, p->color,
+                                     p->pbr, jb.cam_ortho, { jb.cam_back[0], jb.cam_back[1], jb.cam_back[2] },
+                                     out_pixels, out_masks };
                 rc = elm_shade_gpu_tile(p->shade, refs, tex, map_count, &in, &gpu_covered, &st.shade, &st.readback,
                                     log);
                 if (rc != ELM_OK)

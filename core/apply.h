@@ -54,7 +54,10 @@ typedef struct shade_tile_in {
     cfg cf;
     double eye[3];
     int x0, y0, w, h;           /* the tile in GL (bottom-up) pixels */
-    const GLuint *gbuf;         /* the G-buffer's 4 textures (see apply.c) */
+    const GLuint *gbuf;         /* the G-buffer's 4 textures (see apply.c), 6 with pbr */
+    int pbr;                    /* gbuf[4], gbuf[5]: the glTF material (map_ref.brdf) */
+    int cam_ortho;              /* an orthographic camera: V = cam_back */
+    double cam_back[3];
     float *out;                 /* desc's image, top row first */
     uint8_t *const *masks;      /* NULL or per map (each may be NULL) */
 } shade_tile_in;

@@ -623,7 +623,7 @@ elm_status elm_tangents_generate(elm_primitive *prim, uint32_t texcoord, uint32_
  *     F(d) * incident + ambient * albedo * occlusion * s, f_d, f_s of
  *     elm_brdf_gltf for the camera's eye, the G-buffer's material
  *     (metallic, roughness, occlusion, the normal-mapped Nm) and the
- *     light's direction (the exact path only: ELM_SHADE_GPU refuses them);
+ *     light's direction (both paths; the GPU's in float);
  *     ELM_MODEL_PAPER: + the specular layer, weighted like RGB.
  * Every map adds its contribution; on top of the base term and the
  * emissive term (emissive factor * sRGB-decoded emissiveTexture).

@@ -13,7 +13,8 @@
  * finish, mask_value; see elm.h for the rules) transcribed to GLSL in
  * float: the same taps and weights, the same receiver-plane depth per tap
  * (the affine ray form of plane_depth_fast), the same N.L facing rule, the
- * same receiver tolerance, the same incident-layer shading. Where float
+ * same receiver tolerance, the same incident-layer shading (glTF maps: the
+ * same elm_brdf_gltf, VAR_BRDF). Where float
  * and double part (results/gpu-shade.md, test_stress's "GPU shade" row):
  * a receiver within float rounding of a tie (f_r = A, a tap on a texel or
  * frustum boundary, lit * 255 at k + 1/2), and the sums in float. The
@@ -28,18 +29,19 @@
 
 #include "apply.h"
 
-enum { UNIT_GBUF = 0, UNIT_LAYER = 4 };
+enum { UNIT_GBUF = 0, UNIT_LAYER = 4, UNIT_PBR = UNIT_LAYER + MAP_LAYERS };
 
 typedef struct map_prog {
     GLuint id;
     GLint u_v3, u_veye, u_nmat, u_proj, u_ortho, u_w, u_h, u_farp, u_range, u_inv_range, u_empty, u_quant,
         u_light_range, u_texel, u_bias, u_ambient, u_oc, u_dc;
+    GLint u_lpos, u_ldir, u_cam_ortho, u_cam_back;     /* VAR_BRDF */
 } map_prog;
 
 /* Map programs are compiled per variant (on first use): cube or single,
  * nearest or PCF of a radius, with or without the incident layer; the
  * constants let the compiler unroll the taps and drop the other paths. */
-enum { VAR_CUBE = 1, VAR_NEAREST = 2, VAR_INC = 4, VARIANTS = 8 };
+enum { VAR_CUBE = 1, VAR_NEAREST = 2, VAR_INC = 4, VAR_BRDF = 8, VARIANTS = 16 };
 
 struct shade_gpu {
     GLuint base_prog;
@@ -95,6 +97,39 @@ static const char *fs_src =
     "uniform vec3 u_bias;           // constant, slope, absolute\n"
     "uniform vec3 u_ambient;\n"
     "uniform vec3 u_oc[3], u_dc[3]; // texel ray: o = oc0 + x oc1 + y oc2, d = dc0 + ...\n"
+    "#if BRDF\n"
+    "// glTF maps: the camera's material (apply.c's targets 4, 5: normal-mapped\n"
+    "// shading normal, metallic | roughness, occlusion) and elm_brdf_gltf\n"
+    "uniform sampler2D u_gpbr0, u_gpbr1;\n"
+    "uniform vec3 u_lpos;           // the light relative to the camera's eye (world axes)\n"
+    "uniform vec3 u_ldir;           // towards the light (orthographic maps)\n"
+    "uniform int u_cam_ortho;\n"
+    "uniform vec3 u_cam_back;       // V of an orthographic camera\n"
+    "const float PI = 3.14159265358979;\n"
+    "// returns false where elm_brdf_gltf returns 0\n"
+    "bool brdf_gltf(vec3 n, vec3 v, vec3 l, vec3 c, float metal, float rough, out vec3 fd, out vec3 fs) {\n"
+    "    fd = vec3(0.0); fs = vec3(0.0);\n"
+    "    float nl = dot(n, l);\n"
+    "    if (!(nl > 0.0)) return false;\n"
+    "    float nv = clamp(dot(n, v), 0.0, 1.0);\n"
+    "    nl = min(nl, 1.0);\n"
+    "    vec3 h = l + v;\n"
+    "    float hl = length(h);\n"
+    "    if (!(hl > 0.0)) return false;\n"
+    "    h /= hl;\n"
+    "    float nh = clamp(dot(n, h), 0.0, 1.0), vh = min(abs(dot(v, h)), 1.0);\n"
+    "    metal = clamp(metal, 0.0, 1.0); rough = clamp(rough, 0.0, 1.0);\n"
+    "    float a = max(rough * rough, 0.001), a2 = a * a;\n"
+    "    float gv = nl * sqrt(nv * nv * (1.0 - a2) + a2), gl = nv * sqrt(nl * nl * (1.0 - a2) + a2);\n"
+    "    float vis = gv + gl > 0.0 ? 0.5 / (gv + gl) : 0.0;\n"
+    "    float t = nh * nh * (a2 - 1.0) + 1.0;\n"
+    "    float spec = vis * (a2 / (PI * t * t));\n"
+    "    float w = 1.0 - vh, w5 = w * w * w * w * w, f_diel = 0.04 + 0.96 * w5;\n"
+    "    fd = (1.0 - metal) * (1.0 - f_diel) * c / PI;\n"
+    "    fs = (1.0 - metal) * f_diel * spec + metal * spec * (c + (1.0 - c) * w5);\n"
+    "    return true;\n"
+    "}\n"
+    "#endif\n"
     "const vec3 CA[6] = vec3[6](vec3(1, 0, 0), vec3(-1, 0, 0), vec3(0, 1, 0), vec3(0, -1, 0), vec3(0, 0, 1),\n"
     "                           vec3(0, 0, -1));\n"
     "const vec3 CS[6] = vec3[6](vec3(0, 0, -1), vec3(0, 0, 1), vec3(1, 0, 0), vec3(1, 0, 0), vec3(1, 0, 0),\n"
@@ -274,15 +309,35 @@ static const char *fs_src =
     "    bool have_n = dot(nw, nw) > 0.25;\n"
     "    if (have_n && dot(nw, pos.xyz) > 0.0) nw = -nw;\n"
     "    bool have_s = have_n && dot(sw, sw) > 0.25;\n"
-    "    if (have_s && dot(sw, nw) < 0.0) sw = -sw;\n"
+    "    bool flip_s = have_s && dot(sw, nw) < 0.0;\n"
+    "    if (flip_s) sw = -sw;\n"
     "    vec3 pl = u_v3 * pos.xyz + u_veye;\n"
     "    vec3 nl = u_nmat * nw, sl = have_s ? u_nmat * sw : nl;\n"
     "    Hit h = lookup(pl, have_n, nl, sl, dot(nl, pl));\n"
     "    vec3 contrib = h.rgb;\n"
+    "#if BRDF\n"
+    "    if (USE_INC != 0 && h.has_ndl) {\n"
+    "        vec4 m0 = texelFetch(u_gpbr0, p, 0), m1 = texelFetch(u_gpbr1, p, 0);\n"
+    "        vec3 nm = flip_s ? -m0.xyz : m0.xyz;\n"
+    "        if (!(have_s && dot(nm, nm) > 0.25)) nm = have_s ? sw : nw;\n"
+    "        nm = normalize(nm);\n"
+    "        vec3 v = u_cam_ortho != 0 ? u_cam_back : -pos.xyz;\n"
+    "        vec3 l = u_ortho != 0 ? u_ldir : u_lpos - pos.xyz;\n"
+    "        float fall = u_ortho != 0 ? 1.0 : range_attenuation(length(pl), u_light_range);\n"
+    "        vec3 fd, fs;\n"
+    "        contrib = alb.rgb * u_ambient * (m1.y * h.seen);\n"
+    "        if (dot(v, v) > 0.0 && dot(l, l) > 0.0 &&\n"
+    "            brdf_gltf(nm, normalize(v), normalize(l), alb.rgb, m0.w, m1.x, fd, fs)) {\n"
+    "            float ndl = dot(nm, normalize(l));\n"
+    "            contrib += PI * (fd + fs) * (ndl * fall) * h.inc;\n"
+    "        }\n"
+    "    }\n"
+    "#else\n"
     "    if (USE_INC != 0 && h.has_ndl) {\n"
     "        float fall = u_ortho != 0 ? 1.0 : range_attenuation(length(pl), u_light_range);\n"
     "        contrib = alb.rgb * (h.ndl * fall) * h.inc + alb.rgb * u_ambient * h.seen;\n"
     "    }\n"
+    "#endif\n"
     "    o_color = vec4(contrib, 0.0);\n"
     "    o_mask = mask_value(h);\n"
     "}\n"
@@ -294,6 +349,8 @@ static void set_units(GLuint prog, int with_layers)
     elm_gl.UseProgram(prog);
     for (int i = 0; i < 4; i++)
         elm_gl.Uniform1i(elm_gl.GetUniformLocation(prog, gnames[i]), UNIT_GBUF + i);
+    elm_gl.Uniform1i(elm_gl.GetUniformLocation(prog, "u_gpbr0"), UNIT_PBR);      /* -1 without BRDF: ignored */
+    elm_gl.Uniform1i(elm_gl.GetUniformLocation(prog, "u_gpbr1"), UNIT_PBR + 1);
     if (with_layers) {
         elm_gl.Uniform1i(elm_gl.GetUniformLocation(prog, "u_map"), UNIT_LAYER + LAYER_MAIN);
         elm_gl.Uniform1i(elm_gl.GetUniformLocation(prog, "u_inc"), UNIT_LAYER + LAYER_INCIDENT);
@@ -325,9 +382,10 @@ static const map_prog *map_program(shade_gpu *s, int variant, int radius, const 
     map_prog *m = &s->map[variant][variant & VAR_NEAREST ? 0 : radius];
     if (m->id)
         return m;
-    char defines[160];
+    char defines[192];
     snprintf(defines, sizeof defines, "#define BASE_PASS 0\n#define CUBE %d\n#define NEAREST %d\n#define USE_INC %d\n"
-             "#define RADIUS %d\n", !!(variant & VAR_CUBE), !!(variant & VAR_NEAREST), !!(variant & VAR_INC), radius);
+             "#define RADIUS %d\n#define BRDF %d\n", !!(variant & VAR_CUBE), !!(variant & VAR_NEAREST),
+             !!(variant & VAR_INC), radius, !!(variant & VAR_BRDF));
     m->id = elm_gl_program(log, "final-pass shading", defines, vs_src, fs_src);
     if (!m->id)
         return NULL;
@@ -336,6 +394,7 @@ static const map_prog *map_program(shade_gpu *s, int variant, int radius, const 
     LOC(u_v3); LOC(u_veye); LOC(u_nmat); LOC(u_proj); LOC(u_ortho); LOC(u_w); LOC(u_h); LOC(u_farp);
     LOC(u_range); LOC(u_inv_range); LOC(u_empty); LOC(u_quant); LOC(u_light_range); LOC(u_texel); LOC(u_bias);
     LOC(u_ambient); LOC(u_oc); LOC(u_dc);
+    LOC(u_lpos); LOC(u_ldir); LOC(u_cam_ortho); LOC(u_cam_back);
 #undef LOC
     return m;
 }
@@ -439,8 +498,6 @@ const char *elm_shade_gpu_unsupported(const map_ref *r, int max_texture)
         return "its projection has no affine texel-ray form";
     if (r->spec)
         return "it has a specular layer (a paper-blinn-phong map), which only the exact path adds";
-    if (r->brdf)
-        return "it is a glTF metallic-roughness map, whose BRDF only the exact path evaluates from the camera";
     int64_t rows = r->cube ? 6 * (int64_t)r->w : r->h;
     if (r->w > max_texture || rows > max_texture)
         return "it is larger than the largest OpenGL texture";
@@ -517,6 +574,16 @@ static void set_map_uniforms(const map_prog *m, const map_ref *r, const GLuint *
     elm_gl.Uniform3fv(m->u_ambient, 1, amb);
     elm_gl.Uniform3fv(m->u_oc, 3, oc);
     elm_gl.Uniform3fv(m->u_dc, 3, dc);
+    if (m->u_lpos >= 0) {
+        const float lpos[3] = { (float)(r->light_pos[0] - in->eye[0]), (float)(r->light_pos[1] - in->eye[1]),
+                                (float)(r->light_pos[2] - in->eye[2]) };
+        const float ldir[3] = { (float)r->light_dir[0], (float)r->light_dir[1], (float)r->light_dir[2] };
+        const float back[3] = { (float)in->cam_back[0], (float)in->cam_back[1], (float)in->cam_back[2] };
+        elm_gl.Uniform3fv(m->u_lpos, 1, lpos);
+        elm_gl.Uniform3fv(m->u_ldir, 1, ldir);
+        elm_gl.Uniform1i(m->u_cam_ortho, in->cam_ortho);
+        elm_gl.Uniform3fv(m->u_cam_back, 1, back);
+    }
     for (int k = 0; k < MAP_LAYERS; k++) {
         elm_gl.ActiveTexture(GL_TEXTURE0 + UNIT_LAYER + (GLenum)k);
         elm_gl.BindTexture(GL_TEXTURE_2D, tex[k]);
@@ -554,6 +621,10 @@ elm_status elm_shade_gpu_tile(shade_gpu *s, const map_ref *refs, const GLuint *t
         elm_gl.ActiveTexture(GL_TEXTURE0 + UNIT_GBUF + (GLenum)i);
         elm_gl.BindTexture(GL_TEXTURE_2D, in->gbuf[i]);
     }
+    for (int i = 0; i < 2 && in->pbr; i++) {
+        elm_gl.ActiveTexture(GL_TEXTURE0 + UNIT_PBR + (GLenum)i);
+        elm_gl.BindTexture(GL_TEXTURE_2D, in->gbuf[4 + i]);
+    }
     elm_gl.BindVertexArray(s->vao);
     const elm_apply_desc *d = in->desc;
     elm_gl.UseProgram(s->base_prog);
@@ -562,8 +633,9 @@ elm_status elm_shade_gpu_tile(shade_gpu *s, const map_ref *refs, const GLuint *t
     elm_gl.DrawArrays(GL_TRIANGLES, 0, 3);
     for (uint32_t m = 0; m < map_count; m++) {
         const GLuint *mt = tex + (size_t)m * MAP_LAYERS;
-        int variant = (refs[m].cube ? VAR_CUBE : 0) | (in->cf.nearest ? VAR_NEAREST : 0) |
-                      (mt[LAYER_INCIDENT] && !d->no_incident ? VAR_INC : 0);
+        int use_inc = mt[LAYER_INCIDENT] && !d->no_incident;
+        int variant = (refs[m].cube ? VAR_CUBE : 0) | (in->cf.nearest ? VAR_NEAREST : 0) | (use_inc ? VAR_INC : 0) |
+                      (use_inc && refs[m].brdf && in->pbr ? VAR_BRDF : 0);
         const map_prog *mp = map_program(s, variant, in->cf.radius, log);
         if (!mp) {
             rc = ELM_ERR_GL;
@@ -597,7 +669,7 @@ elm_status elm_shade_gpu_tile(shade_gpu *s, const map_ref *refs, const GLuint *t
     elm_gl.Disable(GL_BLEND);
     elm_gl.BindVertexArray(0);
     elm_gl.UseProgram(0);
-    for (int i = 0; i < 4 + MAP_LAYERS; i++) {
+    for (int i = 0; i < UNIT_PBR + 2; i++) {
         elm_gl.ActiveTexture(GL_TEXTURE0 + (GLenum)i);
         elm_gl.BindTexture(GL_TEXTURE_2D, 0);
     }

@@ -120,6 +120,13 @@ for l in spot point; do
             awk -v v="${v:-1}" 'BEGIN { exit !(v + 0 <= 0.02) }'
     done
     echo "viewdep_brdf: relative RMSE outside the edge band against elm-ref --brdf gltf: $line"
+    # the GPU shading path evaluates the same BRDF in float: within 0.5 % of the exact path, the same masks
+    expect_rc 0 "$APPLY" -q --shade gpu --size 600x400 --masks "$T/$l-mgpu" -o "$T/$l-gpu.exr" "$P" "$T/$l-vd.exr"
+    g=$("$B/elm-compare" "$T/$l-apply.exr" "$T/$l-gpu.exr" "$T/$l-mvd/Key.png" "$T/$l-mgpu/Key.png" |
+        awk '/^rel_rmse / {print $2}')
+    echo "viewdep_brdf: $l: --shade gpu against the exact path: relative RMSE $g"
+    check "$l: --shade gpu within 0.5 % of the exact path ($g)" awk -v v="${g:-1}" 'BEGIN { exit !(v + 0 <= 0.005) }'
+    check "$l: --shade gpu: the exact path's masks" sh -c "'$B/elm-maskdiff' '$T/$l-mvd/Key.png' '$T/$l-mgpu/Key.png' | grep -q '^0 '"
 done
 
 summary viewdep_brdf
