@@ -278,7 +278,8 @@ static void describe_camera(const elm_map *m, char *out, size_t size)
 
 /* Refuses (EXIT_INPUT, after a message naming the map, its camera and the
  * apply's) a view-dependent map that no view is for, unless allowed. */
-static int check_map_cameras(const input_map *maps, int nmaps, const view_job *views, int nviews, int allow)
+static int check_map_cameras(const input_map *maps, int nmaps, const view_job *views, int nviews, int allow,
+                             int no_incident)
 {
     for (int i = 0; i < nmaps; i++) {
         const elm_map *m = maps[i].map;
@@ -290,9 +291,11 @@ static int check_map_cameras(const input_map *maps, int nmaps, const view_job *v
         char mc[256];
         describe_camera(m, mc, sizeof mc);
         if (allow) {
-            cli_warn("warning: %s: view-dependent map for camera %s applied from %s%s: its specular is that "
-                     "camera's (--allow-other-camera)", maps[i].path, mc, nviews > 1 ? "other cameras, e.g. " : "",
-                     views[0].name);
+            int own = m->camera.model == ELM_MODEL_GLTF && m->incident && !no_incident;
+            cli_warn("warning: %s: view-dependent map for camera %s applied from %s%s: %s (--allow-other-camera)",
+                     maps[i].path, mc, nviews > 1 ? "other cameras, e.g. " : "", views[0].name,
+                     own ? "the glTF BRDF is evaluated from its incident layer for this camera" :
+                           "its specular is that camera's");
             continue;
         }
         cli_error("%s: a view-dependent map for camera %s; this apply's camera%s \"%s\" at (%.6g, %.6g, %.6g)%s: "
@@ -758,7 +761,7 @@ int main(int argc, char **argv)
         }
     }
 
-    rc = check_map_cameras(maps, nmaps, views, nviews, allow_other_camera);
+    rc = check_map_cameras(maps, nmaps, views, nviews, allow_other_camera, no_incident);
     if (rc != EXIT_OK)
         goto done;
 
