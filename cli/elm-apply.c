@@ -273,7 +273,8 @@ static void describe_camera(const elm_map *m, char *out, size_t size)
 
 /* Refuses (EXIT_INPUT, after a message naming the map, its camera and the
  * apply's) a view-dependent map that no view is for, unless allowed. */
-static int check_map_cameras(const input_map *maps, int nmaps, const view_job *views, int nviews, int allow)
+static int check_map_cameras(const input_map *maps, int nmaps, const view_job *views, int nviews, int allow,
+                             int no_incident)
 {
     for (int i = 0; i < nmaps; i++) {
         const elm_map *m = maps[i].map;
@@ -285,9 +286,11 @@ static int check_map_cameras(const input_map *maps, int nmaps, const view_job *v
         char mc[256];
         describe_camera(m, mc, sizeof mc);
         if (allow) {
-            cli_warn("warning: %s: view-dependent map for camera %s applied from %s%s: its specular is that "
-                     "camera's (--allow-other-camera)", maps[i].path, mc, nviews > 1 ? "other cameras, e.g. " : "",
-                     views[0].name);
+            int own = m->camera.model == ELM_MODEL_GLTF && m->incident && !no_incident;
+            cli_warn("warning: %s: view-dependent map for camera %s applied from %s%s: %s (--allow-other-camera)",
+                     maps[i].path, mc, nviews > 1 ? "other cameras, e.g. " : "", views[0].name,
+                     own ? "the glTF BRDF is evaluated from its incident layer for this camera" :
+                           "its specular is that camera's");
             continue;
         }
         cli_error("%s: a view-dependent map for camera %s; this apply's camera%s \"%s\" at (%.6g, %.6g, %.6g)%s: "
@@ -528,7 +531,11 @@ int main(int argc, char **argv)
     gd.scene_index = scene_index;
     gd.log = log;
     gd.asset_root = asset_root;
-    gd.skip_textures = ELM_GLTF_SKIP_PBR;   /* the final pass samples base colour and emissive */
+    /* The final pass samples base colour and emissive; the glTF BRDF of
+     * camera-aware maps also metallicRoughness, normal and occlusion: a
+     * file scene is loaded again with them when such a map comes (below),
+     * a scene from standard input (read once) has them from the start. */
+    gd.skip_textures = strcmp(scene_path, "-") == 0 ? 0u : ELM_GLTF_SKIP_PBR;
     elm_limits user_limits = limits;    /* before defaults: what --limit set */
     elm_limits_resolve(&limits);
     gd.limits = limits;
@@ -677,6 +684,42 @@ int main(int argc, char **argv)
     t_maps = cli_now() - t_maps;
     cli_info("read %d map%s: %.3f s", nmaps, nmaps == 1 ? "" : "s", t_maps);
 
+    /* glTF maps with the incident layer: the camera evaluates the BRDF
+     * with the scene's whole material, so its textures are loaded now */
+    int need_pbr = 0;
+    for (int i = 0; i < nmaps && !no_incident; i++)
+        need_pbr |= maps[i].map->camera.model == ELM_MODEL_GLTF && maps[i].map->incident != NULL;
+    if (need_pbr && gd.skip_textures) {
+        double t_reload = cli_now();
+        elm_gltf_desc gd2 = gd;
+        gd2.skip_textures = 0;
+        elm_scene *s2 = NULL;
+        elm_light_def *defs2 = NULL;
+        rc = cli_scene_load(&gd2, &s2);
+        if (rc != EXIT_OK)
+            goto done;
+        st = lights_file ? elm_lights_file_apply(lights_file, &limits, s2, &defs2, err, sizeof err) : ELM_OK;
+        if (st == ELM_OK)
+            st = elm_scene_validate(s2, err, sizeof err);
+        if (st == ELM_OK && strcmp(s2->digest, scene->digest) != 0) {
+            snprintf(err, sizeof err, "the file changed while it was read");
+            st = ELM_ERR_INVALID_SCENE;
+        }
+        if (st != ELM_OK) {
+            cli_error("%s: %s", scene_path, err[0] ? err : elm_status_string(st));
+            free(defs2);
+            elm_scene_destroy(s2);
+            rc = cli_exit_for(st);
+            goto done;
+        }
+        free(defs);
+        defs = defs2;
+        elm_scene_destroy(scene);
+        scene = s2;
+        cli_info("load: %.3f s more for the metallicRoughness, normal and occlusion textures (glTF maps: the camera "
+                 "evaluates the BRDF)", cli_now() - t_reload);
+    }
+
     /* ---- cameras ---- */
     views = calloc(scene->camera_count + 1, sizeof *views);
     if (!views) {
@@ -708,7 +751,7 @@ int main(int argc, char **argv)
         }
     }
 
-    rc = check_map_cameras(maps, nmaps, views, nviews, allow_other_camera);
+    rc = check_map_cameras(maps, nmaps, views, nviews, allow_other_camera, no_incident);
     if (rc != EXIT_OK)
         goto done;
 

@@ -300,7 +300,7 @@ int main(int argc, char **argv)
     elm_shading_model model = ELM_MODEL_GLTF;
     int have_specular = 0;
     cli_view *views = NULL;
-    int nviews = 0;
+    int nviews = 0, share_fits = 1;
     /* --plan: the options that shape the maps, as given, for every job */
     static const struct { int c; const char *name; } forward_names[] = {
         { O_LIGHTS, "--lights" }, { O_SCENE, "--scene" }, { O_SIZE, "--size" }, { O_BIAS, "--bias" },
@@ -809,6 +809,10 @@ int main(int argc, char **argv)
             uint64_t scene_need = elm_memory_scene(scene, 0);
             uint64_t need = scene_need + elm_memory_bake_map((uint32_t)r, faces, !j->params.no_incident);
             uint64_t least = scene_need + elm_memory_bake_map((uint32_t)r, faces, 0);
+            /* sharing a light's view-independent part between cameras keeps
+             * 76 bytes a texel more (elm_context_share_views) */
+            if (j->view && need + r * r * faces * 76u > user_memory)
+                share_fits = 0;
             if (need > user_memory && least <= user_memory) {
                 j->params.no_incident = 1;
                 cli_warn("light \"%s\": the map is written without its incident layer: with it the run needs "
@@ -937,6 +941,18 @@ int main(int argc, char **argv)
     }
     t_upload = cli_now() - t_upload;
     cli_info("upload: %.3f s", t_upload);
+    /* Several cameras: each light's view-independent part is rendered once
+     * (the jobs of a light are consecutive) and only the view pass per camera */
+    const char *share_env = getenv("ELM_SHARE_VIEWS");
+    if (ctx && nviews > 1 && !(share_env && strcmp(share_env, "0") == 0)) {
+        if (share_fits)
+            elm_context_share_views(ctx, 1);
+        else
+            cli_info("%d cameras: each light's view-independent part is rendered per camera (keeping it for the next "
+                     "camera would pass the memory budget)", nviews);
+    }
+    int nshared = 0;
+    uint64_t shared_tris = 0;
 
     /* Progress: each light weighs its texels, half render, half write (measured: about equal). */
     double total_texels = 0.0;
@@ -1022,6 +1038,13 @@ int main(int argc, char **argv)
                      "specular%s", j->light->name, model == ELM_MODEL_PAPER ? "the paper's Blinn-Phong" : "glTF BRDF",
                      j->view->name, j->view->position[0], j->view->position[1], j->view->position[2],
                      j->params.no_incident ? "" : ", incident");
+        if (j->view && bs.shared) {
+            nshared++;
+            shared_tris += map->triangles_drawn;
+            cli_info("light \"%s\", camera \"%s\": shadow channel, incident layer and light-space G-buffer shared "
+                     "from camera \"%s\" (geometry pass skipped: %llu triangles not drawn again); view pass only",
+                     j->light->name, j->view->name, bs.shared_from, (unsigned long long)map->triangles_drawn);
+        }
         if (!map->covered_texels)
             cli_warn("warning: light \"%s\" sees no geometry: its map is empty", j->light->name);
         if (j->def.format == ELM_FORMAT_EXR || j->def.format == ELM_FORMAT_DEFAULT) {
@@ -1048,8 +1071,9 @@ int main(int argc, char **argv)
     }
     cli_meter_end();
     if (nviews > 1)
-        cli_info("%d cameras: each light's map rendered in full per camera (its shadow channel, the same for every "
-                 "camera, is not shared)", nviews);
+        cli_info("%d cameras: %d of the maps shared their light's view-independent part (shadow channel, incident "
+                 "layer, light-space G-buffer) with the map before them; %llu triangle draws skipped", nviews, nshared,
+                 (unsigned long long)shared_tris);
     t_lights = cli_now() - t_lights;
     t_commit = cli_now();
     /* Everything baked: make the outputs (and the depfile) appear, all

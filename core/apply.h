@@ -10,7 +10,11 @@
 typedef struct map_ref {
     const float *px;
     const float *inc;           /* the incident layer (3 floats a texel), or NULL */
-    const float *spec;          /* the specular layer (view-dependent maps), or NULL */
+    const float *spec;          /* the specular layer (paper-blinn-phong maps), or NULL */
+    int brdf;                   /* a glTF metallic-roughness map with the incident
+                                   layer: the camera evaluates the BRDF itself */
+    double light_pos[3];        /* world: the light (the view's origin) */
+    double light_dir[3];        /* world, unit: towards the light (orthographic maps) */
     double ambient[3];          /* the bake's ambient factor (with inc) */
     double light_range;         /* the layer's range window, 0 = infinite */
     int cube, ortho;
@@ -50,7 +54,10 @@ typedef struct shade_tile_in {
     cfg cf;
     double eye[3];
     int x0, y0, w, h;           /* the tile in GL (bottom-up) pixels */
-    const GLuint *gbuf;         /* the G-buffer's 4 textures (see apply.c) */
+    const GLuint *gbuf;         /* the G-buffer's 4 textures (see apply.c), 6 with pbr */
+    int pbr;                    /* gbuf[4], gbuf[5]: the glTF material (map_ref.brdf) */
+    int cam_ortho;              /* an orthographic camera: V = cam_back */
+    double cam_back[3];
     float *out;                 /* desc's image, top row first */
     uint8_t *const *masks;      /* NULL or per map (each may be NULL) */
 } shade_tile_in;

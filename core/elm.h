@@ -461,11 +461,10 @@ typedef struct elm_map {
      * channel split as RGB = diffuse + specular, width*height*3 floats
      * each in the order of pixels, else NULL. diffuse: ambient * albedo *
      * occlusion + the BRDF's diffuse lobe; specular: its specular lobe for
-     * camera.position. With them the incident layer holds the diffuse
-     * lobe's weight too: incident = (1 - F)(1 - metallic) * colour *
-     * intensity * spot / pi (ELM_MODEL_GLTF; F Schlick's Fresnel at the
-     * texel's surface), so albedo * N.L * F(d) * incident is its diffuse
-     * term. */
+     * camera.position. The incident layer is the same as in a Lambert
+     * map (view- and material-independent): the final pass evaluates
+     * the whole glTF BRDF from it with the camera's own material
+     * (ELM_MODEL_GLTF), or adds the specular layer (ELM_MODEL_PAPER). */
     float *diffuse, *specular;
     elm_view_camera camera;     /* the bake's camera (zero: Lambert) */
     float ambient[3];           /* the bake's ambient factor (elm_bake_desc) */
@@ -481,6 +480,12 @@ void elm_map_destroy(elm_map *map);
 typedef struct elm_bake_stats {
     double upload, render, readback, encode;
     double setup;
+    /* camera-aware bakes with elm_context_share_views: 1 when the
+     * view-independent part (light-space G-buffer, shadow channel,
+     * incident layer) was that of the previous bake of the same light,
+     * rendered for the camera shared_from; only the view pass ran */
+    int shared;
+    char shared_from[ELM_CAMERA_NAME_MAX];
 } elm_bake_stats;
 
 /* The OpenGL back end of a context. ELM_GL_AUTO: $ELM_GL when set (osmesa,
@@ -514,6 +519,14 @@ void elm_context_destroy(elm_context *ctx);
  * (by pointer), so call this explicitly whenever a scene was freed and
  * another may have been allocated at the same address. */
 elm_status elm_context_upload(elm_context *ctx, const elm_scene *scene);
+/* Camera-aware bakes of one light for several cameras, one after the
+ * other: on (nonzero), the context keeps the view-independent part of the
+ * last camera-aware bake (its light-space G-buffer, shadow channel and
+ * incident layer; 76 bytes a texel, maps of at most 2^30 / 76 texels) and
+ * the next bake of the same scene, light and parameters for another
+ * camera runs only the view pass (elm_bake_stats.shared). The maps are
+ * byte-identical either way. Off (the default) releases it. */
+void elm_context_share_views(elm_context *ctx, int on);
 
 /* Bakes one light. The map is allocated here; free it with elm_map_destroy.
  * stats may be NULL. Interruption: if *cancel becomes nonzero (checked
@@ -605,7 +618,13 @@ elm_status elm_tangents_generate(elm_primitive *prim, uint32_t texcoord, uint32_
  *     + ambient * s), with albedo, Ns and d from the camera's G-buffer,
  *     incident weighted like RGB but over every passing texel that saw
  *     geometry (whatever its depth: the layer depends on the direction
- *     only), s the lit fraction when some texel contributed, else 0.
+ *     only), s the lit fraction when some texel contributed, else 0;
+ *     maps of ELM_MODEL_GLTF: instead pi * (f_d + f_s) * max(0, Nm.L) *
+ *     F(d) * incident + ambient * albedo * occlusion * s, f_d, f_s of
+ *     elm_brdf_gltf for the camera's eye, the G-buffer's material
+ *     (metallic, roughness, occlusion, the normal-mapped Nm) and the
+ *     light's direction (both paths; the GPU's in float);
+ *     ELM_MODEL_PAPER: + the specular layer, weighted like RGB.
  * Every map adds its contribution; on top of the base term and the
  * emissive term (emissive factor * sRGB-decoded emissiveTexture).
  * Background pixels (no geometry) are 0 in all four channels. */
