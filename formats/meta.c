@@ -168,6 +168,8 @@ elm_status elm_meta_build(const elm_map *map, const elm_write_desc *desc,
         int model = map->camera.model >= 0 && map->camera.model <= ELM_MODEL_PAPER ? (int)map->camera.model : 0;
         add_string(out, "elm:model", MODELS[model], 0);
         add_int(out, "elm:viewDependent", model != ELM_MODEL_LAMBERT, 0);
+        if (model == ELM_MODEL_GLTF)    /* elm(5): what the incident layer holds */
+            add_int(out, "elm:incidentRule", ELM_INCIDENT_RULE, 0);
         if (model != ELM_MODEL_LAMBERT) {
             if (!all_finite(map->camera.position, 3) || !all_finite(map->camera.view, 16) ||
                 !all_finite(map->camera.proj, 16)) {
@@ -508,6 +510,20 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
             (st = get_vector(path, keys, values, count, "elm:cameraProj", map->camera.proj, 16, err, err_size)))
             return st;
         copy_string(map->camera.name, sizeof map->camera.name, find(keys, values, count, "elm:cameraName"));
+    }
+    if (map->camera.model == ELM_MODEL_GLTF) {
+        /* glTF maps of elm-bake before rule 2 weighted their incident
+         * layer by the diffuse lobe, which elm-apply now applies itself */
+        int rule = 0;
+        if (find(keys, values, count, "elm:incidentRule") &&
+            (st = get_int(path, keys, values, count, "elm:incidentRule", &rule, err, err_size)))
+            return st;
+        if (rule != ELM_INCIDENT_RULE) {
+            snprintf(err, err_size, "%s: metadata elm:incidentRule: %d, this reader knows rule %d (a glTF map of an "
+                     "older elm-bake, whose incident layer carried the diffuse weight): bake it again", path, rule,
+                     ELM_INCIDENT_RULE);
+            return ELM_ERR_UNSUPPORTED;
+        }
     }
 
     copy_string(info->light_name, sizeof info->light_name,

@@ -76,6 +76,11 @@ elm_status elm_meta_build(const elm_map *map, const elm_write_desc *desc,
 int elm_meta_value_text(const elm_meta_entry *e, char *buf, size_t buf_size);
 
 /* What elm_meta_parse recovers besides the elm_map fields. */
+/* elm:incidentRule of glTF-model maps (elm(5)): 2 = the incident layer is
+ * the light arriving alone, as for Lambert maps; maps without the key (rule
+ * 1: it also carried the diffuse lobe's weight) are refused. */
+#define ELM_INCIDENT_RULE 2
+
 typedef struct elm_meta_info {
     int format_version;
     char light_name[256];

@@ -129,4 +129,13 @@ for l in spot point; do
     check "$l: --shade gpu: the exact path's masks" sh -c "'$B/elm-maskdiff' '$T/$l-mvd/Key.png' '$T/$l-mgpu/Key.png' | grep -q '^0 '"
 done
 
+# elm:incidentRule: the glTF maps record it; one without it (an older
+# elm-bake's, whose incident layer carried the diffuse weight) is refused
+# by the reader, naming the file and the key, and nothing is written
+check "glTF map records elm:incidentRule 2" sh -c "exrheader '$T/spot-vd.exr' | grep -q 'elm:incidentRule (type int): 2'"
+expect_rc 0 oiiotool "$T/spot-vd.exr" --eraseattrib elm:incidentRule -o "$T/old-rule.exr"
+expect_rc 3 "$APPLY" -q --size 60x40 -o "$T/old-rule-out.exr" "$T/spot.gltf" "$T/old-rule.exr"
+expect_err "$T/old-rule.exr: metadata elm:incidentRule: 0, this reader knows rule 2"
+check "old-rule map: nothing written" test ! -e "$T/old-rule-out.exr"
+
 summary viewdep_brdf
