@@ -325,6 +325,8 @@ static const struct {
     { "specular.", offsetof(elm_map, specular) },
 };
 #define KEY_WORDS (4 + 3 * LAYER_COUNT)
+_Static_assert(LAYER_COUNT == sizeof ((elm_exr_image *)0)->layer / sizeof(const float *),
+               "elm_exr_image.layer follows LAYERS");
 
 static float **layer_slot(elm_map *m, int l)
 {
@@ -344,8 +346,7 @@ typedef struct chunk_out {
 
 typedef struct encode_job {
     exr_const_context_t ctx;
-    const elm_map *map;
-    int half;               /* RGB as HALF */
+    const elm_exr_image *img;
     int lines_per_chunk;
     int chunk_count;
     const exr_chunk_info_t *cinfo;
@@ -475,8 +476,8 @@ static void *encode_worker(void *arg)
 {
     encode_job *job = arg;
     tls_state = job->state;
-    const elm_map *map = job->map;
-    const size_t w = map->width;
+    const elm_exr_image *img = job->img;
+    const size_t w = img->width;
     exr_encode_pipeline_t pipe;
     memset(&pipe, 0, sizeof pipe);
     int started = 0;
@@ -486,9 +487,9 @@ static void *encode_worker(void *arg)
     size_t sc = 3, slot[LAYER_COUNT];
     for (int l = 0; l < LAYER_COUNT; l++) {
         slot[l] = sc;
-        sc += layer_plane(map, l) ? 3 : 0;
+        sc += img->layer[l] ? 3 : 0;
     }
-    if (job->half) {
+    if (img->half) {
         staging = malloc(w * (size_t)job->lines_per_chunk * sc * sizeof(uint16_t));
         if (!staging) {
             job_fail(job, EXR_ERR_OUT_OF_MEMORY);
@@ -502,10 +503,10 @@ static void *encode_worker(void *arg)
         if (i >= job->chunk_count)
             break;
         const exr_chunk_info_t *ci = &job->cinfo[i];
-        const float *rows = map->pixels + (size_t)ci->start_y * w * 4;
+        const float *rows = img->pixels + (size_t)ci->start_y * w * 4;
         const float *lrows[LAYER_COUNT];
         for (int l = 0; l < LAYER_COUNT; l++)
-            lrows[l] = layer_plane(map, l) ? layer_plane(map, l) + (size_t)ci->start_y * w * 3 : NULL;
+            lrows[l] = img->layer[l] ? img->layer[l] + (size_t)ci->start_y * w * 3 : NULL;
         uint32_t key[KEY_WORDS];
         int uniform = chunk_uniform(rows, lrows, w * (size_t)ci->height, key);
         job->out[i].start_y = ci->start_y;
@@ -517,7 +518,7 @@ static void *encode_worker(void *arg)
             job_fail(job, rv);
             break;
         }
-        if (job->half) {
+        if (img->half) {
             size_t n = w * (size_t)ci->height;
             for (size_t k = 0; k < n; k++)
                 for (int c = 0; c < 3; c++) {
@@ -535,7 +536,7 @@ static void *encode_worker(void *arg)
                 job_fail(job, EXR_ERR_INVALID_ARGUMENT);
                 goto done;
             }
-            if (comp != 3 && job->half) {
+            if (comp != 3 && img->half) {
                 ch->encode_from_ptr = (const uint8_t *)(staging + (l >= 0 ? slot[l] + (size_t)lc : (size_t)comp));
                 ch->user_data_type = EXR_PIXEL_HALF;
                 ch->user_bytes_per_element = 2;
@@ -664,12 +665,10 @@ static elm_status io_or(exr_state *s, exr_result_t rv, const char *what, char *e
     return rv == EXR_ERR_OUT_OF_MEMORY ? ELM_ERR_OUT_OF_MEMORY : ELM_ERR_IO;
 }
 
-/* Encodes map through s's sink. */
-static elm_status exr_encode(exr_state *s, const elm_map *map, const elm_write_desc *desc,
-                             const elm_meta *meta, char *err, size_t err_size)
+/* Encodes img through s's sink. */
+static elm_status exr_encode(exr_state *s, const elm_exr_image *img, char *err, size_t err_size)
 {
-    int comp = desc->compression ? desc->compression - 1
-                                 : elm_exr_default_compression(desc->format);
+    const int comp = img->compression;
     switch (comp) {
     case EXR_COMPRESSION_NONE:
     case EXR_COMPRESSION_RLE:
@@ -684,12 +683,12 @@ static elm_status exr_encode(exr_state *s, const elm_map *map, const elm_write_d
                  compression_name(comp), comp);
         return ELM_ERR_UNSUPPORTED;
     }
-    if (map->width > INT_MAX / 16 || map->height > INT_MAX) {
-        snprintf(err, err_size, "EXR: image %ux%u is too large", (unsigned)map->width,
-                 (unsigned)map->height);
+    if (img->width > INT_MAX / 16 || img->height > INT_MAX) {
+        snprintf(err, err_size, "EXR: image %ux%u is too large", (unsigned)img->width,
+                 (unsigned)img->height);
         return ELM_ERR_LIMIT;
     }
-    int half = desc->format != ELM_FORMAT_EXR_FLOAT;
+    const int half = img->half;
 
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
     init.error_handler_fn = on_exr_error;
@@ -714,8 +713,8 @@ static elm_status exr_encode(exr_state *s, const elm_map *map, const elm_write_d
     }
     int part = 0;
     if ((rv = exr_add_part(ctx, NULL, EXR_STORAGE_SCANLINE, &part)) != EXR_ERR_SUCCESS ||
-        (rv = exr_initialize_required_attr_simple(ctx, part, (int32_t)map->width,
-                                                  (int32_t)map->height,
+        (rv = exr_initialize_required_attr_simple(ctx, part, (int32_t)img->width,
+                                                  (int32_t)img->height,
                                                   (exr_compression_t)comp)) != EXR_ERR_SUCCESS) {
         st = io_or(s, rv, "cannot define the image", err, err_size);
         goto out;
@@ -734,7 +733,7 @@ static elm_status exr_encode(exr_state *s, const elm_map *map, const elm_write_d
             }
         }
         for (int c = 0; c < 3 * LAYER_COUNT; c++) {
-            if (!layer_plane(map, c / 3))
+            if (!img->layer[c / 3])
                 continue;
             char lname[32];
             snprintf(lname, sizeof lname, "%s%c", LAYERS[c / 3].prefix, "RGB"[c % 3]);
@@ -753,7 +752,7 @@ static elm_status exr_encode(exr_state *s, const elm_map *map, const elm_write_d
             goto out;
         }
     }
-    if ((st = set_attributes(ctx, meta, s, err, err_size)) != ELM_OK)
+    if (img->meta && (st = set_attributes(ctx, img->meta, s, err, err_size)) != ELM_OK)
         goto out;
     if ((rv = exr_write_header(ctx)) != EXR_ERR_SUCCESS) {
         st = io_or(s, rv, "cannot write the header", err, err_size);
@@ -786,8 +785,7 @@ static elm_status exr_encode(exr_state *s, const elm_map *map, const elm_write_d
         encode_job job;
         memset(&job, 0, sizeof job);
         job.ctx = ctx;
-        job.map = map;
-        job.half = half;
+        job.img = img;
         job.lines_per_chunk = lpc;
         job.chunk_count = chunk_count;
         job.cinfo = cinfo;
@@ -796,11 +794,11 @@ static elm_status exr_encode(exr_state *s, const elm_map *map, const elm_write_d
         atomic_init(&job.failed, 0);
         atomic_init(&job.done, 0);
         job.caller = pthread_self();
-        job.progress = desc->progress;
+        job.progress = img->progress;
         job.state = s;
         job.rv = EXR_ERR_SUCCESS;
 
-        int threads = desc->threads > 0 ? desc->threads : 1;
+        int threads = img->threads > 0 ? img->threads : 1;
         if (threads > 256)
             threads = 256;
         if (threads > chunk_count)
@@ -852,14 +850,32 @@ out:
     return st;
 }
 
-elm_status elm_exr_write_mem(const elm_map *map, const elm_write_desc *desc,
-                             const elm_meta *meta, void **out_data, size_t *out_size,
-                             char *err, size_t err_size)
+/* The EXR image of an ELM: its RGBA and layers, RGB as HALF ("exr") or
+ * FLOAT ("exr-float"), the metadata as attributes. */
+static elm_exr_image map_image(const elm_map *map, const elm_write_desc *desc, const elm_meta *meta)
+{
+    elm_exr_image img = {
+        .width = map->width,
+        .height = map->height,
+        .pixels = map->pixels,
+        .half = desc->format != ELM_FORMAT_EXR_FLOAT,
+        .compression = desc->compression ? desc->compression - 1 : elm_exr_default_compression(desc->format),
+        .threads = desc->threads,
+        .progress = desc->progress,
+        .meta = meta,
+    };
+    for (int l = 0; l < LAYER_COUNT; l++)
+        img.layer[l] = layer_plane(map, l);
+    return img;
+}
+
+static elm_status image_write_mem(const elm_exr_image *img, void **out_data, size_t *out_size,
+                                  char *err, size_t err_size)
 {
     exr_state s;
     state_init(&s);
     s.mem = 1;
-    elm_status st = exr_encode(&s, map, desc, meta, err, err_size);
+    elm_status st = exr_encode(&s, img, err, err_size);
     state_fini(&s);
     if (st != ELM_OK) {
         free(s.buf);
@@ -872,8 +888,15 @@ elm_status elm_exr_write_mem(const elm_map *map, const elm_write_desc *desc,
     return ELM_OK;
 }
 
-elm_status elm_exr_write_fd(int fd, const elm_map *map, const elm_write_desc *desc,
-                            const elm_meta *meta, char *err, size_t err_size)
+elm_status elm_exr_write_mem(const elm_map *map, const elm_write_desc *desc,
+                             const elm_meta *meta, void **out_data, size_t *out_size,
+                             char *err, size_t err_size)
+{
+    elm_exr_image img = map_image(map, desc, meta);
+    return image_write_mem(&img, out_data, out_size, err, err_size);
+}
+
+elm_status elm_exr_write_image(int fd, const elm_exr_image *img, char *err, size_t err_size)
 {
     struct stat sb;
     int flags = fcntl(fd, F_GETFL);
@@ -887,7 +910,7 @@ elm_status elm_exr_write_fd(int fd, const elm_map *map, const elm_write_desc *de
          * seeks back to write the chunk table, so encode in memory. */
         void *data;
         size_t size;
-        elm_status st = elm_exr_write_mem(map, desc, meta, &data, &size, err, err_size);
+        elm_status st = image_write_mem(img, &data, &size, err, err_size);
         if (st != ELM_OK)
             return st;
         int e = elm_write_all(fd, data, size);
@@ -902,7 +925,7 @@ elm_status elm_exr_write_fd(int fd, const elm_map *map, const elm_write_desc *de
     state_init(&s);
     s.fd = fd;
     s.base = (int64_t)base;
-    elm_status st = exr_encode(&s, map, desc, meta, err, err_size);
+    elm_status st = exr_encode(&s, img, err, err_size);
     if (st == ELM_OK) {
         /* Leave the offset after the file, as sequential writes would
          * (s.size: the largest end offset written). */
@@ -910,6 +933,13 @@ elm_status elm_exr_write_fd(int fd, const elm_map *map, const elm_write_desc *de
     }
     state_fini(&s);
     return st;
+}
+
+elm_status elm_exr_write_fd(int fd, const elm_map *map, const elm_write_desc *desc,
+                            const elm_meta *meta, char *err, size_t err_size)
+{
+    elm_exr_image img = map_image(map, desc, meta);
+    return elm_exr_write_image(fd, &img, err, err_size);
 }
 
 /* ------------------------------------------------------------ reading */

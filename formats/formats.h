@@ -286,7 +286,8 @@ void elm_atomic_use_tmpfile(int on);
 int elm_atomic_is_anonymous(const elm_atomic *a);
 
 /* ------------------------------------------------------------ camera images */
-/* elm-apply's outputs (frame.c). Neither needs OpenImageIO. */
+/* elm-apply's outputs (frame.c), through the writers of ELM maps (exr.c,
+ * png.c). Neither needs OpenImageIO. */
 typedef enum elm_frame_format {
     ELM_FRAME_DEFAULT = 0,     /* EXR */
     ELM_FRAME_EXR = 1,         /* R, G, B, A FLOAT, linear, ZIP; A = coverage */
@@ -308,13 +309,14 @@ typedef struct elm_frame_desc {
     int threads;               /* EXR chunk compression threads; 0 = 1 */
 } elm_frame_desc;
 
-/* Writes a camera image to an open descriptor (any kind: the EXR is
- * encoded in memory first). No time stamps: the bytes are a function of
+/* Writes a camera image to an open descriptor (any kind: an EXR goes to a
+ * regular file in place, elsewhere through memory). No time stamps: the bytes are a function of
  * desc, whatever the thread count. */
 elm_status elm_frame_write_fd(int fd, const elm_frame_desc *desc, char *err, size_t err_size);
 
 /* Writes an 8-bit grayscale PNG (top row first), with optional tEXt
- * key/value pairs (iTXt when a value is not ASCII). */
+ * key/value pairs, the text as given (UTF-8), through the writer of ELM
+ * PNGs (the chunks elm(5) lists, without the sRGB ones). */
 elm_status elm_gray_png_write_fd(int fd, const uint8_t *pixels, uint32_t width, uint32_t height,
                                  const char *const *keys, const char *const *values,
                                  size_t text_count, char *err, size_t err_size);

@@ -111,6 +111,27 @@ elm_status elm_exr_write_fd(int fd, const elm_map *map, const elm_write_desc *de
  * *out_layers: the ELM_LAYER_* bits of the layers it has. */
 elm_status elm_exr_peek(int fd, uint64_t file_size, elm_out_format *out_format, char *digest, size_t digest_size,
                         char *software, size_t software_size, int *out_layers);
+/* The one EXR writer (exr.c), for ELM maps and camera images alike: one
+ * scanline part, R G B (HALF when half, else FLOAT) and A FLOAT, then each
+ * layer present as PREFIX.R/G/B ("incident.", "diffuse.", "specular."),
+ * perceptually logarithmic RGB; the entries of meta (not ELM_META_PNG_ONLY)
+ * as typed attributes. Chunks are compressed on threads (0 or 1: the
+ * calling thread alone); the bytes never depend on the thread count. */
+typedef struct elm_exr_image {
+    uint32_t width, height;
+    const float *pixels;        /* RGBA, 4 floats a texel, top row first */
+    const float *layer[3];      /* incident, diffuse, specular: 3 floats a texel, or NULL */
+    int half;                   /* RGB as HALF */
+    int compression;            /* exr_compression_t: NONE, RLE, ZIPS, ZIP or PIZ */
+    int threads;
+    elm_progress progress;      /* chunks compressed, on the calling thread */
+    const elm_meta *meta;       /* or NULL */
+} elm_exr_image;
+
+/* Writes img to fd: a regular file (pwrite from its current offset) or
+ * anything else (encoded into memory, then written in order). */
+elm_status elm_exr_write_image(int fd, const elm_exr_image *img, char *err, size_t err_size);
+
 /* Encodes an EXR into a malloc'ed buffer. */
 elm_status elm_exr_write_mem(const elm_map *map, const elm_write_desc *desc,
                              const elm_meta *meta, void **out_data, size_t *out_size,
@@ -127,6 +148,33 @@ int elm_exr_default_compression(elm_out_format format);
 
 elm_status elm_png_write_fd(int fd, const elm_map *map, const elm_write_desc *desc,
                             char *err, size_t err_size);
+
+/* ---- the one PNG writer (png.c): ELM maps, camera images and masks ---- */
+
+/* Fills row y (top row first) of an elm_png_image: width * channels
+ * samples of bits/8 bytes each, 16-bit samples big-endian (PNG order). */
+typedef void (*elm_png_row_fn)(void *user, uint32_t y, uint8_t *row);
+
+typedef struct elm_png_image {
+    uint32_t width, height;
+    int bits;                   /* 8 or 16 */
+    int channels;               /* 1 gray, 3 RGB, 4 RGBA (unassociated alpha) */
+    int srgb;                   /* 1: gAMA, sRGB and cHRM chunks, text oiio:ColorSpace sRGB */
+    elm_png_row_fn get_row;
+    void *user;
+    const char *const *keys;    /* text_count tEXt chunks, in order, the bytes as given (UTF-8) */
+    const char *const *values;
+    size_t text_count;
+} elm_png_image;
+
+/* round(oetf(x) * maxv), x clamped to [0, 1], NaN -> 0: an sRGB sample. */
+uint32_t elm_srgb_quantise(double x, uint32_t maxv);
+/* Stores sample i of a row: one byte (bits 8) or two, big-endian (16). */
+void elm_png_put_sample(uint8_t *row, size_t i, int bits, uint32_t q);
+
+/* Writes img to fd, in order (any descriptor). The bytes are a function of
+ * the pixels and the text: zlib level, filters and chunk layout fixed. */
+elm_status elm_png_write_image(int fd, const elm_png_image *img, char *err, size_t err_size);
 /* Reads the PNG at fd/path (a regular file of file_size bytes): its IHDR
  * is checked against limits and its chunk structure (lengths, CRCs) before
  * anything decodes a pixel. */

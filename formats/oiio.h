@@ -4,8 +4,9 @@
  * Linking OpenImageIO pulls in ~260 shared libraries and costs 0.4-0.9 s at
  * start-up (../shared/notes/dependencies.md). A bake of an untextured scene
  * to EXR needs none of it, so the C++ shim (oiio_*.cpp) is built as its own
- * shared object, elm-oiio.so, and dlopen'ed by elm_oiio() the first time an
- * image is decoded or a PNG is written or read.
+ * shared object, elm-oiio.so, and dlopen'ed by elm_oiio() the first time a
+ * PNG map is read (PNGs are written by png.c, textures decoded by
+ * imgdec.c; its decode stays for tests/unit/test_imgdec.c's comparison).
  *
  * Every function of the shim is extern "C", catches every exception and
  * returns an elm_status (as int) with a message in err.
@@ -25,13 +26,6 @@ extern "C" {
     X(int, decode, (const void *data, size_t size, uint32_t max_dim,               \
                     uint64_t max_bytes, uint32_t *out_w, uint32_t *out_h,          \
                     uint8_t **out_pixels, char *err, size_t err_size))             \
-    /* Encode a PNG (8 or 16 bit, RGBA, unassociated alpha) into memory,       */  \
-    /* pixels: 4 uint16 per texel (bits=16) or 4 uint8 (bits=8), top row first.*/  \
-    /* text: key/value pairs as tEXt chunks. *out_data is malloc'ed.           */  \
-    X(int, png_encode, (const void *pixels, uint32_t w, uint32_t h, int bits,      \
-                        const char *const *keys, const char *const *values,        \
-                        size_t text_count, void **out_data, size_t *out_size,      \
-                        char *err, size_t err_size))                               \
     /* Read a PNG file: 4 uint16 per texel (always widened to 16 bit), top row */  \
     /* first, and its text chunks; bounded by max_dim. out_* malloc'ed; keys   */  \
     /* and values are one malloc'ed block each: "k1\0k2\0...", count in n.     */  \

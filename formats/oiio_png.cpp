@@ -1,12 +1,11 @@
 // oiio_png.cpp - the PNG half of the OpenImageIO shim (elm-oiio.so):
-// encode an RGBA PNG into memory and read one back, for formats/png.c.
+// read an ELM PNG, for formats/png.c (which writes them itself, with
+// libpng).
 //
 // Alpha is the ELM's depth, never a coverage: "oiio:UnassociatedAlpha" = 1
-// is set on write and on read, so OIIO neither un-premultiplies RGB on
-// write nor premultiplies it on read. The PNG reader and writer are named
-// explicitly ("png"), never chosen from a file name. zlib level and filter
-// are fixed so the bytes are a function of the pixels and text only.
-// Every exception is caught: nothing escapes into C.
+// is set on read, so OIIO does not premultiply RGB. The PNG reader is
+// named explicitly ("png"), never chosen from a file name. Every
+// exception is caught: nothing escapes into C.
 #include <climits>
 #include <cstdint>
 #include <cstdio>
@@ -21,15 +20,6 @@
 #include <OpenImageIO/imageio.h>
 
 #include "oiio.h"
-
-// zlib level of the PNG encoder, fixed (never a library default). Measured
-// on a rendered-looking 2048^2 map (2 cores): level 6 (libpng's default)
-// PNG16 2.4 s / 12.7 MiB, PNG8 0.83 s / 1.65 MiB; level 4 PNG16 1.05 s /
-// 13.1 MiB, PNG8 0.41 s / 1.85 MiB; level 1 0.78 s / 14.0 MiB. Level 4 is
-// the knee.
-#ifndef ELM_PNG_ZLIB_LEVEL
-#define ELM_PNG_ZLIB_LEVEL 4
-#endif
 
 namespace {
 
@@ -48,93 +38,6 @@ std::string oiio_error(const std::string &what, const std::string &detail)
 }
 
 }  // namespace
-
-extern "C" int elm_oiio_png_encode(const void *pixels, uint32_t w, uint32_t h, int bits,
-                                   const char *const *keys, const char *const *values,
-                                   size_t text_count, void **out_data, size_t *out_size,
-                                   char *err, size_t err_size)
-{
-    if (out_data)
-        *out_data = nullptr;
-    if (out_size)
-        *out_size = 0;
-    try {
-        if (!pixels || !out_data || !out_size || (bits != 8 && bits != 16) || w == 0 || h == 0 ||
-            w > (uint32_t)INT_MAX || h > (uint32_t)INT_MAX ||
-            (text_count && (!keys || !values))) {
-            set_err(err, err_size, "PNG encode: invalid arguments");
-            return ELM_ERR_INVALID_ARGUMENT;
-        }
-        const OIIO::TypeDesc type = bits == 16 ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8;
-        OIIO::ImageSpec spec((int)w, (int)h, 4, type);
-        spec.attribute("oiio:UnassociatedAlpha", 1);
-        spec.attribute("png:compressionLevel", ELM_PNG_ZLIB_LEVEL);
-        spec.attribute("oiio:ColorSpace", "sRGB");
-        for (size_t i = 0; i < text_count; i++) {
-            if (!keys[i] || !values[i] || !keys[i][0] || std::strlen(keys[i]) > 79) {
-                set_err(err, err_size, "PNG encode: invalid text key");
-                return ELM_ERR_INVALID_ARGUMENT;
-            }
-            spec.attribute(keys[i], values[i]);
-        }
-
-        std::vector<unsigned char> bytes;
-        OIIO::Filesystem::IOVecOutput vec(bytes);   // outlives the writer below
-        OIIO::Filesystem::IOProxy *proxy = &vec;
-        spec.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy);
-
-        std::unique_ptr<OIIO::ImageOutput> out = OIIO::ImageOutput::create("png");
-        if (!out) {
-            set_err(err, err_size, oiio_error("PNG encode: no PNG writer", ""));
-            return ELM_ERR_UNSUPPORTED;
-        }
-        if (!out->supports("ioproxy")) {
-            set_err(err, err_size, "PNG encode: the PNG writer cannot write to memory");
-            return ELM_ERR_UNSUPPORTED;
-        }
-        if (!out->set_ioproxy(proxy)) {
-            set_err(err, err_size, oiio_error("PNG encode: set_ioproxy", out->geterror()));
-            return ELM_ERR_UNSUPPORTED;
-        }
-        if (!out->open("elm.png", spec)) {
-            set_err(err, err_size, oiio_error("PNG encode: open", out->geterror()));
-            return ELM_ERR_IO;
-        }
-        if (!out->write_image(type, pixels)) {
-            std::string e = out->geterror();
-            out->close();
-            set_err(err, err_size, oiio_error("PNG encode: write", e));
-            return ELM_ERR_IO;
-        }
-        if (!out->close()) {
-            set_err(err, err_size, oiio_error("PNG encode: close", out->geterror()));
-            return ELM_ERR_IO;
-        }
-        out.reset();
-        if (bytes.empty()) {
-            set_err(err, err_size, "PNG encode: no output");
-            return ELM_ERR_IO;
-        }
-        void *data = std::malloc(bytes.size());
-        if (!data) {
-            set_err(err, err_size, "PNG encode: out of memory");
-            return ELM_ERR_OUT_OF_MEMORY;
-        }
-        std::memcpy(data, bytes.data(), bytes.size());
-        *out_data = data;
-        *out_size = bytes.size();
-        return ELM_OK;
-    } catch (const std::bad_alloc &) {
-        set_err(err, err_size, "PNG encode: out of memory");
-        return ELM_ERR_OUT_OF_MEMORY;
-    } catch (const std::exception &e) {
-        set_err(err, err_size, std::string("PNG encode: ") + e.what());
-        return ELM_ERR_IO;
-    } catch (...) {
-        set_err(err, err_size, "PNG encode: unknown exception");
-        return ELM_ERR_IO;
-    }
-}
 
 extern "C" int elm_oiio_png_read(const char *path, uint32_t max_dim, uint32_t *out_w,
                                  uint32_t *out_h, int *out_bits, uint16_t **out_pixels,

@@ -38,8 +38,12 @@ if [ "$INJ_MODE" != none ]; then
     check "out of memory: output directory untouched" empty "$T/oom"
     check "out of memory: no sanitizer report" sh -c "! grep -q Sanitizer '$T/err'"
     # dlopen of elm-oiio.so failing with ENOMEM: the real cause, not "not found"
-    # (PNG maps are written through OpenImageIO; textures no longer load it)
-    expect_rc 4 env ELM_FAULT=dlopen:1:ENOMEM LD_PRELOAD="$PRELOAD" "$BAKE" --size 16 --format png16 -o "$T/oom/" "$SAMPLE"
+    # (PNG maps are read through OpenImageIO; they are written with libpng,
+    # textures are decoded without it; elm-apply: exit 3, a map it cannot read)
+    mkdir -p "$T/pngmap"
+    expect_rc 0 "$BAKE" -q --size 16 --format png16 --light Spot -o "$T/pngmap/Spot.png" "$SAMPLE"
+    expect_rc 3 env ELM_FAULT=dlopen:1:ENOMEM LD_PRELOAD="$PRELOAD" "$APPLY" --size 16x12 -o "$T/oom/f.exr" \
+        "$SAMPLE" "$T/pngmap/Spot.png"
     expect_err "elm-oiio.so: Cannot allocate memory"
     check "dlopen ENOMEM: not reported as missing" sh -c "! grep -q 'No such file' '$T/err'"
     check "dlopen ENOMEM: output directory untouched" empty "$T/oom"
@@ -49,9 +53,11 @@ fi
 # an elm-oiio.so beside the program that is no shared object: the loader's
 # reason, not the "not found" of the candidates tried after it
 mkdir "$T/bin"
-cp "$BAKE" "$T/bin/elm-bake"
+cp "$APPLY" "$T/bin/elm-apply"
 head -c 4096 /dev/zero >"$T/bin/elm-oiio.so"
-expect_rc 4 "$T/bin/elm-bake" --size 16 --format png16 -o "$T/oom/" "$SAMPLE"
+mkdir -p "$T/pngmap"
+[ -s "$T/pngmap/Spot.png" ] || expect_rc 0 "$BAKE" -q --size 16 --format png16 --light Spot -o "$T/pngmap/Spot.png" "$SAMPLE"
+expect_rc 3 "$T/bin/elm-apply" --size 16x12 -o "$T/oom/f.exr" "$SAMPLE" "$T/pngmap/Spot.png"
 expect_err "$T/bin/elm-oiio.so"
 expect_err "invalid ELF header"
 

@@ -944,8 +944,14 @@ static int oiio_available(void)
     char err[512];
     elm_map *m = make_map(ELM_LAYOUT_SINGLE, 2, 2);
     elm_write_desc d = make_desc(ELM_FORMAT_PNG8);
+    /* PNGs are written with libpng, read through elm-oiio.so */
     elm_status st = write_file(tpath("probe.png"), m, &d, err, sizeof err);
     elm_map_destroy(m);
+    CHECK_MSG(st == ELM_OK, "PNG write: %s", err);
+    elm_map *r = NULL;
+    if (st == ELM_OK)
+        st = elm_map_read(tpath("probe.png"), NULL, &r, NULL, NULL, NULL, err, sizeof err);
+    elm_map_destroy(r);
     if (st == ELM_OK)
         return 1;
     fprintf(stderr, "SKIPPED: PNG tests: %s\n", err);
