@@ -130,9 +130,9 @@ $(B)/elm-apply: $(APPLY_OBJ) $(LIBFORMATS) $(LIBELM) $(PROG_INJECT_DEP)
 	$(Q)$(CXX) $(ALL_LDFLAGS) -o $@ $(APPLY_OBJ) $(PROG_INJECT) $(LINK_LIBS)
 
 # ---- the reference renderer, the error metrics, the Pareto benchmark -------
-# libelmref.a (Embree) is separate so that elm-bake and elm-apply do not
+# ref/: libelmref.a (Embree), separate so that elm-bake and elm-apply do not
 # link Embree. Tests that need it are listed in REF_TESTS.
-REF_SRC     := core/ref.c core/metrics.c core/edges.c
+REF_SRC     := ref/ref.c ref/metrics.c core/edges.c
 REF_OBJ     := $(call obj,$(REF_SRC))
 LIBREF      := $(B)/libelmref.a
 EDGES_SO    := $(B)/elm-edges.so
@@ -152,13 +152,13 @@ $(B)/elm-maskdiff: $(call obj,tests/tools/elm-maskdiff.c) $(LIBFORMATS) $(LIBELM
 
 # elm-edges.so: elm-apply --edges exact, elm-ref's rays (dlopen'ed, so that
 # elm-apply itself does not link Embree); libelm's objects inside, hidden.
-$(EDGES_SO): $(call obj,core/edges.c core/ref.c) $(LIBELM)
+$(EDGES_SO): $(call obj,core/edges.c ref/ref.c) $(LIBELM)
 	@$(if $(Q),echo "  LD      $@")
-	$(Q)$(CC) -shared $(ALL_LDFLAGS) -Wl,--exclude-libs,ALL -o $@ $(call obj,core/edges.c core/ref.c) $(LIBELM) $(EMBREE_LIBS) -lm -lpthread
+	$(Q)$(CC) -shared $(ALL_LDFLAGS) -Wl,--exclude-libs,ALL -o $@ $(call obj,core/edges.c ref/ref.c) $(LIBELM) $(EMBREE_LIBS) -lm -lpthread
 all: $(B)/elm-ref $(B)/elm-pareto $(B)/elm-compare
 
 # elm-compare: elm_compare on image files, for tests/cli/paper.sh.
-$(B)/elm-compare: tests/tools/elm-compare.cpp $(LIBREF) $(LIBELM) core/ref.h
+$(B)/elm-compare: tests/tools/elm-compare.cpp $(LIBREF) $(LIBELM) ref/ref.h
 	@mkdir -p $(dir $@)
 	@$(if $(Q),echo "  CXX-LD  $@")
 	$(Q)$(CXX) $(ALL_CPPFLAGS) $(ALL_CXXFLAGS) -o $@ $< $(LIBREF) $(LIBELM) $(ALL_LDFLAGS) $(OIIO_LIBS) -lm

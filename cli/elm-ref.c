@@ -16,7 +16,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "../core/ref.h"
+#include "../ref/ref.h"
 #include "../formats/formats.h"
 #include "common.h"
 

@@ -826,7 +826,7 @@ static void lookup_cube(const map_ref *r, const recv *rv, const cfg *cf, hit *ou
  * every stress case (all filters) and on ToyCar; ELM_EDGE_GRAZING 0.1 left
  * 14 on ToyCar (a grazed bumpy surface whose bumps hide in the bias), 0.15
  * none, 0.2 is the margin. The ray's origin and offset are elm-ref's
- * (core/ref.h): its own primary hit, ELM_REF_NORMAL_OFFSET * R along the
+ * (ref/ref.h): its own primary hit, ELM_REF_NORMAL_OFFSET * R along the
  * geometric normal, its own triangle skipped. */
 #define ELM_EDGE_GRAZING 0.2     /* cos: about 78 degrees from the normal */
 #define EDGE_REACH 1            /* texels beyond the filter's own footprint */

@@ -4,7 +4,7 @@
 #include <string.h>
 
 #include "edges.h"
-#include "ref.h"
+#include "../ref/ref.h"
 
 struct elm_edges {
     elm_ref *ref;

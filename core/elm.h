@@ -232,7 +232,7 @@ typedef enum elm_light_type {
 /* A light's projected texture ("cookie", the paper's spotlight texture):
  * its linear RGB times cookie_scale multiplies the light's colour per
  * direction (elm(5), LIGHT DEFINITION FILES, "texture", has the exact
- * projections; the reference lookup is elm_ref_cookie in core/ref.h).
+ * projections; the reference lookup is elm_ref_cookie in ref/ref.h).
  * In the light's frame (x right, y up, the light looks down -z):
  *   PROJECT, spot: s = 0.5 + 0.5 x / (-z tan(outer_cone)), t = 0.5 - 0.5 y /
  *     (-z tan(outer_cone)) (the image's square holds the outer cone's

@@ -1,4 +1,4 @@
-// elm-compare - elm_compare (core/metrics.c) on files, for the CLI tests:
+// elm-compare - elm_compare (ref/metrics.c) on files, for the CLI tests:
 //   elm-compare REF.exr ELM.exr [REFMASK.png ELMMASK.png]...
 // Reads two camera images (any format OpenImageIO reads; RGBA linear, as
 // elm-ref and elm-apply write EXR) and pairs of masks (8-bit gray, one pair
@@ -15,7 +15,7 @@
 #include <vector>
 
 extern "C" {
-#include "../../core/ref.h"
+#include "../../ref/ref.h"
 }
 
 using namespace OIIO;

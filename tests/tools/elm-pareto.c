@@ -32,7 +32,7 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "../../core/ref.h"
+#include "../../ref/ref.h"
 #include "../../formats/formats.h"
 
 #define MAX_LIST 32

@@ -24,7 +24,7 @@
 
 #include "check.h"
 #include "testscene.h"
-#include "../../core/ref.h"
+#include "../../ref/ref.h"
 #include "../../formats/formats.h"
 
 #define MAX_LIGHTS 4

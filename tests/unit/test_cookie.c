@@ -22,7 +22,7 @@
 #include <unistd.h>
 
 #include "../../core/elm.h"
-#include "../../core/ref.h"
+#include "../../ref/ref.h"
 #include "../../formats/formats.h"
 #include "check.h"
 #include "testscene.h"

@@ -6,7 +6,7 @@
 #include "check.h"
 #include "testscene.h"
 #include "../../core/edges.h"
-#include "../../core/ref.h"
+#include "../../ref/ref.h"
 #include "../../formats/formats.h"
 
 static elm_context *ctx;

@@ -1,4 +1,4 @@
-/* test_ref.c - the reference renderer (core/ref.c) against analytic scenes.
+/* test_ref.c - the reference renderer (ref/ref.c) against analytic scenes.
  *
  * The reference is the ground truth of elm's benchmark, so it is held to
  * closed forms here, not to elm:
@@ -11,7 +11,7 @@
  *     textures (sRGB decode, bilinear, wrap modes, KHR_texture_transform,
  *     nearest), vertex colours, emissive, alpha MASK holes in the image
  *     and in the shadow, one-sided and doubleSided rules, mirrored
- *     instances, and the metrics of core/metrics.c on hand-made masks.
+ *     instances, and the metrics of ref/metrics.c on hand-made masks.
  * Cameras are orthographic and look straight down (-Y) so that pixel
  * (i, j) sees the floor point x = -h + (i + 0.5) 2h / W,
  * z = -h + (j + 0.5) 2h / H. */
@@ -19,7 +19,7 @@
 
 #include "check.h"
 #include "testscene.h"
-#include "../../core/ref.h"
+#include "../../ref/ref.h"
 
 #define IMG 128
 

@@ -22,7 +22,7 @@
 
 #include "check.h"
 #include "testscene.h"
-#include "../../core/ref.h"
+#include "../../ref/ref.h"
 
 #define N_IMG 201
 

@@ -16,7 +16,7 @@
 #include "check.h"
 #include "testscene.h"
 #include "../../core/edges.h"
-#include "../../core/ref.h"
+#include "../../ref/ref.h"
 
 #define IMG 128
 #define MAXROWS 64

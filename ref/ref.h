@@ -56,7 +56,7 @@
 #ifndef ELM_REF_H
 #define ELM_REF_H
 
-#include "elm.h"
+#include "../core/elm.h"
 
 #ifdef __cplusplus
 extern "C" {

@@ -19,7 +19,7 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "internal.h"
+#include "../core/internal.h"
 #include "ref.h"
 
 /* Embree's packet accessors are C++ only; the layouts are documented. */
