@@ -98,10 +98,7 @@ typedef struct input_map {
 } input_map;
 
 typedef struct view_job {
-    const char *name;           /* camera name, for messages and files */
-    double view[16], proj[16];
-    double position[3];         /* world */
-    uint32_t width, height;
+    cli_view cam;               /* name (for messages and files), size, matrices, source */
     char path[4096];
     elm_atomic *out;
     int fd;
@@ -109,7 +106,6 @@ typedef struct view_job {
     elm_atomic **mask_out;
     int *mask_fd;
     /* for --report */
-    int64_t source;             /* cameras[] index, -1 for --eye */
     elm_apply_stats stats;
     double t_write;
 } view_job;
@@ -180,14 +176,14 @@ static int write_report(cli_report *r, const elm_scene *s, const char *scene_pat
         const elm_apply_stats *as = &vj->stats;
         char fd[17] = "";
         cli_json_object(&j, NULL);
-        cli_json_str(&j, "name", vj->name);
-        if (vj->source >= 0)
-            cli_json_uint(&j, "cameraIndex", (uint64_t)vj->source);
+        cli_json_str(&j, "name", vj->cam.name);
+        if (vj->cam.source >= 0)
+            cli_json_uint(&j, "cameraIndex", (uint64_t)vj->cam.source);
         else
             cli_json_str(&j, "cameraIndex", NULL);
-        cli_json_uint(&j, "width", vj->width);
-        cli_json_uint(&j, "height", vj->height);
-        cli_json_uint(&j, "pixels", (uint64_t)vj->width * vj->height);
+        cli_json_uint(&j, "width", vj->cam.width);
+        cli_json_uint(&j, "height", vj->cam.height);
+        cli_json_uint(&j, "pixels", (uint64_t)vj->cam.width * vj->cam.height);
         cli_json_uint(&j, "pixelsCovered", as->covered_pixels);
         cli_json_uint(&j, "trianglesDrawn", as->triangles_drawn);
         cli_json_uint(&j, "trianglesCulled", as->triangles_culled);
@@ -264,8 +260,8 @@ static int map_for_view(const elm_map *m, const view_job *v)
         return 1;
     double d = 0, n = 0;
     for (int k = 0; k < 3; k++) {
-        d += (m->camera.position[k] - v->position[k]) * (m->camera.position[k] - v->position[k]);
-        n += v->position[k] * v->position[k];
+        d += (m->camera.position[k] - v->cam.position[k]) * (m->camera.position[k] - v->cam.position[k]);
+        n += v->cam.position[k] * v->cam.position[k];
     }
     return sqrt(d) <= 1e-6 * (1.0 + sqrt(n));
 }
@@ -292,13 +288,13 @@ static int check_map_cameras(const input_map *maps, int nmaps, const view_job *v
         if (allow) {
             cli_warn("warning: %s: view-dependent map for camera %s applied from %s%s: its specular is that "
                      "camera's (--allow-other-camera)", maps[i].path, mc, nviews > 1 ? "other cameras, e.g. " : "",
-                     views[0].name);
+                     views[0].cam.name);
             continue;
         }
         cli_error("%s: a view-dependent map for camera %s; this apply's camera%s \"%s\" at (%.6g, %.6g, %.6g)%s: "
                   "its specular would be wrong (bake it for this camera with elm-bake --camera, or "
-                  "--allow-other-camera)", maps[i].path, mc, nviews > 1 ? "s are" : " is", views[0].name,
-                  views[0].position[0], views[0].position[1], views[0].position[2],
+                  "--allow-other-camera)", maps[i].path, mc, nviews > 1 ? "s are" : " is", views[0].cam.name,
+                  views[0].cam.position[0], views[0].cam.position[1], views[0].cam.position[2],
                   nviews > 1 ? " and the others" : "");
         return EXIT_INPUT;
     }
@@ -699,15 +695,8 @@ int main(int argc, char **argv)
         cli_view *cv = calloc(scene->camera_count + 1, sizeof *cv);
         int oom = !cv;
         nviews = cv ? cli_views_resolve(scene, scene_path, &vo, size_w, size_h, cv) : -1;
-        for (int k = 0; k < nviews; k++) {
-            views[k].name = cv[k].name;
-            views[k].source = cv[k].source;
-            views[k].width = cv[k].width;
-            views[k].height = cv[k].height;
-            memcpy(views[k].view, cv[k].view, sizeof views[k].view);
-            memcpy(views[k].proj, cv[k].proj, sizeof views[k].proj);
-            memcpy(views[k].position, cv[k].position, sizeof views[k].position);
-        }
+        for (int k = 0; k < nviews; k++)
+            views[k].cam = cv[k];
         if (oom)
             cli_error("out of memory");
         free(cv);
@@ -724,12 +713,12 @@ int main(int argc, char **argv)
 
     /* the largest image (views are rendered one at a time) */
     for (int vi = 0; vi < nviews && user_memory; vi++) {
-        uint64_t need = run_need + elm_memory_apply_image(views[vi].width, views[vi].height,
+        uint64_t need = run_need + elm_memory_apply_image(views[vi].cam.width, views[vi].cam.height,
                                                            masks_dir ? (unsigned)nmaps : 0u);
         if (need > user_memory) {
             cli_error("view \"%s\": a %ux%u image%s with the scene and the maps needs %llu bytes, over the memory "
-                      "budget of %llu (--limit memory-bytes; elm-apply(1) LIMITS)", views[vi].name, views[vi].width,
-                      views[vi].height, masks_dir ? " and its masks" : "", (unsigned long long)need,
+                      "budget of %llu (--limit memory-bytes; elm-apply(1) LIMITS)", views[vi].cam.name, views[vi].cam.width,
+                      views[vi].cam.height, masks_dir ? " and its masks" : "", (unsigned long long)need,
                       (unsigned long long)user_memory);
             rc = EXIT_LIMIT;
             goto done;
@@ -753,7 +742,7 @@ int main(int argc, char **argv)
         view_job *vj = &views[vi];
         vj->fd = -1;
         char cam[128];
-        cli_sanitize(vj->name, cam, sizeof cam);
+        cli_sanitize(vj->cam.name, cam, sizeof cam);
         if (all_cameras) {
             /* unique per camera, case-insensitively */
             char uniq[128];
@@ -882,11 +871,11 @@ int main(int argc, char **argv)
     /* Progress: each camera weighs its pixels, 90% render, 10% write. */
     double total_px = 0.0;
     for (int vi = 0; vi < nviews; vi++)
-        total_px += (double)views[vi].width * views[vi].height;
+        total_px += (double)views[vi].cam.width * views[vi].cam.height;
     cli_meter_begin(total_px);
     for (int vi = 0; vi < nviews && rc == EXIT_OK; vi++) {
         view_job *vj = &views[vi];
-        size_t npx = (size_t)vj->width * vj->height;
+        size_t npx = (size_t)vj->cam.width * vj->cam.height;
         free(image);
         image = malloc(npx * 4 * sizeof(float));
         int oom = !image;
@@ -896,7 +885,7 @@ int main(int argc, char **argv)
             oom |= masks_dir && !mask_px[i];
         }
         if (oom) {
-            cli_error("out of memory for a %ux%u image", vj->width, vj->height);
+            cli_error("out of memory for a %ux%u image", vj->cam.width, vj->cam.height);
             rc = EXIT_LIMIT;
             break;
         }
@@ -912,21 +901,21 @@ int main(int argc, char **argv)
             }
         if (nused < nmaps && edges) {   /* the resolver numbers the maps as given */
             cli_error("--edges exact: camera \"%s\" takes %d of the %d maps (view-dependent maps of other cameras): "
-                      "apply each camera with its own maps", vj->name, nused, nmaps);
+                      "apply each camera with its own maps", vj->cam.name, nused, nmaps);
             rc = EXIT_USAGE;
             break;
         }
         if (nused < nmaps)
             cli_info("camera \"%s\": %d of %d maps are for it (the others are view-dependent maps of other "
-                     "cameras)", vj->name, nused, nmaps);
+                     "cameras)", vj->cam.name, nused, nmaps);
         cli_meter_step(0.9 * (double)npx, "[%d/%d] camera \"%s\" (%ux%u, %d map%s): render", vi + 1, nviews,
-                       vj->name, vj->width, vj->height, nused, nused == 1 ? "" : "s");
+                       vj->cam.name, vj->cam.width, vj->cam.height, nused, nused == 1 ? "" : "s");
         elm_apply_desc ad;
         memset(&ad, 0, sizeof ad);
-        ad.width = vj->width;
-        ad.height = vj->height;
-        memcpy(ad.view, vj->view, sizeof ad.view);
-        memcpy(ad.proj, vj->proj, sizeof ad.proj);
+        ad.width = vj->cam.width;
+        ad.height = vj->cam.height;
+        memcpy(ad.view, vj->cam.view, sizeof ad.view);
+        memcpy(ad.proj, vj->cam.proj, sizeof ad.proj);
         ad.base = base;
         memcpy(ad.ambient, ambient, sizeof ad.ambient);
         ad.filter = filter;
@@ -947,21 +936,21 @@ int main(int argc, char **argv)
             as.triangles_drawn = pi.triangles_drawn;
             if (st == ELM_OK)
                 cli_info("camera \"%s\" (paper pipeline): %u passes (+%u for masks), frame scale %.6g, "
-                         "render %.3f s", vj->name, pi.passes, pi.mask_passes, pi.frame_scale, pi.render);
+                         "render %.3f s", vj->cam.name, pi.passes, pi.mask_passes, pi.frame_scale, pi.render);
         } else {
             st = elm_final_pass_render(pass, mp, (uint32_t)nused, &ad, NULL, &as, image, masks_dir ? mpx : NULL);
         }
         if (st != ELM_OK) {
-            cli_error("camera \"%s\": rendering failed: %s", vj->name, elm_status_string(st));
+            cli_error("camera \"%s\": rendering failed: %s", vj->cam.name, elm_status_string(st));
             rc = st == ELM_ERR_INVALID_ARGUMENT ? EXIT_INPUT : cli_exit_for(st);
             break;
         }
         double wtc[16], wtn[16];
-        memcpy(wtc, vj->view, sizeof wtc);
-        elm_mat4_mul(vj->proj, vj->view, wtn);
-        elm_frame_desc fd = { fmt, vj->width, vj->height, image, exposure, wtc, wtn,
-                              vo.have_eye ? NULL : vj->name, software, threads };
-        cli_meter_step(0.1 * (double)npx, "[%d/%d] camera \"%s\": write %s", vi + 1, nviews, vj->name, vj->path);
+        memcpy(wtc, vj->cam.view, sizeof wtc);
+        elm_mat4_mul(vj->cam.proj, vj->cam.view, wtn);
+        elm_frame_desc fd = { fmt, vj->cam.width, vj->cam.height, image, exposure, wtc, wtn,
+                              vo.have_eye ? NULL : vj->cam.name, software, threads };
+        cli_meter_step(0.1 * (double)npx, "[%d/%d] camera \"%s\": write %s", vi + 1, nviews, vj->cam.name, vj->path);
         double t_write = cli_now();
         st = elm_frame_write_fd(vj->fd, &fd, err, sizeof err);
         if (st != ELM_OK) {
@@ -971,10 +960,10 @@ int main(int argc, char **argv)
         }
         for (int i = 0; i < nmaps && masks_dir; i++) {
             const char *keys[4] = { "Software", "elm:lightName", "elm:camera", "elm:maskValues" };
-            const char *vals[4] = { software, maps[i].light, vj->name,
+            const char *vals[4] = { software, maps[i].light, vj->cam.name,
                                     "255 lit, 0 shadowed, 128 not covered by the map or no geometry; "
                                     "PCF: round(255 * lit fraction), 128 written as 127 or 129" };
-            st = elm_gray_png_write_fd(vj->mask_fd[i], mask_px[i], vj->width, vj->height, keys, vals, 4, err,
+            st = elm_gray_png_write_fd(vj->mask_fd[i], mask_px[i], vj->cam.width, vj->cam.height, keys, vals, 4, err,
                                        sizeof err);
             if (st != ELM_OK) {
                 cli_error("%s: %s", vj->mask_paths[i], err);
@@ -988,13 +977,13 @@ int main(int argc, char **argv)
         cli_info("camera \"%s\" (%ux%u, %d map%s): map textures %.3f s, render %.3f s, readback %.3f s, shade %.3f s (%s), "
                  "write %.3f s; "
                  "%llu of %zu pixels show geometry; %llu triangles drawn, %llu culled",
-                 vj->name, vj->width, vj->height, nmaps, nmaps == 1 ? "" : "s", as.upload, as.render, as.readback,
+                 vj->cam.name, vj->cam.width, vj->cam.height, nmaps, nmaps == 1 ? "" : "s", as.upload, as.render, as.readback,
                  as.shade, as.shade_path == ELM_SHADE_GPU ? "gpu" : "exact",
                  t_write, (unsigned long long)as.covered_pixels, npx, (unsigned long long)as.triangles_drawn,
                  (unsigned long long)as.triangles_culled);
         if (edges)
             cli_info("camera \"%s\": edges: %llu ambiguous lookups resolved with %llu rays in %.3f s, %llu changed",
-                     vj->name, (unsigned long long)as.edge_pixels, (unsigned long long)as.edge_rays, as.edges,
+                     vj->cam.name, (unsigned long long)as.edge_pixels, (unsigned long long)as.edge_rays, as.edges,
                      (unsigned long long)as.edge_changed);
     }
     free(mp);
