@@ -509,10 +509,7 @@ int main(int argc, char **argv)
     if (paper && have_filter)
         cli_warn("note: --pipeline paper makes the paper's single comparison (nearest texel); --filter is ignored");
     cli_progress = cli_progress_mode(progress);
-    if (threads <= 0) {
-        long n = sysconf(_SC_NPROCESSORS_ONLN);
-        threads = n < 1 ? 1 : n > 8 ? 8 : (int)n;
-    }
+    threads = elm_threads_resolve(threads);
     elm_map_set_read_threads(threads);
     const char *scene_path = argv[optind];
     const int nmaps = argc - optind - 1;
@@ -527,6 +524,7 @@ int main(int argc, char **argv)
     memset(&gd, 0, sizeof gd);
     gd.path = scene_path;
     gd.scene_index = scene_index;
+    gd.set_scene_index = scene_index >= 0;
     gd.log = log;
     gd.asset_root = asset_root;
     gd.skip_textures = ELM_GLTF_SKIP_PBR;   /* the final pass samples base colour and emissive */
@@ -621,7 +619,13 @@ int main(int argc, char **argv)
         im->path = argv[optind + 1 + i];
         cli_progress_line("[%d/%d] reading %s", i + 1, nmaps, im->path);
         map_limits.max_memory_bytes = map_budget > maps_held ? map_budget - maps_held : 1;
-        st = elm_map_read(im->path, &map_limits, &im->map, im->light, im->type, im->digest, err, sizeof err);
+        elm_map_info mi;
+        st = elm_map_read(im->path, &map_limits, &im->map, &mi, err, sizeof err);
+        if (st == ELM_OK) {
+            memcpy(im->light, mi.light_name, sizeof im->light);
+            memcpy(im->type, mi.light_type, sizeof im->type);
+            memcpy(im->digest, mi.digest, sizeof im->digest);
+        }
         if (st == ELM_ERR_LIMIT && maps_held)
             cli_error("%s (the maps before it hold %llu bytes of the memory budget of %llu)", err[0] ? err : "limit",
                       (unsigned long long)maps_held, (unsigned long long)map_budget);
@@ -930,7 +934,9 @@ int main(int argc, char **argv)
         if (paper) {
             elm_paper_apply_info pi;
             memset(&as, 0, sizeof as);
-            st = elm_paper_apply(pctx, scene, mp, (uint32_t)nused, &ad, &pi, image, masks_dir ? mpx : NULL);
+            ad.maps = mp;
+            ad.map_count = (uint32_t)nused;
+            st = elm_paper_apply(pctx, scene, &ad, &pi, image, masks_dir ? mpx : NULL);
             as.render = pi.render;
             as.covered_pixels = pi.covered_pixels;
             as.triangles_drawn = pi.triangles_drawn;
@@ -938,7 +944,9 @@ int main(int argc, char **argv)
                 cli_info("camera \"%s\" (paper pipeline): %u passes (+%u for masks), frame scale %.6g, "
                          "render %.3f s", vj->cam.name, pi.passes, pi.mask_passes, pi.frame_scale, pi.render);
         } else {
-            st = elm_final_pass_render(pass, mp, (uint32_t)nused, &ad, NULL, &as, image, masks_dir ? mpx : NULL);
+            ad.maps = mp;
+            ad.map_count = (uint32_t)nused;
+            st = elm_final_pass_render(pass, &ad, NULL, &as, image, masks_dir ? mpx : NULL);
         }
         if (st != ELM_OK) {
             cli_error("camera \"%s\": rendering failed: %s", vj->cam.name, elm_status_string(st));
@@ -963,8 +971,10 @@ int main(int argc, char **argv)
             const char *vals[4] = { software, maps[i].light, vj->cam.name,
                                     "255 lit, 0 shadowed, 128 not covered by the map or no geometry; "
                                     "PCF: round(255 * lit fraction), 128 written as 127 or 129" };
-            st = elm_gray_png_write_fd(vj->mask_fd[i], mask_px[i], vj->cam.width, vj->cam.height, keys, vals, 4, err,
-                                       sizeof err);
+            elm_gray_png_desc mask_desc = { .pixels = mask_px[i], .width = vj->cam.width,
+                                            .height = vj->cam.height, .keys = keys, .values = vals,
+                                            .text_count = 4 };
+            st = elm_gray_png_write_fd(vj->mask_fd[i], &mask_desc, err, sizeof err);
             if (st != ELM_OK) {
                 cli_error("%s: %s", vj->mask_paths[i], err);
                 rc = EXIT_OUTPUT;

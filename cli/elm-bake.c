@@ -482,10 +482,7 @@ int main(int argc, char **argv)
         return EXIT_USAGE;
     }
     cli_progress = cli_progress_mode(progress);
-    if (threads <= 0) {
-        long n = sysconf(_SC_NPROCESSORS_ONLN);
-        threads = n < 1 ? 1 : n > 8 ? 8 : (int)n;
-    }
+    threads = elm_threads_resolve(threads);
     const char *scene_path = argv[optind];
     int from_stdin = strcmp(scene_path, "-") == 0;
     int to_stdout = out && strcmp(out, "-") == 0;
@@ -517,7 +514,7 @@ int main(int argc, char **argv)
      * samples nothing. */
     elm_gltf_desc gd = { scene_path, scene_index, { 0 }, log, &t_decode, NULL, 0, asset_root, NULL, NULL,
                          ELM_GLTF_SKIP_EMISSIVE | (camera_aware && !list ? 0u : ELM_GLTF_SKIP_PBR) |
-                             (list ? ELM_GLTF_SKIP_BASE_COLOR : 0u) };
+                             (list ? ELM_GLTF_SKIP_BASE_COLOR : 0u), scene_index >= 0 };
     /* --limit memory-bytes as the user gave it: then the whole run is held
      * to it (elm_memory_*), not only each part */
     const uint64_t user_memory = limits.max_memory_bytes;

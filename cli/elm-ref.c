@@ -195,6 +195,7 @@ int main(int argc, char **argv)
     memset(&gd, 0, sizeof gd);
     gd.path = scene_path;
     gd.scene_index = scene_index;
+    gd.set_scene_index = scene_index >= 0;
     gd.log = log;
     /* Lambert samples base colour and emissive only */
     gd.skip_textures = brdf == ELM_REF_BRDF_LAMBERT ? ELM_GLTF_SKIP_PBR : 0u;
@@ -396,10 +397,7 @@ int main(int argc, char **argv)
     }
 
     /* ---- render ---- */
-    if (threads <= 0) {
-        long n = sysconf(_SC_NPROCESSORS_ONLN);
-        threads = n < 1 ? 1 : (int)n;
-    }
+    threads = elm_threads_resolve(threads);
     elm_ref_desc rd = { threads, log };
     double t_build = 0;
     st = elm_ref_create(scene, &rd, &ref, &t_build);
@@ -472,7 +470,9 @@ int main(int argc, char **argv)
         const char *vals[4] = { software, lights[i]->name, cam_name,
                                 "255 lit, 0 shadowed or facing away, 128 outside the light's cone or range, "
                                 "or no geometry" };
-        st = elm_gray_png_write_fd(mask_fd[i], masks[i], W, H, keys, vals, 4, err, sizeof err);
+        elm_gray_png_desc mask_desc = { .pixels = masks[i], .width = W, .height = H, .keys = keys, .values = vals,
+                                 .text_count = 4 };
+        st = elm_gray_png_write_fd(mask_fd[i], &mask_desc, err, sizeof err);
         if (st != ELM_OK) {
             cli_error("%s: %s", mask_paths[i], err);
             rc = EXIT_OUTPUT;

@@ -1476,16 +1476,17 @@ static int choose_gpu(elm_final_pass *p, const map_ref *refs, uint32_t map_count
     return 0;
 }
 
-elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, uint32_t map_count,
-                                 const elm_apply_desc *desc, volatile int *cancel, elm_apply_stats *stats,
-                                 float *out_pixels, uint8_t *const *out_masks)
+elm_status elm_final_pass_render(elm_final_pass *p, const elm_apply_desc *desc, volatile int *cancel,
+                                 elm_apply_stats *stats, float *out_pixels, uint8_t *const *out_masks)
 {
     elm_apply_stats st;
     memset(&st, 0, sizeof st);
     if (stats)
         *stats = st;
-    if (!p || !desc || !out_pixels || (map_count && !maps))
+    if (!p || !desc || !out_pixels || (desc->map_count && !desc->maps))
         return ELM_ERR_INVALID_ARGUMENT;
+    const elm_map *const *maps = desc->maps;
+    const uint32_t map_count = desc->map_count;
     const elm_log *log = desc->log.fn ? &desc->log : &p->log;
     if (desc->width < 1 || desc->height < 1 || desc->width > ELM_APPLY_MAX_SIZE ||
         desc->height > ELM_APPLY_MAX_SIZE) {
@@ -1572,7 +1573,7 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
     jb.cancel = cancel;
     atomic_init(&jb.covered, 0);
     uint64_t gpu_covered = 0;
-    int threads = desc->threads > 0 ? desc->threads : 1;
+    int threads = elm_threads_resolve(desc->threads);
     if (threads > 64)
         threads = 64;
 
@@ -1662,9 +1663,9 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
     return rc;
 }
 
-elm_status elm_apply_run(elm_context *ctx, const elm_scene *scene, const elm_map *const *maps,
-                         uint32_t map_count, const elm_apply_desc *desc, volatile int *cancel,
-                         elm_apply_stats *stats, float *out_pixels, uint8_t *const *out_masks)
+elm_status elm_apply_run(elm_context *ctx, const elm_scene *scene, const elm_apply_desc *desc,
+                         volatile int *cancel, elm_apply_stats *stats, float *out_pixels,
+                         uint8_t *const *out_masks)
 {
     if (!desc)
         return ELM_ERR_INVALID_ARGUMENT;
@@ -1674,7 +1675,7 @@ elm_status elm_apply_run(elm_context *ctx, const elm_scene *scene, const elm_map
     if (rc != ELM_OK)
         return rc;
     double upload = now() - t0;
-    rc = elm_final_pass_render(p, maps, map_count, desc, cancel, stats, out_pixels, out_masks);
+    rc = elm_final_pass_render(p, desc, cancel, stats, out_pixels, out_masks);
     if (stats)
         stats->upload += upload;
     elm_final_pass_destroy(p);

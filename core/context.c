@@ -55,7 +55,7 @@ elm_status elm_gl_api_parse(const char *name, elm_gl_api *out)
 void elm_osmesa_env(int threads)
 {
     char buf[16];
-    snprintf(buf, sizeof buf, "%d", threads > 0 ? threads : 2);
+    snprintf(buf, sizeof buf, "%d", elm_threads_resolve(threads));
     setenv("LP_NUM_THREADS", buf, 0);
     setenv("MESA_SHADER_CACHE_DISABLE", "true", 0);
 }

@@ -24,7 +24,7 @@ typedef struct elm_edges_api {
     int abi;                    /* ELM_EDGES_ABI */
     /* Builds elm-ref's BVH of scene (kept alive by the caller until
      * destroy); lights[m] is the light of map m (map_count of them, each
-     * non-NULL). threads 0 = all CPUs. out_build_seconds may be NULL.
+     * non-NULL). threads 0 = elm_default_threads(). out_build_seconds may be NULL.
      * Errors as elm_ref_create. */
     elm_status (*create)(const elm_scene *scene, const elm_light *const *lights, uint32_t map_count,
                          int threads, const elm_log *log, elm_edges **out, double *out_build_seconds);

@@ -29,6 +29,16 @@
  *     Arrays are pointer + *_count. Out-parameters are out_* and come last.
  *   - Every enum keeps 0 for "default"/"invalid", so a zeroed desc means
  *     "use defaults".
+ *   - Option structs (*_desc, *_options), one rule: a zeroed field is the
+ *     default (0, NULL, the enum's 0); where zero is a real value, a flag
+ *     or bitmask says whether the field is given (so zero still means
+ *     "the default"). Calls that would take 8 or more positional
+ *     arguments take such a struct, filled with designated initialisers.
+ *   - threads, everywhere it appears (descs, elm_map_set_read_threads,
+ *     elm_job_desc, elm_ref_desc): 0 = elm_default_threads(), the
+ *     processors online, at most 8 (what the programs use without -j);
+ *     1 = the calling thread alone; N = at most N. The results never
+ *     depend on it.
  *
  * Example: a complete program that loads a scene (formats.h), bakes its
  * first light and prints what the map holds. This text is the test:
@@ -40,7 +50,7 @@
  *     int main(int argc, char **argv)
  *     {
  *         char err[1024];
- *         elm_gltf_desc gd = { .path = argv[1], .scene_index = -1 };
+ *         elm_gltf_desc gd = { .path = argv[1] };
  *         elm_scene *scene;
  *         if (argc != 2 || elm_gltf_load(&gd, &scene, err, sizeof err) != ELM_OK)
  *             return fprintf(stderr, "%s\n", argc != 2 ? "usage: first-light SCENE" : err), 1;
@@ -104,6 +114,13 @@ typedef enum elm_status {
 
 /* Static string for a status; never NULL. */
 const char *elm_status_string(elm_status status);
+
+/* What threads = 0 means everywhere: the processors online (1 when that
+ * is unknown), at most 8. */
+#define ELM_DEFAULT_THREADS_MAX 8
+int elm_default_threads(void);
+/* threads > 0 ? threads : elm_default_threads(). */
+int elm_threads_resolve(int threads);
 
 /* Log callback: level 0 = error, 1 = warning, 2 = note, 3 = verbose. */
 typedef void (*elm_log_fn)(void *user, int level, const char *message);
@@ -497,7 +514,7 @@ elm_status elm_gl_api_parse(const char *name, elm_gl_api *out);
 
 typedef struct elm_context_desc {
     elm_log log;
-    int threads;            /* llvmpipe threads; 0 = default (2) */
+    int threads;            /* llvmpipe threads; 0 = elm_default_threads() */
     elm_progress progress;  /* elm_bake_run: per tile of each face */
     elm_gl_api gl;          /* back end; 0 = auto */
 } elm_context_desc;
@@ -671,6 +688,8 @@ typedef struct elm_edge_resolver {
 } elm_edge_resolver;
 
 typedef struct elm_apply_desc {
+    const elm_map *const *maps; /* map_count maps lighting the image (may be 0) */
+    uint32_t map_count;
     uint32_t width, height;     /* image size, 1..ELM_APPLY_MAX_SIZE */
     double view[16];            /* world-to-camera (the camera looks down -Z) */
     double proj[16];            /* OpenGL projection (clip z in [-w, w]);
@@ -681,7 +700,7 @@ typedef struct elm_apply_desc {
     uint32_t pcf_radius;        /* ELM_SHADOW_PCF: r, 0..ELM_PCF_MAX_RADIUS:
                                    (2r+2)^2 taps, bilinear weights summing
                                    to (2r+1)^2 (r = 0: classic 2x2) */
-    int threads;                /* CPU threads of the map lookups; 0 = 1 */
+    int threads;                /* CPU threads of the map lookups; 0 = elm_default_threads() */
     int no_incident;            /* nonzero: ignore the maps' incident layers
                                    (RGB only, as the paper) */
     elm_log log;
@@ -725,7 +744,7 @@ elm_status elm_final_pass_create(elm_context *ctx, const elm_scene *scene, const
                                  elm_final_pass **out_pass);
 void elm_final_pass_destroy(elm_final_pass *pass);
 
-/* Renders one camera image lit by maps[0..map_count-1]. The pass keeps
+/* Renders one camera image lit by desc->maps[0..map_count-1]. The pass keeps
  * what it derives from the maps (their float textures, the depth step of
  * integer maps) for the next render with the same maps, recognised by the
  * elm_map's address, its pixel buffers' addresses, size, matrices and a
@@ -739,15 +758,13 @@ void elm_final_pass_destroy(elm_final_pass *pass);
  * Maps must be valid (as elm_map_read returns them: layout matching the
  * size, far > near, finite matrices); ELM_ERR_INVALID_ARGUMENT otherwise,
  * with a message naming maps[i]. cancel as for elm_bake_run. */
-elm_status elm_final_pass_render(elm_final_pass *pass, const elm_map *const *maps,
-                                 uint32_t map_count, const elm_apply_desc *desc,
-                                 volatile int *cancel, elm_apply_stats *stats,
-                                 float *out_pixels, uint8_t *const *out_masks);
+elm_status elm_final_pass_render(elm_final_pass *pass, const elm_apply_desc *desc, volatile int *cancel,
+                                 elm_apply_stats *stats, float *out_pixels, uint8_t *const *out_masks);
 
 /* elm_final_pass_create + _render + _destroy. */
-elm_status elm_apply_run(elm_context *ctx, const elm_scene *scene, const elm_map *const *maps,
-                         uint32_t map_count, const elm_apply_desc *desc, volatile int *cancel,
-                         elm_apply_stats *stats, float *out_pixels, uint8_t *const *out_masks);
+elm_status elm_apply_run(elm_context *ctx, const elm_scene *scene, const elm_apply_desc *desc,
+                         volatile int *cancel, elm_apply_stats *stats, float *out_pixels,
+                         uint8_t *const *out_masks);
 
 /* ------------------------------------------------ the paper's own pipeline */
 /* The pipeline as Brabec & Seidel describe it, for comparison with elm's
@@ -802,11 +819,10 @@ elm_status elm_paper_bake(elm_paper *p, const elm_scene *scene, const elm_light 
                           const elm_bake_params *params, const elm_paper_bake_options *opt,
                           elm_paper_bake_info *info, elm_map **out_map);
 /* The final pass for maps of at most 1024^2 (any pipeline's). Uses
- * desc's size, view, proj, base and ambient; filter is always the
+ * desc's maps, size, view, proj, base and ambient; filter is always the
  * paper's single nearest comparison. Outputs as elm_final_pass_render. */
-elm_status elm_paper_apply(elm_paper *p, const elm_scene *scene, const elm_map *const *maps,
-                           uint32_t map_count, const elm_apply_desc *desc, elm_paper_apply_info *info,
-                           float *out_pixels, uint8_t *const *out_masks);
+elm_status elm_paper_apply(elm_paper *p, const elm_scene *scene, const elm_apply_desc *desc,
+                           elm_paper_apply_info *info, float *out_pixels, uint8_t *const *out_masks);
 /* GL_SPOT_EXPONENT for a glTF cone: least squares of cos^e against
  * elm_spot_falloff over [0, outer], e in 0..128 by 0.1. */
 double elm_paper_spot_exponent(double inner_cone, double outer_cone);

@@ -1064,13 +1064,14 @@ elm_status elm_paper_bake(elm_paper *p, const elm_scene *scene, const elm_light 
     return st;
 }
 
-elm_status elm_paper_apply(elm_paper *p, const elm_scene *scene, const elm_map *const *maps,
-                           uint32_t map_count, const elm_apply_desc *desc, elm_paper_apply_info *info,
-                           float *out_pixels, uint8_t *const *out_masks)
+elm_status elm_paper_apply(elm_paper *p, const elm_scene *scene, const elm_apply_desc *desc,
+                           elm_paper_apply_info *info, float *out_pixels, uint8_t *const *out_masks)
 {
+    if (!desc)
+        return ELM_ERR_INVALID_ARGUMENT;
     elm_glctx_saved sc;
     elm_glctx_save(&sc);
-    elm_status st = paper_apply(p, scene, maps, map_count, desc, info, out_pixels, out_masks);
+    elm_status st = paper_apply(p, scene, desc->maps, desc->map_count, desc, info, out_pixels, out_masks);
     elm_glctx_restore(&sc, p->gl);
     return st;
 }

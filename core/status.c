@@ -1,4 +1,7 @@
-/* status.c - status codes and their messages (one list in elm.h). */
+/* status.c - status codes and their messages (one list in elm.h), and
+ * what threads = 0 means. */
+#include <unistd.h>
+
 #include "elm.h"
 
 const char *elm_status_string(elm_status status)
@@ -11,6 +14,17 @@ const char *elm_status_string(elm_status status)
     if ((unsigned)status >= (unsigned)ELM_STATUS_COUNT)
         return "unknown status";
     return msgs[status];
+}
+
+int elm_default_threads(void)
+{
+    long n = sysconf(_SC_NPROCESSORS_ONLN);
+    return n < 1 ? 1 : n > ELM_DEFAULT_THREADS_MAX ? ELM_DEFAULT_THREADS_MAX : (int)n;
+}
+
+int elm_threads_resolve(int threads)
+{
+    return threads > 0 ? threads : elm_default_threads();
 }
 
 #include <stdarg.h>

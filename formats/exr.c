@@ -798,7 +798,7 @@ static elm_status exr_encode(exr_state *s, const elm_exr_image *img, char *err, 
         job.state = s;
         job.rv = EXR_ERR_SUCCESS;
 
-        int threads = img->threads > 0 ? img->threads : 1;
+        int threads = elm_threads_resolve(img->threads);
         if (threads > 256)
             threads = 256;
         if (threads > chunk_count)
@@ -1003,11 +1003,11 @@ static char *attr_text(const exr_attribute_t *a)
 /* ------------------------------------------------------------ reading */
 
 #define ELM_EXR_MAX_READ_THREADS 64
-static atomic_int read_threads = 1;
+static atomic_int read_threads = 0;     /* 0: elm_default_threads() */
 
 void elm_map_set_read_threads(int threads)
 {
-    atomic_store(&read_threads, threads < 1 ? 1 : threads > ELM_EXR_MAX_READ_THREADS ? ELM_EXR_MAX_READ_THREADS : threads);
+    atomic_store(&read_threads, threads < 1 ? 0 : threads > ELM_EXR_MAX_READ_THREADS ? ELM_EXR_MAX_READ_THREADS : threads);
 }
 
 /* Chunks decoded in parallel: each worker owns a decode pipeline and takes
@@ -1308,7 +1308,7 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
             job.fail_chunk = 0;
             job.rv = rv;
         } else {
-            int threads = atomic_load(&read_threads);
+            int threads = elm_threads_resolve(atomic_load(&read_threads));
             if (threads > chunks)
                 threads = chunks;
             pthread_t tids[ELM_EXR_MAX_READ_THREADS];

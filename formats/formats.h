@@ -102,7 +102,7 @@ void elm_text_position(const char *text, size_t len, size_t offset, int *out_lin
 /* ------------------------------------------------------------ glTF */
 typedef struct elm_gltf_desc {
     const char *path;          /* .gltf or .glb */
-    int scene_index;           /* -1 = the default scene (`scene`, else 0) */
+    int scene_index;           /* the glTF scene to load, when set_scene_index */
     elm_limits limits;
     elm_log log;               /* notes: skipped POINTS/LINES, ignored extensions */
     double *out_decode_seconds; /* optional: receives the time spent decoding
@@ -123,6 +123,7 @@ typedef struct elm_gltf_desc {
      * all). A skipped slot of a material has no texture (-1); the image
      * files are still read, so the digest and file_fn see the same files. */
     unsigned skip_textures;
+    int set_scene_index;       /* 0: the default scene (`scene`, else 0) */
 } elm_gltf_desc;
 #define ELM_GLTF_SKIP_BASE_COLOR 1u
 #define ELM_GLTF_SKIP_EMISSIVE 2u
@@ -202,7 +203,7 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits,
 /* ------------------------------------------------------------ ELM output */
 typedef struct elm_write_desc {
     elm_out_format format;     /* EXR, EXR_FLOAT, PNG8, PNG16 */
-    int threads;               /* EXR chunk compression threads; 0 = 1 */
+    int threads;               /* EXR chunk compression threads; 0 = elm_default_threads() */
     int compression;           /* EXR: 0 = default (measured choice), else
                                   1 + EXR_COMPRESSION_* */
     double rgb_scale;          /* PNG: value = transfer(min(rgb*scale,1));
@@ -234,13 +235,20 @@ uint64_t elm_map_half_saturated(const elm_map *map, float *out_max);
 elm_status elm_map_write_fd(int fd, const elm_map *map, const elm_write_desc *desc,
                             char *err, size_t err_size);
 
+/* What elm_map_read tells besides the map: its metadata's light and
+ * digest ("" when absent; at most 63 bytes, never cutting a UTF-8
+ * sequence). */
+typedef struct elm_map_info {
+    char light_name[64];        /* elm:lightName */
+    char light_type[64];        /* elm:lightType */
+    char digest[64];            /* elm:inputDigest */
+} elm_map_info;
+
 /* Reads an ELM back (EXR or PNG, by magic bytes) with its metadata: the
- * inverse of elm_map_write_fd, bounded by limits. Used by tests and by
- * elm-apply. Name/type/digest are copied into the caller's buffers when
- * non-NULL (64 bytes each at least). */
+ * inverse of elm_map_write_fd, bounded by limits (NULL: the defaults).
+ * Used by tests and by elm-apply. out_info may be NULL. */
 elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **out_map,
-                        char *out_light_name, char *out_light_type, char *out_digest,
-                        char *err, size_t err_size);
+                        elm_map_info *out_info, char *err, size_t err_size);
 /* What the ELM at path was baked from, from its header alone: the format
  * (EXR vs EXR_FLOAT by the R channel, PNG8/PNG16 by bit depth),
  * elm:inputDigest and elm:software ("" when absent), and which optional
@@ -252,8 +260,8 @@ elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **ou
 #define ELM_LAYER_SPECULAR 4    /* specular.R/G/B: elm_map.specular */
 elm_status elm_map_peek(const char *path, elm_out_format *out_format, char *digest, size_t digest_size,
                         char *software, size_t software_size, int *out_layers);
-/* Threads elm_map_read decodes an EXR's chunks on (process-wide; default
- * 1). The pixels do not depend on it. */
+/* Threads elm_map_read decodes an EXR's chunks on (process-wide; 0, the
+ * initial value: elm_default_threads()). The pixels do not depend on it. */
 void elm_map_set_read_threads(int threads);
 
 /* ------------------------------------------------------------ atomic output */
@@ -306,7 +314,7 @@ typedef struct elm_frame_desc {
     const double *world_to_ndc;     /* 16 or NULL: worldToNDC (proj * view) */
     const char *camera_name;   /* or NULL: elm:camera */
     const char *software;      /* or NULL: elm:software / Software */
-    int threads;               /* EXR chunk compression threads; 0 = 1 */
+    int threads;               /* EXR chunk compression threads; 0 = elm_default_threads() */
 } elm_frame_desc;
 
 /* Writes a camera image to an open descriptor (any kind: an EXR goes to a
@@ -314,12 +322,18 @@ typedef struct elm_frame_desc {
  * desc, whatever the thread count. */
 elm_status elm_frame_write_fd(int fd, const elm_frame_desc *desc, char *err, size_t err_size);
 
-/* Writes an 8-bit grayscale PNG (top row first), with optional tEXt
- * key/value pairs, the text as given (UTF-8), through the writer of ELM
- * PNGs (the chunks elm(5) lists, without the sRGB ones). */
-elm_status elm_gray_png_write_fd(int fd, const uint8_t *pixels, uint32_t width, uint32_t height,
-                                 const char *const *keys, const char *const *values,
-                                 size_t text_count, char *err, size_t err_size);
+/* An 8-bit grayscale image (elm-apply's and elm-ref's masks). */
+typedef struct elm_gray_png_desc {
+    const uint8_t *pixels;     /* width * height bytes, top row first */
+    uint32_t width, height;
+    const char *const *keys;   /* text_count tEXt key/value pairs, the text */
+    const char *const *values; /* as given (UTF-8); may be NULL when 0 */
+    size_t text_count;
+} elm_gray_png_desc;
+
+/* Writes desc's image as a PNG, through the writer of ELM PNGs (the
+ * chunks elm(5) lists, without the sRGB ones). */
+elm_status elm_gray_png_write_fd(int fd, const elm_gray_png_desc *desc, char *err, size_t err_size);
 
 #ifdef __cplusplus
 }

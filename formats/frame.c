@@ -169,9 +169,7 @@ static void gray_row(void *user, uint32_t y, uint8_t *buf)
     memcpy(buf, g->px + (size_t)y * g->w, g->w);
 }
 
-elm_status elm_gray_png_write_fd(int fd, const uint8_t *pixels, uint32_t width, uint32_t height,
-                                 const char *const *keys, const char *const *values, size_t text_count,
-                                 char *err, size_t err_size)
+elm_status elm_gray_png_write_fd(int fd, const elm_gray_png_desc *desc, char *err, size_t err_size)
 {
     char scratch[8];
     if (!err || !err_size) {
@@ -179,12 +177,13 @@ elm_status elm_gray_png_write_fd(int fd, const uint8_t *pixels, uint32_t width, 
         err_size = sizeof scratch;
     }
     err[0] = '\0';
-    if (fd < 0 || !pixels || !width || !height || width > 0x7fffffffu || height > 0x7fffffffu ||
-        (text_count && (!keys || !values))) {
+    if (fd < 0 || !desc || !desc->pixels || !desc->width || !desc->height || desc->width > 0x7fffffffu ||
+        desc->height > 0x7fffffffu || (desc->text_count && (!desc->keys || !desc->values))) {
         snprintf(err, err_size, "elm_gray_png_write_fd: invalid arguments");
         return ELM_ERR_INVALID_ARGUMENT;
     }
-    gray_rows g = { pixels, width };
-    elm_png_image img = { width, height, 8, 1, 0, gray_row, &g, keys, values, text_count };
+    gray_rows g = { desc->pixels, desc->width };
+    elm_png_image img = { desc->width, desc->height, 8, 1, 0, gray_row, &g, desc->keys, desc->values,
+                          desc->text_count };
     return elm_png_write_image(fd, &img, err, err_size);
 }

@@ -832,7 +832,7 @@ elm_status elm_gltf_load_impl(const elm_gltf_desc *desc, elm_scene **out_scene, 
     if (st == ELM_OK)
         st = elm_gltf_doc_load(&c);
     if (st == ELM_OK)
-        st = pick_scene(&c, desc->scene_index, &scene_index);
+        st = pick_scene(&c, desc->set_scene_index ? desc->scene_index : -1, &scene_index);
     if (st == ELM_OK)
         st = elm_gltf_tiny_load(&c);
     if (st == ELM_OK)

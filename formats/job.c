@@ -279,11 +279,7 @@ elm_status elm_job_open(const elm_job_desc *desc, elm_job **out_job, char *err, 
     j->user_limits = desc->limits;
     j->limits = desc->limits;
     elm_limits_resolve(&j->limits);
-    j->threads = desc->threads;
-    if (j->threads <= 0) {
-        long n = sysconf(_SC_NPROCESSORS_ONLN);
-        j->threads = n < 1 ? 1 : n > 8 ? 8 : (int)n;
-    }
+    j->threads = elm_threads_resolve(desc->threads);
     if (desc->software)
         snprintf(j->software, sizeof j->software, "%s", desc->software);
     else
@@ -292,7 +288,8 @@ elm_status elm_job_open(const elm_job_desc *desc, elm_job **out_job, char *err, 
     elm_gltf_desc gd;
     memset(&gd, 0, sizeof gd);
     gd.path = desc->scene_path;
-    gd.scene_index = desc->set_scene_index ? desc->scene_index : -1;
+    gd.scene_index = desc->scene_index;
+    gd.set_scene_index = desc->set_scene_index;
     gd.limits = j->limits;
     gd.log = desc->log;
     elm_status st = elm_gltf_load(&gd, &j->scene, err, err_size);
@@ -496,9 +493,9 @@ elm_status elm_job_read_map(const elm_job *job, const char *path, elm_map **out_
     if (!lim.max_memory_bytes)
         lim.max_memory_bytes = (uint64_t)8 << 30;
     elm_limits_resolve(&lim);
-    char name[64], type[64], digest[64];
+    elm_map_info mi;
     elm_map *map = NULL;
-    elm_status st = elm_map_read(path, &lim, &map, name, type, digest, err, err_size);
+    elm_status st = elm_map_read(path, &lim, &map, &mi, err, err_size);
     if (st != ELM_OK)
         return st;
     if (!elm_map_is_finite(map)) {
@@ -506,21 +503,26 @@ elm_status elm_job_read_map(const elm_job *job, const char *path, elm_map **out_
         return fail(err, err_size, ELM_ERR_PARSE, "%s: the map holds non-finite values", path);
     }
     const char *why = NULL;
-    int li = elm_digest_check(job->scene, job->defs, map, name, type, digest, &why);
+    int li = elm_digest_check(job->scene, job->defs, map, mi.light_name, mi.light_type, mi.digest, &why);
     if (li < 0)
-        fail(err, err_size, ELM_OK, "%s: light \"%s\": %s", path, name, why);
+        fail(err, err_size, ELM_OK, "%s: light \"%s\": %s", path, mi.light_name, why);
     if (out_light)
         *out_light = li;
     *out_map = map;
     return ELM_OK;
 }
 
-elm_status elm_job_apply_camera(elm_job *job, uint32_t camera, uint32_t width, uint32_t height,
-                                const elm_map *const *maps, uint32_t count, const elm_apply_desc *desc,
-                                float *out_pixels, uint32_t *out_height, char *err, size_t err_size)
+elm_status elm_job_apply_camera(elm_job *job, const elm_job_camera_desc *cd, float *out_pixels,
+                                uint32_t *out_height, char *err, size_t err_size)
 {
     if (err && err_size)
         err[0] = '\0';
+    if (!cd)
+        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_apply_camera: invalid arguments");
+    const uint32_t camera = cd->camera, count = cd->map_count;
+    uint32_t width = cd->width, height = cd->height;
+    const elm_map *const *maps = cd->maps;
+    const elm_apply_desc *desc = cd->apply;
     if (!job || camera >= job->scene->camera_count || (count && !maps) || width > ELM_APPLY_MAX_SIZE ||
         height > ELM_APPLY_MAX_SIZE)
         return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_apply_camera: invalid arguments");
@@ -562,7 +564,9 @@ elm_status elm_job_apply_camera(elm_job *job, uint32_t camera, uint32_t width, u
         if (st != ELM_OK)
             return fail_core(job, err, err_size, st, "final pass");
     }
-    st = elm_final_pass_render(job->pass, maps, count, &ad, NULL, NULL, out_pixels, NULL);
+    ad.maps = maps;
+    ad.map_count = count;
+    st = elm_final_pass_render(job->pass, &ad, NULL, NULL, out_pixels, NULL);
     if (st != ELM_OK) {
         char what[160];
         snprintf(what, sizeof what, "camera \"%.100s\"", cam->name);

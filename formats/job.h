@@ -43,7 +43,7 @@ typedef struct elm_job_desc {
      * resolution, near or far, a set_bias_* flag, a nonzero ambient. */
     elm_bake_desc bake;
     elm_out_format format;      /* 0: the light file's per light, else EXR */
-    int threads;                /* 0: the processors online, at most 8 */
+    int threads;                /* 0: elm_default_threads(), the processors online, at most 8 */
     const char *software;       /* the maps' software tag; NULL: "elm-bake VERSION" */
     elm_log log;                /* notes and warnings of the loaders; NULL fn: silent */
 } elm_job_desc;
@@ -97,15 +97,24 @@ elm_status elm_job_bake_file(elm_job *job, uint32_t i, const char *path, char *e
 elm_status elm_job_read_map(const elm_job *job, const char *path, elm_map **out_map, int *out_light,
                             char *err, size_t err_size);
 
-/* Renders the scene's camera `camera` (index) at width x height lit by
- * maps[0..count-1] into out_pixels (width*height*4 floats, RGBA, linear
- * cd/m^2, top row first; as elm-apply, with desc's base, filter and
- * threads; desc may be NULL: the defaults; its size and matrices are
- * ignored). height 0: from the camera's aspect ratio as elm-apply does,
- * returned in *out_height (may be NULL); out_pixels NULL: only that. */
-elm_status elm_job_apply_camera(elm_job *job, uint32_t camera, uint32_t width, uint32_t height,
-                                const elm_map *const *maps, uint32_t count, const elm_apply_desc *desc,
-                                float *out_pixels, uint32_t *out_height, char *err, size_t err_size);
+/* What elm_job_apply_camera renders. */
+typedef struct elm_job_camera_desc {
+    uint32_t camera;            /* index in the scene's cameras[] (0: the first) */
+    uint32_t width;             /* 0: 1024 */
+    uint32_t height;            /* 0: from the camera's aspect ratio, as elm-apply's --size W */
+    const elm_map *const *maps; /* map_count maps lighting the image */
+    uint32_t map_count;
+    const elm_apply_desc *apply;    /* NULL: the defaults; else its base, filter,
+                                       threads, shading (its size and matrices
+                                       are ignored) */
+} elm_job_camera_desc;
+
+/* Renders desc's camera lit by its maps into out_pixels (width*height*4
+ * floats, RGBA, linear cd/m^2, top row first), as elm-apply does. The
+ * height used is returned in *out_height (may be NULL); out_pixels NULL:
+ * only that. */
+elm_status elm_job_apply_camera(elm_job *job, const elm_job_camera_desc *desc, float *out_pixels,
+                                uint32_t *out_height, char *err, size_t err_size);
 
 /* ---- also usable without a job ---- */
 

@@ -90,9 +90,11 @@ static void copy_out(char *dst, const char *src)
 }
 
 elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **out_map,
-                        char *out_light_name, char *out_light_type, char *out_digest,
-                        char *err, size_t err_size)
+                        elm_map_info *out_info, char *err, size_t err_size)
 {
+    char *out_light_name = out_info ? out_info->light_name : NULL;
+    char *out_light_type = out_info ? out_info->light_type : NULL;
+    char *out_digest = out_info ? out_info->digest : NULL;
     char scratch[8];
     if (!err || !err_size) {
         err = scratch;

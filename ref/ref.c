@@ -445,8 +445,7 @@ elm_status elm_ref_create(const elm_scene *s, const elm_ref_desc *desc, elm_ref 
         return ELM_ERR_OUT_OF_MEMORY;
     r->scene = s;
     r->log = desc->log;
-    long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
-    r->threads = desc->threads > 0 ? desc->threads : (ncpu > 0 ? (int)ncpu : 1);
+    r->threads = elm_threads_resolve(desc->threads);
     if (r->threads > 256)
         r->threads = 256;
 

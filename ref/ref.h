@@ -76,7 +76,7 @@ extern "C" {
 const char *elm_ref_backend(void);
 
 typedef struct elm_ref_desc {
-    int threads;            /* BVH build and render threads; 0 = all CPUs */
+    int threads;            /* BVH build and render threads; 0 = elm_default_threads() */
     elm_log log;
 } elm_ref_desc;
 

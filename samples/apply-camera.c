@@ -36,10 +36,12 @@ int main(int argc, char **argv)
             fprintf(stderr, "apply-camera: %s\n", err);
     }
     if (!rc) {
-        elm_job_apply_camera(job, 0, WIDTH, 0, NULL, 0, NULL, NULL, &height, NULL, 0);
+        elm_job_camera_desc cd = { .camera = 0, .width = WIDTH, .maps = (const elm_map *const *)maps,
+                                   .map_count = count };
+        elm_job_apply_camera(job, &cd, NULL, &height, NULL, 0);
+        cd.height = height;
         pixels = malloc((size_t)WIDTH * height * 4 * sizeof *pixels);
-        rc = !pixels || elm_job_apply_camera(job, 0, WIDTH, height, (const elm_map *const *)maps, count, NULL,
-                                             pixels, NULL, err, sizeof err) != ELM_OK;
+        rc = !pixels || elm_job_apply_camera(job, &cd, pixels, NULL, err, sizeof err) != ELM_OK;
         if (rc)
             fprintf(stderr, "apply-camera: %s\n", pixels ? err : "out of memory");
     }

@@ -90,7 +90,9 @@ static elm_status composite(const elm_scene *scene, const elm_map *const *maps, 
     for (uint32_t i = 0; i < MAX_MAPS; i++)
         masks[i] = mask_bytes[i];
     elm_apply_stats stats;
-    elm_status st = elm_apply_run(ctx, scene, maps, n, &d, NULL, &stats, px, masks);
+    d.maps = maps;
+    d.map_count = n;
+    elm_status st = elm_apply_run(ctx, scene, &d, NULL, &stats, px, masks);
     FUZZ_ASSERT(st != ELM_ERR_INVALID_ARGUMENT);
     if (st != ELM_OK)
         return st;
@@ -140,7 +142,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     elm_gltf_desc gd;
     memset(&gd, 0, sizeof gd);
     gd.path = scene_path;
-    gd.scene_index = -1;
     gd.limits = lim;
     gd.log.fn = log_fn;
     elm_scene *scene = NULL;
@@ -187,13 +188,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     uint32_t nuse = 0, nmaps = 0, nread = 0;
     uint64_t held = run_need;
     for (int i = 3; i < parts; i++, nmaps++) {
-        char name[64], type[64], digest[64];
+        elm_map_info mi;
         snprintf(map_path[nmaps], sizeof map_path[nmaps], "%s/map%u.elm", fuzz_dir(), nmaps);
         fuzz_write(map_path[nmaps], part[i], len[i]);
         elm_limits ml = lim;
         ml.max_memory_bytes = lim.max_memory_bytes > held ? lim.max_memory_bytes - held : 1;
         err[0] = 0;
-        st = elm_map_read(map_path[nmaps], &ml, &maps[nmaps], name, type, digest, err, sizeof err);
+        st = elm_map_read(map_path[nmaps], &ml, &maps[nmaps], &mi, err, sizeof err);
         if (st != ELM_OK) {
             FUZZ_ASSERT(maps[nmaps] == NULL && err[0]);
             FUZZ_ASSERT(strncmp(err, map_path[nmaps], strlen(map_path[nmaps])) == 0);
@@ -201,7 +202,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         }
         elm_map *m = maps[nmaps];
         nread++;
-        FUZZ_ASSERT(memchr(name, 0, sizeof name) && memchr(type, 0, sizeof type) && memchr(digest, 0, sizeof digest));
+        FUZZ_ASSERT(memchr(mi.light_name, 0, sizeof mi.light_name) && memchr(mi.light_type, 0, sizeof mi.light_type) &&
+                    memchr(mi.digest, 0, sizeof mi.digest));
         FUZZ_ASSERT(m->layout == ELM_LAYOUT_SINGLE ? m->height == m->width : m->height == 6 * m->width);
         FUZZ_ASSERT(m->far_plane > m->near_plane && m->near_plane >= 0 && !isnan(m->empty_value));
         held += (uint64_t)m->width * m->height * 16;
@@ -213,7 +215,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         for (uint32_t k = 0; k < scene->light_count; k++) {
             const elm_light *l = &scene->lights[k];
             const char *tn = l->type == ELM_LIGHT_POINT ? "point" : l->type == ELM_LIGHT_SPOT ? "spot" : "directional";
-            if (l->name && strcmp(l->name, name) == 0 && strcmp(tn, type) == 0) {
+            if (l->name && strcmp(l->name, mi.light_name) == 0 && strcmp(tn, mi.light_type) == 0) {
                 use[nuse++] = m;
                 break;
             }

@@ -25,12 +25,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     lim.max_texture_dim = 512;
     lim.max_memory_bytes = 64 << 20;
     elm_map *map = NULL;
-    char name[64], type[64], digest[64], err[1024];
-    memset(name, 0x55, sizeof name);
-    memset(type, 0x55, sizeof type);
-    memset(digest, 0x55, sizeof digest);
+    char err[1024];
+    elm_map_info mi;
+    memset(&mi, 0x55, sizeof mi);
     err[0] = 0;
-    elm_status st = elm_map_read(in_path, &lim, &map, name, type, digest, err, sizeof err);
+    elm_status st = elm_map_read(in_path, &lim, &map, &mi, err, sizeof err);
     if (st != ELM_OK) {
         FUZZ_ASSERT(map == NULL);
         FUZZ_ASSERT(err[0] != 0);
@@ -38,7 +37,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         return 0;
     }
     FUZZ_ASSERT(map != NULL && map->pixels != NULL);
-    FUZZ_ASSERT(memchr(name, 0, sizeof name) && memchr(type, 0, sizeof type) && memchr(digest, 0, sizeof digest));
+    FUZZ_ASSERT(memchr(mi.light_name, 0, sizeof mi.light_name) && memchr(mi.light_type, 0, sizeof mi.light_type) &&
+                memchr(mi.digest, 0, sizeof mi.digest));
     FUZZ_ASSERT(map->width >= 1 && map->width <= 512);
     if (map->layout == ELM_LAYOUT_SINGLE)
         FUZZ_ASSERT(map->height == map->width);

@@ -268,7 +268,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     elm_gltf_desc d;
     memset(&d, 0, sizeof d);
     d.path = in_path;
-    d.scene_index = -1;
     d.limits.max_file_bytes = 1 << 20;
     d.limits.max_json_depth = 64;
     d.limits.max_vertices = 1 << 18;
@@ -297,6 +296,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     /* another scene of the file, to walk pick_scene's other branch */
     if (size && (data[0] & 1)) {
         d.scene_index = 1;
+        d.set_scene_index = 1;
         load(&d, "scene 1", NULL);
     }
     return 0;

@@ -29,7 +29,8 @@ static void write_png(const char *name, uint32_t w, uint32_t h)
     int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
     char err[256];
     FUZZ_ASSERT(fd >= 0);
-    FUZZ_ASSERT(elm_gray_png_write_fd(fd, px, w, h, NULL, NULL, 0, err, sizeof err) == ELM_OK);
+    elm_gray_png_desc gd = { .pixels = px, .width = w, .height = h };
+    FUZZ_ASSERT(elm_gray_png_write_fd(fd, &gd, err, sizeof err) == ELM_OK);
     close(fd);
 }
 

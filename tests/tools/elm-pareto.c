@@ -415,7 +415,6 @@ int main(int argc, char **argv)
         elm_gltf_desc gd;
         memset(&gd, 0, sizeof gd);
         gd.path = argv[optind];
-        gd.scene_index = -1;
         gd.limits = limits;
         gd.log = log;
         if (elm_gltf_load(&gd, &scene, err, sizeof err) != ELM_OK) {
@@ -551,7 +550,9 @@ int main(int argc, char **argv)
                     ad.pcf_radius = filts[fi].r;
                     ad.threads = threads;
                     const elm_map *mp[1] = { wm };
-                    elm_final_pass_render(pass, mp, 1, &ad, NULL, NULL, elm_px, NULL);
+                    ad.maps = mp;
+                    ad.map_count = 1;
+                    elm_final_pass_render(pass, &ad, NULL, NULL, elm_px, NULL);
                 }
             }
             elm_map_destroy(wm);
@@ -665,7 +666,7 @@ int main(int argc, char **argv)
                 elm_map_destroy(map);
                 map = NULL;
                 t0 = now();
-                if (!failed && elm_map_read(path, &limits, &map, NULL, NULL, NULL, err, sizeof err) != ELM_OK) {
+                if (!failed && elm_map_read(path, &limits, &map, NULL, err, sizeof err) != ELM_OK) {
                     fprintf(stderr, "elm-pareto: read: %s\n", err);
                     failed = 1;
                 }
@@ -722,8 +723,10 @@ int main(int argc, char **argv)
                 int bad = 0;
                 for (int r = 0; r < runs; r++) {
                     double t0 = now();
-                    if (bp->paper ? elm_paper_apply(pctx, scene, mp, 1, &ad, NULL, elm_px, em) != ELM_OK
-                                  : elm_final_pass_render(pass, mp, 1, &ad, NULL, NULL, elm_px, em) != ELM_OK) {
+                    ad.maps = mp;
+                    ad.map_count = 1;
+                    if (bp->paper ? elm_paper_apply(pctx, scene, &ad, NULL, elm_px, em) != ELM_OK
+                                  : elm_final_pass_render(pass, &ad, NULL, NULL, elm_px, em) != ELM_OK) {
                         bad = 1;
                         break;
                     }

@@ -71,8 +71,9 @@ static int do_exr(const char *path, int runs)
 {
     char err[1024];
     elm_map *map = NULL;
-    char name[64] = "", type[64] = "", digest[64] = "";
-    if (elm_map_read(path, NULL, &map, name, type, digest, err, sizeof err) != ELM_OK) {
+    elm_map_info mi = { "", "", "" };
+    const char *name = mi.light_name, *type = mi.light_type, *digest = mi.digest;
+    if (elm_map_read(path, NULL, &map, &mi, err, sizeof err) != ELM_OK) {
         fprintf(stderr, "elm-speed: %s\n", err);
         return 1;
     }
@@ -111,7 +112,7 @@ static int do_exr(const char *path, int runs)
             for (int r = 0; r < runs && !rc; r++) {
                 elm_map *back = NULL;
                 double w0 = wall(), c0 = cpu();
-                if (elm_map_read(tmp, NULL, &back, NULL, NULL, NULL, err, sizeof err) != ELM_OK) {
+                if (elm_map_read(tmp, NULL, &back, NULL, err, sizeof err) != ELM_OK) {
                     fprintf(stderr, "elm-speed: cannot read back %s: %s\n", tmp, err);
                     rc = 1;
                 }

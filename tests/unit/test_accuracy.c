@@ -177,9 +177,13 @@ static int run(const char *name, const elm_scene *s, const view *v, scores *with
     const elm_map *mp[MAX_LIGHTS];
     for (uint32_t l = 0; l < nl; l++)
         mp[l] = maps[l];
-    ok = ok && elm_apply_run(ctx, s, mp, nl, &d, NULL, NULL, e, em) == ELM_OK;
+    d.maps = mp;
+    d.map_count = nl;
+    ok = ok && elm_apply_run(ctx, s, &d, NULL, NULL, e, em) == ELM_OK;
     d.no_incident = 1;
-    ok = ok && elm_apply_run(ctx, s, mp, nl, &d, NULL, NULL, p, NULL) == ELM_OK;
+    d.maps = mp;
+    d.map_count = nl;
+    ok = ok && elm_apply_run(ctx, s, &d, NULL, NULL, p, NULL) == ELM_OK;
     elm_ref *ref = NULL;
     ok = ok && elm_ref_create(s, &(elm_ref_desc){ 2, { NULL, NULL } }, &ref, NULL) == ELM_OK;
     if (ok) {
@@ -304,7 +308,6 @@ static elm_scene *load(const char *path)
     elm_gltf_desc gd;
     memset(&gd, 0, sizeof gd);
     gd.path = path;
-    gd.scene_index = -1;
     elm_scene *s = NULL;
     char err[512];
     if (elm_gltf_load(&gd, &s, err, sizeof err) != ELM_OK) {

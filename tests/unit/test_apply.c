@@ -334,7 +334,9 @@ static void run_case(elm_context *ctx, const char *name, elm_scene *s, const wor
         elm_apply_desc d = apply_desc(c, pass ? ELM_SHADOW_PCF : ELM_SHADOW_NEAREST, (uint32_t)pass - 1);
         elm_apply_stats st;
         t0 = now();
-        CHECK(elm_apply_run(ctx, s, maps, 1, &d, NULL, &st, img, masks) == ELM_OK);
+        d.maps = maps;
+        d.map_count = 1;
+        CHECK(elm_apply_run(ctx, s, &d, NULL, &st, img, masks) == ELM_OK);
         double t_apply = now() - t0;
         score sc = compare(&tr, mask, img);
         char what[96];
@@ -511,9 +513,15 @@ static void test_linearity(elm_context *ctx)
     uint8_t *mab[2] = { malloc(n), malloc(n) }, *ma[1] = { malloc(n) }, *mb[1] = { malloc(n) };
     elm_apply_desc d = apply_desc(&c, ELM_SHADOW_DEFAULT, 0);
     const elm_map *both[2] = { maps[0], maps[1] };
-    CHECK(elm_apply_run(ctx, s, both, 2, &d, NULL, NULL, ab, mab) == ELM_OK);
-    CHECK(elm_apply_run(ctx, s, both, 1, &d, NULL, NULL, a, ma) == ELM_OK);
-    CHECK(elm_apply_run(ctx, s, both + 1, 1, &d, NULL, NULL, bb, mb) == ELM_OK);
+    d.maps = both;
+    d.map_count = 2;
+    CHECK(elm_apply_run(ctx, s, &d, NULL, NULL, ab, mab) == ELM_OK);
+    d.maps = both;
+    d.map_count = 1;
+    CHECK(elm_apply_run(ctx, s, &d, NULL, NULL, a, ma) == ELM_OK);
+    d.maps = both + 1;
+    d.map_count = 1;
+    CHECK(elm_apply_run(ctx, s, &d, NULL, NULL, bb, mb) == ELM_OK);
     double max_rel = 0;
     int masks_same = 1, nonzero = 0;
     for (size_t i = 0; i < n; i++) {
@@ -587,16 +595,20 @@ static void test_formats(elm_context *ctx)
         CHECK(fd >= 0 && elm_map_write_fd(fd, map, &wd, err, sizeof err) == ELM_OK);
         if (fd >= 0)
             close(fd);
-        elm_status rs = elm_map_read(path, NULL, &back, NULL, NULL, NULL, err, sizeof err);
+        elm_status rs = elm_map_read(path, NULL, &back, NULL, err, sizeof err);
         CHECK_MSG(rs == ELM_OK, "%s", err);
         if (back) {
             const elm_map *maps[1] = { back };
             /* the shadow test as the paper does it; radiance bilinear */
             elm_apply_desc d = apply_desc(&c, ELM_SHADOW_NEAREST, 0);
-            CHECK(elm_apply_run(ctx, s, maps, 1, &d, NULL, NULL, img, masks) == ELM_OK);
+            d.maps = maps;
+            d.map_count = 1;
+            CHECK(elm_apply_run(ctx, s, &d, NULL, NULL, img, masks) == ELM_OK);
             score sc = compare(&tr, mask, img);
             d = apply_desc(&c, ELM_SHADOW_PCF, 0);
-            CHECK(elm_apply_run(ctx, s, maps, 1, &d, NULL, NULL, img, masks) == ELM_OK);
+            d.maps = maps;
+            d.map_count = 1;
+            CHECK(elm_apply_run(ctx, s, &d, NULL, NULL, img, masks) == ELM_OK);
             score sr = compare(&tr, mask, img);
             mism[i] = sc.mismatch_frac;
             rad[i] = sr.mean_rad_err;
@@ -657,7 +669,9 @@ static void test_far_from_origin(elm_context *ctx)
             const elm_map *maps[1] = { map };
             uint8_t *masks[1] = { mask[pass] };
             elm_apply_desc d = apply_desc(&c, ELM_SHADOW_NEAREST, 0);
-            CHECK(elm_apply_run(ctx, s, maps, 1, &d, NULL, NULL, img[pass], masks) == ELM_OK);
+            d.maps = maps;
+            d.map_count = 1;
+            CHECK(elm_apply_run(ctx, s, &d, NULL, NULL, img[pass], masks) == ELM_OK);
         }
         elm_map_destroy(map);
         elm_scene_destroy(s);
@@ -711,7 +725,9 @@ static void test_base_modes(elm_context *ctx)
     for (int mode = 0; mode < 3; mode++) {
         d.base = (elm_apply_base)mode;
         d.ambient[0] = d.ambient[1] = d.ambient[2] = 0.5f;
-        CHECK(elm_apply_run(ctx, s, NULL, 0, &d, NULL, NULL, img, NULL) == ELM_OK);
+        d.maps = NULL;
+        d.map_count = 0;
+        CHECK(elm_apply_run(ctx, s, &d, NULL, NULL, img, NULL) == ELM_OK);
         /* the emissive tile always shows: emissive (+ base of its albedo) */
         double eb = mode == 1 ? 0.25 : mode == 2 ? 0.5 : 0.0;
         CHECK_NEAR(centre[0], 3.0 + eb, 1e-5);
@@ -781,14 +797,22 @@ static void test_bad_maps(elm_context *ctx)
     memcpy(d.view, c.view, sizeof d.view);
     memcpy(d.proj, c.proj, sizeof d.proj);
     float img[8 * 8 * 4];
-    CHECK(elm_apply_run(ctx, s, maps, 1, &d, NULL, NULL, img, NULL) == ELM_ERR_INVALID_ARGUMENT);
+    d.maps = maps;
+    d.map_count = 1;
+    CHECK(elm_apply_run(ctx, s, &d, NULL, NULL, img, NULL) == ELM_ERR_INVALID_ARGUMENT);
     m.layout = ELM_LAYOUT_SINGLE;
     m.far_plane = 0.5;
-    CHECK(elm_apply_run(ctx, s, maps, 1, &d, NULL, NULL, img, NULL) == ELM_ERR_INVALID_ARGUMENT);
+    d.maps = maps;
+    d.map_count = 1;
+    CHECK(elm_apply_run(ctx, s, &d, NULL, NULL, img, NULL) == ELM_ERR_INVALID_ARGUMENT);
     m.far_plane = 2;
-    CHECK(elm_apply_run(ctx, s, maps, 1, &d, NULL, NULL, img, NULL) == ELM_OK);
+    d.maps = maps;
+    d.map_count = 1;
+    CHECK(elm_apply_run(ctx, s, &d, NULL, NULL, img, NULL) == ELM_OK);
     d.width = 0;
-    CHECK(elm_apply_run(ctx, s, maps, 1, &d, NULL, NULL, img, NULL) == ELM_ERR_INVALID_ARGUMENT);
+    d.maps = maps;
+    d.map_count = 1;
+    CHECK(elm_apply_run(ctx, s, &d, NULL, NULL, img, NULL) == ELM_ERR_INVALID_ARGUMENT);
     elm_scene_destroy(s);
 }
 

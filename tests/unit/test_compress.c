@@ -43,7 +43,6 @@ static elm_status load(const char *path, const elm_limits *lim, elm_scene **out,
     elm_gltf_desc d;
     memset(&d, 0, sizeof d);
     d.path = path;
-    d.scene_index = -1;
     if (lim)
         d.limits = *lim;
     return elm_gltf_load(&d, out, err, err_size);

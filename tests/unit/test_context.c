@@ -64,7 +64,7 @@ done:
 int main(void)
 {
     char err[512] = "";
-    elm_gltf_desc gd = { .path = "samples/room.gltf", .scene_index = -1 };
+    elm_gltf_desc gd = { .path = "samples/room.gltf" };
     if (elm_gltf_load(&gd, &scene, err, sizeof err) != ELM_OK) {
         fprintf(stderr, "test_context: %s\n", err);
         return 1;

@@ -177,8 +177,12 @@ static void check_map(const char *what, elm_context *ctx, elm_scene *s, elm_ligh
         d.threads = 2;
         float *a = malloc(sizeof(float) * 4 * IMG * IMG), *a0 = malloc(sizeof(float) * 4 * IMG * IMG);
         const elm_map *one = m, *zero = m0;
-        CHECK(elm_apply_run(ctx, s, &one, 1, &d, NULL, NULL, a, NULL) == ELM_OK);
-        CHECK(elm_apply_run(ctx, s, &zero, 1, &d, NULL, NULL, a0, NULL) == ELM_OK);
+        d.maps = &one;
+        d.map_count = 1;
+        CHECK(elm_apply_run(ctx, s, &d, NULL, NULL, a, NULL) == ELM_OK);
+        d.maps = &zero;
+        d.map_count = 1;
+        CHECK(elm_apply_run(ctx, s, &d, NULL, NULL, a0, NULL) == ELM_OK);
         sw = sx = sz = 0;
         for (int y = 0; y < IMG; y++)
             for (int x = 0; x < IMG; x++) {
@@ -246,7 +250,8 @@ static void check_files(void)
     for (int k = 0; k < 2; k++) {
         snprintf(path, sizeof path, "%s/%s", dir, names[k]);
         int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0600);
-        CHECK(fd >= 0 && elm_gray_png_write_fd(fd, px, 4, 4 >> k, NULL, NULL, 0, err, sizeof err) == ELM_OK);
+        elm_gray_png_desc gd = { .pixels = px, .width = 4, .height = 4u >> k };
+        CHECK(fd >= 0 && elm_gray_png_write_fd(fd, &gd, err, sizeof err) == ELM_OK);
         close(fd);
     }
     elm_scene *s = plane_scene();

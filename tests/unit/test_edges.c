@@ -35,7 +35,6 @@ static void toycar(void)
     elm_gltf_desc gd;
     memset(&gd, 0, sizeof gd);
     gd.path = path;
-    gd.scene_index = -1;
     elm_limits_resolve(&gd.limits);
     elm_scene *s = NULL;
     char err[1024] = "";
@@ -77,9 +76,13 @@ static void toycar(void)
         const elm_map *mp[2] = { maps[0], maps[1] };
         uint8_t *mm[2] = { em[0], em[1] }, *xmm[2] = { xm[0], xm[1] }, *rmm[2] = { rm[0], rm[1] };
         elm_apply_stats st0, st;
-        CHECK(elm_apply_run(ctx, s, mp, 2, &d, NULL, &st0, img, mm) == ELM_OK);
+        d.maps = mp;
+        d.map_count = 2;
+        CHECK(elm_apply_run(ctx, s, &d, NULL, &st0, img, mm) == ELM_OK);
         d.edges = api->resolver(e);
-        CHECK(elm_apply_run(ctx, s, mp, 2, &d, NULL, &st, ximg, xmm) == ELM_OK);
+        d.maps = mp;
+        d.map_count = 2;
+        CHECK(elm_apply_run(ctx, s, &d, NULL, &st, ximg, xmm) == ELM_OK);
         elm_ref_render_desc rd;
         memset(&rd, 0, sizeof rd);
         rd.width = W;
@@ -167,18 +170,24 @@ static void contract(void)
     elm_mat4_perspective(0.8, 1.0, 0.1, 20, d.proj);
     const elm_map *mp[1] = { map };
     uint8_t *pa[1] = { ma }, *pb[1] = { mb };
-    CHECK(elm_apply_run(ctx, s, mp, 1, &d, NULL, NULL, a, pa) == ELM_OK);
+    d.maps = mp;
+    d.map_count = 1;
+    CHECK(elm_apply_run(ctx, s, &d, NULL, NULL, a, pa) == ELM_OK);
     /* no answer: everything as without the resolver */
     fake f = { ELM_OK, ELM_MASK_UNCOVERED, 0, 0, 0 };
     elm_edge_resolver r = { fake_resolve, &f };
     d.edges = &r;
     elm_apply_stats st;
-    CHECK(elm_apply_run(ctx, s, mp, 1, &d, NULL, &st, b, pb) == ELM_OK);
+    d.maps = mp;
+    d.map_count = 1;
+    CHECK(elm_apply_run(ctx, s, &d, NULL, &st, b, pb) == ELM_OK);
     CHECK(f.calls == 1 && f.pixels > 50 && f.bad == 0 && st.edge_pixels == 0 && st.edge_rays == f.pixels);
     CHECK(memcmp(ma, mb, sizeof ma) == 0 && memcmp(a, b, sizeof a) == 0);
     /* "all shadowed": the ambiguous pixels lose this light, nothing else changes */
     f = (fake){ ELM_OK, ELM_MASK_SHADOWED, 0, 0, 0 };
-    CHECK(elm_apply_run(ctx, s, mp, 1, &d, NULL, &st, b, pb) == ELM_OK);
+    d.maps = mp;
+    d.map_count = 1;
+    CHECK(elm_apply_run(ctx, s, &d, NULL, &st, b, pb) == ELM_OK);
     size_t changed = 0, bad = 0;
     for (size_t i = 0; i < (size_t)N * N; i++) {
         if (ma[i] == mb[i]) {
@@ -191,7 +200,9 @@ static void contract(void)
     CHECK(st.edge_pixels == f.pixels && changed > 0 && changed <= f.pixels && bad == 0);
     /* an error aborts the render with that status */
     f = (fake){ ELM_ERR_INTERRUPTED, ELM_MASK_LIT, 0, 0, 0 };
-    CHECK(elm_apply_run(ctx, s, mp, 1, &d, NULL, NULL, b, pb) == ELM_ERR_INTERRUPTED);
+    d.maps = mp;
+    d.map_count = 1;
+    CHECK(elm_apply_run(ctx, s, &d, NULL, NULL, b, pb) == ELM_ERR_INTERRUPTED);
     elm_map_destroy(map);
     elm_scene_destroy(s);
 }

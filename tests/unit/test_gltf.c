@@ -54,6 +54,7 @@ static elm_status load_ex(const char *path, int scene_index, const elm_limits *l
     memset(&d, 0, sizeof d);
     d.path = path;
     d.scene_index = scene_index;
+    d.set_scene_index = scene_index >= 0;
     if (lim)
         d.limits = *lim;
     d.log.fn = log_fn;

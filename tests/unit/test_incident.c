@@ -51,7 +51,7 @@ static elm_map *roundtrip(const elm_map *m, elm_out_format f, const char *path, 
     CHECK_MSG(st == ELM_OK, "write: %s", err);
     close(fd);
     elm_map *r = NULL;
-    st = elm_map_read(path, lim, &r, NULL, NULL, NULL, err, sizeof err);
+    st = elm_map_read(path, lim, &r, NULL, err, sizeof err);
     CHECK_MSG(st == ELM_OK, "read: %s", err);
     return r;
 }

@@ -181,14 +181,18 @@ static void test_bake_read_apply(void)
 
     /* the final pass through the job: camera 0 */
     uint32_t h = 0;
-    CHECK(elm_job_apply_camera(job, 0, 96, 0, NULL, 0, NULL, NULL, &h, err, sizeof err) == ELM_OK);
+    CHECK(elm_job_apply_camera(job, &(elm_job_camera_desc){ .width = 96 }, NULL, &h, err, sizeof err) == ELM_OK);
     CHECK(h >= 1 && h <= 96 * 4);
-    CHECK(elm_job_apply_camera(job, 99, 96, 0, NULL, 0, NULL, NULL, &h, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK(elm_job_apply_camera(job, &(elm_job_camera_desc){ .camera = 99, .width = 96 }, NULL, &h, err, sizeof err) ==
+          ELM_ERR_INVALID_ARGUMENT);
+    CHECK(elm_job_apply_camera(job, NULL, NULL, &h, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
     float *none = calloc((size_t)96 * h * 4, sizeof *none), *lit = calloc((size_t)96 * h * 4, sizeof *lit);
     if (none && lit && maps[0] && maps[1]) {
         const elm_map *mp[2] = { maps[0], maps[1] };
-        CHECK_MSG(elm_job_apply_camera(job, 0, 96, h, NULL, 0, NULL, none, NULL, err, sizeof err) == ELM_OK, "%s", err);
-        CHECK_MSG(elm_job_apply_camera(job, 0, 96, h, mp, 2, NULL, lit, NULL, err, sizeof err) == ELM_OK, "%s", err);
+        CHECK_MSG(elm_job_apply_camera(job, &(elm_job_camera_desc){ .width = 96, .height = h }, none, NULL, err,
+                                       sizeof err) == ELM_OK, "%s", err);
+        elm_job_camera_desc lit_desc = { .width = 96, .height = h, .maps = mp, .map_count = 2 };
+        CHECK_MSG(elm_job_apply_camera(job, &lit_desc, lit, NULL, err, sizeof err) == ELM_OK, "%s", err);
         size_t geometry = 0, lit_px = 0, rgb_without_maps = 0;
         for (size_t i = 0; i < (size_t)96 * h; i++) {
             geometry += none[4 * i + 3] == 1.0f;

@@ -215,8 +215,9 @@ static void roundtrip(elm_map_layout layout, uint32_t w, uint32_t h, elm_out_for
     elm_status st = write_file(path, m, &d, err, sizeof err);
     CHECK_MSG(st == ELM_OK, "write %s: %s", fname, err);
     elm_map *r = NULL;
-    char name[64] = "", type[64] = "", digest[64] = "";
-    st = elm_map_read(path, NULL, &r, name, type, digest, err, sizeof err);
+    elm_map_info mi = { "", "", "" };
+    const char *name = mi.light_name, *type = mi.light_type, *digest = mi.digest;
+    st = elm_map_read(path, NULL, &r, &mi, err, sizeof err);
     CHECK_MSG(st == ELM_OK && r, "read %s: %s", fname, err);
     if (st != ELM_OK || !r) {
         elm_map_destroy(m);
@@ -291,7 +292,7 @@ static void test_half_conversion(void)
     const char *path = tpath("half.exr");
     CHECK_MSG(write_file(path, m, &d, err, sizeof err) == ELM_OK, "%s", err);
     elm_map *r = NULL;
-    CHECK_MSG(elm_map_read(path, NULL, &r, NULL, NULL, NULL, err, sizeof err) == ELM_OK, "%s",
+    CHECK_MSG(elm_map_read(path, NULL, &r, NULL, err, sizeof err) == ELM_OK, "%s",
               err);
     size_t bad = 0;
     for (size_t i = 0; r && i < (size_t)w * h; i++)
@@ -330,7 +331,7 @@ static void test_determinism(void)
                           same_files(tpath("det1.exr"), tpath("det3.exr")),
                       "compression %d format %d: bytes depend on the thread count", comps[k], f);
             elm_map *r = NULL;
-            CHECK_MSG(elm_map_read(tpath("det4.exr"), NULL, &r, NULL, NULL, NULL, err,
+            CHECK_MSG(elm_map_read(tpath("det4.exr"), NULL, &r, NULL, err,
                                    sizeof err) == ELM_OK, "compression %d: %s", comps[k], err);
             if (r) {
                 size_t bad = 0;
@@ -467,7 +468,7 @@ static void test_independent_readers(void)
         free(out);
         /* and through our reader */
         elm_map *r = NULL;
-        CHECK_MSG(elm_map_read(tpath("ind.png"), NULL, &r, NULL, NULL, NULL, err, sizeof err) ==
+        CHECK_MSG(elm_map_read(tpath("ind.png"), NULL, &r, NULL, err, sizeof err) ==
                       ELM_OK, "%s", err);
         if (r) {
             CHECK_NEAR(r->pixels[4], 1.0, 0);
@@ -666,7 +667,7 @@ static void expect_read_error(const char *path, elm_status want1, elm_status wan
 {
     char err[512] = "";
     elm_map *r = (elm_map *)1;
-    elm_status st = elm_map_read(path, NULL, &r, NULL, NULL, NULL, err, sizeof err);
+    elm_status st = elm_map_read(path, NULL, &r, NULL, err, sizeof err);
     CHECK_MSG((st == want1 || st == want2) && r == NULL, "%s: status %d (%s)", what, st, err);
     CHECK_MSG(strstr(err, path) != NULL, "%s: message does not name the file: %s", what, err);
     if (needle)
@@ -700,7 +701,7 @@ static void test_hostile(void)
             c[i] ^= 0x5a;
         spit(tpath("corrupt.exr"), c, n);
         elm_map *r = NULL;
-        elm_status st = elm_map_read(tpath("corrupt.exr"), NULL, &r, NULL, NULL, NULL, err,
+        elm_status st = elm_map_read(tpath("corrupt.exr"), NULL, &r, NULL, err,
                                      sizeof err);
         CHECK_MSG(st == ELM_OK || st == ELM_ERR_PARSE, "corrupt chunks: %d %s", st, err);
         elm_map_destroy(r);
@@ -726,12 +727,12 @@ static void test_hostile(void)
         memset(&lim, 0, sizeof lim);
         lim.max_memory_bytes = 1 << 20;   /* maps are bounded by the memory budget */
         elm_map *r = NULL;
-        elm_status st = elm_map_read(tpath("bytes.exr"), &lim, &r, NULL, NULL, NULL, err,
+        elm_status st = elm_map_read(tpath("bytes.exr"), &lim, &r, NULL, err,
                                      sizeof err);
         CHECK_MSG(st == ELM_ERR_LIMIT && !r, "byte cap: %d %s", st, err);
         lim.max_memory_bytes = 0;
         lim.max_file_bytes = 100;
-        st = elm_map_read(tpath("good.exr"), &lim, &r, NULL, NULL, NULL, err, sizeof err);
+        st = elm_map_read(tpath("good.exr"), &lim, &r, NULL, err, sizeof err);
         CHECK_MSG(st == ELM_ERR_LIMIT && !r, "file cap: %d %s", st, err);
     }
     /* A well-formed 4x4 header with no pixel data at all. */
@@ -907,7 +908,7 @@ static void test_png_sanitize(void)
     CHECK_MSG(st == ELM_OK, "%s", err);
     elm_map *r = NULL;
     if (st == ELM_OK &&
-        elm_map_read(tpath("nan.png"), NULL, &r, NULL, NULL, NULL, err, sizeof err) == ELM_OK) {
+        elm_map_read(tpath("nan.png"), NULL, &r, NULL, err, sizeof err) == ELM_OK) {
         const float *q = r->pixels;
         CHECK(q[0] == 0 && q[1] == 0 && q[2] == 1.0f && q[3] == 0);
         CHECK(q[4] == 1.0f && q[7] == 1.0f);
@@ -925,14 +926,14 @@ static void test_png_sanitize(void)
     d.rgb_scale = 0;
     CHECK(write_file(tpath("auto.png"), m, &d, err, sizeof err) == ELM_OK);
     r = NULL;
-    CHECK(elm_map_read(tpath("auto.png"), NULL, &r, NULL, NULL, NULL, err, sizeof err) == ELM_OK);
+    CHECK(elm_map_read(tpath("auto.png"), NULL, &r, NULL, err, sizeof err) == ELM_OK);
     if (r)
         CHECK_NEAR(r->pixels[24], 1e30, 1e24);
     elm_map_destroy(r);
     /* a black map: scale 1 */
     memset(m->pixels, 0, (size_t)m->width * m->height * 16);
     CHECK(write_file(tpath("black.png"), m, &d, err, sizeof err) == ELM_OK);
-    CHECK(elm_map_read(tpath("black.png"), NULL, &r, NULL, NULL, NULL, err, sizeof err) == ELM_OK);
+    CHECK(elm_map_read(tpath("black.png"), NULL, &r, NULL, err, sizeof err) == ELM_OK);
     if (r)
         CHECK(r->pixels[0] == 0.0f);
     elm_map_destroy(r);
@@ -950,7 +951,7 @@ static int oiio_available(void)
     CHECK_MSG(st == ELM_OK, "PNG write: %s", err);
     elm_map *r = NULL;
     if (st == ELM_OK)
-        st = elm_map_read(tpath("probe.png"), NULL, &r, NULL, NULL, NULL, err, sizeof err);
+        st = elm_map_read(tpath("probe.png"), NULL, &r, NULL, err, sizeof err);
     elm_map_destroy(r);
     if (st == ELM_OK)
         return 1;

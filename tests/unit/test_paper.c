@@ -111,7 +111,9 @@ int main(void)
     uint8_t *masks[1] = { mask };
     const elm_map *maps[1] = { map };
     elm_paper_apply_info ai;
-    CHECK(elm_paper_apply(p, s, maps, 1, &ad, &ai, img, masks) == ELM_OK);
+    ad.maps = maps;
+    ad.map_count = 1;
+    CHECK(elm_paper_apply(p, s, &ad, &ai, img, masks) == ELM_OK);
     CHECK(ai.passes == 2);
     CHECK(ai.mask_passes == 2);
     int lit = 0, bad = 0;
@@ -133,7 +135,9 @@ int main(void)
     CHECK(elm_bake_params_resolve(s, sun, &d, NULL, &bp) == ELM_OK);
     CHECK(elm_paper_bake(p, s, sun, &bp, NULL, &bi, &map) == ELM_OK);
     maps[0] = map;
-    CHECK(elm_paper_apply(p, s, maps, 1, &ad, &ai, img, masks) == ELM_OK);
+    ad.maps = maps;
+    ad.map_count = 1;
+    CHECK(elm_paper_apply(p, s, &ad, &ai, img, masks) == ELM_OK);
     /* pixel (x, y) of the top view sees world x = -2 + (x + 0.5) / 16,
      * z = -2 + (y + 0.5) / 16 */
     int in_shadow = 0, shadow_px = 0, out_lit = 0, out_px = 0;
@@ -161,7 +165,9 @@ int main(void)
     CHECK(bi.passes == 6);
     CHECK(map && map->layout == ELM_LAYOUT_CUBE && map->height == 6 * map->width);
     maps[0] = map;
-    CHECK(elm_paper_apply(p, s, maps, 1, &ad, &ai, img, NULL) == ELM_OK);
+    ad.maps = maps;
+    ad.map_count = 1;
+    CHECK(elm_paper_apply(p, s, &ad, &ai, img, NULL) == ELM_OK);
     CHECK(ai.passes == 7);
     /* straight below the bulb (image centre, the box top at 1.4 m):
      * 0.5 / pi * 10 / 1.4^2 per vertex of the box top, whose corners are

@@ -88,12 +88,12 @@ static void test_threaded_read(void)
             CHECK_MSG(st == ELM_OK, "write %d/%d: %s", f, comps[c], err);
             elm_map *one = NULL;
             elm_map_set_read_threads(1);
-            st = elm_map_read(path, NULL, &one, NULL, NULL, NULL, err, sizeof err);
+            st = elm_map_read(path, NULL, &one, NULL, err, sizeof err);
             CHECK_MSG(st == ELM_OK, "read 1 thread: %s", err);
             for (int t = 2; t <= 5; t += 3) {
                 elm_map *many = NULL;
                 elm_map_set_read_threads(t);
-                st = elm_map_read(path, NULL, &many, NULL, NULL, NULL, err, sizeof err);
+                st = elm_map_read(path, NULL, &many, NULL, err, sizeof err);
                 CHECK_MSG(st == ELM_OK && one && many && many->width == one->width && many->height == one->height &&
                               memcmp(many->pixels, one->pixels, (size_t)one->width * one->height * 16) == 0,
                           "format %d compression %d: %d threads decode differently (%s)", f, comps[c], t, err);
@@ -117,11 +117,11 @@ static void test_threaded_read(void)
     char e1[512] = "", e2[512] = "";
     elm_map *x = NULL;
     elm_map_set_read_threads(1);
-    elm_status s1 = elm_map_read(cut, NULL, &x, NULL, NULL, NULL, e1, sizeof e1);
+    elm_status s1 = elm_map_read(cut, NULL, &x, NULL, e1, sizeof e1);
     elm_map_destroy(x);
     x = NULL;
     elm_map_set_read_threads(4);
-    elm_status s2 = elm_map_read(cut, NULL, &x, NULL, NULL, NULL, e2, sizeof e2);
+    elm_status s2 = elm_map_read(cut, NULL, &x, NULL, e2, sizeof e2);
     elm_map_destroy(x);
     CHECK_MSG(s1 != ELM_OK && s1 == s2 && strstr(e1, "scanline") && strcmp(e1, e2) == 0,
               "truncated: 1 thread %d '%s', 4 threads %d '%s'", s1, e1, s2, e2);
@@ -169,7 +169,7 @@ static void test_uniform_chunks(void)
             free(bytes[1]);
             if (f) {
                 elm_map *back = NULL;
-                CHECK(elm_map_read(path, NULL, &back, NULL, NULL, NULL, err, sizeof err) == ELM_OK);
+                CHECK(elm_map_read(path, NULL, &back, NULL, err, sizeof err) == ELM_OK);
                 CHECK_MSG(back && memcmp(back->pixels, m->pixels, (size_t)300 * 300 * 16) == 0,
                           "compression %d: the float map does not read back exactly", comps[c]);
                 elm_map_destroy(back);

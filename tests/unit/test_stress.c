@@ -138,10 +138,14 @@ static void run_case(const elm_scene *s, const elm_bake_desc *desc, const cam *c
         const elm_map *mp[1] = { map };
         uint8_t *mm[1] = { r->em };
         d.shade = ELM_SHADE_GPU;
-        r->apply_st = elm_apply_run(ctx, s, mp, 1, &d, NULL, NULL, r->elm, mm);
+        d.maps = mp;
+        d.map_count = 1;
+        r->apply_st = elm_apply_run(ctx, s, &d, NULL, NULL, r->elm, mm);
         d.shade = ELM_SHADE_EXACT;
         uint8_t *cm[1] = { r->cm };
-        if (r->apply_st == ELM_OK && elm_apply_run(ctx, s, mp, 1, &d, NULL, NULL, r->cpu, cm) == ELM_OK)
+        d.maps = mp;
+        d.map_count = 1;
+        if (r->apply_st == ELM_OK && elm_apply_run(ctx, s, &d, NULL, NULL, r->cpu, cm) == ELM_OK)
             compare_paths(r);
         else
             G.failed++;
@@ -152,7 +156,9 @@ static void run_case(const elm_scene *s, const elm_bake_desc *desc, const cam *c
             d.edges = api->resolver(e);
             uint8_t *xm[1] = { r->xm };
             elm_apply_stats st;
-            if (elm_apply_run(ctx, s, mp, 1, &d, NULL, &st, r->xelm, xm) == ELM_OK) {
+            d.maps = mp;
+            d.map_count = 1;
+            if (elm_apply_run(ctx, s, &d, NULL, &st, r->xelm, xm) == ELM_OK) {
                 X.cases++;
                 X.ambiguous += st.edge_pixels;
                 X.rays += st.edge_rays;

@@ -268,7 +268,6 @@ static elm_status load(const char *path, unsigned skip, elm_scene **s, char *err
     elm_gltf_desc d;
     memset(&d, 0, sizeof d);
     d.path = path;
-    d.scene_index = -1;
     d.skip_textures = skip;
     *s = NULL;
     return elm_gltf_load(&d, s, err, n);

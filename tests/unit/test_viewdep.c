@@ -211,8 +211,12 @@ int main(void)
             ad.threads = 2;
             float *img = malloc(256 * 256 * 4 * sizeof(float)), *img_l = malloc(256 * 256 * 4 * sizeof(float));
             const elm_map *mp[1] = { m }, *ml[1] = { lam };
-            CHECK(elm_apply_run(ctx, s, mp, 1, &ad, NULL, NULL, img, NULL) == ELM_OK);
-            CHECK(elm_apply_run(ctx, s, ml, 1, &ad, NULL, NULL, img_l, NULL) == ELM_OK);
+            ad.maps = mp;
+            ad.map_count = 1;
+            CHECK(elm_apply_run(ctx, s, &ad, NULL, NULL, img, NULL) == ELM_OK);
+            ad.maps = ml;
+            ad.map_count = 1;
+            CHECK(elm_apply_run(ctx, s, &ad, NULL, NULL, img_l, NULL) == ELM_OK);
             /* the specular part of the image: camera-aware minus about
              * its diffuse part (0.96 = 1 - F_d at normal incidence of the
              * Lambert image's) */
