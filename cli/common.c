@@ -1037,6 +1037,26 @@ int cli_scene_load(elm_gltf_desc *gd, elm_scene **out_scene)
     return EXIT_OK;
 }
 
+int cli_scene_finish(elm_scene *scene, const char *scene_path, const char *lights_file, const elm_limits *limits,
+                     elm_light_def **out_defs)
+{
+    char err[1024] = "";
+    elm_status st;
+    if (lights_file) {
+        st = elm_lights_file_apply(lights_file, limits, scene, out_defs, err, sizeof err);
+        if (st != ELM_OK) {
+            cli_error("%s", err[0] ? err : elm_status_string(st));
+            return cli_exit_for(st);
+        }
+    }
+    st = elm_scene_validate(scene, err, sizeof err);
+    if (st != ELM_OK) {
+        cli_error("%s: %s", scene_path, err);
+        return EXIT_INPUT;
+    }
+    return EXIT_OK;
+}
+
 int cli_parse_pipeline(const char *arg, int *out_paper)
 {
     if (strcmp(arg, "elm") == 0 || strcmp(arg, "paper") == 0) {
@@ -1045,6 +1065,50 @@ int cli_parse_pipeline(const char *arg, int *out_paper)
     }
     cli_error("--pipeline: unknown pipeline '%s' (elm, paper)", arg);
     return 0;
+}
+
+int cli_parse_scene(const char *arg, int *out_scene)
+{
+    unsigned long u;
+    if (!cli_parse_uint(arg, 1u << 30, &u)) {
+        cli_error("--scene: not a scene index: '%s'", arg);
+        return 0;
+    }
+    *out_scene = (int)u;
+    return 1;
+}
+
+int cli_parse_threads(const char *arg, unsigned max, int *out_threads)
+{
+    unsigned long u;
+    if (!cli_parse_uint(arg, max, &u) || u < 1) {
+        cli_error("-j: need a thread count in 1..%u, not '%s'", max, arg);
+        return 0;
+    }
+    *out_threads = (int)u;
+    return 1;
+}
+
+int cli_parse_exposure(const char *arg, double *out_ev)
+{
+    double ev;
+    if (!cli_parse_double(arg, &ev) || fabs(ev) > 100) {
+        cli_error("--exposure: need a number of stops in -100..100, not '%s'", arg);
+        return 0;
+    }
+    *out_ev = ev;
+    return 1;
+}
+
+int cli_parse_bits(const char *arg, int *out_bits)
+{
+    unsigned long u;
+    if (!cli_parse_uint(arg, 16, &u) || (u != 8 && u != 16)) {
+        cli_error("--bits: need 8 or 16, not '%s'", arg);
+        return 0;
+    }
+    *out_bits = (int)u;
+    return 1;
 }
 
 int cli_parse_gl(const char *arg, elm_gl_api *out)

@@ -125,6 +125,13 @@ int cli_parse_limit(const char *arg, elm_limits *l);
 /* --pipeline elm|paper: *out_paper = 1 for paper. Prints the error and
  * returns 0 for anything else. */
 int cli_parse_pipeline(const char *arg, int *out_paper);
+/* The options the commands share, each 1, or 0 after a usage message:
+ * --scene N (0..2^30), -j N (1..max), --exposure EV (-100..100 stops),
+ * --bits 8|16. */
+int cli_parse_scene(const char *arg, int *out_scene);
+int cli_parse_threads(const char *arg, unsigned max, int *out_threads);
+int cli_parse_exposure(const char *arg, double *out_ev);
+int cli_parse_bits(const char *arg, int *out_bits);
 /* The OpenGL back end: --gl's argument, else (arg NULL) $ELM_GL, else
  * auto. Prints the error (naming --gl or ELM_GL) and returns 0 for a
  * name that is not osmesa, egl or auto. */
@@ -218,6 +225,13 @@ void cli_map_digest(const elm_scene *scene, const elm_light *light, const elm_ba
  * gd->limits.max_file_bytes) and names it "<stdin>" in messages (gd->path
  * is then "<stdin>"). Returns EXIT_OK, or an exit code after a message. */
 int cli_scene_load(elm_gltf_desc *gd, elm_scene **out_scene);
+/* The rest of loading, the same for every command: the light file, when
+ * lights_file is not NULL (elm_lights_file_apply; out_defs may be NULL),
+ * then elm_scene_validate (its message prefixed with scene_path). Returns
+ * EXIT_OK, or an exit code after a message (*out_defs is then the
+ * caller's to free, NULL or not). */
+int cli_scene_finish(elm_scene *scene, const char *scene_path, const char *lights_file, const elm_limits *limits,
+                     elm_light_def **out_defs);
 
 /* 1 when standard output may take an image (-o -); else 0 after a
  * message: a terminal is refused. */

@@ -384,18 +384,13 @@ int main(int argc, char **argv)
             }
             break;
         case O_EXPOSURE:
-            if (!cli_parse_double(optarg, &exposure) || fabs(exposure) > 100) {
-                cli_error("--exposure: need a number of stops in -100..100, not '%s'", optarg);
+            if (!cli_parse_exposure(optarg, &exposure))
                 return EXIT_USAGE;
-            }
             have_exposure = 1;
             break;
         case O_BITS:
-            if (!cli_parse_uint(optarg, 16, &u) || (u != 8 && u != 16)) {
-                cli_error("--bits: need 8 or 16, not '%s'", optarg);
+            if (!cli_parse_bits(optarg, &bits))
                 return EXIT_USAGE;
-            }
-            bits = (int)u;
             have_bits = 1;
             break;
         case O_MASKS: masks_dir = optarg; break;
@@ -436,13 +431,13 @@ int main(int argc, char **argv)
             break;
         case O_LIGHTS: lights_file = optarg; break;
         case O_SCENE:
-            if (!cli_parse_uint(optarg, 1u << 30, &u)) { cli_error("--scene: not a scene index: '%s'", optarg); return EXIT_USAGE; }
-            scene_index = (int)u;
+            if (!cli_parse_scene(optarg, &scene_index))
+                return EXIT_USAGE;
             break;
         case 'M': depfile = optarg; break;
         case 'j':
-            if (!cli_parse_uint(optarg, 64, &u) || u < 1) { cli_error("-j: need a thread count in 1..64, not '%s'", optarg); return EXIT_USAGE; }
-            threads = (int)u;
+            if (!cli_parse_threads(optarg, 64, &threads))
+                return EXIT_USAGE;
             break;
         case O_PROGRESS: progress = 1; break;
         case O_NO_PROGRESS: progress = 0; break;
@@ -562,19 +557,9 @@ int main(int argc, char **argv)
             cli_paths_add(&deps, real);
             free(real);
         }
-        st = elm_lights_file_apply(lights_file, &limits, scene, &defs, err, sizeof err);
-        if (st != ELM_OK) {
-            cli_error("%s", err[0] ? err : elm_status_string(st));
-            rc = cli_exit_for(st);
-            goto done;
-        }
     }
-    st = elm_scene_validate(scene, err, sizeof err);
-    if (st != ELM_OK) {
-        cli_error("%s: %s", scene_path, err);
-        rc = EXIT_INPUT;
+    if ((rc = cli_scene_finish(scene, scene_path, lights_file, &limits, &defs)) != EXIT_OK)
         goto done;
-    }
     t_load = cli_now() - t_load;
     cli_info("load: %.3f s (%llu triangles, %u cameras, %u lights)", t_load,
              (unsigned long long)elm_scene_triangle_count(scene), scene->camera_count, scene->light_count);
@@ -842,7 +827,7 @@ int main(int argc, char **argv)
     }
 
     /* ---- render ---- */
-    elm_context_desc cd = { log, threads > 2 ? 2 : threads, { NULL, NULL }, gl };
+    elm_context_desc cd = { .log = log, .threads = threads > 2 ? 2 : threads, .gl = gl };
     unsigned errs = cli_error_count;
     st = paper ? elm_paper_create(&cd, &pctx) : elm_context_create(&cd, &ctx);
     if (st != ELM_OK) {
@@ -956,8 +941,10 @@ int main(int argc, char **argv)
         double wtc[16], wtn[16];
         memcpy(wtc, vj->cam.view, sizeof wtc);
         elm_mat4_mul(vj->cam.proj, vj->cam.view, wtn);
-        elm_frame_desc fd = { fmt, vj->cam.width, vj->cam.height, image, exposure, wtc, wtn,
-                              vo.have_eye ? NULL : vj->cam.name, software, threads };
+        elm_frame_desc fd = { .format = fmt, .width = vj->cam.width, .height = vj->cam.height, .pixels = image,
+                              .exposure = exposure, .world_to_camera = wtc, .world_to_ndc = wtn,
+                              .camera_name = vo.have_eye ? NULL : vj->cam.name, .software = software,
+                              .threads = threads };
         cli_meter_step(0.1 * (double)npx, "[%d/%d] camera \"%s\": write %s", vi + 1, nviews, vj->cam.name, vj->path);
         double t_write = cli_now();
         st = elm_frame_write_fd(vj->fd, &fd, err, sizeof err);

@@ -372,8 +372,8 @@ int main(int argc, char **argv)
             select[nselect++] = optarg;
             break;
         case O_SCENE:
-            if (!cli_parse_uint(optarg, 1u << 30, &u)) { cli_error("--scene: not a scene index: '%s'", optarg); return EXIT_USAGE; }
-            scene_index = (int)u;
+            if (!cli_parse_scene(optarg, &scene_index))
+                return EXIT_USAGE;
             break;
         case O_SIZE:
             if (!cli_parse_uint(optarg, 16384, &u) || u < 1) { cli_error("--size: need an integer in 1..16384, not '%s'", optarg); return EXIT_USAGE; }
@@ -405,8 +405,8 @@ int main(int argc, char **argv)
             cl_ambient = 1;
             break;
         case 'j':
-            if (!cli_parse_uint(optarg, 64, &u) || u < 1) { cli_error("-j: need a thread count in 1..64, not '%s'", optarg); return EXIT_USAGE; }
-            threads = (int)u;
+            if (!cli_parse_threads(optarg, 64, &threads))
+                return EXIT_USAGE;
             break;
         case O_LIST: list = 1; break;
         case O_FORCE: force = 1; break;
@@ -512,9 +512,10 @@ int main(int argc, char **argv)
     /* A bake samples base colour only (view-independent: Lambert, none of
      * the glTF BRDF's textures; camera-aware: those too); --list-lights
      * samples nothing. */
-    elm_gltf_desc gd = { scene_path, scene_index, { 0 }, log, &t_decode, NULL, 0, asset_root, NULL, NULL,
-                         ELM_GLTF_SKIP_EMISSIVE | (camera_aware && !list ? 0u : ELM_GLTF_SKIP_PBR) |
-                             (list ? ELM_GLTF_SKIP_BASE_COLOR : 0u), scene_index >= 0 };
+    elm_gltf_desc gd = { .path = scene_path, .scene_index = scene_index, .set_scene_index = scene_index >= 0,
+                         .log = log, .out_decode_seconds = &t_decode, .asset_root = asset_root,
+                         .skip_textures = ELM_GLTF_SKIP_EMISSIVE | (camera_aware && !list ? 0u : ELM_GLTF_SKIP_PBR) |
+                                          (list ? ELM_GLTF_SKIP_BASE_COLOR : 0u) };
     /* --limit memory-bytes as the user gave it: then the whole run is held
      * to it (elm_memory_*), not only each part */
     const uint64_t user_memory = limits.max_memory_bytes;
@@ -540,23 +541,16 @@ int main(int argc, char **argv)
             cli_paths_add(&deps, real);
             free(real);
         }
-        st = elm_lights_file_apply(lights_file, &limits, scene, &defs, err, sizeof err);
-        if (st != ELM_OK) {
-            cli_error("%s", err[0] ? err : elm_status_string(st));
-            elm_scene_destroy(scene);
-            cli_paths_free(&deps);
-            return cli_exit_for(st);
-        }
-        cookie_deps(scene, lights_file, &deps);
     }
-    st = elm_scene_validate(scene, err, sizeof err);
-    if (st != ELM_OK) {
-        cli_error("%s: %s", scene_path, err);
+    int frc = cli_scene_finish(scene, scene_path, lights_file, &limits, &defs);
+    if (frc != EXIT_OK) {
         free(defs);
         elm_scene_destroy(scene);
         cli_paths_free(&deps);
-        return EXIT_INPUT;
+        return frc;
     }
+    if (lights_file)
+        cookie_deps(scene, lights_file, &deps);
     t_load = cli_now() - t_load;
     cli_info("load: %.3f s, of which texture decode %.3f s (%llu triangles, %u lights, %u textures)", t_load, t_decode,
              (unsigned long long)elm_scene_triangle_count(scene), scene->light_count, scene->texture_count);
@@ -913,7 +907,7 @@ int main(int argc, char **argv)
         }
     }
 
-    elm_context_desc cd = { log, threads > 2 ? 2 : threads, cli_meter_progress(), gl };
+    elm_context_desc cd = { .log = log, .threads = threads > 2 ? 2 : threads, .progress = cli_meter_progress(), .gl = gl };
     unsigned errs = cli_error_count;
     t_context = cli_now();
     st = paper ? elm_paper_create(&cd, &pctx) : elm_context_create(&cd, &ctx);

@@ -88,7 +88,6 @@ int main(int argc, char **argv)
         { "version", no_argument, NULL, 'V' }, { NULL, 0, NULL, 0 }
     };
     int c;
-    unsigned long u;
     double v3[3];
     while ((c = getopt_long(argc, argv, "o:j:qvhV", opts, NULL)) != -1) {
         switch (c) {
@@ -122,18 +121,13 @@ int main(int argc, char **argv)
                 return EXIT_USAGE;
             break;
         case O_EXPOSURE:
-            if (!cli_parse_double(optarg, &exposure) || fabs(exposure) > 100) {
-                cli_error("--exposure: need a number of stops in -100..100, not '%s'", optarg);
+            if (!cli_parse_exposure(optarg, &exposure))
                 return EXIT_USAGE;
-            }
             have_exposure = 1;
             break;
         case O_BITS:
-            if (!cli_parse_uint(optarg, 16, &u) || (u != 8 && u != 16)) {
-                cli_error("--bits: need 8 or 16, not '%s'", optarg);
+            if (!cli_parse_bits(optarg, &bits))
                 return EXIT_USAGE;
-            }
-            bits = (int)u;
             have_bits = 1;
             break;
         case O_MASKS: masks_dir = optarg; break;
@@ -154,12 +148,12 @@ int main(int argc, char **argv)
             select[nselect++] = optarg;
             break;
         case O_SCENE:
-            if (!cli_parse_uint(optarg, 1u << 30, &u)) { cli_error("--scene: not a scene index: '%s'", optarg); return EXIT_USAGE; }
-            scene_index = (int)u;
+            if (!cli_parse_scene(optarg, &scene_index))
+                return EXIT_USAGE;
             break;
         case 'j':
-            if (!cli_parse_uint(optarg, 256, &u) || u < 1) { cli_error("-j: need a thread count in 1..256, not '%s'", optarg); return EXIT_USAGE; }
-            threads = (int)u;
+            if (!cli_parse_threads(optarg, 256, &threads))
+                return EXIT_USAGE;
             break;
         case 'q': cli_verbosity = 0; break;
         case 'v': cli_verbosity = 2; break;
@@ -221,20 +215,8 @@ int main(int argc, char **argv)
         cli_error("%s", err[0] ? err : elm_status_string(st));
         return cli_exit_for(st);
     }
-    if (lights_file) {
-        st = elm_lights_file_apply(lights_file, &limits, scene, NULL, err, sizeof err);
-        if (st != ELM_OK) {
-            cli_error("%s", err[0] ? err : elm_status_string(st));
-            rc = cli_exit_for(st);
-            goto done;
-        }
-    }
-    st = elm_scene_validate(scene, err, sizeof err);
-    if (st != ELM_OK) {
-        cli_error("%s: %s", scene_path, err);
-        rc = EXIT_INPUT;
+    if ((rc = cli_scene_finish(scene, scene_path, lights_file, &limits, NULL)) != EXIT_OK)
         goto done;
-    }
     t_load = cli_now() - t_load;
     cli_info("load: %.3f s (%llu triangles, %u cameras, %u lights)", t_load,
              (unsigned long long)elm_scene_triangle_count(scene), scene->camera_count, scene->light_count);
@@ -398,7 +380,7 @@ int main(int argc, char **argv)
 
     /* ---- render ---- */
     threads = elm_threads_resolve(threads);
-    elm_ref_desc rd = { threads, log };
+    elm_ref_desc rd = { .threads = threads, .log = log };
     double t_build = 0;
     st = elm_ref_create(scene, &rd, &ref, &t_build);
     if (st != ELM_OK) {
@@ -441,7 +423,9 @@ int main(int argc, char **argv)
     double wtc[16], wtn[16];
     memcpy(wtc, view, sizeof wtc);
     elm_mat4_mul(proj, view, wtn);
-    elm_frame_desc fd = { fmt, W, H, image, exposure, wtc, wtn, have_eye ? NULL : cam_name, software, threads };
+    elm_frame_desc fd = { .format = fmt, .width = W, .height = H, .pixels = image, .exposure = exposure,
+                          .world_to_camera = wtc, .world_to_ndc = wtn, .camera_name = have_eye ? NULL : cam_name,
+                          .software = software, .threads = threads };
     double t_write = cli_now();
     st = elm_frame_write_fd(img_fd, &fd, err, sizeof err);
     if (st != ELM_OK) {

@@ -61,7 +61,7 @@ static elm_status create(const elm_scene *scene, const elm_light *const *lights,
     }
     memcpy(e->lights, lights, map_count * sizeof *lights);
     e->map_count = map_count;
-    elm_ref_desc rd = { threads, { NULL, NULL } };
+    elm_ref_desc rd = { .threads = threads };
     if (log)
         rd.log = *log;
     elm_status rc = elm_ref_create(scene, &rd, &e->ref, out_build);

@@ -37,8 +37,10 @@ static const char *got(const json_value *v, char *buf, size_t size)
 /* "<elem>: <key>" or "<key>:" for top-level properties. */
 #define WHERE(elem, key) (elem) ? (elem) : (key), (elem) ? ": " : "", (elem) ? (key) : ""
 
-elm_status elm_gltf_obj(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
-                    int required, const json_value **out)
+/* An object (array 0) or an array of at least min_len elements (array 1);
+ * *out NULL when absent and not required. */
+static elm_status container(gltf_ctx *c, const json_value *obj, const char *key, const char *elem, int required,
+                            int array, size_t min_len, const json_value **out)
 {
     const json_value *v = elm_json_get(obj, key);
     *out = NULL;
@@ -48,32 +50,26 @@ elm_status elm_gltf_obj(gltf_ctx *c, const json_value *obj, const char *key, con
             return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s is required", WHERE(elem, key));
         return ELM_OK;
     }
-    if (!elm_json_is_object(v))
-        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be an object (got %s)",
-                         WHERE(elem, key), got(v, g, sizeof g));
+    if (array ? !elm_json_is_array(v) : !elm_json_is_object(v))
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be an %s (got %s)",
+                         WHERE(elem, key), array ? "array" : "object", got(v, g, sizeof g));
+    if (array && v->count < min_len)
+        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must have at least %zu element%s",
+                         WHERE(elem, key), min_len, min_len == 1 ? "" : "s");
     *out = v;
     return ELM_OK;
+}
+
+elm_status elm_gltf_obj(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
+                    int required, const json_value **out)
+{
+    return container(c, obj, key, elem, required, 0, 0, out);
 }
 
 elm_status elm_gltf_arr(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                     int required, size_t min_len, const json_value **out)
 {
-    const json_value *v = elm_json_get(obj, key);
-    *out = NULL;
-    char g[256];
-    if (!v) {
-        if (required)
-            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s is required", WHERE(elem, key));
-        return ELM_OK;
-    }
-    if (!elm_json_is_array(v))
-        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must be an array (got %s)",
-                         WHERE(elem, key), got(v, g, sizeof g));
-    if (v->count < min_len)
-        return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s%s%s must have at least %zu element%s",
-                         WHERE(elem, key), min_len, min_len == 1 ? "" : "s");
-    *out = v;
-    return ELM_OK;
+    return container(c, obj, key, elem, required, 1, min_len, out);
 }
 
 static int as_uint(const json_value *v, double limit, uint64_t *out)

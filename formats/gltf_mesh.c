@@ -121,20 +121,35 @@ static elm_status apply_sparse(gltf_ctx *c, uint32_t ai, float *out, uint32_t *u
     return ELM_OK;
 }
 
-elm_status elm_gltf_read_floats(gltf_ctx *c, uint32_t ai, float *out, const char *what)
+/* The accessor's elements (with its sparse substitution) into out (count *
+ * ncomp floats) or, when uints is set, count uints; zeros without a view. */
+static elm_status read_accessor(gltf_ctx *c, uint32_t ai, float *out, uint32_t *uints, const char *what)
 {
     const gltf_accessor *a = &c->accessors[ai];
     if (a->view >= 0 || a->decoded) {
         const uint8_t *base = accessor_data(c, a);
         if (!base)
             return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%u]: buffer data is not loaded", ai);
-        for (uint64_t e = 0; e < a->count; e++)
-            rd_element(a, base + e * a->stride, out + e * a->ncomp);
+        if (uints)
+            for (uint64_t e = 0; e < a->count; e++)
+                uints[e] = rd_index(base + e * a->stride, a->ctype);
+        else
+            for (uint64_t e = 0; e < a->count; e++)
+                rd_element(a, base + e * a->stride, out + e * a->ncomp);
+    } else if (uints) {
+        memset(uints, 0, a->count * sizeof *uints);
     } else {
         memset(out, 0, a->count * a->ncomp * sizeof *out);
     }
     if (a->sparse_count)
-        TRY(apply_sparse(c, ai, out, NULL, what));
+        TRY(apply_sparse(c, ai, out, uints, what));
+    return ELM_OK;
+}
+
+elm_status elm_gltf_read_floats(gltf_ctx *c, uint32_t ai, float *out, const char *what)
+{
+    const gltf_accessor *a = &c->accessors[ai];
+    TRY(read_accessor(c, ai, out, NULL, what));
     uint64_t n = a->count * a->ncomp;
     for (uint64_t k = 0; k < n; k++)
         if (!isfinite(out[k]))
@@ -145,19 +160,7 @@ elm_status elm_gltf_read_floats(gltf_ctx *c, uint32_t ai, float *out, const char
 
 elm_status elm_gltf_read_uints(gltf_ctx *c, uint32_t ai, uint32_t *out, const char *what)
 {
-    const gltf_accessor *a = &c->accessors[ai];
-    if (a->view >= 0 || a->decoded) {
-        const uint8_t *base = accessor_data(c, a);
-        if (!base)
-            return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "accessors[%u]: buffer data is not loaded", ai);
-        for (uint64_t e = 0; e < a->count; e++)
-            out[e] = rd_index(base + e * a->stride, a->ctype);
-    } else {
-        memset(out, 0, a->count * sizeof *out);
-    }
-    if (a->sparse_count)
-        TRY(apply_sparse(c, ai, NULL, out, what));
-    return ELM_OK;
+    return read_accessor(c, ai, NULL, out, what);
 }
 
 /* ------------------------------------------------------------ primitives */

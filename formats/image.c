@@ -14,7 +14,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "formats.h"
+#include "internal.h"
 #include "imgdec.h"
 
 static const unsigned char png_magic[8] = { 0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n' };
@@ -327,12 +327,7 @@ elm_status elm_image_decode(const void *data, size_t size, const elm_limits *lim
         return ELM_ERR_INVALID_ARGUMENT;
     }
     memset(out_image, 0, sizeof *out_image);
-    elm_limits l;
-    if (limits)
-        l = *limits;
-    else
-        memset(&l, 0, sizeof l);
-    elm_limits_resolve(&l);
+    elm_limits l = elm_limits_or_defaults(limits);
 
     const unsigned char *b = data;
     int png = size >= 8 && memcmp(b, png_magic, 8) == 0;

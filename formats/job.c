@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "gltf_internal.h"
+#include "internal.h"
 #include "job.h"
 
 #define FNV_INIT 0xcbf29ce484222325ull
@@ -47,25 +48,13 @@ static void job_log(void *user, int level, const char *message)
         j->user_log.fn(j->user_log.user, level, message);
 }
 
-static elm_status fail(char *err, size_t err_size, elm_status st, const char *fmt, ...)
-    __attribute__((format(printf, 4, 5)));
-static elm_status fail(char *err, size_t err_size, elm_status st, const char *fmt, ...)
-{
-    if (err && err_size) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, err_size, fmt, ap);
-        va_end(ap);
-    }
-    return st;
-}
 
 /* A failed core call: its own log message if it left one. */
 static elm_status fail_core(elm_job *j, char *err, size_t err_size, elm_status st, const char *what)
 {
     if (j->last_error[0])
-        return fail(err, err_size, st, "%s: %s", what, j->last_error);
-    return fail(err, err_size, st, "%s: %s", what, elm_status_string(st));
+        return elm_errf(err, err_size, st, "%s: %s", what, j->last_error);
+    return elm_errf(err, err_size, st, "%s: %s", what, elm_status_string(st));
 }
 
 const char *elm_light_type_name(elm_light_type t)
@@ -197,7 +186,7 @@ static elm_status write_atomic(const char *path, const elm_map *map, const elm_w
     st = map ? elm_map_write_fd(fd, map, wd, msg, sizeof msg) : elm_frame_write_fd(fd, fd_desc, msg, sizeof msg);
     if (st != ELM_OK) {
         elm_atomic_abort(a);
-        return fail(err, err_size, st, "%s: %s", path, msg[0] ? msg : elm_status_string(st));
+        return elm_errf(err, err_size, st, "%s: %s", path, msg[0] ? msg : elm_status_string(st));
     }
     return elm_atomic_commit(a, err, err_size);
 }
@@ -206,14 +195,14 @@ elm_status elm_map_write_file(const char *path, const elm_map *map, const elm_wr
                               char *err, size_t err_size)
 {
     if (!path || !map || !desc)
-        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_map_write_file: invalid arguments");
+        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_map_write_file: invalid arguments");
     return write_atomic(path, map, desc, NULL, err, err_size);
 }
 
 elm_status elm_frame_write_file(const char *path, const elm_frame_desc *desc, char *err, size_t err_size)
 {
     if (!path || !desc)
-        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_frame_write_file: invalid arguments");
+        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_frame_write_file: invalid arguments");
     return write_atomic(path, NULL, NULL, desc, err, err_size);
 }
 
@@ -266,13 +255,13 @@ elm_status elm_job_open(const elm_job_desc *desc, elm_job **out_job, char *err, 
     if (err && err_size)
         err[0] = '\0';
     if (!out_job)
-        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_open: invalid arguments");
+        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_open: invalid arguments");
     *out_job = NULL;
     if (!desc || !desc->scene_path)
-        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_open: no scene path");
+        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_open: no scene path");
     elm_job *j = calloc(1, sizeof *j);
     if (!j)
-        return fail(err, err_size, ELM_ERR_OUT_OF_MEMORY, "out of memory");
+        return elm_errf(err, err_size, ELM_ERR_OUT_OF_MEMORY, "out of memory");
     j->user_log = desc->log;
     j->log.fn = job_log;
     j->log.user = j;
@@ -299,12 +288,12 @@ elm_status elm_job_open(const elm_job_desc *desc, elm_job **out_job, char *err, 
         char msg[512];
         st = elm_scene_validate(j->scene, msg, sizeof msg);
         if (st != ELM_OK)
-            fail(err, err_size, st, "%s: %s", desc->scene_path, msg);
+            elm_errf(err, err_size, st, "%s: %s", desc->scene_path, msg);
     }
     if (st == ELM_OK && j->scene->light_count) {
         j->lights = calloc(j->scene->light_count, sizeof *j->lights);
         if (!j->lights)
-            st = fail(err, err_size, ELM_ERR_OUT_OF_MEMORY, "out of memory");
+            st = elm_errf(err, err_size, ELM_ERR_OUT_OF_MEMORY, "out of memory");
     }
     for (uint32_t i = 0; st == ELM_OK && i < j->scene->light_count; i++) {
         job_light *jl = &j->lights[i];
@@ -415,13 +404,13 @@ elm_status elm_job_bake(elm_job *job, uint32_t i, volatile int *cancel, elm_map 
         *out_map = NULL;
     const job_light *jl = light_at(job, i);
     if (!jl || !out_map)
-        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_bake: invalid arguments");
+        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_bake: invalid arguments");
     const elm_light *l = &job->scene->lights[i];
     const elm_bake_params *p = &jl->params;
     uint64_t r = p->resolution;
     uint64_t bytes = r * r * 16u * (p->layout == ELM_LAYOUT_CUBE ? 6u : 1u);
     if (bytes > job->limits.max_memory_bytes)
-        return fail(err, err_size, ELM_ERR_LIMIT,
+        return elm_errf(err, err_size, ELM_ERR_LIMIT,
                     "light \"%s\": a %llu^2%s map needs %llu bytes, over the memory limit of %llu", l->name,
                     (unsigned long long)r, p->layout == ELM_LAYOUT_CUBE ? " x 6 cube" : "",
                     (unsigned long long)bytes, (unsigned long long)job->limits.max_memory_bytes);
@@ -443,7 +432,7 @@ elm_status elm_job_write(const elm_job *job, uint32_t i, const elm_map *map, con
 {
     const job_light *jl = light_at(job, i);
     if (!jl || !map || !path)
-        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_write: invalid arguments");
+        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_write: invalid arguments");
     const elm_light *l = &job->scene->lights[i];
     elm_write_desc wd = { .format = jl->def.format, .threads = job->threads, .light_type = elm_light_type_name(l->type),
                           .light_name = l->name, .digest = jl->digest, .software = job->software };
@@ -453,7 +442,7 @@ elm_status elm_job_write(const elm_job *job, uint32_t i, const elm_map *map, con
 elm_status elm_job_bake_file(elm_job *job, uint32_t i, const char *path, char *err, size_t err_size)
 {
     if (!path)
-        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_bake_file: no path");
+        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_bake_file: no path");
     elm_map *map = NULL;
     elm_status st = elm_job_bake(job, i, NULL, &map, err, err_size);
     if (st == ELM_OK)
@@ -485,7 +474,7 @@ elm_status elm_job_read_map(const elm_job *job, const char *path, elm_map **out_
     if (out_map)
         *out_map = NULL;
     if (!job || !path || !out_map)
-        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_read_map: invalid arguments");
+        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_read_map: invalid arguments");
     /* as elm-apply: maps may be larger than any texture */
     elm_limits lim = job->user_limits;
     if (!lim.max_file_bytes)
@@ -500,12 +489,12 @@ elm_status elm_job_read_map(const elm_job *job, const char *path, elm_map **out_
         return st;
     if (!elm_map_is_finite(map)) {
         elm_map_destroy(map);
-        return fail(err, err_size, ELM_ERR_PARSE, "%s: the map holds non-finite values", path);
+        return elm_errf(err, err_size, ELM_ERR_PARSE, "%s: the map holds non-finite values", path);
     }
     const char *why = NULL;
     int li = elm_digest_check(job->scene, job->defs, map, mi.light_name, mi.light_type, mi.digest, &why);
     if (li < 0)
-        fail(err, err_size, ELM_OK, "%s: light \"%s\": %s", path, mi.light_name, why);
+        elm_errf(err, err_size, ELM_OK, "%s: light \"%s\": %s", path, mi.light_name, why);
     if (out_light)
         *out_light = li;
     *out_map = map;
@@ -518,14 +507,14 @@ elm_status elm_job_apply_camera(elm_job *job, const elm_job_camera_desc *cd, flo
     if (err && err_size)
         err[0] = '\0';
     if (!cd)
-        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_apply_camera: invalid arguments");
+        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_apply_camera: invalid arguments");
     const uint32_t camera = cd->camera, count = cd->map_count;
     uint32_t width = cd->width, height = cd->height;
     const elm_map *const *maps = cd->maps;
     const elm_apply_desc *desc = cd->apply;
     if (!job || camera >= job->scene->camera_count || (count && !maps) || width > ELM_APPLY_MAX_SIZE ||
         height > ELM_APPLY_MAX_SIZE)
-        return fail(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_apply_camera: invalid arguments");
+        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_apply_camera: invalid arguments");
     const elm_camera *cam = &job->scene->cameras[camera];
     if (!width)
         width = 1024;
@@ -553,7 +542,7 @@ elm_status elm_job_apply_camera(elm_job *job, const elm_job_camera_desc *cd, flo
     if (!ad.log.fn)
         ad.log = job->log;
     if (elm_camera_matrices(cam, width, height, ad.view, ad.proj, NULL) != ELM_OK)
-        return fail(err, err_size, ELM_ERR_INVALID_SCENE, "camera \"%s\": invalid (singular transform or projection)",
+        return elm_errf(err, err_size, ELM_ERR_INVALID_SCENE, "camera \"%s\": invalid (singular transform or projection)",
                     cam->name);
     elm_status st = need_context(job, err, err_size);
     if (st != ELM_OK)

@@ -15,7 +15,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "formats.h"
+#include "internal.h"
 #include "json.h"
 
 #ifndef M_PI
@@ -109,17 +109,6 @@ static elm_status errf(ctx *c, elm_status st, size_t offset, const char *fmt, ..
     return st;
 }
 
-__attribute__((format(printf, 4, 5)))
-static elm_status plain_err(char *err, size_t err_size, elm_status st, const char *fmt, ...)
-{
-    if (err && err_size) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, err_size, fmt, ap);
-        va_end(ap);
-    }
-    return st;
-}
 
 /* Copies a name or key for a message: at most 64 bytes (not cutting a
  * UTF-8 sequence), control characters and quotes shown as '?' so a file
@@ -872,28 +861,28 @@ static elm_status read_file(const char *path, uint64_t max_bytes, int nofollow, 
     /* O_NONBLOCK: opening a FIFO must not wait for a writer. */
     int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY | (nofollow ? O_NOFOLLOW : 0));
     if (fd < 0)
-        return plain_err(err, err_size, ELM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+        return elm_errf(err, err_size, ELM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
     struct stat st;
     if (fstat(fd, &st) != 0) {
         int e = errno;
         close(fd);
-        return plain_err(err, err_size, ELM_ERR_IO, "%s: cannot stat: %s", path, strerror(e));
+        return elm_errf(err, err_size, ELM_ERR_IO, "%s: cannot stat: %s", path, strerror(e));
     }
     if (!S_ISREG(st.st_mode)) {
         close(fd);
-        return plain_err(err, err_size, ELM_ERR_IO, "%s: %s", path,
+        return elm_errf(err, err_size, ELM_ERR_IO, "%s: %s", path,
                          S_ISDIR(st.st_mode) ? "is a directory" : "not a regular file");
     }
     if (st.st_size < 0 || (uint64_t)st.st_size > max_bytes || (uint64_t)st.st_size >= SIZE_MAX) {
         close(fd);
-        return plain_err(err, err_size, ELM_ERR_LIMIT, "%s: %lld bytes, more than the limit of %llu", path,
+        return elm_errf(err, err_size, ELM_ERR_LIMIT, "%s: %lld bytes, more than the limit of %llu", path,
                          (long long)st.st_size, (unsigned long long)max_bytes);
     }
     size_t size = (size_t)st.st_size, n = 0;
     char *buf = malloc(size + 1);
     if (!buf) {
         close(fd);
-        return plain_err(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+        return elm_errf(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
     }
     while (n < size) {
         ssize_t r = read(fd, buf + n, size - n);
@@ -903,7 +892,7 @@ static elm_status read_file(const char *path, uint64_t max_bytes, int nofollow, 
             int e = errno;
             free(buf);
             close(fd);
-            return plain_err(err, err_size, ELM_ERR_IO, "%s: read error: %s", path, strerror(e));
+            return elm_errf(err, err_size, ELM_ERR_IO, "%s: read error: %s", path, strerror(e));
         }
         if (r == 0)
             break;              /* shrank while we read: take what is there */
@@ -1025,7 +1014,7 @@ static elm_status load_cookies(ctx *c, entry *ents, size_t n, const elm_scene *s
             size_t pl = strlen(c->path);
             char *d = malloc(pl + 2);
             if (!d)
-                return plain_err(c->err, c->err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", c->path);
+                return elm_errf(c->err, c->err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", c->path);
             memcpy(d, c->path, pl + 1);
             char *slash = strrchr(d, '/');
             if (!slash)
@@ -1036,7 +1025,7 @@ static elm_status load_cookies(ctx *c, entry *ents, size_t n, const elm_scene *s
             int e_no = errno;
             free(d);
             if (!dir)
-                return plain_err(c->err, c->err_size, ELM_ERR_IO, "%s: cannot resolve the light file's folder: %s",
+                return elm_errf(c->err, c->err_size, ELM_ERR_IO, "%s: cannot resolve the light file's folder: %s",
                                  c->path, strerror(e_no));
         }
         int faces = elm_json_is_array(e->tex) ? 6 : 1;
@@ -1063,7 +1052,7 @@ static elm_status load_cookies(ctx *c, entry *ents, size_t n, const elm_scene *s
         e->light.cookie_digest = digest;
         e->cookie_name = malloc(name_len);
         if (!e->cookie_name) {
-            st = plain_err(c->err, c->err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", c->path);
+            st = elm_errf(c->err, c->err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", c->path);
             break;
         }
         size_t o = 0;           /* the names, each NUL-terminated, then a NUL */
@@ -1152,15 +1141,10 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
     if (err && err_size)
         err[0] = '\0';
     if (!path || !scene || (scene->light_count && !scene->lights))
-        return plain_err(err, err_size, ELM_ERR_INVALID_ARGUMENT, "%s: invalid argument",
+        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "%s: invalid argument",
                          path ? path : "(null)");
 
-    elm_limits lim;
-    if (limits)
-        lim = *limits;
-    else
-        memset(&lim, 0, sizeof lim);
-    elm_limits_resolve(&lim);
+    elm_limits lim = elm_limits_or_defaults(limits);
 
     char *text = NULL;
     size_t len = 0;
@@ -1238,7 +1222,7 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
         eidx = malloc(n_ents * sizeof *eidx);
         etmp = malloc(n_ents * sizeof *etmp);
         if (!ents || !eidx || !etmp) {
-            st = plain_err(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+            st = elm_errf(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
             goto out;
         }
     }
@@ -1277,7 +1261,7 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
         sorted = malloc(scene->light_count * sizeof *sorted);
         utmp = malloc(scene->light_count * sizeof *utmp);
         if (!sorted || !utmp) {
-            st = plain_err(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+            st = elm_errf(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
             goto out;
         }
         for (uint32_t i = 0; i < scene->light_count; i++)
@@ -1308,12 +1292,12 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
             }
         if (n_img) {
             if ((uint64_t)scene->image_count + n_img > UINT32_MAX) {
-                st = plain_err(err, err_size, ELM_ERR_LIMIT, "%s: too many images", path);
+                st = elm_errf(err, err_size, ELM_ERR_LIMIT, "%s: too many images", path);
                 goto out;
             }
             elm_image *im = realloc(scene->images, (scene->image_count + n_img) * sizeof *im);
             if (!im) {
-                st = plain_err(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+                st = elm_errf(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
                 goto out;
             }
             scene->images = im;
@@ -1323,13 +1307,13 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
     /* everything is valid: build the new arrays, then swap them in */
     total = (size_t)scene->light_count + n_new;
     if (total > UINT32_MAX || total > SIZE_MAX / sizeof(elm_light_def)) {
-        st = plain_err(err, err_size, ELM_ERR_LIMIT, "%s: too many lights", path);
+        st = elm_errf(err, err_size, ELM_ERR_LIMIT, "%s: too many lights", path);
         goto out;
     }
     if (total) {
         lights = malloc(total * sizeof *lights);
         if (!lights || (out_defs && !(defs = calloc(total, sizeof *defs)))) {
-            st = plain_err(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+            st = elm_errf(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
             goto out;
         }
         if (scene->light_count)     /* scene->lights may be NULL */
@@ -1344,7 +1328,7 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
             lights[k] = e->light;
             lights[k].name = elm_scene_strdup(e->name);
             if (!lights[k].name) {
-                st = plain_err(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+                st = elm_errf(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
                 goto out;
             }
             names_made++;

@@ -1,6 +1,30 @@
-/* limits.c - resource limits for untrusted input, and two JSON text scans
- * that must run before any parser sees the bytes. */
-#include "formats.h"
+/* limits.c - resource limits for untrusted input, two JSON text scans
+ * that must run before any parser sees the bytes, and internal.h's
+ * helpers. */
+#include <stdarg.h>
+#include <stdio.h>
+
+#include "internal.h"
+
+elm_status elm_errf(char *err, size_t err_size, elm_status st, const char *fmt, ...)
+{
+    if (err && err_size) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(err, err_size, fmt, ap);
+        va_end(ap);
+    }
+    return st;
+}
+
+elm_limits elm_limits_or_defaults(const elm_limits *limits)
+{
+    elm_limits l = { 0 };
+    if (limits)
+        l = *limits;
+    elm_limits_resolve(&l);
+    return l;
+}
 
 void elm_limits_resolve(elm_limits *l)
 {

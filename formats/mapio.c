@@ -11,6 +11,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "internal.h"
 #include "meta.h"
 
 static const uint8_t EXR_MAGIC[4] = {0x76, 0x2f, 0x31, 0x01};
@@ -107,12 +108,7 @@ elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **ou
         set_err(err, err_size, "elm_map_read: invalid arguments");
         return ELM_ERR_INVALID_ARGUMENT;
     }
-    elm_limits lim;
-    if (limits)
-        lim = *limits;
-    else
-        memset(&lim, 0, sizeof lim);
-    elm_limits_resolve(&lim);
+    elm_limits lim = elm_limits_or_defaults(limits);
 
     /* O_NONBLOCK: opening a FIFO must not wait for a writer. */
     int fd = open(path, O_RDONLY | O_CLOEXEC | O_NOCTTY | O_NONBLOCK);

@@ -321,7 +321,7 @@ static elm_scene *load(const char *path)
 int main(void)
 {
     setenv("LP_NUM_THREADS", "2", 0);
-    if (elm_context_create(&(elm_context_desc){ { NULL, NULL }, 2 }, &ctx) != ELM_OK) {
+    if (elm_context_create(&(elm_context_desc){ .threads = 2 }, &ctx) != ELM_OK) {
         CHECK_MSG(0, "no GL context");
         return check_summary("test_accuracy");
     }

@@ -209,7 +209,7 @@ static void contract(void)
 
 int main(void)
 {
-    if (elm_context_create(&(elm_context_desc){ { NULL, NULL }, 2 }, &ctx) != ELM_OK) {
+    if (elm_context_create(&(elm_context_desc){ .threads = 2 }, &ctx) != ELM_OK) {
         CHECK_MSG(0, "no GL context");
         return check_summary("test_edges");
     }

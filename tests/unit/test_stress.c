@@ -652,7 +652,7 @@ static void degenerate_cases(void)
 int main(void)
 {
     double t0 = (double)clock() / CLOCKS_PER_SEC;
-    if (elm_context_create(&(elm_context_desc){ { NULL, NULL }, 2 }, &ctx) != ELM_OK) {
+    if (elm_context_create(&(elm_context_desc){ .threads = 2 }, &ctx) != ELM_OK) {
         CHECK_MSG(0, "no GL context");
         return check_summary("test_stress");
     }
