@@ -130,6 +130,22 @@ typedef struct elm_log {
     void *user;
 } elm_log;
 
+/* One error channel. Every function that can fail returns an elm_status;
+ * the words go to the caller's err buffer (char *err, size_t err_size:
+ * formats.h, job.h, elm_scene_validate) or, for the passes of this header
+ * that take a desc, to its elm_log at level 0 (with notes at higher
+ * levels). elm_log_capture joins the two: the elm_log it makes keeps the
+ * last level-0 message in err (NUL-terminated, cut to err_size) and
+ * passes every message on to next. Clear err[0] before each call whose
+ * message is wanted. */
+typedef struct elm_log_capture {
+    elm_log next;      /* may be silent */
+    char *err;         /* may be NULL */
+    size_t err_size;
+} elm_log_capture;
+/* The elm_log of c (which must outlive its use). */
+elm_log elm_log_capture_log(elm_log_capture *c);
+
 /* Progress callback: done of total units of work (tiles of a face, EXR
  * chunks, ...) are finished; called on the caller's thread, done rising
  * to total. For meters: never needed for correctness. */
@@ -340,8 +356,8 @@ char *elm_scene_strdup(const char *s);
 
 /* Checks the scene's invariants (indices in range, finite numbers, unit
  * directions, ...). On failure writes a message naming the element into
- * msg (when msg_size > 0) and returns ELM_ERR_INVALID_SCENE. */
-elm_status elm_scene_validate(const elm_scene *scene, char *msg, size_t msg_size);
+ * err (when err_size > 0) and returns ELM_ERR_INVALID_SCENE. */
+elm_status elm_scene_validate(const elm_scene *scene, char *err, size_t err_size);
 
 /* World-space bounds of the whole scene (all instances). Returns 0 when the
  * scene has no geometry. */

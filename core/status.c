@@ -43,3 +43,18 @@ void elm_logf(const elm_log *log, int level, const char *fmt, ...)
     va_end(ap);
     log->fn(log->user, level, buf);
 }
+
+static void capture_fn(void *user, int level, const char *message)
+{
+    elm_log_capture *c = user;
+    if (level == 0 && c->err && c->err_size)
+        snprintf(c->err, c->err_size, "%s", message);
+    if (c->next.fn)
+        c->next.fn(c->next.user, level, message);
+}
+
+elm_log elm_log_capture_log(elm_log_capture *c)
+{
+    elm_log l = { capture_fn, c };
+    return l;
+}

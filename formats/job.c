@@ -32,21 +32,12 @@ struct elm_job {
     elm_limits user_limits;     /* as given: elm_job_read_map's defaults */
     int threads;
     char software[128];
-    elm_log user_log;
-    elm_log log;                /* forwards to user_log, keeps the last error */
+    elm_log_capture capture;    /* forwards to the user's log, keeps the last error */
+    elm_log log;                /* capture's */
     char last_error[512];
     elm_context *ctx;
     elm_final_pass *pass;
 };
-
-static void job_log(void *user, int level, const char *message)
-{
-    elm_job *j = user;
-    if (level == 0)
-        snprintf(j->last_error, sizeof j->last_error, "%s", message);
-    if (j->user_log.fn)
-        j->user_log.fn(j->user_log.user, level, message);
-}
 
 
 /* A failed core call: its own log message if it left one. */
@@ -262,9 +253,8 @@ elm_status elm_job_open(const elm_job_desc *desc, elm_job **out_job, char *err, 
     elm_job *j = calloc(1, sizeof *j);
     if (!j)
         return elm_errf(err, err_size, ELM_ERR_OUT_OF_MEMORY, "out of memory");
-    j->user_log = desc->log;
-    j->log.fn = job_log;
-    j->log.user = j;
+    j->capture = (elm_log_capture){ .next = desc->log, .err = j->last_error, .err_size = sizeof j->last_error };
+    j->log = elm_log_capture_log(&j->capture);
     j->user_limits = desc->limits;
     j->limits = desc->limits;
     elm_limits_resolve(&j->limits);

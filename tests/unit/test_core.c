@@ -212,8 +212,47 @@ static void test_params(void)
     elm_scene_destroy(sc);
 }
 
+/* elm_log_capture: the last level-0 message in the buffer, cut to its
+ * size; every message forwarded; threads = 0 resolved the same way. */
+typedef struct seen {
+    int count, levels;
+    char last[64];
+} seen;
+
+static void count_fn(void *user, int level, const char *message)
+{
+    seen *s = user;
+    s->count++;
+    s->levels |= 1 << level;
+    snprintf(s->last, sizeof s->last, "%s", message);
+}
+
+static void test_log_capture(void)
+{
+    char err[8] = "x";
+    seen s = { 0, 0, "" };
+    elm_log_capture c = { .next = { count_fn, &s }, .err = err, .err_size = sizeof err };
+    elm_log l = elm_log_capture_log(&c);
+    l.fn(l.user, 2, "a note");
+    CHECK(strcmp(err, "x") == 0);
+    l.fn(l.user, 0, "first");
+    l.fn(l.user, 1, "a warning");
+    CHECK(strcmp(err, "first") == 0);
+    l.fn(l.user, 0, "second error, longer");
+    CHECK(strcmp(err, "second ") == 0);          /* cut to 7 bytes + NUL */
+    CHECK(s.count == 4 && s.levels == 7 && strcmp(s.last, "second error, longer") == 0);
+    elm_log_capture quiet = { .err = err, .err_size = sizeof err };
+    l = elm_log_capture_log(&quiet);
+    l.fn(l.user, 0, "alone");
+    CHECK(strcmp(err, "alone") == 0);
+    CHECK(elm_default_threads() >= 1 && elm_default_threads() <= ELM_DEFAULT_THREADS_MAX);
+    CHECK(elm_threads_resolve(0) == elm_default_threads() && elm_threads_resolve(-3) == elm_default_threads());
+    CHECK(elm_threads_resolve(5) == 5);
+}
+
 int main(void)
 {
+    test_log_capture();
     test_matrices();
     test_formulas();
     test_cube_faces();
