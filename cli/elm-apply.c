@@ -98,10 +98,7 @@ typedef struct input_map {
 } input_map;
 
 typedef struct view_job {
-    const char *name;           /* camera name, for messages and files */
-    double view[16], proj[16];
-    double position[3];         /* world */
-    uint32_t width, height;
+    cli_view cam;               /* name (for messages and files), size, matrices, source */
     char path[4096];
     elm_atomic *out;
     int fd;
@@ -109,7 +106,6 @@ typedef struct view_job {
     elm_atomic **mask_out;
     int *mask_fd;
     /* for --report */
-    int64_t source;             /* cameras[] index, -1 for --eye */
     elm_apply_stats stats;
     double t_write;
 } view_job;
@@ -175,14 +171,14 @@ static int write_report(cli_report *r, const elm_scene *s, const char *scene_pat
         const elm_apply_stats *as = &vj->stats;
         char fd[17] = "";
         cli_json_object(&j, NULL);
-        cli_json_str(&j, "name", vj->name);
-        if (vj->source >= 0)
-            cli_json_uint(&j, "cameraIndex", (uint64_t)vj->source);
+        cli_json_str(&j, "name", vj->cam.name);
+        if (vj->cam.source >= 0)
+            cli_json_uint(&j, "cameraIndex", (uint64_t)vj->cam.source);
         else
             cli_json_str(&j, "cameraIndex", NULL);
-        cli_json_uint(&j, "width", vj->width);
-        cli_json_uint(&j, "height", vj->height);
-        cli_json_uint(&j, "pixels", (uint64_t)vj->width * vj->height);
+        cli_json_uint(&j, "width", vj->cam.width);
+        cli_json_uint(&j, "height", vj->cam.height);
+        cli_json_uint(&j, "pixels", (uint64_t)vj->cam.width * vj->cam.height);
         cli_json_uint(&j, "pixelsCovered", as->covered_pixels);
         cli_json_uint(&j, "trianglesDrawn", as->triangles_drawn);
         cli_json_uint(&j, "trianglesCulled", as->triangles_culled);
@@ -259,8 +255,8 @@ static int map_for_view(const elm_map *m, const view_job *v)
         return 1;
     double d = 0, n = 0;
     for (int k = 0; k < 3; k++) {
-        d += (m->camera.position[k] - v->position[k]) * (m->camera.position[k] - v->position[k]);
-        n += v->position[k] * v->position[k];
+        d += (m->camera.position[k] - v->cam.position[k]) * (m->camera.position[k] - v->cam.position[k]);
+        n += v->cam.position[k] * v->cam.position[k];
     }
     return sqrt(d) <= 1e-6 * (1.0 + sqrt(n));
 }
@@ -288,15 +284,15 @@ static int check_map_cameras(const input_map *maps, int nmaps, const view_job *v
         if (allow) {
             int own = m->camera.model == ELM_MODEL_GLTF && m->incident && !no_incident;
             cli_warn("warning: %s: view-dependent map for camera %s applied from %s%s: %s (--allow-other-camera)",
-                     maps[i].path, mc, nviews > 1 ? "other cameras, e.g. " : "", views[0].name,
+                     maps[i].path, mc, nviews > 1 ? "other cameras, e.g. " : "", views[0].cam.name,
                      own ? "the glTF BRDF is evaluated from its incident layer for this camera" :
                            "its specular is that camera's");
             continue;
         }
         cli_error("%s: a view-dependent map for camera %s; this apply's camera%s \"%s\" at (%.6g, %.6g, %.6g)%s: "
                   "its specular would be wrong (bake it for this camera with elm-bake --camera, or "
-                  "--allow-other-camera)", maps[i].path, mc, nviews > 1 ? "s are" : " is", views[0].name,
-                  views[0].position[0], views[0].position[1], views[0].position[2],
+                  "--allow-other-camera)", maps[i].path, mc, nviews > 1 ? "s are" : " is", views[0].cam.name,
+                  views[0].cam.position[0], views[0].cam.position[1], views[0].cam.position[2],
                   nviews > 1 ? " and the others" : "");
         return EXIT_INPUT;
     }
@@ -386,18 +382,13 @@ int main(int argc, char **argv)
             }
             break;
         case O_EXPOSURE:
-            if (!cli_parse_double(optarg, &exposure) || fabs(exposure) > 100) {
-                cli_error("--exposure: need a number of stops in -100..100, not '%s'", optarg);
+            if (!cli_parse_exposure(optarg, &exposure))
                 return EXIT_USAGE;
-            }
             have_exposure = 1;
             break;
         case O_BITS:
-            if (!cli_parse_uint(optarg, 16, &u) || (u != 8 && u != 16)) {
-                cli_error("--bits: need 8 or 16, not '%s'", optarg);
+            if (!cli_parse_bits(optarg, &bits))
                 return EXIT_USAGE;
-            }
-            bits = (int)u;
             have_bits = 1;
             break;
         case O_MASKS: masks_dir = optarg; break;
@@ -438,13 +429,13 @@ int main(int argc, char **argv)
             break;
         case O_LIGHTS: lights_file = optarg; break;
         case O_SCENE:
-            if (!cli_parse_uint(optarg, 1u << 30, &u)) { cli_error("--scene: not a scene index: '%s'", optarg); return EXIT_USAGE; }
-            scene_index = (int)u;
+            if (!cli_parse_scene(optarg, &scene_index))
+                return EXIT_USAGE;
             break;
         case 'M': depfile = optarg; break;
         case 'j':
-            if (!cli_parse_uint(optarg, 64, &u) || u < 1) { cli_error("-j: need a thread count in 1..64, not '%s'", optarg); return EXIT_USAGE; }
-            threads = (int)u;
+            if (!cli_parse_threads(optarg, 64, &threads))
+                return EXIT_USAGE;
             break;
         case O_PROGRESS: progress = 1; break;
         case O_NO_PROGRESS: progress = 0; break;
@@ -511,10 +502,7 @@ int main(int argc, char **argv)
     if (paper && have_filter)
         cli_warn("note: --pipeline paper makes the paper's single comparison (nearest texel); --filter is ignored");
     cli_progress = cli_progress_mode(progress);
-    if (threads <= 0) {
-        long n = sysconf(_SC_NPROCESSORS_ONLN);
-        threads = n < 1 ? 1 : n > 8 ? 8 : (int)n;
-    }
+    threads = elm_threads_resolve(threads);
     elm_map_set_read_threads(threads);
     const char *scene_path = argv[optind];
     const int nmaps = argc - optind - 1;
@@ -529,6 +517,7 @@ int main(int argc, char **argv)
     memset(&gd, 0, sizeof gd);
     gd.path = scene_path;
     gd.scene_index = scene_index;
+    gd.set_scene_index = scene_index >= 0;
     gd.log = log;
     gd.asset_root = asset_root;
     /* The final pass samples base colour and emissive; the glTF BRDF of
@@ -570,19 +559,9 @@ int main(int argc, char **argv)
             cli_paths_add(&deps, real);
             free(real);
         }
-        st = elm_lights_file_apply(lights_file, &limits, scene, &defs, err, sizeof err);
-        if (st != ELM_OK) {
-            cli_error("%s", err[0] ? err : elm_status_string(st));
-            rc = cli_exit_for(st);
-            goto done;
-        }
     }
-    st = elm_scene_validate(scene, err, sizeof err);
-    if (st != ELM_OK) {
-        cli_error("%s: %s", scene_path, err);
-        rc = EXIT_INPUT;
+    if ((rc = cli_scene_finish(scene, scene_path, lights_file, &limits, &defs)) != EXIT_OK)
         goto done;
-    }
     t_load = cli_now() - t_load;
     cli_info("load: %.3f s (%llu triangles, %u cameras, %u lights)", t_load,
              (unsigned long long)elm_scene_triangle_count(scene), scene->camera_count, scene->light_count);
@@ -627,7 +606,13 @@ int main(int argc, char **argv)
         im->path = argv[optind + 1 + i];
         cli_progress_line("[%d/%d] reading %s", i + 1, nmaps, im->path);
         map_limits.max_memory_bytes = map_budget > maps_held ? map_budget - maps_held : 1;
-        st = elm_map_read(im->path, &map_limits, &im->map, im->light, im->type, im->digest, err, sizeof err);
+        elm_map_info mi;
+        st = elm_map_read(im->path, &map_limits, &im->map, &mi, err, sizeof err);
+        if (st == ELM_OK) {
+            memcpy(im->light, mi.light_name, sizeof im->light);
+            memcpy(im->type, mi.light_type, sizeof im->type);
+            memcpy(im->digest, mi.digest, sizeof im->digest);
+        }
         if (st == ELM_ERR_LIMIT && maps_held)
             cli_error("%s (the maps before it hold %llu bytes of the memory budget of %llu)", err[0] ? err : "limit",
                       (unsigned long long)maps_held, (unsigned long long)map_budget);
@@ -732,15 +717,8 @@ int main(int argc, char **argv)
         cli_view *cv = calloc(scene->camera_count + 1, sizeof *cv);
         int oom = !cv;
         nviews = cv ? cli_views_resolve(scene, scene_path, &vo, size_w, size_h, cv) : -1;
-        for (int k = 0; k < nviews; k++) {
-            views[k].name = cv[k].name;
-            views[k].source = cv[k].source;
-            views[k].width = cv[k].width;
-            views[k].height = cv[k].height;
-            memcpy(views[k].view, cv[k].view, sizeof views[k].view);
-            memcpy(views[k].proj, cv[k].proj, sizeof views[k].proj);
-            memcpy(views[k].position, cv[k].position, sizeof views[k].position);
-        }
+        for (int k = 0; k < nviews; k++)
+            views[k].cam = cv[k];
         if (oom)
             cli_error("out of memory");
         free(cv);
@@ -757,12 +735,12 @@ int main(int argc, char **argv)
 
     /* the largest image (views are rendered one at a time) */
     for (int vi = 0; vi < nviews && user_memory; vi++) {
-        uint64_t need = run_need + elm_memory_apply_image(views[vi].width, views[vi].height,
+        uint64_t need = run_need + elm_memory_apply_image(views[vi].cam.width, views[vi].cam.height,
                                                            masks_dir ? (unsigned)nmaps : 0u);
         if (need > user_memory) {
             cli_error("view \"%s\": a %ux%u image%s with the scene and the maps needs %llu bytes, over the memory "
-                      "budget of %llu (--limit memory-bytes; elm-apply(1) LIMITS)", views[vi].name, views[vi].width,
-                      views[vi].height, masks_dir ? " and its masks" : "", (unsigned long long)need,
+                      "budget of %llu (--limit memory-bytes; elm-apply(1) LIMITS)", views[vi].cam.name, views[vi].cam.width,
+                      views[vi].cam.height, masks_dir ? " and its masks" : "", (unsigned long long)need,
                       (unsigned long long)user_memory);
             rc = EXIT_LIMIT;
             goto done;
@@ -786,7 +764,7 @@ int main(int argc, char **argv)
         view_job *vj = &views[vi];
         vj->fd = -1;
         char cam[128];
-        cli_sanitize(vj->name, cam, sizeof cam);
+        cli_sanitize(vj->cam.name, cam, sizeof cam);
         if (all_cameras) {
             /* unique per camera, case-insensitively */
             char uniq[128];
@@ -882,7 +860,7 @@ int main(int argc, char **argv)
     }
 
     /* ---- render ---- */
-    elm_context_desc cd = { log, threads > 2 ? 2 : threads, { NULL, NULL }, gl };
+    elm_context_desc cd = { .log = log, .threads = threads > 2 ? 2 : threads, .gl = gl };
     unsigned errs = cli_error_count;
     st = paper ? elm_paper_create(&cd, &pctx) : elm_context_create(&cd, &ctx);
     if (st != ELM_OK) {
@@ -915,11 +893,11 @@ int main(int argc, char **argv)
     /* Progress: each camera weighs its pixels, 90% render, 10% write. */
     double total_px = 0.0;
     for (int vi = 0; vi < nviews; vi++)
-        total_px += (double)views[vi].width * views[vi].height;
+        total_px += (double)views[vi].cam.width * views[vi].cam.height;
     cli_meter_begin(total_px);
     for (int vi = 0; vi < nviews && rc == EXIT_OK; vi++) {
         view_job *vj = &views[vi];
-        size_t npx = (size_t)vj->width * vj->height;
+        size_t npx = (size_t)vj->cam.width * vj->cam.height;
         free(image);
         image = malloc(npx * 4 * sizeof(float));
         int oom = !image;
@@ -929,7 +907,7 @@ int main(int argc, char **argv)
             oom |= masks_dir && !mask_px[i];
         }
         if (oom) {
-            cli_error("out of memory for a %ux%u image", vj->width, vj->height);
+            cli_error("out of memory for a %ux%u image", vj->cam.width, vj->cam.height);
             rc = EXIT_LIMIT;
             break;
         }
@@ -945,21 +923,21 @@ int main(int argc, char **argv)
             }
         if (nused < nmaps && edges) {   /* the resolver numbers the maps as given */
             cli_error("--edges exact: camera \"%s\" takes %d of the %d maps (view-dependent maps of other cameras): "
-                      "apply each camera with its own maps", vj->name, nused, nmaps);
+                      "apply each camera with its own maps", vj->cam.name, nused, nmaps);
             rc = EXIT_USAGE;
             break;
         }
         if (nused < nmaps)
             cli_info("camera \"%s\": %d of %d maps are for it (the others are view-dependent maps of other "
-                     "cameras)", vj->name, nused, nmaps);
+                     "cameras)", vj->cam.name, nused, nmaps);
         cli_meter_step(0.9 * (double)npx, "[%d/%d] camera \"%s\" (%ux%u, %d map%s): render", vi + 1, nviews,
-                       vj->name, vj->width, vj->height, nused, nused == 1 ? "" : "s");
+                       vj->cam.name, vj->cam.width, vj->cam.height, nused, nused == 1 ? "" : "s");
         elm_apply_desc ad;
         memset(&ad, 0, sizeof ad);
-        ad.width = vj->width;
-        ad.height = vj->height;
-        memcpy(ad.view, vj->view, sizeof ad.view);
-        memcpy(ad.proj, vj->proj, sizeof ad.proj);
+        ad.width = vj->cam.width;
+        ad.height = vj->cam.height;
+        memcpy(ad.view, vj->cam.view, sizeof ad.view);
+        memcpy(ad.proj, vj->cam.proj, sizeof ad.proj);
         ad.base = base;
         memcpy(ad.ambient, ambient, sizeof ad.ambient);
         ad.filter = filter;
@@ -974,27 +952,33 @@ int main(int argc, char **argv)
         if (paper) {
             elm_paper_apply_info pi;
             memset(&as, 0, sizeof as);
-            st = elm_paper_apply(pctx, scene, mp, (uint32_t)nused, &ad, &pi, image, masks_dir ? mpx : NULL);
+            ad.maps = mp;
+            ad.map_count = (uint32_t)nused;
+            st = elm_paper_apply(pctx, scene, &ad, &pi, image, masks_dir ? mpx : NULL);
             as.render = pi.render;
             as.covered_pixels = pi.covered_pixels;
             as.triangles_drawn = pi.triangles_drawn;
             if (st == ELM_OK)
                 cli_info("camera \"%s\" (paper pipeline): %u passes (+%u for masks), frame scale %.6g, "
-                         "render %.3f s", vj->name, pi.passes, pi.mask_passes, pi.frame_scale, pi.render);
+                         "render %.3f s", vj->cam.name, pi.passes, pi.mask_passes, pi.frame_scale, pi.render);
         } else {
-            st = elm_final_pass_render(pass, mp, (uint32_t)nused, &ad, NULL, &as, image, masks_dir ? mpx : NULL);
+            ad.maps = mp;
+            ad.map_count = (uint32_t)nused;
+            st = elm_final_pass_render(pass, &ad, NULL, &as, image, masks_dir ? mpx : NULL);
         }
         if (st != ELM_OK) {
-            cli_error("camera \"%s\": rendering failed: %s", vj->name, elm_status_string(st));
+            cli_error("camera \"%s\": rendering failed: %s", vj->cam.name, elm_status_string(st));
             rc = st == ELM_ERR_INVALID_ARGUMENT ? EXIT_INPUT : cli_exit_for(st);
             break;
         }
         double wtc[16], wtn[16];
-        memcpy(wtc, vj->view, sizeof wtc);
-        elm_mat4_mul(vj->proj, vj->view, wtn);
-        elm_frame_desc fd = { fmt, vj->width, vj->height, image, exposure, wtc, wtn,
-                              vo.have_eye ? NULL : vj->name, software, threads };
-        cli_meter_step(0.1 * (double)npx, "[%d/%d] camera \"%s\": write %s", vi + 1, nviews, vj->name, vj->path);
+        memcpy(wtc, vj->cam.view, sizeof wtc);
+        elm_mat4_mul(vj->cam.proj, vj->cam.view, wtn);
+        elm_frame_desc fd = { .format = fmt, .width = vj->cam.width, .height = vj->cam.height, .pixels = image,
+                              .exposure = exposure, .world_to_camera = wtc, .world_to_ndc = wtn,
+                              .camera_name = vo.have_eye ? NULL : vj->cam.name, .software = software,
+                              .threads = threads };
+        cli_meter_step(0.1 * (double)npx, "[%d/%d] camera \"%s\": write %s", vi + 1, nviews, vj->cam.name, vj->path);
         double t_write = cli_now();
         st = elm_frame_write_fd(vj->fd, &fd, err, sizeof err);
         if (st != ELM_OK) {
@@ -1004,11 +988,13 @@ int main(int argc, char **argv)
         }
         for (int i = 0; i < nmaps && masks_dir; i++) {
             const char *keys[4] = { "Software", "elm:lightName", "elm:camera", "elm:maskValues" };
-            const char *vals[4] = { software, maps[i].light, vj->name,
+            const char *vals[4] = { software, maps[i].light, vj->cam.name,
                                     "255 lit, 0 shadowed, 128 not covered by the map or no geometry; "
                                     "PCF: round(255 * lit fraction), 128 written as 127 or 129" };
-            st = elm_gray_png_write_fd(vj->mask_fd[i], mask_px[i], vj->width, vj->height, keys, vals, 4, err,
-                                       sizeof err);
+            elm_gray_png_desc mask_desc = { .pixels = mask_px[i], .width = vj->cam.width,
+                                            .height = vj->cam.height, .keys = keys, .values = vals,
+                                            .text_count = 4 };
+            st = elm_gray_png_write_fd(vj->mask_fd[i], &mask_desc, err, sizeof err);
             if (st != ELM_OK) {
                 cli_error("%s: %s", vj->mask_paths[i], err);
                 rc = EXIT_OUTPUT;
@@ -1021,13 +1007,13 @@ int main(int argc, char **argv)
         cli_info("camera \"%s\" (%ux%u, %d map%s): map textures %.3f s, render %.3f s, readback %.3f s, shade %.3f s (%s), "
                  "write %.3f s; "
                  "%llu of %zu pixels show geometry; %llu triangles drawn, %llu culled",
-                 vj->name, vj->width, vj->height, nmaps, nmaps == 1 ? "" : "s", as.upload, as.render, as.readback,
+                 vj->cam.name, vj->cam.width, vj->cam.height, nmaps, nmaps == 1 ? "" : "s", as.upload, as.render, as.readback,
                  as.shade, as.shade_path == ELM_SHADE_GPU ? "gpu" : "exact",
                  t_write, (unsigned long long)as.covered_pixels, npx, (unsigned long long)as.triangles_drawn,
                  (unsigned long long)as.triangles_culled);
         if (edges)
             cli_info("camera \"%s\": edges: %llu ambiguous lookups resolved with %llu rays in %.3f s, %llu changed",
-                     vj->name, (unsigned long long)as.edge_pixels, (unsigned long long)as.edge_rays, as.edges,
+                     vj->cam.name, (unsigned long long)as.edge_pixels, (unsigned long long)as.edge_rays, as.edges,
                      (unsigned long long)as.edge_changed);
     }
     free(mp);

@@ -972,7 +972,7 @@ static void lookup_cube(const map_ref *r, const recv *rv, const cfg *cf, hit *ou
  * every stress case (all filters) and on ToyCar; ELM_EDGE_GRAZING 0.1 left
  * 14 on ToyCar (a grazed bumpy surface whose bumps hide in the bias), 0.15
  * none, 0.2 is the margin. The ray's origin and offset are elm-ref's
- * (core/ref.h): its own primary hit, ELM_REF_NORMAL_OFFSET * R along the
+ * (ref/ref.h): its own primary hit, ELM_REF_NORMAL_OFFSET * R along the
  * geometric normal, its own triangle skipped. */
 #define ELM_EDGE_GRAZING 0.2     /* cos: about 78 degrees from the normal */
 #define EDGE_REACH 1            /* texels beyond the filter's own footprint */
@@ -1687,16 +1687,17 @@ static int choose_gpu(elm_final_pass *p, const map_ref *refs, uint32_t map_count
     return 0;
 }
 
-elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, uint32_t map_count,
-                                 const elm_apply_desc *desc, volatile int *cancel, elm_apply_stats *stats,
-                                 float *out_pixels, uint8_t *const *out_masks)
+elm_status elm_final_pass_render(elm_final_pass *p, const elm_apply_desc *desc, volatile int *cancel,
+                                 elm_apply_stats *stats, float *out_pixels, uint8_t *const *out_masks)
 {
     elm_apply_stats st;
     memset(&st, 0, sizeof st);
     if (stats)
         *stats = st;
-    if (!p || !desc || !out_pixels || (map_count && !maps))
+    if (!p || !desc || !out_pixels || (desc->map_count && !desc->maps))
         return ELM_ERR_INVALID_ARGUMENT;
+    const elm_map *const *maps = desc->maps;
+    const uint32_t map_count = desc->map_count;
     const elm_log *log = desc->log.fn ? &desc->log : &p->log;
     if (desc->width < 1 || desc->height < 1 || desc->width > ELM_APPLY_MAX_SIZE ||
         desc->height > ELM_APPLY_MAX_SIZE) {
@@ -1803,7 +1804,7 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
     jb.cancel = cancel;
     atomic_init(&jb.covered, 0);
     uint64_t gpu_covered = 0;
-    int threads = desc->threads > 0 ? desc->threads : 1;
+    int threads = elm_threads_resolve(desc->threads);
     if (threads > 64)
         threads = 64;
 
@@ -1897,9 +1898,9 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_map *const *maps, 
     return rc;
 }
 
-elm_status elm_apply_run(elm_context *ctx, const elm_scene *scene, const elm_map *const *maps,
-                         uint32_t map_count, const elm_apply_desc *desc, volatile int *cancel,
-                         elm_apply_stats *stats, float *out_pixels, uint8_t *const *out_masks)
+elm_status elm_apply_run(elm_context *ctx, const elm_scene *scene, const elm_apply_desc *desc,
+                         volatile int *cancel, elm_apply_stats *stats, float *out_pixels,
+                         uint8_t *const *out_masks)
 {
     if (!desc)
         return ELM_ERR_INVALID_ARGUMENT;
@@ -1909,7 +1910,7 @@ elm_status elm_apply_run(elm_context *ctx, const elm_scene *scene, const elm_map
     if (rc != ELM_OK)
         return rc;
     double upload = now() - t0;
-    rc = elm_final_pass_render(p, maps, map_count, desc, cancel, stats, out_pixels, out_masks);
+    rc = elm_final_pass_render(p, desc, cancel, stats, out_pixels, out_masks);
     if (stats)
         stats->upload += upload;
     elm_final_pass_destroy(p);

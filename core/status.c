@@ -1,4 +1,7 @@
-/* status.c - status codes and their messages (one list in elm.h). */
+/* status.c - status codes and their messages (one list in elm.h), and
+ * what threads = 0 means. */
+#include <unistd.h>
+
 #include "elm.h"
 
 const char *elm_status_string(elm_status status)
@@ -11,6 +14,17 @@ const char *elm_status_string(elm_status status)
     if ((unsigned)status >= (unsigned)ELM_STATUS_COUNT)
         return "unknown status";
     return msgs[status];
+}
+
+int elm_default_threads(void)
+{
+    long n = sysconf(_SC_NPROCESSORS_ONLN);
+    return n < 1 ? 1 : n > ELM_DEFAULT_THREADS_MAX ? ELM_DEFAULT_THREADS_MAX : (int)n;
+}
+
+int elm_threads_resolve(int threads)
+{
+    return threads > 0 ? threads : elm_default_threads();
 }
 
 #include <stdarg.h>
@@ -28,4 +42,19 @@ void elm_logf(const elm_log *log, int level, const char *fmt, ...)
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
     log->fn(log->user, level, buf);
+}
+
+static void capture_fn(void *user, int level, const char *message)
+{
+    elm_log_capture *c = user;
+    if (level == 0 && c->err && c->err_size)
+        snprintf(c->err, c->err_size, "%s", message);
+    if (c->next.fn)
+        c->next.fn(c->next.user, level, message);
+}
+
+elm_log elm_log_capture_log(elm_log_capture *c)
+{
+    elm_log l = { capture_fn, c };
+    return l;
 }

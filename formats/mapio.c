@@ -12,6 +12,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "internal.h"
 #include "meta.h"
 
 static const uint8_t EXR_MAGIC[4] = {0x76, 0x2f, 0x31, 0x01};
@@ -138,9 +139,11 @@ static void copy_out(char *dst, const char *src)
 }
 
 elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **out_map,
-                        char *out_light_name, char *out_light_type, char *out_digest,
-                        char *err, size_t err_size)
+                        elm_map_info *out_info, char *err, size_t err_size)
 {
+    char *out_light_name = out_info ? out_info->light_name : NULL;
+    char *out_light_type = out_info ? out_info->light_type : NULL;
+    char *out_digest = out_info ? out_info->digest : NULL;
     char scratch[8];
     if (!err || !err_size) {
         err = scratch;
@@ -153,12 +156,7 @@ elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **ou
         set_err(err, err_size, "elm_map_read: invalid arguments");
         return ELM_ERR_INVALID_ARGUMENT;
     }
-    elm_limits lim;
-    if (limits)
-        lim = *limits;
-    else
-        memset(&lim, 0, sizeof lim);
-    elm_limits_resolve(&lim);
+    elm_limits lim = elm_limits_or_defaults(limits);
 
     /* O_NONBLOCK: opening a FIFO must not wait for a writer. */
     int fd = open(path, O_RDONLY | O_CLOEXEC | O_NOCTTY | O_NONBLOCK);
