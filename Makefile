@@ -46,7 +46,7 @@ CORE_SRC    := core/status.c core/math.c core/scene.c core/light.c core/params.c
 FORMATS_SRC := formats/limits.c formats/oiio_load.c formats/atomic.c \
                formats/gltf.cpp formats/gltf_io.c formats/gltf_doc.c formats/gltf_objects.c \
                formats/gltf_mesh.c formats/gltf_scene.c formats/image.c formats/imgdec.c formats/json.c formats/lights.c \
-               formats/exr.c formats/png.c formats/peek.c formats/meta.c formats/mapio.c formats/frame.c \
+               formats/exr.c formats/half.c formats/png.c formats/peek.c formats/meta.c formats/mapio.c formats/frame.c \
                formats/job.c formats/gltf_meshopt.c formats/gltf_draco.cpp
 OIIO_SRC    := formats/oiio_decode.cpp formats/oiio_png.cpp
 BAKE_SRC    := cli/elm-bake.c cli/common.c cli/progress.c cli/report.c cli/plan.c cli/startup.c

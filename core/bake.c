@@ -646,12 +646,12 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     size_t texels = (size_t)map->width * map->height;
     map->pixels = elm_big_alloc(texels * 4 * sizeof(float));
     if (!params->no_incident)
-        map->incident = calloc(texels * 3, sizeof(float));    /* tiles with nothing drawn stay 0 */
+        map->incident = elm_big_calloc(texels * 3, sizeof(float));    /* tiles with nothing drawn stay 0 */
     const int view = params->camera.model != ELM_MODEL_LAMBERT;
     if (view) {
         map->camera = params->camera;
-        map->diffuse = calloc(texels * 3, sizeof(float));
-        map->specular = calloc(texels * 3, sizeof(float));
+        map->diffuse = elm_big_calloc(texels * 3, sizeof(float));
+        map->specular = elm_big_calloc(texels * 3, sizeof(float));
     }
     float *const planes[3] = { map->incident, map->diffuse, map->specular };   /* 3 floats a texel */
     if (!map->pixels || (!params->no_incident && !map->incident) || (view && (!map->diffuse || !map->specular))) {
@@ -888,8 +888,8 @@ void elm_map_destroy(elm_map *map)
     if (!map)
         return;
     elm_big_free(map->pixels);
-    free(map->incident);
-    free(map->diffuse);
-    free(map->specular);
+    elm_big_free(map->incident);
+    elm_big_free(map->diffuse);
+    elm_big_free(map->specular);
     free(map);
 }

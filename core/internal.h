@@ -12,10 +12,12 @@ void elm_logf(const elm_log *log, int level, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 
 /* Large buffers (mem.c): 4 MiB or more are mapped 2 MiB-aligned with
- * MADV_HUGEPAGE and the last one freed is reused; smaller ones are malloc'ed.
+ * MADV_HUGEPAGE and the last few freed are reused; smaller ones are malloc'ed.
  * Uninitialised, like malloc. elm_big_free also frees malloc'ed blocks;
- * elm_big_trim unmaps the kept spare. */
+ * elm_big_trim unmaps the kept spares. elm_big_calloc: zeroed, like calloc
+ * (a fresh mapping is zero already; only a reused one is cleared). */
 void *elm_big_alloc(size_t bytes);
+void *elm_big_calloc(size_t count, size_t size);
 void elm_big_free(void *p);
 void elm_big_trim(void);
 

@@ -36,6 +36,7 @@
 #include <openexr.h>
 
 #include "../core/internal.h"
+#include "half.h"
 #include "meta.h"
 
 /*
@@ -251,40 +252,8 @@ int elm_write_all(int fd, const void *buf, size_t size)
 
 /* ------------------------------------------------------------ half */
 
-/* float -> half, round to nearest even. Finite values too large for a half
- * saturate to 65504 instead of becoming infinite; Inf and NaN stay. */
-static uint16_t float_to_half(float f)
-{
-    uint32_t x;
-    memcpy(&x, &f, 4);
-    uint32_t sign = (x >> 16) & 0x8000u;
-    uint32_t ax = x & 0x7fffffffu;
-    if (ax >= 0x7f800000u) {
-        if (ax == 0x7f800000u)
-            return (uint16_t)(sign | 0x7c00u);
-        return (uint16_t)(sign | 0x7e00u | ((ax >> 13) & 0x3ffu));
-    }
-    if (ax >= 0x477ff000u)          /* >= 65520: would round to Inf */
-        return (uint16_t)(sign | 0x7bffu);
-    if (ax < 0x38800000u) {         /* below 2^-14: subnormal or zero */
-        if (ax < 0x33000000u)       /* below 2^-25: zero */
-            return (uint16_t)sign;
-        uint32_t e = ax >> 23;
-        uint32_t m = (ax & 0x7fffffu) | 0x800000u;
-        uint32_t shift = 126u - e;  /* 14 .. 24 */
-        uint32_t h = m >> shift;
-        uint32_t rem = m & ((1u << shift) - 1u);
-        uint32_t half = 1u << (shift - 1u);
-        if (rem > half || (rem == half && (h & 1u)))
-            h++;
-        return (uint16_t)(sign | h);
-    }
-    uint32_t h = (ax - 0x38000000u) >> 13;
-    uint32_t rem = ax & 0x1fffu;
-    if (rem > 0x1000u || (rem == 0x1000u && (h & 1u)))
-        h++;
-    return (uint16_t)(sign | h);
-}
+/* float -> half: half.c (elm_float_to_half, saturating; elm_floats_to_half
+ * eight at a time where the CPU has F16C). */
 
 uint64_t elm_map_half_saturated(const elm_map *map, float *out_max)
 {
@@ -296,7 +265,7 @@ uint64_t elm_map_half_saturated(const elm_map *map, float *out_max)
         int clipped = 0;
         for (int c = 0; c < 3; c++) {
             float a = fabsf(p[c]);
-            if (a >= 65520.0f && a <= FLT_MAX) {    /* float_to_half saturates it */
+            if (a >= 65520.0f && a <= FLT_MAX) {    /* elm_float_to_half saturates it */
                 clipped = 1;
                 if (a > mx)
                     mx = a;
@@ -481,15 +450,18 @@ static void *encode_worker(void *arg)
     memset(&pipe, 0, sizeof pipe);
     int started = 0;
     uint16_t *staging = NULL;
-    /* half staging: RGB, then three per layer present, in table order
-     * (slot[L]: where layer L starts) */
-    size_t sc = 3, slot[LAYER_COUNT];
+    /* half staging, converted as contiguous runs of floats: the chunk's
+     * RGBA as 4 halves a texel (A unused: it is written as float), then
+     * each layer present, 3 a texel, in table order (slot[L]: where layer
+     * L starts, in halves) */
+    const size_t chunk_texels = w * (size_t)job->lines_per_chunk;
+    size_t sc = 4 * chunk_texels, slot[LAYER_COUNT];
     for (int l = 0; l < LAYER_COUNT; l++) {
         slot[l] = sc;
-        sc += layer_plane(map, l) ? 3 : 0;
+        sc += layer_plane(map, l) ? 3 * chunk_texels : 0;
     }
     if (job->half) {
-        staging = malloc(w * (size_t)job->lines_per_chunk * sc * sizeof(uint16_t));
+        staging = malloc(sc * sizeof(uint16_t));
         if (!staging) {
             job_fail(job, EXR_ERR_OUT_OF_MEMORY);
             return NULL;
@@ -519,13 +491,10 @@ static void *encode_worker(void *arg)
         }
         if (job->half) {
             size_t n = w * (size_t)ci->height;
-            for (size_t k = 0; k < n; k++)
-                for (int c = 0; c < 3; c++) {
-                    staging[k * sc + (size_t)c] = float_to_half(rows[k * 4 + (size_t)c]);
-                    for (int l = 0; l < LAYER_COUNT; l++)
-                        if (lrows[l])
-                            staging[k * sc + slot[l] + (size_t)c] = float_to_half(lrows[l][k * 3 + (size_t)c]);
-                }
+            elm_floats_to_half(rows, staging, 4 * n);
+            for (int l = 0; l < LAYER_COUNT; l++)
+                if (lrows[l])
+                    elm_floats_to_half(lrows[l], staging + slot[l], 3 * n);
         }
         for (int c = 0; c < pipe.channel_count; c++) {
             exr_coding_channel_info_t *ch = &pipe.channels[c];
@@ -536,11 +505,12 @@ static void *encode_worker(void *arg)
                 goto done;
             }
             if (comp != 3 && job->half) {
+                size_t per = l >= 0 ? 3 : 4;    /* halves a texel */
                 ch->encode_from_ptr = (const uint8_t *)(staging + (l >= 0 ? slot[l] + (size_t)lc : (size_t)comp));
                 ch->user_data_type = EXR_PIXEL_HALF;
                 ch->user_bytes_per_element = 2;
-                ch->user_pixel_stride = (int32_t)(sc * 2);
-                ch->user_line_stride = (int32_t)(w * sc * 2);
+                ch->user_pixel_stride = (int32_t)(per * 2);
+                ch->user_line_stride = (int32_t)(w * per * 2);
             } else if (l >= 0) {
                 ch->encode_from_ptr = (const uint8_t *)(lrows[l] + lc);
                 ch->user_data_type = EXR_PIXEL_FLOAT;
@@ -1251,7 +1221,7 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
     map->pixels = elm_big_alloc((size_t)bytes);
     int layers_ok = 1;
     for (int l = 0; l < LAYER_COUNT && map->pixels; l++)
-        if (with_layer[l] && !(*layer_slot(map, l) = malloc((size_t)(bytes / 4 * 3))))
+        if (with_layer[l] && !(*layer_slot(map, l) = elm_big_alloc((size_t)(bytes / 4 * 3))))
             layers_ok = 0;
     if (!map->pixels || !layers_ok) {
         snprintf(err, err_size, "%s: out of memory for %ux%u pixels", path, (unsigned)w,
@@ -1314,7 +1284,7 @@ out:
     if (st != ELM_OK && map) {
         elm_big_free(map->pixels);
         for (int l = 0; l < LAYER_COUNT; l++)
-            free(*layer_slot(map, l));
+            elm_big_free(*layer_slot(map, l));
         free(map);
         map = NULL;
     }

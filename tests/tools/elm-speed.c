@@ -8,6 +8,11 @@
  *       and 2 threads, and each decoded with 1 and 2 threads: medians of
  *       RUNS (default 5) of wall and CPU time, and the 2-thread speed-ups.
  *       The files go to $TMPDIR (default /tmp) and are removed.
+ *   elm-speed compressions MAP [RUNS] [THREADS]
+ *       MAP encoded as exr and exr-float with each lossless EXR compression
+ *       (NONE RLE ZIPS ZIP PIZ) on THREADS threads (default 2), then
+ *       decoded: medians of RUNS of wall time and the file's size; the
+ *       measurement behind the default compressions (formats/exr.c).
  * Output: one "key value" line per figure. */
 #include <fcntl.h>
 #include <stdio.h>
@@ -138,12 +143,75 @@ static int do_exr(const char *path, int runs)
     return rc;
 }
 
+static int do_compressions(const char *path, int runs, int threads)
+{
+    char err[1024];
+    elm_map *map = NULL;
+    char name[64] = "", type[64] = "", digest[64] = "";
+    if (elm_map_read(path, NULL, &map, name, type, digest, err, sizeof err) != ELM_OK) {
+        fprintf(stderr, "elm-speed: %s\n", err);
+        return 1;
+    }
+    double mtexels = (double)map->width * map->height / 1e6;
+    printf("map %ux%u %.2f Mtexels, %d threads\n", map->width, map->height, mtexels, threads);
+    const char *tmpdir = getenv("TMPDIR");
+    char tmp[4096];
+    snprintf(tmp, sizeof tmp, "%s/elm-speed-%ld.exr", tmpdir && *tmpdir ? tmpdir : "/tmp", (long)getpid());
+    static const struct { elm_out_format f; const char *name; } fmts[] = {
+        { ELM_FORMAT_EXR, "exr" }, { ELM_FORMAT_EXR_FLOAT, "exr-float" }
+    };
+    static const char *const cnames[] = { "NONE", "RLE", "ZIPS", "ZIP", "PIZ" };
+    double *tw = malloc(sizeof(double) * (size_t)runs), *td = malloc(sizeof(double) * (size_t)runs);
+    int rc = 0;
+    elm_map_set_read_threads(threads);
+    for (size_t f = 0; f < 2 && !rc; f++)
+        for (int c = 0; c < 5 && !rc; c++) {
+            elm_write_desc wd = { .format = fmts[f].f, .threads = threads, .compression = c + 1, .light_type = type,
+                                  .light_name = name, .digest = digest, .software = "elm-speed" };
+            off_t size = 0;
+            for (int r = 0; r < runs && !rc; r++) {
+                unlink(tmp);
+                int fd = open(tmp, O_RDWR | O_CREAT | O_TRUNC, 0600);
+                double w0 = wall();
+                if (fd < 0 || elm_map_write_fd(fd, map, &wd, err, sizeof err) != ELM_OK) {
+                    fprintf(stderr, "elm-speed: cannot write %s: %s\n", tmp, err);
+                    rc = 1;
+                }
+                tw[r] = wall() - w0;
+                if (fd >= 0) {
+                    size = lseek(fd, 0, SEEK_END);
+                    close(fd);
+                }
+                elm_map *back = NULL;
+                w0 = wall();
+                if (!rc && elm_map_read(tmp, NULL, &back, NULL, NULL, NULL, err, sizeof err) != ELM_OK) {
+                    fprintf(stderr, "elm-speed: cannot read back %s: %s\n", tmp, err);
+                    rc = 1;
+                }
+                td[r] = wall() - w0;
+                elm_map_destroy(back);
+            }
+            if (!rc)
+                printf("%-9s %-4s encode %7.1f ms (%5.1f ms/Mtexel)  decode %7.1f ms (%5.1f ms/Mtexel)  %8.2f MiB\n",
+                       fmts[f].name, cnames[c], 1e3 * median(tw, runs), 1e3 * median(tw, runs) / mtexels,
+                       1e3 * median(td, runs), 1e3 * median(td, runs) / mtexels, (double)size / 1048576.0);
+        }
+    unlink(tmp);
+    free(tw);
+    free(td);
+    elm_map_destroy(map);
+    return rc;
+}
+
 int main(int argc, char **argv)
 {
     if (argc >= 2 && strcmp(argv[1], "memcpy") == 0)
         return do_memcpy();
     if (argc >= 3 && strcmp(argv[1], "exr") == 0)
         return do_exr(argv[2], argc > 3 ? atoi(argv[3]) > 0 ? atoi(argv[3]) : 5 : 5);
-    fprintf(stderr, "usage: elm-speed memcpy | elm-speed exr MAP [RUNS]\n");
+    if (argc >= 3 && strcmp(argv[1], "compressions") == 0)
+        return do_compressions(argv[2], argc > 3 && atoi(argv[3]) > 0 ? atoi(argv[3]) : 5,
+                               argc > 4 && atoi(argv[4]) > 0 ? atoi(argv[4]) : 2);
+    fprintf(stderr, "usage: elm-speed memcpy | elm-speed exr MAP [RUNS] | elm-speed compressions MAP [RUNS] [THREADS]\n");
     return 2;
 }

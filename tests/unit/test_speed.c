@@ -46,6 +46,33 @@ static void test_big_alloc(void)
     elm_big_free(f);
     elm_big_free(NULL);
     elm_big_trim();
+
+    /* a map's planes (RGBA, then a layer 3/4 its size) freed together are
+     * both kept, and the next map of that size gets both back; calloc
+     * clears a reused block */
+    size_t px = (size_t)16 << 20, inc = px / 4 * 3;
+    unsigned char *p1 = elm_big_alloc(px), *i1 = elm_big_calloc(inc, 1);
+    CHECK(p1 != NULL && i1 != NULL);
+    if (!p1 || !i1)
+        return;
+    CHECK_MSG(i1[0] == 0 && i1[inc / 2] == 0 && i1[inc - 1] == 0, "a fresh calloc'ed block is zero");
+    memset(p1, 7, px);
+    memset(i1, 9, inc);
+    elm_big_free(p1);
+    elm_big_free(i1);
+    unsigned char *p2 = elm_big_alloc(px), *i2 = elm_big_calloc(inc, 1);
+    CHECK_MSG(p2 == p1, "the RGBA plane's block is reused (%p, %p)", (void *)p1, (void *)p2);
+    CHECK_MSG(i2 == i1, "the layer's block is reused too (%p, %p)", (void *)i1, (void *)i2);
+    if (i2) {
+        size_t nonzero = 0;
+        for (size_t k = 0; k < inc; k++)
+            nonzero += i2[k] != 0;
+        CHECK_MSG(nonzero == 0, "a reused calloc'ed block is cleared (%zu bytes not)", nonzero);
+    }
+    CHECK(elm_big_calloc(SIZE_MAX / 2, 4) == NULL);
+    elm_big_free(p2);
+    elm_big_free(i2);
+    elm_big_trim();
 }
 
 static elm_map *make_map(uint32_t w, uint32_t h)
