@@ -33,6 +33,8 @@ IMG_LIBS   := $(shell $(PKG_CONFIG) --libs libpng 2>/dev/null || echo -lpng16) -
 GLTF_LIBS  := $(shell $(PKG_CONFIG) --libs tinygltf 2>/dev/null || echo -ltinygltf)
 DRACO_LIBS := $(shell $(PKG_CONFIG) --libs draco 2>/dev/null || echo -ldraco)
 MESHOPT_LIBS := -lmeshoptimizer
+# libdeflate: the EXR maps' ZIP chunks (formats/exrzip.c)
+DEFLATE_LIBS := $(shell $(PKG_CONFIG) --libs libdeflate 2>/dev/null || echo -ldeflate)
 
 ALL_CPPFLAGS := -D_GNU_SOURCE -DELM_LIBDIR='"$(LIBDIR)/elm"' $(CPPFLAGS)
 ALL_CFLAGS   := -std=c11 -fPIC $(CWARN) $(CFLAGS) $(EXTRA_CFLAGS)
@@ -46,7 +48,7 @@ CORE_SRC    := core/status.c core/math.c core/scene.c core/light.c core/params.c
 FORMATS_SRC := formats/limits.c formats/oiio_load.c formats/atomic.c \
                formats/gltf.cpp formats/gltf_io.c formats/gltf_doc.c formats/gltf_objects.c \
                formats/gltf_mesh.c formats/gltf_scene.c formats/image.c formats/imgdec.c formats/json.c formats/lights.c \
-               formats/exr.c formats/half.c formats/png.c formats/peek.c formats/meta.c formats/mapio.c formats/frame.c \
+               formats/exr.c formats/exrzip.c formats/half.c formats/png.c formats/peek.c formats/meta.c formats/mapio.c formats/frame.c \
                formats/job.c formats/gltf_meshopt.c formats/gltf_draco.cpp
 OIIO_SRC    := formats/oiio_decode.cpp formats/oiio_png.cpp
 BAKE_SRC    := cli/elm-bake.c cli/common.c cli/progress.c cli/report.c cli/plan.c cli/startup.c
@@ -76,7 +78,7 @@ FUZZ_B       := $(B)/fuzz
 FUZZ_REPLAY  := $(patsubst %,$(B)/tests/test_fuzz_%,$(FUZZ_TARGETS))
 FUZZ_BIN     := $(patsubst %,$(B)/fuzz/fuzz_%,$(FUZZ_TARGETS))
 
-LINK_LIBS   := $(LIBFORMATS) $(LIBELM) $(GLTF_LIBS) $(DRACO_LIBS) $(MESHOPT_LIBS) $(EXR_LIBS) $(GL_LIBS) $(IMG_LIBS) -lz -ldl -lm -lpthread
+LINK_LIBS   := $(LIBFORMATS) $(LIBELM) $(GLTF_LIBS) $(DRACO_LIBS) $(MESHOPT_LIBS) $(EXR_LIBS) $(DEFLATE_LIBS) $(GL_LIBS) $(IMG_LIBS) -lz -ldl -lm -lpthread
 
 
 .PHONY: faults faults-asan
@@ -317,11 +319,12 @@ uninstall:
 # $(INCLUDEDIR)/elm/ (formats.h's include of "../core/elm.h" becomes the
 # installed "elm.h"), elm.pc, the section 3 and 5 pages.
 PUBLIC_HEADERS := core/elm.h formats/formats.h formats/job.h
-PC_MODULES     := osmesa egl tinygltf draco zlib libpng libjpeg
+PC_MODULES     := osmesa egl tinygltf draco zlib libpng libjpeg libdeflate
 PC_REQUIRES    = $(foreach m,$(PC_MODULES),$(if $(shell $(PKG_CONFIG) --exists $(m) && echo y),$(m)))
 PC_FALLBACK    = $(if $(filter osmesa,$(PC_REQUIRES)),,$(OSMESA_LIBS)) $(if $(filter egl,$(PC_REQUIRES)),,$(EGL_LIBS)) $(if $(filter tinygltf,$(PC_REQUIRES)),,$(GLTF_LIBS)) \
                   $(if $(filter zlib,$(PC_REQUIRES)),,-lz) $(if $(filter libpng,$(PC_REQUIRES)),,-lpng16) \
                   $(if $(filter libjpeg,$(PC_REQUIRES)),,-ljpeg) $(if $(filter draco,$(PC_REQUIRES)),,$(DRACO_LIBS)) \
+                  $(if $(filter libdeflate,$(PC_REQUIRES)),,-ldeflate) \
                   $(MESHOPT_LIBS)
 LIB_INSTALLED  := $(DESTDIR)$(LIBDIR)/libelm.a $(DESTDIR)$(LIBDIR)/libelmformats.a \
                   $(patsubst %,$(DESTDIR)$(INCLUDEDIR)/elm/%,$(notdir $(PUBLIC_HEADERS))) \

@@ -36,6 +36,7 @@
 #include <openexr.h>
 
 #include "../core/internal.h"
+#include "exrzip.h"
 #include "half.h"
 #include "meta.h"
 
@@ -102,6 +103,30 @@ typedef struct exr_state {
  * may take the context's lock that the library holds while it reports, so
  * the state of the operation in progress is found through the thread. */
 static _Thread_local exr_state *tls_state;
+
+/* ZIP chunks: elm's own codec (exrzip.c, libdeflate) for writing and
+ * reading, or with ELM_EXR_ZIP=openexr OpenEXR's (zlib level
+ * ELM_EXR_ZIP_LEVEL) for both: for measurements and for the tests that
+ * compare the two. Read once. */
+static atomic_int zip_mode = -1;
+
+void elm_exr_zip_own_set(int own)
+{
+    atomic_store(&zip_mode, own ? 1 : 0);
+}
+
+static int zip_own(void)
+{
+    atomic_int *const mode = &zip_mode;
+    int m = atomic_load(mode);
+    if (m < 0) {
+        const char *e = getenv("ELM_EXR_ZIP");
+        m = !(e && strcmp(e, "openexr") == 0);
+        atomic_store(mode, m);
+    }
+    return m;
+}
+static _Thread_local elm_zip *tls_zip;     /* the encode worker's codec */
 
 static void on_exr_error(exr_const_context_t ctxt, exr_result_t code, const char *msg)
 {
@@ -315,6 +340,7 @@ typedef struct encode_job {
     exr_const_context_t ctx;
     const elm_map *map;
     int half;               /* RGB as HALF */
+    int zip;                /* ZIP/ZIPS through exrzip.c */
     int lines_per_chunk;
     int chunk_count;
     const exr_chunk_info_t *cinfo;
@@ -440,6 +466,20 @@ static void job_fail(encode_job *job, exr_result_t rv)
     atomic_store(&job->failed, 1);
 }
 
+/* compress_fn of a ZIP/ZIPS part: exrzip.c; the buffer stays the worker's
+ * (cleared from the pipeline before OpenEXR could free it). */
+static exr_result_t zip_compress_chunk(exr_encode_pipeline_t *pipe)
+{
+    const void *out = NULL;
+    size_t n = elm_zip_compress(tls_zip, pipe->packed_buffer, (size_t)pipe->packed_bytes, &out);
+    if (!n)
+        return EXR_ERR_OUT_OF_MEMORY;
+    pipe->compressed_buffer = (void *)(uintptr_t)out;
+    pipe->compressed_bytes = n;
+    pipe->compressed_alloc_size = 0;
+    return EXR_ERR_SUCCESS;
+}
+
 static void *encode_worker(void *arg)
 {
     encode_job *job = arg;
@@ -466,6 +506,12 @@ static void *encode_worker(void *arg)
             job_fail(job, EXR_ERR_OUT_OF_MEMORY);
             return NULL;
         }
+    }
+    tls_zip = job->zip ? elm_zip_new() : NULL;
+    if (job->zip && !tls_zip) {
+        free(staging);
+        job_fail(job, EXR_ERR_OUT_OF_MEMORY);
+        return NULL;
     }
     for (;;) {
         if (atomic_load(&job->failed))
@@ -533,10 +579,14 @@ static void *encode_worker(void *arg)
             }
             pipe.yield_until_ready_fn = NULL;
             pipe.write_fn = keep_chunk;
+            if (job->zip)
+                pipe.compress_fn = zip_compress_chunk;
             started = 1;
         }
         pipe.encoding_user_data = &job->out[i];
         rv = exr_encoding_run(job->ctx, 0, &pipe);
+        if (job->zip)
+            pipe.compressed_buffer = NULL;     /* tls_zip's */
         if (rv != EXR_ERR_SUCCESS) {
             job_fail(job, rv);
             break;
@@ -548,9 +598,13 @@ static void *encode_worker(void *arg)
             keep_uniform(job, key, ci->height, &job->out[i]);
     }
 done:
+    if (job->zip)
+        pipe.compressed_buffer = NULL;
     if (started || pipe.channels)
         exr_encoding_destroy(job->ctx, &pipe);
     free(staging);
+    elm_zip_free(tls_zip);
+    tls_zip = NULL;
     return NULL;
 }
 
@@ -758,6 +812,7 @@ static elm_status exr_encode(exr_state *s, const elm_map *map, const elm_write_d
         job.ctx = ctx;
         job.map = map;
         job.half = half;
+        job.zip = (comp == EXR_COMPRESSION_ZIP || comp == EXR_COMPRESSION_ZIPS) && zip_own();
         job.lines_per_chunk = lpc;
         job.chunk_count = chunk_count;
         job.cinfo = cinfo;
@@ -965,9 +1020,92 @@ typedef struct decode_job {
     atomic_int next;
     int32_t fail_chunk;     /* under state->lock; INT32_MAX: none */
     exr_result_t rv;
+    /* own: NONE/ZIP/ZIPS chunks read with exr_read_chunk, inflated by
+     * exrzip.c and converted here (fast_chunk), instead of OpenEXR's
+     * decode pipeline; the pixels are the same (test_speed) */
+    int own;
+    uint64_t file_size;
+    const exr_attr_chlist_t *chl;
+    uint64_t line_bytes;    /* one scanline of all channels, as stored */
 } decode_job;
 
-static exr_result_t decode_chunk(decode_job *job, int32_t i, exr_decode_pipeline_t *pipe, int *started)
+/* A decode worker's buffers for fast_chunk. */
+typedef struct decode_bufs {
+    elm_zip *zip;
+    uint8_t *packed, *raw;
+    size_t packed_cap, raw_cap;
+    uint16_t *h;            /* one channel's line of halves */
+    float *f;               /* ... as floats */
+} decode_bufs;
+
+static int grow_buf(uint8_t **b, size_t *cap, uint64_t n)
+{
+    if (*cap >= n)
+        return 1;
+    if (n > SIZE_MAX)
+        return 0;
+    uint8_t *p = realloc(*b, (size_t)n ? (size_t)n : 1);
+    if (!p)
+        return 0;
+    *b = p;
+    *cap = (size_t)n;
+    return 1;
+}
+
+/* One chunk the own way: its bytes as stored (after inflating), scanline
+ * by scanline, each channel of the list in turn, little-endian. */
+static exr_result_t fast_chunk(decode_job *job, const exr_chunk_info_t *ci, decode_bufs *b)
+{
+    const uint64_t n = job->line_bytes * (uint64_t)ci->height;
+    if (ci->unpacked_size != n || ci->packed_size == 0 || ci->packed_size > job->file_size)
+        return EXR_ERR_CORRUPT_CHUNK;
+    if (!grow_buf(&b->packed, &b->packed_cap, ci->packed_size))
+        return EXR_ERR_OUT_OF_MEMORY;
+    exr_result_t rv = exr_read_chunk(job->ctx, 0, ci, b->packed);
+    if (rv != EXR_ERR_SUCCESS)
+        return rv;
+    const uint8_t *raw = b->packed;
+    if (ci->packed_size != n) {
+        if (!grow_buf(&b->raw, &b->raw_cap, n))
+            return EXR_ERR_OUT_OF_MEMORY;
+        int r = elm_zip_decompress(b->zip, b->packed, (size_t)ci->packed_size, b->raw, (size_t)n);
+        if (r == -2)
+            return EXR_ERR_OUT_OF_MEMORY;
+        if (r != 0)
+            return EXR_ERR_CORRUPT_CHUNK;
+        raw = b->raw;
+    }
+    const size_t w = job->w;
+    for (int32_t yy = 0; yy < ci->height; yy++) {
+        const uint8_t *p = raw + (size_t)yy * job->line_bytes;
+        size_t row = (size_t)(ci->start_y - job->min_y + yy) * w;
+        for (int c = 0; c < job->chl->num_channels; c++) {
+            const exr_attr_chlist_entry_t *e = &job->chl->entries[c];
+            size_t bpe = e->pixel_type == EXR_PIXEL_HALF ? 2 : 4;
+            int k = channel_index(e->name.str);
+            int l = k > 3 ? (k - 4) / 3 : -1;
+            float *plane = l >= 0 ? *layer_slot(job->map, l) : job->map->pixels;
+            if (k >= 0 && plane && e->pixel_type != EXR_PIXEL_UINT) {
+                size_t stride = l >= 0 ? 3 : 4;
+                float *dst = plane + row * stride + (size_t)(l >= 0 ? (k - 4) % 3 : k);
+                const float *src = b->f;
+                if (e->pixel_type == EXR_PIXEL_HALF) {
+                    memcpy(b->h, p, w * 2);
+                    elm_halfs_to_float(b->h, b->f, w);
+                } else {
+                    memcpy(b->f, p, w * 4);
+                }
+                for (size_t x = 0; x < w; x++)
+                    dst[x * stride] = src[x];
+            }
+            p += bpe * w;
+        }
+    }
+    return EXR_ERR_SUCCESS;
+}
+
+static exr_result_t decode_chunk(decode_job *job, int32_t i, exr_decode_pipeline_t *pipe, int *started,
+                                 decode_bufs *bufs)
 {
     exr_chunk_info_t ci;
     int y = job->min_y + i * job->lpc;
@@ -976,6 +1114,8 @@ static exr_result_t decode_chunk(decode_job *job, int32_t i, exr_decode_pipeline
         (ci.start_y != y || ci.height <= 0 || ci.width != (int32_t)job->w ||
          (int64_t)ci.start_y - job->min_y + ci.height > job->h64))
         rv = EXR_ERR_CORRUPT_CHUNK;
+    if (rv == EXR_ERR_SUCCESS && job->own)
+        return fast_chunk(job, &ci, bufs);
     if (rv == EXR_ERR_SUCCESS)
         rv = *started || pipe->channels ? exr_decoding_update(job->ctx, 0, &ci, pipe)
                                         : exr_decoding_initialize(job->ctx, 0, &ci, pipe);
@@ -1018,6 +1158,13 @@ static void *decode_worker(void *arg)
     exr_decode_pipeline_t pipe;
     memset(&pipe, 0, sizeof pipe);
     int started = 0;
+    decode_bufs bufs;
+    memset(&bufs, 0, sizeof bufs);
+    if (job->own) {
+        bufs.zip = elm_zip_new();
+        bufs.h = malloc((size_t)job->w * sizeof *bufs.h);
+        bufs.f = malloc((size_t)job->w * sizeof *bufs.f);
+    }
     for (;;) {
         int32_t i = atomic_fetch_add(&job->next, 1);
         if (i >= job->chunks)
@@ -1027,7 +1174,8 @@ static void *decode_worker(void *arg)
         pthread_mutex_unlock(&job->state->lock);
         if (beyond)
             break;
-        exr_result_t rv = decode_chunk(job, i, &pipe, &started);
+        exr_result_t rv = job->own && (!bufs.zip || !bufs.h || !bufs.f)
+                              ? EXR_ERR_OUT_OF_MEMORY : decode_chunk(job, i, &pipe, &started, &bufs);
         if (rv != EXR_ERR_SUCCESS) {
             pthread_mutex_lock(&job->state->lock);
             if (i < job->fail_chunk) {
@@ -1040,6 +1188,11 @@ static void *decode_worker(void *arg)
     }
     if (started || pipe.channels)
         exr_decoding_destroy(job->ctx, &pipe);
+    elm_zip_free(bufs.zip);
+    free(bufs.packed);
+    free(bufs.raw);
+    free(bufs.h);
+    free(bufs.f);
     return NULL;
 }
 
@@ -1243,7 +1396,19 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
          * up to elm_map_read_threads threads (decode_worker). */
         exr_chunk_info_t ci0;
         rv = exr_read_scanline_chunk_info(ctx, 0, dw.min.y, &ci0);
-        decode_job job = { ctx, &s, map, w, h64, dw.min.y, lpc, chunks, 0, INT32_MAX, EXR_ERR_SUCCESS };
+        decode_job job = { ctx, &s, map, w, h64, dw.min.y, lpc, chunks, 0, INT32_MAX, EXR_ERR_SUCCESS,
+                           0, file_size, chl, 0 };
+        exr_compression_t comp = EXR_COMPRESSION_LAST_TYPE;
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+        job.own = zip_own() && exr_get_compression(ctx, 0, &comp) == EXR_ERR_SUCCESS &&
+                  (comp == EXR_COMPRESSION_NONE || comp == EXR_COMPRESSION_ZIP || comp == EXR_COMPRESSION_ZIPS);
+#endif
+        for (int c = 0; job.own && c < chl->num_channels; c++) {
+            const exr_attr_chlist_entry_t *e = &chl->entries[c];
+            if (e->x_sampling != 1 || e->y_sampling != 1)
+                job.own = 0;    /* OpenEXR's pipeline knows subsampled lines */
+            job.line_bytes += (uint64_t)w * (e->pixel_type == EXR_PIXEL_HALF ? 2 : 4);
+        }
         if (rv != EXR_ERR_SUCCESS) {
             job.fail_chunk = 0;
             job.rv = rv;

@@ -9,7 +9,11 @@
  * function's for every float except finite values >= 65520 in magnitude,
  * which it turns into Inf where elm saturates to 65504: a block of eight
  * with such a value is converted by the scalar function instead.
- * tests/unit/test_half.c compares both paths on every float bit pattern.
+ * The reader's half -> float (elm_halfs_to_float, for the ZIP chunks it
+ * decodes itself: exrzip.c) is exact either way; blocks holding Inf or NaN
+ * take the scalar path, whose NaN keeps its payload bits as OpenEXR's does.
+ * tests/unit/test_half.c compares the paths on every half and on 1/256 of
+ * the float bit patterns (every one was compared once when written).
  */
 #include <stdlib.h>
 #include <string.h>
@@ -49,6 +53,36 @@ uint16_t elm_float_to_half(float f)
     return (uint16_t)(sign | h);
 }
 
+float elm_half_to_float(uint16_t h)
+{
+    uint32_t sign = (uint32_t)(h & 0x8000u) << 16, e = (h >> 10) & 0x1fu, m = h & 0x3ffu, x;
+    if (e == 0) {
+        if (m == 0) {
+            x = sign;
+        } else {            /* subnormal: m 2^-24, normalised */
+            e = 113;
+            while (!(m & 0x400u)) {
+                m <<= 1;
+                e--;
+            }
+            x = sign | (e << 23) | ((m & 0x3ffu) << 13);
+        }
+    } else if (e == 31) {
+        x = sign | 0x7f800000u | (m << 13);
+    } else {
+        x = sign | ((e + 112u) << 23) | (m << 13);
+    }
+    float f;
+    memcpy(&f, &x, 4);
+    return f;
+}
+
+static void scalar_back_n(const uint16_t *src, float *dst, size_t n)
+{
+    for (size_t i = 0; i < n; i++)
+        dst[i] = elm_half_to_float(src[i]);
+}
+
 static void scalar_n(const float *src, uint16_t *dst, size_t n)
 {
     for (size_t i = 0; i < n; i++)
@@ -79,6 +113,22 @@ static void f16c_n(const float *src, uint16_t *dst, size_t n)
     }
     scalar_n(src + i, dst + i, n - i);
 }
+
+__attribute__((target("avx,f16c")))
+static void f16c_back_n(const uint16_t *src, float *dst, size_t n)
+{
+    const __m128i expo = _mm_set1_epi16(0x7c00);
+    size_t i = 0;
+    for (; i + 8 <= n; i += 8) {
+        __m128i h = _mm_loadu_si128((const __m128i *)(const void *)(src + i));
+        if (_mm_movemask_epi8(_mm_cmpeq_epi16(_mm_and_si128(h, expo), expo))) {
+            scalar_back_n(src + i, dst + i, 8);
+            continue;
+        }
+        _mm256_storeu_ps(dst + i, _mm256_cvtph_ps(h));
+    }
+    scalar_back_n(src + i, dst + i, n - i);
+}
 #endif
 
 static int simd = -1;   /* -1: not decided yet */
@@ -96,6 +146,17 @@ int elm_half_simd(void)
         __atomic_store_n(&simd, s, __ATOMIC_RELAXED);
     }
     return s;
+}
+
+void elm_halfs_to_float(const uint16_t *src, float *dst, size_t n)
+{
+#ifdef HAVE_F16C_PATH
+    if (elm_half_simd()) {
+        f16c_back_n(src, dst, n);
+        return;
+    }
+#endif
+    scalar_back_n(src, dst, n);
 }
 
 void elm_floats_to_half(const float *src, uint16_t *dst, size_t n)

@@ -32,9 +32,11 @@ no_raw_controls() {   # stderr holds no ESC, BEL, CR and no C1 CSI (U+009B)
 # message used to read the freed map: a use-after-free under ASan)
 if [ "$INJ_MODE" != none ]; then
     mkdir "$T/oom"
-    expect_rc 6 env ELM_FAULT=alloc:1:ENOMEM ELM_FAULT_SCOPE=exe ELM_FAULT_MIN_SIZE=4000000 LD_PRELOAD="$PRELOAD" \
-        "$BAKE" --size 512 -o "$T/oom/" "$SAMPLE"
-    expect_err "out of memory for a 512x"      # the first map buffer malloc'ed (large ones are mmap'ed)
+    # ELM_BIG_ALLOC=malloc: the map's planes are malloc'ed (not mmap'ed,
+    # which the injector does not see), so the first one fails
+    expect_rc 6 env ELM_FAULT=alloc:1:ENOMEM ELM_FAULT_SCOPE=exe ELM_FAULT_MIN_SIZE=4000000 ELM_BIG_ALLOC=malloc \
+        LD_PRELOAD="$PRELOAD" "$BAKE" --size 512 -o "$T/oom/" "$SAMPLE"
+    expect_err "out of memory for a 512x"      # the first map buffer
     check "out of memory: output directory untouched" empty "$T/oom"
     check "out of memory: no sanitizer report" sh -c "! grep -q Sanitizer '$T/err'"
     # dlopen of elm-oiio.so failing with ENOMEM: the real cause, not "not found"

@@ -3,7 +3,8 @@
  * for every float (the maps stay byte-identical to the scalar writer's),
  * and the scalar function must agree with the compiler's own _Float16
  * conversion (IEEE round to nearest even) wherever elm does not saturate,
- * and with values worked out by hand. */
+ * and with values worked out by hand. The reader's half -> float, both
+ * paths, on every half. */
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -99,9 +100,48 @@ static void test_sweep(void)
            elm_half_simd() ? "used" : "not available (scalar only)");
 }
 
+/* every half through both half -> float paths: exact (_Float16's value),
+ * NaN payloads kept as OpenEXR keeps them */
+static void test_back(void)
+{
+    static uint16_t h[65536];
+    static float f[65536];
+    for (uint32_t i = 0; i < 65536; i++)
+        h[i] = (uint16_t)i;
+    elm_halfs_to_float(h, f, 65536);
+    uint32_t mism = 0, wrong = 0;
+    for (uint32_t i = 0; i < 65536; i++) {
+        float s = elm_half_to_float(h[i]);
+        uint32_t a, b;
+        memcpy(&a, &s, 4);
+        memcpy(&b, &f[i], 4);
+        mism += a != b;
+        uint32_t expect;
+        if ((i & 0x7c00u) == 0x7c00u) {
+            expect = ((i & 0x8000u) << 16) | 0x7f800000u | ((i & 0x3ffu) << 13);
+        } else {
+#ifdef __FLT16_MAX__
+            _Float16 x;
+            memcpy(&x, &h[i], 2);
+            float r = (float)x;
+            memcpy(&expect, &r, 4);
+#else
+            expect = a;
+#endif
+        }
+        wrong += a != expect;
+        /* and back: every finite half is a float that converts to itself */
+        if ((i & 0x7c00u) != 0x7c00u)
+            wrong += elm_float_to_half(s) != h[i];
+    }
+    CHECK_MSG(mism == 0, "half -> float: the F16C path and the scalar one differ on %u halves", mism);
+    CHECK_MSG(wrong == 0, "half -> float: %u halves convert wrongly", wrong);
+}
+
 int main(void)
 {
     test_known();
+    test_back();
     test_sweep();
     return check_summary("test_half");
 }

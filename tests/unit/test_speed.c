@@ -1,7 +1,9 @@
 /* test_speed.c - what the speed work must not change: large buffers
  * (core/mem.c: mapped, reused, and malloc'ed ones freed alike) and EXR
  * maps decoded on several threads (the same pixels and the same error as
- * on one, for every format and compression, for damaged files too). */
+ * on one, for every format and compression, for damaged files too), and
+ * elm's own ZIP codec (formats/exrzip.c) against OpenEXR's: either writes
+ * files the other reads to the same floats, NaN payloads included. */
 #include <fcntl.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -11,6 +13,7 @@
 #include <unistd.h>
 
 #include "../../core/internal.h"
+#include "../../formats/exrzip.h"
 #include "../../formats/formats.h"
 #include "check.h"
 
@@ -206,6 +209,110 @@ static void test_uniform_chunks(void)
     elm_map_destroy(m);
 }
 
+/* elm's ZIP codec and reader (exrzip.c, exr.c's fast_chunk) against
+ * OpenEXR's pipeline: every writer/reader pairing gives the same floats,
+ * bit for bit, with special values and a layer; float maps read back as
+ * written; damaged files are refused alike. */
+static void test_own_codec(void)
+{
+    elm_map *m = make_map(257, 257);
+    size_t n = (size_t)257 * 257;
+    m->incident = malloc(n * 12);
+    for (size_t i = 0; i < n * 3; i++)
+        m->incident[i] = (float)((i * 2654435761u) % 100000u) / 997.0f;
+    const uint32_t special[] = { 0x7fc00000u, 0xffa00001u, 0x7f800000u, 0xff800000u, 0x80000000u,
+                                 0x00000001u, 0x33800000u, 0x477ff000u, 0x7f7fffffu, 0x38800000u };
+    for (size_t k = 0; k < sizeof special / sizeof special[0]; k++) {
+        memcpy(&m->pixels[4 * (100 + k) + k % 3], &special[k], 4);
+        memcpy(&m->incident[3 * (200 + k) + k % 3], &special[k], 4);
+    }
+    static const int comps[] = { 0, 1, 3, 4 };     /* default (ZIP), NONE, ZIPS, ZIP */
+    char path[512], err[512];
+    snprintf(path, sizeof path, "%s/own.exr", dir);
+    for (int f = 0; f < 2; f++)
+        for (size_t c = 0; c < sizeof comps / sizeof comps[0]; c++) {
+            elm_map *ref = NULL;
+            for (int wown = 0; wown < 2; wown++) {
+                elm_exr_zip_own_set(wown);
+                elm_write_desc d = { .format = f ? ELM_FORMAT_EXR_FLOAT : ELM_FORMAT_EXR, .threads = 2,
+                                     .compression = comps[c], .light_type = "spot", .light_name = "K",
+                                     .digest = "0123456789abcdef", .software = "test" };
+                int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+                CHECK(elm_map_write_fd(fd, m, &d, err, sizeof err) == ELM_OK);
+                close(fd);
+                for (int rown = 0; rown < 2; rown++) {
+                    elm_exr_zip_own_set(rown);
+                    elm_map_set_read_threads(rown ? 2 : 1);
+                    elm_map *back = NULL;
+                    elm_status st = elm_map_read(path, NULL, &back, NULL, NULL, NULL, err, sizeof err);
+                    CHECK_MSG(st == ELM_OK && back && back->incident, "format %d compression %d writer %s reader %s: %s",
+                              f, comps[c], wown ? "own" : "openexr", rown ? "own" : "openexr", err);
+                    if (st != ELM_OK || !back || !back->incident) {
+                        elm_map_destroy(back);
+                        continue;
+                    }
+                    if (f)
+                        CHECK_MSG(memcmp(back->pixels, m->pixels, n * 16) == 0 && memcmp(back->incident, m->incident, n * 12) == 0,
+                                  "compression %d writer %d reader %d: the float map does not read back exactly", comps[c], wown, rown);
+                    if (!ref) {
+                        ref = back;
+                        continue;
+                    }
+                    CHECK_MSG(memcmp(back->pixels, ref->pixels, n * 16) == 0 && memcmp(back->incident, ref->incident, n * 12) == 0,
+                              "format %d compression %d: writer %s / reader %s reads other floats than OpenEXR's pair",
+                              f, comps[c], wown ? "own" : "openexr", rown ? "own" : "openexr");
+                    elm_map_destroy(back);
+                }
+            }
+            elm_map_destroy(ref);
+        }
+    /* damaged ZIP files: cut short, and a flipped byte inside the chunk
+     * data; refused (no crash), with the same message on 1 and 4 threads */
+    elm_exr_zip_own_set(1);
+    elm_write_desc d = { .format = ELM_FORMAT_EXR, .threads = 1, .light_type = "spot", .light_name = "K",
+                         .digest = "0123456789abcdef", .software = "test" };
+    int fd = open(path, O_RDWR | O_CREAT | O_TRUNC, 0644);
+    CHECK(elm_map_write_fd(fd, m, &d, err, sizeof err) == ELM_OK);
+    struct stat sb;
+    fstat(fd, &sb);
+    size_t size = (size_t)sb.st_size;
+    unsigned char *bytes = malloc(size);
+    CHECK(pread(fd, bytes, size, 0) == (ssize_t)size);
+    close(fd);
+    for (int k = 0; k < 2; k++) {
+        char bad[512];
+        snprintf(bad, sizeof bad, "%s/bad.exr", dir);
+        FILE *out = fopen(bad, "wb");
+        if (k == 0) {
+            fwrite(bytes, 1, size * 3 / 4, out);
+        } else {
+            unsigned char *c2 = malloc(size);
+            memcpy(c2, bytes, size);
+            for (size_t i = size / 2; i < size / 2 + 64; i++)
+                c2[i] ^= 0x5a;
+            fwrite(c2, 1, size, out);
+            free(c2);
+        }
+        fclose(out);
+        char e1[512] = "", e4[512] = "";
+        elm_map *x = NULL;
+        elm_map_set_read_threads(1);
+        elm_status s1 = elm_map_read(bad, NULL, &x, NULL, NULL, NULL, e1, sizeof e1);
+        elm_map_destroy(x);
+        x = NULL;
+        elm_map_set_read_threads(4);
+        elm_status s4 = elm_map_read(bad, NULL, &x, NULL, NULL, NULL, e4, sizeof e4);
+        elm_map_destroy(x);
+        CHECK_MSG(s1 == ELM_ERR_PARSE && s4 == s1 && strstr(e1, "scanline") && strcmp(e1, e4) == 0,
+                  "%s ZIP file: 1 thread %d '%s', 4 threads %d '%s'", k ? "corrupt" : "truncated", s1, e1, s4, e4);
+        unlink(bad);
+    }
+    free(bytes);
+    elm_map_set_read_threads(1);
+    unlink(path);
+    elm_map_destroy(m);
+}
+
 int main(void)
 {
     if (!mkdtemp(dir)) {
@@ -215,6 +322,7 @@ int main(void)
     test_big_alloc();
     test_threaded_read();
     test_uniform_chunks();
+    test_own_codec();
     rmdir(dir);
     return check_summary("test_speed");
 }
