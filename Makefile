@@ -82,7 +82,7 @@ LINK_LIBS   := $(LIBFORMATS) $(LIBELM) $(GLTF_LIBS) $(DRACO_LIBS) $(MESHOPT_LIBS
 
 
 .PHONY: faults faults-asan
-.PHONY: all test check bench bench-quick install install-lib uninstall clean help asan lint-man fuzz fuzz-build fuzz-bins fuzz-replay
+.PHONY: all test check bench bench-goals bench-quick install install-lib uninstall clean help asan lint-man fuzz fuzz-build fuzz-bins fuzz-replay
 all: $(PROGRAMS) $(OIIO_SO)
 
 $(B)/%.o: %.c
@@ -282,6 +282,12 @@ fuzz: all fuzz-build
 fuzz-replay: all $(FUZZ_REPLAY)
 	$(Q)for t in $(FUZZ_REPLAY); do $$t >$$t.log 2>&1 || { cat $$t.log; echo "FAILED: $$t"; exit 1; }; tail -n 1 $$t.log; done
 
+# bench-goals: issue 13's figures only, each against its goal (ratios in
+# the same run, medians of RUNS >= 5, load averages, the memcpy rate)
+bench-goals: all
+	$(Q)sh tests/bench_shade.sh $(B)
+	$(Q)sh tests/bench_speed.sh $(B)
+
 bench: all
 	$(Q)sh tests/bench.sh $(B)
 	$(Q)sh tests/bench_apply.sh $(B)
@@ -367,6 +373,7 @@ help:
 	@echo "  fuzz       libFuzzer+ASan+UBSan on each fuzz target for FUZZ_SECONDS (60), in build/fuzz/"
 	@echo "  fuzz-replay  run the fuzz corpus and regressions without libFuzzer (part of test)"
 	@echo "  bench      benchmarks: medians of repeated runs, ratios to a baseline"
+	@echo "  bench-goals issue 13's speed figures only, each against its goal"
 	@echo "  bench-quick the Pareto benchmark (time against error) on the sample scene, < 1 min"
 	@echo "  lint-man   mandoc -T lint on the man pages"
 	@echo "  install    install the programs and the library into DESTDIR/PREFIX"

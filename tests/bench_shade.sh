@@ -36,6 +36,8 @@ stage() {  # median over the runs of one -v stage, summed per run: stage FILE NA
 }
 load() { cut -d' ' -f1-3 /proc/loadavg; }
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN {printf "%.2f", a / b}'; }
+met() { awk -v v="$1" -v g="$2" 'BEGIN {print v >= g ? "met" : "missed"}'; }   # met RATIO GOAL
+[ "$RUNS" -ge 5 ] 2>/dev/null || echo "bench_shade: RUNS=$RUNS: issue 13 asks for medians of at least 5" >&2
 
 load0=$(load)
 echo "figure,elm_s,baseline_s,ratio,goal" >"$csv"
@@ -113,16 +115,16 @@ echo "Load average before: $load0; after: $load1 (1, 5, 15 min)."
 echo "Whole processes, wall time; Mesa's shader cache off (every run compiles its shaders);"
 echo "a) and b) with elm-apply's default shading (on llvmpipe: exact)."
 echo
-echo "| figure | elm (s) | baseline (s) | ratio baseline/elm | goal |"
-echo "|---|---|---|---|---|"
-echo "| a) bake + apply, 2 point lights (1024 cubes), room, 1024x768 vs elm-ref | $a_elm | $a_ref | $(ratio "$a_ref" "$a_elm") | >= 1 |"
+echo "| figure | elm (s) | baseline (s) | ratio baseline/elm | goal | |"
+echo "|---|---|---|---|---|---|"
+echo "| a) bake + apply, 2 point lights (1024 cubes), room, 1024x768 vs elm-ref | $a_elm | $a_ref | $(ratio "$a_ref" "$a_elm") | >= 1 | $(met "$(ratio "$a_ref" "$a_elm")" 1) |"
 [ $have_car = 1 ] && {
-echo "| b) ToyCar: 1 bake + elm-apply --camera all (8 x 1024 wide) vs 8 elm-ref runs | $b_elm | $b_ref | $(ratio "$b_ref" "$b_elm") | >= 10 |"
-echo "| b) the same, elm-apply --camera all alone (bake not counted) | $b_apply | $b_ref | $(ratio "$b_ref" "$b_apply") | |"
+echo "| b) ToyCar: 1 bake + elm-apply --camera all (8 x 1024 wide) vs 8 elm-ref runs | $b_elm | $b_ref | $(ratio "$b_ref" "$b_elm") | >= 10 | $(met "$(ratio "$b_ref" "$b_elm")" 10) |"
+echo "| b) the same, elm-apply --camera all alone (bake not counted) | $b_apply | $b_ref | $(ratio "$b_ref" "$b_apply") | | |"
 }
-echo "| c) elm-apply --shade gpu vs --shade exact, a)'s maps and image | $a_gpu | $a_exact | $(ratio "$a_exact" "$a_gpu") | |"
+echo "| c) elm-apply --shade gpu vs --shade exact, a)'s maps and image | $a_gpu | $a_exact | $(ratio "$a_exact" "$a_gpu") | | |"
 [ $have_car = 1 ] &&
-echo "| c) the same, ToyCar --camera all | $b_gpu | $b_exact | $(ratio "$b_exact" "$b_gpu") | |"
+echo "| c) the same, ToyCar --camera all | $b_gpu | $b_exact | $(ratio "$b_exact" "$b_gpu") | | |"
 echo
 echo "a) the default's masks against elm-ref's: mismatch $mism of receivers (P1, P2); radiance rel. RMSE $rmse."
 echo

@@ -13,7 +13,10 @@
 #   1M triangles into a 2048^2 map, whole process goal < 1 s
 #   EXR encode and decode, 2 threads / 1 thread   goal >= 1.7x
 # Wall and CPU (user + sys) seconds; the load average before and after,
-# since the machine may be shared. Results: build/bench/speed.md.
+# since the machine may be shared; a closing table puts each figure beside
+# its goal (met / missed). Results: build/bench/speed.md. `make
+# bench-goals` runs this and bench_shade.sh (the two-light and ToyCar
+# figures) alone.
 B=${1:-build}
 BAKE="$B/elm-bake"
 RUNS=${RUNS:-5}
@@ -50,13 +53,23 @@ timed() {
 }
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN {printf "%.2f", a / b}'; }
 say() { echo "$*"; echo "$*" >>"$md"; }
+# goal FIGURE VALUE OP LIMIT UNIT: one row of the closing table (OP: le, lt, ge)
+goal() {
+    met=$(awk -v v="$2" -v l="$4" -v op="$3" 'BEGIN {m = op == "le" ? v <= l : op == "lt" ? v < l : v >= l;
+        print m ? "met" : "missed"}')
+    sym=$(case $3 in le) echo "<=";; lt) echo "<";; ge) echo ">=";; esac)
+    echo "| $1 | $2$5 | $sym $4$5 | $met |" >>"$tmp/goals"
+}
+[ "$RUNS" -ge 5 ] 2>/dev/null || echo "bench_speed: RUNS=$RUNS: issue 13 asks for medians of at least 5" >&2
+: >"$tmp/goals"
 
 : >"$md"
 say "# elm speed goals ($(date -u +%Y-%m-%dT%H:%MZ), $(nproc) CPUs, median of $RUNS runs)"
 say ""
 say "load before: $(uptime | sed 's/.*load average/load average/')"
 "$B/elm-speed" memcpy >"$tmp/memcpy"
-say "memcpy: $(awk '/gb_s/ {print $2}' "$tmp/memcpy") GB/s = $(awk '/per_mtexel/ {print $2}' "$tmp/memcpy") ms per million RGBA32F texels"
+mc=$(awk '/per_mtexel/ {print $2}' "$tmp/memcpy")
+say "memcpy: $(awk '/gb_s/ {print $2}' "$tmp/memcpy") GB/s = $mc ms per million RGBA32F texels"
 say ""
 
 # 1. readback + write per million texels at 4096^2
@@ -71,9 +84,12 @@ for fmt in exr-float exr; do
         i=$((i + 1))
     done
     rb=$(median <"$tmp/rb"); wr=$(median <"$tmp/wr")
-    say "4096^2 $fmt: readback $(awk -v t="$rb" 'BEGIN {printf "%.1f", t * 1e3 / 16.777216}') ms/Mtexel," \
-        "write $(awk -v t="$wr" 'BEGIN {printf "%.1f", t * 1e3 / 16.777216}') ms/Mtexel (goal <= 10 each);" \
+    rbm=$(awk -v t="$rb" 'BEGIN {printf "%.1f", t * 1e3 / 16.777216}')
+    wrm=$(awk -v t="$wr" 'BEGIN {printf "%.1f", t * 1e3 / 16.777216}')
+    say "4096^2 $fmt: readback $rbm ms/Mtexel, write $wrm ms/Mtexel (goal <= 10 each; memcpy $mc ms/Mtexel);" \
         "whole bake $(med "$tmp/all" 1) s wall, $(med "$tmp/all" 2) s CPU"
+    goal "readback per Mtexel, 4096^2 $fmt (memcpy: $mc ms)" "$rbm" le 10 " ms"
+    goal "write per Mtexel, 4096^2 $fmt (memcpy: $mc ms)" "$wrm" le 10 " ms"
 done
 
 # 2.-4. start-up: Box, BoxTextured, bare OSMesa
@@ -88,6 +104,8 @@ EOJ
     say "bare OSMesa process: $bw s wall, $bc s CPU"
     say "Box 256^2 bake (shader cache off): $xw s wall, $xc s CPU: $(ratio "$xw" "$bw")x bare (goal <= 2x)"
     say "BoxTextured 256^2 (shader cache off): $tw s wall, $tc s CPU: $(ratio "$tw" "$xw")x Box (goal <= 1.3x)"
+    goal "full Box bake at 256 / bare OSMesa process (shader cache off)" "$(ratio "$xw" "$bw")" le 2 x
+    goal "textured (BoxTextured) / untextured (Box) bake start-up (shader cache off)" "$(ratio "$tw" "$xw")" le 1.3 x
     (
         unset MESA_SHADER_CACHE_DISABLE
         export ELM_SHADER_CACHE="$tmp/cache"
@@ -95,9 +113,11 @@ EOJ
         "$BAKE" --lights "$tmp/box-lights.json" --size 256 -o "$tmp/o/" "$boxt" 2>/dev/null
         timed box "$BAKE" --lights "$tmp/box-lights.json" --size 256 -o "$tmp/o/" "$box"
         say "Box 256^2 bake (shader cache warm): $W s wall, $C s CPU: $(ratio "$W" "$bw")x bare (goal <= 2x)"
+        goal "full Box bake at 256 / bare OSMesa process (shader cache warm)" "$(ratio "$W" "$bw")" le 2 x
         xw=$W
         timed boxt "$BAKE" --lights "$tmp/box-lights.json" --size 256 -o "$tmp/o/" "$boxt"
         say "BoxTextured 256^2 (shader cache warm): $W s wall, $C s CPU: $(ratio "$W" "$xw")x Box (goal <= 1.3x)"
+        goal "textured / untextured bake start-up (shader cache warm)" "$(ratio "$W" "$xw")" le 1.3 x
     )
     # 4b. the GL back ends: OSMesa and EGL, whole process and start-up
     if "$B/bare-egl" 2>/dev/null; then
@@ -127,6 +147,7 @@ EOJ
     sph="$SHARED/scenes/MetalRoughSpheresNoTextures/glTF-Binary/MetalRoughSpheresNoTextures.glb"
     timed sph "$BAKE" --lights tests/bench/spheres-lights.json --light Sun --size 2048 -o "$tmp/o/" "$sph"
     say "1M triangles (MetalRoughSpheresNoTextures, Sun) into 2048^2: $W s wall, $C s CPU (goal < 1 s)"
+    goal "1M triangles into a 2048^2 map, whole process" "$W" lt 1 " s"
 else
     say "bench: SKIPPED the scene points: $SHARED/scenes not found"
 fi
@@ -142,7 +163,16 @@ for fmt in exr exr-float; do
         "$(awk "/decode_${fmt}_threads1_wall/ {print \$2}" "$tmp/exr") s, 2 threads" \
         "$(awk "/decode_${fmt}_threads2_wall/ {print \$2}" "$tmp/exr") s:" \
         "$(awk "/decode_${fmt}_speedup/ {print \$2}" "$tmp/exr")x (goal >= 1.7x each)"
+    goal "EXR encode, 2 threads vs 1, $fmt 2048^2" "$(awk "/encode_${fmt}_speedup/ {print \$2}" "$tmp/exr")" ge 1.7 x
+    goal "EXR decode, 2 threads vs 1, $fmt 2048^2" "$(awk "/decode_${fmt}_speedup/ {print \$2}" "$tmp/exr")" ge 1.7 x
 done
 say ""
 say "load after: $(uptime | sed 's/.*load average/load average/')"
+say ""
+say "Issue 13's figures against their goals (medians of $RUNS, ratios within this run; the two-light and"
+say "ToyCar figures are bench_shade.sh's, build/bench/shade.md):"
+say ""
+say "| figure | measured | goal | |"
+say "|---|---|---|---|"
+while IFS= read -r row; do say "$row"; done <"$tmp/goals"
 echo "bench: wrote $md"
