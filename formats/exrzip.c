@@ -1,15 +1,16 @@
 /*
  * exrzip.c - the ZIP chunks of EXR maps through libdeflate.
  *
- * ZIP is the default compression of "exr" maps. zlib (which OpenEXR's own
+ * ZIP is the default compression of EXR maps. zlib (which OpenEXR's own
  * ZIP codec calls) was 35 % of a two-light bake's CPU samples and 26 % of
  * applying its maps (perf, 1024 cube maps with incident layers).
  * libdeflate compresses such chunks about 3x faster than zlib at level 4,
- * 5 % smaller, and inflates them 3-5x faster (elm-speed compressions;
- * the measurement is in exr.c). A chunk is the OpenEXR format's: the
- * packed bytes split into the even-indexed then the odd-indexed ones,
- * each byte replaced by its difference to the previous one plus 128, and
- * that compressed as one zlib stream; any ZIP reader reads it.
+ * 4 % smaller, and inflates them 3-5x faster (single-thread runs over the
+ * 16-line chunks of a cube map; exr.c has elm-speed compressions). A chunk
+ * is the OpenEXR format's: the packed bytes split into the even-indexed
+ * then the odd-indexed ones, each byte replaced by its difference to the
+ * previous one plus 128, and that compressed as one zlib stream; any ZIP
+ * reader reads it.
  */
 #include <stdint.h>
 #include <stdlib.h>
