@@ -36,7 +36,7 @@ stage() {  # median over the runs of one -v stage, summed per run: stage FILE NA
 }
 load() { cut -d' ' -f1-3 /proc/loadavg; }
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN {printf "%.2f", a / b}'; }
-met() { awk -v v="$1" -v g="$2" 'BEGIN {print v >= g ? "met" : "missed"}'; }   # met RATIO GOAL
+met() { awk -v v="$1" -v g="$2" 'BEGIN {print (v >= g ? "met" : "missed")}'; }   # met RATIO GOAL
 [ "$RUNS" -ge 5 ] 2>/dev/null || echo "bench_shade: RUNS=$RUNS: issue 13 asks for medians of at least 5" >&2
 
 load0=$(load)
