@@ -41,9 +41,9 @@
 #include "meta.h"
 
 /*
- * Default compression, chosen by measurement: ZIP (16-line zlib blocks) for
- * both formats (until the libdeflate codec, below: PIZ for "exr-float").
- * The first measurement, with zlib level 4: maps baked by
+ * Default compression, chosen by measurement: ZIP (16-line blocks) for
+ * "exr" (RGB half), PIZ for "exr-float". The first measurement, with
+ * OpenEXR's ZIP codec (zlib level 4): maps baked by
  * elm-bake from samples/room.gltf (spot 1024^2 and 2048^2, point-light
  * cube 1024 x 6144) as exr-float, then encoded to memory (best of 3,
  * 1 thread / 2 threads, 2-core Xeon VM shared with other jobs: noisy):
@@ -70,9 +70,9 @@
  * stay exact. Two threads encode 1.6-2x faster than one: the chunks are
  * compressed in parallel.
  *
- * Since ZIP chunks go through libdeflate (exrzip.c), ZIP is the default
- * for exr-float too. elm-speed compressions MAP 3 2 (2 threads, medians
- * of 3, encode / decode wall ms, size; load average 8-9, so the times are
+ * With ZIP chunks through libdeflate (exrzip.c), ZIP against PIZ for
+ * exr-float: elm-speed compressions MAP 3 2 (2 threads, medians of 3,
+ * encode / decode wall ms, size; load average 8-9, so the times are
  * inflated alike), maps with their incident layer:
  *
  *   map                          ZIP                      PIZ
@@ -80,11 +80,12 @@
  *   cube 1024x6144 exr-float     1302 /  426  10.5 MiB    1459 /  990  26.0 MiB
  *   cube 1024x6144 exr            704 /  235   4.4 MiB    1108 /  702  12.6 MiB
  *
- * ZIP encodes 1.1-1.4x and decodes 2.3-4.3x faster than PIZ; it is 22 %
- * larger on the noisy spot map and 60 % smaller on the cube.
+ * but a whole 4096^2 spot bake (tests/bench_ab.sh, medians of 5,
+ * interleaved, load 8) wrote 656 ms per Mtexel with ZIP against 592 with
+ * PIZ, in a file 35 % larger (295 against 218 MB): exr-float keeps PIZ.
  */
 #define ELM_EXR_DEFAULT_COMPRESSION EXR_COMPRESSION_ZIP
-#define ELM_EXR_FLOAT_DEFAULT_COMPRESSION EXR_COMPRESSION_ZIP
+#define ELM_EXR_FLOAT_DEFAULT_COMPRESSION EXR_COMPRESSION_PIZ
 /* zlib level for ZIP/ZIPS: fixed so the bytes never depend on a library
  * default (overridable at build time for measurements only). */
 #ifndef ELM_EXR_ZIP_LEVEL

@@ -418,9 +418,8 @@ static void test_independent_readers(void)
         snprintf(cmd, sizeof cmd, "exrheader '%s' 2>&1", tpath("indf.exr"));
         out = run_capture(cmd);
         CHECK_MSG(out && strstr(out, "R, 32-bit floating-point"), "exrheader: R not FLOAT");
-        /* ZIP since its chunks go through libdeflate (formats/exr.c: faster
-         * than PIZ both ways; it was PIZ before) */
-        CHECK_MSG(out && strstr(out, "zip, multi-scanline blocks"), "exrheader: exr-float default not ZIP");
+        CHECK_MSG(out && strstr(out, "compression (type compression): piz"),
+                  "exrheader: exr-float default not PIZ");
         free(out);
         elm_map_destroy(m);
         m = make_map(ELM_LAYOUT_CUBE, 8, 48);
