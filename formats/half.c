@@ -90,6 +90,7 @@ static void scalar_n(const float *src, uint16_t *dst, size_t n)
 }
 
 #if (defined(__x86_64__) || defined(__i386__)) && defined(__GNUC__)
+#include <cpuid.h>
 #include <immintrin.h>
 #define HAVE_F16C_PATH 1
 
@@ -133,6 +134,25 @@ static void f16c_back_n(const uint16_t *src, float *dst, size_t n)
 
 static int simd = -1;   /* -1: not decided yet */
 
+#ifdef HAVE_F16C_PATH
+/* CPUID leaf 1: AVX (ECX 28) and F16C (ECX 29), and the OS saving the YMM
+ * registers (OSXSAVE, ECX 27, then XCR0 bits 1 and 2). Read directly:
+ * clang 14's __builtin_cpu_supports knows no "f16c". */
+static int cpu_has_f16c(void)
+{
+    unsigned a, b, c, d;
+    if (!__get_cpuid(1, &a, &b, &c, &d))
+        return 0;
+    const unsigned need = (1u << 27) | (1u << 28) | (1u << 29);
+    if ((c & need) != need)
+        return 0;
+    unsigned lo, hi;
+    __asm__ volatile("xgetbv" : "=a"(lo), "=d"(hi) : "c"(0));
+    (void)hi;
+    return (lo & 6u) == 6u;
+}
+#endif
+
 int elm_half_simd(void)
 {
     int s = __atomic_load_n(&simd, __ATOMIC_RELAXED);
@@ -140,8 +160,7 @@ int elm_half_simd(void)
         s = 0;
 #ifdef HAVE_F16C_PATH
         const char *e = getenv("ELM_HALF_SIMD");
-        __builtin_cpu_init();
-        s = !(e && strcmp(e, "0") == 0) && __builtin_cpu_supports("avx") && __builtin_cpu_supports("f16c");
+        s = !(e && strcmp(e, "0") == 0) && cpu_has_f16c();
 #endif
         __atomic_store_n(&simd, s, __ATOMIC_RELAXED);
     }
