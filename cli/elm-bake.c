@@ -798,11 +798,14 @@ int main(int argc, char **argv)
         if (user_memory) {
             unsigned faces = j->params.layout == ELM_LAYOUT_CUBE ? 6u : 1u;
             uint64_t scene_need = elm_memory_scene(scene, 0);
-            uint64_t need = scene_need + elm_memory_bake_map((uint32_t)r, faces, !j->params.no_incident);
-            uint64_t least = scene_need + elm_memory_bake_map((uint32_t)r, faces, 0);
+            unsigned view = j->view ? ELM_MEM_VIEW : 0u;
+            uint64_t need = scene_need + elm_memory_bake_map((uint32_t)r, faces,
+                                                             view | (j->params.no_incident ? 0u : ELM_MEM_INCIDENT));
+            uint64_t least = scene_need + elm_memory_bake_map((uint32_t)r, faces, view);
             /* sharing a light's view-independent part between cameras keeps
-             * 76 bytes a texel more (elm_context_share_views) */
-            if (j->view && need + r * r * faces * 76u > user_memory)
+             * more (elm_context_share_views) */
+            if (j->view && scene_need + elm_memory_bake_map((uint32_t)r, faces, view | ELM_MEM_SHARED |
+                                                            (j->params.no_incident ? 0u : ELM_MEM_INCIDENT)) > user_memory)
                 share_fits = 0;
             if (need > user_memory && least <= user_memory) {
                 j->params.no_incident = 1;

@@ -59,11 +59,16 @@ void elm_limits_resolve(elm_limits *limits);
  *           190 at 2M, every triangle covering pixels); per texel of a
  *           loaded image ELM_MEM_TEXEL (measured 7.9, 11.3 with mipmaps);
  *           per instance ELM_MEM_INSTANCE
- *   bake    a map of res^2 per face: (32 * faces + 40) * res^2: elm's
- *           RGBA32F map and incident layer, the two RGBA32F render targets
- *           and the depth buffer of one face (measured 64 a texel for a
- *           single map, 206 per res^2 for a cube); without the incident
- *           layer 12 bytes a texel less. Maps are baked one at a time.
+ *   bake    a map of res^2 per face: 32 * faces * res^2 + 40 * tile^2
+ *           (tile = min(res, 2048), the render tile): elm's RGBA32F map
+ *           and incident layer, the two RGBA32F render targets and the
+ *           depth buffer (measured 64 a texel for a single map, 206 per
+ *           res^2 for a cube); without the incident layer 12 bytes a texel
+ *           less. Camera-aware (ELM_MEM_VIEW): 24 more a texel (diffuse
+ *           and specular) and 112 more per tile texel (the light-space
+ *           G-buffer's four and the view pass's three RGBA32F targets);
+ *           with the view-independent part kept for the next camera
+ *           (ELM_MEM_SHARED) 76 more a texel. Maps are baked one at a time.
  *   apply   32 per map texel, all maps held together (measured 28); 64 per
  *           pixel of the largest image (measured 27 to 100), and 1 per
  *           pixel for each mask written
@@ -77,6 +82,9 @@ void elm_limits_resolve(elm_limits *limits);
 #define ELM_MEM_INSTANCE 256
 #define ELM_MEM_MAP_FACE 32
 #define ELM_MEM_MAP_TARGETS 40
+#define ELM_MEM_VIEW_FACE 24
+#define ELM_MEM_VIEW_TARGETS 112
+#define ELM_MEM_SHARED_FACE 76
 #define ELM_MEM_APPLY_TEXEL 32
 #define ELM_MEM_APPLY_PIXEL 64
 #define ELM_MEM_BASE_MIB 256
@@ -84,8 +92,12 @@ void elm_limits_resolve(elm_limits *limits);
 uint64_t elm_scene_geometry_bytes(const elm_scene *scene);
 /* The scene with its OpenGL copies; for_apply selects elm-apply's factor. */
 uint64_t elm_memory_scene(const elm_scene *scene, int for_apply);
-/* One map being baked (maps are baked one after another). */
-uint64_t elm_memory_bake_map(uint32_t res, unsigned faces, int incident);
+/* One map being baked (maps are baked one after another); layers: the
+ * ELM_MEM_* bits of what it holds beside RGBA. */
+#define ELM_MEM_INCIDENT 1u     /* the incident layer */
+#define ELM_MEM_VIEW 2u         /* camera-aware: diffuse, specular, G-buffer */
+#define ELM_MEM_SHARED 4u       /* camera-aware, the view cache kept */
+uint64_t elm_memory_bake_map(uint32_t res, unsigned faces, unsigned layers);
 /* One map as elm-apply reads and samples it (map->width * map->height texels). */
 uint64_t elm_memory_apply_map(uint32_t width, uint32_t height);
 /* One image of elm-apply with its render targets and masks. */

@@ -71,10 +71,20 @@ uint64_t elm_memory_scene(const elm_scene *s, int for_apply)
     return sat_add(need, sat_mul(s->instance_count, ELM_MEM_INSTANCE));
 }
 
-uint64_t elm_memory_bake_map(uint32_t res, unsigned faces, int incident)
+uint64_t elm_memory_bake_map(uint32_t res, unsigned faces, unsigned layers)
 {
     uint64_t texels = (uint64_t)res * res;
-    return sat_mul(texels, (uint64_t)(incident ? ELM_MEM_MAP_FACE : ELM_MEM_MAP_FACE - 12) * faces + ELM_MEM_MAP_TARGETS);
+    uint64_t tile = res < 2048u ? res : 2048u;      /* core/bake.c's TILE_MAX */
+    uint64_t per_face = ELM_MEM_MAP_FACE - 12, targets = ELM_MEM_MAP_TARGETS;
+    if (layers & ELM_MEM_INCIDENT)
+        per_face += 12;
+    if (layers & ELM_MEM_VIEW) {
+        per_face += ELM_MEM_VIEW_FACE;
+        targets += ELM_MEM_VIEW_TARGETS;
+    }
+    if (layers & ELM_MEM_SHARED)
+        per_face += ELM_MEM_SHARED_FACE;
+    return sat_add(sat_mul(texels, per_face * faces), sat_mul(tile * tile, targets));
 }
 
 uint64_t elm_memory_apply_map(uint32_t width, uint32_t height)

@@ -244,7 +244,7 @@ static void test_own_codec(void)
                     elm_exr_zip_own_set(rown);
                     elm_map_set_read_threads(rown ? 2 : 1);
                     elm_map *back = NULL;
-                    elm_status st = elm_map_read(path, NULL, &back, NULL, NULL, NULL, err, sizeof err);
+                    elm_status st = elm_map_read(path, NULL, &back, NULL, err, sizeof err);
                     CHECK_MSG(st == ELM_OK && back && back->incident, "format %d compression %d writer %s reader %s: %s",
                               f, comps[c], wown ? "own" : "openexr", rown ? "own" : "openexr", err);
                     if (st != ELM_OK || !back || !back->incident) {
@@ -297,11 +297,11 @@ static void test_own_codec(void)
         char e1[512] = "", e4[512] = "";
         elm_map *x = NULL;
         elm_map_set_read_threads(1);
-        elm_status s1 = elm_map_read(bad, NULL, &x, NULL, NULL, NULL, e1, sizeof e1);
+        elm_status s1 = elm_map_read(bad, NULL, &x, NULL, e1, sizeof e1);
         elm_map_destroy(x);
         x = NULL;
         elm_map_set_read_threads(4);
-        elm_status s4 = elm_map_read(bad, NULL, &x, NULL, NULL, NULL, e4, sizeof e4);
+        elm_status s4 = elm_map_read(bad, NULL, &x, NULL, e4, sizeof e4);
         elm_map_destroy(x);
         CHECK_MSG(s1 == ELM_ERR_PARSE && s4 == s1 && strstr(e1, "scanline") && strcmp(e1, e4) == 0,
                   "%s ZIP file: 1 thread %d '%s', 4 threads %d '%s'", k ? "corrupt" : "truncated", s1, e1, s4, e4);
