@@ -82,6 +82,11 @@ budget "bake, 500k triangles, 1024^2" "$T/b2" "$BAKE" -q --size 1024 -o "$T/b2/"
 budget "bake, 2048^2 texture with mipmaps, 512^2" "$T/b3" "$BAKE" -q --size 512 -o "$T/b3/" "$G/t2048.gltf"
 budget "bake, point light, 512^2 cube" "$T/b4" "$BAKE" -q --size 512 -o "$T/b4/" "$G/p1.gltf"
 budget "bake, 500k triangles, 2048^2 exr-float" "$T/b5" "$BAKE" -q --size 2048 --format exr-float -o "$T/b5/" "$G/g500.gltf"
+# camera-aware bakes: the diffuse and specular layers, the light-space
+# G-buffer and the view pass's targets (7 float targets a tile texel)
+budget "bake, camera-aware, 2048^2" "$T/b6" "$BAKE" -q --size 2048 --eye 0,3,4 --target 0,0,0 -o "$T/b6/" "$G/g100.gltf"
+budget "bake, camera-aware point light, 512^2 cube" "$T/b7" "$BAKE" -q --size 512 --eye 0,3,4 --target 0,0,0 -o "$T/b7/" \
+    "$G/p1.gltf"
 
 # the maps the applies read
 for s in g100:1024 g500:1024 t2048:512 p1:512; do
