@@ -42,12 +42,12 @@ ALL_LDFLAGS  := $(LDFLAGS) $(EXTRA_LDFLAGS)
 # ---- sources (explicit lists) -------------------------------------------------
 CORE_SRC    := core/status.c core/math.c core/scene.c core/light.c core/params.c \
                core/gl.c core/context.c core/gpu.c core/bake.c core/apply.c core/shade.c core/paper.c core/mem.c \
-               core/brdf.c core/tangent.c
+               core/brdf.c core/tangent.c core/environment.c
 FORMATS_SRC := formats/limits.c formats/oiio_load.c formats/atomic.c \
                formats/gltf.cpp formats/gltf_io.c formats/gltf_doc.c formats/gltf_objects.c \
                formats/gltf_mesh.c formats/gltf_scene.c formats/image.c formats/imgdec.c formats/json.c formats/lights.c \
                formats/exr.c formats/png.c formats/peek.c formats/meta.c formats/mapio.c formats/frame.c \
-               formats/job.c formats/gltf_meshopt.c formats/gltf_draco.cpp
+               formats/job.c formats/environment.c formats/gltf_meshopt.c formats/gltf_draco.cpp
 OIIO_SRC    := formats/oiio_decode.cpp formats/oiio_png.cpp
 BAKE_SRC    := cli/elm-bake.c cli/common.c cli/progress.c cli/report.c cli/plan.c cli/startup.c
 APPLY_SRC   := cli/elm-apply.c cli/common.c cli/progress.c cli/report.c cli/startup.c

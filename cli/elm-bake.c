@@ -8,6 +8,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <getopt.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
@@ -33,7 +34,7 @@ static void usage(FILE *f)
         "                [--report FILE] [--plan FILE.ninja] [--force]\n"
         "                [--pipeline elm|paper] [--paper-specular X,Y,Z[,N]]\n"
         "                [--camera NAME|INDEX|all | --eye X,Y,Z --target X,Y,Z [--up X,Y,Z] [--fov DEG]]\n"
-        "                [--specular gltf|paper] SCENE\n"
+        "                [--specular gltf|paper] [--environment FILE [--environment-scale S]] SCENE\n"
         "\n"
         "Bakes one extended light map (RGB light channel, A shadow channel) per light\n"
         "of a glTF 2.0 scene (.gltf, .glb, or - for a .glb on standard input).\n"
@@ -74,6 +75,12 @@ static void usage(FILE *f)
         "      --eye, --target, --up, --fov  an explicit camera instead, as elm-apply's\n"
         "      --specular M     gltf (default: glTF 2.0 metallic-roughness) or paper (its\n"
         "                       trick: Blinn-Phong of a second light at the camera)\n"
+        "      --environment FILE  camera-aware bakes: add the reflection of this\n"
+        "                       environment (equirectangular EXR or PNG, or six cube\n"
+        "                       faces FILE with %%s = px nx py ny pz nz) to the light\n"
+        "                       channel, layer reflection.*\n"
+        "      --environment-scale S  multiply the environment's pixels by S (default 1;\n"
+        "                       a 16-bit PNG holds values 0..1)\n"
         "      --progress, --no-progress  progress on stderr (default: when a terminal)\n"
         "  -q, --quiet          errors only;  -v, --verbose: per-stage times\n"
         "  -h, --help           this help;    -V, --version: version\n");
@@ -295,7 +302,11 @@ int main(int argc, char **argv)
     int cl_ambient = 0, no_incident = 0;
     enum { O_LIGHTS = 256, O_LIGHT, O_SCENE, O_SIZE, O_FORMAT, O_BIAS, O_NEAR, O_FAR, O_AMBIENT,
            O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT, O_LIMIT, O_REPORT, O_PLAN, O_PIPELINE,
-           O_PAPER_SPECULAR, O_NO_INCIDENT, O_FORCE, O_GL, O_SPECULAR };
+           O_PAPER_SPECULAR, O_NO_INCIDENT, O_FORCE, O_GL, O_SPECULAR, O_ENVIRONMENT, O_ENVIRONMENT_SCALE };
+    const char *env_path = NULL;
+    double env_scale = 1.0;
+    int have_env_scale = 0;
+    elm_environment *env = NULL;
     cli_view_opts vo = CLI_VIEW_OPTS_INIT;
     elm_shading_model model = ELM_MODEL_GLTF;
     int have_specular = 0;
@@ -329,6 +340,8 @@ int main(int argc, char **argv)
         { "paper-specular", required_argument, NULL, O_PAPER_SPECULAR },
         { "no-incident", no_argument, NULL, O_NO_INCIDENT },
         { "force", no_argument, NULL, O_FORCE }, { "specular", required_argument, NULL, O_SPECULAR },
+        { "environment", required_argument, NULL, O_ENVIRONMENT },
+        { "environment-scale", required_argument, NULL, O_ENVIRONMENT_SCALE },
         CLI_VIEW_LONGOPTS,
         { "depfile", required_argument, NULL, 'M' }, { "asset-root", required_argument, NULL, O_ASSET_ROOT },
         { "quiet", no_argument, NULL, 'q' }, { "verbose", no_argument, NULL, 'v' },
@@ -366,6 +379,17 @@ int main(int argc, char **argv)
             model = optarg[0] == 'g' ? ELM_MODEL_GLTF : ELM_MODEL_PAPER;
             have_specular = 1;
             break;
+        case O_ENVIRONMENT: env_path = optarg; break;
+        case O_ENVIRONMENT_SCALE: {
+            char *end = NULL;
+            env_scale = strtod(optarg, &end);
+            if (!end || *end || end == optarg || !isfinite(env_scale) || env_scale < 0) {
+                cli_error("--environment-scale: need a finite number >= 0, not '%s'", optarg);
+                return EXIT_USAGE;
+            }
+            have_env_scale = 1;
+            break;
+        }
         case O_LIGHTS: lights_file = optarg; break;
         case O_LIGHT:
             if (nselect >= MAX_SELECT) { cli_error("too many --light options (max %d)", MAX_SELECT); return EXIT_USAGE; }
@@ -476,6 +500,11 @@ int main(int argc, char **argv)
         cli_error("--specular needs a camera (--camera or --eye/--target): view-independent maps are Lambert");
         return EXIT_USAGE;
     }
+    if ((env_path || have_env_scale) && !camera_aware) {
+        cli_error("--environment%s needs a camera (--camera or --eye/--target): the reflection is seen from one "
+                  "point of view", env_path ? "" : "-scale");
+        return EXIT_USAGE;
+    }
     if (camera_aware && (paper || plan_path)) {
         cli_error("--camera/--eye: %s", paper ? "the paper's pipeline has its own trick, --paper-specular"
                                              : "camera-aware bakes cannot be planned (--plan) yet");
@@ -551,6 +580,31 @@ int main(int argc, char **argv)
             return cli_exit_for(st);
         }
         cookie_deps(scene, lights_file, &deps);
+    }
+    if (env_path && !list) {
+        st = elm_environment_load(env_path, env_scale, &limits, &env, err, sizeof err);
+        if (st != ELM_OK) {
+            cli_error("--environment: %s", err[0] ? err : elm_status_string(st));
+            free(defs);
+            elm_scene_destroy(scene);
+            cli_paths_free(&deps);
+            return cli_exit_for(st);
+        }
+        const char *pct = strstr(env_path, "%s");
+        static const char *const faces[6] = { "px", "nx", "py", "ny", "pz", "nz" };
+        for (int f = 0; f < (pct ? 6 : 1); f++) {
+            char path[4096];
+            if (pct)
+                snprintf(path, sizeof path, "%.*s%s%s", (int)(pct - env_path), env_path, faces[f], pct + 2);
+            else
+                snprintf(path, sizeof path, "%s", env_path);
+            char *real = realpath(path, NULL);
+            if (real) {
+                cli_paths_add(&deps, real);
+                free(real);
+            }
+        }
+        cli_info("environment %s: cube %u^2, %u levels", env_path, env->size, env->levels);
     }
     st = elm_scene_validate(scene, err, sizeof err);
     if (st != ELM_OK) {
@@ -761,6 +815,7 @@ int main(int argc, char **argv)
             memcpy(vc->view, j->view->view, sizeof vc->view);
             memcpy(vc->proj, j->view->proj, sizeof vc->proj);
             snprintf(vc->name, sizeof vc->name, "%s", j->view->source < 0 ? "" : j->view->name);
+            j->params.environment = env;
         }
         /* The map is one float RGBA buffer: hold it to the memory budget
          * before rendering anything. */
@@ -781,7 +836,7 @@ int main(int argc, char **argv)
         }
         uint64_t map_bytes = r * r * 16u * (j->params.layout == ELM_LAYOUT_CUBE ? 6u : 1u);
         if (j->view)        /* the diffuse and specular layers: 24 bytes a texel more */
-            map_bytes = map_bytes / 4 * 10;
+            map_bytes = map_bytes / 4 * (env ? 13 : 10);   /* the reflection layer: 12 more */
         if (map_bytes > limits.max_memory_bytes) {
             cli_error("light \"%s\": a %llu^2%s map needs %llu bytes, over the memory limit of %llu "
                       "(--limit memory-bytes=N)", j->light->name, (unsigned long long)r,
@@ -792,7 +847,7 @@ int main(int argc, char **argv)
         }
         /* The incident layer (12 more bytes a texel): EXR only, and only
          * when it fits the budget too. */
-        uint64_t with_inc = map_bytes + map_bytes / (j->view ? 10 : 4) * 3;
+        uint64_t with_inc = map_bytes + map_bytes / (j->view ? (env ? 13 : 10) : 4) * 3;
         if (j->def.format == ELM_FORMAT_PNG8 || j->def.format == ELM_FORMAT_PNG16 || no_incident) {
             j->params.no_incident = 1;
         } else if (with_inc > limits.max_memory_bytes) {
@@ -873,13 +928,14 @@ int main(int argc, char **argv)
         char have_digest[64], have_software[64];
         int have_layers = 0, png = j->def.format == ELM_FORMAT_PNG8 || j->def.format == ELM_FORMAT_PNG16;
         int want_layers = (j->params.no_incident ? 0 : ELM_LAYER_INCIDENT) |
-                          (j->view && !png ? ELM_LAYER_DIFFUSE | ELM_LAYER_SPECULAR : 0);
+                          (j->view && !png ? ELM_LAYER_DIFFUSE | ELM_LAYER_SPECULAR : 0) |
+                          (j->view && env && !png ? ELM_LAYER_REFLECTION : 0);
         if (elm_map_peek(j->path, &have_format, have_digest, sizeof have_digest, have_software,
                          sizeof have_software, &have_layers) != ELM_OK)
             continue;
         const char *why = strcmp(have_digest, j->digest) != 0 ? "its elm:inputDigest differs"
                           : have_format != j->def.format    ? "its format differs"
-                          : have_layers != want_layers ? "its layers (incident, diffuse, specular) differ"
+                          : have_layers != want_layers ? "its layers (incident, diffuse, specular, reflection) differ"
                           : strcmp(have_software, software) != 0 ? "another elm-bake version wrote it"
                                                               : NULL;
         if (why) {
@@ -1019,9 +1075,9 @@ int main(int argc, char **argv)
         }
         if (j->view)
             cli_info("light \"%s\": view-dependent (%s) for camera \"%s\" at (%.6g, %.6g, %.6g): layers diffuse, "
-                     "specular%s", j->light->name, model == ELM_MODEL_PAPER ? "the paper's Blinn-Phong" : "glTF BRDF",
+                     "specular%s%s", j->light->name, model == ELM_MODEL_PAPER ? "the paper's Blinn-Phong" : "glTF BRDF",
                      j->view->name, j->view->position[0], j->view->position[1], j->view->position[2],
-                     j->params.no_incident ? "" : ", incident");
+                     env ? ", reflection" : "", j->params.no_incident ? "" : ", incident");
         if (!map->covered_texels)
             cli_warn("warning: light \"%s\" sees no geometry: its map is empty", j->light->name);
         if (j->def.format == ELM_FORMAT_EXR || j->def.format == ELM_FORMAT_DEFAULT) {
@@ -1111,6 +1167,7 @@ done:
     free(jobs);
     free(views);
     free(defs);
+    elm_environment_destroy(env);
     elm_scene_destroy(scene);
     if (cli_verbosity >= 2 && rc == EXIT_OK && !list) {
         double now = cli_now();

@@ -460,6 +460,8 @@ typedef struct hit {
     double inc[3];              /* incident layer, weighted as rgb (if any) */
     double spec[3];             /* specular layer, weighted as rgb (if any) */
     double full_spec[3];        /* the specular layer at lit = 1 (with has_full) */
+    double refl[3];             /* reflection layer, weighted as rgb (if any) */
+    double full_refl[3];        /* the reflection layer at lit = 1 (with has_full) */
     double lit;                 /* lit fraction */
     double seen;                /* lit fraction that has a light channel */
     double ndl;                 /* N.L of the shading normal (if has_ndl) */
@@ -524,6 +526,7 @@ typedef struct acc {
     double w_near, w_empty;
     double w_inc, inc[3];       /* the incident layer's (if any) */
     double spec[3];             /* the specular layer's, over the texels of rgb */
+    double refl[3];             /* the reflection layer's, likewise */
 } acc;
 
 static void tap(const map_ref *r, const float *t, double z, double tol, double w, acc *a)
@@ -566,6 +569,11 @@ static void tap(const map_ref *r, const float *t, double z, double tol, double w
         for (int k = 0; k < 3; k++)
             a->spec[k] += w * e[k];
     }
+    if (r->refl) {              /* like the specular layer */
+        const float *e = r->refl + (size_t)(t - r->px) / 4 * 3;
+        for (int k = 0; k < 3; k++)
+            a->refl[k] += w * e[k];
+    }
 }
 
 static void finish(const acc *a, hit *out)
@@ -579,6 +587,8 @@ static void finish(const acc *a, hit *out)
         out->rgb[c] = a->rgb[c] * k;
         out->spec[c] = a->spec[c] * k;
         out->full_spec[c] = a->w_rgb > 0 ? a->spec[c] / a->w_rgb : 0.0;
+        out->refl[c] = a->refl[c] * k;
+        out->full_refl[c] = a->w_rgb > 0 ? a->refl[c] / a->w_rgb : 0.0;
         out->full[c] = a->w_rgb > 0 ? a->rgb[c] / a->w_rgb : 0.0;
         out->inc[c] = a->inc[c] * ki;
         out->full_inc[c] = a->w_inc > 0 ? a->inc[c] / a->w_inc : 0.0;
@@ -1017,7 +1027,7 @@ static void edge_note(shade_job *jb, const map_ref *r, const recv *rv, int x, in
         e->old[k] = (float)contrib[k];
         if (inc_k)
             e->full[k] = wide.has_full_inc ? (float)(inc_k[k] * wide.full_inc[k] + alb[k] * r->ambient[k] +
-                                                     wide.full_spec[k]) : 0.0f;
+                                                     wide.full_spec[k] + wide.full_refl[k]) : 0.0f;
         else
             e->full[k] = wide.has_full ? (float)wide.full[k] : 0.0f;
     }
@@ -1109,7 +1119,7 @@ static void shade_row(shade_job *jb, int y)
                 double fall = r->ortho ? 1.0 : elm_range_attenuation(sqrt(dot3(rv.pl, rv.pl)), r->light_range);
                 for (int k = 0; k < 3; k++) {
                     inc_k[k] = alb[4 * x + k] * h.ndl * fall;
-                    contrib[k] = inc_k[k] * h.inc[k] + alb[4 * x + k] * r->ambient[k] * h.seen + h.spec[k];
+                    contrib[k] = inc_k[k] * h.inc[k] + alb[4 * x + k] * r->ambient[k] * h.seen + h.spec[k] + h.refl[k];
                 }
             } else {
                 for (int k = 0; k < 3; k++)
@@ -1284,6 +1294,7 @@ static elm_status prepare_map(const elm_log *log, uint32_t index, const elm_map 
     r->px = m->pixels;
     r->inc = m->incident;
     r->spec = m->incident ? m->specular : NULL;    /* only the incident path adds it: RGB holds it */
+    r->refl = m->incident ? m->reflection : NULL;  /* likewise */
     r->light_range = isfinite(m->light_range) && m->light_range > 0 ? m->light_range : 0.0;
     for (int k = 0; k < 3; k++)
         r->ambient[k] = isfinite(m->ambient[k]) ? m->ambient[k] : 0.0;

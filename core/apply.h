@@ -11,6 +11,7 @@ typedef struct map_ref {
     const float *px;
     const float *inc;           /* the incident layer (3 floats a texel), or NULL */
     const float *spec;          /* the specular layer (view-dependent maps), or NULL */
+    const float *refl;          /* the reflection layer (maps baked with an environment), or NULL */
     double ambient[3];          /* the bake's ambient factor (with inc) */
     double light_range;         /* the layer's range window, 0 = infinite */
     int cube, ortho;

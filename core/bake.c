@@ -31,7 +31,9 @@
  * VAR_COOKIE: bits 3-4), unchanged; camera-aware bakes add VAR_VIEW and,
  * per material, the texture bits. */
 enum { VAR_TEX = 1, VAR_MASK = 2, VAR_DIRECTIONAL = 4, VAR_COOKIE = 8, VAR_VIEW = 32, VAR_MR = 64, VAR_NRM = 128,
-       VAR_OCC = 256, VAR_COUNT = 512 };
+       VAR_OCC = 256, VAR_ENV = 512, VAR_COUNT = 1024 };
+/* VAR_ENV (camera-aware bakes with an environment only): the reflection
+ * of the environment, output 4. Bakes without one never compile or use it. */
 
 typedef struct program {
     GLuint id;
@@ -41,6 +43,8 @@ typedef struct program {
     /* VAR_VIEW */
     GLint u_cam, u_model, u_metallic, u_roughness, u_mr_tex, u_mr_uvxf, u_mr_texcoord, u_nrm_tex, u_nrm_uvxf,
         u_nrm_texcoord, u_nrm_scale, u_occ_tex, u_occ_uvxf, u_occ_texcoord, u_occ_strength;
+    /* VAR_ENV */
+    GLint u_cmv, u_cnmat, u_env, u_env_rot, u_env_eye, u_env_maxlod;
 } program;
 
 struct elm_context {
@@ -50,6 +54,7 @@ struct elm_context {
     elm_gpu_scene gpu;          /* the uploaded scene */
     GLuint fbo, color_tex, incident_tex, depth_rb;
     GLuint layer_tex[2];        /* diffuse, specular: camera-aware bakes only */
+    GLuint refl_tex;            /* reflection: bakes with an environment only */
     int fbo_size;
     program programs[VAR_COUNT];
 };
@@ -99,6 +104,8 @@ void elm_context_destroy(elm_context *c)
         elm_gl.DeleteRenderbuffers(1, &c->depth_rb);
         if (c->layer_tex[0])
             elm_gl.DeleteTextures(2, c->layer_tex);
+        if (c->refl_tex)
+            elm_gl.DeleteTextures(1, &c->refl_tex);
     }
     elm_glctx_destroy(c->gl);
     free(c);
@@ -130,6 +137,18 @@ static const char *vs_src =
     "uniform mat4 u_mvp;\n"
     "uniform mat4 u_mv;\n"
     "uniform mat3 u_nmat;\n"
+    "#if ENV\n"
+    "// The paper's setup for the reflection: Viewing = Cview (u_cmv = Cview * model), the\n"
+    "// eye space the camera's; the projection Lproj * Lview * Cview^-1 takes it to the\n"
+    "// light's clip space, which u_mvp = (Lproj Lview Cview^-1)(Cview M) = Lproj Lview M does\n"
+    "// in one product (computed without the round trip, so the depth is the same).\n"
+    "uniform mat4 u_cmv;\n"
+    "uniform mat3 u_cnmat;\n"
+    "out vec3 v_ceye, v_cnormal;\n"
+    "#if HAS_NRM\n"
+    "out vec3 v_ctangent, v_cbitangent;\n"
+    "#endif\n"
+    "#endif\n"
     "out vec3 v_eye;\n"
     "out vec3 v_normal;\n"
     "out vec2 v_uv0;\n"
@@ -142,6 +161,14 @@ static const char *vs_src =
     "#if HAS_NRM\n"
     "    v_tangent = mat3(u_mv) * a_tangent.xyz;\n"
     "    v_bitangent = mat3(u_mv) * (cross(a_normal, a_tangent.xyz) * a_tangent.w);\n"
+    "#endif\n"
+    "#if ENV\n"
+    "    v_ceye = (u_cmv * vec4(a_pos, 1.0)).xyz;\n"
+    "    v_cnormal = u_cnmat * a_normal;\n"
+    "#if HAS_NRM\n"
+    "    v_ctangent = mat3(u_cmv) * a_tangent.xyz;\n"
+    "    v_cbitangent = mat3(u_cmv) * (cross(a_normal, a_tangent.xyz) * a_tangent.w);\n"
+    "#endif\n"
     "#endif\n"
     "    gl_Position = u_mvp * vec4(a_pos, 1.0);\n"
     "}\n";
@@ -203,6 +230,17 @@ static const char *fs_src =
     "#endif\n"
     "layout(location = 2) out vec4 o_diffuse;\n"
     "layout(location = 3) out vec4 o_specular;\n"
+    "#if ENV\n"
+    "in vec3 v_ceye, v_cnormal;\n"
+    "#if HAS_NRM\n"
+    "in vec3 v_ctangent, v_cbitangent;\n"
+    "#endif\n"
+    "uniform samplerCube u_env;   // world axes, box-prefiltered levels\n"
+    "uniform mat3 u_env_rot;      // the reflection's space to world (Cview^-1)\n"
+    "uniform vec3 u_env_eye;      // the camera there (the origin of its eye space)\n"
+    "uniform float u_env_maxlod;  // levels - 1\n"
+    "layout(location = 4) out vec4 o_reflection;\n"
+    "#endif\n"
     "vec2 uv_of(int tc, mat3 xf) { return (xf * vec3(tc == 1 ? v_uv1 : v_uv0, 1.0)).xy; }\n"
     "#endif\n"
     "void main() {\n"
@@ -245,9 +283,9 @@ static const char *fs_src =
     "#endif\n"
     "    vec3 ns = n;\n"
     "#if HAS_NRM\n"
+    "    vec3 tn = texture(u_nrm_tex, uv_of(u_nrm_texcoord, u_nrm_uvxf)).xyz * 2.0 - 1.0;\n"
+    "    tn.xy *= u_nrm_scale;\n"
     "    {\n"
-    "        vec3 tn = texture(u_nrm_tex, uv_of(u_nrm_texcoord, u_nrm_uvxf)).xyz * 2.0 - 1.0;\n"
-    "        tn.xy *= u_nrm_scale;\n"
     "        vec3 T = v_tangent, B = v_bitangent;\n"
     "        if (!gl_FrontFacing) { T = -T; B = -B; }\n"
     "        vec3 m = T * tn.x + B * tn.y + n * tn.z;\n"
@@ -293,6 +331,30 @@ static const char *fs_src =
     "    }\n"
     "    diff += u_ambient * base.rgb * occ;\n"
     "    radiance = diff + spec;\n"
+    "#if ENV\n"
+    "    {\n"
+    "        // the reflection, in the camera's eye space: F(N.V) occ env(R, lod)\n"
+    "        vec3 nc = normalize(v_cnormal);\n"
+    "        if (!gl_FrontFacing) nc = -nc;\n"
+    "#if HAS_NRM\n"
+    "        vec3 T = v_ctangent, B = v_cbitangent;\n"
+    "        if (!gl_FrontFacing) { T = -T; B = -B; }\n"
+    "        vec3 m = T * tn.x + B * tn.y + nc * tn.z;\n"
+    "        if (dot(m, m) > 0.0) nc = normalize(m);\n"
+    "#endif\n"
+    "        vec3 vc = normalize(u_env_eye - v_ceye);\n"
+    "        float c = dot(nc, vc);\n"
+    "        vec3 refl = vec3(0.0);\n"
+    "        if (c > 0.0) {\n"
+    "            vec3 r = 2.0 * c * nc - vc;\n"
+    "            vec3 F0 = mix(vec3(0.04), base.rgb, metal);\n"
+    "            vec3 F = F0 + (1.0 - F0) * pow(1.0 - min(c, 1.0), 5.0);\n"
+    "            refl = F * occ * textureLod(u_env, u_env_rot * r, rough * u_env_maxlod).rgb;\n"
+    "        }\n"
+    "        radiance += refl;\n"
+    "        o_reflection = vec4(refl, 1.0);\n"
+    "    }\n"
+    "#endif\n"
     "    o_diffuse = vec4(diff, 1.0);\n"
     "    o_specular = vec4(spec, 1.0);\n"
     "#endif\n"
@@ -309,24 +371,24 @@ static program *get_program(elm_context *c, int variant)
     program *p = &c->programs[variant];
     if (p->id)
         return p;
-    char defines[288];
+    char defines[384];
     snprintf(defines, sizeof defines, "#define HAS_TEX %d\n#define HAS_MASK %d\n#define DIRECTIONAL %d\n#define COOKIE %d\n%s",
              !!(variant & VAR_TEX), !!(variant & VAR_MASK), !!(variant & VAR_DIRECTIONAL), (variant / VAR_COOKIE) & 3,
-             variant < VAR_VIEW ? "#define VIEW 0\n#define HAS_NRM 0\n" : "");
+             variant < VAR_VIEW ? "#define VIEW 0\n#define HAS_NRM 0\n#define ENV 0\n" : "");
     if (variant >= VAR_VIEW)
         snprintf(defines + strlen(defines), sizeof defines - strlen(defines),
-                 "#define VIEW 1\n#define HAS_MR %d\n#define HAS_NRM %d\n#define HAS_OCC %d\n", !!(variant & VAR_MR),
-                 !!(variant & VAR_NRM), !!(variant & VAR_OCC));
+                 "#define VIEW 1\n#define HAS_MR %d\n#define HAS_NRM %d\n#define HAS_OCC %d\n#define ENV %d\n",
+                 !!(variant & VAR_MR), !!(variant & VAR_NRM), !!(variant & VAR_OCC), !!(variant & VAR_ENV));
     GLuint id = elm_gl_program(&c->log, "bake", defines, vs_src, fs_src);
     if (!id)
         return NULL;
     p->id = id;
-    elm_logf(&c->log, 3, "bake: shader variant %s%s%s%s%s%s compiled (used from now on by the draws that need it)",
+    elm_logf(&c->log, 3, "bake: shader variant %s%s%s%s%s%s%s compiled (used from now on by the draws that need it)",
              variant & VAR_VIEW ? (variant & VAR_DIRECTIONAL ? "camera-aware directional" : "camera-aware")
                                 : (variant & VAR_DIRECTIONAL ? "Lambert directional" : "Lambert"),
              variant & VAR_TEX ? " +base colour texture" : "", variant & VAR_MASK ? " +alpha mask" : "",
              variant & VAR_MR ? " +metallicRoughness texture" : "", variant & VAR_NRM ? " +normal map" : "",
-             variant & VAR_OCC ? " +occlusion texture" : "");
+             variant & VAR_OCC ? " +occlusion texture" : "", variant & VAR_ENV ? " +environment reflection" : "");
 #define LOC(name) p->name = elm_gl.GetUniformLocation(id, #name)
     LOC(u_mvp); LOC(u_mv); LOC(u_nmat); LOC(u_light_rgb); LOC(u_ambient); LOC(u_spot_dir);
     LOC(u_spot_scale); LOC(u_spot_offset); LOC(u_spot); LOC(u_range); LOC(u_base_color);
@@ -336,6 +398,7 @@ static program *get_program(elm_context *c, int variant)
     LOC(u_cam); LOC(u_model); LOC(u_metallic); LOC(u_roughness); LOC(u_mr_tex); LOC(u_mr_uvxf); LOC(u_mr_texcoord);
     LOC(u_nrm_tex); LOC(u_nrm_uvxf); LOC(u_nrm_texcoord); LOC(u_nrm_scale); LOC(u_occ_tex); LOC(u_occ_uvxf);
     LOC(u_occ_texcoord); LOC(u_occ_strength);
+    LOC(u_cmv); LOC(u_cnmat); LOC(u_env); LOC(u_env_rot); LOC(u_env_eye); LOC(u_env_maxlod);
 #undef LOC
     return p;
 }
@@ -363,6 +426,51 @@ static elm_status ensure_layer_targets(elm_context *c)
     return ELM_OK;
 }
 
+/* Attachment 4 (reflection) of a bake with an environment. */
+static elm_status ensure_refl_target(elm_context *c)
+{
+    if (c->refl_tex)
+        return ELM_OK;
+    elm_gl.GenTextures(1, &c->refl_tex);
+    elm_gl.BindTexture(GL_TEXTURE_2D, c->refl_tex);
+    elm_gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, c->fbo_size, c->fbo_size, 0, GL_RGBA, GL_FLOAT, NULL);
+    elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    elm_gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT4, GL_TEXTURE_2D, c->refl_tex, 0);
+    if (elm_gl.CheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE || elm_gl.GetError() != GL_NO_ERROR) {
+        elm_logf(&c->log, 0, "cannot add the reflection target to the framebuffer");
+        return ELM_ERR_GL;
+    }
+    return ELM_OK;
+}
+
+/* The environment as a cube map on unit 6: RGB32F, its box-prefiltered
+ * levels as they are (elm_environment), trilinear, edges clamped per face. */
+static GLuint env_upload(const elm_environment *env)
+{
+    GLuint t = 0;
+    elm_gl.GenTextures(1, &t);
+    elm_gl.ActiveTexture(GL_TEXTURE6);
+    elm_gl.BindTexture(GL_TEXTURE_CUBE_MAP, t);
+    elm_gl.PixelStorei(GL_UNPACK_ALIGNMENT, 4);
+    for (uint32_t l = 0; l < env->levels; l++) {
+        uint32_t s = env->size >> l ? env->size >> l : 1;
+        for (int f = 0; f < 6; f++)
+            elm_gl.TexImage2D((GLenum)(GL_TEXTURE_CUBE_MAP_POSITIVE_X + f), (GLint)l, GL_RGB32F, (GLsizei)s, (GLsizei)s,
+                              0, GL_RGB, GL_FLOAT, env->level[l] + (size_t)f * s * s * 3);
+    }
+    elm_gl.TexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    elm_gl.TexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+    elm_gl.TexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_WRAP_R, GL_CLAMP_TO_EDGE);
+    elm_gl.TexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+    elm_gl.TexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    elm_gl.TexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_BASE_LEVEL, 0);
+    elm_gl.TexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MAX_LEVEL, (GLint)env->levels - 1);
+    elm_gl.Disable(GL_TEXTURE_CUBE_MAP_SEAMLESS);
+    elm_gl.ActiveTexture(GL_TEXTURE0);
+    return t;
+}
+
 static elm_status ensure_fbo(elm_context *c, int size)
 {
     if (c->fbo && c->fbo_size >= size)
@@ -375,6 +483,9 @@ static elm_status ensure_fbo(elm_context *c, int size)
         if (c->layer_tex[0])
             elm_gl.DeleteTextures(2, c->layer_tex);
         c->layer_tex[0] = c->layer_tex[1] = 0;
+        if (c->refl_tex)
+            elm_gl.DeleteTextures(1, &c->refl_tex);
+        c->refl_tex = 0;
         c->fbo = 0;
     }
     elm_gl.GenFramebuffers(1, &c->fbo);
@@ -419,6 +530,11 @@ typedef struct pass {
     float cookie_xf[16];    /* eye space of this face to the light's frame */
     float cookie_k[2];
     float cam[3];           /* camera-aware: the camera in this face's eye space */
+    /* VAR_ENV: the reflection's space (the camera's eye space, or world
+     * with environment_world): world to it (cview), it to world (rotation),
+     * the camera there */
+    double cview[16];
+    float env_rot[9], env_eye[3], env_maxlod;
 } pass;
 
 /* A camera-aware draw's material uniforms and textures (units 1..3); returns
@@ -503,6 +619,8 @@ static elm_status draw_scene(elm_context *c, const pass *ps, volatile int *cance
             int variant = (has_tex ? VAR_TEX : 0) | (mask ? VAR_MASK : 0) | (directional ? VAR_DIRECTIONAL : 0) |
                           (int)l->cookie * VAR_COOKIE;
             int vbits = ps->params->camera.model != ELM_MODEL_LAMBERT ? VAR_VIEW | view_bits(c, pr, mat) : 0;
+            if (vbits && ps->params->environment)
+                vbits |= VAR_ENV;
             variant |= vbits;
             program *prog = get_program(c, variant);
             if (!prog)
@@ -537,6 +655,19 @@ static elm_status draw_scene(elm_context *c, const pass *ps, volatile int *cance
             }
             if (vbits)
                 view_uniforms(c, prog, ps, mat, vbits);
+            if (vbits & VAR_ENV) {
+                double cmv[16];
+                float fcmv[16], cnmat[9];
+                elm_mat4_mul(ps->cview, inst->world, cmv);
+                elm_to_float(cmv, fcmv, 16);
+                elm_normal_matrix(cmv, cnmat);
+                elm_gl.UniformMatrix4fv(prog->u_cmv, 1, GL_FALSE, fcmv);
+                elm_gl.UniformMatrix3fv(prog->u_cnmat, 1, GL_FALSE, cnmat);
+                elm_gl.UniformMatrix3fv(prog->u_env_rot, 1, GL_FALSE, ps->env_rot);
+                elm_gl.Uniform3fv(prog->u_env_eye, 1, ps->env_eye);
+                elm_gl.Uniform1f(prog->u_env_maxlod, ps->env_maxlod);
+                elm_gl.Uniform1i(prog->u_env, 6);
+            }
             if (has_tex) {
                 float uvxf[9];
                 elm_uv_matrix(mat->base_color_texture.transform, uvxf);
@@ -636,7 +767,7 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     double t_setup = now();
     uint32_t res = params->resolution;
     int faces = params->layout == ELM_LAYOUT_CUBE ? 6 : 1;
-    GLuint cookie_tex = 0;
+    GLuint cookie_tex = 0, env_tex = 0;
     elm_map *map = calloc(1, sizeof *map);
     if (!map)
         return ELM_ERR_OUT_OF_MEMORY;
@@ -653,8 +784,15 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
         map->diffuse = calloc(texels * 3, sizeof(float));
         map->specular = calloc(texels * 3, sizeof(float));
     }
-    float *const planes[3] = { map->incident, map->diffuse, map->specular };   /* 3 floats a texel */
-    if (!map->pixels || (!params->no_incident && !map->incident) || (view && (!map->diffuse || !map->specular))) {
+    const elm_environment *env = view ? params->environment : NULL;
+    if (env) {
+        map->reflection = calloc(texels * 3, sizeof(float));
+        snprintf(map->environment_name, sizeof map->environment_name, "%s", env->name);
+        map->environment_digest = env->digest;
+    }
+    float *const planes[4] = { map->incident, map->diffuse, map->specular, map->reflection };   /* 3 floats a texel */
+    if (!map->pixels || (!params->no_incident && !map->incident) || (view && (!map->diffuse || !map->specular)) ||
+        (env && !map->reflection)) {
         elm_logf(&c->log, 0, "out of memory for a %ux%u map", map->width, map->height);
         elm_map_destroy(map);
         return ELM_ERR_OUT_OF_MEMORY;
@@ -664,20 +802,24 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     if (rc == ELM_OK && view) {
         elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
         rc = ensure_layer_targets(c);
+        if (rc == ELM_OK && env)
+            rc = ensure_refl_target(c);
         if (rc == ELM_OK)
             rc = elm_gpu_scene_upload_extras(&c->gpu, scene, &c->log);
     }
     if (rc != ELM_OK)
         goto fail;
     cookie_tex = cookie_upload(scene, light);
+    if (env)
+        env_tex = env_upload(env);
     st.setup = now() - t_setup;
 
     elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
     {
         /* without the layer, the shader's second output goes nowhere */
-        const GLenum bufs[4] = { GL_COLOR_ATTACHMENT0, map->incident ? GL_COLOR_ATTACHMENT1 : GL_NONE,
-                                 GL_COLOR_ATTACHMENT2, GL_COLOR_ATTACHMENT3 };
-        elm_gl.DrawBuffers(view ? 4 : 2, bufs);
+        const GLenum bufs[5] = { GL_COLOR_ATTACHMENT0, map->incident ? GL_COLOR_ATTACHMENT1 : GL_NONE,
+                                 GL_COLOR_ATTACHMENT2, GL_COLOR_ATTACHMENT3, GL_COLOR_ATTACHMENT4 };
+        elm_gl.DrawBuffers(env ? 5 : view ? 4 : 2, bufs);
     }
     elm_gl.ClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
     elm_gl.Enable(GL_DEPTH_TEST);
@@ -688,6 +830,25 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     ps.scene = scene;
     ps.light = light;
     ps.params = params;
+    if (env) {
+        /* the reflection's space: the camera's eye space (the paper's
+         * Viewing = Cview; the camera at its origin, Cview^-1 back to the
+         * environment's world axes), or world for the comparison test */
+        double inv[16];
+        if (params->environment_world) {
+            elm_mat4_identity(ps.cview);
+            elm_to_float(params->camera.position, ps.env_eye, 3);
+            elm_mat4_identity(inv);
+        } else {
+            memcpy(ps.cview, params->camera.view, sizeof ps.cview);
+            ps.env_eye[0] = ps.env_eye[1] = ps.env_eye[2] = 0.0f;
+            elm_mat4_invert(ps.cview, inv);
+        }
+        for (int col = 0; col < 3; col++)
+            for (int row = 0; row < 3; row++)
+                ps.env_rot[3 * col + row] = (float)inv[4 * col + row];
+        ps.env_maxlod = (float)(env->levels - 1);
+    }
     double base_proj[16];
     reversed_proj(params, base_proj);
     if (params->orthographic) {
@@ -741,7 +902,7 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
                 elm_gl.Viewport(0, 0, w, h);
                 const float clear_light[4] = { 0, 0, 0, -1 }, zero = 0.0f;   /* A < 0: empty */
                 elm_gl.ClearBufferfv(GL_COLOR, 0, clear_light);
-                for (int k = 0; k < 3; k++)
+                for (int k = 0; k < 4; k++)
                     if (planes[k]) {
                         const float zero4[4] = { 0, 0, 0, 0 };
                         elm_gl.ClearBufferfv(GL_COLOR, 1 + k, zero4);
@@ -773,7 +934,7 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
                 elm_gl.PixelStorei(GL_PACK_ROW_LENGTH, (GLint)res);
                 elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
                 elm_gl.ReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, dst);
-                for (int k = 0; k < 3; k++)
+                for (int k = 0; k < 4; k++)
                     if (planes[k]) {
                         elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT1 + (GLenum)k);
                         elm_gl.ReadPixels(0, 0, w, h, GL_RGB, GL_FLOAT,
@@ -810,7 +971,7 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
             memcpy(a, b, row_bytes);
             memcpy(b, tmp, row_bytes);
         }
-        for (int p = 0; p < 3; p++)
+        for (int p = 0; p < 4; p++)
             for (uint32_t y = 0; planes[p] && y < res / 2; y++) {
                 float *a = planes[p] + (size_t)y * res * 3;
                 float *b = planes[p] + (size_t)(res - 1 - y) * res * 3;
@@ -880,6 +1041,8 @@ fail:
     elm_map_destroy(map);
     if (cookie_tex)
         elm_gl.DeleteTextures(1, &cookie_tex);
+    if (env_tex)
+        elm_gl.DeleteTextures(1, &env_tex);
     return rc;
 }
 
@@ -891,5 +1054,6 @@ void elm_map_destroy(elm_map *map)
     free(map->incident);
     free(map->diffuse);
     free(map->specular);
+    free(map->reflection);
     free(map);
 }

@@ -333,6 +333,35 @@ int elm_scene_bounds(const elm_scene *scene, double out_min[3], double out_max[3
 /* Total triangle count over all instances. */
 uint64_t elm_scene_triangle_count(const elm_scene *scene);
 
+/* ------------------------------------------------------------ environment */
+/* The environment of a camera-aware bake's reflections (elm-bake
+ * --environment): a cube map of linear RGB radiance in world axes, GL's
+ * cube-map convention (faces 0 +X, 1 -X, 2 +Y, 3 -Y, 4 +Z, 5 -Z; (sc, tc)
+ * per face as elm_cookie_type's CUBE; row 0 of a face is t = 0, the top of
+ * the image a file gives), with a box-prefiltered mip chain: level l has
+ * faces of s_l = max(1, size >> l) texels, each texel the mean of the 2x2
+ * texels of level l - 1 it covers (the last row or column of an odd size
+ * is repeated). A lookup of direction R at roughness r reads level
+ *   lod = r * (levels - 1)
+ * trilinearly (bilinear within one face, edges clamped, no filtering
+ * across faces; linear between floor(lod) and the next level). */
+#define ELM_ENV_MAX_LEVELS 16
+typedef struct elm_environment {
+    uint32_t size;                      /* face edge of level 0 */
+    uint32_t levels;                    /* 1 + floor(log2(size)) */
+    float *level[ELM_ENV_MAX_LEVELS];   /* 6 faces of s_l^2 RGB floats, face k at k s_l^2 3 */
+    char name[256];                     /* the file name(s) as given */
+    uint64_t digest;                    /* FNV-1a 64 of the files' bytes and the scale */
+} elm_environment;
+
+/* Fills levels 1.. from level 0 (env->size, env->level[0] set; levels
+ * allocated here). ELM_ERR_OUT_OF_MEMORY on failure. */
+elm_status elm_environment_prefilter(elm_environment *env);
+/* Frees the levels and env itself. NULL is fine. */
+void elm_environment_destroy(elm_environment *env);
+/* The mip level a roughness reads: roughness (clamped to 0..1) * (levels - 1). */
+double elm_environment_lod(const elm_environment *env, double roughness);
+
 /* --------------------------------------------------------- bake parameters */
 
 /* Per-light bake settings as the user gives them. Zero = default. */
@@ -402,6 +431,12 @@ typedef struct elm_bake_params {
      * (zero: view-independent). Not ELM_MODEL_LAMBERT: the map gets the
      * diffuse and specular layers (elm_map.diffuse, .specular). */
     elm_view_camera camera;
+    /* Camera-aware bakes only: the environment whose reflection the map
+     * carries (elm_map.reflection), or NULL. environment_world: compute the
+     * reflection vectors in world space instead of the camera's eye space
+     * (the paper's setup); for the unit test that compares the two. */
+    const elm_environment *environment;
+    int environment_world;
     /* World-to-light view matrix (for cubes: of the light's frame; faces
      * derive from it, see elm_cube_face_view) and projection. */
     double view[16];
@@ -467,6 +502,17 @@ typedef struct elm_map {
      * texel's surface), so albedo * N.L * F(d) * incident is its diffuse
      * term. */
     float *diffuse, *specular;
+    /* Maps baked with an environment: the reflection of the environment at
+     * the texel's surface for the camera (width*height*3 floats, in the
+     * order of pixels), else NULL; RGB = diffuse + specular + reflection.
+     *   reflection = F(N.V) * occlusion * env(R, lod(roughness)),
+     *   F(c) = F0 + (1 - F0)(1 - c)^5, F0 = mix(0.04, baseColor, metallic),
+     *   R = 2 (N.V) N - V, V towards the camera, N the shading normal;
+     * 0 where N.V <= 0. environment_name/digest: elm:environment and
+     * elm:environmentDigest. */
+    float *reflection;
+    char environment_name[256];
+    uint64_t environment_digest;
     elm_view_camera camera;     /* the bake's camera (zero: Lambert) */
     float ambient[3];           /* the bake's ambient factor (elm_bake_desc) */
     double light_range;         /* F's range (point, spot); 0 = infinite */

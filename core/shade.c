@@ -439,6 +439,8 @@ const char *elm_shade_gpu_unsupported(const map_ref *r, int max_texture)
         return "its projection has no affine texel-ray form";
     if (r->spec)
         return "it has a specular layer (a camera-aware map), which only the exact path adds";
+    if (r->refl)
+        return "it has a reflection layer (a map baked with an environment), which only the exact path adds";
     int64_t rows = r->cube ? 6 * (int64_t)r->w : r->h;
     if (r->w > max_texture || rows > max_texture)
         return "it is larger than the largest OpenGL texture";

@@ -95,6 +95,7 @@ typedef struct exr_state {
     uint8_t *buf;
     size_t size, cap;
     uint64_t file_size;     /* reading */
+    const uint8_t *rbuf;    /* reading from memory (elm_exr_image_decode) */
 } exr_state;
 
 /* The error handler has no user pointer of its own and exr_get_user_data
@@ -206,6 +207,10 @@ static int64_t source_read(exr_const_context_t ctxt, void *user, void *buffer, u
         return 0;
     if (sz > s->file_size - offset)
         sz = s->file_size - offset;
+    if (s->rbuf) {
+        memcpy(buffer, s->rbuf + offset, (size_t)sz);
+        return (int64_t)sz;
+    }
     uint8_t *p = buffer;
     uint64_t done = 0;
     while (done < sz) {
@@ -315,7 +320,7 @@ uint64_t elm_map_half_saturated(const elm_map *map, float *out_max)
  * absent): channels PREFIX R, G, B, components 4 + 3 L + c of
  * channel_index. The writer, the reader, the uniform-chunk reuse and the
  * decoders all go through this table; bit L of elm_map_peek's mask. */
-#define LAYER_COUNT 3
+#define LAYER_COUNT 4
 static const struct {
     const char *prefix;
     size_t offset;          /* of the plane pointer in elm_map */
@@ -323,6 +328,7 @@ static const struct {
     { "incident.", offsetof(elm_map, incident) },
     { "diffuse.", offsetof(elm_map, diffuse) },
     { "specular.", offsetof(elm_map, specular) },
+    { "reflection.", offsetof(elm_map, reflection) },
 };
 #define KEY_WORDS (4 + 3 * LAYER_COUNT)
 
@@ -1370,6 +1376,160 @@ elm_status elm_exr_peek(int fd, uint64_t file_size, elm_out_format *out_format, 
     }
     if (ctx)
         exr_finish(&ctx);
+    tls_state = NULL;
+    state_fini(&s);
+    return st;
+}
+
+/* ------------------------------------------------------------ images */
+
+/* An OpenEXR image (not an ELM) held in memory, as linear RGBA floats
+ * (top row first): one scanline part, channels R, G and B (HALF or FLOAT,
+ * not subsampled), A when present (else 1); other channels are ignored. The
+ * data window's size is checked against the limits before any pixel is
+ * decoded: max_texture_dim per side, elm_texture_float_cost against
+ * max_texture_bytes. Messages have no file name (the caller adds it). */
+elm_status elm_exr_image_decode(const void *data, size_t size, const elm_limits *limits, uint32_t *out_w,
+                                uint32_t *out_h, float **out_rgba, char *err, size_t err_size)
+{
+    *out_rgba = NULL;
+    *out_w = *out_h = 0;
+    exr_state s;
+    state_init(&s);
+    s.rbuf = data;
+    s.file_size = size;
+    tls_state = &s;
+    const uint64_t max_dim = limits->max_texture_dim;
+    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+    init.error_handler_fn = on_exr_error;
+    init.user_data = &s;
+    init.read_fn = source_read;
+    init.size_fn = source_size;
+    init.max_image_width = max_dim * 4 > INT_MAX ? INT_MAX : (int)(max_dim * 4);
+    init.max_image_height = init.max_image_width;
+    init.max_tile_width = init.max_image_width;
+    init.max_tile_height = init.max_image_height;
+    init.flags = EXR_CONTEXT_FLAG_DISABLE_CHUNK_RECONSTRUCTION;
+    exr_context_t ctx = NULL;
+    elm_map fake;
+    memset(&fake, 0, sizeof fake);
+    elm_status st = ELM_ERR_PARSE;
+    exr_result_t rv = exr_start_read(&ctx, "image", &init);
+    if (rv != EXR_ERR_SUCCESS) {
+        snprintf(err, err_size, "invalid EXR: %s", state_msg(&s, rv));
+        ctx = NULL;
+        goto out;
+    }
+    int parts = 0;
+    exr_storage_t storage = EXR_STORAGE_LAST_TYPE;
+    if (exr_get_count(ctx, &parts) != EXR_ERR_SUCCESS || parts != 1 ||
+        exr_get_storage(ctx, 0, &storage) != EXR_ERR_SUCCESS || storage != EXR_STORAGE_SCANLINE) {
+        snprintf(err, err_size, "unsupported EXR: elm reads one scanline image part (not tiled, deep or multi-part)");
+        st = ELM_ERR_UNSUPPORTED;
+        goto out;
+    }
+    exr_attr_box2i_t dw;
+    if ((rv = exr_get_data_window(ctx, 0, &dw)) != EXR_ERR_SUCCESS) {
+        snprintf(err, err_size, "invalid EXR: %s", state_msg(&s, rv));
+        goto out;
+    }
+    int64_t w64 = (int64_t)dw.max.x - dw.min.x + 1, h64 = (int64_t)dw.max.y - dw.min.y + 1;
+    if (w64 <= 0 || h64 <= 0) {
+        snprintf(err, err_size, "invalid EXR: empty data window");
+        goto out;
+    }
+    if ((uint64_t)w64 > max_dim || (uint64_t)h64 > max_dim) {
+        snprintf(err, err_size, "image is %lldx%lld, over the limit of %llu pixels per side", (long long)w64,
+                 (long long)h64, (unsigned long long)max_dim);
+        st = ELM_ERR_LIMIT;
+        goto out;
+    }
+    uint32_t w = (uint32_t)w64, h = (uint32_t)h64;
+    uint64_t cost = elm_texture_float_cost(w, h);
+    if (cost > limits->max_texture_bytes || cost > limits->max_memory_bytes) {
+        snprintf(err, err_size, "image is %ux%u: as float RGBA with its OpenGL copy it costs %llu bytes, over the "
+                 "texture budget of %llu bytes (--limit texture-bytes)", w, h, (unsigned long long)cost,
+                 (unsigned long long)limits->max_texture_bytes);
+        st = ELM_ERR_LIMIT;
+        goto out;
+    }
+    const exr_attr_chlist_t *chl = NULL;
+    if ((rv = exr_get_channels(ctx, 0, &chl)) != EXR_ERR_SUCCESS || !chl) {
+        snprintf(err, err_size, "invalid EXR: no channel list");
+        goto out;
+    }
+    int have[4] = { 0, 0, 0, 0 };
+    for (int c = 0; c < chl->num_channels; c++) {
+        const exr_attr_chlist_entry_t *e = &chl->entries[c];
+        int k = channel_index(e->name.str);
+        if (k < 0 || k > 3)
+            continue;
+        if (e->pixel_type != EXR_PIXEL_HALF && e->pixel_type != EXR_PIXEL_FLOAT) {
+            snprintf(err, err_size, "channel %s: unsupported pixel type (UINT): colours must be HALF or FLOAT",
+                     e->name.str);
+            goto out;
+        }
+        if (e->x_sampling != 1 || e->y_sampling != 1) {
+            snprintf(err, err_size, "channel %s: subsampled channels are not supported", e->name.str);
+            goto out;
+        }
+        have[k] = 1;
+    }
+    for (int k = 0; k < 3; k++)
+        if (!have[k]) {
+            snprintf(err, err_size, "channel %c missing: elm reads RGB images", "RGB"[k]);
+            goto out;
+        }
+    fake.width = w;
+    fake.height = h;
+    fake.pixels = malloc((size_t)w * h * 4 * sizeof(float));
+    if (!fake.pixels) {
+        snprintf(err, err_size, "out of memory for %ux%u pixels", w, h);
+        st = ELM_ERR_OUT_OF_MEMORY;
+        goto out;
+    }
+    for (size_t i = 0; i < (size_t)w * h; i++) {
+        fake.pixels[4 * i] = fake.pixels[4 * i + 1] = fake.pixels[4 * i + 2] = 0.0f;
+        fake.pixels[4 * i + 3] = 1.0f;
+    }
+    int32_t chunks = 0, lpc = 0;
+    if ((rv = exr_get_chunk_count(ctx, 0, &chunks)) != EXR_ERR_SUCCESS ||
+        (rv = exr_get_scanlines_per_chunk(ctx, 0, &lpc)) != EXR_ERR_SUCCESS || lpc <= 0 ||
+        chunks != (int32_t)((h64 + lpc - 1) / lpc)) {
+        snprintf(err, err_size, "invalid EXR: bad chunk layout");
+        goto out;
+    }
+    {
+        exr_chunk_info_t ci0;
+        rv = exr_read_scanline_chunk_info(ctx, 0, dw.min.y, &ci0);
+        decode_job job = { ctx, &s, &fake, w, h64, dw.min.y, lpc, chunks, 0, INT32_MAX, EXR_ERR_SUCCESS };
+        if (rv != EXR_ERR_SUCCESS) {
+            job.fail_chunk = 0;
+            job.rv = rv;
+        } else {
+            decode_worker(&job);
+            tls_state = &s;
+        }
+        if (job.fail_chunk != INT32_MAX) {
+            snprintf(err, err_size, "corrupt or truncated EXR at scanline %d: %s", dw.min.y + job.fail_chunk * lpc,
+                     state_msg(&s, job.rv));
+            goto out;
+        }
+    }
+    for (size_t i = 0; i < (size_t)w * h * 4; i++)
+        if (!isfinite(fake.pixels[i])) {
+            snprintf(err, err_size, "pixel (%zu, %zu) is not finite (NaN or infinite)", i / 4 % w, i / 4 / w);
+            goto out;
+        }
+    *out_w = w;
+    *out_h = h;
+    *out_rgba = fake.pixels;
+    fake.pixels = NULL;
+    st = ELM_OK;
+out:
+    if (ctx)
+        exr_finish(&ctx);
+    free(fake.pixels);
     tls_state = NULL;
     state_fini(&s);
     return st;

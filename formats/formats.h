@@ -170,6 +170,36 @@ elm_status elm_image_decode(const void *data, size_t size, const elm_limits *lim
 uint64_t elm_texture_cost(uint32_t width, uint32_t height);
 uint64_t elm_texture_decode_cost(uint32_t width, uint32_t height, unsigned channels, unsigned sample_bytes);
 
+/* Decodes an image held in memory into linear RGBA floats (top row first,
+ * *out_rgba malloc'ed, width*height*4): OpenEXR (one scanline part,
+ * channels R, G, B as HALF or FLOAT, A when present, else 1; no non-finite
+ * pixel) or PNG (any PNG elm_image_decode takes, after the same structure
+ * checks; each sample / (2^bits - 1), no transfer function: a 16-bit PNG
+ * holds linear values in 0..1, which a caller scales). Sizes are checked
+ * before decoding: max_texture_dim per side and elm_texture_float_cost
+ * against max_texture_bytes and max_memory_bytes. Messages have no file
+ * name. Used for the environment of elm-bake --environment and for light
+ * textures given as EXR. */
+elm_status elm_image_decode_float(const void *data, size_t size, const elm_limits *limits, uint32_t *out_w,
+                                  uint32_t *out_h, float **out_rgba, char *err, size_t err_size);
+/* A float image's cost: RGBA float kept (16 bytes a texel) + its OpenGL
+ * RGB32F copy with mipmaps (16 a texel, rounded up). */
+uint64_t elm_texture_float_cost(uint32_t width, uint32_t height);
+
+/* Loads the environment of elm-bake --environment: spec is one file (an
+ * equirectangular EXR or PNG, any size, resampled to a cube of edge
+ * the largest power of two <= width / 4, at most 2048, bilinearly at each
+ * texel's centre direction, u = 0.5 + atan2(x, -z) / (2 pi),
+ * v = 0.5 - asin(y) / pi as elm_cookie_type's EQUIRECT), or, when spec
+ * contains "%s", six square cube faces of one size: the files with %s
+ * replaced by px, nx, py, ny, pz, nz (+X, -X, +Y, -Y, +Z, -Z, GL's
+ * convention, world axes, each image's top row at t = 0). Pixels are
+ * linear radiance times scale (elm_image_decode_float). The result has
+ * its mip chain (elm_environment_prefilter), its name (spec) and digest.
+ * Errors: "FILE: problem". */
+elm_status elm_environment_load(const char *spec, double scale, const elm_limits *limits, elm_environment **out,
+                                char *err, size_t err_size);
+
 /* ------------------------------------------------------------ light files */
 typedef enum elm_out_format {
     ELM_FORMAT_DEFAULT = 0,    /* by extension, else EXR */
@@ -250,6 +280,7 @@ elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **ou
 #define ELM_LAYER_INCIDENT 1    /* incident.R/G/B: elm_map.incident */
 #define ELM_LAYER_DIFFUSE 2     /* diffuse.R/G/B: elm_map.diffuse */
 #define ELM_LAYER_SPECULAR 4    /* specular.R/G/B: elm_map.specular */
+#define ELM_LAYER_REFLECTION 8  /* reflection.R/G/B: elm_map.reflection */
 elm_status elm_map_peek(const char *path, elm_out_format *out_format, char *digest, size_t digest_size,
                         char *software, size_t software_size, int *out_layers);
 /* Threads elm_map_read decodes an EXR's chunks on (process-wide; default

@@ -16,6 +16,7 @@
 
 #include "formats.h"
 #include "imgdec.h"
+#include "meta.h"
 
 static const unsigned char png_magic[8] = { 0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n' };
 
@@ -316,6 +317,68 @@ static const char *sniff(const unsigned char *b, size_t n)
     return NULL;
 }
 
+/* The PNG's header, chunk structure and size against the limits, before
+ * any decoder sees it (elm_image_decode, elm_image_decode_float). */
+static elm_status png_precheck(const unsigned char *b, size_t size, const elm_limits *lim, char *err, size_t err_size)
+{
+    const elm_limits l = *lim;
+    {
+        /* IHDR: length 13, "IHDR", width, height (big endian) */
+        if (size < 8 + 8 + 13 || be32(b + 8) != 13 || memcmp(b + 12, "IHDR", 4) != 0) {
+            if (err && err_size)
+                snprintf(err, err_size, "corrupt PNG: no IHDR chunk");
+            return ELM_ERR_PARSE;
+        }
+        uint32_t w = be32(b + 16), h = be32(b + 20);
+        if (w == 0 || h == 0 || w > 0x7fffffffu || h > 0x7fffffffu) {
+            if (err && err_size)
+                snprintf(err, err_size, "corrupt PNG: invalid size %ux%u", w, h);
+            return ELM_ERR_PARSE;
+        }
+        if (w > l.max_texture_dim || h > l.max_texture_dim) {
+            if (err && err_size)
+                snprintf(err, err_size, "image is %ux%u, over the limit of %u pixels per side", w, h, l.max_texture_dim);
+            return ELM_ERR_LIMIT;
+        }
+        /* channels as the decoder delivers them: a palette (3) may
+         * become RGBA through tRNS, so it counts as 4 */
+        static const unsigned decoded_channels[7] = { 1, 0, 3, 4, 2, 0, 4 };
+        unsigned ct = b[25] < 7 ? b[25] : 6;
+        if (!image_within_budget(w, h, decoded_channels[ct] ? decoded_channels[ct] : 4, b[24] > 8 ? 2 : 1, &l, err,
+                                 err_size))
+            return ELM_ERR_LIMIT;
+    }
+    {
+        char perr[256];
+        uint64_t idat_bytes = 0;
+        if (!png_structure(b, size, &idat_bytes, perr, sizeof perr)) {
+            if (err && err_size)
+                snprintf(err, err_size, "%s", perr);
+            return ELM_ERR_PARSE;
+        }
+        /* Deflate turns one byte into at most 1032 (a 2-bit length/distance
+         * pair per 258 bytes), so image data too short for the declared
+         * size is a truncated or forged file: refused before the decoder
+         * allocates the whole image (a 100-byte stream declaring 16384^2
+         * would otherwise cost a 1 GiB allocation before libpng notices). */
+        static const unsigned channels[7] = { 1, 0, 3, 1, 2, 0, 4 };
+        unsigned ct = b[25], depth = b[24];
+        uint32_t w = be32(b + 16), h = be32(b + 20);
+        if (ct < 7 && channels[ct] && depth && depth <= 16) {
+            uint64_t raw_min = (uint64_t)w * h * channels[ct] * depth / 8;
+            uint64_t raw_max = (idat_bytes + 16) * 1032;
+            if (raw_min > raw_max) {
+                if (err && err_size)
+                    snprintf(err, err_size, "corrupt PNG: %ux%u needs at least %llu bytes of pixel data, more than its "
+                             "%llu bytes of compressed image data can hold (truncated file?)", w, h,
+                             (unsigned long long)raw_min, (unsigned long long)idat_bytes);
+                return ELM_ERR_PARSE;
+            }
+        }
+    }
+    return ELM_OK;
+}
+
 elm_status elm_image_decode(const void *data, size_t size, const elm_limits *limits,
                             elm_image *out_image, char *err, size_t err_size)
 {
@@ -349,58 +412,9 @@ elm_status elm_image_decode(const void *data, size_t size, const elm_limits *lim
         return ELM_ERR_UNSUPPORTED;
     }
     if (png) {
-        /* IHDR: length 13, "IHDR", width, height (big endian) */
-        if (size < 8 + 8 + 13 || be32(b + 8) != 13 || memcmp(b + 12, "IHDR", 4) != 0) {
-            if (err && err_size)
-                snprintf(err, err_size, "corrupt PNG: no IHDR chunk");
-            return ELM_ERR_PARSE;
-        }
-        uint32_t w = be32(b + 16), h = be32(b + 20);
-        if (w == 0 || h == 0 || w > 0x7fffffffu || h > 0x7fffffffu) {
-            if (err && err_size)
-                snprintf(err, err_size, "corrupt PNG: invalid size %ux%u", w, h);
-            return ELM_ERR_PARSE;
-        }
-        if (w > l.max_texture_dim || h > l.max_texture_dim) {
-            if (err && err_size)
-                snprintf(err, err_size, "image is %ux%u, over the limit of %u pixels per side", w, h, l.max_texture_dim);
-            return ELM_ERR_LIMIT;
-        }
-        /* channels as the decoder delivers them: a palette (3) may
-         * become RGBA through tRNS, so it counts as 4 */
-        static const unsigned decoded_channels[7] = { 1, 0, 3, 4, 2, 0, 4 };
-        unsigned ct = b[25] < 7 ? b[25] : 6;
-        if (!image_within_budget(w, h, decoded_channels[ct] ? decoded_channels[ct] : 4, b[24] > 8 ? 2 : 1, &l, err,
-                                 err_size))
-            return ELM_ERR_LIMIT;
-    }
-    if (png) {
-        char perr[256];
-        uint64_t idat_bytes = 0;
-        if (!png_structure(b, size, &idat_bytes, perr, sizeof perr)) {
-            if (err && err_size)
-                snprintf(err, err_size, "%s", perr);
-            return ELM_ERR_PARSE;
-        }
-        /* Deflate turns one byte into at most 1032 (a 2-bit length/distance
-         * pair per 258 bytes), so image data too short for the declared
-         * size is a truncated or forged file: refused before the decoder
-         * allocates the whole image (a 100-byte stream declaring 16384^2
-         * would otherwise cost a 1 GiB allocation before libpng notices). */
-        static const unsigned channels[7] = { 1, 0, 3, 1, 2, 0, 4 };
-        unsigned ct = b[25], depth = b[24];
-        uint32_t w = be32(b + 16), h = be32(b + 20);
-        if (ct < 7 && channels[ct] && depth && depth <= 16) {
-            uint64_t raw_min = (uint64_t)w * h * channels[ct] * depth / 8;
-            uint64_t raw_max = (idat_bytes + 16) * 1032;
-            if (raw_min > raw_max) {
-                if (err && err_size)
-                    snprintf(err, err_size, "corrupt PNG: %ux%u needs at least %llu bytes of pixel data, more than its "
-                             "%llu bytes of compressed image data can hold (truncated file?)", w, h,
-                             (unsigned long long)raw_min, (unsigned long long)idat_bytes);
-                return ELM_ERR_PARSE;
-            }
-        }
+        elm_status pst = png_precheck(b, size, &l, err, err_size);
+        if (pst != ELM_OK)
+            return pst;
     }
     size_t clean_size = 0;
     elm_status cst = ELM_ERR_OUT_OF_MEMORY;
@@ -429,5 +443,72 @@ elm_status elm_image_decode(const void *data, size_t size, const elm_limits *lim
     out_image->width = w;
     out_image->height = h;
     out_image->pixels = px;
+    return ELM_OK;
+}
+
+uint64_t elm_texture_float_cost(uint32_t width, uint32_t height)
+{
+    uint64_t texels = (uint64_t)width * height;
+    return texels * 16 + (texels * 16 * 4 + 2) / 3;
+}
+
+elm_status elm_image_decode_float(const void *data, size_t size, const elm_limits *limits, uint32_t *out_w,
+                                  uint32_t *out_h, float **out_rgba, char *err, size_t err_size)
+{
+    char scratch[8];
+    if (!err || !err_size) {
+        err = scratch;
+        err_size = sizeof scratch;
+    }
+    err[0] = 0;
+    *out_rgba = NULL;
+    *out_w = *out_h = 0;
+    elm_limits l;
+    if (limits)
+        l = *limits;
+    else
+        memset(&l, 0, sizeof l);
+    elm_limits_resolve(&l);
+    const unsigned char *b = data;
+    if (!data && size) {
+        snprintf(err, err_size, "elm_image_decode_float: invalid argument");
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
+    if (size >= 4 && memcmp(b, "\x76\x2f\x31\x01", 4) == 0)
+        return elm_exr_image_decode(data, size, &l, out_w, out_h, out_rgba, err, err_size);
+    if (!(size >= 8 && memcmp(b, png_magic, 8) == 0)) {
+        const char *what = size >= 3 && b[0] == 0xff && b[1] == 0xd8 && b[2] == 0xff ? "a JPEG image" : sniff(b, size);
+        if (what)
+            snprintf(err, err_size, "not an OpenEXR or PNG image (%s); an HDR image must be EXR or PNG", what);
+        else
+            snprintf(err, err_size, "not an OpenEXR or PNG image (the data starts with %02x %02x %02x %02x)",
+                     size > 0 ? b[0] : 0, size > 1 ? b[1] : 0, size > 2 ? b[2] : 0, size > 3 ? b[3] : 0);
+        return ELM_ERR_UNSUPPORTED;
+    }
+    elm_status st = png_precheck(b, size, &l, err, err_size);
+    if (st != ELM_OK)
+        return st;
+    uint32_t w = be32(b + 16), h = be32(b + 20);
+    uint64_t cost = elm_texture_float_cost(w, h);
+    if (cost > l.max_texture_bytes || cost > l.max_memory_bytes) {
+        snprintf(err, err_size, "image is %ux%u: as float RGBA with its OpenGL copy it costs %llu bytes, over the "
+                 "texture budget of %llu bytes (--limit texture-bytes)", w, h, (unsigned long long)cost,
+                 (unsigned long long)l.max_texture_bytes);
+        return ELM_ERR_LIMIT;
+    }
+    size_t clean_size = 0;
+    unsigned char *clean = png_pixels_only(b, size, &clean_size);
+    if (!clean) {
+        snprintf(err, err_size, "out of memory");
+        return ELM_ERR_OUT_OF_MEMORY;
+    }
+    int dst = elm_imgdec_png_float(clean, clean_size, l.max_texture_dim, l.max_texture_bytes, out_w, out_h, out_rgba,
+                                   err, err_size);
+    free(clean);
+    if (dst != ELM_OK) {
+        free(*out_rgba);
+        *out_rgba = NULL;
+        return dst <= ELM_OK || dst >= ELM_STATUS_COUNT ? ELM_ERR_PARSE : (elm_status)dst;
+    }
     return ELM_OK;
 }

@@ -86,7 +86,7 @@ static void png_on_read(png_structp png, png_bytep out, size_t n)
 }
 
 static elm_status png_decode(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, uint32_t *out_w,
-                             uint32_t *out_h, uint8_t **out_pixels, char *err, size_t err_size)
+                             uint32_t *out_h, uint8_t **out_pixels, float **out_float, char *err, size_t err_size)
 {
     png_src src;
     memset(&src, 0, sizeof src);
@@ -145,6 +145,36 @@ static elm_status png_decode(const void *data, size_t size, uint32_t max_dim, ui
         rows[y] = rows_buf + rowbytes * y;
     png_read_image(png, rows);
     png_read_end(png, NULL);
+    if (out_float) {
+        /* linear RGBA floats: sample / (2^bits - 1), grey to R = G = B */
+        float *fp = malloc((size_t)w * h * 4 * sizeof(float));
+        if (!fp) {
+            snprintf(err, err_size, "out of memory decoding an image");
+            st = ELM_ERR_OUT_OF_MEMORY;
+            goto out;
+        }
+        const uint8_t *b = rows_buf;
+        for (size_t i = 0; i < (size_t)w * h; i++) {
+            float v[4];
+            for (int c = 0; c < nch; c++) {
+                size_t q = i * (size_t)nch + (size_t)c;
+                v[c] = bytes_per == 2 ? (float)((unsigned)b[2 * q] << 8 | b[2 * q + 1]) / 65535.0f : b[q] / 255.0f;
+            }
+            float *d = fp + 4 * i;
+            if (nch <= 2) {
+                d[0] = d[1] = d[2] = v[0];
+                d[3] = nch == 2 ? v[1] : 1.0f;
+            } else {
+                d[0] = v[0]; d[1] = v[1]; d[2] = v[2];
+                d[3] = nch == 4 ? v[3] : 1.0f;
+            }
+        }
+        *out_w = w;
+        *out_h = h;
+        *out_float = fp;
+        st = ELM_OK;
+        goto out;
+    }
     if (bytes_per == 2) {
         /* big-endian 16-bit samples to 8 bits, rounded (v * 255 / 65535) */
         size_t n = (size_t)w * h * (size_t)nch;
@@ -297,9 +327,16 @@ elm_status elm_imgdec_decode(const void *data, size_t size, uint32_t max_dim, ui
     const uint8_t *b = data;
     static const uint8_t png_sig[8] = { 0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n' };
     if (size >= 8 && memcmp(b, png_sig, 8) == 0)
-        return png_decode(data, size, max_dim, max_bytes, out_w, out_h, out_pixels, err, err_size);
+        return png_decode(data, size, max_dim, max_bytes, out_w, out_h, out_pixels, NULL, err, err_size);
     if (size >= 3 && b[0] == 0xff && b[1] == 0xd8 && b[2] == 0xff)
         return jpeg_decode(data, size, max_dim, max_bytes, out_w, out_h, out_pixels, err, err_size);
     snprintf(err, err_size, "not a PNG or JPEG image");
     return ELM_ERR_UNSUPPORTED;
+}
+
+elm_status elm_imgdec_png_float(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, uint32_t *out_w,
+                                uint32_t *out_h, float **out_rgba, char *err, size_t err_size)
+{
+    uint8_t *unused = NULL;
+    return png_decode(data, size, max_dim, max_bytes, out_w, out_h, &unused, out_rgba, err, err_size);
 }

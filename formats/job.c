@@ -119,6 +119,8 @@ void elm_digest_compute(const elm_scene *s, const elm_light *l, const elm_bake_p
     if (p->camera.model != ELM_MODEL_LAMBERT) {     /* view-independent digests stay as they were */
         h = elm_gltf_fnv1a(h, &p->camera.model, sizeof p->camera.model);
         h = elm_gltf_fnv1a(h, p->camera.position, sizeof p->camera.position);
+        if (p->environment)     /* only then: digests without one stay as they were */
+            h = elm_gltf_fnv1a(h, &p->environment->digest, sizeof p->environment->digest);
     }
     snprintf(out, 17, "%016llx", (unsigned long long)h);
 }
@@ -156,6 +158,11 @@ int elm_digest_check(const elm_scene *s, const elm_light_def *defs, const elm_ma
     p.bias_slope = map->bias_slope;
     p.bias_absolute = map->bias_absolute;
     p.camera = map->camera;
+    elm_environment env_id;     /* only its digest counts */
+    memset(&env_id, 0, sizeof env_id);
+    env_id.digest = map->environment_digest;
+    if (map->environment_digest)
+        p.environment = &env_id;
     const double nears[2] = { 0.0, map->near_plane }, fars[2] = { 0.0, map->far_plane };
     const uint32_t bits[3] = { 32, 16, 8 };
     for (int a = 0; a < (defs ? 2 : 1); a++) {

@@ -16,6 +16,7 @@
 #include <unistd.h>
 
 #include "formats.h"
+#include "meta.h"
 #include "json.h"
 
 #ifndef M_PI
@@ -864,8 +865,8 @@ static elm_status resolve(ctx *c, entry *e, const elm_light *base, const bake_sp
 
 /* ------------------------------------------------------------ the file */
 
-static elm_status read_file(const char *path, uint64_t max_bytes, int nofollow, char **out, size_t *out_len,
-                            char *err, size_t err_size)
+elm_status elm_file_read(const char *path, uint64_t max_bytes, int nofollow, char **out, size_t *out_len,
+                         char *err, size_t err_size)
 {
     *out = NULL;
     *out_len = 0;
@@ -985,7 +986,7 @@ static elm_status load_cookie(ctx *c, entry *e, const json_value *v, const char 
     }
     char *bytes = NULL;
     size_t size = 0;
-    elm_status st = read_file(real, lim->max_file_bytes, 1, &bytes, &size, msg, sizeof msg);
+    elm_status st = elm_file_read(real, lim->max_file_bytes, 1, &bytes, &size, msg, sizeof msg);
     free(real);
     if (st != ELM_OK)
         return errf(c, st, v->offset, "%s: %s '%s': %s", e->elem, what, shown, msg);
@@ -1164,7 +1165,7 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
 
     char *text = NULL;
     size_t len = 0;
-    elm_status st = read_file(path, lim.max_file_bytes, 0, &text, &len, err, err_size);
+    elm_status st = elm_file_read(path, lim.max_file_bytes, 0, &text, &len, err, err_size);
     if (st != ELM_OK)
         return st;
 

@@ -184,6 +184,11 @@ elm_status elm_meta_build(const elm_map *map, const elm_write_desc *desc,
         add_string(out, "elm:pipeline", desc->pipeline, 0);
         add_double(out, "elm:glScale", desc->gl_scale, 0);
     }
+    if (map->environment_digest) {
+        snprintf(out->env_digest, sizeof out->env_digest, "%016llx", (unsigned long long)map->environment_digest);
+        add_string(out, "elm:environment", map->environment_name, 0);
+        add_string(out, "elm:environmentDigest", out->env_digest, 0);
+    }
     if (desc->cookie) {
         add_string(out, "elm:cookie", desc->cookie, 0);
         add_string(out, "elm:cookieDigest", desc->cookie_digest ? desc->cookie_digest : "", 0);
@@ -510,6 +515,21 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
         copy_string(map->camera.name, sizeof map->camera.name, find(keys, values, count, "elm:cameraName"));
     }
 
+    /* The environment whose reflection the map carries (absent: none). */
+    map->environment_name[0] = 0;
+    map->environment_digest = 0;
+    {
+        const char *ed = find(keys, values, count, "elm:environmentDigest");
+        if (ed) {
+            char *end = NULL;
+            unsigned long long v = strtoull(ed, &end, 16);
+            if (strlen(ed) != 16 || !end || *end || !v)
+                return bad(path, "elm:environmentDigest", ed, err, err_size);
+            map->environment_digest = v;
+            copy_string(map->environment_name, sizeof map->environment_name,
+                        find(keys, values, count, "elm:environment"));
+        }
+    }
     copy_string(info->light_name, sizeof info->light_name,
                 find(keys, values, count, "elm:lightName"));
     copy_string(info->light_type, sizeof info->light_type,

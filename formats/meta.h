@@ -49,11 +49,12 @@ typedef struct elm_meta_entry {
     double m[16];           /* M44D/M44F (as doubles); CHROMATICITIES in m[0..7] */
 } elm_meta_entry;
 
-#define ELM_META_MAX 40
+#define ELM_META_MAX 48
 
 typedef struct elm_meta {
     size_t count;
     elm_meta_entry e[ELM_META_MAX];
+    char env_digest[17];    /* elm:environmentDigest's text */
 } elm_meta;
 
 /* PNG quantisation parameters resolved by the writer (ignored for EXR). */
@@ -124,6 +125,12 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
 /* Default EXR compression (an exr_compression_t value) of a format (EXR or
  * EXR_FLOAT), chosen by measurement (see exr.c): ZIP, resp. PIZ. */
 int elm_exr_default_compression(elm_out_format format);
+/* A whole regular file of at most max_bytes (lights.c), NUL-terminated;
+ * nofollow: refuse a symbolic link. Errors "PATH: problem". */
+elm_status elm_file_read(const char *path, uint64_t max_bytes, int nofollow, char **out, size_t *out_len,
+                         char *err, size_t err_size);
+elm_status elm_exr_image_decode(const void *data, size_t size, const elm_limits *limits, uint32_t *out_w,
+                                uint32_t *out_h, float **out_rgba, char *err, size_t err_size);
 
 elm_status elm_png_write_fd(int fd, const elm_map *map, const elm_write_desc *desc,
                             char *err, size_t err_size);
