@@ -30,7 +30,8 @@ static void usage(FILE *f)
         "               [--eye X,Y,Z --target X,Y,Z [--up X,Y,Z] [--fov DEG]]\n"
         "               [--base none|ambient:R,G,B|unlit] [--exposure EV] [--bits 8|16]\n"
         "               [--masks DIR] [--lights FILE] [--light NAME]... [--scene N]\n"
-        "               [--brdf lambert|gltf] [--layers] [-j N] SCENE\n"
+        "               [--brdf lambert|gltf] [--environment FILE [--environment-scale S]]\n"
+        "               [--layers] [-j N] SCENE\n"
         "\n"
         "Renders the reference for elm-apply: direct light with exact hard shadows,\n"
         "one Embree shadow ray per light and pixel, in the same units (cd/m^2).\n"
@@ -52,6 +53,10 @@ static void usage(FILE *f)
         "      --brdf M         lambert (default: albedo / pi, as the maps' light channel)\n"
         "                       or gltf (glTF's metallic-roughness BRDF for this camera,\n"
         "                       with metallicRoughness, normal and occlusion textures)\n"
+        "      --environment FILE  with --brdf gltf: add the environment's reflection\n"
+        "                       where a light sees the surface, as elm-bake\n"
+        "                       --environment's maps carry it (same FILE syntax)\n"
+        "      --environment-scale S  multiply the environment's pixels by S (default 1)\n"
         "      --layers         also write OUT's diffuse and specular light terms as\n"
         "                       NAME.diffuse.EXT and NAME.specular.EXT beside it\n"
         "  -j, --threads N      threads for the BVH build and the rays\n"
@@ -73,7 +78,11 @@ int main(int argc, char **argv)
     elm_ref_brdf brdf = ELM_REF_BRDF_LAMBERT;
     int layers = 0;
     enum { O_CAMERA = 256, O_EYE, O_TARGET, O_UP, O_FOV, O_SIZE, O_BASE, O_EXPOSURE, O_BITS, O_MASKS,
-           O_LIGHTS, O_LIGHT, O_SCENE, O_BRDF, O_LAYERS };
+           O_LIGHTS, O_LIGHT, O_SCENE, O_BRDF, O_LAYERS, O_ENVIRONMENT, O_ENVIRONMENT_SCALE };
+    const char *env_path = NULL;
+    double env_scale = 1.0;
+    int have_env_scale = 0;
+    elm_environment *env = NULL;
     static const struct option opts[] = {
         { "output", required_argument, NULL, 'o' }, { "camera", required_argument, NULL, O_CAMERA },
         { "eye", required_argument, NULL, O_EYE }, { "target", required_argument, NULL, O_TARGET },
@@ -83,6 +92,8 @@ int main(int argc, char **argv)
         { "masks", required_argument, NULL, O_MASKS }, { "lights", required_argument, NULL, O_LIGHTS },
         { "light", required_argument, NULL, O_LIGHT }, { "scene", required_argument, NULL, O_SCENE },
         { "brdf", required_argument, NULL, O_BRDF }, { "layers", no_argument, NULL, O_LAYERS },
+        { "environment", required_argument, NULL, O_ENVIRONMENT },
+        { "environment-scale", required_argument, NULL, O_ENVIRONMENT_SCALE },
         { "threads", required_argument, NULL, 'j' }, { "quiet", no_argument, NULL, 'q' },
         { "verbose", no_argument, NULL, 'v' }, { "help", no_argument, NULL, 'h' },
         { "version", no_argument, NULL, 'V' }, { NULL, 0, NULL, 0 }
@@ -138,6 +149,17 @@ int main(int argc, char **argv)
             break;
         case O_MASKS: masks_dir = optarg; break;
         case O_LAYERS: layers = 1; break;
+        case O_ENVIRONMENT: env_path = optarg; break;
+        case O_ENVIRONMENT_SCALE: {
+            char *end = NULL;
+            env_scale = strtod(optarg, &end);
+            if (!end || *end || end == optarg || !isfinite(env_scale) || env_scale < 0) {
+                cli_error("--environment-scale: need a finite number >= 0, not '%s'", optarg);
+                return EXIT_USAGE;
+            }
+            have_env_scale = 1;
+            break;
+        }
         case O_BRDF:
             if (strcmp(optarg, "lambert") == 0)
                 brdf = ELM_REF_BRDF_LAMBERT;
@@ -167,6 +189,11 @@ int main(int argc, char **argv)
         case 'V': printf("elm-ref %s (%s)\n", ELM_VERSION_STRING, elm_ref_backend()); return cli_stdout_done();
         default: usage(stderr); return EXIT_USAGE;
         }
+    }
+    if ((env_path || have_env_scale) && brdf != ELM_REF_BRDF_GLTF) {
+        cli_error("--environment%s needs --brdf gltf (the reflection is weighted by the glTF material's Fresnel "
+                  "and roughness)", env_path ? "" : "-scale");
+        return EXIT_USAGE;
     }
     if (optind != argc - 1) {
         cli_error(optind >= argc ? "no scene file given" : "one scene file only (got %d)", argc - optind);
@@ -233,6 +260,14 @@ int main(int argc, char **argv)
         cli_error("%s: %s", scene_path, err);
         rc = EXIT_INPUT;
         goto done;
+    }
+    if (env_path) {
+        st = elm_environment_load(env_path, env_scale, &limits, &env, err, sizeof err);
+        if (st != ELM_OK) {
+            cli_error("--environment: %s", err[0] ? err : elm_status_string(st));
+            rc = cli_exit_for(st);
+            goto done;
+        }
     }
     t_load = cli_now() - t_load;
     cli_info("load: %.3f s (%llu triangles, %u cameras, %u lights)", t_load,
@@ -421,6 +456,7 @@ int main(int argc, char **argv)
     memcpy(rr.ambient, ambient, sizeof ambient);
     rr.threads = threads;
     rr.brdf = brdf;
+    rr.environment = env;
     elm_ref_stats rs;
     /* the layers are rendered as RGB (3 floats per pixel) into the first
      * three quarters of their RGBA buffers, then spread out */
@@ -529,5 +565,6 @@ done:
     free(lights);
     elm_ref_destroy(ref);
     elm_scene_destroy(scene);
+    elm_environment_destroy(env);
     return cli_exit(rc);
 }

@@ -361,6 +361,89 @@ void elm_ref_cookie(const elm_scene *s, const elm_light *l, const double p[3], d
         out_rgb[k] = rgba[k] * l->cookie_scale[k];
 }
 
+/* One level's bilinear texel of face f at (u, v) in 0..1, edges clamped. */
+static void env_bilinear(const elm_environment *env, uint32_t level, int f, double u, double v, double out[3])
+{
+    uint32_t sz = env->size >> level ? env->size >> level : 1;
+    const float *face = env->level[level] + (size_t)f * sz * sz * 3;
+    double x = u * sz - 0.5, y = v * sz - 0.5;
+    double fx = floor(x), fy = floor(y), ax = x - fx, ay = y - fy;
+    long x0 = (long)fx, y0 = (long)fy;
+    out[0] = out[1] = out[2] = 0.0;
+    for (int j = 0; j < 2; j++)
+        for (int i = 0; i < 2; i++) {
+            long xi = x0 + i, yi = y0 + j;
+            xi = xi < 0 ? 0 : xi >= (long)sz ? (long)sz - 1 : xi;
+            yi = yi < 0 ? 0 : yi >= (long)sz ? (long)sz - 1 : yi;
+            double w = (i ? ax : 1.0 - ax) * (j ? ay : 1.0 - ay);
+            const float *t = face + ((size_t)yi * sz + (size_t)xi) * 3;
+            for (int k = 0; k < 3; k++)
+                out[k] += w * t[k];
+        }
+}
+
+void elm_ref_environment(const elm_environment *env, const double d[3], double lod, double out_rgb[3])
+{
+    out_rgb[0] = out_rgb[1] = out_rgb[2] = 0.0;
+    /* the face: the largest |coordinate| (ties to x, then y), GL's table
+     * of (sc, tc): +X (-z, -y), -X (z, -y), +Y (x, z), -Y (x, -z),
+     * +Z (x, -y), -Z (-x, -y) */
+    double ax = fabs(d[0]), ay = fabs(d[1]), az = fabs(d[2]), ma, sc, tc;
+    int f;
+    if (ax >= ay && ax >= az) {
+        f = d[0] >= 0 ? 0 : 1;
+        ma = ax;
+        sc = d[0] >= 0 ? -d[2] : d[2];
+        tc = -d[1];
+    } else if (ay >= az) {
+        f = d[1] >= 0 ? 2 : 3;
+        ma = ay;
+        sc = d[0];
+        tc = d[1] >= 0 ? d[2] : -d[2];
+    } else {
+        f = d[2] >= 0 ? 4 : 5;
+        ma = az;
+        sc = d[2] >= 0 ? d[0] : -d[0];
+        tc = -d[1];
+    }
+    if (!(ma > 0))
+        return;
+    double u = 0.5 * (sc / ma + 1.0), v = 0.5 * (tc / ma + 1.0);
+    double top = (double)(env->levels - 1);
+    lod = lod > 0 ? (lod < top ? lod : top) : 0.0;
+    uint32_t l0 = (uint32_t)floor(lod);
+    double a = lod - l0;
+    env_bilinear(env, l0, f, u, v, out_rgb);
+    if (a > 0 && l0 + 1 < env->levels) {
+        double hi[3];
+        env_bilinear(env, l0 + 1, f, u, v, hi);
+        for (int k = 0; k < 3; k++)
+            out_rgb[k] = (1.0 - a) * out_rgb[k] + a * hi[k];
+    }
+}
+
+void elm_ref_reflection(const elm_environment *env, const double n[3], const double v[3], const double base[3],
+                        double metallic, double roughness, double occlusion, double out_rgb[3])
+{
+    out_rgb[0] = out_rgb[1] = out_rgb[2] = 0.0;
+    double c = elm_dot3(n, v);
+    if (!(c > 0))
+        return;
+    if (c > 1)
+        c = 1;
+    double r[3];
+    for (int k = 0; k < 3; k++)
+        r[k] = 2.0 * c * n[k] - v[k];
+    double m = metallic < 0 ? 0 : metallic > 1 ? 1 : metallic;
+    double e[3];
+    elm_ref_environment(env, r, elm_environment_lod(env, roughness), e);
+    double w = pow(1.0 - c, 5.0);
+    for (int k = 0; k < 3; k++) {
+        double f0 = 0.04 * (1.0 - m) + base[k] * m;
+        out_rgb[k] = (f0 + (1.0 - f0) * w) * occlusion * e[k];
+    }
+}
+
 /* ------------------------------------------------------------ build */
 
 const char *elm_ref_backend(void)
@@ -858,6 +941,12 @@ static void shade_pixel(render_job *jb, uint32_t i, uint32_t j, uint64_t *shadow
                     rgb[k] += td;
                 }
             }
+        }
+        if (mask == ELM_MASK_LIT && gltf && d->environment) {
+            double refl[3];
+            elm_ref_reflection(d->environment, ns, eye, albedo, metal, rough, ao, refl);
+            for (int k = 0; k < 3; k++)
+                rgb[k] += refl[k];
         }
         if (jb->masks && jb->masks[li])
             jb->masks[li][o] = mask;

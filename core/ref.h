@@ -123,6 +123,11 @@ typedef struct elm_ref_render_desc {
     float ambient[3];           /* ELM_BASE_AMBIENT */
     int threads;                /* 0: the desc of elm_ref_create */
     elm_ref_brdf brdf;          /* 0: Lambert */
+    /* ELM_REF_BRDF_GLTF only: the environment reflected as the maps carry it
+     * (elm_map.reflection), or NULL. Added once per light for which the
+     * point is lit (mask ELM_MASK_LIT): as in the maps, a reflection is only
+     * where the light sees the surface, and each map carries it. */
+    const elm_environment *environment;
 } elm_ref_render_desc;
 
 typedef struct elm_ref_stats {
@@ -182,6 +187,17 @@ int elm_ref_light_at(const elm_light *light, const double p[3], double out_rgb[3
  * linear RGB factor, cookie_scale included, that light's texture puts on
  * its colour at world point p; (1, 1, 1) when the light has none. */
 void elm_ref_cookie(const elm_scene *scene, const elm_light *light, const double p[3], double out_rgb[3]);
+
+/* The reference's environment lookup, from elm.h's definition
+ * (elm_environment): direction dir (world, any length) at level lod, GL's
+ * face selection and (sc, tc) table, bilinear in a face with clamped
+ * edges, linear between levels. */
+void elm_ref_environment(const elm_environment *env, const double dir[3], double lod, double out_rgb[3]);
+/* The reflection term of elm_map.reflection at a point: normal n and view
+ * v (unit, v towards the camera), base colour, metallic, roughness,
+ * occlusion. */
+void elm_ref_reflection(const elm_environment *env, const double n[3], const double v[3], const double base[3],
+                        double metallic, double roughness, double occlusion, double out_rgb[3]);
 
 /* -------------------------------------------------------------- metrics */
 /* Comparison of an elm-apply result (image + one mask per light) with the
