@@ -17,7 +17,7 @@ MAPS      := $(OUT)/Spot.exr $(OUT)/Bulb.exr
 # PNG exposure in stops: the spot's pool of light is about 2 cd/m^2.
 EXPOSURE  ?= -1.5
 
-all: $(OUT)/frame.png $(OUT)/frame.exr $(OUT)/Spot.png figure1
+all: $(OUT)/frame.png $(OUT)/frame.exr $(OUT)/Spot.png figure1 figure2
 
 $(OUT)/%.exr: $(INPUTS) $(ELM_BAKE)
 	@mkdir -p $(OUT)
@@ -63,6 +63,26 @@ $(OUT)/figure1-paper.png: $(OUT)/fig1-paper/Spot.exr $(OUT)/fig1-paper/Bulb.exr 
 	$(ELM_APPLY) --pipeline paper --lights $(FIG1_LIGHTS) --exposure $(EXPOSURE) -o $@ $(SCENE) \
 	    $(OUT)/fig1-paper/Spot.exr $(OUT)/fig1-paper/Bulb.exr
 
+# The paper's Figure 2: environment mapping with one ELM. A room whose six
+# walls are the six faces of the cube map (figure2.gltf, written by
+# make-figure2.py: fig2-wall-*.png are the walls' base colour,
+# fig2-env-*.png the same as 16-bit linear faces), a metal sphere in the
+# middle, one spot light: the generation pass renders the shadow channel,
+# the light channel and the sphere's (and walls') reflection of the cube
+# map for the camera, from the light (elm-bake --environment); the final
+# pass draws the geometry (base pass: ambient) and applies the map.
+# Reflections show only where the light sees the surface, as in the paper.
+FIG2_INPUTS := figure2.gltf figure2.bin $(foreach f,px nx py ny pz nz,fig2-wall-$(f).png fig2-env-$(f).png)
+FIG2_SIZE   ?= 2048
+figure2: $(OUT)/figure2.png
+
+$(OUT)/fig2/Spot.exr: $(FIG2_INPUTS) $(ELM_BAKE)
+	@mkdir -p $(OUT)/fig2
+	$(ELM_BAKE) --camera Main --environment 'fig2-env-%s.png' --size $(FIG2_SIZE) -o $@ figure2.gltf
+
+$(OUT)/figure2.png: $(OUT)/fig2/Spot.exr $(ELM_APPLY)
+	$(ELM_APPLY) --base ambient:0.08,0.08,0.08 --size 960x540 -o $@ figure2.gltf $(OUT)/fig2/Spot.exr
+
 $(ELM_BAKE):
 	$(MAKE) -C .. all
 
@@ -73,4 +93,4 @@ $(ELM_APPLY): | $(ELM_BAKE)
 clean:
 	rm -rf $(OUT)
 
-.PHONY: all clean figure1
+.PHONY: all clean figure1 figure2
