@@ -140,7 +140,7 @@ EMBREE_LIBS := -lembree3
 REFCLI_OBJ  := $(call obj,cli/elm-ref.c cli/common.c)
 PARETO_OBJ  := $(call obj,tests/tools/elm-pareto.c)
 REF_TESTS   := $(B)/tests/test_ref $(B)/tests/test_cookie $(B)/tests/test_stress $(B)/tests/test_edges $(B)/tests/test_accuracy \
-               $(B)/tests/test_ref_brdf
+               $(B)/tests/test_ref_brdf $(B)/tests/test_environment
 REF_LIBS    := $(LIBREF) $(LINK_LIBS) $(EMBREE_LIBS)
 
 all: $(B)/elm-ref $(B)/elm-pareto $(EDGES_SO) $(B)/elm-maskdiff
