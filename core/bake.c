@@ -714,9 +714,13 @@ static GLuint cookie_upload(const elm_scene *s, const elm_light *l)
     elm_gl.PixelStorei(GL_UNPACK_ALIGNMENT, 4);
     for (int k = 0; k < (l->cookie == ELM_COOKIE_CUBE ? 6 : 1); k++) {
         const elm_image *im = &s->images[l->cookie_images[k]];     /* rows top first: t = 0 */
-        elm_gl.TexImage2D(target == GL_TEXTURE_2D ? GL_TEXTURE_2D : (GLenum)(GL_TEXTURE_CUBE_MAP_POSITIVE_X + k), 0,
-                          GL_SRGB8_ALPHA8, (GLsizei)im->width, (GLsizei)im->height, 0, GL_RGBA, GL_UNSIGNED_BYTE,
-                          im->pixels);
+        GLenum face = target == GL_TEXTURE_2D ? GL_TEXTURE_2D : (GLenum)(GL_TEXTURE_CUBE_MAP_POSITIVE_X + k);
+        if (im->hdr)        /* an EXR texture: linear floats as they are */
+            elm_gl.TexImage2D(face, 0, GL_RGBA32F, (GLsizei)im->width, (GLsizei)im->height, 0, GL_RGBA, GL_FLOAT,
+                              im->hdr);
+        else
+            elm_gl.TexImage2D(face, 0, GL_SRGB8_ALPHA8, (GLsizei)im->width, (GLsizei)im->height, 0, GL_RGBA,
+                              GL_UNSIGNED_BYTE, im->pixels);
     }
     GLint ws = l->type == ELM_LIGHT_SPOT || l->cookie == ELM_COOKIE_CUBE ? GL_CLAMP_TO_EDGE : GL_REPEAT;
     GLint wt = l->type == ELM_LIGHT_DIRECTIONAL ? GL_REPEAT : GL_CLAMP_TO_EDGE;

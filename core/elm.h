@@ -152,6 +152,12 @@ typedef enum elm_filter {
 typedef struct elm_image {
     uint32_t width, height;
     uint8_t *pixels;        /* owned by the scene */
+    /* A light texture given as OpenEXR (elm(5)): its linear RGBA floats,
+     * width*height*4, top row first, which the bake and elm-ref sample
+     * instead of pixels (then its sRGB encoding, clamped to 0..1, for
+     * code that reads 8 bits); NULL for every other image. Owned by the
+     * scene. */
+    float *hdr;
 } elm_image;
 
 /* A texture: an image plus sampler state. */

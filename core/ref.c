@@ -101,6 +101,12 @@ static int wrap_coord(int i, int n, elm_wrap w)
  * occlusion); A linear */
 static void texel(const elm_image *im, int x, int y, int linear, double out[4])
 {
+    if (im->hdr) {              /* linear floats (an EXR light texture) */
+        const float *f = im->hdr + ((size_t)y * im->width + (size_t)x) * 4;
+        for (int k = 0; k < 4; k++)
+            out[k] = f[k];
+        return;
+    }
     const uint8_t *p = im->pixels + ((size_t)y * im->width + (size_t)x) * 4;
     for (int k = 0; k < 3; k++)
         out[k] = linear ? p[k] / 255.0 : srgb_lut[p[k]];

@@ -28,8 +28,10 @@ void elm_scene_destroy(elm_scene *scene)
 {
     if (!scene)
         return;
-    for (uint32_t i = 0; i < scene->image_count; i++)
+    for (uint32_t i = 0; i < scene->image_count; i++) {
         free(scene->images[i].pixels);
+        free(scene->images[i].hdr);
+    }
     free(scene->images);
     free(scene->textures);
     for (uint32_t i = 0; i < scene->material_count; i++)

@@ -999,13 +999,35 @@ static elm_status load_cookie(ctx *c, entry *e, const json_value *v, const char 
     uint64_t mem_left = lim->max_memory_bytes > *used ? lim->max_memory_bytes - *used : 0;
     l.max_texture_bytes = (tex_left < mem_left ? tex_left : mem_left) ? (tex_left < mem_left ? tex_left : mem_left) : 1;
     l.max_memory_bytes = mem_left ? mem_left : 1;
-    st = elm_image_decode(bytes, size, &l, out, msg, sizeof msg);
+    int exr = size >= 4 && memcmp(bytes, "\x76\x2f\x31\x01", 4) == 0;
+    if (exr) {
+        /* OpenEXR: linear floats (HDR), through the same decoder and
+         * limits as an environment (elm_image_decode_float); pixels
+         * gets its sRGB 8-bit encoding for code that reads 8 bits */
+        memset(out, 0, sizeof *out);
+        st = elm_image_decode_float(bytes, size, &l, &out->width, &out->height, &out->hdr, msg, sizeof msg);
+        if (st == ELM_OK && !(out->pixels = malloc((size_t)out->width * out->height * 4))) {
+            free(out->hdr);
+            out->hdr = NULL;
+            snprintf(msg, sizeof msg, "out of memory");
+            st = ELM_ERR_OUT_OF_MEMORY;
+        }
+        if (st == ELM_OK)
+            for (size_t i = 0; i < (size_t)out->width * out->height * 4; i++) {
+                double f = out->hdr[i] < 0 ? 0 : out->hdr[i] > 1 ? 1 : out->hdr[i];
+                if (i % 4 != 3)
+                    f = f <= 0.0031308 ? 12.92 * f : 1.055 * pow(f, 1 / 2.4) - 0.055;
+                out->pixels[i] = (uint8_t)(f * 255.0 + 0.5);
+            }
+    } else {
+        st = elm_image_decode(bytes, size, &l, out, msg, sizeof msg);
+    }
     free(bytes);
     if (st != ELM_OK)
         return errf(c, st, v->offset, "%s: %s '%s': %s%s", e->elem, what, shown, msg,
                     st == ELM_ERR_LIMIT && *used ? " (the scene's textures and the light textures before this one "
                                                    "count too)" : "");
-    *used += elm_texture_cost(out->width, out->height);
+    *used += exr ? elm_texture_float_cost(out->width, out->height) : elm_texture_cost(out->width, out->height);
     return ELM_OK;
 }
 
@@ -1378,6 +1400,7 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
             for (int k = 0; k < faces; k++) {
                 scene->images[scene->image_count++] = e->cookie[k];
                 e->cookie[k].pixels = NULL;
+                e->cookie[k].hdr = NULL;
             }
             e->cookie_name = NULL;      /* the scene's now */
         }
@@ -1405,8 +1428,10 @@ out:
     free(eidx);
     free(etmp);
     for (size_t i = 0; ents && i < n_ents; i++) {
-        for (int k = 0; k < 6; k++)
+        for (int k = 0; k < 6; k++) {
             free(ents[i].cookie[k].pixels);
+            free(ents[i].cookie[k].hdr);
+        }
         free(ents[i].cookie_name);
     }
     free(ents);

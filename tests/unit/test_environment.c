@@ -290,6 +290,82 @@ static void test_files(void)
     rmdir(dir);
 }
 
+/* An EXR light texture (elm(5), "texture"): linear floats above 1 kept as
+ * they are, in the bake (the incident layer scales by the texel) and in
+ * elm-ref's lookup. */
+static void test_exr_cookie(elm_context *ctx)
+{
+    char dir[] = "/tmp/elm-envcookie-XXXXXX";
+    CHECK(mkdtemp(dir) != NULL);
+    char tex[256], json[256], err[512] = "";
+    snprintf(tex, sizeof tex, "%s/tex.exr", dir);
+    snprintf(json, sizeof json, "%s/lights.json", dir);
+    elm_map m;
+    memset(&m, 0, sizeof m);
+    m.layout = ELM_LAYOUT_SINGLE;
+    m.width = m.height = 16;
+    m.pixels = calloc(16 * 16 * 4, sizeof(float));
+    for (int i = 0; i < 16 * 16; i++) {
+        m.pixels[4 * i] = 3.0f;         /* HDR: over 1 */
+        m.pixels[4 * i + 1] = 0.5f;
+        m.pixels[4 * i + 2] = 1.5f;
+        m.pixels[4 * i + 3] = 1.0f;
+    }
+    m.near_plane = 1;
+    m.far_plane = 2;
+    elm_mat4_identity(m.view);
+    elm_mat4_perspective(1.0, 1.0, 1.0, 2.0, m.proj);
+    elm_write_desc wd = { .format = ELM_FORMAT_EXR_FLOAT, .light_type = "spot", .light_name = "x", .digest = "0",
+                          .software = "test" };
+    CHECK_MSG(elm_map_write_file(tex, &m, &wd, err, sizeof err) == ELM_OK, "%s", err);
+    free(m.pixels);
+    FILE *f = fopen(json, "w");
+    if (f) {
+        fputs("{ \"lights\": [ { \"name\": \"Spot\", \"texture\": \"tex.exr\" } ] }\n", f);
+        fclose(f);
+    }
+    const float base[3] = { 0.5f, 0.5f, 0.5f };
+    elm_scene *s = sphere_scene(base, 0.0f, 1.0f), *s0 = sphere_scene(base, 0.0f, 1.0f);
+    CHECK_MSG(elm_lights_file_apply(json, NULL, s, NULL, err, sizeof err) == ELM_OK, "%s", err);
+    CHECK(s->lights[0].cookie == ELM_COOKIE_PROJECT && s->images[s->lights[0].cookie_images[0]].hdr != NULL);
+    double p[3] = { 0, 1, 0 }, ck[3];
+    elm_ref_cookie(s, &s->lights[0], p, ck);
+    CHECK_NEAR(ck[0], 3.0, 1e-9);
+    CHECK_NEAR(ck[1], 0.5, 1e-9);
+    CHECK_NEAR(ck[2], 1.5, 1e-9);
+    elm_bake_desc d = { 0 };
+    d.resolution = 64;
+    elm_bake_params pa, pb;
+    elm_map *a = NULL, *b = NULL;
+    CHECK(elm_bake_params_resolve(s, &s->lights[0], &d, NULL, &pa) == ELM_OK);
+    CHECK(elm_bake_params_resolve(s0, &s0->lights[0], &d, NULL, &pb) == ELM_OK);
+    elm_context_upload(ctx, s);
+    CHECK(elm_bake_run(ctx, s, &s->lights[0], &pa, NULL, NULL, &a) == ELM_OK);
+    elm_context_upload(ctx, s0);
+    CHECK(elm_bake_run(ctx, s0, &s0->lights[0], &pb, NULL, NULL, &b) == ELM_OK);
+    if (a && b && a->incident && b->incident) {
+        size_t n = 64 * 64, seen = 0, bad = 0;
+        for (size_t k = 0; k < n; k++) {
+            if (!(b->incident[3 * k] > 0))
+                continue;
+            seen++;
+            const double want[3] = { 3.0, 0.5, 1.5 };
+            for (int c = 0; c < 3; c++)
+                bad += fabs(a->incident[3 * k + c] - want[c] * b->incident[3 * k + c]) >
+                       1e-5 * want[c] * b->incident[3 * k + c];
+        }
+        printf("EXR light texture: %zu lit texels, %zu channels not the texel times the light\n", seen, bad);
+        CHECK(seen > 1000 && bad == 0);
+    }
+    elm_map_destroy(a);
+    elm_map_destroy(b);
+    elm_scene_destroy(s);
+    elm_scene_destroy(s0);
+    unlink(tex);
+    unlink(json);
+    rmdir(dir);
+}
+
 int main(void)
 {
     test_lookup();
@@ -298,6 +374,7 @@ int main(void)
     CHECK(elm_context_create(&(elm_context_desc){ .threads = 2 }, &ctx) == ELM_OK);
     if (!ctx)
         return check_summary("test_environment");
+    test_exr_cookie(ctx);
 
     /* 1. eye space (the paper's) against world space; shadow channel unchanged */
     {
