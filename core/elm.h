@@ -155,8 +155,8 @@ typedef struct elm_image {
     /* A light texture given as OpenEXR (elm(5)): its linear RGBA floats,
      * width*height*4, top row first, which the bake and elm-ref sample
      * instead of pixels (then its sRGB encoding, clamped to 0..1, for
-     * code that reads 8 bits); NULL for every other image. Owned by the
-     * scene. */
+     * code that reads 8 bits); NULL for every other image (code that
+     * builds images must set it). Owned by the scene. */
     float *hdr;
 } elm_image;
 

@@ -35,6 +35,7 @@ static uint32_t add_image(elm_scene *s, uint32_t w, uint32_t h, int x, int y)
 {
     s->images = realloc(s->images, (s->image_count + 1) * sizeof *s->images);
     elm_image *im = &s->images[s->image_count];
+    im->hdr = NULL;          /* not an EXR light texture */
     im->width = w;
     im->height = h;
     im->pixels = calloc((size_t)w * h, 4);

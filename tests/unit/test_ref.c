@@ -308,6 +308,7 @@ static uint32_t add_texture(elm_scene *s, uint32_t w, uint32_t h, const uint8_t 
 {
     s->images = realloc(s->images, (s->image_count + 1) * sizeof *s->images);
     elm_image *im = &s->images[s->image_count];
+    im->hdr = NULL;          /* not an EXR light texture */
     im->width = w;
     im->height = h;
     im->pixels = malloc((size_t)w * h * 4);

@@ -30,6 +30,7 @@ static uint32_t add_texture(elm_scene *s, const uint8_t rgba[4])
 {
     s->images = realloc(s->images, (s->image_count + 1) * sizeof *s->images);
     elm_image *im = &s->images[s->image_count];
+    im->hdr = NULL;          /* not an EXR light texture */
     im->width = im->height = 1;
     im->pixels = malloc(4);
     memcpy(im->pixels, rgba, 4);
