@@ -3,7 +3,10 @@
  * (elm_image_decode: magic-byte check, PNG structure and IHDR checks, then
  * the OpenImageIO shim) with the limits on: 1024 texels per side and
  * 1 MiB decoded. A decoded image must respect both, be RGBA8 with every
- * byte readable, and a refusal must say why.
+ * byte readable, and a refusal must say why. The same bytes then go
+ * through elm_image_decode_float (the environment of elm-bake
+ * --environment and EXR light textures: OpenEXR or PNG to linear floats),
+ * whose result must be finite, within the same limits at its float cost.
  */
 #define FUZZ_NAME "image"
 /* The replay also decodes elm's sample texture and every PNG and JPEG of
@@ -12,6 +15,8 @@
 #define FUZZ_REPLAY_EXTRA() replay_extra()
 static void replay_extra(void);
 #endif
+#include <math.h>
+
 #include "../../formats/formats.h"
 #include "fuzz.h"
 
@@ -26,6 +31,22 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     elm_image im;
     char err[1024];
     err[0] = 0;
+    {
+        float *fp = NULL;
+        uint32_t fw = 0, fh = 0;
+        elm_status fst = elm_image_decode_float(size ? data : NULL, size, &lim, &fw, &fh, &fp, err, sizeof err);
+        if (fst != ELM_OK) {
+            FUZZ_ASSERT(fp == NULL);
+            FUZZ_ASSERT(err[0] != 0);
+        } else {
+            FUZZ_ASSERT(fp != NULL && fw >= 1 && fh >= 1 && fw <= 1024 && fh <= 1024);
+            FUZZ_ASSERT(elm_texture_float_cost(fw, fh) <= lim.max_texture_bytes);
+            for (size_t i = 0; i < (size_t)fw * fh * 4; i++)
+                FUZZ_ASSERT(isfinite(fp[i]));
+            free(fp);
+        }
+        err[0] = 0;
+    }
     elm_status st = elm_image_decode(size ? data : NULL, size, &lim, &im, err, sizeof err);
     if (st != ELM_OK) {
         FUZZ_ASSERT(im.pixels == NULL);
@@ -46,7 +67,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 #ifndef ELM_LIBFUZZER
 static void replay_extra(void)
 {
-    static const char *const exts[] = { ".png", ".jpg", ".jpeg", NULL };
+    static const char *const exts[] = { ".png", ".jpg", ".jpeg", ".exr", NULL };
     char buf[1024];
     replay_tree_("samples", exts, 1 << 20);
     replay_tree_(replay_scenes_dir_(buf, sizeof buf), exts, 1 << 20);
