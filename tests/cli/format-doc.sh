@@ -45,6 +45,15 @@ check "a view-dependent map has elm:cameraPosition" grep -qx 'elm:cameraPosition
 for k in $(cat "$T/vdexr" "$T/vdpng" | sort -u); do
     check "key $k, written by elm-bake --camera, is documented in elm(5)" grep -qx -- "$k" "$T/doc"
 done
+# the keys only maps baked with an environment write
+python3 tests/tools/mkpng16.py "$T/env.png" 16 8 grad
+expect_rc 0 "$BAKE" -q --size 8 --light Spot --camera Main --environment "$T/env.png" -o "$T/env.exr" samples/room.gltf
+exrheader "$T/env.exr" | sed -n 's/^\([A-Za-z:]*\) (type .*/\1/p' | grep '^elm:' >>"$T/vdexr"
+check "a map baked with an environment has elm:environment" grep -qx 'elm:environment' "$T/vdexr"
+for k in $(cat "$T/vdexr" | sort -u); do
+    check "key $k, written by elm-bake --environment, is documented in elm(5)" grep -qx -- "$k" "$T/doc"
+done
+check "elm(5) lists the reflection layer" grep -q '^\.It reflection\.R, reflection\.G, reflection\.B' "$PAGE"
 doc_keys | grep -xF -f "$T/vdpng" >"$T/vd-order"
 check "elm(5) lists a view-dependent PNG's keys in file order" cmp -s "$T/vd-order" "$T/vdpng"
 cat "$T/exr" "$T/png" "$T/paperkeys" "$T/vdexr" "$T/vdpng" | sort -u >"$T/written"
