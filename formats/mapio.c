@@ -110,6 +110,8 @@ int elm_map_is_finite(const elm_map *m, const char **out_layer, uint32_t *out_x,
         layer = "diffuse";
     if (!layer && !layer_finite(m->specular, n, 3, &at))
         layer = "specular";
+    if (!layer && !layer_finite(m->reflection, n, 3, &at))
+        layer = "reflection";
     if (!layer)
         return 1;
     if (out_layer)
