@@ -5,6 +5,9 @@
  *    (environment_world: Lview^-1) gives;
  *  - the shadow channel (A) is byte-identical with and without the
  *    environment, and RGB = diffuse + specular + reflection;
+ *  - with shared views the geometry pass rendered without an environment
+ *    serves bakes with one, for this camera and another, and their maps
+ *    equal those rendered again;
  *  - analytic values: a uniform environment of radiance L on a smooth metal
  *    of base colour 1 reflects exactly L (F0 = 1), Fresnel at normal
  *    incidence is F0 = mix(0.04, base, metallic), both in the final pass
@@ -98,17 +101,25 @@ static elm_scene *sphere_scene(const float base[3], float metal, float rough)
     return s;
 }
 
-static void camera_matrices(double view[16], double proj[16])
+static void camera_matrices_at(const double cam[3], double view[16], double proj[16])
 {
-    double dir[3] = { -CAM[0], -CAM[1], -CAM[2] }, n = sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
+    double dir[3] = { -cam[0], -cam[1], -cam[2] }, n = sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
     for (int k = 0; k < 3; k++)
         dir[k] /= n;
     const double up[3] = { 0, 1, 0 };
-    elm_mat4_look_dir(CAM, dir, up, view);
+    elm_mat4_look_dir(cam, dir, up, view);
     elm_mat4_perspective(40 * M_PI / 180, 1.0, 0.1, 100.0, proj);
 }
 
-static elm_map *bake(elm_context *ctx, elm_scene *s, const elm_environment *env, int world)
+static void camera_matrices(double view[16], double proj[16])
+{
+    camera_matrices_at(CAM, view, proj);
+}
+
+/* A bake for the camera at cam, on the scene as uploaded (so the view
+ * cache, when shared, survives from the previous bake). */
+static elm_map *bake_at(elm_context *ctx, elm_scene *s, const elm_environment *env, int world, const double cam[3],
+                        elm_bake_stats *stats)
 {
     elm_bake_desc d = { 0 };
     d.resolution = RES;
@@ -116,15 +127,74 @@ static elm_map *bake(elm_context *ctx, elm_scene *s, const elm_environment *env,
     if (elm_bake_params_resolve(s, &s->lights[0], &d, NULL, &p) != ELM_OK)
         return NULL;
     p.camera.model = ELM_MODEL_GLTF;
-    memcpy(p.camera.position, CAM, sizeof p.camera.position);
-    camera_matrices(p.camera.view, p.camera.proj);
+    memcpy(p.camera.position, cam, sizeof p.camera.position);
+    camera_matrices_at(cam, p.camera.view, p.camera.proj);
     p.environment = env;
     p.environment_world = world;
     elm_map *m = NULL;
-    elm_context_upload(ctx, s);
-    if (elm_bake_run(ctx, s, &s->lights[0], &p, NULL, NULL, &m) != ELM_OK)
+    if (elm_bake_run(ctx, s, &s->lights[0], &p, NULL, stats, &m) != ELM_OK)
         return NULL;
     return m;
+}
+
+static elm_map *bake(elm_context *ctx, elm_scene *s, const elm_environment *env, int world)
+{
+    elm_context_upload(ctx, s);
+    return bake_at(ctx, s, env, world, CAM, NULL);
+}
+
+static int same_layer(const float *a, const float *b, size_t floats)
+{
+    return a && b && memcmp(a, b, floats * sizeof(float)) == 0;
+}
+
+/* The geometry pass does not depend on the camera or the environment: with
+ * shared views (elm_context_share_views) a bake with an environment reuses
+ * one rendered without, for another camera, and its maps are those of bakes
+ * that render everything again. */
+static void test_shared_views(elm_context *ctx)
+{
+    const float base[3] = { 0.9f, 0.6f, 0.3f };
+    elm_scene *s = sphere_scene(base, 0.9f, 0.2f);
+    elm_environment *env = make_env(32, 0, 0);
+    const double cam2[3] = { 2.5, 1.0, 3.0 };
+    size_t n = (size_t)RES * RES;
+    /* unshared references */
+    elm_context_share_views(ctx, 0);
+    elm_context_upload(ctx, s);
+    elm_bake_stats st;
+    elm_map *ref1 = bake_at(ctx, s, env, 0, CAM, &st), *ref2 = bake_at(ctx, s, env, 0, cam2, &st);
+    CHECK(ref1 && ref2 && !st.shared);
+    /* shared: the first without an environment renders the geometry pass */
+    elm_context_share_views(ctx, 1);
+    elm_context_upload(ctx, s);
+    elm_map *plain = bake_at(ctx, s, NULL, 0, CAM, &st);
+    CHECK(plain && !st.shared);
+    memset(&st, 0, sizeof st);
+    elm_map *sh1 = bake_at(ctx, s, env, 0, CAM, &st);
+    int shared1 = st.shared;
+    memset(&st, 0, sizeof st);
+    elm_map *sh2 = bake_at(ctx, s, env, 0, cam2, &st);
+    int shared2 = st.shared;
+    printf("shared views with an environment: geometry pass shared %d, %d (1 = shared)\n", shared1, shared2);
+    CHECK_MSG(shared1 && shared2, "the environment or the camera defeated the view cache");
+    if (ref1 && ref2 && sh1 && sh2) {
+        CHECK_MSG(same_layer(ref1->pixels, sh1->pixels, n * 4) && same_layer(ref1->reflection, sh1->reflection, n * 3),
+                  "a shared bake with an environment differs from one rendered again (same camera)");
+        CHECK_MSG(same_layer(ref2->pixels, sh2->pixels, n * 4) && same_layer(ref2->reflection, sh2->reflection, n * 3) &&
+                      same_layer(ref2->specular, sh2->specular, n * 3),
+                  "a shared bake with an environment differs from one rendered again (another camera)");
+        /* and the camera matters to the reflection */
+        CHECK(!same_layer(ref1->reflection, ref2->reflection, n * 3));
+    }
+    elm_context_share_views(ctx, 0);
+    elm_map_destroy(ref1);
+    elm_map_destroy(ref2);
+    elm_map_destroy(plain);
+    elm_map_destroy(sh1);
+    elm_map_destroy(sh2);
+    elm_environment_destroy(env);
+    elm_scene_destroy(s);
 }
 
 static float *apply(elm_context *ctx, elm_scene *s, const elm_map *m)
@@ -376,6 +446,7 @@ int main(void)
     if (!ctx)
         return check_summary("test_environment");
     test_exr_cookie(ctx);
+    test_shared_views(ctx);
 
     /* 1. eye space (the paper's) against world space; shadow channel unchanged */
     {
