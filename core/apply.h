@@ -11,6 +11,8 @@ typedef struct map_ref {
     const float *px;
     const float *inc;           /* the incident layer (3 floats a texel), or NULL */
     const float *spec;          /* the specular layer (paper-blinn-phong maps), or NULL */
+    const float *refl;          /* the reflection layer (maps baked with an environment, with the
+                                   incident layer), or NULL: added as sampled */
     int brdf;                   /* a glTF metallic-roughness map with the incident
                                    layer: the camera evaluates the BRDF itself */
     double light_pos[3];        /* world: the light (the view's origin) */

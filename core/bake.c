@@ -78,13 +78,20 @@ struct elm_context {
     elm_gpu_scene gpu;          /* the uploaded scene */
     GLuint fbo, color_tex, incident_tex, depth_rb;
     /* camera-aware bakes only: the light-space G-buffer (attachments 2-5
-     * of fbo) and the view pass's framebuffer (light, diffuse, specular) */
-    GLuint gbuf_tex[4], view_fbo, view_tex[3];
+     * of fbo) and the view pass's framebuffer (light, diffuse, specular,
+     * and reflection, attachment 3, for bakes with an environment: created
+     * by the first such bake) */
+    GLuint gbuf_tex[4], view_fbo, view_tex[4];
     int fbo_size;
     program programs[VAR_COUNT];
-    GLuint view_prog[2];        /* the view pass: point/spot, directional */
+    /* the view pass: [directional + 2 * environment] */
+    GLuint view_prog[4];
     GLuint view_vao;            /* its full-screen triangle (no attributes) */
-    GLint vu_cam[2], vu_model[2], vu_ambient[2];
+    GLint vu_cam[4], vu_model[4], vu_ambient[4];
+    /* with an environment: the reflection's space and the light's cone and
+     * range (the reflection is zero where the light does not see) */
+    GLint vu_env_xf[4], vu_env_nxf[4], vu_env_rot[4], vu_env_eye[4], vu_env_maxlod[4], vu_spot_dir[4],
+        vu_spot_scale[4], vu_spot_offset[4], vu_spot[4], vu_range[4];
     int share_views;            /* elm_context_share_views */
     view_cache vc;
 };
@@ -137,9 +144,9 @@ void elm_context_destroy(elm_context *c)
     }
     if (c->view_fbo) {
         elm_gl.DeleteFramebuffers(1, &c->view_fbo);
-        elm_gl.DeleteTextures(3, c->view_tex);
+        elm_gl.DeleteTextures(c->view_tex[3] ? 4 : 3, c->view_tex);
     }
-    for (int k = 0; k < 2; k++)
+    for (int k = 0; k < 4; k++)
         if (c->view_prog[k])
             elm_gl.DeleteProgram(c->view_prog[k]);
     if (c->view_vao)
@@ -329,8 +336,8 @@ static const char *fs_src =
 
 /* The view-dependent part of a camera-aware bake, one full-screen pass per
  * tile and camera over the light-space G-buffer fs_src wrote (units 0-3):
- * the BRDF for the camera at u_cam, RGB = diffuse + specular, A = z + bias
- * as stored. The shadow channel and the incident layer do not depend on
+ * the BRDF for the camera at u_cam, RGB = diffuse + specular (+ reflection
+ * with an environment, ENV), A = z + bias as stored. The shadow channel and the incident layer do not depend on
  * the camera: with several cameras they, and the G-buffer, are rendered
  * once per light (elm_context_share_views). */
 static const char *view_vs_src =
@@ -346,11 +353,32 @@ static const char *view_fs_src =
     "layout(location = 0) out vec4 o_light;\n"
     "layout(location = 1) out vec4 o_diffuse;\n"
     "layout(location = 2) out vec4 o_specular;\n"
+    "#if ENV\n"
+    "// The reflection of the environment, F(N.V) occ env(R, lod), in the paper's setup: the\n"
+    "// G-buffer's light-space position and normal taken to the camera's eye space by\n"
+    "// u_env_xf = Cview Lview^-1 (the paper's matrix trick applied to the G-buffer), the\n"
+    "// camera at its origin, R back to the environment's world axes by u_env_rot = Cview^-1.\n"
+    "// (For the unit test, u_env_xf = Lview^-1: world space, u_env_rot = I, u_env_eye the camera.)\n"
+    "uniform mat4 u_env_xf;\n"
+    "uniform mat3 u_env_nxf;      // its normal matrix\n"
+    "uniform mat3 u_env_rot;\n"
+    "uniform vec3 u_env_eye;\n"
+    "uniform float u_env_maxlod;  // levels - 1\n"
+    "uniform samplerCube u_env;   // world axes, box-prefiltered levels\n"
+    "uniform vec3 u_spot_dir;     // as fs_src: where the light does not see, no reflection\n"
+    "uniform float u_spot_scale, u_spot_offset;\n"
+    "uniform int u_spot;\n"
+    "uniform float u_range;\n"
+    "layout(location = 3) out vec4 o_reflection;\n"
+    "#endif\n"
     "const float PI = 3.14159265358979;\n"
     "void main() {\n"
     "    ivec2 p = ivec2(gl_FragCoord.xy);\n"
     "    vec4 g0 = texelFetch(u_g0, p, 0), g1 = texelFetch(u_g1, p, 0), g2 = texelFetch(u_g2, p, 0),\n"
     "         g3 = texelFetch(u_g3, p, 0);\n"
+    "#if ENV\n"
+    "    o_reflection = vec4(0.0);\n"
+    "#endif\n"
     "    if (g2.a < 0.0) { o_light = vec4(0.0, 0.0, 0.0, g0.a); o_diffuse = vec4(0.0); o_specular = vec4(0.0); return; }\n"
     "    vec3 v_eye = g0.xyz, ns = g1.xyz, base = g2.rgb, e_rgb = g3.rgb;\n"
     "    float metal = g1.a, rough = g2.a, occ = g3.a;\n"
@@ -388,7 +416,32 @@ static const char *view_fs_src =
     "        if (nl > 0.0 && nv > 0.0) spec = F * (D * vis) * e_rgb * nl;\n"
     "    }\n"
     "    diff += u_ambient * base * occ;\n"
-    "    o_light = vec4(diff + spec, g0.a);\n"
+    "    vec3 refl = vec3(0.0);\n"
+    "#if ENV\n"
+    "    {\n"
+    "        vec3 pc = (u_env_xf * vec4(v_eye, 1.0)).xyz;\n"
+    "        vec3 nc = normalize(u_env_nxf * ns);\n"
+    "        vec3 vc = normalize(u_env_eye - pc);\n"
+    "        float c = dot(nc, vc);\n"
+    "        if (c > 0.0) {\n"
+    "            vec3 r = 2.0 * c * nc - vc;\n"
+    "            vec3 F0 = mix(vec3(0.04), base, metal);\n"
+    "            vec3 F = F0 + (1.0 - F0) * pow(1.0 - min(c, 1.0), 5.0);\n"
+    "            refl = F * occ * textureLod(u_env, u_env_rot * r, rough * u_env_maxlod).rgb;\n"
+    "        }\n"
+    "#if !DIRECTIONAL\n"
+    "        float d = length(v_eye);\n"
+    "        float att;\n"
+    "        if (u_range > 0.0) { float q = d / u_range; q *= q; att = clamp(1.0 - q * q, 0.0, 1.0) / (d * d); }\n"
+    "        else att = 1.0 / (d * d);\n"
+    "        float spot = 1.0;\n"
+    "        if (u_spot != 0) { float s = clamp(dot(u_spot_dir, v_eye / d) * u_spot_scale + u_spot_offset, 0.0, 1.0); spot = s * s; }\n"
+    "        if (!(spot > 0.0 && att > 0.0)) refl = vec3(0.0);   // outside the cone or the range: unseen\n"
+    "#endif\n"
+    "        o_reflection = vec4(refl, 1.0);\n"
+    "    }\n"
+    "#endif\n"
+    "    o_light = vec4(diff + spec + refl, g0.a);\n"
     "    o_diffuse = vec4(diff, 1.0);\n"
     "    o_specular = vec4(spec, 1.0);\n"
     "}\n";
@@ -472,23 +525,77 @@ static elm_status ensure_view_targets(elm_context *c)
     return ELM_OK;
 }
 
-static GLuint view_program(elm_context *c, int directional)
+/* The view pass's program for v = directional + 2 * (with an environment). */
+static GLuint view_program(elm_context *c, int v)
 {
-    if (c->view_prog[directional])
-        return c->view_prog[directional];
-    GLuint id = elm_gl_program(&c->log, "bake (view pass)", directional ? "#define DIRECTIONAL 1\n" :
-                               "#define DIRECTIONAL 0\n", view_vs_src, view_fs_src);
+    if (c->view_prog[v])
+        return c->view_prog[v];
+    char defines[64];
+    snprintf(defines, sizeof defines, "#define DIRECTIONAL %d\n#define ENV %d\n", v & 1, v >> 1);
+    GLuint id = elm_gl_program(&c->log, "bake (view pass)", defines, view_vs_src, view_fs_src);
     if (!id)
         return 0;
     elm_gl.UseProgram(id);
     static const char *const names[4] = { "u_g0", "u_g1", "u_g2", "u_g3" };
     for (int k = 0; k < 4; k++)
         elm_gl.Uniform1i(elm_gl.GetUniformLocation(id, names[k]), k);
-    c->vu_cam[directional] = elm_gl.GetUniformLocation(id, "u_cam");
-    c->vu_model[directional] = elm_gl.GetUniformLocation(id, "u_model");
-    c->vu_ambient[directional] = elm_gl.GetUniformLocation(id, "u_ambient");
-    c->view_prog[directional] = id;
+    elm_gl.Uniform1i(elm_gl.GetUniformLocation(id, "u_env"), 6);     /* env_upload's unit (ENV only) */
+#define VLOC(field, name) c->field[v] = elm_gl.GetUniformLocation(id, name)
+    VLOC(vu_cam, "u_cam"); VLOC(vu_model, "u_model"); VLOC(vu_ambient, "u_ambient");
+    VLOC(vu_env_xf, "u_env_xf"); VLOC(vu_env_nxf, "u_env_nxf"); VLOC(vu_env_rot, "u_env_rot");
+    VLOC(vu_env_eye, "u_env_eye"); VLOC(vu_env_maxlod, "u_env_maxlod"); VLOC(vu_spot_dir, "u_spot_dir");
+    VLOC(vu_spot_scale, "u_spot_scale"); VLOC(vu_spot_offset, "u_spot_offset"); VLOC(vu_spot, "u_spot");
+    VLOC(vu_range, "u_range");
+#undef VLOC
+    c->view_prog[v] = id;
+    if (v >> 1)
+        elm_logf(&c->log, 3, "bake: view pass with the environment's reflection compiled");
     return id;
+}
+
+/* Attachment 3 (reflection) of the view pass's framebuffer, for bakes with
+ * an environment, when first needed. */
+static elm_status ensure_refl_target(elm_context *c)
+{
+    if (c->view_tex[3])
+        return ELM_OK;
+    elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->view_fbo);
+    c->view_tex[3] = float_target(c->fbo_size);
+    elm_gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT3, GL_TEXTURE_2D, c->view_tex[3], 0);
+    GLenum st = elm_gl.CheckFramebufferStatus(GL_FRAMEBUFFER);
+    elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
+    if (st != GL_FRAMEBUFFER_COMPLETE || elm_gl.GetError() != GL_NO_ERROR) {
+        elm_logf(&c->log, 0, "cannot add the reflection target to the framebuffer");
+        return ELM_ERR_GL;
+    }
+    return ELM_OK;
+}
+
+/* The environment as a cube map on unit 6: RGB32F, its box-prefiltered
+ * levels as they are (elm_environment), trilinear, edges clamped per face. */
+static GLuint env_upload(const elm_environment *env)
+{
+    GLuint t = 0;
+    elm_gl.GenTextures(1, &t);
+    elm_gl.ActiveTexture(GL_TEXTURE6);
+    elm_gl.BindTexture(GL_TEXTURE_CUBE_MAP, t);
+    elm_gl.PixelStorei(GL_UNPACK_ALIGNMENT, 4);
+    for (uint32_t l = 0; l < env->levels; l++) {
+        uint32_t s = env->size >> l ? env->size >> l : 1;
+        for (int f = 0; f < 6; f++)
+            elm_gl.TexImage2D((GLenum)(GL_TEXTURE_CUBE_MAP_POSITIVE_X + f), (GLint)l, GL_RGB32F, (GLsizei)s, (GLsizei)s,
+                              0, GL_RGB, GL_FLOAT, env->level[l] + (size_t)f * s * s * 3);
+    }
+    elm_gl.TexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    elm_gl.TexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+    elm_gl.TexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_WRAP_R, GL_CLAMP_TO_EDGE);
+    elm_gl.TexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+    elm_gl.TexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    elm_gl.TexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_BASE_LEVEL, 0);
+    elm_gl.TexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MAX_LEVEL, (GLint)env->levels - 1);
+    elm_gl.Disable(GL_TEXTURE_CUBE_MAP_SEAMLESS);
+    elm_gl.ActiveTexture(GL_TEXTURE0);
+    return t;
 }
 
 void elm_context_share_views(elm_context *c, int on)
@@ -514,9 +621,10 @@ static elm_status ensure_fbo(elm_context *c, int size)
         memset(c->gbuf_tex, 0, sizeof c->gbuf_tex);
         if (c->view_fbo) {
             elm_gl.DeleteFramebuffers(1, &c->view_fbo);
-            elm_gl.DeleteTextures(3, c->view_tex);
+            elm_gl.DeleteTextures(c->view_tex[3] ? 4 : 3, c->view_tex);
         }
         c->view_fbo = 0;
+        memset(c->view_tex, 0, sizeof c->view_tex);
         c->fbo = 0;
     }
     elm_gl.GenFramebuffers(1, &c->fbo);
@@ -561,6 +669,10 @@ typedef struct pass {
     float cookie_xf[16];    /* eye space of this face to the light's frame */
     float cookie_k[2];
     float cam[3];           /* camera-aware: the camera in this face's eye space */
+    /* with an environment: this face's eye space to the reflection's (the
+     * camera's eye space, or world with environment_world), its normal
+     * matrix, the reflection's space to world axes, the camera there */
+    float env_xf[16], env_nxf[9], env_rot[9], env_eye[3], env_maxlod;
 } pass;
 
 /* A camera-aware draw's material uniforms and textures (units 1..3); returns
@@ -722,9 +834,13 @@ static GLuint cookie_upload(const elm_scene *s, const elm_light *l)
     elm_gl.PixelStorei(GL_UNPACK_ALIGNMENT, 4);
     for (int k = 0; k < (l->cookie == ELM_COOKIE_CUBE ? 6 : 1); k++) {
         const elm_image *im = &s->images[l->cookie_images[k]];     /* rows top first: t = 0 */
-        elm_gl.TexImage2D(target == GL_TEXTURE_2D ? GL_TEXTURE_2D : (GLenum)(GL_TEXTURE_CUBE_MAP_POSITIVE_X + k), 0,
-                          GL_SRGB8_ALPHA8, (GLsizei)im->width, (GLsizei)im->height, 0, GL_RGBA, GL_UNSIGNED_BYTE,
-                          im->pixels);
+        GLenum face = target == GL_TEXTURE_2D ? GL_TEXTURE_2D : (GLenum)(GL_TEXTURE_CUBE_MAP_POSITIVE_X + k);
+        if (im->hdr)        /* an EXR texture: linear floats as they are */
+            elm_gl.TexImage2D(face, 0, GL_RGBA32F, (GLsizei)im->width, (GLsizei)im->height, 0, GL_RGBA, GL_FLOAT,
+                              im->hdr);
+        else
+            elm_gl.TexImage2D(face, 0, GL_SRGB8_ALPHA8, (GLsizei)im->width, (GLsizei)im->height, 0, GL_RGBA,
+                              GL_UNSIGNED_BYTE, im->pixels);
     }
     GLint ws = l->type == ELM_LIGHT_SPOT || l->cookie == ELM_COOKIE_CUBE ? GL_CLAMP_TO_EDGE : GL_REPEAT;
     GLint wt = l->type == ELM_LIGHT_DIRECTIONAL ? GL_REPEAT : GL_CLAMP_TO_EDGE;
@@ -762,9 +878,9 @@ static void reversed_proj(const elm_bake_params *p, double out[16])
 
 /* One tile of a camera-aware bake: the light-space G-buffer rendered (and
  * kept when keep) or taken from the view cache (hit), then the view pass
- * for the camera into the map's RGBA, diffuse and specular. tix: the
- * tile's index within its face. */
-static elm_status view_tile(elm_context *c, const pass *ps, elm_map *map, float *const planes[3], int hit, int keep,
+ * for the camera into the map's RGBA, diffuse, specular (and reflection).
+ * tix: the tile's index within its face. */
+static elm_status view_tile(elm_context *c, const pass *ps, elm_map *map, float *const planes[4], int hit, int keep,
                             int face, int tix, int ntiles, int x0, int y0, int w, int h, volatile int *cancel,
                             elm_bake_stats *st)
 {
@@ -834,15 +950,36 @@ static elm_status view_tile(elm_context *c, const pass *ps, elm_map *map, float 
         return ELM_OK;
     }
     /* the view pass */
-    int dir = ps->light->type == ELM_LIGHT_DIRECTIONAL;
+    const elm_light *l = ps->light;
+    const int env = planes[3] != NULL;
+    const int v = (l->type == ELM_LIGHT_DIRECTIONAL) + 2 * env;
     elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->view_fbo);
+    {
+        const GLenum bufs[4] = { GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2,
+                                 GL_COLOR_ATTACHMENT3 };
+        elm_gl.DrawBuffers(env ? 4 : 3, bufs);
+    }
     elm_gl.Viewport(0, 0, w, h);
     elm_gl.Disable(GL_DEPTH_TEST);
     elm_gl.Disable(GL_CULL_FACE);
-    elm_gl.UseProgram(c->view_prog[dir]);
-    elm_gl.Uniform3fv(c->vu_cam[dir], 1, ps->cam);
-    elm_gl.Uniform1i(c->vu_model[dir], ps->params->camera.model == ELM_MODEL_PAPER ? 2 : 1);
-    elm_gl.Uniform3fv(c->vu_ambient[dir], 1, ps->params->ambient);
+    elm_gl.UseProgram(c->view_prog[v]);
+    elm_gl.Uniform3fv(c->vu_cam[v], 1, ps->cam);
+    elm_gl.Uniform1i(c->vu_model[v], ps->params->camera.model == ELM_MODEL_PAPER ? 2 : 1);
+    elm_gl.Uniform3fv(c->vu_ambient[v], 1, ps->params->ambient);
+    if (env) {
+        elm_gl.UniformMatrix4fv(c->vu_env_xf[v], 1, GL_FALSE, ps->env_xf);
+        elm_gl.UniformMatrix3fv(c->vu_env_nxf[v], 1, GL_FALSE, ps->env_nxf);
+        elm_gl.UniformMatrix3fv(c->vu_env_rot[v], 1, GL_FALSE, ps->env_rot);
+        elm_gl.Uniform3fv(c->vu_env_eye[v], 1, ps->env_eye);
+        elm_gl.Uniform1f(c->vu_env_maxlod[v], ps->env_maxlod);
+        double co = cos(l->outer_cone), ci = cos(l->inner_cone);
+        double sc = 1.0 / fmax(0.001, ci - co);     /* as draw_scene */
+        elm_gl.Uniform3fv(c->vu_spot_dir[v], 1, ps->spot_dir);
+        elm_gl.Uniform1f(c->vu_spot_scale[v], (float)sc);
+        elm_gl.Uniform1f(c->vu_spot_offset[v], (float)(-co * sc));
+        elm_gl.Uniform1i(c->vu_spot[v], l->type == ELM_LIGHT_SPOT);
+        elm_gl.Uniform1f(c->vu_range[v], l->range);
+    }
     for (int k = 0; k < 4; k++) {
         elm_gl.ActiveTexture(GL_TEXTURE0 + (GLenum)k);
         elm_gl.BindTexture(GL_TEXTURE_2D, c->gbuf_tex[k]);
@@ -865,6 +1002,10 @@ static elm_status view_tile(elm_context *c, const pass *ps, elm_map *map, float 
     elm_gl.ReadPixels(0, 0, w, h, GL_RGB, GL_FLOAT, planes[1] + off * 3);
     elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT2);
     elm_gl.ReadPixels(0, 0, w, h, GL_RGB, GL_FLOAT, planes[2] + off * 3);
+    if (env) {
+        elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT3);
+        elm_gl.ReadPixels(0, 0, w, h, GL_RGB, GL_FLOAT, planes[3] + off * 3);
+    }
     elm_gl.PixelStorei(GL_PACK_ROW_LENGTH, 0);
     elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
     elm_gl.Enable(GL_DEPTH_TEST);
@@ -897,7 +1038,7 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     double t_setup = now();
     uint32_t res = params->resolution;
     int faces = params->layout == ELM_LAYOUT_CUBE ? 6 : 1;
-    GLuint cookie_tex = 0;
+    GLuint cookie_tex = 0, env_tex = 0;
     elm_map *map = calloc(1, sizeof *map);
     if (!map)
         return ELM_ERR_OUT_OF_MEMORY;
@@ -914,7 +1055,14 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
         map->diffuse = elm_big_calloc(texels * 3, sizeof(float));
         map->specular = elm_big_calloc(texels * 3, sizeof(float));
     }
-    float *const planes[3] = { map->incident, map->diffuse, map->specular };   /* 3 floats a texel */
+    /* the environment's reflection: view-dependent, so the view pass's */
+    const elm_environment *env = view ? params->environment : NULL;
+    if (env) {
+        map->reflection = elm_big_calloc(texels * 3, sizeof(float));
+        snprintf(map->environment_name, sizeof map->environment_name, "%s", env->name);
+        map->environment_digest = env->digest;
+    }
+    float *const planes[4] = { map->incident, map->diffuse, map->specular, map->reflection };   /* 3 floats a texel */
     /* Camera-aware: the view-independent part (the G-buffer, the shadow
      * channel in it, the incident layer) from the last bake of the same
      * light when shared (hit), or rendered and kept for the next camera. */
@@ -924,6 +1072,9 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     if (view) {
         key = *params;
         memset(&key.camera, 0, sizeof key.camera);
+        /* nor on the environment: the view pass adds its reflection */
+        key.environment = NULL;
+        key.environment_world = 0;
         hit = c->share_views && vc->valid && vc->scene == scene && vc->texels == texels &&
               memcmp(&vc->light, light, sizeof *light) == 0 && memcmp(&vc->params, &key, sizeof key) == 0;
         if (!hit && c->share_views) {
@@ -942,7 +1093,8 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
             }
         }
     }
-    if (!map->pixels || (!params->no_incident && !map->incident) || (view && (!map->diffuse || !map->specular))) {
+    if (!map->pixels || (!params->no_incident && !map->incident) || (view && (!map->diffuse || !map->specular)) ||
+        (env && !map->reflection)) {
         elm_logf(&c->log, 0, "out of memory for a %ux%u map", map->width, map->height);
         elm_map_destroy(map);
         return ELM_ERR_OUT_OF_MEMORY;
@@ -952,7 +1104,9 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     if (rc == ELM_OK && view) {
         elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
         rc = ensure_view_targets(c);
-        if (rc == ELM_OK && !view_program(c, light->type == ELM_LIGHT_DIRECTIONAL))
+        if (rc == ELM_OK && env)
+            rc = ensure_refl_target(c);
+        if (rc == ELM_OK && !view_program(c, (light->type == ELM_LIGHT_DIRECTIONAL) + 2 * (env != NULL)))
             rc = ELM_ERR_GL;
         if (rc == ELM_OK)
             rc = elm_gpu_scene_upload_extras(&c->gpu, scene, &c->log);
@@ -960,6 +1114,8 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
     if (rc != ELM_OK)
         goto fail;
     cookie_tex = cookie_upload(scene, light);
+    if (env)
+        env_tex = env_upload(env);
     st.setup = now() - t_setup;
 
     elm_gl.BindFramebuffer(GL_FRAMEBUFFER, c->fbo);
@@ -1012,6 +1168,29 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
         double cam_e[3];
         elm_mat4_transform_point(ps.view, params->camera.position, cam_e);
         elm_to_float(cam_e, ps.cam, 3);
+        if (env) {
+            /* the reflection's space: the camera's eye space (the paper's
+             * Viewing = Cview; this face's eye space to it by Cview Lview^-1,
+             * the camera at its origin, Cview^-1 back to the environment's
+             * world axes), or world for the comparison test */
+            double linv[16], xf[16], rot[16];
+            elm_mat4_invert(ps.view, linv);
+            if (params->environment_world) {
+                memcpy(xf, linv, sizeof xf);
+                elm_mat4_identity(rot);
+                elm_to_float(params->camera.position, ps.env_eye, 3);
+            } else {
+                elm_mat4_mul(params->camera.view, linv, xf);
+                elm_mat4_invert(params->camera.view, rot);
+                ps.env_eye[0] = ps.env_eye[1] = ps.env_eye[2] = 0.0f;
+            }
+            elm_to_float(xf, ps.env_xf, 16);
+            elm_normal_matrix(xf, ps.env_nxf);
+            for (int col = 0; col < 3; col++)
+                for (int row = 0; row < 3; row++)
+                    ps.env_rot[3 * col + row] = (float)rot[4 * col + row];
+            ps.env_maxlod = (float)(env->levels - 1);
+        }
         for (int ty = 0; ty < ntiles; ty++)
             for (int tx = 0; tx < ntiles; tx++) {
                 /* Tile in texels (GL bottom-up y), and its NDC window. */
@@ -1129,7 +1308,7 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
             memcpy(a, b, row_bytes);
             memcpy(b, tmp, row_bytes);
         }
-        for (int p = 0; p < 3; p++)
+        for (int p = 0; p < 4; p++)
             for (uint32_t y = 0; planes[p] && y < res / 2; y++) {
                 float *a = planes[p] + (size_t)y * res * 3;
                 float *b = planes[p] + (size_t)(res - 1 - y) * res * 3;
@@ -1199,6 +1378,8 @@ fail:
     elm_map_destroy(map);
     if (cookie_tex)
         elm_gl.DeleteTextures(1, &cookie_tex);
+    if (env_tex)
+        elm_gl.DeleteTextures(1, &env_tex);
     return rc;
 }
 
@@ -1210,5 +1391,6 @@ void elm_map_destroy(elm_map *map)
     elm_big_free(map->incident);
     elm_big_free(map->diffuse);
     elm_big_free(map->specular);
+    elm_big_free(map->reflection);
     free(map);
 }
