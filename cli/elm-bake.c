@@ -853,7 +853,9 @@ int main(int argc, char **argv)
         if (user_memory) {
             unsigned faces = j->params.layout == ELM_LAYOUT_CUBE ? 6u : 1u;
             uint64_t scene_need = elm_memory_scene(scene, 0);
-            unsigned view = j->view ? ELM_MEM_VIEW : 0u;
+            if (env && j->view)     /* the environment's cube: elm's levels and OpenGL's */
+                scene_need += elm_memory_environment(env->size);
+            unsigned view = j->view ? ELM_MEM_VIEW | (env ? ELM_MEM_REFLECTION : 0u) : 0u;
             uint64_t need = scene_need + elm_memory_bake_map((uint32_t)r, faces,
                                                              view | (j->params.no_incident ? 0u : ELM_MEM_INCIDENT));
             uint64_t least = scene_need + elm_memory_bake_map((uint32_t)r, faces, view);

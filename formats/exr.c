@@ -1627,9 +1627,11 @@ elm_status elm_exr_image_decode(const void *data, size_t size, const elm_limits 
     uint32_t w = (uint32_t)w64, h = (uint32_t)h64;
     uint64_t cost = elm_texture_float_cost(w, h);
     if (cost > limits->max_texture_bytes || cost > limits->max_memory_bytes) {
-        snprintf(err, err_size, "image is %ux%u: as float RGBA with its OpenGL copy it costs %llu bytes, over the "
-                 "texture budget of %llu bytes (--limit texture-bytes)", w, h, (unsigned long long)cost,
-                 (unsigned long long)limits->max_texture_bytes);
+        int tex = cost > limits->max_texture_bytes;
+        snprintf(err, err_size, "image is %ux%u: as float RGBA with its OpenGL copy it needs %llu bytes, over the "
+                 "%s of %llu bytes (--limit %s)", w, h, (unsigned long long)cost,
+                 tex ? "texture budget" : "memory budget", (unsigned long long)(tex ? limits->max_texture_bytes :
+                 limits->max_memory_bytes), tex ? "texture-bytes" : "memory-bytes");
         st = ELM_ERR_LIMIT;
         goto out;
     }

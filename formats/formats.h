@@ -68,7 +68,10 @@ void elm_limits_resolve(elm_limits *limits);
  *           and specular) and 112 more per tile texel (the light-space
  *           G-buffer's four and the view pass's three RGBA32F targets);
  *           with the view-independent part kept for the next camera
- *           (ELM_MEM_SHARED) 76 more a texel. Maps are baked one at a time.
+ *           (ELM_MEM_SHARED) 76 more a texel. With an environment
+ *           (ELM_MEM_REFLECTION) 12 more a texel and 16 a tile texel, and
+ *           its cube ELM_MEM_ENV_TEXEL per cube texel (elm's RGB32F levels
+ *           and OpenGL's copy). Maps are baked one at a time.
  *   apply   32 per map texel, all maps held together (measured 28); 64 per
  *           pixel of the largest image (measured 27 to 100), and 1 per
  *           pixel for each mask written
@@ -85,6 +88,7 @@ void elm_limits_resolve(elm_limits *limits);
 #define ELM_MEM_VIEW_FACE 24
 #define ELM_MEM_VIEW_TARGETS 112
 #define ELM_MEM_SHARED_FACE 76
+#define ELM_MEM_ENV_TEXEL 32
 #define ELM_MEM_APPLY_TEXEL 32
 #define ELM_MEM_APPLY_PIXEL 64
 #define ELM_MEM_BASE_MIB 256
@@ -97,7 +101,10 @@ uint64_t elm_memory_scene(const elm_scene *scene, int for_apply);
 #define ELM_MEM_INCIDENT 1u     /* the incident layer */
 #define ELM_MEM_VIEW 2u         /* camera-aware: diffuse, specular, G-buffer */
 #define ELM_MEM_SHARED 4u       /* camera-aware, the view cache kept */
+#define ELM_MEM_REFLECTION 8u   /* camera-aware with an environment */
 uint64_t elm_memory_bake_map(uint32_t res, unsigned faces, unsigned layers);
+/* An environment's cube of size^2 a face, with its levels and OpenGL's copy. */
+uint64_t elm_memory_environment(uint32_t size);
 /* One map as elm-apply reads and samples it (map->width * map->height texels). */
 uint64_t elm_memory_apply_map(uint32_t width, uint32_t height);
 /* One image of elm-apply with its render targets and masks. */

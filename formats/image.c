@@ -486,9 +486,11 @@ elm_status elm_image_decode_float(const void *data, size_t size, const elm_limit
     uint32_t w = be32(b + 16), h = be32(b + 20);
     uint64_t cost = elm_texture_float_cost(w, h);
     if (cost > l.max_texture_bytes || cost > l.max_memory_bytes) {
-        snprintf(err, err_size, "image is %ux%u: as float RGBA with its OpenGL copy it costs %llu bytes, over the "
-                 "texture budget of %llu bytes (--limit texture-bytes)", w, h, (unsigned long long)cost,
-                 (unsigned long long)l.max_texture_bytes);
+        int tex = cost > l.max_texture_bytes;
+        snprintf(err, err_size, "image is %ux%u: as float RGBA with its OpenGL copy it needs %llu bytes, over the "
+                 "%s of %llu bytes (--limit %s)", w, h, (unsigned long long)cost,
+                 tex ? "texture budget" : "memory budget", (unsigned long long)(tex ? l.max_texture_bytes :
+                 l.max_memory_bytes), tex ? "texture-bytes" : "memory-bytes");
         return ELM_ERR_LIMIT;
     }
     size_t clean_size = 0;

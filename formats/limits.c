@@ -82,9 +82,18 @@ uint64_t elm_memory_bake_map(uint32_t res, unsigned faces, unsigned layers)
         per_face += ELM_MEM_VIEW_FACE;
         targets += ELM_MEM_VIEW_TARGETS;
     }
+    if (layers & ELM_MEM_REFLECTION) {
+        per_face += 12;
+        targets += 16;
+    }
     if (layers & ELM_MEM_SHARED)
         per_face += ELM_MEM_SHARED_FACE;
     return sat_add(sat_mul(texels, per_face * faces), sat_mul(tile * tile, targets));
+}
+
+uint64_t elm_memory_environment(uint32_t size)
+{
+    return sat_mul((uint64_t)size * size * 6u, ELM_MEM_ENV_TEXEL);
 }
 
 uint64_t elm_memory_apply_map(uint32_t width, uint32_t height)

@@ -87,6 +87,20 @@ budget "bake, 500k triangles, 2048^2 exr-float" "$T/b5" "$BAKE" -q --size 2048 -
 budget "bake, camera-aware, 2048^2" "$T/b6" "$BAKE" -q --size 2048 --eye 0,3,4 --target 0,0,0 -o "$T/b6/" "$G/g100.gltf"
 budget "bake, camera-aware point light, 512^2 cube" "$T/b7" "$BAKE" -q --size 512 --eye 0,3,4 --target 0,0,0 -o "$T/b7/" \
     "$G/p1.gltf"
+# with an environment (a 4096x2048 equirectangular PNG: a 1024 cube): its
+# cube and levels, the reflection layer and its target
+python3 - "$G/env.png" <<'PY'
+import struct, sys, zlib
+w, h = 4096, 2048
+def chunk(t, d):
+    return struct.pack(">I", len(d)) + t + d + struct.pack(">I", zlib.crc32(t + d) & 0xFFFFFFFF)
+row = bytes([0]) + bytes((x * 255 // w) for x in range(w) for _ in range(3))
+png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)) + \
+    chunk(b"IDAT", zlib.compress(row * h, 1)) + chunk(b"IEND", b"")
+open(sys.argv[1], "wb").write(png)
+PY
+budget "bake, camera-aware, 4096x2048 environment, 1024^2" "$T/b8" "$BAKE" -q --size 1024 --eye 0,3,4 --target 0,0,0 \
+    --environment "$G/env.png" -o "$T/b8/" "$G/g100.gltf"
 
 # the maps the applies read
 for s in g100:1024 g500:1024 t2048:512 p1:512; do
