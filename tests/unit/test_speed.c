@@ -15,6 +15,7 @@
 #include "../../core/internal.h"
 #include "../../formats/exrzip.h"
 #include "../../formats/formats.h"
+#include "../../formats/meta.h"
 #include "check.h"
 
 static char dir[] = "/tmp/elm-speed-XXXXXX";
@@ -213,6 +214,29 @@ static void test_uniform_chunks(void)
  * OpenEXR's pipeline: every writer/reader pairing gives the same floats,
  * bit for bit, with special values and a layer; float maps read back as
  * written; damaged files are refused alike. */
+/* The EXR reader below elm_map_read's finiteness rule: the codec
+ * pairings must carry NaN, infinities and their payloads exactly. */
+static elm_status read_codec(const char *path, elm_map **out, char *err, size_t err_size)
+{
+    *out = NULL;
+    int fd = open(path, O_RDONLY);
+    struct stat sb;
+    if (fd < 0 || fstat(fd, &sb) != 0) {
+        snprintf(err, err_size, "%s: cannot open", path);
+        if (fd >= 0)
+            close(fd);
+        return ELM_ERR_IO;
+    }
+    elm_limits lim;
+    memset(&lim, 0, sizeof lim);
+    elm_limits_resolve(&lim);
+    elm_meta_info info;
+    memset(&info, 0, sizeof info);
+    elm_status st = elm_exr_read(fd, (uint64_t)sb.st_size, path, &lim, out, &info, err, err_size);
+    close(fd);
+    return st;
+}
+
 static void test_own_codec(void)
 {
     elm_map *m = make_map(257, 257);
@@ -244,7 +268,7 @@ static void test_own_codec(void)
                     elm_exr_zip_own_set(rown);
                     elm_map_set_read_threads(rown ? 2 : 1);
                     elm_map *back = NULL;
-                    elm_status st = elm_map_read(path, NULL, &back, NULL, err, sizeof err);
+                    elm_status st = read_codec(path, &back, err, sizeof err);
                     CHECK_MSG(st == ELM_OK && back && back->incident, "format %d compression %d writer %s reader %s: %s",
                               f, comps[c], wown ? "own" : "openexr", rown ? "own" : "openexr", err);
                     if (st != ELM_OK || !back || !back->incident) {
@@ -273,6 +297,12 @@ static void test_own_codec(void)
                          .digest = "0123456789abcdef", .software = "test" };
     int fd = open(path, O_RDWR | O_CREAT | O_TRUNC, 0644);
     CHECK(elm_map_write_fd(fd, m, &d, err, sizeof err) == ELM_OK);
+    {   /* elm_map_read itself refuses these values, naming the first */
+        elm_map *x = NULL;
+        char e[512] = "";
+        CHECK(elm_map_read(path, NULL, &x, NULL, e, sizeof e) == ELM_ERR_PARSE && !x &&
+              strstr(e, "the map holds non-finite values (layer RGB, texel 100,0)"));
+    }
     struct stat sb;
     fstat(fd, &sb);
     size_t size = (size_t)sb.st_size;
