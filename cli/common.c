@@ -1100,6 +1100,17 @@ int cli_parse_exposure(const char *arg, double *out_ev)
     return 1;
 }
 
+int cli_parse_env_scale(const char *arg, double *out_scale)
+{
+    double v;
+    if (!cli_parse_double(arg, &v) || v < 0) {
+        cli_error("--environment-scale: need a finite number >= 0, not '%s'", arg);
+        return 0;
+    }
+    *out_scale = v;
+    return 1;
+}
+
 int cli_parse_bits(const char *arg, int *out_bits)
 {
     unsigned long u;

@@ -127,11 +127,12 @@ int cli_parse_limit(const char *arg, elm_limits *l);
 int cli_parse_pipeline(const char *arg, int *out_paper);
 /* The options the commands share, each 1, or 0 after a usage message:
  * --scene N (0..2^30), -j N (1..max), --exposure EV (-100..100 stops),
- * --bits 8|16. */
+ * --bits 8|16, --environment-scale S (finite, >= 0). */
 int cli_parse_scene(const char *arg, int *out_scene);
 int cli_parse_threads(const char *arg, unsigned max, int *out_threads);
 int cli_parse_exposure(const char *arg, double *out_ev);
 int cli_parse_bits(const char *arg, int *out_bits);
+int cli_parse_env_scale(const char *arg, double *out_scale);
 /* The OpenGL back end: --gl's argument, else (arg NULL) $ELM_GL, else
  * auto. Prints the error (naming --gl or ELM_GL) and returns 0 for a
  * name that is not osmesa, egl or auto. */

@@ -144,16 +144,11 @@ int main(int argc, char **argv)
         case O_MASKS: masks_dir = optarg; break;
         case O_LAYERS: layers = 1; break;
         case O_ENVIRONMENT: env_path = optarg; break;
-        case O_ENVIRONMENT_SCALE: {
-            char *end = NULL;
-            env_scale = strtod(optarg, &end);
-            if (!end || *end || end == optarg || !isfinite(env_scale) || env_scale < 0) {
-                cli_error("--environment-scale: need a finite number >= 0, not '%s'", optarg);
+        case O_ENVIRONMENT_SCALE:
+            if (!cli_parse_env_scale(optarg, &env_scale))
                 return EXIT_USAGE;
-            }
             have_env_scale = 1;
             break;
-        }
         case O_BRDF:
             if (strcmp(optarg, "lambert") == 0)
                 brdf = ELM_REF_BRDF_LAMBERT;
