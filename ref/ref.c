@@ -300,6 +300,37 @@ int elm_ref_light_at(const elm_light *l, const double p[3], double rgb[3], doubl
     return 1;
 }
 
+/* The cube face a direction selects, as GL does (the largest |coordinate|,
+ * ties to x then y), and its (u, v) in 0..1 from GL's table of (sc, tc):
+ * +X (-z, -y), -X (z, -y), +Y (x, z), -Y (x, -z), +Z (x, -y), -Z (-x, -y).
+ * -1 for the zero direction. Light textures and environments share it. */
+static int cube_face_uv(const double d[3], double *u, double *v)
+{
+    double ax = fabs(d[0]), ay = fabs(d[1]), az = fabs(d[2]), ma, sc, tc;
+    int f;
+    if (ax >= ay && ax >= az) {
+        f = d[0] >= 0 ? 0 : 1;
+        ma = ax;
+        sc = d[0] >= 0 ? -d[2] : d[2];
+        tc = -d[1];
+    } else if (ay >= az) {
+        f = d[1] >= 0 ? 2 : 3;
+        ma = ay;
+        sc = d[0];
+        tc = d[1] >= 0 ? d[2] : -d[2];
+    } else {
+        f = d[2] >= 0 ? 4 : 5;
+        ma = az;
+        sc = d[2] >= 0 ? d[0] : -d[0];
+        tc = -d[1];
+    }
+    if (!(ma > 0))
+        return -1;
+    *u = 0.5 * (sc / ma + 1.0);
+    *v = 0.5 * (tc / ma + 1.0);
+    return f;
+}
+
 /* The projected texture, from its definition in elm.h (elm_cookie_type);
  * the GLSL of bake.c is the other implementation. */
 void elm_ref_cookie(const elm_scene *s, const elm_light *l, const double p[3], double out_rgb[3])
@@ -327,32 +358,10 @@ void elm_ref_cookie(const elm_scene *s, const elm_light *l, const double p[3], d
         u = 0.5 + 0.5 * c[0] * k / -c[2];
         v = 0.5 - 0.5 * c[1] * k / -c[2];
     } else if (l->cookie == ELM_COOKIE_CUBE) {
-        /* GL's selection (the largest |coordinate|, ties to x then y) and
-         * its (sc, tc) table: +X (-z, -y), -X (z, -y), +Y (x, z), -Y (x, -z),
-         * +Z (x, -y), -Z (-x, -y) */
-        double ax = fabs(c[0]), ay = fabs(c[1]), az = fabs(c[2]), ma, sc, tc;
-        int f;
-        if (ax >= ay && ax >= az) {
-            f = c[0] >= 0 ? 0 : 1;
-            ma = ax;
-            sc = c[0] >= 0 ? -c[2] : c[2];
-            tc = -c[1];
-        } else if (ay >= az) {
-            f = c[1] >= 0 ? 2 : 3;
-            ma = ay;
-            sc = c[0];
-            tc = c[1] >= 0 ? c[2] : -c[2];
-        } else {
-            f = c[2] >= 0 ? 4 : 5;
-            ma = az;
-            sc = c[2] >= 0 ? c[0] : -c[0];
-            tc = -c[1];
-        }
-        if (!(ma > 0))
+        int f = cube_face_uv(c, &u, &v);
+        if (f < 0)
             return;
         image = l->cookie_images[f];
-        u = 0.5 * (sc / ma + 1.0);
-        v = 0.5 * (tc / ma + 1.0);
     } else {
         double r = sqrt(elm_dot3(c, c));
         if (!(r > 0))
@@ -391,30 +400,10 @@ static void env_bilinear(const elm_environment *env, uint32_t level, int f, doub
 void elm_ref_environment(const elm_environment *env, const double d[3], double lod, double out_rgb[3])
 {
     out_rgb[0] = out_rgb[1] = out_rgb[2] = 0.0;
-    /* the face: the largest |coordinate| (ties to x, then y), GL's table
-     * of (sc, tc): +X (-z, -y), -X (z, -y), +Y (x, z), -Y (x, -z),
-     * +Z (x, -y), -Z (-x, -y) */
-    double ax = fabs(d[0]), ay = fabs(d[1]), az = fabs(d[2]), ma, sc, tc;
-    int f;
-    if (ax >= ay && ax >= az) {
-        f = d[0] >= 0 ? 0 : 1;
-        ma = ax;
-        sc = d[0] >= 0 ? -d[2] : d[2];
-        tc = -d[1];
-    } else if (ay >= az) {
-        f = d[1] >= 0 ? 2 : 3;
-        ma = ay;
-        sc = d[0];
-        tc = d[1] >= 0 ? d[2] : -d[2];
-    } else {
-        f = d[2] >= 0 ? 4 : 5;
-        ma = az;
-        sc = d[2] >= 0 ? d[0] : -d[0];
-        tc = -d[1];
-    }
-    if (!(ma > 0))
+    double u, v;
+    int f = cube_face_uv(d, &u, &v);
+    if (f < 0)
         return;
-    double u = 0.5 * (sc / ma + 1.0), v = 0.5 * (tc / ma + 1.0);
     double top = (double)(env->levels - 1);
     lod = lod > 0 ? (lod < top ? lod : top) : 0.0;
     uint32_t l0 = (uint32_t)floor(lod);
