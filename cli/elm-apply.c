@@ -683,18 +683,14 @@ int main(int argc, char **argv)
         rc = cli_scene_load(&gd2, &s2);
         if (rc != EXIT_OK)
             goto done;
-        st = lights_file ? elm_lights_file_apply(lights_file, &limits, s2, &defs2, err, sizeof err) : ELM_OK;
-        if (st == ELM_OK)
-            st = elm_scene_validate(s2, err, sizeof err);
-        if (st == ELM_OK && strcmp(s2->digest, scene->digest) != 0) {
-            snprintf(err, sizeof err, "the file changed while it was read");
-            st = ELM_ERR_INVALID_SCENE;
+        rc = cli_scene_finish(s2, scene_path, lights_file, &limits, &defs2);
+        if (rc == EXIT_OK && strcmp(s2->digest, scene->digest) != 0) {
+            cli_error("%s: the file changed while it was read", scene_path);
+            rc = cli_exit_for(ELM_ERR_INVALID_SCENE);
         }
-        if (st != ELM_OK) {
-            cli_error("%s: %s", scene_path, err[0] ? err : elm_status_string(st));
+        if (rc != EXIT_OK) {
             free(defs2);
             elm_scene_destroy(s2);
-            rc = cli_exit_for(st);
             goto done;
         }
         free(defs);
