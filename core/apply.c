@@ -162,7 +162,7 @@ elm_status elm_final_pass_create(elm_context *ctx, const elm_scene *scene, const
         return ELM_ERR_GL;
     }
     p->scene = scene;
-    elm_status st = elm_gpu_scene_upload(&p->gpu, scene, ELM_GPU_BASE_COLOR | ELM_GPU_EMISSIVE, &p->log);
+    elm_status st = elm_gpu_scene_upload(&p->gpu, scene, ELM_GPU_BASE_COLOR | ELM_GPU_EMISSIVE | ELM_GPU_LEVEL0, &p->log);
     if (st != ELM_OK) {
         elm_final_pass_destroy(p);
         return st;

@@ -59,6 +59,7 @@
     X(void, GetShaderInfoLog, (GLuint, GLsizei, GLsizei *, GLchar *))                \
     X(void, GetShaderiv, (GLuint, GLenum, GLint *))                                  \
     X(const GLubyte *, GetString, (GLenum))                                          \
+    X(void, GetTexImage, (GLenum, GLint, GLenum, GLenum, void *))                    \
     X(GLint, GetUniformLocation, (GLuint, const GLchar *))                           \
     X(void, LinkProgram, (GLuint))                                                   \
     X(void, PixelStorei, (GLenum, GLint))                                            \

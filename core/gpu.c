@@ -1,4 +1,6 @@
 /* gpu.c - the GL side both passes share (see gpu.h). */
+#include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -62,7 +64,117 @@ void elm_gpu_scene_release(elm_gpu_scene *g)
     memset(g, 0, sizeof *g);
 }
 
-static void upload_texture(const elm_scene *s, uint32_t t, GLuint *out, GLint internal_format)
+/* sRGB code -> linear value, and the linear thresholds between codes:
+ * code k+1 begins where the encoded value reaches k + 0.5, so a linear
+ * value v encodes to the number of thresholds at or below it (rounding
+ * to nearest in the encoded domain, as GL's sRGB writes do). */
+static float srgb_lut[256], srgb_edge[255];
+
+static double srgb_decode(double c)
+{
+    return c <= 0.04045 ? c / 12.92 : pow((c + 0.055) / 1.055, 2.4);
+}
+
+static void srgb_tables_once(void)
+{
+    for (int k = 0; k < 255; k++)
+        srgb_edge[k] = (float)srgb_decode((k + 0.5) / 255.0);
+    for (int k = 0; k < 256; k++)
+        srgb_lut[k] = (float)srgb_decode(k / 255.0);
+}
+
+static void srgb_tables(void)
+{
+    static pthread_once_t once = PTHREAD_ONCE_INIT;
+    pthread_once(&once, srgb_tables_once);
+}
+
+static uint8_t srgb_encode8(float v)
+{
+    /* srgb_tables() has run (elm_gpu_mip_down runs it) */
+    int lo = 0, hi = 255;  /* the answer: number of edges <= v */
+    while (lo < hi) {
+        int mid = (lo + hi) / 2;
+        if (srgb_edge[mid] <= v)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    return (uint8_t)lo;
+}
+
+/* One mip level from the one above, as GL's generated mipmaps are made
+ * (a bilinear blit of level n-1 onto level n, texel centres matched, in
+ * linear space for sRGB colour): for even sizes exactly the 2x2 box. On
+ * the CPU, because llvmpipe's glGenerateMipmap first compiles a blit
+ * shader (about 0.08 s of LLVM, the whole upload of a small textured
+ * scene). */
+void elm_gpu_mip_down(const uint8_t *src, int sw, int sh, uint8_t *dst, int dw, int dh, int srgb)
+{
+    if (srgb)
+        srgb_tables();
+    const float ax = (float)sw / (float)dw, ay = (float)sh / (float)dh;
+    for (int y = 0; y < dh; y++) {
+        float sy = ((float)y + 0.5f) * ay - 0.5f;
+        int y0 = (int)floorf(sy);
+        float fy = sy - (float)y0;
+        int y1 = y0 + 1;
+        y0 = y0 < 0 ? 0 : y0 > sh - 1 ? sh - 1 : y0;
+        y1 = y1 < 0 ? 0 : y1 > sh - 1 ? sh - 1 : y1;
+        const uint8_t *r0 = src + (size_t)y0 * (size_t)sw * 4, *r1 = src + (size_t)y1 * (size_t)sw * 4;
+        uint8_t *o = dst + (size_t)y * (size_t)dw * 4;
+        for (int x = 0; x < dw; x++) {
+            float sx = ((float)x + 0.5f) * ax - 0.5f;
+            int x0 = (int)floorf(sx);
+            float fx = sx - (float)x0;
+            int x1 = x0 + 1;
+            x0 = x0 < 0 ? 0 : x0 > sw - 1 ? sw - 1 : x0;
+            x1 = x1 < 0 ? 0 : x1 > sw - 1 ? sw - 1 : x1;
+            const float w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
+            const uint8_t *a = r0 + x0 * 4, *b = r0 + x1 * 4, *c = r1 + x0 * 4, *d = r1 + x1 * 4;
+            for (int k = 0; k < 4; k++) {
+                if (srgb && k < 3) {
+                    float v = w00 * srgb_lut[a[k]] + w10 * srgb_lut[b[k]] + w01 * srgb_lut[c[k]] + w11 * srgb_lut[d[k]];
+                    o[x * 4 + k] = srgb_encode8(v);
+                } else {
+                    float v = w00 * a[k] + w10 * b[k] + w01 * c[k] + w11 * d[k];
+                    o[x * 4 + k] = (uint8_t)(v + 0.5f);
+                }
+            }
+        }
+    }
+}
+
+/* Levels 1.. of an RGBA8 image, uploaded to the bound texture. Returns 0
+ * when memory ran out (the caller falls back to glGenerateMipmap). */
+static int upload_mips(const uint8_t *pixels, int w, int h, int srgb)
+{
+    int dw0 = w > 1 ? w / 2 : 1, dh0 = h > 1 ? h / 2 : 1;
+    uint8_t *a = malloc((size_t)dw0 * (size_t)dh0 * 4), *b = malloc((size_t)dw0 * (size_t)dh0 * 4);
+    if (!a || !b) {
+        free(a);
+        free(b);
+        return 0;
+    }
+    const uint8_t *src = pixels;
+    int level = 0;
+    while (w > 1 || h > 1) {
+        int dw = w > 1 ? w / 2 : 1, dh = h > 1 ? h / 2 : 1;
+        uint8_t *dst = src == a ? b : a;
+        elm_gpu_mip_down(src, w, h, dst, dw, dh, srgb);
+        elm_gl.TexImage2D(GL_TEXTURE_2D, ++level, srgb ? GL_SRGB8_ALPHA8 : GL_RGBA8, dw, dh, 0, GL_RGBA,
+                          GL_UNSIGNED_BYTE, dst);
+        src = dst;
+        w = dw;
+        h = dh;
+    }
+    elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, level);
+    free(a);
+    free(b);
+    return 1;
+}
+
+static void upload_texture(const elm_scene *s, uint32_t t, GLuint *out, GLint internal_format, int level0)
 {
     const elm_texture *tx = &s->textures[t];
     const elm_image *im = &s->images[tx->image];
@@ -74,8 +186,15 @@ static void upload_texture(const elm_scene *s, uint32_t t, GLuint *out, GLint in
     elm_gl.TexImage2D(GL_TEXTURE_2D, 0, internal_format, (GLsizei)im->width, (GLsizei)im->height, 0, GL_RGBA,
                       GL_UNSIGNED_BYTE, im->pixels);
     GLint minf = gl_filter(tx->min_filter, 1);
-    if (minf != GL_NEAREST && minf != GL_LINEAR)
-        elm_gl.GenerateMipmap(GL_TEXTURE_2D);
+    if (minf != GL_NEAREST && minf != GL_LINEAR) {
+        /* A pass that samples level 0 only (textureLod 0: GL then uses the
+         * magnification filter whatever the min filter) needs no chain;
+         * GL_TEXTURE_MAX_LEVEL 0 keeps the texture complete. */
+        if (level0)
+            elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, 0);
+        else if (!upload_mips(im->pixels, (int)im->width, (int)im->height, internal_format == GL_SRGB8_ALPHA8))
+            elm_gl.GenerateMipmap(GL_TEXTURE_2D);
+    }
     elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, minf);
     elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, gl_filter(tx->mag_filter, 0));
     elm_gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, gl_wrap(tx->wrap_s));
@@ -137,7 +256,7 @@ elm_status elm_gpu_scene_upload(elm_gpu_scene *g, const elm_scene *s, int uses, 
                 g->textures[t] = g->textures[k];
         }
         if (!g->textures[t])
-            upload_texture(s, t, &g->textures[t], GL_SRGB8_ALPHA8);
+            upload_texture(s, t, &g->textures[t], GL_SRGB8_ALPHA8, (uses & ELM_GPU_LEVEL0) != 0);
     }
     for (uint32_t m = 0; m < s->mesh_count; m++) {
         const elm_mesh *mesh = &s->meshes[m];
@@ -157,6 +276,7 @@ elm_status elm_gpu_scene_upload(elm_gpu_scene *g, const elm_scene *s, int uses, 
         return ELM_ERR_GL;
     }
     g->scene = s;
+    g->level0 = (uses & ELM_GPU_LEVEL0) != 0;
     return ELM_OK;
 }
 
@@ -175,7 +295,7 @@ elm_status elm_gpu_scene_upload_extras(elm_gpu_scene *g, const elm_scene *s, con
                                   m->occlusion_texture.texture };
         for (int k = 0; k < 3; k++)
             if (refs[k] >= 0 && (uint32_t)refs[k] < s->texture_count && !g->linear_textures[refs[k]]) {
-                upload_texture(s, (uint32_t)refs[k], &g->linear_textures[refs[k]], GL_RGBA8);
+                upload_texture(s, (uint32_t)refs[k], &g->linear_textures[refs[k]], GL_RGBA8, g->level0);
                 ntex++;
             }
     }

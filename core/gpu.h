@@ -13,8 +13,9 @@ typedef struct elm_gpu_prim {
     GLuint tangent_vbo;         /* attribute 5 (elm_gpu_scene_upload_extras), or 0 */
 } elm_gpu_prim;
 
-/* Which textures a pass samples. */
-enum { ELM_GPU_BASE_COLOR = 1, ELM_GPU_EMISSIVE = 2 };
+/* Which textures a pass samples; ELM_GPU_LEVEL0: it samples them at
+ * level 0 only (textureLod 0), so no mip chain is built. */
+enum { ELM_GPU_BASE_COLOR = 1, ELM_GPU_EMISSIVE = 2, ELM_GPU_LEVEL0 = 4 };
 
 /* A scene's geometry and textures in the current GL context. Counts are
  * copied, so release never reads the (possibly freed) scene. */
@@ -27,10 +28,12 @@ typedef struct elm_gpu_scene {
     /* elm_gpu_scene_upload_extras: the metallicRoughness, normal and
      * occlusion textures (linear RGBA8) per scene texture, or NULL */
     GLuint *linear_textures;
+    int level0;                 /* uploaded with ELM_GPU_LEVEL0 (extras too) */
 } elm_gpu_scene;
 
 /* Uploads every primitive and the textures `uses` (ELM_GPU_*) needs, as
- * sRGB with mipmaps when the sampler asks for them. g must be zeroed or
+ * sRGB with mipmaps (built on the CPU) when the sampler asks for them
+ * and the pass samples more than level 0. g must be zeroed or
  * released. On failure everything is released again. */
 elm_status elm_gpu_scene_upload(elm_gpu_scene *g, const elm_scene *s, int uses, const elm_log *log);
 void elm_gpu_scene_release(elm_gpu_scene *g);
@@ -38,6 +41,11 @@ void elm_gpu_scene_release(elm_gpu_scene *g);
  * TANGENTs (attribute 5) and the metallicRoughness, normal and occlusion
  * textures, linear (they are not colours). No-op when already there. */
 elm_status elm_gpu_scene_upload_extras(elm_gpu_scene *g, const elm_scene *s, const elm_log *log);
+
+/* One mip level (dw x dh, RGBA8) from the level above (sw x sh), as GL's
+ * glGenerateMipmap makes it: a bilinear blit with texel centres matched
+ * (the 2x2 box for even sizes), in linear space when srgb (RGB only). */
+void elm_gpu_mip_down(const uint8_t *src, int sw, int sh, uint8_t *dst, int dw, int dh, int srgb);
 
 /* Compiles and links "#version 450 core" + defines + each source. Returns
  * 0 after logging the compiler's message (`what` names the pass). */
