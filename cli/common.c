@@ -1111,6 +1111,39 @@ int cli_parse_env_scale(const char *arg, double *out_scale)
     return 1;
 }
 
+int cli_parse_compression(const char *arg, int *out_compression, int *out_zip_level)
+{
+    char name[16];
+    const char *colon = strchr(arg, ':');
+    size_t n = colon ? (size_t)(colon - arg) : strlen(arg);
+    int comp = 0, level = 0;
+    if (n < sizeof name) {
+        memcpy(name, arg, n);
+        name[n] = 0;
+        comp = elm_exr_compression_from_name(name);
+    }
+    if (!comp) {
+        cli_error("--compression: unknown EXR compression '%.*s' (none, rle, zips, zip, piz: the lossless ones)",
+                  (int)n, arg);
+        return 0;
+    }
+    if (colon) {
+        unsigned long u;
+        if (comp != elm_exr_compression_from_name("zip") && comp != elm_exr_compression_from_name("zips")) {
+            cli_error("--compression: '%s': only zip and zips take a level", arg);
+            return 0;
+        }
+        if (!cli_parse_uint(colon + 1, 9, &u) || u < 1) {
+            cli_error("--compression: '%s': the zip level is 1 to 9", arg);
+            return 0;
+        }
+        level = (int)u;
+    }
+    *out_compression = comp;
+    *out_zip_level = level;
+    return 1;
+}
+
 int cli_parse_bits(const char *arg, int *out_bits)
 {
     unsigned long u;

@@ -133,6 +133,10 @@ int cli_parse_threads(const char *arg, unsigned max, int *out_threads);
 int cli_parse_exposure(const char *arg, double *out_ev);
 int cli_parse_bits(const char *arg, int *out_bits);
 int cli_parse_env_scale(const char *arg, double *out_scale);
+/* --compression NAME[:LEVEL] (none, rle, zips, zip, piz; LEVEL 1..9 for
+ * zip and zips): elm_write_desc's compression and zip_level. 0 after a
+ * message on a bad value. */
+int cli_parse_compression(const char *arg, int *out_compression, int *out_zip_level);
 /* The OpenGL back end: --gl's argument, else (arg NULL) $ELM_GL, else
  * auto. Prints the error (naming --gl or ELM_GL) and returns 0 for a
  * name that is not osmesa, egl or auto. */

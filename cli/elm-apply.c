@@ -36,7 +36,8 @@ static void usage(FILE *f)
         "                 [--exposure EV] [--bits 8|16] [--masks DIR] [--edges map|exact]\n"
         "                 [--strict] [--no-incident] [--allow-other-camera]\n"
         "                 [--lights FILE] [--scene N] [-M DEPFILE] [-j N] [--[no-]progress]\n"
-        "                 [--format exr|png] [--asset-root DIR] [--report FILE]\n"
+        "                 [--format exr|png] [--compression C[:LEVEL]] [--asset-root DIR]\n"
+        "                 [--report FILE]\n"
         "                 [--pipeline elm|paper] [--shade gpu|exact]\n"
         "                 SCENE ELM...\n"
         "\n"
@@ -47,6 +48,8 @@ static void usage(FILE *f)
         "  -o, --output OUT     .exr (linear float RGBA) or .png (sRGB), or - for\n"
         "                       standard output (one camera; EXR unless --format png)\n"
         "      --format F       exr or png: the format of -o - (else the extension's)\n"
+        "      --compression C[:LEVEL]  EXR images: none, rle, zips, zip (default) or\n"
+        "                       piz; LEVEL 1..9 for zip(s), default 4\n"
         "      --camera C       glTF camera by name or by index in cameras[] (default:\n"
         "                       the lowest index placed), or 'all': OUT-<camera>.ext each\n"
         "      --eye, --target, --up, --fov  an explicit perspective camera instead\n"
@@ -318,7 +321,8 @@ int main(int argc, char **argv)
     int progress = -1, no_incident = 0; /* --progress 1, --no-progress 0 */
     enum { O_SIZE = 256, O_BASE, O_FILTER, O_EXPOSURE, O_BITS,
            O_MASKS, O_STRICT, O_LIGHTS, O_SCENE, O_PROGRESS, O_NO_PROGRESS, O_LIMIT, O_EDGES, O_FORMAT, O_ASSET_ROOT,
-           O_REPORT, O_PIPELINE, O_NO_INCIDENT, O_GL, O_ALLOW_OTHER_CAMERA, O_SHADE };
+           O_REPORT, O_PIPELINE, O_NO_INCIDENT, O_GL, O_ALLOW_OTHER_CAMERA, O_SHADE, O_COMPRESSION };
+    int compression = 0, zip_level = 0;     /* --compression: elm_frame_desc's */
     int allow_other_camera = 0;
     int paper = 0, have_filter = 0;
     const char *gl_arg = NULL;     /* --gl */
@@ -337,6 +341,7 @@ int main(int argc, char **argv)
         { "no-incident", no_argument, NULL, O_NO_INCIDENT },
         { "allow-other-camera", no_argument, NULL, O_ALLOW_OTHER_CAMERA },
         { "shade", required_argument, NULL, O_SHADE },
+        { "compression", required_argument, NULL, O_COMPRESSION },
         { "strict", no_argument, NULL, O_STRICT }, { "lights", required_argument, NULL, O_LIGHTS },
         { "scene", required_argument, NULL, O_SCENE }, { "depfile", required_argument, NULL, 'M' },
         { "threads", required_argument, NULL, 'j' }, { "progress", no_argument, NULL, O_PROGRESS },
@@ -407,6 +412,10 @@ int main(int argc, char **argv)
                 cli_error("--shade: need gpu or exact, not '%s'", optarg);
                 return EXIT_USAGE;
             }
+            break;
+        case O_COMPRESSION:
+            if (!cli_parse_compression(optarg, &compression, &zip_level))
+                return EXIT_USAGE;
             break;
         case O_FORMAT:
             if (strcmp(optarg, "exr") != 0 && strcmp(optarg, "png") != 0) {
@@ -510,6 +519,10 @@ int main(int argc, char **argv)
     elm_log log = cli_log();
     if (have_exposure && fmt == ELM_FRAME_EXR)
         cli_warn("note: --exposure affects PNG output only; the EXR holds radiance as computed");
+    if (compression && fmt != ELM_FRAME_EXR) {
+        cli_error("--compression: only EXR images are compressed this way, not PNG");
+        return EXIT_USAGE;
+    }
 
     /* ---- load ---- */
     double t_load = cli_now();
@@ -973,7 +986,7 @@ int main(int argc, char **argv)
         elm_frame_desc fd = { .format = fmt, .width = vj->cam.width, .height = vj->cam.height, .pixels = image,
                               .exposure = exposure, .world_to_camera = wtc, .world_to_ndc = wtn,
                               .camera_name = vo.have_eye ? NULL : vj->cam.name, .software = software,
-                              .threads = threads };
+                              .threads = threads, .compression = compression, .zip_level = zip_level };
         cli_meter_step(0.1 * (double)npx, "[%d/%d] camera \"%s\": write %s", vi + 1, nviews, vj->cam.name, vj->path);
         double t_write = cli_now();
         st = elm_frame_write_fd(vj->fd, &fd, err, sizeof err);

@@ -28,7 +28,8 @@ static void usage(FILE *f)
 {
     fprintf(f,
         "usage: elm-bake [-qvV] [-o OUT] [--lights FILE] [--light NAME]... [--scene N]\n"
-        "                [--size N] [--format FMT] [--bias C[,S[,A]]] [--near Z] [--far Z]\n"
+        "                [--size N] [--format FMT] [--compression C[:LEVEL]] [--bias C[,S[,A]]]\n"
+        "                [--near Z] [--far Z]\n"
         "                [--ambient R,G,B] [--no-incident] [-j N] [--list-lights] [--[no-]progress]\n"
         "                [-M DEPFILE] [--asset-root DIR] [--limit NAME=N]...\n"
         "                [--report FILE] [--plan FILE.ninja] [--force]\n"
@@ -46,6 +47,8 @@ static void usage(FILE *f)
         "      --scene N        bake glTF scene N instead of the default scene\n"
         "      --size N         map edge in texels (cube maps: per face); default 1024\n"
         "      --format FMT     exr (RGB half, A float; default), exr-float, png8, png16\n"
+        "      --compression C[:LEVEL]  EXR maps: none, rle, zips, zip or piz (default: zip\n"
+        "                       for exr, piz for exr-float); LEVEL 1..9 for zip(s), default 4\n"
         "      --bias C[,S[,A]] bias: constant and slope in texels, absolute in metres\n"
         "                       (default 0.5,1,0)\n"
         "      --near Z, --far Z  fix the depth range (default: fitted to what the light sees)\n"
@@ -302,7 +305,9 @@ int main(int argc, char **argv)
     int cl_ambient = 0, no_incident = 0;
     enum { O_LIGHTS = 256, O_LIGHT, O_SCENE, O_SIZE, O_FORMAT, O_BIAS, O_NEAR, O_FAR, O_AMBIENT,
            O_LIST, O_PROGRESS, O_NO_PROGRESS, O_ASSET_ROOT, O_LIMIT, O_REPORT, O_PLAN, O_PIPELINE,
-           O_PAPER_SPECULAR, O_NO_INCIDENT, O_FORCE, O_GL, O_SPECULAR, O_ENVIRONMENT, O_ENVIRONMENT_SCALE };
+           O_PAPER_SPECULAR, O_NO_INCIDENT, O_FORCE, O_GL, O_SPECULAR, O_ENVIRONMENT, O_ENVIRONMENT_SCALE,
+           O_COMPRESSION };
+    int compression = 0, zip_level = 0;     /* --compression: elm_write_desc's */
     const char *env_path = NULL;
     double env_scale = 1.0;
     int have_env_scale = 0;
@@ -318,6 +323,7 @@ int main(int argc, char **argv)
         { O_NEAR, "--near" }, { O_FAR, "--far" }, { O_AMBIENT, "--ambient" }, { 'j', "--threads" },
         { O_ASSET_ROOT, "--asset-root" }, { O_LIMIT, "--limit" }, { O_PIPELINE, "--pipeline" },
         { O_PAPER_SPECULAR, "--paper-specular" }, { O_NO_INCIDENT, "--no-incident" }, { O_GL, "--gl" },
+        { O_COMPRESSION, "--compression" },
     };
     const char *forward[MAX_FORWARD];
     int nforward = 0;
@@ -342,6 +348,7 @@ int main(int argc, char **argv)
         { "force", no_argument, NULL, O_FORCE }, { "specular", required_argument, NULL, O_SPECULAR },
         { "environment", required_argument, NULL, O_ENVIRONMENT },
         { "environment-scale", required_argument, NULL, O_ENVIRONMENT_SCALE },
+        { "compression", required_argument, NULL, O_COMPRESSION },
         CLI_VIEW_LONGOPTS,
         { "depfile", required_argument, NULL, 'M' }, { "asset-root", required_argument, NULL, O_ASSET_ROOT },
         { "quiet", no_argument, NULL, 'q' }, { "verbose", no_argument, NULL, 'v' },
@@ -400,6 +407,10 @@ int main(int argc, char **argv)
             break;
         case O_FORMAT:
             if (!parse_format(optarg, &cl_format)) { cli_error("--format: unknown format '%s' (exr, exr-float, png8, png16)", optarg); return EXIT_USAGE; }
+            break;
+        case O_COMPRESSION:
+            if (!cli_parse_compression(optarg, &compression, &zip_level))
+                return EXIT_USAGE;
             break;
         case O_BIAS: {
             int n = cli_parse_doubles(optarg, v, 3);
@@ -477,6 +488,11 @@ int main(int argc, char **argv)
     }
     if (cl.near_plane > 0 && cl.far_plane > 0 && cl.near_plane >= cl.far_plane) {
         cli_error("--near %g must be smaller than --far %g", cl.near_plane, cl.far_plane);
+        return EXIT_USAGE;
+    }
+    if (compression && (cl_format == ELM_FORMAT_PNG8 || cl_format == ELM_FORMAT_PNG16)) {
+        cli_error("--compression: only EXR maps are compressed this way, not --format %s",
+                  cl_format == ELM_FORMAT_PNG8 ? "png8" : "png16");
         return EXIT_USAGE;
     }
     if (paper && cl.resolution > ELM_PAPER_MAX_RESOLUTION) {
@@ -1047,7 +1063,8 @@ int main(int argc, char **argv)
             dp.bias_absolute = map->bias_absolute;
         }
         cli_map_digest(scene, j->light, &dp, digest);
-        elm_write_desc wd = { .format = j->def.format, .threads = threads, .light_type = type_name(j->light->type),
+        elm_write_desc wd = { .format = j->def.format, .threads = threads, .compression = compression,
+                              .zip_level = zip_level, .light_type = type_name(j->light->type),
                               .light_name = j->light->name, .digest = digest, .software = software,
                               .progress = cli_meter_progress() };
         if (paper) {

@@ -529,7 +529,7 @@ static void *encode_worker(void *arg)
             return NULL;
         }
     }
-    tls_zip = job->zip ? elm_zip_new() : NULL;
+    tls_zip = job->zip ? elm_zip_new(img->zip_level) : NULL;
     if (job->zip && !tls_zip) {
         free(staging);
         job_fail(job, EXR_ERR_OUT_OF_MEMORY);
@@ -630,6 +630,18 @@ done:
     return NULL;
 }
 
+int elm_exr_compression_from_name(const char *name)
+{
+    static const struct { const char *name; int c; } known[] = {
+        { "none", EXR_COMPRESSION_NONE }, { "rle", EXR_COMPRESSION_RLE }, { "zips", EXR_COMPRESSION_ZIPS },
+        { "zip", EXR_COMPRESSION_ZIP }, { "piz", EXR_COMPRESSION_PIZ },
+    };
+    for (size_t k = 0; name && k < sizeof known / sizeof known[0]; k++)
+        if (strcmp(name, known[k].name) == 0)
+            return 1 + known[k].c;
+    return 0;
+}
+
 static const char *compression_name(int c)
 {
     static const char *const names[] = {"NONE", "RLE", "ZIPS", "ZIP", "PIZ", "PXR24",
@@ -728,6 +740,10 @@ static elm_status exr_encode(exr_state *s, const elm_exr_image *img, char *err, 
                  compression_name(comp), comp);
         return ELM_ERR_UNSUPPORTED;
     }
+    if (img->zip_level < 0 || img->zip_level > 9) {
+        snprintf(err, err_size, "EXR: zip level %d is out of range (1 to 9; 0: the default, 4)", img->zip_level);
+        return ELM_ERR_INVALID_ARGUMENT;
+    }
     if (img->width > INT_MAX / 16 || img->height > INT_MAX) {
         snprintf(err, err_size, "EXR: image %ux%u is too large", (unsigned)img->width,
                  (unsigned)img->height);
@@ -791,7 +807,7 @@ static elm_status exr_encode(exr_state *s, const elm_exr_image *img, char *err, 
         }
     }
     if (comp == EXR_COMPRESSION_ZIP || comp == EXR_COMPRESSION_ZIPS) {
-        rv = exr_set_zip_compression_level(ctx, part, ELM_EXR_ZIP_LEVEL);
+        rv = exr_set_zip_compression_level(ctx, part, img->zip_level > 0 ? img->zip_level : ELM_EXR_ZIP_LEVEL);
         if (rv != EXR_ERR_SUCCESS) {
             st = io_or(s, rv, "cannot set the zip level", err, err_size);
             goto out;
@@ -906,6 +922,7 @@ static elm_exr_image map_image(const elm_map *map, const elm_write_desc *desc, c
         .pixels = map->pixels,
         .half = desc->format != ELM_FORMAT_EXR_FLOAT,
         .compression = desc->compression ? desc->compression - 1 : elm_exr_default_compression(desc->format),
+        .zip_level = desc->zip_level,
         .threads = desc->threads,
         .progress = desc->progress,
         .meta = meta,
@@ -1212,7 +1229,7 @@ static void *decode_worker(void *arg)
     decode_bufs bufs;
     memset(&bufs, 0, sizeof bufs);
     if (job->own) {
-        bufs.zip = elm_zip_new();
+        bufs.zip = elm_zip_new(0);
         bufs.h = malloc((size_t)job->w * sizeof *bufs.h);
         bufs.f = malloc((size_t)job->w * sizeof *bufs.f);
     }

@@ -114,12 +114,16 @@ struct elm_zip {
     struct libdeflate_compressor *c;
     struct libdeflate_decompressor *d;
     uint8_t *tmp, *tmp2, *out;
+    int level;
     size_t tmp_cap, tmp2_cap, out_cap;
 };
 
-elm_zip *elm_zip_new(void)
+elm_zip *elm_zip_new(int level)
 {
-    return calloc(1, sizeof(elm_zip));
+    elm_zip *z = calloc(1, sizeof(elm_zip));
+    if (z)
+        z->level = level > 0 ? level : ELM_EXR_DEFLATE_LEVEL;
+    return z;
 }
 
 void elm_zip_free(elm_zip *z)
@@ -151,7 +155,7 @@ static int grow(uint8_t **buf, size_t *cap, size_t n)
 size_t elm_zip_compress(elm_zip *z, const void *src, size_t n, const void **out)
 {
     const uint8_t *s = src;
-    if (!z->c && !(z->c = libdeflate_alloc_compressor(ELM_EXR_DEFLATE_LEVEL)))
+    if (!z->c && !(z->c = libdeflate_alloc_compressor(z->level)))
         return 0;
     size_t bound = libdeflate_zlib_compress_bound(z->c, n);
     if (!grow(&z->tmp, &z->tmp_cap, n) || !grow(&z->tmp2, &z->tmp2_cap, n) ||

@@ -7,17 +7,18 @@
  * never depend on a library default). */
 #ifndef ELM_EXR_DEFLATE_LEVEL
 #define ELM_EXR_DEFLATE_LEVEL 4
+#endif
 
 /* exr.c: 1 (the default): the EXR writer and reader use this codec for
  * ZIP/ZIPS (the reader decodes NONE, ZIP and ZIPS chunks itself); 0:
  * OpenEXR's pipeline and zlib, as ELM_EXR_ZIP=openexr does (tests). */
 void elm_exr_zip_own_set(int own);
-#endif
 
 typedef struct elm_zip elm_zip;
 
-/* One per thread. NULL: out of memory. */
-elm_zip *elm_zip_new(void);
+/* One per thread; level: the libdeflate level chunks are written with
+ * (1..9; 0: ELM_EXR_DEFLATE_LEVEL). NULL: out of memory. */
+elm_zip *elm_zip_new(int level);
 void elm_zip_free(elm_zip *z);
 
 /* An EXR ZIP/ZIPS chunk of the N bytes at SRC (OpenEXR's packed scanline

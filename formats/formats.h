@@ -250,11 +250,19 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits,
                                  char *err, size_t err_size);
 
 /* ------------------------------------------------------------ ELM output */
+/* The EXR compressions elm writes, by the name oiiotool and exrheader use
+ * in lower case: "none", "rle", "zips", "zip", "piz" (the lossless ones)
+ * -> 1 + EXR_COMPRESSION_*, the value of elm_write_desc.compression; 0
+ * for any other name. */
+int elm_exr_compression_from_name(const char *name);
+
 typedef struct elm_write_desc {
     elm_out_format format;     /* EXR, EXR_FLOAT, PNG8, PNG16 */
     int threads;               /* EXR chunk compression threads; 0 = elm_default_threads() */
     int compression;           /* EXR: 0 = default (measured choice), else
-                                  1 + EXR_COMPRESSION_* */
+                                  1 + EXR_COMPRESSION_* (NONE, RLE, ZIPS,
+                                  ZIP or PIZ: the lossless ones) */
+    int zip_level;             /* EXR ZIP/ZIPS: zlib level 1..9; 0 = 4 */
     double rgb_scale;          /* PNG: value = transfer(min(rgb*scale,1));
                                   0 = 1 / max(RGB) of the map (1 if black) */
     const char *light_type;    /* "point", "spot", "directional" */
@@ -374,6 +382,8 @@ typedef struct elm_frame_desc {
     const char *camera_name;   /* or NULL: elm:camera */
     const char *software;      /* or NULL: elm:software / Software */
     int threads;               /* EXR chunk compression threads; 0 = elm_default_threads() */
+    int compression;           /* EXR: 0 = ZIP, else 1 + EXR_COMPRESSION_* (as elm_write_desc) */
+    int zip_level;             /* EXR ZIP/ZIPS: zlib level 1..9; 0 = 4 */
 } elm_frame_desc;
 
 /* Writes a camera image to an open descriptor (any kind: an EXR goes to a

@@ -67,7 +67,8 @@ static elm_status frame_exr(int fd, const elm_frame_desc *d, char *err, size_t e
         .width = d->width,
         .height = d->height,
         .pixels = d->pixels,
-        .compression = EXR_COMPRESSION_ZIP,
+        .compression = d->compression ? d->compression - 1 : EXR_COMPRESSION_ZIP,
+        .zip_level = d->zip_level,
         .threads = d->threads,
         .meta = &meta,
     };

@@ -31,6 +31,7 @@ struct elm_job {
     elm_limits limits;          /* resolved */
     elm_limits user_limits;     /* as given: elm_job_read_map's defaults */
     int threads;
+    int compression, zip_level; /* elm_job_desc's */
     char software[128];
     elm_log_capture capture;    /* forwards to the user's log, keeps the last error */
     elm_log log;                /* capture's */
@@ -271,6 +272,8 @@ elm_status elm_job_open(const elm_job_desc *desc, elm_job **out_job, char *err, 
     j->limits = desc->limits;
     elm_limits_resolve(&j->limits);
     j->threads = elm_threads_resolve(desc->threads);
+    j->compression = desc->compression;
+    j->zip_level = desc->zip_level;
     if (desc->software)
         snprintf(j->software, sizeof j->software, "%s", desc->software);
     else
@@ -436,7 +439,8 @@ elm_status elm_job_write(const elm_job *job, uint32_t i, const elm_map *map, con
     if (!jl || !map || !path)
         return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_write: invalid arguments");
     const elm_light *l = &job->scene->lights[i];
-    elm_write_desc wd = { .format = jl->def.format, .threads = job->threads, .light_type = elm_light_type_name(l->type),
+    elm_write_desc wd = { .format = jl->def.format, .threads = job->threads, .compression = job->compression,
+                          .zip_level = job->zip_level, .light_type = elm_light_type_name(l->type),
                           .light_name = l->name, .digest = jl->digest, .software = job->software };
     return elm_map_write_file(path, map, &wd, err, err_size);
 }

@@ -44,6 +44,9 @@ typedef struct elm_job_desc {
     elm_bake_desc bake;
     elm_out_format format;      /* 0: the light file's per light, else EXR */
     int threads;                /* 0: elm_default_threads(), the processors online, at most 8 */
+    int compression;            /* EXR maps: 0 = the format's default, else 1 + EXR_COMPRESSION_*
+                                   (elm_write_desc.compression) */
+    int zip_level;              /* EXR ZIP/ZIPS: zlib level 1..9; 0 = 4 */
     const char *software;       /* the maps' software tag; NULL: "elm-bake VERSION" */
     elm_log log;                /* notes and warnings of the loaders; NULL fn: silent */
 } elm_job_desc;

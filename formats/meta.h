@@ -129,6 +129,7 @@ typedef struct elm_exr_image {
     const float *layer[4];      /* incident, diffuse, specular, reflection: 3 floats a texel, or NULL */
     int half;                   /* RGB as HALF */
     int compression;            /* exr_compression_t: NONE, RLE, ZIPS, ZIP or PIZ */
+    int zip_level;              /* ZIP/ZIPS: zlib level 1..9; 0: 4 */
     int threads;
     elm_progress progress;      /* chunks compressed, on the calling thread */
     const elm_meta *meta;       /* or NULL */
