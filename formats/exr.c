@@ -353,14 +353,31 @@ static const float *layer_plane(const elm_map *m, int l)
     return *layer_slot((elm_map *)m, l);
 }
 
+typedef struct encode_job encode_job;
+
 typedef struct chunk_out {
-    void *data;
+    void *data;             /* a compressed chunk waiting for its turn, or NULL */
     uint64_t size;
     int32_t start_y;
+    int ready;              /* data waits (under write_lock) */
+    /* while the chunk is encoded: its job and index, and the key of a
+     * uniform chunk whose bytes are to be kept (else NULL) */
+    encode_job *job;
+    int index;
+    const uint32_t *uniform_key;
 } chunk_out;
 
-typedef struct encode_job {
+struct encode_job {
     exr_const_context_t ctx;
+    /* Chunks reach the file in order as they are compressed (the EXR
+     * writer takes them in order): the one that is next is written from
+     * the worker's buffer at once, with every later one already waiting;
+     * others wait as copies. So only a few compressed chunks are ever
+     * held, not the whole file. */
+    exr_context_t wctx;
+    pthread_mutex_t write_lock;
+    int next_write;         /* under write_lock */
+    int write_failed;       /* a write failed (rv says why) */
     const elm_exr_image *img;
     int zip;                /* ZIP/ZIPS through exrzip.c */
     int lines_per_chunk;
@@ -383,7 +400,7 @@ typedef struct encode_job {
     int uniform_height;
     void *uniform_data;
     uint64_t uniform_size;
-} encode_job;
+};
 
 /* 1 when every texel of the chunk holds the same RGBA (and the same RGB
  * in each layer present, lrows[L] non-NULL); key receives those words
@@ -411,38 +428,81 @@ static int chunk_uniform(const float *rows, const float *const lrows[LAYER_COUNT
 }
 
 /* 1: out was filled from the uniform chunk already compressed. */
-static int reuse_uniform(encode_job *job, const uint32_t key[KEY_WORDS], int height, chunk_out *out)
+/* The kept bytes of a uniform chunk like this one (set once, then never
+ * changed or freed before the job ends), or NULL. */
+static const void *reuse_uniform(encode_job *job, const uint32_t key[KEY_WORDS], int height, uint64_t *size)
 {
-    int done = 0;
+    const void *data = NULL;
     pthread_mutex_lock(&job->state->lock);
     if (job->uniform_data && job->uniform_height == height &&
         memcmp(job->uniform_texel, key, sizeof job->uniform_texel) == 0) {
-        out->data = malloc((size_t)job->uniform_size);
-        if (out->data) {
-            memcpy(out->data, job->uniform_data, (size_t)job->uniform_size);
-            out->size = job->uniform_size;
-            done = 1;
-        }
+        data = job->uniform_data;
+        *size = job->uniform_size;
     }
     pthread_mutex_unlock(&job->state->lock);
-    return done;
+    return data;
 }
 
-static void keep_uniform(encode_job *job, const uint32_t key[KEY_WORDS], int height, const chunk_out *out)
+static void keep_uniform(encode_job *job, const uint32_t key[KEY_WORDS], int height, const void *data,
+                         uint64_t size)
 {
     pthread_mutex_lock(&job->state->lock);
     if (!job->uniform_data) {
-        job->uniform_data = malloc((size_t)out->size);
+        job->uniform_data = malloc((size_t)size);
         if (job->uniform_data) {
-            memcpy(job->uniform_data, out->data, (size_t)out->size);
+            memcpy(job->uniform_data, data, (size_t)size);
             memcpy(job->uniform_texel, key, sizeof job->uniform_texel);
             job->uniform_height = height;
-            job->uniform_size = out->size;
+            job->uniform_size = size;
         }
     }
     pthread_mutex_unlock(&job->state->lock);
 }
 
+/* Chunk i is compressed: data (size bytes) is valid for this call, and
+ * may be out[i].data itself. Written at once when i is the next chunk
+ * (then the waiting ones after it), else kept until its turn. */
+static exr_result_t emit_chunk(encode_job *job, int i, const void *data, uint64_t size)
+{
+    exr_result_t rv = EXR_ERR_SUCCESS;
+    chunk_out *o = &job->out[i];
+    pthread_mutex_lock(&job->write_lock);
+    if (i != job->next_write) {
+        if (data != o->data) {
+            o->data = malloc((size_t)size);
+            if (o->data) {
+                memcpy(o->data, data, (size_t)size);
+                o->size = size;
+            }
+        }
+        if (o->data)
+            o->ready = 1;
+        else
+            rv = EXR_ERR_OUT_OF_MEMORY;
+    } else {
+        rv = exr_write_scanline_chunk(job->wctx, 0, o->start_y, data, size);
+        if (data == o->data) {
+            free(o->data);
+            o->data = NULL;
+        }
+        job->next_write++;
+        while (rv == EXR_ERR_SUCCESS && job->next_write < job->chunk_count && job->out[job->next_write].ready) {
+            chunk_out *w = &job->out[job->next_write];
+            rv = exr_write_scanline_chunk(job->wctx, 0, w->start_y, w->data, w->size);
+            free(w->data);
+            w->data = NULL;
+            w->ready = 0;
+            job->next_write++;
+        }
+        if (rv != EXR_ERR_SUCCESS)
+            job->write_failed = 1;
+    }
+    pthread_mutex_unlock(&job->write_lock);
+    return rv;
+}
+
+/* write_fn of the pipeline: the compressed chunk, in the pipeline's (or
+ * the worker's codec's) buffer. */
 static exr_result_t keep_chunk(exr_encode_pipeline_t *pipe)
 {
     chunk_out *o = pipe->encoding_user_data;
@@ -450,12 +510,9 @@ static exr_result_t keep_chunk(exr_encode_pipeline_t *pipe)
     uint64_t n = pipe->compressed_bytes;
     if (!src || n == 0)
         return EXR_ERR_INVALID_ARGUMENT;
-    o->data = malloc((size_t)n);
-    if (!o->data)
-        return EXR_ERR_OUT_OF_MEMORY;
-    memcpy(o->data, src, (size_t)n);
-    o->size = n;
-    return EXR_ERR_SUCCESS;
+    if (o->uniform_key)
+        keep_uniform(o->job, o->uniform_key, o->job->cinfo[o->index].height, src, n);
+    return emit_chunk(o->job, o->index, src, n);
 }
 
 /* R, G, B, A: 0..3; layer L's R, G, B: 4 + 3 L + 0..2; else -1. */
@@ -548,9 +605,24 @@ static void *encode_worker(void *arg)
             lrows[l] = img->layer[l] ? img->layer[l] + (size_t)ci->start_y * w * 3 : NULL;
         uint32_t key[KEY_WORDS];
         int uniform = chunk_uniform(rows, lrows, w * (size_t)ci->height, key);
-        job->out[i].start_y = ci->start_y;
-        if (uniform && reuse_uniform(job, key, ci->height, &job->out[i]))
+        chunk_out *o = &job->out[i];
+        o->start_y = ci->start_y;
+        o->job = job;
+        o->index = i;
+        o->uniform_key = uniform ? key : NULL;
+        uint64_t kept_size = 0;
+        const void *kept = uniform ? reuse_uniform(job, key, ci->height, &kept_size) : NULL;
+        if (kept) {
+            exr_result_t wr = emit_chunk(job, i, kept, kept_size);
+            if (wr != EXR_ERR_SUCCESS) {
+                job_fail(job, wr);
+                break;
+            }
+            int d = atomic_fetch_add(&job->done, 1) + 1;
+            if (job->progress.fn && pthread_equal(pthread_self(), job->caller))
+                job->progress.fn(job->progress.user, (uint64_t)d, (uint64_t)job->chunk_count);
             continue;
+        }
         exr_result_t rv = started ? exr_encoding_update(job->ctx, 0, ci, &pipe)
                                   : exr_encoding_initialize(job->ctx, 0, ci, &pipe);
         if (rv != EXR_ERR_SUCCESS) {
@@ -613,11 +685,10 @@ static void *encode_worker(void *arg)
             job_fail(job, rv);
             break;
         }
+        o->uniform_key = NULL;
         int d = atomic_fetch_add(&job->done, 1) + 1;
         if (job->progress.fn && pthread_equal(pthread_self(), job->caller))
             job->progress.fn(job->progress.user, (uint64_t)d, (uint64_t)job->chunk_count);
-        if (uniform)
-            keep_uniform(job, key, ci->height, &job->out[i]);
     }
 done:
     if (job->zip)
@@ -846,6 +917,8 @@ static elm_status exr_encode(exr_state *s, const elm_exr_image *img, char *err, 
         encode_job job;
         memset(&job, 0, sizeof job);
         job.ctx = ctx;
+        job.wctx = ctx;
+        pthread_mutex_init(&job.write_lock, NULL);
         job.img = img;
         job.zip = (comp == EXR_COMPRESSION_ZIP || comp == EXR_COMPRESSION_ZIPS) && zip_own();
         job.lines_per_chunk = lpc;
@@ -877,23 +950,15 @@ static elm_status exr_encode(exr_state *s, const elm_exr_image *img, char *err, 
         for (int t = 0; t < started; t++)
             pthread_join(tids[t], NULL);
         free(job.uniform_data);
+        pthread_mutex_destroy(&job.write_lock);
         tls_state = s;
-        if (atomic_load(&job.failed)) {
-            st = io_or(s, job.rv, "cannot compress a chunk", err, err_size);
+        if (atomic_load(&job.failed) || job.next_write != chunk_count) {
+            st = io_or(s, job.rv ? job.rv : EXR_ERR_UNKNOWN,
+                       job.write_failed ? "cannot write a chunk" : "cannot compress a chunk", err, err_size);
             goto out;
         }
         if (job.progress.fn)
             job.progress.fn(job.progress.user, (uint64_t)chunk_count, (uint64_t)chunk_count);
-    }
-
-    for (int i = 0; i < chunk_count; i++) {
-        rv = exr_write_scanline_chunk(ctx, part, out[i].start_y, out[i].data, out[i].size);
-        free(out[i].data);
-        out[i].data = NULL;
-        if (rv != EXR_ERR_SUCCESS) {
-            st = io_or(s, rv, "cannot write a chunk", err, err_size);
-            goto out;
-        }
     }
 
 out:
