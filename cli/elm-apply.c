@@ -534,10 +534,19 @@ int main(int argc, char **argv)
     gd.log = log;
     gd.asset_root = asset_root;
     /* The final pass samples base colour and emissive; the glTF BRDF of
-     * camera-aware maps also metallicRoughness, normal and occlusion: a
-     * file scene is loaded again with them when such a map comes (below),
-     * a scene from standard input (read once) has them from the start. */
-    gd.skip_textures = strcmp(scene_path, "-") == 0 ? 0u : ELM_GLTF_SKIP_PBR;
+     * camera-aware maps also metallicRoughness, normal and occlusion. The
+     * maps' headers say whether one is such a map (glTF model with the
+     * incident layer), so the scene is loaded once with what they need; a
+     * scene from standard input (read once) has them all. Should a map
+     * read below turn out to need them after all, the scene is loaded
+     * again (the check after the maps). */
+    int peek_pbr = 0;
+    for (int i = optind + 1; i < argc && !no_incident && !peek_pbr; i++) {
+        elm_map_peek_info pk;
+        peek_pbr = elm_map_peek(argv[i], &pk) == ELM_OK && pk.model == ELM_MODEL_GLTF &&
+                   (pk.layers & ELM_LAYER_INCIDENT);
+    }
+    gd.skip_textures = strcmp(scene_path, "-") == 0 || peek_pbr ? 0u : ELM_GLTF_SKIP_PBR;
     elm_limits user_limits = limits;    /* before defaults: what --limit set */
     elm_limits_resolve(&limits);
     gd.limits = limits;

@@ -935,19 +935,17 @@ int main(int argc, char **argv)
         cli_map_digest(scene, j->light, &j->params, j->digest);
         if (force || to_stdout || paper)    /* a paper map's digest needs its bias: known after the bake */
             continue;
-        elm_out_format have_format;
-        char have_digest[64], have_software[64];
-        int have_layers = 0, png = j->def.format == ELM_FORMAT_PNG8 || j->def.format == ELM_FORMAT_PNG16;
+        elm_map_peek_info have;
+        int png = j->def.format == ELM_FORMAT_PNG8 || j->def.format == ELM_FORMAT_PNG16;
         int want_layers = (j->params.no_incident ? 0 : ELM_LAYER_INCIDENT) |
                           (j->view && !png ? ELM_LAYER_DIFFUSE | ELM_LAYER_SPECULAR : 0) |
                           (j->view && env && !png ? ELM_LAYER_REFLECTION : 0);
-        if (elm_map_peek(j->path, &have_format, have_digest, sizeof have_digest, have_software,
-                         sizeof have_software, &have_layers) != ELM_OK)
+        if (elm_map_peek(j->path, &have) != ELM_OK)
             continue;
-        const char *why = strcmp(have_digest, j->digest) != 0 ? "its elm:inputDigest differs"
-                          : have_format != j->def.format    ? "its format differs"
-                          : have_layers != want_layers ? "its layers (incident, diffuse, specular, reflection) differ"
-                          : strcmp(have_software, software) != 0 ? "another elm-bake version wrote it"
+        const char *why = strcmp(have.digest, j->digest) != 0 ? "its elm:inputDigest differs"
+                          : have.format != j->def.format    ? "its format differs"
+                          : have.layers != want_layers ? "its layers (incident, diffuse, specular, reflection) differ"
+                          : strcmp(have.software, software) != 0 ? "another elm-bake version wrote it"
                                                               : NULL;
         if (why) {
             if (cli_verbosity >= 2)

@@ -1606,8 +1606,7 @@ static void copy_attr_string(exr_context_t ctx, const char *name, char *out, siz
     }
 }
 
-elm_status elm_exr_peek(int fd, uint64_t file_size, elm_out_format *out_format, char *digest, size_t digest_size,
-                        char *software, size_t software_size, int *out_layers)
+elm_status elm_exr_peek(int fd, uint64_t file_size, elm_map_peek_info *info)
 {
     exr_state s;
     state_init(&s);
@@ -1625,15 +1624,19 @@ elm_status elm_exr_peek(int fd, uint64_t file_size, elm_out_format *out_format, 
     const exr_attr_chlist_t *chl = NULL;
     if (exr_start_read(&ctx, "peek", &init) == EXR_ERR_SUCCESS && exr_get_channels(ctx, 0, &chl) == EXR_ERR_SUCCESS &&
         chl) {
-        *out_format = ELM_FORMAT_DEFAULT;
+        info->format = ELM_FORMAT_DEFAULT;
         for (int c = 0; c < chl->num_channels; c++) {
             if (chl->entries[c].name.length == 1 && chl->entries[c].name.str[0] == 'R')
-                *out_format = chl->entries[c].pixel_type == EXR_PIXEL_FLOAT ? ELM_FORMAT_EXR_FLOAT : ELM_FORMAT_EXR;
+                info->format = chl->entries[c].pixel_type == EXR_PIXEL_FLOAT ? ELM_FORMAT_EXR_FLOAT : ELM_FORMAT_EXR;
             if (channel_index(chl->entries[c].name.str) >= 4 && (channel_index(chl->entries[c].name.str) - 4) % 3 == 0)
-                *out_layers |= 1 << ((channel_index(chl->entries[c].name.str) - 4) / 3);
+                info->layers |= 1 << ((channel_index(chl->entries[c].name.str) - 4) / 3);
         }
-        copy_attr_string(ctx, "elm:inputDigest", digest, digest_size);
-        copy_attr_string(ctx, "elm:software", software, software_size);
+        char model[48];
+        copy_attr_string(ctx, "elm:inputDigest", info->digest, sizeof info->digest);
+        copy_attr_string(ctx, "elm:software", info->software, sizeof info->software);
+        copy_attr_string(ctx, "elm:model", model, sizeof model);
+        int m = elm_model_from_name(model);
+        info->model = m > 0 ? (elm_shading_model)m : ELM_MODEL_LAMBERT;
         st = ELM_OK;
     }
     if (ctx)

@@ -325,8 +325,17 @@ elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **ou
  * "specular", "reflection") and *out_x, *out_y (optional) its texel (x
  * right, y down from the map's first row). */
 int elm_map_is_finite(const elm_map *map, const char **out_layer, uint32_t *out_x, uint32_t *out_y);
-elm_status elm_map_peek(const char *path, elm_out_format *out_format, char *digest, size_t digest_size,
-                        char *software, size_t software_size, int *out_layers);
+/* What an existing ELM's header says, no pixel decoded (elm-bake's
+ * up-to-date check; elm-apply learns before loading the scene whether a
+ * map needs the whole glTF material). */
+typedef struct elm_map_peek_info {
+    elm_out_format format;     /* EXR, EXR_FLOAT, PNG8, PNG16 (0: neither) */
+    char digest[64];           /* elm:inputDigest ("" when absent) */
+    char software[64];         /* elm:software ("" when absent) */
+    int layers;                /* EXR: ELM_LAYER_* present */
+    elm_shading_model model;   /* elm:model (absent or unknown: lambert) */
+} elm_map_peek_info;
+elm_status elm_map_peek(const char *path, elm_map_peek_info *info);
 /* Threads elm_map_read decodes an EXR's chunks on (process-wide; 0, the
  * initial value: elm_default_threads()). The pixels do not depend on it. */
 void elm_map_set_read_threads(int threads);

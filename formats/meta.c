@@ -28,6 +28,14 @@ static const char INCIDENT[] =
 /* elm:model, by elm_shading_model */
 static const char *const MODELS[3] = { "lambert", "gltf-metallic-roughness", "paper-blinn-phong" };
 
+int elm_model_from_name(const char *name)
+{
+    for (int k = 0; name && k < 3; k++)
+        if (strcmp(name, MODELS[k]) == 0)
+            return k;
+    return -1;
+}
+
 uint64_t elm_meta_pixel_bytes(uint32_t width, uint32_t height)
 {
     uint64_t n = (uint64_t)width * (uint64_t)height;
@@ -497,10 +505,7 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
     memset(&map->camera, 0, sizeof map->camera);
     const char *model = find(keys, values, count, "elm:model");
     if (model) {
-        int m = -1;
-        for (int k = 0; k < 3; k++)
-            if (strcmp(model, MODELS[k]) == 0)
-                m = k;
+        int m = elm_model_from_name(model);
         if (m < 0) {
             snprintf(err, err_size, "%s: metadata elm:model: unknown model '%.64s' (lambert, "
                      "gltf-metallic-roughness, paper-blinn-phong)", path, model);

@@ -115,8 +115,9 @@ elm_status elm_exr_write_fd(int fd, const elm_map *map, const elm_write_desc *de
 /* The output format (EXR or EXR_FLOAT, by the R channel), elm:inputDigest
  * and elm:software of the EXR at fd, from its header alone (peek.c);
  * *out_layers: the ELM_LAYER_* bits of the layers it has. */
-elm_status elm_exr_peek(int fd, uint64_t file_size, elm_out_format *out_format, char *digest, size_t digest_size,
-                        char *software, size_t software_size, int *out_layers);
+/* elm:model's value -> elm_shading_model, or -1 when unknown. */
+int elm_model_from_name(const char *name);
+elm_status elm_exr_peek(int fd, uint64_t file_size, elm_map_peek_info *info);
 /* The one EXR writer (exr.c), for ELM maps and camera images alike: one
  * scanline part, R G B (HALF when half, else FLOAT) and A FLOAT, then each
  * layer present as PREFIX.R/G/B ("incident.", "diffuse.", "specular."),

@@ -1,6 +1,7 @@
 /* peek.c - elm_map_peek: what an existing ELM was baked from, read from
- * its header alone (no pixels decoded): the format, elm:inputDigest and
- * elm:software. elm-bake uses it to leave an up-to-date output alone.
+ * its header alone (no pixels decoded): the format, elm:inputDigest,
+ * elm:software, the layers and elm:model. elm-bake uses it to leave an
+ * up-to-date output alone, elm-apply to load the scene once.
  * EXR through the OpenEXR header reader (exr.c); PNG by walking the
  * chunks to the first IDAT: IHDR's bit depth and the tEXt chunks. */
 #include <fcntl.h>
@@ -26,8 +27,7 @@ static void copy_text(const unsigned char *t, size_t n, char *out, size_t out_si
     out[k] = 0;
 }
 
-static elm_status png_peek(int fd, uint64_t size, elm_out_format *out_format, char *digest, size_t digest_size,
-                           char *software, size_t software_size)
+static elm_status png_peek(int fd, uint64_t size, elm_map_peek_info *info)
 {
     size_t n = size < PEEK_MAX_TEXT ? (size_t)size : PEEK_MAX_TEXT;
     unsigned char *b = malloc(n ? n : 1);
@@ -36,7 +36,7 @@ static elm_status png_peek(int fd, uint64_t size, elm_out_format *out_format, ch
     elm_status st = ELM_ERR_PARSE;
     if (pread(fd, b, n, 0) != (ssize_t)n || n < 8 + 25 || memcmp(b + 12, "IHDR", 4) != 0)
         goto out;
-    *out_format = b[24] == 16 ? ELM_FORMAT_PNG16 : b[24] == 8 ? ELM_FORMAT_PNG8 : ELM_FORMAT_DEFAULT;
+    info->format = b[24] == 16 ? ELM_FORMAT_PNG16 : b[24] == 8 ? ELM_FORMAT_PNG8 : ELM_FORMAT_DEFAULT;
     for (size_t off = 8; off + 12 <= n;) {
         uint32_t len = be32(b + off);
         if (len > n - off - 12 || memcmp(b + off + 4, "IDAT", 4) == 0)
@@ -46,9 +46,15 @@ static elm_status png_peek(int fd, uint64_t size, elm_out_format *out_format, ch
             if (z) {
                 size_t kl = (size_t)(z - k), vl = len - kl - 1;
                 if (kl == 15 && memcmp(k, "elm:inputDigest", 15) == 0)
-                    copy_text(z + 1, vl, digest, digest_size);
+                    copy_text(z + 1, vl, info->digest, sizeof info->digest);
                 else if (kl == 12 && memcmp(k, "elm:software", 12) == 0)
-                    copy_text(z + 1, vl, software, software_size);
+                    copy_text(z + 1, vl, info->software, sizeof info->software);
+                else if (kl == 9 && memcmp(k, "elm:model", 9) == 0) {
+                    char model[48];
+                    copy_text(z + 1, vl, model, sizeof model);
+                    int m = elm_model_from_name(model);
+                    info->model = m > 0 ? (elm_shading_model)m : ELM_MODEL_LAMBERT;
+                }
             }
         }
         off += 12 + (size_t)len;
@@ -59,12 +65,9 @@ out:
     return st;
 }
 
-elm_status elm_map_peek(const char *path, elm_out_format *out_format, char *digest, size_t digest_size,
-                        char *software, size_t software_size, int *out_layers)
+elm_status elm_map_peek(const char *path, elm_map_peek_info *info)
 {
-    digest[0] = software[0] = 0;
-    *out_layers = 0;
-    *out_format = ELM_FORMAT_DEFAULT;
+    memset(info, 0, sizeof *info);
     int fd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK);
     if (fd < 0)
         return ELM_ERR_IO;
@@ -74,9 +77,9 @@ elm_status elm_map_peek(const char *path, elm_out_format *out_format, char *dige
     if (fstat(fd, &sb) == 0 && S_ISREG(sb.st_mode) && pread(fd, magic, 8, 0) == 8) {
         static const unsigned char png[8] = { 0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n' };
         if (memcmp(magic, "\x76\x2f\x31\x01", 4) == 0)
-            st = elm_exr_peek(fd, (uint64_t)sb.st_size, out_format, digest, digest_size, software, software_size, out_layers);
+            st = elm_exr_peek(fd, (uint64_t)sb.st_size, info);
         else if (memcmp(magic, png, 8) == 0)
-            st = png_peek(fd, (uint64_t)sb.st_size, out_format, digest, digest_size, software, software_size);
+            st = png_peek(fd, (uint64_t)sb.st_size, info);
     }
     close(fd);
     return st;

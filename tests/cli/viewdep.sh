@@ -210,6 +210,10 @@ expect_rc 0 "$APPLY" -q --eye 3,3,3 --target 0,0,0 --size 64 -o "$T/eyeimg.exr" 
 expect_rc 0 "$APPLY" -v --camera all --size 64 --masks "$T/masks" -o "$T/img.exr" "$S" "$T"/all/*.exr
 check "--camera all: one image per camera" [ -s "$T/img-Front.exr" ] && [ -s "$T/img-Side.exr" ] && [ -s "$T/img-Top.exr" ]
 expect_err "2 of 4 maps are for it"
+# the maps' headers say they are glTF maps: the scene is loaded once, with
+# the material textures the camera's BRDF needs (no second load)
+check "glTF maps: the scene is loaded once" sh -c "[ \$(grep -c '^elm-apply: load:' '$T/err') -eq 1 ]"
+check "glTF maps: no second load for the material textures" sh -c "! grep -q 's more for the' '$T/err'"
 expect_rc 0 "$APPLY" -q --camera all --size 64 --masks "$T/masks_vi" -o "$T/imgvi.exr" "$S" "$T/vi/Spot.exr" "$T/vi/Bulb.exr"
 # maps in glob order Bulb.Front Bulb.Side Spot.Front Spot.Side: masks Bulb, Bulb-2, Spot, Spot-2
 for pair in "Bulb-Front Bulb-Front" "Spot-Front Spot-Front" "Bulb-2-Side Bulb-Side" "Spot-2-Side Spot-Side"; do
