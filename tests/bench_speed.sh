@@ -1,8 +1,9 @@
 #!/bin/sh
 # make bench: the speed goals of issue 13, each a median of $RUNS runs
 # (default 5) against a baseline measured in the same run:
-#   readback + write per million texels at 4096^2 (exr-float and exr),
-#     beside the machine's memcpy rate            goal <= 10 ms each
+#   readback + write per million texels at 4096^2 (exr-float and exr, at
+#     their default compression and with --compression none), beside the
+#     machine's memcpy rate                       goal <= 10 ms each
 #   a textured bake's start-up / an untextured one's (BoxTextured vs Box)
 #                                                 goal <= 1.3x
 #   a Box bake at 256^2 / a bare OSMesa process   goal <= 2x
@@ -72,13 +73,17 @@ mc=$(awk '/per_mtexel/ {print $2}' "$tmp/memcpy")
 say "memcpy: $(awk '/gb_s/ {print $2}' "$tmp/memcpy") GB/s = $mc ms per million RGBA32F texels"
 say ""
 
-# 1. readback + write per million texels at 4096^2
-for fmt in exr-float exr; do
+# 1. readback + write per million texels at 4096^2, at each format's
+# default compression and with --compression none (what the write costs
+# without a codec: the goal's scale)
+for v in exr-float exr "exr-float none" "exr none"; do
+    set -- $v; fmt=$1; comp=${2:-}
     : >"$tmp/rb"; : >"$tmp/wr"; : >"$tmp/all"
     i=0
     while [ $i -lt "$RUNS" ]; do
         rm -rf "$tmp/o"
-        run1 "$tmp/all" "$BAKE" -v --light Spot --size 4096 --format $fmt -o "$tmp/o/" samples/room.gltf
+        run1 "$tmp/all" "$BAKE" -v --light Spot --size 4096 --format $fmt ${comp:+--compression $comp} \
+            -o "$tmp/o/" samples/room.gltf
         grep -oE "readback [0-9.]+ s" "$tmp/err" | awk '{print $2}' >>"$tmp/rb"
         grep -oE "write [0-9.]+ s" "$tmp/err" | awk '{print $2}' >>"$tmp/wr"
         i=$((i + 1))
@@ -86,10 +91,11 @@ for fmt in exr-float exr; do
     rb=$(median <"$tmp/rb"); wr=$(median <"$tmp/wr")
     rbm=$(awk -v t="$rb" 'BEGIN {printf "%.1f", t * 1e3 / 16.777216}')
     wrm=$(awk -v t="$wr" 'BEGIN {printf "%.1f", t * 1e3 / 16.777216}')
-    say "4096^2 $fmt: readback $rbm ms/Mtexel, write $wrm ms/Mtexel (goal <= 10 each; memcpy $mc ms/Mtexel);" \
-        "whole bake $(med "$tmp/all" 1) s wall, $(med "$tmp/all" 2) s CPU"
-    goal "readback per Mtexel, 4096^2 $fmt (memcpy: $mc ms)" "$rbm" le 10 " ms"
-    goal "write per Mtexel, 4096^2 $fmt (memcpy: $mc ms)" "$wrm" le 10 " ms"
+    label="$fmt${comp:+ --compression $comp}"
+    say "4096^2 $label: readback $rbm ms/Mtexel, write $wrm ms/Mtexel (goal <= 10 each; memcpy $mc ms/Mtexel);" \
+        "whole bake $(med "$tmp/all" 1) s wall, $(med "$tmp/all" 2) s CPU; file $(wc -c <"$tmp/o/Spot.exr") bytes"
+    goal "readback per Mtexel, 4096^2 $label (memcpy: $mc ms)" "$rbm" le 10 " ms"
+    goal "write per Mtexel, 4096^2 $label (memcpy: $mc ms)" "$wrm" le 10 " ms"
 done
 
 # 2.-4. start-up: Box, BoxTextured, bare OSMesa
