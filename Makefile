@@ -44,7 +44,7 @@ ALL_LDFLAGS  := $(LDFLAGS) $(EXTRA_LDFLAGS)
 # ---- sources (explicit lists) -------------------------------------------------
 CORE_SRC    := core/status.c core/math.c core/scene.c core/light.c core/params.c \
                core/gl.c core/context.c core/gpu.c core/bake.c core/apply.c core/shade.c core/paper.c core/mem.c \
-               core/brdf.c core/tangent.c core/environment.c
+               core/brdf.c core/tangent.c core/environment.c core/version.c
 FORMATS_SRC := formats/limits.c formats/oiio_load.c formats/atomic.c \
                formats/gltf.cpp formats/gltf_io.c formats/gltf_doc.c formats/gltf_objects.c \
                formats/gltf_mesh.c formats/gltf_scene.c formats/image.c formats/imgdec.c formats/json.c formats/lights.c \
@@ -94,6 +94,21 @@ $(B)/%.o: %.cpp
 	@mkdir -p $(dir $@)
 	@$(if $(Q),echo "  CXX     $<")
 	$(Q)$(CXX) $(ALL_CPPFLAGS) $(ALL_CXXFLAGS) -MMD -MP -c $< -o $@
+
+# elm_build_id (core/version.c): a digest of the sources elm-bake's and
+# elm-apply's behaviour comes from; build_id.h is rewritten only when it
+# changes, so version.o is rebuilt only then.
+BUILD_ID_SRC := $(sort $(CORE_SRC) $(FORMATS_SRC) $(OIIO_SRC) $(BAKE_SRC) $(APPLY_SRC) \
+                       $(wildcard core/*.h formats/*.h cli/*.h))
+ELM_BUILD_ID := $(shell cat $(BUILD_ID_SRC) | sha256sum | cut -c1-12)
+$(B)/build_id.h: FORCE
+	@mkdir -p $(B)
+	@echo '#define ELM_BUILD_ID "$(ELM_BUILD_ID)"' >$@.tmp
+	@if cmp -s $@.tmp $@; then rm -f $@.tmp; else mv $@.tmp $@; fi
+$(B)/core/version.o: $(B)/build_id.h
+$(B)/core/version.o: ALL_CPPFLAGS += -I$(B)
+.PHONY: FORCE
+FORCE:
 
 $(LIBELM): $(CORE_OBJ)
 	$(Q)rm -f $@ && ar rcs $@ $^

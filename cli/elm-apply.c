@@ -453,7 +453,7 @@ int main(int argc, char **argv)
         case O_NO_INCIDENT: no_incident = 1; break;
         case O_ALLOW_OTHER_CAMERA: allow_other_camera = 1; break;
         case 'h': usage(stdout); return cli_stdout_done();
-        case 'V': printf("elm-apply %s (ELM format %d)\n", ELM_VERSION_STRING, ELM_FORMAT_VERSION); return cli_stdout_done();
+        case 'V': printf("elm-apply %s (build %s, ELM format %d)\n", ELM_VERSION_STRING, elm_build_id(), ELM_FORMAT_VERSION); return cli_stdout_done();
         default: usage(stderr); return EXIT_USAGE;
         }
     }
@@ -907,7 +907,7 @@ int main(int argc, char **argv)
         goto done;
     }
     char software[64];
-    snprintf(software, sizeof software, "elm-apply %s", ELM_VERSION_STRING);
+    snprintf(software, sizeof software, "elm-apply %s (build %s)", ELM_VERSION_STRING, elm_build_id());
     /* Progress: each camera weighs its pixels, 90% render, 10% write. */
     double total_px = 0.0;
     for (int vi = 0; vi < nviews; vi++)

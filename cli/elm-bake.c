@@ -471,7 +471,7 @@ int main(int argc, char **argv)
         case 'q': cli_verbosity = 0; break;
         case 'v': cli_verbosity = 2; break;
         case 'h': usage(stdout); return cli_stdout_done();
-        case 'V': printf("elm-bake %s (ELM format %d)\n", ELM_VERSION_STRING, ELM_FORMAT_VERSION); return cli_stdout_done();
+        case 'V': printf("elm-bake %s (build %s, ELM format %d)\n", ELM_VERSION_STRING, elm_build_id(), ELM_FORMAT_VERSION); return cli_stdout_done();
         default: usage(stderr); return EXIT_USAGE;
         }
     }
@@ -929,7 +929,7 @@ int main(int argc, char **argv)
      * software version is up to date: left alone (unless --force). */
     int todo = njobs;
     char software[64];
-    snprintf(software, sizeof software, "elm-bake %s", ELM_VERSION_STRING);
+    snprintf(software, sizeof software, "elm-bake %s (build %s)", ELM_VERSION_STRING, elm_build_id());
     for (int i = 0; i < njobs; i++) {
         job *j = &jobs[i];
         cli_map_digest(scene, j->light, &j->params, j->digest);
@@ -945,7 +945,7 @@ int main(int argc, char **argv)
         const char *why = strcmp(have.digest, j->digest) != 0 ? "its elm:inputDigest differs"
                           : have.format != j->def.format    ? "its format differs"
                           : have.layers != want_layers ? "its layers (incident, diffuse, specular, reflection) differ"
-                          : strcmp(have.software, software) != 0 ? "another elm-bake version wrote it"
+                          : strcmp(have.software, software) != 0 ? "another elm-bake version or build wrote it"
                                                               : NULL;
         if (why) {
             if (cli_verbosity >= 2)

@@ -450,7 +450,7 @@ int main(int argc, char **argv)
 
     /* ---- write ---- */
     char software[64];
-    snprintf(software, sizeof software, "elm-ref %s", ELM_VERSION_STRING);
+    snprintf(software, sizeof software, "elm-ref %s (build %s)", ELM_VERSION_STRING, elm_build_id());
     double wtc[16], wtn[16];
     memcpy(wtc, view, sizeof wtc);
     elm_mat4_mul(proj, view, wtn);

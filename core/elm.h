@@ -87,6 +87,12 @@ extern "C" {
 #endif
 
 #define ELM_VERSION_STRING "0.1.0"
+/* The sources this library was built from: 12 hexadecimal digits of a
+ * SHA-256 over them (core/, formats/, cli/), so two builds of the same
+ * sources agree and any change to them gives another id. elm-bake
+ * records it in elm:software ("elm-bake 0.1.0 (build 0123456789ab)"), so
+ * that a map another build baked is not taken as up to date. */
+const char *elm_build_id(void);
 /* Version of the ELM file format (metadata key elm:format). */
 #define ELM_FORMAT_VERSION 1
 

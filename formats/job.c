@@ -277,7 +277,7 @@ elm_status elm_job_open(const elm_job_desc *desc, elm_job **out_job, char *err, 
     if (desc->software)
         snprintf(j->software, sizeof j->software, "%s", desc->software);
     else
-        snprintf(j->software, sizeof j->software, "elm-bake %s", ELM_VERSION_STRING);
+        snprintf(j->software, sizeof j->software, "elm-bake %s (build %s)", ELM_VERSION_STRING, elm_build_id());
 
     elm_gltf_desc gd;
     memset(&gd, 0, sizeof gd);

@@ -34,6 +34,19 @@ cat >"$T/l.json" <<'EOF2'
 EOF2
 expect_rc 0 "$BAKE" -v --lights "$T/l.json" --light Spot --size 32 --bias 0.7 --format exr-float -o "$T/a/" "$SCENE"
 expect_err "elm:inputDigest differs"
+# a map another build of elm-bake wrote (elm:software names the build: a
+# digest of the sources) is rebaked: the build id patched in its header
+id=$("$BAKE" -V | sed -n 's/.*(build \([0-9a-f]*\),.*/\1/p')
+check "elm-bake -V names its build (12 hex digits: '$id')" sh -c "echo '$id' | grep -qE '^[0-9a-f]{12}\$'"
+check "the map's elm:software names the build" grep -q "(build $id)" "$T/a/Bulb.exr"
+expect_rc 0 "$BAKE" -v --size 32 --bias 0.7 --format exr-float -o "$T/a/" "$SCENE"
+expect_err "Bulb.exr is up to date"
+other=$(echo "$id" | tr '0-9a-f' '1-9a-f0')
+sed "s/(build $id)/(build $other)/" "$T/a/Bulb.exr" >"$T/patched.exr" && mv "$T/patched.exr" "$T/a/Bulb.exr"
+check "the patched map names another build" grep -q "(build $other)" "$T/a/Bulb.exr"
+expect_rc 0 "$BAKE" -v --size 32 --bias 0.7 --format exr-float -o "$T/a/" "$SCENE"
+expect_err "Bulb.exr exists but another elm-bake version or build wrote it: rebaking"
+check "and it is rebaked by this build" grep -q "(build $id)" "$T/a/Bulb.exr"
 # PNG outputs too
 expect_rc 0 "$BAKE" --size 32 --format png8 -o "$T/p/" "$SCENE"
 expect_rc 0 "$BAKE" -v --size 32 --format png8 -o "$T/p/" "$SCENE"
