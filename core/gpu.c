@@ -109,27 +109,30 @@ static uint8_t srgb_encode8(float v)
  * the CPU, because llvmpipe's glGenerateMipmap first compiles a blit
  * shader (about 0.08 s of LLVM, the whole upload of a small textured
  * scene). */
+/* The two source texels (clamped to the edge) and the weight of the
+ * second that a bilinear tap at destination texel d samples, the
+ * centres of n destination texels spread over m source ones. */
+static void mip_tap(int d, int n, int m, int *i0, int *i1, float *f)
+{
+    float s = ((float)d + 0.5f) * (float)m / (float)n - 0.5f;
+    int a = (int)floorf(s);
+    *f = s - (float)a;
+    *i0 = a < 0 ? 0 : a > m - 1 ? m - 1 : a;
+    *i1 = a + 1 < 0 ? 0 : a + 1 > m - 1 ? m - 1 : a + 1;
+}
+
 void elm_gpu_mip_down(const uint8_t *src, int sw, int sh, uint8_t *dst, int dw, int dh, int srgb)
 {
     if (srgb)
         srgb_tables();
-    const float ax = (float)sw / (float)dw, ay = (float)sh / (float)dh;
     for (int y = 0; y < dh; y++) {
-        float sy = ((float)y + 0.5f) * ay - 0.5f;
-        int y0 = (int)floorf(sy);
-        float fy = sy - (float)y0;
-        int y1 = y0 + 1;
-        y0 = y0 < 0 ? 0 : y0 > sh - 1 ? sh - 1 : y0;
-        y1 = y1 < 0 ? 0 : y1 > sh - 1 ? sh - 1 : y1;
+        int y0, y1, x0, x1;
+        float fy, fx;
+        mip_tap(y, dh, sh, &y0, &y1, &fy);
         const uint8_t *r0 = src + (size_t)y0 * (size_t)sw * 4, *r1 = src + (size_t)y1 * (size_t)sw * 4;
         uint8_t *o = dst + (size_t)y * (size_t)dw * 4;
         for (int x = 0; x < dw; x++) {
-            float sx = ((float)x + 0.5f) * ax - 0.5f;
-            int x0 = (int)floorf(sx);
-            float fx = sx - (float)x0;
-            int x1 = x0 + 1;
-            x0 = x0 < 0 ? 0 : x0 > sw - 1 ? sw - 1 : x0;
-            x1 = x1 < 0 ? 0 : x1 > sw - 1 ? sw - 1 : x1;
+            mip_tap(x, dw, sw, &x0, &x1, &fx);
             const float w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
             const uint8_t *a = r0 + x0 * 4, *b = r0 + x1 * 4, *c = r1 + x0 * 4, *d = r1 + x1 * 4;
             for (int k = 0; k < 4; k++) {
