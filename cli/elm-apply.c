@@ -183,6 +183,7 @@ static int write_report(cli_report *r, const elm_scene *s, const char *scene_pat
         cli_json_uint(&j, "height", vj->cam.height);
         cli_json_uint(&j, "pixels", (uint64_t)vj->cam.width * vj->cam.height);
         cli_json_uint(&j, "pixelsCovered", as->covered_pixels);
+        cli_json_uint(&j, "mapsSkipped", as->maps_skipped);
         cli_json_uint(&j, "trianglesDrawn", as->triangles_drawn);
         cli_json_uint(&j, "trianglesCulled", as->triangles_culled);
         cli_json_str(&j, "shading", as->shade_path == ELM_SHADE_GPU ? "gpu" : "exact");
@@ -1029,6 +1030,9 @@ int main(int argc, char **argv)
                  as.shade, as.shade_path == ELM_SHADE_GPU ? "gpu" : "exact",
                  t_write, (unsigned long long)as.covered_pixels, npx, (unsigned long long)as.triangles_drawn,
                  (unsigned long long)as.triangles_culled);
+        if (as.maps_skipped)
+            cli_info("camera \"%s\": %u of %d maps left out: their lights' range reaches nothing the camera sees "
+                     "(they add nothing there)", vj->cam.name, as.maps_skipped, nused);
         if (edges)
             cli_info("camera \"%s\": edges: %llu ambiguous lookups resolved with %llu rays in %.3f s, %llu changed",
                      vj->cam.name, (unsigned long long)as.edge_pixels, (unsigned long long)as.edge_rays, as.edges,

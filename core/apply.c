@@ -1698,6 +1698,38 @@ static int choose_gpu(elm_final_pass *p, const map_ref *refs, uint32_t map_count
     return 0;
 }
 
+/* 0 when the light of r cannot reach anything the camera (view, proj)
+ * sees: the sphere of its range lies wholly outside one plane of the
+ * camera's frustum (the planes of proj * view, Gribb and Hartmann; a
+ * degenerate one, the far plane of an infinite projection, is passed
+ * over). Beyond its range a light adds exactly nothing (the range window
+ * is 0 there, and with it the light channel, incident, specular and
+ * reflection layers); lights without a range, directional lights and
+ * maps with an ambient term (added wherever the map sees) always reach.
+ * Conservative: a sphere near a frustum corner may pass. */
+static int light_reaches(const map_ref *r, const double view[16], const double proj[16])
+{
+    if (r->ortho || !(r->light_range > 0) || r->ambient[0] != 0 || r->ambient[1] != 0 || r->ambient[2] != 0)
+        return 1;
+    double c[16];
+    elm_mat4_mul(proj, view, c);
+    for (int k = 0; k < 6; k++) {
+        /* row 3 +- row k/2 of the column-major clip matrix */
+        const int row = k / 2;
+        const double sgn = k % 2 ? -1.0 : 1.0;
+        double pl[4];
+        for (int j = 0; j < 4; j++)
+            pl[j] = c[j * 4 + 3] + sgn * c[j * 4 + row];
+        double n = sqrt(pl[0] * pl[0] + pl[1] * pl[1] + pl[2] * pl[2]);
+        if (!(n > 1e-12) || !isfinite(n))
+            continue;
+        double d = (pl[0] * r->light_pos[0] + pl[1] * r->light_pos[1] + pl[2] * r->light_pos[2] + pl[3]) / n;
+        if (d < -r->light_range)
+            return 0;
+    }
+    return 1;
+}
+
 elm_status elm_final_pass_render(elm_final_pass *p, const elm_apply_desc *desc, volatile int *cancel,
                                  elm_apply_stats *stats, float *out_pixels, uint8_t *const *out_masks)
 {
@@ -1708,7 +1740,7 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_apply_desc *desc, 
     if (!p || !desc || !out_pixels || (desc->map_count && !desc->maps))
         return ELM_ERR_INVALID_ARGUMENT;
     const elm_map *const *maps = desc->maps;
-    const uint32_t map_count = desc->map_count;
+    uint32_t map_count = desc->map_count;
     const elm_log *log = desc->log.fn ? &desc->log : &p->log;
     if (desc->width < 1 || desc->height < 1 || desc->width > ELM_APPLY_MAX_SIZE ||
         desc->height > ELM_APPLY_MAX_SIZE) {
@@ -1739,6 +1771,31 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_apply_desc *desc, 
     elm_status rc = ELM_OK;
     for (uint32_t m = 0; m < map_count && rc == ELM_OK; m++)
         rc = prepare_map(log, m, maps[m], 0.0, &refs[m]);
+    /* Maps whose light reaches nothing this camera sees add nothing: left
+     * out (not when masks or the edge resolver want every map). */
+    const elm_map **reach = NULL;
+    if (rc == ELM_OK && !out_masks && !desc->edges && map_count) {
+        uint32_t kept = 0;
+        for (uint32_t m = 0; m < map_count; m++)
+            kept += (uint32_t)light_reaches(&refs[m], desc->view, desc->proj);
+        if (kept < map_count && (reach = malloc(map_count * sizeof *reach)) != NULL) {
+            uint32_t n = 0;
+            for (uint32_t m = 0; m < map_count; m++) {
+                if (!light_reaches(&refs[m], desc->view, desc->proj)) {
+                    elm_logf(log, 2, "map %u (light at %.6g, %.6g, %.6g, range %.6g): its light reaches nothing "
+                             "the camera sees: left out", m, refs[m].light_pos[0], refs[m].light_pos[1],
+                             refs[m].light_pos[2], refs[m].light_range);
+                    continue;
+                }
+                reach[n] = maps[m];
+                refs[n] = refs[m];
+                n++;
+            }
+            st.maps_skipped = map_count - n;
+            maps = reach;
+            map_count = n;
+        }
+    }
     if (rc == ELM_OK)
         rc = update_slots(p, maps, map_count);
     int gpu = 0;
@@ -1751,6 +1808,7 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_apply_desc *desc, 
     }
     if (rc != ELM_OK) {
         free(refs);
+        free(reach);
         free(tex);
         return rc;
     }
@@ -1767,6 +1825,7 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_apply_desc *desc, 
         rc = elm_gpu_scene_upload_extras(&p->gpu, p->scene, log);
     if (rc != ELM_OK) {
         free(refs);
+        free(reach);
         free(tex);
         return rc;
     }
@@ -1786,6 +1845,7 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_apply_desc *desc, 
         rc = ensure_pbr_targets(p);
     if (rc != ELM_OK) {
         free(refs);
+        free(reach);
         free(tex);
         return rc;
     }
@@ -1903,6 +1963,7 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_apply_desc *desc, 
         free(edges.recs);
     }
     free(refs);
+    free(reach);
     free(tex);
     if (stats)
         *stats = st;

@@ -812,6 +812,9 @@ typedef struct elm_apply_stats {
                                    (pixel, map) pairs resolved, rays cast,
                                    masks the answer changed (lit <-> not) */
     double edges;                               /* seconds in the resolver */
+    uint32_t maps_skipped;                      /* maps left out: their light reaches
+                                                   nothing the camera sees (no masks
+                                                   or edges asked for) */
     elm_shade_mode shade_path;                  /* the path that shaded:
                                                    ELM_SHADE_GPU or _EXACT */
 } elm_apply_stats;
