@@ -64,6 +64,23 @@ while [ $i -lt "$RUNS" ]; do
 done
 a_elm=$(median <"$tmp/ta_elm"); a_ref=$(median <"$tmp/ta_ref")
 a_gpu=$(median <"$tmp/ta_gpu"); a_exact=$(median <"$tmp/ta_exact")
+# a') the same with elm's own shader cache, warm (the commands' default
+# outside the tests: ~/.cache/elm), in a directory of the bench's own
+wc="env -u MESA_SHADER_CACHE_DISABLE ELM_SHADER_CACHE=$tmp/sc"
+$wc "$B/elm-bake" -q $L2 --size 1024 -o "$tmp/two/" --force $ROOM 2>/dev/null
+$wc "$B/elm-apply" -q --lights $TWO --size 1024x768 -o "$tmp/a.exr" $ROOM "$tmp/two/P1.exr" "$tmp/two/P2.exr" 2>/dev/null
+: >"$tmp/ta_warm"; : >"$tmp/vb_bake"
+i=0
+while [ $i -lt "$RUNS" ]; do
+    : >"$tmp/err"
+    t=$(now)
+    run $wc "$B/elm-bake" -v $L2 --size 1024 -o "$tmp/two/" --force $ROOM
+    { echo "=== run $i"; cat "$tmp/err"; } >>"$tmp/vb_bake"
+    run $wc "$B/elm-apply" -q --lights $TWO --size 1024x768 -o "$tmp/a.exr" $ROOM "$tmp/two/P1.exr" "$tmp/two/P2.exr"
+    since "$t" >>"$tmp/ta_warm"
+    i=$((i + 1))
+done
+a_warm=$(median <"$tmp/ta_warm")
 # the default's mask error against the reference (same camera)
 "$B/elm-apply" -q --lights $TWO --size 1024x768 --masks "$tmp/em" -o "$tmp/a.exr" $ROOM "$tmp/two/P1.exr" \
     "$tmp/two/P2.exr" && "$B/elm-ref" -q $L2 --size 1024x768 --masks "$tmp/rm" -o "$tmp/r.exr" $ROOM &&
@@ -119,6 +136,7 @@ echo "| figure | elm (s) | baseline (s) | ratio baseline/elm | goal | |"
 echo "|---|---|---|---|---|---|"
 echo "| a) bake + apply, 2 point lights (1024 cubes), room, 1024x768 vs elm-ref | $a_elm | $a_ref | $(ratio "$a_ref" "$a_elm") | >= 1 | $(met "$(ratio "$a_ref" "$a_elm")" 1) |"
 [ $have_car = 1 ] && {
+echo "| a') the same, elm's shader cache warm (its default outside tests) | $a_warm | $a_ref | $(ratio "$a_ref" "$a_warm") | >= 1 | $(met "$(ratio "$a_ref" "$a_warm")" 1) |"
 echo "| b) ToyCar: 1 bake + elm-apply --camera all (8 x 1024 wide) vs 8 elm-ref runs | $b_elm | $b_ref | $(ratio "$b_ref" "$b_elm") | >= 10 | $(met "$(ratio "$b_ref" "$b_elm")" 10) |"
 echo "| b) the same, elm-apply --camera all alone (bake not counted) | $b_apply | $b_ref | $(ratio "$b_ref" "$b_apply") | | |"
 }
@@ -130,6 +148,7 @@ echo "a) the default's masks against elm-ref's: mismatch $mism of receivers (P1,
 echo
 echo "Where elm-apply's time goes (-v, medians, seconds; render/readback/shade summed over cameras):"
 echo
+echo "- a') the bake (two lights, -v, medians): render $(stage "$tmp/vb_bake" "render") s, readback $(stage "$tmp/vb_bake" "readback") s, write $(stage "$tmp/vb_bake" "write") s, start-up (exec to main) $(stage "$tmp/vb_bake" "start-up"), in all $(stage "$tmp/vb_bake" "time:"); the apply:"
 echo "- a) default: $(stages "$tmp/va_def")"
 echo "- a) --shade gpu: $(stages "$tmp/va_gpu")"
 [ $have_car = 1 ] && {
@@ -139,6 +158,7 @@ echo "- b) --shade gpu: $(stages "$tmp/vb_gpu")"
 } >"$md"
 {
 echo "a_bake_apply_vs_ref,$a_elm,$a_ref,$(ratio "$a_ref" "$a_elm"),1"
+echo "a_bake_apply_warm_cache_vs_ref,$a_warm,$a_ref,$(ratio "$a_ref" "$a_warm"),1"
 [ $have_car = 1 ] && echo "b_toycar_8cams_vs_8ref,$b_elm,$b_ref,$(ratio "$b_ref" "$b_elm"),10"
 [ $have_car = 1 ] && echo "b_toycar_apply_only_vs_8ref,$b_apply,$b_ref,$(ratio "$b_ref" "$b_apply"),"
 echo "c_gpu_vs_exact_room,$a_gpu,$a_exact,$(ratio "$a_exact" "$a_gpu"),"
