@@ -427,7 +427,6 @@ static int chunk_uniform(const float *rows, const float *const lrows[LAYER_COUNT
     return 1;
 }
 
-/* 1: out was filled from the uniform chunk already compressed. */
 /* The kept bytes of a uniform chunk like this one (set once, then never
  * changed or freed before the job ends), or NULL. */
 static const void *reuse_uniform(encode_job *job, const uint32_t key[KEY_WORDS], int height, uint64_t *size)
