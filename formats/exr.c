@@ -144,9 +144,15 @@ static int zip_own(void)
 }
 static _Thread_local elm_zip *tls_zip;     /* the encode worker's codec */
 
+/* The last message OpenEXR reported on this thread: a decode worker keeps
+ * the one of its own failing chunk (other workers' chunks may fail too,
+ * in any order). */
+static _Thread_local char tls_chunk_msg[256];
+
 static void on_exr_error(exr_const_context_t ctxt, exr_result_t code, const char *msg)
 {
     (void)ctxt;
+    snprintf(tls_chunk_msg, sizeof tls_chunk_msg, "%s", msg ? msg : exr_get_default_error_message(code));
     exr_state *s = tls_state;
     if (!s)
         return;
@@ -1159,6 +1165,7 @@ typedef struct decode_job {
     uint64_t file_size;
     const exr_attr_chlist_t *chl;
     uint64_t line_bytes;    /* one scanline of all channels, as stored */
+    char fail_msg[256];     /* fail_chunk's own message (under state->lock) */
 } decode_job;
 
 /* A decode worker's buffers for fast_chunk. */
@@ -1306,6 +1313,7 @@ static void *decode_worker(void *arg)
         pthread_mutex_unlock(&job->state->lock);
         if (beyond)
             break;
+        tls_chunk_msg[0] = 0;
         exr_result_t rv = job->own && (!bufs.zip || !bufs.h || !bufs.f)
                               ? EXR_ERR_OUT_OF_MEMORY : decode_chunk(job, i, &pipe, &started, &bufs);
         if (rv != EXR_ERR_SUCCESS) {
@@ -1313,6 +1321,8 @@ static void *decode_worker(void *arg)
             if (i < job->fail_chunk) {
                 job->fail_chunk = i;
                 job->rv = rv;
+                snprintf(job->fail_msg, sizeof job->fail_msg, "%s",
+                         tls_chunk_msg[0] ? tls_chunk_msg : exr_get_default_error_message(rv));
             }
             pthread_mutex_unlock(&job->state->lock);
             break;
@@ -1528,8 +1538,9 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
          * up to elm_map_read_threads threads (decode_worker). */
         exr_chunk_info_t ci0;
         rv = exr_read_scanline_chunk_info(ctx, 0, dw.min.y, &ci0);
-        decode_job job = { ctx, &s, map, w, h64, dw.min.y, lpc, chunks, 0, INT32_MAX, EXR_ERR_SUCCESS,
-                           0, file_size, chl, 0 };
+        decode_job job = { .ctx = ctx, .state = &s, .map = map, .w = w, .h64 = h64, .min_y = dw.min.y, .lpc = lpc,
+                           .chunks = chunks, .fail_chunk = INT32_MAX, .rv = EXR_ERR_SUCCESS, .file_size = file_size,
+                           .chl = chl };
         exr_compression_t comp = EXR_COMPRESSION_LAST_TYPE;
 #if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
         job.own = zip_own() && exr_get_compression(ctx, 0, &comp) == EXR_ERR_SUCCESS &&
@@ -1560,7 +1571,7 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
         }
         if (job.fail_chunk != INT32_MAX) {
             snprintf(err, err_size, "%s: corrupt or truncated EXR at scanline %d: %s", path,
-                     dw.min.y + job.fail_chunk * lpc, state_msg(&s, job.rv));
+                     dw.min.y + job.fail_chunk * lpc, job.fail_msg[0] ? job.fail_msg : state_msg(&s, job.rv));
             st = s.io_errno ? ELM_ERR_IO : ELM_ERR_PARSE;
             goto out;
         }
@@ -1779,7 +1790,7 @@ elm_status elm_exr_image_decode(const void *data, size_t size, const elm_limits 
         }
         if (job.fail_chunk != INT32_MAX) {
             snprintf(err, err_size, "corrupt or truncated EXR at scanline %d: %s", dw.min.y + job.fail_chunk * lpc,
-                     state_msg(&s, job.rv));
+                     job.fail_msg[0] ? job.fail_msg : state_msg(&s, job.rv));
             goto out;
         }
     }
