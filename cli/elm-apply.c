@@ -515,7 +515,8 @@ int main(int argc, char **argv)
     threads = elm_threads_resolve(threads);
     elm_map_set_read_threads(threads);
     const char *scene_path = argv[optind];
-    const int nmaps = argc - optind - 1;
+    const int nargs = argc - optind - 1;   /* maps given */
+    int nmaps = nargs;                      /* maps read (below) */
     cli_install_signals();
     elm_log log = cli_log();
     if (have_exposure && fmt == ELM_FRAME_EXR)
@@ -559,6 +560,7 @@ int main(int argc, char **argv)
     int rc = EXIT_OK;
     elm_light_def *defs = NULL;
     input_map *maps = NULL;
+    cli_view *pre = NULL;      /* the views for the reach test of the maps */
     view_job *views = NULL;
     int nviews = 0, all_cameras = 0;
     elm_context *ctx = NULL;
@@ -591,7 +593,7 @@ int main(int argc, char **argv)
 
     /* ---- the maps: untrusted input ---- */
     double t_maps = cli_now();
-    maps = calloc((size_t)nmaps, sizeof *maps);
+    maps = calloc((size_t)nargs, sizeof *maps);
     if (!maps) {
         cli_error("out of memory");
         rc = EXIT_LIMIT;
@@ -624,10 +626,48 @@ int main(int argc, char **argv)
         map_budget = user_memory - scene_need;
     }
     uint64_t maps_held = 0;
-    for (int i = 0; i < nmaps; i++) {
+    /* A map whose light's range reaches nothing any of the cameras sees
+     * adds nothing to any image (elm_light_reaches_view): it is not read
+     * at all, only its header (not with masks or exact edges, which want
+     * every map, nor with the paper's pipeline, whose GL lights have no
+     * range window). The views are resolved here for that test, and again
+     * below once the maps are known. */
+    int npre = 0, nskip = 0;
+    if (!masks_dir && !exact_edges && !paper && nargs) {
+        pre = calloc(scene->camera_count + 1, sizeof *pre);
+        npre = pre ? cli_views_resolve(scene, scene_path, &vo, size_w, size_h, pre) : 0;
+        if (npre < 0) {
+            rc = EXIT_INPUT;
+            goto done;
+        }
+    }
+    nmaps = 0;
+    for (int a = 0; a < nargs; a++) {
+        const char *path = argv[optind + 1 + a];
+        elm_map_peek_info pk;
+        double vinv[16];
+        if (npre > 0 && elm_map_peek(path, &pk) == ELM_OK && pk.have_reach && elm_mat4_invert(pk.view, vinv)) {
+            int any = 0;
+            for (int v = 0; v < npre && !any; v++)
+                any = elm_light_reaches_view(vinv + 12, pk.light_range, pk.directional, pk.ambient, pre[v].view,
+                                             pre[v].proj);
+            if (!any) {
+                cli_info("%s: its light's range (%g from %g, %g, %g) reaches nothing the camera%s see%s: not read "
+                         "(it adds nothing)", path, pk.light_range, vinv[12], vinv[13], vinv[14], npre > 1 ? "s" : "",
+                         npre > 1 ? "" : "s");
+                char *real = realpath(path, NULL);
+                if (real) {
+                    cli_paths_add(&deps, real);
+                    free(real);
+                }
+                nskip++;
+                continue;
+            }
+        }
+        const int i = nmaps++;
         input_map *im = &maps[i];
-        im->path = argv[optind + 1 + i];
-        cli_progress_line("[%d/%d] reading %s", i + 1, nmaps, im->path);
+        im->path = path;
+        cli_progress_line("[%d/%d] reading %s", a + 1, nargs, im->path);
         map_limits.max_memory_bytes = map_budget > maps_held ? map_budget - maps_held : 1;
         elm_map_info mi;
         st = elm_map_read(im->path, &map_limits, &im->map, &mi, err, sizeof err);
@@ -688,9 +728,15 @@ int main(int argc, char **argv)
                 break;
         }
     }
+    free(pre);
+    pre = NULL;
     cli_progress_done();
     t_maps = cli_now() - t_maps;
-    cli_info("read %d map%s: %.3f s", nmaps, nmaps == 1 ? "" : "s", t_maps);
+    if (nskip)
+        cli_info("read %d map%s: %.3f s (%d of %d not read: out of every camera's reach)", nmaps, nmaps == 1 ? "" : "s",
+                 t_maps, nskip, nargs);
+    else
+        cli_info("read %d map%s: %.3f s", nmaps, nmaps == 1 ? "" : "s", t_maps);
 
     /* glTF maps with the incident layer: the camera evaluates the BRDF
      * with the scene's whole material, so its textures are loaded now */
@@ -897,9 +943,9 @@ int main(int argc, char **argv)
     }
     t_upload = cli_now() - t_upload;
     cli_info("upload: %.3f s", t_upload);
-    const elm_map **mp = calloc((size_t)nmaps, sizeof *mp);
-    uint8_t **mpx = calloc((size_t)nmaps, sizeof *mpx);
-    mask_px = calloc((size_t)nmaps, sizeof *mask_px);
+    const elm_map **mp = calloc(nmaps ? (size_t)nmaps : 1, sizeof *mp);
+    uint8_t **mpx = calloc(nmaps ? (size_t)nmaps : 1, sizeof *mpx);
+    mask_px = calloc(nmaps ? (size_t)nmaps : 1, sizeof *mask_px);
     if (!mp || !mask_px || !mpx) {
         free(mp);
         free(mpx);
@@ -1089,6 +1135,7 @@ int main(int argc, char **argv)
     }
 
 done:
+    free(pre);
     cli_progress_done();
     cli_report_abort(&report);
     if (views)

@@ -1698,18 +1698,16 @@ static int choose_gpu(elm_final_pass *p, const map_ref *refs, uint32_t map_count
     return 0;
 }
 
-/* 0 when the light of r cannot reach anything the camera (view, proj)
- * sees: the sphere of its range lies wholly outside one plane of the
- * camera's frustum (the planes of proj * view, Gribb and Hartmann; a
- * degenerate one, the far plane of an infinite projection, is passed
- * over). Beyond its range a light adds exactly nothing (the range window
- * is 0 there, and with it the light channel, incident, specular and
- * reflection layers); lights without a range, directional lights and
- * maps with an ambient term (added wherever the map sees) always reach.
- * Conservative: a sphere near a frustum corner may pass. */
-static int light_reaches(const map_ref *r, const double view[16], const double proj[16])
+/* The sphere of the range against the planes of proj * view (Gribb and
+ * Hartmann; a degenerate one, the far plane of an infinite projection, is
+ * passed over). Beyond its range a light adds exactly nothing (the range
+ * window is 0 there, and with it the light channel, incident, specular and
+ * reflection layers). Conservative: a sphere near a frustum corner may
+ * pass. */
+int elm_light_reaches_view(const double light_pos[3], double range, int directional, const double ambient[3],
+                           const double view[16], const double proj[16])
 {
-    if (r->ortho || !(r->light_range > 0) || r->ambient[0] != 0 || r->ambient[1] != 0 || r->ambient[2] != 0)
+    if (directional || !(range > 0) || !isfinite(range) || ambient[0] != 0 || ambient[1] != 0 || ambient[2] != 0)
         return 1;
     double c[16];
     elm_mat4_mul(proj, view, c);
@@ -1723,11 +1721,16 @@ static int light_reaches(const map_ref *r, const double view[16], const double p
         double n = sqrt(pl[0] * pl[0] + pl[1] * pl[1] + pl[2] * pl[2]);
         if (!(n > 1e-12) || !isfinite(n))
             continue;
-        double d = (pl[0] * r->light_pos[0] + pl[1] * r->light_pos[1] + pl[2] * r->light_pos[2] + pl[3]) / n;
-        if (d < -r->light_range)
+        double d = (pl[0] * light_pos[0] + pl[1] * light_pos[1] + pl[2] * light_pos[2] + pl[3]) / n;
+        if (d < -range)
             return 0;
     }
     return 1;
+}
+
+static int light_reaches(const map_ref *r, const double view[16], const double proj[16])
+{
+    return elm_light_reaches_view(r->light_pos, r->light_range, r->ortho, r->ambient, view, proj);
 }
 
 elm_status elm_final_pass_render(elm_final_pass *p, const elm_apply_desc *desc, volatile int *cancel,

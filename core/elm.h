@@ -802,6 +802,15 @@ typedef struct elm_apply_desc {
     elm_shade_mode shade;       /* 0 = GPU where it can and is faster, else exact */
 } elm_apply_desc;
 
+/* 0 when a light at light_pos (world) with a range (> 0) cannot light
+ * anything a camera (view, proj, as elm_apply_desc's) sees, because the
+ * sphere of its range lies wholly outside the camera's frustum; else 1.
+ * Directional lights, lights without a range and maps with an ambient term
+ * (added wherever the map sees) always give 1. elm_final_pass_render
+ * leaves such maps out; elm-apply does not even read them. */
+int elm_light_reaches_view(const double light_pos[3], double range, int directional, const double ambient[3],
+                           const double view[16], const double proj[16]);
+
 typedef struct elm_apply_stats {
     double upload, render, readback, shade;     /* seconds; upload: the maps'
                                    textures (GPU shading; elm_apply_run: and

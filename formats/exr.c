@@ -1641,7 +1641,20 @@ elm_status elm_exr_peek(int fd, uint64_t file_size, elm_map_peek_info *info)
             if (channel_index(chl->entries[c].name.str) >= 4 && (channel_index(chl->entries[c].name.str) - 4) % 3 == 0)
                 info->layers |= 1 << ((channel_index(chl->entries[c].name.str) - 4) / 3);
         }
-        char model[48];
+        char model[48], type[32];
+        exr_attr_m44d_t v;
+        if (exr_attr_get_m44d(ctx, 0, "elm:view", &v) == EXR_ERR_SUCCESS) {
+            memcpy(info->view, v.m, sizeof info->view);
+            info->have_reach = 1;
+        }
+        static const char *const amb[3] = { "elm:ambientR", "elm:ambientG", "elm:ambientB" };
+        for (int k = 0; k < 3; k++)
+            if (exr_attr_get_double(ctx, 0, amb[k], &info->ambient[k]) != EXR_ERR_SUCCESS)
+                info->ambient[k] = 0;
+        if (exr_attr_get_double(ctx, 0, "elm:range", &info->light_range) != EXR_ERR_SUCCESS)
+            info->light_range = 0;
+        copy_attr_string(ctx, "elm:lightType", type, sizeof type);
+        info->directional = strcmp(type, "directional") == 0;
         copy_attr_string(ctx, "elm:inputDigest", info->digest, sizeof info->digest);
         copy_attr_string(ctx, "elm:software", info->software, sizeof info->software);
         copy_attr_string(ctx, "elm:model", model, sizeof model);

@@ -334,6 +334,14 @@ typedef struct elm_map_peek_info {
     char software[64];         /* elm:software ("" when absent) */
     int layers;                /* EXR: ELM_LAYER_* present */
     elm_shading_model model;   /* elm:model (absent or unknown: lambert) */
+    /* EXR: what says whether the light can reach a camera (elm-apply):
+     * have_reach is 1 when elm:view was read; then light_range (elm:range,
+     * 0 when absent: no range), ambient (elm:ambientR/G/B, 0 when absent)
+     * and directional (elm:lightType "directional") */
+    int have_reach;
+    double view[16];
+    double light_range, ambient[3];
+    int directional;
 } elm_map_peek_info;
 elm_status elm_map_peek(const char *path, elm_map_peek_info *info);
 /* Threads elm_map_read decodes an EXR's chunks on (process-wide; 0, the

@@ -2,10 +2,11 @@
 # reach.sh - maps whose light cannot reach anything the camera sees are
 # left out of the final pass: a point light with a range behind the
 # camera of samples/room.gltf, one far off to the side, and the room's own
-# Bulb (range 12, inside the view) and Spot (no range). The image with the
-# out-of-reach maps is byte-identical to the image without them (they add
-# exactly nothing: the range window is 0 beyond the range), -v and the
-# report say which were left out, and they are kept when masks or --edges
+# Bulb (range 12, inside the view) and Spot (no range). Such maps are not
+# read (elm-apply), or, read for another camera, left out of this camera's
+# final pass (core); the image with them is byte-identical to the image
+# without them (they add exactly nothing: the range window is 0 beyond the
+# range); -v and the report say so; they are used when masks or --edges
 # exact want every map, or when the map has an ambient term.
 . tests/cli/lib.inc
 APPLY="$B/elm-apply"
@@ -22,19 +23,48 @@ expect_rc 0 "$BAKE" -q --lights "$T/l.json" --size 64 -o "$T/m/" "$SCENE"
 M="$T/m"
 expect_rc 0 "$APPLY" -v --lights "$T/l.json" --size 160x120 -o "$T/all.exr" "$SCENE" "$M/Spot.exr" "$M/Bulb.exr" \
     "$M/Behind.exr" "$M/Aside.exr"
-expect_err "2 of 4 maps left out"
-check "the Spot and Bulb maps are not left out" sh -c "! grep -q 'range 12' '$T/err'"
+expect_err "Behind.exr: its light's range (2 from 0, 1.7, 9.5) reaches nothing the camera sees: not read"
+expect_err "Aside.exr: its light's range (1.5 from 30, 1, -2)"
+expect_err "read 2 maps"
+expect_err "(2 of 4 not read: out of every camera's reach)"
+check "the Spot and Bulb maps are read" sh -c "! grep -qE '(Spot|Bulb).exr: its light' '$T/err'"
 expect_rc 0 "$APPLY" -q --lights "$T/l.json" --size 160x120 -o "$T/two.exr" "$SCENE" "$M/Spot.exr" "$M/Bulb.exr"
 check "the image without them is the same bytes" cmp -s "$T/all.exr" "$T/two.exr"
+# a map not read is still a prerequisite in the depfile
+expect_rc 0 "$APPLY" -q --lights "$T/l.json" --size 160x120 -M "$T/all.d" -o "$T/all.exr" "$SCENE" "$M/Spot.exr" \
+    "$M/Behind.exr"
+check "the depfile lists the map not read" grep -q "Behind.exr" "$T/all.d"
 # each alone: the image of no light at all
 expect_rc 0 "$APPLY" -q --lights "$T/l.json" --size 160x120 -o "$T/behind.exr" "$SCENE" "$M/Behind.exr"
-expect_rc 0 "$APPLY" -q --lights "$T/l.json" --size 160x120 --report "$T/r.json" -o "$T/aside.exr" "$SCENE" \
-    "$M/Aside.exr"
-check "report: mapsSkipped 1" grep -q '"mapsSkipped": *1' "$T/r.json"
 if command -v oiiotool >/dev/null 2>&1; then
     check "an out-of-reach map alone gives black" sh -c \
         "oiiotool '$T/behind.exr' --printstats 2>/dev/null | grep -q 'Max: 0.000* 0.000* 0.000*'"
 fi
+# --camera all with two cameras: a map one camera reaches is read, and left
+# out of the other camera's final pass (the report's mapsSkipped)
+cp samples/room.gltf samples/room.bin samples/checker.png "$T/"
+python3 - "$T/room.gltf" <<'EOP'
+import json, sys
+p = sys.argv[1]; d = json.load(open(p))
+d["cameras"].append({"name": "Back", "type": "perspective", "perspective": {"yfov": 0.7, "znear": 0.1, "zfar": 50.0}})
+d["nodes"].append({"name": "Back", "camera": len(d["cameras"]) - 1, "translation": [0.0, 1.7, 8.0],
+                   "rotation": [0, 1, 0, 0]})
+d["scenes"][0]["nodes"].append(len(d["nodes"]) - 1)
+json.dump(d, open(p, "w"))
+EOP
+expect_rc 0 "$APPLY" -v --lights "$T/l.json" --camera all --size 160x120 --report "$T/r.json" -o "$T/cams.exr" \
+    "$T/room.gltf" "$M/Spot.exr" "$M/Behind.exr" "$M/Aside.exr"
+expect_err "Aside.exr: its light's range (1.5 from 30, 1, -2) reaches nothing the cameras see: not read"
+check "a map one of the cameras reaches is read" sh -c "! grep -q 'Behind.exr: its light' '$T/err'"
+expect_err 'camera "Main": 1 of 2 maps left out'
+check "report: mapsSkipped 1 for Main, 0 for Back" python3 -c "
+import json, sys
+r = json.load(open('$T/r.json'))
+c = {x['name']: x['mapsSkipped'] for x in r['cameras']}
+sys.exit(0 if c == {'Main': 1, 'Back': 0} else 1)"
+expect_rc 0 "$APPLY" -q --lights "$T/l.json" --camera Main --size 160x120 -o "$T/main1.exr" "$T/room.gltf" \
+    "$M/Spot.exr"
+check "Main's image is that of Spot alone" cmp -s "$T/cams-Main.exr" "$T/main1.exr"
 # a map with an ambient term adds it wherever it sees: kept
 expect_rc 0 "$APPLY" -v --lights "$T/l.json" --size 160x120 -o "$T/amb.exr" "$SCENE" "$M/AsideAmb.exr"
 check "a map with ambient is not left out" sh -c "! grep -q 'left out' '$T/err'"
