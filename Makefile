@@ -119,9 +119,11 @@ PROG_INJECT_DEP := $(INJECT_WRAP_O)
 OIIO_INJECT_DEP := $(INJECT_PASS_O)
 endif
 
-$(OIIO_SO): $(OIIO_OBJ) $(OIIO_INJECT_DEP)
+# The plugin carries its own copy of core/status.c (elm_errorf and the
+# status strings): the programs link libelm statically and export nothing.
+$(OIIO_SO): $(OIIO_OBJ) $(B)/core/status.o $(OIIO_INJECT_DEP)
 	@$(if $(Q),echo "  LD      $@")
-	$(Q)$(CXX) -shared $(ALL_LDFLAGS) -o $@ $(OIIO_OBJ) $(OIIO_INJECT) $(OIIO_LIBS)
+	$(Q)$(CXX) -shared $(ALL_LDFLAGS) -o $@ $(OIIO_OBJ) $(B)/core/status.o $(OIIO_INJECT) $(OIIO_LIBS)
 
 $(B)/elm-bake: $(BAKE_OBJ) $(LIBFORMATS) $(LIBELM) $(PROG_INJECT_DEP)
 	@$(if $(Q),echo "  LD      $@")

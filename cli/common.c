@@ -447,11 +447,11 @@ static int dep_name(FILE *f, const char *depfile, const char *p)
 int cli_depfile_commit(const char *path, const cli_paths *targets, const cli_paths *deps)
 {
     elm_atomic *a = NULL;
-    char err[512];
+    elm_error err = { 0 };
     if (!cli_depfile_write(path, targets, deps, &a))
         return 0;
-    if (elm_atomic_commit_all(&a, 1, err, sizeof err) != ELM_OK) {
-        cli_error("%s", err);
+    if (elm_atomic_commit_all(&a, 1, &err) != ELM_OK) {
+        cli_error("%s", err.message);
         return 0;
     }
     return 1;
@@ -459,7 +459,7 @@ int cli_depfile_commit(const char *path, const cli_paths *targets, const cli_pat
 
 int cli_depfile_write(const char *path, const cli_paths *targets, const cli_paths *deps, elm_atomic **out)
 {
-    char err[512];
+    elm_error err = { 0 };
     elm_atomic *a = NULL;
     int fd = -1;
     *out = NULL;
@@ -467,8 +467,8 @@ int cli_depfile_write(const char *path, const cli_paths *targets, const cli_path
         cli_error("%s: out of memory for the depfile's list of files", path);
         return 0;
     }
-    if (elm_atomic_open(path, &a, &fd, err, sizeof err) != ELM_OK) {
-        cli_error("%s", err);
+    if (elm_atomic_open(path, &a, &fd, &err) != ELM_OK) {
+        cli_error("%s", err.message);
         return 0;
     }
     /* The atomic owns fd; write through a dup so fclose does not close it. */
@@ -938,7 +938,7 @@ int cli_stdout_ok(void)
  * (elm_gltf_stream_head): a GLB is read up to its declared length and no
  * further; reading stops as soon as the input is known not to be glTF (1 GiB
  * of zeros used to be read in full before the magic was looked at). */
-static elm_status read_scene_stdin(const elm_limits *limits, void **out, size_t *out_size, char *err, size_t err_size)
+static elm_status read_scene_stdin(const elm_limits *limits, void **out, size_t *out_size, elm_error *err)
 {
     unsigned char head[64];
     size_t n = 0;
@@ -948,20 +948,20 @@ static elm_status read_scene_stdin(const elm_limits *limits, void **out, size_t 
         if (r < 0 && errno == EINTR)
             continue;
         if (r < 0) {
-            snprintf(err, err_size, "%s", strerror(errno));
+            elm_errorf(err, ELM_ERR_IO, "%s", strerror(errno));
             return ELM_ERR_IO;
         }
         eof = r == 0;
         n += (size_t)r;
     }
     uint64_t total = 0;
-    elm_status st = elm_gltf_stream_head(head, n, eof, limits, &total, err, err_size);
+    elm_status st = elm_gltf_stream_head(head, n, eof, limits, &total, err);
     if (st != ELM_OK)
         return st;
     if (total) {                /* GLB: exactly its declared length */
         unsigned char *all = malloc((size_t)total);
         if (!all) {
-            snprintf(err, err_size, "out of memory for the GLB's %llu bytes", (unsigned long long)total);
+            elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "out of memory for the GLB's %llu bytes", (unsigned long long)total);
             return ELM_ERR_OUT_OF_MEMORY;
         }
         memcpy(all, head, n);
@@ -970,7 +970,7 @@ static elm_status read_scene_stdin(const elm_limits *limits, void **out, size_t 
             if (r < 0 && errno == EINTR)
                 continue;
             if (r < 0) {
-                snprintf(err, err_size, "%s", strerror(errno));
+                elm_errorf(err, ELM_ERR_IO, "%s", strerror(errno));
                 free(all);
                 return ELM_ERR_IO;
             }
@@ -985,13 +985,13 @@ static elm_status read_scene_stdin(const elm_limits *limits, void **out, size_t 
     size_t rn = 0;
     if (!eof && !cli_read_fd(0, limits->max_file_bytes - n, &rest, &rn)) {
         int e = errno;
-        snprintf(err, err_size, "%s", e == EFBIG ? "more than the input size limit" : strerror(e));
+        elm_errorf(err, e == EFBIG ? ELM_ERR_LIMIT : ELM_ERR_IO, "%s", e == EFBIG ? "more than the input size limit" : strerror(e));
         return e == EFBIG ? ELM_ERR_LIMIT : ELM_ERR_IO;
     }
     unsigned char *all = malloc(n + rn + 1);
     if (!all) {
         free(rest);
-        snprintf(err, err_size, "out of memory");
+        elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "out of memory");
         return ELM_ERR_OUT_OF_MEMORY;
     }
     memcpy(all, head, n);
@@ -1013,25 +1013,25 @@ int cli_scene_load(elm_gltf_desc *gd, elm_scene **out_scene)
             return EXIT_USAGE;
         }
         size_t n = 0;
-        char herr[256] = "";
+        elm_error herr = { 0 };
         elm_limits limits = gd->limits;
         elm_limits_resolve(&limits);
-        elm_status hst = read_scene_stdin(&limits, &stdin_data, &n, herr, sizeof herr);
+        elm_status hst = read_scene_stdin(&limits, &stdin_data, &n, &herr);
         if (hst != ELM_OK) {
-            cli_error("<stdin>: %s", herr);
+            cli_error("<stdin>: %s", herr.message);
             return cli_exit_for(hst);
         }
         gd->path = "<stdin>";
         gd->data = stdin_data;
         gd->data_size = n;
     }
-    char err[1024] = "";
-    elm_status st = elm_gltf_load(gd, out_scene, err, sizeof err);
+    elm_error err = { 0 };
+    elm_status st = elm_gltf_load(gd, out_scene, &err);
     free(stdin_data);
     gd->data = NULL;
     gd->data_size = 0;
     if (st != ELM_OK) {
-        cli_error("%s", err[0] ? err : elm_status_string(st));
+        cli_error("%s", err.message[0] ? err.message : elm_status_string(st));
         return cli_exit_for(st);
     }
     return EXIT_OK;
@@ -1040,18 +1040,18 @@ int cli_scene_load(elm_gltf_desc *gd, elm_scene **out_scene)
 int cli_scene_finish(elm_scene *scene, const char *scene_path, const char *lights_file, const elm_limits *limits,
                      elm_light_def **out_defs)
 {
-    char err[1024] = "";
+    elm_error err = { 0 };
     elm_status st;
     if (lights_file) {
-        st = elm_lights_file_apply(lights_file, limits, scene, out_defs, err, sizeof err);
+        st = elm_lights_file_apply(lights_file, limits, scene, out_defs, &err);
         if (st != ELM_OK) {
-            cli_error("%s", err[0] ? err : elm_status_string(st));
+            cli_error("%s", err.message[0] ? err.message : elm_status_string(st));
             return cli_exit_for(st);
         }
     }
-    st = elm_scene_validate(scene, err, sizeof err);
+    st = elm_scene_validate(scene, &err);
     if (st != ELM_OK) {
-        cli_error("%s: %s", scene_path, err);
+        cli_error("%s: %s", scene_path, err.message);
         return EXIT_INPUT;
     }
     return EXIT_OK;

@@ -216,20 +216,20 @@ static int write_report(cli_report *r, const elm_scene *s, const char *scene_pat
 
 /* path with "-suffix" inserted before the extension. */
 /* --edges exact: elm-edges.so, loaded on first use (it links Embree). */
-static const elm_edges_api *load_edges(char *err, size_t err_size)
+static const elm_edges_api *load_edges(elm_error *err)
 {
-    char why[512];
-    void *h = elm_plugin_open("elm-edges.so", "ELM_EDGES_PATH", why, sizeof why);
+    elm_error why = { 0 };
+    void *h = elm_plugin_open("elm-edges.so", "ELM_EDGES_PATH", &why);
     if (!h) {
-        snprintf(err, err_size, "--edges exact: cannot load elm-edges.so (the Embree ray caster): %s", why);
+        elm_errorf(err, ELM_ERR_UNSUPPORTED, "--edges exact: cannot load elm-edges.so (the Embree ray caster): %s", why.message);
         return NULL;
     }
     const elm_edges_api *(*entry)(void);
     *(void **)(&entry) = dlsym(h, "elm_edges_entry");
     const elm_edges_api *api = entry ? entry() : NULL;
     if (!api || api->abi != ELM_EDGES_ABI) {
-        snprintf(err, err_size, "--edges exact: elm-edges.so is not this elm-apply's (no elm_edges_entry of ABI %d)",
-                 ELM_EDGES_ABI);
+        elm_errorf(err, ELM_ERR_UNSUPPORTED, "--edges exact: elm-edges.so is not this elm-apply's (no elm_edges_entry of ABI %d)",
+                   ELM_EDGES_ABI);
         return NULL;
     }
     return api;
@@ -532,7 +532,7 @@ int main(int argc, char **argv)
     gd.file_fn = cli_paths_collect;
     gd.file_user = &deps;
     elm_scene *scene = NULL;
-    char err[1024] = "";
+    elm_error err = { 0 };
     int rc = EXIT_OK;
     elm_light_def *defs = NULL;
     input_map *maps = NULL;
@@ -607,14 +607,14 @@ int main(int argc, char **argv)
         cli_progress_line("[%d/%d] reading %s", i + 1, nmaps, im->path);
         map_limits.max_memory_bytes = map_budget > maps_held ? map_budget - maps_held : 1;
         elm_map_info mi;
-        st = elm_map_read(im->path, &map_limits, &im->map, &mi, err, sizeof err);
+        st = elm_map_read(im->path, &map_limits, &im->map, &mi, &err);
         if (st == ELM_OK) {
             memcpy(im->light, mi.light_name, sizeof im->light);
             memcpy(im->type, mi.light_type, sizeof im->type);
             memcpy(im->digest, mi.digest, sizeof im->digest);
         }
         if (st == ELM_ERR_LIMIT && maps_held)
-            cli_error("%s (the maps before it hold %llu bytes of the memory budget of %llu)", err[0] ? err : "limit",
+            cli_error("%s (the maps before it hold %llu bytes of the memory budget of %llu)", err.message[0] ? err.message : "limit",
                       (unsigned long long)maps_held, (unsigned long long)map_budget);
         else if (st == ELM_OK)
             maps_held += (uint64_t)im->map->width * im->map->height * 16;
@@ -630,7 +630,7 @@ int main(int argc, char **argv)
         }
         if (st != ELM_OK) {
             if (!(st == ELM_ERR_LIMIT && maps_held))
-                cli_error("%s", err[0] ? err : elm_status_string(st));
+                cli_error("%s", err.message[0] ? err.message : elm_status_string(st));
             rc = cli_exit_for(st);
             goto done;
         }
@@ -781,9 +781,9 @@ int main(int argc, char **argv)
         if (to_stdout) {
             vj->fd = 1;
         } else {
-            st = elm_atomic_open(vj->path, &vj->out, &vj->fd, err, sizeof err);
+            st = elm_atomic_open(vj->path, &vj->out, &vj->fd, &err);
             if (st != ELM_OK) {
-                cli_error("%s", err);
+                cli_error("%s", err.message);
                 rc = st == ELM_ERR_LIMIT || st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
                 goto done;
             }
@@ -808,9 +808,9 @@ int main(int argc, char **argv)
                 else
                     snprintf(vj->mask_paths[i], sizeof vj->mask_paths[i], "%s%s%s.png", masks_dir, sep,
                              maps[i].mask_base);
-                st = elm_atomic_open(vj->mask_paths[i], &vj->mask_out[i], &vj->mask_fd[i], err, sizeof err);
+                st = elm_atomic_open(vj->mask_paths[i], &vj->mask_out[i], &vj->mask_fd[i], &err);
                 if (st != ELM_OK) {
-                    cli_error("%s", err);
+                    cli_error("%s", err.message);
                     rc = st == ELM_ERR_LIMIT || st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
                     goto done;
                 }
@@ -838,9 +838,9 @@ int main(int argc, char **argv)
                 goto done;
             }
         }
-        edges_api = load_edges(err, sizeof err);
+        edges_api = load_edges(&err);
         if (!edges_api) {
-            cli_error("%s", err);
+            cli_error("%s", err.message);
             rc = EXIT_FAILURE_OTHER;
             goto done;
         }
@@ -976,9 +976,9 @@ int main(int argc, char **argv)
                               .threads = threads };
         cli_meter_step(0.1 * (double)npx, "[%d/%d] camera \"%s\": write %s", vi + 1, nviews, vj->cam.name, vj->path);
         double t_write = cli_now();
-        st = elm_frame_write_fd(vj->fd, &fd, err, sizeof err);
+        st = elm_frame_write_fd(vj->fd, &fd, &err);
         if (st != ELM_OK) {
-            cli_error("%s: %s", vj->path, err);
+            cli_error("%s: %s", vj->path, err.message);
             rc = EXIT_OUTPUT;
             break;
         }
@@ -990,9 +990,9 @@ int main(int argc, char **argv)
             elm_gray_png_desc mask_desc = { .pixels = mask_px[i], .width = vj->cam.width,
                                             .height = vj->cam.height, .keys = keys, .values = vals,
                                             .text_count = 4 };
-            st = elm_gray_png_write_fd(vj->mask_fd[i], &mask_desc, err, sizeof err);
+            st = elm_gray_png_write_fd(vj->mask_fd[i], &mask_desc, &err);
             if (st != ELM_OK) {
-                cli_error("%s: %s", vj->mask_paths[i], err);
+                cli_error("%s: %s", vj->mask_paths[i], err.message);
                 rc = EXIT_OUTPUT;
                 break;
             }
@@ -1046,10 +1046,10 @@ int main(int argc, char **argv)
         }
         if (depfile)
             outs[k++] = outs[nout];
-        st = elm_atomic_commit_all(outs, k, err, sizeof err);
+        st = elm_atomic_commit_all(outs, k, &err);
         free(outs);
         if (st != ELM_OK) {
-            cli_error("%s", err);
+            cli_error("%s", err.message);
             rc = st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
             goto done;
         }

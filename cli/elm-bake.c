@@ -549,7 +549,7 @@ int main(int argc, char **argv)
     gd.file_fn = cli_paths_collect;
     gd.file_user = &deps;
     elm_scene *scene = NULL;
-    char err[1024] = "";
+    elm_error err = { 0 };
     elm_status st;
     int lrc = cli_scene_load(&gd, &scene);
     if (lrc != EXIT_OK) {
@@ -576,9 +576,9 @@ int main(int argc, char **argv)
     if (lights_file)
         cookie_deps(scene, lights_file, &deps);
     if (env_path && !list) {
-        st = elm_environment_load(env_path, env_scale, &limits, &env, err, sizeof err);
+        st = elm_environment_load(env_path, env_scale, &limits, &env, &err);
         if (st != ELM_OK) {
-            cli_error("--environment: %s", err[0] ? err : elm_status_string(st));
+            cli_error("--environment: %s", err.message[0] ? err.message : elm_status_string(st));
             free(defs);
             elm_scene_destroy(scene);
             cli_paths_free(&deps);
@@ -959,9 +959,9 @@ int main(int argc, char **argv)
     for (int i = 0; i < njobs && !to_stdout; i++) {
         if (jobs[i].skip)
             continue;
-        st = elm_atomic_open(jobs[i].path, &jobs[i].out, &jobs[i].fd, err, sizeof err);
+        st = elm_atomic_open(jobs[i].path, &jobs[i].out, &jobs[i].fd, &err);
         if (st != ELM_OK) {
-            cli_error("%s", err);
+            cli_error("%s", err.message);
             rc = st == ELM_ERR_LIMIT || st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
             goto done;
         }
@@ -1063,7 +1063,7 @@ int main(int argc, char **argv)
         cli_meter_step(0.5 * job_texels(j), "[%d/%d] light \"%s\": write %s", i + 1, njobs, j->light->name,
                        j->path);
         double t_write = cli_now();
-        st = elm_map_write_fd(to_stdout ? 1 : j->fd, map, &wd, err, sizeof err);
+        st = elm_map_write_fd(to_stdout ? 1 : j->fd, map, &wd, &err);
         t_write = cli_now() - t_write;
         j->stats = bs;
         j->t_write = t_write;
@@ -1075,7 +1075,7 @@ int main(int argc, char **argv)
         j->drawn = map->triangles_drawn;
         j->culled = map->triangles_culled;
         if (st != ELM_OK) {
-            cli_error("%s: %s", j->path, err);
+            cli_error("%s: %s", j->path, err.message);
             elm_map_destroy(map);
             rc = EXIT_OUTPUT;
             goto done;
@@ -1152,10 +1152,10 @@ int main(int argc, char **argv)
         }
         if (depfile)
             nout++;
-        st = elm_atomic_commit_all(outs, nout, err, sizeof err);
+        st = elm_atomic_commit_all(outs, nout, &err);
         free(outs);
         if (st != ELM_OK) {
-            cli_error("%s", err);
+            cli_error("%s", err.message);
             rc = st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
             goto done;
         }

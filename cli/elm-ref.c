@@ -219,7 +219,7 @@ int main(int argc, char **argv)
     elm_limits_resolve(&limits);
     gd.limits = limits;
     elm_scene *scene = NULL;
-    char err[1024] = "";
+    elm_error err = { 0 };
     int rc = EXIT_OK;
     elm_ref *ref = NULL;
     float *image = NULL;
@@ -232,17 +232,17 @@ int main(int argc, char **argv)
     uint8_t *hit = NULL;
     char (*mask_paths)[4096] = NULL;
     uint32_t nl = 0;
-    elm_status st = elm_gltf_load(&gd, &scene, err, sizeof err);
+    elm_status st = elm_gltf_load(&gd, &scene, &err);
     if (st != ELM_OK) {
-        cli_error("%s", err[0] ? err : elm_status_string(st));
+        cli_error("%s", err.message[0] ? err.message : elm_status_string(st));
         return cli_exit_for(st);
     }
     if ((rc = cli_scene_finish(scene, scene_path, lights_file, &limits, NULL)) != EXIT_OK)
         goto done;
     if (env_path) {
-        st = elm_environment_load(env_path, env_scale, &limits, &env, err, sizeof err);
+        st = elm_environment_load(env_path, env_scale, &limits, &env, &err);
         if (st != ELM_OK) {
-            cli_error("--environment: %s", err[0] ? err : elm_status_string(st));
+            cli_error("--environment: %s", err.message[0] ? err.message : elm_status_string(st));
             rc = cli_exit_for(st);
             goto done;
         }
@@ -325,9 +325,9 @@ int main(int argc, char **argv)
     }
 
     /* ---- outputs first: an unwritable one fails before any ray ---- */
-    st = elm_atomic_open(out, &img_out, &img_fd, err, sizeof err);
+    st = elm_atomic_open(out, &img_out, &img_fd, &err);
     if (st != ELM_OK) {
-        cli_error("%s", err);
+        cli_error("%s", err.message);
         rc = st == ELM_ERR_LIMIT || st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
         goto done;
     }
@@ -343,9 +343,9 @@ int main(int argc, char **argv)
             rc = EXIT_USAGE;
             goto done;
         }
-        st = elm_atomic_open(layer_paths[q], &layer_out[q], &layer_fd[q], err, sizeof err);
+        st = elm_atomic_open(layer_paths[q], &layer_out[q], &layer_fd[q], &err);
         if (st != ELM_OK) {
-            cli_error("%s", err);
+            cli_error("%s", err.message);
             rc = st == ELM_ERR_LIMIT || st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
             goto done;
         }
@@ -399,9 +399,9 @@ int main(int argc, char **argv)
                 rc = EXIT_LIMIT;
                 goto done;
             }
-            st = elm_atomic_open(mask_paths[i], &mask_out[i], &mask_fd[i], err, sizeof err);
+            st = elm_atomic_open(mask_paths[i], &mask_out[i], &mask_fd[i], &err);
             if (st != ELM_OK) {
-                cli_error("%s", err);
+                cli_error("%s", err.message);
                 rc = st == ELM_ERR_LIMIT || st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
                 goto done;
             }
@@ -458,9 +458,9 @@ int main(int argc, char **argv)
                           .world_to_camera = wtc, .world_to_ndc = wtn, .camera_name = have_eye ? NULL : cam_name,
                           .software = software, .threads = threads };
     double t_write = cli_now();
-    st = elm_frame_write_fd(img_fd, &fd, err, sizeof err);
+    st = elm_frame_write_fd(img_fd, &fd, &err);
     if (st != ELM_OK) {
-        cli_error("%s: %s", out, err);
+        cli_error("%s: %s", out, err.message);
         rc = EXIT_OUTPUT;
         goto done;
     }
@@ -473,9 +473,9 @@ int main(int argc, char **argv)
         }
         elm_frame_desc ld = fd;
         ld.pixels = px;
-        st = elm_frame_write_fd(layer_fd[q], &ld, err, sizeof err);
+        st = elm_frame_write_fd(layer_fd[q], &ld, &err);
         if (st != ELM_OK) {
-            cli_error("%s: %s", layer_paths[q], err);
+            cli_error("%s: %s", layer_paths[q], err.message);
             rc = EXIT_OUTPUT;
             goto done;
         }
@@ -487,9 +487,9 @@ int main(int argc, char **argv)
                                 "or no geometry" };
         elm_gray_png_desc mask_desc = { .pixels = masks[i], .width = W, .height = H, .keys = keys, .values = vals,
                                  .text_count = 4 };
-        st = elm_gray_png_write_fd(mask_fd[i], &mask_desc, err, sizeof err);
+        st = elm_gray_png_write_fd(mask_fd[i], &mask_desc, &err);
         if (st != ELM_OK) {
-            cli_error("%s: %s", mask_paths[i], err);
+            cli_error("%s: %s", mask_paths[i], err.message);
             rc = EXIT_OUTPUT;
             goto done;
         }
@@ -513,10 +513,10 @@ int main(int argc, char **argv)
             outs[k++] = mask_out[i];
             mask_out[i] = NULL;
         }
-        st = elm_atomic_commit_all(outs, k, err, sizeof err);
+        st = elm_atomic_commit_all(outs, k, &err);
         free(outs);
         if (st != ELM_OK) {
-            cli_error("%s", err);
+            cli_error("%s", err.message);
             rc = st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_OUTPUT;
             goto done;
         }

@@ -180,7 +180,7 @@ void cli_json_free(cli_json *j)
 
 int cli_report_open(cli_report *r, const char *path)
 {
-    char err[512];
+    elm_error err = { 0 };
     r->path = path;
     r->out = NULL;
     r->fd = -1;
@@ -188,8 +188,8 @@ int cli_report_open(cli_report *r, const char *path)
         r->fd = 1;
         return 1;
     }
-    if (elm_atomic_open(path, &r->out, &r->fd, err, sizeof err) != ELM_OK) {
-        cli_error("%s", err);
+    if (elm_atomic_open(path, &r->out, &r->fd, &err) != ELM_OK) {
+        cli_error("%s", err.message);
         return 0;
     }
     return 1;
@@ -197,7 +197,7 @@ int cli_report_open(cli_report *r, const char *path)
 
 int cli_report_commit(cli_report *r, cli_json *j)
 {
-    char err[512];
+    elm_error err = { 0 };
     cli_buf_put(j, "\n", 1);
     if (j->oom || j->depth) {
         cli_error("%s: out of memory for the report", r->path);
@@ -219,8 +219,8 @@ int cli_report_commit(cli_report *r, cli_json *j)
         return 1;
     elm_atomic *a = r->out;
     r->out = NULL;
-    if (elm_atomic_commit(a, err, sizeof err) != ELM_OK) {
-        cli_error("%s", err);
+    if (elm_atomic_commit(a, &err) != ELM_OK) {
+        cli_error("%s", err.message);
         return 0;
     }
     return 1;

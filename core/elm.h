@@ -49,11 +49,11 @@
  *
  *     int main(int argc, char **argv)
  *     {
- *         char err[1024];
+ *         elm_error err = { 0 };
  *         elm_gltf_desc gd = { .path = argv[1] };
  *         elm_scene *scene;
- *         if (argc != 2 || elm_gltf_load(&gd, &scene, err, sizeof err) != ELM_OK)
- *             return fprintf(stderr, "%s\n", argc != 2 ? "usage: first-light SCENE" : err), 1;
+ *         if (argc != 2 || elm_gltf_load(&gd, &scene, &err) != ELM_OK)
+ *             return fprintf(stderr, "%s\n", argc != 2 ? "usage: first-light SCENE" : err.message), 1;
  *         elm_context *ctx = NULL;
  *         elm_bake_params p;
  *         elm_map *map = NULL;
@@ -79,6 +79,7 @@
 #ifndef ELM_H
 #define ELM_H
 
+#include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -130,21 +131,49 @@ typedef struct elm_log {
     void *user;
 } elm_log;
 
-/* One error channel. Every function that can fail returns an elm_status;
- * the words go to the caller's err buffer (char *err, size_t err_size:
- * formats.h, job.h, elm_scene_validate) or, for the passes of this header
- * that take a desc, to its elm_log at level 0 (with notes at higher
- * levels). elm_log_capture joins the two: the elm_log it makes keeps the
- * last level-0 message in err (NUL-terminated, cut to err_size) and
- * passes every message on to next. Clear err[0] before each call whose
- * message is wanted. */
-typedef struct elm_log_capture {
+/* One error channel, one rule. Every function of libelm that can fail
+ * returns an elm_status and leaves the words for that failure (a message
+ * naming the file and the element) in the caller's elm_error:
+ *   - the functions of formats.h, job.h, ref.h's loaders and
+ *     elm_scene_validate take it as an argument, elm_error *err (NULL:
+ *     silent), just before the out-parameters;
+ *   - the passes of this header that take an elm_log (in their desc or as
+ *     an argument: elm_context_create, elm_bake_params_resolve,
+ *     elm_bake_run, elm_final_pass_create, elm_apply_run, elm_ref_create)
+ *     send notes (levels 1-3) and the error (level 0) to that log, and
+ *     elm_error_log makes the log that keeps the level-0 message in an
+ *     elm_error while it passes everything on: the caller then holds the
+ *     same elm_error as from a loader.
+ * On ELM_OK the elm_error is left as it was; clear it (= {0}) before a
+ * call whose message is wanted. */
+#define ELM_ERROR_MAX 1024
+typedef struct elm_error {
+    elm_status status;            /* the status returned with message (ELM_OK
+                                     where elm_error_log kept it: the caller
+                                     has the status the pass returned) */
+    char message[ELM_ERROR_MAX];  /* "" when none */
+} elm_error;
+
+/* Prints fmt into e->message, sets e->status = status and returns status,
+ * so that a failure reads  return elm_errorf(err, ELM_ERR_PARSE, "%s: ...", path).
+ * e may be NULL (then only status is returned). */
+elm_status elm_errorf(elm_error *e, elm_status status, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+/* elm_errorf with a va_list. */
+elm_status elm_verrorf(elm_error *e, elm_status status, const char *fmt, va_list ap)
+    __attribute__((format(printf, 3, 0)));
+/* e's message, "" for NULL. */
+const char *elm_error_message(const elm_error *e);
+/* Back to no error: status ELM_OK, message "" (NULL e: nothing). */
+void elm_error_clear(elm_error *e);
+
+typedef struct elm_error_log {
     elm_log next;      /* may be silent */
-    char *err;         /* may be NULL */
-    size_t err_size;
-} elm_log_capture;
-/* The elm_log of c (which must outlive its use). */
-elm_log elm_log_capture_log(elm_log_capture *c);
+    elm_error *err;    /* may be NULL */
+} elm_error_log;
+/* The elm_log of c (which must outlive its use): level-0 messages are kept
+ * in c->err, every message goes on to c->next. */
+elm_log elm_error_log_log(elm_error_log *c);
 
 /* Progress callback: done of total units of work (tiles of a face, EXR
  * chunks, ...) are finished; called on the caller's thread, done rising
@@ -362,8 +391,8 @@ char *elm_scene_strdup(const char *s);
 
 /* Checks the scene's invariants (indices in range, finite numbers, unit
  * directions, ...). On failure writes a message naming the element into
- * err (when err_size > 0) and returns ELM_ERR_INVALID_SCENE. */
-elm_status elm_scene_validate(const elm_scene *scene, char *err, size_t err_size);
+ * err (NULL: silent) and returns ELM_ERR_INVALID_SCENE. */
+elm_status elm_scene_validate(const elm_scene *scene, elm_error *err);
 
 /* World-space bounds of the whole scene (all instances). Returns 0 when the
  * scene has no geometry. */

@@ -67,14 +67,13 @@ void elm_scene_destroy(elm_scene *scene)
     free(scene);
 }
 
-static int fail(char *msg, size_t size, const char *fmt, ...)
+__attribute__((format(printf, 2, 3)))
+static int fail(elm_error *err, const char *fmt, ...)
 {
-    if (msg && size) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(msg, size, fmt, ap);
-        va_end(ap);
-    }
+    va_list ap;
+    va_start(ap, fmt);
+    elm_verrorf(err, ELM_ERR_INVALID_SCENE, fmt, ap);
+    va_end(ap);
     return ELM_ERR_INVALID_SCENE;
 }
 
@@ -99,16 +98,16 @@ static double len3(const double *v)
     return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
 }
 
-elm_status elm_scene_validate(const elm_scene *s, char *err, size_t err_size)
+elm_status elm_scene_validate(const elm_scene *s, elm_error *err)
 {
     if (!s)
         return ELM_ERR_INVALID_ARGUMENT;
     for (uint32_t i = 0; i < s->texture_count; i++)
         if (s->textures[i].image >= s->image_count)
-            return fail(err, err_size, "textures[%u]: image %u out of range", i, s->textures[i].image);
+            return fail(err, "textures[%u]: image %u out of range", i, s->textures[i].image);
     for (uint32_t i = 0; i < s->image_count; i++)
         if (!s->images[i].pixels || !s->images[i].width || !s->images[i].height)
-            return fail(err, err_size, "images[%u]: empty image", i);
+            return fail(err, "images[%u]: empty image", i);
     for (uint32_t i = 0; i < s->material_count; i++) {
         const elm_material *m = &s->materials[i];
         const elm_texture_ref *refs[5] = { &m->base_color_texture, &m->emissive_texture, &m->metallic_roughness_texture,
@@ -117,19 +116,19 @@ elm_status elm_scene_validate(const elm_scene *s, char *err, size_t err_size)
                                                   "normalTexture", "occlusionTexture" };
         for (int k = 0; k < 5; k++) {
             if (refs[k]->texture >= 0 && (uint32_t)refs[k]->texture >= s->texture_count)
-                return fail(err, err_size, "materials[%u]: %s: texture %d out of range (%u textures)", i, ref_names[k],
+                return fail(err, "materials[%u]: %s: texture %d out of range (%u textures)", i, ref_names[k],
                             refs[k]->texture, s->texture_count);
             if (refs[k]->texcoord > 1)
-                return fail(err, err_size, "materials[%u]: %s: texCoord %u unsupported", i, ref_names[k], refs[k]->texcoord);
+                return fail(err, "materials[%u]: %s: texCoord %u unsupported", i, ref_names[k], refs[k]->texcoord);
             if (!finite_n(refs[k]->transform, 6))
-                return fail(err, err_size, "materials[%u]: %s: non-finite texture transform", i, ref_names[k]);
+                return fail(err, "materials[%u]: %s: non-finite texture transform", i, ref_names[k]);
         }
         if (!finite_n(m->base_color, 4) || !finite_n(m->emissive, 3) || !isfinite(m->alpha_cutoff) ||
             !isfinite(m->normal_scale))
-            return fail(err, err_size, "materials[%u]: non-finite factor", i);
+            return fail(err, "materials[%u]: non-finite factor", i);
         if (!(m->metallic >= 0 && m->metallic <= 1) || !(m->roughness >= 0 && m->roughness <= 1) ||
             !(m->occlusion_strength >= 0 && m->occlusion_strength <= 1))
-            return fail(err, err_size, "materials[%u]: metallic %g, roughness %g and occlusion strength %g must be in [0, 1]", i,
+            return fail(err, "materials[%u]: metallic %g, roughness %g and occlusion strength %g must be in [0, 1]", i,
                         m->metallic, m->roughness, m->occlusion_strength);
     }
     for (uint32_t i = 0; i < s->mesh_count; i++) {
@@ -137,74 +136,74 @@ elm_status elm_scene_validate(const elm_scene *s, char *err, size_t err_size)
         for (uint32_t p = 0; p < m->primitive_count; p++) {
             const elm_primitive *pr = &m->primitives[p];
             if (pr->index_count % 3)
-                return fail(err, err_size, "meshes[%u].primitives[%u]: index count %u not a multiple of 3", i, p, pr->index_count);
+                return fail(err, "meshes[%u].primitives[%u]: index count %u not a multiple of 3", i, p, pr->index_count);
             if (pr->vertex_count && (!pr->positions || !pr->normals))
-                return fail(err, err_size, "meshes[%u].primitives[%u]: missing positions or normals", i, p);
+                return fail(err, "meshes[%u].primitives[%u]: missing positions or normals", i, p);
             if (pr->material >= 0 && (uint32_t)pr->material >= s->material_count)
-                return fail(err, err_size, "meshes[%u].primitives[%u]: material %d out of range", i, p, pr->material);
+                return fail(err, "meshes[%u].primitives[%u]: material %d out of range", i, p, pr->material);
             for (uint32_t k = 0; k < pr->index_count; k++)
                 if (pr->indices[k] >= pr->vertex_count)
-                    return fail(err, err_size, "meshes[%u].primitives[%u]: index %u >= vertex count %u", i, p, pr->indices[k], pr->vertex_count);
+                    return fail(err, "meshes[%u].primitives[%u]: index %u >= vertex count %u", i, p, pr->indices[k], pr->vertex_count);
             if (!finite_n(pr->positions, 3 * (size_t)pr->vertex_count) ||
                 !finite_n(pr->normals, 3 * (size_t)pr->vertex_count))
-                return fail(err, err_size, "meshes[%u].primitives[%u]: non-finite position or normal", i, p);
+                return fail(err, "meshes[%u].primitives[%u]: non-finite position or normal", i, p);
             if (pr->tangents)
                 for (uint32_t v = 0; v < pr->vertex_count; v++) {
                     const float *t = pr->tangents + 4 * (size_t)v;
                     double l = sqrt((double)t[0] * t[0] + (double)t[1] * t[1] + (double)t[2] * t[2]);
                     if (!finite_n(t, 4) || !(fabs(l - 1.0) <= 1e-3) || (t[3] != 1.0f && t[3] != -1.0f))
-                        return fail(err, err_size, "meshes[%u].primitives[%u]: tangent %u is not a unit xyz with w = +-1",
+                        return fail(err, "meshes[%u].primitives[%u]: tangent %u is not a unit xyz with w = +-1",
                                     i, p, v);
                 }
         }
     }
     for (uint32_t i = 0; i < s->instance_count; i++) {
         if (s->instances[i].mesh >= s->mesh_count)
-            return fail(err, err_size, "instances[%u]: mesh %u out of range", i, s->instances[i].mesh);
+            return fail(err, "instances[%u]: mesh %u out of range", i, s->instances[i].mesh);
         if (!finite_nd(s->instances[i].world, 16))
-            return fail(err, err_size, "instances[%u] (node \"%s\"): non-finite matrix", i,
+            return fail(err, "instances[%u] (node \"%s\"): non-finite matrix", i,
                         s->instances[i].node_name ? s->instances[i].node_name : "");
     }
     for (uint32_t i = 0; i < s->light_count; i++) {
         const elm_light *l = &s->lights[i];
         const char *n = l->name ? l->name : "";
         if (l->type < ELM_LIGHT_POINT || l->type > ELM_LIGHT_DIRECTIONAL)
-            return fail(err, err_size, "light \"%s\": unknown type", n);
+            return fail(err, "light \"%s\": unknown type", n);
         if (!finite_nd(l->position, 3) || !finite_nd(l->direction, 3) || !finite_nd(l->up, 3) ||
             !finite_n(l->color, 3) || !isfinite(l->intensity) || !isfinite(l->range))
-            return fail(err, err_size, "light \"%s\": non-finite value", n);
+            return fail(err, "light \"%s\": non-finite value", n);
         if (fabs(len3(l->direction) - 1.0) > 1e-6 || fabs(len3(l->up) - 1.0) > 1e-6)
-            return fail(err, err_size, "light \"%s\": direction and up must be unit vectors", n);
+            return fail(err, "light \"%s\": direction and up must be unit vectors", n);
         double d = l->direction[0] * l->up[0] + l->direction[1] * l->up[1] + l->direction[2] * l->up[2];
         if (fabs(d) > 1e-6)
-            return fail(err, err_size, "light \"%s\": up is not orthogonal to direction", n);
+            return fail(err, "light \"%s\": up is not orthogonal to direction", n);
         if (l->intensity < 0 || l->range < 0 || l->color[0] < 0 || l->color[1] < 0 || l->color[2] < 0)
-            return fail(err, err_size, "light \"%s\": negative intensity, colour or range", n);
+            return fail(err, "light \"%s\": negative intensity, colour or range", n);
         if (l->type == ELM_LIGHT_SPOT &&
             !(l->outer_cone > 0 && l->outer_cone <= M_PI / 2 + 1e-6 && l->inner_cone >= 0 && l->inner_cone <= l->outer_cone))
-            return fail(err, err_size, "light \"%s\": spot cone angles must satisfy 0 <= inner <= outer <= pi/2, outer > 0", n);
+            return fail(err, "light \"%s\": spot cone angles must satisfy 0 <= inner <= outer <= pi/2, outer > 0", n);
         if (l->cookie != ELM_COOKIE_NONE) {
             int faces = l->cookie == ELM_COOKIE_CUBE ? 6 : 1;
             if (l->cookie > ELM_COOKIE_EQUIRECT ||
                 (l->cookie == ELM_COOKIE_PROJECT) != (l->type != ELM_LIGHT_POINT))
-                return fail(err, err_size, "light \"%s\": texture kind %d does not fit a %s light", n, (int)l->cookie,
+                return fail(err, "light \"%s\": texture kind %d does not fit a %s light", n, (int)l->cookie,
                             l->type == ELM_LIGHT_POINT ? "point" : "spot or directional");
             for (int k = 0; k < faces; k++) {
                 if (l->cookie_images[k] >= s->image_count)
-                    return fail(err, err_size, "light \"%s\": texture image %u out of range", n, l->cookie_images[k]);
+                    return fail(err, "light \"%s\": texture image %u out of range", n, l->cookie_images[k]);
                 const elm_image *a = &s->images[l->cookie_images[k]], *b = &s->images[l->cookie_images[0]];
                 if (faces == 6 && (a->width != a->height || a->width != b->width))
-                    return fail(err, err_size, "light \"%s\": cube texture faces must be square and of one size", n);
+                    return fail(err, "light \"%s\": cube texture faces must be square and of one size", n);
             }
             if (!finite_n(l->cookie_scale, 3) || l->cookie_scale[0] < 0 || l->cookie_scale[1] < 0 || l->cookie_scale[2] < 0)
-                return fail(err, err_size, "light \"%s\": texture scale must be finite and >= 0", n);
+                return fail(err, "light \"%s\": texture scale must be finite and >= 0", n);
             if (l->type == ELM_LIGHT_DIRECTIONAL && !(l->cookie_extent[0] > 0 && l->cookie_extent[1] > 0 &&
                                                       finite_nd(l->cookie_extent, 2)))
-                return fail(err, err_size, "light \"%s\": texture extent must be finite and > 0", n);
+                return fail(err, "light \"%s\": texture extent must be finite and > 0", n);
         }
         for (uint32_t j = 0; j < i; j++)
             if (strcmp(n, s->lights[j].name ? s->lights[j].name : "") == 0)
-                return fail(err, err_size, "light \"%s\": name not unique", n);
+                return fail(err, "light \"%s\": name not unique", n);
     }
     return ELM_OK;
 }

@@ -44,17 +44,48 @@ void elm_logf(const elm_log *log, int level, const char *fmt, ...)
     log->fn(log->user, level, buf);
 }
 
-static void capture_fn(void *user, int level, const char *message)
+elm_status elm_verrorf(elm_error *e, elm_status status, const char *fmt, va_list ap)
 {
-    elm_log_capture *c = user;
-    if (level == 0 && c->err && c->err_size)
-        snprintf(c->err, c->err_size, "%s", message);
+    if (!e)
+        return status;
+    vsnprintf(e->message, sizeof e->message, fmt, ap);
+    e->status = status;
+    return status;
+}
+
+elm_status elm_errorf(elm_error *e, elm_status status, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    elm_verrorf(e, status, fmt, ap);
+    va_end(ap);
+    return status;
+}
+
+void elm_error_clear(elm_error *e)
+{
+    if (e) {
+        e->status = ELM_OK;
+        e->message[0] = '\0';
+    }
+}
+
+const char *elm_error_message(const elm_error *e)
+{
+    return e ? e->message : "";
+}
+
+static void error_log_fn(void *user, int level, const char *message)
+{
+    elm_error_log *c = user;
+    if (level == 0 && c->err)
+        snprintf(c->err->message, sizeof c->err->message, "%s", message);
     if (c->next.fn)
         c->next.fn(c->next.user, level, message);
 }
 
-elm_log elm_log_capture_log(elm_log_capture *c)
+elm_log elm_error_log_log(elm_error_log *c)
 {
-    elm_log l = { capture_fn, c };
+    elm_log l = { error_log_fn, c };
     return l;
 }

@@ -142,10 +142,9 @@ static uint64_t random_bits(void)
     return r;
 }
 
-static void set_errf(char *err, size_t err_size, const char *path, const char *what, int e)
+static void set_errf(elm_error *err, const char *path, const char *what, int e)
 {
-    if (err && err_size)
-        snprintf(err, err_size, "%s: %s: %s", path, what, strerror(e));
+    elm_errorf(err, e == ENOMEM ? ELM_ERR_OUT_OF_MEMORY : ELM_ERR_IO, "%s: %s: %s", path, what, strerror(e));
 }
 
 /* A fresh ".<base>.XXXXXX.tmp" beside the target into a->tmp_path. */
@@ -219,26 +218,23 @@ static int make_name(elm_atomic *a)
 }
 
 elm_status elm_atomic_open(const char *final_path, elm_atomic **out, int *out_fd,
-                           char *err, size_t err_size)
+                           elm_error *err)
 {
     if (out)
         *out = NULL;
     if (out_fd)
         *out_fd = -1;
     if (!final_path || !out || !out_fd || !final_path[0]) {
-        if (err && err_size)
-            snprintf(err, err_size, "elm_atomic_open: empty output path");
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "elm_atomic_open: empty output path");
         return ELM_ERR_INVALID_ARGUMENT;
     }
     if (strcmp(final_path, "-") == 0) {
-        if (err && err_size)
-            snprintf(err, err_size, "-: standard output is not a file (handled by the caller)");
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "-: standard output is not a file (handled by the caller)");
         return ELM_ERR_INVALID_ARGUMENT;
     }
     size_t len = strlen(final_path);
     if (final_path[len - 1] == '/') {
-        if (err && err_size)
-            snprintf(err, err_size, "%s: names a directory, not a file", final_path);
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "%s: names a directory, not a file", final_path);
         return ELM_ERR_INVALID_ARGUMENT;
     }
     /* What is there now (through a symlink, which the rename replaces):
@@ -246,15 +242,13 @@ elm_status elm_atomic_open(const char *final_path, elm_atomic **out, int *out_fd
      * silently replace by a regular file. */
     struct stat sb;
     if (stat(final_path, &sb) == 0 && !S_ISREG(sb.st_mode)) {
-        if (err && err_size)
-            snprintf(err, err_size, S_ISDIR(sb.st_mode) ? "%s: is a directory"
-                     : "%s: is a device, FIFO or socket, not a regular file: elm replaces outputs "
-                       "by renaming, so it writes regular files only", final_path);
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, S_ISDIR(sb.st_mode) ? "%s: is a directory"
+                   : "%s: is a device, FIFO or socket, not a regular file: elm replaces outputs "
+                   "by renaming, so it writes regular files only", final_path);
         return ELM_ERR_INVALID_ARGUMENT;
     }
     if (len + 16 > ATOMIC_PATH_MAX) {
-        if (err && err_size)
-            snprintf(err, err_size, "%s: path too long", final_path);
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "%s: path too long", final_path);
         return ELM_ERR_INVALID_ARGUMENT;
     }
 
@@ -269,8 +263,7 @@ elm_status elm_atomic_open(const char *final_path, elm_atomic **out, int *out_fd
         free(dir);
         free(fin);
         free(tmp);
-        if (err && err_size)
-            snprintf(err, err_size, "%s: out of memory", final_path);
+        elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", final_path);
         return ELM_ERR_OUT_OF_MEMORY;
     }
     if (slash) {
@@ -304,13 +297,13 @@ elm_status elm_atomic_open(const char *final_path, elm_atomic **out, int *out_fd
     if (a->fd < 0 && !e)
         e = make_name(a);
     if (a->fd < 0) {
-        if (e == ENOMEM && err && err_size)
-            snprintf(err, err_size, "%s: out of memory", final_path);
-        else if ((e == EMFILE || e == ENFILE) && err && err_size)
-            snprintf(err, err_size, "%s: cannot create a temporary file in the output directory: %s (every "
-                     "output holds a descriptor until the run ends: raise ulimit -n)", final_path, strerror(e));
+        if (e == ENOMEM && err)
+            elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", final_path);
+        else if ((e == EMFILE || e == ENFILE) && err)
+            elm_errorf(err, ELM_ERR_LIMIT, "%s: cannot create a temporary file in the output directory: %s (every "
+                       "output holds a descriptor until the run ends: raise ulimit -n)", final_path, strerror(e));
         else
-            set_errf(err, err_size, final_path, "cannot create a temporary file in the output directory", e);
+            set_errf(err, final_path, "cannot create a temporary file in the output directory", e);
         atomic_free(a);
         return e == EMFILE || e == ENFILE ? ELM_ERR_LIMIT : e == ENOMEM ? ELM_ERR_OUT_OF_MEMORY : ELM_ERR_IO;
     }
@@ -330,12 +323,11 @@ void elm_atomic_abort(elm_atomic *a)
     atomic_free(a);
 }
 
-elm_status elm_atomic_commit_all(elm_atomic **list, size_t count, char *err, size_t err_size)
+elm_status elm_atomic_commit_all(elm_atomic **list, size_t count, elm_error *err)
 {
     for (size_t i = 0; i < count; i++)
         if (!list[i]) {
-            if (err && err_size)
-                snprintf(err, err_size, "elm_atomic_commit: no file");
+            elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "elm_atomic_commit: no file");
             for (size_t k = 0; k < count; k++) {
                 elm_atomic_abort(list[k]);
                 list[k] = NULL;
@@ -364,7 +356,7 @@ elm_status elm_atomic_commit_all(elm_atomic **list, size_t count, char *err, siz
         }
     }
     if (what) {
-        set_errf(err, err_size, list[bad]->final_path, what, e);
+        set_errf(err, list[bad]->final_path, what, e);
         for (size_t k = 0; k < count; k++) {
             elm_atomic_abort(list[k]);
             list[k] = NULL;
@@ -378,7 +370,7 @@ elm_status elm_atomic_commit_all(elm_atomic **list, size_t count, char *err, siz
     for (size_t i = 0; i < count; i++) {
         elm_atomic *a = list[i];
         if (st == ELM_OK && rename(a->slot->path, a->final_path) != 0) {
-            set_errf(err, err_size, a->final_path, "cannot rename the temporary file into place", errno);
+            set_errf(err, a->final_path, "cannot rename the temporary file into place", errno);
             st = ELM_ERR_IO;
         }
         if (st != ELM_OK) {
@@ -395,7 +387,7 @@ elm_status elm_atomic_commit_all(elm_atomic **list, size_t count, char *err, siz
         int dfd = open(list[i]->dir_path, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
         if (dfd >= 0) {
             if (fsync(dfd) != 0 && errno != EINVAL && errno != EROFS) {
-                set_errf(err, err_size, list[i]->final_path, "cannot sync the directory", errno);
+                set_errf(err, list[i]->final_path, "cannot sync the directory", errno);
                 st = ELM_ERR_IO;
             }
             close(dfd);
@@ -409,12 +401,11 @@ elm_status elm_atomic_commit_all(elm_atomic **list, size_t count, char *err, siz
     return st;
 }
 
-elm_status elm_atomic_commit(elm_atomic *a, char *err, size_t err_size)
+elm_status elm_atomic_commit(elm_atomic *a, elm_error *err)
 {
     if (!a) {
-        if (err && err_size)
-            snprintf(err, err_size, "elm_atomic_commit: no file");
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "elm_atomic_commit: no file");
         return ELM_ERR_INVALID_ARGUMENT;
     }
-    return elm_atomic_commit_all(&a, 1, err, err_size);
+    return elm_atomic_commit_all(&a, 1, err);
 }

@@ -20,24 +20,24 @@ static const char *const FACE_NAMES[6] = { "px", "nx", "py", "ny", "pz", "nz" };
 
 /* One file, decoded; *digest takes its bytes. */
 static elm_status load_one(const char *path, const elm_limits *lim, uint64_t *used, uint64_t *digest, uint32_t *w,
-                           uint32_t *h, float **px, char *err, size_t err_size)
+                           uint32_t *h, float **px, elm_error *err)
 {
-    char msg[512];
+    elm_error msg = { 0 };
     char *bytes = NULL;
     size_t size = 0;
-    elm_status st = elm_file_read(path, lim->max_file_bytes, 0, &bytes, &size, msg, sizeof msg);
+    elm_status st = elm_file_read(path, lim->max_file_bytes, 0, &bytes, &size, &msg);
     if (st != ELM_OK) {
-        snprintf(err, err_size, "%s", msg);
+        elm_errorf(err, st, "%s", msg.message);
         return st;
     }
     *digest = elm_gltf_fnv1a(*digest, bytes, size);
     elm_limits l = *lim;
     l.max_texture_bytes = lim->max_texture_bytes > *used ? lim->max_texture_bytes - *used : 1;
     l.max_memory_bytes = lim->max_memory_bytes > *used ? lim->max_memory_bytes - *used : 1;
-    st = elm_image_decode_float(bytes, size, &l, w, h, px, msg, sizeof msg);
+    st = elm_image_decode_float(bytes, size, &l, w, h, px, &msg);
     free(bytes);
     if (st != ELM_OK) {
-        snprintf(err, err_size, "%s: %s", path, msg);
+        elm_errorf(err, st, "%s: %s", path, msg.message);
         return st;
     }
     *used += elm_texture_float_cost(*w, *h);
@@ -81,18 +81,18 @@ static void face_dir(int f, double sc, double tc, double d[3])
 }
 
 elm_status elm_environment_load(const char *spec, double scale, const elm_limits *limits, elm_environment **out,
-                                char *err, size_t err_size)
+                                elm_error *err)
 {
     *out = NULL;
     elm_limits lim = limits ? *limits : (elm_limits){ 0 };
     elm_limits_resolve(&lim);
     if (!(scale >= 0) || !isfinite(scale)) {
-        snprintf(err, err_size, "%s: the environment scale must be finite and >= 0", spec);
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "%s: the environment scale must be finite and >= 0", spec);
         return ELM_ERR_INVALID_ARGUMENT;
     }
     elm_environment *env = calloc(1, sizeof *env);
     if (!env) {
-        snprintf(err, err_size, "%s: out of memory", spec);
+        elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", spec);
         return ELM_ERR_OUT_OF_MEMORY;
     }
     snprintf(env->name, sizeof env->name, "%s", spec);
@@ -100,7 +100,7 @@ elm_status elm_environment_load(const char *spec, double scale, const elm_limits
     elm_status st = ELM_OK;
     const char *pct = strstr(spec, "%s");
     if (pct && strstr(pct + 2, "%s")) {
-        snprintf(err, err_size, "%s: a cube's file pattern has one %%s (replaced by px, nx, py, ny, pz, nz)", spec);
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "%s: a cube's file pattern has one %%s (replaced by px, nx, py, ny, pz, nz)", spec);
         st = ELM_ERR_INVALID_ARGUMENT;
         goto fail;
     }
@@ -110,18 +110,18 @@ elm_status elm_environment_load(const char *spec, double scale, const elm_limits
             char path[4096];
             int n = snprintf(path, sizeof path, "%.*s%s%s", (int)(pct - spec), spec, FACE_NAMES[f], pct + 2);
             if (n < 0 || (size_t)n >= sizeof path) {
-                snprintf(err, err_size, "%s: file name too long", spec);
+                elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "%s: file name too long", spec);
                 st = ELM_ERR_INVALID_ARGUMENT;
                 break;
             }
             uint32_t w = 0, h = 0;
             float *px = NULL;
-            st = load_one(path, &lim, &used, &digest, &w, &h, &px, err, err_size);
+            st = load_one(path, &lim, &used, &digest, &w, &h, &px, err);
             if (st != ELM_OK)
                 break;
             if (w != h || (f && w != size)) {
-                snprintf(err, err_size, "%s: the face is %ux%u: the six cube faces must be square and of one size%s",
-                         path, w, h, f ? " (as the first face)" : "");
+                elm_errorf(err, ELM_ERR_INVALID_SCENE, "%s: the face is %ux%u: the six cube faces must be square and of one size%s",
+                           path, w, h, f ? " (as the first face)" : "");
                 free(px);
                 st = ELM_ERR_INVALID_SCENE;
                 break;
@@ -132,7 +132,7 @@ elm_status elm_environment_load(const char *spec, double scale, const elm_limits
                 env->level[0] = malloc((size_t)size * size * 18 * sizeof(float));
                 if (!env->level[0]) {
                     free(px);
-                    snprintf(err, err_size, "%s: out of memory", spec);
+                    elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", spec);
                     st = ELM_ERR_OUT_OF_MEMORY;
                     break;
                 }
@@ -148,7 +148,7 @@ elm_status elm_environment_load(const char *spec, double scale, const elm_limits
     } else {
         uint32_t w = 0, h = 0;
         float *px = NULL;
-        st = load_one(spec, &lim, &used, &digest, &w, &h, &px, err, err_size);
+        st = load_one(spec, &lim, &used, &digest, &w, &h, &px, err);
         if (st != ELM_OK)
             goto fail;
         uint32_t size = 1;
@@ -158,7 +158,7 @@ elm_status elm_environment_load(const char *spec, double scale, const elm_limits
         env->level[0] = malloc((size_t)size * size * 18 * sizeof(float));
         if (!env->level[0]) {
             free(px);
-            snprintf(err, err_size, "%s: out of memory", spec);
+            elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", spec);
             st = ELM_ERR_OUT_OF_MEMORY;
             goto fail;
         }
@@ -179,7 +179,7 @@ elm_status elm_environment_load(const char *spec, double scale, const elm_limits
     env->digest = digest;
     st = elm_environment_prefilter(env);
     if (st != ELM_OK) {
-        snprintf(err, err_size, "%s: out of memory", spec);
+        elm_errorf(err, st, "%s: out of memory", spec);
         goto fail;
     }
     *out = env;

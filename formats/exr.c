@@ -638,7 +638,7 @@ static const char *compression_name(int c)
 }
 
 static elm_status set_attributes(exr_context_t ctx, const elm_meta *meta, exr_state *s,
-                                 char *err, size_t err_size)
+                                 elm_error *err)
 {
     for (size_t k = 0; k < meta->count; k++) {
         const elm_meta_entry *e = &meta->e[k];
@@ -691,27 +691,26 @@ static elm_status set_attributes(exr_context_t ctx, const elm_meta *meta, exr_st
         }
         }
         if (rv != EXR_ERR_SUCCESS) {
-            snprintf(err, err_size, "EXR: cannot set attribute %s: %s", e->key,
-                     state_msg(s, rv));
+            elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "EXR: cannot set attribute %s: %s", e->key,
+                       state_msg(s, rv));
             return ELM_ERR_INVALID_ARGUMENT;
         }
     }
     return ELM_OK;
 }
 
-static elm_status io_or(exr_state *s, exr_result_t rv, const char *what, char *err,
-                        size_t err_size)
+static elm_status io_or(exr_state *s, exr_result_t rv, const char *what, elm_error *err)
 {
     if (s->io_errno) {
-        snprintf(err, err_size, "cannot write EXR: %s", strerror(s->io_errno));
+        elm_errorf(err, ELM_ERR_IO, "cannot write EXR: %s", strerror(s->io_errno));
         return ELM_ERR_IO;
     }
-    snprintf(err, err_size, "EXR: %s: %s", what, state_msg(s, rv));
+    elm_errorf(err, rv == EXR_ERR_OUT_OF_MEMORY ? ELM_ERR_OUT_OF_MEMORY : ELM_ERR_IO, "EXR: %s: %s", what, state_msg(s, rv));
     return rv == EXR_ERR_OUT_OF_MEMORY ? ELM_ERR_OUT_OF_MEMORY : ELM_ERR_IO;
 }
 
 /* Encodes img through s's sink. */
-static elm_status exr_encode(exr_state *s, const elm_exr_image *img, char *err, size_t err_size)
+static elm_status exr_encode(exr_state *s, const elm_exr_image *img, elm_error *err)
 {
     const int comp = img->compression;
     switch (comp) {
@@ -722,15 +721,15 @@ static elm_status exr_encode(exr_state *s, const elm_exr_image *img, char *err, 
     case EXR_COMPRESSION_PIZ:
         break;
     default:
-        snprintf(err, err_size,
-                 "EXR compression %s (%d) is not allowed: the ELM shadow channel must stay "
-                 "exact (use NONE, RLE, ZIPS, ZIP or PIZ)",
-                 compression_name(comp), comp);
+        elm_errorf(err, ELM_ERR_UNSUPPORTED,
+                   "EXR compression %s (%d) is not allowed: the ELM shadow channel must stay "
+                   "exact (use NONE, RLE, ZIPS, ZIP or PIZ)",
+                   compression_name(comp), comp);
         return ELM_ERR_UNSUPPORTED;
     }
     if (img->width > INT_MAX / 16 || img->height > INT_MAX) {
-        snprintf(err, err_size, "EXR: image %ux%u is too large", (unsigned)img->width,
-                 (unsigned)img->height);
+        elm_errorf(err, ELM_ERR_LIMIT, "EXR: image %ux%u is too large", (unsigned)img->width,
+                   (unsigned)img->height);
         return ELM_ERR_LIMIT;
     }
     const int half = img->half;
@@ -752,7 +751,7 @@ static elm_status exr_encode(exr_state *s, const elm_exr_image *img, char *err, 
 
     rv = exr_start_write(&ctx, "elm.exr", EXR_WRITE_FILE_DIRECTLY, &init);
     if (rv != EXR_ERR_SUCCESS) {
-        st = io_or(s, rv, "cannot start writing", err, err_size);
+        st = io_or(s, rv, "cannot start writing", err);
         ctx = NULL;
         goto out;
     }
@@ -761,7 +760,7 @@ static elm_status exr_encode(exr_state *s, const elm_exr_image *img, char *err, 
         (rv = exr_initialize_required_attr_simple(ctx, part, (int32_t)img->width,
                                                   (int32_t)img->height,
                                                   (exr_compression_t)comp)) != EXR_ERR_SUCCESS) {
-        st = io_or(s, rv, "cannot define the image", err, err_size);
+        st = io_or(s, rv, "cannot define the image", err);
         goto out;
     }
     {
@@ -773,7 +772,7 @@ static elm_status exr_encode(exr_state *s, const elm_exr_image *img, char *err, 
                                     c < 3 ? EXR_PERCEPTUALLY_LOGARITHMIC : EXR_PERCEPTUALLY_LINEAR,
                                     1, 1);
             if (r != EXR_ERR_SUCCESS) {
-                st = io_or(s, r, "cannot add a channel", err, err_size);
+                st = io_or(s, r, "cannot add a channel", err);
                 goto out;
             }
         }
@@ -785,7 +784,7 @@ static elm_status exr_encode(exr_state *s, const elm_exr_image *img, char *err, 
             int r = exr_add_channel(ctx, part, lname, half ? EXR_PIXEL_HALF : EXR_PIXEL_FLOAT,
                                     EXR_PERCEPTUALLY_LOGARITHMIC, 1, 1);
             if (r != EXR_ERR_SUCCESS) {
-                st = io_or(s, r, "cannot add a channel", err, err_size);
+                st = io_or(s, r, "cannot add a channel", err);
                 goto out;
             }
         }
@@ -793,14 +792,14 @@ static elm_status exr_encode(exr_state *s, const elm_exr_image *img, char *err, 
     if (comp == EXR_COMPRESSION_ZIP || comp == EXR_COMPRESSION_ZIPS) {
         rv = exr_set_zip_compression_level(ctx, part, ELM_EXR_ZIP_LEVEL);
         if (rv != EXR_ERR_SUCCESS) {
-            st = io_or(s, rv, "cannot set the zip level", err, err_size);
+            st = io_or(s, rv, "cannot set the zip level", err);
             goto out;
         }
     }
-    if (img->meta && (st = set_attributes(ctx, img->meta, s, err, err_size)) != ELM_OK)
+    if (img->meta && (st = set_attributes(ctx, img->meta, s, err)) != ELM_OK)
         goto out;
     if ((rv = exr_write_header(ctx)) != EXR_ERR_SUCCESS) {
-        st = io_or(s, rv, "cannot write the header", err, err_size);
+        st = io_or(s, rv, "cannot write the header", err);
         goto out;
     }
 
@@ -808,20 +807,20 @@ static elm_status exr_encode(exr_state *s, const elm_exr_image *img, char *err, 
     if ((rv = exr_get_chunk_count(ctx, part, &chunk_count)) != EXR_ERR_SUCCESS ||
         (rv = exr_get_scanlines_per_chunk(ctx, part, &lpc)) != EXR_ERR_SUCCESS ||
         chunk_count <= 0 || lpc <= 0) {
-        st = io_or(s, rv ? rv : EXR_ERR_UNKNOWN, "cannot count chunks", err, err_size);
+        st = io_or(s, rv ? rv : EXR_ERR_UNKNOWN, "cannot count chunks", err);
         goto out;
     }
     cinfo = calloc((size_t)chunk_count, sizeof *cinfo);
     out = calloc((size_t)chunk_count, sizeof *out);
     if (!cinfo || !out) {
-        snprintf(err, err_size, "EXR: out of memory");
+        elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "EXR: out of memory");
         st = ELM_ERR_OUT_OF_MEMORY;
         goto out;
     }
     for (int i = 0; i < chunk_count; i++) {
         rv = exr_write_scanline_chunk_info(ctx, part, i * lpc, &cinfo[i]);
         if (rv != EXR_ERR_SUCCESS) {
-            st = io_or(s, rv, "cannot prepare a chunk", err, err_size);
+            st = io_or(s, rv, "cannot prepare a chunk", err);
             goto out;
         }
     }
@@ -863,7 +862,7 @@ static elm_status exr_encode(exr_state *s, const elm_exr_image *img, char *err, 
         free(job.uniform_data);
         tls_state = s;
         if (atomic_load(&job.failed)) {
-            st = io_or(s, job.rv, "cannot compress a chunk", err, err_size);
+            st = io_or(s, job.rv, "cannot compress a chunk", err);
             goto out;
         }
         if (job.progress.fn)
@@ -875,7 +874,7 @@ static elm_status exr_encode(exr_state *s, const elm_exr_image *img, char *err, 
         free(out[i].data);
         out[i].data = NULL;
         if (rv != EXR_ERR_SUCCESS) {
-            st = io_or(s, rv, "cannot write a chunk", err, err_size);
+            st = io_or(s, rv, "cannot write a chunk", err);
             goto out;
         }
     }
@@ -884,7 +883,7 @@ out:
     if (ctx) {
         rv = exr_finish(&ctx);
         if (st == ELM_OK && (rv != EXR_ERR_SUCCESS || s->io_errno))
-            st = io_or(s, rv, "cannot finish the file", err, err_size);
+            st = io_or(s, rv, "cannot finish the file", err);
     }
     if (out)
         for (int i = 0; i < chunk_count; i++)
@@ -916,12 +915,12 @@ static elm_exr_image map_image(const elm_map *map, const elm_write_desc *desc, c
 }
 
 static elm_status image_write_mem(const elm_exr_image *img, void **out_data, size_t *out_size,
-                                  char *err, size_t err_size)
+                                  elm_error *err)
 {
     exr_state s;
     state_init(&s);
     s.mem = 1;
-    elm_status st = exr_encode(&s, img, err, err_size);
+    elm_status st = exr_encode(&s, img, err);
     state_fini(&s);
     if (st != ELM_OK) {
         free(s.buf);
@@ -936,18 +935,18 @@ static elm_status image_write_mem(const elm_exr_image *img, void **out_data, siz
 
 elm_status elm_exr_write_mem(const elm_map *map, const elm_write_desc *desc,
                              const elm_meta *meta, void **out_data, size_t *out_size,
-                             char *err, size_t err_size)
+                             elm_error *err)
 {
     elm_exr_image img = map_image(map, desc, meta);
-    return image_write_mem(&img, out_data, out_size, err, err_size);
+    return image_write_mem(&img, out_data, out_size, err);
 }
 
-elm_status elm_exr_write_image(int fd, const elm_exr_image *img, char *err, size_t err_size)
+elm_status elm_exr_write_image(int fd, const elm_exr_image *img, elm_error *err)
 {
     struct stat sb;
     int flags = fcntl(fd, F_GETFL);
     if (flags < 0 || fstat(fd, &sb) != 0) {
-        snprintf(err, err_size, "cannot write EXR: %s", strerror(errno));
+        elm_errorf(err, ELM_ERR_IO, "cannot write EXR: %s", strerror(errno));
         return ELM_ERR_IO;
     }
     off_t base = S_ISREG(sb.st_mode) && !(flags & O_APPEND) ? lseek(fd, 0, SEEK_CUR) : -1;
@@ -956,13 +955,13 @@ elm_status elm_exr_write_image(int fd, const elm_exr_image *img, char *err, size
          * seeks back to write the chunk table, so encode in memory. */
         void *data;
         size_t size;
-        elm_status st = image_write_mem(img, &data, &size, err, err_size);
+        elm_status st = image_write_mem(img, &data, &size, err);
         if (st != ELM_OK)
             return st;
         int e = elm_write_all(fd, data, size);
         free(data);
         if (e) {
-            snprintf(err, err_size, "cannot write EXR: %s", strerror(e));
+            elm_errorf(err, ELM_ERR_IO, "cannot write EXR: %s", strerror(e));
             return ELM_ERR_IO;
         }
         return ELM_OK;
@@ -971,7 +970,7 @@ elm_status elm_exr_write_image(int fd, const elm_exr_image *img, char *err, size
     state_init(&s);
     s.fd = fd;
     s.base = (int64_t)base;
-    elm_status st = exr_encode(&s, img, err, err_size);
+    elm_status st = exr_encode(&s, img, err);
     if (st == ELM_OK) {
         /* Leave the offset after the file, as sequential writes would
          * (s.size: the largest end offset written). */
@@ -982,10 +981,10 @@ elm_status elm_exr_write_image(int fd, const elm_exr_image *img, char *err, size
 }
 
 elm_status elm_exr_write_fd(int fd, const elm_map *map, const elm_write_desc *desc,
-                            const elm_meta *meta, char *err, size_t err_size)
+                            const elm_meta *meta, elm_error *err)
 {
     elm_exr_image img = map_image(map, desc, meta);
-    return elm_exr_write_image(fd, &img, err, err_size);
+    return elm_exr_write_image(fd, &img, err);
 }
 
 /* ------------------------------------------------------------ reading */
@@ -1249,7 +1248,7 @@ static void *decode_worker(void *arg)
 
 elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
                         const elm_limits *limits, elm_map **out_map,
-                        elm_meta_info *info, char *err, size_t err_size)
+                        elm_meta_info *info, elm_error *err)
 {
     exr_state s;
     state_init(&s);
@@ -1281,10 +1280,10 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
     exr_result_t rv = exr_start_read(&ctx, path, &init);
     if (rv != EXR_ERR_SUCCESS) {
         if (s.io_errno) {
-            snprintf(err, err_size, "%s: %s", path, strerror(s.io_errno));
+            elm_errorf(err, ELM_ERR_IO, "%s: %s", path, strerror(s.io_errno));
             st = ELM_ERR_IO;
         } else {
-            snprintf(err, err_size, "%s: invalid EXR: %s", path, state_msg(&s, rv));
+            elm_errorf(err, ELM_ERR_PARSE, "%s: invalid EXR: %s", path, state_msg(&s, rv));
             st = ELM_ERR_PARSE;
         }
         ctx = NULL;
@@ -1295,27 +1294,27 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
     if (exr_get_count(ctx, &parts) != EXR_ERR_SUCCESS || parts != 1 ||
         exr_get_storage(ctx, 0, &storage) != EXR_ERR_SUCCESS ||
         storage != EXR_STORAGE_SCANLINE) {
-        snprintf(err, err_size, "%s: not an ELM: expected one scanline image part", path);
+        elm_errorf(err, ELM_ERR_PARSE, "%s: not an ELM: expected one scanline image part", path);
         st = ELM_ERR_PARSE;
         goto out;
     }
     exr_attr_box2i_t dw;
     if ((rv = exr_get_data_window(ctx, 0, &dw)) != EXR_ERR_SUCCESS) {
-        snprintf(err, err_size, "%s: invalid EXR: %s", path, state_msg(&s, rv));
+        elm_errorf(err, ELM_ERR_PARSE, "%s: invalid EXR: %s", path, state_msg(&s, rv));
         st = ELM_ERR_PARSE;
         goto out;
     }
     int64_t w64 = (int64_t)dw.max.x - dw.min.x + 1;
     int64_t h64 = (int64_t)dw.max.y - dw.min.y + 1;
     if (w64 <= 0 || h64 <= 0) {
-        snprintf(err, err_size, "%s: invalid EXR: empty data window", path);
+        elm_errorf(err, ELM_ERR_PARSE, "%s: invalid EXR: empty data window", path);
         st = ELM_ERR_PARSE;
         goto out;
     }
     if ((uint64_t)w64 > max_w || (uint64_t)h64 > max_h) {
-        snprintf(err, err_size, "%s: image %lldx%lld exceeds the limit %llux%llu", path,
-                 (long long)w64, (long long)h64, (unsigned long long)max_w,
-                 (unsigned long long)max_h);
+        elm_errorf(err, ELM_ERR_LIMIT, "%s: image %lldx%lld exceeds the limit %llux%llu", path,
+                   (long long)w64, (long long)h64, (unsigned long long)max_w,
+                   (unsigned long long)max_h);
         st = ELM_ERR_LIMIT;
         goto out;
     }
@@ -1324,16 +1323,16 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
     /* A map is one allocation of the apply: bounded by the memory budget
      * (4 GiB by default: a 16384^2 single map or a 4096^2 cube). */
     if (!bytes || bytes > limits->max_memory_bytes || bytes > SIZE_MAX) {
-        snprintf(err, err_size, "%s: map %ux%u needs %llu bytes, over the memory limit of %llu", path,
-                 (unsigned)w, (unsigned)h, (unsigned long long)bytes,
-                 (unsigned long long)limits->max_memory_bytes);
+        elm_errorf(err, ELM_ERR_LIMIT, "%s: map %ux%u needs %llu bytes, over the memory limit of %llu", path,
+                   (unsigned)w, (unsigned)h, (unsigned long long)bytes,
+                   (unsigned long long)limits->max_memory_bytes);
         st = ELM_ERR_LIMIT;
         goto out;
     }
 
     const exr_attr_chlist_t *chl = NULL;
     if ((rv = exr_get_channels(ctx, 0, &chl)) != EXR_ERR_SUCCESS || !chl) {
-        snprintf(err, err_size, "%s: invalid EXR: no channel list", path);
+        elm_errorf(err, ELM_ERR_PARSE, "%s: invalid EXR: no channel list", path);
         st = ELM_ERR_PARSE;
         goto out;
     }
@@ -1344,14 +1343,14 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
         if (k < 0)
             continue;
         if (e->pixel_type != EXR_PIXEL_HALF && e->pixel_type != EXR_PIXEL_FLOAT) {
-            snprintf(err, err_size, "%s: channel %s: unsupported pixel type (UINT)", path,
-                     e->name.str);
+            elm_errorf(err, ELM_ERR_PARSE, "%s: channel %s: unsupported pixel type (UINT)", path,
+                       e->name.str);
             st = ELM_ERR_PARSE;
             goto out;
         }
         if (e->x_sampling != 1 || e->y_sampling != 1) {
-            snprintf(err, err_size, "%s: channel %s: subsampled channels are not supported",
-                     path, e->name.str);
+            elm_errorf(err, ELM_ERR_PARSE, "%s: channel %s: subsampled channels are not supported",
+                       path, e->name.str);
             st = ELM_ERR_PARSE;
             goto out;
         }
@@ -1359,7 +1358,7 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
     }
     for (int k = 0; k < 4; k++)
         if (!have[k]) {
-            snprintf(err, err_size, "%s: not an ELM: channel %c missing", path, "RGBA"[k]);
+            elm_errorf(err, ELM_ERR_PARSE, "%s: not an ELM: channel %c missing", path, "RGBA"[k]);
             st = ELM_ERR_PARSE;
             goto out;
         }
@@ -1379,7 +1378,7 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
     }
     map = calloc(1, sizeof *map);
     if (!map) {
-        snprintf(err, err_size, "%s: out of memory", path);
+        elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
         st = ELM_ERR_OUT_OF_MEMORY;
         goto out;
     }
@@ -1392,7 +1391,7 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
     keys = calloc((size_t)nattr + 1, sizeof *keys);
     values = calloc((size_t)nattr + 1, sizeof *values);
     if (!keys || !values) {
-        snprintf(err, err_size, "%s: out of memory", path);
+        elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
         st = ELM_ERR_OUT_OF_MEMORY;
         goto out;
     }
@@ -1408,15 +1407,15 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
             free(keys[n]);
             free(values[n]);
             keys[n] = values[n] = NULL;
-            snprintf(err, err_size, "%s: attribute %s: out of memory or too long", path,
-                     a->name);
+            elm_errorf(err, ELM_ERR_PARSE, "%s: attribute %s: out of memory or too long", path,
+                       a->name);
             st = ELM_ERR_PARSE;
             goto out;
         }
         n++;
     }
     st = elm_meta_parse(path, (const char *const *)keys, (const char *const *)values, n, 0, map,
-                        info, err, err_size);
+                        info, err);
     if (st != ELM_OK)
         goto out;
 
@@ -1428,8 +1427,8 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
         if (with_layer[l] && !(*layer_slot(map, l) = elm_big_alloc((size_t)(bytes / 4 * 3))))
             layers_ok = 0;
     if (!map->pixels || !layers_ok) {
-        snprintf(err, err_size, "%s: out of memory for %ux%u pixels", path, (unsigned)w,
-                 (unsigned)h);
+        elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory for %ux%u pixels", path, (unsigned)w,
+                   (unsigned)h);
         st = ELM_ERR_OUT_OF_MEMORY;
         goto out;
     }
@@ -1438,7 +1437,7 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
     if ((rv = exr_get_chunk_count(ctx, 0, &chunks)) != EXR_ERR_SUCCESS ||
         (rv = exr_get_scanlines_per_chunk(ctx, 0, &lpc)) != EXR_ERR_SUCCESS || lpc <= 0 ||
         chunks != (int32_t)((h64 + lpc - 1) / lpc)) {
-        snprintf(err, err_size, "%s: invalid EXR: bad chunk layout", path);
+        elm_errorf(err, ELM_ERR_PARSE, "%s: invalid EXR: bad chunk layout", path);
         st = ELM_ERR_PARSE;
         goto out;
     }
@@ -1478,8 +1477,8 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
             tls_state = &s;
         }
         if (job.fail_chunk != INT32_MAX) {
-            snprintf(err, err_size, "%s: corrupt or truncated EXR at scanline %d: %s", path,
-                     dw.min.y + job.fail_chunk * lpc, state_msg(&s, job.rv));
+            elm_errorf(err, s.io_errno ? ELM_ERR_IO : ELM_ERR_PARSE, "%s: corrupt or truncated EXR at scanline %d: %s", path,
+                       dw.min.y + job.fail_chunk * lpc, state_msg(&s, job.rv));
             st = s.io_errno ? ELM_ERR_IO : ELM_ERR_PARSE;
             goto out;
         }
@@ -1570,7 +1569,7 @@ elm_status elm_exr_peek(int fd, uint64_t file_size, elm_out_format *out_format, 
  * decoded: max_texture_dim per side, elm_texture_float_cost against
  * max_texture_bytes. Messages have no file name (the caller adds it). */
 elm_status elm_exr_image_decode(const void *data, size_t size, const elm_limits *limits, uint32_t *out_w,
-                                uint32_t *out_h, float **out_rgba, char *err, size_t err_size)
+                                uint32_t *out_h, float **out_rgba, elm_error *err)
 {
     *out_rgba = NULL;
     *out_w = *out_h = 0;
@@ -1596,7 +1595,7 @@ elm_status elm_exr_image_decode(const void *data, size_t size, const elm_limits 
     elm_status st = ELM_ERR_PARSE;
     exr_result_t rv = exr_start_read(&ctx, "image", &init);
     if (rv != EXR_ERR_SUCCESS) {
-        snprintf(err, err_size, "invalid EXR: %s", state_msg(&s, rv));
+        elm_errorf(err, ELM_ERR_PARSE, "invalid EXR: %s", state_msg(&s, rv));
         ctx = NULL;
         goto out;
     }
@@ -1604,23 +1603,23 @@ elm_status elm_exr_image_decode(const void *data, size_t size, const elm_limits 
     exr_storage_t storage = EXR_STORAGE_LAST_TYPE;
     if (exr_get_count(ctx, &parts) != EXR_ERR_SUCCESS || parts != 1 ||
         exr_get_storage(ctx, 0, &storage) != EXR_ERR_SUCCESS || storage != EXR_STORAGE_SCANLINE) {
-        snprintf(err, err_size, "unsupported EXR: elm reads one scanline image part (not tiled, deep or multi-part)");
+        elm_errorf(err, ELM_ERR_UNSUPPORTED, "unsupported EXR: elm reads one scanline image part (not tiled, deep or multi-part)");
         st = ELM_ERR_UNSUPPORTED;
         goto out;
     }
     exr_attr_box2i_t dw;
     if ((rv = exr_get_data_window(ctx, 0, &dw)) != EXR_ERR_SUCCESS) {
-        snprintf(err, err_size, "invalid EXR: %s", state_msg(&s, rv));
+        elm_errorf(err, ELM_ERR_PARSE, "invalid EXR: %s", state_msg(&s, rv));
         goto out;
     }
     int64_t w64 = (int64_t)dw.max.x - dw.min.x + 1, h64 = (int64_t)dw.max.y - dw.min.y + 1;
     if (w64 <= 0 || h64 <= 0) {
-        snprintf(err, err_size, "invalid EXR: empty data window");
+        elm_errorf(err, ELM_ERR_PARSE, "invalid EXR: empty data window");
         goto out;
     }
     if ((uint64_t)w64 > max_dim || (uint64_t)h64 > max_dim) {
-        snprintf(err, err_size, "image is %lldx%lld, over the limit of %llu pixels per side", (long long)w64,
-                 (long long)h64, (unsigned long long)max_dim);
+        elm_errorf(err, ELM_ERR_LIMIT, "image is %lldx%lld, over the limit of %llu pixels per side", (long long)w64,
+                   (long long)h64, (unsigned long long)max_dim);
         st = ELM_ERR_LIMIT;
         goto out;
     }
@@ -1628,16 +1627,16 @@ elm_status elm_exr_image_decode(const void *data, size_t size, const elm_limits 
     uint64_t cost = elm_texture_float_cost(w, h);
     if (cost > limits->max_texture_bytes || cost > limits->max_memory_bytes) {
         int tex = cost > limits->max_texture_bytes;
-        snprintf(err, err_size, "image is %ux%u: as float RGBA with its OpenGL copy it needs %llu bytes, over the "
-                 "%s of %llu bytes (--limit %s)", w, h, (unsigned long long)cost,
-                 tex ? "texture budget" : "memory budget", (unsigned long long)(tex ? limits->max_texture_bytes :
-                 limits->max_memory_bytes), tex ? "texture-bytes" : "memory-bytes");
+        elm_errorf(err, ELM_ERR_LIMIT, "image is %ux%u: as float RGBA with its OpenGL copy it needs %llu bytes, over the "
+                   "%s of %llu bytes (--limit %s)", w, h, (unsigned long long)cost,
+                   tex ? "texture budget" : "memory budget", (unsigned long long)(tex ? limits->max_texture_bytes :
+                   limits->max_memory_bytes), tex ? "texture-bytes" : "memory-bytes");
         st = ELM_ERR_LIMIT;
         goto out;
     }
     const exr_attr_chlist_t *chl = NULL;
     if ((rv = exr_get_channels(ctx, 0, &chl)) != EXR_ERR_SUCCESS || !chl) {
-        snprintf(err, err_size, "invalid EXR: no channel list");
+        elm_errorf(err, ELM_ERR_PARSE, "invalid EXR: no channel list");
         goto out;
     }
     int have[4] = { 0, 0, 0, 0 };
@@ -1647,26 +1646,26 @@ elm_status elm_exr_image_decode(const void *data, size_t size, const elm_limits 
         if (k < 0 || k > 3)
             continue;
         if (e->pixel_type != EXR_PIXEL_HALF && e->pixel_type != EXR_PIXEL_FLOAT) {
-            snprintf(err, err_size, "channel %s: unsupported pixel type (UINT): colours must be HALF or FLOAT",
-                     e->name.str);
+            elm_errorf(err, ELM_ERR_PARSE, "channel %s: unsupported pixel type (UINT): colours must be HALF or FLOAT",
+                       e->name.str);
             goto out;
         }
         if (e->x_sampling != 1 || e->y_sampling != 1) {
-            snprintf(err, err_size, "channel %s: subsampled channels are not supported", e->name.str);
+            elm_errorf(err, ELM_ERR_PARSE, "channel %s: subsampled channels are not supported", e->name.str);
             goto out;
         }
         have[k] = 1;
     }
     for (int k = 0; k < 3; k++)
         if (!have[k]) {
-            snprintf(err, err_size, "channel %c missing: elm reads RGB images", "RGB"[k]);
+            elm_errorf(err, ELM_ERR_PARSE, "channel %c missing: elm reads RGB images", "RGB"[k]);
             goto out;
         }
     fake.width = w;
     fake.height = h;
     fake.pixels = malloc((size_t)w * h * 4 * sizeof(float));
     if (!fake.pixels) {
-        snprintf(err, err_size, "out of memory for %ux%u pixels", w, h);
+        elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "out of memory for %ux%u pixels", w, h);
         st = ELM_ERR_OUT_OF_MEMORY;
         goto out;
     }
@@ -1678,7 +1677,7 @@ elm_status elm_exr_image_decode(const void *data, size_t size, const elm_limits 
     if ((rv = exr_get_chunk_count(ctx, 0, &chunks)) != EXR_ERR_SUCCESS ||
         (rv = exr_get_scanlines_per_chunk(ctx, 0, &lpc)) != EXR_ERR_SUCCESS || lpc <= 0 ||
         chunks != (int32_t)((h64 + lpc - 1) / lpc)) {
-        snprintf(err, err_size, "invalid EXR: bad chunk layout");
+        elm_errorf(err, ELM_ERR_PARSE, "invalid EXR: bad chunk layout");
         goto out;
     }
     {
@@ -1694,14 +1693,14 @@ elm_status elm_exr_image_decode(const void *data, size_t size, const elm_limits 
             tls_state = &s;
         }
         if (job.fail_chunk != INT32_MAX) {
-            snprintf(err, err_size, "corrupt or truncated EXR at scanline %d: %s", dw.min.y + job.fail_chunk * lpc,
-                     state_msg(&s, job.rv));
+            elm_errorf(err, ELM_ERR_PARSE, "corrupt or truncated EXR at scanline %d: %s", dw.min.y + job.fail_chunk * lpc,
+                       state_msg(&s, job.rv));
             goto out;
         }
     }
     for (size_t i = 0; i < (size_t)w * h * 4; i++)
         if (!isfinite(fake.pixels[i])) {
-            snprintf(err, err_size, "pixel (%zu, %zu) is not finite (NaN or infinite)", i / 4 % w, i / 4 / w);
+            elm_errorf(err, ELM_ERR_PARSE, "pixel (%zu, %zu) is not finite (NaN or infinite)", i / 4 % w, i / 4 / w);
             goto out;
         }
     *out_w = w;

@@ -4,7 +4,7 @@
  *
  * This layer turns files into core's in-memory types (elm.h) and back. It
  * never prints and never exits: errors are returned as elm_status with a
- * message written into a caller-provided buffer (err, err_size), always of
+ * message written into a caller-provided buffer (err), always of
  * the form "FILE: ELEMENT: problem" where that makes sense, e.g.
  *   "scene.gltf: accessors[3]: byteOffset + count*stride exceeds bufferViews[1]"
  * The CLI prefixes the program name.
@@ -163,7 +163,7 @@ typedef struct elm_gltf_desc {
  * ELM_ERR_UNSUPPORTED (extensionsRequired elm cannot honour),
  * ELM_ERR_LIMIT (a resource limit). */
 elm_status elm_gltf_load(const elm_gltf_desc *desc, elm_scene **out_scene,
-                         char *err, size_t err_size);
+                         elm_error *err);
 
 /* The first n bytes of a glTF main file read from a stream (at_end: the
  * stream ended there): refuses, with a message, what cannot be glTF - a GLB
@@ -172,14 +172,14 @@ elm_status elm_gltf_load(const elm_gltf_desc *desc, elm_scene **out_scene,
  * that a reader can stop as soon as the input is known bad. *out_total:
  * the GLB's declared length (read that many bytes, no more), 0 for JSON. */
 elm_status elm_gltf_stream_head(const void *head, size_t n, int at_end, const elm_limits *limits, uint64_t *out_total,
-                                char *err, size_t err_size);
+                                elm_error *err);
 
 /* ------------------------------------------------------------ textures */
 /* Decodes an encoded PNG or JPEG held in memory into RGBA8 (top row first).
  * Other formats are refused (by magic bytes). Dimensions are checked against
  * the limits BEFORE pixels are decoded. The image's pixels are malloc'ed. */
 elm_status elm_image_decode(const void *data, size_t size, const elm_limits *limits,
-                            elm_image *out_image, char *err, size_t err_size);
+                            elm_image *out_image, elm_error *err);
 
 /* What elm_image_decode checks against the limits, from the PNG IHDR or the
  * JPEG frame header before decoding: elm_texture_cost (RGBA8 kept in the
@@ -201,7 +201,7 @@ uint64_t elm_texture_decode_cost(uint32_t width, uint32_t height, unsigned chann
  * name. Used for the environment of elm-bake --environment and for light
  * textures given as EXR. */
 elm_status elm_image_decode_float(const void *data, size_t size, const elm_limits *limits, uint32_t *out_w,
-                                  uint32_t *out_h, float **out_rgba, char *err, size_t err_size);
+                                  uint32_t *out_h, float **out_rgba, elm_error *err);
 /* A float image's cost: RGBA float kept (16 bytes a texel) + its OpenGL
  * RGB32F copy with mipmaps (16 a texel, rounded up). */
 uint64_t elm_texture_float_cost(uint32_t width, uint32_t height);
@@ -218,7 +218,7 @@ uint64_t elm_texture_float_cost(uint32_t width, uint32_t height);
  * its mip chain (elm_environment_prefilter), its name (spec) and digest.
  * Errors: "FILE: problem". */
 elm_status elm_environment_load(const char *spec, double scale, const elm_limits *limits, elm_environment **out,
-                                char *err, size_t err_size);
+                                elm_error *err);
 
 /* ------------------------------------------------------------ light files */
 typedef enum elm_out_format {
@@ -247,7 +247,7 @@ typedef struct elm_light_def {
  * Errors name the file, line and column: "lights.json:12:7: ...". */
 elm_status elm_lights_file_apply(const char *path, const elm_limits *limits,
                                  elm_scene *scene, elm_light_def **out_defs,
-                                 char *err, size_t err_size);
+                                 elm_error *err);
 
 /* ------------------------------------------------------------ ELM output */
 typedef struct elm_write_desc {
@@ -282,7 +282,7 @@ uint64_t elm_map_half_saturated(const elm_map *map, float *out_max);
  * files and renames). Returns ELM_ERR_IO with err set on any write failure.
  * The output is a pure function of (map, desc): no timestamps. */
 elm_status elm_map_write_fd(int fd, const elm_map *map, const elm_write_desc *desc,
-                            char *err, size_t err_size);
+                            elm_error *err);
 
 /* What elm_map_read tells besides the map: its metadata's light and
  * digest ("" when absent; at most 63 bytes, never cutting a UTF-8
@@ -299,7 +299,7 @@ typedef struct elm_map_info {
  * finite (see elm_map_is_finite) is refused with ELM_ERR_PARSE, naming the
  * layer and the texel. */
 elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **out_map,
-                        elm_map_info *out_info, char *err, size_t err_size);
+                        elm_map_info *out_info, elm_error *err);
 /* What the ELM at path was baked from, from its header alone: the format
  * (EXR vs EXR_FLOAT by the R channel, PNG8/PNG16 by bit depth),
  * elm:inputDigest and elm:software ("" when absent), and which optional
@@ -335,14 +335,14 @@ void elm_map_set_read_threads(int threads);
 typedef struct elm_atomic elm_atomic;
 
 elm_status elm_atomic_open(const char *final_path, elm_atomic **out, int *out_fd,
-                           char *err, size_t err_size);
+                           elm_error *err);
 /* fsync, rename over final_path, fsync the directory. Frees a. */
-elm_status elm_atomic_commit(elm_atomic *a, char *err, size_t err_size);
+elm_status elm_atomic_commit(elm_atomic *a, elm_error *err);
 /* Commits count files together and frees them all (list[i] set to NULL):
  * every one is synced and named first; a failure there replaces no target.
  * Only a failure of a rename itself (the last step) leaves the targets
  * before it replaced. */
-elm_status elm_atomic_commit_all(elm_atomic **list, size_t count, char *err, size_t err_size);
+elm_status elm_atomic_commit_all(elm_atomic **list, size_t count, elm_error *err);
 /* Closes and unlinks the temp. Frees a. NULL is fine. */
 void elm_atomic_abort(elm_atomic *a);
 /* Unlinks every registered temp; async-signal-safe. */
@@ -379,7 +379,7 @@ typedef struct elm_frame_desc {
 /* Writes a camera image to an open descriptor (any kind: an EXR goes to a
  * regular file in place, elsewhere through memory). No time stamps: the bytes are a function of
  * desc, whatever the thread count. */
-elm_status elm_frame_write_fd(int fd, const elm_frame_desc *desc, char *err, size_t err_size);
+elm_status elm_frame_write_fd(int fd, const elm_frame_desc *desc, elm_error *err);
 
 /* An 8-bit grayscale image (elm-apply's and elm-ref's masks). */
 typedef struct elm_gray_png_desc {
@@ -392,7 +392,7 @@ typedef struct elm_gray_png_desc {
 
 /* Writes desc's image as a PNG, through the writer of ELM PNGs (the
  * chunks elm(5) lists, without the sRGB ones). */
-elm_status elm_gray_png_write_fd(int fd, const elm_gray_png_desc *desc, char *err, size_t err_size);
+elm_status elm_gray_png_write_fd(int fd, const elm_gray_png_desc *desc, elm_error *err);
 
 #ifdef __cplusplus
 }

@@ -24,7 +24,7 @@
 
 /* ------------------------------------------------------------ EXR */
 
-static elm_status frame_exr(int fd, const elm_frame_desc *d, char *err, size_t err_size)
+static elm_status frame_exr(int fd, const elm_frame_desc *d, elm_error *err)
 {
     elm_meta meta;
     memset(&meta, 0, sizeof meta);
@@ -71,7 +71,7 @@ static elm_status frame_exr(int fd, const elm_frame_desc *d, char *err, size_t e
         .threads = d->threads,
         .meta = &meta,
     };
-    return elm_exr_write_image(fd, &img, err, err_size);
+    return elm_exr_write_image(fd, &img, err);
 }
 
 /* ------------------------------------------------------------ PNG */
@@ -105,11 +105,11 @@ static void fmt_matrix(const double *m, char *buf, size_t size)
     }
 }
 
-static elm_status frame_png(int fd, const elm_frame_desc *d, int bits, char *err, size_t err_size)
+static elm_status frame_png(int fd, const elm_frame_desc *d, int bits, elm_error *err)
 {
     frame_rows fr = { d, pow(2.0, d->exposure), bits };
     if (!isfinite(fr.scale)) {
-        snprintf(err, err_size, "PNG: exposure %g is out of range", d->exposure);
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "PNG: exposure %g is out of range", d->exposure);
         return ELM_ERR_INVALID_ARGUMENT;
     }
     char wtc[512], wtn[512], ev[64];
@@ -128,32 +128,27 @@ static elm_status frame_png(int fd, const elm_frame_desc *d, int bits, char *err
     snprintf(ev, sizeof ev, "%.17g", d->exposure);
     keys[n] = "elm:exposure"; values[n++] = ev;
     elm_png_image img = { d->width, d->height, bits, 3, 1, frame_row, &fr, keys, values, n };
-    return elm_png_write_image(fd, &img, err, err_size);
+    return elm_png_write_image(fd, &img, err);
 }
 
-elm_status elm_frame_write_fd(int fd, const elm_frame_desc *desc, char *err, size_t err_size)
+elm_status elm_frame_write_fd(int fd, const elm_frame_desc *desc, elm_error *err)
 {
-    char scratch[8];
-    if (!err || !err_size) {
-        err = scratch;
-        err_size = sizeof scratch;
-    }
-    err[0] = '\0';
+    elm_error_clear(err);
     if (fd < 0 || !desc || !desc->pixels || !desc->width || !desc->height ||
         desc->width > 0x7fffffffu / 16 || desc->height > 0x7fffffffu) {
-        snprintf(err, err_size, "elm_frame_write_fd: invalid arguments");
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "elm_frame_write_fd: invalid arguments");
         return ELM_ERR_INVALID_ARGUMENT;
     }
     switch (desc->format) {
     case ELM_FRAME_DEFAULT:
     case ELM_FRAME_EXR:
-        return frame_exr(fd, desc, err, err_size);
+        return frame_exr(fd, desc, err);
     case ELM_FRAME_PNG8:
-        return frame_png(fd, desc, 8, err, err_size);
+        return frame_png(fd, desc, 8, err);
     case ELM_FRAME_PNG16:
-        return frame_png(fd, desc, 16, err, err_size);
+        return frame_png(fd, desc, 16, err);
     default:
-        snprintf(err, err_size, "unknown image format %d", (int)desc->format);
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "unknown image format %d", (int)desc->format);
         return ELM_ERR_INVALID_ARGUMENT;
     }
 }
@@ -169,21 +164,16 @@ static void gray_row(void *user, uint32_t y, uint8_t *buf)
     memcpy(buf, g->px + (size_t)y * g->w, g->w);
 }
 
-elm_status elm_gray_png_write_fd(int fd, const elm_gray_png_desc *desc, char *err, size_t err_size)
+elm_status elm_gray_png_write_fd(int fd, const elm_gray_png_desc *desc, elm_error *err)
 {
-    char scratch[8];
-    if (!err || !err_size) {
-        err = scratch;
-        err_size = sizeof scratch;
-    }
-    err[0] = '\0';
+    elm_error_clear(err);
     if (fd < 0 || !desc || !desc->pixels || !desc->width || !desc->height || desc->width > 0x7fffffffu ||
         desc->height > 0x7fffffffu || (desc->text_count && (!desc->keys || !desc->values))) {
-        snprintf(err, err_size, "elm_gray_png_write_fd: invalid arguments");
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "elm_gray_png_write_fd: invalid arguments");
         return ELM_ERR_INVALID_ARGUMENT;
     }
     gray_rows g = { desc->pixels, desc->width };
     elm_png_image img = { desc->width, desc->height, 8, 1, 0, gray_row, &g, desc->keys, desc->values,
                           desc->text_count };
-    return elm_png_write_image(fd, &img, err, err_size);
+    return elm_png_write_image(fd, &img, err);
 }

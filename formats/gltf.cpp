@@ -309,14 +309,12 @@ extern "C" void elm_gltf_tiny_free(gltf_ctx *c)
     c->tiny = nullptr;
 }
 
-extern "C" elm_status elm_gltf_load(const elm_gltf_desc *desc, elm_scene **out_scene, char *err,
-                                    size_t err_size)
+extern "C" elm_status elm_gltf_load(const elm_gltf_desc *desc, elm_scene **out_scene, elm_error *err)
 {
     try {
-        return elm_gltf_load_impl(desc, out_scene, err, err_size);
+        return elm_gltf_load_impl(desc, out_scene, err);
     } catch (...) {
-        if (err && err_size)
-            std::snprintf(err, err_size, "%s: internal error", desc && desc->path ? desc->path : "glTF");
+        elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "%s: internal error", desc && desc->path ? desc->path : "glTF");
         return ELM_ERR_OUT_OF_MEMORY;
     }
 }

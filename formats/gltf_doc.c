@@ -240,7 +240,7 @@ static uint32_t le32(const uint8_t *p)
 }
 
 elm_status elm_gltf_stream_head(const void *head, size_t n, int at_end, const elm_limits *limits, uint64_t *out_total,
-                                char *err, size_t err_size)
+                                elm_error *err)
 {
     const uint8_t *b = head;
     elm_limits l = limits ? *limits : (elm_limits){ 0 };
@@ -248,21 +248,21 @@ elm_status elm_gltf_stream_head(const void *head, size_t n, int at_end, const el
     *out_total = 0;
     if (n >= 4 && memcmp(b, "glTF", 4) == 0) {
         if (n < 12) {
-            snprintf(err, err_size, "GLB header: file too short (%zu bytes)", n);
+            elm_errorf(err, ELM_ERR_PARSE, "GLB header: file too short (%zu bytes)", n);
             return ELM_ERR_PARSE;
         }
         uint32_t version = le32(b + 4), length = le32(b + 8);
         if (version != 2) {
-            snprintf(err, err_size, "GLB header: version %u is not supported (glTF 2.0 GLB is version 2)", version);
+            elm_errorf(err, ELM_ERR_UNSUPPORTED, "GLB header: version %u is not supported (glTF 2.0 GLB is version 2)", version);
             return ELM_ERR_UNSUPPORTED;
         }
         if (length < 20) {
-            snprintf(err, err_size, "GLB header: length %u is too short for a JSON chunk", length);
+            elm_errorf(err, ELM_ERR_PARSE, "GLB header: length %u is too short for a JSON chunk", length);
             return ELM_ERR_PARSE;
         }
         if (length > l.max_file_bytes) {
-            snprintf(err, err_size, "GLB header: length %u is over the limit of %llu bytes", length,
-                     (unsigned long long)l.max_file_bytes);
+            elm_errorf(err, ELM_ERR_LIMIT, "GLB header: length %u is over the limit of %llu bytes", length,
+                       (unsigned long long)l.max_file_bytes);
             return ELM_ERR_LIMIT;
         }
         *out_total = length;
@@ -273,11 +273,11 @@ elm_status elm_gltf_stream_head(const void *head, size_t n, int at_end, const el
     while (i < n && (b[i] == ' ' || b[i] == '\t' || b[i] == '\n' || b[i] == '\r'))
         i++;
     if (i < n && b[i] != '{') {
-        snprintf(err, err_size, "not glTF: neither a GLB (magic 'glTF') nor JSON (byte %zu is 0x%02x, not '{')", i, b[i]);
+        elm_errorf(err, ELM_ERR_PARSE, "not glTF: neither a GLB (magic 'glTF') nor JSON (byte %zu is 0x%02x, not '{')", i, b[i]);
         return ELM_ERR_PARSE;
     }
     if (i == n && at_end) {
-        snprintf(err, err_size, "empty input (no glTF JSON or GLB)");
+        elm_errorf(err, ELM_ERR_PARSE, "empty input (no glTF JSON or GLB)");
         return ELM_ERR_PARSE;
     }
     return ELM_OK;
@@ -1014,18 +1014,18 @@ elm_status elm_gltf_doc_load(gltf_ctx *c)
         jl--;
     if (elm_json_depth(c->json, jl, c->lim.max_json_depth) > c->lim.max_json_depth)
         return elm_gltf_fail(c, ELM_ERR_LIMIT, "JSON nesting is deeper than %u levels", c->lim.max_json_depth);
-    char perr[256] = "";
+    elm_error perr = { 0 };
     size_t off = 0;
     elm_status st = elm_json_parse(c->json, jl, c->lim.max_json_depth, GLTF_MAX_JSON_VALUES, &c->doc,
-                               &off, perr, sizeof perr);
+                               &off, &perr);
     if (st == ELM_ERR_PARSE) {
         int line, col;
         elm_text_position(c->json, jl, off, &line, &col);
         return elm_gltf_fail(c, st, "%sline %d, column %d: malformed JSON: %s", c->glb ? "JSON chunk, " : "",
-                         line, col, perr);
+                         line, col, perr.message);
     }
     if (st != ELM_OK)
-        return elm_gltf_fail(c, st, "JSON: %s", perr);
+        return elm_gltf_fail(c, st, "JSON: %s", perr.message);
     c->top = c->doc.root;
     if (!elm_json_is_object(c->top))
         return elm_gltf_fail(c, ELM_ERR_PARSE, "the top level of a glTF file must be a JSON object");

@@ -165,8 +165,7 @@ typedef struct gltf_ctx {
     const char *path;         /* the main file as given: prefix of every message */
     elm_limits lim;
     const elm_log *log;
-    char *err;
-    size_t err_size;
+    elm_error *err;
 
     char *root;               /* realpath of the asset folder */
     uint64_t digest;          /* FNV-1a state */
@@ -353,7 +352,7 @@ elm_status elm_gltf_tiny_load(gltf_ctx *c);
 void elm_gltf_tiny_free(gltf_ctx *c);
 
 /* The C entry (gltf_scene.c); elm_gltf_load wraps it. */
-elm_status elm_gltf_load_impl(const elm_gltf_desc *desc, elm_scene **out_scene, char *err, size_t err_size);
+elm_status elm_gltf_load_impl(const elm_gltf_desc *desc, elm_scene **out_scene, elm_error *err);
 
 #ifdef __cplusplus
 }

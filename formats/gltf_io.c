@@ -20,16 +20,18 @@
 
 elm_status elm_gltf_fail(gltf_ctx *c, elm_status st, const char *fmt, ...)
 {
-    if (c->err && c->err_size) {
-        int n = snprintf(c->err, c->err_size, "%s: ", c->path);
+    if (c->err) {
+        char *m = c->err->message;
+        int n = snprintf(m, sizeof c->err->message, "%s: ", c->path);
         if (n < 0)
             n = 0;
-        if ((size_t)n < c->err_size) {
+        if ((size_t)n < sizeof c->err->message) {
             va_list ap;
             va_start(ap, fmt);
-            vsnprintf(c->err + n, c->err_size - (size_t)n, fmt, ap);
+            vsnprintf(m + n, sizeof c->err->message - (size_t)n, fmt, ap);
             va_end(ap);
         }
+        c->err->status = st;
     }
     return st;
 }

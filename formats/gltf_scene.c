@@ -207,20 +207,20 @@ static elm_status use_image(build *b, uint32_t ii, int decode, uint32_t *out)
     if (by_memory)
         l.max_texture_bytes = mem_left ? mem_left : 1;
     l.max_memory_bytes = mem_left ? mem_left : 1;
-    char derr[768] = "";
+    elm_error derr = { 0 };
     elm_image img;
     memset(&img, 0, sizeof img);
     struct timespec t0, t1;
     clock_gettime(CLOCK_MONOTONIC, &t0);
-    elm_status st = elm_image_decode(bytes, size, &l, &img, derr, sizeof derr);
+    elm_status st = elm_image_decode(bytes, size, &l, &img, &derr);
     clock_gettime(CLOCK_MONOTONIC, &t1);
     c->decode_seconds += (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
     free(owned);
     if (st == ELM_ERR_LIMIT && by_memory)
         return elm_gltf_fail(c, st, "%s: decoding it would take the scene over the memory budget of %llu bytes (%s)", where,
-                         (unsigned long long)c->lim.max_memory_bytes, derr);
+                         (unsigned long long)c->lim.max_memory_bytes, derr.message);
     if (st != ELM_OK)
-        return elm_gltf_fail(c, st, "%s: %s", where, derr);
+        return elm_gltf_fail(c, st, "%s: %s", where, derr.message);
     elm_scene *s = b->s;
     s->images[s->image_count] = img;
     b->tex_bytes += elm_texture_cost(img.width, img.height);
@@ -799,15 +799,13 @@ static elm_status pick_scene(gltf_ctx *c, int requested, int *out)
     return ELM_OK;
 }
 
-elm_status elm_gltf_load_impl(const elm_gltf_desc *desc, elm_scene **out_scene, char *err, size_t err_size)
+elm_status elm_gltf_load_impl(const elm_gltf_desc *desc, elm_scene **out_scene, elm_error *err)
 {
-    if (err && err_size)
-        err[0] = 0;
+    elm_error_clear(err);
     if (out_scene)
         *out_scene = NULL;
     if (!desc || !desc->path || !out_scene) {
-        if (err && err_size)
-            snprintf(err, err_size, "elm_gltf_load: invalid argument");
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "elm_gltf_load: invalid argument");
         return ELM_ERR_INVALID_ARGUMENT;
     }
     gltf_ctx c;
@@ -822,7 +820,6 @@ elm_status elm_gltf_load_impl(const elm_gltf_desc *desc, elm_scene **out_scene, 
     c.log = &desc->log;
     c.desc = desc;
     c.err = err;
-    c.err_size = err_size;
     c.digest = GLTF_FNV_OFFSET;
     c.default_scene = -1;
 
@@ -842,10 +839,10 @@ elm_status elm_gltf_load_impl(const elm_gltf_desc *desc, elm_scene **out_scene, 
     if (st == ELM_OK)
         st = elm_gltf_scene_build(&c, scene_index, scene);
     if (st == ELM_OK) {
-        char msg[512] = "";
-        st = elm_scene_validate(scene, msg, sizeof msg);
+        elm_error msg = { 0 };
+        st = elm_scene_validate(scene, &msg);
         if (st != ELM_OK)
-            elm_gltf_fail(&c, st, "%s", msg);
+            elm_gltf_fail(&c, st, "%s", msg.message);
     }
     if (st == ELM_OK) {
         if (c.skin_count)

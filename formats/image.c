@@ -65,22 +65,20 @@ uint64_t elm_texture_decode_cost(uint32_t width, uint32_t height, unsigned chann
  * 16000x16000 (1 GB as RGBA, 3.4 GB at its peak once in OpenGL with
  * mipmaps) passed the old check of 4 bytes per texel: tests/cli/bombs.sh. */
 static int image_within_budget(uint32_t w, uint32_t h, unsigned channels, unsigned sample_bytes, const elm_limits *l,
-                               char *err, size_t err_size)
+                               elm_error *err)
 {
     uint64_t cost = elm_texture_cost(w, h), decode = elm_texture_decode_cost(w, h, channels, sample_bytes);
     if (cost > l->max_texture_bytes) {
-        if (err && err_size)
-            snprintf(err, err_size, "image is %ux%u: it would cost %llu bytes (RGBA and its OpenGL copy with mipmaps, "
-                     "28/3 bytes per texel), over the texture budget of %llu bytes (--limit texture-bytes)", w, h,
-                     (unsigned long long)cost, (unsigned long long)l->max_texture_bytes);
+        elm_errorf(err, ELM_ERR_LIMIT, "image is %ux%u: it would cost %llu bytes (RGBA and its OpenGL copy with mipmaps, "
+                   "28/3 bytes per texel), over the texture budget of %llu bytes (--limit texture-bytes)", w, h,
+                   (unsigned long long)cost, (unsigned long long)l->max_texture_bytes);
         return 0;
     }
     if (decode > l->max_memory_bytes) {
-        if (err && err_size)
-            snprintf(err, err_size, "image is %ux%u, %u channel%s of %u bit%s: decoding it takes %llu bytes, over the "
-                     "%llu bytes left of the memory budget (--limit memory-bytes)", w, h, channels, channels == 1 ? "" : "s",
-                     8 * sample_bytes, sample_bytes == 1 ? "s or fewer" : "s", (unsigned long long)decode,
-                     (unsigned long long)l->max_memory_bytes);
+        elm_errorf(err, ELM_ERR_LIMIT, "image is %ux%u, %u channel%s of %u bit%s: decoding it takes %llu bytes, over the "
+                   "%llu bytes left of the memory budget (--limit memory-bytes)", w, h, channels, channels == 1 ? "" : "s",
+                   8 * sample_bytes, sample_bytes == 1 ? "s or fewer" : "s", (unsigned long long)decode,
+                   (unsigned long long)l->max_memory_bytes);
         return 0;
     }
     return 1;
@@ -90,14 +88,14 @@ static int image_within_budget(uint32_t w, uint32_t h, unsigned channels, unsign
  * IDAT present, IEND reached. libpng reports what it finds wrong through a
  * handler that also prints to stderr; a library must not, so truncated and
  * damaged files are refused here, before the decoder sees them. */
-static int png_structure(const unsigned char *b, size_t size, uint64_t *out_idat_bytes, char *err, size_t err_size)
+static int png_structure(const unsigned char *b, size_t size, uint64_t *out_idat_bytes, elm_error *err)
 {
     size_t off = 8;
     int idat = 0, first = 1;
     *out_idat_bytes = 0;
     while (off < size) {
         if (size - off < 12) {
-            snprintf(err, err_size, "corrupt PNG: truncated chunk header at byte %zu", off);
+            elm_errorf(err, ELM_ERR_PARSE, "corrupt PNG: truncated chunk header at byte %zu", off);
             return 0;
         }
         uint32_t len = be32(b + off);
@@ -107,16 +105,16 @@ static int png_structure(const unsigned char *b, size_t size, uint64_t *out_idat
             tn[k] = (type[k] >= 0x20 && type[k] < 0x7f) ? (char)type[k] : '?';
         tn[4] = 0;
         if (len > 0x7fffffffu || (uint64_t)len > size - off - 12) {
-            snprintf(err, err_size, "corrupt PNG: chunk '%s' at byte %zu (length %u) runs past the end of the data (truncated file?)",
-                     tn, off, len);
+            elm_errorf(err, ELM_ERR_PARSE, "corrupt PNG: chunk '%s' at byte %zu (length %u) runs past the end of the data (truncated file?)",
+                       tn, off, len);
             return 0;
         }
         if (crc32_png(type, (size_t)len + 4) != be32(b + off + 8 + len)) {
-            snprintf(err, err_size, "corrupt PNG: chunk '%s' at byte %zu fails its CRC check", tn, off);
+            elm_errorf(err, ELM_ERR_PARSE, "corrupt PNG: chunk '%s' at byte %zu fails its CRC check", tn, off);
             return 0;
         }
         if (first && memcmp(type, "IHDR", 4) != 0) {
-            snprintf(err, err_size, "corrupt PNG: the first chunk is '%s', not IHDR", tn);
+            elm_errorf(err, ELM_ERR_PARSE, "corrupt PNG: the first chunk is '%s', not IHDR", tn);
             return 0;
         }
         first = 0;
@@ -126,14 +124,14 @@ static int png_structure(const unsigned char *b, size_t size, uint64_t *out_idat
         }
         if (memcmp(type, "IEND", 4) == 0) {
             if (!idat) {
-                snprintf(err, err_size, "corrupt PNG: no image data (IDAT)");
+                elm_errorf(err, ELM_ERR_PARSE, "corrupt PNG: no image data (IDAT)");
                 return 0;
             }
             return 1;
         }
         off += 12 + (size_t)len;
     }
-    snprintf(err, err_size, "corrupt PNG: no IEND chunk (truncated file?)");
+    elm_errorf(err, ELM_ERR_PARSE, "corrupt PNG: no IEND chunk (truncated file?)");
     return 0;
 }
 
@@ -179,13 +177,13 @@ static unsigned char *png_pixels_only(const unsigned char *b, size_t size, size_
  * regression tests/fuzz/regress/image/). Returns NULL with *st and err
  * set on refusal. */
 static unsigned char *jpeg_pixels_only(const unsigned char *b, size_t size, const elm_limits *l, size_t *out_size,
-                                       elm_status *st, char *err, size_t err_size)
+                                       elm_status *st, elm_error *err)
 {
     *st = ELM_ERR_PARSE;
     unsigned char *o = malloc(size);
     if (!o) {
         *st = ELM_ERR_OUT_OF_MEMORY;
-        snprintf(err, err_size, "out of memory");
+        elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "out of memory");
         return NULL;
     }
     memcpy(o, b, 2);
@@ -195,18 +193,18 @@ static unsigned char *jpeg_pixels_only(const unsigned char *b, size_t size, cons
     int frame = 0;
     for (;;) {
         if (p >= size || b[p] != 0xff) {
-            snprintf(err, err_size, "corrupt JPEG: %s at byte %zu", p >= size ? "the data ends before the image" : "no marker", p);
+            elm_errorf(err, ELM_ERR_PARSE, "corrupt JPEG: %s at byte %zu", p >= size ? "the data ends before the image" : "no marker", p);
             goto fail;
         }
         while (p + 1 < size && b[p + 1] == 0xff)
             p++;                /* fill bytes */
         if (p + 1 >= size) {
-            snprintf(err, err_size, "corrupt JPEG: the data ends before the image");
+            elm_errorf(err, ELM_ERR_PARSE, "corrupt JPEG: the data ends before the image");
             goto fail;
         }
         unsigned m = b[p + 1];
         if (m == 0xd8 || m == 0xd9 || m == 0x00) {
-            snprintf(err, err_size, "corrupt JPEG: marker %02x before the image data (byte %zu)", m, p);
+            elm_errorf(err, ELM_ERR_PARSE, "corrupt JPEG: marker %02x before the image data (byte %zu)", m, p);
             goto fail;
         }
         if ((m >= 0xd0 && m <= 0xd7) || m == 0x01) {
@@ -216,18 +214,18 @@ static unsigned char *jpeg_pixels_only(const unsigned char *b, size_t size, cons
             continue;
         }
         if (p + 4 > size) {
-            snprintf(err, err_size, "corrupt JPEG: truncated segment at byte %zu", p);
+            elm_errorf(err, ELM_ERR_PARSE, "corrupt JPEG: truncated segment at byte %zu", p);
             goto fail;
         }
         size_t len = (size_t)b[p + 2] << 8 | b[p + 3];
         if (len < 2 || (m != 0xda && len > size - p - 2)) {
-            snprintf(err, err_size, "corrupt JPEG: segment %02x at byte %zu runs past the end of the data", m, p);
+            elm_errorf(err, ELM_ERR_PARSE, "corrupt JPEG: segment %02x at byte %zu runs past the end of the data", m, p);
             goto fail;
         }
         if (m >= 0xc0 && m <= 0xcf && m != 0xc4 && m != 0xc8 && m != 0xcc) {     /* SOFn */
             if (m != 0xc0 && m != 0xc1 && m != 0xc2) {
-                snprintf(err, err_size, "unsupported JPEG coding (SOF%u: %s); elm decodes baseline and progressive JPEG",
-                         m - 0xc0, m == 0xc3 || m == 0xc7 || m == 0xcb || m == 0xcf ? "lossless"
+                elm_errorf(err, ELM_ERR_UNSUPPORTED, "unsupported JPEG coding (SOF%u: %s); elm decodes baseline and progressive JPEG",
+                           m - 0xc0, m == 0xc3 || m == 0xc7 || m == 0xcb || m == 0xcf ? "lossless"
                                    : m >= 0xc9 ? "arithmetic coding" : "hierarchical");
                 *st = ELM_ERR_UNSUPPORTED;
                 goto fail;
@@ -235,22 +233,22 @@ static unsigned char *jpeg_pixels_only(const unsigned char *b, size_t size, cons
             const unsigned char *f = b + p + 4;
             unsigned nc = len >= 8 ? f[5] : 0;
             if (frame || len < 8 || nc < 1 || nc > 4 || len != 8 + 3 * (size_t)nc) {
-                snprintf(err, err_size, "corrupt JPEG: %s at byte %zu", frame ? "a second frame header" : "invalid frame header", p);
+                elm_errorf(err, ELM_ERR_PARSE, "corrupt JPEG: %s at byte %zu", frame ? "a second frame header" : "invalid frame header", p);
                 goto fail;
             }
             frame = 1;
             h = (uint32_t)f[1] << 8 | f[2];
             w = (uint32_t)f[3] << 8 | f[4];
             if (!w || !h) {
-                snprintf(err, err_size, "corrupt JPEG: size %ux%u%s", w, h, h ? "" : " (a height given later, by DNL, is not supported)");
+                elm_errorf(err, ELM_ERR_PARSE, "corrupt JPEG: size %ux%u%s", w, h, h ? "" : " (a height given later, by DNL, is not supported)");
                 goto fail;
             }
             if (w > l->max_texture_dim || h > l->max_texture_dim) {
-                snprintf(err, err_size, "image is %ux%u, over the limit of %u pixels per side", w, h, l->max_texture_dim);
+                elm_errorf(err, ELM_ERR_LIMIT, "image is %ux%u, over the limit of %u pixels per side", w, h, l->max_texture_dim);
                 *st = ELM_ERR_LIMIT;
                 goto fail;
             }
-            if (!image_within_budget(w, h, nc, 1, l, err, err_size)) {
+            if (!image_within_budget(w, h, nc, 1, l, err)) {
                 *st = ELM_ERR_LIMIT;
                 goto fail;
             }
@@ -258,7 +256,7 @@ static unsigned char *jpeg_pixels_only(const unsigned char *b, size_t size, cons
             for (unsigned k = 0; k < nc; k++) {
                 unsigned hs = f[7 + 3 * k] >> 4, vs = f[7 + 3 * k] & 15;
                 if (hs < 1 || hs > 4 || vs < 1 || vs > 4) {
-                    snprintf(err, err_size, "corrupt JPEG: component %u has sampling %ux%u", k, hs, vs);
+                    elm_errorf(err, ELM_ERR_PARSE, "corrupt JPEG: component %u has sampling %ux%u", k, hs, vs);
                     goto fail;
                 }
                 hmax = hs > hmax ? hs : hmax;
@@ -274,12 +272,12 @@ static unsigned char *jpeg_pixels_only(const unsigned char *b, size_t size, cons
         }
         if (m == 0xda) {        /* start of scan: the rest is image data */
             if (!frame) {
-                snprintf(err, err_size, "corrupt JPEG: image data before the frame header");
+                elm_errorf(err, ELM_ERR_PARSE, "corrupt JPEG: image data before the frame header");
                 goto fail;
             }
             if ((uint64_t)(size - p) * 8 < min_blocks) {
-                snprintf(err, err_size, "corrupt JPEG: %ux%u needs at least %llu bytes of image data, the file has %zu "
-                         "(truncated file?)", w, h, (unsigned long long)((min_blocks + 7) / 8), size - p);
+                elm_errorf(err, ELM_ERR_PARSE, "corrupt JPEG: %ux%u needs at least %llu bytes of image data, the file has %zu "
+                           "(truncated file?)", w, h, (unsigned long long)((min_blocks + 7) / 8), size - p);
                 goto fail;
             }
             memcpy(o + n, b + p, size - p);
@@ -319,41 +317,36 @@ static const char *sniff(const unsigned char *b, size_t n)
 
 /* The PNG's header, chunk structure and size against the limits, before
  * any decoder sees it (elm_image_decode, elm_image_decode_float). */
-static elm_status png_precheck(const unsigned char *b, size_t size, const elm_limits *lim, char *err, size_t err_size)
+static elm_status png_precheck(const unsigned char *b, size_t size, const elm_limits *lim, elm_error *err)
 {
     const elm_limits l = *lim;
     {
         /* IHDR: length 13, "IHDR", width, height (big endian) */
         if (size < 8 + 8 + 13 || be32(b + 8) != 13 || memcmp(b + 12, "IHDR", 4) != 0) {
-            if (err && err_size)
-                snprintf(err, err_size, "corrupt PNG: no IHDR chunk");
+            elm_errorf(err, ELM_ERR_PARSE, "corrupt PNG: no IHDR chunk");
             return ELM_ERR_PARSE;
         }
         uint32_t w = be32(b + 16), h = be32(b + 20);
         if (w == 0 || h == 0 || w > 0x7fffffffu || h > 0x7fffffffu) {
-            if (err && err_size)
-                snprintf(err, err_size, "corrupt PNG: invalid size %ux%u", w, h);
+            elm_errorf(err, ELM_ERR_PARSE, "corrupt PNG: invalid size %ux%u", w, h);
             return ELM_ERR_PARSE;
         }
         if (w > l.max_texture_dim || h > l.max_texture_dim) {
-            if (err && err_size)
-                snprintf(err, err_size, "image is %ux%u, over the limit of %u pixels per side", w, h, l.max_texture_dim);
+            elm_errorf(err, ELM_ERR_LIMIT, "image is %ux%u, over the limit of %u pixels per side", w, h, l.max_texture_dim);
             return ELM_ERR_LIMIT;
         }
         /* channels as the decoder delivers them: a palette (3) may
          * become RGBA through tRNS, so it counts as 4 */
         static const unsigned decoded_channels[7] = { 1, 0, 3, 4, 2, 0, 4 };
         unsigned ct = b[25] < 7 ? b[25] : 6;
-        if (!image_within_budget(w, h, decoded_channels[ct] ? decoded_channels[ct] : 4, b[24] > 8 ? 2 : 1, &l, err,
-                                 err_size))
+        if (!image_within_budget(w, h, decoded_channels[ct] ? decoded_channels[ct] : 4, b[24] > 8 ? 2 : 1, &l, err))
             return ELM_ERR_LIMIT;
     }
     {
-        char perr[256];
+        elm_error perr = { 0 };
         uint64_t idat_bytes = 0;
-        if (!png_structure(b, size, &idat_bytes, perr, sizeof perr)) {
-            if (err && err_size)
-                snprintf(err, err_size, "%s", perr);
+        if (!png_structure(b, size, &idat_bytes, &perr)) {
+            elm_errorf(err, ELM_ERR_PARSE, "%s", perr.message);
             return ELM_ERR_PARSE;
         }
         /* Deflate turns one byte into at most 1032 (a 2-bit length/distance
@@ -368,10 +361,9 @@ static elm_status png_precheck(const unsigned char *b, size_t size, const elm_li
             uint64_t raw_min = (uint64_t)w * h * channels[ct] * depth / 8;
             uint64_t raw_max = (idat_bytes + 16) * 1032;
             if (raw_min > raw_max) {
-                if (err && err_size)
-                    snprintf(err, err_size, "corrupt PNG: %ux%u needs at least %llu bytes of pixel data, more than its "
-                             "%llu bytes of compressed image data can hold (truncated file?)", w, h,
-                             (unsigned long long)raw_min, (unsigned long long)idat_bytes);
+                elm_errorf(err, ELM_ERR_PARSE, "corrupt PNG: %ux%u needs at least %llu bytes of pixel data, more than its "
+                           "%llu bytes of compressed image data can hold (truncated file?)", w, h,
+                           (unsigned long long)raw_min, (unsigned long long)idat_bytes);
                 return ELM_ERR_PARSE;
             }
         }
@@ -380,13 +372,11 @@ static elm_status png_precheck(const unsigned char *b, size_t size, const elm_li
 }
 
 elm_status elm_image_decode(const void *data, size_t size, const elm_limits *limits,
-                            elm_image *out_image, char *err, size_t err_size)
+                            elm_image *out_image, elm_error *err)
 {
-    if (err && err_size)
-        err[0] = 0;
+    elm_error_clear(err);
     if (!out_image || (!data && size)) {
-        if (err && err_size)
-            snprintf(err, err_size, "elm_image_decode: invalid argument");
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "elm_image_decode: invalid argument");
         return ELM_ERR_INVALID_ARGUMENT;
     }
     memset(out_image, 0, sizeof *out_image);
@@ -397,33 +387,32 @@ elm_status elm_image_decode(const void *data, size_t size, const elm_limits *lim
     int jpeg = size >= 3 && b[0] == 0xff && b[1] == 0xd8 && b[2] == 0xff;
     if (!png && !jpeg) {
         const char *what = sniff(b, size);
-        if (err && err_size) {
+        if (err) {
             if (what)
-                snprintf(err, err_size, "not a PNG or JPEG image (%s); elm decodes PNG and JPEG only", what);
+                elm_errorf(err, ELM_ERR_UNSUPPORTED, "not a PNG or JPEG image (%s); elm decodes PNG and JPEG only", what);
             else
-                snprintf(err, err_size, "not a PNG or JPEG image (the data starts with %02x %02x %02x %02x)",
-                         size > 0 ? b[0] : 0, size > 1 ? b[1] : 0, size > 2 ? b[2] : 0, size > 3 ? b[3] : 0);
+                elm_errorf(err, ELM_ERR_UNSUPPORTED, "not a PNG or JPEG image (the data starts with %02x %02x %02x %02x)",
+                           size > 0 ? b[0] : 0, size > 1 ? b[1] : 0, size > 2 ? b[2] : 0, size > 3 ? b[3] : 0);
         }
         return ELM_ERR_UNSUPPORTED;
     }
     if (png) {
-        elm_status pst = png_precheck(b, size, &l, err, err_size);
+        elm_status pst = png_precheck(b, size, &l, err);
         if (pst != ELM_OK)
             return pst;
     }
     size_t clean_size = 0;
     elm_status cst = ELM_ERR_OUT_OF_MEMORY;
-    char jerr[256] = "out of memory";
+    elm_error jerr = { .message = "out of memory" };
     unsigned char *clean = png ? png_pixels_only(b, size, &clean_size)
-                               : jpeg_pixels_only(b, size, &l, &clean_size, &cst, jerr, sizeof jerr);
+                               : jpeg_pixels_only(b, size, &l, &clean_size, &cst, &jerr);
     if (!clean) {
-        if (err && err_size)
-            snprintf(err, err_size, "%s", jerr);
+        elm_errorf(err, cst, "%s", jerr.message);
         return cst;
     }
     uint32_t w = 0, h = 0;
     uint8_t *px = NULL;
-    int st = elm_imgdec_decode(clean, clean_size, l.max_texture_dim, l.max_texture_bytes, &w, &h, &px, err, err_size);
+    int st = elm_imgdec_decode(clean, clean_size, l.max_texture_dim, l.max_texture_bytes, &w, &h, &px, err);
     free(clean);
     if (st != ELM_OK) {
         if (st <= ELM_OK || st >= ELM_STATUS_COUNT)
@@ -431,8 +420,7 @@ elm_status elm_image_decode(const void *data, size_t size, const elm_limits *lim
         return (elm_status)st;
     }
     if (!px || !w || !h) {
-        if (err && err_size)
-            snprintf(err, err_size, "the decoder returned an empty image");
+        elm_errorf(err, ELM_ERR_PARSE, "the decoder returned an empty image");
         return ELM_ERR_PARSE;
     }
     out_image->width = w;
@@ -448,14 +436,9 @@ uint64_t elm_texture_float_cost(uint32_t width, uint32_t height)
 }
 
 elm_status elm_image_decode_float(const void *data, size_t size, const elm_limits *limits, uint32_t *out_w,
-                                  uint32_t *out_h, float **out_rgba, char *err, size_t err_size)
+                                  uint32_t *out_h, float **out_rgba, elm_error *err)
 {
-    char scratch[8];
-    if (!err || !err_size) {
-        err = scratch;
-        err_size = sizeof scratch;
-    }
-    err[0] = 0;
+    elm_error_clear(err);
     *out_rgba = NULL;
     *out_w = *out_h = 0;
     elm_limits l;
@@ -466,41 +449,41 @@ elm_status elm_image_decode_float(const void *data, size_t size, const elm_limit
     elm_limits_resolve(&l);
     const unsigned char *b = data;
     if (!data && size) {
-        snprintf(err, err_size, "elm_image_decode_float: invalid argument");
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "elm_image_decode_float: invalid argument");
         return ELM_ERR_INVALID_ARGUMENT;
     }
     if (size >= 4 && memcmp(b, "\x76\x2f\x31\x01", 4) == 0)
-        return elm_exr_image_decode(data, size, &l, out_w, out_h, out_rgba, err, err_size);
+        return elm_exr_image_decode(data, size, &l, out_w, out_h, out_rgba, err);
     if (!(size >= 8 && memcmp(b, png_magic, 8) == 0)) {
         const char *what = size >= 3 && b[0] == 0xff && b[1] == 0xd8 && b[2] == 0xff ? "a JPEG image" : sniff(b, size);
         if (what)
-            snprintf(err, err_size, "not an OpenEXR or PNG image (%s); an HDR image must be EXR or PNG", what);
+            elm_errorf(err, ELM_ERR_UNSUPPORTED, "not an OpenEXR or PNG image (%s); an HDR image must be EXR or PNG", what);
         else
-            snprintf(err, err_size, "not an OpenEXR or PNG image (the data starts with %02x %02x %02x %02x)",
-                     size > 0 ? b[0] : 0, size > 1 ? b[1] : 0, size > 2 ? b[2] : 0, size > 3 ? b[3] : 0);
+            elm_errorf(err, ELM_ERR_UNSUPPORTED, "not an OpenEXR or PNG image (the data starts with %02x %02x %02x %02x)",
+                       size > 0 ? b[0] : 0, size > 1 ? b[1] : 0, size > 2 ? b[2] : 0, size > 3 ? b[3] : 0);
         return ELM_ERR_UNSUPPORTED;
     }
-    elm_status st = png_precheck(b, size, &l, err, err_size);
+    elm_status st = png_precheck(b, size, &l, err);
     if (st != ELM_OK)
         return st;
     uint32_t w = be32(b + 16), h = be32(b + 20);
     uint64_t cost = elm_texture_float_cost(w, h);
     if (cost > l.max_texture_bytes || cost > l.max_memory_bytes) {
         int tex = cost > l.max_texture_bytes;
-        snprintf(err, err_size, "image is %ux%u: as float RGBA with its OpenGL copy it needs %llu bytes, over the "
-                 "%s of %llu bytes (--limit %s)", w, h, (unsigned long long)cost,
-                 tex ? "texture budget" : "memory budget", (unsigned long long)(tex ? l.max_texture_bytes :
-                 l.max_memory_bytes), tex ? "texture-bytes" : "memory-bytes");
+        elm_errorf(err, ELM_ERR_LIMIT, "image is %ux%u: as float RGBA with its OpenGL copy it needs %llu bytes, over the "
+                   "%s of %llu bytes (--limit %s)", w, h, (unsigned long long)cost,
+                   tex ? "texture budget" : "memory budget", (unsigned long long)(tex ? l.max_texture_bytes :
+                   l.max_memory_bytes), tex ? "texture-bytes" : "memory-bytes");
         return ELM_ERR_LIMIT;
     }
     size_t clean_size = 0;
     unsigned char *clean = png_pixels_only(b, size, &clean_size);
     if (!clean) {
-        snprintf(err, err_size, "out of memory");
+        elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "out of memory");
         return ELM_ERR_OUT_OF_MEMORY;
     }
     int dst = elm_imgdec_png_float(clean, clean_size, l.max_texture_dim, l.max_texture_bytes, out_w, out_h, out_rgba,
-                                   err, err_size);
+                                   err);
     free(clean);
     if (dst != ELM_OK) {
         free(*out_rgba);

@@ -40,15 +40,15 @@ static void gray_alpha_to_rgba(const uint8_t *s, int nch, size_t n, uint8_t *d)
     }
 }
 
-static int check_size(uint32_t w, uint32_t h, uint32_t max_dim, uint64_t max_bytes, char *err, size_t err_size)
+static int check_size(uint32_t w, uint32_t h, uint32_t max_dim, uint64_t max_bytes, elm_error *err)
 {
     if (w > max_dim || h > max_dim) {
-        snprintf(err, err_size, "image is %ux%u, over the limit of %u pixels per side", w, h, max_dim);
+        elm_errorf(err, ELM_ERR_LIMIT, "image is %ux%u, over the limit of %u pixels per side", w, h, max_dim);
         return 0;
     }
     if ((uint64_t)w * h * 4 > max_bytes) {
-        snprintf(err, err_size, "image is %ux%u (%llu bytes decoded), over the texture budget of %llu bytes", w, h,
-                 (unsigned long long)((uint64_t)w * h * 4), (unsigned long long)max_bytes);
+        elm_errorf(err, ELM_ERR_LIMIT, "image is %ux%u (%llu bytes decoded), over the texture budget of %llu bytes", w, h,
+                   (unsigned long long)((uint64_t)w * h * 4), (unsigned long long)max_bytes);
         return 0;
     }
     return 1;
@@ -86,7 +86,7 @@ static void png_on_read(png_structp png, png_bytep out, size_t n)
 }
 
 static elm_status png_decode(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, uint32_t *out_w,
-                             uint32_t *out_h, uint8_t **out_pixels, float **out_float, char *err, size_t err_size)
+                             uint32_t *out_h, uint8_t **out_pixels, float **out_float, elm_error *err)
 {
     png_src src;
     memset(&src, 0, sizeof src);
@@ -96,7 +96,7 @@ static elm_status png_decode(const void *data, size_t size, uint32_t max_dim, ui
     png_infop info = png ? png_create_info_struct(png) : NULL;
     if (!info) {
         png_destroy_read_struct(&png, NULL, NULL);
-        snprintf(err, err_size, "out of memory decoding an image");
+        elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "out of memory decoding an image");
         return ELM_ERR_OUT_OF_MEMORY;
     }
     /* volatile: assigned after setjmp, read after longjmp */
@@ -105,7 +105,7 @@ static elm_status png_decode(const void *data, size_t size, uint32_t max_dim, ui
     uint8_t *volatile px = NULL;
     volatile elm_status st = ELM_ERR_PARSE;
     if (setjmp(src.jmp)) {
-        snprintf(err, err_size, "cannot decode the image: %s", src.msg);
+        elm_errorf(err, ELM_ERR_PARSE, "cannot decode the image: %s", src.msg);
         goto out;
     }
     png_set_read_fn(png, &src, png_on_read);
@@ -114,7 +114,7 @@ static elm_status png_decode(const void *data, size_t size, uint32_t max_dim, ui
     png_read_info(png, info);
     uint32_t w = png_get_image_width(png, info), h = png_get_image_height(png, info);
     int depth = png_get_bit_depth(png, info), ct = png_get_color_type(png, info);
-    if (!check_size(w, h, max_dim, max_bytes, err, err_size)) {
+    if (!check_size(w, h, max_dim, max_bytes, err)) {
         st = ELM_ERR_LIMIT;
         goto out;
     }
@@ -130,14 +130,14 @@ static elm_status png_decode(const void *data, size_t size, uint32_t max_dim, ui
     int bytes_per = png_get_bit_depth(png, info) == 16 ? 2 : 1;
     size_t rowbytes = png_get_rowbytes(png, info);
     if (nch < 1 || nch > 4 || rowbytes != (size_t)w * (size_t)nch * (size_t)bytes_per) {
-        snprintf(err, err_size, "cannot decode the image: unexpected PNG layout");
+        elm_errorf(err, ELM_ERR_PARSE, "cannot decode the image: unexpected PNG layout");
         goto out;
     }
     rows_buf = malloc(rowbytes * h);
     rows = malloc(sizeof *rows * h);
     px = malloc((size_t)w * h * 4);
     if (!rows_buf || !rows || !px) {
-        snprintf(err, err_size, "out of memory decoding an image");
+        elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "out of memory decoding an image");
         st = ELM_ERR_OUT_OF_MEMORY;
         goto out;
     }
@@ -149,7 +149,7 @@ static elm_status png_decode(const void *data, size_t size, uint32_t max_dim, ui
         /* linear RGBA floats: sample / (2^bits - 1), grey to R = G = B */
         float *fp = malloc((size_t)w * h * 4 * sizeof(float));
         if (!fp) {
-            snprintf(err, err_size, "out of memory decoding an image");
+            elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "out of memory decoding an image");
             st = ELM_ERR_OUT_OF_MEMORY;
             goto out;
         }
@@ -225,7 +225,7 @@ static void jpeg_on_output(j_common_ptr ci)
 }
 
 static elm_status jpeg_decode(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, uint32_t *out_w,
-                              uint32_t *out_h, uint8_t **out_pixels, char *err, size_t err_size)
+                              uint32_t *out_h, uint8_t **out_pixels, elm_error *err)
 {
     struct jpeg_decompress_struct ci;
     jpeg_err je;
@@ -240,7 +240,7 @@ static elm_status jpeg_decode(const void *data, size_t size, uint32_t max_dim, u
     volatile elm_status st = ELM_ERR_PARSE;
     volatile int created = 0;
     if (setjmp(je.jmp)) {
-        snprintf(err, err_size, "cannot decode the image: %s", je.msg[0] ? je.msg : "corrupt data");
+        elm_errorf(err, ELM_ERR_PARSE, "cannot decode the image: %s", je.msg[0] ? je.msg : "corrupt data");
         goto out;
     }
     jpeg_create_decompress(&ci);
@@ -250,10 +250,10 @@ static elm_status jpeg_decode(const void *data, size_t size, uint32_t max_dim, u
     ci.mem->max_memory_to_use = (long)(max_bytes < ((uint64_t)1 << 40) ? max_bytes * 4 + (64u << 20) : (uint64_t)1 << 42);
     jpeg_mem_src(&ci, data, (unsigned long)size);
     if (jpeg_read_header(&ci, TRUE) != JPEG_HEADER_OK) {
-        snprintf(err, err_size, "cannot decode the image: no JPEG image");
+        elm_errorf(err, ELM_ERR_PARSE, "cannot decode the image: no JPEG image");
         goto out;
     }
-    if (!check_size(ci.image_width, ci.image_height, max_dim, max_bytes, err, err_size)) {
+    if (!check_size(ci.image_width, ci.image_height, max_dim, max_bytes, err)) {
         st = ELM_ERR_LIMIT;
         goto out;
     }
@@ -268,14 +268,14 @@ static elm_status jpeg_decode(const void *data, size_t size, uint32_t max_dim, u
     uint32_t w = ci.output_width, h = ci.output_height;
     int nch = ci.output_components;
     if ((cmyk && nch != 4) || (!cmyk && nch != 1 && nch != 3)) {
-        snprintf(err, err_size, "cannot decode the image: unexpected JPEG layout (%d components)", nch);
+        elm_errorf(err, ELM_ERR_PARSE, "cannot decode the image: unexpected JPEG layout (%d components)", nch);
         goto out;
     }
     size_t row = (size_t)w * (size_t)nch;
     buf = malloc(row * h);
     px = malloc((size_t)w * h * 4);
     if (!buf || !px) {
-        snprintf(err, err_size, "out of memory decoding an image");
+        elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "out of memory decoding an image");
         st = ELM_ERR_OUT_OF_MEMORY;
         goto out;
     }
@@ -314,29 +314,24 @@ out:
 /* ------------------------------------------------------------ entry */
 
 elm_status elm_imgdec_decode(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, uint32_t *out_w,
-                             uint32_t *out_h, uint8_t **out_pixels, char *err, size_t err_size)
+                             uint32_t *out_h, uint8_t **out_pixels, elm_error *err)
 {
-    char dummy[1];
-    if (!err || !err_size) {
-        err = dummy;
-        err_size = sizeof dummy;
-    }
-    err[0] = 0;
+    elm_error_clear(err);
     *out_w = *out_h = 0;
     *out_pixels = NULL;
     const uint8_t *b = data;
     static const uint8_t png_sig[8] = { 0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n' };
     if (size >= 8 && memcmp(b, png_sig, 8) == 0)
-        return png_decode(data, size, max_dim, max_bytes, out_w, out_h, out_pixels, NULL, err, err_size);
+        return png_decode(data, size, max_dim, max_bytes, out_w, out_h, out_pixels, NULL, err);
     if (size >= 3 && b[0] == 0xff && b[1] == 0xd8 && b[2] == 0xff)
-        return jpeg_decode(data, size, max_dim, max_bytes, out_w, out_h, out_pixels, err, err_size);
-    snprintf(err, err_size, "not a PNG or JPEG image");
+        return jpeg_decode(data, size, max_dim, max_bytes, out_w, out_h, out_pixels, err);
+    elm_errorf(err, ELM_ERR_UNSUPPORTED, "not a PNG or JPEG image");
     return ELM_ERR_UNSUPPORTED;
 }
 
 elm_status elm_imgdec_png_float(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, uint32_t *out_w,
-                                uint32_t *out_h, float **out_rgba, char *err, size_t err_size)
+                                uint32_t *out_h, float **out_rgba, elm_error *err)
 {
     uint8_t *unused = NULL;
-    return png_decode(data, size, max_dim, max_bytes, out_w, out_h, &unused, out_rgba, err, err_size);
+    return png_decode(data, size, max_dim, max_bytes, out_w, out_h, &unused, out_rgba, err);
 }

@@ -10,10 +10,10 @@
 #include "../core/elm.h"
 
 elm_status elm_imgdec_decode(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, uint32_t *out_w,
-                             uint32_t *out_h, uint8_t **out_pixels, char *err, size_t err_size);
+                             uint32_t *out_h, uint8_t **out_pixels, elm_error *err);
 
 /* A PNG as linear RGBA floats (sample / (2^bits - 1)), for elm_image_decode_float. */
 elm_status elm_imgdec_png_float(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, uint32_t *out_w,
-                                uint32_t *out_h, float **out_rgba, char *err, size_t err_size);
+                                uint32_t *out_h, float **out_rgba, elm_error *err);
 
 #endif

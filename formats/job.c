@@ -32,20 +32,20 @@ struct elm_job {
     elm_limits user_limits;     /* as given: elm_job_read_map's defaults */
     int threads;
     char software[128];
-    elm_log_capture capture;    /* forwards to the user's log, keeps the last error */
+    elm_error_log capture;      /* forwards to the user's log, keeps the last error */
     elm_log log;                /* capture's */
-    char last_error[512];
+    elm_error last_error;
     elm_context *ctx;
     elm_final_pass *pass;
 };
 
 
 /* A failed core call: its own log message if it left one. */
-static elm_status fail_core(elm_job *j, char *err, size_t err_size, elm_status st, const char *what)
+static elm_status fail_core(elm_job *j, elm_error *err, elm_status st, const char *what)
 {
-    if (j->last_error[0])
-        return elm_errf(err, err_size, st, "%s: %s", what, j->last_error);
-    return elm_errf(err, err_size, st, "%s: %s", what, elm_status_string(st));
+    if (j->last_error.message[0])
+        return elm_errorf(err, st, "%s: %s", what, j->last_error.message);
+    return elm_errorf(err, st, "%s: %s", what, elm_status_string(st));
 }
 
 const char *elm_light_type_name(elm_light_type t)
@@ -173,40 +173,35 @@ int elm_digest_check(const elm_scene *s, const elm_light_def *defs, const elm_ma
 }
 
 static elm_status write_atomic(const char *path, const elm_map *map, const elm_write_desc *wd,
-                               const elm_frame_desc *fd_desc, char *err, size_t err_size)
+                               const elm_frame_desc *fd_desc, elm_error *err)
 {
-    char scratch[8];
-    if (!err || !err_size) {
-        err = scratch;
-        err_size = sizeof scratch;
-    }
     elm_atomic *a = NULL;
     int fd = -1;
-    elm_status st = elm_atomic_open(path, &a, &fd, err, err_size);
+    elm_status st = elm_atomic_open(path, &a, &fd, err);
     if (st != ELM_OK)
         return st;
-    char msg[1024] = "";
-    st = map ? elm_map_write_fd(fd, map, wd, msg, sizeof msg) : elm_frame_write_fd(fd, fd_desc, msg, sizeof msg);
+    elm_error msg = { 0 };
+    st = map ? elm_map_write_fd(fd, map, wd, &msg) : elm_frame_write_fd(fd, fd_desc, &msg);
     if (st != ELM_OK) {
         elm_atomic_abort(a);
-        return elm_errf(err, err_size, st, "%s: %s", path, msg[0] ? msg : elm_status_string(st));
+        return elm_errorf(err, st, "%s: %s", path, msg.message[0] ? msg.message : elm_status_string(st));
     }
-    return elm_atomic_commit(a, err, err_size);
+    return elm_atomic_commit(a, err);
 }
 
 elm_status elm_map_write_file(const char *path, const elm_map *map, const elm_write_desc *desc,
-                              char *err, size_t err_size)
+                              elm_error *err)
 {
     if (!path || !map || !desc)
-        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_map_write_file: invalid arguments");
-    return write_atomic(path, map, desc, NULL, err, err_size);
+        return elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "elm_map_write_file: invalid arguments");
+    return write_atomic(path, map, desc, NULL, err);
 }
 
-elm_status elm_frame_write_file(const char *path, const elm_frame_desc *desc, char *err, size_t err_size)
+elm_status elm_frame_write_file(const char *path, const elm_frame_desc *desc, elm_error *err)
 {
     if (!path || !desc)
-        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_frame_write_file: invalid arguments");
-    return write_atomic(path, NULL, NULL, desc, err, err_size);
+        return elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "elm_frame_write_file: invalid arguments");
+    return write_atomic(path, NULL, NULL, desc, err);
 }
 
 /* ------------------------------------------------------------ the job */
@@ -253,20 +248,19 @@ static void unique_file_name(const elm_job *j, uint32_t i)
     }
 }
 
-elm_status elm_job_open(const elm_job_desc *desc, elm_job **out_job, char *err, size_t err_size)
+elm_status elm_job_open(const elm_job_desc *desc, elm_job **out_job, elm_error *err)
 {
-    if (err && err_size)
-        err[0] = '\0';
+    elm_error_clear(err);
     if (!out_job)
-        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_open: invalid arguments");
+        return elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "elm_job_open: invalid arguments");
     *out_job = NULL;
     if (!desc || !desc->scene_path)
-        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_open: no scene path");
+        return elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "elm_job_open: no scene path");
     elm_job *j = calloc(1, sizeof *j);
     if (!j)
-        return elm_errf(err, err_size, ELM_ERR_OUT_OF_MEMORY, "out of memory");
-    j->capture = (elm_log_capture){ .next = desc->log, .err = j->last_error, .err_size = sizeof j->last_error };
-    j->log = elm_log_capture_log(&j->capture);
+        return elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "out of memory");
+    j->capture = (elm_error_log){ .next = desc->log, .err = &j->last_error };
+    j->log = elm_error_log_log(&j->capture);
     j->user_limits = desc->limits;
     j->limits = desc->limits;
     elm_limits_resolve(&j->limits);
@@ -283,19 +277,19 @@ elm_status elm_job_open(const elm_job_desc *desc, elm_job **out_job, char *err, 
     gd.set_scene_index = desc->set_scene_index;
     gd.limits = j->limits;
     gd.log = desc->log;
-    elm_status st = elm_gltf_load(&gd, &j->scene, err, err_size);
+    elm_status st = elm_gltf_load(&gd, &j->scene, err);
     if (st == ELM_OK && desc->lights_path)
-        st = elm_lights_file_apply(desc->lights_path, &j->limits, j->scene, &j->defs, err, err_size);
+        st = elm_lights_file_apply(desc->lights_path, &j->limits, j->scene, &j->defs, err);
     if (st == ELM_OK) {
-        char msg[512];
-        st = elm_scene_validate(j->scene, msg, sizeof msg);
+        elm_error msg = { 0 };
+        st = elm_scene_validate(j->scene, &msg);
         if (st != ELM_OK)
-            elm_errf(err, err_size, st, "%s: %s", desc->scene_path, msg);
+            elm_errorf(err, st, "%s: %s", desc->scene_path, msg.message);
     }
     if (st == ELM_OK && j->scene->light_count) {
         j->lights = calloc(j->scene->light_count, sizeof *j->lights);
         if (!j->lights)
-            st = elm_errf(err, err_size, ELM_ERR_OUT_OF_MEMORY, "out of memory");
+            st = elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "out of memory");
     }
     for (uint32_t i = 0; st == ELM_OK && i < j->scene->light_count; i++) {
         job_light *jl = &j->lights[i];
@@ -304,12 +298,12 @@ elm_status elm_job_open(const elm_job_desc *desc, elm_job **out_job, char *err, 
             jl->def = j->defs[i];
         jl->def.light = *l;
         merge_settings(&jl->def, desc);
-        j->last_error[0] = '\0';
+        elm_error_clear(&j->last_error);
         st = elm_bake_params_resolve(j->scene, l, &jl->def.bake, &j->log, &jl->params);
         if (st != ELM_OK) {
             char what[160];
             snprintf(what, sizeof what, "light \"%.100s\"", l->name);
-            fail_core(j, err, err_size, st, what);
+            fail_core(j, err, st, what);
             break;
         }
         unique_file_name(j, i);
@@ -382,88 +376,86 @@ const char *elm_job_digest(const elm_job *job, uint32_t i)
     return jl ? jl->digest : NULL;
 }
 
-static elm_status need_context(elm_job *j, char *err, size_t err_size)
+static elm_status need_context(elm_job *j, elm_error *err)
 {
     if (j->ctx)
         return ELM_OK;
     elm_context_desc cd = { .log = j->log, .threads = j->threads > 2 ? 2 : j->threads };
-    j->last_error[0] = '\0';
+    elm_error_clear(&j->last_error);
     elm_status st = elm_context_create(&cd, &j->ctx);
     if (st != ELM_OK) {
         elm_context_destroy(j->ctx);
         j->ctx = NULL;
-        return fail_core(j, err, err_size, st, "OpenGL context");
+        return fail_core(j, err, st, "OpenGL context");
     }
     return ELM_OK;
 }
 
 elm_status elm_job_bake(elm_job *job, uint32_t i, volatile int *cancel, elm_map **out_map,
-                        char *err, size_t err_size)
+                        elm_error *err)
 {
-    if (err && err_size)
-        err[0] = '\0';
+    elm_error_clear(err);
     if (out_map)
         *out_map = NULL;
     const job_light *jl = light_at(job, i);
     if (!jl || !out_map)
-        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_bake: invalid arguments");
+        return elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "elm_job_bake: invalid arguments");
     const elm_light *l = &job->scene->lights[i];
     const elm_bake_params *p = &jl->params;
     uint64_t r = p->resolution;
     uint64_t bytes = r * r * 16u * (p->layout == ELM_LAYOUT_CUBE ? 6u : 1u);
     if (bytes > job->limits.max_memory_bytes)
-        return elm_errf(err, err_size, ELM_ERR_LIMIT,
-                    "light \"%s\": a %llu^2%s map needs %llu bytes, over the memory limit of %llu", l->name,
-                    (unsigned long long)r, p->layout == ELM_LAYOUT_CUBE ? " x 6 cube" : "",
-                    (unsigned long long)bytes, (unsigned long long)job->limits.max_memory_bytes);
-    elm_status st = need_context(job, err, err_size);
+        return elm_errorf(err, ELM_ERR_LIMIT,
+                          "light \"%s\": a %llu^2%s map needs %llu bytes, over the memory limit of %llu", l->name,
+                          (unsigned long long)r, p->layout == ELM_LAYOUT_CUBE ? " x 6 cube" : "",
+                          (unsigned long long)bytes, (unsigned long long)job->limits.max_memory_bytes);
+    elm_status st = need_context(job, err);
     if (st != ELM_OK)
         return st;
-    job->last_error[0] = '\0';
+    elm_error_clear(&job->last_error);
     st = elm_bake_run(job->ctx, job->scene, l, p, cancel, NULL, out_map);
     if (st != ELM_OK) {
         char what[160];
         snprintf(what, sizeof what, "light \"%.100s\": bake failed", l->name);
-        return fail_core(job, err, err_size, st, what);
+        return fail_core(job, err, st, what);
     }
     return ELM_OK;
 }
 
 elm_status elm_job_write(const elm_job *job, uint32_t i, const elm_map *map, const char *path,
-                         char *err, size_t err_size)
+                         elm_error *err)
 {
     const job_light *jl = light_at(job, i);
     if (!jl || !map || !path)
-        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_write: invalid arguments");
+        return elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "elm_job_write: invalid arguments");
     const elm_light *l = &job->scene->lights[i];
     elm_write_desc wd = { .format = jl->def.format, .threads = job->threads, .light_type = elm_light_type_name(l->type),
                           .light_name = l->name, .digest = jl->digest, .software = job->software };
-    return elm_map_write_file(path, map, &wd, err, err_size);
+    return elm_map_write_file(path, map, &wd, err);
 }
 
-elm_status elm_job_bake_file(elm_job *job, uint32_t i, const char *path, char *err, size_t err_size)
+elm_status elm_job_bake_file(elm_job *job, uint32_t i, const char *path, elm_error *err)
 {
     if (!path)
-        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_bake_file: no path");
+        return elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "elm_job_bake_file: no path");
     elm_map *map = NULL;
-    elm_status st = elm_job_bake(job, i, NULL, &map, err, err_size);
+    elm_status st = elm_job_bake(job, i, NULL, &map, err);
     if (st == ELM_OK)
-        st = elm_job_write(job, i, map, path, err, err_size);
+        st = elm_job_write(job, i, map, path, err);
     elm_map_destroy(map);
     return st;
 }
 
 elm_status elm_job_read_map(const elm_job *job, const char *path, elm_map **out_map, int *out_light,
-                            char *err, size_t err_size)
+                            elm_error *err)
 {
-    if (err && err_size)
-        err[0] = '\0';
+    elm_error_clear(err);
     if (out_light)
         *out_light = -1;
     if (out_map)
         *out_map = NULL;
     if (!job || !path || !out_map)
-        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_read_map: invalid arguments");
+        return elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "elm_job_read_map: invalid arguments");
     /* as elm-apply: maps may be larger than any texture */
     elm_limits lim = job->user_limits;
     if (!lim.max_file_bytes)
@@ -473,13 +465,13 @@ elm_status elm_job_read_map(const elm_job *job, const char *path, elm_map **out_
     elm_limits_resolve(&lim);
     elm_map_info mi;
     elm_map *map = NULL;
-    elm_status st = elm_map_read(path, &lim, &map, &mi, err, err_size);
+    elm_status st = elm_map_read(path, &lim, &map, &mi, err);
     if (st != ELM_OK)
         return st;
     const char *why = NULL;
     int li = elm_digest_check(job->scene, job->defs, map, mi.light_name, mi.light_type, mi.digest, &why);
     if (li < 0)
-        elm_errf(err, err_size, ELM_OK, "%s: light \"%s\": %s", path, mi.light_name, why);
+        elm_errorf(err, ELM_OK, "%s: light \"%s\": %s", path, mi.light_name, why);
     if (out_light)
         *out_light = li;
     *out_map = map;
@@ -487,19 +479,18 @@ elm_status elm_job_read_map(const elm_job *job, const char *path, elm_map **out_
 }
 
 elm_status elm_job_apply_camera(elm_job *job, const elm_job_camera_desc *cd, float *out_pixels,
-                                uint32_t *out_height, char *err, size_t err_size)
+                                uint32_t *out_height, elm_error *err)
 {
-    if (err && err_size)
-        err[0] = '\0';
+    elm_error_clear(err);
     if (!cd)
-        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_apply_camera: invalid arguments");
+        return elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "elm_job_apply_camera: invalid arguments");
     const uint32_t camera = cd->camera, count = cd->map_count;
     uint32_t width = cd->width, height = cd->height;
     const elm_map *const *maps = cd->maps;
     const elm_apply_desc *desc = cd->apply;
     if (!job || camera >= job->scene->camera_count || (count && !maps) || width > ELM_APPLY_MAX_SIZE ||
         height > ELM_APPLY_MAX_SIZE)
-        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "elm_job_apply_camera: invalid arguments");
+        return elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "elm_job_apply_camera: invalid arguments");
     const elm_camera *cam = &job->scene->cameras[camera];
     if (!width)
         width = 1024;
@@ -527,16 +518,16 @@ elm_status elm_job_apply_camera(elm_job *job, const elm_job_camera_desc *cd, flo
     if (!ad.log.fn)
         ad.log = job->log;
     if (elm_camera_matrices(cam, width, height, ad.view, ad.proj, NULL) != ELM_OK)
-        return elm_errf(err, err_size, ELM_ERR_INVALID_SCENE, "camera \"%s\": invalid (singular transform or projection)",
-                    cam->name);
-    elm_status st = need_context(job, err, err_size);
+        return elm_errorf(err, ELM_ERR_INVALID_SCENE, "camera \"%s\": invalid (singular transform or projection)",
+                          cam->name);
+    elm_status st = need_context(job, err);
     if (st != ELM_OK)
         return st;
-    job->last_error[0] = '\0';
+    elm_error_clear(&job->last_error);
     if (!job->pass) {
         st = elm_final_pass_create(job->ctx, job->scene, &job->log, &job->pass);
         if (st != ELM_OK)
-            return fail_core(job, err, err_size, st, "final pass");
+            return fail_core(job, err, st, "final pass");
     }
     ad.maps = maps;
     ad.map_count = count;
@@ -544,7 +535,7 @@ elm_status elm_job_apply_camera(elm_job *job, const elm_job_camera_desc *cd, flo
     if (st != ELM_OK) {
         char what[160];
         snprintf(what, sizeof what, "camera \"%.100s\"", cam->name);
-        return fail_core(job, err, err_size, st, what);
+        return fail_core(job, err, st, what);
     }
     return ELM_OK;
 }

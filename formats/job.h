@@ -20,8 +20,8 @@
  * their image with elm-apply's (idiff).
  *
  * Errors: every function that can fail returns an elm_status and writes
- * "FILE: ELEMENT: problem" (or "light \"NAME\": problem") into err; err may
- * be NULL. A job is used by one thread at a time (it owns an OSMesa
+ * "FILE: ELEMENT: problem" (or "light \"NAME\": problem") into its elm_error
+ * *err (elm.h); err may be NULL. A job is used by one thread at a time (it owns an OSMesa
  * context, made on the first bake or apply, current on that thread).
  */
 #ifndef ELM_JOB_H
@@ -55,7 +55,7 @@ typedef struct elm_job elm_job;
  * elm_lights_file_apply; ELM_ERR_INVALID_ARGUMENT for impossible bake
  * settings (the message names the light). A scene without lights is not
  * an error (elm_job_light_count is then 0). */
-elm_status elm_job_open(const elm_job_desc *desc, elm_job **out_job, char *err, size_t err_size);
+elm_status elm_job_open(const elm_job_desc *desc, elm_job **out_job, elm_error *err);
 /* Frees the job, its scene and its GL context. NULL is fine. */
 void elm_job_close(elm_job *job);
 
@@ -80,13 +80,13 @@ const char *elm_job_digest(const elm_job *job, uint32_t i);
  * fit the memory limit (ELM_ERR_LIMIT, checked before rendering). cancel
  * as for elm_bake_run; may be NULL. */
 elm_status elm_job_bake(elm_job *job, uint32_t i, volatile int *cancel, elm_map **out_map,
-                        char *err, size_t err_size);
+                        elm_error *err);
 /* Writes a map of light i to path in the light's format with its
  * metadata, atomically (elm_map_write_file). */
 elm_status elm_job_write(const elm_job *job, uint32_t i, const elm_map *map, const char *path,
-                         char *err, size_t err_size);
+                         elm_error *err);
 /* elm_job_bake + elm_job_write + elm_map_destroy. */
-elm_status elm_job_bake_file(elm_job *job, uint32_t i, const char *path, char *err, size_t err_size);
+elm_status elm_job_bake_file(elm_job *job, uint32_t i, const char *path, elm_error *err);
 
 /* Reads an ELM as elm-apply does (limits: the job's, with 8 GiB for the
  * file and memory unless the job set them; non-finite values refused)
@@ -95,7 +95,7 @@ elm_status elm_job_bake_file(elm_job *job, uint32_t i, const char *path, char *e
  * else -1 and the reason is in err (the map is returned all the same:
  * elm-apply warns, or fails with --strict). */
 elm_status elm_job_read_map(const elm_job *job, const char *path, elm_map **out_map, int *out_light,
-                            char *err, size_t err_size);
+                            elm_error *err);
 
 /* What elm_job_apply_camera renders. */
 typedef struct elm_job_camera_desc {
@@ -114,7 +114,7 @@ typedef struct elm_job_camera_desc {
  * height used is returned in *out_height (may be NULL); out_pixels NULL:
  * only that. */
 elm_status elm_job_apply_camera(elm_job *job, const elm_job_camera_desc *desc, float *out_pixels,
-                                uint32_t *out_height, char *err, size_t err_size);
+                                uint32_t *out_height, elm_error *err);
 
 /* ---- also usable without a job ---- */
 
@@ -147,9 +147,9 @@ void elm_file_name_safe(const char *name, char *out, size_t out_size);
 /* elm_map_write_fd into path, atomically (a temp file beside it, renamed
  * over it when complete; removed on failure). */
 elm_status elm_map_write_file(const char *path, const elm_map *map, const elm_write_desc *desc,
-                              char *err, size_t err_size);
+                              elm_error *err);
 /* elm_frame_write_fd into path, atomically. */
-elm_status elm_frame_write_file(const char *path, const elm_frame_desc *desc, char *err, size_t err_size);
+elm_status elm_frame_write_file(const char *path, const elm_frame_desc *desc, elm_error *err);
 
 #ifdef __cplusplus
 }

@@ -40,20 +40,17 @@ typedef struct parser {
     size_t scratch_cap;
 
     size_t err_offset;
-    char *err;
-    size_t err_size;
+    elm_error *err;
 } parser;
 
 __attribute__((format(printf, 4, 5)))
 static elm_status fail(parser *p, elm_status st, size_t offset, const char *fmt, ...)
 {
     p->err_offset = offset;
-    if (p->err && p->err_size) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(p->err, p->err_size, fmt, ap);
-        va_end(ap);
-    }
+    va_list ap;
+    va_start(ap, fmt);
+    elm_verrorf(p->err, st, fmt, ap);
+    va_end(ap);
     return st;
 }
 
@@ -558,7 +555,7 @@ static elm_status run(parser *p)
 }
 
 elm_status elm_json_parse(const char *text, size_t len, uint32_t max_depth, size_t max_values,
-                      json_doc *out_doc, size_t *out_err_offset, char *err, size_t err_size)
+                      json_doc *out_doc, size_t *out_err_offset, elm_error *err)
 {
     parser p;
     memset(&p, 0, sizeof p);
@@ -567,9 +564,7 @@ elm_status elm_json_parse(const char *text, size_t len, uint32_t max_depth, size
     p.max_depth = max_depth;
     p.max_values = max_values;
     p.err = err;
-    p.err_size = err_size;
-    if (err && err_size)
-        err[0] = '\0';
+    elm_error_clear(err);
     if (out_doc)
         memset(out_doc, 0, sizeof *out_doc);
     if (out_err_offset)

@@ -67,7 +67,7 @@ typedef struct json_doc {
  * bad text, ELM_ERR_LIMIT when max_depth or max_values is exceeded,
  * ELM_ERR_OUT_OF_MEMORY. */
 elm_status elm_json_parse(const char *text, size_t len, uint32_t max_depth, size_t max_values,
-                      json_doc *out_doc, size_t *out_err_offset, char *err, size_t err_size);
+                      json_doc *out_doc, size_t *out_err_offset, elm_error *err);
 
 /* Frees what elm_json_parse allocated; an empty or zeroed doc is fine. */
 void elm_json_free(json_doc *doc);

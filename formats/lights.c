@@ -35,8 +35,7 @@ typedef struct ctx {
     const char *path;
     const char *text;
     size_t len;
-    char *err;
-    size_t err_size;
+    elm_error *err;
     char elem[192];           /* `lights[3] "Key"`, `defaults`: for value errors */
 } ctx;
 
@@ -96,17 +95,19 @@ typedef struct entry {
 __attribute__((format(printf, 4, 5)))
 static elm_status errf(ctx *c, elm_status st, size_t offset, const char *fmt, ...)
 {
-    if (!c->err || !c->err_size)
+    if (!c->err)
         return st;
     int line, col;
     elm_text_position(c->text, c->len, offset, &line, &col);
-    int n = snprintf(c->err, c->err_size, "%s:%d:%d: ", c->path, line, col);
-    if (n >= 0 && (size_t)n < c->err_size) {
+    char *m = c->err->message;
+    int n = snprintf(m, sizeof c->err->message, "%s:%d:%d: ", c->path, line, col);
+    if (n >= 0 && (size_t)n < sizeof c->err->message) {
         va_list ap;
         va_start(ap, fmt);
-        vsnprintf(c->err + n, c->err_size - (size_t)n, fmt, ap);
+        vsnprintf(m + n, sizeof c->err->message - (size_t)n, fmt, ap);
         va_end(ap);
     }
+    c->err->status = st;
     return st;
 }
 
@@ -855,35 +856,35 @@ static elm_status resolve(ctx *c, entry *e, const elm_light *base, const bake_sp
 /* ------------------------------------------------------------ the file */
 
 elm_status elm_file_read(const char *path, uint64_t max_bytes, int nofollow, char **out, size_t *out_len,
-                         char *err, size_t err_size)
+                         elm_error *err)
 {
     *out = NULL;
     *out_len = 0;
     /* O_NONBLOCK: opening a FIFO must not wait for a writer. */
     int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY | (nofollow ? O_NOFOLLOW : 0));
     if (fd < 0)
-        return elm_errf(err, err_size, ELM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+        return elm_errorf(err, ELM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
     struct stat st;
     if (fstat(fd, &st) != 0) {
         int e = errno;
         close(fd);
-        return elm_errf(err, err_size, ELM_ERR_IO, "%s: cannot stat: %s", path, strerror(e));
+        return elm_errorf(err, ELM_ERR_IO, "%s: cannot stat: %s", path, strerror(e));
     }
     if (!S_ISREG(st.st_mode)) {
         close(fd);
-        return elm_errf(err, err_size, ELM_ERR_IO, "%s: %s", path,
+        return elm_errorf(err, ELM_ERR_IO, "%s: %s", path,
                          S_ISDIR(st.st_mode) ? "is a directory" : "not a regular file");
     }
     if (st.st_size < 0 || (uint64_t)st.st_size > max_bytes || (uint64_t)st.st_size >= SIZE_MAX) {
         close(fd);
-        return elm_errf(err, err_size, ELM_ERR_LIMIT, "%s: %lld bytes, more than the limit of %llu", path,
+        return elm_errorf(err, ELM_ERR_LIMIT, "%s: %lld bytes, more than the limit of %llu", path,
                          (long long)st.st_size, (unsigned long long)max_bytes);
     }
     size_t size = (size_t)st.st_size, n = 0;
     char *buf = malloc(size + 1);
     if (!buf) {
         close(fd);
-        return elm_errf(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+        return elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
     }
     while (n < size) {
         ssize_t r = read(fd, buf + n, size - n);
@@ -893,7 +894,7 @@ elm_status elm_file_read(const char *path, uint64_t max_bytes, int nofollow, cha
             int e = errno;
             free(buf);
             close(fd);
-            return elm_errf(err, err_size, ELM_ERR_IO, "%s: read error: %s", path, strerror(e));
+            return elm_errorf(err, ELM_ERR_IO, "%s: read error: %s", path, strerror(e));
         }
         if (r == 0)
             break;              /* shrank while we read: take what is there */
@@ -951,7 +952,8 @@ static uint64_t fnv1a(uint64_t h, const void *data, size_t n)
 static elm_status load_cookie(ctx *c, entry *e, const json_value *v, const char *what, const char *dir,
                               const elm_limits *lim, uint64_t *used, uint64_t *digest, elm_image *out)
 {
-    char shown[80], msg[768];
+    char shown[80];
+    elm_error msg = { 0 };
     display(v->str, v->str_len, shown, sizeof shown);
     const char *why = cookie_path_problem(v->str, v->str_len);
     if (why)
@@ -968,17 +970,17 @@ static elm_status load_cookie(ctx *c, entry *e, const json_value *v, const char 
         return errf(c, ELM_ERR_IO, v->offset, "%s: %s '%s': cannot open: %s", e->elem, what, shown, strerror(e_no));
     int root = dl == 1 && dir[0] == '/';
     if (!root && !(strncmp(real, dir, dl) == 0 && real[dl] == '/')) {
-        display(real, strlen(real), msg, 80);
+        display(real, strlen(real), msg.message, 80);
         free(real);
         return errf(c, ELM_ERR_INVALID_SCENE, v->offset, "%s: %s '%s' resolves to %s, outside the light file's folder",
-                    e->elem, what, shown, msg);
+                    e->elem, what, shown, msg.message);
     }
     char *bytes = NULL;
     size_t size = 0;
-    elm_status st = elm_file_read(real, lim->max_file_bytes, 1, &bytes, &size, msg, sizeof msg);
+    elm_status st = elm_file_read(real, lim->max_file_bytes, 1, &bytes, &size, &msg);
     free(real);
     if (st != ELM_OK)
-        return errf(c, st, v->offset, "%s: %s '%s': %s", e->elem, what, shown, msg);
+        return errf(c, st, v->offset, "%s: %s '%s': %s", e->elem, what, shown, msg.message);
     *digest = fnv1a(*digest, bytes, size);
     /* the same budgets as a glTF's textures: what the images cost once
      * loaded against max_texture_bytes, and against what is left of
@@ -994,11 +996,11 @@ static elm_status load_cookie(ctx *c, entry *e, const json_value *v, const char 
          * limits as an environment (elm_image_decode_float); pixels
          * gets its sRGB 8-bit encoding for code that reads 8 bits */
         memset(out, 0, sizeof *out);
-        st = elm_image_decode_float(bytes, size, &l, &out->width, &out->height, &out->hdr, msg, sizeof msg);
+        st = elm_image_decode_float(bytes, size, &l, &out->width, &out->height, &out->hdr, &msg);
         if (st == ELM_OK && !(out->pixels = malloc((size_t)out->width * out->height * 4))) {
             free(out->hdr);
             out->hdr = NULL;
-            snprintf(msg, sizeof msg, "out of memory");
+            elm_errorf(&msg, ELM_ERR_OUT_OF_MEMORY, "out of memory");
             st = ELM_ERR_OUT_OF_MEMORY;
         }
         if (st == ELM_OK)
@@ -1009,11 +1011,11 @@ static elm_status load_cookie(ctx *c, entry *e, const json_value *v, const char 
                 out->pixels[i] = (uint8_t)(f * 255.0 + 0.5);
             }
     } else {
-        st = elm_image_decode(bytes, size, &l, out, msg, sizeof msg);
+        st = elm_image_decode(bytes, size, &l, out, &msg);
     }
     free(bytes);
     if (st != ELM_OK)
-        return errf(c, st, v->offset, "%s: %s '%s': %s%s", e->elem, what, shown, msg,
+        return errf(c, st, v->offset, "%s: %s '%s': %s%s", e->elem, what, shown, msg.message,
                     st == ELM_ERR_LIMIT && *used ? " (the scene's textures and the light textures before this one "
                                                    "count too)" : "");
     *used += exr ? elm_texture_float_cost(out->width, out->height) : elm_texture_cost(out->width, out->height);
@@ -1037,7 +1039,7 @@ static elm_status load_cookies(ctx *c, entry *ents, size_t n, const elm_scene *s
             size_t pl = strlen(c->path);
             char *d = malloc(pl + 2);
             if (!d)
-                return elm_errf(c->err, c->err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", c->path);
+                return elm_errorf(c->err, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", c->path);
             memcpy(d, c->path, pl + 1);
             char *slash = strrchr(d, '/');
             if (!slash)
@@ -1048,7 +1050,7 @@ static elm_status load_cookies(ctx *c, entry *ents, size_t n, const elm_scene *s
             int e_no = errno;
             free(d);
             if (!dir)
-                return elm_errf(c->err, c->err_size, ELM_ERR_IO, "%s: cannot resolve the light file's folder: %s",
+                return elm_errorf(c->err, ELM_ERR_IO, "%s: cannot resolve the light file's folder: %s",
                                  c->path, strerror(e_no));
         }
         int faces = elm_json_is_array(e->tex) ? 6 : 1;
@@ -1075,7 +1077,7 @@ static elm_status load_cookies(ctx *c, entry *ents, size_t n, const elm_scene *s
         e->light.cookie_digest = digest;
         e->cookie_name = malloc(name_len);
         if (!e->cookie_name) {
-            st = elm_errf(c->err, c->err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", c->path);
+            st = elm_errorf(c->err, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", c->path);
             break;
         }
         size_t o = 0;           /* the names, each NUL-terminated, then a NUL */
@@ -1157,21 +1159,20 @@ static const char *const root_keys[] = { "defaults", "lights", NULL };
 static const char *const defaults_keys[] = { "bake", NULL };
 
 elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm_scene *scene,
-                                 elm_light_def **out_defs, char *err, size_t err_size)
+                                 elm_light_def **out_defs, elm_error *err)
 {
     if (out_defs)
         *out_defs = NULL;
-    if (err && err_size)
-        err[0] = '\0';
+    elm_error_clear(err);
     if (!path || !scene || (scene->light_count && !scene->lights))
-        return elm_errf(err, err_size, ELM_ERR_INVALID_ARGUMENT, "%s: invalid argument",
+        return elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "%s: invalid argument",
                          path ? path : "(null)");
 
     elm_limits lim = elm_limits_or_defaults(limits);
 
     char *text = NULL;
     size_t len = 0;
-    elm_status st = elm_file_read(path, lim.max_file_bytes, 0, &text, &len, err, err_size);
+    elm_status st = elm_file_read(path, lim.max_file_bytes, 0, &text, &len, err);
     if (st != ELM_OK)
         return st;
 
@@ -1181,7 +1182,6 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
     c.text = text;
     c.len = len;
     c.err = err;
-    c.err_size = err_size;
 
     json_doc doc;
     memset(&doc, 0, sizeof doc);
@@ -1194,10 +1194,10 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
 
     {
         size_t off = 0;
-        char msg[256];
-        st = elm_json_parse(text, len, lim.max_json_depth, MAX_JSON_VALUES, &doc, &off, msg, sizeof msg);
+        elm_error msg = { 0 };
+        st = elm_json_parse(text, len, lim.max_json_depth, MAX_JSON_VALUES, &doc, &off, &msg);
         if (st != ELM_OK) {
-            errf(&c, st, off, "%s", msg);
+            errf(&c, st, off, "%s", msg.message);
             goto out;
         }
     }
@@ -1245,7 +1245,7 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
         eidx = malloc(n_ents * sizeof *eidx);
         etmp = malloc(n_ents * sizeof *etmp);
         if (!ents || !eidx || !etmp) {
-            st = elm_errf(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+            st = elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
             goto out;
         }
     }
@@ -1284,7 +1284,7 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
         sorted = malloc(scene->light_count * sizeof *sorted);
         utmp = malloc(scene->light_count * sizeof *utmp);
         if (!sorted || !utmp) {
-            st = elm_errf(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+            st = elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
             goto out;
         }
         for (uint32_t i = 0; i < scene->light_count; i++)
@@ -1315,12 +1315,12 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
             }
         if (n_img) {
             if ((uint64_t)scene->image_count + n_img > UINT32_MAX) {
-                st = elm_errf(err, err_size, ELM_ERR_LIMIT, "%s: too many images", path);
+                st = elm_errorf(err, ELM_ERR_LIMIT, "%s: too many images", path);
                 goto out;
             }
             elm_image *im = realloc(scene->images, (scene->image_count + n_img) * sizeof *im);
             if (!im) {
-                st = elm_errf(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+                st = elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
                 goto out;
             }
             scene->images = im;
@@ -1330,13 +1330,13 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
     /* everything is valid: build the new arrays, then swap them in */
     total = (size_t)scene->light_count + n_new;
     if (total > UINT32_MAX || total > SIZE_MAX / sizeof(elm_light_def)) {
-        st = elm_errf(err, err_size, ELM_ERR_LIMIT, "%s: too many lights", path);
+        st = elm_errorf(err, ELM_ERR_LIMIT, "%s: too many lights", path);
         goto out;
     }
     if (total) {
         lights = malloc(total * sizeof *lights);
         if (!lights || (out_defs && !(defs = calloc(total, sizeof *defs)))) {
-            st = elm_errf(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+            st = elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
             goto out;
         }
         if (scene->light_count)     /* scene->lights may be NULL */
@@ -1351,7 +1351,7 @@ elm_status elm_lights_file_apply(const char *path, const elm_limits *limits, elm
             lights[k] = e->light;
             lights[k].name = elm_scene_strdup(e->name);
             if (!lights[k].name) {
-                st = elm_errf(err, err_size, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+                st = elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
                 goto out;
             }
             names_made++;

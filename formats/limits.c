@@ -1,21 +1,10 @@
 /* limits.c - resource limits for untrusted input, two JSON text scans
  * that must run before any parser sees the bytes, and internal.h's
- * helpers. */
+ * helper. */
 #include <stdarg.h>
 #include <stdio.h>
 
 #include "internal.h"
-
-elm_status elm_errf(char *err, size_t err_size, elm_status st, const char *fmt, ...)
-{
-    if (err && err_size) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, err_size, fmt, ap);
-        va_end(ap);
-    }
-    return st;
-}
 
 elm_limits elm_limits_or_defaults(const elm_limits *limits)
 {

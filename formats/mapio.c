@@ -18,42 +18,36 @@
 static const uint8_t EXR_MAGIC[4] = {0x76, 0x2f, 0x31, 0x01};
 static const uint8_t PNG_MAGIC[8] = {0x89, 'P', 'N', 'G', 0x0d, 0x0a, 0x1a, 0x0a};
 
-static void set_err(char *err, size_t err_size, const char *msg)
+static void set_err(elm_error *err, elm_status st, const char *msg)
 {
-    if (err && err_size)
-        snprintf(err, err_size, "%s", msg);
+    elm_errorf(err, st, "%s", msg);
 }
 
 elm_status elm_map_write_fd(int fd, const elm_map *map, const elm_write_desc *desc,
-                            char *err, size_t err_size)
+                            elm_error *err)
 {
-    char scratch[8];
-    if (!err || !err_size) {
-        err = scratch;
-        err_size = sizeof scratch;
-    }
-    err[0] = '\0';
+    elm_error_clear(err);
     if (fd < 0 || !map || !desc || !map->pixels || !map->width || !map->height) {
-        set_err(err, err_size, "elm_map_write_fd: invalid arguments");
+        set_err(err, ELM_ERR_INVALID_ARGUMENT, "elm_map_write_fd: invalid arguments");
         return ELM_ERR_INVALID_ARGUMENT;
     }
     if (map->layout != ELM_LAYOUT_SINGLE && map->layout != ELM_LAYOUT_CUBE) {
-        set_err(err, err_size, "map: unknown layout");
+        set_err(err, ELM_ERR_INVALID_ARGUMENT, "map: unknown layout");
         return ELM_ERR_INVALID_ARGUMENT;
     }
     if (map->layout == ELM_LAYOUT_SINGLE && map->width != map->height) {
-        snprintf(err, err_size, "map: a single map must be square, not %ux%u",
-                 (unsigned)map->width, (unsigned)map->height);
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "map: a single map must be square, not %ux%u",
+                   (unsigned)map->width, (unsigned)map->height);
         return ELM_ERR_INVALID_ARGUMENT;
     }
     if (map->layout == ELM_LAYOUT_CUBE && (uint64_t)map->width * 6 != map->height) {
-        snprintf(err, err_size, "map: a cube map must be W x 6W, not %ux%u",
-                 (unsigned)map->width, (unsigned)map->height);
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "map: a cube map must be W x 6W, not %ux%u",
+                   (unsigned)map->width, (unsigned)map->height);
         return ELM_ERR_INVALID_ARGUMENT;
     }
     uint64_t bytes = elm_meta_pixel_bytes(map->width, map->height);
     if (!bytes || bytes > SIZE_MAX) {
-        set_err(err, err_size, "map: too large");
+        set_err(err, ELM_ERR_LIMIT, "map: too large");
         return ELM_ERR_LIMIT;
     }
     switch (desc->format) {
@@ -61,16 +55,16 @@ elm_status elm_map_write_fd(int fd, const elm_map *map, const elm_write_desc *de
     case ELM_FORMAT_EXR:
     case ELM_FORMAT_EXR_FLOAT: {
         elm_meta meta;
-        elm_status st = elm_meta_build(map, desc, NULL, &meta, err, err_size);
+        elm_status st = elm_meta_build(map, desc, NULL, &meta, err);
         if (st != ELM_OK)
             return st;
-        return elm_exr_write_fd(fd, map, desc, &meta, err, err_size);
+        return elm_exr_write_fd(fd, map, desc, &meta, err);
     }
     case ELM_FORMAT_PNG8:
     case ELM_FORMAT_PNG16:
-        return elm_png_write_fd(fd, map, desc, err, err_size);
+        return elm_png_write_fd(fd, map, desc, err);
     default:
-        snprintf(err, err_size, "unknown output format %d", (int)desc->format);
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "unknown output format %d", (int)desc->format);
         return ELM_ERR_INVALID_ARGUMENT;
     }
 }
@@ -141,21 +135,16 @@ static void copy_out(char *dst, const char *src)
 }
 
 elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **out_map,
-                        elm_map_info *out_info, char *err, size_t err_size)
+                        elm_map_info *out_info, elm_error *err)
 {
     char *out_light_name = out_info ? out_info->light_name : NULL;
     char *out_light_type = out_info ? out_info->light_type : NULL;
     char *out_digest = out_info ? out_info->digest : NULL;
-    char scratch[8];
-    if (!err || !err_size) {
-        err = scratch;
-        err_size = sizeof scratch;
-    }
-    err[0] = '\0';
+    elm_error_clear(err);
     if (out_map)
         *out_map = NULL;
     if (!path || !out_map) {
-        set_err(err, err_size, "elm_map_read: invalid arguments");
+        set_err(err, ELM_ERR_INVALID_ARGUMENT, "elm_map_read: invalid arguments");
         return ELM_ERR_INVALID_ARGUMENT;
     }
     elm_limits lim = elm_limits_or_defaults(limits);
@@ -163,24 +152,24 @@ elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **ou
     /* O_NONBLOCK: opening a FIFO must not wait for a writer. */
     int fd = open(path, O_RDONLY | O_CLOEXEC | O_NOCTTY | O_NONBLOCK);
     if (fd < 0) {
-        snprintf(err, err_size, "%s: cannot open: %s", path, strerror(errno));
+        elm_errorf(err, ELM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
         return ELM_ERR_IO;
     }
     struct stat sb;
     if (fstat(fd, &sb) != 0) {
-        snprintf(err, err_size, "%s: %s", path, strerror(errno));
+        elm_errorf(err, ELM_ERR_IO, "%s: %s", path, strerror(errno));
         close(fd);
         return ELM_ERR_IO;
     }
     if (!S_ISREG(sb.st_mode)) {
-        snprintf(err, err_size, "%s: not a regular file", path);
+        elm_errorf(err, ELM_ERR_IO, "%s: not a regular file", path);
         close(fd);
         return ELM_ERR_IO;
     }
     uint64_t size = (uint64_t)sb.st_size;
     if (size > lim.max_file_bytes) {
-        snprintf(err, err_size, "%s: %llu bytes, over the limit of %llu", path,
-                 (unsigned long long)size, (unsigned long long)lim.max_file_bytes);
+        elm_errorf(err, ELM_ERR_LIMIT, "%s: %llu bytes, over the limit of %llu", path,
+                   (unsigned long long)size, (unsigned long long)lim.max_file_bytes);
         close(fd);
         return ELM_ERR_LIMIT;
     }
@@ -198,7 +187,7 @@ elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **ou
         got += r;
     }
     if (got < 0) {
-        snprintf(err, err_size, "%s: %s", path, strerror(errno));
+        elm_errorf(err, ELM_ERR_IO, "%s: %s", path, strerror(errno));
         close(fd);
         return ELM_ERR_IO;
     }
@@ -207,11 +196,11 @@ elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **ou
     memset(&info, 0, sizeof info);
     elm_status st;
     if (got >= 4 && memcmp(magic, EXR_MAGIC, 4) == 0) {
-        st = elm_exr_read(fd, size, path, &lim, out_map, &info, err, err_size);
+        st = elm_exr_read(fd, size, path, &lim, out_map, &info, err);
     } else if (got == 8 && memcmp(magic, PNG_MAGIC, 8) == 0) {
-        st = elm_png_read(fd, size, path, &lim, out_map, &info, err, err_size);
+        st = elm_png_read(fd, size, path, &lim, out_map, &info, err);
     } else {
-        snprintf(err, err_size, "%s: not an ELM file (neither OpenEXR nor PNG)", path);
+        elm_errorf(err, ELM_ERR_PARSE, "%s: not an ELM file (neither OpenEXR nor PNG)", path);
         st = ELM_ERR_PARSE;
     }
     close(fd);
@@ -220,7 +209,7 @@ elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **ou
     const char *layer = NULL;
     uint32_t x = 0, y = 0;
     if (!elm_map_is_finite(*out_map, &layer, &x, &y)) {
-        snprintf(err, err_size, "%s: the map holds non-finite values (layer %s, texel %u,%u)", path, layer, x, y);
+        elm_errorf(err, ELM_ERR_PARSE, "%s: the map holds non-finite values (layer %s, texel %u,%u)", path, layer, x, y);
         elm_map_destroy(*out_map);
         *out_map = NULL;
         return ELM_ERR_PARSE;

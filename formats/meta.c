@@ -114,29 +114,29 @@ static void mat4_mul(const double a[16], const double b[16], double out[16])
 
 elm_status elm_meta_build(const elm_map *map, const elm_write_desc *desc,
                           const elm_meta_png *png, elm_meta *out,
-                          char *err, size_t err_size)
+                          elm_error *err)
 {
     int is_png = desc->format == ELM_FORMAT_PNG8 || desc->format == ELM_FORMAT_PNG16;
     const char *layout = map->layout == ELM_LAYOUT_CUBE ? "cube" : "single";
 
     if (!all_finite(map->view, 16) || !all_finite(map->proj, 16)) {
-        snprintf(err, err_size, "map: view or projection matrix is not finite");
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "map: view or projection matrix is not finite");
         return ELM_ERR_INVALID_ARGUMENT;
     }
     if (!isfinite(map->near_plane) || !isfinite(map->far_plane) ||
         !(map->far_plane > map->near_plane)) {
-        snprintf(err, err_size, "map: invalid depth range near %.17g, far %.17g",
-                 map->near_plane, map->far_plane);
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "map: invalid depth range near %.17g, far %.17g",
+                   map->near_plane, map->far_plane);
         return ELM_ERR_INVALID_ARGUMENT;
     }
     if (!isfinite(map->bias_constant) || !isfinite(map->bias_slope) ||
         !isfinite(map->bias_absolute)) {
-        snprintf(err, err_size, "map: bias is not finite");
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "map: bias is not finite");
         return ELM_ERR_INVALID_ARGUMENT;
     }
     if (is_png && (!png || !(png->rgb_scale > 0.0) || !isfinite(png->rgb_scale) ||
                    (png->depth_bits != 8 && png->depth_bits != 16))) {
-        snprintf(err, err_size, "PNG: invalid quantisation parameters");
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "PNG: invalid quantisation parameters");
         return ELM_ERR_INVALID_ARGUMENT;
     }
 
@@ -173,7 +173,7 @@ elm_status elm_meta_build(const elm_map *map, const elm_write_desc *desc,
         if (model != ELM_MODEL_LAMBERT) {
             if (!all_finite(map->camera.position, 3) || !all_finite(map->camera.view, 16) ||
                 !all_finite(map->camera.proj, 16)) {
-                snprintf(err, err_size, "map: the camera is not finite");
+                elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "map: the camera is not finite");
                 return ELM_ERR_INVALID_ARGUMENT;
             }
             add_string(out, "elm:cameraName", map->camera.name, 0);
@@ -298,61 +298,60 @@ static int at_end(const char *s)
     return *s == '\0';
 }
 
-static elm_status missing(const char *path, const char *key, char *err, size_t err_size)
+static elm_status missing(const char *path, const char *key, elm_error *err)
 {
-    snprintf(err, err_size, "%s: metadata %s missing", path, key);
+    elm_errorf(err, ELM_ERR_PARSE, "%s: metadata %s missing", path, key);
     return ELM_ERR_PARSE;
 }
 
-static elm_status bad(const char *path, const char *key, const char *value, char *err,
-                      size_t err_size)
+static elm_status bad(const char *path, const char *key, const char *value, elm_error *err)
 {
-    snprintf(err, err_size, "%s: metadata %s: cannot parse '%.64s'", path, key, value);
+    elm_errorf(err, ELM_ERR_PARSE, "%s: metadata %s: cannot parse '%.64s'", path, key, value);
     return ELM_ERR_PARSE;
 }
 
 static elm_status get_double(const char *path, const char *const *keys,
                              const char *const *values, size_t count, const char *key,
-                             double *out, char *err, size_t err_size)
+                             double *out, elm_error *err)
 {
     const char *v = find(keys, values, count, key);
     if (!v)
-        return missing(path, key, err, err_size);
+        return missing(path, key, err);
     const char *p = v;
     if (!parse_double_at(&p, out) || !at_end(p) || !isfinite(*out))
-        return bad(path, key, v, err, err_size);
+        return bad(path, key, v, err);
     return ELM_OK;
 }
 
 static elm_status get_int(const char *path, const char *const *keys,
                           const char *const *values, size_t count, const char *key,
-                          int *out, char *err, size_t err_size)
+                          int *out, elm_error *err)
 {
     const char *v = find(keys, values, count, key);
     if (!v)
-        return missing(path, key, err, err_size);
+        return missing(path, key, err);
     char *end;
     errno = 0;
     long n = strtol(v, &end, 10);
     if (end == v || !at_end(end) || errno == ERANGE || n < -2147483647L - 1 || n > 2147483647L)
-        return bad(path, key, v, err, err_size);
+        return bad(path, key, v, err);
     *out = (int)n;
     return ELM_OK;
 }
 
 static elm_status get_vector(const char *path, const char *const *keys,
                              const char *const *values, size_t count, const char *key,
-                             double *out, int n, char *err, size_t err_size)
+                             double *out, int n, elm_error *err)
 {
     const char *v = find(keys, values, count, key);
     if (!v)
-        return missing(path, key, err, err_size);
+        return missing(path, key, err);
     const char *p = v;
     for (int k = 0; k < n; k++)
         if (!parse_double_at(&p, &out[k]) || !isfinite(out[k]))
-            return bad(path, key, v, err, err_size);
+            return bad(path, key, v, err);
     if (!at_end(p))
-        return bad(path, key, v, err, err_size);
+        return bad(path, key, v, err);
     return ELM_OK;
 }
 
@@ -363,54 +362,54 @@ static void copy_string(char *dst, size_t size, const char *src)
 
 elm_status elm_meta_parse(const char *path, const char *const *keys,
                           const char *const *values, size_t count, int require_png,
-                          elm_map *map, elm_meta_info *info, char *err, size_t err_size)
+                          elm_map *map, elm_meta_info *info, elm_error *err)
 {
     elm_status st;
     memset(info, 0, sizeof *info);
 
-    st = get_int(path, keys, values, count, "elm:format", &info->format_version, err, err_size);
+    st = get_int(path, keys, values, count, "elm:format", &info->format_version, err);
     if (st != ELM_OK) {
         if (!find(keys, values, count, "elm:format"))
-            snprintf(err, err_size, "%s: not an ELM file (metadata elm:format missing)", path);
+            elm_errorf(err, st, "%s: not an ELM file (metadata elm:format missing)", path);
         return st;
     }
     if (info->format_version < 1) {
-        snprintf(err, err_size, "%s: metadata elm:format: invalid version %d", path,
-                 info->format_version);
+        elm_errorf(err, ELM_ERR_PARSE, "%s: metadata elm:format: invalid version %d", path,
+                   info->format_version);
         return ELM_ERR_PARSE;
     }
     if (info->format_version > ELM_FORMAT_VERSION) {
-        snprintf(err, err_size, "%s: ELM format version %d is newer than this reader's (%d)",
-                 path, info->format_version, ELM_FORMAT_VERSION);
+        elm_errorf(err, ELM_ERR_UNSUPPORTED, "%s: ELM format version %d is newer than this reader's (%d)",
+                   path, info->format_version, ELM_FORMAT_VERSION);
         return ELM_ERR_UNSUPPORTED;
     }
 
     const char *layout = find(keys, values, count, "elm:layout");
     if (!layout)
-        return missing(path, "elm:layout", err, err_size);
+        return missing(path, "elm:layout", err);
     if (strcmp(layout, "single") == 0) {
         map->layout = ELM_LAYOUT_SINGLE;
     } else if (strcmp(layout, "cube") == 0) {
         map->layout = ELM_LAYOUT_CUBE;
         if ((uint64_t)map->width * 6 != map->height) {
-            snprintf(err, err_size, "%s: layout cube needs height = 6 * width, image is %ux%u",
-                     path, (unsigned)map->width, (unsigned)map->height);
+            elm_errorf(err, ELM_ERR_PARSE, "%s: layout cube needs height = 6 * width, image is %ux%u",
+                       path, (unsigned)map->width, (unsigned)map->height);
             return ELM_ERR_PARSE;
         }
     } else {
-        return bad(path, "elm:layout", layout, err, err_size);
+        return bad(path, "elm:layout", layout, err);
     }
 
-    if ((st = get_vector(path, keys, values, count, "elm:view", map->view, 16, err, err_size)) ||
-        (st = get_vector(path, keys, values, count, "elm:proj", map->proj, 16, err, err_size)) ||
-        (st = get_double(path, keys, values, count, "elm:near", &map->near_plane, err, err_size)) ||
-        (st = get_double(path, keys, values, count, "elm:far", &map->far_plane, err, err_size)) ||
+    if ((st = get_vector(path, keys, values, count, "elm:view", map->view, 16, err)) ||
+        (st = get_vector(path, keys, values, count, "elm:proj", map->proj, 16, err)) ||
+        (st = get_double(path, keys, values, count, "elm:near", &map->near_plane, err)) ||
+        (st = get_double(path, keys, values, count, "elm:far", &map->far_plane, err)) ||
         (st = get_double(path, keys, values, count, "elm:biasConstant", &map->bias_constant,
-                         err, err_size)) ||
+                         err)) ||
         (st = get_double(path, keys, values, count, "elm:biasSlope", &map->bias_slope,
-                         err, err_size)) ||
+                         err)) ||
         (st = get_double(path, keys, values, count, "elm:biasAbsolute", &map->bias_absolute,
-                         err, err_size)))
+                         err)))
         return st;
     /* A perspective projection (spot, point: the last row 0 0 -1 0) needs a
      * positive near plane; an orthographic one (directional) may start at
@@ -431,8 +430,8 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
         int persp = P[11] == -1.0 && P[15] == 0.0 && P[12] == 0.0 && P[13] == 0.0;
         int ortho = P[11] == 0.0 && P[15] == 1.0;
         if (!ok || !(persp || ortho)) {
-            snprintf(err, err_size, "%s: metadata %s is not a light's projection and view (a symmetric perspective "
-                     "or an orthographic elm:proj, entries within 1e15)", path, ok ? "elm:proj" : "elm:proj/elm:view");
+            elm_errorf(err, ELM_ERR_PARSE, "%s: metadata %s is not a light's projection and view (a symmetric perspective "
+                       "or an orthographic elm:proj, entries within 1e15)", path, ok ? "elm:proj" : "elm:proj/elm:view");
             return ELM_ERR_PARSE;
         }
         /* elm:view is a light's frame: affine (last row 0 0 0 1) with an
@@ -442,25 +441,25 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
         double det = V[0] * (V[5] * V[10] - V[9] * V[6]) - V[4] * (V[1] * V[10] - V[9] * V[2]) +
                      V[8] * (V[1] * V[6] - V[5] * V[2]);
         if (V[3] != 0.0 || V[7] != 0.0 || V[11] != 0.0 || V[15] != 1.0 || !(fabs(det) > 1e-300)) {
-            snprintf(err, err_size, "%s: metadata elm:view is not a light's view (an affine matrix, last row 0 0 0 1, "
-                     "whose 3x3 part is invertible: determinant %.3g)", path, det);
+            elm_errorf(err, ELM_ERR_PARSE, "%s: metadata elm:view is not a light's view (an affine matrix, last row 0 0 0 1, "
+                       "whose 3x3 part is invertible: determinant %.3g)", path, det);
             return ELM_ERR_PARSE;
         }
     }
     int perspective = map->proj[15] == 0.0;
     if (map->near_plane < 0 || (perspective && !(map->near_plane > 0))) {
-        snprintf(err, err_size, "%s: metadata elm:near (%.17g) must be %s", path, map->near_plane,
-                 perspective ? "positive (a perspective elm:proj)" : "0 or positive");
+        elm_errorf(err, ELM_ERR_PARSE, "%s: metadata elm:near (%.17g) must be %s", path, map->near_plane,
+                   perspective ? "positive (a perspective elm:proj)" : "0 or positive");
         return ELM_ERR_PARSE;
     }
     if (map->layout == ELM_LAYOUT_SINGLE && map->width != map->height) {
-        snprintf(err, err_size, "%s: metadata elm:layout single: the image must be square, not %ux%u", path,
-                 (unsigned)map->width, (unsigned)map->height);
+        elm_errorf(err, ELM_ERR_PARSE, "%s: metadata elm:layout single: the image must be square, not %ux%u", path,
+                   (unsigned)map->width, (unsigned)map->height);
         return ELM_ERR_PARSE;
     }
     if (!(map->far_plane > map->near_plane)) {
-        snprintf(err, err_size, "%s: metadata elm:far (%.17g) is not beyond elm:near (%.17g)",
-                 path, map->far_plane, map->near_plane);
+        elm_errorf(err, ELM_ERR_PARSE, "%s: metadata elm:far (%.17g) is not beyond elm:near (%.17g)",
+                   path, map->far_plane, map->near_plane);
         return ELM_ERR_PARSE;
     }
     {
@@ -468,11 +467,11 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
          * NaN is not (no depth comparison is true for it). */
         const char *v = find(keys, values, count, "elm:emptyValue");
         if (!v)
-            return missing(path, "elm:emptyValue", err, err_size);
+            return missing(path, "elm:emptyValue", err);
         const char *p = v;
         double d;
         if (!parse_double_at(&p, &d) || !at_end(p) || isnan(d))
-            return bad(path, "elm:emptyValue", v, err, err_size);
+            return bad(path, "elm:emptyValue", v, err);
         map->empty_value = (float)d;
     }
 
@@ -481,16 +480,16 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
     for (int k = 0; k < 3; k++) {
         double a = 0.0;
         if (find(keys, values, count, amb_keys[k]) &&
-            (st = get_double(path, keys, values, count, amb_keys[k], &a, err, err_size)))
+            (st = get_double(path, keys, values, count, amb_keys[k], &a, err)))
             return st;
         map->ambient[k] = (float)a;
     }
     map->light_range = 0.0;
     if (find(keys, values, count, "elm:range") &&
-        (st = get_double(path, keys, values, count, "elm:range", &map->light_range, err, err_size)))
+        (st = get_double(path, keys, values, count, "elm:range", &map->light_range, err)))
         return st;
     if (map->light_range < 0)
-        return bad(path, "elm:range", find(keys, values, count, "elm:range"), err, err_size);
+        return bad(path, "elm:range", find(keys, values, count, "elm:range"), err);
 
     /* The shading model (absent: lambert, as every map before it) and,
      * for a view-dependent map, its camera. */
@@ -502,17 +501,16 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
             if (strcmp(model, MODELS[k]) == 0)
                 m = k;
         if (m < 0) {
-            snprintf(err, err_size, "%s: metadata elm:model: unknown model '%.64s' (lambert, "
-                     "gltf-metallic-roughness, paper-blinn-phong)", path, model);
+            elm_errorf(err, ELM_ERR_UNSUPPORTED, "%s: metadata elm:model: unknown model '%.64s' (lambert, "
+                       "gltf-metallic-roughness, paper-blinn-phong)", path, model);
             return ELM_ERR_UNSUPPORTED;
         }
         map->camera.model = (elm_shading_model)m;
     }
     if (map->camera.model != ELM_MODEL_LAMBERT) {
-        if ((st = get_vector(path, keys, values, count, "elm:cameraPosition", map->camera.position, 3, err,
-                             err_size)) ||
-            (st = get_vector(path, keys, values, count, "elm:cameraView", map->camera.view, 16, err, err_size)) ||
-            (st = get_vector(path, keys, values, count, "elm:cameraProj", map->camera.proj, 16, err, err_size)))
+        if ((st = get_vector(path, keys, values, count, "elm:cameraPosition", map->camera.position, 3, err)) ||
+            (st = get_vector(path, keys, values, count, "elm:cameraView", map->camera.view, 16, err)) ||
+            (st = get_vector(path, keys, values, count, "elm:cameraProj", map->camera.proj, 16, err)))
             return st;
         copy_string(map->camera.name, sizeof map->camera.name, find(keys, values, count, "elm:cameraName"));
     }
@@ -521,12 +519,12 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
          * layer by the diffuse lobe, which elm-apply now applies itself */
         int rule = 0;
         if (find(keys, values, count, "elm:incidentRule") &&
-            (st = get_int(path, keys, values, count, "elm:incidentRule", &rule, err, err_size)))
+            (st = get_int(path, keys, values, count, "elm:incidentRule", &rule, err)))
             return st;
         if (rule != ELM_INCIDENT_RULE) {
-            snprintf(err, err_size, "%s: metadata elm:incidentRule: %d, this reader knows rule %d (a glTF map of an "
-                     "older elm-bake, whose incident layer carried the diffuse weight): bake it again", path, rule,
-                     ELM_INCIDENT_RULE);
+            elm_errorf(err, ELM_ERR_UNSUPPORTED, "%s: metadata elm:incidentRule: %d, this reader knows rule %d (a glTF map of an "
+                       "older elm-bake, whose incident layer carried the diffuse weight): bake it again", path, rule,
+                       ELM_INCIDENT_RULE);
             return ELM_ERR_UNSUPPORTED;
         }
     }
@@ -540,7 +538,7 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
             char *end = NULL;
             unsigned long long v = strtoull(ed, &end, 16);
             if (strlen(ed) != 16 || !end || *end || !v)
-                return bad(path, "elm:environmentDigest", ed, err, err_size);
+                return bad(path, "elm:environmentDigest", ed, err);
             map->environment_digest = v;
             copy_string(map->environment_name, sizeof map->environment_name,
                         find(keys, values, count, "elm:environment"));
@@ -555,23 +553,23 @@ elm_status elm_meta_parse(const char *path, const char *const *keys,
     if (require_png) {
         const char *tr = find(keys, values, count, "elm:rgbTransfer");
         if (!tr)
-            return missing(path, "elm:rgbTransfer", err, err_size);
+            return missing(path, "elm:rgbTransfer", err);
         if (strcmp(tr, "sRGB") != 0) {
-            snprintf(err, err_size, "%s: metadata elm:rgbTransfer: unsupported '%.64s'", path, tr);
+            elm_errorf(err, ELM_ERR_UNSUPPORTED, "%s: metadata elm:rgbTransfer: unsupported '%.64s'", path, tr);
             return ELM_ERR_UNSUPPORTED;
         }
         if ((st = get_double(path, keys, values, count, "elm:rgbScale", &info->rgb_scale,
-                             err, err_size)))
+                             err)))
             return st;
         if (!(info->rgb_scale > 0.0))
             return bad(path, "elm:rgbScale", find(keys, values, count, "elm:rgbScale"),
-                       err, err_size);
+                       err);
         if ((st = get_int(path, keys, values, count, "elm:depthBits", &info->depth_bits,
-                          err, err_size)))
+                          err)))
             return st;
         if (info->depth_bits != 8 && info->depth_bits != 16)
             return bad(path, "elm:depthBits", find(keys, values, count, "elm:depthBits"),
-                       err, err_size);
+                       err);
     }
     return ELM_OK;
 }

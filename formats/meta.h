@@ -67,7 +67,7 @@ typedef struct elm_meta_png {
  * for the PNG formats and ignored otherwise. */
 elm_status elm_meta_build(const elm_map *map, const elm_write_desc *desc,
                           const elm_meta_png *png, elm_meta *out,
-                          char *err, size_t err_size);
+                          elm_error *err);
 
 /* Text form of an entry's value, as stored in PNG tEXt chunks and as the
  * EXR reader hands attributes to elm_meta_parse: integers in decimal,
@@ -101,7 +101,7 @@ typedef struct elm_meta_info {
  * are required too. */
 elm_status elm_meta_parse(const char *path, const char *const *keys,
                           const char *const *values, size_t count, int require_png,
-                          elm_map *map, elm_meta_info *info, char *err, size_t err_size);
+                          elm_map *map, elm_meta_info *info, elm_error *err);
 
 /* Bytes of a map's pixel buffer (width*height*16), 0 on overflow. */
 uint64_t elm_meta_pixel_bytes(uint32_t width, uint32_t height);
@@ -111,7 +111,7 @@ uint64_t elm_meta_pixel_bytes(uint32_t width, uint32_t height);
 /* Writes an EXR. fd: a regular file (written with pwrite from its current
  * offset) or anything else (encoded into memory, then written in order). */
 elm_status elm_exr_write_fd(int fd, const elm_map *map, const elm_write_desc *desc,
-                            const elm_meta *meta, char *err, size_t err_size);
+                            const elm_meta *meta, elm_error *err);
 /* The output format (EXR or EXR_FLOAT, by the R channel), elm:inputDigest
  * and elm:software of the EXR at fd, from its header alone (peek.c);
  * *out_layers: the ELM_LAYER_* bits of the layers it has. */
@@ -136,17 +136,17 @@ typedef struct elm_exr_image {
 
 /* Writes img to fd: a regular file (pwrite from its current offset) or
  * anything else (encoded into memory, then written in order). */
-elm_status elm_exr_write_image(int fd, const elm_exr_image *img, char *err, size_t err_size);
+elm_status elm_exr_write_image(int fd, const elm_exr_image *img, elm_error *err);
 
 /* Encodes an EXR into a malloc'ed buffer. */
 elm_status elm_exr_write_mem(const elm_map *map, const elm_write_desc *desc,
                              const elm_meta *meta, void **out_data, size_t *out_size,
-                             char *err, size_t err_size);
+                             elm_error *err);
 /* Reads the EXR at fd (a regular file of file_size bytes; path for
  * messages), bounded by limits (resolved). Fills a new map and info. */
 elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
                         const elm_limits *limits, elm_map **out_map,
-                        elm_meta_info *info, char *err, size_t err_size);
+                        elm_meta_info *info, elm_error *err);
 
 /* Default EXR compression (an exr_compression_t value) of a format (EXR or
  * EXR_FLOAT), chosen by measurement (see exr.c): ZIP, resp. PIZ. */
@@ -154,12 +154,12 @@ int elm_exr_default_compression(elm_out_format format);
 /* A whole regular file of at most max_bytes (lights.c), NUL-terminated;
  * nofollow: refuse a symbolic link. Errors "PATH: problem". */
 elm_status elm_file_read(const char *path, uint64_t max_bytes, int nofollow, char **out, size_t *out_len,
-                         char *err, size_t err_size);
+                         elm_error *err);
 elm_status elm_exr_image_decode(const void *data, size_t size, const elm_limits *limits, uint32_t *out_w,
-                                uint32_t *out_h, float **out_rgba, char *err, size_t err_size);
+                                uint32_t *out_h, float **out_rgba, elm_error *err);
 
 elm_status elm_png_write_fd(int fd, const elm_map *map, const elm_write_desc *desc,
-                            char *err, size_t err_size);
+                            elm_error *err);
 
 /* ---- the one PNG writer (png.c): ELM maps, camera images and masks ---- */
 
@@ -186,13 +186,13 @@ void elm_png_put_sample(uint8_t *row, size_t i, int bits, uint32_t q);
 
 /* Writes img to fd, in order (any descriptor). The bytes are a function of
  * the pixels and the text: zlib level, filters and chunk layout fixed. */
-elm_status elm_png_write_image(int fd, const elm_png_image *img, char *err, size_t err_size);
+elm_status elm_png_write_image(int fd, const elm_png_image *img, elm_error *err);
 /* Reads the PNG at fd/path (a regular file of file_size bytes): its IHDR
  * is checked against limits and its chunk structure (lengths, CRCs) before
  * anything decodes a pixel. */
 elm_status elm_png_read(int fd, uint64_t file_size, const char *path,
                         const elm_limits *limits, elm_map **out_map,
-                        elm_meta_info *info, char *err, size_t err_size);
+                        elm_meta_info *info, elm_error *err);
 
 /* Writes all of buf to fd in order (write(2), EINTR retried). 0 or errno. */
 int elm_write_all(int fd, const void *buf, size_t size);

@@ -25,14 +25,14 @@ extern "C" {
     /* Decode PNG/JPEG bytes to RGBA8, top row first; checks dims first. */        \
     X(int, decode, (const void *data, size_t size, uint32_t max_dim,               \
                     uint64_t max_bytes, uint32_t *out_w, uint32_t *out_h,          \
-                    uint8_t **out_pixels, char *err, size_t err_size))             \
+                    uint8_t **out_pixels, elm_error *err))             \
     /* Read a PNG file: 4 uint16 per texel (always widened to 16 bit), top row */  \
     /* first, and its text chunks; bounded by max_dim. out_* malloc'ed; keys   */  \
     /* and values are one malloc'ed block each: "k1\0k2\0...", count in n.     */  \
     X(int, png_read, (const char *path, uint32_t max_dim, uint32_t *out_w,         \
                       uint32_t *out_h, int *out_bits, uint16_t **out_pixels,       \
                       char **out_keys, char **out_values, size_t *out_text_count,  \
-                      char *err, size_t err_size))
+                      elm_error *err))
 
 typedef struct elm_oiio_api {
 #define ELM_OIIO_MEMBER(ret, name, params) ret (*name) params;
@@ -49,12 +49,12 @@ ELM_OIIO_FUNCS(ELM_OIIO_DECL)
  * returns the table, or NULL with a message in err. Search order:
  * $ELM_OIIO_PATH, the directory of the running executable, then
  * ELM_LIBDIR (set at build time, e.g. /usr/local/lib/elm). */
-const elm_oiio_api *elm_oiio(char *err, size_t err_size);
+const elm_oiio_api *elm_oiio(elm_error *err);
 
 /* dlopen's (RTLD_NOW | RTLD_LOCAL) the plugin FILE from $ENV_VAR (may be
  * NULL), the running executable's directory, its ../ and ../lib/elm/, then
  * ELM_LIBDIR. NULL with dlerror's reason in err when none loads. */
-void *elm_plugin_open(const char *file, const char *env_var, char *err, size_t err_size);
+void *elm_plugin_open(const char *file, const char *env_var, elm_error *err);
 
 #ifdef __cplusplus
 }

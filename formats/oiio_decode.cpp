@@ -19,15 +19,13 @@
 
 namespace {
 
-__attribute__((format(printf, 4, 5)))
-int fail(int st, char *err, size_t err_size, const char *fmt, ...)
+__attribute__((format(printf, 3, 4)))
+int fail(int st, elm_error *err, const char *fmt, ...)
 {
-    if (err && err_size) {
-        va_list ap;
-        va_start(ap, fmt);
-        std::vsnprintf(err, err_size, fmt, ap);
-        va_end(ap);
-    }
+    va_list ap;
+    va_start(ap, fmt);
+    elm_verrorf(err, (elm_status)st, fmt, ap);
+    va_end(ap);
     return st;
 }
 
@@ -42,7 +40,7 @@ std::string first_line(std::string s)
 }
 
 int decode(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, uint32_t *out_w,
-           uint32_t *out_h, uint8_t **out_pixels, char *err, size_t err_size)
+           uint32_t *out_h, uint8_t **out_pixels, elm_error *err)
 {
     const unsigned char *b = static_cast<const unsigned char *>(data);
     static const unsigned char png_magic[8] = { 0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n' };
@@ -52,7 +50,7 @@ int decode(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, 
     else if (size >= 3 && b[0] == 0xff && b[1] == 0xd8 && b[2] == 0xff)
         format = "jpeg";
     else
-        return fail(ELM_ERR_UNSUPPORTED, err, err_size, "not a PNG or JPEG image");
+        return fail(ELM_ERR_UNSUPPORTED, err, "not a PNG or JPEG image");
 
     OIIO::Filesystem::IOMemReader proxy(data, size);
     OIIO::Filesystem::IOProxy *proxy_ptr = &proxy;
@@ -61,33 +59,31 @@ int decode(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, 
     config.attribute("oiio:UnassociatedAlpha", 1);
     auto in = OIIO::ImageInput::create(format, false, &config, &proxy);
     if (!in)
-        return fail(ELM_ERR_UNSUPPORTED, err, err_size, "OpenImageIO has no %s reader",
+        return fail(ELM_ERR_UNSUPPORTED, err, "OpenImageIO has no %s reader",
                     format);
     if (!in->supports("ioproxy"))
-        return fail(ELM_ERR_UNSUPPORTED, err, err_size, "the OpenImageIO %s reader cannot read from memory", format);
+        return fail(ELM_ERR_UNSUPPORTED, err, "the OpenImageIO %s reader cannot read from memory", format);
     OIIO::ImageSpec spec;
     if (!in->open(std::string("memory.") + format, spec, config)) {
         std::string e = first_line(in->geterror());
-        return fail(ELM_ERR_PARSE, err, err_size, "cannot decode the image: %s", e.empty() ? "corrupt data" : e.c_str());
+        return fail(ELM_ERR_PARSE, err, "cannot decode the image: %s", e.empty() ? "corrupt data" : e.c_str());
     }
     char msg[256];
     if (spec.width <= 0 || spec.height <= 0 || spec.depth > 1 || spec.nchannels <= 0) {
         in->close();
-        return fail(ELM_ERR_PARSE, err, err_size, "the image header is invalid");
+        return fail(ELM_ERR_PARSE, err, "the image header is invalid");
     }
     if ((uint64_t)spec.width > max_dim || (uint64_t)spec.height > max_dim) {
         in->close();
         std::snprintf(msg, sizeof msg, "%dx%d", spec.width, spec.height);
-        if (err && err_size)
-            std::snprintf(err, err_size, "image is %s, over the limit of %u pixels per side", msg, max_dim);
+        elm_errorf(err, ELM_ERR_LIMIT, "image is %s, over the limit of %u pixels per side", msg, max_dim);
         return ELM_ERR_LIMIT;
     }
     uint64_t bytes = (uint64_t)spec.width * (uint64_t)spec.height * 4;
     if (bytes > max_bytes) {
         in->close();
-        if (err && err_size)
-            std::snprintf(err, err_size, "image is %dx%d (%llu bytes decoded), over the texture budget of %llu bytes",
-                          spec.width, spec.height, (unsigned long long)bytes, (unsigned long long)max_bytes);
+        elm_errorf(err, ELM_ERR_LIMIT, "image is %dx%d (%llu bytes decoded), over the texture budget of %llu bytes",
+                      spec.width, spec.height, (unsigned long long)bytes, (unsigned long long)max_bytes);
         return ELM_ERR_LIMIT;
     }
     int nch = spec.nchannels > 4 ? 4 : spec.nchannels;
@@ -96,12 +92,12 @@ int decode(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, 
     if (!in->read_image(0, 0, 0, nch, OIIO::TypeDesc::UINT8, tmp.get())) {
         std::string e = first_line(in->geterror());
         in->close();
-        return fail(ELM_ERR_PARSE, err, err_size, "cannot decode the image: %s", e.empty() ? "corrupt data" : e.c_str());
+        return fail(ELM_ERR_PARSE, err, "cannot decode the image: %s", e.empty() ? "corrupt data" : e.c_str());
     }
     in->close();
     uint8_t *px = static_cast<uint8_t *>(std::malloc(w * h * 4));
     if (!px)
-        return fail(ELM_ERR_OUT_OF_MEMORY, err, err_size, "out of memory decoding an image");
+        return fail(ELM_ERR_OUT_OF_MEMORY, err, "out of memory decoding an image");
     const unsigned char *s = tmp.get();
     for (size_t i = 0; i < w * h; i++, s += nch) {
         uint8_t *d = px + 4 * i;
@@ -121,8 +117,7 @@ int decode(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, 
 }  // namespace
 
 extern "C" int elm_oiio_decode(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes,
-                               uint32_t *out_w, uint32_t *out_h, uint8_t **out_pixels, char *err,
-                               size_t err_size)
+                               uint32_t *out_w, uint32_t *out_h, uint8_t **out_pixels, elm_error *err)
 {
     if (out_pixels)
         *out_pixels = nullptr;
@@ -131,14 +126,14 @@ extern "C" int elm_oiio_decode(const void *data, size_t size, uint32_t max_dim, 
     if (out_h)
         *out_h = 0;
     if (!data || !out_w || !out_h || !out_pixels)
-        return fail(ELM_ERR_INVALID_ARGUMENT, err, err_size, "elm_oiio_decode: invalid argument");
+        return fail(ELM_ERR_INVALID_ARGUMENT, err, "elm_oiio_decode: invalid argument");
     try {
-        return decode(data, size, max_dim, max_bytes, out_w, out_h, out_pixels, err, err_size);
+        return decode(data, size, max_dim, max_bytes, out_w, out_h, out_pixels, err);
     } catch (const std::bad_alloc &) {
-        return fail(ELM_ERR_OUT_OF_MEMORY, err, err_size, "out of memory decoding an image");
+        return fail(ELM_ERR_OUT_OF_MEMORY, err, "out of memory decoding an image");
     } catch (const std::exception &e) {
-        return fail(ELM_ERR_PARSE, err, err_size, "cannot decode the image: %s", e.what());
+        return fail(ELM_ERR_PARSE, err, "cannot decode the image: %s", e.what());
     } catch (...) {
-        return fail(ELM_ERR_PARSE, err, err_size, "cannot decode the image");
+        return fail(ELM_ERR_PARSE, err, "cannot decode the image");
     }
 }

@@ -45,7 +45,7 @@ static void *try_open(const char *path)
     return NULL;
 }
 
-void *elm_plugin_open(const char *file, const char *env_var, char *err, size_t err_size)
+void *elm_plugin_open(const char *file, const char *env_var, elm_error *err)
 {
     void *h = NULL;
     char path[PATH_MAX + 32];
@@ -80,29 +80,29 @@ void *elm_plugin_open(const char *file, const char *env_var, char *err, size_t e
     }
     if (!h) {
         if (first_error[0])
-            snprintf(err, err_size, "%s", first_error);
+            elm_errorf(err, ELM_ERR_UNSUPPORTED, "%s", first_error);
         else
-            snprintf(err, err_size, "not found (beside the program, in ../lib/elm, in %s, or %s)", ELM_LIBDIR,
-                     env_var ? env_var : "its variable");
+            elm_errorf(err, ELM_ERR_UNSUPPORTED, "not found (beside the program, in ../lib/elm, in %s, or %s)", ELM_LIBDIR,
+                       env_var ? env_var : "its variable");
         first_error[0] = '\0';
     }
     return h;
 }
 
-const elm_oiio_api *elm_oiio(char *err, size_t err_size)
+const elm_oiio_api *elm_oiio(elm_error *err)
 {
     if (loaded)
         return &api;
-    char why[640];
-    void *h = elm_plugin_open("elm-oiio.so", "ELM_OIIO_PATH", why, sizeof why);
+    elm_error why = { 0 };
+    void *h = elm_plugin_open("elm-oiio.so", "ELM_OIIO_PATH", &why);
     if (!h) {
-        snprintf(err, err_size, "cannot load elm-oiio.so (OpenImageIO support): %s", why);
+        elm_errorf(err, ELM_ERR_UNSUPPORTED, "cannot load elm-oiio.so (OpenImageIO support): %s", why.message);
         return NULL;
     }
 #define ELM_OIIO_RESOLVE(ret, name, params)                                       \
     *(void **)(&api.name) = dlsym(h, "elm_oiio_" #name);                          \
     if (!api.name) {                                                              \
-        snprintf(err, err_size, "elm-oiio.so lacks elm_oiio_%s", #name);          \
+        elm_errorf(err, ELM_ERR_UNSUPPORTED, "elm-oiio.so lacks elm_oiio_%s", #name);          \
         dlclose(h);                                                               \
         return NULL;                                                              \
     }

@@ -23,10 +23,9 @@
 
 namespace {
 
-void set_err(char *err, size_t err_size, const std::string &msg)
+void set_err(elm_error *err, elm_status st, const std::string &msg)
 {
-    if (err && err_size)
-        std::snprintf(err, err_size, "%s", msg.c_str());
+    elm_errorf(err, st, "%s", msg.c_str());
 }
 
 std::string oiio_error(const std::string &what, const std::string &detail)
@@ -42,7 +41,7 @@ std::string oiio_error(const std::string &what, const std::string &detail)
 extern "C" int elm_oiio_png_read(const char *path, uint32_t max_dim, uint32_t *out_w,
                                  uint32_t *out_h, int *out_bits, uint16_t **out_pixels,
                                  char **out_keys, char **out_values, size_t *out_text_count,
-                                 char *err, size_t err_size)
+                                 elm_error *err)
 {
     if (out_pixels)
         *out_pixels = nullptr;
@@ -57,30 +56,30 @@ extern "C" int elm_oiio_png_read(const char *path, uint32_t max_dim, uint32_t *o
     try {
         if (!path || !out_w || !out_h || !out_bits || !out_pixels || !out_keys || !out_values ||
             !out_text_count) {
-            set_err(err, err_size, "PNG read: invalid arguments");
+            set_err(err, ELM_ERR_INVALID_ARGUMENT, "PNG read: invalid arguments");
             return ELM_ERR_INVALID_ARGUMENT;
         }
         OIIO::ImageSpec config;
         config.attribute("oiio:UnassociatedAlpha", 1);
         std::unique_ptr<OIIO::ImageInput> in = OIIO::ImageInput::create("png");
         if (!in) {
-            set_err(err, err_size, oiio_error("PNG read: no PNG reader", ""));
+            set_err(err, ELM_ERR_UNSUPPORTED, oiio_error("PNG read: no PNG reader", ""));
             return ELM_ERR_UNSUPPORTED;
         }
         OIIO::ImageSpec spec;
         if (!in->open(path, spec, config)) {
-            set_err(err, err_size, oiio_error("not a readable PNG", in->geterror()));
+            set_err(err, ELM_ERR_PARSE, oiio_error("not a readable PNG", in->geterror()));
             return ELM_ERR_PARSE;
         }
         // Dimensions before any pixel is decoded.
         if (spec.width <= 0 || spec.height <= 0 || spec.depth != 1 || spec.nchannels < 1 ||
             spec.nchannels > 4) {
-            set_err(err, err_size, "PNG read: unsupported image layout");
+            set_err(err, ELM_ERR_PARSE, "PNG read: unsupported image layout");
             in->close();
             return ELM_ERR_PARSE;
         }
         if ((uint64_t)spec.width > max_dim || (uint64_t)spec.height > max_dim) {
-            set_err(err, err_size,
+            set_err(err, ELM_ERR_LIMIT, 
                     "PNG " + std::to_string(spec.width) + "x" + std::to_string(spec.height) +
                         " exceeds the limit of " + std::to_string(max_dim));
             in->close();
@@ -92,7 +91,7 @@ extern "C" int elm_oiio_png_read(const char *path, uint32_t max_dim, uint32_t *o
         const size_t n = (size_t)spec.width * (size_t)spec.height;
         std::vector<uint16_t> raw(n * (size_t)nch);
         if (!in->read_image(0, 0, 0, nch, OIIO::TypeDesc::UINT16, raw.data())) {
-            set_err(err, err_size, oiio_error("corrupt PNG", in->geterror()));
+            set_err(err, ELM_ERR_PARSE, oiio_error("corrupt PNG", in->geterror()));
             in->close();
             return ELM_ERR_PARSE;
         }
@@ -145,19 +144,19 @@ extern "C" int elm_oiio_png_read(const char *path, uint32_t max_dim, uint32_t *o
         std::free(pix);
         std::free(kb);
         std::free(vb);
-        set_err(err, err_size, "PNG read: out of memory");
+        set_err(err, ELM_ERR_OUT_OF_MEMORY, "PNG read: out of memory");
         return ELM_ERR_OUT_OF_MEMORY;
     } catch (const std::exception &e) {
         std::free(pix);
         std::free(kb);
         std::free(vb);
-        set_err(err, err_size, std::string("PNG read: ") + e.what());
+        set_err(err, ELM_ERR_PARSE, std::string("PNG read: ") + e.what());
         return ELM_ERR_PARSE;
     } catch (...) {
         std::free(pix);
         std::free(kb);
         std::free(vb);
-        set_err(err, err_size, "PNG read: unknown exception");
+        set_err(err, ELM_ERR_PARSE, "PNG read: unknown exception");
         return ELM_ERR_PARSE;
     }
 }

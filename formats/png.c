@@ -94,7 +94,7 @@ static void on_png_warning(png_structp png, png_const_charp msg)
     (void)msg;
 }
 
-elm_status elm_png_write_image(int fd, const elm_png_image *img, char *err, size_t err_size)
+elm_status elm_png_write_image(int fd, const elm_png_image *img, elm_error *err)
 {
     const int color_type = img->channels == 1 ? PNG_COLOR_TYPE_GRAY
                            : img->channels == 3 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_RGB_ALPHA;
@@ -109,7 +109,7 @@ elm_status elm_png_write_image(int fd, const elm_png_image *img, char *err, size
     png_structp volatile vpng = png;
     png_infop volatile vinfo = info;
     if (!png || !info || !text || !row) {
-        snprintf(err, err_size, "PNG: out of memory");
+        elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "PNG: out of memory");
         png_destroy_write_struct(&png, info ? &info : NULL);
         free(text);
         free(row);
@@ -118,10 +118,10 @@ elm_status elm_png_write_image(int fd, const elm_png_image *img, char *err, size
     elm_status st = ELM_OK;
     if (setjmp(sink.jmp)) {
         if (sink.oom) {
-            snprintf(err, err_size, "PNG: out of memory");
+            elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "PNG: out of memory");
             st = ELM_ERR_OUT_OF_MEMORY;
         } else {
-            snprintf(err, err_size, "PNG: libpng refused the image");
+            elm_errorf(err, ELM_ERR_IO, "PNG: libpng refused the image");
             st = ELM_ERR_IO;
         }
         goto done;
@@ -158,7 +158,7 @@ elm_status elm_png_write_image(int fd, const elm_png_image *img, char *err, size
     png_write_end(png, NULL);
     int e = elm_write_all(fd, sink.buf, sink.size);
     if (e) {
-        snprintf(err, err_size, "cannot write PNG: %s", strerror(e));
+        elm_errorf(err, e == ENOMEM ? ELM_ERR_OUT_OF_MEMORY : ELM_ERR_IO, "cannot write PNG: %s", strerror(e));
         st = e == ENOMEM ? ELM_ERR_OUT_OF_MEMORY : ELM_ERR_IO;
     }
 done:
@@ -254,18 +254,18 @@ static void map_row(void *user, uint32_t y, uint8_t *row)
 }
 
 elm_status elm_png_write_fd(int fd, const elm_map *map, const elm_write_desc *desc,
-                            char *err, size_t err_size)
+                            elm_error *err)
 {
     elm_meta_png png;
     png.depth_bits = desc->format == ELM_FORMAT_PNG16 ? 16 : 8;
     if (!(desc->rgb_scale >= 0.0) || !isfinite(desc->rgb_scale)) {
-        snprintf(err, err_size, "PNG: invalid rgb scale %g", desc->rgb_scale);
+        elm_errorf(err, ELM_ERR_INVALID_ARGUMENT, "PNG: invalid rgb scale %g", desc->rgb_scale);
         return ELM_ERR_INVALID_ARGUMENT;
     }
     png.rgb_scale = desc->rgb_scale > 0.0 ? desc->rgb_scale : auto_scale(map);
 
     elm_meta meta;
-    elm_status st = elm_meta_build(map, desc, &png, &meta, err, err_size);
+    elm_status st = elm_meta_build(map, desc, &png, &meta, err);
     if (st != ELM_OK)
         return st;
 
@@ -287,7 +287,7 @@ elm_status elm_png_write_fd(int fd, const elm_map *map, const elm_write_desc *de
                 free(buf);
                 for (size_t j = 0; j < nt; j++)
                     free(owned[j]);
-                snprintf(err, err_size, "PNG: cannot format metadata %s", e->key);
+                elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "PNG: cannot format metadata %s", e->key);
                 return ELM_ERR_OUT_OF_MEMORY;
             }
             values[nt] = owned[nt] = buf;
@@ -298,7 +298,7 @@ elm_status elm_png_write_fd(int fd, const elm_map *map, const elm_write_desc *de
 
     map_rows mr = { map, png.rgb_scale, png.depth_bits };
     elm_png_image img = { map->width, map->height, png.depth_bits, 4, 1, map_row, &mr, keys, values, nt };
-    st = elm_png_write_image(fd, &img, err, err_size);
+    st = elm_png_write_image(fd, &img, err);
     for (size_t j = 0; j < nt; j++)
         free(owned[j]);
     return st;
@@ -351,7 +351,7 @@ static ssize_t pread_all(int fd, void *buf, size_t n, off_t off)
  * libpng sees the file: libpng reports a truncated or corrupt file on
  * stderr by itself, and a clear message here is better anyway. */
 static elm_status png_check_chunks(int fd, uint64_t file_size, const char *path, uint64_t *out_idat_bytes,
-                                   char *err, size_t err_size)
+                                   elm_error *err)
 {
     pthread_once(&crc_once, crc_init);
     uint64_t off = 8;
@@ -361,24 +361,24 @@ static elm_status png_check_chunks(int fd, uint64_t file_size, const char *path,
     for (;;) {
         uint8_t hdr[8];
         if (off + 12 > file_size || pread_all(fd, hdr, 8, (off_t)off) != 8) {
-            snprintf(err, err_size, "%s: truncated PNG (no IEND chunk)", path);
+            elm_errorf(err, ELM_ERR_PARSE, "%s: truncated PNG (no IEND chunk)", path);
             return ELM_ERR_PARSE;
         }
         uint32_t len = be32(hdr);
         char type[5] = {(char)hdr[4], (char)hdr[5], (char)hdr[6], (char)hdr[7], 0};
         for (int k = 0; k < 4; k++)
             if (!((type[k] >= 'A' && type[k] <= 'Z') || (type[k] >= 'a' && type[k] <= 'z'))) {
-                snprintf(err, err_size, "%s: corrupt PNG: bad chunk type at offset %llu", path,
-                         (unsigned long long)off);
+                elm_errorf(err, ELM_ERR_PARSE, "%s: corrupt PNG: bad chunk type at offset %llu", path,
+                           (unsigned long long)off);
                 return ELM_ERR_PARSE;
             }
         if (len > 0x7fffffffu || off + 12 + len > file_size) {
-            snprintf(err, err_size, "%s: truncated PNG (chunk %s at offset %llu)", path, type,
-                     (unsigned long long)off);
+            elm_errorf(err, ELM_ERR_PARSE, "%s: truncated PNG (chunk %s at offset %llu)", path, type,
+                       (unsigned long long)off);
             return ELM_ERR_PARSE;
         }
         if (first && strcmp(type, "IHDR") != 0) {
-            snprintf(err, err_size, "%s: corrupt PNG: IHDR is not the first chunk", path);
+            elm_errorf(err, ELM_ERR_PARSE, "%s: corrupt PNG: IHDR is not the first chunk", path);
             return ELM_ERR_PARSE;
         }
         first = 0;
@@ -388,7 +388,7 @@ static elm_status png_check_chunks(int fd, uint64_t file_size, const char *path,
             size_t want = end - pos > sizeof buf ? sizeof buf : (size_t)(end - pos);
             ssize_t n = pread_all(fd, buf, want, (off_t)pos);
             if (n <= 0) {
-                snprintf(err, err_size, "%s: %s", path, n < 0 ? strerror(errno) : "short read");
+                elm_errorf(err, ELM_ERR_IO, "%s: %s", path, n < 0 ? strerror(errno) : "short read");
                 return ELM_ERR_IO;
             }
             crc = crc_update(crc, buf, (size_t)n);
@@ -396,12 +396,12 @@ static elm_status png_check_chunks(int fd, uint64_t file_size, const char *path,
         }
         uint8_t crcb[4];
         if (pread_all(fd, crcb, 4, (off_t)end) != 4) {
-            snprintf(err, err_size, "%s: truncated PNG", path);
+            elm_errorf(err, ELM_ERR_PARSE, "%s: truncated PNG", path);
             return ELM_ERR_PARSE;
         }
         if ((crc ^ 0xffffffffu) != be32(crcb)) {
-            snprintf(err, err_size, "%s: corrupt PNG: CRC error in chunk %s at offset %llu",
-                     path, type, (unsigned long long)off);
+            elm_errorf(err, ELM_ERR_PARSE, "%s: corrupt PNG: CRC error in chunk %s at offset %llu",
+                       path, type, (unsigned long long)off);
             return ELM_ERR_PARSE;
         }
         if (strcmp(type, "IDAT") == 0) {
@@ -413,7 +413,7 @@ static elm_status png_check_chunks(int fd, uint64_t file_size, const char *path,
         off = end + 4;
     }
     if (!idat) {
-        snprintf(err, err_size, "%s: corrupt PNG: no image data", path);
+        elm_errorf(err, ELM_ERR_PARSE, "%s: corrupt PNG: no image data", path);
         return ELM_ERR_PARSE;
     }
     return ELM_OK;
@@ -421,28 +421,28 @@ static elm_status png_check_chunks(int fd, uint64_t file_size, const char *path,
 
 elm_status elm_png_read(int fd, uint64_t file_size, const char *path,
                         const elm_limits *limits, elm_map **out_map,
-                        elm_meta_info *info, char *err, size_t err_size)
+                        elm_meta_info *info, elm_error *err)
 {
     *out_map = NULL;
     /* The IHDR, checked before anything decodes a pixel. */
     uint8_t head[33];
     ssize_t got = file_size >= sizeof head ? pread_all(fd, head, sizeof head, 0) : 0;
     if (got != (ssize_t)sizeof head || be32(head + 8) != 13 || memcmp(head + 12, "IHDR", 4) != 0) {
-        snprintf(err, err_size, "%s: truncated or invalid PNG (no IHDR)", path);
+        elm_errorf(err, ELM_ERR_PARSE, "%s: truncated or invalid PNG (no IHDR)", path);
         return ELM_ERR_PARSE;
     }
     uint32_t w = be32(head + 16), h = be32(head + 20);
     int depth = head[24], ctype = head[25];
     if (w == 0 || h == 0 || w > 0x7fffffffu || h > 0x7fffffffu) {
-        snprintf(err, err_size, "%s: invalid PNG size %ux%u", path, (unsigned)w, (unsigned)h);
+        elm_errorf(err, ELM_ERR_PARSE, "%s: invalid PNG size %ux%u", path, (unsigned)w, (unsigned)h);
         return ELM_ERR_PARSE;
     }
     const uint64_t max_w = limits->max_texture_dim;
     const uint64_t max_h = (uint64_t)limits->max_texture_dim * 6;
     uint64_t bytes = elm_meta_pixel_bytes(w, h);
     if (w > max_w || h > max_h) {
-        snprintf(err, err_size, "%s: image %ux%u exceeds the limit %llux%llu", path,
-                 (unsigned)w, (unsigned)h, (unsigned long long)max_w, (unsigned long long)max_h);
+        elm_errorf(err, ELM_ERR_LIMIT, "%s: image %ux%u exceeds the limit %llux%llu", path,
+                   (unsigned)w, (unsigned)h, (unsigned long long)max_w, (unsigned long long)max_h);
         return ELM_ERR_LIMIT;
     }
     /* What reading it costs at its peak, from the IHDR, against the memory
@@ -451,20 +451,20 @@ elm_status elm_png_read(int fd, uint64_t file_size, const char *path,
      * copy exists, the decoder's own buffers (at most 8 + 8) are no more. */
     uint64_t cost = bytes / 2 * 3;
     if (!bytes || cost > limits->max_memory_bytes || bytes > SIZE_MAX) {
-        snprintf(err, err_size, "%s: map %ux%u needs %llu bytes to read (%llu for the map, 24 bytes per texel in all), "
-                 "over the memory limit of %llu", path, (unsigned)w, (unsigned)h, (unsigned long long)cost,
-                 (unsigned long long)bytes, (unsigned long long)limits->max_memory_bytes);
+        elm_errorf(err, ELM_ERR_LIMIT, "%s: map %ux%u needs %llu bytes to read (%llu for the map, 24 bytes per texel in all), "
+                   "over the memory limit of %llu", path, (unsigned)w, (unsigned)h, (unsigned long long)cost,
+                   (unsigned long long)bytes, (unsigned long long)limits->max_memory_bytes);
         return ELM_ERR_LIMIT;
     }
     if (ctype != 6 || (depth != 8 && depth != 16)) {
-        snprintf(err, err_size,
-                 "%s: not an ELM PNG: expected 8- or 16-bit RGBA, found colour type %d at %d bits",
-                 path, ctype, depth);
+        elm_errorf(err, ELM_ERR_PARSE,
+                   "%s: not an ELM PNG: expected 8- or 16-bit RGBA, found colour type %d at %d bits",
+                   path, ctype, depth);
         return ELM_ERR_PARSE;
     }
 
     uint64_t idat_bytes = 0;
-    elm_status cst = png_check_chunks(fd, file_size, path, &idat_bytes, err, err_size);
+    elm_status cst = png_check_chunks(fd, file_size, path, &idat_bytes, err);
     if (cst != ELM_OK)
         return cst;
     /* Deflate expands a byte at most 1032 times: image data too short for
@@ -473,16 +473,16 @@ elm_status elm_png_read(int fd, uint64_t file_size, const char *path,
      * found it truncated: tests/cli/bombs.sh map-bomb). */
     uint64_t raw = (uint64_t)h * (1 + (uint64_t)w * 4 * (uint64_t)(depth / 8));
     if (raw > (idat_bytes + 16) * 1032) {
-        snprintf(err, err_size, "%s: corrupt PNG: %ux%u needs %llu bytes of pixel data, more than its %llu bytes of "
-                 "compressed image data can hold (truncated file?)", path, (unsigned)w, (unsigned)h,
-                 (unsigned long long)raw, (unsigned long long)idat_bytes);
+        elm_errorf(err, ELM_ERR_PARSE, "%s: corrupt PNG: %ux%u needs %llu bytes of pixel data, more than its %llu bytes of "
+                   "compressed image data can hold (truncated file?)", path, (unsigned)w, (unsigned)h,
+                   (unsigned long long)raw, (unsigned long long)idat_bytes);
         return ELM_ERR_PARSE;
     }
 
-    char oerr[512];
-    const elm_oiio_api *api = elm_oiio(oerr, sizeof oerr);
+    elm_error oerr = { 0 };
+    const elm_oiio_api *api = elm_oiio(&oerr);
     if (!api) {
-        snprintf(err, err_size, "%s: cannot read PNG: %s", path, oerr);
+        elm_errorf(err, ELM_ERR_UNSUPPORTED, "%s: cannot read PNG: %s", path, oerr.message);
         return ELM_ERR_UNSUPPORTED;
     }
     uint32_t rw = 0, rh = 0;
@@ -491,9 +491,9 @@ elm_status elm_png_read(int fd, uint64_t file_size, const char *path,
     char *kblock = NULL, *vblock = NULL;
     size_t nt = 0;
     int rc = api->png_read(path, w > h ? w : h, &rw, &rh, &bits, &px, &kblock, &vblock, &nt,
-                           oerr, sizeof oerr);
+                           &oerr);
     if (rc != ELM_OK) {
-        snprintf(err, err_size, "%s: %s", path, oerr);
+        elm_errorf(err, (elm_status)rc, "%s: %s", path, oerr.message);
         return (elm_status)rc;
     }
 
@@ -502,7 +502,7 @@ elm_status elm_png_read(int fd, uint64_t file_size, const char *path,
     elm_map *map = NULL;
     float *lut = NULL;
     if (rw != w || rh != h || bits != depth) {
-        snprintf(err, err_size, "%s: the PNG changed while it was read", path);
+        elm_errorf(err, ELM_ERR_IO, "%s: the PNG changed while it was read", path);
         st = ELM_ERR_IO;
         goto out;
     }
@@ -512,7 +512,7 @@ elm_status elm_png_read(int fd, uint64_t file_size, const char *path,
     if (map)
         map->pixels = elm_big_alloc((size_t)bytes);
     if (!keys || !values || !map || !map->pixels) {
-        snprintf(err, err_size, "%s: out of memory", path);
+        elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
         st = ELM_ERR_OUT_OF_MEMORY;
         goto out;
     }
@@ -527,12 +527,12 @@ elm_status elm_png_read(int fd, uint64_t file_size, const char *path,
     }
     map->width = w;
     map->height = h;
-    st = elm_meta_parse(path, keys, values, nt, 1, map, info, err, err_size);
+    st = elm_meta_parse(path, keys, values, nt, 1, map, info, err);
     if (st != ELM_OK)
         goto out;
     if (info->depth_bits != depth) {
-        snprintf(err, err_size, "%s: metadata elm:depthBits %d disagrees with the %d-bit PNG",
-                 path, info->depth_bits, depth);
+        elm_errorf(err, ELM_ERR_PARSE, "%s: metadata elm:depthBits %d disagrees with the %d-bit PNG",
+                   path, info->depth_bits, depth);
         st = ELM_ERR_PARSE;
         goto out;
     }
@@ -541,7 +541,7 @@ elm_status elm_png_read(int fd, uint64_t file_size, const char *path,
         const uint32_t maxv = (1u << depth) - 1u;
         lut = malloc(((size_t)maxv + 1) * sizeof *lut);
         if (!lut) {
-            snprintf(err, err_size, "%s: out of memory", path);
+            elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
             st = ELM_ERR_OUT_OF_MEMORY;
             goto out;
         }

@@ -16,13 +16,13 @@
 
 int main(int argc, char **argv)
 {
-    char err[1024];
+    elm_error err = { 0 };
     elm_job *job;
     if (argc < 4)
         return fprintf(stderr, "usage: apply-camera SCENE OUT.exr MAP...\n"), 2;
     elm_job_desc desc = { .scene_path = argv[1] };
-    if (elm_job_open(&desc, &job, err, sizeof err) != ELM_OK)
-        return fprintf(stderr, "apply-camera: %s\n", err), 1;
+    if (elm_job_open(&desc, &job, &err) != ELM_OK)
+        return fprintf(stderr, "apply-camera: %s\n", err.message), 1;
     uint32_t count = (uint32_t)(argc - 3), height = 0;
     elm_map **maps = calloc(count, sizeof *maps);
     float *pixels = NULL;
@@ -31,26 +31,26 @@ int main(int argc, char **argv)
         fprintf(stderr, "apply-camera: %s\n", maps ? "the scene has no camera" : "out of memory");
     for (uint32_t i = 0; i < count && !rc; i++) {
         int light = -1;
-        rc = elm_job_read_map(job, argv[3 + i], &maps[i], &light, err, sizeof err) != ELM_OK || light < 0;
+        rc = elm_job_read_map(job, argv[3 + i], &maps[i], &light, &err) != ELM_OK || light < 0;
         if (rc)
-            fprintf(stderr, "apply-camera: %s\n", err);
+            fprintf(stderr, "apply-camera: %s\n", err.message);
     }
     if (!rc) {
         elm_job_camera_desc cd = { .camera = 0, .width = WIDTH, .maps = (const elm_map *const *)maps,
                                    .map_count = count };
-        elm_job_apply_camera(job, &cd, NULL, &height, NULL, 0);
+        elm_job_apply_camera(job, &cd, NULL, &height, NULL);
         cd.height = height;
         pixels = malloc((size_t)WIDTH * height * 4 * sizeof *pixels);
-        rc = !pixels || elm_job_apply_camera(job, &cd, pixels, NULL, err, sizeof err) != ELM_OK;
+        rc = !pixels || elm_job_apply_camera(job, &cd, pixels, NULL, &err) != ELM_OK;
         if (rc)
-            fprintf(stderr, "apply-camera: %s\n", pixels ? err : "out of memory");
+            fprintf(stderr, "apply-camera: %s\n", pixels ? err.message : "out of memory");
     }
     if (!rc) {
         elm_frame_desc fd = { .format = ELM_FRAME_EXR, .width = WIDTH, .height = height, .pixels = pixels,
                               .camera_name = elm_job_scene(job)->cameras[0].name };
-        rc = elm_frame_write_file(argv[2], &fd, err, sizeof err) != ELM_OK;
+        rc = elm_frame_write_file(argv[2], &fd, &err) != ELM_OK;
         if (rc)
-            fprintf(stderr, "apply-camera: %s\n", err);
+            fprintf(stderr, "apply-camera: %s\n", err.message);
     }
     for (uint32_t i = 0; maps && i < count; i++)
         elm_map_destroy(maps[i]);

@@ -12,19 +12,20 @@
 
 int main(int argc, char **argv)
 {
-    char err[1024], path[4096];
+    elm_error err = { 0 };
+    char path[4096];
     elm_job *job;
     if (argc < 3 || argc > 4)
         return fprintf(stderr, "usage: bake-all SCENE DIR [LIGHTS]\n"), 2;
     elm_job_desc desc = { .scene_path = argv[1], .lights_path = argc > 3 ? argv[3] : NULL };
-    if (elm_job_open(&desc, &job, err, sizeof err) != ELM_OK)
-        return fprintf(stderr, "bake-all: %s\n", err), 1;
+    if (elm_job_open(&desc, &job, &err) != ELM_OK)
+        return fprintf(stderr, "bake-all: %s\n", err.message), 1;
     int rc = elm_job_light_count(job) ? 0 : fprintf(stderr, "bake-all: %s: no lights\n", argv[1]) > 0;
     for (uint32_t i = 0; i < elm_job_light_count(job) && !rc; i++) {
         snprintf(path, sizeof path, "%s/%s", argv[2], elm_job_file_name(job, i));
-        rc = elm_job_bake_file(job, i, path, err, sizeof err) != ELM_OK;
+        rc = elm_job_bake_file(job, i, path, &err) != ELM_OK;
         if (rc)
-            fprintf(stderr, "bake-all: %s\n", err);
+            fprintf(stderr, "bake-all: %s\n", err.message);
         else
             printf("%s\n", path);
     }

@@ -145,29 +145,29 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     gd.limits = lim;
     gd.log.fn = log_fn;
     elm_scene *scene = NULL;
-    char err[2048] = "";
-    elm_status st = elm_gltf_load(&gd, &scene, err, sizeof err);
+    elm_error err = { 0 };
+    elm_status st = elm_gltf_load(&gd, &scene, &err);
     if (st != ELM_OK) {
-        FUZZ_ASSERT(scene == NULL && err[0]);
+        FUZZ_ASSERT(scene == NULL && err.message[0]);
         return 0;
     }
     FUZZ_ASSERT(scene != NULL);
     elm_light_def *defs = NULL;
     if (parts > 2 && len[2]) {
         fuzz_write(lights_path, part[2], len[2]);
-        err[0] = 0;
-        st = elm_lights_file_apply(lights_path, &lim, scene, &defs, err, sizeof err);
+        err.message[0] = 0;
+        st = elm_lights_file_apply(lights_path, &lim, scene, &defs, &err);
         if (st != ELM_OK) {
-            FUZZ_ASSERT(err[0]);
+            FUZZ_ASSERT(err.message[0]);
             elm_scene_destroy(scene);
             return 0;
         }
     }
 
     /* elm-apply refuses a scene the light file made invalid */
-    err[0] = 0;
-    if (elm_scene_validate(scene, err, sizeof err) != ELM_OK) {
-        FUZZ_ASSERT(err[0]);
+    err.message[0] = 0;
+    if (elm_scene_validate(scene, &err) != ELM_OK) {
+        FUZZ_ASSERT(err.message[0]);
         free(defs);
         elm_scene_destroy(scene);
         return 0;
@@ -193,11 +193,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         fuzz_write(map_path[nmaps], part[i], len[i]);
         elm_limits ml = lim;
         ml.max_memory_bytes = lim.max_memory_bytes > held ? lim.max_memory_bytes - held : 1;
-        err[0] = 0;
-        st = elm_map_read(map_path[nmaps], &ml, &maps[nmaps], &mi, err, sizeof err);
+        err.message[0] = 0;
+        st = elm_map_read(map_path[nmaps], &ml, &maps[nmaps], &mi, &err);
         if (st != ELM_OK) {
-            FUZZ_ASSERT(maps[nmaps] == NULL && err[0]);
-            FUZZ_ASSERT(strncmp(err, map_path[nmaps], strlen(map_path[nmaps])) == 0);
+            FUZZ_ASSERT(maps[nmaps] == NULL && err.message[0]);
+            FUZZ_ASSERT(strncmp(err.message, map_path[nmaps], strlen(map_path[nmaps])) == 0);
             break;              /* elm-apply stops at the first bad map */
         }
         elm_map *m = maps[nmaps];
@@ -224,7 +224,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     elm_status cst = nuse ? composite(scene, use, nuse) : ELM_OK;
     if (getenv("ELM_FUZZ_VERBOSE"))     /* to check what the seeds reach */
         fprintf(stderr, "fuzz_apply: %d parts, %u lights, %u maps read, %u matched, composite %s%s%s\n", parts,
-                scene->light_count, nread, nuse, nuse ? elm_status_string(cst) : "not run", err[0] ? "; " : "", err);
+                scene->light_count, nread, nuse, nuse ? elm_status_string(cst) : "not run", err.message[0] ? "; " : "", err.message);
     for (uint32_t i = 0; i < MAX_MAPS; i++)
         elm_map_destroy(maps[i]);
     free(defs);

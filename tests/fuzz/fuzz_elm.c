@@ -25,15 +25,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     lim.max_texture_dim = 512;
     lim.max_memory_bytes = 64 << 20;
     elm_map *map = NULL;
-    char err[1024];
+    elm_error err = { 0 };
     elm_map_info mi;
     memset(&mi, 0x55, sizeof mi);
-    err[0] = 0;
-    elm_status st = elm_map_read(in_path, &lim, &map, &mi, err, sizeof err);
+    err.message[0] = 0;
+    elm_status st = elm_map_read(in_path, &lim, &map, &mi, &err);
     if (st != ELM_OK) {
         FUZZ_ASSERT(map == NULL);
-        FUZZ_ASSERT(err[0] != 0);
-        FUZZ_ASSERT(strncmp(err, in_path, strlen(in_path)) == 0);
+        FUZZ_ASSERT(err.message[0] != 0);
+        FUZZ_ASSERT(strncmp(err.message, in_path, strlen(in_path)) == 0);
         return 0;
     }
     FUZZ_ASSERT(map != NULL && map->pixels != NULL);

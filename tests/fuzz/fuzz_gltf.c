@@ -155,8 +155,8 @@ static void check_floats(const float *v, uint64_t n)
 
 static void check_scene(const elm_scene *s)
 {
-    char msg[512];
-    FUZZ_ASSERT(elm_scene_validate(s, msg, sizeof msg) == ELM_OK);
+    elm_error msg = { 0 };
+    FUZZ_ASSERT(elm_scene_validate(s, &msg) == ELM_OK);
     for (uint32_t i = 0; i < s->image_count; i++) {
         const elm_image *im = &s->images[i];
         FUZZ_ASSERT(im->width && im->height && im->pixels);
@@ -240,9 +240,9 @@ static void file_fn(void *user, const char *path)
 static elm_status load(elm_gltf_desc *d, const char *what, char *digest_out)
 {
     elm_scene *scene = NULL;
-    char err[1024];
-    err[0] = 0;
-    elm_status st = elm_gltf_load(d, &scene, err, sizeof err);
+    elm_error err = { 0 };
+    err.message[0] = 0;
+    elm_status st = elm_gltf_load(d, &scene, &err);
     if (st == ELM_OK) {
         FUZZ_ASSERT(scene != NULL);
         check_scene(scene);
@@ -251,8 +251,8 @@ static elm_status load(elm_gltf_desc *d, const char *what, char *digest_out)
         elm_scene_destroy(scene);
     } else {
         FUZZ_ASSERT(scene == NULL);
-        if (!err[0] || strncmp(err, d->path, strlen(d->path)) != 0) {   /* every failure says why, naming the file */
-            fprintf(stderr, "%s load: status %d, message '%s'\n", what, (int)st, err);
+        if (!err.message[0] || strncmp(err.message, d->path, strlen(d->path)) != 0) {   /* every failure says why, naming the file */
+            fprintf(stderr, "%s load: status %d, message '%s'\n", what, (int)st, err.message);
             FUZZ_ASSERT(0);
         }
     }

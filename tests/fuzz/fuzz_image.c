@@ -29,15 +29,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     lim.max_texture_dim = 1024;
     lim.max_texture_bytes = 1 << 20;
     elm_image im;
-    char err[1024];
-    err[0] = 0;
+    elm_error err = { 0 };
+    err.message[0] = 0;
     {
         float *fp = NULL;
         uint32_t fw = 0, fh = 0;
-        elm_status fst = elm_image_decode_float(size ? data : NULL, size, &lim, &fw, &fh, &fp, err, sizeof err);
+        elm_status fst = elm_image_decode_float(size ? data : NULL, size, &lim, &fw, &fh, &fp, &err);
         if (fst != ELM_OK) {
             FUZZ_ASSERT(fp == NULL);
-            FUZZ_ASSERT(err[0] != 0);
+            FUZZ_ASSERT(err.message[0] != 0);
         } else {
             FUZZ_ASSERT(fp != NULL && fw >= 1 && fh >= 1 && fw <= 1024 && fh <= 1024);
             FUZZ_ASSERT(elm_texture_float_cost(fw, fh) <= lim.max_texture_bytes);
@@ -45,12 +45,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                 FUZZ_ASSERT(isfinite(fp[i]));
             free(fp);
         }
-        err[0] = 0;
+        err.message[0] = 0;
     }
-    elm_status st = elm_image_decode(size ? data : NULL, size, &lim, &im, err, sizeof err);
+    elm_status st = elm_image_decode(size ? data : NULL, size, &lim, &im, &err);
     if (st != ELM_OK) {
         FUZZ_ASSERT(im.pixels == NULL);
-        FUZZ_ASSERT(err[0] != 0);
+        FUZZ_ASSERT(err.message[0] != 0);
         return 0;
     }
     FUZZ_ASSERT(im.pixels != NULL);

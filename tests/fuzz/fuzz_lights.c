@@ -27,10 +27,10 @@ static void write_png(const char *name, uint32_t w, uint32_t h)
         px[i] = (uint8_t)(i * 17);
     fuzz_path(path, sizeof path, name);
     int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
-    char err[256];
+    elm_error err = { 0 };
     FUZZ_ASSERT(fd >= 0);
     elm_gray_png_desc gd = { .pixels = px, .width = w, .height = h };
-    FUZZ_ASSERT(elm_gray_png_write_fd(fd, &gd, err, sizeof err) == ELM_OK);
+    FUZZ_ASSERT(elm_gray_png_write_fd(fd, &gd, &err) == ELM_OK);
     close(fd);
 }
 
@@ -108,25 +108,25 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     fuzz_write(in_path, data, size);
     elm_scene *s = make_scene();
-    char msg[512];
-    FUZZ_ASSERT(elm_scene_validate(s, msg, sizeof msg) == ELM_OK);
+    elm_error msg = { 0 };
+    FUZZ_ASSERT(elm_scene_validate(s, &msg) == ELM_OK);
     elm_limits lim;
     memset(&lim, 0, sizeof lim);
     lim.max_file_bytes = 1 << 20;
     elm_light_def *defs = NULL;
-    char err[1024];
-    err[0] = 0;
+    elm_error err = { 0 };
+    err.message[0] = 0;
     uint32_t before = s->light_count;
-    elm_status st = elm_lights_file_apply(in_path, &lim, s, (size & 1) ? NULL : &defs, err, sizeof err);
+    elm_status st = elm_lights_file_apply(in_path, &lim, s, (size & 1) ? NULL : &defs, &err);
     if (st != ELM_OK) {
         FUZZ_ASSERT(defs == NULL);
-        FUZZ_ASSERT(err[0] != 0);
-        FUZZ_ASSERT(strncmp(err, in_path, strlen(in_path)) == 0);
+        FUZZ_ASSERT(err.message[0] != 0);
+        FUZZ_ASSERT(strncmp(err.message, in_path, strlen(in_path)) == 0);
         FUZZ_ASSERT(s->light_count == before);                 /* nothing half-applied */
-        FUZZ_ASSERT(elm_scene_validate(s, msg, sizeof msg) == ELM_OK);
+        FUZZ_ASSERT(elm_scene_validate(s, &msg) == ELM_OK);
     } else {
         FUZZ_ASSERT(s->light_count >= before);
-        FUZZ_ASSERT(elm_scene_validate(s, msg, sizeof msg) == ELM_OK);
+        FUZZ_ASSERT(elm_scene_validate(s, &msg) == ELM_OK);
         elm_log log = { log_fn, NULL };
         for (uint32_t i = 0; i < s->light_count; i++) {
             const elm_light *l = &s->lights[i];

@@ -10,13 +10,13 @@
 
 static uint8_t *read_mask(const elm_oiio_api *api, const char *path, uint32_t *w, uint32_t *h)
 {
-    char err[512];
+    elm_error err = { 0 };
     int bits = 0;
     uint16_t *px = NULL;
     char *keys = NULL, *vals = NULL;
     size_t n = 0;
-    if (api->png_read(path, 16384, w, h, &bits, &px, &keys, &vals, &n, err, sizeof err) != 0) {
-        fprintf(stderr, "elm-maskdiff: %s: %s\n", path, err);
+    if (api->png_read(path, 16384, w, h, &bits, &px, &keys, &vals, &n, &err) != 0) {
+        fprintf(stderr, "elm-maskdiff: %s: %s\n", path, err.message);
         return NULL;
     }
     free(keys);
@@ -35,10 +35,10 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: elm-maskdiff A.png B.png\n");
         return 2;
     }
-    char err[512];
-    const elm_oiio_api *api = elm_oiio(err, sizeof err);
+    elm_error err = { 0 };
+    const elm_oiio_api *api = elm_oiio(&err);
     if (!api) {
-        fprintf(stderr, "elm-maskdiff: %s\n", err);
+        fprintf(stderr, "elm-maskdiff: %s\n", err.message);
         return 1;
     }
     uint32_t wa, ha, wb, hb;

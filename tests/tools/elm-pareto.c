@@ -406,7 +406,7 @@ int main(int argc, char **argv)
     }
     const elm_log log = { quiet_log, NULL };
     elm_scene *scene = NULL;
-    char err[1024] = "";
+    elm_error err = { 0 };
     elm_limits limits = { 0 };
     elm_limits_resolve(&limits);
     if (builtin) {
@@ -417,17 +417,17 @@ int main(int argc, char **argv)
         gd.path = argv[optind];
         gd.limits = limits;
         gd.log = log;
-        if (elm_gltf_load(&gd, &scene, err, sizeof err) != ELM_OK) {
-            fprintf(stderr, "elm-pareto: %s\n", err);
+        if (elm_gltf_load(&gd, &scene, &err) != ELM_OK) {
+            fprintf(stderr, "elm-pareto: %s\n", err.message);
             return 3;
         }
-        if (lights_file && elm_lights_file_apply(lights_file, &limits, scene, NULL, err, sizeof err) != ELM_OK) {
-            fprintf(stderr, "elm-pareto: %s\n", err);
+        if (lights_file && elm_lights_file_apply(lights_file, &limits, scene, NULL, &err) != ELM_OK) {
+            fprintf(stderr, "elm-pareto: %s\n", err.message);
             return 3;
         }
     }
-    if (!scene || elm_scene_validate(scene, err, sizeof err) != ELM_OK) {
-        fprintf(stderr, "elm-pareto: invalid scene: %s\n", err);
+    if (!scene || elm_scene_validate(scene, &err) != ELM_OK) {
+        fprintf(stderr, "elm-pareto: invalid scene: %s\n", err.message);
         return 3;
     }
     if (!tag)
@@ -654,8 +654,8 @@ int main(int argc, char **argv)
                                       .digest = scene->digest, .software = "elm-pareto",
                                       .pipeline = bp->paper ? "paper" : NULL, .gl_scale = bp->paper ? pbi.gl_scale : 0.0 };
                 t0 = now();
-                if (fd < 0 || elm_map_write_fd(fd, bm, &wd, err, sizeof err) != ELM_OK) {
-                    fprintf(stderr, "elm-pareto: write: %s\n", err);
+                if (fd < 0 || elm_map_write_fd(fd, bm, &wd, &err) != ELM_OK) {
+                    fprintf(stderr, "elm-pareto: write: %s\n", err.message);
                     failed = 1;
                 }
                 if (fd >= 0) close(fd);
@@ -666,8 +666,8 @@ int main(int argc, char **argv)
                 elm_map_destroy(map);
                 map = NULL;
                 t0 = now();
-                if (!failed && elm_map_read(path, &limits, &map, NULL, err, sizeof err) != ELM_OK) {
-                    fprintf(stderr, "elm-pareto: read: %s\n", err);
+                if (!failed && elm_map_read(path, &limits, &map, NULL, &err) != ELM_OK) {
+                    fprintf(stderr, "elm-pareto: read: %s\n", err.message);
                     failed = 1;
                 }
                 trd[r] = now() - t0;

@@ -74,12 +74,12 @@ static int do_memcpy(void)
 
 static int do_exr(const char *path, int runs)
 {
-    char err[1024];
+    elm_error err = { 0 };
     elm_map *map = NULL;
     elm_map_info mi = { "", "", "" };
     const char *name = mi.light_name, *type = mi.light_type, *digest = mi.digest;
-    if (elm_map_read(path, NULL, &map, &mi, err, sizeof err) != ELM_OK) {
-        fprintf(stderr, "elm-speed: %s\n", err);
+    if (elm_map_read(path, NULL, &map, &mi, &err) != ELM_OK) {
+        fprintf(stderr, "elm-speed: %s\n", err.message);
         return 1;
     }
     double mtexels = (double)map->width * map->height / 1e6;
@@ -99,8 +99,8 @@ static int do_exr(const char *path, int runs)
             for (int r = 0; r < runs && !rc; r++) {
                 int fd = open(tmp, O_RDWR | O_CREAT | O_TRUNC, 0600);
                 double w0 = wall(), c0 = cpu();
-                if (fd < 0 || elm_map_write_fd(fd, map, &wd, err, sizeof err) != ELM_OK) {
-                    fprintf(stderr, "elm-speed: cannot write %s: %s\n", tmp, err);
+                if (fd < 0 || elm_map_write_fd(fd, map, &wd, &err) != ELM_OK) {
+                    fprintf(stderr, "elm-speed: cannot write %s: %s\n", tmp, err.message);
                     rc = 1;
                 }
                 tw[r] = wall() - w0;
@@ -117,8 +117,8 @@ static int do_exr(const char *path, int runs)
             for (int r = 0; r < runs && !rc; r++) {
                 elm_map *back = NULL;
                 double w0 = wall(), c0 = cpu();
-                if (elm_map_read(tmp, NULL, &back, NULL, err, sizeof err) != ELM_OK) {
-                    fprintf(stderr, "elm-speed: cannot read back %s: %s\n", tmp, err);
+                if (elm_map_read(tmp, NULL, &back, NULL, &err) != ELM_OK) {
+                    fprintf(stderr, "elm-speed: cannot read back %s: %s\n", tmp, err.message);
                     rc = 1;
                 }
                 tw[r] = wall() - w0;
@@ -146,11 +146,11 @@ static int do_exr(const char *path, int runs)
 
 static int do_compressions(const char *path, int runs, int threads)
 {
-    char err[1024];
+    elm_error err = { 0 };
     elm_map *map = NULL;
     elm_map_info info;
-    if (elm_map_read(path, NULL, &map, &info, err, sizeof err) != ELM_OK) {
-        fprintf(stderr, "elm-speed: %s\n", err);
+    if (elm_map_read(path, NULL, &map, &info, &err) != ELM_OK) {
+        fprintf(stderr, "elm-speed: %s\n", err.message);
         return 1;
     }
     double mtexels = (double)map->width * map->height / 1e6;
@@ -174,8 +174,8 @@ static int do_compressions(const char *path, int runs, int threads)
                 unlink(tmp);
                 int fd = open(tmp, O_RDWR | O_CREAT | O_TRUNC, 0600);
                 double w0 = wall();
-                if (fd < 0 || elm_map_write_fd(fd, map, &wd, err, sizeof err) != ELM_OK) {
-                    fprintf(stderr, "elm-speed: cannot write %s: %s\n", tmp, err);
+                if (fd < 0 || elm_map_write_fd(fd, map, &wd, &err) != ELM_OK) {
+                    fprintf(stderr, "elm-speed: cannot write %s: %s\n", tmp, err.message);
                     rc = 1;
                 }
                 tw[r] = wall() - w0;
@@ -185,8 +185,8 @@ static int do_compressions(const char *path, int runs, int threads)
                 }
                 elm_map *back = NULL;
                 w0 = wall();
-                if (!rc && elm_map_read(tmp, NULL, &back, NULL, err, sizeof err) != ELM_OK) {
-                    fprintf(stderr, "elm-speed: cannot read back %s: %s\n", tmp, err);
+                if (!rc && elm_map_read(tmp, NULL, &back, NULL, &err) != ELM_OK) {
+                    fprintf(stderr, "elm-speed: cannot read back %s: %s\n", tmp, err.message);
                     rc = 1;
                 }
                 td[r] = wall() - w0;

@@ -51,7 +51,8 @@ static void dump(const char *name, const char *suffix, const view *v, const floa
     const char *dir = getenv("ACC_DUMP");
     if (!dir)
         return;
-    char path[4096], err[256];
+    char path[4096];
+    elm_error err = { 0 };
     snprintf(path, sizeof path, "%s/%s-%s.exr", dir, name, suffix);
     int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (fd < 0)
@@ -62,8 +63,8 @@ static void dump(const char *name, const char *suffix, const view *v, const floa
     fd_desc.width = v->w;
     fd_desc.height = v->h;
     fd_desc.pixels = px;
-    if (elm_frame_write_fd(fd, &fd_desc, err, sizeof err) != ELM_OK)
-        fprintf(stderr, "ACC_DUMP %s: %s\n", path, err);
+    if (elm_frame_write_fd(fd, &fd_desc, &err) != ELM_OK)
+        fprintf(stderr, "ACC_DUMP %s: %s\n", path, err.message);
     close(fd);
 }
 
@@ -309,9 +310,9 @@ static elm_scene *load(const char *path)
     memset(&gd, 0, sizeof gd);
     gd.path = path;
     elm_scene *s = NULL;
-    char err[512];
-    if (elm_gltf_load(&gd, &s, err, sizeof err) != ELM_OK) {
-        fprintf(stderr, "%s\n", err);
+    elm_error err = { 0 };
+    if (elm_gltf_load(&gd, &s, &err) != ELM_OK) {
+        fprintf(stderr, "%s\n", err.message);
         CHECK_MSG(0, "cannot load %s", path);
         return NULL;
     }

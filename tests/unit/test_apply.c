@@ -587,16 +587,17 @@ static void test_formats(elm_context *ctx)
         CHECK(elm_bake_run(ctx, s, l, &p, NULL, NULL, &map) == ELM_OK);
         if (!map)
             continue;
-        char path[128], err[512] = "";
+        char path[128];
+        elm_error err = { 0 };
         snprintf(path, sizeof path, "%s/%d.elm", dir, i);
         int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
         elm_write_desc wd = { .format = fmts[i].f, .threads = 2, .light_type = "spot", .light_name = "spot",
                               .digest = "0000000000000000", .software = "test" };
-        CHECK(fd >= 0 && elm_map_write_fd(fd, map, &wd, err, sizeof err) == ELM_OK);
+        CHECK(fd >= 0 && elm_map_write_fd(fd, map, &wd, &err) == ELM_OK);
         if (fd >= 0)
             close(fd);
-        elm_status rs = elm_map_read(path, NULL, &back, NULL, err, sizeof err);
-        CHECK_MSG(rs == ELM_OK, "%s", err);
+        elm_status rs = elm_map_read(path, NULL, &back, NULL, &err);
+        CHECK_MSG(rs == ELM_OK, "%s", err.message);
         if (back) {
             const elm_map *maps[1] = { back };
             /* the shadow test as the paper does it; radiance bilinear */

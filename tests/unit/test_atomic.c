@@ -76,19 +76,19 @@ static int write_str(int fd, const char *s)
 
 static void test_basic(void)
 {
-    char err[512] = "";
+    elm_error err = { 0 };
     elm_atomic *a = NULL;
     int fd = -1, temps = 0;
-    elm_status st = elm_atomic_open(tpath("out.exr"), &a, &fd, err, sizeof err);
-    CHECK_MSG(st == ELM_OK && a && fd >= 0, "open: %s", err);
+    elm_status st = elm_atomic_open(tpath("out.exr"), &a, &fd, &err);
+    CHECK_MSG(st == ELM_OK && a && fd >= 0, "open: %s", err.message);
     /* the temp exists before anything is written (unnamed with O_TMPFILE);
      * the target does not */
     CHECK(elm_atomic_is_anonymous(a) == !named);
     CHECK(count_entries(tmpdir, &temps) == named && temps == named);
     CHECK(access(tpath("out.exr"), F_OK) != 0);
     CHECK(write_str(fd, "new"));
-    st = elm_atomic_commit(a, err, sizeof err);
-    CHECK_MSG(st == ELM_OK, "commit: %s", err);
+    st = elm_atomic_commit(a, &err);
+    CHECK_MSG(st == ELM_OK, "commit: %s", err.message);
     CHECK(file_is(tpath("out.exr"), "new"));
     CHECK(count_entries(tmpdir, &temps) == 1 && temps == 0);
 
@@ -99,15 +99,15 @@ static void test_basic(void)
     CHECK(stat(tpath("out.exr"), &sb) == 0 && (sb.st_mode & 0777) == (0666 & ~mask));
 
     /* commit replaces an existing file */
-    st = elm_atomic_open(tpath("out.exr"), &a, &fd, err, sizeof err);
-    CHECK_MSG(st == ELM_OK, "%s", err);
+    st = elm_atomic_open(tpath("out.exr"), &a, &fd, &err);
+    CHECK_MSG(st == ELM_OK, "%s", err.message);
     CHECK(file_is(tpath("out.exr"), "new"));      /* untouched until commit */
     CHECK(write_str(fd, "newer"));
-    CHECK(elm_atomic_commit(a, err, sizeof err) == ELM_OK);
+    CHECK(elm_atomic_commit(a, &err) == ELM_OK);
     CHECK(file_is(tpath("out.exr"), "newer"));
 
     /* abort leaves nothing, and the old file stays */
-    st = elm_atomic_open(tpath("out.exr"), &a, &fd, err, sizeof err);
+    st = elm_atomic_open(tpath("out.exr"), &a, &fd, &err);
     CHECK(st == ELM_OK);
     CHECK(write_str(fd, "half-writ"));
     elm_atomic_abort(a);
@@ -119,10 +119,10 @@ static void test_basic(void)
     char cwd[4096];
     CHECK(getcwd(cwd, sizeof cwd) != NULL);
     CHECK(chdir(tmpdir) == 0);
-    st = elm_atomic_open("bare.png", &a, &fd, err, sizeof err);
-    CHECK_MSG(st == ELM_OK, "%s", err);
+    st = elm_atomic_open("bare.png", &a, &fd, &err);
+    CHECK_MSG(st == ELM_OK, "%s", err.message);
     CHECK(write_str(fd, "bare"));
-    CHECK(elm_atomic_commit(a, err, sizeof err) == ELM_OK);
+    CHECK(elm_atomic_commit(a, &err) == ELM_OK);
     CHECK(file_is("bare.png", "bare"));
     CHECK(chdir(cwd) == 0);
     unlink(tpath("bare.png"));
@@ -131,23 +131,23 @@ static void test_basic(void)
 
 static void test_symlink(void)
 {
-    char err[512] = "";
+    elm_error err = { 0 };
     elm_atomic *a;
     int fd;
     put_file(tpath("target.txt"), "T");
     CHECK(symlink("target.txt", tpath("link.exr")) == 0);
-    CHECK(elm_atomic_open(tpath("link.exr"), &a, &fd, err, sizeof err) == ELM_OK);
+    CHECK(elm_atomic_open(tpath("link.exr"), &a, &fd, &err) == ELM_OK);
     CHECK(write_str(fd, "via-link"));
-    CHECK(elm_atomic_commit(a, err, sizeof err) == ELM_OK);
+    CHECK(elm_atomic_commit(a, &err) == ELM_OK);
     struct stat sb;
     CHECK(lstat(tpath("link.exr"), &sb) == 0 && S_ISREG(sb.st_mode));
     CHECK(file_is(tpath("link.exr"), "via-link"));
     CHECK(file_is(tpath("target.txt"), "T"));
     /* a dangling symlink is replaced too */
     CHECK(symlink("nowhere/x", tpath("dangling.exr")) == 0);
-    CHECK(elm_atomic_open(tpath("dangling.exr"), &a, &fd, err, sizeof err) == ELM_OK);
+    CHECK(elm_atomic_open(tpath("dangling.exr"), &a, &fd, &err) == ELM_OK);
     CHECK(write_str(fd, "d"));
-    CHECK(elm_atomic_commit(a, err, sizeof err) == ELM_OK);
+    CHECK(elm_atomic_commit(a, &err) == ELM_OK);
     CHECK(lstat(tpath("dangling.exr"), &sb) == 0 && S_ISREG(sb.st_mode));
     unlink(tpath("target.txt"));
     unlink(tpath("link.exr"));
@@ -156,57 +156,57 @@ static void test_symlink(void)
 
 static void test_failures(void)
 {
-    char err[512] = "";
+    elm_error err = { 0 };
     elm_atomic *a = (elm_atomic *)1;
     int fd = 7, temps = 0;
     /* a directory that does not exist */
-    elm_status st = elm_atomic_open(tpath("no/such/dir/out.exr"), &a, &fd, err, sizeof err);
+    elm_status st = elm_atomic_open(tpath("no/such/dir/out.exr"), &a, &fd, &err);
     CHECK_MSG(st == ELM_ERR_IO && a == NULL && fd == -1, "missing dir: %d", st);
-    CHECK_MSG(strstr(err, "no/such/dir/out.exr") && strstr(err, "No such file or directory"),
-              "message: %s", err);
+    CHECK_MSG(strstr(err.message, "no/such/dir/out.exr") && strstr(err.message, "No such file or directory"),
+              "message: %s", err.message);
     /* a regular file used as a directory */
     put_file(tpath("plain.txt"), "x");
-    st = elm_atomic_open(tpath("plain.txt/out.exr"), &a, &fd, err, sizeof err);
-    CHECK_MSG(st == ELM_ERR_IO && strstr(err, "Not a directory"), "file as dir: %d %s", st, err);
+    st = elm_atomic_open(tpath("plain.txt/out.exr"), &a, &fd, &err);
+    CHECK_MSG(st == ELM_ERR_IO && strstr(err.message, "Not a directory"), "file as dir: %d %s", st, err.message);
     unlink(tpath("plain.txt"));
     /* the target is a directory; a path ending in '/'; "-"; "" */
     CHECK(mkdir(tpath("adir"), 0755) == 0);
-    st = elm_atomic_open(tpath("adir"), &a, &fd, err, sizeof err);
-    CHECK_MSG(st == ELM_ERR_INVALID_ARGUMENT && strstr(err, "is a directory"), "%s", err);
-    CHECK(elm_atomic_open(tpath("adir/"), &a, &fd, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
-    CHECK(elm_atomic_open("-", &a, &fd, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
-    CHECK(elm_atomic_open("", &a, &fd, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
-    CHECK(elm_atomic_open(NULL, &a, &fd, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
+    st = elm_atomic_open(tpath("adir"), &a, &fd, &err);
+    CHECK_MSG(st == ELM_ERR_INVALID_ARGUMENT && strstr(err.message, "is a directory"), "%s", err.message);
+    CHECK(elm_atomic_open(tpath("adir/"), &a, &fd, &err) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK(elm_atomic_open("-", &a, &fd, &err) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK(elm_atomic_open("", &a, &fd, &err) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK(elm_atomic_open(NULL, &a, &fd, &err) == ELM_ERR_INVALID_ARGUMENT);
     rmdir(tpath("adir"));
     /* a very long final name still gets a temp name that fits */
     char longname[300];
     memset(longname, 'n', 250);
     strcpy(longname + 250, ".exr");
-    st = elm_atomic_open(tpath(longname), &a, &fd, err, sizeof err);
-    CHECK_MSG(st == ELM_OK, "long name: %s", err);
+    st = elm_atomic_open(tpath(longname), &a, &fd, &err);
+    CHECK_MSG(st == ELM_OK, "long name: %s", err.message);
     if (st == ELM_OK) {
         CHECK(write_str(fd, "L"));
-        CHECK(elm_atomic_commit(a, err, sizeof err) == ELM_OK);
+        CHECK(elm_atomic_commit(a, &err) == ELM_OK);
         CHECK(file_is(tpath(longname), "L"));
         unlink(tpath(longname));
     }
     /* commit fails when the rename cannot happen (target dir replaced by a
      * non-empty directory at the final path): the temp is removed */
-    st = elm_atomic_open(tpath("busy"), &a, &fd, err, sizeof err);
+    st = elm_atomic_open(tpath("busy"), &a, &fd, &err);
     CHECK(st == ELM_OK);
     CHECK(mkdir(tpath("busy"), 0755) == 0);
     put_file(tpath("busy/inner"), "i");
-    st = elm_atomic_commit(a, err, sizeof err);
-    CHECK_MSG(st == ELM_ERR_IO && strstr(err, "busy"), "rename failure: %d %s", st, err);
+    st = elm_atomic_commit(a, &err);
+    CHECK_MSG(st == ELM_ERR_IO && strstr(err.message, "busy"), "rename failure: %d %s", st, err.message);
     CHECK(count_entries(tmpdir, &temps) == 1 && temps == 0);
     unlink(tpath("busy/inner"));
     rmdir(tpath("busy"));
-    CHECK(elm_atomic_commit(NULL, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK(elm_atomic_commit(NULL, &err) == ELM_ERR_INVALID_ARGUMENT);
 }
 
 static void test_table(void)
 {
-    char err[512] = "";
+    elm_error err = { 0 };
     enum { N = 200 };
     elm_atomic *a[N];
     int fd[N], opened = 0, temps = 0;
@@ -214,13 +214,13 @@ static void test_table(void)
     for (int i = 0; i < N; i++) {
         char name[32];
         snprintf(name, sizeof name, "many%03d.exr", i);
-        last = elm_atomic_open(tpath(name), &a[i], &fd[i], err, sizeof err);
+        last = elm_atomic_open(tpath(name), &a[i], &fd[i], &err);
         if (last != ELM_OK)
             break;
         opened++;
     }
     /* the table grows: no fixed limit (this was 64) */
-    CHECK_MSG(opened == N && last == ELM_OK, "opened %d, last %d: %s", opened, last, err);
+    CHECK_MSG(opened == N && last == ELM_OK, "opened %d, last %d: %s", opened, last, err.message);
     CHECK(count_entries(tmpdir, &temps) == opened * named && temps == opened * named);
     /* cleanup_all unlinks every registered temp */
     elm_atomic_cleanup_all();
@@ -229,17 +229,17 @@ static void test_table(void)
     for (int i = 0; i < opened; i++)
         elm_atomic_abort(a[i]);
     /* and the slots are free again */
-    CHECK(elm_atomic_open(tpath("again.exr"), &a[0], &fd[0], err, sizeof err) == ELM_OK);
+    CHECK(elm_atomic_open(tpath("again.exr"), &a[0], &fd[0], &err) == ELM_OK);
     elm_atomic_abort(a[0]);
     CHECK(count_entries(tmpdir, NULL) == 0);
     /* 100 outputs committed together, all appear */
     for (int i = 0; i < 100; i++) {
         char name[32];
         snprintf(name, sizeof name, "all%03d.exr", i);
-        CHECK(elm_atomic_open(tpath(name), &a[i], &fd[i], err, sizeof err) == ELM_OK);
+        CHECK(elm_atomic_open(tpath(name), &a[i], &fd[i], &err) == ELM_OK);
         CHECK(write_str(fd[i], name));
     }
-    CHECK_MSG(elm_atomic_commit_all(a, 100, err, sizeof err) == ELM_OK, "%s", err);
+    CHECK_MSG(elm_atomic_commit_all(a, 100, &err) == ELM_OK, "%s", err.message);
     CHECK(count_entries(tmpdir, &temps) == 100 && temps == 0);
     CHECK(file_is(tpath("all042.exr"), "all042.exr"));
     for (int i = 0; i < 100; i++) {
@@ -265,11 +265,11 @@ static void test_signal(void)
     if (pid == 0) {
         close(ready[0]);
         signal(SIGTERM, on_term);
-        char err[256];
+        elm_error err = { 0 };
         elm_atomic *a, *b;
         int fa, fb;
-        if (elm_atomic_open(tpath("sig1.exr"), &a, &fa, err, sizeof err) != ELM_OK ||
-            elm_atomic_open(tpath("sig2.exr"), &b, &fb, err, sizeof err) != ELM_OK)
+        if (elm_atomic_open(tpath("sig1.exr"), &a, &fa, &err) != ELM_OK ||
+            elm_atomic_open(tpath("sig2.exr"), &b, &fb, &err) != ELM_OK)
             _exit(3);
         if (write(fa, "partial", 7) != 7 || write(ready[1], "r", 1) != 1)
             _exit(4);
@@ -293,18 +293,18 @@ static void test_signal(void)
  * no target; device and FIFO targets are refused, never replaced. */
 static void test_commit_all(void)
 {
-    char err[512] = "";
+    elm_error err = { 0 };
     elm_atomic *a[3];
     int fd[3];
     put_file(tpath("one.exr"), "old1");
     put_file(tpath("two.exr"), "old2");
-    CHECK(elm_atomic_open(tpath("one.exr"), &a[0], &fd[0], err, sizeof err) == ELM_OK);
-    CHECK(elm_atomic_open(tpath("two.exr"), &a[1], &fd[1], err, sizeof err) == ELM_OK);
-    CHECK(elm_atomic_open(tpath("three.exr"), &a[2], &fd[2], err, sizeof err) == ELM_OK);
+    CHECK(elm_atomic_open(tpath("one.exr"), &a[0], &fd[0], &err) == ELM_OK);
+    CHECK(elm_atomic_open(tpath("two.exr"), &a[1], &fd[1], &err) == ELM_OK);
+    CHECK(elm_atomic_open(tpath("three.exr"), &a[2], &fd[2], &err) == ELM_OK);
     CHECK(write_str(fd[0], "new1") && write_str(fd[1], "new2"));
     /* the third file's descriptor goes bad: its fsync fails */
     close(fd[2]);
-    CHECK(elm_atomic_commit_all(a, 3, err, sizeof err) == ELM_ERR_IO && strstr(err, "three.exr"));
+    CHECK(elm_atomic_commit_all(a, 3, &err) == ELM_ERR_IO && strstr(err.message, "three.exr"));
     CHECK(a[0] == NULL && a[1] == NULL && a[2] == NULL);
     CHECK_MSG(file_is(tpath("one.exr"), "old1") && file_is(tpath("two.exr"), "old2"), "targets replaced");
     int temps = -1;
@@ -315,13 +315,13 @@ static void test_commit_all(void)
     CHECK(mkfifo(tpath("fifo.exr"), 0644) == 0);
     elm_atomic *f = NULL;
     int ffd;
-    CHECK_MSG(elm_atomic_open(tpath("fifo.exr"), &f, &ffd, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT &&
-              strstr(err, "FIFO") && !f, "%s", err);
+    CHECK_MSG(elm_atomic_open(tpath("fifo.exr"), &f, &ffd, &err) == ELM_ERR_INVALID_ARGUMENT &&
+              strstr(err.message, "FIFO") && !f, "%s", err.message);
     struct stat sb;
     CHECK(lstat(tpath("fifo.exr"), &sb) == 0 && S_ISFIFO(sb.st_mode));
     unlink(tpath("fifo.exr"));
     CHECK(symlink("/dev/null", tpath("null.exr")) == 0);
-    CHECK(elm_atomic_open(tpath("null.exr"), &f, &ffd, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK(elm_atomic_open(tpath("null.exr"), &f, &ffd, &err) == ELM_ERR_INVALID_ARGUMENT);
     CHECK(lstat("/dev/null", &sb) == 0 && S_ISCHR(sb.st_mode));
     unlink(tpath("null.exr"));
     CHECK(count_entries(tmpdir, NULL) == 0);
@@ -342,8 +342,8 @@ int main(void)
         if (!named) {
             elm_atomic *probe = NULL;
             int fd = -1;
-            char err[256];
-            if (elm_atomic_open(tpath("probe"), &probe, &fd, err, sizeof err) == ELM_OK &&
+            elm_error err = { 0 };
+            if (elm_atomic_open(tpath("probe"), &probe, &fd, &err) == ELM_OK &&
                 !elm_atomic_is_anonymous(probe)) {
                 printf("SKIPPED: no O_TMPFILE in %s: only the named temps were tested\n", tmpdir);
                 elm_atomic_abort(probe);

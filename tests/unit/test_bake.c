@@ -118,8 +118,8 @@ static void test_spot(elm_context *ctx)
     l->inner_cone = (float)(20 * M_PI / 180);
     l->outer_cone = (float)(40 * M_PI / 180);
     l->range = 12;
-    char msg[256];
-    CHECK_MSG(elm_scene_validate(s, msg, sizeof msg) == ELM_OK, "%s", msg);
+    elm_error msg = { 0 };
+    CHECK_MSG(elm_scene_validate(s, &msg) == ELM_OK, "%s", msg.message);
     elm_bake_desc d = { 0 };
     d.resolution = 512;
     d.set_bias_constant = d.set_bias_slope = 1;    /* bias 0: pure depth */

@@ -38,22 +38,22 @@ static void write_file(const char *name, const void *data, size_t n)
     CHECK(fclose(f) == 0);
 }
 
-static elm_status load(const char *path, const elm_limits *lim, elm_scene **out, char *err, size_t err_size)
+static elm_status load(const char *path, const elm_limits *lim, elm_scene **out, elm_error *err)
 {
     elm_gltf_desc d;
     memset(&d, 0, sizeof d);
     d.path = path;
     if (lim)
         d.limits = *lim;
-    return elm_gltf_load(&d, out, err, err_size);
+    return elm_gltf_load(&d, out, err);
 }
 
 static elm_scene *load_ok(const char *path)
 {
     elm_scene *s = NULL;
-    char err[1024] = "";
-    elm_status st = load(path, NULL, &s, err, sizeof err);
-    CHECK_MSG(st == ELM_OK && s, "%s: status %d: %s", path, st, err);
+    elm_error err = { 0 };
+    elm_status st = load(path, NULL, &s, &err);
+    CHECK_MSG(st == ELM_OK && s, "%s: status %d: %s", path, st, err.message);
     return st == ELM_OK ? s : NULL;
 }
 
@@ -61,15 +61,15 @@ static elm_scene *load_ok(const char *path)
 static void expect_fail(const char *path, const elm_limits *lim, elm_status st, const char *a, const char *b)
 {
     elm_scene *s = NULL;
-    char err[1024] = "";
-    elm_status got = load(path, lim, &s, err, sizeof err);
-    CHECK_MSG(got == st, "%s: expected status %d, got %d: %s", path, st, got, err);
+    elm_error err = { 0 };
+    elm_status got = load(path, lim, &s, &err);
+    CHECK_MSG(got == st, "%s: expected status %d, got %d: %s", path, st, got, err.message);
     CHECK(s == NULL);
     if (s)
         elm_scene_destroy(s);
-    CHECK_MSG(strncmp(err, path, strlen(path)) == 0, "message does not start with the path: %s", err);
-    CHECK_MSG(strstr(err, a) != NULL, "message lacks \"%s\": %s", a, err);
-    CHECK_MSG(!b || strstr(err, b) != NULL, "message lacks \"%s\": %s", b, err);
+    CHECK_MSG(strncmp(err.message, path, strlen(path)) == 0, "message does not start with the path: %s", err.message);
+    CHECK_MSG(strstr(err.message, a) != NULL, "message lacks \"%s\": %s", a, err.message);
+    CHECK_MSG(!b || strstr(err.message, b) != NULL, "message lacks \"%s\": %s", b, err.message);
 }
 
 /* ------------------------------------------------------------ meshopt */
@@ -434,13 +434,13 @@ static void test_draco(void)
         if (!copy_file(b, "box-cut.gltf", "\"byteLength\": 118", repl))
             failed_clean = 0;
         elm_scene *t = NULL;
-        char err[1024] = "";
-        elm_status st = load(P("box-cut.gltf"), NULL, &t, err, sizeof err);
+        elm_error err = { 0 };
+        elm_status st = load(P("box-cut.gltf"), NULL, &t, &err);
         if (st == ELM_OK)
             elm_scene_destroy(t);
-        if (st != ELM_ERR_INVALID_SCENE || !strstr(err, "meshes[0].primitives[0]")) {
+        if (st != ELM_ERR_INVALID_SCENE || !strstr(err.message, "meshes[0].primitives[0]")) {
             failed_clean = 0;
-            fprintf(stderr, "cut %zu: status %d: %s\n", cut, st, err);
+            fprintf(stderr, "cut %zu: status %d: %s\n", cut, st, err.message);
         }
     }
     CHECK(failed_clean);

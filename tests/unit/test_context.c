@@ -63,10 +63,10 @@ done:
 
 int main(void)
 {
-    char err[512] = "";
+    elm_error err = { 0 };
     elm_gltf_desc gd = { .path = "samples/room.gltf" };
-    if (elm_gltf_load(&gd, &scene, err, sizeof err) != ELM_OK) {
-        fprintf(stderr, "test_context: %s\n", err);
+    if (elm_gltf_load(&gd, &scene, &err) != ELM_OK) {
+        fprintf(stderr, "test_context: %s\n", err.message);
         return 1;
     }
     CHECK(scene->light_count > 0);

@@ -241,7 +241,8 @@ static void write_text(const char *dir, const char *name, const char *text)
  * and every name string is freed once (run under ASan: make asan). */
 static void check_files(void)
 {
-    char dir[] = "/tmp/elm-cookie.XXXXXX", path[512], err[1024];
+    char dir[] = "/tmp/elm-cookie.XXXXXX", path[512];
+    elm_error err = { 0 };
     if (!mkdtemp(dir)) {
         CHECK(0);
         return;
@@ -252,7 +253,7 @@ static void check_files(void)
         snprintf(path, sizeof path, "%s/%s", dir, names[k]);
         int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0600);
         elm_gray_png_desc gd = { .pixels = px, .width = 4, .height = 4u >> k };
-        CHECK(fd >= 0 && elm_gray_png_write_fd(fd, &gd, err, sizeof err) == ELM_OK);
+        CHECK(fd >= 0 && elm_gray_png_write_fd(fd, &gd, &err) == ELM_OK);
         close(fd);
     }
     elm_scene *s = plane_scene();
@@ -278,18 +279,18 @@ static void check_files(void)
     for (size_t i = 0; i < sizeof steps / sizeof steps[0]; i++) {
         write_text(dir, "l.json", steps[i].json);
         snprintf(path, sizeof path, "%s/l.json", dir);
-        elm_status st = elm_lights_file_apply(path, NULL, s, NULL, err, sizeof err);
+        elm_status st = elm_lights_file_apply(path, NULL, s, NULL, &err);
         int last = i + 1 == sizeof steps / sizeof steps[0];
-        CHECK_MSG(last ? st == ELM_ERR_IO && strstr(err, "lights[1] \"J\": texture 'c.png': cannot open")
-                       : st == ELM_OK, "step %zu: %s", i, err);
+        CHECK_MSG(last ? st == ELM_ERR_IO && strstr(err.message, "lights[1] \"J\": texture 'c.png': cannot open")
+                       : st == ELM_OK, "step %zu: %s", i, err.message);
         const elm_light *l = &s->lights[0];
         CHECK_MSG(l->cookie == steps[i].kind, "step %zu: kind %d", i, (int)l->cookie);
         CHECK_MSG(steps[i].name ? l->cookie_name && strcmp(l->cookie_name, steps[i].name) == 0 : !l->cookie_name,
                   "step %zu: name", i);
         CHECK_MSG(s->image_count == steps[i].images, "step %zu: %u images", i, s->image_count);
         CHECK(l->cookie != ELM_COOKIE_PROJECT || l->cookie_scale[0] == (i < 2 ? 2.0f : 1.0f));
-        char msg[256];
-        CHECK_MSG(elm_scene_validate(s, msg, sizeof msg) == ELM_OK, "step %zu: %s", i, msg);
+        elm_error msg = { 0 };
+        CHECK_MSG(elm_scene_validate(s, &msg) == ELM_OK, "step %zu: %s", i, msg.message);
     }
     elm_scene_destroy(s);
     static const char *const files[3] = { "a.png", "b.png", "l.json" };
@@ -397,19 +398,19 @@ int main(void)
     elm_ref_cookie(s, &ws, ps, c);
     CHECK(c[0] == 0.5 && c[1] == 2.0 && c[2] == 1.0);
 
-    char msg[256];
+    elm_error msg = { 0 };
     s->lights = calloc(1, sizeof *s->lights);
     s->lights[0] = bulb;
     s->lights[0].name = elm_scene_strdup("L");
     s->light_count = 1;
-    CHECK(elm_scene_validate(s, msg, sizeof msg) == ELM_OK);
+    CHECK(elm_scene_validate(s, &msg) == ELM_OK);
     s->lights[0].cookie_images[2] = equi;       /* a 16 x 8 face */
-    CHECK(elm_scene_validate(s, msg, sizeof msg) == ELM_ERR_INVALID_SCENE && strstr(msg, "square"));
+    CHECK(elm_scene_validate(s, &msg) == ELM_ERR_INVALID_SCENE && strstr(msg.message, "square"));
     s->lights[0].cookie = ELM_COOKIE_PROJECT;   /* a point light has no cone */
-    CHECK(elm_scene_validate(s, msg, sizeof msg) == ELM_ERR_INVALID_SCENE);
+    CHECK(elm_scene_validate(s, &msg) == ELM_ERR_INVALID_SCENE);
     s->lights[0].cookie = ELM_COOKIE_EQUIRECT;
     s->lights[0].cookie_images[0] = 99;
-    CHECK(elm_scene_validate(s, msg, sizeof msg) == ELM_ERR_INVALID_SCENE && strstr(msg, "out of range"));
+    CHECK(elm_scene_validate(s, &msg) == ELM_ERR_INVALID_SCENE && strstr(msg.message, "out of range"));
     s->lights[0].cookie = ELM_COOKIE_NONE;
 
     elm_context_destroy(ctx);

@@ -196,24 +196,26 @@ static void test_params(void)
     CHECK(elm_bake_params_resolve(sc, l, NULL, NULL, &p) == ELM_OK);
     CHECK_NEAR(p.clip_far, 3.5, 1e-6);
     /* validation */
-    char msg[256];
-    CHECK(elm_scene_validate(sc, msg, sizeof msg) == ELM_OK);
+    elm_error msg = { 0 };
+    CHECK(elm_scene_validate(sc, &msg) == ELM_OK);
     l->direction[1] = -2;
-    CHECK(elm_scene_validate(sc, msg, sizeof msg) == ELM_ERR_INVALID_SCENE);
-    CHECK(strstr(msg, "light \"s\"") != NULL);
+    CHECK(elm_scene_validate(sc, &msg) == ELM_ERR_INVALID_SCENE);
+    CHECK(strstr(msg.message, "light \"s\"") != NULL);
     l->direction[1] = -1;
     sc->meshes[0].primitives[0].indices[2] = 99;
-    CHECK(elm_scene_validate(sc, msg, sizeof msg) == ELM_ERR_INVALID_SCENE);
-    CHECK(strstr(msg, "meshes[0].primitives[0]: index 99 >= vertex count 4") != NULL);
+    CHECK(elm_scene_validate(sc, &msg) == ELM_ERR_INVALID_SCENE);
+    CHECK(strstr(msg.message, "meshes[0].primitives[0]: index 99 >= vertex count 4") != NULL);
     sc->meshes[0].primitives[0].indices[2] = 2;
     sc->meshes[0].primitives[0].positions[4] = NAN;
-    CHECK(elm_scene_validate(sc, msg, sizeof msg) == ELM_ERR_INVALID_SCENE);
-    CHECK(strstr(msg, "non-finite") != NULL);
+    CHECK(elm_scene_validate(sc, &msg) == ELM_ERR_INVALID_SCENE);
+    CHECK(strstr(msg.message, "non-finite") != NULL);
     elm_scene_destroy(sc);
 }
 
-/* elm_log_capture: the last level-0 message in the buffer, cut to its
- * size; every message forwarded; threads = 0 resolved the same way. */
+/* elm_error_log: the last level-0 message in the elm_error, cut to
+ * ELM_ERROR_MAX; every message forwarded; elm_errorf sets status and
+ * message and returns the status, NULL silent; threads = 0 resolved the
+ * same way. */
 typedef struct seen {
     int count, levels;
     char last[64];
@@ -227,24 +229,29 @@ static void count_fn(void *user, int level, const char *message)
     snprintf(s->last, sizeof s->last, "%s", message);
 }
 
-static void test_log_capture(void)
+static void test_error_log(void)
 {
-    char err[8] = "x";
+    elm_error err = { .message = "x" };
     seen s = { 0, 0, "" };
-    elm_log_capture c = { .next = { count_fn, &s }, .err = err, .err_size = sizeof err };
-    elm_log l = elm_log_capture_log(&c);
+    elm_error_log c = { .next = { count_fn, &s }, .err = &err };
+    elm_log l = elm_error_log_log(&c);
     l.fn(l.user, 2, "a note");
-    CHECK(strcmp(err, "x") == 0);
+    CHECK(strcmp(err.message, "x") == 0);
     l.fn(l.user, 0, "first");
     l.fn(l.user, 1, "a warning");
-    CHECK(strcmp(err, "first") == 0);
-    l.fn(l.user, 0, "second error, longer");
-    CHECK(strcmp(err, "second ") == 0);          /* cut to 7 bytes + NUL */
-    CHECK(s.count == 4 && s.levels == 7 && strcmp(s.last, "second error, longer") == 0);
-    elm_log_capture quiet = { .err = err, .err_size = sizeof err };
-    l = elm_log_capture_log(&quiet);
+    CHECK(strcmp(err.message, "first") == 0);
+    char longer[ELM_ERROR_MAX + 40];
+    memset(longer, 'e', sizeof longer - 1);
+    longer[sizeof longer - 1] = '\0';
+    l.fn(l.user, 0, longer);
+    CHECK(strlen(err.message) == ELM_ERROR_MAX - 1 && err.message[0] == 'e');   /* cut to the buffer + NUL */
+    CHECK(s.count == 4 && s.levels == 7 && strlen(s.last) == sizeof s.last - 1);
+    elm_error_log quiet = { .err = &err };
+    l = elm_error_log_log(&quiet);
     l.fn(l.user, 0, "alone");
-    CHECK(strcmp(err, "alone") == 0);
+    CHECK(strcmp(err.message, "alone") == 0 && elm_errorf(&err, ELM_ERR_PARSE, "%s:%d", "f", 3) == ELM_ERR_PARSE &&
+          err.status == ELM_ERR_PARSE && strcmp(err.message, "f:3") == 0 &&
+          elm_errorf(NULL, ELM_ERR_IO, "silent") == ELM_ERR_IO);
     CHECK(elm_default_threads() >= 1 && elm_default_threads() <= ELM_DEFAULT_THREADS_MAX);
     CHECK(elm_threads_resolve(0) == elm_default_threads() && elm_threads_resolve(-3) == elm_default_threads());
     CHECK(elm_threads_resolve(5) == 5);
@@ -252,7 +259,7 @@ static void test_log_capture(void)
 
 int main(void)
 {
-    test_log_capture();
+    test_error_log();
     test_matrices();
     test_formulas();
     test_cube_faces();

@@ -37,13 +37,13 @@ static void toycar(void)
     gd.path = path;
     elm_limits_resolve(&gd.limits);
     elm_scene *s = NULL;
-    char err[1024] = "";
-    CHECK_MSG(elm_gltf_load(&gd, &s, err, sizeof err) == ELM_OK, "ToyCar: %s", err);
+    elm_error err = { 0 };
+    CHECK_MSG(elm_gltf_load(&gd, &s, &err) == ELM_OK, "ToyCar: %s", err.message);
     if (!s)
         return;
     elm_light_def *defs = NULL;
-    CHECK_MSG(elm_lights_file_apply("tests/bench/toycar-lights.json", &gd.limits, s, &defs, err, sizeof err) == ELM_OK,
-              "lights: %s", err);
+    CHECK_MSG(elm_lights_file_apply("tests/bench/toycar-lights.json", &gd.limits, s, &defs, &err) == ELM_OK,
+              "lights: %s", err.message);
     free(defs);
     CHECK(s->light_count == 2 && s->camera_count >= 2);
     if (s->light_count != 2 || s->camera_count < 2) {

@@ -315,11 +315,11 @@ static void test_files(void)
     snprintf(path, sizeof path, "%s/env.exr", dir);
     elm_write_desc wd = { .format = ELM_FORMAT_EXR, .light_type = "spot", .light_name = "x", .digest = "0",
                           .software = "test" };
-    char err[512] = "";
-    CHECK_MSG(elm_map_write_file(path, &m, &wd, err, sizeof err) == ELM_OK, "%s", err);
+    elm_error err = { 0 };
+    CHECK_MSG(elm_map_write_file(path, &m, &wd, &err) == ELM_OK, "%s", err.message);
     free(m.pixels);
     elm_environment *e = NULL;
-    CHECK_MSG(elm_environment_load(path, 2.0, NULL, &e, err, sizeof err) == ELM_OK, "%s", err);
+    CHECK_MSG(elm_environment_load(path, 2.0, NULL, &e, &err) == ELM_OK, "%s", err.message);
     if (e) {
         CHECK(e->size == 16 && e->levels == 5);     /* 64 / 4 */
         double d[3] = { 0.3, 0.2, -1 }, rgb[3];
@@ -337,13 +337,13 @@ static void test_files(void)
         fclose(f);
     }
     e = NULL;
-    CHECK(elm_environment_load(path, 1.0, NULL, &e, err, sizeof err) != ELM_OK && !e);
-    CHECK_MSG(strstr(err, path) != NULL, "message names the file: %s", err);
-    printf("truncated EXR: %s\n", err);
+    CHECK(elm_environment_load(path, 1.0, NULL, &e, &err) != ELM_OK && !e);
+    CHECK_MSG(strstr(err.message, path) != NULL, "message names the file: %s", err.message);
+    printf("truncated EXR: %s\n", err.message);
     /* a missing cube face */
     snprintf(path, sizeof path, "%s/none-%%s.png", dir);
-    CHECK(elm_environment_load(path, 1.0, NULL, &e, err, sizeof err) == ELM_ERR_IO && !e);
-    CHECK_MSG(strstr(err, "none-px.png") != NULL, "message names the face file: %s", err);
+    CHECK(elm_environment_load(path, 1.0, NULL, &e, &err) == ELM_ERR_IO && !e);
+    CHECK_MSG(strstr(err.message, "none-px.png") != NULL, "message names the face file: %s", err.message);
     /* not an image */
     snprintf(path, sizeof path, "%s/junk.png", dir);
     f = fopen(path, "wb");
@@ -351,12 +351,12 @@ static void test_files(void)
         fputs("GIF89a not really", f);
         fclose(f);
     }
-    CHECK(elm_environment_load(path, 1.0, NULL, &e, err, sizeof err) == ELM_ERR_UNSUPPORTED && !e);
-    printf("junk: %s\n", err);
+    CHECK(elm_environment_load(path, 1.0, NULL, &e, &err) == ELM_ERR_UNSUPPORTED && !e);
+    printf("junk: %s\n", err.message);
     /* a 16-bit PNG decodes to sample / 65535, no transfer function */
     float *px = NULL;
     uint32_t w = 0, h = 0;
-    CHECK(elm_image_decode_float("\x89PNG\r\n\x1a\n", 8, NULL, &w, &h, &px, err, sizeof err) != ELM_OK && !px);
+    CHECK(elm_image_decode_float("\x89PNG\r\n\x1a\n", 8, NULL, &w, &h, &px, &err) != ELM_OK && !px);
     unlink(path);
     snprintf(path, sizeof path, "%s/env.exr", dir);
     unlink(path);
@@ -370,7 +370,8 @@ static void test_exr_cookie(elm_context *ctx)
 {
     char dir[] = "/tmp/elm-envcookie-XXXXXX";
     CHECK(mkdtemp(dir) != NULL);
-    char tex[256], json[256], err[512] = "";
+    char tex[256], json[256];
+    elm_error err = { 0 };
     snprintf(tex, sizeof tex, "%s/tex.exr", dir);
     snprintf(json, sizeof json, "%s/lights.json", dir);
     elm_map m;
@@ -390,7 +391,7 @@ static void test_exr_cookie(elm_context *ctx)
     elm_mat4_perspective(1.0, 1.0, 1.0, 2.0, m.proj);
     elm_write_desc wd = { .format = ELM_FORMAT_EXR_FLOAT, .light_type = "spot", .light_name = "x", .digest = "0",
                           .software = "test" };
-    CHECK_MSG(elm_map_write_file(tex, &m, &wd, err, sizeof err) == ELM_OK, "%s", err);
+    CHECK_MSG(elm_map_write_file(tex, &m, &wd, &err) == ELM_OK, "%s", err.message);
     free(m.pixels);
     FILE *f = fopen(json, "w");
     if (f) {
@@ -399,7 +400,7 @@ static void test_exr_cookie(elm_context *ctx)
     }
     const float base[3] = { 0.5f, 0.5f, 0.5f };
     elm_scene *s = sphere_scene(base, 0.0f, 1.0f), *s0 = sphere_scene(base, 0.0f, 1.0f);
-    CHECK_MSG(elm_lights_file_apply(json, NULL, s, NULL, err, sizeof err) == ELM_OK, "%s", err);
+    CHECK_MSG(elm_lights_file_apply(json, NULL, s, NULL, &err) == ELM_OK, "%s", err.message);
     CHECK(s->lights[0].cookie == ELM_COOKIE_PROJECT && s->images[s->lights[0].cookie_images[0]].hdr != NULL);
     double p[3] = { 0, 1, 0 }, ck[3];
     elm_ref_cookie(s, &s->lights[0], p, ck);

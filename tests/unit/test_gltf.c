@@ -48,7 +48,7 @@ static void reset_notes(void)
 }
 
 static elm_status load_ex(const char *path, int scene_index, const elm_limits *lim, elm_scene **out,
-                          char *err, size_t err_size)
+                          elm_error *err)
 {
     elm_gltf_desc d;
     memset(&d, 0, sizeof d);
@@ -59,15 +59,15 @@ static elm_status load_ex(const char *path, int scene_index, const elm_limits *l
         d.limits = *lim;
     d.log.fn = log_fn;
     reset_notes();
-    return elm_gltf_load(&d, out, err, err_size);
+    return elm_gltf_load(&d, out, err);
 }
 
 static elm_scene *load_ok(const char *path, int scene_index)
 {
     elm_scene *s = NULL;
-    char err[1024] = "";
-    elm_status st = load_ex(path, scene_index, NULL, &s, err, sizeof err);
-    CHECK_MSG(st == ELM_OK && s, "%s: status %d: %s", path, st, err);
+    elm_error err = { 0 };
+    elm_status st = load_ex(path, scene_index, NULL, &s, &err);
+    CHECK_MSG(st == ELM_OK && s, "%s: status %d: %s", path, st, err.message);
     return st == ELM_OK ? s : NULL;
 }
 
@@ -76,16 +76,16 @@ static elm_scene *load_ok(const char *path, int scene_index)
 static void expect_fail_v(const char *path, const elm_limits *lim, elm_status st, const char *const *subs)
 {
     elm_scene *s = (elm_scene *)1;
-    char err[1024] = "";
-    elm_status got = load_ex(path, -1, lim, &s, err, sizeof err);
+    elm_error err = { 0 };
+    elm_status got = load_ex(path, -1, lim, &s, &err);
     CHECK_MSG(got == st, "%s: expected status %d (%s), got %d (%s): %s", path, st, elm_status_string(st), got,
-              elm_status_string(got), err);
+              elm_status_string(got), err.message);
     CHECK_MSG(s == NULL, "%s: out_scene not NULL on failure", path);
     if (got == ELM_OK && s && s != (elm_scene *)1)
         elm_scene_destroy(s);
-    CHECK_MSG(strncmp(err, path, strlen(path)) == 0, "%s: message does not start with the path: %s", path, err);
+    CHECK_MSG(strncmp(err.message, path, strlen(path)) == 0, "%s: message does not start with the path: %s", path, err.message);
     for (int i = 0; subs[i]; i++)
-        CHECK_MSG(strstr(err, subs[i]) != NULL, "%s: message lacks \"%s\": %s", path, subs[i], err);
+        CHECK_MSG(strstr(err.message, subs[i]) != NULL, "%s: message lacks \"%s\": %s", path, subs[i], err.message);
 }
 
 #define EXPECT_FAIL(path, st, ...) do { const char *const subs_[] = { __VA_ARGS__, NULL }; \
@@ -247,16 +247,16 @@ static int walk_one(const char *path, const struct stat *st, int flag, struct FT
     const char *rel = path + strlen(scenes_dir) + 1;
     CHECK_MSG(listed(rel), "%s is not covered by test_gltf's lists", rel);
     elm_scene *s = NULL;
-    char err[1024] = "";
-    elm_status got = load_ex(path, -1, NULL, &s, err, sizeof err);
+    elm_error err = { 0 };
+    elm_status got = load_ex(path, -1, NULL, &s, &err);
     if (got == ELM_OK) {
         CHECK(s != NULL);
-        char msg[512];
-        CHECK_MSG(elm_scene_validate(s, msg, sizeof msg) == ELM_OK, "%s: %s", rel, msg);
+        elm_error msg = { 0 };
+        CHECK_MSG(elm_scene_validate(s, &msg) == ELM_OK, "%s: %s", rel, msg.message);
         CHECK(strlen(s->digest) == 16);
         elm_scene_destroy(s);
     } else {
-        CHECK_MSG(s == NULL && err[0], "%s: failure %d without a message", rel, got);
+        CHECK_MSG(s == NULL && err.message[0], "%s: failure %d without a message", rel, got);
         if (got <= ELM_OK || got >= ELM_STATUS_COUNT)
             walk_crashes++;
     }
@@ -275,8 +275,8 @@ static void test_scenes(const char *dir)
         CHECK_MSG(elm_scene_triangle_count(s) == good_files[i].tris, "%s: %llu triangles, expected %llu",
                   good_files[i].path, (unsigned long long)elm_scene_triangle_count(s),
                   (unsigned long long)good_files[i].tris);
-        char msg[512];
-        CHECK_MSG(elm_scene_validate(s, msg, sizeof msg) == ELM_OK, "%s: %s", good_files[i].path, msg);
+        elm_error msg = { 0 };
+        CHECK_MSG(elm_scene_validate(s, &msg) == ELM_OK, "%s: %s", good_files[i].path, msg.message);
         CHECK_MSG(all_normals_unit(s), "%s: a normal is not unit length", good_files[i].path);
         elm_scene_destroy(s);
     }
@@ -311,9 +311,9 @@ static void test_scenes(const char *dir)
     elm_scene_destroy(s1b);
     {
         elm_scene *s = (elm_scene *)1;
-        char err[512];
-        CHECK(load_ex(path, 2, NULL, &s, err, sizeof err) == ELM_ERR_NOT_FOUND && s == NULL);
-        CHECK(strstr(err, "scenes[2]") != NULL);
+        elm_error err = { 0 };
+        CHECK(load_ex(path, 2, NULL, &s, &err) == ELM_ERR_NOT_FOUND && s == NULL);
+        CHECK(strstr(err.message, "scenes[2]") != NULL);
     }
 
     /* SimpleInstancing: 125 instances of one 12-triangle mesh. */
@@ -1200,9 +1200,9 @@ static void test_textures(void)
 
     /* elm_image_decode directly: RGBA, top row first, alpha not premultiplied */
     elm_image img;
-    char err[512];
-    elm_status st = elm_image_decode(png, pn, NULL, &img, err, sizeof err);
-    CHECK_MSG(st == ELM_OK, "decode: %s", err);
+    elm_error err = { 0 };
+    elm_status st = elm_image_decode(png, pn, NULL, &img, &err);
+    CHECK_MSG(st == ELM_OK, "decode: %s", err.message);
     if (st == ELM_OK) {
         CHECK(img.width == 2 && img.height == 2);
         CHECK(img.pixels[0] == 255 && img.pixels[1] == 0 && img.pixels[3] == 255);     /* red, top left */
@@ -1216,8 +1216,8 @@ static void test_textures(void)
         static const uint8_t raw[6] = { 0, 0xff, 0xff, 0, 0x80, 0x80 };
         uint8_t g16[256];
         size_t gn = make_png(g16, 1, 2, 16, 0, raw, sizeof raw);
-        st = elm_image_decode(g16, gn, NULL, &img, err, sizeof err);
-        CHECK_MSG(st == ELM_OK, "decode gray16: %s", err);
+        st = elm_image_decode(g16, gn, NULL, &img, &err);
+        CHECK_MSG(st == ELM_OK, "decode gray16: %s", err.message);
         if (st == ELM_OK) {
             CHECK(img.width == 1 && img.height == 2);
             CHECK(img.pixels[0] == 255 && img.pixels[1] == 255 && img.pixels[2] == 255 && img.pixels[3] == 255);
@@ -1231,43 +1231,43 @@ static void test_textures(void)
         static const uint8_t raw[5] = { 0, 1, 2, 3, 4 };
         uint8_t big[256];
         size_t bn = make_png(big, 65535, 65535, 8, 6, raw, sizeof raw);
-        st = elm_image_decode(big, bn, NULL, &img, err, sizeof err);
-        CHECK_MSG(st == ELM_ERR_LIMIT && strstr(err, "65535x65535"), "big: %d %s", st, err);
-        const elm_oiio_api *api = elm_oiio(err, sizeof err);
-        CHECK_MSG(api != NULL, "elm-oiio.so: %s", err);
+        st = elm_image_decode(big, bn, NULL, &img, &err);
+        CHECK_MSG(st == ELM_ERR_LIMIT && strstr(err.message, "65535x65535"), "big: %d %s", st, err.message);
+        const elm_oiio_api *api = elm_oiio(&err);
+        CHECK_MSG(api != NULL, "elm-oiio.so: %s", err.message);
         if (api) {
             uint32_t w = 1, h = 1;
             uint8_t *px = (uint8_t *)1;
-            int r = api->decode(big, bn, 16384, (uint64_t)1 << 30, &w, &h, &px, err, sizeof err);
-            CHECK_MSG(r == ELM_ERR_LIMIT && strstr(err, "65535x65535") && px == NULL, "oiio big: %d %s", r, err);
-            r = api->decode(png, pn, 1, (uint64_t)1 << 30, &w, &h, &px, err, sizeof err);
-            CHECK_MSG(r == ELM_ERR_LIMIT && px == NULL, "oiio max_dim 1: %d %s", r, err);
-            r = api->decode(png, pn, 16, 8, &w, &h, &px, err, sizeof err);
-            CHECK_MSG(r == ELM_ERR_LIMIT && px == NULL, "oiio max_bytes 8: %d %s", r, err);
-            r = api->decode("GIF89a....", 10, 16, 8, &w, &h, &px, err, sizeof err);
+            int r = api->decode(big, bn, 16384, (uint64_t)1 << 30, &w, &h, &px, &err);
+            CHECK_MSG(r == ELM_ERR_LIMIT && strstr(err.message, "65535x65535") && px == NULL, "oiio big: %d %s", r, err.message);
+            r = api->decode(png, pn, 1, (uint64_t)1 << 30, &w, &h, &px, &err);
+            CHECK_MSG(r == ELM_ERR_LIMIT && px == NULL, "oiio max_dim 1: %d %s", r, err.message);
+            r = api->decode(png, pn, 16, 8, &w, &h, &px, &err);
+            CHECK_MSG(r == ELM_ERR_LIMIT && px == NULL, "oiio max_bytes 8: %d %s", r, err.message);
+            r = api->decode("GIF89a....", 10, 16, 8, &w, &h, &px, &err);
             CHECK(r == ELM_ERR_UNSUPPORTED && px == NULL);
-            r = api->decode(png, pn, 16, 1 << 20, &w, &h, &px, err, sizeof err);
-            CHECK_MSG(r == ELM_OK && px && w == 2 && h == 2 && px[15] == 128, "oiio 2x2: %d %s", r, err);
+            r = api->decode(png, pn, 16, 1 << 20, &w, &h, &px, &err);
+            CHECK_MSG(r == ELM_OK && px && w == 2 && h == 2 && px[15] == 128, "oiio 2x2: %d %s", r, err.message);
             free(px == (uint8_t *)1 ? NULL : px);
         }
         write_bytes("big.png", big, bn);
     }
     /* truncated or damaged PNGs are refused before libpng sees them */
-    st = elm_image_decode(png, 50, NULL, &img, err, sizeof err);
-    CHECK_MSG(st == ELM_ERR_PARSE && strstr(err, "truncated"), "truncated: %d %s", st, err);
+    st = elm_image_decode(png, 50, NULL, &img, &err);
+    CHECK_MSG(st == ELM_ERR_PARSE && strstr(err.message, "truncated"), "truncated: %d %s", st, err.message);
     {
         uint8_t dam[512];
         memcpy(dam, png, pn);
         dam[45] ^= 0x55;                       /* inside IDAT */
-        st = elm_image_decode(dam, pn, NULL, &img, err, sizeof err);
-        CHECK_MSG(st == ELM_ERR_PARSE && strstr(err, "CRC"), "damaged: %d %s", st, err);
-        st = elm_image_decode(dam, 33, NULL, &img, err, sizeof err);
+        st = elm_image_decode(dam, pn, NULL, &img, &err);
+        CHECK_MSG(st == ELM_ERR_PARSE && strstr(err.message, "CRC"), "damaged: %d %s", st, err.message);
+        st = elm_image_decode(dam, 33, NULL, &img, &err);
         CHECK(st == ELM_ERR_PARSE);
     }
-    st = elm_image_decode("GIF89a\1\0\1\0", 10, NULL, &img, err, sizeof err);
-    CHECK(st == ELM_ERR_UNSUPPORTED && strstr(err, "GIF"));
-    st = elm_image_decode("hello world", 11, NULL, &img, err, sizeof err);
-    CHECK(st == ELM_ERR_UNSUPPORTED && strstr(err, "not a PNG or JPEG"));
+    st = elm_image_decode("GIF89a\1\0\1\0", 10, NULL, &img, &err);
+    CHECK(st == ELM_ERR_UNSUPPORTED && strstr(err.message, "GIF"));
+    st = elm_image_decode("hello world", 11, NULL, &img, &err);
+    CHECK(st == ELM_ERR_UNSUPPORTED && strstr(err.message, "not a PNG or JPEG"));
 
     /* through a material */
 #define TEXDOC(images, extra_mat) doc(NULL, "\"meshes\":[{\"primitives\":[{\"attributes\":{\"POSITION\":0},\"indices\":1,\"material\":0}]}]", NULL, NULL, NULL, \

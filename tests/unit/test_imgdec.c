@@ -40,13 +40,13 @@ static void mb_flush(png_structp png) { (void)png; }
 static void compare(const char *what, const void *data, size_t size)
 {
     elm_image img;
-    char err[512] = "";
-    elm_status st = elm_image_decode(data, size, NULL, &img, err, sizeof err);
+    elm_error err = { 0 };
+    elm_status st = elm_image_decode(data, size, NULL, &img, &err);
     uint32_t w = 0, h = 0;
     uint8_t *px = NULL;
-    char oerr[512] = "";
-    int ost = oiio->decode(data, size, 16384, (uint64_t)1 << 32, &w, &h, &px, oerr, sizeof oerr);
-    CHECK_MSG(st == ELM_OK && ost == ELM_OK, "%s: elm %d (%s), OpenImageIO %d (%s)", what, st, err, ost, oerr);
+    elm_error oerr = { 0 };
+    int ost = oiio->decode(data, size, 16384, (uint64_t)1 << 32, &w, &h, &px, &oerr);
+    CHECK_MSG(st == ELM_OK && ost == ELM_OK, "%s: elm %d (%s), OpenImageIO %d (%s)", what, st, err.message, ost, oerr.message);
     if (st == ELM_OK && ost == ELM_OK) {
         int same = img.width == w && img.height == h && memcmp(img.pixels, px, (size_t)w * h * 4) == 0;
         size_t diff = 0;
@@ -179,10 +179,10 @@ static int visit(const char *path, const struct stat *sb, int type, struct FTW *
     size_t n = fread(b, 1, (size_t)sb->st_size, f);
     fclose(f);
     elm_image img;
-    char err[512];
+    elm_error err = { 0 };
     /* compare only what elm accepts (some scene files are other formats
      * with a .png name, or 16-bit ELM maps) */
-    if (elm_image_decode(b, n, NULL, &img, err, sizeof err) == ELM_OK) {
+    if (elm_image_decode(b, n, NULL, &img, &err) == ELM_OK) {
         free(img.pixels);
         compare(path, b, n);
     }
@@ -192,9 +192,9 @@ static int visit(const char *path, const struct stat *sb, int type, struct FTW *
 
 int main(void)
 {
-    char err[512];
-    oiio = elm_oiio(err, sizeof err);
-    CHECK_MSG(oiio != NULL, "elm-oiio.so: %s", err);
+    elm_error err = { 0 };
+    oiio = elm_oiio(&err);
+    CHECK_MSG(oiio != NULL, "elm-oiio.so: %s", err.message);
     if (!oiio)
         return check_summary("test_imgdec");
     static const int depths_gray[] = { 1, 2, 4, 8, 16 };
@@ -227,9 +227,9 @@ int main(void)
     uint32_t w = 1, h = 1;
     uint8_t *px = NULL;
     static const uint8_t junk[] = { 0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n', 0, 0, 0, 13, 'I', 'H', 'D', 'R' };
-    elm_status st = elm_imgdec_decode(junk, sizeof junk, 16, 1 << 20, &w, &h, &px, err, sizeof err);
-    CHECK_MSG(st == ELM_ERR_PARSE && px == NULL && w == 0 && strstr(err, "cannot decode"), "junk PNG: %d %s", st, err);
-    st = elm_imgdec_decode("GIF89a", 6, 16, 1 << 20, &w, &h, &px, err, sizeof err);
+    elm_status st = elm_imgdec_decode(junk, sizeof junk, 16, 1 << 20, &w, &h, &px, &err);
+    CHECK_MSG(st == ELM_ERR_PARSE && px == NULL && w == 0 && strstr(err.message, "cannot decode"), "junk PNG: %d %s", st, err.message);
+    st = elm_imgdec_decode("GIF89a", 6, 16, 1 << 20, &w, &h, &px, &err);
     CHECK(st == ELM_ERR_UNSUPPORTED && px == NULL);
     {
         membuf m = { NULL, 0, 0 };
@@ -243,23 +243,23 @@ int main(void)
             png_write_row(png, row);
         png_write_end(png, NULL);
         png_destroy_write_struct(&png, &info);
-        st = elm_imgdec_decode(m.p, m.n, 63, 1 << 20, &w, &h, &px, err, sizeof err);
-        CHECK_MSG(st != ELM_OK && px == NULL, "max_dim 63: %d %s", st, err);
-        st = elm_imgdec_decode(m.p, m.n, 64, 64 * 64 * 4 - 1, &w, &h, &px, err, sizeof err);
-        CHECK_MSG(st == ELM_ERR_LIMIT && px == NULL && strstr(err, "budget"), "max_bytes: %d %s", st, err);
+        st = elm_imgdec_decode(m.p, m.n, 63, 1 << 20, &w, &h, &px, &err);
+        CHECK_MSG(st != ELM_OK && px == NULL, "max_dim 63: %d %s", st, err.message);
+        st = elm_imgdec_decode(m.p, m.n, 64, 64 * 64 * 4 - 1, &w, &h, &px, &err);
+        CHECK_MSG(st == ELM_ERR_LIMIT && px == NULL && strstr(err.message, "budget"), "max_bytes: %d %s", st, err.message);
         /* damaged compressed data (the CRC no longer matters to the decoder) */
         for (size_t i = 45; i < m.n - 20; i++)
             m.p[i] ^= 0x5a;
-        st = elm_imgdec_decode(m.p, m.n, 64, 1 << 20, &w, &h, &px, err, sizeof err);
-        CHECK_MSG(st == ELM_ERR_PARSE && px == NULL, "damaged PNG: %d %s", st, err);
-        st = elm_imgdec_decode(m.p, 60, 64, 1 << 20, &w, &h, &px, err, sizeof err);
-        CHECK_MSG(st == ELM_ERR_PARSE && px == NULL, "short PNG: %d %s", st, err);
+        st = elm_imgdec_decode(m.p, m.n, 64, 1 << 20, &w, &h, &px, &err);
+        CHECK_MSG(st == ELM_ERR_PARSE && px == NULL, "damaged PNG: %d %s", st, err.message);
+        st = elm_imgdec_decode(m.p, 60, 64, 1 << 20, &w, &h, &px, &err);
+        CHECK_MSG(st == ELM_ERR_PARSE && px == NULL, "short PNG: %d %s", st, err.message);
         free(m.p);
     }
     {
         static const uint8_t soi_only[] = { 0xff, 0xd8, 0xff, 0xd9 };
-        st = elm_imgdec_decode(soi_only, sizeof soi_only, 64, 1 << 20, &w, &h, &px, err, sizeof err);
-        CHECK_MSG(st == ELM_ERR_PARSE && px == NULL, "empty JPEG: %d %s", st, err);
+        st = elm_imgdec_decode(soi_only, sizeof soi_only, 64, 1 << 20, &w, &h, &px, &err);
+        CHECK_MSG(st == ELM_ERR_PARSE && px == NULL, "empty JPEG: %d %s", st, err.message);
     }
     return check_summary("test_imgdec");
 }

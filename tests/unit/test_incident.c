@@ -44,15 +44,15 @@ static elm_map *roundtrip(const elm_map *m, elm_out_format f, const char *path, 
 {
     elm_write_desc wd = { .format = f, .threads = 1, .light_type = "spot", .light_name = "L", .digest = "0123456789abcdef",
                           .software = "test" };
-    char err[256];
+    elm_error err = { 0 };
     int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
     CHECK(fd >= 0);
-    elm_status st = elm_map_write_fd(fd, m, &wd, err, sizeof err);
-    CHECK_MSG(st == ELM_OK, "write: %s", err);
+    elm_status st = elm_map_write_fd(fd, m, &wd, &err);
+    CHECK_MSG(st == ELM_OK, "write: %s", err.message);
     close(fd);
     elm_map *r = NULL;
-    st = elm_map_read(path, lim, &r, NULL, err, sizeof err);
-    CHECK_MSG(st == ELM_OK, "read: %s", err);
+    st = elm_map_read(path, lim, &r, NULL, &err);
+    CHECK_MSG(st == ELM_OK, "read: %s", err.message);
     return r;
 }
 

@@ -38,26 +38,26 @@ static int dir_entries(const char *path)
 
 static void test_errors(void)
 {
-    char err[1024];
+    elm_error err = { 0 };
     elm_job *job = (elm_job *)&job;
     elm_job_desc d = { .scene_path = "samples/no-such.gltf" };
-    CHECK(elm_job_open(&d, &job, err, sizeof err) == ELM_ERR_IO);
+    CHECK(elm_job_open(&d, &job, &err) == ELM_ERR_IO);
     CHECK(job == NULL);
-    CHECK_MSG(strstr(err, "no-such.gltf") != NULL, "%s", err);
-    CHECK(elm_job_open(NULL, &job, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
-    CHECK(elm_job_open(&d, NULL, NULL, 0) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK_MSG(strstr(err.message, "no-such.gltf") != NULL, "%s", err.message);
+    CHECK(elm_job_open(NULL, &job, &err) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK(elm_job_open(&d, NULL, NULL) == ELM_ERR_INVALID_ARGUMENT);
 
     char lf[128];
     snprintf(lf, sizeof lf, "%s/bad.json", tmp);
     write_text(lf, "{ \"lights\": [ { \"name\": \"Spot\", \"intensty\": 3 } ] }\n");
     elm_job_desc d2 = { .scene_path = SCENE, .lights_path = lf };
-    CHECK(elm_job_open(&d2, &job, err, sizeof err) == ELM_ERR_INVALID_SCENE);
-    CHECK_MSG(strstr(err, "bad.json:1:") && strstr(err, "intensty"), "%s", err);
+    CHECK(elm_job_open(&d2, &job, &err) == ELM_ERR_INVALID_SCENE);
+    CHECK_MSG(strstr(err.message, "bad.json:1:") && strstr(err.message, "intensty"), "%s", err.message);
 
     /* impossible bake settings name the light */
     elm_job_desc d3 = { .scene_path = SCENE, .bake = { .near_plane = 5, .far_plane = 1 } };
-    CHECK(elm_job_open(&d3, &job, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
-    CHECK_MSG(strstr(err, "light \"") != NULL, "%s", err);
+    CHECK(elm_job_open(&d3, &job, &err) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK_MSG(strstr(err.message, "light \"") != NULL, "%s", err.message);
     elm_job_close(NULL);
 }
 
@@ -76,7 +76,8 @@ static void test_names(void)
     CHECK(strcmp(elm_light_type_name((elm_light_type)42), "none") == 0);
 
     /* lights whose names clash once made safe, case-insensitively */
-    char lf[128], err[1024];
+    char lf[128];
+    elm_error err = { 0 };
     snprintf(lf, sizeof lf, "%s/names.json", tmp);
     write_text(lf, "{ \"lights\": [\n"
                    " { \"name\": \"a/b\", \"type\": \"point\", \"position\": [0, 1, 0] },\n"
@@ -85,7 +86,7 @@ static void test_names(void)
                    "   \"bake\": { \"format\": \"png8\" } } ] }\n");
     elm_job_desc d = { .scene_path = SCENE, .lights_path = lf };
     elm_job *job = NULL;
-    CHECK_MSG(elm_job_open(&d, &job, err, sizeof err) == ELM_OK, "%s", err);
+    CHECK_MSG(elm_job_open(&d, &job, &err) == ELM_OK, "%s", err.message);
     if (!job)
         return;
     CHECK(elm_job_light_count(job) == 5);
@@ -106,10 +107,10 @@ static void test_names(void)
 
 static void test_bake_read_apply(void)
 {
-    char err[1024];
+    elm_error err = { 0 };
     elm_job_desc d = { .scene_path = SCENE, .bake = { .resolution = 64 }, .threads = 1 };
     elm_job *job = NULL;
-    CHECK_MSG(elm_job_open(&d, &job, err, sizeof err) == ELM_OK, "%s", err);
+    CHECK_MSG(elm_job_open(&d, &job, &err) == ELM_OK, "%s", err.message);
     if (!job)
         return;
     int spot = elm_job_find_light(job, "Spot"), bulb = elm_job_find_light(job, "Bulb");
@@ -129,13 +130,13 @@ static void test_bake_read_apply(void)
     int idx[2] = { spot, bulb };
     for (int k = 0; k < 2; k++) {
         snprintf(paths[k], sizeof paths[k], "%s/%s", tmp, elm_job_file_name(job, (uint32_t)idx[k]));
-        CHECK_MSG(elm_job_bake_file(job, (uint32_t)idx[k], paths[k], err, sizeof err) == ELM_OK, "%s", err);
+        CHECK_MSG(elm_job_bake_file(job, (uint32_t)idx[k], paths[k], &err) == ELM_OK, "%s", err.message);
     }
     elm_map *maps[2] = { NULL, NULL };
     for (int k = 0; k < 2; k++) {
         int li = -2;
-        CHECK_MSG(elm_job_read_map(job, paths[k], &maps[k], &li, err, sizeof err) == ELM_OK, "%s", err);
-        CHECK_MSG(li == idx[k], "%s: light %d, expected %d (%s)", paths[k], li, idx[k], err);
+        CHECK_MSG(elm_job_read_map(job, paths[k], &maps[k], &li, &err) == ELM_OK, "%s", err.message);
+        CHECK_MSG(li == idx[k], "%s: light %d, expected %d (%s)", paths[k], li, idx[k], err.message);
     }
     if (maps[0])
         CHECK(maps[0]->width == 64 && maps[0]->height == 64 && maps[0]->layout == ELM_LAYOUT_SINGLE);
@@ -148,12 +149,12 @@ static void test_bake_read_apply(void)
     write_text(lf, "{ \"lights\": [ { \"name\": \"Spot\", \"intensity\": 1234 } ] }\n");
     elm_job_desc d2 = { .scene_path = SCENE, .lights_path = lf };
     elm_job *job2 = NULL;
-    CHECK_MSG(elm_job_open(&d2, &job2, err, sizeof err) == ELM_OK, "%s", err);
+    CHECK_MSG(elm_job_open(&d2, &job2, &err) == ELM_OK, "%s", err.message);
     if (job2) {
         elm_map *m = NULL;
         int li = 7;
-        CHECK(elm_job_read_map(job2, paths[0], &m, &li, err, sizeof err) == ELM_OK);
-        CHECK_MSG(li == -1 && strstr(err, "elm:inputDigest does not match"), "%d %s", li, err);
+        CHECK(elm_job_read_map(job2, paths[0], &m, &li, &err) == ELM_OK);
+        CHECK_MSG(li == -1 && strstr(err.message, "elm:inputDigest does not match"), "%d %s", li, err.message);
         CHECK(m != NULL);
         elm_map_destroy(m);
         elm_job_close(job2);
@@ -162,12 +163,12 @@ static void test_bake_read_apply(void)
     /* the memory limit, before anything renders */
     elm_job_desc d3 = { .scene_path = SCENE, .bake = { .resolution = 4096 }, .limits = { .max_memory_bytes = 1 << 26 } };
     elm_job *job3 = NULL;
-    CHECK_MSG(elm_job_open(&d3, &job3, err, sizeof err) == ELM_OK, "%s", err);
+    CHECK_MSG(elm_job_open(&d3, &job3, &err) == ELM_OK, "%s", err.message);
     if (job3) {
         elm_map *m = (elm_map *)&m;
-        CHECK(elm_job_bake(job3, 0, NULL, &m, err, sizeof err) == ELM_ERR_LIMIT);
+        CHECK(elm_job_bake(job3, 0, NULL, &m, &err) == ELM_ERR_LIMIT);
         CHECK(m == NULL);
-        CHECK_MSG(strstr(err, "over the memory limit") != NULL, "%s", err);
+        CHECK_MSG(strstr(err.message, "over the memory limit") != NULL, "%s", err.message);
         elm_job_close(job3);
     }
 
@@ -175,24 +176,23 @@ static void test_bake_read_apply(void)
     char bad[256];
     snprintf(bad, sizeof bad, "%s/missing/x.exr", tmp);
     int before = dir_entries(tmp);
-    CHECK(elm_job_bake_file(job, (uint32_t)spot, bad, err, sizeof err) == ELM_ERR_IO);
-    CHECK_MSG(strstr(err, "missing") != NULL, "%s", err);
+    CHECK(elm_job_bake_file(job, (uint32_t)spot, bad, &err) == ELM_ERR_IO);
+    CHECK_MSG(strstr(err.message, "missing") != NULL, "%s", err.message);
     CHECK(dir_entries(tmp) == before);
 
     /* the final pass through the job: camera 0 */
     uint32_t h = 0;
-    CHECK(elm_job_apply_camera(job, &(elm_job_camera_desc){ .width = 96 }, NULL, &h, err, sizeof err) == ELM_OK);
+    CHECK(elm_job_apply_camera(job, &(elm_job_camera_desc){ .width = 96 }, NULL, &h, &err) == ELM_OK);
     CHECK(h >= 1 && h <= 96 * 4);
-    CHECK(elm_job_apply_camera(job, &(elm_job_camera_desc){ .camera = 99, .width = 96 }, NULL, &h, err, sizeof err) ==
+    CHECK(elm_job_apply_camera(job, &(elm_job_camera_desc){ .camera = 99, .width = 96 }, NULL, &h, &err) ==
           ELM_ERR_INVALID_ARGUMENT);
-    CHECK(elm_job_apply_camera(job, NULL, NULL, &h, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK(elm_job_apply_camera(job, NULL, NULL, &h, &err) == ELM_ERR_INVALID_ARGUMENT);
     float *none = calloc((size_t)96 * h * 4, sizeof *none), *lit = calloc((size_t)96 * h * 4, sizeof *lit);
     if (none && lit && maps[0] && maps[1]) {
         const elm_map *mp[2] = { maps[0], maps[1] };
-        CHECK_MSG(elm_job_apply_camera(job, &(elm_job_camera_desc){ .width = 96, .height = h }, none, NULL, err,
-                                       sizeof err) == ELM_OK, "%s", err);
+        CHECK_MSG(elm_job_apply_camera(job, &(elm_job_camera_desc){ .width = 96, .height = h }, none, NULL, &err) == ELM_OK, "%s", err.message);
         elm_job_camera_desc lit_desc = { .width = 96, .height = h, .maps = mp, .map_count = 2 };
-        CHECK_MSG(elm_job_apply_camera(job, &lit_desc, lit, NULL, err, sizeof err) == ELM_OK, "%s", err);
+        CHECK_MSG(elm_job_apply_camera(job, &lit_desc, lit, NULL, &err) == ELM_OK, "%s", err.message);
         size_t geometry = 0, lit_px = 0, rgb_without_maps = 0;
         for (size_t i = 0; i < (size_t)96 * h; i++) {
             geometry += none[4 * i + 3] == 1.0f;

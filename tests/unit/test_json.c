@@ -5,12 +5,12 @@
 #include "../../formats/json.h"
 #include "check.h"
 
-static elm_status parse_n(const char *text, size_t len, uint32_t depth, json_doc *doc, size_t *off, char *msg)
+static elm_status parse_n(const char *text, size_t len, uint32_t depth, json_doc *doc, size_t *off, elm_error *msg)
 {
-    return elm_json_parse(text, len, depth, 0, doc, off, msg, 256);
+    return elm_json_parse(text, len, depth, 0, doc, off, msg);
 }
 
-static elm_status parse(const char *text, json_doc *doc, size_t *off, char *msg)
+static elm_status parse(const char *text, json_doc *doc, size_t *off, elm_error *msg)
 {
     return parse_n(text, strlen(text), 64, doc, off, msg);
 }
@@ -21,12 +21,12 @@ static void bad_n(int line, const char *text, size_t len, elm_status st, size_t 
 {
     json_doc doc;
     size_t off = 12345;
-    char msg[256];
-    elm_status got = parse_n(text, len, 64, &doc, &off, msg);
+    elm_error msg = { 0 };
+    elm_status got = parse_n(text, len, 64, &doc, &off, &msg);
     CHECK_MSG(got == st, "line %d: status %d (%s), want %d; msg \"%s\"", line, got, elm_status_string(got), st,
-              msg);
-    CHECK_MSG(off == want_off, "line %d: offset %zu, want %zu (msg \"%s\")", line, off, want_off, msg);
-    CHECK_MSG(strstr(msg, part) != NULL, "line %d: message \"%s\" lacks \"%s\"", line, msg, part);
+              msg.message);
+    CHECK_MSG(off == want_off, "line %d: offset %zu, want %zu (msg \"%s\")", line, off, want_off, msg.message);
+    CHECK_MSG(strstr(msg.message, part) != NULL, "line %d: message \"%s\" lacks \"%s\"", line, msg.message, part);
     CHECK(doc.root == NULL && doc.values == NULL && doc.strings == NULL);
     elm_json_free(&doc);
 }
@@ -36,10 +36,10 @@ static void test_values(void)
 {
     json_doc doc;
     size_t off;
-    char msg[256];
+    elm_error msg = { 0 };
     const char *t = "{\"a\": [1, -2.5e3, 0, -0, 1E+2, 0.125e-1], \"b\": {\"c\": true, \"d\": false, \"e\": null},"
                     " \"s\": \"x\\\"\\\\\\/\\b\\f\\n\\r\\t\\u00e9\\u20AC\\uD83D\\uDE00\", \"\": 1}";
-    CHECK(parse(t, &doc, &off, msg) == ELM_OK);
+    CHECK(parse(t, &doc, &off, &msg) == ELM_OK);
     const json_value *r = doc.root;
     CHECK(elm_json_is_object(r) && r->count == 4 && r->offset == 0);
     const json_value *a = elm_json_get(r, "a");
@@ -75,22 +75,22 @@ static void test_values(void)
     elm_json_free(&doc);          /* twice is fine */
 
     /* top-level scalars, whitespace, BOM */
-    CHECK(parse(" \t\r\n 42 \n", &doc, &off, msg) == ELM_OK && elm_json_number(doc.root) == 42);
+    CHECK(parse(" \t\r\n 42 \n", &doc, &off, &msg) == ELM_OK && elm_json_number(doc.root) == 42);
     elm_json_free(&doc);
-    CHECK(parse("\xEF\xBB\xBF\"bom\"", &doc, &off, msg) == ELM_OK && strcmp(elm_json_string(doc.root), "bom") == 0);
+    CHECK(parse("\xEF\xBB\xBF\"bom\"", &doc, &off, &msg) == ELM_OK && strcmp(elm_json_string(doc.root), "bom") == 0);
     elm_json_free(&doc);
-    CHECK(parse("[]", &doc, &off, msg) == ELM_OK && elm_json_array_len(doc.root) == 0 && !doc.root->child);
+    CHECK(parse("[]", &doc, &off, &msg) == ELM_OK && elm_json_array_len(doc.root) == 0 && !doc.root->child);
     elm_json_free(&doc);
     /* \u0000 is legal JSON: kept, with its length */
-    CHECK(parse("\"a\\u0000b\"", &doc, &off, msg) == ELM_OK && doc.root->str_len == 3 &&
+    CHECK(parse("\"a\\u0000b\"", &doc, &off, &msg) == ELM_OK && doc.root->str_len == 3 &&
           memcmp(doc.root->str, "a\0b", 4) == 0);
     elm_json_free(&doc);
     /* raw multi-byte UTF-8 passes through */
-    CHECK(parse("[\"\xc3\xa9\xe2\x82\xac\xf0\x9f\x98\x80\"]", &doc, &off, msg) == ELM_OK &&
+    CHECK(parse("[\"\xc3\xa9\xe2\x82\xac\xf0\x9f\x98\x80\"]", &doc, &off, &msg) == ELM_OK &&
           strcmp(elm_json_string(doc.root->child), "\xc3\xa9\xe2\x82\xac\xf0\x9f\x98\x80") == 0);
     elm_json_free(&doc);
     /* numbers: tiny values underflow quietly, big ones do not overflow */
-    CHECK(parse("[1e-400, 1.7976931348623157e308, -1e308]", &doc, &off, msg) == ELM_OK &&
+    CHECK(parse("[1e-400, 1.7976931348623157e308, -1e308]", &doc, &off, &msg) == ELM_OK &&
           elm_json_number(doc.root->child) == 0 && isfinite(elm_json_number(elm_json_array_at(doc.root, 1))));
     elm_json_free(&doc);
     /* a long number (heap copy path) */
@@ -100,7 +100,7 @@ static void test_values(void)
         big[0] = '0';
         big[1] = '.';
         big[sizeof big - 1] = '\0';
-        CHECK(parse(big, &doc, &off, msg) == ELM_OK && fabs(elm_json_number(doc.root) - 0.111111111111) < 1e-9);
+        CHECK(parse(big, &doc, &off, &msg) == ELM_OK && fabs(elm_json_number(doc.root) - 0.111111111111) < 1e-9);
         elm_json_free(&doc);
     }
 }
@@ -168,27 +168,27 @@ static void test_limits(void)
 {
     json_doc doc;
     size_t off;
-    char msg[256];
+    elm_error msg = { 0 };
     /* depth 64 is fine, 65 is not: reported at the 65th bracket */
     char t[20000 * 2 + 1];
     for (int d = 63; d <= 65; d++) {
         memset(t, '[', (size_t)d);
         memset(t + d, ']', (size_t)d);
         t[2 * d] = '\0';
-        elm_status st = parse(t, &doc, &off, msg);
+        elm_status st = parse(t, &doc, &off, &msg);
         if (d <= 64)
             CHECK(st == ELM_OK);
         else
-            CHECK(st == ELM_ERR_LIMIT && off == 64 && strstr(msg, "nesting deeper than 64") != NULL);
+            CHECK(st == ELM_ERR_LIMIT && off == 64 && strstr(msg.message, "nesting deeper than 64") != NULL);
         elm_json_free(&doc);
     }
     /* 20000 deep: no recursion, so no stack overflow even when allowed */
     memset(t, '[', 20000);
     memset(t + 20000, ']', 20000);
     t[40000] = '\0';
-    CHECK(parse(t, &doc, &off, msg) == ELM_ERR_LIMIT && off == 64);
+    CHECK(parse(t, &doc, &off, &msg) == ELM_ERR_LIMIT && off == 64);
     elm_json_free(&doc);
-    CHECK(parse_n(t, 40000, 100000, &doc, &off, msg) == ELM_OK);
+    CHECK(parse_n(t, 40000, 100000, &doc, &off, &msg) == ELM_OK);
     {
         const json_value *v = doc.root;
         int depth = 0;
@@ -200,17 +200,17 @@ static void test_limits(void)
     }
     elm_json_free(&doc);
     /* unbalanced deep input */
-    CHECK(parse_n(t, 20000, 100000, &doc, &off, msg) == ELM_ERR_PARSE && off == 20000);
+    CHECK(parse_n(t, 20000, 100000, &doc, &off, &msg) == ELM_ERR_PARSE && off == 20000);
     elm_json_free(&doc);
     /* max_values */
-    CHECK(elm_json_parse("[1,2,3]", 7, 64, 4, &doc, &off, msg, sizeof msg) == ELM_OK);
+    CHECK(elm_json_parse("[1,2,3]", 7, 64, 4, &doc, &off, &msg) == ELM_OK);
     elm_json_free(&doc);
-    CHECK(elm_json_parse("[1,2,3,4]", 9, 64, 4, &doc, &off, msg, sizeof msg) == ELM_ERR_LIMIT && off == 7);
+    CHECK(elm_json_parse("[1,2,3,4]", 9, 64, 4, &doc, &off, &msg) == ELM_ERR_LIMIT && off == 7);
     elm_json_free(&doc);
     /* depth 0: scalars only */
-    CHECK(parse_n("1", 1, 0, &doc, &off, msg) == ELM_OK);
+    CHECK(parse_n("1", 1, 0, &doc, &off, &msg) == ELM_OK);
     elm_json_free(&doc);
-    CHECK(parse_n("[]", 2, 0, &doc, &off, msg) == ELM_ERR_LIMIT);
+    CHECK(parse_n("[]", 2, 0, &doc, &off, &msg) == ELM_ERR_LIMIT);
     elm_json_free(&doc);
     /* a big object: duplicate found by sorting, reported at its first repeat */
     {
@@ -221,21 +221,22 @@ static void test_limits(void)
         for (int i = 0; i < 20000; i++)
             n += (size_t)snprintf(big + n, cap - n, "%s\"k%d\":%d", i ? "," : "", i, i);
         big[n++] = '}';
-        CHECK(parse_n(big, n, 64, &doc, &off, msg) == ELM_OK && doc.root->count == 20000);
+        CHECK(parse_n(big, n, 64, &doc, &off, &msg) == ELM_OK && doc.root->count == 20000);
         CHECK(elm_json_number(elm_json_get(doc.root, "k19999")) == 19999);
         elm_json_free(&doc);
         size_t at = n - 1;
         n = at + (size_t)snprintf(big + at, cap - at, ",\"k5\":0,\"k7\":1}");
-        CHECK(parse_n(big, n, 64, &doc, &off, msg) == ELM_ERR_PARSE && off == at + 1 &&
-              strstr(msg, "\"k5\"") != NULL);
+        CHECK(parse_n(big, n, 64, &doc, &off, &msg) == ELM_ERR_PARSE && off == at + 1 &&
+              strstr(msg.message, "\"k5\"") != NULL);
         elm_json_free(&doc);
         free(big);
     }
-    /* bad arguments, tiny error buffers */
-    CHECK(elm_json_parse(NULL, 3, 64, 0, &doc, &off, msg, sizeof msg) == ELM_ERR_INVALID_ARGUMENT);
-    CHECK(elm_json_parse("[", 1, 64, 0, &doc, &off, NULL, 0) == ELM_ERR_PARSE);
-    CHECK(elm_json_parse("[", 1, 64, 0, &doc, &off, msg, 1) == ELM_ERR_PARSE && msg[0] == '\0');
-    CHECK(elm_json_parse("[", 1, 64, 0, &doc, NULL, msg, 5) == ELM_ERR_PARSE && strlen(msg) == 4);
+    /* bad arguments; err may be NULL */
+    CHECK(elm_json_parse(NULL, 3, 64, 0, &doc, &off, &msg) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK(elm_json_parse("[", 1, 64, 0, &doc, &off, NULL) == ELM_ERR_PARSE);
+    elm_error_clear(&msg);
+    CHECK(elm_json_parse("[", 1, 64, 0, &doc, &off, &msg) == ELM_ERR_PARSE && msg.status == ELM_ERR_PARSE && msg.message[0]);
+    CHECK(elm_json_parse("[", 1, 64, 0, &doc, NULL, &msg) == ELM_ERR_PARSE && strlen(msg.message) > 4);
     elm_json_free(NULL);
 }
 
@@ -244,9 +245,9 @@ static void test_positions(void)
 {
     json_doc doc;
     size_t off;
-    char msg[256];
+    elm_error msg = { 0 };
     const char *t = "{\n  \"a\": 1,\n    \"b\" 2\n}";
-    CHECK(parse(t, &doc, &off, msg) == ELM_ERR_PARSE);
+    CHECK(parse(t, &doc, &off, &msg) == ELM_ERR_PARSE);
     int line, col;
     elm_text_position(t, strlen(t), off, &line, &col);
     CHECK_MSG(line == 3 && col == 9, "%d:%d", line, col);

@@ -75,10 +75,10 @@ static double dot3(const double a[3], const double b[3])
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 }
 
-static elm_status apply_text(const char *text, elm_scene *s, elm_light_def **defs, char *err, size_t err_size)
+static elm_status apply_text(const char *text, elm_scene *s, elm_light_def **defs, elm_error *err)
 {
     write_bytes(path, text, strlen(text));
-    return elm_lights_file_apply(path, NULL, s, defs, err, err_size);
+    return elm_lights_file_apply(path, NULL, s, defs, err);
 }
 
 /* ------------------------------------------------------------ valid files */
@@ -87,9 +87,9 @@ static void test_example(void)
 {
     elm_scene *s = make_scene(0);
     elm_light_def *defs = NULL;
-    char err[512] = "";
-    elm_status st = elm_lights_file_apply("samples/lights-example.json", NULL, s, &defs, err, sizeof err);
-    CHECK_MSG(st == ELM_OK, "%s", err);
+    elm_error err = { 0 };
+    elm_status st = elm_lights_file_apply("samples/lights-example.json", NULL, s, &defs, &err);
+    CHECK_MSG(st == ELM_OK, "%s", err.message);
     if (st != ELM_OK) {
         elm_scene_destroy(s);
         return;
@@ -98,7 +98,7 @@ static void test_example(void)
     CHECK(strcmp(s->lights[0].name, "Lamp") == 0);
     CHECK(strcmp(s->lights[1].name, "Key") == 0);
     CHECK(strcmp(s->lights[2].name, "Sun") == 0);
-    CHECK(elm_scene_validate(s, err, sizeof err) == ELM_OK);
+    CHECK(elm_scene_validate(s, &err) == ELM_OK);
 
     /* Lamp: only intensity, range (null: infinite) and bake overridden */
     const elm_light *lamp = &s->lights[0];
@@ -162,22 +162,22 @@ static void test_example(void)
     free(defs);
 
     /* out_defs may be NULL; applying again overrides all three */
-    st = elm_lights_file_apply("samples/lights-example.json", NULL, s, NULL, err, sizeof err);
-    CHECK_MSG(st == ELM_OK, "%s", err);
+    st = elm_lights_file_apply("samples/lights-example.json", NULL, s, NULL, &err);
+    CHECK_MSG(st == ELM_OK, "%s", err.message);
     CHECK(s->light_count == 3);
     elm_scene_destroy(s);
 }
 
 static void test_valid_cases(void)
 {
-    char err[512];
+    elm_error err = { 0 };
     elm_light_def *defs = NULL;
     elm_scene *s;
 
     /* empty object: nothing changes; defs zeroed */
     s = make_scene(1);
     elm_light before = s->lights[1];
-    CHECK(apply_text("{}", s, &defs, err, sizeof err) == ELM_OK);
+    CHECK(apply_text("{}", s, &defs, &err) == ELM_OK);
     CHECK(s->light_count == 3 && defs && memcmp(&s->lights[1], &before, sizeof before) == 0);
     CHECK(defs[1].overrides == 0 && defs[1].format == ELM_FORMAT_DEFAULT && defs[1].bake.resolution == 0);
     free(defs);
@@ -186,7 +186,7 @@ static void test_valid_cases(void)
     /* no lights at all */
     elm_scene_create(&s);
     defs = (elm_light_def *)1;
-    CHECK(apply_text(" { \"lights\": [] } ", s, &defs, err, sizeof err) == ELM_OK);
+    CHECK(apply_text(" { \"lights\": [] } ", s, &defs, &err) == ELM_OK);
     CHECK(s->light_count == 0 && defs == NULL);
     elm_scene_destroy(s);
 
@@ -194,7 +194,7 @@ static void test_valid_cases(void)
     s = make_scene(1);
     CHECK(apply_text("{\"defaults\": {\"bake\": {\"resolution\": 512.0, \"near\": 0.5, \"far\": 9,"
                      " \"bias\": {\"absolute\": 0.01}, \"format\": \"png16\"}}}",
-                     s, &defs, err, sizeof err) == ELM_OK);
+                     s, &defs, &err) == ELM_OK);
     for (int i = 0; i < 3; i++) {
         CHECK(defs[i].bake.resolution == 512 && defs[i].bake.near_plane == 0.5 && defs[i].bake.far_plane == 9);
         CHECK(defs[i].bake.set_bias_absolute && defs[i].bake.bias_absolute == 0.01);
@@ -208,7 +208,7 @@ static void test_valid_cases(void)
     s = make_scene(1);
     before = s->lights[1];
     CHECK(apply_text("{\"lights\": [{\"name\": \"Spot1\", \"position\": [1, 6, 1],"
-                     " \"spot\": {\"outerConeAngle\": 0.7}}]}", s, &defs, err, sizeof err) == ELM_OK);
+                     " \"spot\": {\"outerConeAngle\": 0.7}}]}", s, &defs, &err) == ELM_OK);
     CHECK(s->light_count == 3 && defs[1].overrides && !defs[0].overrides && !defs[2].overrides);
     CHECK(s->lights[1].position[1] == 6 && s->lights[1].name == before.name);
     CHECK(memcmp(s->lights[1].direction, before.direction, sizeof before.direction) == 0);
@@ -220,24 +220,23 @@ static void test_valid_cases(void)
 
     /* a new direction keeps the scene light's up, re-orthogonalized */
     s = make_scene(1);
-    CHECK(apply_text("{\"lights\": [{\"name\": \"Spot1\", \"direction\": [0, -1, -1]}]}", s, NULL, err,
-                     sizeof err) == ELM_OK);
+    CHECK(apply_text("{\"lights\": [{\"name\": \"Spot1\", \"direction\": [0, -1, -1]}]}", s, NULL, &err) == ELM_OK);
     CHECK_NEAR(s->lights[1].direction[1], -sqrt(0.5), 1e-12);
     CHECK_NEAR(s->lights[1].direction[2], -sqrt(0.5), 1e-12);
     CHECK_NEAR(s->lights[1].up[1], sqrt(0.5), 1e-12);     /* (0,0,-1) minus its part along d */
     CHECK_NEAR(s->lights[1].up[2], -sqrt(0.5), 1e-12);
-    CHECK(elm_scene_validate(s, err, sizeof err) == ELM_OK);
+    CHECK(elm_scene_validate(s, &err) == ELM_OK);
     elm_scene_destroy(s);
 
     /* type change point -> spot: direction resolvable from the scene light,
      * cone from glTF's defaults */
     s = make_scene(1);
-    CHECK(apply_text("{\"lights\": [{\"name\": \"Lamp\", \"type\": \"spot\"}]}", s, &defs, err, sizeof err) ==
+    CHECK(apply_text("{\"lights\": [{\"name\": \"Lamp\", \"type\": \"spot\"}]}", s, &defs, &err) ==
           ELM_OK);
     CHECK(s->lights[0].type == ELM_LIGHT_SPOT && s->lights[0].inner_cone == 0.0f &&
           s->lights[0].outer_cone == (float)(M_PI / 4));
     CHECK(s->lights[0].position[0] == 1 && s->lights[0].direction[2] == -1);
-    CHECK(elm_scene_validate(s, err, sizeof err) == ELM_OK);
+    CHECK(elm_scene_validate(s, &err) == ELM_OK);
     free(defs);
     elm_scene_destroy(s);
 
@@ -245,11 +244,11 @@ static void test_valid_cases(void)
     s = make_scene(1);
     CHECK(apply_text("{\"lights\": [{\"name\": \"Sun0\", \"type\": \"point\", \"position\": [0, 9, 0]},"
                      " {\"name\": \"Sun2\", \"type\": \"directional\", \"position\": [0, 10, 0],"
-                     " \"target\": [0, 0, 0]}]}", s, NULL, err, sizeof err) == ELM_OK);
+                     " \"target\": [0, 0, 0]}]}", s, NULL, &err) == ELM_OK);
     CHECK(s->lights[2].type == ELM_LIGHT_POINT && s->lights[2].position[1] == 9);
     CHECK(s->light_count == 4 && s->lights[3].direction[1] == -1);
     CHECK_NEAR(s->lights[3].up[2], 1, 1e-12);     /* direction parallel to Y: up +Z */
-    CHECK(elm_scene_validate(s, err, sizeof err) == ELM_OK);
+    CHECK(elm_scene_validate(s, &err) == ELM_OK);
     elm_scene_destroy(s);
 
     /* new point light: direction -Z, up +Y; new spot straight down: up +Z;
@@ -259,7 +258,7 @@ static void test_valid_cases(void)
                      " \"position\": [1, 1, 1], \"range\": 3, \"color\": [0, 0.5, 2]},"
                      " {\"name\": \"Down\", \"type\": \"spot\", \"position\": [0, 3, 0],"
                      " \"direction\": [0, -2, 0], \"spot\": {\"innerConeAngle\": 0.4, \"outerConeAngle\": 0.4}},"
-                     " {\"name\": \"Lamp\", \"range\": null, \"up\": [1, 1, 0]}]}", s, &defs, err, sizeof err) == ELM_OK);
+                     " {\"name\": \"Lamp\", \"range\": null, \"up\": [1, 1, 0]}]}", s, &defs, &err) == ELM_OK);
     CHECK(s->light_count == 3);
     CHECK(strcmp(s->lights[1].name, "P\xc3\xa9\xf0\x9f\x98\x80") == 0);
     CHECK(s->lights[1].direction[2] == -1 && s->lights[1].up[1] == 1 && s->lights[1].range == 3.0f);
@@ -270,14 +269,14 @@ static void test_valid_cases(void)
     CHECK_NEAR(s->lights[0].up[0], sqrt(0.5), 1e-15);
     CHECK_NEAR(s->lights[0].up[1], sqrt(0.5), 1e-15);
     CHECK(defs[0].overrides && !defs[1].overrides && !defs[2].overrides);
-    CHECK(elm_scene_validate(s, err, sizeof err) == ELM_OK);
+    CHECK(elm_scene_validate(s, &err) == ELM_OK);
     free(defs);
     elm_scene_destroy(s);
 
     /* nearly (not quite) parallel up is accepted and orthogonalized */
     s = make_scene(0);
     CHECK(apply_text("{\"lights\": [{\"name\": \"Lamp\", \"direction\": [0, 0, -1], \"up\": [0.001, 0, 1]}]}",
-                     s, NULL, err, sizeof err) == ELM_OK);
+                     s, NULL, &err) == ELM_OK);
     CHECK_NEAR(s->lights[0].up[0], 1, 1e-12);
     elm_scene_destroy(s);
 
@@ -290,8 +289,8 @@ static void test_valid_cases(void)
                         " \"direction\": [1,0,0], \"spot\": {\"outerConeAngle\": 1.5707963267948966}}]}";
         write_bytes(path, t, strlen(t));
     }
-    CHECK(elm_lights_file_apply(path, &lim, s, NULL, err, sizeof err) == ELM_OK);
-    CHECK(elm_scene_validate(s, err, sizeof err) == ELM_OK);
+    CHECK(elm_lights_file_apply(path, &lim, s, NULL, &err) == ELM_OK);
+    CHECK(elm_scene_validate(s, &err) == ELM_OK);
     elm_scene_destroy(s);
 }
 
@@ -334,9 +333,9 @@ static void expect(int line, const char *text, size_t len, elm_status st, const 
     snapshot sn;
     take(s, &sn);
     write_bytes(path, text, len);
-    char err[512] = "";
+    elm_error err = { 0 };
     elm_light_def *defs = (elm_light_def *)1;
-    elm_status got = elm_lights_file_apply(path, NULL, s, &defs, err, sizeof err);
+    elm_status got = elm_lights_file_apply(path, NULL, s, &defs, &err);
     if (at) {
         const char *p = strstr(text, at);
         if (!p) {
@@ -349,8 +348,8 @@ static void expect(int line, const char *text, size_t len, elm_status st, const 
     char want[512];
     snprintf(want, sizeof want, "%s:%d:%d: %s", path, want_line, want_col, msg);
     CHECK_MSG(got == st, "line %d: status %s, want %s (%s)", line, elm_status_string(got), elm_status_string(st),
-              err);
-    CHECK_MSG(strcmp(err, want) == 0, "line %d:\n   got  %s\n   want %s", line, err, want);
+              err.message);
+    CHECK_MSG(strcmp(err.message, want) == 0, "line %d:\n   got  %s\n   want %s", line, err.message, want);
     CHECK_MSG(defs == NULL, "line %d: out_defs not NULL on error", line);
     CHECK_MSG(same(s, &sn), "line %d: scene changed on error", line);
     elm_scene_destroy(s);
@@ -405,10 +404,10 @@ static void test_json_errors(void)
         elm_scene *s = make_scene(0);
         elm_limits lim = { 0 };
         lim.max_json_depth = 100000;
-        char err[256];
+        elm_error err = { 0 };
         write_bytes(path, t, strlen(t));
-        CHECK(elm_lights_file_apply(path, &lim, s, NULL, err, sizeof err) == IS);
-        CHECK_MSG(strstr(err, ":1:13: lights[0]: must be an object, not an array") != NULL, "%s", err);
+        CHECK(elm_lights_file_apply(path, &lim, s, NULL, &err) == IS);
+        CHECK_MSG(strstr(err.message, ":1:13: lights[0]: must be an object, not an array") != NULL, "%s", err.message);
         elm_scene_destroy(s);
         free(t);
     }
@@ -431,11 +430,11 @@ static void test_structure_errors(void)
                         "}\n";
         snprintf(path, sizeof path, "%s/lights.json", dir);
         elm_scene *s = make_scene(0);
-        char err[256];
+        elm_error err = { 0 };
         write_bytes(path, t, strlen(t));
-        CHECK(elm_lights_file_apply(path, NULL, s, NULL, err, sizeof err) == IS);
+        CHECK(elm_lights_file_apply(path, NULL, s, NULL, &err) == IS);
         snprintf(want, sizeof want, "%s/lights.json:7:9: lights[0]: unknown key \"intensty\"", dir);
-        CHECK_MSG(strcmp(err, want) == 0, "%s", err);
+        CHECK_MSG(strcmp(err.message, want) == 0, "%s", err.message);
         elm_scene_destroy(s);
         snprintf(path, sizeof path, "%s/t.json", dir);
     }
@@ -600,7 +599,8 @@ static void on_alarm(int sig)
 
 static void test_files(void)
 {
-    char err[512], want[512];
+    char want[512];
+    elm_error err = { 0 };
     elm_scene *s = make_scene(1);
     snapshot sn;
     take(s, &sn);
@@ -609,52 +609,53 @@ static void test_files(void)
     /* nonexistent */
     char p[200];
     snprintf(p, sizeof p, "%s/nope.json", dir);
-    CHECK(elm_lights_file_apply(p, NULL, s, &defs, err, sizeof err) == ELM_ERR_IO);
+    CHECK(elm_lights_file_apply(p, NULL, s, &defs, &err) == ELM_ERR_IO);
     snprintf(want, sizeof want, "%s: cannot open: %s", p, strerror(ENOENT));
-    CHECK_MSG(strcmp(err, want) == 0, "%s", err);
+    CHECK_MSG(strcmp(err.message, want) == 0, "%s", err.message);
     CHECK(defs == NULL && same(s, &sn));
 
     /* a directory */
-    CHECK(elm_lights_file_apply(dir, NULL, s, NULL, err, sizeof err) == ELM_ERR_IO);
+    CHECK(elm_lights_file_apply(dir, NULL, s, NULL, &err) == ELM_ERR_IO);
     snprintf(want, sizeof want, "%s: is a directory", dir);
-    CHECK_MSG(strcmp(err, want) == 0, "%s", err);
+    CHECK_MSG(strcmp(err.message, want) == 0, "%s", err.message);
 
     /* a FIFO without a writer: must not block */
     snprintf(p, sizeof p, "%s/fifo", dir);
     if (mkfifo(p, 0600) == 0) {
         signal(SIGALRM, on_alarm);
         alarm(10);
-        CHECK(elm_lights_file_apply(p, NULL, s, NULL, err, sizeof err) == ELM_ERR_IO);
+        CHECK(elm_lights_file_apply(p, NULL, s, NULL, &err) == ELM_ERR_IO);
         alarm(0);
         snprintf(want, sizeof want, "%s: not a regular file", p);
-        CHECK_MSG(strcmp(err, want) == 0, "%s", err);
+        CHECK_MSG(strcmp(err.message, want) == 0, "%s", err.message);
         unlink(p);
     } else {
         CHECK_MSG(0, "mkfifo: %s", strerror(errno));
     }
 
     /* /dev/null: a character device */
-    CHECK(elm_lights_file_apply("/dev/null", NULL, s, NULL, err, sizeof err) == ELM_ERR_IO);
-    CHECK(strcmp(err, "/dev/null: not a regular file") == 0);
+    CHECK(elm_lights_file_apply("/dev/null", NULL, s, NULL, &err) == ELM_ERR_IO);
+    CHECK(strcmp(err.message, "/dev/null: not a regular file") == 0);
 
     /* size cap */
     elm_limits lim = { 0 };
     lim.max_file_bytes = 10;
     write_bytes(path, "{\"lights\": []}", 14);
-    CHECK(elm_lights_file_apply(path, &lim, s, NULL, err, sizeof err) == ELM_ERR_LIMIT);
+    CHECK(elm_lights_file_apply(path, &lim, s, NULL, &err) == ELM_ERR_LIMIT);
     snprintf(want, sizeof want, "%s: 14 bytes, more than the limit of 10", path);
-    CHECK_MSG(strcmp(err, want) == 0, "%s", err);
+    CHECK_MSG(strcmp(err.message, want) == 0, "%s", err.message);
     lim.max_file_bytes = 14;
-    CHECK(elm_lights_file_apply(path, &lim, s, NULL, err, sizeof err) == ELM_OK);
+    CHECK(elm_lights_file_apply(path, &lim, s, NULL, &err) == ELM_OK);
     take(s, &sn);     /* a successful apply may move the array */
     take(s, &sn);     /* a successful apply may move the array */
 
-    /* arguments; err may be NULL or tiny */
-    CHECK(elm_lights_file_apply(NULL, NULL, s, NULL, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
-    CHECK(elm_lights_file_apply(path, NULL, NULL, NULL, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
+    /* arguments; err may be NULL */
+    CHECK(elm_lights_file_apply(NULL, NULL, s, NULL, &err) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK(elm_lights_file_apply(path, NULL, NULL, NULL, &err) == ELM_ERR_INVALID_ARGUMENT);
     write_bytes(path, "{\"lights\": 1}", 13);
-    CHECK(elm_lights_file_apply(path, NULL, s, NULL, NULL, 0) == ELM_ERR_INVALID_SCENE);
-    CHECK(elm_lights_file_apply(path, NULL, s, NULL, err, 4) == ELM_ERR_INVALID_SCENE && strlen(err) == 3);
+    CHECK(elm_lights_file_apply(path, NULL, s, NULL, NULL) == ELM_ERR_INVALID_SCENE);
+    CHECK(elm_lights_file_apply(path, NULL, s, NULL, &err) == ELM_ERR_INVALID_SCENE && err.status == ELM_ERR_INVALID_SCENE &&
+          strlen(err.message) > 3);
     CHECK(same(s, &sn));
     elm_scene_destroy(s);
 }
@@ -671,14 +672,14 @@ static void test_many(void)
     k += (size_t)snprintf(t + k, cap - k, ", {\"name\": \"Lamp\", \"intensity\": 2}]}");
     elm_scene *s = make_scene(1);
     elm_light_def *defs = NULL;
-    char err[256];
+    elm_error err = { 0 };
     write_bytes(path, t, k);
-    CHECK_MSG(elm_lights_file_apply(path, NULL, s, &defs, err, sizeof err) == ELM_OK, "%s", err);
+    CHECK_MSG(elm_lights_file_apply(path, NULL, s, &defs, &err) == ELM_OK, "%s", err.message);
     CHECK(s->light_count == 3 + n);
     CHECK(s->lights[0].intensity == 2 && defs[0].overrides);
     CHECK(strcmp(s->lights[3 + 12345].name, "L12345") == 0 && s->lights[3 + 12345].position[0] == 12345);
     /* names of the result match themselves on a second pass */
-    CHECK(elm_lights_file_apply(path, NULL, s, NULL, err, sizeof err) == ELM_OK && s->light_count == 3 + n);
+    CHECK(elm_lights_file_apply(path, NULL, s, NULL, &err) == ELM_OK && s->light_count == 3 + n);
     free(defs);
     elm_scene_destroy(s);
     free(t);

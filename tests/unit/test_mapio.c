@@ -106,14 +106,14 @@ static elm_write_desc make_desc(elm_out_format f)
 }
 
 static elm_status write_file(const char *path, const elm_map *m, const elm_write_desc *d,
-                             char *err, size_t err_size)
+                             elm_error *err)
 {
     int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (fd < 0) {
-        snprintf(err, err_size, "open %s: %s", path, strerror(errno));
+        elm_errorf(err, ELM_ERR_IO, "open %s: %s", path, strerror(errno));
         return ELM_ERR_IO;
     }
-    elm_status st = elm_map_write_fd(fd, m, d, err, err_size);
+    elm_status st = elm_map_write_fd(fd, m, d, err);
     close(fd);
     return st;
 }
@@ -208,17 +208,17 @@ static double srgb_q(double c, double scale, double maxv)
 static void roundtrip(elm_map_layout layout, uint32_t w, uint32_t h, elm_out_format f,
                       const char *fname)
 {
-    char err[512] = "";
+    elm_error err = { 0 };
     elm_map *m = make_map(layout, w, h);
     elm_write_desc d = make_desc(f);
     const char *path = tpath(fname);
-    elm_status st = write_file(path, m, &d, err, sizeof err);
-    CHECK_MSG(st == ELM_OK, "write %s: %s", fname, err);
+    elm_status st = write_file(path, m, &d, &err);
+    CHECK_MSG(st == ELM_OK, "write %s: %s", fname, err.message);
     elm_map *r = NULL;
     elm_map_info mi = { "", "", "" };
     const char *name = mi.light_name, *type = mi.light_type, *digest = mi.digest;
-    st = elm_map_read(path, NULL, &r, &mi, err, sizeof err);
-    CHECK_MSG(st == ELM_OK && r, "read %s: %s", fname, err);
+    st = elm_map_read(path, NULL, &r, &mi, &err);
+    CHECK_MSG(st == ELM_OK && r, "read %s: %s", fname, err.message);
     if (st != ELM_OK || !r) {
         elm_map_destroy(m);
         return;
@@ -288,12 +288,12 @@ static void test_half_conversion(void)
         }
     elm_write_desc d = make_desc(ELM_FORMAT_EXR);
     d.compression = 1 + EXR_COMPRESSION_NONE;
-    char err[512] = "";
+    elm_error err = { 0 };
     const char *path = tpath("half.exr");
-    CHECK_MSG(write_file(path, m, &d, err, sizeof err) == ELM_OK, "%s", err);
+    CHECK_MSG(write_file(path, m, &d, &err) == ELM_OK, "%s", err.message);
     elm_map *r = NULL;
-    CHECK_MSG(elm_map_read(path, NULL, &r, NULL, err, sizeof err) == ELM_OK, "%s",
-              err);
+    CHECK_MSG(elm_map_read(path, NULL, &r, NULL, &err) == ELM_OK, "%s",
+              err.message);
     size_t bad = 0;
     for (size_t i = 0; r && i < (size_t)w * h; i++)
         for (int c = 0; c < 3; c++) {
@@ -313,7 +313,7 @@ static void test_half_conversion(void)
 
 static void test_determinism(void)
 {
-    char err[512] = "";
+    elm_error err = { 0 };
     elm_map *m = make_map(ELM_LAYOUT_SINGLE, 257, 257);   /* partial last chunk */
     static const int comps[] = {EXR_COMPRESSION_NONE, EXR_COMPRESSION_RLE, EXR_COMPRESSION_ZIPS,
                                 EXR_COMPRESSION_ZIP, EXR_COMPRESSION_PIZ, -1};
@@ -322,17 +322,16 @@ static void test_determinism(void)
             elm_write_desc d = make_desc((elm_out_format)f);
             d.compression = comps[k] < 0 ? 0 : comps[k] + 1;
             d.threads = 1;
-            CHECK_MSG(write_file(tpath("det1.exr"), m, &d, err, sizeof err) == ELM_OK, "%s", err);
+            CHECK_MSG(write_file(tpath("det1.exr"), m, &d, &err) == ELM_OK, "%s", err.message);
             d.threads = 4;
-            CHECK_MSG(write_file(tpath("det4.exr"), m, &d, err, sizeof err) == ELM_OK, "%s", err);
+            CHECK_MSG(write_file(tpath("det4.exr"), m, &d, &err) == ELM_OK, "%s", err.message);
             d.threads = 3;
-            CHECK_MSG(write_file(tpath("det3.exr"), m, &d, err, sizeof err) == ELM_OK, "%s", err);
+            CHECK_MSG(write_file(tpath("det3.exr"), m, &d, &err) == ELM_OK, "%s", err.message);
             CHECK_MSG(same_files(tpath("det1.exr"), tpath("det4.exr")) &&
                           same_files(tpath("det1.exr"), tpath("det3.exr")),
                       "compression %d format %d: bytes depend on the thread count", comps[k], f);
             elm_map *r = NULL;
-            CHECK_MSG(elm_map_read(tpath("det4.exr"), NULL, &r, NULL, err,
-                                   sizeof err) == ELM_OK, "compression %d: %s", comps[k], err);
+            CHECK_MSG(elm_map_read(tpath("det4.exr"), NULL, &r, NULL, &err) == ELM_OK, "compression %d: %s", comps[k], err.message);
             if (r) {
                 size_t bad = 0;
                 for (size_t i = 0; i < (size_t)m->width * m->height; i++)
@@ -348,12 +347,12 @@ static void test_determinism(void)
     for (int k = 0; k < 5; k++) {
         elm_write_desc d = make_desc(ELM_FORMAT_EXR);
         d.compression = lossy[k] + 1;
-        CHECK(write_file(tpath("lossy.exr"), m, &d, err, sizeof err) == ELM_ERR_UNSUPPORTED);
+        CHECK(write_file(tpath("lossy.exr"), m, &d, &err) == ELM_ERR_UNSUPPORTED);
     }
     /* Two PNG writes are identical too. */
     elm_write_desc d = make_desc(ELM_FORMAT_PNG16);
-    if (write_file(tpath("det1.png"), m, &d, err, sizeof err) == ELM_OK) {
-        CHECK_MSG(write_file(tpath("det2.png"), m, &d, err, sizeof err) == ELM_OK, "%s", err);
+    if (write_file(tpath("det1.png"), m, &d, &err) == ELM_OK) {
+        CHECK_MSG(write_file(tpath("det2.png"), m, &d, &err) == ELM_OK, "%s", err.message);
         CHECK(same_files(tpath("det1.png"), tpath("det2.png")));
     }
     elm_map_destroy(m);
@@ -393,11 +392,12 @@ static char *run_capture(const char *cmd)
 
 static void test_independent_readers(void)
 {
-    char err[512] = "", cmd[1024];
+    char cmd[1024];
+    elm_error err = { 0 };
     if (!tool_missing("exrheader")) {
         elm_map *m = make_map(ELM_LAYOUT_SINGLE, 32, 32);
         elm_write_desc d = make_desc(ELM_FORMAT_EXR);
-        CHECK_MSG(write_file(tpath("ind.exr"), m, &d, err, sizeof err) == ELM_OK, "%s", err);
+        CHECK_MSG(write_file(tpath("ind.exr"), m, &d, &err) == ELM_OK, "%s", err.message);
         snprintf(cmd, sizeof cmd, "exrheader '%s' 2>&1", tpath("ind.exr"));
         char *out = run_capture(cmd);
         CHECK_MSG(out && strstr(out, "elm:lightName"), "exrheader: no elm:lightName:\n%s", out ? out : "");
@@ -415,7 +415,7 @@ static void test_independent_readers(void)
         free(out);
         /* EXR_FLOAT: R FLOAT; cube: no worldToCamera */
         d.format = ELM_FORMAT_EXR_FLOAT;
-        CHECK_MSG(write_file(tpath("indf.exr"), m, &d, err, sizeof err) == ELM_OK, "%s", err);
+        CHECK_MSG(write_file(tpath("indf.exr"), m, &d, &err) == ELM_OK, "%s", err.message);
         snprintf(cmd, sizeof cmd, "exrheader '%s' 2>&1", tpath("indf.exr"));
         out = run_capture(cmd);
         CHECK_MSG(out && strstr(out, "R, 32-bit floating-point"), "exrheader: R not FLOAT");
@@ -425,7 +425,7 @@ static void test_independent_readers(void)
         elm_map_destroy(m);
         m = make_map(ELM_LAYOUT_CUBE, 8, 48);
         d.format = ELM_FORMAT_EXR;
-        CHECK_MSG(write_file(tpath("indc.exr"), m, &d, err, sizeof err) == ELM_OK, "%s", err);
+        CHECK_MSG(write_file(tpath("indc.exr"), m, &d, &err) == ELM_OK, "%s", err.message);
         snprintf(cmd, sizeof cmd, "exrheader '%s' 2>&1", tpath("indc.exr"));
         out = run_capture(cmd);
         CHECK_MSG(out && strstr(out, "\"cube\"") && !strstr(out, "worldToCamera"),
@@ -447,8 +447,8 @@ static void test_independent_readers(void)
         t[3] = 0.25f;
         elm_write_desc d = make_desc(ELM_FORMAT_PNG16);
         d.rgb_scale = 1.0;
-        elm_status st = write_file(tpath("ind.png"), m, &d, err, sizeof err);
-        CHECK_MSG(st == ELM_OK, "%s", err);
+        elm_status st = write_file(tpath("ind.png"), m, &d, &err);
+        CHECK_MSG(st == ELM_OK, "%s", err.message);
         snprintf(cmd, sizeof cmd, "oiiotool --info -v '%s' 2>&1", tpath("ind.png"));
         char *out = run_capture(cmd);
         CHECK_MSG(out && strstr(out, "elm:format: \"1\""), "oiiotool: no elm:format:\n%s", out ? out : "");
@@ -468,8 +468,8 @@ static void test_independent_readers(void)
         free(out);
         /* and through our reader */
         elm_map *r = NULL;
-        CHECK_MSG(elm_map_read(tpath("ind.png"), NULL, &r, NULL, err, sizeof err) ==
-                      ELM_OK, "%s", err);
+        CHECK_MSG(elm_map_read(tpath("ind.png"), NULL, &r, NULL, &err) ==
+                      ELM_OK, "%s", err.message);
         if (r) {
             CHECK_NEAR(r->pixels[4], 1.0, 0);
             CHECK_NEAR(r->pixels[7], 0.25, 0.5 / 65535);
@@ -482,20 +482,20 @@ static void test_independent_readers(void)
 
 static void test_io_failures(void)
 {
-    char err[512] = "";
+    elm_error err = { 0 };
     elm_map *m = make_map(ELM_LAYOUT_SINGLE, 64, 64);
     elm_write_desc d = make_desc(ELM_FORMAT_EXR);
 
     /* /dev/full: a device, written through the in-memory encoder. */
     int fd = open("/dev/full", O_WRONLY);
     if (fd >= 0) {
-        elm_status st = elm_map_write_fd(fd, m, &d, err, sizeof err);
-        CHECK_MSG(st == ELM_ERR_IO && strstr(err, "No space left"), "/dev/full EXR: %d %s", st,
-                  err);
+        elm_status st = elm_map_write_fd(fd, m, &d, &err);
+        CHECK_MSG(st == ELM_ERR_IO && strstr(err.message, "No space left"), "/dev/full EXR: %d %s", st,
+                  err.message);
         d.format = ELM_FORMAT_PNG8;
-        st = elm_map_write_fd(fd, m, &d, err, sizeof err);
-        CHECK_MSG(st == ELM_ERR_IO && strstr(err, "No space left"), "/dev/full PNG: %d %s", st,
-                  err);
+        st = elm_map_write_fd(fd, m, &d, &err);
+        CHECK_MSG(st == ELM_ERR_IO && strstr(err.message, "No space left"), "/dev/full PNG: %d %s", st,
+                  err.message);
         d.format = ELM_FORMAT_EXR;
         close(fd);
     } else {
@@ -505,8 +505,8 @@ static void test_io_failures(void)
     /* A regular file that cannot be written: pwrite fails (EBADF). */
     spit(tpath("ro.exr"), "x", 1);
     fd = open(tpath("ro.exr"), O_RDONLY);
-    elm_status st = elm_map_write_fd(fd, m, &d, err, sizeof err);
-    CHECK_MSG(st == ELM_ERR_IO, "read-only fd: %d %s", st, err);
+    elm_status st = elm_map_write_fd(fd, m, &d, &err);
+    CHECK_MSG(st == ELM_ERR_IO, "read-only fd: %d %s", st, err.message);
     close(fd);
 
     /* A full disk on a regular file: RLIMIT_FSIZE makes write return EFBIG
@@ -517,9 +517,9 @@ static void test_io_failures(void)
         struct rlimit rl = {2000, 2000};
         setrlimit(RLIMIT_FSIZE, &rl);
         int f2 = open(tpath("fsize.exr"), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        char e2[512] = "";
-        elm_status s2 = elm_map_write_fd(f2, m, &d, e2, sizeof e2);
-        _exit(s2 == ELM_ERR_IO && strstr(e2, "too large") ? 0 : 1);
+        elm_error e2 = { 0 };
+        elm_status s2 = elm_map_write_fd(f2, m, &d, &e2);
+        _exit(s2 == ELM_ERR_IO && strstr(e2.message, "too large") ? 0 : 1);
     }
     int status = 0;
     waitpid(pid, &status, 0);
@@ -531,8 +531,8 @@ static void test_io_failures(void)
         pid = fork();
         if (pid == 0) {
             close(p[0]);
-            char e2[512];
-            _exit(elm_map_write_fd(p[1], m, &d, e2, sizeof e2) == ELM_OK ? 0 : 1);
+            elm_error e2;
+            _exit(elm_map_write_fd(p[1], m, &d, &e2) == ELM_OK ? 0 : 1);
         }
         close(p[1]);
         FILE *f = fopen(tpath("pipe.exr"), "wb");
@@ -544,7 +544,7 @@ static void test_io_failures(void)
         close(p[0]);
         waitpid(pid, &status, 0);
         CHECK(WIFEXITED(status) && WEXITSTATUS(status) == 0);
-        CHECK_MSG(write_file(tpath("file.exr"), m, &d, err, sizeof err) == ELM_OK, "%s", err);
+        CHECK_MSG(write_file(tpath("file.exr"), m, &d, &err) == ELM_OK, "%s", err.message);
         CHECK_MSG(same_files(tpath("pipe.exr"), tpath("file.exr")), "pipe and file bytes differ");
     }
 
@@ -552,7 +552,7 @@ static void test_io_failures(void)
      * offset ends after it. */
     fd = open(tpath("offset.bin"), O_RDWR | O_CREAT | O_TRUNC, 0644);
     CHECK(write(fd, "HEAD", 4) == 4);
-    CHECK(elm_map_write_fd(fd, m, &d, err, sizeof err) == ELM_OK);
+    CHECK(elm_map_write_fd(fd, m, &d, &err) == ELM_OK);
     off_t end = lseek(fd, 0, SEEK_CUR);
     close(fd);
     size_t a = 0, b = 0;
@@ -566,20 +566,20 @@ static void test_io_failures(void)
     elm_map bad = *m;
     bad.layout = ELM_LAYOUT_CUBE;     /* 64 x 64 is not W x 6W */
     fd = open(tpath("bad.exr"), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    CHECK(elm_map_write_fd(fd, &bad, &d, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK(elm_map_write_fd(fd, &bad, &d, &err) == ELM_ERR_INVALID_ARGUMENT);
     bad = *m;
     bad.far_plane = bad.near_plane;
-    CHECK(elm_map_write_fd(fd, &bad, &d, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK(elm_map_write_fd(fd, &bad, &d, &err) == ELM_ERR_INVALID_ARGUMENT);
     bad = *m;
     bad.view[3] = NAN;
-    CHECK(elm_map_write_fd(fd, &bad, &d, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK(elm_map_write_fd(fd, &bad, &d, &err) == ELM_ERR_INVALID_ARGUMENT);
     elm_write_desc bd = d;
     bd.format = (elm_out_format)99;
-    CHECK(elm_map_write_fd(fd, m, &bd, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK(elm_map_write_fd(fd, m, &bd, &err) == ELM_ERR_INVALID_ARGUMENT);
     bd = make_desc(ELM_FORMAT_PNG8);
     bd.rgb_scale = -1;
-    CHECK(elm_map_write_fd(fd, m, &bd, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
-    CHECK(elm_map_write_fd(fd, NULL, &d, err, sizeof err) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK(elm_map_write_fd(fd, m, &bd, &err) == ELM_ERR_INVALID_ARGUMENT);
+    CHECK(elm_map_write_fd(fd, NULL, &d, &err) == ELM_ERR_INVALID_ARGUMENT);
     close(fd);
     elm_map_destroy(m);
 }
@@ -665,23 +665,23 @@ static void craft_exr(const char *path, int32_t x1, int32_t y1, size_t tail)
 static void expect_read_error(const char *path, elm_status want1, elm_status want2,
                               const char *needle, const char *what)
 {
-    char err[512] = "";
+    elm_error err = { 0 };
     elm_map *r = (elm_map *)1;
-    elm_status st = elm_map_read(path, NULL, &r, NULL, err, sizeof err);
-    CHECK_MSG((st == want1 || st == want2) && r == NULL, "%s: status %d (%s)", what, st, err);
-    CHECK_MSG(strstr(err, path) != NULL, "%s: message does not name the file: %s", what, err);
+    elm_status st = elm_map_read(path, NULL, &r, NULL, &err);
+    CHECK_MSG((st == want1 || st == want2) && r == NULL, "%s: status %d (%s)", what, st, err.message);
+    CHECK_MSG(strstr(err.message, path) != NULL, "%s: message does not name the file: %s", what, err.message);
     if (needle)
-        CHECK_MSG(strstr(err, needle) != NULL, "%s: message '%s' lacks '%s'", what, err, needle);
+        CHECK_MSG(strstr(err.message, needle) != NULL, "%s: message '%s' lacks '%s'", what, err.message, needle);
     if (st == ELM_OK)
         elm_map_destroy(r);
 }
 
 static void test_hostile(void)
 {
-    char err[512] = "";
+    elm_error err = { 0 };
     elm_map *m = make_map(ELM_LAYOUT_SINGLE, 64, 64);
     elm_write_desc d = make_desc(ELM_FORMAT_EXR);
-    CHECK_MSG(write_file(tpath("good.exr"), m, &d, err, sizeof err) == ELM_OK, "%s", err);
+    CHECK_MSG(write_file(tpath("good.exr"), m, &d, &err) == ELM_OK, "%s", err.message);
     size_t n = 0;
     unsigned char *good = slurp(tpath("good.exr"), &n);
 
@@ -701,9 +701,8 @@ static void test_hostile(void)
             c[i] ^= 0x5a;
         spit(tpath("corrupt.exr"), c, n);
         elm_map *r = NULL;
-        elm_status st = elm_map_read(tpath("corrupt.exr"), NULL, &r, NULL, err,
-                                     sizeof err);
-        CHECK_MSG(st == ELM_OK || st == ELM_ERR_PARSE, "corrupt chunks: %d %s", st, err);
+        elm_status st = elm_map_read(tpath("corrupt.exr"), NULL, &r, NULL, &err);
+        CHECK_MSG(st == ELM_OK || st == ELM_ERR_PARSE, "corrupt chunks: %d %s", st, err.message);
         elm_map_destroy(r);
         /* a corrupt offset table */
         memcpy(c, good, n);
@@ -727,13 +726,12 @@ static void test_hostile(void)
         memset(&lim, 0, sizeof lim);
         lim.max_memory_bytes = 1 << 20;   /* maps are bounded by the memory budget */
         elm_map *r = NULL;
-        elm_status st = elm_map_read(tpath("bytes.exr"), &lim, &r, NULL, err,
-                                     sizeof err);
-        CHECK_MSG(st == ELM_ERR_LIMIT && !r, "byte cap: %d %s", st, err);
+        elm_status st = elm_map_read(tpath("bytes.exr"), &lim, &r, NULL, &err);
+        CHECK_MSG(st == ELM_ERR_LIMIT && !r, "byte cap: %d %s", st, err.message);
         lim.max_memory_bytes = 0;
         lim.max_file_bytes = 100;
-        st = elm_map_read(tpath("good.exr"), &lim, &r, NULL, err, sizeof err);
-        CHECK_MSG(st == ELM_ERR_LIMIT && !r, "file cap: %d %s", st, err);
+        st = elm_map_read(tpath("good.exr"), &lim, &r, NULL, &err);
+        CHECK_MSG(st == ELM_ERR_LIMIT && !r, "file cap: %d %s", st, err.message);
     }
     /* A well-formed 4x4 header with no pixel data at all. */
     craft_exr(tpath("nodata.exr"), 3, 3, 0);
@@ -745,7 +743,7 @@ static void test_hostile(void)
     /* EXR without elm metadata, and with one required key missing. */
     {
         elm_meta meta;
-        CHECK(elm_meta_build(m, &d, NULL, &meta, err, sizeof err) == ELM_OK);
+        CHECK(elm_meta_build(m, &d, NULL, &meta, &err) == ELM_OK);
         for (int pass = 0; pass < 3; pass++) {
             static const char *const drop[3] = {"elm:near", "elm:format", "elm:view"};
             elm_meta cut = meta;
@@ -755,7 +753,7 @@ static void test_hostile(void)
                     cut.e[cut.count++] = meta.e[i];
             void *data = NULL;
             size_t size = 0;
-            CHECK(elm_exr_write_mem(m, &d, &cut, &data, &size, err, sizeof err) == ELM_OK);
+            CHECK(elm_exr_write_mem(m, &d, &cut, &data, &size, &err) == ELM_OK);
             spit(tpath("nometa.exr"), data, size);
             free(data);
             char needle[64];
@@ -772,7 +770,7 @@ static void test_hostile(void)
             }
         void *data = NULL;
         size_t size = 0;
-        CHECK(elm_exr_write_mem(m, &d, &bad, &data, &size, err, sizeof err) == ELM_OK);
+        CHECK(elm_exr_write_mem(m, &d, &bad, &data, &size, &err) == ELM_OK);
         spit(tpath("badmeta.exr"), data, size);
         free(data);
         expect_read_error(tpath("badmeta.exr"), ELM_ERR_PARSE, ELM_ERR_PARSE,
@@ -780,7 +778,7 @@ static void test_hostile(void)
         /* a newer format version */
         bad = meta;
         bad.e[0].i = ELM_FORMAT_VERSION + 1;
-        CHECK(elm_exr_write_mem(m, &d, &bad, &data, &size, err, sizeof err) == ELM_OK);
+        CHECK(elm_exr_write_mem(m, &d, &bad, &data, &size, &err) == ELM_OK);
         spit(tpath("newer.exr"), data, size);
         free(data);
         expect_read_error(tpath("newer.exr"), ELM_ERR_UNSUPPORTED, ELM_ERR_UNSUPPORTED, "newer",
@@ -817,7 +815,7 @@ static void test_hostile(void)
                           "metadata elm:format missing", "EXR without elm metadata");
         /* a truncated ELM PNG */
         elm_write_desc pd = make_desc(ELM_FORMAT_PNG8);
-        CHECK_MSG(write_file(tpath("good.png"), m, &pd, err, sizeof err) == ELM_OK, "%s", err);
+        CHECK_MSG(write_file(tpath("good.png"), m, &pd, &err) == ELM_OK, "%s", err.message);
         size_t pn = 0;
         unsigned char *pg = slurp(tpath("good.png"), &pn);
         if (pg) {
@@ -857,8 +855,8 @@ static void test_meta_text(void)
     elm_write_desc d = make_desc(ELM_FORMAT_PNG16);
     elm_meta_png png = {0.123456789012345678, 16};
     elm_meta meta;
-    char err[256];
-    CHECK(elm_meta_build(m, &d, &png, &meta, err, sizeof err) == ELM_OK);
+    elm_error err = { 0 };
+    CHECK(elm_meta_build(m, &d, &png, &meta, &err) == ELM_OK);
     int have_wtc = 0, have_scale = 0;
     for (size_t i = 0; i < meta.count; i++) {
         if (strcmp(meta.e[i].key, "worldToCamera") == 0)
@@ -903,12 +901,12 @@ static void test_png_sanitize(void)
     memcpy(m->pixels, vals, sizeof vals);
     elm_write_desc d = make_desc(ELM_FORMAT_PNG8);
     d.rgb_scale = 1.0;
-    char err[512] = "";
-    elm_status st = write_file(tpath("nan.png"), m, &d, err, sizeof err);
-    CHECK_MSG(st == ELM_OK, "%s", err);
+    elm_error err = { 0 };
+    elm_status st = write_file(tpath("nan.png"), m, &d, &err);
+    CHECK_MSG(st == ELM_OK, "%s", err.message);
     elm_map *r = NULL;
     if (st == ELM_OK &&
-        elm_map_read(tpath("nan.png"), NULL, &r, NULL, err, sizeof err) == ELM_OK) {
+        elm_map_read(tpath("nan.png"), NULL, &r, NULL, &err) == ELM_OK) {
         const float *q = r->pixels;
         CHECK(q[0] == 0 && q[1] == 0 && q[2] == 1.0f && q[3] == 0);
         CHECK(q[4] == 1.0f && q[7] == 1.0f);
@@ -919,21 +917,21 @@ static void test_png_sanitize(void)
         for (int i = 0; i < 32; i++)
             CHECK(isfinite(q[i]));
     } else {
-        CHECK_MSG(0, "read nan.png: %s", err);
+        CHECK_MSG(0, "read nan.png: %s", err.message);
     }
     elm_map_destroy(r);
     /* auto scale: 1 / max finite RGB (1e30 here) */
     d.rgb_scale = 0;
-    CHECK(write_file(tpath("auto.png"), m, &d, err, sizeof err) == ELM_OK);
+    CHECK(write_file(tpath("auto.png"), m, &d, &err) == ELM_OK);
     r = NULL;
-    CHECK(elm_map_read(tpath("auto.png"), NULL, &r, NULL, err, sizeof err) == ELM_OK);
+    CHECK(elm_map_read(tpath("auto.png"), NULL, &r, NULL, &err) == ELM_OK);
     if (r)
         CHECK_NEAR(r->pixels[24], 1e30, 1e24);
     elm_map_destroy(r);
     /* a black map: scale 1 */
     memset(m->pixels, 0, (size_t)m->width * m->height * 16);
-    CHECK(write_file(tpath("black.png"), m, &d, err, sizeof err) == ELM_OK);
-    CHECK(elm_map_read(tpath("black.png"), NULL, &r, NULL, err, sizeof err) == ELM_OK);
+    CHECK(write_file(tpath("black.png"), m, &d, &err) == ELM_OK);
+    CHECK(elm_map_read(tpath("black.png"), NULL, &r, NULL, &err) == ELM_OK);
     if (r)
         CHECK(r->pixels[0] == 0.0f);
     elm_map_destroy(r);
@@ -942,20 +940,20 @@ static void test_png_sanitize(void)
 
 static int oiio_available(void)
 {
-    char err[512];
+    elm_error err = { 0 };
     elm_map *m = make_map(ELM_LAYOUT_SINGLE, 2, 2);
     elm_write_desc d = make_desc(ELM_FORMAT_PNG8);
     /* PNGs are written with libpng, read through elm-oiio.so */
-    elm_status st = write_file(tpath("probe.png"), m, &d, err, sizeof err);
+    elm_status st = write_file(tpath("probe.png"), m, &d, &err);
     elm_map_destroy(m);
-    CHECK_MSG(st == ELM_OK, "PNG write: %s", err);
+    CHECK_MSG(st == ELM_OK, "PNG write: %s", err.message);
     elm_map *r = NULL;
     if (st == ELM_OK)
-        st = elm_map_read(tpath("probe.png"), NULL, &r, NULL, err, sizeof err);
+        st = elm_map_read(tpath("probe.png"), NULL, &r, NULL, &err);
     elm_map_destroy(r);
     if (st == ELM_OK)
         return 1;
-    fprintf(stderr, "SKIPPED: PNG tests: %s\n", err);
+    fprintf(stderr, "SKIPPED: PNG tests: %s\n", err.message);
     if (getenv("CI")) {
         check_failed++;
         fprintf(stderr, "FAIL: elm-oiio.so is required in CI\n");

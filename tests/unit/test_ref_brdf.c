@@ -229,8 +229,8 @@ static void test_normal_map(void)
             lt->intensity = 25;
             lt->inner_cone = 0.2f;
             lt->outer_cone = 0.6f;
-            char msg[256] = "";
-            CHECK_MSG(elm_scene_validate(s, msg, sizeof msg) == ELM_OK, "%s", msg);
+            elm_error msg = { 0 };
+            CHECK_MSG(elm_scene_validate(s, &msg) == ELM_OK, "%s", msg.message);
         }
         CHECK(render(sa, eye, origin, 0.5, ELM_REF_BRDF_GLTF, ELM_BASE_NONE, NULL, &a) == ELM_OK);
         CHECK(render(sb, eye, origin, 0.5, ELM_REF_BRDF_GLTF, ELM_BASE_NONE, NULL, &b) == ELM_OK);

@@ -107,27 +107,28 @@ static void test_threaded_read(void)
     static const elm_out_format fmts[] = { ELM_FORMAT_EXR, ELM_FORMAT_EXR_FLOAT };
     /* default, NONE, RLE, ZIPS, ZIP, PIZ */
     static const int comps[] = { 0, 1, 2, 3, 4, 5 };
-    char path[512], err[512];
+    char path[512];
+    elm_error err = { 0 };
     snprintf(path, sizeof path, "%s/m.exr", dir);
     for (int f = 0; f < 2; f++)
         for (size_t c = 0; c < sizeof comps / sizeof comps[0]; c++) {
             elm_write_desc d = { .format = fmts[f], .threads = 2, .compression = comps[c], .light_type = "spot", .light_name = "Key",
                                  .digest = "0123456789abcdef", .software = "test" };
             int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-            elm_status st = elm_map_write_fd(fd, m, &d, err, sizeof err);
+            elm_status st = elm_map_write_fd(fd, m, &d, &err);
             close(fd);
-            CHECK_MSG(st == ELM_OK, "write %d/%d: %s", f, comps[c], err);
+            CHECK_MSG(st == ELM_OK, "write %d/%d: %s", f, comps[c], err.message);
             elm_map *one = NULL;
             elm_map_set_read_threads(1);
-            st = elm_map_read(path, NULL, &one, NULL, err, sizeof err);
-            CHECK_MSG(st == ELM_OK, "read 1 thread: %s", err);
+            st = elm_map_read(path, NULL, &one, NULL, &err);
+            CHECK_MSG(st == ELM_OK, "read 1 thread: %s", err.message);
             for (int t = 2; t <= 5; t += 3) {
                 elm_map *many = NULL;
                 elm_map_set_read_threads(t);
-                st = elm_map_read(path, NULL, &many, NULL, err, sizeof err);
+                st = elm_map_read(path, NULL, &many, NULL, &err);
                 CHECK_MSG(st == ELM_OK && one && many && many->width == one->width && many->height == one->height &&
                               memcmp(many->pixels, one->pixels, (size_t)one->width * one->height * 16) == 0,
-                          "format %d compression %d: %d threads decode differently (%s)", f, comps[c], t, err);
+                          "format %d compression %d: %d threads decode differently (%s)", f, comps[c], t, err.message);
                 elm_map_destroy(many);
             }
             elm_map_destroy(one);
@@ -145,17 +146,18 @@ static void test_threaded_read(void)
     fclose(in);
     fclose(out);
     free(buf);
-    char e1[512] = "", e2[512] = "";
+    elm_error e2 = { 0 };
+    elm_error e1 = { 0 };
     elm_map *x = NULL;
     elm_map_set_read_threads(1);
-    elm_status s1 = elm_map_read(cut, NULL, &x, NULL, e1, sizeof e1);
+    elm_status s1 = elm_map_read(cut, NULL, &x, NULL, &e1);
     elm_map_destroy(x);
     x = NULL;
     elm_map_set_read_threads(4);
-    elm_status s2 = elm_map_read(cut, NULL, &x, NULL, e2, sizeof e2);
+    elm_status s2 = elm_map_read(cut, NULL, &x, NULL, &e2);
     elm_map_destroy(x);
-    CHECK_MSG(s1 != ELM_OK && s1 == s2 && strstr(e1, "scanline") && strcmp(e1, e2) == 0,
-              "truncated: 1 thread %d '%s', 4 threads %d '%s'", s1, e1, s2, e2);
+    CHECK_MSG(s1 != ELM_OK && s1 == s2 && strstr(e1.message, "scanline") && strcmp(e1.message, e2.message) == 0,
+              "truncated: 1 thread %d '%s', 4 threads %d '%s'", s1, e1.message, s2, e2.message);
     elm_map_set_read_threads(1);
     unlink(cut);
     unlink(path);
@@ -175,7 +177,8 @@ static void test_uniform_chunks(void)
                 p[3] = y >= 200 ? 0.25f : -1.0f;    /* two uniform values */
             }
     static const int comps[] = { 0, 2, 3, 4, 5 };
-    char path[512], err[512];
+    char path[512];
+    elm_error err = { 0 };
     snprintf(path, sizeof path, "%s/u.exr", dir);
     for (int f = 0; f < 2; f++)
         for (size_t c = 0; c < sizeof comps / sizeof comps[0]; c++) {
@@ -186,7 +189,7 @@ static void test_uniform_chunks(void)
                                      .compression = comps[c], .light_type = "spot", .light_name = "K",
                                      .digest = "0123456789abcdef", .software = "test" };
                 int fd = open(path, O_RDWR | O_CREAT | O_TRUNC, 0644);
-                CHECK(elm_map_write_fd(fd, m, &d, err, sizeof err) == ELM_OK);
+                CHECK(elm_map_write_fd(fd, m, &d, &err) == ELM_OK);
                 struct stat sb;
                 fstat(fd, &sb);
                 sizes[k] = (size_t)sb.st_size;
@@ -200,7 +203,7 @@ static void test_uniform_chunks(void)
             free(bytes[1]);
             if (f) {
                 elm_map *back = NULL;
-                CHECK(elm_map_read(path, NULL, &back, NULL, err, sizeof err) == ELM_OK);
+                CHECK(elm_map_read(path, NULL, &back, NULL, &err) == ELM_OK);
                 CHECK_MSG(back && memcmp(back->pixels, m->pixels, (size_t)300 * 300 * 16) == 0,
                           "compression %d: the float map does not read back exactly", comps[c]);
                 elm_map_destroy(back);
@@ -216,13 +219,13 @@ static void test_uniform_chunks(void)
  * written; damaged files are refused alike. */
 /* The EXR reader below elm_map_read's finiteness rule: the codec
  * pairings must carry NaN, infinities and their payloads exactly. */
-static elm_status read_codec(const char *path, elm_map **out, char *err, size_t err_size)
+static elm_status read_codec(const char *path, elm_map **out, elm_error *err)
 {
     *out = NULL;
     int fd = open(path, O_RDONLY);
     struct stat sb;
     if (fd < 0 || fstat(fd, &sb) != 0) {
-        snprintf(err, err_size, "%s: cannot open", path);
+        elm_errorf(err, ELM_ERR_IO, "%s: cannot open", path);
         if (fd >= 0)
             close(fd);
         return ELM_ERR_IO;
@@ -232,7 +235,7 @@ static elm_status read_codec(const char *path, elm_map **out, char *err, size_t 
     elm_limits_resolve(&lim);
     elm_meta_info info;
     memset(&info, 0, sizeof info);
-    elm_status st = elm_exr_read(fd, (uint64_t)sb.st_size, path, &lim, out, &info, err, err_size);
+    elm_status st = elm_exr_read(fd, (uint64_t)sb.st_size, path, &lim, out, &info, err);
     close(fd);
     return st;
 }
@@ -251,7 +254,8 @@ static void test_own_codec(void)
         memcpy(&m->incident[3 * (200 + k) + k % 3], &special[k], 4);
     }
     static const int comps[] = { 0, 1, 3, 4 };     /* default (ZIP), NONE, ZIPS, ZIP */
-    char path[512], err[512];
+    char path[512];
+    elm_error err = { 0 };
     snprintf(path, sizeof path, "%s/own.exr", dir);
     for (int f = 0; f < 2; f++)
         for (size_t c = 0; c < sizeof comps / sizeof comps[0]; c++) {
@@ -262,15 +266,15 @@ static void test_own_codec(void)
                                      .compression = comps[c], .light_type = "spot", .light_name = "K",
                                      .digest = "0123456789abcdef", .software = "test" };
                 int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-                CHECK(elm_map_write_fd(fd, m, &d, err, sizeof err) == ELM_OK);
+                CHECK(elm_map_write_fd(fd, m, &d, &err) == ELM_OK);
                 close(fd);
                 for (int rown = 0; rown < 2; rown++) {
                     elm_exr_zip_own_set(rown);
                     elm_map_set_read_threads(rown ? 2 : 1);
                     elm_map *back = NULL;
-                    elm_status st = read_codec(path, &back, err, sizeof err);
+                    elm_status st = read_codec(path, &back, &err);
                     CHECK_MSG(st == ELM_OK && back && back->incident, "format %d compression %d writer %s reader %s: %s",
-                              f, comps[c], wown ? "own" : "openexr", rown ? "own" : "openexr", err);
+                              f, comps[c], wown ? "own" : "openexr", rown ? "own" : "openexr", err.message);
                     if (st != ELM_OK || !back || !back->incident) {
                         elm_map_destroy(back);
                         continue;
@@ -296,12 +300,12 @@ static void test_own_codec(void)
     elm_write_desc d = { .format = ELM_FORMAT_EXR, .threads = 1, .light_type = "spot", .light_name = "K",
                          .digest = "0123456789abcdef", .software = "test" };
     int fd = open(path, O_RDWR | O_CREAT | O_TRUNC, 0644);
-    CHECK(elm_map_write_fd(fd, m, &d, err, sizeof err) == ELM_OK);
+    CHECK(elm_map_write_fd(fd, m, &d, &err) == ELM_OK);
     {   /* elm_map_read itself refuses these values, naming the first */
         elm_map *x = NULL;
-        char e[512] = "";
-        CHECK(elm_map_read(path, NULL, &x, NULL, e, sizeof e) == ELM_ERR_PARSE && !x &&
-              strstr(e, "the map holds non-finite values (layer RGB, texel 100,0)"));
+        elm_error e = { 0 };
+        CHECK(elm_map_read(path, NULL, &x, NULL, &e) == ELM_ERR_PARSE && !x &&
+              strstr(e.message, "the map holds non-finite values (layer RGB, texel 100,0)"));
     }
     struct stat sb;
     fstat(fd, &sb);
@@ -324,17 +328,18 @@ static void test_own_codec(void)
             free(c2);
         }
         fclose(out);
-        char e1[512] = "", e4[512] = "";
+        elm_error e4 = { 0 };
+        elm_error e1 = { 0 };
         elm_map *x = NULL;
         elm_map_set_read_threads(1);
-        elm_status s1 = elm_map_read(bad, NULL, &x, NULL, e1, sizeof e1);
+        elm_status s1 = elm_map_read(bad, NULL, &x, NULL, &e1);
         elm_map_destroy(x);
         x = NULL;
         elm_map_set_read_threads(4);
-        elm_status s4 = elm_map_read(bad, NULL, &x, NULL, e4, sizeof e4);
+        elm_status s4 = elm_map_read(bad, NULL, &x, NULL, &e4);
         elm_map_destroy(x);
-        CHECK_MSG(s1 == ELM_ERR_PARSE && s4 == s1 && strstr(e1, "scanline") && strcmp(e1, e4) == 0,
-                  "%s ZIP file: 1 thread %d '%s', 4 threads %d '%s'", k ? "corrupt" : "truncated", s1, e1, s4, e4);
+        CHECK_MSG(s1 == ELM_ERR_PARSE && s4 == s1 && strstr(e1.message, "scanline") && strcmp(e1.message, e4.message) == 0,
+                  "%s ZIP file: 1 thread %d '%s', 4 threads %d '%s'", k ? "corrupt" : "truncated", s1, e1.message, s4, e4.message);
         unlink(bad);
     }
     free(bytes);

@@ -637,14 +637,14 @@ static void degenerate_cases(void)
         floor_plane(s, 1.0, -1);
         s->meshes[0].primitives[0].positions[4] = NAN;
         ts_add_light(s, ELM_LIGHT_POINT, "bulb")->position[1] = 1;
-        char msg[256] = "";
-        elm_status v = elm_scene_validate(s, msg, sizeof msg);
+        elm_error msg = { 0 };
+        elm_status v = elm_scene_validate(s, &msg);
         elm_ref *r = NULL;
         elm_status rs = elm_ref_create(s, NULL, &r, NULL);
         elm_ref_destroy(r);
-        report(v == ELM_ERR_INVALID_SCENE && rs == ELM_ERR_INVALID_SCENE && msg[0],
+        report(v == ELM_ERR_INVALID_SCENE && rs == ELM_ERR_INVALID_SCENE && msg.message[0],
                "a NaN vertex position", "a clear error from validation and from the reference",
-               "validate: %s (\"%.80s\"); reference: %s", elm_status_string(v), msg, elm_status_string(rs));
+               "validate: %s (\"%.80s\"); reference: %s", elm_status_string(v), msg.message, elm_status_string(rs));
         elm_scene_destroy(s);
     }
 }

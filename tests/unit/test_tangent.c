@@ -80,7 +80,7 @@ static void test_quads(void)
                       cases[c].t[0], cases[c].t[1], cases[c].t[2]);
             CHECK_MSG(t[3] == cases[c].w, "case %zu vertex %d: w = %g, expected %g", c, i, t[3], cases[c].w);
         }
-        CHECK(elm_scene_validate(s, NULL, 0) == ELM_OK);
+        CHECK(elm_scene_validate(s, NULL) == ELM_OK);
         /* texcoord set 1 absent: stable fallbacks, orthogonal to N */
         CHECK(elm_tangents_generate(p, 1, &fell) == ELM_OK && fell == 4);
         for (int i = 0; i < 4; i++)
@@ -263,35 +263,35 @@ static const char *write_quad(const char *name, float w, const float *t0, const 
     return path;
 }
 
-static elm_status load(const char *path, unsigned skip, elm_scene **s, char *err, size_t n)
+static elm_status load(const char *path, unsigned skip, elm_scene **s, elm_error *err)
 {
     elm_gltf_desc d;
     memset(&d, 0, sizeof d);
     d.path = path;
     d.skip_textures = skip;
     *s = NULL;
-    return elm_gltf_load(&d, s, err, n);
+    return elm_gltf_load(&d, s, err);
 }
 
 static void expect_error(const char *path, elm_status want, const char *sub)
 {
     elm_scene *s;
-    char err[1024] = "";
-    elm_status st = load(path, 0, &s, err, sizeof err);
-    CHECK_MSG(st == want && !s && strstr(err, sub), "%s: status %d, message \"%s\" (wanted \"%s\")", path, st, err, sub);
+    elm_error err = { 0 };
+    elm_status st = load(path, 0, &s, &err);
+    CHECK_MSG(st == want && !s && strstr(err.message, sub), "%s: status %d, message \"%s\" (wanted \"%s\")", path, st, err.message, sub);
     elm_scene_destroy(s);
 }
 
 static void test_files(void)
 {
-    char err[1024];
+    elm_error err = { 0 };
     elm_scene *s;
     /* TANGENT read: xyz normalized (2, 0, 0) -> (1, 0, 0), w kept */
     const char *p = write_quad("tan", -1, NULL, ",\"occlusionTexture\":{\"index\":0,\"strength\":0.25},"
                                "\"pbrMetallicRoughness\":{\"metallicFactor\":0.3,\"roughnessFactor\":0.7,"
                                "\"metallicRoughnessTexture\":{\"index\":0,\"texCoord\":0,"
                                "\"extensions\":{\"KHR_texture_transform\":{\"scale\":[2,3]}}}}", "VEC4", 1);
-    CHECK_MSG(load(p, 0, &s, err, sizeof err) == ELM_OK, "%s", err);
+    CHECK_MSG(load(p, 0, &s, &err) == ELM_OK, "%s", err.message);
     if (s) {
         const elm_material *m = &s->materials[0];
         const elm_primitive *pr = &s->meshes[0].primitives[0];
@@ -304,11 +304,11 @@ static void test_files(void)
         CHECK_NEAR(m->metallic_roughness_texture.transform[0], 2, 0);
         CHECK_NEAR(m->metallic_roughness_texture.transform[3], 3, 0);
         CHECK(pr->tangents && pr->tangents[0] == 1 && pr->tangents[1] == 0 && pr->tangents[3] == -1);
-        CHECK(elm_scene_validate(s, NULL, 0) == ELM_OK);
+        CHECK(elm_scene_validate(s, NULL) == ELM_OK);
         elm_scene_destroy(s);
     }
     /* skipped: no textures, no tangents */
-    CHECK(load(p, ELM_GLTF_SKIP_PBR, &s, err, sizeof err) == ELM_OK);
+    CHECK(load(p, ELM_GLTF_SKIP_PBR, &s, &err) == ELM_OK);
     if (s) {
         const elm_material *m = &s->materials[0];
         CHECK(m->normal_texture.texture == -1 && m->occlusion_texture.texture == -1 &&
@@ -319,7 +319,7 @@ static void test_files(void)
     }
     /* no TANGENT: generated; uv v runs down the image (glTF), u along +x */
     p = write_quad("gen", 1, NULL, "", "VEC4", 0);
-    CHECK(load(p, 0, &s, err, sizeof err) == ELM_OK);
+    CHECK(load(p, 0, &s, &err) == ELM_OK);
     if (s) {
         const elm_primitive *pr = &s->meshes[0].primitives[0];
         CHECK(pr->tangents != NULL);
@@ -329,7 +329,7 @@ static void test_files(void)
     }
     /* the defaults: metallic = roughness = 1, strength 1, scale 1 */
     p = write_quad("dflt", 1, NULL, ",\"pbrMetallicRoughness\":{}", "VEC4", 1);
-    CHECK(load(p, 0, &s, err, sizeof err) == ELM_OK);
+    CHECK(load(p, 0, &s, &err) == ELM_OK);
     if (s) {
         CHECK(s->materials[0].metallic == 1 && s->materials[0].roughness == 1 && s->materials[0].occlusion_strength == 1);
         elm_scene_destroy(s);
@@ -370,10 +370,11 @@ static void test_scenes(const char *sd)
         { "AlphaBlendModeTest/glTF-Binary/AlphaBlendModeTest.glb", 1 },
     };
     for (size_t f = 0; f < sizeof files / sizeof files[0]; f++) {
-        char path[4096], err[1024];
+        char path[4096];
+        elm_error err = { 0 };
         snprintf(path, sizeof path, "%s/%s", sd, files[f].path);
         elm_scene *s;
-        CHECK_MSG(load(path, 0, &s, err, sizeof err) == ELM_OK, "%s", err);
+        CHECK_MSG(load(path, 0, &s, &err) == ELM_OK, "%s", err.message);
         if (!s)
             continue;
         uint64_t verts = 0, agree = 0, same_w = 0;
