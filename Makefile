@@ -44,7 +44,7 @@ ALL_LDFLAGS  := $(LDFLAGS) $(EXTRA_LDFLAGS)
 # ---- sources (explicit lists) -------------------------------------------------
 CORE_SRC    := core/status.c core/math.c core/scene.c core/light.c core/params.c \
                core/gl.c core/context.c core/gpu.c core/bake.c core/apply.c core/shade.c core/paper.c core/mem.c \
-               core/brdf.c core/tangent.c core/environment.c
+               core/brdf.c core/tangent.c core/environment.c core/parallel.c
 FORMATS_SRC := formats/limits.c formats/oiio_load.c formats/atomic.c \
                formats/gltf.cpp formats/gltf_io.c formats/gltf_doc.c formats/gltf_objects.c \
                formats/gltf_mesh.c formats/gltf_scene.c formats/image.c formats/imgdec.c formats/json.c formats/lights.c \

@@ -452,24 +452,11 @@ static void pbr_uniforms(const elm_final_pass *p, const fp_program *prog, const 
     elm_gl.Uniform1f(prog->u_nrm_scale, mat->normal_scale);
     elm_gl.Uniform1f(prog->u_occ_strength, mat->occlusion_strength);
     elm_gl.Uniform1f(prog->u_mirror, mirrored_world ? -1.0f : 1.0f);
-    const elm_texture_ref *refs[3] = { &mat->metallic_roughness_texture, &mat->normal_texture,
-                                       &mat->occlusion_texture };
-    const GLint tex[3] = { prog->u_mr_tex, prog->u_nrm_tex, prog->u_occ_tex };
-    const GLint xf[3] = { prog->u_mr_uvxf, prog->u_nrm_uvxf, prog->u_occ_uvxf };
-    const GLint tc[3] = { prog->u_mr_texcoord, prog->u_nrm_texcoord, prog->u_occ_texcoord };
-    const int want[3] = { VAR_MR, VAR_NRM, VAR_OCC };
-    for (int k = 0; k < 3; k++) {
-        if (!(variant & want[k]))
-            continue;
-        float m[9];
-        elm_uv_matrix(refs[k]->transform, m);
-        elm_gl.UniformMatrix3fv(xf[k], 1, GL_FALSE, m);
-        elm_gl.Uniform1i(tc[k], (GLint)refs[k]->texcoord);
-        elm_gl.ActiveTexture(GL_TEXTURE2 + (GLenum)k);
-        elm_gl.BindTexture(GL_TEXTURE_2D, p->gpu.linear_textures[refs[k]->texture]);
-        elm_gl.Uniform1i(tex[k], 2 + k);
-    }
-    elm_gl.ActiveTexture(GL_TEXTURE0);
+    const elm_gl_pbr_slots slots = { { prog->u_mr_tex, prog->u_nrm_tex, prog->u_occ_tex },
+                                     { prog->u_mr_uvxf, prog->u_nrm_uvxf, prog->u_occ_uvxf },
+                                     { prog->u_mr_texcoord, prog->u_nrm_texcoord, prog->u_occ_texcoord } };
+    elm_gl_bind_pbr_textures(mat, p->gpu.linear_textures, &slots,
+                             (variant & VAR_MR ? 1u : 0) | (variant & VAR_NRM ? 2u : 0) | (variant & VAR_OCC ? 4u : 0), 2);
 }
 
 static elm_status draw_scene(elm_final_pass *p, const double view[16], const double proj[16],
@@ -1356,14 +1343,7 @@ static void shade_tile(shade_job *jb, int threads)
     atomic_init(&jb->next_row, 0);
     if (threads > jb->h)
         threads = jb->h;
-    pthread_t tids[64];
-    int started = 0;
-    for (; started < threads - 1 && started < 64; started++)
-        if (pthread_create(&tids[started], NULL, shade_worker, jb) != 0)
-            break;              /* fewer threads: the same result */
-    shade_worker(jb);
-    for (int t = 0; t < started; t++)
-        pthread_join(tids[t], NULL);
+    elm_parallel_run(threads < 65 ? threads : 65, shade_worker, jb);
 }
 
 /* ------------------------------------------------------------ render */

@@ -700,24 +700,11 @@ static void view_uniforms(const elm_context *c, const program *prog, const pass 
     elm_gl.Uniform1f(prog->u_roughness, mat->roughness);
     elm_gl.Uniform1f(prog->u_nrm_scale, mat->normal_scale);
     elm_gl.Uniform1f(prog->u_occ_strength, mat->occlusion_strength);
-    const elm_texture_ref *refs[3] = { &mat->metallic_roughness_texture, &mat->normal_texture,
-                                       &mat->occlusion_texture };
-    const GLint tex[3] = { prog->u_mr_tex, prog->u_nrm_tex, prog->u_occ_tex };
-    const GLint xf[3] = { prog->u_mr_uvxf, prog->u_nrm_uvxf, prog->u_occ_uvxf };
-    const GLint tc[3] = { prog->u_mr_texcoord, prog->u_nrm_texcoord, prog->u_occ_texcoord };
-    const int want[3] = { VAR_MR, VAR_NRM, VAR_OCC };
-    for (int k = 0; k < 3; k++) {
-        if (!(bits & want[k]))
-            continue;
-        float m[9];
-        elm_uv_matrix(refs[k]->transform, m);
-        elm_gl.UniformMatrix3fv(xf[k], 1, GL_FALSE, m);
-        elm_gl.Uniform1i(tc[k], (GLint)refs[k]->texcoord);
-        elm_gl.ActiveTexture(GL_TEXTURE1 + (GLenum)k);
-        elm_gl.BindTexture(GL_TEXTURE_2D, c->gpu.linear_textures[refs[k]->texture]);
-        elm_gl.Uniform1i(tex[k], 1 + k);
-    }
-    elm_gl.ActiveTexture(GL_TEXTURE0);
+    const elm_gl_pbr_slots slots = { { prog->u_mr_tex, prog->u_nrm_tex, prog->u_occ_tex },
+                                     { prog->u_mr_uvxf, prog->u_nrm_uvxf, prog->u_occ_uvxf },
+                                     { prog->u_mr_texcoord, prog->u_nrm_texcoord, prog->u_occ_texcoord } };
+    elm_gl_bind_pbr_textures(mat, c->gpu.linear_textures, &slots,
+                             (bits & VAR_MR ? 1u : 0) | (bits & VAR_NRM ? 2u : 0) | (bits & VAR_OCC ? 4u : 0), 1);
 }
 
 static elm_status draw_scene(elm_context *c, const pass *ps, volatile int *cancel, elm_map *map)

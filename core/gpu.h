@@ -58,4 +58,15 @@ void elm_uv_matrix(const float t[6], float out[9]);
 
 void elm_to_float(const double *d, float *f, int n);
 
+/* A program's uniforms for the metallicRoughness, normal and occlusion
+ * textures (k = 0, 1, 2 in each array). */
+typedef struct elm_gl_pbr_slots {
+    GLint tex[3], uvxf[3], texcoord[3];
+} elm_gl_pbr_slots;
+/* Binds texture k of mat (from textures: elm_gpu_scene.linear_textures)
+ * to unit first_unit + k for each bit 1 << k set in on, with its UV
+ * transform and texcoord set; unit 0 is active after (gl.c). */
+void elm_gl_bind_pbr_textures(const elm_material *mat, const GLuint *textures, const elm_gl_pbr_slots *slots,
+                              unsigned on, int first_unit);
+
 #endif

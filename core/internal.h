@@ -11,6 +11,14 @@ void elm_box_transform(const double m[16], const float bmin[3], const float bmax
 void elm_logf(const elm_log *log, int level, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 
+/* Runs fn(arg) on threads threads at once (at most ELM_PARALLEL_MAX; the
+ * calling thread is one of them) and returns when all have returned;
+ * fewer start if the system refuses threads. fn must take its units of
+ * work from arg itself (an atomic counter), so that the result does not
+ * depend on how many ran. Returns the number that ran (parallel.c). */
+#define ELM_PARALLEL_MAX 256
+int elm_parallel_run(int threads, void *(*fn)(void *), void *arg);
+
 /* Large buffers (mem.c): 4 MiB or more are mapped 2 MiB-aligned with
  * MADV_HUGEPAGE and the last few freed are reused; smaller ones are malloc'ed.
  * Uninitialised, like malloc. elm_big_free also frees malloc'ed blocks;

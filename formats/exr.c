@@ -744,7 +744,6 @@ static elm_status exr_encode(exr_state *s, const elm_exr_image *img, elm_error *
     elm_status st = ELM_OK;
     exr_chunk_info_t *cinfo = NULL;
     chunk_out *out = NULL;
-    pthread_t *tids = NULL;
     int chunk_count = 0;
     exr_result_t rv;
     tls_state = s;
@@ -848,17 +847,7 @@ static elm_status exr_encode(exr_state *s, const elm_exr_image *img, elm_error *
             threads = 256;
         if (threads > chunk_count)
             threads = chunk_count;
-        int started = 0;
-        if (threads > 1) {
-            tids = calloc((size_t)threads - 1, sizeof *tids);
-            if (tids)
-                for (; started < threads - 1; started++)
-                    if (pthread_create(&tids[started], NULL, encode_worker, &job) != 0)
-                        break;      /* fewer threads: the result is the same */
-        }
-        encode_worker(&job);        /* the calling thread works too */
-        for (int t = 0; t < started; t++)
-            pthread_join(tids[t], NULL);
+        elm_parallel_run(threads, encode_worker, &job);
         free(job.uniform_data);
         tls_state = s;
         if (atomic_load(&job.failed)) {
@@ -890,7 +879,6 @@ out:
             free(out[i].data);
     free(out);
     free(cinfo);
-    free(tids);
     tls_state = NULL;
     return st;
 }
@@ -1466,14 +1454,7 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
             int threads = elm_threads_resolve(atomic_load(&read_threads));
             if (threads > chunks)
                 threads = chunks;
-            pthread_t tids[ELM_EXR_MAX_READ_THREADS];
-            int started = 0;
-            for (int t = 1; t < threads; t++)
-                if (pthread_create(&tids[started], NULL, decode_worker, &job) == 0)
-                    started++;
-            decode_worker(&job);
-            for (int t = 0; t < started; t++)
-                pthread_join(tids[t], NULL);
+            elm_parallel_run(threads, decode_worker, &job);
             tls_state = &s;
         }
         if (job.fail_chunk != INT32_MAX) {

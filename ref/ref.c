@@ -1087,16 +1087,7 @@ static void run_workers(render_job *jb, void *(*worker)(void *), size_t units)
     int threads = jb->d->threads > 0 ? jb->d->threads : jb->ref->threads;
     if ((size_t)threads > units)
         threads = units ? (int)units : 1;
-    if (threads > 256)
-        threads = 256;
-    pthread_t tids[256];
-    int started = 0;
-    for (; started < threads - 1; started++)
-        if (pthread_create(&tids[started], NULL, worker, jb) != 0)
-            break;
-    worker(jb);
-    for (int t = 0; t < started; t++)
-        pthread_join(tids[t], NULL);
+    elm_parallel_run(threads, worker, jb);
 }
 
 elm_status elm_ref_render(elm_ref *r, const elm_ref_render_desc *d, volatile int *cancel, elm_ref_stats *stats,
