@@ -639,9 +639,11 @@ int cli_frame_format(const char *out, int bits, int have_bits, elm_frame_format 
     return 1;
 }
 
-int cli_view_check(int have_eye, int have_target, int have_up, int have_fov, int have_camera,
-                   const double eye[3], const double target[3], const double up[3], double dir[3])
+int cli_view_check(const cli_view_check_desc *d, double dir[3])
 {
+    const int have_eye = d->have_eye, have_target = d->have_target, have_up = d->have_up, have_fov = d->have_fov,
+              have_camera = d->have_camera;
+    const double *eye = d->eye, *target = d->target, *up = d->up;
     if (have_eye != have_target) {
         cli_error("--eye and --target go together");
         return 0;
@@ -713,8 +715,11 @@ int cli_view_option(int c, const char *arg, cli_view_opts *v, int *ok)
 
 int cli_view_opts_check(cli_view_opts *v)
 {
-    return cli_view_check(v->have_eye, v->have_target, v->have_up, v->have_fov, v->camera != NULL, v->eye, v->target,
-                          v->up, v->dir);
+    return cli_view_check(&(cli_view_check_desc){ .have_eye = v->have_eye, .have_target = v->have_target,
+                                                  .have_up = v->have_up, .have_fov = v->have_fov,
+                                                  .have_camera = v->camera != NULL, .eye = v->eye,
+                                                  .target = v->target, .up = v->up },
+                          v->dir);
 }
 
 int cli_view_all(const cli_view_opts *v)

@@ -142,10 +142,14 @@ int cli_parse_gl(const char *arg, elm_gl_api *out);
  * bits 8 or 16); 0 after a usage message. */
 int cli_frame_format(const char *out, int bits, int have_bits, elm_frame_format *out_fmt);
 
-/* Checks the --eye/--target/--up/--fov/--camera combination and, with
- * --eye, writes the unit view direction; 0 after a usage message. */
-int cli_view_check(int have_eye, int have_target, int have_up, int have_fov, int have_camera,
-                   const double eye[3], const double target[3], const double up[3], double out_dir[3]);
+/* Which of --eye/--target/--up/--fov/--camera were given, and the points. */
+typedef struct cli_view_check_desc {
+    int have_eye, have_target, have_up, have_fov, have_camera;
+    const double *eye, *target, *up;    /* 3 each */
+} cli_view_check_desc;
+/* Checks the combination and, with --eye, writes the unit view direction;
+ * 0 after a usage message. */
+int cli_view_check(const cli_view_check_desc *d, double out_dir[3]);
 
 /* The camera options both commands take: --camera NAME|INDEX|all, or an
  * explicit perspective camera --eye X,Y,Z --target X,Y,Z [--up X,Y,Z]

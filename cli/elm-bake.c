@@ -889,8 +889,9 @@ int main(int argc, char **argv)
                 pj[i].output = jobs[i].path;
                 pj[i].format = format_name(jobs[i].def.format);
             }
-            if (!cli_plan_write(plan_path, exe ? exe : argv[0], forward, nforward, scene_path, implicit,
-                                lights_file ? 1 : 0, pj, njobs))
+            if (!cli_plan_write(&(cli_plan_desc){ .path = plan_path, .exe = exe ? exe : argv[0], .args = forward,
+                                                  .nargs = nforward, .scene = scene_path, .implicit = implicit,
+                                                  .nimplicit = lights_file ? 1 : 0, .jobs = pj, .njobs = njobs }))
                 rc = EXIT_OUTPUT;
             else
                 cli_info("wrote %s: %d job%s", plan_path, njobs, njobs == 1 ? "" : "s");

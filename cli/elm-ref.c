@@ -197,7 +197,10 @@ int main(int argc, char **argv)
     if (!cli_frame_format(out, bits, have_bits, &fmt))
         return EXIT_USAGE;
     double dir[3];
-    if (!cli_view_check(have_eye, have_target, have_up, have_fov, camera_sel != NULL, eye, target, up, dir))
+    if (!cli_view_check(&(cli_view_check_desc){ .have_eye = have_eye, .have_target = have_target, .have_up = have_up,
+                                                .have_fov = have_fov, .have_camera = camera_sel != NULL, .eye = eye,
+                                                .target = target, .up = up },
+                        dir))
         return EXIT_USAGE;
     if (have_exposure && fmt == ELM_FRAME_EXR)
         cli_warn("note: --exposure affects PNG output only; the EXR holds radiance as computed");

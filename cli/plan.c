@@ -48,9 +48,12 @@ static int has_newline(const char *s)
     return strchr(s, '\n') || strchr(s, '\r');
 }
 
-int cli_plan_write(const char *path, const char *exe, const char *const *args, int nargs, const char *scene,
-                   const char *const *implicit, int nimplicit, const cli_plan_job *jobs, int njobs)
+int cli_plan_write(const cli_plan_desc *d)
 {
+    const char *path = d->path, *exe = d->exe, *scene = d->scene;
+    const char *const *args = d->args, *const *implicit = d->implicit;
+    const int nargs = d->nargs, nimplicit = d->nimplicit, njobs = d->njobs;
+    const cli_plan_job *jobs = d->jobs;
     for (int i = 0; i < njobs; i++)
         if (has_newline(jobs[i].light) || has_newline(jobs[i].output)) {
             cli_error("--plan: light \"%s\": a name or path with a line break cannot go into a ninja file",

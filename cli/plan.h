@@ -13,10 +13,19 @@ typedef struct cli_plan_job {
     const char *format;     /* --format NAME */
 } cli_plan_job;
 
-/* exe: the elm-bake to run; args: the options every job repeats (already
- * separate words); scene: the explicit input; implicit: more inputs
- * known now (the lights file). 0 after a message. */
-int cli_plan_write(const char *path, const char *exe, const char *const *args, int nargs, const char *scene,
-                   const char *const *implicit, int nimplicit, const cli_plan_job *jobs, int njobs);
+typedef struct cli_plan_desc {
+    const char *path;               /* the ninja file to write */
+    const char *exe;                /* the elm-bake to run */
+    const char *const *args;        /* the options every job repeats (separate words) */
+    int nargs;
+    const char *scene;              /* the explicit input */
+    const char *const *implicit;    /* more inputs known now (the lights file) */
+    int nimplicit;
+    const cli_plan_job *jobs;
+    int njobs;
+} cli_plan_desc;
+
+/* Writes d->path; 0 after a message. */
+int cli_plan_write(const cli_plan_desc *d);
 
 #endif

@@ -1402,8 +1402,9 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
         }
         n++;
     }
-    st = elm_meta_parse(path, (const char *const *)keys, (const char *const *)values, n, 0, map,
-                        info, err);
+    st = elm_meta_parse(&(elm_meta_parse_desc){ .path = path, .keys = (const char *const *)keys,
+                                                .values = (const char *const *)values, .count = n },
+                        map, info, err);
     if (st != ELM_OK)
         goto out;
 

@@ -1,6 +1,7 @@
 /* gltf_doc.c - the glTF JSON document: the GLB container, the JSON parse,
  * typed property readers, and the checks of asset, extensions, buffers,
  * bufferViews, accessors and meshes. Nothing here reads buffer bytes. */
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -80,10 +81,11 @@ static int as_uint(const json_value *v, double limit, uint64_t *out)
     return 1;
 }
 
-elm_status elm_gltf_uint(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
-                     int required, uint64_t min, uint64_t max, uint64_t dflt, uint64_t *out,
-                     int *present)
+elm_status elm_gltf_uint(gltf_ctx *c, const json_value *obj, const char *key, const char *elem, gltf_uint_rule rule,
+                         uint64_t *out, int *present)
 {
+    const int required = rule.required;
+    const uint64_t min = rule.min, max = rule.max ? rule.max : UINT64_MAX, dflt = rule.dflt;
     const json_value *v = elm_json_get(obj, key);
     char g[256];
     if (present)
@@ -115,13 +117,15 @@ elm_status elm_gltf_uint(gltf_ctx *c, const json_value *obj, const char *key, co
     return ELM_OK;
 }
 
-elm_status elm_gltf_index(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
-                      int required, uint32_t n, const char *what, int64_t *out)
+elm_status elm_gltf_index(gltf_ctx *c, const json_value *obj, const char *key, const char *elem, gltf_index_rule rule,
+                          int64_t *out)
 {
+    const uint32_t n = rule.count;
+    const char *what = rule.what;
     uint64_t u;
     int present;
     *out = -1;
-    TRY(elm_gltf_uint(c, obj, key, elem, required, 0, UINT64_MAX, 0, &u, &present));
+    TRY(elm_gltf_uint(c, obj, key, elem, (gltf_uint_rule){ .required = rule.required }, &u, &present));
     if (!present)
         return ELM_OK;
     if (u >= n)
@@ -131,9 +135,11 @@ elm_status elm_gltf_index(gltf_ctx *c, const json_value *obj, const char *key, c
     return ELM_OK;
 }
 
-elm_status elm_gltf_index_value(gltf_ctx *c, const json_value *v, const char *elem, const char *key,
-                            size_t pos, uint32_t n, const char *what, uint32_t *out)
+elm_status elm_gltf_index_value(gltf_ctx *c, const json_value *v, const char *elem, const char *key, size_t pos,
+                                gltf_index_rule rule, uint32_t *out)
 {
+    const uint32_t n = rule.count;
+    const char *what = rule.what;
     uint64_t u;
     char g[256];
     if (!as_uint(v, GLTF_MAX_UINT, &u))
@@ -146,9 +152,11 @@ elm_status elm_gltf_index_value(gltf_ctx *c, const json_value *v, const char *el
     return ELM_OK;
 }
 
-elm_status elm_gltf_num(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
-                    double min, double max, double dflt, double *out, int *present)
+elm_status elm_gltf_num(gltf_ctx *c, const json_value *obj, const char *key, const char *elem, gltf_num_rule rule,
+                        double *out, int *present)
 {
+    static const double lo[] = { -INFINITY, 0, 0, -FLT_MAX }, hi[] = { INFINITY, 1, INFINITY, FLT_MAX };
+    const double min = lo[rule.range], max = hi[rule.range], dflt = rule.dflt;
     const json_value *v = elm_json_get(obj, key);
     char g[256];
     if (present)
@@ -569,7 +577,8 @@ static elm_status load_buffers(gltf_ctx *c)
         snprintf(elem, sizeof elem, "buffers[%u]", i);
         const char *uri = NULL;
         size_t ul = 0;
-        TRY(elm_gltf_uint(c, o, "byteLength", elem, 1, 1, UINT64_MAX, 0, &b->byte_length, NULL));
+        TRY(elm_gltf_uint(c, o, "byteLength", elem, (gltf_uint_rule){ .required = 1, .min = 1 }, &b->byte_length,
+                          NULL));
         TRY(elm_gltf_str(c, o, "uri", elem, 0, &uri, &ul));
         int fallback;
         TRY(meshopt_fallback(c, o, elem, uri != NULL, i, &fallback));
@@ -647,10 +656,11 @@ static elm_status load_views(gltf_ctx *c)
         int64_t buf;
         uint64_t stride;
         int has_stride;
-        TRY(elm_gltf_index(c, o, "buffer", elem, 1, c->buffer_count, "buffers", &buf));
-        TRY(elm_gltf_uint(c, o, "byteOffset", elem, 0, 0, UINT64_MAX, 0, &v->offset, NULL));
-        TRY(elm_gltf_uint(c, o, "byteLength", elem, 1, 1, UINT64_MAX, 0, &v->length, NULL));
-        TRY(elm_gltf_uint(c, o, "byteStride", elem, 0, 0, UINT64_MAX, 0, &stride, &has_stride));
+        TRY(elm_gltf_index(c, o, "buffer", elem,
+                           (gltf_index_rule){ .required = 1, .count = c->buffer_count, .what = "buffers" }, &buf));
+        TRY(elm_gltf_uint(c, o, "byteOffset", elem, (gltf_uint_rule){ 0 }, &v->offset, NULL));
+        TRY(elm_gltf_uint(c, o, "byteLength", elem, (gltf_uint_rule){ .required = 1, .min = 1 }, &v->length, NULL));
+        TRY(elm_gltf_uint(c, o, "byteStride", elem, (gltf_uint_rule){ 0 }, &stride, &has_stride));
         if (has_stride && (stride < 4 || stride > 252 || stride % 4))
             return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: byteStride %llu must be a multiple of 4 in [4, 252]",
                              elem, (unsigned long long)stride);
@@ -725,16 +735,17 @@ static elm_status load_sparse(gltf_ctx *c, const json_value *sp, const char *ele
     int64_t view;
     uint64_t ct, end;
     snprintf(e2, sizeof e2, "%s.sparse", elem);
-    TRY(elm_gltf_uint(c, sp, "count", e2, 1, 1, UINT64_MAX, 0, &a->sparse_count, NULL));
+    TRY(elm_gltf_uint(c, sp, "count", e2, (gltf_uint_rule){ .required = 1, .min = 1 }, &a->sparse_count, NULL));
     if (a->sparse_count > a->count)
         return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: count %llu exceeds the accessor's count %llu",
                          e2, (unsigned long long)a->sparse_count, (unsigned long long)a->count);
     TRY(elm_gltf_obj(c, sp, "indices", e2, 1, &idx));
     TRY(elm_gltf_obj(c, sp, "values", e2, 1, &val));
     snprintf(e2, sizeof e2, "%s.sparse.indices", elem);
-    TRY(elm_gltf_index(c, idx, "bufferView", e2, 1, c->view_count, "bufferViews", &view));
-    TRY(elm_gltf_uint(c, idx, "byteOffset", e2, 0, 0, UINT64_MAX, 0, &a->sparse_idx_offset, NULL));
-    TRY(elm_gltf_uint(c, idx, "componentType", e2, 1, 0, UINT64_MAX, 0, &ct, NULL));
+    TRY(elm_gltf_index(c, idx, "bufferView", e2,
+                       (gltf_index_rule){ .required = 1, .count = c->view_count, .what = "bufferViews" }, &view));
+    TRY(elm_gltf_uint(c, idx, "byteOffset", e2, (gltf_uint_rule){ 0 }, &a->sparse_idx_offset, NULL));
+    TRY(elm_gltf_uint(c, idx, "componentType", e2, (gltf_uint_rule){ .required = 1 }, &ct, NULL));
     if (ct != GLTF_UNSIGNED_BYTE && ct != GLTF_UNSIGNED_SHORT && ct != GLTF_UNSIGNED_INT)
         return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: componentType %llu must be 5121, 5123 or 5125",
                          e2, (unsigned long long)ct);
@@ -746,8 +757,9 @@ static elm_status load_sparse(gltf_ctx *c, const json_value *sp, const char *ele
                          e2, (unsigned long long)a->sparse_idx_offset, (unsigned long long)a->sparse_count,
                          component_size(ct), (long long)view, (unsigned long long)v->length);
     snprintf(e2, sizeof e2, "%s.sparse.values", elem);
-    TRY(elm_gltf_index(c, val, "bufferView", e2, 1, c->view_count, "bufferViews", &view));
-    TRY(elm_gltf_uint(c, val, "byteOffset", e2, 0, 0, UINT64_MAX, 0, &a->sparse_val_offset, NULL));
+    TRY(elm_gltf_index(c, val, "bufferView", e2,
+                       (gltf_index_rule){ .required = 1, .count = c->view_count, .what = "bufferViews" }, &view));
+    TRY(elm_gltf_uint(c, val, "byteOffset", e2, (gltf_uint_rule){ 0 }, &a->sparse_val_offset, NULL));
     a->sparse_val_view = (uint32_t)view;
     v = &c->views[view];
     if (!span(a->sparse_val_offset, a->elem_size, a->sparse_count, 0, &end) || end > v->length)
@@ -774,9 +786,10 @@ static elm_status load_accessors(gltf_ctx *c)
         const char *type = NULL;
         size_t tl = 0;
         const json_value *sp;
-        TRY(elm_gltf_index(c, o, "bufferView", elem, 0, c->view_count, "bufferViews", &a->view));
-        TRY(elm_gltf_uint(c, o, "byteOffset", elem, 0, 0, UINT64_MAX, 0, &a->offset, NULL));
-        TRY(elm_gltf_uint(c, o, "componentType", elem, 1, 0, UINT64_MAX, 0, &ct, NULL));
+        TRY(elm_gltf_index(c, o, "bufferView", elem, (gltf_index_rule){ .count = c->view_count, .what = "bufferViews" },
+                           &a->view));
+        TRY(elm_gltf_uint(c, o, "byteOffset", elem, (gltf_uint_rule){ 0 }, &a->offset, NULL));
+        TRY(elm_gltf_uint(c, o, "componentType", elem, (gltf_uint_rule){ .required = 1 }, &ct, NULL));
         a->csize = component_size(ct);
         if (!a->csize)
             return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: componentType %llu is not a glTF 2.0 component type (5120, 5121, 5122, 5123, 5125, 5126)",
@@ -785,7 +798,7 @@ static elm_status load_accessors(gltf_ctx *c)
         TRY(elm_gltf_bool(c, o, "normalized", elem, 0, &a->normalized));
         if (a->normalized && (ct == GLTF_FLOAT || ct == GLTF_UNSIGNED_INT))
             return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: normalized must not be true for %s", elem, component_name(a->ctype));
-        TRY(elm_gltf_uint(c, o, "count", elem, 1, 1, UINT64_MAX, 0, &a->count, NULL));
+        TRY(elm_gltf_uint(c, o, "count", elem, (gltf_uint_rule){ .required = 1, .min = 1 }, &a->count, NULL));
         TRY(elm_gltf_str(c, o, "type", elem, 1, &type, &tl));
         for (int k = 0; accessor_types[k].name; k++)
             if (strcmp(type, accessor_types[k].name) == 0 && strlen(type) == tl) {
@@ -880,13 +893,15 @@ static elm_status load_primitive(gltf_ctx *c, const json_value *o, const char *e
     int64_t mat;
     char q[256];
     TRY(elm_gltf_obj(c, o, "attributes", elem, 1, &attrs));
-    TRY(elm_gltf_uint(c, o, "mode", elem, 0, 0, UINT64_MAX, 4, &mode, NULL));
+    TRY(elm_gltf_uint(c, o, "mode", elem, (gltf_uint_rule){ .dflt = 4 }, &mode, NULL));
     if (mode > 6)
         return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: mode %llu is not a glTF primitive mode (0..6)", elem,
                          (unsigned long long)mode);
     p->mode = (int)mode;
-    TRY(elm_gltf_index(c, o, "indices", elem, 0, c->accessor_count, "accessors", &p->indices));
-    TRY(elm_gltf_index(c, o, "material", elem, 0, c->material_count, "materials", &mat));
+    TRY(elm_gltf_index(c, o, "indices", elem, (gltf_index_rule){ .count = c->accessor_count, .what = "accessors" },
+                       &p->indices));
+    TRY(elm_gltf_index(c, o, "material", elem, (gltf_index_rule){ .count = c->material_count, .what = "materials" },
+                       &mat));
     p->material = (int32_t)mat;
     p->position = p->normal = p->texcoord[0] = p->texcoord[1] = p->color = -1;
     p->tangent = -1;

@@ -39,7 +39,11 @@ extern "C" elm_status elm_gltf_draco_prim(gltf_ctx *c, const json_value *ext, co
     char e[192], q[200];
     std::snprintf(e, sizeof e, "%s.extensions.KHR_draco_mesh_compression", elem);
     const json_value *attrs;
-    TRY(elm_gltf_index(c, ext, "bufferView", e, 1, c->view_count, "bufferViews", &p->draco_view));
+    gltf_index_rule view_rule = {};         // C++17: no designated initialisers
+    view_rule.required = 1;
+    view_rule.count = c->view_count;
+    view_rule.what = "bufferViews";
+    TRY(elm_gltf_index(c, ext, "bufferView", e, view_rule, &p->draco_view));
     TRY(elm_gltf_obj(c, ext, "attributes", e, 1, &attrs));
     if (p->mode < 4)
         return ELM_OK;          // points and lines: skipped, never decoded

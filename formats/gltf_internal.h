@@ -262,15 +262,37 @@ elm_status elm_gltf_obj(gltf_ctx *c, const json_value *obj, const char *key, con
                     int required, const json_value **out);
 elm_status elm_gltf_arr(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                     int required, size_t min_len, const json_value **out);
-elm_status elm_gltf_uint(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
-                     int required, uint64_t min, uint64_t max, uint64_t dflt, uint64_t *out,
-                     int *present);
-/* Index into an array of n elements named what ("accessors"); -1 absent. */
-elm_status elm_gltf_index(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
-                      int required, uint32_t n, const char *what, int64_t *out);
-/* A number in [min, max] (inclusive). */
-elm_status elm_gltf_num(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
-                    double min, double max, double dflt, double *out, int *present);
+/* What an integer property may be; zero fields are the defaults. */
+typedef struct gltf_uint_rule {
+    int required;               /* nonzero: absent is an error */
+    uint64_t min;               /* inclusive */
+    uint64_t max;               /* inclusive; 0 = no bound (UINT64_MAX) */
+    uint64_t dflt;              /* when absent */
+} gltf_uint_rule;
+elm_status elm_gltf_uint(gltf_ctx *c, const json_value *obj, const char *key, const char *elem, gltf_uint_rule rule,
+                         uint64_t *out, int *present);
+/* An index into an array of count elements named what ("accessors"). */
+typedef struct gltf_index_rule {
+    int required;               /* nonzero: absent is an error (elm_gltf_index) */
+    uint32_t count;
+    const char *what;
+} gltf_index_rule;
+/* *out = -1 when absent. */
+elm_status elm_gltf_index(gltf_ctx *c, const json_value *obj, const char *key, const char *elem, gltf_index_rule rule,
+                          int64_t *out);
+/* The intervals numbers are checked against (inclusive): */
+typedef enum gltf_range {
+    GLTF_RANGE_ANY = 0,         /* [-inf, inf]: any number */
+    GLTF_RANGE_UNIT,            /* [0, 1] */
+    GLTF_RANGE_NONNEG,          /* [0, inf] */
+    GLTF_RANGE_FLOAT            /* [-FLT_MAX, FLT_MAX]: finite as a float */
+} gltf_range;
+typedef struct gltf_num_rule {
+    gltf_range range;
+    double dflt;                /* when absent */
+} gltf_num_rule;
+elm_status elm_gltf_num(gltf_ctx *c, const json_value *obj, const char *key, const char *elem, gltf_num_rule rule,
+                        double *out, int *present);
 /* An array of exactly n numbers. */
 elm_status elm_gltf_nums(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                      size_t n, double *out, int *present);
@@ -279,8 +301,8 @@ elm_status elm_gltf_str(gltf_ctx *c, const json_value *obj, const char *key, con
 elm_status elm_gltf_bool(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                      int dflt, int *out);
 /* An array element as an index (for scene.nodes, node.children). */
-elm_status elm_gltf_index_value(gltf_ctx *c, const json_value *v, const char *elem, const char *key,
-                            size_t pos, uint32_t n, const char *what, uint32_t *out);
+elm_status elm_gltf_index_value(gltf_ctx *c, const json_value *v, const char *elem, const char *key, size_t pos,
+                                gltf_index_rule rule, uint32_t *out);
 
 /* The top-level property key (NULL when absent); elm_gltf_doc_load has
  * checked the arrays elm reads to hold objects only. */

@@ -31,11 +31,12 @@ elm_status elm_gltf_meshopt_view(gltf_ctx *c, const json_value *ext, const char 
     uint64_t stride, end;
     const char *s = NULL;
     size_t sl = 0;
-    TRY(elm_gltf_index(c, ext, "buffer", e, 1, c->buffer_count, "buffers", &buf));
-    TRY(elm_gltf_uint(c, ext, "byteOffset", e, 0, 0, UINT64_MAX, 0, &v->mo_offset, NULL));
-    TRY(elm_gltf_uint(c, ext, "byteLength", e, 1, 1, UINT64_MAX, 0, &v->mo_length, NULL));
-    TRY(elm_gltf_uint(c, ext, "byteStride", e, 1, 1, 256, 0, &stride, NULL));
-    TRY(elm_gltf_uint(c, ext, "count", e, 1, 1, UINT64_MAX, 0, &v->mo_count, NULL));
+    TRY(elm_gltf_index(c, ext, "buffer", e,
+                       (gltf_index_rule){ .required = 1, .count = c->buffer_count, .what = "buffers" }, &buf));
+    TRY(elm_gltf_uint(c, ext, "byteOffset", e, (gltf_uint_rule){ 0 }, &v->mo_offset, NULL));
+    TRY(elm_gltf_uint(c, ext, "byteLength", e, (gltf_uint_rule){ .required = 1, .min = 1 }, &v->mo_length, NULL));
+    TRY(elm_gltf_uint(c, ext, "byteStride", e, (gltf_uint_rule){ .required = 1, .min = 1, .max = 256 }, &stride, NULL));
+    TRY(elm_gltf_uint(c, ext, "count", e, (gltf_uint_rule){ .required = 1, .min = 1 }, &v->mo_count, NULL));
     TRY(elm_gltf_str(c, ext, "mode", e, 1, &s, &sl));
     int mode = pick(s, sl, modes);
     if (mode < 0)

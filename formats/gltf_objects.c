@@ -15,8 +15,6 @@
 #define M_PI 3.14159265358979323846
 #endif
 
-static const double INF = HUGE_VAL;
-
 /* ------------------------------------------------------------ materials */
 
 static void identity2x3(float t[6])
@@ -39,8 +37,9 @@ static elm_status load_texinfo(gltf_ctx *c, const json_value *parent, const char
     if (!ti)
         return ELM_OK;
     snprintf(e, sizeof e, "%s.%s", elem, key);
-    TRY(elm_gltf_index(c, ti, "index", e, 1, c->texture_count, "textures", &index));
-    TRY(elm_gltf_uint(c, ti, "texCoord", e, 0, 0, UINT64_MAX, 0, &texcoord, NULL));
+    TRY(elm_gltf_index(c, ti, "index", e,
+                       (gltf_index_rule){ .required = 1, .count = c->texture_count, .what = "textures" }, &index));
+    TRY(elm_gltf_uint(c, ti, "texCoord", e, (gltf_uint_rule){ 0 }, &texcoord, NULL));
     TRY(elm_gltf_obj(c, ti, "extensions", e, 0, &ext));
     tt = NULL;
     if (ext) {
@@ -54,8 +53,8 @@ static elm_status load_texinfo(gltf_ctx *c, const json_value *parent, const char
         snprintf(e2, sizeof e2, "%s.extensions.KHR_texture_transform", e);
         TRY(elm_gltf_nums(c, tt, "offset", e2, 2, off, NULL));
         TRY(elm_gltf_nums(c, tt, "scale", e2, 2, scale, NULL));
-        TRY(elm_gltf_num(c, tt, "rotation", e2, -INF, INF, 0, &rot, NULL));
-        TRY(elm_gltf_uint(c, tt, "texCoord", e2, 0, 0, UINT64_MAX, 0, &tc, &has_tc));
+        TRY(elm_gltf_num(c, tt, "rotation", e2, (gltf_num_rule){ 0 }, &rot, NULL));
+        TRY(elm_gltf_uint(c, tt, "texCoord", e2, (gltf_uint_rule){ 0 }, &tc, &has_tc));
         if (has_tc)
             texcoord = tc;
         /* uv' = T * R * S * uv (the extension's reference): R rotates the
@@ -113,8 +112,10 @@ static elm_status load_materials(gltf_ctx *c)
             double metal = 1, rough = 1;
             TRY(elm_gltf_nums(c, pbr, "baseColorFactor", e2, 4, base, NULL));
             TRY(load_texinfo(c, pbr, "baseColorTexture", e2, &m->base_color_texture));
-            TRY(elm_gltf_num(c, pbr, "metallicFactor", e2, 0, 1, 1, &metal, NULL));
-            TRY(elm_gltf_num(c, pbr, "roughnessFactor", e2, 0, 1, 1, &rough, NULL));
+            TRY(elm_gltf_num(c, pbr, "metallicFactor", e2, (gltf_num_rule){ .range = GLTF_RANGE_UNIT, .dflt = 1 },
+                             &metal, NULL));
+            TRY(elm_gltf_num(c, pbr, "roughnessFactor", e2, (gltf_num_rule){ .range = GLTF_RANGE_UNIT, .dflt = 1 },
+                             &rough, NULL));
             TRY(load_texinfo(c, pbr, "metallicRoughnessTexture", e2, &m->metallic_roughness_texture));
             m->metallic = (float)metal;
             m->roughness = (float)rough;
@@ -130,12 +131,14 @@ static elm_status load_materials(gltf_ctx *c)
             TRY(elm_gltf_obj(c, o, "normalTexture", elem, 0, &nt));
             if (nt) {
                 snprintf(e2, sizeof e2, "%s.normalTexture", elem);
-                TRY(elm_gltf_num(c, nt, "scale", e2, -FLT_MAX, FLT_MAX, 1, &scale, NULL));
+                TRY(elm_gltf_num(c, nt, "scale", e2, (gltf_num_rule){ .range = GLTF_RANGE_FLOAT, .dflt = 1 }, &scale,
+                                 NULL));
             }
             TRY(elm_gltf_obj(c, o, "occlusionTexture", elem, 0, &ot));
             if (ot) {
                 snprintf(e2, sizeof e2, "%s.occlusionTexture", elem);
-                TRY(elm_gltf_num(c, ot, "strength", e2, 0, 1, 1, &occl, NULL));
+                TRY(elm_gltf_num(c, ot, "strength", e2, (gltf_num_rule){ .range = GLTF_RANGE_UNIT, .dflt = 1 }, &occl,
+                                 NULL));
             }
             m->normal_scale = (float)scale;
             m->occlusion_strength = (float)occl;
@@ -150,7 +153,8 @@ static elm_status load_materials(gltf_ctx *c)
             else if (strcmp(mode, "OPAQUE") != 0)
                 return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: alphaMode must be OPAQUE, MASK or BLEND", elem);
         }
-        TRY(elm_gltf_num(c, o, "alphaCutoff", elem, 0, INF, 0.5, &cutoff, NULL));
+        TRY(elm_gltf_num(c, o, "alphaCutoff", elem, (gltf_num_rule){ .range = GLTF_RANGE_NONNEG, .dflt = 0.5 }, &cutoff,
+                         NULL));
         TRY(elm_gltf_bool(c, o, "doubleSided", elem, 0, &m->double_sided));
         TRY(elm_gltf_obj(c, o, "extensions", elem, 0, &ext));
         if (ext) {
@@ -158,7 +162,8 @@ static elm_status load_materials(gltf_ctx *c)
             TRY(elm_gltf_obj(c, ext, "KHR_materials_emissive_strength", e2, 0, &es));
             if (es) {
                 snprintf(e2, sizeof e2, "%s.extensions.KHR_materials_emissive_strength", elem);
-                TRY(elm_gltf_num(c, es, "emissiveStrength", e2, 0, INF, 1, &strength, NULL));
+                TRY(elm_gltf_num(c, es, "emissiveStrength", e2,
+                                 (gltf_num_rule){ .range = GLTF_RANGE_NONNEG, .dflt = 1 }, &strength, NULL));
             }
         }
         for (int k = 0; k < 4; k++) {
@@ -196,8 +201,10 @@ static elm_status load_textures(gltf_ctx *c)
         gltf_texture *t = &c->textures[i];
         snprintf(elem, sizeof elem, "textures[%u]", i);
         t->scene_texture = -1;
-        TRY(elm_gltf_index(c, o, "source", elem, 0, c->image_count, "images", &t->source));
-        TRY(elm_gltf_index(c, o, "sampler", elem, 0, c->sampler_count, "samplers", &t->sampler));
+        TRY(elm_gltf_index(c, o, "source", elem, (gltf_index_rule){ .count = c->image_count, .what = "images" },
+                           &t->source));
+        TRY(elm_gltf_index(c, o, "sampler", elem, (gltf_index_rule){ .count = c->sampler_count, .what = "samplers" },
+                           &t->sampler));
     }
     return ELM_OK;
 }
@@ -217,10 +224,10 @@ static elm_status load_samplers(gltf_ctx *c)
         uint64_t mag, min, ws, wt;
         int has_mag, has_min;
         snprintf(elem, sizeof elem, "samplers[%u]", i);
-        TRY(elm_gltf_uint(c, o, "magFilter", elem, 0, 0, UINT64_MAX, 0, &mag, &has_mag));
-        TRY(elm_gltf_uint(c, o, "minFilter", elem, 0, 0, UINT64_MAX, 0, &min, &has_min));
-        TRY(elm_gltf_uint(c, o, "wrapS", elem, 0, 0, UINT64_MAX, 10497, &ws, NULL));
-        TRY(elm_gltf_uint(c, o, "wrapT", elem, 0, 0, UINT64_MAX, 10497, &wt, NULL));
+        TRY(elm_gltf_uint(c, o, "magFilter", elem, (gltf_uint_rule){ 0 }, &mag, &has_mag));
+        TRY(elm_gltf_uint(c, o, "minFilter", elem, (gltf_uint_rule){ 0 }, &min, &has_min));
+        TRY(elm_gltf_uint(c, o, "wrapS", elem, (gltf_uint_rule){ .dflt = 10497 }, &ws, NULL));
+        TRY(elm_gltf_uint(c, o, "wrapT", elem, (gltf_uint_rule){ .dflt = 10497 }, &wt, NULL));
         s->mag_filter = ELM_FILTER_DEFAULT;
         if (has_mag) {
             if (mag == 9728) s->mag_filter = ELM_FILTER_NEAREST;
@@ -281,7 +288,8 @@ static elm_status load_images(gltf_ctx *c)
         snprintf(elem, sizeof elem, "images[%u]", i);
         im->scene_image = -1;
         TRY(elm_gltf_str(c, o, "uri", elem, 0, &im->uri, &im->uri_len));
-        TRY(elm_gltf_index(c, o, "bufferView", elem, 0, c->view_count, "bufferViews", &im->view));
+        TRY(elm_gltf_index(c, o, "bufferView", elem, (gltf_index_rule){ .count = c->view_count, .what = "bufferViews" },
+                           &im->view));
         TRY(elm_gltf_str(c, o, "mimeType", elem, 0, &mime, NULL));
         if (!im->uri == (im->view < 0))
             return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: exactly one of uri and bufferView must be given", elem);
@@ -338,10 +346,10 @@ static elm_status load_cameras(gltf_ctx *c)
             snprintf(e2, sizeof e2, "%s.perspective", elem);
             if (!elm_json_get(p, "yfov") || !elm_json_get(p, "znear"))
                 return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: yfov and znear are required", e2);
-            TRY(elm_gltf_num(c, p, "yfov", e2, -INF, INF, 0, &cam->yfov, NULL));
-            TRY(elm_gltf_num(c, p, "znear", e2, -INF, INF, 0, &cam->znear, NULL));
-            TRY(elm_gltf_num(c, p, "zfar", e2, -INF, INF, 0, &cam->zfar, &has));
-            TRY(elm_gltf_num(c, p, "aspectRatio", e2, -INF, INF, 0, &cam->aspect, NULL));
+            TRY(elm_gltf_num(c, p, "yfov", e2, (gltf_num_rule){ 0 }, &cam->yfov, NULL));
+            TRY(elm_gltf_num(c, p, "znear", e2, (gltf_num_rule){ 0 }, &cam->znear, NULL));
+            TRY(elm_gltf_num(c, p, "zfar", e2, (gltf_num_rule){ 0 }, &cam->zfar, &has));
+            TRY(elm_gltf_num(c, p, "aspectRatio", e2, (gltf_num_rule){ 0 }, &cam->aspect, NULL));
             if (!(cam->yfov > 0 && cam->yfov < M_PI))
                 return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: yfov %g must be in (0, pi)", e2, cam->yfov);
             if (!(cam->znear > 0))
@@ -356,10 +364,10 @@ static elm_status load_cameras(gltf_ctx *c)
             snprintf(e2, sizeof e2, "%s.orthographic", elem);
             if (!elm_json_get(p, "xmag") || !elm_json_get(p, "ymag") || !elm_json_get(p, "znear") || !elm_json_get(p, "zfar"))
                 return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: xmag, ymag, znear and zfar are required", e2);
-            TRY(elm_gltf_num(c, p, "xmag", e2, -INF, INF, 0, &cam->xmag, NULL));
-            TRY(elm_gltf_num(c, p, "ymag", e2, -INF, INF, 0, &cam->ymag, NULL));
-            TRY(elm_gltf_num(c, p, "znear", e2, -INF, INF, 0, &cam->znear, NULL));
-            TRY(elm_gltf_num(c, p, "zfar", e2, -INF, INF, 0, &cam->zfar, NULL));
+            TRY(elm_gltf_num(c, p, "xmag", e2, (gltf_num_rule){ 0 }, &cam->xmag, NULL));
+            TRY(elm_gltf_num(c, p, "ymag", e2, (gltf_num_rule){ 0 }, &cam->ymag, NULL));
+            TRY(elm_gltf_num(c, p, "znear", e2, (gltf_num_rule){ 0 }, &cam->znear, NULL));
+            TRY(elm_gltf_num(c, p, "zfar", e2, (gltf_num_rule){ 0 }, &cam->zfar, NULL));
             if (cam->xmag == 0 || cam->ymag == 0)
                 return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: xmag and ymag must not be zero", e2);
             if (!(cam->znear >= 0) || !(cam->zfar > cam->znear))
@@ -390,8 +398,9 @@ static elm_status load_lights(gltf_ctx *c)
         TRY(elm_gltf_str(c, o, "name", elem, 0, &l->name, NULL));
         TRY(elm_gltf_str(c, o, "type", elem, 1, &type, NULL));
         TRY(elm_gltf_nums(c, o, "color", elem, 3, color, NULL));
-        TRY(elm_gltf_num(c, o, "intensity", elem, 0, INF, 1, &intensity, NULL));
-        TRY(elm_gltf_num(c, o, "range", elem, -INF, INF, 0, &range, &has_range));
+        TRY(elm_gltf_num(c, o, "intensity", elem, (gltf_num_rule){ .range = GLTF_RANGE_NONNEG, .dflt = 1 }, &intensity,
+                         NULL));
+        TRY(elm_gltf_num(c, o, "range", elem, (gltf_num_rule){ 0 }, &range, &has_range));
         if (has_range && !(range > 0))
             return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: range %g must be > 0", elem, range);
         for (int k = 0; k < 3; k++)
@@ -406,8 +415,8 @@ static elm_status load_lights(gltf_ctx *c)
             l->type = ELM_LIGHT_SPOT;
             TRY(elm_gltf_obj(c, o, "spot", elem, 1, &spot));
             snprintf(e2, sizeof e2, "%s.spot", elem);
-            TRY(elm_gltf_num(c, spot, "innerConeAngle", e2, -INF, INF, 0, &inner, NULL));
-            TRY(elm_gltf_num(c, spot, "outerConeAngle", e2, -INF, INF, M_PI / 4, &outer, NULL));
+            TRY(elm_gltf_num(c, spot, "innerConeAngle", e2, (gltf_num_rule){ 0 }, &inner, NULL));
+            TRY(elm_gltf_num(c, spot, "outerConeAngle", e2, (gltf_num_rule){ .dflt = M_PI / 4 }, &outer, NULL));
             if (!(outer > 0 && outer <= M_PI / 2))
                 return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: outerConeAngle %g must be in (0, pi/2]", e2, outer);
             if (!(inner >= 0 && inner <= outer))
@@ -444,10 +453,13 @@ static elm_status load_skins(gltf_ctx *c)
         size_t k = 0;
         for (const json_value *j = joints->child; j; j = j->next, k++) {
             uint32_t n;
-            TRY(elm_gltf_index_value(c, j, elem, "joints", k, c->node_count, "nodes", &n));
+            TRY(elm_gltf_index_value(c, j, elem, "joints", k,
+                                     (gltf_index_rule){ .count = c->node_count, .what = "nodes" }, &n));
         }
-        TRY(elm_gltf_index(c, o, "inverseBindMatrices", elem, 0, c->accessor_count, "accessors", &ibm));
-        TRY(elm_gltf_index(c, o, "skeleton", elem, 0, c->node_count, "nodes", &skel));
+        TRY(elm_gltf_index(c, o, "inverseBindMatrices", elem,
+                           (gltf_index_rule){ .count = c->accessor_count, .what = "accessors" }, &ibm));
+        TRY(elm_gltf_index(c, o, "skeleton", elem, (gltf_index_rule){ .count = c->node_count, .what = "nodes" },
+                           &skel));
     }
     return ELM_OK;
 }
@@ -461,9 +473,12 @@ static elm_status load_instancing(gltf_ctx *c, const json_value *ext, const char
     snprintf(e2, sizeof e2, "%s.extensions.EXT_mesh_gpu_instancing", elem);
     TRY(elm_gltf_obj(c, ext, "attributes", e2, 1, &attrs));
     snprintf(e2, sizeof e2, "%s.extensions.EXT_mesh_gpu_instancing.attributes", elem);
-    TRY(elm_gltf_index(c, attrs, "TRANSLATION", e2, 0, c->accessor_count, "accessors", &n->inst_t));
-    TRY(elm_gltf_index(c, attrs, "ROTATION", e2, 0, c->accessor_count, "accessors", &n->inst_r));
-    TRY(elm_gltf_index(c, attrs, "SCALE", e2, 0, c->accessor_count, "accessors", &n->inst_s));
+    TRY(elm_gltf_index(c, attrs, "TRANSLATION", e2,
+                       (gltf_index_rule){ .count = c->accessor_count, .what = "accessors" }, &n->inst_t));
+    TRY(elm_gltf_index(c, attrs, "ROTATION", e2, (gltf_index_rule){ .count = c->accessor_count, .what = "accessors" },
+                       &n->inst_r));
+    TRY(elm_gltf_index(c, attrs, "SCALE", e2, (gltf_index_rule){ .count = c->accessor_count, .what = "accessors" },
+                       &n->inst_s));
     int64_t idx[3] = { n->inst_t, n->inst_r, n->inst_s };
     const char *names[3] = { "TRANSLATION", "ROTATION", "SCALE" };
     uint64_t count = 0;
@@ -547,9 +562,11 @@ static elm_status load_nodes(gltf_ctx *c)
         snprintf(elem, sizeof elem, "nodes[%u]", i);
         n->inst_t = n->inst_r = n->inst_s = -1;
         TRY(elm_gltf_str(c, o, "name", elem, 0, &n->name, NULL));
-        TRY(elm_gltf_index(c, o, "mesh", elem, 0, c->mesh_count, "meshes", &n->mesh));
-        TRY(elm_gltf_index(c, o, "camera", elem, 0, c->camera_count, "cameras", &n->camera));
-        TRY(elm_gltf_index(c, o, "skin", elem, 0, c->skin_count, "skins", &n->skin));
+        TRY(elm_gltf_index(c, o, "mesh", elem, (gltf_index_rule){ .count = c->mesh_count, .what = "meshes" },
+                           &n->mesh));
+        TRY(elm_gltf_index(c, o, "camera", elem, (gltf_index_rule){ .count = c->camera_count, .what = "cameras" },
+                           &n->camera));
+        TRY(elm_gltf_index(c, o, "skin", elem, (gltf_index_rule){ .count = c->skin_count, .what = "skins" }, &n->skin));
         double m[16], t[3] = { 0, 0, 0 }, r[4] = { 0, 0, 0, 1 }, s[3] = { 1, 1, 1 };
         int has_m, has_t, has_r, has_s;
         TRY(elm_gltf_nums(c, o, "matrix", elem, 16, m, &has_m));
@@ -579,7 +596,8 @@ static elm_status load_nodes(gltf_ctx *c)
             size_t k = 0;
             for (const json_value *ch = children->child; ch; ch = ch->next, k++) {
                 uint32_t ci;
-                TRY(elm_gltf_index_value(c, ch, elem, "children", k, c->node_count, "nodes", &ci));
+                TRY(elm_gltf_index_value(c, ch, elem, "children", k,
+                                         (gltf_index_rule){ .count = c->node_count, .what = "nodes" }, &ci));
                 if (ci == i)
                     return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "%s: is its own child (a cycle in the node hierarchy)", elem);
                 if (c->nodes[ci].parent >= 0)
@@ -598,7 +616,9 @@ static elm_status load_nodes(gltf_ctx *c)
             n->light = -1;
             if (lp) {
                 snprintf(e2, sizeof e2, "%s.extensions.KHR_lights_punctual", elem);
-                TRY(elm_gltf_index(c, lp, "light", e2, 1, c->light_count, "lights", &n->light));
+                TRY(elm_gltf_index(c, lp, "light", e2,
+                                   (gltf_index_rule){ .required = 1, .count = c->light_count, .what = "lights" },
+                                   &n->light));
             }
             snprintf(e2, sizeof e2, "%s.extensions", elem);
             TRY(elm_gltf_obj(c, ext, "EXT_mesh_gpu_instancing", e2, 0, &inst));
@@ -635,7 +655,8 @@ static elm_status load_scenes(gltf_ctx *c)
     const json_value *arr = elm_gltf_top(c, "scenes");
     if (elm_json_get(c->top, "scene") && !c->scene_count)
         return elm_gltf_fail(c, ELM_ERR_INVALID_SCENE, "scene: names a default scene, but the file has no scenes (no scene to load)");
-    TRY(elm_gltf_index(c, c->top, "scene", NULL, 0, c->scene_count, "scenes", &c->default_scene));
+    TRY(elm_gltf_index(c, c->top, "scene", NULL, (gltf_index_rule){ .count = c->scene_count, .what = "scenes" },
+                       &c->default_scene));
     if (!c->scene_count)
         return ELM_OK;
     c->scenes = calloc(c->scene_count, sizeof *c->scenes);
@@ -663,7 +684,8 @@ static elm_status load_scenes(gltf_ctx *c)
         size_t k = 0;
         for (const json_value *e = nodes->child; e; e = e->next, k++) {
             uint32_t ni;
-            st = elm_gltf_index_value(c, e, elem, "nodes", k, c->node_count, "nodes", &ni);
+            st = elm_gltf_index_value(c, e, elem, "nodes", k,
+                                      (gltf_index_rule){ .count = c->node_count, .what = "nodes" }, &ni);
             if (st != ELM_OK)
                 break;
             if (seen[ni]) {

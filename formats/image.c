@@ -412,7 +412,9 @@ elm_status elm_image_decode(const void *data, size_t size, const elm_limits *lim
     }
     uint32_t w = 0, h = 0;
     uint8_t *px = NULL;
-    int st = elm_imgdec_decode(clean, clean_size, l.max_texture_dim, l.max_texture_bytes, &w, &h, &px, err);
+    int st = elm_imgdec_decode(&(elm_imgdec_desc){ .data = clean, .size = clean_size,
+                                                  .max_dim = l.max_texture_dim, .max_bytes = l.max_texture_bytes },
+                               &w, &h, &px, err);
     free(clean);
     if (st != ELM_OK) {
         if (st <= ELM_OK || st >= ELM_STATUS_COUNT)
@@ -482,8 +484,9 @@ elm_status elm_image_decode_float(const void *data, size_t size, const elm_limit
         elm_errorf(err, ELM_ERR_OUT_OF_MEMORY, "out of memory");
         return ELM_ERR_OUT_OF_MEMORY;
     }
-    int dst = elm_imgdec_png_float(clean, clean_size, l.max_texture_dim, l.max_texture_bytes, out_w, out_h, out_rgba,
-                                   err);
+    int dst = elm_imgdec_png_float(&(elm_imgdec_desc){ .data = clean, .size = clean_size,
+                                                      .max_dim = l.max_texture_dim, .max_bytes = l.max_texture_bytes },
+                                   out_w, out_h, out_rgba, err);
     free(clean);
     if (dst != ELM_OK) {
         free(*out_rgba);

@@ -85,9 +85,13 @@ static void png_on_read(png_structp png, png_bytep out, size_t n)
     s->pos += n;
 }
 
-static elm_status png_decode(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, uint32_t *out_w,
-                             uint32_t *out_h, uint8_t **out_pixels, float **out_float, elm_error *err)
+static elm_status png_decode(const elm_imgdec_desc *desc, uint32_t *out_w, uint32_t *out_h, uint8_t **out_pixels,
+                             float **out_float, elm_error *err)
 {
+    const void *data = desc->data;
+    size_t size = desc->size;
+    uint32_t max_dim = desc->max_dim;
+    uint64_t max_bytes = desc->max_bytes;
     png_src src;
     memset(&src, 0, sizeof src);
     src.data = data;
@@ -224,9 +228,13 @@ static void jpeg_on_output(j_common_ptr ci)
     (void)ci;
 }
 
-static elm_status jpeg_decode(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, uint32_t *out_w,
-                              uint32_t *out_h, uint8_t **out_pixels, elm_error *err)
+static elm_status jpeg_decode(const elm_imgdec_desc *desc, uint32_t *out_w, uint32_t *out_h, uint8_t **out_pixels,
+                              elm_error *err)
 {
+    const void *data = desc->data;
+    size_t size = desc->size;
+    uint32_t max_dim = desc->max_dim;
+    uint64_t max_bytes = desc->max_bytes;
     struct jpeg_decompress_struct ci;
     jpeg_err je;
     memset(&ci, 0, sizeof ci);
@@ -313,25 +321,40 @@ out:
 
 /* ------------------------------------------------------------ entry */
 
-elm_status elm_imgdec_decode(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, uint32_t *out_w,
-                             uint32_t *out_h, uint8_t **out_pixels, elm_error *err)
+/* d with its zero bounds resolved. */
+static elm_imgdec_desc resolve(const elm_imgdec_desc *d)
+{
+    elm_imgdec_desc r = *d;
+    elm_limits l = { 0 };
+    elm_limits_resolve(&l);
+    if (!r.max_dim)
+        r.max_dim = l.max_texture_dim;
+    if (!r.max_bytes)
+        r.max_bytes = l.max_texture_bytes;
+    return r;
+}
+
+elm_status elm_imgdec_decode(const elm_imgdec_desc *d, uint32_t *out_w, uint32_t *out_h, uint8_t **out_pixels,
+                             elm_error *err)
 {
     elm_error_clear(err);
     *out_w = *out_h = 0;
     *out_pixels = NULL;
-    const uint8_t *b = data;
+    const elm_imgdec_desc r = resolve(d);
+    const uint8_t *b = r.data;
     static const uint8_t png_sig[8] = { 0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n' };
-    if (size >= 8 && memcmp(b, png_sig, 8) == 0)
-        return png_decode(data, size, max_dim, max_bytes, out_w, out_h, out_pixels, NULL, err);
-    if (size >= 3 && b[0] == 0xff && b[1] == 0xd8 && b[2] == 0xff)
-        return jpeg_decode(data, size, max_dim, max_bytes, out_w, out_h, out_pixels, err);
+    if (r.size >= 8 && memcmp(b, png_sig, 8) == 0)
+        return png_decode(&r, out_w, out_h, out_pixels, NULL, err);
+    if (r.size >= 3 && b[0] == 0xff && b[1] == 0xd8 && b[2] == 0xff)
+        return jpeg_decode(&r, out_w, out_h, out_pixels, err);
     elm_errorf(err, ELM_ERR_UNSUPPORTED, "not a PNG or JPEG image");
     return ELM_ERR_UNSUPPORTED;
 }
 
-elm_status elm_imgdec_png_float(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, uint32_t *out_w,
-                                uint32_t *out_h, float **out_rgba, elm_error *err)
+elm_status elm_imgdec_png_float(const elm_imgdec_desc *d, uint32_t *out_w, uint32_t *out_h, float **out_rgba,
+                                elm_error *err)
 {
     uint8_t *unused = NULL;
-    return png_decode(data, size, max_dim, max_bytes, out_w, out_h, &unused, out_rgba, err);
+    const elm_imgdec_desc r = resolve(d);
+    return png_decode(&r, out_w, out_h, &unused, out_rgba, err);
 }

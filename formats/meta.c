@@ -360,10 +360,12 @@ static void copy_string(char *dst, size_t size, const char *src)
     snprintf(dst, size, "%s", src ? src : "");
 }
 
-elm_status elm_meta_parse(const char *path, const char *const *keys,
-                          const char *const *values, size_t count, int require_png,
-                          elm_map *map, elm_meta_info *info, elm_error *err)
+elm_status elm_meta_parse(const elm_meta_parse_desc *desc, elm_map *map, elm_meta_info *info, elm_error *err)
 {
+    const char *path = desc->path;
+    const char *const *keys = desc->keys, *const *values = desc->values;
+    size_t count = desc->count;
+    int require_png = desc->require_png;
     elm_status st;
     memset(info, 0, sizeof *info);
 

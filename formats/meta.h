@@ -92,16 +92,23 @@ typedef struct elm_meta_info {
     int depth_bits;
 } elm_meta_info;
 
-/* Parses the elm: keys (key/value text pairs; other keys are ignored) into
- * map->layout, near/far, bias, view/proj, empty_value, and info. Checks
- * that the layout agrees with map->width/height, which must be set.
- * A missing or unparsable required key is ELM_ERR_PARSE with
- * "PATH: metadata KEY missing" / "PATH: metadata KEY: cannot parse 'V'".
- * require_png: the PNG keys (elm:rgbScale, elm:rgbTransfer, elm:depthBits)
- * are required too. */
-elm_status elm_meta_parse(const char *path, const char *const *keys,
-                          const char *const *values, size_t count, int require_png,
-                          elm_map *map, elm_meta_info *info, elm_error *err);
+/* A map file's metadata as count key/value text pairs. */
+typedef struct elm_meta_parse_desc {
+    const char *path;               /* names the file in messages */
+    const char *const *keys;
+    const char *const *values;
+    size_t count;
+    int require_png;                /* nonzero: the PNG keys (elm:rgbScale,
+                                       elm:rgbTransfer, elm:depthBits) are
+                                       required too */
+} elm_meta_parse_desc;
+
+/* Parses the elm: keys of desc (other keys are ignored) into map->layout,
+ * near/far, bias, view/proj, empty_value, and info. Checks that the layout
+ * agrees with map->width/height, which must be set. A missing or
+ * unparsable required key is ELM_ERR_PARSE with "PATH: metadata KEY
+ * missing" / "PATH: metadata KEY: cannot parse 'V'". */
+elm_status elm_meta_parse(const elm_meta_parse_desc *desc, elm_map *map, elm_meta_info *info, elm_error *err);
 
 /* Bytes of a map's pixel buffer (width*height*16), 0 on overflow. */
 uint64_t elm_meta_pixel_bytes(uint32_t width, uint32_t height);

@@ -527,7 +527,9 @@ elm_status elm_png_read(int fd, uint64_t file_size, const char *path,
     }
     map->width = w;
     map->height = h;
-    st = elm_meta_parse(path, keys, values, nt, 1, map, info, err);
+    st = elm_meta_parse(&(elm_meta_parse_desc){ .path = path, .keys = keys, .values = values, .count = nt,
+                                                .require_png = 1 },
+                        map, info, err);
     if (st != ELM_OK)
         goto out;
     if (info->depth_bits != depth) {

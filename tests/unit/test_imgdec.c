@@ -227,9 +227,12 @@ int main(void)
     uint32_t w = 1, h = 1;
     uint8_t *px = NULL;
     static const uint8_t junk[] = { 0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n', 0, 0, 0, 13, 'I', 'H', 'D', 'R' };
-    elm_status st = elm_imgdec_decode(junk, sizeof junk, 16, 1 << 20, &w, &h, &px, &err);
+    elm_status st = elm_imgdec_decode(&(elm_imgdec_desc){ .data = junk, .size = sizeof junk,
+                                                         .max_dim = 16, .max_bytes = 1 << 20 },
+                                      &w, &h, &px, &err);
     CHECK_MSG(st == ELM_ERR_PARSE && px == NULL && w == 0 && strstr(err.message, "cannot decode"), "junk PNG: %d %s", st, err.message);
-    st = elm_imgdec_decode("GIF89a", 6, 16, 1 << 20, &w, &h, &px, &err);
+    st = elm_imgdec_decode(&(elm_imgdec_desc){ .data = "GIF89a", .size = 6, .max_dim = 16, .max_bytes = 1 << 20 },
+                           &w, &h, &px, &err);
     CHECK(st == ELM_ERR_UNSUPPORTED && px == NULL);
     {
         membuf m = { NULL, 0, 0 };
@@ -243,22 +246,29 @@ int main(void)
             png_write_row(png, row);
         png_write_end(png, NULL);
         png_destroy_write_struct(&png, &info);
-        st = elm_imgdec_decode(m.p, m.n, 63, 1 << 20, &w, &h, &px, &err);
+        st = elm_imgdec_decode(&(elm_imgdec_desc){ .data = m.p, .size = m.n, .max_dim = 63, .max_bytes = 1 << 20 },
+                               &w, &h, &px, &err);
         CHECK_MSG(st != ELM_OK && px == NULL, "max_dim 63: %d %s", st, err.message);
-        st = elm_imgdec_decode(m.p, m.n, 64, 64 * 64 * 4 - 1, &w, &h, &px, &err);
+        st = elm_imgdec_decode(&(elm_imgdec_desc){ .data = m.p, .size = m.n,
+                                                  .max_dim = 64, .max_bytes = 64 * 64 * 4 - 1 },
+                               &w, &h, &px, &err);
         CHECK_MSG(st == ELM_ERR_LIMIT && px == NULL && strstr(err.message, "budget"), "max_bytes: %d %s", st, err.message);
         /* damaged compressed data (the CRC no longer matters to the decoder) */
         for (size_t i = 45; i < m.n - 20; i++)
             m.p[i] ^= 0x5a;
-        st = elm_imgdec_decode(m.p, m.n, 64, 1 << 20, &w, &h, &px, &err);
+        st = elm_imgdec_decode(&(elm_imgdec_desc){ .data = m.p, .size = m.n, .max_dim = 64, .max_bytes = 1 << 20 },
+                               &w, &h, &px, &err);
         CHECK_MSG(st == ELM_ERR_PARSE && px == NULL, "damaged PNG: %d %s", st, err.message);
-        st = elm_imgdec_decode(m.p, 60, 64, 1 << 20, &w, &h, &px, &err);
+        st = elm_imgdec_decode(&(elm_imgdec_desc){ .data = m.p, .size = 60, .max_dim = 64, .max_bytes = 1 << 20 },
+                               &w, &h, &px, &err);
         CHECK_MSG(st == ELM_ERR_PARSE && px == NULL, "short PNG: %d %s", st, err.message);
         free(m.p);
     }
     {
         static const uint8_t soi_only[] = { 0xff, 0xd8, 0xff, 0xd9 };
-        st = elm_imgdec_decode(soi_only, sizeof soi_only, 64, 1 << 20, &w, &h, &px, &err);
+        st = elm_imgdec_decode(&(elm_imgdec_desc){ .data = soi_only, .size = sizeof soi_only,
+                                                  .max_dim = 64, .max_bytes = 1 << 20 },
+                               &w, &h, &px, &err);
         CHECK_MSG(st == ELM_ERR_PARSE && px == NULL, "empty JPEG: %d %s", st, err.message);
     }
     return check_summary("test_imgdec");
