@@ -134,9 +134,9 @@ typedef struct elm_log {
 /* One error channel, one rule. Every function of libelm that can fail
  * returns an elm_status and leaves the words for that failure (a message
  * naming the file and the element) in the caller's elm_error:
- *   - the functions of formats.h, job.h, ref.h's loaders and
- *     elm_scene_validate take it as an argument, elm_error *err (NULL:
- *     silent), just before the out-parameters;
+ *   - the functions of formats.h and job.h and elm_scene_validate take
+ *     it as an argument, elm_error *err (NULL: silent), just before the
+ *     out-parameters;
  *   - the passes of this header that take an elm_log (in their desc or as
  *     an argument: elm_context_create, elm_bake_params_resolve,
  *     elm_bake_run, elm_final_pass_create, elm_apply_run, elm_ref_create)
@@ -144,13 +144,13 @@ typedef struct elm_log {
  *     elm_error_log makes the log that keeps the level-0 message in an
  *     elm_error while it passes everything on: the caller then holds the
  *     same elm_error as from a loader.
- * On ELM_OK the elm_error is left as it was; clear it (= {0}) before a
- * call whose message is wanted. */
+ * On ELM_OK the elm_error is left as it was or cleared; zero it
+ * (elm_error err = { 0 }) before a call whose message is wanted. */
 #define ELM_ERROR_MAX 1024
 typedef struct elm_error {
-    elm_status status;            /* the status returned with message (ELM_OK
-                                     where elm_error_log kept it: the caller
-                                     has the status the pass returned) */
+    elm_status status;            /* the status returned with message
+                                     (elm_error_log leaves it as it was: the
+                                     caller has the status the pass returned) */
     char message[ELM_ERROR_MAX];  /* "" when none */
 } elm_error;
 
