@@ -44,7 +44,7 @@ ALL_LDFLAGS  := $(LDFLAGS) $(EXTRA_LDFLAGS)
 # ---- sources (explicit lists) -------------------------------------------------
 CORE_SRC    := core/status.c core/math.c core/scene.c core/light.c core/params.c \
                core/gl.c core/context.c core/gpu.c core/bake.c core/apply.c core/shade.c core/paper.c core/mem.c \
-               core/brdf.c core/tangent.c core/environment.c core/version.c
+               core/brdf.c core/tangent.c core/environment.c core/parallel.c core/version.c
 FORMATS_SRC := formats/limits.c formats/oiio_load.c formats/atomic.c \
                formats/gltf.cpp formats/gltf_io.c formats/gltf_doc.c formats/gltf_objects.c \
                formats/gltf_mesh.c formats/gltf_scene.c formats/image.c formats/imgdec.c formats/json.c formats/lights.c \
@@ -134,9 +134,11 @@ PROG_INJECT_DEP := $(INJECT_WRAP_O)
 OIIO_INJECT_DEP := $(INJECT_PASS_O)
 endif
 
-$(OIIO_SO): $(OIIO_OBJ) $(OIIO_INJECT_DEP)
+# The plugin carries its own copy of core/status.c (elm_errorf and the
+# status strings): the programs link libelm statically and export nothing.
+$(OIIO_SO): $(OIIO_OBJ) $(B)/core/status.o $(OIIO_INJECT_DEP)
 	@$(if $(Q),echo "  LD      $@")
-	$(Q)$(CXX) -shared $(ALL_LDFLAGS) -o $@ $(OIIO_OBJ) $(OIIO_INJECT) $(OIIO_LIBS)
+	$(Q)$(CXX) -shared $(ALL_LDFLAGS) -o $@ $(OIIO_OBJ) $(B)/core/status.o $(OIIO_INJECT) $(OIIO_LIBS)
 
 $(B)/elm-bake: $(BAKE_OBJ) $(LIBFORMATS) $(LIBELM) $(PROG_INJECT_DEP)
 	@$(if $(Q),echo "  LD      $@")
