@@ -1134,10 +1134,27 @@ static void lookup(const map_ref *r, const recv *rv, const cfg *cf, hit *h)
  * light per channel (albedo * N.L * falloff, or the glTF BRDF's), and
  * amb_k the ambient term at lit = 1, so the lit answer is rebuilt the
  * same way. */
-static void edge_note(shade_job *jb, const map_ref *r, const recv *rv, int x, int y, int sil, const hit *h,
-                      const double contrib[3], const double *inc_k, const double *amb_k,
-                      size_t o, uint32_t m, edge_rec *pend, size_t *np)
+/* One covered lookup as edge_note takes it. */
+typedef struct edge_lookup {
+    const map_ref *r;           /* the map (index m) */
+    uint32_t m;
+    const recv *rv;             /* the receiver in the map's frame */
+    const hit *h;               /* what the lookup found */
+    int x, y, sil;              /* the pixel (row-local x), on a silhouette */
+    size_t o;                   /* the pixel's index in the image */
+    const double *contrib;      /* 3: what the map added */
+    const double *inc_k, *amb_k;  /* 3 each: the incident path's weights (inc_k NULL: RGB path) */
+} edge_lookup;
+
+static void edge_note(shade_job *jb, const edge_lookup *lk, edge_rec *pend, size_t *np)
 {
+    const map_ref *r = lk->r;
+    const recv *rv = lk->rv;
+    const hit *h = lk->h;
+    const int x = lk->x, y = lk->y, sil = lk->sil;
+    const double *contrib = lk->contrib, *inc_k = lk->inc_k, *amb_k = lk->amb_k;
+    const size_t o = lk->o;
+    const uint32_t m = lk->m;
     int amb = h->ambiguous || sil || !rv->nl;
     if (!amb) {
         double t;
@@ -1312,7 +1329,9 @@ static void shade_row(shade_job *jb, int y)
             if (jb->masks && jb->masks[m])
                 jb->masks[m][o] = mask_value(&h, jb->cf.nearest);
             if (jb->edges && h.covered)
-                edge_note(jb, r, &rv, x, y, sil, &h, contrib, use_inc ? inc_k : NULL, amb_k, o, m, pend, &npend);
+                edge_note(jb, &(edge_lookup){ .r = r, .m = m, .rv = &rv, .h = &h, .x = x, .y = y, .sil = sil, .o = o,
+                                              .contrib = contrib, .inc_k = use_inc ? inc_k : NULL, .amb_k = amb_k },
+                          pend, &npend);
         }
         dst[0] = (float)acc_rgb[0];
         dst[1] = (float)acc_rgb[1];

@@ -867,10 +867,25 @@ static void reversed_proj(const elm_bake_params *p, double out[16])
  * kept when keep) or taken from the view cache (hit), then the view pass
  * for the camera into the map's RGBA, diffuse, specular (and reflection).
  * tix: the tile's index within its face. */
-static elm_status view_tile(elm_context *c, const pass *ps, elm_map *map, float *const planes[4], int hit, int keep,
-                            int face, int tix, int ntiles, int x0, int y0, int w, int h, volatile int *cancel,
-                            elm_bake_stats *st)
+/* One tile of a camera-aware bake, as view_tile takes it. */
+typedef struct view_tile_job {
+    elm_map *map;
+    float *const *planes;       /* the layers' planes (4) */
+    int hit, keep;              /* the view cache holds this light / is to keep it */
+    int face, tix, ntiles;      /* the face, the tile's index in it, tiles per side */
+    int x0, y0, w, h;           /* the tile's texels */
+    volatile int *cancel;
+    elm_bake_stats *st;
+} view_tile_job;
+
+static elm_status view_tile(elm_context *c, const pass *ps, const view_tile_job *job)
 {
+    elm_map *map = job->map;
+    float *const *planes = job->planes;
+    const int hit = job->hit, keep = job->keep, face = job->face, tix = job->tix, ntiles = job->ntiles;
+    const int x0 = job->x0, y0 = job->y0, w = job->w, h = job->h;
+    volatile int *cancel = job->cancel;
+    elm_bake_stats *st = job->st;
     const uint32_t res = ps->params->resolution;
     view_cache *vc = &c->vc;
     const size_t off = ((size_t)face * res + (size_t)y0) * res + (size_t)x0;
@@ -1195,8 +1210,10 @@ elm_status elm_bake_run(elm_context *c, const elm_scene *scene, const elm_light 
                 elm_mat4_mul(narrow, base_proj, ps.proj);
 
                 if (view) {
-                    rc = view_tile(c, &ps, map, planes, hit, keep, face, ty * ntiles + tx, ntiles, x0, y0, w, h,
-                                   cancel, &st);
+                    rc = view_tile(c, &ps, &(view_tile_job){ .map = map, .planes = planes, .hit = hit, .keep = keep,
+                                                             .face = face, .tix = ty * ntiles + tx, .ntiles = ntiles,
+                                                             .x0 = x0, .y0 = y0, .w = w, .h = h, .cancel = cancel,
+                                                             .st = &st });
                     if (rc != ELM_OK)
                         goto fail;
                     if (c->progress.fn)
