@@ -1303,7 +1303,10 @@ static void shade_row(shade_job *jb, int y)
                     for (int k = 0; k < 3; k++)
                         lw[k] = r->light_pos[k] - pw[k];
                 double ndl = elm_normalize3(lw) ? dot3(nm, lw) : 0.0;
-                if (!elm_brdf_gltf(nm, vw, lw, alb3, metal, rough, fd, fs))
+                if (!elm_brdf_gltf(nm, vw, lw,
+                                   &(elm_brdf_material){ .base_color = { alb3[0], alb3[1], alb3[2] },
+                                                         .metallic = metal, .roughness = rough },
+                                   fd, fs))
                     ndl = 0.0;
                 for (int k = 0; k < 3; k++) {
                     inc_k[k] = ndl > 0 ? M_PI * (fd[k] + fs[k]) * ndl * fall : 0.0;

@@ -23,9 +23,11 @@ double elm_brdf_smith_vis(double n_dot_l, double n_dot_v, double alpha)
     return s > 0.0 ? 0.5 / s : 0.0;
 }
 
-int elm_brdf_gltf(const double n[3], const double v[3], const double l[3], const double base_color[3],
-                  double metallic, double roughness, double out_diffuse[3], double out_specular[3])
+int elm_brdf_gltf(const double n[3], const double v[3], const double l[3], const elm_brdf_material *mat,
+                  double out_diffuse[3], double out_specular[3])
 {
+    const double *base_color = mat->base_color;
+    double metallic = mat->metallic, roughness = mat->roughness;
     for (int k = 0; k < 3; k++)
         out_diffuse[k] = out_specular[k] = 0.0;
     double nl = elm_dot3(n, l);

@@ -667,6 +667,12 @@ double elm_spot_falloff(double cos_angle, double inner_cone, double outer_cone);
 double elm_depth_encode(double z, double near_plane, double far_plane, double bias);
 
 /* --------------------------------------------------------- the material */
+/* A point's glTF metallic-roughness material, as elm_brdf_gltf takes it. */
+typedef struct elm_brdf_material {
+    double base_color[3];       /* c: linear RGB */
+    double metallic, roughness; /* clamped to 0..1 by the BRDF */
+} elm_brdf_material;
+
 /* The glTF 2.0 metallic-roughness BRDF (the specification's Appendix B),
  * f = mix(dielectric, metal, metallic) with
  *   alpha = roughness^2 (roughness clamped to 0..1, alpha to at least
@@ -679,7 +685,7 @@ double elm_depth_encode(double z, double near_plane, double far_plane, double bi
  *         G1 G1 / (4 N.L N.V), which is a few % away at grazing angles),
  *   dielectric = (1 - F) c / pi + F Vis D, F = 0.04 + 0.96 w (ior 1.5),
  *   metal      = Vis D (c + (1 - c) w),
- * c = base colour (linear RGB). elm_brdf_gltf writes f split into
+ * c = mat->base_color (linear RGB). elm_brdf_gltf writes f split into
  *   out_diffuse  = (1 - metallic) (1 - F) c / pi,
  *   out_specular = (1 - metallic) F Vis D + metallic Vis D (c + (1 - c) w)
  * (1/sr, RGB; their sum is f). n, v (towards the eye), l (towards the
@@ -688,8 +694,8 @@ double elm_depth_encode(double z, double near_plane, double far_plane, double bi
  * N.V is clamped to 0..1. Returns 0, with both parts 0, when N.L <= 0
  * (or v = -l), else 1. */
 #define ELM_BRDF_MIN_ALPHA 1e-3
-int elm_brdf_gltf(const double n[3], const double v[3], const double l[3], const double base_color[3],
-                  double metallic, double roughness, double out_diffuse[3], double out_specular[3]);
+int elm_brdf_gltf(const double n[3], const double v[3], const double l[3], const elm_brdf_material *mat,
+                  double out_diffuse[3], double out_specular[3]);
 /* The two factors of the specular lobe, as elm_brdf_gltf uses them (no
  * clamping here): GGX D(N.H) and the height-correlated Smith Vis. */
 double elm_brdf_ggx_d(double n_dot_h, double alpha);

@@ -209,11 +209,23 @@ static void base_color(const elm_scene *s, const rgeom *g, const uint32_t *tri, 
     }
 }
 
+/* A hit as the material lookups take it: triangle tri of g, at the
+ * barycentrics (u, v). */
+typedef struct tri_point {
+    const elm_scene *s;
+    const rgeom *g;
+    const uint32_t *tri;
+    double u, v;
+} tri_point;
+
 /* Texture tr of a hit, at its texcoord set: 1 and out when there is one,
  * else 0 (out untouched). */
-static int hit_texture(const elm_scene *s, const rgeom *g, const uint32_t *tri, double u, double v,
-                       const elm_texture_ref *tr, int linear, double out[4])
+static int hit_texture(const tri_point *p, const elm_texture_ref *tr, int linear, double out[4])
 {
+    const elm_scene *s = p->s;
+    const rgeom *g = p->g;
+    const uint32_t *tri = p->tri;
+    double u = p->u, v = p->v;
     if (tr->texture < 0 || tr->texcoord > 1 || !g->prim->texcoords[tr->texcoord])
         return 0;
     double uv[2];
@@ -225,21 +237,23 @@ static int hit_texture(const elm_scene *s, const rgeom *g, const uint32_t *tri, 
 /* The glTF material at a hit (ELM_REF_BRDF_GLTF, see ref.h): the shading
  * normal n (in: the interpolated one, facing the camera's side; out: with
  * the normal texture), metallic, roughness and the ambient occlusion. */
-static void gltf_material(const elm_scene *s, const rgeom *g, const uint32_t *tri, double u, double v, double back,
-                          double n[3], double *metal, double *rough, double *ao)
+static void gltf_material(const tri_point *p, double back, double n[3], double *metal, double *rough, double *ao)
 {
+    const rgeom *g = p->g;
+    const uint32_t *tri = p->tri;
+    double u = p->u, v = p->v;
     const elm_material *m = g->mat;
     double c[4];
     *metal = m->metallic;
     *rough = m->roughness;
-    if (hit_texture(s, g, tri, u, v, &m->metallic_roughness_texture, 1, c)) {
+    if (hit_texture(p, &m->metallic_roughness_texture, 1, c)) {
         *metal *= c[2];
         *rough *= c[1];
     }
     *ao = 1.0;
-    if (hit_texture(s, g, tri, u, v, &m->occlusion_texture, 1, c))
+    if (hit_texture(p, &m->occlusion_texture, 1, c))
         *ao = 1.0 + m->occlusion_strength * (c[0] - 1.0);
-    if (!g->prim->tangents || !hit_texture(s, g, tri, u, v, &m->normal_texture, 1, c))
+    if (!g->prim->tangents || !hit_texture(p, &m->normal_texture, 1, c))
         return;
     double tl[4], t[3], b[3], n0[3] = { back * n[0], back * n[1], back * n[2] };
     interp(g->prim->tangents, 4, tri, u, v, tl);
@@ -417,9 +431,11 @@ void elm_ref_environment(const elm_environment *env, const double d[3], double l
     }
 }
 
-void elm_ref_reflection(const elm_environment *env, const double n[3], const double v[3], const double base[3],
-                        double metallic, double roughness, double occlusion, double out_rgb[3])
+void elm_ref_reflection(const elm_environment *env, const double n[3], const double v[3], const elm_brdf_material *mat,
+                        double occlusion, double out_rgb[3])
 {
+    const double *base = mat->base_color;
+    const double metallic = mat->metallic, roughness = mat->roughness;
     out_rgb[0] = out_rgb[1] = out_rgb[2] = 0.0;
     double c = elm_dot3(n, v);
     if (!(c > 0))
@@ -894,10 +910,12 @@ static void shade_pixel(render_job *jb, uint32_t i, uint32_t j, uint64_t *shadow
     int gltf = d->brdf == ELM_REF_BRDF_GLTF;
     double metal = 0, rough = 1, ao = 1, eye[3] = { -hit.dir[0], -hit.dir[1], -hit.dir[2] };
     if (gltf) {
-        gltf_material(s, g, tri, u, v, hit.back, ns, &metal, &rough, &ao);
+        gltf_material(&(tri_point){ .s = s, .g = g, .tri = tri, .u = u, .v = v }, hit.back, ns, &metal, &rough, &ao);
         if (!elm_normalize3(eye))
             gltf = 0;
     }
+    const elm_brdf_material pbr = { .base_color = { albedo[0], albedo[1], albedo[2] }, .metallic = metal,
+                                    .roughness = rough };
     const elm_material *m = g->mat;
     double em[4] = { 1, 1, 1, 1 };
     const elm_texture_ref *et = &m->emissive_texture;
@@ -921,7 +939,7 @@ static void shade_pixel(render_job *jb, uint32_t i, uint32_t j, uint64_t *shadow
             double ndl = elm_dot3(ns, ldir);
             if (gltf) {
                 double fd[3], fs[3];
-                if (elm_brdf_gltf(ns, eye, ldir, albedo, metal, rough, fd, fs))
+                if (elm_brdf_gltf(ns, eye, ldir, &pbr, fd, fs))
                     for (int k = 0; k < 3; k++) {
                         double td = fd[k] * E[k] * ndl, ts = fs[k] * E[k] * ndl;
                         diffuse[k] += td;
@@ -938,7 +956,7 @@ static void shade_pixel(render_job *jb, uint32_t i, uint32_t j, uint64_t *shadow
         }
         if (mask == ELM_MASK_LIT && gltf && d->environment) {
             double refl[3];
-            elm_ref_reflection(d->environment, ns, eye, albedo, metal, rough, ao, refl);
+            elm_ref_reflection(d->environment, ns, eye, &pbr, ao, refl);
             for (int k = 0; k < 3; k++)
                 rgb[k] += refl[k];
         }

@@ -194,10 +194,10 @@ void elm_ref_cookie(const elm_scene *scene, const elm_light *light, const double
  * edges, linear between levels. */
 void elm_ref_environment(const elm_environment *env, const double dir[3], double lod, double out_rgb[3]);
 /* The reflection term of elm_map.reflection at a point: normal n and view
- * v (unit, v towards the camera), base colour, metallic, roughness,
- * occlusion. */
-void elm_ref_reflection(const elm_environment *env, const double n[3], const double v[3], const double base[3],
-                        double metallic, double roughness, double occlusion, double out_rgb[3]);
+ * v (unit, v towards the camera), the material (base colour, metallic,
+ * roughness), occlusion. */
+void elm_ref_reflection(const elm_environment *env, const double n[3], const double v[3], const elm_brdf_material *mat,
+                        double occlusion, double out_rgb[3]);
 
 /* -------------------------------------------------------------- metrics */
 /* Comparison of an elm-apply result (image + one mask per light) with the

@@ -37,9 +37,9 @@ static void dir(double t, double p, double out[3])
 /* specular with F = 1: metallic 1, base colour 1 */
 static double lobe(const double v[3], const double l[3], double roughness)
 {
-    const double white[3] = { 1, 1, 1 };
     double d[3], s[3];
-    elm_brdf_gltf(N, v, l, white, 1.0, roughness, d, s);
+    elm_brdf_gltf(N, v, l, &(elm_brdf_material){ .base_color = { 1, 1, 1 }, .metallic = 1.0, .roughness = roughness },
+                  d, s);
     return s[0];
 }
 
@@ -96,18 +96,23 @@ static void test_fresnel(void)
         double d[3], s[3];
         double peak = elm_brdf_ggx_d(1, a) * elm_brdf_smith_vis(1, 1, a);
         CHECK_NEAR(peak, 1.0 / (M_PI * a * a) * 0.25, 1e-12 * peak);
-        CHECK(elm_brdf_gltf(N, N, N, c, 0.0, rough, d, s) == 1);
+        CHECK(elm_brdf_gltf(N, N, N, &(elm_brdf_material){ .base_color = { c[0], c[1], c[2] }, .roughness = rough },
+                            d, s) == 1);
         for (int k = 0; k < 3; k++) {
             CHECK_NEAR(s[k] / peak, 0.04, 1e-12);           /* F0 of ior 1.5 */
             CHECK_NEAR(d[k], 0.96 * c[k] / M_PI, 1e-12);
         }
-        elm_brdf_gltf(N, N, N, c, 1.0, rough, d, s);
+        elm_brdf_gltf(N, N, N,
+                      &(elm_brdf_material){ .base_color = { c[0], c[1], c[2] }, .metallic = 1.0, .roughness = rough },
+                      d, s);
         for (int k = 0; k < 3; k++) {
             CHECK_NEAR(s[k] / peak, c[k], 1e-12);          /* F0 = base colour */
             CHECK(d[k] == 0.0);
         }
         /* half metal: the mix of the two */
-        elm_brdf_gltf(N, N, N, c, 0.5, rough, d, s);
+        elm_brdf_gltf(N, N, N,
+                      &(elm_brdf_material){ .base_color = { c[0], c[1], c[2] }, .metallic = 0.5, .roughness = rough },
+                      d, s);
         CHECK_NEAR(s[1] / peak, 0.5 * 0.04 + 0.5 * c[1], 1e-12);
     }
     /* grazing: v and l mirrored about N, so H = N and V.H = cos(theta) -> 0 */
@@ -119,13 +124,15 @@ static void test_fresnel(void)
         dir(t, M_PI, l);
         double a = 0.25;
         double lobe_df = elm_brdf_ggx_d(1, a) * elm_brdf_smith_vis(cos(t), cos(t), a);
-        elm_brdf_gltf(N, v, l, c, 0.0, 0.5, d, s);
+        elm_brdf_gltf(N, v, l, &(elm_brdf_material){ .base_color = { c[0], c[1], c[2] }, .roughness = 0.5 }, d, s);
         double F = s[0] / lobe_df;
         CHECK_NEAR(F, 0.04 + 0.96 * pow(1 - cos(t), 5), 1e-9);
         CHECK(F > prev);
         prev = F;
         CHECK_NEAR(d[0] / (c[0] / M_PI), 1 - F, 1e-9);
-        elm_brdf_gltf(N, v, l, c, 1.0, 0.5, d, s);
+        elm_brdf_gltf(N, v, l,
+                      &(elm_brdf_material){ .base_color = { c[0], c[1], c[2] }, .metallic = 1.0, .roughness = 0.5 },
+                      d, s);
         CHECK_NEAR(s[2] / lobe_df, c[2] + (1 - c[2]) * pow(1 - cos(t), 5), 1e-9);
     }
     CHECK_MSG(prev > 0.9995, "F at 1e-5 rad from grazing = %g", prev);
@@ -134,7 +141,10 @@ static void test_fresnel(void)
         double v[3], l[3], d[3], s[3];
         dir(0.3, 0, v);
         dir(1.7, 1, l);
-        CHECK(elm_brdf_gltf(N, v, l, c, 0.3, 0.5, d, s) == 0 && d[0] == 0 && s[0] == 0);
+        CHECK(elm_brdf_gltf(N, v, l,
+                            &(elm_brdf_material){ .base_color = { c[0], c[1], c[2] }, .metallic = 0.3,
+                                                  .roughness = 0.5 },
+                            d, s) == 0 && d[0] == 0 && s[0] == 0);
     }
 }
 
@@ -191,7 +201,6 @@ static void test_furnace(void)
     }
     /* the whole white dielectric (diffuse + specular) conserves energy too */
     for (int r = 2; r < 7; r++) {
-        const double white[3] = { 1, 1, 1 };
         double v[3], l[3], d[3], s[3], sum = 0;
         dir(0.6, 0, v);
         int nt = 600, np = 300;
@@ -199,7 +208,7 @@ static void test_furnace(void)
             for (int j = 0; j < np; j++) {
                 double mu = (i + 0.5) / nt;
                 dir(acos(mu), 2 * M_PI * (j + 0.5) / np, l);
-                elm_brdf_gltf(N, v, l, white, 0.0, rough[r], d, s);
+                elm_brdf_gltf(N, v, l, &(elm_brdf_material){ .base_color = { 1, 1, 1 }, .roughness = rough[r] }, d, s);
                 sum += (d[0] + s[0]) * mu;
             }
         sum *= 2 * M_PI / ((double)nt * np);
@@ -217,8 +226,9 @@ static void test_reciprocity(void)
         unit(l);
         double d1[3], s1[3], d2[3], s2[3];
         double rough = 0.05 + 0.9 * (i % 10) / 9.0, metal = (i % 3) / 2.0;
-        elm_brdf_gltf(N, v, l, c, metal, rough, d1, s1);
-        elm_brdf_gltf(N, l, v, c, metal, rough, d2, s2);
+        const elm_brdf_material m = { .base_color = { c[0], c[1], c[2] }, .metallic = metal, .roughness = rough };
+        elm_brdf_gltf(N, v, l, &m, d1, s1);
+        elm_brdf_gltf(N, l, v, &m, d2, s2);
         for (int k = 0; k < 3; k++) {
             CHECK_NEAR(s1[k], s2[k], 1e-12 * (1 + s1[k]));
             CHECK_NEAR(d1[k], d2[k], 1e-12);
@@ -227,7 +237,7 @@ static void test_reciprocity(void)
     }
     /* roughness 0 stays finite (alpha clamped to ELM_BRDF_MIN_ALPHA) */
     double d[3], s[3];
-    elm_brdf_gltf(N, N, N, c, 0.0, 0.0, d, s);
+    elm_brdf_gltf(N, N, N, &(elm_brdf_material){ .base_color = { c[0], c[1], c[2] } }, d, s);
     CHECK(isfinite(s[0]) && s[0] > 0);
     CHECK_NEAR(s[0], 0.04 * 0.25 / (M_PI * ELM_BRDF_MIN_ALPHA * ELM_BRDF_MIN_ALPHA), 1e-6 * s[0]);
 }

@@ -275,16 +275,17 @@ static void test_lookup(void)
 
     /* elm_ref_reflection: F0 at normal incidence, 1 for a metal of base 1 */
     e = make_env(4, 1, 2.0f);
-    const double n[3] = { 0, 0, 1 }, v[3] = { 0, 0, 1 }, base[3] = { 0.9, 0.5, 0.2 }, white[3] = { 1, 1, 1 };
+    const double n[3] = { 0, 0, 1 }, v[3] = { 0, 0, 1 };
     double out[3];
-    elm_ref_reflection(e, n, v, base, 0.0, 0.3, 1.0, out);
+    elm_ref_reflection(e, n, v, &(elm_brdf_material){ .base_color = { 0.9, 0.5, 0.2 }, .roughness = 0.3 }, 1.0, out);
     CHECK_NEAR(out[0], 0.04 * 2.0, 1e-12);
-    elm_ref_reflection(e, n, v, base, 1.0, 0.0, 1.0, out);
+    elm_ref_reflection(e, n, v, &(elm_brdf_material){ .base_color = { 0.9, 0.5, 0.2 }, .metallic = 1.0 }, 1.0, out);
     CHECK_NEAR(out[1], 0.5 * 2.0, 1e-12);
     const double vg[3] = { 0.8, 0, 0.6 };
-    elm_ref_reflection(e, n, vg, white, 1.0, 0.7, 0.5, out);
+    elm_ref_reflection(e, n, vg, &(elm_brdf_material){ .base_color = { 1, 1, 1 }, .metallic = 1.0, .roughness = 0.7 },
+                       0.5, out);
     CHECK_NEAR(out[2], 1.0 * 0.5 * 2.0, 1e-12);
-    elm_ref_reflection(e, n, vg, base, 0.0, 0.7, 1.0, out);
+    elm_ref_reflection(e, n, vg, &(elm_brdf_material){ .base_color = { 0.9, 0.5, 0.2 }, .roughness = 0.7 }, 1.0, out);
     CHECK_NEAR(out[0], (0.04 + 0.96 * pow(0.4, 5)) * 2.0, 1e-12);
     elm_environment_destroy(e);
 }
