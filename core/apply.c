@@ -1926,11 +1926,12 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_apply_desc *desc, 
             double t1 = now();
             st.render += t1 - t0;
             if (gpu) {
-                shade_tile_in in = { desc, jb.cf, { eye[0], eye[1], eye[2] }, x0, y0, w, h, p->color,
-                                     p->pbr, jb.cam_ortho, { jb.cam_back[0], jb.cam_back[1], jb.cam_back[2] },
-                                     out_pixels, out_masks };
-                rc = elm_shade_gpu_tile(p->shade, refs, tex, map_count, &in, &gpu_covered, &st.shade, &st.readback,
-                                    log);
+                shade_tile_in in = { .refs = refs, .tex = tex, .map_count = map_count, .desc = desc, .cf = jb.cf,
+                                     .eye = { eye[0], eye[1], eye[2] }, .x0 = x0, .y0 = y0, .w = w, .h = h,
+                                     .gbuf = p->color, .pbr = p->pbr, .cam_ortho = jb.cam_ortho,
+                                     .cam_back = { jb.cam_back[0], jb.cam_back[1], jb.cam_back[2] },
+                                     .out = out_pixels, .masks = out_masks };
+                rc = elm_shade_gpu_tile(p->shade, &in, &gpu_covered, &st.shade, &st.readback, log);
                 if (rc != ELM_OK)
                     break;
             } else {

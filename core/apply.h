@@ -52,6 +52,9 @@ typedef struct shade_gpu shade_gpu;
 
 /* The per-tile inputs of the shading passes. */
 typedef struct shade_tile_in {
+    const map_ref *refs;        /* map_count maps */
+    const GLuint *tex;          /* their layers, MAP_LAYERS per map (elm_shade_gpu_upload) */
+    uint32_t map_count;
     const elm_apply_desc *desc;
     cfg cf;
     double eye[3];
@@ -77,8 +80,7 @@ elm_status elm_shade_gpu_upload(const map_ref *r, GLuint tex[MAP_LAYERS], const 
 /* Shades one tile: base and emissive, then one additive pass per map;
  * writes the tile's pixels (and masks) into the image. covered: pixels
  * with geometry. *seconds_shade, *seconds_readback accumulate. */
-elm_status elm_shade_gpu_tile(shade_gpu *s, const map_ref *refs, const GLuint *tex, uint32_t map_count,
-                          const shade_tile_in *in, uint64_t *covered, double *seconds_shade,
-                          double *seconds_readback, const elm_log *log);
+elm_status elm_shade_gpu_tile(shade_gpu *s, const shade_tile_in *in, uint64_t *covered, double *seconds_shade,
+                              double *seconds_readback, const elm_log *log);
 
 #endif

@@ -269,10 +269,21 @@ static double radiance_bound(const elm_scene *s, const elm_light *l, const elm_b
  * called per primitive to set per-material state (colours, textures). */
 typedef void (*prim_fn)(void *user, const elm_material *mat, const elm_primitive *pr, int has_tex);
 
-/* mode: 0 all primitives, 1 opaque only, 2 masked only. */
-static uint64_t draw_scene(elm_paper *p, const elm_scene *s, const double view[16], int mode,
-                           int texture_unit0, int use_colors, prim_fn fn, void *user)
+/* One pass over the scene, as draw_scene takes it (zeroed: every
+ * primitive, untextured, no colours, no callback). */
+typedef struct scene_pass {
+    int mode;                   /* 0 all primitives, 1 opaque only, 2 masked only */
+    int texture_unit0;          /* the base colour texture on unit 0 */
+    int use_colors;             /* COLOR_0 as the vertex colour */
+    prim_fn fn;                 /* NULL or called per primitive, with user */
+    void *user;
+} scene_pass;
+
+static uint64_t draw_scene(elm_paper *p, const elm_scene *s, const double view[16], const scene_pass *sp)
 {
+    const int mode = sp->mode, texture_unit0 = sp->texture_unit0, use_colors = sp->use_colors;
+    const prim_fn fn = sp->fn;
+    void *user = sp->user;
     uint64_t tris = 0;
     glEnableClientState(GL_VERTEX_ARRAY);
     glEnableClientState(GL_NORMAL_ARRAY);
@@ -612,7 +623,8 @@ static elm_status paper_bake(elm_paper *p, const elm_scene *scene, const elm_lig
         glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_MODULATE);
         ramp_unit_bake(p, plane);
         /* Opaque primitives in one pass. */
-        map->triangles_drawn += draw_scene(p, scene, fv, 1, 1, 1, bake_prim, &b);
+        map->triangles_drawn += draw_scene(p, scene, fv, &(scene_pass){ .mode = 1, .texture_unit0 = 1, .use_colors = 1,
+                                                                        .fn = bake_prim, .user = &b });
         inf.passes++;
         /* Masked ones: the alpha test needs the material's alpha, which the
          * ramp replaces, so first colour + depth with unit 1 off, then the
@@ -626,14 +638,15 @@ static elm_status paper_bake(elm_paper *p, const elm_scene *scene, const elm_lig
             glActiveTexture(GL_TEXTURE0);
             glEnable(GL_ALPHA_TEST);
             glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_FALSE);
-            draw_scene(p, scene, fv, 2, 1, 1, bake_prim, &b);
+            draw_scene(p, scene, fv,
+                       &(scene_pass){ .mode = 2, .texture_unit0 = 1, .use_colors = 1, .fn = bake_prim, .user = &b });
             glDisable(GL_ALPHA_TEST);
             ramp_unit_bake(p, plane);
             glColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_TRUE);
             glDepthFunc(GL_EQUAL);
             glDepthMask(GL_FALSE);
             glDisable(GL_LIGHTING);
-            draw_scene(p, scene, fv, 2, 0, 0, NULL, NULL);
+            draw_scene(p, scene, fv, &(scene_pass){ .mode = 2 });
             inf.passes++;
         }
         elm_glctx_finish(p->gl);
@@ -843,9 +856,24 @@ static void base_prim(void *user, const elm_material *mat, const elm_primitive *
     (void)has_tex;
 }
 
-static void draw_map(elm_paper *p, const elm_scene *s, const double view[16], const elm_map *m,
-                     const map_gl *g, const double cam_inv[16], int constant_rgb, uint64_t *tris, uint32_t *passes)
+/* The passes of one map (one per face), as draw_map takes them. */
+typedef struct map_pass {
+    const elm_map *m;
+    const map_gl *g;            /* its textures */
+    const double *view, *cam_inv;  /* 16 each: the camera's view and its inverse */
+    int constant_rgb;           /* 1: unit 0 gives the texture environment's colour, not the map's RGB (masks) */
+    uint64_t *tris;             /* += triangles drawn */
+    uint32_t *passes;           /* += passes */
+} map_pass;
+
+static void draw_map(elm_paper *p, const elm_scene *s, const map_pass *job)
 {
+    const elm_map *m = job->m;
+    const map_gl *g = job->g;
+    const double *view = job->view, *cam_inv = job->cam_inv;
+    const int constant_rgb = job->constant_rgb;
+    uint64_t *tris = job->tris;
+    uint32_t *passes = job->passes;
     for (int f = 0; f < g->faces; f++) {
         double fv[16];
         if (g->faces == 6) {
@@ -858,15 +886,16 @@ static void draw_map(elm_paper *p, const elm_scene *s, const double view[16], co
         }
         map_face_state(p, m, g->tex[f], fv, cam_inv, m->proj, constant_rgb);
         glColor4f(1, 1, 1, 1);
-        *tris += draw_scene(p, s, view, 0, 0, 0, NULL, NULL);
+        *tris += draw_scene(p, s, view, &(scene_pass){ .mode = 0 });
         (*passes)++;
     }
 }
 
-static elm_status paper_apply(elm_paper *p, const elm_scene *scene, const elm_map *const *maps,
-                              uint32_t map_count, const elm_apply_desc *desc, elm_paper_apply_info *info,
-                              float *out_pixels, uint8_t *const *out_masks)
+static elm_status paper_apply(elm_paper *p, const elm_scene *scene, const elm_apply_desc *desc,
+                              elm_paper_apply_info *info, float *out_pixels, uint8_t *const *out_masks)
 {
+    const elm_map *const *maps = desc->maps;
+    const uint32_t map_count = desc->map_count;
     elm_paper_apply_info inf;
     memset(&inf, 0, sizeof inf);
     uint32_t w = desc->width, h = desc->height;
@@ -964,7 +993,8 @@ static elm_status paper_apply(elm_paper *p, const elm_scene *scene, const elm_ma
     glPolygonOffset(1.0f, 1.0f);
     glActiveTexture(GL_TEXTURE0);
     glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_MODULATE);
-    inf.triangles_drawn += draw_scene(p, scene, desc->view, 0, desc->base != ELM_BASE_NONE, 0, base_prim, &bs);
+    inf.triangles_drawn += draw_scene(p, scene, desc->view, &(scene_pass){ .texture_unit0 = desc->base != ELM_BASE_NONE,
+                                                                           .fn = base_prim, .user = &bs });
     inf.passes = 1;
     reset_units();
     /* one pass per map (per face): shadow test by alpha test, added by blending */
@@ -979,7 +1009,8 @@ static elm_status paper_apply(elm_paper *p, const elm_scene *scene, const elm_ma
     for (uint32_t i = 0; i < map_count; i++) {
         double c = mg[i].max_rgb * scale;
         glBlendColor((float)c, (float)c, (float)c, 1.0f);
-        draw_map(p, scene, desc->view, maps[i], &mg[i], cam_inv, 0, &inf.triangles_drawn, &inf.passes);
+        draw_map(p, scene, &(map_pass){ .m = maps[i], .g = &mg[i], .view = desc->view, .cam_inv = cam_inv,
+                                        .tris = &inf.triangles_drawn, .passes = &inf.passes });
     }
     elm_glctx_finish(p->gl);
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
@@ -1013,12 +1044,14 @@ static elm_status paper_apply(elm_paper *p, const elm_scene *scene, const elm_ma
         glTexEnvfv(GL_TEXTURE_ENV, GL_TEXTURE_ENV_COLOR, green);
         uint64_t dummy = 0;
         uint32_t mp = 0;
-        draw_map(p, scene, desc->view, maps[i], &mg[i], cam_inv, 1, &dummy, &mp);
+        const map_pass pass = { .m = maps[i], .g = &mg[i], .view = desc->view, .cam_inv = cam_inv, .constant_rgb = 1,
+                                .tris = &dummy, .passes = &mp };
+        draw_map(p, scene, &pass);
         glEnable(GL_ALPHA_TEST);
         glAlphaFunc(GL_GEQUAL, 0.5f);
         glActiveTexture(GL_TEXTURE0);
         glTexEnvfv(GL_TEXTURE_ENV, GL_TEXTURE_ENV_COLOR, yellow);
-        draw_map(p, scene, desc->view, maps[i], &mg[i], cam_inv, 1, &dummy, &mp);
+        draw_map(p, scene, &pass);
         inf.mask_passes += mp;
         elm_glctx_finish(p->gl);
         for (uint32_t y = 0; y < h; y++) {
@@ -1071,7 +1104,7 @@ elm_status elm_paper_apply(elm_paper *p, const elm_scene *scene, const elm_apply
         return ELM_ERR_INVALID_ARGUMENT;
     elm_glctx_saved sc;
     elm_glctx_save(&sc);
-    elm_status st = paper_apply(p, scene, desc->maps, desc->map_count, desc, info, out_pixels, out_masks);
+    elm_status st = paper_apply(p, scene, desc, info, out_pixels, out_masks);
     elm_glctx_restore(&sc, p->gl);
     return st;
 }

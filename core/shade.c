@@ -603,10 +603,12 @@ static void put_rows(const shade_tile_in *in, const void *src, size_t texel, voi
     }
 }
 
-elm_status elm_shade_gpu_tile(shade_gpu *s, const map_ref *refs, const GLuint *tex, uint32_t map_count,
-                          const shade_tile_in *in, uint64_t *covered, double *seconds_shade,
-                          double *seconds_readback, const elm_log *log)
+elm_status elm_shade_gpu_tile(shade_gpu *s, const shade_tile_in *in, uint64_t *covered, double *seconds_shade,
+                              double *seconds_readback, const elm_log *log)
 {
+    const map_ref *refs = in->refs;
+    const GLuint *tex = in->tex;
+    const uint32_t map_count = in->map_count;
     elm_status rc = ensure_fbo(s, in->w, in->h, log);
     if (rc != ELM_OK)
         return rc;
