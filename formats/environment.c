@@ -19,9 +19,11 @@
 static const char *const FACE_NAMES[6] = { "px", "nx", "py", "ny", "pz", "nz" };
 
 /* One file, decoded; *digest takes its bytes. */
-static elm_status load_one(const char *path, const elm_limits *lim, uint64_t *used, uint64_t *digest, uint32_t *w,
-                           uint32_t *h, float **px, elm_error *err)
+static elm_status load_one(const char *path, const elm_image_budget *b, uint32_t *w, uint32_t *h, float **px,
+                           elm_error *err)
 {
+    const elm_limits *lim = b->lim;
+    uint64_t *used = b->used, *digest = b->digest;
     elm_error msg = { 0 };
     char *bytes = NULL;
     size_t size = 0;
@@ -116,7 +118,7 @@ elm_status elm_environment_load(const char *spec, double scale, const elm_limits
             }
             uint32_t w = 0, h = 0;
             float *px = NULL;
-            st = load_one(path, &lim, &used, &digest, &w, &h, &px, err);
+            st = load_one(path, &(elm_image_budget){ .lim = &lim, .used = &used, .digest = &digest }, &w, &h, &px, err);
             if (st != ELM_OK)
                 break;
             if (w != h || (f && w != size)) {
@@ -148,7 +150,7 @@ elm_status elm_environment_load(const char *spec, double scale, const elm_limits
     } else {
         uint32_t w = 0, h = 0;
         float *px = NULL;
-        st = load_one(spec, &lim, &used, &digest, &w, &h, &px, err);
+        st = load_one(spec, &(elm_image_budget){ .lim = &lim, .used = &used, .digest = &digest }, &w, &h, &px, err);
         if (st != ELM_OK)
             goto fail;
         uint32_t size = 1;

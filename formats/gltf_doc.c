@@ -38,11 +38,20 @@ static const char *got(const json_value *v, char *buf, size_t size)
 /* "<elem>: <key>" or "<key>:" for top-level properties. */
 #define WHERE(elem, key) (elem) ? (elem) : (key), (elem) ? ": " : "", (elem) ? (key) : ""
 
-/* An object (array 0) or an array of at least min_len elements (array 1);
- * *out NULL when absent and not required. */
-static elm_status container(gltf_ctx *c, const json_value *obj, const char *key, const char *elem, int required,
-                            int array, size_t min_len, const json_value **out)
+/* What container accepts: an object (array 0) or an array of at least
+ * min_len elements (array 1). */
+typedef struct container_rule {
+    int required;               /* nonzero: absent is an error */
+    int array;
+    size_t min_len;
+} container_rule;
+
+/* *out NULL when absent and not required. */
+static elm_status container(gltf_ctx *c, const json_value *obj, const char *key, const char *elem, container_rule rule,
+                            const json_value **out)
 {
+    const int required = rule.required, array = rule.array;
+    const size_t min_len = rule.min_len;
     const json_value *v = elm_json_get(obj, key);
     *out = NULL;
     char g[256];
@@ -64,13 +73,13 @@ static elm_status container(gltf_ctx *c, const json_value *obj, const char *key,
 elm_status elm_gltf_obj(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                     int required, const json_value **out)
 {
-    return container(c, obj, key, elem, required, 0, 0, out);
+    return container(c, obj, key, elem, (container_rule){ .required = required }, out);
 }
 
 elm_status elm_gltf_arr(gltf_ctx *c, const json_value *obj, const char *key, const char *elem,
                     int required, size_t min_len, const json_value **out)
 {
-    return container(c, obj, key, elem, required, 1, min_len, out);
+    return container(c, obj, key, elem, (container_rule){ .required = required, .array = 1, .min_len = min_len }, out);
 }
 
 static int as_uint(const json_value *v, double limit, uint64_t *out)

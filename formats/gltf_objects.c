@@ -508,6 +508,15 @@ static elm_status load_instancing(gltf_ctx *c, const json_value *ext, const char
 }
 
 
+/* A node's matrix, translation, rotation and scale as node_transform_check
+ * takes them. */
+typedef struct node_trs {
+    const double *m, *t;        /* 16, 3 */
+    double *r;                  /* 4, normalised in place */
+    const double *s;            /* 3 */
+    int has_m, has_t, has_r, has_s;     /* the node gives it */
+} node_trs;
+
 /* A node's matrix / translation / rotation / scale, as glTF means them
  * (32-bit floats; rotation a unit quaternion). Refused, with the node and
  * the value named: a number beyond the float range (+-3.4e38: it cannot be
@@ -515,9 +524,11 @@ static elm_status load_instancing(gltf_ctx *c, const json_value *ext, const char
  * turning a light somewhere else), and a rotation too short to have a
  * direction. Rotations within 1e-3 of unit length (what exporters write
  * with 4 to 7 digits) are normalised silently, others with a warning. */
-static elm_status node_transform_check(gltf_ctx *c, const gltf_node *n, const char *elem, const double *m, int has_m,
-                                       const double *t, int has_t, double *r, int has_r, const double *s, int has_s)
+static elm_status node_transform_check(gltf_ctx *c, const gltf_node *n, const char *elem, const node_trs *x)
 {
+    const double *m = x->m, *t = x->t, *s = x->s;
+    double *r = x->r;
+    const int has_m = x->has_m, has_t = x->has_t, has_r = x->has_r, has_s = x->has_s;
     char q[200], who[260];
     if (n->name)
         snprintf(who, sizeof who, "%s ('%s')", elem, elm_gltf_quote(n->name, strlen(n->name), q, sizeof q));
@@ -573,7 +584,8 @@ static elm_status load_nodes(gltf_ctx *c)
         TRY(elm_gltf_nums(c, o, "translation", elem, 3, t, &has_t));
         TRY(elm_gltf_nums(c, o, "rotation", elem, 4, r, &has_r));
         TRY(elm_gltf_nums(c, o, "scale", elem, 3, s, &has_s));
-        TRY(node_transform_check(c, n, elem, m, has_m, t, has_t, r, has_r, s, has_s));
+        TRY(node_transform_check(c, n, elem, &(node_trs){ .m = m, .t = t, .r = r, .s = s, .has_m = has_m,
+                                                          .has_t = has_t, .has_r = has_r, .has_s = has_s }));
         if (has_m) {
             if (has_t || has_r || has_s)
                 elm_gltf_log(c, 1, "%s: both matrix and translation/rotation/scale given; using matrix", elem);

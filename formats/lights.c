@@ -947,11 +947,13 @@ static uint64_t fnv1a(uint64_t h, const void *data, size_t n)
 
 /* Reads and decodes one texture file (string v, `what` is "texture" or
  * "texture[k]") of entry e into *out, inside the folder dir (a realpath),
- * within what is left of the texture and memory budgets (*used: the cost
+ * within what is left of the texture and memory budgets (b->used: the cost
  * of the textures so far, elm_texture_cost). */
 static elm_status load_cookie(ctx *c, entry *e, const json_value *v, const char *what, const char *dir,
-                              const elm_limits *lim, uint64_t *used, uint64_t *digest, elm_image *out)
+                              const elm_image_budget *b, elm_image *out)
 {
+    const elm_limits *lim = b->lim;
+    uint64_t *used = b->used, *digest = b->digest;
     char shown[80];
     elm_error msg = { 0 };
     display(v->str, v->str_len, shown, sizeof shown);
@@ -1060,7 +1062,8 @@ static elm_status load_cookies(ctx *c, entry *ents, size_t n, const elm_scene *s
         for (int k = 0; k < faces && st == ELM_OK; k++, v = v->next) {
             char what[16];
             snprintf(what, sizeof what, faces == 6 ? "texture[%d]" : "texture", k);
-            st = load_cookie(c, e, v, what, dir, lim, &used, &digest, &e->cookie[k]);
+            st = load_cookie(c, e, v, what, dir, &(elm_image_budget){ .lim = lim, .used = &used, .digest = &digest },
+                             &e->cookie[k]);
             name_len += v->str_len + 1;
             if (st == ELM_OK && faces == 6 && (e->cookie[k].width != e->cookie[k].height ||
                                                e->cookie[k].width != e->cookie[0].width)) {

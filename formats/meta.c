@@ -347,11 +347,10 @@ static elm_status get_int(const char *path, const char *const *keys,
     return ELM_OK;
 }
 
-static elm_status get_vector(const char *path, const char *const *keys,
-                             const char *const *values, size_t count, const char *key,
-                             double *out, int n, elm_error *err)
+static elm_status get_vector(const elm_meta_parse_desc *desc, const char *key, double *out, int n, elm_error *err)
 {
-    const char *v = find(keys, values, count, key);
+    const char *path = desc->path;
+    const char *v = find(desc->keys, desc->values, desc->count, key);
     if (!v)
         return missing(path, key, err);
     const char *p = v;
@@ -410,8 +409,8 @@ elm_status elm_meta_parse(const elm_meta_parse_desc *desc, elm_map *map, elm_met
         return bad(path, "elm:layout", layout, err);
     }
 
-    if ((st = get_vector(path, keys, values, count, "elm:view", map->view, 16, err)) ||
-        (st = get_vector(path, keys, values, count, "elm:proj", map->proj, 16, err)) ||
+    if ((st = get_vector(desc, "elm:view", map->view, 16, err)) ||
+        (st = get_vector(desc, "elm:proj", map->proj, 16, err)) ||
         (st = get_double(path, keys, values, count, "elm:near", &map->near_plane, err)) ||
         (st = get_double(path, keys, values, count, "elm:far", &map->far_plane, err)) ||
         (st = get_double(path, keys, values, count, "elm:biasConstant", &map->bias_constant,
@@ -515,9 +514,9 @@ elm_status elm_meta_parse(const elm_meta_parse_desc *desc, elm_map *map, elm_met
         map->camera.model = (elm_shading_model)m;
     }
     if (map->camera.model != ELM_MODEL_LAMBERT) {
-        if ((st = get_vector(path, keys, values, count, "elm:cameraPosition", map->camera.position, 3, err)) ||
-            (st = get_vector(path, keys, values, count, "elm:cameraView", map->camera.view, 16, err)) ||
-            (st = get_vector(path, keys, values, count, "elm:cameraProj", map->camera.proj, 16, err)))
+        if ((st = get_vector(desc, "elm:cameraPosition", map->camera.position, 3, err)) ||
+            (st = get_vector(desc, "elm:cameraView", map->camera.view, 16, err)) ||
+            (st = get_vector(desc, "elm:cameraProj", map->camera.proj, 16, err)))
             return st;
         copy_string(map->camera.name, sizeof map->camera.name, find(keys, values, count, "elm:cameraName"));
     }

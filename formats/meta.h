@@ -164,6 +164,14 @@ int elm_exr_default_compression(elm_out_format format);
  * nofollow: refuse a symbolic link. Errors "PATH: problem". */
 elm_status elm_file_read(const char *path, uint64_t max_bytes, int nofollow, char **out, size_t *out_len,
                          elm_error *err);
+/* What the image files of one load share (environment.c, lights.c): the
+ * limits (resolved), the cost of the images so far (added to) and the
+ * FNV-1a digest of their bytes (updated). */
+typedef struct elm_image_budget {
+    const elm_limits *lim;
+    uint64_t *used;
+    uint64_t *digest;
+} elm_image_budget;
 elm_status elm_exr_image_decode(const void *data, size_t size, const elm_limits *limits, uint32_t *out_w,
                                 uint32_t *out_h, float **out_rgba, elm_error *err);
 

@@ -20,12 +20,20 @@
 extern "C" {
 #endif
 
+/* What elm_oiio_decode decodes: size bytes at data, refused over max_dim
+ * pixels per side or max_bytes of RGBA8. */
+typedef struct elm_oiio_decode_desc {
+    const void *data;
+    size_t size;
+    uint32_t max_dim;
+    uint64_t max_bytes;
+} elm_oiio_decode_desc;
+
 /* X(return, name, params): the functions the shim exports, as elm_oiio_<name>. */
 #define ELM_OIIO_FUNCS(X)                                                          \
     /* Decode PNG/JPEG bytes to RGBA8, top row first; checks dims first. */        \
-    X(int, decode, (const void *data, size_t size, uint32_t max_dim,               \
-                    uint64_t max_bytes, uint32_t *out_w, uint32_t *out_h,          \
-                    uint8_t **out_pixels, elm_error *err))             \
+    X(int, decode, (const elm_oiio_decode_desc *desc, uint32_t *out_w,             \
+                    uint32_t *out_h, uint8_t **out_pixels, elm_error *err))        \
     /* Read a PNG file: 4 uint16 per texel (always widened to 16 bit), top row */  \
     /* first, and its text chunks; bounded by max_dim. out_* malloc'ed; keys   */  \
     /* and values are one malloc'ed block each: "k1\0k2\0...", count in n.     */  \

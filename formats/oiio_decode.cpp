@@ -39,9 +39,12 @@ std::string first_line(std::string s)
     return s;
 }
 
-int decode(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, uint32_t *out_w,
-           uint32_t *out_h, uint8_t **out_pixels, elm_error *err)
+int decode(const elm_oiio_decode_desc *desc, uint32_t *out_w, uint32_t *out_h, uint8_t **out_pixels, elm_error *err)
 {
+    const void *data = desc->data;
+    const size_t size = desc->size;
+    const uint32_t max_dim = desc->max_dim;
+    const uint64_t max_bytes = desc->max_bytes;
     const unsigned char *b = static_cast<const unsigned char *>(data);
     static const unsigned char png_magic[8] = { 0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n' };
     const char *format;
@@ -116,8 +119,8 @@ int decode(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes, 
 
 }  // namespace
 
-extern "C" int elm_oiio_decode(const void *data, size_t size, uint32_t max_dim, uint64_t max_bytes,
-                               uint32_t *out_w, uint32_t *out_h, uint8_t **out_pixels, elm_error *err)
+extern "C" int elm_oiio_decode(const elm_oiio_decode_desc *desc, uint32_t *out_w, uint32_t *out_h, uint8_t **out_pixels,
+                               elm_error *err)
 {
     if (out_pixels)
         *out_pixels = nullptr;
@@ -125,10 +128,10 @@ extern "C" int elm_oiio_decode(const void *data, size_t size, uint32_t max_dim, 
         *out_w = 0;
     if (out_h)
         *out_h = 0;
-    if (!data || !out_w || !out_h || !out_pixels)
+    if (!desc || !desc->data || !out_w || !out_h || !out_pixels)
         return fail(ELM_ERR_INVALID_ARGUMENT, err, "elm_oiio_decode: invalid argument");
     try {
-        return decode(data, size, max_dim, max_bytes, out_w, out_h, out_pixels, err);
+        return decode(desc, out_w, out_h, out_pixels, err);
     } catch (const std::bad_alloc &) {
         return fail(ELM_ERR_OUT_OF_MEMORY, err, "out of memory decoding an image");
     } catch (const std::exception &e) {

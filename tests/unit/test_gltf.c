@@ -1238,15 +1238,21 @@ static void test_textures(void)
         if (api) {
             uint32_t w = 1, h = 1;
             uint8_t *px = (uint8_t *)1;
-            int r = api->decode(big, bn, 16384, (uint64_t)1 << 30, &w, &h, &px, &err);
+            int r = api->decode(&(elm_oiio_decode_desc){ .data = big, .size = bn, .max_dim = 16384,
+                                                         .max_bytes = (uint64_t)1 << 30 },
+                                &w, &h, &px, &err);
             CHECK_MSG(r == ELM_ERR_LIMIT && strstr(err.message, "65535x65535") && px == NULL, "oiio big: %d %s", r, err.message);
-            r = api->decode(png, pn, 1, (uint64_t)1 << 30, &w, &h, &px, &err);
+            r = api->decode(&(elm_oiio_decode_desc){ .data = png, .size = pn, .max_dim = 1, .max_bytes = (uint64_t)1 << 30 },
+                            &w, &h, &px, &err);
             CHECK_MSG(r == ELM_ERR_LIMIT && px == NULL, "oiio max_dim 1: %d %s", r, err.message);
-            r = api->decode(png, pn, 16, 8, &w, &h, &px, &err);
+            r = api->decode(&(elm_oiio_decode_desc){ .data = png, .size = pn, .max_dim = 16, .max_bytes = 8 },
+                            &w, &h, &px, &err);
             CHECK_MSG(r == ELM_ERR_LIMIT && px == NULL, "oiio max_bytes 8: %d %s", r, err.message);
-            r = api->decode("GIF89a....", 10, 16, 8, &w, &h, &px, &err);
+            r = api->decode(&(elm_oiio_decode_desc){ .data = "GIF89a....", .size = 10, .max_dim = 16, .max_bytes = 8 },
+                            &w, &h, &px, &err);
             CHECK(r == ELM_ERR_UNSUPPORTED && px == NULL);
-            r = api->decode(png, pn, 16, 1 << 20, &w, &h, &px, &err);
+            r = api->decode(&(elm_oiio_decode_desc){ .data = png, .size = pn, .max_dim = 16, .max_bytes = 1 << 20 },
+                            &w, &h, &px, &err);
             CHECK_MSG(r == ELM_OK && px && w == 2 && h == 2 && px[15] == 128, "oiio 2x2: %d %s", r, err.message);
             free(px == (uint8_t *)1 ? NULL : px);
         }

@@ -45,7 +45,9 @@ static void compare(const char *what, const void *data, size_t size)
     uint32_t w = 0, h = 0;
     uint8_t *px = NULL;
     elm_error oerr = { 0 };
-    int ost = oiio->decode(data, size, 16384, (uint64_t)1 << 32, &w, &h, &px, &oerr);
+    int ost = oiio->decode(&(elm_oiio_decode_desc){ .data = data, .size = size, .max_dim = 16384,
+                                                    .max_bytes = (uint64_t)1 << 32 },
+                           &w, &h, &px, &oerr);
     CHECK_MSG(st == ELM_OK && ost == ELM_OK, "%s: elm %d (%s), OpenImageIO %d (%s)", what, st, err.message, ost, oerr.message);
     if (st == ELM_OK && ost == ELM_OK) {
         int same = img.width == w && img.height == h && memcmp(img.pixels, px, (size_t)w * h * 4) == 0;
