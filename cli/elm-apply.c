@@ -128,10 +128,27 @@ typedef struct report_times {
     double load, maps, upload, total;
 } report_times;
 
+/* What --report describes. */
+typedef struct report_desc {
+    const elm_scene *scene;
+    const char *scene_path;
+    const input_map *maps;
+    int nmaps;
+    const view_job *views;
+    int nviews;
+    int masks;                  /* --masks: each camera wrote one mask per map */
+    report_times t;
+} report_desc;
+
 /* --report: the run as JSON (see elm-apply(1), --report). */
-static int write_report(cli_report *r, const elm_scene *s, const char *scene_path, const input_map *maps, int nmaps,
-                        const view_job *views, int nviews, int masks, const report_times *t)
+static int write_report(cli_report *r, const report_desc *d)
 {
+    const elm_scene *s = d->scene;
+    const char *scene_path = d->scene_path;
+    const input_map *maps = d->maps;
+    const view_job *views = d->views;
+    const int nmaps = d->nmaps, nviews = d->nviews, masks = d->masks;
+    const report_times *t = &d->t;
     cli_json j;
     memset(&j, 0, sizeof j);
     cli_json_object(&j, NULL);
@@ -1129,8 +1146,11 @@ int main(int argc, char **argv)
             cli_info("wrote %s", views[vi].path);
     }
     if (rc == EXIT_OK && report_path) {
-        report_times rt = { t_load, t_maps, t_upload, cli_now() - t_start };
-        if (!write_report(&report, scene, scene_path, maps, nmaps, views, nviews, masks_dir != NULL, &rt))
+        const report_desc rd = { .scene = scene, .scene_path = scene_path, .maps = maps, .nmaps = nmaps, .views = views,
+                                 .nviews = nviews, .masks = masks_dir != NULL,
+                                 .t = { .load = t_load, .maps = t_maps, .upload = t_upload,
+                                        .total = cli_now() - t_start } };
+        if (!write_report(&report, &rd))
             rc = EXIT_OUTPUT;
     }
 

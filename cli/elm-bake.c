@@ -184,10 +184,15 @@ static double job_texels(const job *j)
     return r * r * (j->params.layout == ELM_LAYOUT_CUBE ? 6.0 : 1.0);
 }
 
+typedef struct report_times {
+    double load, decode, upload, total;
+} report_times;
+
 /* --report: the run as JSON (see elm-bake(1), REPORT). */
 static int write_report(cli_report *r, const elm_scene *s, const job *jobs, int njobs, const char *scene_path,
-                        double t_load, double t_decode, double t_upload, double t_total)
+                        const report_times *t)
 {
+    const double t_load = t->load, t_decode = t->decode, t_upload = t->upload, t_total = t->total;
     cli_json j;
     memset(&j, 0, sizeof j);
     cli_json_object(&j, NULL);
@@ -1180,7 +1185,9 @@ int main(int argc, char **argv)
                 cli_info("wrote %s", jobs[i].path);
     }
     if (report_path) {
-        if (!write_report(&report, scene, jobs, njobs, scene_path, t_load, t_decode, t_upload, cli_now() - t_start))
+        if (!write_report(&report, scene, jobs, njobs, scene_path,
+                          &(report_times){ .load = t_load, .decode = t_decode, .upload = t_upload,
+                                           .total = cli_now() - t_start }))
             rc = EXIT_OUTPUT;
     }
     t_commit = cli_now() - t_commit;
