@@ -29,17 +29,26 @@ typedef struct elm_oiio_decode_desc {
     uint64_t max_bytes;
 } elm_oiio_decode_desc;
 
+/* What elm_oiio_png_read returns: the size, the bit depth (8 or 16), 4
+ * uint16 per texel, and the text chunks, keys and values one malloc'ed
+ * block each ("k1\0k2\0..."), text_count of them. */
+typedef struct elm_oiio_png {
+    uint32_t width, height;
+    int bits;
+    uint16_t *pixels;
+    char *keys, *values;
+    size_t text_count;
+} elm_oiio_png;
+
 /* X(return, name, params): the functions the shim exports, as elm_oiio_<name>. */
 #define ELM_OIIO_FUNCS(X)                                                          \
     /* Decode PNG/JPEG bytes to RGBA8, top row first; checks dims first. */        \
     X(int, decode, (const elm_oiio_decode_desc *desc, uint32_t *out_w,             \
                     uint32_t *out_h, uint8_t **out_pixels, elm_error *err))        \
     /* Read a PNG file: 4 uint16 per texel (always widened to 16 bit), top row */  \
-    /* first, and its text chunks; bounded by max_dim. out_* malloc'ed; keys   */  \
-    /* and values are one malloc'ed block each: "k1\0k2\0...", count in n.     */  \
-    X(int, png_read, (const char *path, uint32_t max_dim, uint32_t *out_w,         \
-                      uint32_t *out_h, int *out_bits, uint16_t **out_pixels,       \
-                      char **out_keys, char **out_values, size_t *out_text_count,  \
+    /* first, and its text chunks; bounded by max_dim. out's pointers are      */  \
+    /* malloc'ed (NULL on failure).                                            */  \
+    X(int, png_read, (const char *path, uint32_t max_dim, elm_oiio_png *out,       \
                       elm_error *err))
 
 typedef struct elm_oiio_api {

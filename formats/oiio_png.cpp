@@ -38,24 +38,14 @@ std::string oiio_error(const std::string &what, const std::string &detail)
 
 }  // namespace
 
-extern "C" int elm_oiio_png_read(const char *path, uint32_t max_dim, uint32_t *out_w,
-                                 uint32_t *out_h, int *out_bits, uint16_t **out_pixels,
-                                 char **out_keys, char **out_values, size_t *out_text_count,
-                                 elm_error *err)
+extern "C" int elm_oiio_png_read(const char *path, uint32_t max_dim, elm_oiio_png *out, elm_error *err)
 {
-    if (out_pixels)
-        *out_pixels = nullptr;
-    if (out_keys)
-        *out_keys = nullptr;
-    if (out_values)
-        *out_values = nullptr;
-    if (out_text_count)
-        *out_text_count = 0;
+    if (out)
+        *out = elm_oiio_png{};
     uint16_t *pix = nullptr;
     char *kb = nullptr, *vb = nullptr;
     try {
-        if (!path || !out_w || !out_h || !out_bits || !out_pixels || !out_keys || !out_values ||
-            !out_text_count) {
+        if (!path || !out) {
             set_err(err, ELM_ERR_INVALID_ARGUMENT, "PNG read: invalid arguments");
             return ELM_ERR_INVALID_ARGUMENT;
         }
@@ -132,13 +122,13 @@ extern "C" int elm_oiio_png_read(const char *path, uint32_t max_dim, uint32_t *o
         std::memcpy(vb, values.data(), values.size());
         kb[keys.size()] = vb[values.size()] = '\0';
 
-        *out_w = (uint32_t)spec.width;
-        *out_h = (uint32_t)spec.height;
-        *out_bits = bits;
-        *out_pixels = pix;
-        *out_keys = kb;
-        *out_values = vb;
-        *out_text_count = count;
+        out->width = (uint32_t)spec.width;
+        out->height = (uint32_t)spec.height;
+        out->bits = bits;
+        out->pixels = pix;
+        out->keys = kb;
+        out->values = vb;
+        out->text_count = count;
         return ELM_OK;
     } catch (const std::bad_alloc &) {
         std::free(pix);

@@ -485,13 +485,13 @@ elm_status elm_png_read(int fd, uint64_t file_size, const char *path,
         elm_errorf(err, ELM_ERR_UNSUPPORTED, "%s: cannot read PNG: %s", path, oerr.message);
         return ELM_ERR_UNSUPPORTED;
     }
-    uint32_t rw = 0, rh = 0;
-    int bits = 0;
-    uint16_t *px = NULL;
-    char *kblock = NULL, *vblock = NULL;
-    size_t nt = 0;
-    int rc = api->png_read(path, w > h ? w : h, &rw, &rh, &bits, &px, &kblock, &vblock, &nt,
-                           &oerr);
+    elm_oiio_png r = { 0 };
+    int rc = api->png_read(path, w > h ? w : h, &r, &oerr);
+    const uint32_t rw = r.width, rh = r.height;
+    const int bits = r.bits;
+    uint16_t *px = r.pixels;
+    char *kblock = r.keys, *vblock = r.values;
+    const size_t nt = r.text_count;
     if (rc != ELM_OK) {
         elm_errorf(err, (elm_status)rc, "%s: %s", path, oerr.message);
         return (elm_status)rc;

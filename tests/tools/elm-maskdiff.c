@@ -11,16 +11,16 @@
 static uint8_t *read_mask(const elm_oiio_api *api, const char *path, uint32_t *w, uint32_t *h)
 {
     elm_error err = { 0 };
-    int bits = 0;
-    uint16_t *px = NULL;
-    char *keys = NULL, *vals = NULL;
-    size_t n = 0;
-    if (api->png_read(path, 16384, w, h, &bits, &px, &keys, &vals, &n, &err) != 0) {
+    elm_oiio_png r = { 0 };
+    if (api->png_read(path, 16384, &r, &err) != 0) {
         fprintf(stderr, "elm-maskdiff: %s: %s\n", path, err.message);
         return NULL;
     }
-    free(keys);
-    free(vals);
+    free(r.keys);
+    free(r.values);
+    *w = r.width;
+    *h = r.height;
+    uint16_t *px = r.pixels;
     size_t count = (size_t)*w * *h;
     uint8_t *m = malloc(count ? count : 1);
     for (size_t i = 0; m && i < count; i++)
