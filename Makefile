@@ -136,9 +136,9 @@ endif
 
 # The plugin carries its own copy of core/status.c (elm_errorf and the
 # status strings): the programs link libelm statically and export nothing.
-$(OIIO_SO): $(OIIO_OBJ) $(B)/core/status.o $(OIIO_INJECT_DEP)
+$(OIIO_SO): $(OIIO_OBJ) $(B)/core/status.o $(B)/core/version.o $(OIIO_INJECT_DEP)
 	@$(if $(Q),echo "  LD      $@")
-	$(Q)$(CXX) -shared $(ALL_LDFLAGS) -o $@ $(OIIO_OBJ) $(B)/core/status.o $(OIIO_INJECT) $(OIIO_LIBS)
+	$(Q)$(CXX) -shared $(ALL_LDFLAGS) -o $@ $(OIIO_OBJ) $(B)/core/status.o $(B)/core/version.o $(OIIO_INJECT) $(OIIO_LIBS)
 
 $(B)/elm-bake: $(BAKE_OBJ) $(LIBFORMATS) $(LIBELM) $(PROG_INJECT_DEP)
 	@$(if $(Q),echo "  LD      $@")
@@ -171,9 +171,11 @@ $(B)/elm-maskdiff: $(call obj,tests/tools/elm-maskdiff.c) $(LIBFORMATS) $(LIBELM
 
 # elm-edges.so: elm-apply --edges exact, elm-ref's rays (dlopen'ed, so that
 # elm-apply itself does not link Embree); libelm's objects inside, hidden.
-$(EDGES_SO): $(call obj,core/edges.c ref/ref.c) $(LIBELM)
+# Its elm_build_id is exported (core/version.o given as an object): the
+# loader refuses a plugin of another build (formats/oiio_load.c).
+$(EDGES_SO): $(call obj,core/edges.c ref/ref.c core/version.c) $(LIBELM)
 	@$(if $(Q),echo "  LD      $@")
-	$(Q)$(CC) -shared $(ALL_LDFLAGS) -Wl,--exclude-libs,ALL -o $@ $(call obj,core/edges.c ref/ref.c) $(LIBELM) $(EMBREE_LIBS) -lm -lpthread
+	$(Q)$(CC) -shared $(ALL_LDFLAGS) -Wl,--exclude-libs,ALL -o $@ $(call obj,core/edges.c ref/ref.c core/version.c) $(LIBELM) $(EMBREE_LIBS) -lm -lpthread
 all: $(B)/elm-ref $(B)/elm-pareto $(B)/elm-compare
 
 # elm-compare: elm_compare on image files, for tests/cli/paper.sh.

@@ -27,8 +27,23 @@ static void *try_open(const char *path)
 {
     errno = 0;
     void *h = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (h)
-        return h;
+    if (h) {
+        /* A plugin talks to the program through structs of this build: one
+         * of another build (an older install found first) is refused, by
+         * its elm_build_id (a digest of the sources; a plugin's own copy,
+         * since dlsym on the handle does not see the program's). */
+        const char *(*build)(void) = NULL;
+        *(void **)(&build) = dlsym(h, "elm_build_id");
+        const char *theirs = build ? build() : NULL;
+        if (theirs && strcmp(theirs, elm_build_id()) == 0)
+            return h;
+        if (!first_error[0])
+            snprintf(first_error, sizeof first_error,
+                     "%s is from another build of elm (build %s; this program is build %s): install the plugin "
+                     "with the program that loads it", path, theirs ? theirs : "unknown", elm_build_id());
+        dlclose(h);
+        return NULL;
+    }
     int e = errno;
     const char *why = dlerror();
     if (first_error[0])

@@ -60,6 +60,19 @@ else
     # the wrong module under the helper's name
     ELM_EDGES_PATH="$B/elm-oiio.so" expect_rc 1 "$T/bin/elm-apply" --edges exact -o "$T/f3.exr" $ROOM $M
     expect_err "elm-edges.so is not this elm-apply's"
+    # a helper of another build of elm (an older install found first):
+    # refused by its elm_build_id, before anything of it is called
+    cat >"$T/fake.c" <<'EOC'
+const char *elm_build_id(void) { return "000000000000"; }
+void *elm_edges_entry(void) { return 0; }
+EOC
+    if ${CC:-cc} -shared -fPIC -o "$T/fake-edges.so" "$T/fake.c" 2>"$T/cc.err"; then
+        ELM_EDGES_PATH="$T/fake-edges.so" expect_rc 1 "$T/bin/elm-apply" --edges exact -o "$T/f3.exr" $ROOM $M
+        expect_err "fake-edges.so is from another build of elm (build 000000000000; this program is build "
+        check "no output from a helper of another build" test ! -e "$T/f3.exr"
+    else
+        bad "cc cannot build a shared object: $(cat "$T/cc.err")"
+    fi
     # ELM_EDGES_PATH finds it
     ELM_EDGES_PATH="$B/elm-edges.so" expect_rc 0 "$T/bin/elm-apply" --edges exact --size 64x48 -o "$T/f3.exr" $ROOM $M
 fi
