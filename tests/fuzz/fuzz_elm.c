@@ -1,6 +1,8 @@
 /*
- * fuzz_elm.c - the ELM reader (elm_map_read) on EXR and PNG bytes, as
- * elm-apply uses it: a map that reads back must be one elm-apply can use
+ * fuzz_elm.c - the ELM header peek (elm_map_peek, which elm-apply and
+ * elm-bake run on every map first) and the ELM reader (elm_map_read) on EXR
+ * and PNG bytes, as elm-apply uses them: the peek's strings end in NUL; a
+ * map that reads back must be one elm-apply can use
  * as is (formats.h, elm.h elm_final_pass_render): layout matching the
  * size, finite matrices, near < far, NUL-terminated names; every pixel is
  * read, so ASan sees any short allocation.
@@ -19,6 +21,16 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (!in_path[0])
         fuzz_path(in_path, sizeof in_path, "map.elm");
     fuzz_write(in_path, data, size);
+    elm_map_peek_info pk;
+    memset(&pk, 0x55, sizeof pk);
+    if (elm_map_peek(in_path, &pk) == ELM_OK) {
+        FUZZ_ASSERT(memchr(pk.digest, 0, sizeof pk.digest) && memchr(pk.software, 0, sizeof pk.software));
+        FUZZ_ASSERT(pk.have_reach == 0 || pk.have_reach == 1);
+        double v = pk.light_range + pk.ambient[0] + pk.ambient[1] + pk.ambient[2];
+        for (int k = 0; k < 16 && pk.have_reach; k++)
+            v += pk.view[k];
+        sink = v;
+    }
     elm_limits lim;
     memset(&lim, 0, sizeof lim);
     lim.max_file_bytes = 4 << 20;
