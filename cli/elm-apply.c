@@ -559,11 +559,15 @@ int main(int argc, char **argv)
      * scene from standard input (read once) has them all. Should a map
      * read below turn out to need them after all, the scene is loaded
      * again (the check after the maps). */
+    /* each map's header, peeked once (before the scene: its textures; with
+     * the views: its reach); peek_ok[i] 0 when unread or unreadable */
+    elm_map_peek_info *peeks = calloc(nargs ? (size_t)nargs : 1, sizeof *peeks);
+    unsigned char *peek_ok = calloc(nargs ? (size_t)nargs : 1, 1);
     int peek_pbr = 0;
-    for (int i = optind + 1; i < argc && !no_incident && !peek_pbr; i++) {
-        elm_map_peek_info pk;
-        peek_pbr = elm_map_peek(argv[i], &pk) == ELM_OK && pk.model == ELM_MODEL_GLTF &&
-                   (pk.layers & ELM_LAYER_INCIDENT);
+    for (int a = 0; a < nargs && peeks && peek_ok; a++) {
+        peek_ok[a] = elm_map_peek(argv[optind + 1 + a], &peeks[a]) == ELM_OK;
+        peek_pbr |= peek_ok[a] && !no_incident && peeks[a].model == ELM_MODEL_GLTF &&
+                    (peeks[a].layers & ELM_LAYER_INCIDENT);
     }
     gd.skip_textures = strcmp(scene_path, "-") == 0 || peek_pbr ? 0u : ELM_GLTF_SKIP_PBR;
     elm_limits user_limits = limits;    /* before defaults: what --limit set */
@@ -661,16 +665,16 @@ int main(int argc, char **argv)
     nmaps = 0;
     for (int a = 0; a < nargs; a++) {
         const char *path = argv[optind + 1 + a];
-        elm_map_peek_info pk;
+        const elm_map_peek_info *pk = peek_ok && peek_ok[a] ? &peeks[a] : NULL;
         double vinv[16];
-        if (npre > 0 && elm_map_peek(path, &pk) == ELM_OK && pk.have_reach && elm_mat4_invert(pk.view, vinv)) {
+        if (npre > 0 && pk && pk->have_reach && elm_mat4_invert(pk->view, vinv)) {
             int any = 0;
             for (int v = 0; v < npre && !any; v++)
-                any = elm_light_reaches_view(vinv + 12, pk.light_range, pk.directional, pk.ambient, pre[v].view,
+                any = elm_light_reaches_view(vinv + 12, pk->light_range, pk->directional, pk->ambient, pre[v].view,
                                              pre[v].proj);
             if (!any) {
                 cli_info("%s: its light's range (%g from %g, %g, %g) reaches nothing the camera%s see%s: not read "
-                         "(it adds nothing)", path, pk.light_range, vinv[12], vinv[13], vinv[14], npre > 1 ? "s" : "",
+                         "(it adds nothing)", path, pk->light_range, vinv[12], vinv[13], vinv[14], npre > 1 ? "s" : "",
                          npre > 1 ? "" : "s");
                 char *real = realpath(path, NULL);
                 if (real) {
@@ -1156,6 +1160,8 @@ int main(int argc, char **argv)
 
 done:
     free(pre);
+    free(peeks);
+    free(peek_ok);
     cli_progress_done();
     cli_report_abort(&report);
     if (views)

@@ -1779,27 +1779,23 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_apply_desc *desc, 
     /* Maps whose light reaches nothing this camera sees add nothing: left
      * out (not when masks or the edge resolver want every map). */
     const elm_map **reach = NULL;
-    if (rc == ELM_OK && !out_masks && !desc->edges && map_count) {
-        uint32_t kept = 0;
-        for (uint32_t m = 0; m < map_count; m++)
-            kept += (uint32_t)light_reaches(&refs[m], desc->view, desc->proj);
-        if (kept < map_count && (reach = malloc(map_count * sizeof *reach)) != NULL) {
-            uint32_t n = 0;
-            for (uint32_t m = 0; m < map_count; m++) {
-                if (!light_reaches(&refs[m], desc->view, desc->proj)) {
-                    elm_logf(log, 2, "map %u (light at %.6g, %.6g, %.6g, range %.6g): its light reaches nothing "
-                             "the camera sees: left out", m, refs[m].light_pos[0], refs[m].light_pos[1],
-                             refs[m].light_pos[2], refs[m].light_range);
-                    continue;
-                }
-                reach[n] = maps[m];
-                refs[n] = refs[m];
-                n++;
+    if (rc == ELM_OK && !out_masks && !desc->edges && map_count &&
+        (reach = malloc(map_count * sizeof *reach)) != NULL) {
+        uint32_t n = 0;
+        for (uint32_t m = 0; m < map_count; m++) {
+            if (!light_reaches(&refs[m], desc->view, desc->proj)) {
+                elm_logf(log, 2, "map %u (light at %.6g, %.6g, %.6g, range %.6g): its light reaches nothing "
+                         "the camera sees: left out", m, refs[m].light_pos[0], refs[m].light_pos[1],
+                         refs[m].light_pos[2], refs[m].light_range);
+                continue;
             }
-            st.maps_skipped = map_count - n;
-            maps = reach;
-            map_count = n;
+            reach[n] = maps[m];
+            refs[n] = refs[m];
+            n++;
         }
+        st.maps_skipped = map_count - n;
+        maps = reach;
+        map_count = n;
     }
     if (rc == ELM_OK)
         rc = update_slots(p, maps, map_count);
