@@ -596,6 +596,8 @@ int main(int argc, char **argv)
     rc = cli_scene_load(&gd, &scene);
     if (rc != EXIT_OK) {
         cli_paths_free(&deps);
+        free(peeks);
+        free(peek_ok);
         return rc;
     }
     scene_path = gd.path;
