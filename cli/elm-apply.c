@@ -125,7 +125,7 @@ static int digest_matches(const elm_scene *s, const elm_light_def *defs, const i
 }
 
 typedef struct report_times {
-    double load, maps, upload, total;
+    double start_up, load, maps, context, upload, cameras, total;
 } report_times;
 
 /* What --report describes. */
@@ -162,9 +162,12 @@ static int write_report(cli_report *r, const report_desc *d)
     cli_json_uint(&j, "lights", s->light_count);
     cli_json_end(&j);
     cli_json_object(&j, "seconds");
+    cli_json_seconds(&j, "startUp", t->start_up);
     cli_json_seconds(&j, "load", t->load);
     cli_json_seconds(&j, "maps", t->maps);
+    cli_json_seconds(&j, "context", t->context);
     cli_json_seconds(&j, "upload", t->upload);
+    cli_json_seconds(&j, "cameras", t->cameras);
     cli_json_seconds(&j, "total", t->total);
     cli_json_end(&j);
     cli_json_array(&j, "maps");
@@ -206,6 +209,7 @@ static int write_report(cli_report *r, const report_desc *d)
         cli_json_str(&j, "shading", as->shade_path == ELM_SHADE_GPU ? "gpu" : "exact");
         cli_json_object(&j, "seconds");
         cli_json_seconds(&j, "textures", as->upload);
+        cli_json_seconds(&j, "framebuffer", as->setup);
         cli_json_seconds(&j, "render", as->render);
         cli_json_seconds(&j, "readback", as->readback);
         cli_json_seconds(&j, "shade", as->shade);
@@ -324,6 +328,10 @@ int main(int argc, char **argv)
 {
     cli_start("elm-apply");
     cli_startup(argc, argv, 512ull * 512, 1024ull * 1024);
+    /* -v's time line: every stage of the run, from exec to exit */
+    double t_main = cli_now(), t_before_main = cli_since_start();
+    double t_load = 0.0, t_maps = 0.0, t_setup = 0.0, t_context = 0.0, t_upload = 0.0, t_cameras = 0.0;
+    double t_commit = 0.0;
     const char *out = NULL, *masks_dir = NULL, *lights_file = NULL, *depfile = NULL;
     const char *format_sel = NULL, *asset_root = NULL, *report_path = NULL;
     cli_report report = { NULL, NULL, -1 };
@@ -544,7 +552,7 @@ int main(int argc, char **argv)
     }
 
     /* ---- load ---- */
-    double t_load = cli_now();
+    t_load = cli_now();
     elm_gltf_desc gd;
     memset(&gd, 0, sizeof gd);
     gd.path = scene_path;
@@ -615,7 +623,7 @@ int main(int argc, char **argv)
              (unsigned long long)elm_scene_triangle_count(scene), scene->camera_count, scene->light_count);
 
     /* ---- the maps: untrusted input ---- */
-    double t_maps = cli_now();
+    t_maps = cli_now();
     maps = calloc((size_t)nargs, sizeof *maps);
     if (!maps) {
         cli_error("out of memory");
@@ -789,11 +797,14 @@ int main(int argc, char **argv)
         defs = defs2;
         elm_scene_destroy(scene);
         scene = s2;
+        t_reload = cli_now() - t_reload;
+        t_load += t_reload;
         cli_info("load: %.3f s more for the metallicRoughness, normal and occlusion textures (glTF maps: the camera "
-                 "evaluates the BRDF)", cli_now() - t_reload);
+                 "evaluates the BRDF)", t_reload);
     }
 
     /* ---- cameras ---- */
+    t_setup = cli_now();
     views = calloc(scene->camera_count + 1, sizeof *views);
     if (!views) {
         cli_error("out of memory");
@@ -948,15 +959,18 @@ int main(int argc, char **argv)
     }
 
     /* ---- render ---- */
+    t_setup = cli_now() - t_setup;
     elm_context_desc cd = { .log = log, .threads = threads > 2 ? 2 : threads, .gl = gl };
     unsigned errs = cli_error_count;
+    t_context = cli_now();
     st = paper ? elm_paper_create(&cd, &pctx) : elm_context_create(&cd, &ctx);
+    t_context = cli_now() - t_context;
     if (st != ELM_OK) {
         cli_fail(st, errs, "cannot create the OpenGL context");
         rc = st == ELM_ERR_OUT_OF_MEMORY ? EXIT_LIMIT : EXIT_RENDER;
         goto done;
     }
-    double t_upload = cli_now();
+    t_upload = cli_now();
     errs = cli_error_count;
     st = paper ? ELM_OK : elm_final_pass_create(ctx, scene, &log, &pass);
     if (st != ELM_OK) {
@@ -983,7 +997,9 @@ int main(int argc, char **argv)
     for (int vi = 0; vi < nviews; vi++)
         total_px += (double)views[vi].cam.width * views[vi].cam.height;
     cli_meter_begin(total_px);
+    t_cameras = cli_now();
     for (int vi = 0; vi < nviews && rc == EXIT_OK; vi++) {
+        double t_view = cli_now();
         view_job *vj = &views[vi];
         size_t npx = (size_t)vj->cam.width * vj->cam.height;
         free(image);
@@ -1042,8 +1058,12 @@ int main(int argc, char **argv)
             memset(&as, 0, sizeof as);
             ad.maps = mp;
             ad.map_count = (uint32_t)nused;
+            double t_paper = cli_now();
             st = elm_paper_apply(pctx, scene, &ad, &pi, image, masks_dir ? mpx : NULL);
-            as.render = pi.render;
+            /* -v's camera line: its upload, and all the rest as the render
+             * (the framebuffer, the passes, the masks' passes) */
+            as.upload = pi.upload;
+            as.render = cli_now() - t_paper - pi.upload;
             as.covered_pixels = pi.covered_pixels;
             as.triangles_drawn = pi.triangles_drawn;
             if (st == ELM_OK)
@@ -1092,12 +1112,14 @@ int main(int argc, char **argv)
         t_write = cli_now() - t_write;
         vj->stats = as;
         vj->t_write = t_write;
-        cli_info("camera \"%s\" (%ux%u, %d map%s): map textures %.3f s, render %.3f s, readback %.3f s, shade %.3f s (%s), "
-                 "write %.3f s; "
+        t_view = cli_now() - t_view;
+        cli_info("camera \"%s\" (%ux%u, %d map%s): %.3f s = map setup %.3f s + framebuffer %.3f s + render %.3f s + "
+                 "readback %.3f s + shade %.3f s (%s) + write %.3f s + other %.3f s; "
                  "%llu of %zu pixels show geometry; %llu triangles drawn, %llu culled",
-                 vj->cam.name, vj->cam.width, vj->cam.height, nmaps, nmaps == 1 ? "" : "s", as.upload, as.render, as.readback,
-                 as.shade, as.shade_path == ELM_SHADE_GPU ? "gpu" : "exact",
-                 t_write, (unsigned long long)as.covered_pixels, npx, (unsigned long long)as.triangles_drawn,
+                 vj->cam.name, vj->cam.width, vj->cam.height, nmaps, nmaps == 1 ? "" : "s", t_view, as.upload, as.setup,
+                 as.render, as.readback, as.shade, as.shade_path == ELM_SHADE_GPU ? "gpu" : "exact", t_write,
+                 t_view - as.upload - as.setup - as.render - as.readback - as.shade - t_write,
+                 (unsigned long long)as.covered_pixels, npx, (unsigned long long)as.triangles_drawn,
                  (unsigned long long)as.triangles_culled);
         if (as.maps_skipped)
             cli_info("camera \"%s\": %u of %d maps left out: their lights' range reaches nothing the camera sees "
@@ -1110,8 +1132,10 @@ int main(int argc, char **argv)
     free(mp);
     free(mpx);
     cli_meter_end();
+    t_cameras = cli_now() - t_cameras;
     if (rc != EXIT_OK)
         goto done;
+    t_commit = cli_now();
     /* Everything rendered: make the outputs (masks and depfile too) appear,
      * all together; then the report, which describes them. */
     if (report_path && strcmp(report_path, "-") != 0)
@@ -1154,13 +1178,16 @@ int main(int argc, char **argv)
     if (rc == EXIT_OK && report_path) {
         const report_desc rd = { .scene = scene, .scene_path = scene_path, .maps = maps, .nmaps = nmaps, .views = views,
                                  .nviews = nviews, .masks = masks_dir != NULL,
-                                 .t = { .load = t_load, .maps = t_maps, .upload = t_upload,
+                                 .t = { .start_up = t_before_main, .load = t_load, .maps = t_maps,
+                                        .context = t_context, .upload = t_upload, .cameras = t_cameras,
                                         .total = cli_now() - t_start } };
         if (!write_report(&report, &rd))
             rc = EXIT_OUTPUT;
     }
+    t_commit = cli_now() - t_commit;
 
-done:
+done:;
+    double t_exit = cli_now();
     free(pre);
     free(peeks);
     free(peek_ok);
@@ -1196,5 +1223,15 @@ done:
     cli_paths_free(&deps);
     cli_paths_free(&targets);
     elm_scene_destroy(scene);
+    if (cli_verbosity >= 2 && rc == EXIT_OK) {
+        double now = cli_now();
+        t_exit = now - t_exit;
+        double main_s = now - t_main;
+        cli_info("time: %.3f s in all = start-up %.3f s (exec to main) + load %.3f s + maps %.3f s + setup %.3f s"
+                 " + context %.3f s + upload %.3f s + cameras %.3f s + commit %.3f s + exit %.3f s + other %.3f s",
+                 t_before_main + main_s, t_before_main, t_load, t_maps, t_setup, t_context, t_upload, t_cameras,
+                 t_commit, t_exit,
+                 main_s - t_load - t_maps - t_setup - t_context - t_upload - t_cameras - t_commit - t_exit);
+    }
     return cli_exit(rc);
 }

@@ -82,6 +82,7 @@ struct elm_final_pass {
     uint32_t slot_count;
     shade_gpu *shade;           /* the GPU shading passes (shade.c), on first use */
     int shade_failed;           /* they did not compile: exact from then on */
+    char exact_why[160];        /* why the last render shaded exactly: said once */
 };
 
 /* One map of the last render: the integer-map depth step (a scan of every
@@ -1694,8 +1695,9 @@ static int choose_gpu(elm_final_pass *p, const map_ref *refs, uint32_t map_count
     if (desc->shade == ELM_SHADE_GPU) {
         elm_logf(log, 0, "final pass: cannot shade on the GPU: %s", why);
         *rc = ELM_ERR_UNSUPPORTED;
-    } else {
+    } else if (strcmp(why, p->exact_why) != 0) {   /* once per pass, not per camera */
         elm_logf(log, 3, "final pass: exact (CPU) shading: %s", why);
+        snprintf(p->exact_why, sizeof p->exact_why, "%s", why);
     }
     return 0;
 }
@@ -1797,16 +1799,18 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_apply_desc *desc, 
         maps = reach;
         map_count = n;
     }
+    double t_maps = now();
     if (rc == ELM_OK)
         rc = update_slots(p, maps, map_count);
     int gpu = 0;
     if (rc == ELM_OK) {
         for (uint32_t m = 0; m < map_count; m++)
             refs[m].quant = p->slots[m].step * refs[m].range;
-        double t0 = now();
         gpu = choose_gpu(p, refs, map_count, desc, log, &rc);
-        st.upload = now() - t0;     /* the maps' textures, when not kept from the last render */
     }
+    /* what the pass derives from the maps (the depth-step scan, their
+     * textures), when not kept from the last render */
+    st.upload = now() - t_maps;
     if (rc != ELM_OK) {
         free(refs);
         free(reach);
@@ -1841,9 +1845,11 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_apply_desc *desc, 
 
     int W = (int)desc->width, H = (int)desc->height;
     int tw = W < TILE_MAX ? W : TILE_MAX, th = H < TILE_MAX ? H : TILE_MAX;
+    double t_setup = now();
     rc = ensure_fbo(p, tw, th);
     if (rc == ELM_OK && p->pbr)
         rc = ensure_pbr_targets(p);
+    st.setup = now() - t_setup;
     if (rc != ELM_OK) {
         free(refs);
         free(reach);

@@ -847,9 +847,13 @@ int elm_light_reaches_view(const double light_pos[3], double range, int directio
                            const double view[16], const double proj[16]);
 
 typedef struct elm_apply_stats {
-    double upload, render, readback, shade;     /* seconds; upload: the maps'
-                                   textures (GPU shading; elm_apply_run: and
-                                   the scene) */
+    double upload, render, readback, shade;     /* seconds; upload: what the
+                                   pass derives from the maps when it has not
+                                   kept it from the last render (the depth-step
+                                   scan; GPU shading: their textures;
+                                   elm_apply_run: and the scene) */
+    double setup;                               /* the G-buffer's allocation (a
+                                   render at a size the pass has not had) */
     uint64_t triangles_drawn, triangles_culled;
     uint64_t covered_pixels;                    /* pixels showing geometry */
     uint64_t edge_pixels, edge_rays, edge_changed;  /* desc.edges: ambiguous

@@ -120,8 +120,8 @@ fi
 load1=$(load)
 
 stages() {  # one line of -v stage medians: stages FILE
-    printf "load %s, read maps %s, upload %s, map textures %s, render %s, readback %s, shade %s, write %s" \
-        "$(stage "$1" "load:")" "$(stage "$1" "maps:")" "$(stage "$1" "upload:")" "$(stage "$1" "textures")" \
+    printf "load %s, read maps %s, upload %s, map setup %s, render %s, readback %s, shade %s, write %s" \
+        "$(stage "$1" "load:")" "$(stage "$1" "maps:")" "$(stage "$1" "upload:")" "$(stage "$1" "map setup")" \
         "$(stage "$1" "render")" \
         "$(stage "$1" "readback")" "$(stage "$1" "shade")" "$(stage "$1" "write")"
 }
