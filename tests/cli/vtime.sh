@@ -26,83 +26,31 @@ if ldd "$BAKE" 2>/dev/null | grep -q libasan; then
 fi
 export VTIME_SAN
 
-# vtime NAME ARGS...: three runs of elm-bake -v ARGS -o DIR/; checks the sums
-vtime() {
-    name=$1; shift
-    python3 - "$T/$name" "$BAKE" -v "$@" <<'EOF'
+# vtime_check bake|apply ARGS...: three runs of the command ARGS (bake: with -o $T/NAME/
+# after it); checks the sums of its time line and of its unit lines
+# (elm-bake: per light, elm-apply: per camera)
+vtime_check() {
+    python3 - "$@" <<'EOF'
 import os, re, shutil, subprocess, sys, time
-out, cmd = sys.argv[1], sys.argv[2:]
-S = r'([0-9]+\.[0-9]+) s'
-def close(a, b, rel, ab):
-    return abs(a - b) <= rel * max(a, b) + ab
-best = None
-for run in range(3):
-    shutil.rmtree(out, ignore_errors=True)
-    t0 = time.monotonic()
-    p = subprocess.run(cmd + ['-o', out + '/'], stderr=subprocess.PIPE, text=True)
-    wall = time.monotonic() - t0
-    if p.returncode != 0:
-        print('exit %d: %s' % (p.returncode, p.stderr[-400:]))
-        sys.exit(1)
-    lines = p.stderr.splitlines()
-    tl = [l for l in lines if ': time: ' in l]
-    m = tl and re.search(r'time: ' + S + ' in all = (.*)$', tl[-1])
-    if not m:
-        print('no "time: ... in all" line')
-        sys.exit(1)
-    total = float(m.group(1))
-    st = dict((k, float(v)) for k, v in re.findall(r'([a-z-]+) ' + S, m.group(2)))
+tool, cmd = sys.argv[1], sys.argv[2:]
+if tool == 'bake':
+    out = cmd.pop(0)
     need = ['start-up', 'load', 'context', 'upload', 'lights', 'commit', 'exit', 'other']
-    if any(k not in st for k in need):
-        print('time line lacks a stage: ' + tl[-1])
-        sys.exit(1)
-    named = sum(st[k] for k in need if k != 'other')
-    lights = []
-    for l in lines:
-        lm = re.search(r': light "[^"]*" \([^)]*\): ' + S + ' = (.*?);', l)
-        if lm:
-            parts = dict((k, float(v)) for k, v in re.findall(r'([a-z]+) ' + S, lm.group(2)))
-            lights.append((float(lm.group(1)), parts))
-    if not lights:
-        print('no light lines')
-        sys.exit(1)
-    problems = []
-    if not close(named + st['other'], total, 0.0, 0.0021):
-        problems.append('stages + other %.3f != total %.3f' % (named + st['other'], total))
-    if not close(named, total, 0.03, 0.005):
-        problems.append('named stages %.3f vs total %.3f' % (named, total))
-    if os.environ.get('VTIME_SAN') != '1' and not close(total, wall, 0.05, 0.02):
-        problems.append('total %.3f vs wall %.3f' % (total, wall))
-    for lt, parts in lights:
-        lnamed = sum(v for k, v in parts.items() if k != 'other')
-        if sorted(parts) != sorted(['upload', 'setup', 'render', 'readback', 'encode', 'write', 'other']):
-            problems.append('light line stages: %s' % sorted(parts))
-        elif not close(lnamed, lt, 0.05, 0.005):
-            problems.append('light: stages %.3f vs %.3f' % (lnamed, lt))
-    lsum = sum(lt for lt, _ in lights)
-    if not (lsum <= st['lights'] + 0.0021 and close(lsum, st['lights'], 0.03, 0.005)):
-        problems.append('lights %.3f vs the lights stage %.3f' % (lsum, st['lights']))
-    print('run %d: wall %.3f s, total %.3f s, named stages %.3f s, %d lights %.3f s of %.3f s%s' %
-          (run + 1, wall, total, named, len(lights), lsum, st['lights'],
-           ': ' + '; '.join(problems) if problems else ''))
-    if not problems:
-        sys.exit(0)
-sys.exit(1)
-EOF
-}
-
-# avtime NAME ARGS...: three runs of elm-apply -v ARGS; checks the sums
-avtime() {
-    name=$1; shift
-    python3 - "$B/elm-apply" -v "$@" <<'EOF'
-import os, re, subprocess, sys, time
-cmd = sys.argv[1:]
+    unit, stage = r'light', 'lights'
+    want = sorted(['upload', 'setup', 'render', 'readback', 'encode', 'write', 'other'])
+else:
+    out = None
+    need = ['start-up', 'load', 'maps', 'setup', 'context', 'upload', 'cameras', 'commit', 'exit', 'other']
+    unit, stage = r'camera', 'cameras'
+    want = sorted(['map setup', 'framebuffer', 'render', 'readback', 'shade', 'write', 'other'])
 S = r'([0-9]+\.[0-9]+) s'
 def close(a, b, rel, ab):
     return abs(a - b) <= rel * max(a, b) + ab
 for run in range(3):
+    if out:
+        shutil.rmtree(out, ignore_errors=True)
     t0 = time.monotonic()
-    p = subprocess.run(cmd, stderr=subprocess.PIPE, text=True)
+    p = subprocess.run(cmd + (['-o', out + '/'] if out else []), stderr=subprocess.PIPE, text=True)
     wall = time.monotonic() - t0
     if p.returncode != 0:
         print('exit %d: %s' % (p.returncode, p.stderr[-400:]))
@@ -115,20 +63,19 @@ for run in range(3):
         sys.exit(1)
     total = float(m.group(1))
     st = dict((k, float(v)) for k, v in re.findall(r'([a-z-]+) ' + S, m.group(2)))
-    need = ['start-up', 'load', 'maps', 'setup', 'context', 'upload', 'cameras', 'commit', 'exit', 'other']
     if any(k not in st for k in need):
         print('time line lacks a stage: ' + tl[-1])
         sys.exit(1)
     named = sum(st[k] for k in need if k != 'other')
-    cams = []
+    units = []
     for l in lines:
-        cm = re.search(r': camera "[^"]*" \([^)]*\): ' + S + ' = (.*?);', l)
-        if cm:
-            body = re.sub(r' \([a-z]+\)', '', cm.group(2))
+        um = re.search(r': ' + unit + r' "[^"]*" \([^)]*\): ' + S + ' = (.*?);', l)
+        if um:
+            body = re.sub(r' \([a-z]+\)', '', um.group(2))
             parts = dict((k.strip(), float(v)) for k, v in re.findall(r'([a-z][a-z ]*) ' + S, body))
-            cams.append((float(cm.group(1)), parts))
-    if not cams:
-        print('no camera lines')
+            units.append((float(um.group(1)), parts))
+    if not units:
+        print('no %s lines' % unit)
         sys.exit(1)
     problems = []
     if not close(named + st['other'], total, 0.0, 0.0021):
@@ -137,24 +84,25 @@ for run in range(3):
         problems.append('named stages %.3f vs total %.3f' % (named, total))
     if os.environ.get('VTIME_SAN') != '1' and not close(total, wall, 0.05, 0.02):
         problems.append('total %.3f vs wall %.3f' % (total, wall))
-    want = sorted(['map setup', 'framebuffer', 'render', 'readback', 'shade', 'write', 'other'])
-    for ct, parts in cams:
-        cnamed = sum(v for k, v in parts.items() if k != 'other')
+    for ut, parts in units:
+        unamed = sum(v for k, v in parts.items() if k != 'other')
         if sorted(parts) != want:
-            problems.append('camera line stages: %s' % sorted(parts))
-        elif not close(cnamed, ct, 0.05, 0.005):
-            problems.append('camera: stages %.3f vs %.3f' % (cnamed, ct))
-    csum = sum(ct for ct, _ in cams)
-    if not (csum <= st['cameras'] + 0.0021 and close(csum, st['cameras'], 0.03, 0.005)):
-        problems.append('cameras %.3f vs the cameras stage %.3f' % (csum, st['cameras']))
-    print('run %d: wall %.3f s, total %.3f s, named stages %.3f s, %d cameras %.3f s of %.3f s%s' %
-          (run + 1, wall, total, named, len(cams), csum, st['cameras'],
+            problems.append('%s line stages: %s' % (unit, sorted(parts)))
+        elif not close(unamed, ut, 0.05, 0.005):
+            problems.append('%s: stages %.3f vs %.3f' % (unit, unamed, ut))
+    usum = sum(ut for ut, _ in units)
+    if not (usum <= st[stage] + 0.0021 and close(usum, st[stage], 0.03, 0.005)):
+        problems.append('%s %.3f vs the %s stage %.3f' % (stage, usum, stage, st[stage]))
+    print('run %d: wall %.3f s, total %.3f s, named stages %.3f s, %d %ss %.3f s of %.3f s%s' %
+          (run + 1, wall, total, named, len(units), unit, usum, st[stage],
            ': ' + '; '.join(problems) if problems else ''))
     if not problems:
         sys.exit(0)
 sys.exit(1)
 EOF
 }
+vtime() { name=$1; shift; vtime_check bake "$T/$name" "$BAKE" -v "$@"; }
+avtime() { shift; vtime_check apply "$B/elm-apply" -v "$@"; }
 
 check "room, 2 lights at 512 (spot + cube): -v accounts for the wall time" vtime room --size 512 $ROOM
 check "room, paper pipeline at 256: -v accounts for the wall time" vtime paper --pipeline paper --size 256 $ROOM
