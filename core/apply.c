@@ -49,6 +49,7 @@
 #include "context.h"
 
 #define TILE_MAX 1024
+#define SHADE_BAND 64           /* rows the exact path reads back and shades at a time */
 #define ATTACHMENTS 4           /* the G-buffer of every render */
 #define PBR_ATTACHMENTS 6       /* with the glTF material (see fs_src) */
 
@@ -74,7 +75,8 @@ struct elm_final_pass {
     fp_program programs[VAR_COUNT];
     GLuint fbo, color[PBR_ATTACHMENTS], depth_rb;   /* color[4..5]: on first use */
     int fbo_w, fbo_h;
-    float *tile[PBR_ATTACHMENTS];
+    float *tile[PBR_ATTACHMENTS];   /* the exact path's host copy of a band of rows */
+    size_t tile_cap;            /* texels each of them holds (or NULL) */
     int pbr;                    /* this render fills the material targets */
     /* What the pass derived from the maps of its last render, kept for the
      * next camera (see map_slot) */
@@ -344,23 +346,11 @@ static elm_status ensure_fbo(elm_final_pass *p, int w, int h)
         elm_gl.DeleteRenderbuffers(1, &p->depth_rb);
         p->fbo = 0;
     }
-    for (int i = ATTACHMENTS; i < PBR_ATTACHMENTS; i++) {
-        free(p->tile[i]);
-        p->tile[i] = NULL;
-    }
     if (w < p->fbo_w)
         w = p->fbo_w;
     if (h < p->fbo_h)
         h = p->fbo_h;
     p->fbo_w = p->fbo_h = 0;
-    for (int i = 0; i < ATTACHMENTS; i++) {
-        free(p->tile[i]);
-        p->tile[i] = malloc((size_t)w * h * 4 * sizeof(float));
-        if (!p->tile[i]) {
-            elm_logf(&p->log, 0, "out of memory for a %dx%d G-buffer tile", w, h);
-            return ELM_ERR_OUT_OF_MEMORY;
-        }
-    }
     elm_gl.GenFramebuffers(1, &p->fbo);
     elm_gl.BindFramebuffer(GL_FRAMEBUFFER, p->fbo);
     elm_gl.GenTextures(ATTACHMENTS, p->color);
@@ -388,19 +378,32 @@ static elm_status ensure_fbo(elm_final_pass *p, int w, int h)
     return ELM_OK;
 }
 
-/* The material targets (attachments 4 and 5) and their tile buffers,
- * added to the G-buffer when a render first needs them. */
+/* The exact path's host buffers for natt attachments of w x rows texels
+ * (kept, grown when a band needs more). */
+static elm_status ensure_tile_buffers(elm_final_pass *p, int natt, int w, int rows)
+{
+    size_t need = (size_t)w * (size_t)rows;
+    if (need > p->tile_cap) {
+        for (int i = 0; i < PBR_ATTACHMENTS; i++) {
+            free(p->tile[i]);
+            p->tile[i] = NULL;
+        }
+        p->tile_cap = need;
+    }
+    for (int i = 0; i < natt; i++)
+        if (!p->tile[i] && !(p->tile[i] = malloc(p->tile_cap * 4 * sizeof(float)))) {
+            elm_logf(&p->log, 0, "out of memory for a %dx%d G-buffer band", w, rows);
+            return ELM_ERR_OUT_OF_MEMORY;
+        }
+    return ELM_OK;
+}
+
+/* The material targets (attachments 4 and 5), added to the G-buffer
+ * when a render first needs them. */
 static elm_status ensure_pbr_targets(elm_final_pass *p)
 {
     if (p->color[ATTACHMENTS])
         return ELM_OK;
-    for (int i = ATTACHMENTS; i < PBR_ATTACHMENTS; i++) {
-        p->tile[i] = malloc((size_t)p->fbo_w * p->fbo_h * 4 * sizeof(float));
-        if (!p->tile[i]) {
-            elm_logf(&p->log, 0, "out of memory for a %dx%d G-buffer tile", p->fbo_w, p->fbo_h);
-            return ELM_ERR_OUT_OF_MEMORY;
-        }
-    }
     elm_gl.BindFramebuffer(GL_FRAMEBUFFER, p->fbo);
     elm_gl.GenTextures(PBR_ATTACHMENTS - ATTACHMENTS, p->color + ATTACHMENTS);
     for (int i = ATTACHMENTS; i < PBR_ATTACHMENTS; i++) {
@@ -1937,26 +1940,40 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_apply_desc *desc, 
                 if (rc != ELM_OK)
                     break;
             } else {
-                elm_gl.PixelStorei(GL_PACK_ALIGNMENT, 4);
-                for (int a = 0; a < natt; a++) {
-                    elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT0 + (GLenum)a);
-                    elm_gl.ReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, p->tile[a]);
-                }
-                GLenum e = elm_gl.GetError();
-                if (e != GL_NO_ERROR) {
-                    elm_logf(log, 0, "GL error 0x%x while rendering the camera image", e);
-                    rc = ELM_ERR_GL;
+                /* Read back and shade a band of rows at a time: the host
+                 * copy stays small and warm (fresh pages cost more than
+                 * the copy here). Exact edges look at the neighbours of
+                 * a pixel within its tile: there the band is the tile. */
+                const int band = desc->edges || h < SHADE_BAND ? h : SHADE_BAND;
+                rc = ensure_tile_buffers(p, natt, w, band);
+                if (rc != ELM_OK)
                     break;
+                elm_gl.PixelStorei(GL_PACK_ALIGNMENT, 4);
+                for (int r0 = 0; r0 < h && rc == ELM_OK; r0 += band) {
+                    const int bh = h - r0 < band ? h - r0 : band;
+                    double t2 = now();
+                    for (int a = 0; a < natt; a++) {
+                        elm_gl.ReadBuffer(GL_COLOR_ATTACHMENT0 + (GLenum)a);
+                        elm_gl.ReadPixels(0, r0, w, bh, GL_RGBA, GL_FLOAT, p->tile[a]);
+                    }
+                    GLenum e = elm_gl.GetError();
+                    if (e != GL_NO_ERROR) {
+                        elm_logf(log, 0, "GL error 0x%x while rendering the camera image", e);
+                        rc = ELM_ERR_GL;
+                        break;
+                    }
+                    double t3 = now();
+                    st.readback += t3 - t2;
+                    jb.x0 = x0;
+                    jb.y0 = y0 + r0;
+                    jb.w = w;
+                    jb.h = bh;
+                    jb.stride = w;
+                    shade_tile(&jb, threads);
+                    st.shade += now() - t3;
                 }
-                double t2 = now();
-                st.readback += t2 - t1;
-                jb.x0 = x0;
-                jb.y0 = y0;
-                jb.w = w;
-                jb.h = h;
-                jb.stride = w;
-                shade_tile(&jb, threads);
-                st.shade += now() - t2;
+                if (rc != ELM_OK)
+                    break;
             }
             if (desc->progress.fn)
                 desc->progress.fn(desc->progress.user, ++units_done, units);
