@@ -5,6 +5,8 @@
 #   a) bake + apply of two point lights (tests/bench/room-two-points.json
 #      in samples/room.gltf; 1024 x 6144 cube maps) into a 1024x768 image
 #      vs elm-ref of the same lights, scene and camera (goal: no slower);
+#      a') with elm's shader cache warm; a'') both passes in one process
+#      through libelm's job API (elm-speed onepass), the maps in memory;
 #   b) ToyCar's 8 cameras (1024 wide) from one bake of its two benchmark
 #      lights, one elm-apply --camera all, vs 8 elm-ref runs (goal: >= 10x);
 #   c) elm-apply --shade gpu vs --shade exact on both (a and b use the
@@ -81,6 +83,16 @@ while [ $i -lt "$RUNS" ]; do
     i=$((i + 1))
 done
 a_warm=$(median <"$tmp/ta_warm")
+# a'') the same bake and final pass in one process through libelm's job
+# API (elm-speed onepass): no map files, no second start-up; the maps stay
+# in memory as float (the image equals elm-apply's with exr-float maps)
+: >"$tmp/ta_one"
+i=0
+while [ $i -lt "$RUNS" ]; do
+    t=$(now); run "$B/elm-speed" onepass $ROOM $TWO "$tmp/one.exr" 1024x768 P1 P2; since "$t" >>"$tmp/ta_one"
+    i=$((i + 1))
+done
+a_one=$(median <"$tmp/ta_one")
 # the default's mask error against the reference (same camera)
 "$B/elm-apply" -q --lights $TWO --size 1024x768 --masks "$tmp/em" -o "$tmp/a.exr" $ROOM "$tmp/two/P1.exr" \
     "$tmp/two/P2.exr" && "$B/elm-ref" -q $L2 --size 1024x768 --masks "$tmp/rm" -o "$tmp/r.exr" $ROOM &&
@@ -135,8 +147,9 @@ echo
 echo "| figure | elm (s) | baseline (s) | ratio baseline/elm | goal | |"
 echo "|---|---|---|---|---|---|"
 echo "| a) bake + apply, 2 point lights (1024 cubes), room, 1024x768 vs elm-ref | $a_elm | $a_ref | $(ratio "$a_ref" "$a_elm") | >= 1 | $(met "$(ratio "$a_ref" "$a_elm")" 1) |"
-[ $have_car = 1 ] && {
 echo "| a') the same, elm's shader cache warm (its default outside tests) | $a_warm | $a_ref | $(ratio "$a_ref" "$a_warm") | >= 1 | $(met "$(ratio "$a_ref" "$a_warm")" 1) |"
+echo "| a'') the same bake and final pass in one process (libelm's job API, elm-speed onepass: no map files) | $a_one | $a_ref | $(ratio "$a_ref" "$a_one") | | |"
+[ $have_car = 1 ] && {
 echo "| b) ToyCar: 1 bake + elm-apply --camera all (8 x 1024 wide) vs 8 elm-ref runs | $b_elm | $b_ref | $(ratio "$b_ref" "$b_elm") | >= 10 | $(met "$(ratio "$b_ref" "$b_elm")" 10) |"
 echo "| b) the same, elm-apply --camera all alone (bake not counted) | $b_apply | $b_ref | $(ratio "$b_ref" "$b_apply") | | |"
 }
@@ -159,6 +172,7 @@ echo "- b) --shade gpu: $(stages "$tmp/vb_gpu")"
 {
 echo "a_bake_apply_vs_ref,$a_elm,$a_ref,$(ratio "$a_ref" "$a_elm"),1"
 echo "a_bake_apply_warm_cache_vs_ref,$a_warm,$a_ref,$(ratio "$a_ref" "$a_warm"),1"
+echo "a_onepass_vs_ref,$a_one,$a_ref,$(ratio "$a_ref" "$a_one"),"
 [ $have_car = 1 ] && echo "b_toycar_8cams_vs_8ref,$b_elm,$b_ref,$(ratio "$b_ref" "$b_elm"),10"
 [ $have_car = 1 ] && echo "b_toycar_apply_only_vs_8ref,$b_apply,$b_ref,$(ratio "$b_ref" "$b_apply"),"
 echo "c_gpu_vs_exact_room,$a_gpu,$a_exact,$(ratio "$a_exact" "$a_gpu"),"

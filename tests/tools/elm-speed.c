@@ -13,6 +13,13 @@
  *       (NONE RLE ZIPS ZIP PIZ) on THREADS threads (default 2), then
  *       decoded: medians of RUNS of wall time and the file's size; the
  *       measurement behind the default compressions (formats/exr.c).
+ *   elm-speed onepass SCENE LIGHTS OUT.exr WxH LIGHT...
+ *       the bake and the final pass in one process through libelm's job
+ *       API (job.h), nothing written but the image: LIGHT... of SCENE
+ *       with the light file LIGHTS baked into memory (elm_job_bake, the
+ *       maps elm-bake would write), then the scene's first camera at WxH
+ *       lit by them (elm_job_apply_camera, as elm-apply), written to
+ *       OUT.exr; the seconds of each step (wall).
  * Output: one "key value" line per figure. */
 #include <fcntl.h>
 #include <stdio.h>
@@ -22,6 +29,7 @@
 #include <unistd.h>
 
 #include "../../formats/formats.h"
+#include "../../formats/job.h"
 
 static double wall(void)
 {
@@ -204,8 +212,65 @@ static int do_compressions(const char *path, int runs, int threads)
     return rc;
 }
 
+static int do_onepass(const char *scene, const char *lights, const char *out, const char *size, int nl,
+                      char **names)
+{
+    double t0 = wall();
+    unsigned w = 0, h = 0;
+    if (sscanf(size, "%ux%u", &w, &h) != 2 || !w || !h || w > 16384 || h > 16384)
+        return fprintf(stderr, "elm-speed onepass: size %s: need WxH\n", size), 2;
+    elm_error err = { 0 };
+    elm_job *job = NULL;
+    elm_job_desc desc = { .scene_path = scene, .lights_path = lights };
+    if (elm_job_open(&desc, &job, &err) != ELM_OK)
+        return fprintf(stderr, "elm-speed onepass: %s\n", err.message), 1;
+    double t_open = wall() - t0, t_bake = 0.0, t_apply = 0.0, t_write = 0.0;
+    elm_map **maps = calloc((size_t)nl, sizeof *maps);
+    float *px = malloc((size_t)w * h * 4 * sizeof *px);
+    int rc = !maps || !px || !elm_job_scene(job)->camera_count;
+    if (rc)
+        fprintf(stderr, "elm-speed onepass: %s\n", maps && px ? "the scene has no camera" : "out of memory");
+    for (int i = 0; i < nl && !rc; i++) {
+        int li = elm_job_find_light(job, names[i]);
+        double t = wall();
+        rc = li < 0 || elm_job_bake(job, (uint32_t)li, NULL, &maps[i], &err) != ELM_OK;
+        t_bake += wall() - t;
+        if (rc)
+            fprintf(stderr, "elm-speed onepass: light %s: %s\n", names[i], li < 0 ? "not in the scene" : err.message);
+    }
+    if (!rc) {
+        elm_job_camera_desc cd = { .camera = 0, .width = w, .height = h, .maps = (const elm_map *const *)maps,
+                                   .map_count = (uint32_t)nl };
+        double t = wall();
+        rc = elm_job_apply_camera(job, &cd, px, NULL, &err) != ELM_OK;
+        t_apply = wall() - t;
+        if (rc)
+            fprintf(stderr, "elm-speed onepass: %s\n", err.message);
+    }
+    if (!rc) {
+        elm_frame_desc fd = { .format = ELM_FRAME_EXR, .width = w, .height = h, .pixels = px,
+                              .camera_name = elm_job_scene(job)->cameras[0].name };
+        double t = wall();
+        rc = elm_frame_write_file(out, &fd, &err) != ELM_OK;
+        t_write = wall() - t;
+        if (rc)
+            fprintf(stderr, "elm-speed onepass: %s\n", err.message);
+    }
+    for (int i = 0; maps && i < nl; i++)
+        elm_map_destroy(maps[i]);
+    free(maps);
+    free(px);
+    elm_job_close(job);
+    if (!rc)
+        printf("open_s %.4f\nbake_s %.4f\napply_s %.4f\nwrite_s %.4f\nmain_s %.4f\n", t_open, t_bake, t_apply,
+               t_write, wall() - t0);
+    return rc;
+}
+
 int main(int argc, char **argv)
 {
+    if (argc >= 6 && strcmp(argv[1], "onepass") == 0)
+        return do_onepass(argv[2], argv[3], argv[4], argv[5], argc - 6, argv + 6);
     if (argc >= 2 && strcmp(argv[1], "memcpy") == 0)
         return do_memcpy();
     if (argc >= 3 && strcmp(argv[1], "exr") == 0)
@@ -213,6 +278,7 @@ int main(int argc, char **argv)
     if (argc >= 3 && strcmp(argv[1], "compressions") == 0)
         return do_compressions(argv[2], argc > 3 && atoi(argv[3]) > 0 ? atoi(argv[3]) : 5,
                                argc > 4 && atoi(argv[4]) > 0 ? atoi(argv[4]) : 2);
-    fprintf(stderr, "usage: elm-speed memcpy | elm-speed exr MAP [RUNS] | elm-speed compressions MAP [RUNS] [THREADS]\n");
+    fprintf(stderr, "usage: elm-speed memcpy | elm-speed exr MAP [RUNS] | elm-speed compressions MAP [RUNS] [THREADS]\n"
+                    "       elm-speed onepass SCENE LIGHTS OUT.exr WxH LIGHT...\n");
     return 2;
 }
