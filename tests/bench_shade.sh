@@ -9,6 +9,7 @@
 #      through libelm's job API (elm-speed onepass), the maps in memory;
 #   b) ToyCar's 8 cameras (1024 wide) from one bake of its two benchmark
 #      lights, one elm-apply --camera all, vs 8 elm-ref runs (goal: >= 10x);
+#      b') with elm's shader cache warm;
 #   c) elm-apply --shade gpu vs --shade exact on both (a and b use the
 #      default: exact on llvmpipe).
 # Per-stage medians from -v; the load average beside the figures (the
@@ -128,6 +129,21 @@ if [ $have_car = 1 ]; then
     b_bake=$(median <"$tmp/tb_bake"); b_apply=$(median <"$tmp/tb_apply")
     b_ref=$(median <"$tmp/tb_ref"); b_exact=$(median <"$tmp/tb_exact"); b_gpu=$(median <"$tmp/tb_gpu")
     b_elm=$(awk -v a="$b_bake" -v b="$b_apply" 'BEGIN {printf "%.4f", a + b}')
+    # b') the same with elm's shader cache warm (as a')
+    $wc "$B/elm-bake" -q --lights $CARL -o "$tmp/car/" --force "$CAR" 2>/dev/null
+    $wc "$B/elm-apply" -q --lights $CARL --camera all --size 1024 -o "$tmp/car.exr" "$CAR" "$tmp/car/Key.exr" \
+        "$tmp/car/Fill.exr" 2>/dev/null
+    : >"$tmp/tb_warm"
+    i=0
+    while [ $i -lt "$RUNS" ]; do
+        t=$(now)
+        run $wc "$B/elm-bake" -q --lights $CARL -o "$tmp/car/" --force "$CAR"
+        run $wc "$B/elm-apply" -q --lights $CARL --camera all --size 1024 -o "$tmp/car.exr" "$CAR" "$tmp/car/Key.exr" \
+            "$tmp/car/Fill.exr"
+        since "$t" >>"$tmp/tb_warm"
+        i=$((i + 1))
+    done
+    b_warm=$(median <"$tmp/tb_warm")
 fi
 load1=$(load)
 
@@ -151,6 +167,7 @@ echo "| a') the same, elm's shader cache warm (its default outside tests) | $a_w
 echo "| a'') the same bake and final pass in one process (libelm's job API, elm-speed onepass: no map files) | $a_one | $a_ref | $(ratio "$a_ref" "$a_one") | | |"
 [ $have_car = 1 ] && {
 echo "| b) ToyCar: 1 bake + elm-apply --camera all (8 x 1024 wide) vs 8 elm-ref runs | $b_elm | $b_ref | $(ratio "$b_ref" "$b_elm") | >= 10 | $(met "$(ratio "$b_ref" "$b_elm")" 10) |"
+echo "| b') the same bake + apply, elm's shader cache warm | $b_warm | $b_ref | $(ratio "$b_ref" "$b_warm") | >= 10 | $(met "$(ratio "$b_ref" "$b_warm")" 10) |"
 echo "| b) the same, elm-apply --camera all alone (bake not counted) | $b_apply | $b_ref | $(ratio "$b_ref" "$b_apply") | | |"
 }
 echo "| c) elm-apply --shade gpu vs --shade exact, a)'s maps and image | $a_gpu | $a_exact | $(ratio "$a_exact" "$a_gpu") | | |"
@@ -174,6 +191,7 @@ echo "a_bake_apply_vs_ref,$a_elm,$a_ref,$(ratio "$a_ref" "$a_elm"),1"
 echo "a_bake_apply_warm_cache_vs_ref,$a_warm,$a_ref,$(ratio "$a_ref" "$a_warm"),1"
 echo "a_onepass_vs_ref,$a_one,$a_ref,$(ratio "$a_ref" "$a_one"),"
 [ $have_car = 1 ] && echo "b_toycar_8cams_vs_8ref,$b_elm,$b_ref,$(ratio "$b_ref" "$b_elm"),10"
+[ $have_car = 1 ] && echo "b_toycar_8cams_warm_cache_vs_8ref,$b_warm,$b_ref,$(ratio "$b_ref" "$b_warm"),10"
 [ $have_car = 1 ] && echo "b_toycar_apply_only_vs_8ref,$b_apply,$b_ref,$(ratio "$b_ref" "$b_apply"),"
 echo "c_gpu_vs_exact_room,$a_gpu,$a_exact,$(ratio "$a_exact" "$a_gpu"),"
 [ $have_car = 1 ] && echo "c_gpu_vs_exact_toycar,$b_gpu,$b_exact,$(ratio "$b_exact" "$b_gpu"),"
