@@ -7,6 +7,7 @@
 #      vs elm-ref of the same lights, scene and camera (goal: no slower);
 #      a') with elm's shader cache warm; a'') both passes in one process
 #      through libelm's job API (elm-speed onepass), the maps in memory;
+#      a''') that process's bake and final pass alone, shaders cached;
 #   b) ToyCar's 8 cameras (1024 wide) from one bake of its two benchmark
 #      lights, one elm-apply --camera all, vs 8 elm-ref runs (goal: >= 10x);
 #      b') with elm's shader cache warm;
@@ -86,14 +87,30 @@ done
 a_warm=$(median <"$tmp/ta_warm")
 # a'') the same bake and final pass in one process through libelm's job
 # API (elm-speed onepass): no map files, no second start-up; the maps stay
-# in memory as float (the image equals elm-apply's with exr-float maps)
+# in memory as float (the image equals elm-apply's with exr-float maps);
+# with glibc's huge pages, as elm-bake and elm-apply run themselves
+hp="env GLIBC_TUNABLES=glibc.malloc.hugetlb=1"
 : >"$tmp/ta_one"
 i=0
 while [ $i -lt "$RUNS" ]; do
-    t=$(now); run "$B/elm-speed" onepass $ROOM $TWO "$tmp/one.exr" 1024x768 P1 P2; since "$t" >>"$tmp/ta_one"
+    t=$(now); run $hp "$B/elm-speed" onepass $ROOM $TWO "$tmp/one.exr" 1024x768 P1 P2; since "$t" >>"$tmp/ta_one"
     i=$((i + 1))
 done
 a_one=$(median <"$tmp/ta_one")
+# ... and the same with Mesa's shader cache warm: the bake and the final
+# pass alone (elm-speed's own bake_s + apply_s: no start-up, no files, no
+# compiles), the floor of a) for these maps on this machine
+mc="env -u MESA_SHADER_CACHE_DISABLE MESA_SHADER_CACHE_DIR=$tmp/msc GLIBC_TUNABLES=glibc.malloc.hugetlb=1"
+$mc "$B/elm-speed" onepass $ROOM $TWO "$tmp/one.exr" 1024x768 P1 P2 >/dev/null 2>&1
+: >"$tmp/ta_core"
+i=0
+while [ $i -lt "$RUNS" ]; do
+    $mc "$B/elm-speed" onepass $ROOM $TWO "$tmp/one.exr" 1024x768 P1 P2 >"$tmp/one.out" 2>>"$tmp/err" ||
+        { echo "bench_shade: elm-speed onepass failed" >&2; exit 1; }
+    awk '$1 == "bake_s" {b = $2} $1 == "apply_s" {a = $2} END {printf "%.4f\n", a + b}' "$tmp/one.out" >>"$tmp/ta_core"
+    i=$((i + 1))
+done
+a_core=$(median <"$tmp/ta_core")
 # the default's mask error against the reference (same camera)
 "$B/elm-apply" -q --lights $TWO --size 1024x768 --masks "$tmp/em" -o "$tmp/a.exr" $ROOM "$tmp/two/P1.exr" \
     "$tmp/two/P2.exr" && "$B/elm-ref" -q $L2 --size 1024x768 --masks "$tmp/rm" -o "$tmp/r.exr" $ROOM &&
@@ -165,6 +182,7 @@ echo "|---|---|---|---|---|---|"
 echo "| a) bake + apply, 2 point lights (1024 cubes), room, 1024x768 vs elm-ref | $a_elm | $a_ref | $(ratio "$a_ref" "$a_elm") | >= 1 | $(met "$(ratio "$a_ref" "$a_elm")" 1) |"
 echo "| a') the same, elm's shader cache warm (its default outside tests) | $a_warm | $a_ref | $(ratio "$a_ref" "$a_warm") | >= 1 | $(met "$(ratio "$a_ref" "$a_warm")" 1) |"
 echo "| a'') the same bake and final pass in one process (libelm's job API, elm-speed onepass: no map files) | $a_one | $a_ref | $(ratio "$a_ref" "$a_one") | | |"
+echo "| a''') their compute alone: bake + final pass in that process, shaders cached (no start-up, files, compiles) | $a_core | $a_ref | $(ratio "$a_ref" "$a_core") | | |"
 [ $have_car = 1 ] && {
 echo "| b) ToyCar: 1 bake + elm-apply --camera all (8 x 1024 wide) vs 8 elm-ref runs | $b_elm | $b_ref | $(ratio "$b_ref" "$b_elm") | >= 10 | $(met "$(ratio "$b_ref" "$b_elm")" 10) |"
 echo "| b') the same bake + apply, elm's shader cache warm | $b_warm | $b_ref | $(ratio "$b_ref" "$b_warm") | >= 10 | $(met "$(ratio "$b_ref" "$b_warm")" 10) |"
@@ -190,6 +208,7 @@ echo "- b) --shade gpu: $(stages "$tmp/vb_gpu")"
 echo "a_bake_apply_vs_ref,$a_elm,$a_ref,$(ratio "$a_ref" "$a_elm"),1"
 echo "a_bake_apply_warm_cache_vs_ref,$a_warm,$a_ref,$(ratio "$a_ref" "$a_warm"),1"
 echo "a_onepass_vs_ref,$a_one,$a_ref,$(ratio "$a_ref" "$a_one"),"
+echo "a_compute_alone_vs_ref,$a_core,$a_ref,$(ratio "$a_ref" "$a_core"),"
 [ $have_car = 1 ] && echo "b_toycar_8cams_vs_8ref,$b_elm,$b_ref,$(ratio "$b_ref" "$b_elm"),10"
 [ $have_car = 1 ] && echo "b_toycar_8cams_warm_cache_vs_8ref,$b_warm,$b_ref,$(ratio "$b_ref" "$b_warm"),10"
 [ $have_car = 1 ] && echo "b_toycar_apply_only_vs_8ref,$b_apply,$b_ref,$(ratio "$b_ref" "$b_apply"),"
