@@ -1325,9 +1325,10 @@ static void *decode_worker(void *arg)
     return NULL;
 }
 
-elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
-                        const elm_limits *limits, elm_map **out_map,
-                        elm_meta_info *info, elm_error *err)
+/* elm_exr_read, or with header_only elm_exr_read_header: the same checks
+ * of the header and its limits, then either the pixels or nothing more. */
+static elm_status exr_read(int fd, uint64_t file_size, const char *path, const elm_limits *limits,
+                           int header_only, elm_map **out_map, elm_meta_info *info, elm_error *err)
 {
     exr_state s;
     state_init(&s);
@@ -1499,6 +1500,17 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
     if (st != ELM_OK)
         goto out;
 
+    int32_t chunks = 0, lpc = 0;
+    if ((rv = exr_get_chunk_count(ctx, 0, &chunks)) != EXR_ERR_SUCCESS ||
+        (rv = exr_get_scanlines_per_chunk(ctx, 0, &lpc)) != EXR_ERR_SUCCESS || lpc <= 0 ||
+        chunks != (int32_t)((h64 + lpc - 1) / lpc)) {
+        elm_errorf(err, ELM_ERR_PARSE, "%s: invalid EXR: bad chunk layout", path);
+        st = ELM_ERR_PARSE;
+        goto out;
+    }
+    if (header_only)
+        goto out;       /* a map without pixels: the header was all */
+
     /* Pixels only once the header is known to be an ELM's: a small file
      * declaring a large image is refused before anything is decoded. */
     map->pixels = elm_big_alloc((size_t)bytes);
@@ -1513,14 +1525,6 @@ elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
         goto out;
     }
 
-    int32_t chunks = 0, lpc = 0;
-    if ((rv = exr_get_chunk_count(ctx, 0, &chunks)) != EXR_ERR_SUCCESS ||
-        (rv = exr_get_scanlines_per_chunk(ctx, 0, &lpc)) != EXR_ERR_SUCCESS || lpc <= 0 ||
-        chunks != (int32_t)((h64 + lpc - 1) / lpc)) {
-        elm_errorf(err, ELM_ERR_PARSE, "%s: invalid EXR: bad chunk layout", path);
-        st = ELM_ERR_PARSE;
-        goto out;
-    }
     {
         /* The chunk table is read once here; then the chunks are decoded on
          * up to elm_map_read_threads threads (decode_worker). */
@@ -1581,6 +1585,19 @@ out:
     state_fini(&s);
     *out_map = map;
     return st;
+}
+
+elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
+                        const elm_limits *limits, elm_map **out_map,
+                        elm_meta_info *info, elm_error *err)
+{
+    return exr_read(fd, file_size, path, limits, 0, out_map, info, err);
+}
+
+elm_status elm_exr_read_header(int fd, uint64_t file_size, const char *path, const elm_limits *limits,
+                               elm_map **out_map, elm_meta_info *info, elm_error *err)
+{
+    return exr_read(fd, file_size, path, limits, 1, out_map, info, err);
 }
 
 /* ------------------------------------------------------------ peek */

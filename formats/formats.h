@@ -308,6 +308,16 @@ typedef struct elm_map_info {
  * layer and the texel. */
 elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **out_map,
                         elm_map_info *out_info, elm_error *err);
+/* elm_map_read without decoding a pixel: the same checks of the file and
+ * its header (limits included, the memory limit for the map's size as if
+ * it were read) and the same metadata in the map (layout, size, near/far,
+ * bias, view/proj, camera, environment digest: all elm_digest_check uses)
+ * and in *out_info, but the map's pixels and layers are NULL and its
+ * values are not checked (elm_map_is_finite). An EXR only: a PNG map is
+ * ELM_ERR_UNSUPPORTED (its text comes with its pixels: read it with
+ * elm_map_read). elm-apply checks the maps it does not read with it. */
+elm_status elm_map_read_header(const char *path, const elm_limits *limits, elm_map **out_map,
+                               elm_map_info *out_info, elm_error *err);
 /* What the ELM at path was baked from, from its header alone: the format
  * (EXR vs EXR_FLOAT by the R channel, PNG8/PNG16 by bit depth),
  * elm:inputDigest and elm:software ("" when absent), and which optional

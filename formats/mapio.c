@@ -1,7 +1,7 @@
 /*
- * mapio.c - elm_map_write_fd and elm_map_read: validation and dispatch to
- * the EXR (exr.c) and PNG (png.c) back ends. The format is documented in
- * elm(5), man/elm.5.
+ * mapio.c - elm_map_write_fd, elm_map_read and elm_map_read_header:
+ * validation and dispatch to the EXR (exr.c) and PNG (png.c) back ends.
+ * The format is documented in elm(5), man/elm.5.
  */
 #include <errno.h>
 #include <math.h>
@@ -134,8 +134,11 @@ static void copy_out(char *dst, const char *src)
     dst[n] = '\0';
 }
 
-elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **out_map,
-                        elm_map_info *out_info, elm_error *err)
+/* elm_map_read, or with header_only elm_map_read_header: one path for
+ * both, so that a header is checked the same way whether or not its
+ * pixels follow. */
+static elm_status map_read(const char *path, const elm_limits *limits, int header_only, elm_map **out_map,
+                           elm_map_info *out_info, elm_error *err)
 {
     char *out_light_name = out_info ? out_info->light_name : NULL;
     char *out_light_type = out_info ? out_info->light_type : NULL;
@@ -144,7 +147,8 @@ elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **ou
     if (out_map)
         *out_map = NULL;
     if (!path || !out_map) {
-        set_err(err, ELM_ERR_INVALID_ARGUMENT, "elm_map_read: invalid arguments");
+        set_err(err, ELM_ERR_INVALID_ARGUMENT, header_only ? "elm_map_read_header: invalid arguments" :
+                                                             "elm_map_read: invalid arguments");
         return ELM_ERR_INVALID_ARGUMENT;
     }
     elm_limits lim = elm_limits_or_defaults(limits);
@@ -196,7 +200,12 @@ elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **ou
     memset(&info, 0, sizeof info);
     elm_status st;
     if (got >= 4 && memcmp(magic, EXR_MAGIC, 4) == 0) {
-        st = elm_exr_read(fd, size, path, &lim, out_map, &info, err);
+        st = header_only ? elm_exr_read_header(fd, size, path, &lim, out_map, &info, err) :
+                           elm_exr_read(fd, size, path, &lim, out_map, &info, err);
+    } else if (got == 8 && memcmp(magic, PNG_MAGIC, 8) == 0 && header_only) {
+        /* a PNG's text chunks come from the decoder, with the pixels */
+        elm_errorf(err, ELM_ERR_UNSUPPORTED, "%s: a PNG map's header is not read without its pixels", path);
+        st = ELM_ERR_UNSUPPORTED;
     } else if (got == 8 && memcmp(magic, PNG_MAGIC, 8) == 0) {
         st = elm_png_read(fd, size, path, &lim, out_map, &info, err);
     } else {
@@ -208,7 +217,7 @@ elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **ou
         return st;
     const char *layer = NULL;
     uint32_t x = 0, y = 0;
-    if (!elm_map_is_finite(*out_map, &layer, &x, &y)) {
+    if (!header_only && !elm_map_is_finite(*out_map, &layer, &x, &y)) {
         elm_errorf(err, ELM_ERR_PARSE, "%s: the map holds non-finite values (layer %s, texel %u,%u)", path, layer, x, y);
         elm_map_destroy(*out_map);
         *out_map = NULL;
@@ -218,4 +227,16 @@ elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **ou
     copy_out(out_light_type, info.light_type);
     copy_out(out_digest, info.digest);
     return ELM_OK;
+}
+
+elm_status elm_map_read(const char *path, const elm_limits *limits, elm_map **out_map,
+                        elm_map_info *out_info, elm_error *err)
+{
+    return map_read(path, limits, 0, out_map, out_info, err);
+}
+
+elm_status elm_map_read_header(const char *path, const elm_limits *limits, elm_map **out_map,
+                               elm_map_info *out_info, elm_error *err)
+{
+    return map_read(path, limits, 1, out_map, out_info, err);
 }

@@ -156,6 +156,11 @@ elm_status elm_exr_write_mem(const elm_map *map, const elm_write_desc *desc,
 elm_status elm_exr_read(int fd, uint64_t file_size, const char *path,
                         const elm_limits *limits, elm_map **out_map,
                         elm_meta_info *info, elm_error *err);
+/* elm_exr_read without the pixels: the same header checks and limits
+ * (the memory limit included: the map's size as if it were read), then a
+ * map whose pixels and layers are NULL (elm_map_read_header). */
+elm_status elm_exr_read_header(int fd, uint64_t file_size, const char *path, const elm_limits *limits,
+                               elm_map **out_map, elm_meta_info *info, elm_error *err);
 
 /* Default EXR compression (an exr_compression_t value) of a format (EXR or
  * EXR_FLOAT), chosen by measurement (see exr.c): ZIP, resp. PIZ. */
