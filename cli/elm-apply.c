@@ -115,13 +115,23 @@ typedef struct view_job {
 
 /* Does the map's elm:inputDigest come from this scene? Recomputes
  * elm-bake's digest for the light of that name under the bake settings
- * the map records or implies: its resolution and bias; near and far as
- * fitted (0) or as recorded; ambient 0 or from the lights file; depth
- * bits 32, 16 or 8. Returns 1 on a match, 0 otherwise (*why says why). */
-static int digest_matches(const elm_scene *s, const elm_light_def *defs, const input_map *im,
-                          const char **why)
+ * the map records or implies (elm_digest_check): its resolution and bias;
+ * near and far as fitted (0) or as recorded; ambient 0 or from the lights
+ * file; depth bits 32, 16 or 8. map may be a header without pixels
+ * (elm_map_read_header). Returns 1 on a match; 0 after the warning on a
+ * mismatch; -1 after the error (--strict: EXIT_INPUT). */
+static int check_digest(const elm_scene *s, const elm_light_def *defs, const char *path, const elm_map *map,
+                        const char *light, const char *type, const char *digest, int strict)
 {
-    return elm_digest_check(s, defs, im->map, im->light, im->type, im->digest, why) >= 0;
+    const char *why = NULL;
+    if (elm_digest_check(s, defs, map, light, type, digest, &why) >= 0)
+        return 1;
+    if (strict) {
+        cli_error("%s: light \"%s\": %s", path, light, why);
+        return -1;
+    }
+    cli_warn("warning: %s: light \"%s\": %s (--strict makes this an error)", path, light, why);
+    return 0;
 }
 
 typedef struct report_times {
@@ -581,7 +591,6 @@ int main(int argc, char **argv)
     int rc = EXIT_OK;
     elm_light_def *defs = NULL;
     input_map *maps = NULL;
-    cli_view *pre = NULL;      /* the views for the reach test of the maps */
     view_job *views = NULL;
     int nviews = 0, all_cameras = 0;
     elm_context *ctx = NULL;
@@ -613,6 +622,32 @@ int main(int argc, char **argv)
     t_load = cli_now() - t_load;
     cli_info("load: %.3f s (%llu triangles, %u cameras, %u lights)", t_load,
              (unsigned long long)elm_scene_triangle_count(scene), scene->camera_count, scene->light_count);
+
+    /* ---- cameras ----
+     * Once, before the maps: the views depend on the scene and the options
+     * alone, and the maps' reach is tested against them. */
+    views = calloc(scene->camera_count + 1, sizeof *views);
+    if (!views) {
+        cli_error("out of memory");
+        rc = EXIT_LIMIT;
+        goto done;
+    }
+    {
+        all_cameras = cli_view_multi(&vo) && scene->camera_count;
+        cli_view *cv = calloc(scene->camera_count + 1, sizeof *cv);
+        int oom = !cv;
+        nviews = cv ? cli_views_resolve(scene, scene_path, &vo, size_w, size_h, cv) : -1;
+        for (int k = 0; k < nviews; k++)
+            views[k].cam = cv[k];
+        if (oom)
+            cli_error("out of memory");
+        free(cv);
+        if (nviews < 0) {
+            nviews = 0;
+            rc = oom ? EXIT_LIMIT : EXIT_INPUT;
+            goto done;
+        }
+    }
 
     /* ---- the maps: untrusted input ---- */
     double t_maps = cli_now();
@@ -650,34 +685,48 @@ int main(int argc, char **argv)
     }
     uint64_t maps_held = 0;
     /* A map whose light's range reaches nothing any of the cameras sees
-     * adds nothing to any image (elm_light_reaches_view): it is not read
-     * at all, only its header (not with masks or exact edges, which want
-     * every map, nor with the paper's pipeline, whose GL lights have no
-     * range window). The views are resolved here for that test, and again
-     * below once the maps are known. */
-    int npre = 0, nskip = 0;
-    if (!masks_dir && !exact_edges && !paper && nargs) {
-        pre = calloc(scene->camera_count + 1, sizeof *pre);
-        npre = pre ? cli_views_resolve(scene, scene_path, &vo, size_w, size_h, pre) : 0;
-        if (npre < 0) {
-            rc = EXIT_INPUT;
-            goto done;
-        }
-    }
+     * adds nothing to any image (elm_light_reaches_view): its pixels are
+     * not read, only its header, which is checked against the scene as a
+     * read map is (not with masks or exact edges, which want every map,
+     * nor with the paper's pipeline, whose GL lights have no range
+     * window). */
+    const int reach_test = !masks_dir && !exact_edges && !paper;
+    int nskip = 0;
     nmaps = 0;
     for (int a = 0; a < nargs; a++) {
         const char *path = argv[optind + 1 + a];
         const elm_map_peek_info *pk = peek_ok && peek_ok[a] ? &peeks[a] : NULL;
         double vinv[16];
-        if (npre > 0 && pk && pk->have_reach && elm_mat4_invert(pk->view, vinv)) {
-            int any = 0;
-            for (int v = 0; v < npre && !any; v++)
-                any = elm_light_reaches_view(vinv + 12, pk->light_range, pk->directional, pk->ambient, pre[v].view,
-                                             pre[v].proj);
-            if (!any) {
+        int any = 1;
+        if (reach_test && nviews > 0 && pk && pk->have_reach && elm_mat4_invert(pk->view, vinv)) {
+            any = 0;
+            for (int v = 0; v < nviews && !any; v++)
+                any = elm_light_reaches_view(vinv + 12, pk->light_range, pk->directional, pk->ambient,
+                                             views[v].cam.view, views[v].cam.proj);
+        }
+        if (!any) {
+            /* its header, as the read below checks it (within the whole
+             * budget: it holds none); one that cannot be read so (not an
+             * EXR after all) is read as before */
+            elm_map *hm = NULL;
+            elm_map_info hi;
+            map_limits.max_memory_bytes = map_budget;
+            st = elm_map_read_header(path, &map_limits, &hm, &hi, &err);
+            if (st != ELM_OK && st != ELM_ERR_UNSUPPORTED) {
+                cli_error("%s", err.message[0] ? err.message : elm_status_string(st));
+                rc = cli_exit_for(st);
+                goto done;
+            }
+            if (st == ELM_OK) {
                 cli_info("%s: its light's range (%g from %g, %g, %g) reaches nothing the camera%s see%s: not read "
-                         "(it adds nothing)", path, pk->light_range, vinv[12], vinv[13], vinv[14], npre > 1 ? "s" : "",
-                         npre > 1 ? "" : "s");
+                         "(it adds nothing)", path, pk->light_range, vinv[12], vinv[13], vinv[14],
+                         nviews > 1 ? "s" : "", nviews > 1 ? "" : "s");
+                int m = check_digest(scene, defs, path, hm, hi.light_name, hi.light_type, hi.digest, strict);
+                elm_map_destroy(hm);
+                if (m < 0) {
+                    rc = EXIT_INPUT;
+                    goto done;
+                }
                 char *real = realpath(path, NULL);
                 if (real) {
                     cli_paths_add(&deps, real);
@@ -725,15 +774,12 @@ int main(int argc, char **argv)
             cli_paths_add(&deps, real);
             free(real);
         }
-        const char *why = NULL;
-        if (!digest_matches(scene, defs, im, &why)) {
-            if (strict) {
-                cli_error("%s: light \"%s\": %s", im->path, im->light, why);
-                rc = EXIT_INPUT;
-                goto done;
-            }
-            cli_warn("warning: %s: light \"%s\": %s (--strict makes this an error)", im->path, im->light, why);
-        } else {
+        const int m = check_digest(scene, defs, im->path, im->map, im->light, im->type, im->digest, strict);
+        if (m < 0) {
+            rc = EXIT_INPUT;
+            goto done;
+        }
+        if (m > 0) {
             im->matches = 1;
             cli_info("%s: light \"%s\" (%s, %ux%u): input digest matches the scene", im->path, im->light,
                      im->type, im->map->width, im->map->height);
@@ -751,8 +797,6 @@ int main(int argc, char **argv)
                 break;
         }
     }
-    free(pre);
-    pre = NULL;
     cli_progress_done();
     t_maps = cli_now() - t_maps;
     if (nskip)
@@ -785,36 +829,20 @@ int main(int argc, char **argv)
             elm_scene_destroy(s2);
             goto done;
         }
+        /* the views (resolved from the first load, the same cameras) name
+         * the cameras of the scene kept */
+        for (int vi = 0; vi < nviews; vi++)
+            for (uint32_t k = 0; k < scene->camera_count && k < s2->camera_count; k++)
+                if (views[vi].cam.name == scene->cameras[k].name) {
+                    views[vi].cam.name = s2->cameras[k].name;
+                    break;
+                }
         free(defs);
         defs = defs2;
         elm_scene_destroy(scene);
         scene = s2;
         cli_info("load: %.3f s more for the metallicRoughness, normal and occlusion textures (glTF maps: the camera "
                  "evaluates the BRDF)", cli_now() - t_reload);
-    }
-
-    /* ---- cameras ---- */
-    views = calloc(scene->camera_count + 1, sizeof *views);
-    if (!views) {
-        cli_error("out of memory");
-        rc = EXIT_LIMIT;
-        goto done;
-    }
-    {
-        all_cameras = cli_view_multi(&vo) && scene->camera_count;
-        cli_view *cv = calloc(scene->camera_count + 1, sizeof *cv);
-        int oom = !cv;
-        nviews = cv ? cli_views_resolve(scene, scene_path, &vo, size_w, size_h, cv) : -1;
-        for (int k = 0; k < nviews; k++)
-            views[k].cam = cv[k];
-        if (oom)
-            cli_error("out of memory");
-        free(cv);
-        if (nviews < 0) {
-            nviews = 0;
-            rc = oom ? EXIT_LIMIT : EXIT_INPUT;
-            goto done;
-        }
     }
 
     rc = check_map_cameras(maps, nmaps, views, nviews, allow_other_camera, no_incident);
@@ -1161,7 +1189,6 @@ int main(int argc, char **argv)
     }
 
 done:
-    free(pre);
     free(peeks);
     free(peek_ok);
     cli_progress_done();

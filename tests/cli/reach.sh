@@ -75,4 +75,53 @@ check "with --masks nothing is left out" sh -c "! grep -q 'left out' '$T/err'"
 check "and both masks are written" test -s "$T/masks/Spot.png" -a -s "$T/masks/Behind.png"
 expect_rc 0 "$APPLY" -q --lights "$T/l.json" --size 160x120 -o "$T/spot.exr" "$SCENE" "$M/Spot.exr"
 check "with --masks the image is the same too" cmp -s "$T/mk.exr" "$T/spot.exr"
+# A map not read is still checked against the scene, from its header: a
+# stale one (its light moved since the bake, its range still out of view)
+# gets the warning a read map gets, and with --strict the same error and
+# exit status, and no output. The reference is the same map read (with
+# --masks every map is read).
+sed 's/"position": \[0, 1.7, 9.5\]/"position": [0, 1.7, 9.6]/' "$T/l.json" >"$T/moved.json"
+check "the moved-light file differs" sh -c "! cmp -s '$T/l.json' '$T/moved.json'"
+STALE='Behind.exr: light "Behind": elm:inputDigest does not match'
+expect_rc 0 "$APPLY" -v --lights "$T/moved.json" --size 160x120 -o "$T/stale.exr" "$SCENE" "$M/Behind.exr"
+expect_err "Behind.exr: its light's range (2 from 0, 1.7, 9.5) reaches nothing the camera sees: not read"
+expect_err "warning: $M/$STALE"
+expect_err "(--strict makes this an error)"
+expect_rc 0 "$APPLY" --lights "$T/moved.json" --size 160x120 --masks "$T/mstale" -o "$T/stale-read.exr" "$SCENE" \
+    "$M/Behind.exr"
+expect_err "warning: $M/$STALE"
+expect_rc 3 "$APPLY" -q --strict --lights "$T/moved.json" --size 160x120 -o "$T/strict.exr" "$SCENE" "$M/Spot.exr" \
+    "$M/Behind.exr"
+expect_err "$M/$STALE"
+check "--strict, stale map not read: no warning but the error" sh -c "! grep -q 'warning:' '$T/err'"
+check "--strict, stale map not read: no output written" test ! -e "$T/strict.exr"
+cp "$T/err" "$T/err-unread"
+expect_rc 3 "$APPLY" -q --strict --lights "$T/moved.json" --size 160x120 --masks "$T/mstrict" -o "$T/strict.exr" \
+    "$SCENE" "$M/Spot.exr" "$M/Behind.exr"
+check "--strict: the same message as for the map read" cmp -s "$T/err" "$T/err-unread"
+check "--strict, stale map read: no output written" test ! -e "$T/strict.exr"
+# its light not in the scene at all (no lights file): the same
+expect_rc 0 "$APPLY" --size 160x120 -o "$T/nolight.exr" "$SCENE" "$M/Behind.exr"
+expect_err "warning: $M/Behind.exr: light \"Behind\": its light is not in the scene (--strict makes this an error)"
+expect_rc 3 "$APPLY" -q --strict --size 160x120 -o "$T/nolight-strict.exr" "$SCENE" "$M/Aside.exr"
+expect_err "$M/Aside.exr: light \"Aside\": its light is not in the scene"
+check "--strict, light not in the scene: no output written" test ! -e "$T/nolight-strict.exr"
+# an up-to-date map not read gets no warning
+expect_rc 0 "$APPLY" -q --strict --lights "$T/l.json" --size 160x120 -o "$T/fresh.exr" "$SCENE" "$M/Behind.exr"
+check "an up-to-date map not read: no message" test ! -s "$T/err"
+# a malformed header of a map not read is an error naming the file and the
+# key (elm:biasSlope renamed, the length kept; elm:view intact, so the map
+# is still out of reach), as it is when the map is read
+python3 -c "
+import sys
+d = open(sys.argv[1], 'rb').read()
+assert d.count(b'elm:biasSlope\\0') == 1
+open(sys.argv[2], 'wb').write(d.replace(b'elm:biasSlope\\0', b'elm:biasSlopX\\0'))" "$M/Behind.exr" "$T/nobias.exr"
+expect_rc 3 "$APPLY" -q --lights "$T/l.json" --size 160x120 -o "$T/bad.exr" "$SCENE" "$T/nobias.exr"
+expect_err "$T/nobias.exr: metadata elm:biasSlope missing"
+check "malformed header, map not read: no output written" test ! -e "$T/bad.exr"
+# the views are resolved once: the aspect note (160x120 against the
+# camera's 1.5) appears once, with maps read and not read
+expect_rc 0 "$APPLY" -v --lights "$T/l.json" --size 160x120 -o "$T/note.exr" "$SCENE" "$M/Spot.exr" "$M/Behind.exr"
+check "the aspect note appears once" test "$(grep -c 'note: camera "Main": the image.s aspect 160x120 differs' "$T/err")" -eq 1
 summary reach
