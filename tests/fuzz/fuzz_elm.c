@@ -1,6 +1,7 @@
 /*
  * fuzz_elm.c - the ELM header peek (elm_map_peek, which elm-apply and
- * elm-bake run on every map first) and the ELM reader (elm_map_read) on EXR
+ * elm-bake run on every map first), the header reader (elm_map_read_header,
+ * elm-apply's maps out of reach) and the ELM reader (elm_map_read) on EXR
  * and PNG bytes, as elm-apply uses them: the peek's strings end in NUL; a
  * map that reads back must be one elm-apply can use
  * as is (formats.h, elm.h elm_final_pass_render): layout matching the
@@ -36,12 +37,34 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     lim.max_file_bytes = 4 << 20;
     lim.max_texture_dim = 512;
     lim.max_memory_bytes = 64 << 20;
-    elm_map *map = NULL;
+    elm_map *map = NULL, *hdr = NULL;
     elm_error err = { 0 };
-    elm_map_info mi;
+    elm_map_info mi, hi;
+    /* the header alone (elm-apply's maps out of reach): a map without
+     * pixels, refused with the file's name */
+    memset(&hi, 0x55, sizeof hi);
+    elm_status hst = elm_map_read_header(in_path, &lim, &hdr, &hi, &err);
+    if (hst != ELM_OK) {
+        FUZZ_ASSERT(hdr == NULL && err.message[0] != 0);
+        FUZZ_ASSERT(strncmp(err.message, in_path, strlen(in_path)) == 0);
+    } else {
+        FUZZ_ASSERT(hdr != NULL && hdr->pixels == NULL && hdr->incident == NULL);
+        FUZZ_ASSERT(memchr(hi.light_name, 0, sizeof hi.light_name) && memchr(hi.digest, 0, sizeof hi.digest));
+    }
     memset(&mi, 0x55, sizeof mi);
     err.message[0] = 0;
     elm_status st = elm_map_read(in_path, &lim, &map, &mi, &err);
+    /* a map read whole (an EXR) has a header read alone, the same */
+    if (st == ELM_OK && hst != ELM_ERR_UNSUPPORTED) {
+        FUZZ_ASSERT(hst == ELM_OK && hdr->width == map->width && hdr->height == map->height &&
+                    hdr->layout == map->layout);
+        FUZZ_ASSERT(memcmp(hdr->view, map->view, sizeof hdr->view) == 0 &&
+                    memcmp(&hdr->near_plane, &map->near_plane, sizeof hdr->near_plane) == 0 &&
+                    memcmp(&hdr->far_plane, &map->far_plane, sizeof hdr->far_plane) == 0 &&
+                    memcmp(&hdr->bias_constant, &map->bias_constant, sizeof hdr->bias_constant) == 0);
+        FUZZ_ASSERT(strcmp(hi.light_name, mi.light_name) == 0 && strcmp(hi.digest, mi.digest) == 0);
+    }
+    elm_map_destroy(hdr);
     if (st != ELM_OK) {
         FUZZ_ASSERT(map == NULL);
         FUZZ_ASSERT(err.message[0] != 0);

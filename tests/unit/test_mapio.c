@@ -961,6 +961,84 @@ static int oiio_available(void)
     return 0;
 }
 
+/* elm_map_read_header: the metadata elm_map_read gives, no pixels; the
+ * same refusals of a bad file or header, and of one over the limits. */
+static void test_read_header(int png)
+{
+    elm_error err = { 0 };
+    elm_map *m = make_map(ELM_LAYOUT_CUBE, 16, 96);
+    m->camera.model = ELM_MODEL_GLTF;
+    m->camera.position[0] = 1.5;
+    m->camera.position[2] = -2.25;
+    snprintf(m->camera.name, sizeof m->camera.name, "Cam");
+    m->environment_digest = 0x123456789abcdef0ull;
+    elm_write_desc d = make_desc(ELM_FORMAT_EXR);
+    CHECK_MSG(write_file(tpath("hdr.exr"), m, &d, &err) == ELM_OK, "%s", err.message);
+    elm_map *h = NULL, *r = NULL;
+    elm_map_info hi, ri;
+    CHECK_MSG(elm_map_read_header(tpath("hdr.exr"), NULL, &h, &hi, &err) == ELM_OK, "header: %s", err.message);
+    CHECK_MSG(elm_map_read(tpath("hdr.exr"), NULL, &r, &ri, &err) == ELM_OK, "read: %s", err.message);
+    if (h && r) {
+        CHECK(h->pixels == NULL && h->incident == NULL && h->diffuse == NULL && h->specular == NULL &&
+              h->reflection == NULL);
+        check_meta(m, h, hi.light_name, hi.light_type, hi.digest, "header");
+        CHECK(h->camera.model == ELM_MODEL_GLTF && h->camera.position[0] == 1.5 && h->camera.position[2] == -2.25);
+        CHECK(strcmp(h->camera.name, "Cam") == 0);
+        CHECK(h->environment_digest == 0x123456789abcdef0ull);
+        /* what elm_digest_check uses is the full read's */
+        CHECK(h->camera.model == r->camera.model && memcmp(h->camera.position, r->camera.position,
+                                                           sizeof h->camera.position) == 0);
+        CHECK(h->environment_digest == r->environment_digest);
+        CHECK(strcmp(hi.light_name, ri.light_name) == 0 && strcmp(hi.light_type, ri.light_type) == 0 &&
+              strcmp(hi.digest, ri.digest) == 0);
+    }
+    elm_map_destroy(h);
+    elm_map_destroy(r);
+    /* over the texture size and memory limits: refused as by the read */
+    elm_limits small = { 0 };
+    small.max_texture_dim = 8;
+    h = (elm_map *)1;
+    CHECK(elm_map_read_header(tpath("hdr.exr"), &small, &h, NULL, &err) == ELM_ERR_LIMIT && h == NULL);
+    CHECK_MSG(strstr(err.message, "exceeds the limit") != NULL, "%s", err.message);
+    memset(&small, 0, sizeof small);
+    small.max_memory_bytes = 16 * 96 * 16 - 1;
+    CHECK(elm_map_read_header(tpath("hdr.exr"), &small, &h, NULL, &err) == ELM_ERR_LIMIT && h == NULL);
+    CHECK(elm_map_read(tpath("hdr.exr"), &small, &h, NULL, &err) == ELM_ERR_LIMIT && h == NULL);
+    small.max_memory_bytes = 16 * 96 * 16;
+    CHECK(elm_map_read_header(tpath("hdr.exr"), &small, &h, NULL, &err) == ELM_OK && h && !h->pixels);
+    elm_map_destroy(h);
+    /* cut inside the header: an error naming the file; cut in the pixel
+     * data: the header is whole (nothing decoded), the read refuses it */
+    size_t n = 0;
+    unsigned char *good = slurp(tpath("hdr.exr"), &n);
+    if (good) {
+        spit(tpath("hdr-cut.exr"), good, 300);
+        h = (elm_map *)1;
+        elm_status st = elm_map_read_header(tpath("hdr-cut.exr"), NULL, &h, NULL, &err);
+        CHECK_MSG((st == ELM_ERR_PARSE || st == ELM_ERR_IO) && h == NULL, "cut header: %d", st);
+        CHECK_MSG(strstr(err.message, tpath("hdr-cut.exr")) != NULL, "%s", err.message);
+        spit(tpath("hdr-tail.exr"), good, n - 100);
+        CHECK_MSG(elm_map_read_header(tpath("hdr-tail.exr"), NULL, &h, NULL, &err) == ELM_OK, "%s", err.message);
+        elm_map_destroy(h);
+        expect_read_error(tpath("hdr-tail.exr"), ELM_ERR_PARSE, ELM_ERR_IO, NULL, "pixels cut, read");
+        free(good);
+    }
+    /* not an ELM at all */
+    spit(tpath("hdr-junk.exr"), "\x76\x2f\x31\x01junk", 8);
+    h = (elm_map *)1;
+    CHECK(elm_map_read_header(tpath("hdr-junk.exr"), NULL, &h, NULL, &err) != ELM_OK && h == NULL);
+    CHECK(elm_map_read_header(tpath("no-such.exr"), NULL, &h, NULL, &err) == ELM_ERR_IO && h == NULL);
+    /* PNG: no header without the pixels */
+    if (png) {
+        elm_map *s = make_map(ELM_LAYOUT_SINGLE, 8, 8);
+        elm_write_desc pd = make_desc(ELM_FORMAT_PNG8);
+        CHECK_MSG(write_file(tpath("hdr.png"), s, &pd, &err) == ELM_OK, "%s", err.message);
+        CHECK(elm_map_read_header(tpath("hdr.png"), NULL, &h, NULL, &err) == ELM_ERR_UNSUPPORTED && h == NULL);
+        elm_map_destroy(s);
+    }
+    elm_map_destroy(m);
+}
+
 int main(void)
 {
     (void)check_scenes_dir;     /* check.h's helper; this test needs no scenes */
@@ -990,6 +1068,7 @@ int main(void)
     test_independent_readers();
     test_io_failures();
     test_hostile();
+    test_read_header(png);
 
     char cmd[600];
     if (getenv("ELM_KEEP_TMP"))         /* for debugging: keep the files */
