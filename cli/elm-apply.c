@@ -144,6 +144,8 @@ typedef struct report_desc {
     const char *scene_path;
     const input_map *maps;
     int nmaps;
+    const input_map *unread;    /* out of every camera's reach: header only */
+    int nunread;
     const view_job *views;
     int nviews;
     int masks;                  /* --masks: each camera wrote one mask per map */
@@ -181,11 +183,12 @@ static int write_report(cli_report *r, const report_desc *d)
     cli_json_seconds(&j, "total", t->total);
     cli_json_end(&j);
     cli_json_array(&j, "maps");
-    for (int i = 0; i < nmaps; i++) {
-        const input_map *im = &maps[i];
+    for (int i = 0; i < nmaps + d->nunread; i++) {
+        const input_map *im = i < nmaps ? &maps[i] : &d->unread[i - nmaps];
         char fd[17];
         cli_json_object(&j, NULL);
         cli_json_str(&j, "path", im->path);
+        cli_json_bool(&j, "read", i < nmaps);
         cli_json_str(&j, "light", im->light);
         cli_json_str(&j, "type", im->type);
         cli_json_str(&j, "layout", im->map->layout == ELM_LAYOUT_CUBE ? "cube" : "single");
@@ -599,6 +602,8 @@ int main(int argc, char **argv)
     int rc = EXIT_OK;
     elm_light_def *defs = NULL;
     input_map *maps = NULL;
+    input_map *unread = NULL;   /* the maps whose pixels are not read: their headers */
+    int nunread = 0;
     view_job *views = NULL;
     int nviews = 0, all_cameras = 0;
     elm_context *ctx = NULL;
@@ -662,7 +667,8 @@ int main(int argc, char **argv)
     /* ---- the maps: untrusted input ---- */
     t_maps = cli_now();
     maps = calloc((size_t)nargs, sizeof *maps);
-    if (!maps) {
+    unread = calloc((size_t)nargs, sizeof *unread);
+    if (!maps || !unread) {
         cli_error("out of memory");
         rc = EXIT_LIMIT;
         goto done;
@@ -732,11 +738,22 @@ int main(int argc, char **argv)
                          "(it adds nothing)", path, pk->light_range, vinv[12], vinv[13], vinv[14],
                          nviews > 1 ? "s" : "", nviews > 1 ? "" : "s");
                 int m = check_digest(scene, defs, path, hm, hi.light_name, hi.light_type, hi.digest, strict);
-                elm_map_destroy(hm);
+                input_map *um = &unread[nunread++];
+                um->path = path;
+                um->map = hm;
+                memcpy(um->light, hi.light_name, sizeof um->light);
+                memcpy(um->type, hi.light_type, sizeof um->type);
+                memcpy(um->digest, hi.digest, sizeof um->digest);
+                um->matches = m > 0;
                 if (m < 0) {
                     rc = EXIT_INPUT;
                     goto done;
                 }
+                /* a view-dependent map for none of the cameras is refused
+                 * as when it is read (with --allow-other-camera it would
+                 * be applied, but adds nothing: no warning) */
+                if (!allow_other_camera && (rc = check_map_cameras(um, 1, views, nviews, 0, no_incident)) != EXIT_OK)
+                    goto done;
                 char *real = realpath(path, NULL);
                 if (real) {
                     cli_paths_add(&deps, real);
@@ -1206,7 +1223,8 @@ int main(int argc, char **argv)
             cli_info("wrote %s", views[vi].path);
     }
     if (rc == EXIT_OK && report_path) {
-        const report_desc rd = { .scene = scene, .scene_path = scene_path, .maps = maps, .nmaps = nmaps, .views = views,
+        const report_desc rd = { .scene = scene, .scene_path = scene_path, .maps = maps, .nmaps = nmaps, .unread = unread,
+                                 .nunread = nunread, .views = views,
                                  .nviews = nviews, .masks = masks_dir != NULL,
                                  .t = { .start_up = t_before_main, .load = t_load, .maps = t_maps,
                                         .context = t_context, .upload = t_upload, .cameras = t_cameras,
@@ -1248,6 +1266,9 @@ done:;
         for (int i = 0; i < nmaps; i++)
             elm_map_destroy(maps[i].map);
     free(maps);
+    for (int i = 0; i < nunread; i++)
+        elm_map_destroy(unread[i].map);
+    free(unread);
     free(defs);
     cli_paths_free(&deps);
     cli_paths_free(&targets);

@@ -62,6 +62,26 @@ import json, sys
 r = json.load(open('$T/r.json'))
 c = {x['name']: x['mapsSkipped'] for x in r['cameras']}
 sys.exit(0 if c == {'Main': 1, 'Back': 0} else 1)"
+check "report: the map not read is listed, read false; the others read true" python3 -c "
+import json, sys
+r = json.load(open('$T/r.json'))
+m = {x['path'].split('/')[-1]: (x['read'], x['light'], x['type'], x['width'], x['height']) for x in r['maps']}
+sys.exit(0 if m == {'Spot.exr': (True, 'Spot', 'spot', 64, 64), 'Behind.exr': (True, 'Behind', 'point', 64, 384),
+                    'Aside.exr': (False, 'Aside', 'point', 64, 384)} else 1)"
+# a view-dependent map for another camera is refused whether it is read or
+# not (exit 3, the same message, nothing written); --allow-other-camera
+# takes it
+expect_rc 0 "$BAKE" -q --lights "$T/l.json" --light Aside --camera Back --size 32 -o "$T/vd/" "$T/room.gltf"
+expect_rc 3 "$APPLY" -q --lights "$T/l.json" --camera Main --size 160x120 -o "$T/vd.exr" "$T/room.gltf" \
+    "$T/vd/Aside.exr"
+cp "$T/err" "$T/err-vd-unread"
+expect_err "Aside.exr: a view-dependent map for camera \"Back\""
+check "view-dependent map of another camera, not read: no output written" test ! -e "$T/vd.exr"
+expect_rc 3 "$APPLY" -q --lights "$T/l.json" --camera Main --size 160x120 --masks "$T/mvd" -o "$T/vd.exr" \
+    "$T/room.gltf" "$T/vd/Aside.exr"
+check "view-dependent map of another camera: the same message read or not" cmp -s "$T/err" "$T/err-vd-unread"
+expect_rc 0 "$APPLY" -q --allow-other-camera --lights "$T/l.json" --camera Main --size 160x120 -o "$T/vd.exr" \
+    "$T/room.gltf" "$T/vd/Aside.exr"
 expect_rc 0 "$APPLY" -q --lights "$T/l.json" --camera Main --size 160x120 -o "$T/main1.exr" "$T/room.gltf" \
     "$M/Spot.exr"
 check "Main's image is that of Spot alone" cmp -s "$T/cams-Main.exr" "$T/main1.exr"
