@@ -676,6 +676,44 @@ static void expect_read_error(const char *path, elm_status want1, elm_status wan
         elm_map_destroy(r);
 }
 
+/* Matrices that pass every structural test but that the final pass
+ * cannot invert: entries so small (1e-305) that Gauss-Jordan finds no
+ * pivot above 1e-300 (found by fuzz_apply: such a map read, then
+ * elm_final_pass_render refused it). The reader refuses them, naming the
+ * key, in the full read and the header read alike. */
+static void test_tiny_matrices(void)
+{
+    elm_error err = { 0 };
+    elm_write_desc d = make_desc(ELM_FORMAT_EXR);
+    for (int which = 0; which < 2; which++) {
+        elm_map *m = make_map(ELM_LAYOUT_SINGLE, 8, 8);
+        if (!m)
+            return;
+        if (which == 0) {       /* a perspective elm:proj of tiny focal terms */
+            m->proj[0] = m->proj[5] = 1e-305;
+            m->proj[10] = -1e-305;
+        } else {                /* an affine elm:view: determinant 1e-290, a pivot of 1e-320 */
+            for (int c = 0; c < 3; c++)
+                for (int r = 0; r < 3; r++)
+                    m->view[c * 4 + r] = (c == r) ? (c == 2 ? 1e-320 : 1e15) : 0.0;
+        }
+        const char *path = tpath(which ? "tinyview.exr" : "tinyproj.exr");
+        elm_status st = write_file(path, m, &d, &err);
+        elm_map_destroy(m);
+        if (st != ELM_OK) {     /* the writer refused it: nothing to read */
+            CHECK_MSG(err.message[0] != 0, "tiny matrix %d: the writer refused it without a message", which);
+            continue;
+        }
+        expect_read_error(path, ELM_ERR_PARSE, ELM_ERR_PARSE, which ? "elm:view" : "elm:proj is not invertible",
+                          which ? "elm:view with a tiny 3x3" : "elm:proj with tiny entries");
+        elm_map *h = (elm_map *)1;
+        st = elm_map_read_header(path, NULL, &h, NULL, &err);
+        CHECK_MSG(st == ELM_ERR_PARSE && h == NULL, "tiny matrix %d: the header read gives %d", which, st);
+        if (st == ELM_OK)
+            elm_map_destroy(h);
+    }
+}
+
 static void test_hostile(void)
 {
     elm_error err = { 0 };
@@ -1063,6 +1101,7 @@ int main(void)
         test_png_sanitize();
     }
     test_half_conversion();
+    test_tiny_matrices();
     test_meta_text();
     test_determinism();
     test_independent_readers();
