@@ -279,7 +279,7 @@ static const char *fs_src =
     "    float sl = length(v_normal);\n"
     "    vec3 ns = sl > 0.0 ? v_normal / sl : vec3(0.0);\n"
     "    // pos | albedo, ns.x | emissive, ns.y | geometric normal, ns.z\n"
-    "    o_pos = vec4(v_rel, 1.0);\n"
+    "    o_pos = vec4(v_rel, gl_FrontFacing ? 1.0 : 2.0);   // w: covered; 2 = the back face (glTF winding)\n"
     "    o_albedo = vec4(base.rgb, ns.x);\n"
     "    o_emissive = vec4(e, ns.y);\n"
     "    o_normal = vec4(nl > 0.0 ? n / nl : vec3(0.0), ns.z);\n"
@@ -1230,24 +1230,33 @@ static void shade_row(shade_job *jb, int y)
         }
         int have_n = dot3(nw, nw) > 0.25;
         /* the geometric normal of the side the camera sees, and the
-         * shading normal turned to the same side */
+         * shading normal turned to the same side (sw): the side the
+         * shadow test looks from. The lighting takes the shading normal
+         * as glTF says: reversed where the camera sees a triangle's back
+         * face by its winding (double-sided materials; pos.w 2), else as
+         * interpolated (elm-ref likewise). The two differ (away: the
+         * lighting normal is -sw) only where a mesh's normals oppose its
+         * winding. */
         if (have_n && nw[0] * pos[4 * x] + nw[1] * pos[4 * x + 1] + nw[2] * pos[4 * x + 2] > 0)
             for (int k = 0; k < 3; k++)
                 nw[k] = -nw[k];
         int have_s = have_n && dot3(sw, sw) > 0.25;
         int flip_s = have_s && dot3(sw, nw) < 0;
+        const int away = have_s && flip_s != (pos[4 * x + 3] > 1.5f);
         if (flip_s)
             for (int k = 0; k < 3; k++)
                 sw[k] = -sw[k];
         /* the glTF material (maps with brdf): the normal-mapped shading
-         * normal, turned as sw, metallic, roughness, occlusion; V */
+         * normal, turned as sw (and reversed when away), metallic,
+         * roughness, occlusion; V */
         double nm[3] = { 0, 0, 0 }, metal = 1, rough = 1, occ = 1, vw[3] = { 0, 0, 0 };
         int have_brdf = 0;
         if (pbr0 && have_n) {
             for (int k = 0; k < 3; k++)
-                nm[k] = flip_s ? -(double)pbr0[4 * x + k] : (double)pbr0[4 * x + k];
+                nm[k] = flip_s != away ? -(double)pbr0[4 * x + k] : (double)pbr0[4 * x + k];
             if (!(have_s && dot3(nm, nm) > 0.25))
-                memcpy(nm, have_s ? sw : nw, sizeof nm);
+                for (int k = 0; k < 3; k++)
+                    nm[k] = have_s ? (away ? -sw[k] : sw[k]) : nw[k];
             elm_normalize3(nm);
             metal = pbr0[4 * x + 3];
             rough = pbr1[4 * x];
@@ -1322,8 +1331,9 @@ static void shade_row(shade_job *jb, int y)
                  * shading normal (Lambert), so neither the texture nor
                  * N.L is resampled at the map's resolution */
                 double fall = r->ortho ? 1.0 : elm_range_attenuation(sqrt(dot3(rv.pl, rv.pl)), r->light_range);
+                const double ndl = away ? 0.0 : h.ndl;  /* away: the light is behind the normal */
                 for (int k = 0; k < 3; k++) {
-                    inc_k[k] = alb[4 * x + k] * h.ndl * fall;
+                    inc_k[k] = alb[4 * x + k] * ndl * fall;
                     amb_k[k] = alb[4 * x + k] * r->ambient[k];
                     contrib[k] = inc_k[k] * h.inc[k] + alb[4 * x + k] * r->ambient[k] * h.seen + h.spec[k] + h.refl[k];
                 }

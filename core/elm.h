@@ -741,7 +741,10 @@ elm_status elm_tangents_generate(elm_primitive *prim, uint32_t texcoord, uint32_
  *     texel saw gets no light channel;
  *   maps with an incident layer (elm_map.incident; unless no_incident):
  *     lit pixels receive instead albedo * (max(0, Ns.L) * F(d) * incident
- *     + ambient * s), with albedo, Ns and d from the camera's G-buffer,
+ *     + ambient * s), with albedo, Ns and d from the camera's G-buffer
+ *     (Ns as glTF prescribes: reversed on a double-sided triangle's back
+ *     face by its winding, else as interpolated; where it points away
+ *     from the side the camera sees, Ns.L counts as 0),
  *     incident weighted like RGB but over every passing texel that saw
  *     geometry (whatever its depth: the layer depends on the direction
  *     only), s the lit fraction when some texel contributed, else 0;
