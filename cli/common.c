@@ -420,6 +420,15 @@ int cli_paths_add(cli_paths *l, const char *path)
     return 1;
 }
 
+void cli_paths_add_real(cli_paths *l, const char *path)
+{
+    char *real = realpath(path, NULL);
+    if (real) {
+        cli_paths_add(l, real);
+        free(real);
+    }
+}
+
 void cli_paths_free(cli_paths *l)
 {
     for (size_t i = 0; i < l->count; i++)

@@ -102,6 +102,9 @@ typedef struct cli_paths {
 } cli_paths;
 /* Adds a copy of path unless present; 0 (and failed set) when out of memory. */
 int cli_paths_add(cli_paths *list, const char *path);
+/* Adds path's absolute, resolved name (realpath); nothing when it does not
+ * resolve (a file that is not there). */
+void cli_paths_add_real(cli_paths *list, const char *path);
 void cli_paths_free(cli_paths *list);
 /* An elm_gltf_desc.file_fn that adds to the cli_paths in user. */
 void cli_paths_collect(void *user, const char *path);
@@ -261,5 +264,14 @@ int cli_camera_find(const elm_scene *scene, const char *scene_path, const char *
 void cli_startup(int argc, char **argv, unsigned long long min_texels, unsigned long long default_texels);
 /* Seconds since the process started (the first exec included; 10 ms steps). */
 double cli_since_start(void);
+/* -v's last line, which accounts for the whole run:
+ *   time: T s in all = start-up S s (exec to main) + NAME s + ... + other s
+ * S = before_main (cli_since_start at main), T = S + the seconds since
+ * t_main (cli_now at main), other = what the n named stages leave of them. */
+typedef struct cli_stage {
+    const char *name;
+    double seconds;
+} cli_stage;
+void cli_time_line(double before_main, double t_main, const cli_stage *stages, int n);
 
 #endif

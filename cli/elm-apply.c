@@ -117,21 +117,28 @@ typedef struct view_job {
  * elm-bake's digest for the light of that name under the bake settings
  * the map records or implies (elm_digest_check): its resolution and bias;
  * near and far as fitted (0) or as recorded; ambient 0 or from the lights
- * file; depth bits 32, 16 or 8. map may be a header without pixels
+ * file; depth bits 32, 16 or 8. im->map may be a header without pixels
  * (elm_map_read_header). Returns 1 on a match; 0 after the warning on a
  * mismatch; -1 after the error (--strict: EXIT_INPUT). */
-static int check_digest(const elm_scene *s, const elm_light_def *defs, const char *path, const elm_map *map,
-                        const char *light, const char *type, const char *digest, int strict)
+static int check_digest(const elm_scene *s, const elm_light_def *defs, const input_map *im, int strict)
 {
     const char *why = NULL;
-    if (elm_digest_check(s, defs, map, light, type, digest, &why) >= 0)
+    if (elm_digest_check(s, defs, im->map, im->light, im->type, im->digest, &why) >= 0)
         return 1;
     if (strict) {
-        cli_error("%s: light \"%s\": %s", path, light, why);
+        cli_error("%s: light \"%s\": %s", im->path, im->light, why);
         return -1;
     }
-    cli_warn("warning: %s: light \"%s\": %s (--strict makes this an error)", path, light, why);
+    cli_warn("warning: %s: light \"%s\": %s (--strict makes this an error)", im->path, im->light, why);
     return 0;
+}
+
+/* What elm_map_read(_header) said of a map's light, into im. */
+static void input_map_info(input_map *im, const elm_map_info *info)
+{
+    memcpy(im->light, info->light_name, sizeof im->light);
+    memcpy(im->type, info->light_type, sizeof im->type);
+    memcpy(im->digest, info->digest, sizeof im->digest);
 }
 
 typedef struct report_times {
@@ -348,7 +355,6 @@ int main(int argc, char **argv)
     const char *out = NULL, *masks_dir = NULL, *lights_file = NULL, *depfile = NULL;
     const char *format_sel = NULL, *asset_root = NULL, *report_path = NULL;
     cli_report report = { NULL, NULL, -1 };
-    double t_start = cli_now();
     int scene_index = -1, threads = 0, strict = 0, bits = 8, have_bits = 0, have_exposure = 0, exact_edges = 0;
     cli_view_opts vo = CLI_VIEW_OPTS_INIT;
     double exposure = 0.0;
@@ -623,13 +629,8 @@ int main(int argc, char **argv)
         return rc;
     }
     scene_path = gd.path;
-    if (lights_file) {
-        char *real = realpath(lights_file, NULL);
-        if (real) {
-            cli_paths_add(&deps, real);
-            free(real);
-        }
-    }
+    if (lights_file)
+        cli_paths_add_real(&deps, lights_file);
     if ((rc = cli_scene_finish(scene, scene_path, lights_file, &limits, &defs)) != EXIT_OK)
         goto done;
     t_load = cli_now() - t_load;
@@ -737,13 +738,11 @@ int main(int argc, char **argv)
                 cli_info("%s: its light's range (%g from %g, %g, %g) reaches nothing the camera%s see%s: not read "
                          "(it adds nothing)", path, pk->light_range, vinv[12], vinv[13], vinv[14],
                          nviews > 1 ? "s" : "", nviews > 1 ? "" : "s");
-                int m = check_digest(scene, defs, path, hm, hi.light_name, hi.light_type, hi.digest, strict);
                 input_map *um = &unread[nunread++];
                 um->path = path;
                 um->map = hm;
-                memcpy(um->light, hi.light_name, sizeof um->light);
-                memcpy(um->type, hi.light_type, sizeof um->type);
-                memcpy(um->digest, hi.digest, sizeof um->digest);
+                input_map_info(um, &hi);
+                int m = check_digest(scene, defs, um, strict);
                 um->matches = m > 0;
                 if (m < 0) {
                     rc = EXIT_INPUT;
@@ -754,11 +753,7 @@ int main(int argc, char **argv)
                  * be applied, but adds nothing: no warning) */
                 if (!allow_other_camera && (rc = check_map_cameras(um, 1, views, nviews, 0, no_incident)) != EXIT_OK)
                     goto done;
-                char *real = realpath(path, NULL);
-                if (real) {
-                    cli_paths_add(&deps, real);
-                    free(real);
-                }
+                cli_paths_add_real(&deps, path);
                 nskip++;
                 continue;
             }
@@ -770,11 +765,8 @@ int main(int argc, char **argv)
         map_limits.max_memory_bytes = map_budget > maps_held ? map_budget - maps_held : 1;
         elm_map_info mi;
         st = elm_map_read(im->path, &map_limits, &im->map, &mi, &err);
-        if (st == ELM_OK) {
-            memcpy(im->light, mi.light_name, sizeof im->light);
-            memcpy(im->type, mi.light_type, sizeof im->type);
-            memcpy(im->digest, mi.digest, sizeof im->digest);
-        }
+        if (st == ELM_OK)
+            input_map_info(im, &mi);
         if (st == ELM_ERR_LIMIT && maps_held)
             cli_error("%s (the maps before it hold %llu bytes of the memory budget of %llu)", err.message[0] ? err.message : "limit",
                       (unsigned long long)maps_held, (unsigned long long)map_budget);
@@ -796,12 +788,8 @@ int main(int argc, char **argv)
             rc = cli_exit_for(st);
             goto done;
         }
-        char *real = realpath(im->path, NULL);
-        if (real) {
-            cli_paths_add(&deps, real);
-            free(real);
-        }
-        const int m = check_digest(scene, defs, im->path, im->map, im->light, im->type, im->digest, strict);
+        cli_paths_add_real(&deps, im->path);
+        const int m = check_digest(scene, defs, im, strict);
         if (m < 0) {
             rc = EXIT_INPUT;
             goto done;
@@ -1228,7 +1216,7 @@ int main(int argc, char **argv)
                                  .nviews = nviews, .masks = masks_dir != NULL,
                                  .t = { .start_up = t_before_main, .load = t_load, .maps = t_maps,
                                         .context = t_context, .upload = t_upload, .cameras = t_cameras,
-                                        .total = cli_now() - t_start } };
+                                        .total = cli_now() - t_main } };
         if (!write_report(&report, &rd))
             rc = EXIT_OUTPUT;
     }
@@ -1274,14 +1262,10 @@ done:;
     cli_paths_free(&targets);
     elm_scene_destroy(scene);
     if (cli_verbosity >= 2 && rc == EXIT_OK) {
-        double now = cli_now();
-        t_exit = now - t_exit;
-        double main_s = now - t_main;
-        cli_info("time: %.3f s in all = start-up %.3f s (exec to main) + load %.3f s + maps %.3f s + setup %.3f s"
-                 " + context %.3f s + upload %.3f s + cameras %.3f s + commit %.3f s + exit %.3f s + other %.3f s",
-                 t_before_main + main_s, t_before_main, t_load, t_maps, t_setup, t_context, t_upload, t_cameras,
-                 t_commit, t_exit,
-                 main_s - t_load - t_maps - t_setup - t_context - t_upload - t_cameras - t_commit - t_exit);
+        const cli_stage stages[] = { { "load", t_load }, { "maps", t_maps }, { "setup", t_setup },
+                                     { "context", t_context }, { "upload", t_upload }, { "cameras", t_cameras },
+                                     { "commit", t_commit }, { "exit", cli_now() - t_exit } };
+        cli_time_line(t_before_main, t_main, stages, (int)(sizeof stages / sizeof stages[0]));
     }
     return cli_exit(rc);
 }

@@ -131,11 +131,7 @@ static void cookie_deps(const elm_scene *s, const char *lights_file, cli_paths *
         for (const char *n = s->lights[i].cookie_name; n && *n; n += strlen(n) + 1) {
             char path[8192];
             snprintf(path, sizeof path, "%.*s%s", dl, lights_file, n);
-            char *real = realpath(path, NULL);
-            if (real) {
-                cli_paths_add(deps, real);
-                free(real);
-            }
+            cli_paths_add_real(deps, path);
         }
 }
 
@@ -300,7 +296,6 @@ int main(int argc, char **argv)
     double t_context = 0.0, t_upload = 0.0, t_lights = 0.0, t_commit = 0.0;
     const char *out = NULL, *lights_file = NULL, *depfile = NULL, *asset_root = NULL, *report_path = NULL, *plan_path = NULL;
     cli_report report = { NULL, NULL, -1 };
-    double t_start = cli_now();
     const char *select[MAX_SELECT];
     int nselect = 0, scene_index = -1, list = 0, threads = 0, force = 0;
     int progress = -1;          /* --progress 1, --no-progress 0 */
@@ -580,13 +575,8 @@ int main(int argc, char **argv)
     if (from_stdin)
         scene_path = "<stdin>";
     elm_light_def *defs = NULL;
-    if (lights_file) {
-        char *real = realpath(lights_file, NULL);
-        if (real) {
-            cli_paths_add(&deps, real);
-            free(real);
-        }
-    }
+    if (lights_file)
+        cli_paths_add_real(&deps, lights_file);
     int frc = cli_scene_finish(scene, scene_path, lights_file, &limits, &defs);
     if (frc != EXIT_OK) {
         free(defs);
@@ -613,11 +603,7 @@ int main(int argc, char **argv)
                 snprintf(path, sizeof path, "%.*s%s%s", (int)(pct - env_path), env_path, faces[f], pct + 2);
             else
                 snprintf(path, sizeof path, "%s", env_path);
-            char *real = realpath(path, NULL);
-            if (real) {
-                cli_paths_add(&deps, real);
-                free(real);
-            }
+            cli_paths_add_real(&deps, path);
         }
         cli_info("environment %s: cube %u^2, %u levels", env_path, env->size, env->levels);
     }
@@ -1187,7 +1173,7 @@ int main(int argc, char **argv)
     if (report_path) {
         if (!write_report(&report, scene, jobs, njobs, scene_path,
                           &(report_times){ .load = t_load, .decode = t_decode, .upload = t_upload,
-                                           .total = cli_now() - t_start }))
+                                           .total = cli_now() - t_main }))
             rc = EXIT_OUTPUT;
     }
     t_commit = cli_now() - t_commit;
@@ -1208,13 +1194,9 @@ done:
     elm_environment_destroy(env);
     elm_scene_destroy(scene);
     if (cli_verbosity >= 2 && rc == EXIT_OK && !list) {
-        double now = cli_now();
-        t_exit = now - t_exit;
-        double main_s = now - t_main;
-        cli_info("time: %.3f s in all = start-up %.3f s (exec to main) + load %.3f s + context %.3f s + upload %.3f s"
-                 " + lights %.3f s + commit %.3f s + exit %.3f s + other %.3f s", t_before_main + main_s,
-                 t_before_main, t_load, t_context, t_upload, t_lights, t_commit, t_exit,
-                 main_s - t_load - t_context - t_upload - t_lights - t_commit - t_exit);
+        const cli_stage stages[] = { { "load", t_load }, { "context", t_context }, { "upload", t_upload },
+                                     { "lights", t_lights }, { "commit", t_commit }, { "exit", cli_now() - t_exit } };
+        cli_time_line(t_before_main, t_main, stages, (int)(sizeof stages / sizeof stages[0]));
     }
     return cli_exit(rc);
 }

@@ -169,3 +169,17 @@ double cli_since_start(void)
     double t = up - (double)start / (double)sysconf(_SC_CLK_TCK);
     return t > 0 ? t : 0.0;
 }
+
+void cli_time_line(double before_main, double t_main, const cli_stage *stages, int n)
+{
+    double main_s = cli_now() - t_main, other = main_s;
+    char buf[1024];
+    int len = snprintf(buf, sizeof buf, "time: %.3f s in all = start-up %.3f s (exec to main)", before_main + main_s,
+                       before_main);
+    for (int i = 0; i < n && len > 0 && (size_t)len < sizeof buf; i++) {
+        len += snprintf(buf + len, sizeof buf - (size_t)len, " + %s %.3f s", stages[i].name, stages[i].seconds);
+        other -= stages[i].seconds;
+    }
+    cli_info("%s + other %.3f s", buf, other);
+}
+

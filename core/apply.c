@@ -1959,6 +1959,9 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_apply_desc *desc, 
                 if (rc != ELM_OK)
                     break;
                 elm_gl.PixelStorei(GL_PACK_ALIGNMENT, 4);
+                jb.x0 = x0;
+                jb.w = w;
+                jb.stride = w;
                 for (int r0 = 0; r0 < h && rc == ELM_OK; r0 += band) {
                     const int bh = h - r0 < band ? h - r0 : band;
                     double t2 = now();
@@ -1974,11 +1977,8 @@ elm_status elm_final_pass_render(elm_final_pass *p, const elm_apply_desc *desc, 
                     }
                     double t3 = now();
                     st.readback += t3 - t2;
-                    jb.x0 = x0;
                     jb.y0 = y0 + r0;
-                    jb.w = w;
                     jb.h = bh;
-                    jb.stride = w;
                     shade_tile(&jb, threads);
                     st.shade += now() - t3;
                 }

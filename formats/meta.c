@@ -438,17 +438,17 @@ elm_status elm_meta_parse(const elm_meta_parse_desc *desc, elm_map *map, elm_met
         ok &= P[0] != 0.0 && P[5] != 0.0 && P[10] != 0.0;
         int persp = P[11] == -1.0 && P[15] == 0.0 && P[12] == 0.0 && P[13] == 0.0;
         int ortho = P[11] == 0.0 && P[15] == 1.0;
+        if (!ok || !(persp || ortho)) {
+            elm_errorf(err, ELM_ERR_PARSE, "%s: metadata %s is not a light's projection and view (a symmetric perspective "
+                       "or an orthographic elm:proj, entries within 1e15)", path, ok ? "elm:proj" : "elm:proj/elm:view");
+            return ELM_ERR_PARSE;
+        }
         /* and invertible as the final pass inverts it (elm_mat4_invert:
          * entries as small as 1e-305 are not 0 but leave no pivot; found
          * by fuzz_apply) */
         double inv[16];
-        if (ok && (persp || ortho) && !elm_mat4_invert(P, inv)) {
+        if (!elm_mat4_invert(P, inv)) {
             elm_errorf(err, ELM_ERR_PARSE, "%s: metadata elm:proj is not invertible (a pivot below 1e-300)", path);
-            return ELM_ERR_PARSE;
-        }
-        if (!ok || !(persp || ortho)) {
-            elm_errorf(err, ELM_ERR_PARSE, "%s: metadata %s is not a light's projection and view (a symmetric perspective "
-                       "or an orthographic elm:proj, entries within 1e15)", path, ok ? "elm:proj" : "elm:proj/elm:view");
             return ELM_ERR_PARSE;
         }
         /* elm:view is a light's frame: affine (last row 0 0 0 1) with an
